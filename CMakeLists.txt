@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.25)
+project(cg VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Statistical coarse-graining of atomistics into peridynamics")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CG_BUILD_TESTS "Build the test suite" ON)
+option(CG_WERROR "Treat warnings in our code as errors" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(CgVersion)
+
+# Dependencies: all from the OS's packages (see tools/install-deps.sh).
+find_package(MPI REQUIRED COMPONENTS C CXX)
+find_package(LAMMPS REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(GSL REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(CLI11 REQUIRED)
+find_package(toml11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+
+set(CG_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+    -Woverloaded-virtual -Wnull-dereference
+    -Wno-restrict)  # GCC 12 reports false -Wrestrict positives inside std::string (GCC PR 105329)
+if(CG_WERROR)
+  list(APPEND CG_WARNINGS -Werror)
+endif()
+
+add_subdirectory(libcg)
+add_subdirectory(tools)
+
+if(CG_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+# Installation: tools, headers, and an exported package for find_package(cg).
+include(CMakePackageConfigHelpers)
+install(EXPORT cgTargets NAMESPACE cg:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cg)
+configure_package_config_file(cmake/cgConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/cgConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cg)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/cgConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/cgConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/cgConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/cg)

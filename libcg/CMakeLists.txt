@@ -1,0 +1,21 @@
+# libcg: one library, modules as folders (core, io, potential, md, density, body, homogenize,
+# rescale, pd, dispersion, export). Every .cpp under src/ belongs to it.
+file(GLOB_RECURSE CG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(cg ${CG_SOURCES})
+add_library(cg::cg ALIAS cg)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/cg/version.hpp @ONLY)
+target_include_directories(cg PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(cg SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+target_link_libraries(cg
+  PUBLIC Eigen3::Eigen LAMMPS::lammps MPI::MPI_CXX ${HDF5_C_LIBRARIES} GSL::gsl PkgConfig::FFTW3
+         OpenMP::OpenMP_CXX Threads::Threads
+  PRIVATE toml11::toml11 OpenSSL::Crypto ZLIB::ZLIB)
+target_compile_options(cg PRIVATE ${CG_WARNINGS})
+set_target_properties(cg PROPERTIES POSITION_INDEPENDENT_CODE ON)
+install(TARGETS cg EXPORT cgTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/cg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/cg/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cg)

@@ -1,0 +1,32 @@
+#pragma once
+// Provenance recorded in every output file under /provenance: tool, version (git describe at
+// build time), command line, SHA-256 of each input file, resolved parameters (TOML), UTC time.
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cg/io/hdf5.hpp"
+
+namespace cg::io {
+
+struct Provenance {
+  std::string tool;
+  std::string version;
+  std::string command_line;
+  std::string parameters;  // resolved configuration as TOML text
+  std::string utc_time;    // ISO 8601, set by make_provenance
+  std::vector<std::pair<std::string, std::string>> inputs;  // path, sha256 hex
+
+  void add_input(const std::filesystem::path& p);
+};
+
+Provenance make_provenance(const std::string& tool, const std::vector<std::string>& argv);
+void write_provenance(const h5::Group& root, const Provenance& p);
+Provenance read_provenance(const h5::Group& root);
+
+std::string sha256_file(const std::filesystem::path& p);
+std::string utc_now();
+std::string cg_version();
+
+}  // namespace cg::io

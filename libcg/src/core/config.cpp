@@ -1,0 +1,324 @@
+#include "cg/core/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <toml.hpp>
+
+#include "cg/core/error.hpp"
+
+namespace cg {
+
+struct Config::Impl {
+  toml::value root = toml::table{};
+  std::string source = "<defaults>";
+  std::set<std::string> used;
+};
+
+namespace {
+
+std::vector<std::string> split_key(std::string_view key) {
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char c : key) {
+    if (c == '.') {
+      parts.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  parts.push_back(cur);
+  return parts;
+}
+
+const toml::value* find(const toml::value& root, std::string_view key) {
+  if (key.empty()) return &root;
+  const toml::value* v = &root;
+  for (const auto& p : split_key(key)) {
+    if (!v->is_table()) return nullptr;
+    const auto& t = v->as_table();
+    auto it = t.find(p);
+    if (it == t.end()) return nullptr;
+    v = &it->second;
+  }
+  return v;
+}
+
+std::string type_name(const toml::value& v) {
+  switch (v.type()) {
+    case toml::value_t::boolean: return "a boolean";
+    case toml::value_t::integer: return "an integer";
+    case toml::value_t::floating: return "a number";
+    case toml::value_t::string: return "a string";
+    case toml::value_t::array: return "an array";
+    case toml::value_t::table: return "a table";
+    default: return "a date/time";
+  }
+}
+
+std::string fmt_num(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
+std::string range_text(const Range& r) {
+  const bool has_lo = std::isfinite(r.lo), has_hi = std::isfinite(r.hi);
+  if (has_lo && has_hi) return "must be in [" + fmt_num(r.lo) + ", " + fmt_num(r.hi) + "]";
+  if (has_lo) return std::string("must be ") + (r.lo_open ? "> " : ">= ") + fmt_num(r.lo);
+  if (has_hi) return "must be <= " + fmt_num(r.hi);
+  return "";
+}
+
+bool in_range(double x, const Range& r) {
+  if (std::isnan(x)) return false;
+  if (r.lo_open ? !(x > r.lo) : !(x >= r.lo)) return false;
+  return x <= r.hi;
+}
+
+void collect_leaves(const toml::value& v, const std::string& prefix,
+                    std::vector<std::pair<std::string, const toml::value*>>& out) {
+  if (v.is_table()) {
+    for (const auto& [k, child] : v.as_table())
+      collect_leaves(child, prefix.empty() ? k : prefix + "." + k, out);
+  } else {
+    out.emplace_back(prefix, &v);
+  }
+}
+
+toml::value parse_text(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  try {
+    return toml::parse(in, name);
+  } catch (const toml::syntax_error& e) {
+    // toml11's message spans several lines; keep the first located line plus the reason.
+    std::string msg = e.what();
+    std::replace(msg.begin(), msg.end(), '\n', ' ');
+    throw UsageError(name + ":" + std::to_string(e.location().line()) +
+                     ": TOML syntax error: " + msg);
+  }
+}
+
+}  // namespace
+
+Config::Config() : impl_(std::make_shared<Impl>()) {}
+
+Config Config::from_string(const std::string& text, const std::string& source_name) {
+  Config c;
+  c.impl_->root = parse_text(text, source_name);
+  c.impl_->source = source_name;
+  return c;
+}
+
+Config Config::from_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError(path.string() + ": cannot open configuration file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return from_string(ss.str(), path.string());
+}
+
+void Config::apply_override(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw UsageError("--set '" + assignment + "': expected key=value");
+  std::string key = assignment.substr(0, eq);
+  std::string value = assignment.substr(eq + 1);
+  key.erase(0, key.find_first_not_of(" \t"));
+  key.erase(key.find_last_not_of(" \t") + 1);
+  toml::value parsed;
+  try {
+    std::istringstream in("v = " + value);
+    parsed = toml::find(toml::parse(in, "--set " + key), "v");
+  } catch (const std::exception&) {
+    parsed = toml::value(value);  // a bare word such as lj/cut
+  }
+  auto parts = split_key(key);
+  toml::value* v = &impl_->root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (!v->is_table()) throw UsageError("--set " + key + ": '" + parts[i] + "' is not a table");
+    auto& t = v->as_table();
+    if (t.find(parts[i]) == t.end()) t[parts[i]] = toml::table{};
+    v = &t[parts[i]];
+  }
+  if (!v->is_table()) throw UsageError("--set " + key + ": parent is not a table");
+  v->as_table()[parts.back()] = parsed;
+}
+
+bool Config::has(std::string_view key) const { return find(impl_->root, key) != nullptr; }
+
+std::string Config::where(std::string_view key) const {
+  const toml::value* v = find(impl_->root, key);
+  if (v) {
+    const auto loc = v->location();
+    if (loc.line() > 0) return loc.file_name() + ":" + std::to_string(loc.line());
+    if (!loc.file_name().empty() && loc.file_name() != "unknown file") return loc.file_name();
+  }
+  return impl_->source;
+}
+
+void Config::fail(std::string_view key, const std::string& what) const {
+  throw UsageError(where(key) + ": key '" + std::string(key) + "': " + what);
+}
+
+namespace {
+const toml::value& require(const Config& c, const toml::value& root, std::string_view key) {
+  const toml::value* v = find(root, key);
+  if (!v) throw UsageError(c.source_name() + ": missing key '" + std::string(key) + "'");
+  return *v;
+}
+}  // namespace
+
+std::string Config::get_string(std::string_view key) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (!v.is_string()) fail(key, "expected a string, got " + type_name(v));
+  return v.as_string().str;
+}
+
+double Config::get_double(std::string_view key, Range r) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  double x = 0;
+  if (v.is_floating()) x = v.as_floating();
+  else if (v.is_integer()) x = static_cast<double>(v.as_integer());
+  else fail(key, "expected a number, got " + type_name(v));
+  if (!in_range(x, r)) fail(key, range_text(r) + " (got " + fmt_num(x) + ")");
+  return x;
+}
+
+std::int64_t Config::get_int(std::string_view key, Range r) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (!v.is_integer()) fail(key, "expected an integer, got " + type_name(v));
+  const auto x = v.as_integer();
+  if (!in_range(static_cast<double>(x), r)) fail(key, range_text(r) + " (got " + std::to_string(x) + ")");
+  return x;
+}
+
+bool Config::get_bool(std::string_view key) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (!v.is_boolean()) fail(key, "expected true or false, got " + type_name(v));
+  return v.as_boolean();
+}
+
+std::vector<double> Config::get_doubles(std::string_view key, Range r) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (!v.is_array()) fail(key, "expected an array of numbers, got " + type_name(v));
+  std::vector<double> out;
+  for (const auto& e : v.as_array()) {
+    double x = 0;
+    if (e.is_floating()) x = e.as_floating();
+    else if (e.is_integer()) x = static_cast<double>(e.as_integer());
+    else fail(key, "expected an array of numbers, found " + type_name(e));
+    if (!in_range(x, r)) fail(key, "every element " + range_text(r) + " (got " + fmt_num(x) + ")");
+    out.push_back(x);
+  }
+  return out;
+}
+
+std::vector<std::int64_t> Config::get_ints(std::string_view key, Range r) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (!v.is_array()) fail(key, "expected an array of integers, got " + type_name(v));
+  std::vector<std::int64_t> out;
+  for (const auto& e : v.as_array()) {
+    if (!e.is_integer()) fail(key, "expected an array of integers, found " + type_name(e));
+    if (!in_range(static_cast<double>(e.as_integer()), r))
+      fail(key, "every element " + range_text(r) + " (got " + std::to_string(e.as_integer()) + ")");
+    out.push_back(e.as_integer());
+  }
+  return out;
+}
+
+std::vector<std::string> Config::get_strings(std::string_view key) const {
+  const auto& v = require(*this, impl_->root, key);
+  impl_->used.insert(std::string(key));
+  if (v.is_string()) return {v.as_string().str};
+  if (!v.is_array()) fail(key, "expected an array of strings, got " + type_name(v));
+  std::vector<std::string> out;
+  for (const auto& e : v.as_array()) {
+    if (!e.is_string()) fail(key, "expected an array of strings, found " + type_name(e));
+    out.push_back(e.as_string().str);
+  }
+  return out;
+}
+
+std::string Config::get_string(std::string_view key, const std::string& fallback) const {
+  return has(key) ? get_string(key) : fallback;
+}
+double Config::get_double(std::string_view key, double fallback, Range r) const {
+  return has(key) ? get_double(key, r) : fallback;
+}
+std::int64_t Config::get_int(std::string_view key, std::int64_t fallback, Range r) const {
+  return has(key) ? get_int(key, r) : fallback;
+}
+bool Config::get_bool(std::string_view key, bool fallback) const {
+  return has(key) ? get_bool(key) : fallback;
+}
+
+std::string Config::get_choice(std::string_view key, const std::vector<std::string>& choices,
+                               const std::string& fallback) const {
+  if (!has(key)) {
+    if (fallback.empty()) (void)get_string(key);  // throws "missing key"
+    return fallback;
+  }
+  const std::string s = get_string(key);
+  if (std::find(choices.begin(), choices.end(), s) == choices.end()) {
+    std::string list;
+    for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+    fail(key, "'" + s + "' is not one of " + list);
+  }
+  return s;
+}
+
+std::vector<std::string> Config::keys(std::string_view table) const {
+  std::vector<std::string> out;
+  const toml::value* v = find(impl_->root, table);
+  if (v && v->is_table())
+    for (const auto& [k, child] : v->as_table()) out.push_back(k);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void Config::mark_used(std::string_view key) const { impl_->used.insert(std::string(key)); }
+
+void Config::reject_unknown() const {
+  std::vector<std::pair<std::string, const toml::value*>> leaves;
+  collect_leaves(impl_->root, "", leaves);
+  std::vector<std::pair<std::uint32_t, std::string>> unknown;
+  for (const auto& [key, v] : leaves) {
+    bool ok = false;
+    // A key is used when it, or a table above it, was marked.
+    std::string k = key;
+    while (true) {
+      if (impl_->used.count(k)) {
+        ok = true;
+        break;
+      }
+      const auto dot = k.rfind('.');
+      if (dot == std::string::npos) break;
+      k.resize(dot);
+    }
+    if (!ok) unknown.emplace_back(v->location().line(), key);
+  }
+  if (unknown.empty()) return;
+  std::sort(unknown.begin(), unknown.end());
+  const std::string& key = unknown.front().second;
+  fail(key, "unknown key (misspelt, or not used by this tool)");
+}
+
+std::string Config::dump() const {
+  std::ostringstream s;
+  s << impl_->root;
+  return s.str();
+}
+
+const std::string& Config::source_name() const { return impl_->source; }
+
+}  // namespace cg

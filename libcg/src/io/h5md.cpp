@@ -1,0 +1,380 @@
+#include "cg/io/h5md.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "cg/core/error.hpp"
+
+namespace cg::io {
+namespace {
+
+// One H5MD time-dependent element: step, time and value growing together.
+struct Element {
+  h5::Appendable<std::int64_t> step;
+  h5::Appendable<double> time;
+  h5::Appendable<double> value;
+  h5::Appendable<std::int32_t> ivalue;
+  bool integer = false;
+
+  Element() = default;
+  Element(const h5::Group& parent, const std::string& name, std::vector<hsize_t> shape,
+          const std::string& unit, const std::string& time_unit, bool is_int = false)
+      : integer(is_int) {
+    const h5::Group g = parent.create(name);
+    step = h5::Appendable<std::int64_t>(g, "step", {});
+    time = h5::Appendable<double>(g, "time", {}, time_unit);
+    if (integer) ivalue = h5::Appendable<std::int32_t>(g, "value", shape, unit);
+    else value = h5::Appendable<double>(g, "value", shape, unit);
+  }
+  void append(std::int64_t s, double t, const double* v) {
+    step.append(&s);
+    time.append(&t);
+    value.append(v);
+  }
+  void append_int(std::int64_t s, double t, const std::int32_t* v) {
+    step.append(&s);
+    time.append(&t);
+    ivalue.append(v);
+  }
+};
+
+}  // namespace
+
+struct H5mdWriter::Impl {
+  h5::File file;
+  h5::Group particles;
+  TrajectoryMeta meta;
+  H5mdOptions opt;
+  UnitSystem u;
+  Element edges, offset, position, image, velocity;
+  std::map<std::string, Element> obs;
+  std::map<std::string, Element> extra;
+  std::size_t n = 0;
+};
+
+H5mdWriter::H5mdWriter(const std::filesystem::path& path, const TrajectoryMeta& meta, H5mdOptions opt)
+    : impl_(std::make_unique<Impl>()) {
+  auto& m = *impl_;
+  m.meta = meta;
+  m.opt = std::move(opt);
+  m.u = units(meta.units);
+  const std::size_t N = meta.natoms();
+  if (N == 0) throw Error(path.string() + ": refusing to write a trajectory with zero atoms");
+  if (meta.species.size() != N || meta.mass.size() != N)
+    throw Error(path.string() + ": internal error: species/mass arrays do not match the atom count");
+  m.file = h5::File::create(path);
+  const h5::Group& root = m.file.root();
+  const h5::Group h = root.create("h5md");
+  h.set_attr("version", std::vector<std::int64_t>{1, 1});
+  h.create("author").set_attr("name", std::string("cg toolchain user"));
+  const h5::Group cr = h.create("creator");
+  cr.set_attr("name", m.opt.creator);
+  cr.set_attr("version", cg_version());
+
+  m.particles = root.create("particles/" + m.opt.group);
+  const h5::Group box = m.particles.create("box");
+  box.set_attr("dimension", std::int64_t{3});
+  std::vector<std::string> boundary;
+  for (int d = 0; d < 3; ++d) boundary.push_back(N && meta.mass.size() ? "periodic" : "none");
+  box.set_attr("boundary", boundary);  // rewritten with the first frame's periodicity
+  const std::string L = m.u.unit(Dim::length), T = m.u.unit(Dim::time);
+  const hsize_t n = N;
+  m.edges = Element(box, "edges", {3, 3}, L, T);
+  m.offset = Element(box, "offset", {3}, L, T);
+  m.position = Element(m.particles, "position", {n, 3}, L, T);
+  if (m.opt.images) m.image = Element(m.particles, "image", {n, 3}, "", T, true);
+  if (m.opt.velocities) m.velocity = Element(m.particles, "velocity", {n, 3}, m.u.unit(Dim::velocity), T);
+  for (const auto& [name, spec] : m.opt.extra_particle) {
+    std::vector<hsize_t> shape{n};
+    if (spec.first > 1) shape.push_back(static_cast<hsize_t>(spec.first));
+    m.extra.emplace(name, Element(m.particles, name, shape, m.u.unit(spec.second), T));
+  }
+  m.particles.write("id", meta.id, {n});
+  m.particles.write("species", meta.species, {n});
+  m.particles.write("mass", meta.mass, {n}, m.u.unit(Dim::mass));
+
+  if (m.opt.thermo) {
+    const h5::Group o = root.create("observables");
+    m.obs.emplace("temperature", Element(o, "temperature", {}, m.u.unit(Dim::temperature), T));
+    m.obs.emplace("potential_energy", Element(o, "potential_energy", {}, m.u.unit(Dim::energy), T));
+    m.obs.emplace("kinetic_energy", Element(o, "kinetic_energy", {}, m.u.unit(Dim::energy), T));
+    m.obs.emplace("total_energy", Element(o, "total_energy", {}, m.u.unit(Dim::energy), T));
+    m.obs.emplace("pressure", Element(o, "pressure", {}, m.u.unit(Dim::pressure), T));
+    m.obs.emplace("pressure_tensor", Element(o, "pressure_tensor", {3, 3}, m.u.unit(Dim::pressure), T));
+    for (const auto& name : m.opt.extra_observables) m.obs.emplace(name, Element(o, name, {}, "", T));
+  }
+  const h5::Group p = root.create("parameters");
+  p.set_attr("units", meta.units);
+  p.set_attr("timestep", meta.timestep);
+  p.set_attr("dimension", std::int64_t{meta.dimension});
+  p.set_attr("lammps_version", meta.lammps_version);
+  p.set_attr("n_atoms", static_cast<std::int64_t>(N));
+  p.write_string("spec", meta.spec);
+  p.write_string("potential", meta.potential);
+}
+
+H5mdWriter::~H5mdWriter() = default;
+
+void H5mdWriter::append(const Frame& f, const std::map<std::string, double>& extra_obs,
+                        const std::map<std::string, std::vector<double>>& extra_particle) {
+  auto& m = *impl_;
+  const std::size_t N = m.meta.natoms();
+  const std::string where = m.file.path();
+  if (f.x.size() != 3 * N)
+    throw Error(where + ": frame at step " + std::to_string(f.step) + " has " + std::to_string(f.x.size() / 3) +
+                " atoms, expected " + std::to_string(N));
+  if (m.n == 0) {
+    std::vector<std::string> boundary;
+    for (bool p : f.box.periodic) boundary.push_back(p ? "periodic" : "none");
+    m.particles.open("box").set_attr("boundary", boundary);
+  }
+  const Eigen::Matrix3d h = f.box.h();
+  double rows[9];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) rows[3 * r + c] = h(c, r);  // row r = box vector r
+  m.edges.append(f.step, f.time, rows);
+  m.offset.append(f.step, f.time, f.box.lo.data());
+  m.position.append(f.step, f.time, f.x.data());
+  if (m.opt.images) {
+    if (f.image.size() != 3 * N) throw Error(where + ": frame lacks image flags");
+    m.image.append_int(f.step, f.time, f.image.data());
+  }
+  if (m.opt.velocities) {
+    if (f.v.size() != 3 * N) throw Error(where + ": frame lacks velocities");
+    m.velocity.append(f.step, f.time, f.v.data());
+  }
+  for (auto& [name, el] : m.extra) {
+    auto it = extra_particle.find(name);
+    if (it == extra_particle.end()) throw Error(where + ": frame lacks per-particle '" + name + "'");
+    el.append(f.step, f.time, it->second.data());
+  }
+  if (m.opt.thermo) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const Thermo& t = f.thermo;
+    auto put = [&](const std::string& k, double v) { m.obs.at(k).append(f.step, f.time, &v); };
+    put("temperature", f.has_thermo ? t.temperature : nan);
+    put("potential_energy", f.has_thermo ? t.potential_energy : nan);
+    put("kinetic_energy", f.has_thermo ? t.kinetic_energy : nan);
+    put("total_energy", f.has_thermo ? t.potential_energy + t.kinetic_energy : nan);
+    put("pressure", f.has_thermo ? t.pressure : nan);
+    const auto& p = t.pressure_tensor;
+    double tensor[9] = {p[0], p[3], p[4], p[3], p[1], p[5], p[4], p[5], p[2]};
+    if (!f.has_thermo)
+      for (double& x : tensor) x = nan;
+    m.obs.at("pressure_tensor").append(f.step, f.time, tensor);
+    for (const auto& name : m.opt.extra_observables) {
+      auto it = extra_obs.find(name);
+      put(name, it == extra_obs.end() ? nan : it->second);
+    }
+  }
+  ++m.n;
+}
+
+void H5mdWriter::finish(const Provenance& p) {
+  write_provenance(impl_->file.root(), p);
+  impl_->file.close();
+}
+
+std::size_t H5mdWriter::frames() const { return impl_->n; }
+const h5::Group& H5mdWriter::root() const { return impl_->file.root(); }
+
+// ---------------------------------------------------------------------------------------------
+
+struct H5mdReader::Impl {
+  h5::File file;
+  std::string path;
+  std::string group;
+  h5::Group particles;
+  TrajectoryMeta meta;
+  std::size_t n = 0;
+  bool lammps = false;
+  bool has_v = false, has_img = false, has_thermo = false;
+  bool fixed_position = false;
+  bool edges_matrix = true;
+  bool edges_fixed = false;
+  std::array<bool, 3> periodic{true, true, true};
+  std::vector<std::int64_t> steps;
+  std::vector<double> times;
+};
+
+namespace {
+[[noreturn]] void bad(const std::string& where, const std::string& what) { throw Error(where + ": " + what); }
+}  // namespace
+
+H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group)
+    : impl_(std::make_unique<Impl>()) {
+  auto& m = *impl_;
+  m.path = path.string();
+  m.file = h5::File::open_read(path);
+  const h5::Group& root = m.file.root();
+  if (!root.exists("h5md") || !root.is_group("particles"))
+    bad(m.path, "not an H5MD file (no /h5md or /particles group)");
+  const auto version = root.has_attr("version", "h5md") ? root.attr_ints("version", "h5md")
+                                                         : std::vector<std::int64_t>{1, 0};
+  if (root.exists("h5md/creator") && root.has_attr("name", "h5md/creator"))
+    m.lammps = root.attr_string("name", "h5md/creator") == "lammps";
+  const auto groups = root.open("particles").children();
+  if (groups.empty()) bad(m.path, "no particle group under /particles");
+  m.group = group.empty() ? (std::find(groups.begin(), groups.end(), "all") != groups.end() ? "all" : groups[0]) : group;
+  if (!root.is_group("particles/" + m.group)) bad(m.path, "no particle group /particles/" + m.group);
+  m.particles = root.open("particles/" + m.group);
+  const h5::Group& P = m.particles;
+  if (!P.exists("position")) bad(P.where(), "no position data");
+
+  // Frame count and atom count from position.
+  std::size_t N = 0;
+  if (P.is_group("position")) {
+    const auto inf = P.info("position/value");
+    if (inf.dims.size() != 3 || inf.dims[2] != 3) bad(P.where("position/value"), "expected shape [frames, atoms, 3]");
+    m.n = inf.dims[0];
+    N = inf.dims[1];
+    m.steps = P.read<std::int64_t>("position/step");
+    m.times = P.is_group("position") && P.exists("position/time") ? P.read<double>("position/time")
+                                                                  : std::vector<double>(m.n, 0.0);
+    if (m.steps.size() != m.n || m.times.size() != m.n)
+      bad(P.where("position"), "step/time length does not match the number of frames (truncated file?)");
+  } else {
+    const auto inf = P.info("position");
+    if (inf.dims.size() != 2 || inf.dims[1] != 3) bad(P.where("position"), "expected shape [atoms, 3]");
+    m.fixed_position = true;
+    m.n = 1;
+    N = inf.dims[0];
+    m.steps = {0};
+    m.times = {0.0};
+  }
+  if (N == 0) bad(P.where("position"), "zero atoms");
+  if (m.n == 0) bad(P.where("position"), "no frames");
+  auto check_frames = [&](const std::string& el) {
+    const auto inf = P.info(el + "/value");
+    if (inf.dims.empty() || inf.dims[0] != m.n)
+      bad(P.where(el), "has " + std::to_string(inf.dims.empty() ? 0 : inf.dims[0]) + " frames, position has " +
+                           std::to_string(m.n));
+    if (inf.dims.size() >= 2 && inf.dims[1] != N && el != "box/edges" && el != "box/offset")
+      bad(P.where(el), "atom count changes between elements");
+  };
+  m.has_img = P.is_group("image");
+  m.has_v = P.is_group("velocity");
+  if (m.has_img) check_frames("image");
+  if (m.has_v) check_frames("velocity");
+
+  // Box.
+  if (!P.is_group("box")) bad(P.where(), "no box group");
+  if (P.has_attr("boundary", "box")) {
+    const auto b = P.attr_strings("boundary", "box");
+    for (std::size_t d = 0; d < 3 && d < b.size(); ++d) m.periodic[d] = b[d] == "periodic";
+  }
+  if (P.is_group("box/edges")) {
+    check_frames("box/edges");
+    m.edges_matrix = P.info("box/edges/value").dims.size() == 3;
+  } else if (P.exists("box/edges")) {
+    m.edges_fixed = true;
+    m.edges_matrix = P.info("box/edges").dims.size() == 2;
+  } else {
+    bad(P.where("box"), "no box edges");
+  }
+
+  // Metadata.
+  TrajectoryMeta& t = m.meta;
+  if (root.is_group("parameters")) {
+    const h5::Group par = root.open("parameters");
+    if (par.has_attr("units")) t.units = par.attr_string("units");
+    if (par.has_attr("timestep")) t.timestep = par.attr_double("timestep");
+    if (par.has_attr("dimension")) t.dimension = static_cast<int>(par.attr_int("dimension"));
+    if (par.has_attr("lammps_version")) t.lammps_version = par.attr_string("lammps_version");
+    if (par.exists("spec")) t.spec = par.read_string("spec");
+    if (par.exists("potential")) t.potential = par.read_string("potential");
+  }
+  if (!is_unit_style(t.units)) bad(m.path, "/parameters@units: unknown unit style '" + t.units + "'");
+  if (P.exists("id") && !P.is_group("id")) {
+    t.id = P.read<std::int64_t>("id");
+  } else if (P.is_group("id")) {
+    t.id = P.read_rows<std::int64_t>("id/value", 0, 1);
+  } else {
+    t.id.resize(N);
+    for (std::size_t i = 0; i < N; ++i) t.id[i] = static_cast<std::int64_t>(i + 1);
+  }
+  if (P.is_group("species")) t.species = P.read_rows<std::int32_t>("species/value", 0, 1);
+  else if (P.exists("species")) t.species = P.read<std::int32_t>("species");
+  else t.species.assign(N, 1);
+  if (P.is_group("mass")) t.mass = P.read_rows<double>("mass/value", 0, 1);
+  else if (P.exists("mass")) t.mass = P.read<double>("mass");
+  if (t.id.size() != N || t.species.size() != N || (!t.mass.empty() && t.mass.size() != N))
+    bad(P.where(), "id/species/mass do not match the atom count " + std::to_string(N));
+  (void)version;
+  if (root.is_group("observables") && root.is_group("observables/temperature")) {
+    m.has_thermo = root.info("observables/temperature/value").dims[0] == m.n;
+  }
+}
+
+H5mdReader::~H5mdReader() = default;
+H5mdReader::H5mdReader(H5mdReader&&) noexcept = default;
+
+const TrajectoryMeta& H5mdReader::meta() const { return impl_->meta; }
+std::size_t H5mdReader::frames() const { return impl_->n; }
+bool H5mdReader::has_velocity() const { return impl_->has_v; }
+bool H5mdReader::has_image() const { return impl_->has_img; }
+bool H5mdReader::has_thermo() const { return impl_->has_thermo; }
+bool H5mdReader::is_lammps_dump() const { return impl_->lammps; }
+std::string H5mdReader::group() const { return impl_->group; }
+const std::string& H5mdReader::path() const { return impl_->path; }
+const h5::Group& H5mdReader::root() const { return impl_->file.root(); }
+
+std::vector<double> H5mdReader::observable(const std::string& name) const {
+  const std::string p = "observables/" + name + "/value";
+  if (!root().exists(p)) bad(impl_->path, "no observable '" + name + "'");
+  return root().read<double>(p);
+}
+
+Frame H5mdReader::frame(std::size_t i) const {
+  const auto& m = *impl_;
+  if (i >= m.n) bad(m.path, "frame " + std::to_string(i) + " out of range (" + std::to_string(m.n) + " frames)");
+  const h5::Group& P = m.particles;
+  const std::size_t N = m.meta.natoms();
+  Frame f;
+  f.step = m.steps[i];
+  f.time = m.times[i];
+  f.x = m.fixed_position ? P.read<double>("position") : P.read_rows<double>("position/value", i, 1);
+  if (m.has_img) {
+    f.image = P.read_rows<std::int32_t>("image/value", i, 1);
+  }
+  if (m.has_v) f.v = P.read_rows<double>("velocity/value", i, 1);
+  if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
+  std::vector<double> e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", i, 1);
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  if (m.edges_matrix && e.size() == 9) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) h(c, r) = e[3 * r + c];
+  } else if (e.size() == 3) {
+    h.diagonal() << e[0], e[1], e[2];
+  } else {
+    bad(P.where("box/edges"), "unexpected shape");
+  }
+  if (std::abs(h(1, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 1)) > 1e-12 * h(1, 1))
+    bad(P.where("box/edges"), "box vectors are not in LAMMPS' restricted triclinic form");
+  std::array<double, 3> lo{0, 0, 0};
+  if (P.is_group("box/offset")) {
+    auto o = P.read_rows<double>("box/offset/value", i, 1);
+    lo = {o[0], o[1], o[2]};
+  }
+  f.box = Box::from_h(h, lo);
+  f.box.periodic = m.periodic;
+  if (m.has_thermo) {
+    const h5::Group& R = m.file.root();
+    auto scalar = [&](const std::string& k) {
+      const std::string p = "observables/" + k + "/value";
+      return R.exists(p) ? R.read_rows<double>(p, i, 1)[0] : std::numeric_limits<double>::quiet_NaN();
+    };
+    f.has_thermo = true;
+    f.thermo.temperature = scalar("temperature");
+    f.thermo.potential_energy = scalar("potential_energy");
+    f.thermo.kinetic_energy = scalar("kinetic_energy");
+    f.thermo.pressure = scalar("pressure");
+    if (R.exists("observables/pressure_tensor/value")) {
+      auto p = R.read_rows<double>("observables/pressure_tensor/value", i, 1);
+      if (p.size() == 9) f.thermo.pressure_tensor = {p[0], p[4], p[8], p[1], p[2], p[5]};
+    }
+  }
+  return f;
+}
+
+}  // namespace cg::io

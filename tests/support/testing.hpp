@@ -1,0 +1,38 @@
+#pragma once
+// Helpers shared by the tests: temporary folders, running the built tools as subprocesses,
+// and paths to the build's binaries and the source tree's data.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace cg::testing {
+
+struct RunResult {
+  int status = -1;  // exit status (or 128+signal)
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// A fresh folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+  void write(const std::string& name, const std::string& text) const;
+
+ private:
+  std::filesystem::path path_;
+};
+
+std::filesystem::path bin_dir();     // CG_BIN_DIR
+std::filesystem::path source_dir();  // CG_SOURCE_DIR
+std::filesystem::path tool(const std::string& name);
+// Runs a shell command line (sh -c), capturing stdout and stderr.
+RunResult run(const std::string& command_line);
+std::string read_text(const std::filesystem::path& p);
+// Files in `dir` (names only), to check that failed runs leave nothing behind.
+std::vector<std::string> list_dir(const std::filesystem::path& dir);
+
+}  // namespace cg::testing

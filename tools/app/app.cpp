@@ -1,0 +1,94 @@
+#include "app/app.hpp"
+
+#include <mpi.h>
+
+#include <cstdio>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+
+namespace cg::app {
+
+App::App(std::string name, std::string description, std::string example)
+    : name_(std::move(name)), cli_(description, name_) {
+  cli_.footer("Example:\n  " + example + "\n\nExit status: 0 success, 1 runtime error, 2 usage error.");
+  cli_.set_version_flag("--version", name_ + " " + io::cg_version());
+  cli_.add_flag("-q,--quiet", quiet, "no progress bars or informational messages");
+}
+
+void App::add_output(const std::string& default_path, const std::string& help) {
+  auto* o = cli_.add_option("-o,--output", output, help);
+  if (default_path.empty()) o->required();
+  else output = default_path;
+}
+
+void App::add_config(const std::string& help) {
+  cli_.add_option("-c,--config", config_path, help)->check(CLI::ExistingFile);
+  cli_.add_option("--set", sets, "override a configuration key: --set run.temperature=0.5 (repeatable)");
+}
+
+Config App::load_config(const std::string& defaults) const {
+  Config c = config_path.empty() ? (defaults.empty() ? Config() : Config::from_string(defaults, "<built-in defaults>"))
+                                 : Config::from_file(config_path);
+  for (const auto& s : sets) c.apply_override(s);
+  return c;
+}
+
+io::Provenance App::provenance(const Config& cfg) const {
+  io::Provenance p = io::make_provenance(name_, argv_);
+  p.parameters = cfg.dump();
+  if (!config_path.empty()) p.add_input(config_path);
+  return p;
+}
+
+int App::run(int argc, char** argv, const std::function<int()>& body, bool mpi) {
+  argv_.assign(argv, argv + argc);
+  if (mpi) {
+    int provided = 0;
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  }
+  auto finish = [&](int code) {
+    if (mpi) {
+      // A failure on one rank only (e.g. I/O on rank 0) must not leave the others waiting.
+      int worst = code;
+      MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+      MPI_Finalize();
+      return worst;
+    }
+    return code;
+  };
+  auto say = [&](const std::string& msg) {
+    if (rank == 0) std::fprintf(stderr, "%s: %s\n", name_.c_str(), msg.c_str());
+  };
+  try {
+    try {
+      cli_.parse(argc, argv);
+    } catch (const CLI::CallForHelp&) {
+      if (rank == 0) std::printf("%s", cli_.help().c_str());
+      return finish(0);
+    } catch (const CLI::CallForAllHelp&) {
+      if (rank == 0) std::printf("%s", cli_.help("", CLI::AppFormatMode::All).c_str());
+      return finish(0);
+    } catch (const CLI::CallForVersion&) {
+      if (rank == 0) std::printf("%s\n", cli_.version().c_str());
+      return finish(0);
+    } catch (const CLI::ParseError& e) {
+      say(std::string(e.what()) + " (see --help)");
+      return finish(2);
+    }
+    set_quiet(quiet || rank != 0);
+    return finish(body());
+  } catch (const UsageError& e) {
+    say(e.what());
+    return finish(2);
+  } catch (const Error& e) {
+    say(e.what());
+    return finish(1);
+  } catch (const std::exception& e) {
+    say(std::string("internal error: ") + e.what());
+    return finish(1);
+  }
+}
+
+}  // namespace cg::app

@@ -1,0 +1,47 @@
+#pragma once
+// The shared command-line base of every cg-* tool: --help with an example, --version,
+// -c/--config FILE, --set key=value (repeatable), -o/--output, --quiet; exit status 0 on
+// success, 1 on a runtime error (cg::Error), 2 on a usage error (bad option, key or value).
+// Errors print one line "tool: message" on stderr (rank 0 only under MPI).
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cg/core/config.hpp"
+#include "cg/io/provenance.hpp"
+
+namespace cg::app {
+
+class App {
+ public:
+  App(std::string name, std::string description, std::string example);
+
+  CLI::App& cli() { return cli_; }
+  const std::string& name() const { return name_; }
+  // Adds -o/--output (required unless a default is given).
+  void add_output(const std::string& default_path = "", const std::string& help = "output file");
+  // Adds -c/--config and --set.
+  void add_config(const std::string& help = "configuration file (TOML)");
+
+  // Parses argv and calls body; maps exceptions to exit codes. With mpi = true, MPI is
+  // initialised before parsing and finalised after; only rank 0 prints errors.
+  int run(int argc, char** argv, const std::function<int()>& body, bool mpi = false);
+
+  // The configuration: the file given with -c (or `defaults` text when none), plus --set.
+  Config load_config(const std::string& defaults = "") const;
+  io::Provenance provenance(const Config& cfg) const;
+
+  std::string output;
+  std::string config_path;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  int rank = 0;
+
+ private:
+  std::string name_;
+  CLI::App cli_;
+  std::vector<std::string> argv_;
+};
+
+}  // namespace cg::app
