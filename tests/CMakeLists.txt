@@ -1,17 +1,13 @@
 # Unit tests mirror libcg modules: tests/unit/<module>/*.cpp -> one executable per module.
 # Integration tests (tests/integration/*.cpp) run the tools as subprocesses.
 include(GoogleTest)
-set(CG_TEST_ENV
-  "CG_BIN_DIR=${PROJECT_BINARY_DIR}/bin"
-  "CG_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
-  "CG_DATA_DIR=${PROJECT_SOURCE_DIR}/data"
-  "OMPI_ALLOW_RUN_AS_ROOT=1" "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1"
-  "OMPI_MCA_rmaps_base_oversubscribe=1"
-  "OMP_NUM_THREADS=2")
-
+# Paths are compiled in (the test binaries also run without ctest); tests/support sets the
+# Open MPI variables that let mpirun run as root in CI containers.
 add_library(cg_testing STATIC support/testing.cpp)
 target_include_directories(cg_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_testing PUBLIC cg::cg GTest::gtest)
+target_compile_definitions(cg_testing PRIVATE
+  CG_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin" CG_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 file(GLOB CG_TEST_MODULES LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*)
 foreach(dir ${CG_TEST_MODULES} ${CMAKE_CURRENT_SOURCE_DIR}/integration)
@@ -25,7 +21,6 @@ foreach(dir ${CG_TEST_MODULES} ${CMAKE_CURRENT_SOURCE_DIR}/integration)
     if(CG_TOOLS)
       add_dependencies(${exe} ${CG_TOOLS})
     endif()
-    gtest_discover_tests(${exe} PROPERTIES ENVIRONMENT "${CG_TEST_ENV}" DISCOVERY_TIMEOUT 60
-                         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()
 endforeach()

@@ -11,6 +11,16 @@
 
 namespace cg::testing {
 
+namespace {
+// Open MPI refuses to run as root (CI and these machines are root) without these.
+const bool g_env = [] {
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 0);
+  ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 0);
+  ::setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 0);
+  return true;
+}();
+}  // namespace
+
 TempDir::TempDir() {
   std::random_device rd;
   const char* base = std::getenv("TMPDIR");
@@ -30,14 +40,12 @@ void TempDir::write(const std::string& name, const std::string& text) const {
 
 std::filesystem::path bin_dir() {
   const char* b = std::getenv("CG_BIN_DIR");
-  if (!b) throw std::runtime_error("CG_BIN_DIR is not set (run the tests through ctest)");
-  return b;
+  return b ? b : CG_TEST_BIN_DIR;
 }
 
 std::filesystem::path source_dir() {
   const char* s = std::getenv("CG_SOURCE_DIR");
-  if (!s) throw std::runtime_error("CG_SOURCE_DIR is not set (run the tests through ctest)");
-  return s;
+  return s ? s : CG_TEST_SOURCE_DIR;
 }
 
 std::filesystem::path tool(const std::string& name) { return bin_dir() / name; }

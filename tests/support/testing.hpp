@@ -26,8 +26,8 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-std::filesystem::path bin_dir();     // CG_BIN_DIR
-std::filesystem::path source_dir();  // CG_SOURCE_DIR
+std::filesystem::path bin_dir();     // $CG_BIN_DIR, else the build's bin/
+std::filesystem::path source_dir();  // $CG_SOURCE_DIR, else the source tree
 std::filesystem::path tool(const std::string& name);
 // Runs a shell command line (sh -c), capturing stdout and stderr.
 RunResult run(const std::string& command_line);

@@ -154,6 +154,7 @@ std::string Config::where(std::string_view key) const {
   const toml::value* v = find(impl_->root, key);
   if (v) {
     const auto loc = v->location();
+    if (loc.file_name().rfind("--set", 0) == 0) return "--set " + std::string(key);
     if (loc.line() > 0) return loc.file_name() + ":" + std::to_string(loc.line());
     if (!loc.file_name().empty() && loc.file_name() != "unknown file") return loc.file_name();
   }

@@ -23,6 +23,7 @@ std::array<std::array<char, kPathMax>, kSlots> g_paths{};
 std::array<volatile sig_atomic_t, kSlots> g_used{};
 std::mutex g_mutex;
 std::string g_note;
+void (*g_hook)() = nullptr;
 bool g_installed = false;
 
 void remove_all() {
@@ -36,6 +37,7 @@ void remove_all() {
 void at_exit() {
   bool any = false;
   for (int i = 0; i < kSlots; ++i) any = any || g_used[i];
+  if (any && g_hook) g_hook();
   if (any && !g_note.empty()) std::fprintf(stderr, "%s\n", g_note.c_str());
   remove_all();
 }
@@ -111,6 +113,11 @@ void AtomicOutput::commit() {
 void set_abnormal_exit_note(const std::string& note) {
   std::lock_guard lock(g_mutex);
   g_note = note;
+}
+
+void set_abnormal_exit_hook(void (*hook)()) {
+  std::lock_guard lock(g_mutex);
+  g_hook = hook;
 }
 
 }  // namespace cg::io

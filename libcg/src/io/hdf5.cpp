@@ -412,7 +412,7 @@ Appendable<T>::Appendable(const Group& g, const std::string& name, std::vector<h
     chunk.push_back(std::max<hsize_t>(d, 1));
   }
   const hsize_t frame = std::max<hsize_t>(product(shape_), 1);
-  chunk[0] = chunk_frames ? chunk_frames : std::max<hsize_t>(1, std::min<hsize_t>(1024, (1u << 16) / frame));
+  chunk[0] = chunk_frames ? chunk_frames : std::max<hsize_t>(1, std::min<hsize_t>(1024, (1u << 14) / frame));
   Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), maxdims.data()));
   Id dcpl(H5Pcreate(H5P_DATASET_CREATE));
   H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());

@@ -31,5 +31,7 @@ class AtomicOutput {
 // A message printed to stderr if the process exits while an AtomicOutput is uncommitted
 // (for example where to find LAMMPS' log). Empty clears it.
 void set_abnormal_exit_note(const std::string& note);
+// A function called (before the note is printed) in the same situation; nullptr clears it.
+void set_abnormal_exit_hook(void (*hook)());
 
 }  // namespace cg::io

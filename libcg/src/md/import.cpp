@@ -1,0 +1,107 @@
+#include "cg/md/import.hpp"
+
+#include <map>
+
+#include "cg/core/error.hpp"
+#include "cg/core/units.hpp"
+#include "cg/io/atomic_file.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/lammps_dump.hpp"
+
+namespace cg::md {
+
+namespace {
+
+std::map<int, double> mass_table(const ImportOptions& opt) {
+  std::map<int, double> m;
+  if (!opt.data_file.empty()) m = io::read_data_masses(opt.data_file).masses;
+  for (const auto& s : opt.masses) {
+    const auto eq = s.find('=');
+    char* end = nullptr;
+    const long t = eq == std::string::npos ? 0 : std::strtol(s.substr(0, eq).c_str(), &end, 10);
+    const double v = eq == std::string::npos ? 0 : std::strtod(s.substr(eq + 1).c_str(), nullptr);
+    if (t < 1 || !(v > 0)) throw UsageError("--mass '" + s + "': expected TYPE=MASS with TYPE >= 1 and MASS > 0");
+    m[static_cast<int>(t)] = v;
+  }
+  return m;
+}
+
+std::vector<double> masses_for(const std::map<int, double>& table, const std::vector<std::int32_t>& species,
+                               const std::string& where) {
+  std::vector<double> out;
+  out.reserve(species.size());
+  for (auto t : species) {
+    auto it = table.find(t);
+    if (it == table.end())
+      throw UsageError(where + ": no mass for atom type " + std::to_string(t) + " (give --data FILE or --mass " +
+                       std::to_string(t) + "=M)");
+    out.push_back(it->second);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
+  if (opt.dumps.empty()) throw UsageError("import: no dump files given");
+  (void)units(opt.units);  // validates
+  if (!(opt.timestep >= 0)) throw UsageError("--timestep must be >= 0");
+  const auto table = mass_table(opt);
+  io::AtomicOutput out(opt.output);
+  std::unique_ptr<io::H5mdWriter> writer;
+  TrajectoryMeta meta;
+  std::size_t frames = 0;
+  std::int64_t last_step = -1;
+
+  auto start = [&](const std::vector<std::int64_t>& id, const std::vector<std::int32_t>& species, bool has_v,
+                   const std::string& where) {
+    meta.units = opt.units;
+    meta.timestep = opt.timestep;
+    meta.id = id;
+    meta.species = species;
+    meta.mass = masses_for(table, species, where);
+    meta.spec = "# imported by cg-md import from:\n";
+    for (const auto& d : opt.dumps) meta.spec += "# " + d + "\n";
+    io::H5mdOptions ho;
+    ho.creator = "cg-md import";
+    ho.velocities = has_v;
+    ho.thermo = false;
+    writer = std::make_unique<io::H5mdWriter>(out.temp_path(), meta, ho);
+  };
+  auto put = [&](Frame& f, const std::vector<std::int64_t>& id, const std::string& where) {
+    if (id != meta.id) throw Error(where + ": step " + std::to_string(f.step) + ": the set of atom ids differs from the first frame");
+    if (f.step <= last_step && frames > 0)
+      throw Error(where + ": step " + std::to_string(f.step) + " does not follow step " + std::to_string(last_step));
+    last_step = f.step;
+    f.time = static_cast<double>(f.step) * opt.timestep;
+    writer->append(f);
+    ++frames;
+  };
+
+  for (const auto& path : opt.dumps) {
+    prov.add_input(path);
+    if (h5::is_hdf5(path)) {
+      io::H5mdReader r(path);
+      for (std::size_t i = 0; i < r.frames(); ++i) {
+        Frame f = r.frame(i);
+        if (!writer) start(r.meta().id, r.meta().species, r.has_velocity(), path);
+        if (f.image.empty()) f.image.assign(f.x.size(), 0);
+        if (writer && f.v.empty() && r.has_velocity()) throw Error(path + ": frame without velocities");
+        put(f, r.meta().id, path);
+      }
+    } else {
+      io::DumpReader r(path);
+      while (auto df = r.next()) {
+        if (!writer) start(df->id, df->species, !df->frame.v.empty(), path);
+        put(df->frame, df->id, path);
+      }
+    }
+  }
+  if (!writer || frames == 0) throw Error(opt.dumps.front() + ": no frames found");
+  writer->finish(prov);
+  writer.reset();
+  out.commit();
+  return frames;
+}
+
+}  // namespace cg::md

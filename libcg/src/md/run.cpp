@@ -1,0 +1,286 @@
+#include "cg/md/run.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/io/atomic_file.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/md/lammps_session.hpp"
+
+namespace cg::md {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
+std::string join(const std::vector<std::string>& parts) {
+  std::string s;
+  for (const auto& p : parts) s += (s.empty() ? "" : " ") + p;
+  return s;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> lattice_basis(const std::string& style) {
+  using V = Eigen::Vector3d;
+  if (style == "sc" || style == "chain") return {V(0, 0, 0)};
+  if (style == "bcc") return {V(0, 0, 0), V(0.5, 0.5, 0.5)};
+  std::vector<V> fcc{V(0, 0, 0), V(0.5, 0.5, 0), V(0.5, 0, 0.5), V(0, 0.5, 0.5)};
+  if (style == "fcc") return fcc;
+  std::vector<V> dia = fcc;  // diamond: fcc plus the fcc shifted by (1/4,1/4,1/4)
+  for (const auto& b : fcc) dia.push_back(b + V(0.25, 0.25, 0.25));
+  return dia;
+}
+
+void write_system_data(const MdSpec& s, const fs::path& path) {
+  // Atoms are numbered here, in a fixed order, so that ids do not depend on the number of
+  // MPI ranks (LAMMPS' create_atoms numbers atoms by the rank that owns them).
+  const bool bonds = s.potential.style == "harmonic";
+  std::ofstream out(path);
+  if (!out) throw Error(path.string() + ": cannot write the LAMMPS data file");
+  out.precision(17);
+  const auto basis = lattice_basis(s.lattice);
+  int ntypes = 1;
+  for (int t : s.basis_types) ntypes = std::max(ntypes, t);
+  out << "# cg-md: " << s.lattice << " lattice, a = " << s.a << "\n\n" << s.natoms() << " atoms\n" << ntypes << " atom types\n";
+  if (bonds) out << s.natoms() << " bonds\n1 bond types\n";
+  if (s.is_chain()) {
+    const double L = s.a * static_cast<double>(s.replicate[0]);
+    out << "\n0 " << L << " xlo xhi\n" << -s.a << " " << s.a << " ylo yhi\n" << -s.a << " " << s.a << " zlo zhi\n";
+  } else {
+    out << "\n0 " << s.a * static_cast<double>(s.replicate[0]) << " xlo xhi\n0 " << s.a * static_cast<double>(s.replicate[1])
+        << " ylo yhi\n0 " << s.a * static_cast<double>(s.replicate[2]) << " zlo zhi\n";
+  }
+  out << "\nMasses\n\n";
+  for (std::size_t t = 0; t < s.masses.size(); ++t) out << t + 1 << " " << s.masses[t] << "\n";
+  out << "\nAtoms # " << (bonds ? "bond" : "atomic") << "\n\n";
+  std::int64_t id = 0;
+  if (s.is_chain()) {
+    for (std::int64_t i = 0; i < s.replicate[0]; ++i) {
+      const double x = (static_cast<double>(i) + 0.5) * s.a;
+      ++id;
+      out << id << (bonds ? " 1 1 " : " 1 ") << x << " 0 0\n";
+    }
+  } else {
+    for (std::int64_t iz = 0; iz < s.replicate[2]; ++iz)
+      for (std::int64_t iy = 0; iy < s.replicate[1]; ++iy)
+        for (std::int64_t ix = 0; ix < s.replicate[0]; ++ix)
+          for (std::size_t b = 0; b < basis.size(); ++b) {
+            const Eigen::Vector3d x = s.a * (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy),
+                                                             static_cast<double>(iz)) + basis[b]);
+            const int type = s.basis_types.empty() ? 1 : s.basis_types[b];
+            out << ++id << " " << type << " " << x[0] << " " << x[1] << " " << x[2] << "\n";
+          }
+  }
+  if (bonds) {
+    const std::int64_t n = s.replicate[0];
+    out << "\nBonds\n\n";
+    for (std::int64_t i = 0; i < n; ++i) out << i + 1 << " 1 " << i + 1 << " " << (i + 1) % n + 1 << "\n";
+  }
+  if (!out) throw Error(path.string() + ": write failed");
+}
+
+std::vector<std::string> setup_commands(const MdSpec& s, const std::string& data_file) {
+  std::vector<std::string> c;
+  const auto& p = s.potential;
+  c.push_back("units " + s.units);
+  c.push_back("dimension 3");
+  c.push_back(s.is_chain() ? "boundary p f f" : "boundary p p p");
+  c.push_back(std::string("atom_style ") + (p.style == "harmonic" ? "bond" : "atomic"));
+  c.push_back("atom_modify map array");
+  c.push_back("read_data " + data_file);
+  if (p.style == "lj/cut") {
+    c.push_back("pair_style lj/cut " + num(p.cutoff));
+    c.push_back("pair_coeff * * " + num(p.epsilon) + " " + num(p.sigma));
+  } else if (p.style == "morse") {
+    c.push_back("pair_style morse " + num(p.cutoff));
+    c.push_back("pair_coeff * * " + num(p.d0) + " " + num(p.alpha) + " " + num(p.r0));
+  } else if (p.style == "harmonic") {
+    // LAMMPS' bond_style harmonic is E = K (r - r0)^2, so K = mu / 2.
+    c.push_back("pair_style zero " + num(1.5 * s.a));
+    c.push_back("pair_coeff * *");
+    c.push_back("bond_style harmonic");
+    c.push_back("bond_coeff 1 " + num(p.spring / 2) + " " + num(p.r0));
+    c.push_back("special_bonds lj/coul 1.0 1.0 1.0");
+  } else {
+    c.push_back("pair_style " + p.style);
+    c.push_back("pair_coeff * * " + p.file + (p.elements.empty() ? "" : " " + join(p.elements)));
+  }
+  const double skin = s.units == "lj" ? 0.3 : (s.units == "si" ? 0.3 * s.a : 1.0);
+  c.push_back("neighbor " + num(skin) + " bin");
+  c.push_back("neigh_modify every 1 delay 0 check yes");
+  // Homogeneous strain: box and atoms deformed affinely.
+  const auto& e = s.strain;
+  if (e[3] != 0 || e[4] != 0 || e[5] != 0) c.push_back("change_box all triclinic");
+  if (e[0] != 0 || e[1] != 0 || e[2] != 0)
+    c.push_back("change_box all x scale " + num(1 + e[0]) + " y scale " + num(1 + e[1]) + " z scale " + num(1 + e[2]) +
+                " remap");
+  if (e[3] != 0 || e[4] != 0 || e[5] != 0) {
+    // Tilts as engineering shear of the (strained) box: xy = e_xy * ly etc.
+    const double ly = (s.is_chain() ? 1.0 : s.replicate[1] * s.a) * (1 + e[1]);
+    const double lz = s.replicate[2] * s.a * (1 + e[2]);
+    c.push_back("change_box all xy final " + num(e[3] * ly) + " xz final " + num(e[4] * lz) + " yz final " +
+                num(e[5] * lz) + " remap");
+  }
+  if (s.is_chain()) c.push_back("compute tpartial all temp/partial 1 0 0");
+  const std::string temp_id = s.is_chain() ? "tpartial" : "thermo_temp";
+  if (s.temperature > 0) {
+    c.push_back("velocity all create " + num(s.temperature) + " " + std::to_string(s.seed) +
+                " dist gaussian mom yes rot no temp " + temp_id);
+    if (s.is_chain()) {
+      c.push_back("velocity all set NULL 0.0 0.0");
+      c.push_back("velocity all scale " + num(s.temperature) + " temp tpartial");
+    }
+  }
+  c.push_back("timestep " + num(s.timestep));
+  const std::string T = num(s.temperature), tdamp = num(s.damping);
+  if (s.ensemble == "nve") {
+    c.push_back("fix cg_int all nve");
+  } else if (s.ensemble == "nvt") {
+    c.push_back("fix cg_int all nvt temp " + T + " " + T + " " + tdamp);
+    if (s.is_chain()) c.push_back("fix_modify cg_int temp tpartial");
+  } else if (s.ensemble == "langevin") {
+    c.push_back("fix cg_int all nve");
+    c.push_back("fix cg_bath all langevin " + T + " " + T + " " + tdamp + " " + std::to_string(s.seed + 1) + " zero yes");
+  } else {  // npt
+    const bool tri = e[3] != 0 || e[4] != 0 || e[5] != 0;
+    c.push_back("fix cg_int all npt temp " + T + " " + T + " " + tdamp + (tri ? " tri " : " aniso ") + num(s.pressure) +
+                " " + num(s.pressure) + " " + num(s.pressure_damping));
+  }
+  if (s.is_chain()) c.push_back("fix cg_1d all setforce NULL 0.0 0.0");
+  c.push_back("thermo_style custom step temp pe ke press pxx pyy pzz pxy pxz pyz");
+  if (s.is_chain()) c.push_back("thermo_modify temp tpartial");
+  c.push_back("thermo_modify norm no flush yes");
+  return c;
+}
+
+std::string plain_lammps_input(const MdSpec& s, const std::string& data_file) {
+  std::ostringstream o;
+  o << "# LAMMPS input equivalent to this cg-md spec, without trajectory output.\n";
+  if (!s.input_file.empty()) o << "include " << s.input_file << "\n";
+  else
+    for (const auto& c : setup_commands(s, data_file)) o << c << "\n";
+  for (const auto& c : s.extra_commands) o << c << "\n";
+  o << "thermo " << s.sample_every << "\n";
+  o << "run " << s.equilibration_steps << "\n";
+  if (s.production_steps > 0) o << "run " << s.production_steps << "\n";
+  return o.str();
+}
+
+RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
+  int rank = 0;
+  MPI_Comm_rank(opt.comm, &rank);
+  RunSummary sum;
+  sum.log = opt.log.empty() ? opt.output.parent_path() / (opt.output.stem().string() + ".lammps.log") : opt.log;
+
+  // Every rank holds an AtomicOutput guard for its temporaries; only rank 0 writes the H5MD.
+  std::unique_ptr<io::AtomicOutput> out;
+  if (rank == 0) out = std::make_unique<io::AtomicOutput>(opt.output);
+  std::string data_file;
+  std::unique_ptr<io::AtomicOutput> data_guard;
+  if (s.input_file.empty()) {
+    // Rank 0 writes the system's data file (a temporary); all ranks read it through LAMMPS.
+    const fs::path final_data = opt.output.parent_path() / ("." + opt.output.filename().string() + ".data");
+    if (rank == 0) {
+      data_guard = std::make_unique<io::AtomicOutput>(final_data);
+      write_system_data(s, data_guard->temp_path());
+      data_file = data_guard->temp_path().string();
+    }
+    int len = static_cast<int>(data_file.size());
+    MPI_Bcast(&len, 1, MPI_INT, 0, opt.comm);
+    data_file.resize(static_cast<std::size_t>(len));
+    MPI_Bcast(data_file.data(), len, MPI_CHAR, 0, opt.comm);
+  }
+
+  LammpsSession lmp(opt.comm, sum.log.string(), opt.screen);
+  if (!s.input_file.empty()) {
+    lmp.file(s.input_file);
+    lmp.command("thermo_style custom step temp pe ke press pxx pyy pzz pxy pxz pyz");
+    lmp.command("thermo_modify norm no flush yes");
+  } else {
+    lmp.commands(setup_commands(s, data_file));
+  }
+  data_guard.reset();  // the data file is no longer needed
+  lmp.commands(s.extra_commands);
+  lmp.command("thermo " + std::to_string(s.sample_every));
+
+  sum.natoms = lmp.natoms();
+  if (sum.natoms <= 0) throw Error("the LAMMPS system has zero atoms");
+  if (lmp.units() != s.units && s.input_file.empty())
+    throw Error("internal error: LAMMPS runs in units '" + lmp.units() + "'");
+
+  TrajectoryMeta meta;
+  meta.units = lmp.units();
+  meta.timestep = lmp.timestep();
+  meta.dimension = s.is_chain() ? 1 : lmp.dimension();
+  meta.lammps_version = lmp.version();
+  meta.spec = s.text;
+  meta.potential = s.input_file.empty() ? s.potential.to_toml() : "";
+  meta.id.resize(static_cast<std::size_t>(sum.natoms));
+  for (std::size_t i = 0; i < meta.id.size(); ++i) meta.id[i] = static_cast<std::int64_t>(i + 1);
+  const auto types = lmp.gather_int("type", 1);
+  meta.species.assign(types.begin(), types.end());
+  if (lmp.has_per_atom_mass()) {
+    meta.mass = lmp.gather_double("rmass", 1);
+  } else {
+    const auto tm = lmp.type_masses();
+    for (int t : types) meta.mass.push_back(tm.at(static_cast<std::size_t>(t)));
+  }
+
+  if (s.equilibration_steps > 0) lmp.command("run " + std::to_string(s.equilibration_steps));
+  else lmp.command("run 0");
+
+  std::unique_ptr<io::H5mdWriter> writer;
+  if (rank == 0) {
+    io::H5mdOptions ho;
+    ho.creator = "cg-md";
+    writer = std::make_unique<io::H5mdWriter>(out->temp_path(), meta, ho);
+  }
+  const double mvv2e = units(meta.units).mvv2e;
+  (void)mvv2e;
+  double tsum = 0;
+  Progress bar("cg-md", static_cast<std::size_t>(s.frames()));
+  for (std::int64_t k = 0; k < s.frames(); ++k) {
+    if (k > 0) lmp.command("run " + std::to_string(s.sample_every) + " pre no post no");
+    Frame f;
+    f.step = lmp.step();
+    f.time = static_cast<double>(f.step) * meta.timestep;
+    f.box = lmp.box();
+    f.x = lmp.gather_double("x", 3);
+    f.v = lmp.gather_double("v", 3);
+    f.image = lmp.gather_images();
+    f.has_thermo = true;
+    f.thermo.temperature = lmp.thermo("temp");
+    f.thermo.potential_energy = lmp.thermo("pe");
+    f.thermo.kinetic_energy = lmp.thermo("ke");
+    f.thermo.pressure = lmp.thermo("press");
+    const char* comps[6] = {"pxx", "pyy", "pzz", "pxy", "pxz", "pyz"};
+    for (int i = 0; i < 6; ++i) f.thermo.pressure_tensor[i] = lmp.thermo(comps[i]);
+    tsum += f.thermo.temperature;
+    if (writer) writer->append(f);
+    bar.tick();
+  }
+  bar.done();
+  sum.frames = s.frames();
+  sum.mean_temperature = tsum / static_cast<double>(sum.frames);
+  if (rank == 0) {
+    prov.parameters = s.text;
+    if (!s.input_file.empty()) prov.add_input(s.input_file);
+    if (!s.potential.file.empty()) prov.add_input(s.potential.file);
+    writer->finish(prov);
+    writer.reset();
+    out->commit();
+  }
+  return sum;
+}
+
+}  // namespace cg::md
