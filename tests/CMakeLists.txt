@@ -24,3 +24,8 @@ foreach(dir ${CG_TEST_MODULES} ${CMAKE_CURRENT_SOURCE_DIR}/integration)
     gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()
 endforeach()
+
+# cmake --install + find_package(cg) from another project.
+add_test(NAME Install.FindPackageAndLink
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
