@@ -335,3 +335,77 @@ TEST(CgMd, ImportRejectsBadFiles) {
   EXPECT_NE(r.err.find("no mass for atom type 2"), std::string::npos) << r.err;
   for (const auto& f : cg::testing::list_dir(d.path())) EXPECT_EQ(f.rfind("out", 0), std::string::npos) << f;
 }
+
+TEST(CgMd, ImportRefusesBrokenDumpsWithoutOutput) {
+  TempDir d;
+  d.write("nocol.dump",
+          "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n"
+          "ITEM: ATOMS id type x y\n1 1 0.5 0.5\n");
+  d.write("grow.dump",
+          "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n"
+          "ITEM: ATOMS id type x y z\n1 1 0.5 0.5 0.5\n"
+          "ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\n"
+          "ITEM: ATOMS id type x y z\n1 1 0.5 0.5 0.5\n2 1 0.1 0.1 0.1\n");
+  for (const auto& [file, expect] : std::vector<std::pair<std::string, std::string>>{
+           {"nocol.dump", "nocol.dump:9: dump has no complete position columns"},
+           {"grow.dump", "grow.dump:14: the atom count changes between frames"}}) {
+    const auto r = run("cd " + d.path().string() + " && " + cg_md() + " import " + file + " --mass 1=1 -o out.h5");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(expect), std::string::npos) << r.err;
+    for (const auto& f : cg::testing::list_dir(d.path())) EXPECT_EQ(f.find("out"), std::string::npos) << f;
+  }
+}
+
+// The expert escape hatch: a whole LAMMPS input sets up the system; cg-md samples it.
+TEST(CgMd, WholeLammpsInputFile) {
+  TempDir d;
+  d.write("in.lj", "units lj\natom_style atomic\nlattice fcc 0.8442\nregion b block 0 3 0 3 0 3\n"
+                   "create_box 1 b\ncreate_atoms 1 box\nmass 1 1.0\npair_style lj/cut 2.5\npair_coeff 1 1 1.0 1.0\n"
+                   "velocity all create 1.0 4711\nfix 1 all nve\n");
+  d.write("s.toml", "[lammps]\ninput = \"" + (d / "in.lj").string() +
+                        "\"\n[run]\ntimestep = 0.005\nproduction_steps = 100\nsample_every = 20\n");
+  const auto r = run(cg_md() + " -q -c " + (d / "s.toml").string() + " -o " + (d / "t.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  cg::io::H5mdReader t(d / "t.h5");
+  EXPECT_EQ(t.meta().natoms(), 108u);
+  EXPECT_EQ(t.frames(), 6u);
+  EXPECT_EQ(t.frame(5).step, 100);
+  EXPECT_NEAR(t.frame(0).thermo.temperature, 1.0, 1e-12);
+}
+
+// NPT (Nose-Hoover barostat) holds the target pressure: block-averaged mean within 4 standard
+// errors of P* = 0.5 after equilibration.
+TEST(CgMd, NptHoldsTargetPressure) {
+  TempDir d;
+  d.write("s.toml", R"(units = "lj"
+masses = [1.0]
+[lattice]
+style = "fcc"
+density = 1.0
+replicate = [4, 4, 4]
+[potential]
+style = "lj/cut"
+epsilon = 1.0
+sigma = 1.0
+[run]
+ensemble = "npt"
+temperature = 0.3
+damping = 0.5
+pressure = 0.5
+pressure_damping = 2.0
+timestep = 0.005
+equilibration_steps = 5000
+production_steps = 20000
+sample_every = 20
+seed = 99
+)");
+  const auto r = run(cg_md() + " -q -c " + (d / "s.toml").string() + " -o " + (d / "t.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  cg::io::H5mdReader t(d / "t.h5");
+  std::vector<double> p;
+  for (std::size_t k = 0; k < t.frames(); ++k) p.push_back(t.frame(k).thermo.pressure);
+  const auto [m, se] = block_mean(p);
+  EXPECT_NEAR(m, 0.5, 4 * se) << m << " +- " << se;
+  EXPECT_LT(se, 0.1);
+}
