@@ -74,9 +74,8 @@ H5mdWriter::H5mdWriter(const std::filesystem::path& path, const TrajectoryMeta& 
   m.particles = root.create("particles/" + m.opt.group);
   const h5::Group box = m.particles.create("box");
   box.set_attr("dimension", std::int64_t{3});
-  std::vector<std::string> boundary;
-  for (int d = 0; d < 3; ++d) boundary.push_back(N && meta.mass.size() ? "periodic" : "none");
-  box.set_attr("boundary", boundary);  // rewritten with the first frame's periodicity
+  // Rewritten with the first frame's periodicity.
+  box.set_attr("boundary", std::vector<std::string>{"periodic", "periodic", "periodic"});
   const std::string L = m.u.unit(Dim::length), T = m.u.unit(Dim::time);
   const hsize_t n = N;
   m.edges = Element(box, "edges", {3, 3}, L, T);
@@ -300,7 +299,8 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   else if (P.exists("mass")) t.mass = P.read<double>("mass");
   if (t.id.size() != N || t.species.size() != N || (!t.mass.empty() && t.mass.size() != N))
     bad(P.where(), "id/species/mass do not match the atom count " + std::to_string(N));
-  (void)version;
+  if (version.empty() || version[0] != 1)
+    bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
   if (root.is_group("observables") && root.is_group("observables/temperature")) {
     m.has_thermo = root.info("observables/temperature/value").dims[0] == m.n;
   }

@@ -245,8 +245,6 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     ho.creator = "cg-md";
     writer = std::make_unique<io::H5mdWriter>(out->temp_path(), meta, ho);
   }
-  const double mvv2e = units(meta.units).mvv2e;
-  (void)mvv2e;
   double tsum = 0;
   Progress bar("cg-md", static_cast<std::size_t>(s.frames()));
   for (std::int64_t k = 0; k < s.frames(); ++k) {
