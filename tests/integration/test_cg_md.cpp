@@ -409,3 +409,15 @@ seed = 99
   EXPECT_NEAR(m, 0.5, 4 * se) << m << " +- " << se;
   EXPECT_LT(se, 0.1);
 }
+
+// A failure on rank 0 alone (its output folder is missing) ends every rank with the error
+// instead of leaving the others waiting in LAMMPS (the `timeout` turns a hang into a failure).
+TEST(CgMd, MpiFailureOnRankZeroEndsAllRanks) {
+  TempDir d;
+  d.write("s.toml", kFcc);
+  const auto r = run("timeout 60 mpirun -np 2 --oversubscribe " + cg_md() + " -q -c " + (d / "s.toml").string() +
+                     " -o " + (d / "missing/t.h5").string());
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.status, 124) << "timed out: a rank was left waiting";
+  EXPECT_NE(r.err.find("output folder"), std::string::npos) << r.err;
+}

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cg/core/error.hpp"
+#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
@@ -177,29 +178,24 @@ std::string plain_lammps_input(const MdSpec& s, const std::string& data_file) {
 }
 
 RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
-  int rank = 0;
-  MPI_Comm_rank(opt.comm, &rank);
   RunSummary sum;
   sum.log = opt.log.empty() ? opt.output.parent_path() / (opt.output.stem().string() + ".lammps.log") : opt.log;
 
-  // Every rank holds an AtomicOutput guard for its temporaries; only rank 0 writes the H5MD.
+  // Only rank 0 writes files; rank0_do makes a failure there an error on every rank.
   std::unique_ptr<io::AtomicOutput> out;
-  if (rank == 0) out = std::make_unique<io::AtomicOutput>(opt.output);
   std::string data_file;
   std::unique_ptr<io::AtomicOutput> data_guard;
-  if (s.input_file.empty()) {
-    // Rank 0 writes the system's data file (a temporary); all ranks read it through LAMMPS.
-    const fs::path final_data = opt.output.parent_path() / ("." + opt.output.filename().string() + ".data");
-    if (rank == 0) {
-      data_guard = std::make_unique<io::AtomicOutput>(final_data);
+  rank0_do(opt.comm, [&] {
+    out = std::make_unique<io::AtomicOutput>(opt.output);
+    if (s.input_file.empty()) {
+      // The system's data file (a temporary beside the output); all ranks read it via LAMMPS.
+      data_guard = std::make_unique<io::AtomicOutput>(opt.output.parent_path() /
+                                                      ("." + opt.output.filename().string() + ".data"));
       write_system_data(s, data_guard->temp_path());
       data_file = data_guard->temp_path().string();
     }
-    int len = static_cast<int>(data_file.size());
-    MPI_Bcast(&len, 1, MPI_INT, 0, opt.comm);
-    data_file.resize(static_cast<std::size_t>(len));
-    MPI_Bcast(data_file.data(), len, MPI_CHAR, 0, opt.comm);
-  }
+  });
+  bcast_string(opt.comm, data_file);
 
   LammpsSession lmp(opt.comm, sum.log.string(), opt.screen);
   if (!s.input_file.empty()) {
@@ -240,11 +236,11 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
   else lmp.command("run 0");
 
   std::unique_ptr<io::H5mdWriter> writer;
-  if (rank == 0) {
+  rank0_do(opt.comm, [&] {
     io::H5mdOptions ho;
     ho.creator = "cg-md";
     writer = std::make_unique<io::H5mdWriter>(out->temp_path(), meta, ho);
-  }
+  });
   double tsum = 0;
   Progress bar("cg-md", static_cast<std::size_t>(s.frames()));
   for (std::int64_t k = 0; k < s.frames(); ++k) {
@@ -264,20 +260,20 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     const char* comps[6] = {"pxx", "pyy", "pzz", "pxy", "pxz", "pyz"};
     for (int i = 0; i < 6; ++i) f.thermo.pressure_tensor[i] = lmp.thermo(comps[i]);
     tsum += f.thermo.temperature;
-    if (writer) writer->append(f);
+    rank0_do(opt.comm, [&] { writer->append(f); });
     bar.tick();
   }
   bar.done();
   sum.frames = s.frames();
   sum.mean_temperature = tsum / static_cast<double>(sum.frames);
-  if (rank == 0) {
+  rank0_do(opt.comm, [&] {
     prov.parameters = s.text;
     if (!s.input_file.empty()) prov.add_input(s.input_file);
     if (!s.potential.file.empty()) prov.add_input(s.potential.file);
     writer->finish(prov);
     writer.reset();
     out->commit();
-  }
+  });
   return sum;
 }
 
