@@ -1,0 +1,97 @@
+#pragma once
+// Hardy fields of one frame at sampling points (a regular grid over the box, or given points).
+//   rho(x) = sum_a m_a psi(x - x_a)                 mass density      [M/L^3]
+//   n(x)   = sum_a psi(x - x_a)                     number density    [1/L^3]
+//   p(x)   = sum_a m_a v_a psi(x - x_a)             momentum density  [M/(L^2 T)], v = p/rho
+//   k(x)   = mvv2e/2 sum_a m_a |v_a|^2 psi          kinetic energy density (with streaming) [E/L^3]
+//   u(x)   = sum_a e_a psi(x - x_a)                 potential energy density, e_a per-atom share
+//   sigma_V(x) = -1/2 sum_{a≠b} f_ab ⊗ x_ab B(x; a, b) nktv2p      potential (virial) stress [P]
+//   sigma_K(x) = -mvv2e nktv2p sum_a m_a (v_a - v(x)) ⊗ (v_a - v(x)) psi(x - x_a)     [P]
+//   sigma = sigma_V + sigma_K  (tension positive);  T(x) = -tr(sigma_K) / (3 k_B n(x) nktv2p)
+// Periodic images are included along periodic box directions (orthogonal or triclinic).
+// Grid normalization (default): each atom's stamp and each bond's B are rescaled so that their
+// grid quadrature sums exactly to m_a (resp. 1): sum_g rho_g dV = total mass and the box average
+// of sigma_V equals the virial stress to round-off, for every kernel. `analytic` uses psi as is.
+// Cost: O(atoms x points in the kernel support + bonds x points near the bond), via direct index
+// ranges on the grid; OpenMP threads over atoms/bonds with per-thread grids reduced in thread order.
+#include <Eigen/Dense>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cg/core/units.hpp"
+#include "cg/density/kernel.hpp"
+#include "cg/io/trajectory.hpp"
+#include "cg/potential/potential.hpp"
+
+namespace cg::density {
+
+struct Sampling {
+  std::array<int, 3> shape{0, 0, 0};    // grid: points at fractional ((i+1/2)/n0, (j+1/2)/n1, (k+1/2)/n2)
+  std::vector<Eigen::Vector3d> points;  // or explicit points [L] (used when shape is zero)
+  bool is_grid() const { return shape[0] > 0; }
+  std::size_t size() const {
+    return is_grid() ? static_cast<std::size_t>(shape[0]) * shape[1] * shape[2] : points.size();
+  }
+  // Cartesian position of sample g in box b (grid points follow the box).
+  Eigen::Vector3d position(std::size_t g, const Box& b) const;
+};
+
+enum class Normalization { grid, analytic };
+
+// Raw per-point accumulators (one frame): m, n, p[3], mvv[6] (xx yy zz xy xz yz), e_pot,
+// virial part W[6] = sum_pairs (g/r) d⊗d B  [E/L^3].
+constexpr int kRaw = 18;
+
+struct FieldDef {
+  const char* name;
+  int components;
+  Dim dim;
+};
+// The derived fields in output order.
+const std::vector<FieldDef>& field_defs();
+
+struct FrameInput {
+  const Box* box = nullptr;
+  const std::vector<double>* x = nullptr;      // 3N positions [L] (any images)
+  const std::vector<double>* v = nullptr;      // 3N velocities or null
+  const std::vector<double>* mass = nullptr;   // N
+  const std::vector<std::int32_t>* species = nullptr;
+};
+
+struct Counters {
+  std::uint64_t atom_stamps = 0;   // atom-point kernel evaluations
+  std::uint64_t bond_points = 0;   // bond-point B evaluations (each = quadrature points of psi)
+};
+
+class FieldComputer {
+ public:
+  FieldComputer(Kernel kernel, Sampling sampling, const potential::Potential* pot, const UnitSystem& units,
+                Normalization norm = Normalization::grid, int threads = 0);
+  // Raw accumulators [size() x kRaw] of one frame.
+  std::vector<double> raw(const FrameInput& in, Counters* counters = nullptr) const;
+  // Derived fields [size() x sum(components)] in field_defs() order from raw accumulators.
+  std::vector<double> derive(const std::vector<double>& raw) const;
+  std::size_t size() const { return sampling_.size(); }
+  static int total_components();
+  const Kernel& kernel() const { return kernel_; }
+  const Sampling& sampling() const { return sampling_; }
+
+ private:
+  void stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
+                        Counters* c) const;
+  void stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d, const std::vector<std::size_t>& owner,
+                        const std::vector<double>& coef, std::vector<double>& out, Counters* c) const;
+  void points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out, Counters* c) const;
+  void points_bonds(const FrameInput& in, const std::vector<double>& d, const std::vector<std::size_t>& owner,
+                    const std::vector<double>& coef, std::vector<double>& out, Counters* c) const;
+  Kernel kernel_;
+  Sampling sampling_;
+  const potential::Potential* pot_;
+  UnitSystem units_;
+  Normalization norm_;
+  int threads_;
+};
+
+}  // namespace cg::density

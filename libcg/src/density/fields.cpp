@@ -1,0 +1,395 @@
+#include "cg/density/fields.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include "cg/core/error.hpp"
+#include "cg/potential/evaluate.hpp"
+#include "cg/potential/neighbours.hpp"
+
+namespace cg::density {
+
+const std::vector<FieldDef>& field_defs() {
+  static const std::vector<FieldDef> d = {
+      {"mass_density", 1, Dim::mass_density},
+      {"number_density", 1, Dim::number_density},
+      {"momentum_density", 3, Dim::momentum_density},
+      {"velocity", 3, Dim::velocity},
+      {"kinetic_energy_density", 1, Dim::energy_density},
+      {"potential_energy_density", 1, Dim::energy_density},
+      {"stress_potential", 6, Dim::pressure},
+      {"stress_kinetic", 6, Dim::pressure},
+      {"stress", 6, Dim::pressure},
+      {"temperature", 1, Dim::temperature},
+  };
+  return d;
+}
+
+int FieldComputer::total_components() {
+  int n = 0;
+  for (const auto& f : field_defs()) n += f.components;
+  return n;
+}
+
+Eigen::Vector3d Sampling::position(std::size_t g, const Box& b) const {
+  if (!is_grid()) return points[g];
+  const std::size_t n12 = static_cast<std::size_t>(shape[1]) * shape[2];
+  const std::size_t i = g / n12, j = (g / shape[2]) % shape[1], k = g % shape[2];
+  return b.from_fractional(Eigen::Vector3d((i + 0.5) / shape[0], (j + 0.5) / shape[1], (k + 0.5) / shape[2]));
+}
+
+FieldComputer::FieldComputer(Kernel kernel, Sampling sampling, const potential::Potential* pot, const UnitSystem& units,
+                             Normalization norm, int threads)
+    : kernel_(std::move(kernel)), sampling_(std::move(sampling)), pot_(pot), units_(units), norm_(norm),
+      threads_(threads > 0 ? threads : omp_get_max_threads()) {
+  if (sampling_.size() == 0) throw UsageError("density: no sampling points (grid shape or points)");
+  if (sampling_.is_grid())
+    for (int k = 0; k < 3; ++k)
+      if (sampling_.shape[k] < 1) throw UsageError("density: grid shape entries must be >= 1");
+}
+
+namespace {
+// Fractional half extents of the kernel support.
+Eigen::Vector3d frac_reach(const Kernel& K, const Eigen::Matrix3d& Hi) {
+  Eigen::Vector3d r;
+  const bool radial = K.type() == KernelType::step || K.type() == KernelType::cubic_sphere ||
+                      K.type() == KernelType::quartic_sphere || K.type() == KernelType::gaussian;
+  const Eigen::Vector3d e = K.half_extent();
+  for (int k = 0; k < 3; ++k)
+    r[k] = radial ? K.radius() * Hi.row(k).norm()
+                  : std::abs(Hi(k, 0)) * e[0] + std::abs(Hi(k, 1)) * e[1] + std::abs(Hi(k, 2)) * e[2];
+  return r;
+}
+
+inline int imod(long a, int n) {
+  long r = a % n;
+  return static_cast<int>(r < 0 ? r + n : r);
+}
+
+struct Range3 {
+  std::array<long, 3> lo, hi;
+  std::size_t count() const {
+    std::size_t c = 1;
+    for (int k = 0; k < 3; ++k) c *= hi[k] >= lo[k] ? static_cast<std::size_t>(hi[k] - lo[k] + 1) : 0;
+    return c;
+  }
+};
+
+Range3 index_range(const Eigen::Vector3d& smin, const Eigen::Vector3d& smax, const std::array<int, 3>& n) {
+  Range3 r;
+  for (int k = 0; k < 3; ++k) {
+    r.lo[k] = static_cast<long>(std::ceil(smin[k] * n[k] - 0.5));
+    r.hi[k] = static_cast<long>(std::floor(smax[k] * n[k] - 0.5));
+  }
+  return r;
+}
+}  // namespace
+
+// Visits every grid point of range r: f(flat index or -1 when outside a non-periodic grid, y).
+template <class F>
+static void for_range(const Range3& r, const std::array<int, 3>& n, const std::array<bool, 3>& per,
+                      const Eigen::Matrix3d& H, const Eigen::Vector3d& s0, F&& f) {
+  const Eigen::Vector3d c0 = H.col(0) / n[0], c1 = H.col(1) / n[1], c2 = H.col(2) / n[2];
+  const Eigen::Vector3d base =
+      H * Eigen::Vector3d((r.lo[0] + 0.5) / n[0] - s0[0], (r.lo[1] + 0.5) / n[1] - s0[1], (r.lo[2] + 0.5) / n[2] - s0[2]);
+  for (long i = r.lo[0]; i <= r.hi[0]; ++i) {
+    const bool oi = per[0] || (i >= 0 && i < n[0]);
+    const long gi = per[0] ? imod(i, n[0]) : i;
+    const Eigen::Vector3d yi = base + static_cast<double>(i - r.lo[0]) * c0;
+    for (long j = r.lo[1]; j <= r.hi[1]; ++j) {
+      const bool oj = oi && (per[1] || (j >= 0 && j < n[1]));
+      const long gj = per[1] ? imod(j, n[1]) : j;
+      Eigen::Vector3d y = yi + static_cast<double>(j - r.lo[1]) * c1;
+      const long row = (gi * n[1] + gj) * n[2];
+      for (long k = r.lo[2]; k <= r.hi[2]; ++k, y += c2) {
+        const bool ok = oj && (per[2] || (k >= 0 && k < n[2]));
+        const long gk = per[2] ? imod(k, n[2]) : k;
+        f(ok ? row + gk : -1L, y);
+      }
+    }
+  }
+}
+
+void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
+                                     Counters* c) const {
+  const Box& b = *in.box;
+  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
+  const std::array<int, 3> n = sampling_.shape;
+  const std::size_t G = sampling_.size();
+  const double dV = std::abs(H.determinant()) / static_cast<double>(G);
+  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+  const std::size_t N = in.x->size() / 3;
+  const bool grid_norm = norm_ == Normalization::grid;
+  std::vector<std::vector<double>> partial(threads_);
+  std::atomic<bool> empty{false};
+  std::atomic<std::uint64_t> stamps{0};
+#pragma omp parallel num_threads(threads_)
+  {
+    const int t = omp_get_thread_num();
+    std::vector<double>& acc = partial[t];
+    acc.assign(G * kRaw, 0.0);
+    std::vector<double> w;
+    std::vector<long> idx;
+    std::uint64_t my = 0;
+#pragma omp for schedule(static)
+    for (std::size_t a = 0; a < N; ++a) {
+      Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+      for (int k = 0; k < 3; ++k)
+        if (b.periodic[k]) s[k] -= std::floor(s[k]);
+      const Range3 r = index_range(s - reach, s + reach, n);
+      w.clear();
+      idx.clear();
+      double sum = 0;
+      for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
+        const double v = kernel_(y);
+        if (v != 0) {
+          w.push_back(v);
+          idx.push_back(g);
+          sum += v;
+        }
+      });
+      my += r.count();
+      double scale = 1;
+      if (grid_norm) {
+        if (!(sum > 0)) {
+          empty = true;
+          continue;
+        }
+        scale = 1.0 / (sum * dV);
+      }
+      const double m = (*in.mass)[a];
+      double q[12];
+      double vx = 0, vy = 0, vz = 0;
+      if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
+      q[0] = m;
+      q[1] = 1;
+      q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
+      q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
+      q[11] = epot.empty() ? 0.0 : epot[a];
+      for (std::size_t p = 0; p < w.size(); ++p) {
+        if (idx[p] < 0) continue;
+        double* o = &acc[static_cast<std::size_t>(idx[p]) * kRaw];
+        const double ws = w[p] * scale;
+        for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
+      }
+    }
+    stamps += my;
+  }
+  if (empty)
+    throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
+  for (int t = 0; t < threads_; ++t)
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] += partial[t][i];
+  if (c) c->atom_stamps += stamps;
+}
+
+void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d,
+                                     const std::vector<std::size_t>& owner, const std::vector<double>& coef,
+                                     std::vector<double>& out, Counters* c) const {
+  const Box& b = *in.box;
+  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
+  const std::array<int, 3> n = sampling_.shape;
+  const std::size_t G = sampling_.size();
+  const double dV = std::abs(H.determinant()) / static_cast<double>(G);
+  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+  const std::size_t M = owner.size();
+  const bool grid_norm = norm_ == Normalization::grid;
+  std::vector<std::vector<double>> partial(threads_);
+  std::atomic<bool> empty{false};
+  std::atomic<std::uint64_t> evals{0};
+#pragma omp parallel num_threads(threads_)
+  {
+    const int t = omp_get_thread_num();
+    std::vector<double>& acc = partial[t];
+    acc.assign(G * 6, 0.0);
+    std::vector<double> w;
+    std::vector<long> idx;
+    std::uint64_t my = 0;
+#pragma omp for schedule(dynamic, 256)
+    for (std::size_t e = 0; e < M; ++e) {
+      const std::size_t a = owner[e];
+      const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
+      Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+      for (int k = 0; k < 3; ++k)
+        if (b.periodic[k]) s[k] -= std::floor(s[k]);
+      const Eigen::Vector3d s2 = s + Hi * dd;
+      const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
+      w.clear();
+      idx.clear();
+      double sum = 0;
+      for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
+        const double v = kernel_.bond(y, dd);
+        if (v != 0) {
+          w.push_back(v);
+          idx.push_back(g);
+          sum += v;
+        }
+      });
+      my += r.count();
+      double scale = 1;
+      if (grid_norm) {
+        if (!(sum > 0)) {
+          empty = true;
+          continue;
+        }
+        scale = 1.0 / (sum * dV);
+      }
+      const double* q = &coef[6 * e];
+      for (std::size_t p = 0; p < w.size(); ++p) {
+        if (idx[p] < 0) continue;
+        double* o = &acc[static_cast<std::size_t>(idx[p]) * 6];
+        const double ws = w[p] * scale;
+        for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
+      }
+    }
+    evals += my;
+  }
+  if (empty)
+    throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
+  for (int t = 0; t < threads_; ++t)
+    for (std::size_t g = 0; g < G; ++g)
+      for (int ch = 0; ch < 6; ++ch) out[g * kRaw + 12 + ch] += partial[t][g * 6 + ch];
+  if (c) c->bond_points += evals;
+}
+
+void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
+                                 Counters* c) const {
+  const Box& b = *in.box;
+  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+  const std::size_t N = in.x->size() / 3, P = sampling_.size();
+  std::uint64_t cnt = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
+  for (std::size_t p = 0; p < P; ++p) {
+    double* o = &out[p * kRaw];
+    for (std::size_t a = 0; a < N; ++a) {
+      const Eigen::Vector3d ds =
+          Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
+      std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
+      for (int k = 0; k < 3; ++k)
+        if (b.periodic[k]) {
+          nlo[k] = static_cast<long>(std::ceil(ds[k] - reach[k]));
+          nhi[k] = static_cast<long>(std::floor(ds[k] + reach[k]));
+        }
+      for (long i = nlo[0]; i <= nhi[0]; ++i)
+        for (long j = nlo[1]; j <= nhi[1]; ++j)
+          for (long k = nlo[2]; k <= nhi[2]; ++k) {
+            const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
+            ++cnt;
+            const double w = kernel_(y);
+            if (w == 0) continue;
+            const double m = (*in.mass)[a];
+            double vx = 0, vy = 0, vz = 0;
+            if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
+            const double q[12] = {m, 1, m * vx, m * vy, m * vz, m * vx * vx, m * vy * vy, m * vz * vz,
+                                  m * vx * vy, m * vx * vz, m * vy * vz, epot.empty() ? 0.0 : epot[a]};
+            for (int ch = 0; ch < 12; ++ch) o[ch] += w * q[ch];
+          }
+    }
+  }
+  if (c) c->atom_stamps += cnt;
+}
+
+void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>& d,
+                                 const std::vector<std::size_t>& owner, const std::vector<double>& coef,
+                                 std::vector<double>& out, Counters* c) const {
+  const Box& b = *in.box;
+  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+  const std::size_t M = owner.size(), P = sampling_.size();
+  std::uint64_t cnt = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
+  for (std::size_t p = 0; p < P; ++p) {
+    double* o = &out[p * kRaw + 12];
+    for (std::size_t e = 0; e < M; ++e) {
+      const std::size_t a = owner[e];
+      const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
+      const Eigen::Vector3d ds =
+          Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
+      const Eigen::Vector3d sd = Hi * dd;
+      std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
+      for (int k = 0; k < 3; ++k)
+        if (b.periodic[k]) {
+          nlo[k] = static_cast<long>(std::ceil(ds[k] - std::max(0.0, sd[k]) - reach[k]));
+          nhi[k] = static_cast<long>(std::floor(ds[k] - std::min(0.0, sd[k]) + reach[k]));
+        }
+      for (long i = nlo[0]; i <= nhi[0]; ++i)
+        for (long j = nlo[1]; j <= nhi[1]; ++j)
+          for (long k = nlo[2]; k <= nhi[2]; ++k) {
+            const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
+            ++cnt;
+            const double B = kernel_.bond(y, dd);
+            if (B == 0) continue;
+            for (int ch = 0; ch < 6; ++ch) o[ch] += B * coef[6 * e + ch];
+          }
+    }
+  }
+  if (c) c->bond_points += cnt;
+}
+
+std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters) const {
+  const std::size_t N = in.x->size() / 3;
+  if (in.mass->size() != N || (in.v && in.v->size() != 3 * N))
+    throw Error("density: masses/velocities do not match the atom count");
+  std::vector<double> out(sampling_.size() * kRaw, 0.0);
+  std::vector<double> epot, d, coef;
+  std::vector<std::size_t> owner;
+  if (pot_) {
+    const auto nl = potential::build_neighbours(*in.box, *in.x, pot_->cutoff(), pot_->topology());
+    const auto ev = potential::evaluate(*pot_, nl, *in.species);
+    epot = ev.energy_atom;
+    for (std::size_t i = 0; i < N; ++i)
+      for (std::size_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
+        if (ev.dedr[e] == 0) continue;
+        const Eigen::Vector3d dd(nl.d[3 * e], nl.d[3 * e + 1], nl.d[3 * e + 2]);
+        const double gr = ev.dedr[e] / dd.norm();
+        owner.push_back(i);
+        d.insert(d.end(), {dd[0], dd[1], dd[2]});
+        coef.insert(coef.end(), {gr * dd[0] * dd[0], gr * dd[1] * dd[1], gr * dd[2] * dd[2], gr * dd[0] * dd[1],
+                                 gr * dd[0] * dd[2], gr * dd[1] * dd[2]});
+      }
+  }
+  if (sampling_.is_grid()) {
+    stamp_atoms_grid(in, epot, out, counters);
+    if (!owner.empty()) stamp_bonds_grid(in, d, owner, coef, out, counters);
+  } else {
+    points_atoms(in, epot, out, counters);
+    if (!owner.empty()) points_bonds(in, d, owner, coef, out, counters);
+  }
+  return out;
+}
+
+std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const {
+  const std::size_t P = raw.size() / kRaw;
+  const int C = total_components();
+  std::vector<double> f(P * C, 0.0);
+  const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
+  for (std::size_t p = 0; p < P; ++p) {
+    const double* r = &raw[p * kRaw];
+    double* o = &f[p * C];
+    const double rho = r[0], n = r[1];
+    o[0] = rho;
+    o[1] = n;
+    for (int k = 0; k < 3; ++k) o[2 + k] = r[2 + k];
+    for (int k = 0; k < 3; ++k) o[5 + k] = rho > 0 ? r[2 + k] / rho : 0.0;
+    o[8] = 0.5 * mvv2e * (r[5] + r[6] + r[7]);
+    o[9] = r[11];
+    // thermal part of sum m v v psi: mvv - p p / rho
+    const int pi[6] = {0, 1, 2, 0, 0, 1}, pj[6] = {0, 1, 2, 1, 2, 2};
+    double th[6];
+    for (int c = 0; c < 6; ++c) th[c] = r[5 + c] - (rho > 0 ? r[2 + pi[c]] * r[2 + pj[c]] / rho : 0.0);
+    for (int c = 0; c < 6; ++c) {
+      o[10 + c] = r[12 + c] * nktv2p;
+      o[16 + c] = -th[c] * mvv2e * nktv2p;
+      o[22 + c] = o[10 + c] + o[16 + c];
+    }
+    o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
+  }
+  return f;
+}
+
+}  // namespace cg::density

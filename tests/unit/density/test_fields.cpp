@@ -1,0 +1,320 @@
+// Kernels, bond function and Hardy fields: normalization, uniformity, virial theorem vs LAMMPS,
+// kinetic stress / temperature statistics.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+
+#include "cg/core/error.hpp"
+#include "cg/core/units.hpp"
+#include "cg/density/fields.hpp"
+#include "cg/density/kernel.hpp"
+#include "cg/potential/potential.hpp"
+#include "unit/potential/lammps_ref.hpp"
+
+using namespace cg;
+using namespace cg::density;
+
+namespace {
+const std::string kPot = "/usr/share/lammps/potentials/";
+
+std::vector<Kernel> all_kernels(double R, const std::array<double, 3>& box) {
+  std::vector<Kernel> k;
+  for (const auto& info : registered_kernels()) {
+    const KernelType t = kernel_type(info.name);
+    std::array<double, 3> L{0, 0, 0};
+    if (t == KernelType::cubic_cylinder || t == KernelType::quartic_cylinder) L = {box[2], 0, 0};
+    if (t == KernelType::cubic_bar || t == KernelType::quartic_bar) L = {box[1], box[2], 0};
+    if (t == KernelType::cell) L = {R, 0.8 * R, 0.9 * R};
+    k.emplace_back(t, R, L, 0.0, 8);
+  }
+  return k;
+}
+
+// ∫_0^R g(r) dr with 64-point Gauss–Legendre on 16 panels (error << 1e-13 for these smooth profiles).
+// Composite Simpson, 20000 panels, ending just inside the support (profile(1) is 0 by definition).
+template <class G>
+double integrate(G g, double a, double b) {
+  b *= 1 - 1e-15;
+  const int n = 20000;
+  const double h = (b - a) / n;
+  double s = g(a) + g(b);
+  for (int i = 1; i < n; ++i) s += (i % 2 ? 4 : 2) * g(a + i * h);
+  return s * h / 3;
+}
+
+Box make_box(double lx, double ly, double lz, double xy, double xz, double yz) {
+  Box b;
+  b.len = {lx, ly, lz};
+  b.xy = xy;
+  b.xz = xz;
+  b.yz = yz;
+  return b;
+}
+}  // namespace
+
+TEST(Kernel, EachIntegratesToOne) {
+  // Simpson with 20000 panels on polynomial/Gaussian profiles: error < 1e-12 (h^4 f''''/180).
+  const double R = 1.7;
+  for (const auto& K : all_kernels(R, {4, 5, 6})) {
+    double I = 0;
+    switch (K.type()) {
+      case KernelType::cell: I = 1.0 / K.volume() * K.volume(); break;
+      case KernelType::cubic_cylinder:
+      case KernelType::quartic_cylinder:
+        I = 2 * std::numbers::pi * K.lengths()[0] * integrate([&](double r) { return K.profile(r / R) * r; }, 0, R);
+        break;
+      case KernelType::cubic_bar:
+      case KernelType::quartic_bar:
+        I = 2 * K.lengths()[0] * K.lengths()[1] * integrate([&](double x) { return K.profile(x / R); }, 0, R);
+        break;
+      default: I = 4 * std::numbers::pi * integrate([&](double r) { return K.profile(r / R) * r * r; }, 0, R);
+    }
+    EXPECT_NEAR(I, 1.0, 1e-12) << K.name();
+    EXPECT_GE(K(Eigen::Vector3d(0.1, 0.2, 0.3)), 0.0);
+    EXPECT_EQ(K(Eigen::Vector3d(2 * R, 0, 0)), 0.0) << K.name();
+  }
+}
+
+TEST(Kernel, BondFunctionExactAndQuadrature) {
+  const double R = 1.3;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  for (const auto& K : all_kernels(R, {4, 4, 4})) {
+    const Kernel fine(K.type(), R, K.lengths(), K.sigma(), 64);
+    for (int trial = 0; trial < 20; ++trial) {
+      const Eigen::Vector3d y(u(rng), u(rng), u(rng)), d(u(rng), u(rng), u(rng));
+      // zero-length bond: B = psi(y)
+      EXPECT_NEAR(K.bond(y, Eigen::Vector3d::Zero()), K(y), 1e-15 * (1 + K(y)));
+      // against a 200000-point midpoint rule (error ~1e-9 relative for the discontinuous step/cell).
+      double ref = 0;
+      const int n = 200000;
+      for (int i = 0; i < n; ++i) ref += K(y - (i + 0.5) / n * d);
+      ref /= n;
+      // midpoint error: <= 1/(V n) per support boundary crossed (step/cell); smooth kernels with a
+      // kink (|s|^3 terms) converge as Gauss–Legendre on a non-smooth integrand: 1e-4 relative.
+      const double tol = K.exact_bond() ? 6.0 / (K.volume() * n) : 1e-4 * std::abs(ref) + 1e-12;
+      EXPECT_NEAR(K.bond(y, d), ref, tol) << K.name();
+      if (!K.exact_bond()) {
+        EXPECT_NEAR(K.bond(y, d), fine.bond(y, d), 1e-4 * std::abs(fine.bond(y, d)) + 1e-12) << K.name();
+      }
+    }
+  }
+  // quartic sphere: integrand is a degree-4 polynomial in λ, 3-point Gauss–Legendre is exact.
+  const Kernel q3(KernelType::quartic_sphere, R, {0, 0, 0}, 0, 3), q40(KernelType::quartic_sphere, R, {0, 0, 0}, 0, 40);
+  const Eigen::Vector3d y(0.3, -0.2, 0.5), d(1.1, 0.4, -0.9);
+  EXPECT_NEAR(q3.bond(y, d), q40.bond(y, d), 1e-14 * q40.bond(y, d));
+}
+
+TEST(Fields, TotalMassIsExactOnGridForEveryKernel) {
+  // Grid normalization makes sum_g rho_g dV = sum m exactly; 1e-12 relative allows round-off.
+  std::mt19937 rng(11);
+  for (bool tri : {false, true}) {
+    const Box b = tri ? make_box(8, 7, 9, 1.5, -1.0, 0.8) : make_box(8, 7, 9, 0, 0, 0);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<double> x, m;
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector3d p = b.from_fractional(Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1.3 - Eigen::Vector3d::Constant(0.15));
+      x.insert(x.end(), {p[0], p[1], p[2]});
+      m.push_back(1 + u(rng));
+    }
+    std::vector<std::int32_t> sp(200, 1);
+    double M = 0;
+    for (double v : m) M += v;
+    for (const auto& K : all_kernels(2.0, {8, 7, 9})) {
+      Sampling s;
+      s.shape = {16, 14, 18};
+      FieldComputer fc(K, s, nullptr, cg::units("lj"));
+      FrameInput in{&b, &x, nullptr, &m, &sp};
+      const auto raw = fc.raw(in);
+      double tot = 0;
+      for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g * kRaw];
+      tot *= b.volume() / static_cast<double>(s.size());
+      EXPECT_NEAR(tot, M, 1e-12 * M) << K.name() << (tri ? " triclinic" : "");
+      // Analytic normalization: a quadrature of the kernel, close but not exact.
+      FieldComputer fa(K, s, nullptr, cg::units("lj"), Normalization::analytic);
+      const auto ra = fa.raw(in);
+      double ta = 0;
+      for (std::size_t g = 0; g < s.size(); ++g) ta += ra[g * kRaw];
+      ta *= b.volume() / static_cast<double>(s.size());
+      EXPECT_NEAR(ta, M, (K.exact_bond() ? 0.1 : 0.02) * M) << K.name();
+    }
+  }
+}
+
+TEST(Fields, PerfectLatticeGivesUniformDensity) {
+  // fcc, a = 1, 6x6x6 cells, quartic sphere R = 2.5 a: at every grid point the (analytic) density
+  // equals the lattice density 4/a^3 to a few 1e-3 (the lattice sum of a C1 kernel); deviations
+  // shrink with R (checked: R = 1.5 a is worse).
+  const int n = 6;
+  std::vector<double> x, m;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (auto& bb : basis) {
+          x.insert(x.end(), {i + bb[0] + 0.1, j + bb[1] + 0.1, k + bb[2] + 0.1});
+          m.push_back(1.0);
+        }
+  std::vector<std::int32_t> sp(m.size(), 1);
+  const Box b = make_box(n, n, n, 0, 0, 0);
+  auto spread = [&](double R) {
+    Sampling s;
+    s.shape = {10, 10, 10};
+    FieldComputer fc(Kernel(KernelType::quartic_sphere, R), s, nullptr, cg::units("lj"), Normalization::analytic);
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    const auto raw = fc.raw(in);
+    double worst = 0;
+    for (std::size_t g = 0; g < s.size(); ++g) worst = std::max(worst, std::abs(raw[g * kRaw] - 4.0) / 4.0);
+    return worst;
+  };
+  const double w25 = spread(2.5), w15 = spread(1.5);
+  std::printf("perfect lattice, max |rho/rho0 - 1|: R=1.5a %.3e  R=2.5a %.3e\n", w15, w25);
+  EXPECT_LT(w25, 5e-3);
+  EXPECT_LT(w25, w15);
+}
+
+namespace {
+struct Strained {
+  cg::testing::LammpsRef ref;
+  std::string toml, units;
+};
+Strained strained(bool eam, bool tri) {
+  Strained s;
+  std::vector<std::string> c;
+  if (eam) {
+    s.units = "metal";
+    c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
+         "region box prism 0 4 0 4 0 4 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box", "mass 1 63.55",
+         "pair_style eam", "pair_coeff * * " + kPot + "Cu_u3.eam"};
+    s.toml = "style='eam'\nfile='" + kPot + "Cu_u3.eam'\n";
+  } else {
+    s.units = "lj";
+    c = {"units lj", "atom_style atomic", "boundary p p p", "lattice fcc 1.0",
+         "region box prism 0 4 0 4 0 4 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box", "mass 1 1.0",
+         "pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"};
+    s.toml = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+  }
+  c.push_back("change_box all x scale 1.02 y scale 0.985 z scale 1.01 remap units box");
+  if (tri) c.push_back("change_box all xy final 0.3 xz final -0.2 yz final 0.25 remap units lattice");
+  s.ref = cg::testing::run_lammps(c);
+  return s;
+}
+}  // namespace
+
+class Virial : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
+
+TEST_P(Virial, HardyStressEqualsLammpsPressure) {
+  const auto [eam, tri] = GetParam();
+  const Strained S = strained(eam, tri);
+  auto pot = potential::make_potential_from_toml(S.toml, "test");
+  const auto& u = cg::units(S.units);
+  const Box& b = S.ref.box;
+  std::vector<double> m(S.ref.natoms(), 1.0);
+  FrameInput in{&b, &S.ref.x, nullptr, &m, &S.ref.type};
+  const int ij[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  const double pscale = std::max({std::abs(S.ref.p[0]), std::abs(S.ref.p[1]), std::abs(S.ref.p[2])});
+  ASSERT_GT(pscale, 0);
+  (void)ij;
+  // (a) a cell kernel spanning the periodic box, evaluated at one point: exact (1e-8 relative).
+  {
+    Sampling s;
+    s.points = {b.from_fractional(Eigen::Vector3d(0.31, 0.52, 0.77))};
+    Kernel K(KernelType::cell, 0, {b.len[0] / 2, b.len[1] / 2, b.len[2] / 2});
+    FieldComputer fc(K, s, pot.get(), u);
+    const auto f = fc.derive(fc.raw(in));
+    for (int c = 0; c < 6; ++c) EXPECT_NEAR(f[10 + c], -S.ref.p[c], 1e-8 * pscale) << "cell point, component " << c;
+  }
+  // (b) box average of the grid field, every kernel (grid normalization makes it exact).
+  const double R = 0.45 * std::min({b.len[0], b.len[1], b.len[2]}) * (tri ? 0.85 : 1.0);
+  for (const auto& K : all_kernels(R, b.len)) {
+    Sampling s;
+    s.shape = {9, 9, 9};
+    Kernel KK = K;
+    if (K.type() == KernelType::cell) KK = Kernel(KernelType::cell, 0, {b.len[0] / 3, b.len[1] / 4, b.len[2] / 3.5});
+    FieldComputer fc(KK, s, pot.get(), u);
+    const auto f = fc.derive(fc.raw(in));
+    const int C = FieldComputer::total_components();
+    for (int c = 0; c < 6; ++c) {
+      double avg = 0;
+      for (std::size_t g = 0; g < s.size(); ++g) avg += f[g * C + 10 + c];
+      avg /= static_cast<double>(s.size());
+      EXPECT_NEAR(avg, -S.ref.p[c], 1e-8 * pscale) << KK.name() << " component " << c;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(LjEam, Virial,
+                         ::testing::Combine(::testing::Values(false, true), ::testing::Values(false, true)));
+
+TEST(Fields, SpherePointValuesApproachVirialAsRGrows) {
+  // Lattice a = 3.615, 6x6x6 cells: the interior Hardy stress of a sphere kernel at a point
+  // converges to the virial stress as R/a grows (surface error ~ a/R).
+  std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
+                                "region box block 0 6 0 6 0 6 units lattice", "create_box 1 box", "create_atoms 1 box",
+                                "mass 1 63.55", "pair_style eam", "pair_coeff * * " + kPot + "Cu_u3.eam",
+                                "change_box all x scale 1.02 y scale 0.99 remap units box"};
+  const auto ref = cg::testing::run_lammps(c);
+  auto pot = potential::make_potential_from_toml("style='eam'\nfile='" + kPot + "Cu_u3.eam'\n", "t");
+  std::vector<double> m(ref.natoms(), 63.55);
+  FrameInput in{&ref.box, &ref.x, nullptr, &m, &ref.type};
+  const double a = 3.615;
+  double prev = 1e300, last = 0;
+  std::printf("R/a  rel.err(sigma_xx)  [quartic_sphere, point at (0.37,0.41,0.43) of the box]\n");
+  for (double Ra : {1.0, 1.5, 2.0, 2.9}) {
+    Sampling s;
+    s.points = {ref.box.from_fractional(Eigen::Vector3d(0.37, 0.41, 0.43))};
+    FieldComputer fc(Kernel(KernelType::quartic_sphere, Ra * a * 1.0), s, pot.get(), cg::units("metal"));
+    const auto f = fc.derive(fc.raw(in));
+    const double err = std::abs(f[10] + ref.p[0]) / std::abs(ref.p[0]);
+    std::printf("%4.1f  %.3e\n", Ra, err);
+    last = err;
+    if (Ra >= 2.0) {
+      EXPECT_LT(err, prev * 1.5);
+    }
+    prev = err;
+  }
+  EXPECT_LT(last, 0.05);
+}
+
+TEST(Fields, MaxwellBoltzmannKineticStressAndTemperature) {
+  // Seeded MB velocities at T = 1.3 (lj), N = 4000 atoms, masses 1 and 2, one cell kernel covering
+  // the box: E[T_est] = T (1 - sum m^2... ) exactly for the local-mean-removed estimator; the test
+  // compares with 4 standard errors (std error of T ~ T sqrt(2/(3N))).
+  const int N = 4000;
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(0, 10);
+  std::vector<double> x, v, m;
+  const double T = 1.3;
+  for (int i = 0; i < N; ++i) {
+    const double mi = i % 2 ? 2.0 : 1.0;
+    std::normal_distribution<double> g(0, std::sqrt(T / mi));
+    x.insert(x.end(), {u(rng), u(rng), u(rng)});
+    v.insert(v.end(), {g(rng) + 0.5, g(rng) - 0.2, g(rng)});  // plus a streaming velocity
+    m.push_back(mi);
+  }
+  std::vector<std::int32_t> sp(N, 1);
+  const Box b = make_box(10, 10, 10, 0, 0, 0);
+  Sampling s;
+  s.points = {Eigen::Vector3d(5, 5, 5)};
+  FieldComputer fc(Kernel(KernelType::cell, 0, {5, 5, 5}), s, nullptr, cg::units("lj"));
+  FrameInput in{&b, &x, &v, &m, &sp};
+  const auto f = fc.derive(fc.raw(in));
+  // mass-weighted mean removal loses 3 of 3N degrees of freedom: E[T_est] = T (N - 1)/N.
+  const double expect_T = T * (N - 1.0) / N, se_T = T * std::sqrt(2.0 / (3.0 * N));
+  EXPECT_NEAR(f[28], expect_T, 4 * se_T);
+  const double n = N / b.volume();
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(f[16 + c], -n * expect_T, 4 * n * T * std::sqrt(2.0 / N));
+  for (int c = 3; c < 6; ++c) EXPECT_NEAR(f[16 + c], 0.0, 4 * n * T * std::sqrt(1.0 / N));
+  EXPECT_NEAR(f[5], 0.5, 4 * std::sqrt(T / 1.5 / N));  // streaming velocity recovered
+}
+
+TEST(Fields, KernelLargerThanHalfBoxIsRefused) {
+  const Box b = make_box(10, 10, 10, 0, 0, 0);
+  Kernel K(KernelType::quartic_sphere, 5.5);
+  EXPECT_THROW(K.check_fits(b.h(), b.periodic, "kernel.radius"), UsageError);
+  Kernel ok(KernelType::quartic_sphere, 5.0);
+  EXPECT_NO_THROW(ok.check_fits(b.h(), b.periodic, "kernel.radius"));
+}
