@@ -1,0 +1,162 @@
+#pragma once
+// The statistically defined peridynamic body (THEORY.md §1) and its discretization.
+//
+// Input (AtomSet): per-atom Gaussian position statistics P_k = N(x_k, S_k), masses M_k [M],
+// species, the periodic box and the potential (TOML). Output (Body):
+//   nodes     x_I [L], volume V_I [L^d], mass m_I [M]     (rho = m/V [M/L^d])
+//   family    the continuum strain energy density of node I as a sum over family bonds b:
+//               W(x_I, Y) = 1/2 sum_b c_b Phi_b(s_b Y<xi_b>)                         [E/L^d]
+//             c_b [1/L^d] weight, xi_b [L] reference bond, s_b (dimensionless) rescaling factor,
+//             Phi_b(y) = E_Z[ phi_{t_i t_j}(|y + Z|) ], Z ~ N(0, S_b), S_b = S_i + S_j  [E]
+//             (pair potentials; the relative position of atoms i, j is Gaussian with mean
+//              x_j - x_i and covariance S_i + S_j; Phi = phi exactly when S_b = 0, i.e. T = 0).
+//             The atomistic body has c_b = 1/V_I and one family bond per atom pair and direction
+//             (rho(x) = sum_k M_k P_k lumped to the node at the mean position).
+//   bonds     CSR over nodes (offsets[N+1], partner[nnz]): the node-pair view engines use, with
+//             reference vector zeta [L] (x_J - x_I plus the periodic image), the linearization
+//             per unit volume squared of the bond micropotential w(eta) [E/L^(2d)] at eta = 0:
+//               w(eta) ~ w0 + f0 . eta + 1/2 eta^T C eta,  f0 [E/L^(2d+1)], C [E/L^(2d+2)]
+//             so that U = 1/2 sum_I V_I sum_J V_J w_IJ. For the atomistic body the bond of a pair
+//             carries its full nonlinear micropotential (family bond `family_of_bond`).
+//   EAM       (multibody psi_k) W keeps the embedding energy for total energies (energy()), and
+//             the bonds carry the linearization from the atomistic force constants:
+//             f0 = central pair force decomposition, C = -sym(Phi_IJ)/(V_I V_J) with Phi_IJ the
+//             3x3 block d^2E/dy_I dy_J (I != J, per periodic image), exact for the harmonic energy
+//             of every displacement (acoustic sum rule), forces exact when Phi_IJ is symmetric
+//             (centrosymmetric crystals). Bonds then reach 2 x cutoff.
+#include <Eigen/Dense>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cg/io/trajectory.hpp"
+#include "cg/potential/potential.hpp"
+
+namespace cg::body {
+
+// Per-atom statistics: the library input of cg-body (no file format attached).
+struct AtomSet {
+  std::string units = "lj";
+  int dimension = 3;
+  Box box;
+  std::vector<double> mean;        // 3N [L]
+  std::vector<double> covariance;  // 9N [L^2] row-major 3x3 per atom (zero: exact positions)
+  std::vector<double> mass;        // N [M]
+  std::vector<std::int32_t> species;  // N, LAMMPS types (1-based)
+  std::string potential;           // TOML table of the potential (cg::potential)
+  std::string source = "<atoms>";  // names the input in messages
+  double temperature = 0;          // informational [temperature units]
+  std::size_t natoms() const { return mass.size(); }
+  // Throws cg::Error naming `source` for inconsistent sizes, bad masses, non-PSD covariances.
+  void validate() const;
+};
+
+struct BodyOptions {
+  double horizon = 0;          // [L]; 0: potential cutoff (+ thermal margin), 2 cutoff for EAM
+  int quadrature = 5;          // Gauss-Hermite points per dimension for thermal averages
+  double thermal_margin = 6;   // default horizon adds this many relative-position std devs
+  int table_points = 256;      // samples of the exported nonlinear bond force tables
+};
+
+// One term of a node's strain energy density (see the header comment).
+struct FamilyBond {
+  Eigen::Vector3d xi = Eigen::Vector3d::Zero();  // [L]
+  std::int32_t ti = 1, tj = 1;                   // species of the two ends
+  std::array<double, 6> cov{};                   // S_b xx yy zz xy xz yz [L^2]
+  double weight = 0;                             // c_b [1/L^d]
+  double scale = 1;                              // s_b
+  std::int32_t partner = -1;                     // node of the partner (atomistic bodies), else -1
+};
+
+struct Body {
+  std::string units = "lj";
+  int dimension = 3;
+  Box box;
+  double horizon = 0;                 // [L]
+  std::string kind = "atomistic";     // atomistic | homogenized | rescaled
+  std::string potential;              // TOML table
+  std::vector<std::string> history;   // one line per stage that made or changed it
+  bool embedded = false;              // EAM: W has embedding terms, bonds are linear
+  double temperature = 0;
+  double node_spacing = 0;            // [L] of a grid body (0: atomistic)
+
+  // nodes
+  std::vector<double> x;              // 3N [L]
+  std::vector<double> volume;         // N [L^d]
+  std::vector<double> mass;           // N [M]
+  std::vector<std::int32_t> species;  // N (atomistic) or 0 (mixed)
+  std::vector<double> embedding;      // EAM: per-node embedding energy F(rho_I) at reference [E]
+
+  // family (continuum energy density), CSR over nodes
+  std::vector<std::int64_t> family_offsets;  // N+1
+  std::vector<FamilyBond> family;
+
+  // node-pair bonds, CSR over nodes
+  std::vector<std::int64_t> offsets;   // N+1
+  std::vector<std::int32_t> partner;   // nnz
+  std::vector<double> zeta;            // 3 nnz [L]
+  std::vector<double> f0;              // 3 nnz [E/L^(2d+1)]
+  std::vector<double> C;               // 9 nnz [E/L^(2d+2)] row-major, symmetric
+  std::vector<std::int64_t> family_of_bond;  // nnz: the family bond it carries in full, or -1
+
+  std::size_t nodes() const { return volume.size(); }
+  std::size_t nbonds() const { return partner.size(); }
+  double total_mass() const;
+  double total_volume() const;
+};
+
+// cg-body: build the atomistic statistical body. Throws cg::UsageError for a horizon that
+// is too small to hold any bond or smaller than the nearest-neighbour distance.
+Body build_body(const AtomSet& atoms, const BodyOptions& opt = {});
+
+// Evaluates family micropotentials: Phi_b and its gradient/Hessian at a deformed vector y,
+// with the Gauss-Hermite rule for S_b != 0 (exact for S_b = 0).
+class BondEvaluator {
+ public:
+  BondEvaluator(const std::string& potential_toml, int quadrature = 5);
+  ~BondEvaluator();
+  BondEvaluator(const BondEvaluator&) = delete;
+  BondEvaluator& operator=(const BondEvaluator&) = delete;
+  // Phi_b(s_b y) [E], its gradient with respect to y [E/L], and Hessian [E/L^2].
+  double energy(const FamilyBond& b, const Eigen::Vector3d& y, Eigen::Vector3d* grad = nullptr,
+                Eigen::Matrix3d* hess = nullptr) const;
+  const potential::Potential& potential() const { return *pot_; }
+
+ private:
+  std::unique_ptr<potential::Potential> pot_;
+  std::vector<Eigen::Vector3d> nodes_;
+  std::vector<double> weights_;
+};
+
+// Total strain energy of the body under the homogeneous deformation y = F x [E]
+// (U = sum_I V_I W(x_I, F), Y<xi> = F xi), nonlinear, from the family. EAM bodies include
+// the embedding energies, evaluated by the atomistic formula.
+double homogeneous_energy(const Body& b, const Eigen::Matrix3d& F, int quadrature = 5);
+// Linearized total energy from the node-pair bonds for y = x + H x:
+//   U_lin = 1/2 sum_I V_I sum_J V_J [f0 . H zeta + 1/2 (H zeta)^T C (H zeta)]   [E]
+double linear_homogeneous_energy(const Body& b, const Eigen::Matrix3d& H);
+// Elastic tensor from the bonds, c_ijkl = d^2 (U_lin/V) / dH_ij dH_kl  [E/L^d], as 9x9 (ij, kl).
+Eigen::Matrix<double, 9, 9> elastic_tensor(const Body& b);
+
+// Atomistic bodies: PD strain energy and internal forces for deformed node positions y (3N):
+// deformed bond = y_J - y_I + Fbox (zeta - (x_J - x_I)) (periodic image follows the box map
+// Fbox). Forces are V_I * (internal force density) = -dU/dy_I [E/L].
+struct NodalEvaluation {
+  double energy = 0;
+  std::vector<double> force;  // 3N
+};
+NodalEvaluation nodal_energy_forces(const Body& b, const std::vector<double>& y,
+                                    const Eigen::Matrix3d& Fbox = Eigen::Matrix3d::Identity(),
+                                    int quadrature = 5);
+
+// Symmetric 3x3 <-> 6 (xx yy zz xy xz yz).
+Eigen::Matrix3d sym_from6(const std::array<double, 6>& s);
+std::array<double, 6> sym_to6(const Eigen::Matrix3d& m);
+
+// Recompute the linearized node-pair bond data of every bond that carries a family bond in
+// full (family_of_bond >= 0): f0 = c/V_J grad Phi, C = c/V_J Hess Phi.
+void linearize_carried_bonds(Body& b, int quadrature = 5);
+
+}  // namespace cg::body

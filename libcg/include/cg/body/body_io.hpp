@@ -1,0 +1,28 @@
+#pragma once
+// body.h5 (docs/schemas/body.md, schema_version 1) and the readers of cg-body's inputs.
+//   write_body  : the whole Body plus /provenance; the caller passes the temporary path of an
+//                 io::AtomicOutput and commits it.
+//   read_body   : refuses files without schema_version 1 or with inconsistent sizes.
+//   read_atom_set_density    : per-atom statistics from density.h5 (/atoms: mean [N,3] L,
+//                              covariance [N,3,3] L^2, mass, species; box; potential; units).
+//   read_atom_set_trajectory : one frame of an H5MD trajectory as exact positions (T = 0
+//                              statistics: covariance zero), with the potential cg-md recorded.
+#include <filesystem>
+#include <string>
+
+#include "cg/body/body.hpp"
+#include "cg/io/provenance.hpp"
+
+namespace cg::body {
+
+constexpr int kBodySchemaVersion = 1;
+
+void write_body(const std::filesystem::path& path, const Body& b, const io::Provenance& prov);
+Body read_body(const std::filesystem::path& path);
+
+AtomSet read_atom_set_density(const std::filesystem::path& path);
+AtomSet read_atom_set_trajectory(const std::filesystem::path& path, long frame = -1);
+// Dispatch on content: H5MD (/h5md present) or density.h5.
+AtomSet read_atom_set(const std::filesystem::path& path, long frame = -1);
+
+}  // namespace cg::body

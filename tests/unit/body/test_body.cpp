@@ -1,0 +1,218 @@
+// The statistical PD body (cg::body): exactness against LAMMPS at T = 0, thermal averages of
+// independent Gaussian atoms, balance of internal forces, body.h5 round trip and bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "cg/body/body.hpp"
+#include "cg/body/body_io.hpp"
+#include "cg/core/error.hpp"
+#include "cg/io/atomic_file.hpp"
+#include "cg/potential/evaluate.hpp"
+#include "cg/potential/neighbours.hpp"
+#include "support/testing.hpp"
+#include "unit/potential/lammps_ref.hpp"
+
+using namespace cg;
+using namespace cg::body;
+
+namespace {
+
+AtomSet atoms_from(const cg::testing::LammpsRef& r, const std::string& units, const std::string& pot) {
+  AtomSet a;
+  a.units = units;
+  a.box = r.box;
+  a.mean = r.x;
+  a.covariance.assign(9 * r.natoms(), 0.0);
+  a.mass.assign(r.natoms(), 1.0);
+  a.species = r.type;
+  a.potential = pot;
+  a.source = "test";
+  return a;
+}
+
+// The deformed positions unwrapped next to the reference ones.
+std::vector<double> unwrap_near(const Box& box, const std::vector<double>& x, const std::vector<double>& y) {
+  std::vector<double> out(y.size());
+  for (std::size_t k = 0; k < y.size() / 3; ++k) {
+    const Eigen::Vector3d xr(x[3 * k], x[3 * k + 1], x[3 * k + 2]);
+    const Eigen::Vector3d d = box.minimum_image(Eigen::Vector3d(y[3 * k], y[3 * k + 1], y[3 * k + 2]) - xr);
+    for (int c = 0; c < 3; ++c) out[3 * k + c] = xr[c] + d[c];
+  }
+  return out;
+}
+
+// T = 0 exactness: nodes at the perfect lattice, the conforming deformation moves each node to
+// its atom in the jittered configuration. The PD strain energy must equal LAMMPS' potential
+// energy to 1e-12 relative and the PD internal forces LAMMPS' forces to 1e-10 of the largest
+// force: both evaluate the same pair sums, differences are summation-order round-off
+// (~1e-15 relative per term). The horizon exceeds the cutoff by more than any relative
+// displacement, so no pair can enter the cutoff from outside the family.
+void check_exact(const std::string& units, const std::string& pot_toml, std::vector<std::string> lattice,
+                 const std::vector<std::string>& pair, double jitter, double horizon) {
+  auto perfect = lattice;
+  perfect.insert(perfect.end(), pair.begin(), pair.end());
+  auto jit = lattice;
+  jit.push_back("displace_atoms all random " + std::to_string(jitter) + " " + std::to_string(jitter) + " " +
+                std::to_string(jitter) + " 4711 units box");
+  jit.insert(jit.end(), pair.begin(), pair.end());
+  const auto ref0 = cg::testing::run_lammps(perfect);
+  const auto ref = cg::testing::run_lammps(jit);
+  BodyOptions opt;
+  opt.horizon = horizon;
+  const Body b = build_body(atoms_from(ref0, units, pot_toml), opt);
+  const auto y = unwrap_near(ref0.box, ref0.x, ref.x);
+  const auto ev = nodal_energy_forces(b, y);
+  EXPECT_NEAR(ev.energy, ref.pe, 1e-12 * std::abs(ref.pe));
+  double fmax = 0, worst = 0;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < ref.f.size(); ++i) {
+    fmax = std::max(fmax, std::abs(ref.f[i]));
+    worst = std::max(worst, std::abs(ev.force[i] - ref.f[i]));
+    sum[static_cast<int>(i % 3)] += ev.force[i];
+  }
+  ASSERT_GT(fmax, 0);
+  EXPECT_LT(worst, 1e-10 * fmax);
+  // Internal force density integrates to zero (Newton's third law of the bond pairs).
+  EXPECT_LT(sum.norm(), 1e-12 * fmax * static_cast<double>(ref.natoms()));
+  // Reference configuration: the body's energy there is LAMMPS' energy of the perfect crystal.
+  EXPECT_NEAR(homogeneous_energy(b, Eigen::Matrix3d::Identity()), ref0.pe, 1e-12 * std::abs(ref0.pe));
+}
+
+const std::string kLj = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+
+}  // namespace
+
+TEST(BodyExactness, LjFccT0MatchesLammps) {
+  check_exact("lj", kLj, cg::testing::fcc_commands("lj", 1.0, 3, 0, 0, 0, 0),
+              {"pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"}, 0.05, 2.8);
+}
+
+TEST(BodyExactness, MorseTriclinicT0MatchesLammps) {
+  check_exact("metal", "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n",
+              cg::testing::fcc_commands("metal", 3.615, 3, 0.3, 0.2, -0.1, 0),
+              {"pair_style morse 6.0", "pair_coeff * * 0.3429 1.3588 2.866"}, 0.1, 6.6);
+}
+
+TEST(BodyExactness, LjShiftedTwoTypesHorizonFromCutoff) {
+  // Default horizon (= cutoff at T = 0); jitter small enough that no pair crosses the cutoff
+  // (fcc shells at 2.245 and 2.510 around rc = 2.4).
+  check_exact("lj", "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.4\nshift=true\n",
+              cg::testing::fcc_commands("lj", 1.0, 3, 0, 0, 0, 0, 2),
+              {"pair_style lj/cut 2.4", "pair_coeff * * 1.0 1.0", "pair_modify shift yes"}, 0.01, 0);
+}
+
+// Linearization: the bond data (f0, C) reproduce the second-order expansion of the exact
+// energy under small homogeneous deformations: |U(I+tH) - U(I) - U_lin(tH)| = O(t^3).
+TEST(BodyLinear, BondTensorsAreTheSecondOrderExpansion) {
+  auto lat = cg::testing::fcc_commands("lj", 1.0, 3, 0, 0, 0, 0);
+  lat.push_back("pair_style lj/cut 2.5");
+  lat.push_back("pair_coeff * * 1.0 1.0");
+  const auto ref = cg::testing::run_lammps(lat);
+  const Body b = build_body(atoms_from(ref, "lj", kLj), {2.5});
+  Eigen::Matrix3d H;
+  H << 0.3, -0.1, 0.2, 0.05, -0.2, 0.1, 0.15, 0.0, 0.25;
+  const double U0 = homogeneous_energy(b, Eigen::Matrix3d::Identity());
+  double prev = 0;
+  for (double t : {1e-3, 5e-4}) {
+    const double err = std::abs(homogeneous_energy(b, Eigen::Matrix3d::Identity() + t * H) - U0 -
+                                linear_homogeneous_energy(b, t * H));
+    if (prev > 0) {
+      EXPECT_NEAR(prev / err, 8.0, 0.5);  // third order: halving t divides by 8
+    }
+    prev = err;
+  }
+}
+
+// T > 0: the body's expected energy is that of independent Gaussian atoms (the product form of
+// THEORY §1). Monte Carlo sampling of independent atoms must agree within 4 standard errors
+// (plus the Gauss-Hermite error, < 1e-6 relative here). This is not MD: real thermal motion is
+// correlated between neighbours, which the product form ignores (documented in cg-body.md).
+TEST(BodyThermal, GaussianAverageMatchesMonteCarlo) {
+  const std::string pot = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.2\nshift=true\n";
+  auto lat = cg::testing::fcc_commands("lj", 1.0, 2, 0, 0, 0, 0);
+  lat.push_back("pair_style lj/cut 2.2");
+  lat.push_back("pair_coeff * * 1.0 1.0");
+  const auto ref = cg::testing::run_lammps(lat);
+  AtomSet a = atoms_from(ref, "lj", pot);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Matrix3d> L(a.natoms());
+  for (std::size_t k = 0; k < a.natoms(); ++k) {
+    Eigen::Matrix3d A;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) A(r, c) = (r == c ? 0.03 : 0.0) + 0.008 * u(rng);
+    L[k] = A;
+    const Eigen::Matrix3d S = A * A.transpose();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) a.covariance[9 * k + 3 * r + c] = S(r, c);
+  }
+  BodyOptions opt;
+  opt.quadrature = 7;
+  const Body b = build_body(a, opt);
+  const double Ub = homogeneous_energy(b, Eigen::Matrix3d::Identity(), 7);
+  auto P = potential::make_potential_from_toml(pot, "test");
+  std::normal_distribution<double> g;
+  const int M = 20000;
+  double s1 = 0, s2 = 0;
+  std::vector<double> x(a.mean.size());
+  for (int m = 0; m < M; ++m) {
+    for (std::size_t k = 0; k < a.natoms(); ++k) {
+      const Eigen::Vector3d z(g(rng), g(rng), g(rng));
+      const Eigen::Vector3d d = L[k] * z;
+      for (int c = 0; c < 3; ++c) x[3 * k + c] = a.mean[3 * k + c] + d[c];
+    }
+    const double e = potential::evaluate(*P, potential::build_neighbours(a.box, x, 2.2), a.species).energy;
+    s1 += e;
+    s2 += e * e;
+  }
+  const double mean = s1 / M, se = std::sqrt((s2 / M - mean * mean) / (M - 1));
+  std::printf("body U = %.8f, Monte Carlo <E> = %.8f +- %.2e\n", Ub, mean, se);
+  EXPECT_NEAR(Ub, mean, 4 * se + 1e-6 * std::abs(mean)) << "stderr " << se;
+  // And it differs from the T = 0 energy by many standard errors (the test can fail).
+  const double U0 = cg::testing::run_lammps(lat).pe;
+  EXPECT_GT(std::abs(Ub - U0), 10 * se);
+}
+
+TEST(BodyIo, RoundTripAndSchema) {
+  auto lat = cg::testing::fcc_commands("metal", 3.615, 2, 0.2, 0, 0, 0.02);
+  lat.push_back("pair_style morse 6.0");
+  lat.push_back("pair_coeff * * 0.3429 1.3588 2.866");
+  const auto ref = cg::testing::run_lammps(lat);
+  const Body b = build_body(atoms_from(ref, "metal", "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n"));
+  cg::testing::TempDir dir;
+  const auto p = dir / "body.h5";
+  write_body(p, b, io::make_provenance("test", {"test"}));
+  const Body c = read_body(p);
+  EXPECT_EQ(c.nodes(), b.nodes());
+  EXPECT_EQ(c.nbonds(), b.nbonds());
+  EXPECT_EQ(c.units, "metal");
+  EXPECT_DOUBLE_EQ(c.horizon, 6.0);
+  EXPECT_EQ(c.C, b.C);
+  EXPECT_EQ(c.partner, b.partner);
+  EXPECT_EQ(c.history, b.history);
+  EXPECT_DOUBLE_EQ(homogeneous_energy(c, Eigen::Matrix3d::Identity()), homogeneous_energy(b, Eigen::Matrix3d::Identity()));
+  h5::File f = h5::File::open_read(p);
+  EXPECT_EQ(f.root().attr_int("schema_version"), kBodySchemaVersion);
+  EXPECT_TRUE(f.root().exists("provenance"));
+}
+
+TEST(BodyBadInput, HorizonBelowNodeSpacingAndBadAtoms) {
+  auto lat = cg::testing::fcc_commands("lj", 1.0, 2, 0, 0, 0, 0);
+  lat.push_back("pair_style lj/cut 2.5");
+  lat.push_back("pair_coeff * * 1.0 1.0");
+  const auto ref = cg::testing::run_lammps(lat);
+  AtomSet a = atoms_from(ref, "lj", kLj);
+  EXPECT_THROW(build_body(a, {1.0}), UsageError);  // nearest neighbours at 1.12
+  AtomSet bad = a;
+  bad.mass.pop_back();
+  EXPECT_THROW(build_body(bad), Error);
+  bad = a;
+  bad.covariance[0] = -1;
+  EXPECT_THROW(build_body(bad), Error);
+  bad = a;
+  bad.units = "cgs";
+  EXPECT_THROW(build_body(bad), Error);
+}
