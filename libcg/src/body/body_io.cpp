@@ -200,7 +200,7 @@ AtomSet read_atom_set_density(const std::filesystem::path& path) {
   a.box = read_box(r.open("box"));
   const h5::Group par = r.open("parameters");
   a.units = par.read_string("units");
-  a.potential = par.read_string("potential");
+  if (par.exists("potential")) a.potential = par.read_string("potential");
   if (par.exists("dimension")) a.dimension = static_cast<int>(par.read_scalar<std::int64_t>("dimension"));
   if (par.exists("temperature")) a.temperature = par.read_scalar<double>("temperature");
   return a;

@@ -160,3 +160,33 @@ std::array<double, 6> sym_to6(const Eigen::Matrix3d& m);
 void linearize_carried_bonds(Body& b, int quadrature = 5);
 
 }  // namespace cg::body
+
+namespace cg::body {
+
+// A regular node grid over an orthogonal box: node (i,j,k) at lo + (i+1/2, j+1/2, k+1/2) h,
+// n[d] = 1 along unused dimensions (d >= dimension). Node index i + n0 (j + n1 k).
+struct Grid {
+  std::array<int, 3> n{1, 1, 1};
+  std::array<double, 3> h{1, 1, 1};  // spacing [L]
+  std::array<double, 3> lo{0, 0, 0};
+  std::array<bool, 3> periodic{true, true, true};
+  int dimension = 3;
+  std::size_t size() const { return static_cast<std::size_t>(n[0]) * n[1] * n[2]; }
+  Eigen::Vector3d position(std::size_t I) const;
+  std::array<int, 3> index(std::size_t I) const;
+  // Node at integer offset m from node I (periodic wrap), or -1 outside a non-periodic grid.
+  long offset(std::size_t I, const std::array<int, 3>& m) const;
+  double cell_measure() const;  // h0 (1D), h0 h1 (2D), h0 h1 h2 (3D)
+};
+
+// Rebuild the node-pair bonds of a grid body from its family (the re-discretization
+// quadrature): each family bond xi (geometric vector) is split onto the grid vectors
+// zeta = (n + m) h, m in {-1,0,1} per used dimension, with 1D quadratic Lagrange weights
+// N_m(t), t = xi/h - n, so that sum N = 1, sum N zeta = xi and sum N zeta zeta^T = xi xi^T
+// (0th to 2nd moments): the linearized energy of every homogeneous deformation is kept
+// exactly. f0_IJ = c N g / V_J, C_IJ = c N K / V_J (g, K: gradient and Hessian of Phi at xi).
+// Sub-bonds with zeta = 0 carry no energy and are dropped; an on-grid xi gives one bond.
+// Sub-bond weights can be negative when xi is off-grid (documented in cg-homogenize.md).
+void grid_bonds_from_family(Body& b, const Grid& g, int quadrature = 5);
+
+}  // namespace cg::body

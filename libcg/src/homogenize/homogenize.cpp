@@ -1,0 +1,319 @@
+#include "cg/homogenize/homogenize.hpp"
+
+#include <fftw3.h>
+
+#include <cmath>
+#include <complex>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <unordered_map>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+
+namespace cg::homogenize {
+
+using body::Body;
+using body::FamilyBond;
+using body::Grid;
+
+namespace {
+std::mutex fftw_plan_mutex;  // FFTW planning is not thread-safe
+
+// Bond classes: family bonds that differ only in weight are one class.
+std::string class_key(const FamilyBond& b, double q) {
+  std::ostringstream s;
+  s << b.ti << ',' << b.tj << ',' << b.scale;
+  for (int c = 0; c < 3; ++c) s << ',' << std::llround(b.xi[c] / q);
+  for (int c = 0; c < 6; ++c) s << ',' << b.cov[c];
+  return s.str();
+}
+
+Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
+  if (in.box.triclinic()) throw UsageError("cg-homogenize: triclinic boxes are not supported (orthogonal grids only)");
+  Grid g;
+  g.dimension = in.dimension;
+  for (int d = 0; d < 3; ++d) {
+    g.periodic[d] = in.box.periodic[d];
+    g.lo[d] = in.box.lo[d];
+    if (d >= in.dimension) {
+      g.n[d] = 1;
+      g.h[d] = in.box.len[d];
+      continue;
+    }
+    const double h = opt.spacing[d];
+    if (!(h > 0) || !std::isfinite(h)) throw UsageError("spacing: node spacing must be positive");
+    const double L = in.box.len[d];
+    const double r = L / h;
+    const long n = std::max(1L, std::lround(r));
+    if (in.box.periodic[d] && std::abs(r - static_cast<double>(n)) > 1e-6 * r)
+      throw UsageError("spacing: " + std::to_string(h) + " does not divide the periodic box length " + std::to_string(L) +
+                       " along dimension " + std::to_string(d) + " (use L/n)");
+    g.n[d] = static_cast<int>(n);
+    g.h[d] = L / static_cast<double>(n);
+  }
+  return g;
+}
+
+// Minimum-image offset along a grid dimension.
+double wrap(double q, double L, bool periodic) {
+  if (!periodic) return q;
+  return q - L * std::round(q / L);
+}
+}  // namespace
+
+std::vector<double> kernel_on_grid(const Weighting& phi, const Grid& g) {
+  std::vector<double> k(g.size());
+  double s = 0;
+  for (std::size_t I = 0; I < g.size(); ++I) {
+    const auto m = g.index(I);
+    std::array<double, 3> q{};
+    for (int d = 0; d < 3; ++d) q[d] = wrap(m[d] * g.h[d], g.n[d] * g.h[d], true);
+    k[I] = phi.value(q);
+    s += k[I];
+  }
+  if (!(s > 0)) throw UsageError("weighting.region: no grid offset inside the averaging region (region smaller than the node spacing)");
+  for (auto& v : k) v /= s;
+  return k;
+}
+
+void convolve_periodic(std::vector<double>& f, const std::array<int, 3>& n, const std::vector<double>& kernel) {
+  const std::size_t N = static_cast<std::size_t>(n[0]) * n[1] * n[2];
+  if (f.size() != N || kernel.size() != N) throw Error("convolve_periodic: field and kernel sizes differ");
+  // FFTW wants row-major with the last index fastest: our index is i + n0 (j + n1 k), so the
+  // logical dims are (n2, n1, n0).
+  const int nz = n[2], ny = n[1], nx = n[0];
+  const std::size_t nc = static_cast<std::size_t>(nz) * ny * (nx / 2 + 1);
+  std::vector<double> a(f), b(kernel);
+  fftw_complex* A = fftw_alloc_complex(nc);
+  fftw_complex* B = fftw_alloc_complex(nc);
+  fftw_plan pa, pb, pi;
+  {
+    std::lock_guard<std::mutex> lock(fftw_plan_mutex);
+    pa = fftw_plan_dft_r2c_3d(nz, ny, nx, a.data(), A, FFTW_ESTIMATE);
+    pb = fftw_plan_dft_r2c_3d(nz, ny, nx, b.data(), B, FFTW_ESTIMATE);
+    pi = fftw_plan_dft_c2r_3d(nz, ny, nx, A, a.data(), FFTW_ESTIMATE);
+  }
+  fftw_execute(pa);
+  fftw_execute(pb);
+  const double scale = 1.0 / static_cast<double>(N);
+  for (std::size_t i = 0; i < nc; ++i) {
+    const double re = A[i][0] * B[i][0] - A[i][1] * B[i][1];
+    const double im = A[i][0] * B[i][1] + A[i][1] * B[i][0];
+    A[i][0] = re * scale;
+    A[i][1] = im * scale;
+  }
+  fftw_execute(pi);
+  {
+    std::lock_guard<std::mutex> lock(fftw_plan_mutex);
+    fftw_destroy_plan(pa);
+    fftw_destroy_plan(pb);
+    fftw_destroy_plan(pi);
+  }
+  fftw_free(A);
+  fftw_free(B);
+  f = std::move(a);
+}
+
+Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptions& opt, HomogenizeReport* report) {
+  if (in.embedded)
+    throw UsageError("cg-homogenize: EAM bodies carry linearized bonds without a pair family; homogenizing them is not "
+                     "implemented");
+  if (phi.dimension() != in.dimension)
+    throw UsageError("weighting: dimension " + std::to_string(phi.dimension()) + " differs from the body's " +
+                     std::to_string(in.dimension));
+  const Grid g = make_grid(in, opt);
+  for (int d = 0; d < in.dimension; ++d)
+    if (g.periodic[d] && 2 * phi.half_width()[d] > in.box.len[d] * (1 + 1e-12))
+      throw UsageError("weighting.region: the averaging region is wider than the periodic box");
+  const std::size_t NI = g.size(), Nk = in.nodes();
+  const double VI = g.cell_measure();
+
+  // Global bond classes.
+  const double q = 1e-9 * std::max(in.horizon, 1e-300);
+  std::unordered_map<std::string, std::size_t> cls_index;
+  std::vector<FamilyBond> cls;
+  std::vector<std::size_t> fam_cls(in.family.size());
+  for (std::size_t f = 0; f < in.family.size(); ++f) {
+    const std::string key = class_key(in.family[f], q);
+    auto it = cls_index.find(key);
+    if (it == cls_index.end()) {
+      it = cls_index.emplace(key, cls.size()).first;
+      FamilyBond rep = in.family[f];
+      rep.weight = 0;
+      rep.partner = -1;
+      cls.push_back(rep);
+    }
+    fam_cls[f] = it->second;
+  }
+  bool all_periodic = true;
+  for (int d = 0; d < in.dimension; ++d) all_periodic = all_periodic && g.periodic[d];
+  std::string method = opt.method;
+  if (method == "auto") method = (all_periodic && cls.size() + 1 <= opt.max_fft_fields) ? "fft" : "direct";
+  if (method == "fft" && !all_periodic) throw UsageError("method: fft needs a periodic box (use direct)");
+  if (method != "fft" && method != "direct") throw UsageError("method: expected auto, fft or direct");
+
+  std::vector<double> mass(NI, 0.0);
+  std::vector<std::map<std::size_t, double>> fam(NI);
+
+  if (method == "direct") {
+    // Per input node: normalized weights a_kI over the grid nodes in phi's support.
+    std::array<int, 3> reach{0, 0, 0};
+    for (int d = 0; d < in.dimension; ++d) reach[d] = static_cast<int>(std::ceil(phi.half_width()[d] / g.h[d])) + 1;
+    std::vector<std::vector<std::pair<std::size_t, double>>> a(Nk);
+    long empty = -1;
+#pragma omp parallel for schedule(dynamic, 16)
+    for (std::size_t k = 0; k < Nk; ++k) {
+      std::array<int, 3> c{0, 0, 0};
+      for (int d = 0; d < in.dimension; ++d)
+        c[d] = static_cast<int>(std::floor((in.x[3 * k + d] - g.lo[d]) / g.h[d]));
+      double s = 0;
+      std::map<std::size_t, double> acc;
+      for (int i = -reach[0]; i <= reach[0]; ++i)
+        for (int j = -reach[1]; j <= reach[1]; ++j)
+          for (int l = -reach[2]; l <= reach[2]; ++l) {
+            std::array<int, 3> m{c[0] + i, c[1] + j, c[2] + l};
+            std::array<double, 3> dq{};
+            bool inside = true;
+            for (int d = 0; d < 3; ++d) {
+              if (d >= in.dimension) {
+                m[d] = 0;
+                continue;
+              }
+              const double xI = g.lo[d] + (m[d] + 0.5) * g.h[d];
+              dq[d] = wrap(xI - in.x[3 * k + d], g.n[d] * g.h[d], g.periodic[d]);
+              if (g.periodic[d]) {
+                m[d] %= g.n[d];
+                if (m[d] < 0) m[d] += g.n[d];
+              } else if (m[d] < 0 || m[d] >= g.n[d]) {
+                inside = false;
+              }
+            }
+            if (!inside) continue;
+            const double v = phi.value(dq);
+            if (v <= 0) continue;
+            const std::size_t I = static_cast<std::size_t>(m[0]) + static_cast<std::size_t>(g.n[0]) *
+                                  (static_cast<std::size_t>(m[1]) + static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2]));
+            acc[I] = v * VI;  // each node once (offsets beyond the box wrap onto the same node)
+          }
+      for (const auto& [I, v] : acc) s += v;
+      if (!(s > 0)) {
+#pragma omp critical
+        empty = static_cast<long>(k);
+        continue;
+      }
+      for (auto& [I, v] : acc) a[k].push_back({I, v / s});
+    }
+    if (empty >= 0)
+      throw UsageError("weighting.region: input node " + std::to_string(empty) +
+                       " has no grid node inside its averaging region (region smaller than the node spacing)");
+    for (std::size_t k = 0; k < Nk; ++k)
+      for (const auto& [I, w] : a[k]) {
+        mass[I] += w * in.mass[k];
+        for (auto f = static_cast<std::size_t>(in.family_offsets[k]); f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
+          fam[I][fam_cls[f]] += w * in.family[f].weight * in.volume[k] / VI;
+      }
+  } else {
+    // Cloud-in-cell deposit, then one periodic FFT convolution per field (mass + classes).
+    const std::vector<double> kern = kernel_on_grid(phi, g);
+    std::vector<std::vector<std::pair<std::size_t, double>>> w(Nk);
+    for (std::size_t k = 0; k < Nk; ++k) {
+      std::array<int, 3> c{0, 0, 0};
+      std::array<double, 3> t{0, 0, 0};
+      for (int d = 0; d < in.dimension; ++d) {
+        const double s = (in.x[3 * k + d] - g.lo[d]) / g.h[d] - 0.5;
+        c[d] = static_cast<int>(std::floor(s));
+        t[d] = s - c[d];
+        if (t[d] < 1e-12) t[d] = 0;
+        if (t[d] > 1 - 1e-12) t[d] = 0, c[d] += 1;
+      }
+      for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j)
+          for (int l = 0; l < 2; ++l) {
+            const std::array<int, 3> o{i, j, l};
+            double wt = 1;
+            std::array<int, 3> m{0, 0, 0};
+            for (int d = 0; d < 3; ++d) {
+              if (d >= in.dimension) {
+                if (o[d]) wt = 0;
+                continue;
+              }
+              wt *= o[d] ? t[d] : 1 - t[d];
+              m[d] = ((c[d] + o[d]) % g.n[d] + g.n[d]) % g.n[d];
+            }
+            if (wt == 0) continue;
+            w[k].push_back({static_cast<std::size_t>(m[0]) + static_cast<std::size_t>(g.n[0]) *
+                                (static_cast<std::size_t>(m[1]) + static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2])),
+                            wt});
+          }
+    }
+    std::vector<double> mf(NI, 0.0);
+    for (std::size_t k = 0; k < Nk; ++k)
+      for (const auto& [I, wt] : w[k]) mf[I] += wt * in.mass[k];
+    convolve_periodic(mf, g.n, kern);
+    mass = mf;
+    // Class fields, deposited together, convolved in parallel.
+    std::vector<std::vector<double>> F(cls.size(), std::vector<double>(NI, 0.0));
+    for (std::size_t k = 0; k < Nk; ++k)
+      for (auto f = static_cast<std::size_t>(in.family_offsets[k]); f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
+        for (const auto& [I, wt] : w[k]) F[fam_cls[f]][I] += wt * in.family[f].weight * in.volume[k] / VI;
+#pragma omp parallel for schedule(dynamic, 1)
+    for (std::size_t c = 0; c < cls.size(); ++c) convolve_periodic(F[c], g.n, kern);
+    for (std::size_t c = 0; c < cls.size(); ++c) {
+      double fmax = 0;
+      for (double v : F[c]) fmax = std::max(fmax, std::abs(v));
+      for (std::size_t I = 0; I < NI; ++I)
+        if (std::abs(F[c][I]) > 1e-14 * fmax) fam[I][c] = F[c][I];  // drop FFT round-off noise
+    }
+  }
+
+  Body out;
+  out.units = in.units;
+  out.dimension = in.dimension;
+  out.box = in.box;
+  out.kind = "homogenized";
+  out.potential = in.potential;
+  out.history = in.history;
+  out.temperature = in.temperature;
+  out.node_spacing = *std::max_element(g.h.begin(), g.h.begin() + in.dimension);
+  out.x.resize(3 * NI);
+  for (std::size_t I = 0; I < NI; ++I) {
+    const auto p = g.position(I);
+    for (int d = 0; d < 3; ++d) out.x[3 * I + d] = p[d];
+  }
+  out.volume.assign(NI, VI);
+  out.mass = mass;
+  out.family_offsets.assign(NI + 1, 0);
+  for (std::size_t I = 0; I < NI; ++I) {
+    for (const auto& [c, wt] : fam[I]) {
+      FamilyBond b = cls[c];
+      b.weight = wt;
+      out.family.push_back(b);
+    }
+    out.family_offsets[I + 1] = static_cast<std::int64_t>(out.family.size());
+  }
+  body::grid_bonds_from_family(out, g, opt.quadrature);
+  if (out.nbonds() == 0)
+    throw UsageError("spacing: the node grid leaves the homogenized body without bonds (spacing too coarse for the "
+                     "horizon " + std::to_string(in.horizon) + ")");
+  double hmax = 0;
+  for (std::size_t e = 0; e < out.nbonds(); ++e)
+    hmax = std::max(hmax, Eigen::Vector3d(out.zeta[3 * e], out.zeta[3 * e + 1], out.zeta[3 * e + 2]).norm());
+  out.horizon = std::max(in.horizon, hmax);
+  std::ostringstream h;
+  h << "cg-homogenize: " << phi.describe() << ", grid";
+  for (int d = 0; d < in.dimension; ++d) h << (d ? "x" : " ") << g.n[d];
+  h << " spacing";
+  for (int d = 0; d < in.dimension; ++d) h << ' ' << g.h[d];
+  h << ", " << method << ", " << cls.size() << " bond classes, horizon " << out.horizon;
+  out.history.push_back(h.str());
+  if (report) {
+    report->method = method;
+    report->classes = cls.size();
+    report->grid = g;
+  }
+  return out;
+}
+
+}  // namespace cg::homogenize
