@@ -67,6 +67,8 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   r.set_attr("temperature", b.temperature);
   r.set_attr("embedded", static_cast<std::int64_t>(b.embedded ? 1 : 0));
   r.set_attr("node_spacing", b.node_spacing);
+  r.set_attr("grid_shape", std::vector<std::int64_t>{b.grid_shape[0], b.grid_shape[1], b.grid_shape[2]});
+  r.set_attr("grid_spacing", std::vector<double>{b.grid_spacing[0], b.grid_spacing[1], b.grid_spacing[2]});
   r.set_attr("history", b.history.empty() ? std::vector<std::string>{""} : b.history);
   r.write_string("potential", b.potential);
   r.write_strings("history", b.history);
@@ -139,6 +141,15 @@ Body read_body(const std::filesystem::path& path) {
   b.temperature = r.attr_double("temperature");
   b.embedded = r.attr_int("embedded") != 0;
   b.node_spacing = r.attr_double("node_spacing");
+  {
+    const auto gs = r.attr_ints("grid_shape");
+    const auto gh = r.attr_doubles("grid_spacing");
+    if (gs.size() != 3 || gh.size() != 3) throw Error(p + ":/@grid_shape, grid_spacing: need 3 values each");
+    for (int d = 0; d < 3; ++d) {
+      b.grid_shape[d] = static_cast<int>(gs[d]);
+      b.grid_spacing[d] = gh[d];
+    }
+  }
   b.potential = r.read_string("potential");
   b.history = r.read_strings("history");
   b.box = read_box(r.open("box"));

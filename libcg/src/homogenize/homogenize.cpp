@@ -277,6 +277,8 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
   out.history = in.history;
   out.temperature = in.temperature;
   out.node_spacing = *std::max_element(g.h.begin(), g.h.begin() + in.dimension);
+  out.grid_shape = g.n;
+  out.grid_spacing = g.h;
   out.x.resize(3 * NI);
   for (std::size_t I = 0; I < NI; ++I) {
     const auto p = g.position(I);
@@ -300,7 +302,7 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
   double hmax = 0;
   for (std::size_t e = 0; e < out.nbonds(); ++e)
     hmax = std::max(hmax, Eigen::Vector3d(out.zeta[3 * e], out.zeta[3 * e + 1], out.zeta[3 * e + 2]).norm());
-  out.horizon = std::max(in.horizon, hmax);
+  out.horizon = in.horizon;  // of the family; node-pair bonds reach up to horizon + sqrt(d) h
   std::ostringstream h;
   h << "cg-homogenize: " << phi.describe() << ", grid";
   for (int d = 0; d < in.dimension; ++d) h << (d ? "x" : " ") << g.n[d];

@@ -81,6 +81,8 @@ struct Body {
   bool embedded = false;              // EAM: W has embedding terms, bonds are linear
   double temperature = 0;
   double node_spacing = 0;            // [L] of a grid body (0: atomistic)
+  std::array<int, 3> grid_shape{0, 0, 0};        // nodes per dimension of a grid body (0: none)
+  std::array<double, 3> grid_spacing{0, 0, 0};   // [L]
 
   // nodes
   std::vector<double> x;              // 3N [L]
