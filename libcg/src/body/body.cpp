@@ -195,17 +195,22 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
                        std::to_string(lmax) + "); the body would lose springs");
   } else {
     nl = potential::build_neighbours(atoms.box, atoms.mean, horizon, potential::Topology::cutoff);
-    if (horizon < rc && !b.embedded)
-      warn("cg-body: horizon " + std::to_string(horizon) + " is shorter than the potential cutoff " + std::to_string(rc) +
-           ": the body drops part of the potential energy");
   }
-  // Nearest-neighbour distance (the atomistic node spacing).
-  double dmin = std::numeric_limits<double>::infinity();
-  for (std::size_t e = 0; e < nl.size(); ++e)
-    dmin = std::min(dmin, Eigen::Vector3d(nl.d[3 * e], nl.d[3 * e + 1], nl.d[3 * e + 2]).norm());
-  if (nl.size() == 0 || horizon < dmin)
+  auto nearest = [&](const potential::NeighbourList& l) {
+    double d = std::numeric_limits<double>::infinity();
+    for (std::size_t e = 0; e < l.size(); ++e) d = std::min(d, Eigen::Vector3d(l.d[3 * e], l.d[3 * e + 1], l.d[3 * e + 2]).norm());
+    return d;
+  };
+  if (nl.size() == 0) {
+    // Report the node spacing (nearest-neighbour distance) the horizon must reach.
+    const double probe = std::isfinite(rc) ? std::max(rc, 2 * horizon) : 2 * horizon;
+    const double dmin = nearest(potential::build_neighbours(atoms.box, atoms.mean, probe, potential::Topology::cutoff));
     throw UsageError("horizon: " + std::to_string(horizon) + " is smaller than the node spacing (nearest-neighbour distance " +
-                     (std::isfinite(dmin) ? std::to_string(dmin) : std::string("n/a")) + "): no bonds");
+                     (std::isfinite(dmin) ? std::to_string(dmin) : "> " + std::to_string(probe)) + "): no bonds");
+  }
+  if (!chain && horizon < rc && !b.embedded)
+    warn("cg-body: horizon " + std::to_string(horizon) + " is shorter than the potential cutoff " + std::to_string(rc) +
+         ": the body drops part of the potential energy");
   b.horizon = horizon;
 
   b.x = atoms.mean;

@@ -85,18 +85,18 @@ const std::string kLj = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
 
 }  // namespace
 
-TEST(BodyExactness, LjFccT0MatchesLammps) {
+TEST(body_Exactness, LjFccT0MatchesLammps) {
   check_exact("lj", kLj, cg::testing::fcc_commands("lj", 1.0, 3, 0, 0, 0, 0),
               {"pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"}, 0.05, 2.8);
 }
 
-TEST(BodyExactness, MorseTriclinicT0MatchesLammps) {
+TEST(body_Exactness, MorseTriclinicT0MatchesLammps) {
   check_exact("metal", "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n",
               cg::testing::fcc_commands("metal", 3.615, 3, 0.3, 0.2, -0.1, 0),
               {"pair_style morse 6.0", "pair_coeff * * 0.3429 1.3588 2.866"}, 0.1, 6.6);
 }
 
-TEST(BodyExactness, LjShiftedTwoTypesHorizonFromCutoff) {
+TEST(body_Exactness, LjShiftedTwoTypesHorizonFromCutoff) {
   // Default horizon (= cutoff at T = 0); jitter small enough that no pair crosses the cutoff
   // (fcc shells at 2.245 and 2.510 around rc = 2.4).
   check_exact("lj", "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.4\nshift=true\n",
@@ -106,7 +106,7 @@ TEST(BodyExactness, LjShiftedTwoTypesHorizonFromCutoff) {
 
 // Linearization: the bond data (f0, C) reproduce the second-order expansion of the exact
 // energy under small homogeneous deformations: |U(I+tH) - U(I) - U_lin(tH)| = O(t^3).
-TEST(BodyLinear, BondTensorsAreTheSecondOrderExpansion) {
+TEST(body_Linear, BondTensorsAreTheSecondOrderExpansion) {
   auto lat = cg::testing::fcc_commands("lj", 1.0, 3, 0, 0, 0, 0);
   lat.push_back("pair_style lj/cut 2.5");
   lat.push_back("pair_coeff * * 1.0 1.0");
@@ -130,7 +130,7 @@ TEST(BodyLinear, BondTensorsAreTheSecondOrderExpansion) {
 // THEORY §1). Monte Carlo sampling of independent atoms must agree within 4 standard errors
 // (plus the Gauss-Hermite error, < 1e-6 relative here). This is not MD: real thermal motion is
 // correlated between neighbours, which the product form ignores (documented in cg-body.md).
-TEST(BodyThermal, GaussianAverageMatchesMonteCarlo) {
+TEST(body_Thermal, GaussianAverageMatchesMonteCarlo) {
   const std::string pot = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.2\nshift=true\n";
   auto lat = cg::testing::fcc_commands("lj", 1.0, 2, 0, 0, 0, 0);
   lat.push_back("pair_style lj/cut 2.2");
@@ -176,7 +176,7 @@ TEST(BodyThermal, GaussianAverageMatchesMonteCarlo) {
   EXPECT_GT(std::abs(Ub - U0), 10 * se);
 }
 
-TEST(BodyIo, RoundTripAndSchema) {
+TEST(body_Io, RoundTripAndSchema) {
   auto lat = cg::testing::fcc_commands("metal", 3.615, 2, 0.2, 0, 0, 0.02);
   lat.push_back("pair_style morse 6.0");
   lat.push_back("pair_coeff * * 0.3429 1.3588 2.866");
@@ -199,7 +199,7 @@ TEST(BodyIo, RoundTripAndSchema) {
   EXPECT_TRUE(f.root().exists("provenance"));
 }
 
-TEST(BodyBadInput, HorizonBelowNodeSpacingAndBadAtoms) {
+TEST(body_BadInput, HorizonBelowNodeSpacingAndBadAtoms) {
   auto lat = cg::testing::fcc_commands("lj", 1.0, 2, 0, 0, 0, 0);
   lat.push_back("pair_style lj/cut 2.5");
   lat.push_back("pair_coeff * * 1.0 1.0");

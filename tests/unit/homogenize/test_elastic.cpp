@@ -56,7 +56,7 @@ double d2mixed(Fn E, double e) {
 }
 }  // namespace
 
-TEST(ElasticConstants, HomogenizedFccLjEqualsLammps) {
+TEST(homogenize_ElasticConstants, HomogenizedFccLjEqualsLammps) {
   auto c = lattice();
   c.insert(c.end(), kPair.begin(), kPair.end());
   const auto ref = cg::testing::run_lammps(c);

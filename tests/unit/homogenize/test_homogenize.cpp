@@ -89,9 +89,9 @@ void check_invariance(const Body& atoms, const Body& hom) {
 
 }  // namespace
 
-class HomogenizeKinds : public ::testing::TestWithParam<std::tuple<std::string, std::string, double>> {};
+class homogenize_Kinds : public ::testing::TestWithParam<std::tuple<std::string, std::string, double>> {};
 
-TEST_P(HomogenizeKinds, MassAndHomogeneousEnergyAreKept) {
+TEST_P(homogenize_Kinds, MassAndHomogeneousEnergyAreKept) {
   const auto [kind, method, spacing_cells] = GetParam();
   const Body atoms = build_body(fcc(kA, 3, kLj));
   const double h = spacing_cells * kA;
@@ -107,12 +107,12 @@ TEST_P(HomogenizeKinds, MassAndHomogeneousEnergyAreKept) {
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Phi, HomogenizeKinds,
+    Phi, homogenize_Kinds,
     ::testing::Values(std::make_tuple("tophat", "fft", 0.5), std::make_tuple("cosine", "fft", 0.5),
                       std::make_tuple("gaussian", "direct", 0.5), std::make_tuple("cubic_spline", "direct", 1.0),
                       std::make_tuple("tophat", "fft", 1.0), std::make_tuple("cosine", "direct", 1.0), std::make_tuple("gaussian", "fft", 1.0)));
 
-TEST(Homogenize, ThermalBodyKeepsEnergy) {
+TEST(homogenize_Invariance, ThermalBodyKeepsEnergy) {
   AtomSet a = fcc(kA, 2, "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.0\nshift=true\n");
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.5, 1.5);
@@ -132,7 +132,7 @@ TEST(Homogenize, ThermalBodyKeepsEnergy) {
 
 // With atoms on grid nodes the cloud-in-cell deposit is exact and FFT = direct sums (1e-12:
 // FFT round-off relative to the largest field value).
-TEST(Homogenize, FftEqualsDirectForOnGridAtoms) {
+TEST(homogenize_Invariance, FftEqualsDirectForOnGridAtoms) {
   const Body atoms = build_body(fcc(kA, 2, kLj, -kA / 4));  // atoms at cell centres of an a/2 grid
   Weighting phi("cubic_spline", {kA * 0.8, kA * 0.8, kA * 0.8}, 3);
   HomogenizeOptions opt;
@@ -155,7 +155,7 @@ TEST(Homogenize, FftEqualsDirectForOnGridAtoms) {
 // THEORY §3: the homogenized spring-mass chain keeps omega^2 = 2 mu (1 - cos kappa h)/M at every
 // node for every phi (n(x) cancels). Node spacing h/4 (commensurate: bonds +-h land on nodes).
 // 1e-10 relative: ratios of sums of the same normalized weights.
-TEST(Homogenize, ChainDispersionForFourWeightings) {
+TEST(homogenize_Invariance, ChainDispersionForFourWeightings) {
   const double h = 1.0, M = 2.0, mu = 3.0;
   const Body atoms = build_body(chain(32, h, M, mu));
   for (const auto& [kind, width] : std::vector<std::pair<std::string, double>>{
@@ -179,7 +179,7 @@ TEST(Homogenize, ChainDispersionForFourWeightings) {
 
 // Coarser than the lattice (spacing 2h): not the full dispersion, but the long-wave limit
 // (sound speed h sqrt(mu/M)) and homogeneous energies are kept (1e-10).
-TEST(Homogenize, ChainCoarserThanLatticeKeepsLongWaves) {
+TEST(homogenize_Invariance, ChainCoarserThanLatticeKeepsLongWaves) {
   const double h = 1.0, M = 2.0, mu = 3.0;
   const Body atoms = build_body(chain(32, h, M, mu));
   Weighting phi("cosine", {2.0, 1, 1}, 1);
@@ -201,7 +201,7 @@ TEST(Homogenize, ChainCoarserThanLatticeKeepsLongWaves) {
   EXPECT_NEAR(homogeneous_energy(hom, F), homogeneous_energy(atoms, F), 1e-10 * homogeneous_energy(atoms, F));
 }
 
-TEST(HomogenizeBadInput, WeightingNotNormalizedRegionWithoutNodesBadSpacing) {
+TEST(homogenize_BadInput, WeightingNotNormalizedRegionWithoutNodesBadSpacing) {
   EXPECT_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {1, 1, 1}), UsageError);     // integrates to 2
   EXPECT_NO_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {0.5, 0.5, 0.5}));      // integrates to 1
   EXPECT_THROW(Weighting("parabola", {1, 1, 1}, 3), UsageError);
@@ -222,7 +222,7 @@ TEST(HomogenizeBadInput, WeightingNotNormalizedRegionWithoutNodesBadSpacing) {
   EXPECT_THROW(homogenize_body(atoms, phi, opt), UsageError);
 }
 
-TEST(HomogenizeFft, ConvolutionMatchesDirectSum) {
+TEST(homogenize_Fft, ConvolutionMatchesDirectSum) {
   const std::array<int, 3> n{6, 5, 4};
   const std::size_t N = 120;
   std::mt19937_64 rng(1);

@@ -64,7 +64,7 @@ Body homogenized_chain(double h, double M, double mu) {
 // (identical pair energies, eps * (xi/eps) round-off only) and linearized node-pair bonds
 // (the re-split keeps the second moments exactly) to 1e-12; the elastic tensor, hence every
 // long-wave sound speed, likewise.
-TEST(Rescale, HomogeneousEnergyElasticTensorAndSoundSpeedInvariant) {
+TEST(rescale_Invariance, HomogeneousEnergyElasticTensorAndSoundSpeedInvariant) {
   const Body b = homogenized_fcc();
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-0.06, 0.06);
@@ -99,7 +99,7 @@ TEST(Rescale, HomogeneousEnergyElasticTensorAndSoundSpeedInvariant) {
 
 // 1D: omega'^2(kappa) = eps^2 omega^2(kappa/eps), from the family (continuum) and, for the
 // commensurate eps = 1/2 and 1/3 (bonds land on nodes), from the node-pair bonds. 1e-12.
-TEST(Rescale, ChainDispersionTransformsWithEps) {
+TEST(rescale_Invariance, ChainDispersionTransformsWithEps) {
   const double h = 1, M = 2, mu = 3;
   const Body b = homogenized_chain(h, M, mu);
   for (double factor : {2.0, 3.0, 1.6}) {
@@ -130,7 +130,7 @@ TEST(Rescale, ChainDispersionTransformsWithEps) {
   }
 }
 
-TEST(RescaleBadInput, HorizonBelowSpacingAndAtomisticBody) {
+TEST(rescale_BadInput, HorizonBelowSpacingAndAtomisticBody) {
   const Body b = homogenized_chain(1, 1, 1);
   RescaleOptions opt;
   opt.horizon = 0.2;  // spacing 0.25

@@ -1,0 +1,74 @@
+// cg-homogenize: smooth a PD body with a weighting function and re-discretize it on a node grid.
+#include <filesystem>
+#include <string>
+
+#include "app/app.hpp"
+#include "cg/body/body_io.hpp"
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/homogenize/homogenize.hpp"
+#include "cg/io/atomic_file.hpp"
+
+int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  cg::app::App app("cg-homogenize",
+                   "Homogenize a PD body (THEORY.md section 3): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
+                   "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
+                   "energy of every homogeneous deformation are kept exactly.\n"
+                   "Keys: spacing (required; one value or one per dimension) [L], weighting.kind (tophat, cosine,\n"
+                   "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
+                   "default = spacing), weighting.s / weighting.phi (table on s in [0,1]), method (auto, fft, direct),\n"
+                   "quadrature (5).",
+                   "cg-homogenize body.h5 --set spacing=1.5874 --set weighting.kind=cubic_spline -o hom.h5");
+  app.add_config();
+  app.add_output("", "output body file");
+  std::string input;
+  app.cli().add_option("input", input, "body.h5 from cg-body")->required();
+  return app.run(argc, argv, [&]() -> int {
+    const cg::Config cfg = app.load_config();
+    const cg::body::Body in = cg::body::read_body(input);
+    const int dim = in.dimension;
+    // A number or a list of `dim` numbers.
+    auto per_dim = [&](const std::string& key, const std::vector<double>& fallback) {
+      std::vector<double> v = fallback;
+      if (cfg.has(key)) {
+        try {
+          v = {cfg.get_double(key, cg::Range::positive())};
+        } catch (const cg::UsageError& e) {
+          if (std::string(e.what()).find("expected a number") == std::string::npos) throw;
+          v = cfg.get_doubles(key, cg::Range::positive());
+        }
+      }
+      if (v.size() == 1) v.assign(static_cast<std::size_t>(dim), v[0]);
+      if (static_cast<int>(v.size()) != dim)
+        cfg.fail(key, "needs 1 or " + std::to_string(dim) + " values for a " + std::to_string(dim) + "D body");
+      return v;
+    };
+    if (!cfg.has("spacing")) cfg.fail("spacing", "required: the node spacing of the homogenized body");
+    const std::vector<double> spacing = per_dim("spacing", {});
+    const std::string kind = cfg.get_choice("weighting.kind", cg::homogenize::Weighting::kinds(), "cosine");
+    const std::vector<double> region = per_dim("weighting.region", spacing);
+    std::vector<double> ts, tg;
+    if (kind == "table") {
+      ts = cfg.get_doubles("weighting.s");
+      tg = cfg.get_doubles("weighting.phi");
+    }
+    cg::homogenize::HomogenizeOptions opt;
+    for (int d = 0; d < dim; ++d) opt.spacing[d] = spacing[static_cast<std::size_t>(d)];
+    opt.method = cfg.get_choice("method", {"auto", "fft", "direct"}, "auto");
+    opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
+    cfg.reject_unknown();
+    std::array<double, 3> half{1, 1, 1};
+    for (int d = 0; d < dim; ++d) half[d] = region[static_cast<std::size_t>(d)] / 2;
+    const cg::homogenize::Weighting phi(kind, half, dim, ts, tg);
+    cg::homogenize::HomogenizeReport rep;
+    const cg::body::Body out = cg::homogenize::homogenize_body(in, phi, opt, &rep);
+    auto prov = app.provenance(cfg);
+    prov.add_input(input);
+    cg::io::AtomicOutput o(fs::absolute(app.output));
+    cg::body::write_body(o.temp_path(), out, prov);
+    o.commit();
+    cg::info(out.history.back() + " -> " + app.output);
+    return 0;
+  });
+}
