@@ -1,10 +1,14 @@
 #include "cg/body/body_io.hpp"
 
 #include <cmath>
+#include <limits>
+#include <map>
+#include <tuple>
 
 #include "cg/core/error.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
+#include "cg/potential/potential.hpp"
 
 namespace cg::body {
 
@@ -94,6 +98,59 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   bo.write("force0", b.f0, {m, 3}, power(u, E, -(2 * d + 1)));
   bo.write("micromodulus", b.C, {m, 3, 3}, power(u, E, -(2 * d + 2)));
   bo.write("family_bond", b.family_of_bond, {m});
+
+  // Nonlinear bond tables for bonds that carry an exact-position (T = 0) pair micropotential:
+  // w_IJ(r) = table_weight * energy_t(r) per unit volume squared, r = |deformed bond|.
+  if (!b.embedded) {
+    auto pot = potential::make_potential_from_toml(b.potential, "body potential");
+    std::map<std::tuple<int, int, double>, int> tid;
+    std::vector<std::tuple<int, int, double>> keys;
+    std::vector<std::int32_t> table(nnz, -1);
+    std::vector<double> tw(nnz, 0.0);
+    double rmin = std::numeric_limits<double>::infinity(), rmax = 0;
+    for (std::size_t k = 0; k < nnz; ++k) {
+      const auto fi = b.family_of_bond[k];
+      if (fi < 0) continue;
+      const FamilyBond& fb = b.family[static_cast<std::size_t>(fi)];
+      bool exact = true;
+      for (double c : fb.cov) exact = exact && c == 0;
+      if (!exact) continue;
+      const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale);
+      auto it = tid.find(key);
+      if (it == tid.end()) {
+        it = tid.emplace(key, static_cast<int>(keys.size())).first;
+        keys.push_back(key);
+      }
+      table[k] = it->second;
+      tw[k] = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
+      rmin = std::min(rmin, fb.xi.norm());
+      rmax = std::max(rmax, fb.xi.norm());
+    }
+    if (!keys.empty()) {
+      const int np = 256;
+      const double lo = 0.5 * rmin, hi = std::max(rmax, b.horizon) * 1.25;
+      std::vector<double> rr(np), en(keys.size() * np), fo(keys.size() * np);
+      std::vector<std::int32_t> sp(2 * keys.size());
+      for (int i = 0; i < np; ++i) rr[static_cast<std::size_t>(i)] = lo + (hi - lo) * i / (np - 1);
+      for (std::size_t t = 0; t < keys.size(); ++t) {
+        const auto [ti, tj, sc] = keys[t];
+        sp[2 * t] = ti;
+        sp[2 * t + 1] = tj;
+        for (int i = 0; i < np; ++i) {
+          const auto v = pot->pair(ti, tj, sc * rr[static_cast<std::size_t>(i)]);
+          en[t * np + static_cast<std::size_t>(i)] = v.v;
+          fo[t * np + static_cast<std::size_t>(i)] = sc * v.d1;
+        }
+      }
+      const h5::Group tg = r.create("tables");
+      tg.write("r", rr, {static_cast<hsize_t>(np)}, u.unit(Dim::length));
+      tg.write("energy", en, {static_cast<hsize_t>(keys.size()), static_cast<hsize_t>(np)}, E);
+      tg.write("dedr", fo, {static_cast<hsize_t>(keys.size()), static_cast<hsize_t>(np)}, u.unit(Dim::force));
+      tg.write("species", sp, {static_cast<hsize_t>(keys.size()), 2});
+      bo.write("table", table, {m});
+      bo.write("table_weight", tw, {m}, power(u, "", -2 * d));
+    }
+  }
 
   const h5::Group fa = r.create("family");
   std::vector<double> xi(3 * nf), cov(6 * nf), w(nf), s(nf);

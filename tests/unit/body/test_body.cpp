@@ -196,6 +196,18 @@ TEST(body_Io, RoundTripAndSchema) {
   EXPECT_DOUBLE_EQ(homogeneous_energy(c, Eigen::Matrix3d::Identity()), homogeneous_energy(b, Eigen::Matrix3d::Identity()));
   h5::File f = h5::File::open_read(p);
   EXPECT_EQ(f.root().attr_int("schema_version"), kBodySchemaVersion);
+  // T = 0 pair body: every bond has a nonlinear table; table values are the pair potential.
+  const auto table = f.root().read<std::int32_t>("bonds/table");
+  const auto tw = f.root().read<double>("bonds/table_weight");
+  const auto r = f.root().read<double>("tables/r");
+  const auto en = f.root().read<double>("tables/energy");
+  ASSERT_EQ(table.size(), b.nbonds());
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    ASSERT_EQ(table[k], 0);
+    EXPECT_NEAR(tw[k], 1 / (b.volume[0] * b.volume[0]), 1e-12 * tw[k]);
+  }
+  auto P = potential::make_potential_from_toml(b.potential, "t");
+  EXPECT_DOUBLE_EQ(en[100], P->pair(1, 1, r[100]).v);
   EXPECT_TRUE(f.root().exists("provenance"));
 }
 
