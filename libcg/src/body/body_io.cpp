@@ -254,15 +254,22 @@ Body read_body(const std::filesystem::path& path) {
 }
 
 AtomSet read_atom_set_density(const std::filesystem::path& path) {
+  // Layout: the density branch's docs/schemas/density.md (schema_version 1).
   const std::string p = path.string();
   h5::File f = h5::File::open_read(path);
   const h5::Group& r = f.root();
+  if (!r.has_attr("schema_version"))
+    throw Error(p + ": neither an H5MD trajectory nor a density.h5 file (no schema_version attribute)");
+  if (r.attr_int("schema_version") != 1)
+    throw Error(p + ": density.h5 schema_version " + std::to_string(r.attr_int("schema_version")) +
+                " is not supported (this build reads 1)");
   AtomSet a;
   a.source = p;
+  if (!r.exists("atoms")) throw Error(p + ": no /atoms group (per-atom statistics)");
   const h5::Group at = r.open("atoms");
   a.mass = at.read<double>("mass");
   const std::size_t N = a.mass.size();
-  a.mean = need<double>(at, "mean", 3 * N, "[N,3] mean positions");
+  a.mean = need<double>(at, "mean_position", 3 * N, "[N,3] mean positions");
   a.covariance = need<double>(at, "covariance", 9 * N, "[N,3,3] covariances");
   a.species = need<std::int32_t>(at, "species", N, "one per atom");
   a.box = read_box(r.open("box"));

@@ -43,6 +43,38 @@ void write_traj(const fs::path& p, int n, const std::string& units = "lj") {
   w.finish(io::make_provenance("test", {"test"}));
 }
 
+// A density.h5 as cg-density writes it (docs/schemas/density.md of the density branch), with
+// small isotropic covariances and no potential (it then comes from --trajectory).
+void write_density(const fs::path& p, int n) {
+  h5::File f = h5::File::create(p);
+  const auto& r = f.root();
+  r.set_attr("schema_version", std::int64_t{1});
+  r.set_attr("creator", std::string("cg-density"));
+  r.set_attr("units", std::string("lj"));
+  const std::size_t N = 4 * static_cast<std::size_t>(n * n * n);
+  std::vector<double> x, cov(9 * N, 0.0), mass(N, 1.0);
+  std::vector<std::int32_t> sp(N, 1);
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis) x.insert(x.end(), {(i + b[0]) * kA, (j + b[1]) * kA, (k + b[2]) * kA});
+  for (std::size_t a = 0; a < N; ++a)
+    for (int c = 0; c < 3; ++c) cov[9 * a + 4 * c] = 4e-4;
+  const auto at = r.create("atoms");
+  at.write("mean_position", x, {N, 3});
+  at.write("covariance", cov, {N, 3, 3});
+  at.write("mass", mass);
+  at.write("species", sp);
+  const auto bx = r.create("box");
+  bx.write("edges", std::vector<double>{n * kA, 0, 0, 0, n * kA, 0, 0, 0, n * kA}, {3, 3});
+  bx.write("offset", std::vector<double>{0, 0, 0}, {3});
+  bx.write("periodic", std::vector<std::uint8_t>{1, 1, 1}, {3});
+  const auto par = r.create("parameters");
+  par.write_string("units", "lj");
+  par.write_scalar<std::int64_t>("dimension", 3);
+}
+
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
 int lines(const std::string& s) {
@@ -90,6 +122,21 @@ TEST(body_Tools, PipelineKeepsEnergyAndRecordsHistory) {
   h5::File f = h5::File::open_read(d / "res.h5");
   const auto prov = io::read_provenance(f.root());
   EXPECT_EQ(prov.tool, "cg-rescale");
+}
+
+TEST(body_Tools, DensityInputWithTrajectoryPotential) {
+  cg::testing::TempDir d;
+  write_traj(d / "traj.h5", 2);
+  write_density(d / "density.h5", 2);
+  const auto r = cg::testing::run(cg::testing::tool("cg-body").string() + " " + q(d / "density.h5") + " --trajectory " +
+                                  q(d / "traj.h5") + " --set quadrature=3 -q -o " + q(d / "body.h5"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const body::Body b = body::read_body(d / "body.h5");
+  EXPECT_EQ(b.nodes(), 32u);
+  EXPECT_NEAR(b.family[0].cov[0], 8e-4, 1e-15);  // S_i + S_j
+  EXPECT_GT(b.horizon, 2.0);                        // cutoff + thermal margin
+  h5::File f = h5::File::open_read(d / "body.h5");
+  EXPECT_EQ(io::read_provenance(f.root()).inputs.size(), 2u);
 }
 
 TEST(body_Tools, BadInputGivesOneLineExitTwoAndNoOutput) {
