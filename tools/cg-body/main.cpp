@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
     cg::io::AtomicOutput out(fs::absolute(app.output));
     cg::body::write_body(out.temp_path(), b, prov);
     out.commit();
-    cg::info("cg-body: " + b.history.back() + " -> " + app.output);
+    cg::info(b.history.back() + " -> " + app.output);
     return 0;
   });
 }

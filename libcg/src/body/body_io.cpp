@@ -20,16 +20,30 @@ std::string power(const UnitSystem& u, const std::string& base, int p) {
   return (base.empty() ? "" : base + " ") + L + std::to_string(p);
 }
 
+// body.h5 box (the layout cg-pd reads): lo[3], edges[3] = (lx, ly, lz), tilt[3] = (xy, xz, yz),
+// periodic[3].
 void write_box(const h5::Group& g, const Box& box, const UnitSystem& u) {
-  const Eigen::Matrix3d H = box.h();
-  std::vector<double> e(9);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) e[3 * r + c] = H(c, r);  // rows are a, b, c
-  g.write("edges", e, {3, 3}, u.unit(Dim::length));
-  g.write("offset", std::vector<double>(box.lo.begin(), box.lo.end()), {3}, u.unit(Dim::length));
+  g.write("lo", std::vector<double>(box.lo.begin(), box.lo.end()), {3}, u.unit(Dim::length));
+  g.write("edges", std::vector<double>(box.len.begin(), box.len.end()), {3}, u.unit(Dim::length));
+  g.write("tilt", std::vector<double>{box.xy, box.xz, box.yz}, {3}, u.unit(Dim::length));
   g.write("periodic", std::vector<std::int32_t>{box.periodic[0], box.periodic[1], box.periodic[2]}, {3});
 }
 
+Box read_body_box(const h5::Group& g) {
+  const auto lo = g.read<double>("lo"), e = g.read<double>("edges"), t = g.read<double>("tilt");
+  const auto p = g.read<std::int32_t>("periodic");
+  if (lo.size() != 3 || e.size() != 3 || t.size() != 3 || p.size() != 3) throw Error(g.where() + ": malformed box");
+  Box b;
+  b.lo = {lo[0], lo[1], lo[2]};
+  b.len = {e[0], e[1], e[2]};
+  b.xy = t[0];
+  b.xz = t[1];
+  b.yz = t[2];
+  b.periodic = {p[0] != 0, p[1] != 0, p[2] != 0};
+  return b;
+}
+
+// density.h5 box: edges[3,3] rows a, b, c; offset[3]; periodic[3].
 Box read_box(const h5::Group& g) {
   const auto e = g.read<double>("edges");
   const auto o = g.read<double>("offset");
@@ -88,7 +102,8 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   std::vector<double> rho(N);
   for (std::size_t i = 0; i < N; ++i) rho[i] = b.mass[i] / b.volume[i];
   g.write("density", rho, {n}, power(u, u.unit(Dim::mass), -d));
-  if (!b.species.empty()) g.write("species", b.species, {n});
+  g.write("type", b.species.empty() ? std::vector<std::int32_t>(N, 1) : b.species, {n});
+  if (b.node_spacing > 0) g.set_attr("lattice_spacing", b.node_spacing);
   if (!b.embedding.empty()) g.write("embedding_energy", b.embedding, {n}, E);
 
   const h5::Group bo = r.create("bonds");
@@ -96,59 +111,69 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   bo.write("partners", b.partner, {m});
   bo.write("xi", b.zeta, {m, 3}, u.unit(Dim::length));
   bo.write("force0", b.f0, {m, 3}, power(u, E, -(2 * d + 1)));
-  bo.write("micromodulus", b.C, {m, 3, 3}, power(u, E, -(2 * d + 2)));
+  bo.write("micromodulus_tensor", b.C, {m, 3, 3}, power(u, E, -(2 * d + 2)));
+  // Scalar per unit stretch (what a PMB-type engine uses): c = |xi| e^T C e, f = c s along the bond.
+  std::vector<double> cs(nnz);
+  for (std::size_t k = 0; k < nnz; ++k) {
+    const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]);
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&b.C[9 * k]);
+    cs[k] = z.dot(C * z) / z.norm();
+  }
+  bo.write("micromodulus", cs, {m}, power(u, E, -(2 * d + 1)));
   bo.write("family_bond", b.family_of_bond, {m});
 
-  // Nonlinear bond tables for bonds that carry an exact-position (T = 0) pair micropotential:
-  // w_IJ(r) = table_weight * energy_t(r) per unit volume squared, r = |deformed bond|.
-  if (!b.embedded) {
+  // Nonlinear force tables (the form cg-pd reads): bond k of an exact-position (T = 0) pair body
+  // uses table family[k]: force density f(s) [E/L^(2d+1)] along the deformed bond versus
+  // stretch s = |y|/|xi| - 1, f = c/V_J dPhi/dr at r = |xi| (1 + s). Bonds with equal species,
+  // scale, |xi| and weight share a table; written only when every bond has one and there are at
+  // most kMaxTables tables (an irregular T = 0 configuration would need one per bond).
+  if (!b.embedded && nnz > 0) {
+    constexpr std::size_t kMaxTables = 4096;
+    constexpr int np = 256;
     auto pot = potential::make_potential_from_toml(b.potential, "body potential");
-    std::map<std::tuple<int, int, double>, int> tid;
-    std::vector<std::tuple<int, int, double>> keys;
-    std::vector<std::int32_t> table(nnz, -1);
-    std::vector<double> tw(nnz, 0.0);
-    double rmin = std::numeric_limits<double>::infinity(), rmax = 0;
-    for (std::size_t k = 0; k < nnz; ++k) {
+    std::map<std::tuple<int, int, double, long long, long long>, int> tid;
+    struct Key {
+      int ti, tj;
+      double scale, length, weight;
+    };
+    std::vector<Key> keys;
+    std::vector<std::int32_t> family(nnz, -1);
+    bool all = true;
+    for (std::size_t k = 0; k < nnz && all; ++k) {
       const auto fi = b.family_of_bond[k];
-      if (fi < 0) continue;
+      if (fi < 0) {
+        all = false;
+        break;
+      }
       const FamilyBond& fb = b.family[static_cast<std::size_t>(fi)];
-      bool exact = true;
-      for (double c : fb.cov) exact = exact && c == 0;
-      if (!exact) continue;
-      const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale);
+      for (double c : fb.cov) all = all && c == 0;
+      const double len = fb.xi.norm(), w = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
+      const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale, std::llround(len * 1e9 / b.horizon), std::llround(std::log(w) * 1e9));
       auto it = tid.find(key);
       if (it == tid.end()) {
         it = tid.emplace(key, static_cast<int>(keys.size())).first;
-        keys.push_back(key);
+        keys.push_back({fb.ti, fb.tj, fb.scale, len, w});
       }
-      table[k] = it->second;
-      tw[k] = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
-      rmin = std::min(rmin, fb.xi.norm());
-      rmax = std::max(rmax, fb.xi.norm());
+      family[k] = it->second;
+      if (keys.size() > kMaxTables) all = false;
     }
-    if (!keys.empty()) {
-      const int np = 256;
-      const double lo = 0.5 * rmin, hi = std::max(rmax, b.horizon) * 1.25;
-      std::vector<double> rr(np), en(keys.size() * np), fo(keys.size() * np);
-      std::vector<std::int32_t> sp(2 * keys.size());
-      for (int i = 0; i < np; ++i) rr[static_cast<std::size_t>(i)] = lo + (hi - lo) * i / (np - 1);
-      for (std::size_t t = 0; t < keys.size(); ++t) {
-        const auto [ti, tj, sc] = keys[t];
-        sp[2 * t] = ti;
-        sp[2 * t + 1] = tj;
+    if (all) {
+      const std::size_t F = keys.size();
+      std::vector<double> st(F * np), fo(F * np);
+      for (std::size_t t = 0; t < F; ++t) {
+        const Key& kk = keys[t];
+        const double smax = std::max(0.5, 1.25 * b.horizon / kk.length - 1);
         for (int i = 0; i < np; ++i) {
-          const auto v = pot->pair(ti, tj, sc * rr[static_cast<std::size_t>(i)]);
-          en[t * np + static_cast<std::size_t>(i)] = v.v;
-          fo[t * np + static_cast<std::size_t>(i)] = sc * v.d1;
+          const double sv = -0.3 + (smax + 0.3) * i / (np - 1);
+          st[t * np + static_cast<std::size_t>(i)] = sv;
+          fo[t * np + static_cast<std::size_t>(i)] =
+              kk.weight * kk.scale * pot->pair(kk.ti, kk.tj, kk.scale * kk.length * (1 + sv)).d1;
         }
       }
-      const h5::Group tg = r.create("tables");
-      tg.write("r", rr, {static_cast<hsize_t>(np)}, u.unit(Dim::length));
-      tg.write("energy", en, {static_cast<hsize_t>(keys.size()), static_cast<hsize_t>(np)}, E);
-      tg.write("dedr", fo, {static_cast<hsize_t>(keys.size()), static_cast<hsize_t>(np)}, u.unit(Dim::force));
-      tg.write("species", sp, {static_cast<hsize_t>(keys.size()), 2});
-      bo.write("table", table, {m});
-      bo.write("table_weight", tw, {m}, power(u, "", -2 * d));
+      bo.write("family", family, {m});
+      const h5::Group tg = bo.create("tables");
+      tg.write("stretch", st, {static_cast<hsize_t>(F), static_cast<hsize_t>(np)});
+      tg.write("force", fo, {static_cast<hsize_t>(F), static_cast<hsize_t>(np)}, power(u, E, -(2 * d + 1)));
     }
   }
 
@@ -209,13 +234,13 @@ Body read_body(const std::filesystem::path& path) {
   }
   b.potential = r.read_string("potential");
   b.history = r.read_strings("history");
-  b.box = read_box(r.open("box"));
+  b.box = read_body_box(r.open("box"));
   const h5::Group g = r.open("nodes");
   b.volume = g.read<double>("volume");
   const std::size_t N = b.volume.size();
   b.x = need<double>(g, "x", 3 * N, "3 per node");
   b.mass = need<double>(g, "mass", N, "one per node");
-  if (g.exists("species")) b.species = need<std::int32_t>(g, "species", N, "one per node");
+  if (b.kind == "atomistic") b.species = need<std::int32_t>(g, "type", N, "one per node");
   if (g.exists("embedding_energy")) b.embedding = need<double>(g, "embedding_energy", N, "one per node");
   const h5::Group bo = r.open("bonds");
   b.offsets = need<std::int64_t>(bo, "offsets", N + 1, "N+1 CSR offsets");
@@ -223,7 +248,7 @@ Body read_body(const std::filesystem::path& path) {
   b.partner = need<std::int32_t>(bo, "partners", nnz, "offsets[N]");
   b.zeta = need<double>(bo, "xi", 3 * nnz, "3 per bond");
   b.f0 = need<double>(bo, "force0", 3 * nnz, "3 per bond");
-  b.C = need<double>(bo, "micromodulus", 9 * nnz, "9 per bond");
+  b.C = need<double>(bo, "micromodulus_tensor", 9 * nnz, "9 per bond");
   b.family_of_bond = need<std::int64_t>(bo, "family_bond", nnz, "one per bond");
   const h5::Group fa = r.open("family");
   b.family_offsets = need<std::int64_t>(fa, "offsets", N + 1, "N+1 CSR offsets");

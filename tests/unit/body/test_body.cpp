@@ -196,18 +196,24 @@ TEST(body_Io, RoundTripAndSchema) {
   EXPECT_DOUBLE_EQ(homogeneous_energy(c, Eigen::Matrix3d::Identity()), homogeneous_energy(b, Eigen::Matrix3d::Identity()));
   h5::File f = h5::File::open_read(p);
   EXPECT_EQ(f.root().attr_int("schema_version"), kBodySchemaVersion);
-  // T = 0 pair body: every bond has a nonlinear table; table values are the pair potential.
-  const auto table = f.root().read<std::int32_t>("bonds/table");
-  const auto tw = f.root().read<double>("bonds/table_weight");
-  const auto r = f.root().read<double>("tables/r");
-  const auto en = f.root().read<double>("tables/energy");
-  ASSERT_EQ(table.size(), b.nbonds());
-  for (std::size_t k = 0; k < table.size(); ++k) {
-    ASSERT_EQ(table[k], 0);
-    EXPECT_NEAR(tw[k], 1 / (b.volume[0] * b.volume[0]), 1e-12 * tw[k]);
-  }
+  // T = 0 pair body: every bond has a force table f(s) = dphi/dr (|xi|(1+s)) / (V_I V_J), and a
+  // scalar micromodulus c = |xi| e^T C e (the slope of f at s = 0).
+  const auto fam = f.root().read<std::int32_t>("bonds/family");
+  std::vector<hsize_t> td;
+  const auto st = f.root().read<double>("bonds/tables/stretch", &td);
+  const auto fo = f.root().read<double>("bonds/tables/force");
+  const auto cs = f.root().read<double>("bonds/micromodulus");
+  ASSERT_EQ(fam.size(), b.nbonds());
+  ASSERT_EQ(td.size(), 2u);
   auto P = potential::make_potential_from_toml(b.potential, "t");
-  EXPECT_DOUBLE_EQ(en[100], P->pair(1, 1, r[100]).v);
+  const double vv = b.volume[0] * b.volume[0];
+  for (std::size_t k = 0; k < fam.size(); k += 37) {
+    const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]);
+    const std::size_t t = static_cast<std::size_t>(fam[k]), i = 100;
+    const double sv = st[t * td[1] + i];
+    EXPECT_NEAR(fo[t * td[1] + i], P->pair(1, 1, z.norm() * (1 + sv)).d1 / vv, 1e-12 * std::abs(fo[t * td[1] + i]) + 1e-300);
+    EXPECT_NEAR(cs[k], z.norm() * P->pair(1, 1, z.norm()).d2 / vv, 1e-10 * std::abs(cs[k]));
+  }
   EXPECT_TRUE(f.root().exists("provenance"));
 }
 

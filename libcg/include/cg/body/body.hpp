@@ -57,7 +57,6 @@ struct BodyOptions {
   double horizon = 0;          // [L]; 0: potential cutoff (+ thermal margin), 2 cutoff for EAM
   int quadrature = 5;          // Gauss-Hermite points per dimension for thermal averages
   double thermal_margin = 6;   // default horizon adds this many relative-position std devs
-  int table_points = 256;      // samples of the exported nonlinear bond force tables
 };
 
 // One term of a node's strain energy density (see the header comment).
