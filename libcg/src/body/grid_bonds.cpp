@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -66,6 +67,12 @@ void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
         }
         const double s = fb.xi[d] / g.h[d];
         base[d] = static_cast<int>(std::lround(s));
+        if (!g.periodic[d] && g.n[d] >= 3) {
+          // Keep the 3-point stencil inside a non-periodic grid (extrapolating weights keep the
+          // moments too); with fewer than 3 nodes partners outside are cut below.
+          const int c = g.index(I)[d];
+          base[d] = std::clamp(base[d], 1 - c, g.n[d] - 2 - c);
+        }
         const double t = s - base[d];
         if (std::abs(t) < 1e-10) {
           w[d] = {0, 1, 0};

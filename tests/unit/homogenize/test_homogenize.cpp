@@ -241,3 +241,41 @@ TEST(homogenize_Fft, ConvolutionMatchesDirectSum) {
   convolve_periodic(f, n, k);
   for (std::size_t I = 0; I < N; ++I) EXPECT_NEAR(f[I], ref[I], 1e-12 * 60);
 }
+
+// Non-periodic region: direct sums (auto picks them; fft is refused). Mass and the energy of
+// homogeneous deformations are kept (1e-12 / 1e-10) although phi is cut at the ends: the
+// per-atom normalization of the weights absorbs the truncation.
+TEST(homogenize_Invariance, FiniteChainDirectSums) {
+  AtomSet s;
+  s.units = "lj";
+  s.dimension = 1;
+  s.box.len = {20, 1, 1};
+  s.box.periodic = {false, false, false};
+  for (int k = 0; k < 20; ++k) {
+    s.mean.insert(s.mean.end(), {k + 0.5, 0.5, 0.5});
+    s.mass.push_back(1.5);
+    s.species.push_back(1);
+  }
+  s.covariance.assign(9 * 20, 0.0);
+  s.potential = "style='harmonic'\nspring=2.0\nr0=0.9\n";  // prestressed springs: f0 != 0
+  const Body atoms = build_body(s);
+  EXPECT_EQ(atoms.nbonds(), 38u);
+  Weighting phi("cosine", {1.6, 1, 1}, 1);
+  HomogenizeOptions opt;
+  opt.spacing = {0.5, 0, 0};
+  HomogenizeReport rep;
+  const Body hom = homogenize_body(atoms, phi, opt, &rep);
+  EXPECT_EQ(rep.method, "direct");
+  EXPECT_NEAR(hom.total_mass(), 30.0, 1e-12 * 30);
+  for (double e : {0.97, 1.0, 1.04}) {
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    F(0, 0) = e;
+    const double Ua = homogeneous_energy(atoms, F);
+    EXPECT_NEAR(homogeneous_energy(hom, F), Ua, 1e-10 * std::abs(Ua));
+    const Eigen::Matrix3d H = F - Eigen::Matrix3d::Identity();
+    EXPECT_NEAR(linear_homogeneous_energy(hom, H), linear_homogeneous_energy(atoms, H),
+                1e-10 * std::abs(linear_homogeneous_energy(atoms, H)) + 1e-14);
+  }
+  opt.method = "fft";
+  EXPECT_THROW(homogenize_body(atoms, phi, opt), UsageError);
+}

@@ -187,6 +187,8 @@ struct Grid {
 // (0th to 2nd moments): the linearized energy of every homogeneous deformation is kept
 // exactly. f0_IJ = c N g / V_J, C_IJ = c N K / V_J (g, K: gradient and Hessian of Phi at xi).
 // Sub-bonds with zeta = 0 carry no energy and are dropped; an on-grid xi gives one bond.
+// Non-periodic dimensions: the stencil is shifted to stay inside the grid (the weights then
+// extrapolate, still keeping the three moments), so bonds pointing out of the body are kept.
 // Sub-bond weights can be negative when xi is off-grid (documented in cg-homogenize.md).
 void grid_bonds_from_family(Body& b, const Grid& g, int quadrature = 5);
 
