@@ -11,6 +11,7 @@
 
 #include "cg/body/body.hpp"
 #include "cg/homogenize/homogenize.hpp"
+#include "cg/io/h5md.hpp"
 
 using namespace cg;
 using namespace cg::body;
@@ -118,4 +119,64 @@ TEST(body_Bench, DISABLED_HomogenizeFftVsDirect) {
     std::printf("bench,homogenize,method=%s,atoms=%zu,grid=%d^3,classes=%zu,nodes=%zu,bonds=%zu,seconds=%.3f\n", method,
                 atoms.nodes(), rep.grid.n[0], rep.classes, h.nodes(), h.nbonds(), seconds_since(t0));
   }
+}
+
+// Characterization (not a pass/fail test): a cg-md trajectory (path in $CG_BENCH_TRAJ), per-atom
+// Gaussian statistics over its frames (drift removed), the body's expected energy for
+// independent Gaussian atoms vs the MD mean potential energy. They differ because thermal
+// motion of neighbours is correlated (the product form ignores it); printed for the docs.
+TEST(body_Bench, DISABLED_ThermalBodyVsMdTrajectory) {
+  const char* path = std::getenv("CG_BENCH_TRAJ");
+  if (!path) GTEST_SKIP() << "set CG_BENCH_TRAJ to a traj.h5";
+  io::H5mdReader rd(path);
+  const auto& m = rd.meta();
+  const std::size_t N = m.natoms(), F = rd.frames(), first = F / 4;
+  std::vector<double> s1(3 * N, 0.0), s2(9 * N, 0.0), ref;
+  double pe = 0;
+  const auto obs = rd.observable("potential_energy");
+  for (std::size_t f = first; f < F; ++f) {
+    const Frame fr = rd.frame(f);
+    std::vector<double> x(3 * N);
+    Eigen::Vector3d com = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < N; ++k) {
+      const Eigen::Vector3d p = fr.unwrapped(k);
+      for (int c = 0; c < 3; ++c) x[3 * k + c] = p[c];
+      com += p / static_cast<double>(N);
+    }
+    for (std::size_t k = 0; k < N; ++k)
+      for (int c = 0; c < 3; ++c) x[3 * k + c] -= com[c];
+    for (std::size_t k = 0; k < N; ++k)
+      for (int r = 0; r < 3; ++r) {
+        s1[3 * k + r] += x[3 * k + r];
+        for (int c = 0; c < 3; ++c) s2[9 * k + 3 * r + c] += x[3 * k + r] * x[3 * k + c];
+      }
+    pe += obs[f];
+  }
+  const double n = static_cast<double>(F - first);
+  AtomSet a;
+  a.units = m.units;
+  a.box = rd.frame(F - 1).box;
+  a.mass = m.mass;
+  a.species = m.species;
+  a.potential = m.potential;
+  a.mean.resize(3 * N);
+  a.covariance.resize(9 * N);
+  for (std::size_t k = 0; k < N; ++k) {
+    for (int r = 0; r < 3; ++r) a.mean[3 * k + r] = s1[3 * k + r] / n;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        a.covariance[9 * k + 3 * r + c] = s2[9 * k + 3 * r + c] / n - a.mean[3 * k + r] * a.mean[3 * k + c];
+  }
+  double msd = 0;
+  for (std::size_t k = 0; k < N; ++k) msd += (a.covariance[9 * k] + a.covariance[9 * k + 4] + a.covariance[9 * k + 8]) / N;
+  const Body b = build_body(a);
+  AtomSet a0 = a;
+  std::fill(a0.covariance.begin(), a0.covariance.end(), 0.0);
+  BodyOptions o0;
+  o0.horizon = b.horizon;
+  const Body b0 = build_body(a0, o0);
+  std::printf("bench,thermal_vs_md,frames=%zu,atoms=%zu,mean_square_displacement=%.4g,U_body=%.6f,U_means_T0=%.6f,"
+              "MD_mean_PE=%.6f\n",
+              F - first, N, msd, homogeneous_energy(b, Eigen::Matrix3d::Identity()),
+              homogeneous_energy(b0, Eigen::Matrix3d::Identity()), pe / n);
 }
