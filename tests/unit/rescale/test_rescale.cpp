@@ -121,6 +121,20 @@ TEST(rescale_Invariance, ChainDispersionTransformsWithEps) {
       // and the exact chain law, rescaled: eps^2 2 mu (1 - cos(k h/eps))/M
       EXPECT_NEAR(family_omega2_1d(r, 3, k), eps * eps * 2 * mu * (1 - std::cos(k * h / eps)) / M, 1e-10);
     }
+    // Bond-based law C'(xi') = eps^(d+2) C(eps xi') for the node-pair bonds of node 0 (d = 1):
+    // with the delta families here, the per-bond C at zeta' = zeta/eps is eps^2 times the
+    // original at zeta (the eps^-d of the delta density cancels eps^d). Commensurate eps only.
+    if (factor != 1.6) {
+      for (auto e = static_cast<std::size_t>(b.offsets[0]); e < static_cast<std::size_t>(b.offsets[1]); ++e) {
+        bool found = false;
+        for (auto f = static_cast<std::size_t>(r.offsets[0]); f < static_cast<std::size_t>(r.offsets[1]); ++f)
+          if (std::abs(r.zeta[3 * f] - b.zeta[3 * e] / eps) < 1e-9) {
+            EXPECT_NEAR(r.C[9 * f], eps * eps * b.C[9 * e], 1e-12 * std::abs(b.C[9 * e]));
+            found = true;
+          }
+        EXPECT_TRUE(found) << "no rescaled bond at " << b.zeta[3 * e] / eps;
+      }
+    }
     // 1D PD parameters: EA = mu h (the chain's axial stiffness), c = 2E/(A delta'^2).
     const auto p = pd_parameters(r, 0.5, 1.0);
     EXPECT_NEAR(p.EA, mu * h, 1e-12 * mu * h);
