@@ -194,7 +194,10 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
       throw UsageError("horizon: " + std::to_string(horizon) + " is shorter than the chain bonds (" +
                        std::to_string(lmax) + "); the body would lose springs");
   } else {
-    nl = potential::build_neighbours(atoms.box, atoms.mean, horizon, potential::Topology::cutoff);
+    // Unused dimensions of 1D/2D bodies carry no periodic images.
+    Box nb = atoms.box;
+    for (int d = atoms.dimension; d < 3; ++d) nb.periodic[d] = false;
+    nl = potential::build_neighbours(nb, atoms.mean, horizon, potential::Topology::cutoff);
   }
   auto nearest = [&](const potential::NeighbourList& l) {
     double d = std::numeric_limits<double>::infinity();

@@ -279,3 +279,42 @@ TEST(homogenize_Invariance, FiniteChainDirectSums) {
   opt.method = "fft";
   EXPECT_THROW(homogenize_body(atoms, phi, opt), UsageError);
 }
+
+// 2D: triangular Lennard-Jones lattice (dimension 2, volumes are areas): homogenization keeps
+// mass, homogeneous energies and the in-plane elastic tensor (1e-10).
+TEST(homogenize_Invariance, TriangularLattice2D) {
+  const double a = 1.12, b = a * std::sqrt(3.0);
+  const int nx = 6, ny = 4;
+  AtomSet s;
+  s.units = "lj";
+  s.dimension = 2;
+  s.box.len = {nx * a, ny * b, 1};
+  s.box.periodic = {true, true, true};  // z is unused: no images along it
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (const auto& o : {std::array<double, 2>{0, 0}, std::array<double, 2>{0.5, 0.5}}) {
+        s.mean.insert(s.mean.end(), {(i + o[0]) * a, (j + o[1]) * b, 0.5});
+        s.mass.push_back(1.0);
+        s.species.push_back(1);
+      }
+  s.covariance.assign(3 * s.mean.size(), 0.0);
+  s.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+  const Body atoms = build_body(s);
+  EXPECT_EQ(atoms.nbonds() % atoms.nodes(), 0u);
+  EXPECT_NEAR(atoms.volume[0], a * b / 2, 1e-14);
+  Weighting phi("cubic_spline", {a, b / 2, 1}, 2);
+  HomogenizeOptions opt;
+  opt.spacing = {a / 2, b / 2, 0};
+  const Body hom = homogenize_body(atoms, phi, opt);
+  EXPECT_NEAR(hom.total_mass(), atoms.total_mass(), 1e-12 * atoms.total_mass());
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 0) = 1.03;
+  F(0, 1) = 0.02;
+  F(1, 1) = 0.98;
+  const double U = homogeneous_energy(atoms, F);
+  EXPECT_NEAR(homogeneous_energy(hom, F), U, 1e-10 * std::abs(U));
+  const auto ca = elastic_tensor(atoms), ch = elastic_tensor(hom);
+  EXPECT_LT((ca - ch).cwiseAbs().maxCoeff(), 1e-10 * ca.cwiseAbs().maxCoeff());
+  // in-plane isotropy of the triangular lattice: c_1111 = c_2222 (1e-10)
+  EXPECT_NEAR(ch(0, 0), ch(4, 4), 1e-10 * ch(0, 0));
+}
