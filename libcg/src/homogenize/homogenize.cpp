@@ -47,7 +47,7 @@ Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
     const double L = in.box.len[d];
     const double r = L / h;
     const long n = std::max(1L, std::lround(r));
-    if (in.box.periodic[d] && std::abs(r - static_cast<double>(n)) > 1e-6 * r)
+    if (in.box.periodic[d] && std::abs(r - static_cast<double>(n)) > 1e-4 * r)
       throw UsageError("spacing: " + std::to_string(h) + " does not divide the periodic box length " + std::to_string(L) +
                        " along dimension " + std::to_string(d) + " (use L/n)");
     g.n[d] = static_cast<int>(n);
