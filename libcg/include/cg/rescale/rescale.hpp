@@ -12,7 +12,7 @@
 // THEORY §5): from the elastic tensor of the bonds c_ijkl [E/L^d], symmetrized,
 //   3D  K = Voigt bulk, G = Voigt shear;  PMB c = 18 K / (pi delta'^4)  [E/L^6 per unit stretch];
 //       LPS K, G;  critical stretch s0 = sqrt(5 G0 / (9 K delta'))  (G0 [E/L^2])
-//   1D  EA = c_1111 [E/L... axial stiffness];  E = EA / A;  PMB c = 2 E / (A delta'^2);
+//   1D  EA = c_1111 [E/L] (axial stiffness, a force);  E = EA / A;  PMB c = 2 E / (A delta'^2);
 //       s0 = sqrt(3 G0 / (E delta'))
 #include <string>
 
@@ -35,13 +35,13 @@ struct PdParameters {
   double K = 0, G = 0;      // 3D Voigt bulk and shear moduli [E/L^3]
   double E = 0;             // 1D Young's modulus E = EA/A [E/L^3]
   double EA = 0;            // 1D axial stiffness [E/L]
-  double pmb_c = 0;         // PMB micromodulus constant
+  double pmb_c = 0;         // PMB micromodulus c [E/L^7]: bond force per volume^2 per unit stretch
   double G0 = 0, s0 = 0;    // fracture energy [E/L^2] and critical stretch (0 when G0 not given)
   double sound_longitudinal = 0;  // long-wave speeds along x [L/T in the run's mvv2e]
   std::string text() const;  // "key = value" lines (TOML)
 };
 
-// area: the 1D cross-section A [L^2] (ignored in 3D). units: for sound speeds (mvv2e).
+// area: the 1D cross-section A [L^2] (ignored in 3D). Sound speeds use the body units' mvv2e.
 PdParameters pd_parameters(const body::Body& b, double G0 = 0, double area = 1);
 
 // Continuum 1D dispersion of node I from its family: rho omega^2 = sum_b c_b K_b (1 - cos kappa xi_b)
