@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 
 #include "cg/body/body.hpp"
@@ -36,9 +37,8 @@ double Grid::cell_measure() const {
   return v;
 }
 
-void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
-  if (g.size() != b.nodes()) throw Error("grid_bonds_from_family: grid and body sizes differ");
-  BondEvaluator ev(b.potential, quadrature);
+void grid_bonds_from_terms(Body& b, const Grid& g, const std::function<void(std::size_t, std::vector<LinearTerm>&)>& terms) {
+  if (g.size() != b.nodes()) throw Error("grid bonds: grid and body sizes differ");
   const std::size_t N = b.nodes();
   struct Acc {
     std::int32_t j;
@@ -47,25 +47,26 @@ void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
     Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   };
   std::vector<std::vector<Acc>> bonds(N);
+  bool unused_component = false;
 #pragma omp parallel for schedule(dynamic, 8)
   for (std::size_t I = 0; I < N; ++I) {
     std::map<std::array<int, 3>, Acc> acc;
-    for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]); ++f) {
-      const FamilyBond& fb = b.family[f];
-      Eigen::Vector3d grad;
-      Eigen::Matrix3d K;
-      ev.energy(fb, fb.xi, &grad, &K);
+    std::vector<LinearTerm> list;
+    terms(I, list);
+    for (const LinearTerm& lt : list) {
       // 1D weights per dimension.
       std::array<std::array<double, 3>, 3> w{};
       std::array<int, 3> base{0, 0, 0};
       for (int d = 0; d < 3; ++d) {
         if (d >= g.dimension) {
-          if (std::abs(fb.xi[d]) > 1e-12 * (1 + fb.xi.norm()))
-            throw Error("grid_bonds_from_family: bond has a component along an unused dimension");
+          if (std::abs(lt.xi[d]) > 1e-12 * (1 + lt.xi.norm())) {
+#pragma omp atomic write
+            unused_component = true;
+          }
           w[d] = {0, 1, 0};
           continue;
         }
-        const double s = fb.xi[d] / g.h[d];
+        const double s = lt.xi[d] / g.h[d];
         base[d] = static_cast<int>(std::lround(s));
         if (!g.periodic[d] && g.n[d] >= 3) {
           // Keep the 3-point stencil inside a non-periodic grid (extrapolating weights keep the
@@ -96,13 +97,14 @@ void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
               n.zeta = Eigen::Vector3d(m[0] * g.h[0], m[1] * g.h[1], m[2] * g.h[2]);
               it = acc.emplace(m, n).first;
             }
-            const double s = fb.weight * N3 / b.volume[static_cast<std::size_t>(J)];
-            it->second.f0 += s * grad;
-            it->second.C += s * K;
+            const double s = N3 / b.volume[static_cast<std::size_t>(J)];
+            it->second.f0 += s * lt.g;
+            it->second.C += s * lt.K;
           }
     }
     for (auto& [m, a] : acc) bonds[I].push_back(a);
   }
+  if (unused_component) throw Error("grid bonds: a bond has a component along an unused dimension");
   b.offsets.assign(N + 1, 0);
   for (std::size_t I = 0; I < N; ++I) b.offsets[I + 1] = b.offsets[I] + static_cast<std::int64_t>(bonds[I].size());
   const auto nnz = static_cast<std::size_t>(b.offsets[N]);
@@ -125,4 +127,21 @@ void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
   }
 }
 
+}  // namespace cg::body
+
+namespace cg::body {
+void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
+  BondEvaluator ev(b.potential, quadrature);
+  grid_bonds_from_terms(b, g, [&](std::size_t I, std::vector<LinearTerm>& out) {
+    for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]); ++f) {
+      const FamilyBond& fb = b.family[f];
+      LinearTerm t;
+      t.xi = fb.xi;
+      ev.energy(fb, fb.xi, &t.g, &t.K);
+      t.g *= fb.weight;
+      t.K *= fb.weight;
+      out.push_back(t);
+    }
+  });
+}
 }  // namespace cg::body

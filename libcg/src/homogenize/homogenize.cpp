@@ -117,9 +117,6 @@ void convolve_periodic(std::vector<double>& f, const std::array<int, 3>& n, cons
 }
 
 Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptions& opt, HomogenizeReport* report) {
-  if (in.embedded)
-    throw UsageError("cg-homogenize: EAM bodies carry linearized bonds without a pair family; homogenizing them is not "
-                     "implemented");
   if (phi.dimension() != in.dimension)
     throw UsageError("weighting: dimension " + std::to_string(phi.dimension()) + " differs from the body's " +
                      std::to_string(in.dimension));
@@ -150,12 +147,15 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
   bool all_periodic = true;
   for (int d = 0; d < in.dimension; ++d) all_periodic = all_periodic && g.periodic[d];
   std::string method = opt.method;
-  if (method == "auto") method = (all_periodic && cls.size() + 1 <= opt.max_fft_fields) ? "fft" : "direct";
+  if (method == "auto") method = (!in.embedded && all_periodic && cls.size() + 1 <= opt.max_fft_fields) ? "fft" : "direct";
+  if (in.embedded && method != "direct")
+    throw UsageError("method: EAM bodies (linearized bonds) are homogenized with direct sums only");
   if (method == "fft" && !all_periodic) throw UsageError("method: fft needs a periodic box (use direct)");
   if (method != "fft" && method != "direct") throw UsageError("method: expected auto, fft or direct");
 
   std::vector<double> mass(NI, 0.0);
   std::vector<std::map<std::size_t, double>> fam(NI);
+  std::vector<std::vector<std::pair<std::size_t, double>>> a_direct;  // a_kI (direct sums)
 
   if (method == "direct") {
     // Per input node: normalized weights a_kI over the grid nodes in phi's support.
@@ -211,9 +211,11 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
     for (std::size_t k = 0; k < Nk; ++k)
       for (const auto& [I, w] : a[k]) {
         mass[I] += w * in.mass[k];
+        if (in.embedded) continue;  // EAM: the linear bonds are spread below, not the pair family
         for (auto f = static_cast<std::size_t>(in.family_offsets[k]); f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
           fam[I][fam_cls[f]] += w * in.family[f].weight * in.volume[k] / VI;
       }
+    a_direct = std::move(a);
   } else {
     // Cloud-in-cell deposit, then one periodic FFT convolution per field (mass + classes).
     const std::vector<double> kern = kernel_on_grid(phi, g);
@@ -295,7 +297,40 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
     }
     out.family_offsets[I + 1] = static_cast<std::int64_t>(out.family.size());
   }
-  body::grid_bonds_from_family(out, g, opt.quadrature);
+  if (!in.embedded) {
+    body::grid_bonds_from_family(out, g, opt.quadrature);
+  } else {
+    // EAM: spread the atomistic linear bonds (force-constant micromoduli) like a family:
+    // node I gets terms at zeta_b with g = a_kI V_k V_j f0_b / V_I, K = a_kI V_k V_j C_b / V_I.
+    out.embedded = true;
+    out.embedding.assign(NI, 0.0);
+    std::vector<std::vector<std::pair<std::size_t, double>>> by_node(NI);  // (k, a_kI)
+    for (std::size_t k = 0; k < Nk; ++k)
+      for (const auto& [I, w] : a_direct[k]) {
+        by_node[I].push_back({k, w});
+        if (!in.embedding.empty()) out.embedding[I] += w * in.embedding[k];
+      }
+    const double qz = 1e-9 * std::max(in.horizon, 1e-300);
+    body::grid_bonds_from_terms(out, g, [&](std::size_t I, std::vector<body::LinearTerm>& list) {
+      std::map<std::array<long long, 3>, std::size_t> where;
+      for (const auto& [k, w] : by_node[I])
+        for (auto e = static_cast<std::size_t>(in.offsets[k]); e < static_cast<std::size_t>(in.offsets[k + 1]); ++e) {
+          const Eigen::Vector3d z(in.zeta[3 * e], in.zeta[3 * e + 1], in.zeta[3 * e + 2]);
+          const std::array<long long, 3> key{std::llround(z[0] / qz), std::llround(z[1] / qz), std::llround(z[2] / qz)};
+          auto it = where.find(key);
+          if (it == where.end()) {
+            it = where.emplace(key, list.size()).first;
+            body::LinearTerm t;
+            t.xi = z;
+            list.push_back(t);
+          }
+          const double c = w * in.volume[k] * in.volume[static_cast<std::size_t>(in.partner[e])] / VI;
+          body::LinearTerm& t = list[it->second];
+          t.g += c * Eigen::Vector3d(in.f0[3 * e], in.f0[3 * e + 1], in.f0[3 * e + 2]);
+          t.K += c * Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&in.C[9 * e]);
+        }
+    });
+  }
   if (out.nbonds() == 0)
     throw UsageError("spacing: the node grid leaves the homogenized body without bonds (spacing too coarse for the "
                      "horizon " + std::to_string(in.horizon) + ")");

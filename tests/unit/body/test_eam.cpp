@@ -137,3 +137,4 @@ TEST(body_Eam, AcousticTensorEqualsAtomistic) {
   std::printf("EAM: max |c_bond - c_atomistic| / max |c| = %.3e\n",
               (cb - ca).cwiseAbs().maxCoeff() / ca.cwiseAbs().maxCoeff());
 }
+

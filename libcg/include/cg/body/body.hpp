@@ -27,6 +27,7 @@
 #include <Eigen/Dense>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -191,5 +192,16 @@ struct Grid {
 // extrapolate, still keeping the three moments), so bonds pointing out of the body are kept.
 // Sub-bond weights can be negative when xi is off-grid (documented in cg-homogenize.md).
 void grid_bonds_from_family(Body& b, const Grid& g, int quadrature = 5);
+
+// The same split for explicit linear terms of node I: bond density at vector xi with weighted
+// gradient g = c grad Phi [E/L^(d+1)] and Hessian K = c Hess Phi [E/L^(d+2)] (used for EAM
+// bodies, whose linear bonds are not derived from a pair family).
+struct LinearTerm {
+  Eigen::Vector3d xi = Eigen::Vector3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d K = Eigen::Matrix3d::Zero();
+};
+void grid_bonds_from_terms(Body& b, const Grid& g,
+                           const std::function<void(std::size_t, std::vector<LinearTerm>&)>& terms);
 
 }  // namespace cg::body

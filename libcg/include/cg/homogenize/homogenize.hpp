@@ -13,6 +13,8 @@
 // homogeneous deformation, U(F) = sum_I V_I W_bar(x_I, F), equal the input body's exactly.
 // (Both quadratures coincide when the input nodes sit on grid points.)
 // Node-pair bonds are then rebuilt from the family (body::grid_bonds_from_family).
+// EAM bodies (linearized bonds only): the atomistic node-pair bonds are spread the same way
+// (direct sums), keeping mass and the linearized energy of every homogeneous deformation.
 // Requires an orthogonal box; periodic directions must hold an integer number of nodes.
 #include <array>
 #include <string>

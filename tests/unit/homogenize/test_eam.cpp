@@ -1,0 +1,56 @@
+// Homogenizing an EAM body (linearized force-constant bonds, direct sums).
+#include <gtest/gtest.h>
+
+#include "cg/body/body.hpp"
+#include "cg/core/error.hpp"
+#include "cg/homogenize/homogenize.hpp"
+#include "support/testing.hpp"
+#include "unit/potential/lammps_ref.hpp"
+
+using namespace cg;
+using namespace cg::body;
+
+namespace {
+const std::string kFile = "/usr/share/lammps/potentials/Cu_u3.eam";
+
+struct Fixture {
+  Body body;
+};
+
+Fixture make(int cells) {
+  auto c = cg::testing::fcc_commands("metal", 3.615, cells, 0, 0, 0, 0);
+  c.push_back("pair_style eam");
+  c.push_back("pair_coeff * * " + kFile);
+  const auto ref = cg::testing::run_lammps(c);
+  AtomSet a;
+  a.units = "metal";
+  a.box = ref.box;
+  a.mean = ref.x;
+  a.covariance.assign(9 * ref.natoms(), 0.0);
+  a.mass.assign(ref.natoms(), 63.546);
+  a.species = ref.type;
+  a.potential = "style='eam'\nfile='" + kFile + "'\n";
+  return {build_body(a)};
+}
+}  // namespace
+
+// Homogenized EAM body (linear bonds spread with direct sums): mass (1e-12), the linearized
+// homogeneous energy and elastic tensor (1e-10) of the atomistic bond model are kept.
+TEST(homogenize_Eam, KeepsLinearEnergyAndElasticTensor) {
+  const Fixture f = make(3);
+  const double a = 3.615;
+  homogenize::Weighting phi("cosine", {a / 2, a / 2, a / 2}, 3);
+  homogenize::HomogenizeOptions opt;
+  opt.spacing = {a / 2, a / 2, a / 2};
+  const Body h = homogenize::homogenize_body(f.body, phi, opt);
+  EXPECT_TRUE(h.embedded);
+  EXPECT_NEAR(h.total_mass(), f.body.total_mass(), 1e-12 * f.body.total_mass());
+  Eigen::Matrix3d H;
+  H << 0.01, -0.004, 0.002, 0.003, -0.006, 0.001, 0.0, 0.002, 0.005;
+  const double L = linear_homogeneous_energy(f.body, H);
+  EXPECT_NEAR(linear_homogeneous_energy(h, H), L, 1e-10 * std::abs(L));
+  const auto c0 = elastic_tensor(f.body), c1 = elastic_tensor(h);
+  EXPECT_LT((c0 - c1).cwiseAbs().maxCoeff(), 1e-10 * c0.cwiseAbs().maxCoeff());
+  opt.method = "fft";
+  EXPECT_THROW(homogenize::homogenize_body(f.body, phi, opt), UsageError);
+}
