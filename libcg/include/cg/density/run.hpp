@@ -1,0 +1,33 @@
+#pragma once
+// cg-density's stage function: traj.h5 (H5MD) -> density.h5 (docs/schemas/density.md).
+// Reads frames one at a time (memory independent of the number of frames), computes per-atom
+// statistics (rank 0) and Hardy fields per frame (frames distributed over MPI ranks round-robin;
+// rank 0 sums the per-frame fields in frame order, so any number of ranks gives the same file),
+// and writes the result atomically with provenance.
+#include <mpi.h>
+
+#include <filesystem>
+#include <string>
+
+#include "cg/core/config.hpp"
+#include "cg/io/provenance.hpp"
+
+namespace cg::density {
+
+constexpr int kSchemaVersion = 1;
+
+// The configuration keys with their defaults (TOML text, documented in docs/tools/cg-density.md).
+std::string default_density_config();
+
+struct DensitySummary {
+  std::size_t natoms = 0, frames = 0, points = 0;
+  double seconds = 0;
+  double atom_stamps = 0, bond_points = 0;  // totals over frames and ranks
+};
+
+// `reference` (conformance) may be empty. Throws UsageError / Error with one-line messages;
+// nothing is left at `output` on failure.
+DensitySummary run_density(const std::filesystem::path& input, const Config& cfg, const std::filesystem::path& output,
+                           io::Provenance prov, MPI_Comm comm = MPI_COMM_WORLD);
+
+}  // namespace cg::density

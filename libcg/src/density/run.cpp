@@ -1,0 +1,385 @@
+#include "cg/density/run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/core/units.hpp"
+#include "cg/density/conformance.hpp"
+#include "cg/density/fields.hpp"
+#include "cg/density/kernel.hpp"
+#include "cg/density/statistics.hpp"
+#include "cg/io/atomic_file.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
+#include "cg/potential/potential.hpp"
+
+namespace cg::density {
+
+namespace fs = std::filesystem;
+
+std::string default_density_config() {
+  return R"(# cg-density defaults
+[kernel]
+type = "quartic_sphere"   # see --list-kernels
+# radius = 5.0            # required except for cell [length]
+quadrature = 8            # Gauss–Legendre points of the bond function
+[grid]
+# shape = [nx, ny, nz]    # regular grid over the box (default: spacing ~ radius/2)
+# points = [x1, y1, z1, x2, y2, z2]   # or explicit points [length]
+normalize = "grid"        # grid | analytic
+[fields]
+stress = true             # Hardy stress (needs the trajectory's potential)
+per_frame = false         # also store every frame's fields
+[frames]
+first = 0
+stride = 1
+# count = 100             # default: all from first
+[statistics]
+blocks = 5
+remove_drift = true
+[conformance]
+# reference = "ref.h5"    # reference trajectory of the same atoms
+[run]
+threads = 0               # OpenMP threads per rank (0: OMP_NUM_THREADS)
+)";
+}
+
+namespace {
+
+struct Spec {
+  std::size_t first = 0, stride = 1, count = 0;
+  bool per_frame = false, stress = true, drift = true;
+  int blocks = 5, threads = 0;
+  Normalization norm = Normalization::grid;
+  std::string reference;
+};
+
+std::vector<double> box_edges(const Box& b) {  // rows a, b, c
+  const Eigen::Matrix3d h = b.h();
+  std::vector<double> e(9);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) e[3 * r + c] = h(c, r);
+  return e;
+}
+
+void write_fields(const h5::Group& g, const std::vector<double>& f, const std::vector<hsize_t>& lead,
+                  const std::vector<bool>& keep, const UnitSystem& u) {
+  const int C = FieldComputer::total_components();
+  const std::size_t P = f.size() / C;
+  int off = 0;
+  const auto& defs = field_defs();
+  for (std::size_t d = 0; d < defs.size(); ++d) {
+    const int nc = defs[d].components;
+    if (keep[d]) {
+      std::vector<double> v(P * nc);
+      for (std::size_t p = 0; p < P; ++p)
+        for (int c = 0; c < nc; ++c) v[p * nc + c] = f[p * C + off + c];
+      std::vector<hsize_t> dims = lead;
+      if (nc > 1) dims.push_back(static_cast<hsize_t>(nc));
+      g.write(defs[d].name, v, dims, u.unit(defs[d].dim));
+    }
+    off += nc;
+  }
+}
+
+}  // namespace
+
+DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::path& output, io::Provenance prov,
+                           MPI_Comm comm) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int rank = 0, size = 1, mpi_on = 0;
+  MPI_Initialized(&mpi_on);
+  if (mpi_on) {
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &size);
+  }
+  io::H5mdReader rd(input);
+  const auto& meta = rd.meta();
+  const std::size_t N = meta.natoms(), NF = rd.frames();
+  if (N == 0) throw Error(input.string() + ": the trajectory has no atoms");
+  if (NF == 0) throw Error(input.string() + ": the trajectory has no frames");
+  if (meta.mass.size() != N) throw Error(input.string() + ": no per-atom masses in the trajectory");
+  const UnitSystem& u = cg::units(meta.units);
+
+  Spec sp;
+  sp.first = static_cast<std::size_t>(cfg.get_int("frames.first", 0, Range::nonnegative()));
+  sp.stride = static_cast<std::size_t>(cfg.get_int("frames.stride", 1, Range::at_least(1)));
+  if (sp.first >= NF) cfg.fail("frames.first", "is beyond the last frame (" + std::to_string(NF) + " frames)");
+  const std::size_t avail = (NF - sp.first + sp.stride - 1) / sp.stride;
+  sp.count = static_cast<std::size_t>(cfg.get_int("frames.count", static_cast<std::int64_t>(avail), Range::at_least(1)));
+  if (sp.count > avail) cfg.fail("frames.count", "only " + std::to_string(avail) + " frames available");
+  sp.per_frame = cfg.get_bool("fields.per_frame", false);
+  sp.stress = cfg.get_bool("fields.stress", true);
+  sp.blocks = static_cast<int>(cfg.get_int("statistics.blocks", 5, Range::between(1, 1000)));
+  sp.drift = cfg.get_bool("statistics.remove_drift", true);
+  sp.threads = static_cast<int>(cfg.get_int("run.threads", 0, Range::between(0, 1024)));
+  sp.norm = cfg.get_choice("grid.normalize", {"grid", "analytic"}, "grid") == "grid" ? Normalization::grid
+                                                                                      : Normalization::analytic;
+  sp.reference = cfg.get_string("conformance.reference", "");
+
+  const Frame f0 = rd.frame(sp.first);
+  const Box& b0 = f0.box;
+  Kernel K = Kernel::from_config(cfg, "kernel.", b0.len);
+  K.check_fits(b0.h(), b0.periodic, cfg.where(K.type() == KernelType::cell ? "kernel.half_widths" : "kernel.radius"));
+
+  Sampling S;
+  if (cfg.has("grid.points")) {
+    if (cfg.has("grid.shape")) cfg.fail("grid.points", "give either grid.shape or grid.points, not both");
+    const auto flat = cfg.get_doubles("grid.points");
+    if (flat.empty() || flat.size() % 3 != 0) cfg.fail("grid.points", "expected a flat list x1, y1, z1, x2, ... [length]");
+    for (std::size_t i = 0; i < flat.size(); i += 3) S.points.emplace_back(flat[i], flat[i + 1], flat[i + 2]);
+  }
+  if (cfg.has("grid.shape")) {
+    const auto v = cfg.get_ints("grid.shape", Range::between(1, 4096));
+    if (v.size() != 3) cfg.fail("grid.shape", "expected [nx, ny, nz]");
+    S.shape = {static_cast<int>(v[0]), static_cast<int>(v[1]), static_cast<int>(v[2])};
+  } else if (S.points.empty()) {
+    const double h = K.type() == KernelType::cell ? std::min({K.lengths()[0], K.lengths()[1], K.lengths()[2]}) : K.radius() / 2;
+    for (int k = 0; k < 3; ++k) S.shape[k] = std::max(1, static_cast<int>(std::ceil(b0.len[k] / h)));
+  }
+
+  // The potential the trajectory used.
+  std::unique_ptr<potential::Potential> pot;
+  if (sp.stress) {
+    if (meta.potential.find_first_not_of(" \t\r\n") == std::string::npos) {
+      warn(input.string() + ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
+      sp.stress = false;
+    } else {
+      pot = potential::make_potential_from_toml(meta.potential, input.string() + ":/parameters/potential");
+    }
+  }
+  const bool have_v = rd.has_velocity();
+
+  // Conformance reference: same atoms.
+  std::unique_ptr<io::H5mdReader> ref;
+  if (!sp.reference.empty()) {
+    ref = std::make_unique<io::H5mdReader>(sp.reference);
+    if (ref->meta().id != meta.id)
+      throw UsageError(cfg.where("conformance.reference") + ": reference trajectory " + sp.reference +
+                       " has a different atom set (ids) than " + input.string());
+    if (ref->meta().units != meta.units)
+      throw UsageError(sp.reference + ": units '" + ref->meta().units + "' differ from '" + meta.units + "'");
+    if (ref->frames() == 0) throw Error(sp.reference + ": the reference trajectory has no frames");
+  }
+  cfg.reject_unknown();
+
+  FieldComputer fc(K, S, sp.stress ? pot.get() : nullptr, u, sp.norm, sp.threads);
+  const std::size_t P = S.size();
+  const int C = FieldComputer::total_components();
+  std::vector<bool> keep;
+  for (const auto& d : field_defs()) {
+    const std::string n = d.name;
+    bool k = true;
+    if (!have_v && (n == "momentum_density" || n == "velocity" || n == "kinetic_energy_density" || n == "stress_kinetic" ||
+                    n == "temperature"))
+      k = false;
+    if (!sp.stress && (n == "stress_potential" || n == "potential_energy_density" || n == "stress")) k = false;
+    keep.push_back(k);
+  }
+
+  // Output file (rank 0), created only after validation.
+  std::unique_ptr<io::AtomicOutput> out;
+  std::unique_ptr<h5::File> file;
+  std::vector<hsize_t> lead = S.is_grid() ? std::vector<hsize_t>{static_cast<hsize_t>(S.shape[0]), static_cast<hsize_t>(S.shape[1]),
+                                                                 static_cast<hsize_t>(S.shape[2])}
+                                          : std::vector<hsize_t>{static_cast<hsize_t>(P)};
+  std::vector<std::unique_ptr<h5::Appendable<double>>> per_frame;
+  if (rank == 0) {
+    out = std::make_unique<io::AtomicOutput>(output);
+    file = std::make_unique<h5::File>(h5::File::create(out->temp_path()));
+    if (sp.per_frame) {
+      const auto fr = file->root().create("frames/fields");
+      int off = 0;
+      for (std::size_t d = 0; d < field_defs().size(); ++d) {
+        const auto& def = field_defs()[d];
+        std::vector<hsize_t> shape = lead;
+        if (def.components > 1) shape.push_back(static_cast<hsize_t>(def.components));
+        per_frame.push_back(keep[d] ? std::make_unique<h5::Appendable<double>>(fr, def.name, shape, u.unit(def.dim)) : nullptr);
+        off += def.components;
+      }
+    }
+  }
+
+  AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
+  std::vector<double> sum(P * C, 0.0);
+  Eigen::Matrix3d hsum = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d losum = Eigen::Vector3d::Zero();
+  std::vector<std::int64_t> steps;
+  std::vector<double> times;
+  Counters cnt;
+  Progress prog("cg-density", sp.count);
+  for (std::size_t q = 0; q < sp.count; ++q) {
+    const std::size_t fi = sp.first + q * sp.stride;
+    const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
+    std::vector<double> fields;
+    Frame fr;
+    const bool need_frame = rank == owner || rank == 0;
+    if (need_frame) fr = rd.frame(fi);
+    if (rank == owner) {
+      if (fr.x.size() != 3 * N) throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
+      K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
+      const std::vector<double> x = unwrapped_positions(fr);
+      FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
+      fields = fc.derive(fc.raw(in, &cnt));
+      if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
+    }
+    if (rank == 0) {
+      if (owner != 0) {
+        fields.resize(P * C);
+        MPI_Recv(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, owner, static_cast<int>(q % 30000), comm,
+                 MPI_STATUS_IGNORE);
+      }
+      for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
+      stats.add(fr);
+      hsum += fr.box.h();
+      losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);
+      steps.push_back(fr.step);
+      times.push_back(fr.time);
+      if (sp.per_frame) {
+        int off = 0;
+        for (std::size_t d = 0; d < field_defs().size(); ++d) {
+          const int nc = field_defs()[d].components;
+          if (per_frame[d]) {
+            std::vector<double> v(P * nc);
+            for (std::size_t p = 0; p < P; ++p)
+              for (int c = 0; c < nc; ++c) v[p * nc + c] = fields[p * C + off + c];
+            per_frame[d]->append(v);
+          }
+          off += nc;
+        }
+      }
+      prog.tick();
+    }
+  }
+  prog.done();
+  double local[2] = {static_cast<double>(cnt.atom_stamps), static_cast<double>(cnt.bond_points)}, total[2] = {local[0], local[1]};
+  if (mpi_on && size > 1) MPI_Reduce(local, total, 2, MPI_DOUBLE, MPI_SUM, 0, comm);
+
+  DensitySummary sum_out;
+  sum_out.natoms = N;
+  sum_out.frames = sp.count;
+  sum_out.points = P;
+  sum_out.atom_stamps = total[0];
+  sum_out.bond_points = total[1];
+  if (rank != 0) return sum_out;
+
+  const double inv = 1.0 / static_cast<double>(sp.count);
+  for (double& v : sum) v *= inv;
+  Box mean_box = Box::from_h(hsum * inv, {losum[0] * inv, losum[1] * inv, losum[2] * inv});
+  mean_box.periodic = b0.periodic;
+
+  const h5::Group& root = file->root();
+  root.set_attr("schema_version", static_cast<std::int64_t>(kSchemaVersion));
+  root.set_attr("creator", std::string("cg-density"));
+  root.set_attr("units", meta.units);
+  {
+    const auto par = root.create("parameters");
+    par.write_string("units", meta.units);
+    par.write_string("potential", meta.potential);
+    par.write_string("kernel", K.describe());
+    par.write_string("normalization", sp.norm == Normalization::grid ? "grid" : "analytic");
+    par.write_string("source", fs::absolute(input).string());
+    par.write_scalar<double>("timestep", meta.timestep, u.unit(Dim::time));
+    par.write_scalar<std::int64_t>("dimension", meta.dimension);
+    par.write_scalar<std::int64_t>("frames_used", static_cast<std::int64_t>(sp.count));
+    par.write_scalar<std::int64_t>("first_frame", static_cast<std::int64_t>(sp.first));
+    par.write_scalar<std::int64_t>("frame_stride", static_cast<std::int64_t>(sp.stride));
+  }
+  {
+    const auto bx = root.create("box");
+    bx.write("edges", box_edges(mean_box), {3, 3}, u.unit(Dim::length));
+    bx.write("offset", std::vector<double>(mean_box.lo.begin(), mean_box.lo.end()), {3}, u.unit(Dim::length));
+    std::vector<std::uint8_t> per = {b0.periodic[0], b0.periodic[1], b0.periodic[2]};
+    bx.write("periodic", per, {3});
+  }
+  {
+    const auto at = root.create("atoms");
+    at.write("id", meta.id);
+    at.write("species", meta.species);
+    at.write("mass", meta.mass, {static_cast<hsize_t>(N)}, u.unit(Dim::mass));
+    at.write("mean_position", stats.mean(), {N, 3}, u.unit(Dim::length));
+    at.write("covariance", stats.covariance(), {N, 3, 3}, u.unit(Dim::area));
+    at.write("stderr_position", stats.stderr_mean(), {N, 3}, u.unit(Dim::length));
+  }
+  {
+    const auto gr = root.create("grid");
+    if (S.is_grid()) {
+      gr.write("shape", std::vector<std::int32_t>{S.shape[0], S.shape[1], S.shape[2]}, {3});
+      gr.set_attr("layout", std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
+    }
+    std::vector<double> pts(3 * P);
+    for (std::size_t p = 0; p < P; ++p) {
+      const Eigen::Vector3d x = S.position(p, mean_box);
+      pts[3 * p] = x[0], pts[3 * p + 1] = x[1], pts[3 * p + 2] = x[2];
+    }
+    std::vector<hsize_t> pd = lead;
+    pd.push_back(3);
+    gr.write("points", pts, pd, u.unit(Dim::length));
+  }
+  write_fields(root.create("fields"), sum, lead, keep, u);
+  if (sp.per_frame) {
+    const auto fr = root.open("frames");
+    fr.write("step", steps);
+    fr.write("time", times, {static_cast<hsize_t>(times.size())}, u.unit(Dim::time));
+  }
+  if (ref) {
+    // Reference statistics over all reference frames.
+    AtomStatistics rs(ref->meta().mass, ref->frames(), sp.blocks, sp.drift);
+    Eigen::Matrix3d rh = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rl = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < ref->frames(); ++i) {
+      const Frame f = ref->frame(i);
+      rs.add(f);
+      rh += f.box.h();
+      rl += Eigen::Vector3d(f.box.lo[0], f.box.lo[1], f.box.lo[2]);
+    }
+    const double ri = 1.0 / static_cast<double>(ref->frames());
+    Box rbox = Box::from_h(rh * ri, {rl[0] * ri, rl[1] * ri, rl[2] * ri});
+    rbox.periodic = b0.periodic;
+    const auto X = rs.mean(), SX = rs.covariance(), y = stats.mean(), Sy = stats.covariance();
+    const auto cg_ = root.create("conformance");
+    cg_.set_attr("reference", fs::absolute(sp.reference).string());
+    std::vector<double> A(9 * N, std::numeric_limits<double>::quiet_NaN()), disp(3 * N);
+    for (std::size_t k = 0; k < N; ++k) {
+      Eigen::Matrix3d SP, Sp;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) SP(a, b) = SX[9 * k + 3 * a + b], Sp(a, b) = Sy[9 * k + 3 * a + b];
+      try {
+        const Eigen::Matrix3d M = gaussian_transport(SP, Sp);
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) A[9 * k + 3 * a + b] = M(a, b);
+      } catch (const Error&) {
+        // degenerate reference distribution (e.g. T = 0): no map for this atom (NaN)
+      }
+      for (int a = 0; a < 3; ++a) disp[3 * k + a] = y[3 * k + a] - X[3 * k + a];
+    }
+    cg_.write("reference_mean_position", X, {N, 3}, u.unit(Dim::length));
+    cg_.write("reference_covariance", SX, {N, 3, 3}, u.unit(Dim::area));
+    cg_.write("gaussian_map", A, {N, 3, 3});
+    cg_.write("displacement", disp, {N, 3}, u.unit(Dim::length));
+    const auto F = deformation_gradient_field(K, S, rbox, mean_box, X, y);
+    std::vector<hsize_t> fd = lead;
+    fd.push_back(3);
+    fd.push_back(3);
+    cg_.write("deformation_gradient", F, fd);
+  }
+  sum_out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  {
+    const auto perf = root.require("parameters");
+    perf.set_attr("atom_stamps", sum_out.atom_stamps);
+    perf.set_attr("bond_points", sum_out.bond_points);
+  }
+  prov.add_input(input);
+  if (!sp.reference.empty()) prov.add_input(sp.reference);
+  io::write_provenance(root, prov);
+  file->close();
+  out->commit();
+  return sum_out;
+}
+
+}  // namespace cg::density

@@ -1,0 +1,104 @@
+#include "cg/density/statistics.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "cg/core/error.hpp"
+
+namespace cg::density {
+
+std::vector<double> unwrapped_positions(const Frame& f) {
+  const std::size_t N = f.x.size() / 3;
+  std::vector<double> x(3 * N);
+  for (std::size_t i = 0; i < N; ++i) {
+    const Eigen::Vector3d p = f.unwrapped(i);
+    x[3 * i] = p[0], x[3 * i + 1] = p[1], x[3 * i + 2] = p[2];
+  }
+  return x;
+}
+
+Eigen::Vector3d centre_of_mass(const std::vector<double>& x, const std::vector<double>& m) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  double M = 0;
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    c += m[i] * Eigen::Vector3d(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    M += m[i];
+  }
+  return M > 0 ? Eigen::Vector3d(c / M) : c;
+}
+
+AtomStatistics::AtomStatistics(std::vector<double> mass, std::size_t nframes, int blocks, bool remove_drift)
+    : mass_(std::move(mass)), expected_(nframes), blocks_(blocks), drift_(remove_drift) {
+  if (blocks_ < 1) throw UsageError("statistics.blocks must be >= 1");
+  const std::size_t N = mass_.size();
+  s1_.assign(3 * N, 0.0);
+  s2_.assign(9 * N, 0.0);
+  block_sum_.assign(blocks_, std::vector<double>(3 * N, 0.0));
+  block_n_.assign(blocks_, 0);
+}
+
+void AtomStatistics::add(const Frame& f) {
+  const std::size_t N = mass_.size();
+  if (f.x.size() != 3 * N) throw Error("statistics: frame atom count does not match");
+  last_ = unwrapped_positions(f);
+  const Eigen::Vector3d com = centre_of_mass(last_, mass_);
+  if (n_ == 0) {
+    com0_ = com;
+    ref_ = last_;
+  }
+  if (drift_) {
+    const Eigen::Vector3d shift = com - com0_;
+    for (std::size_t i = 0; i < N; ++i)
+      for (int k = 0; k < 3; ++k) last_[3 * i + k] -= shift[k];
+  }
+  const std::size_t b = std::min<std::size_t>(blocks_ - 1, expected_ ? n_ * blocks_ / expected_ : 0);
+  for (std::size_t i = 0; i < N; ++i) {
+    double dx[3];
+    for (int k = 0; k < 3; ++k) dx[k] = last_[3 * i + k] - ref_[3 * i + k];
+    for (int k = 0; k < 3; ++k) {
+      s1_[3 * i + k] += dx[k];
+      block_sum_[b][3 * i + k] += dx[k];
+      for (int l = 0; l < 3; ++l) s2_[9 * i + 3 * k + l] += dx[k] * dx[l];
+    }
+  }
+  ++block_n_[b];
+  ++n_;
+}
+
+std::vector<double> AtomStatistics::mean() const {
+  std::vector<double> m(s1_.size());
+  for (std::size_t i = 0; i < m.size(); ++i) m[i] = ref_[i] + s1_[i] / static_cast<double>(n_);
+  return m;
+}
+
+std::vector<double> AtomStatistics::covariance() const {
+  const std::size_t N = mass_.size();
+  std::vector<double> c(9 * N);
+  const double n = static_cast<double>(n_);
+  for (std::size_t i = 0; i < N; ++i)
+    for (int k = 0; k < 3; ++k)
+      for (int l = 0; l < 3; ++l)
+        c[9 * i + 3 * k + l] = s2_[9 * i + 3 * k + l] / n - (s1_[3 * i + k] / n) * (s1_[3 * i + l] / n);
+  return c;
+}
+
+std::vector<double> AtomStatistics::stderr_mean() const {
+  std::vector<double> e(s1_.size(), std::numeric_limits<double>::quiet_NaN());
+  int filled = 0;
+  for (int b = 0; b < blocks_; ++b) filled += block_n_[b] > 0;
+  if (filled < 2) return e;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    double s = 0, s2 = 0;
+    for (int b = 0; b < blocks_; ++b) {
+      if (!block_n_[b]) continue;
+      const double m = block_sum_[b][i] / static_cast<double>(block_n_[b]);
+      s += m;
+      s2 += m * m;
+    }
+    const double mean = s / filled, var = std::max(0.0, (s2 - filled * mean * mean) / (filled - 1));
+    e[i] = std::sqrt(var / filled);
+  }
+  return e;
+}
+
+}  // namespace cg::density
