@@ -113,6 +113,21 @@ static void for_range(const Range3& r, const std::array<int, 3>& n, const std::a
   }
 }
 
+// Threads own slabs of the grid (ranges of the first index) and each adds only into its slab, in
+// atom (bond) order: every grid value is the same sum in the same order for any thread count.
+static std::pair<long, long> slab_of(int t, int T, int n0) {
+  return {static_cast<long>(n0) * t / T, static_cast<long>(n0) * (t + 1) / T};
+}
+static bool range_touches(const std::array<long, 3>& lo, const std::array<long, 3>& hi, bool per, int n0, long s0, long s1) {
+  if (hi[0] < lo[0]) return false;
+  if (per && hi[0] - lo[0] + 1 >= n0) return true;
+  for (long i = lo[0]; i <= hi[0]; ++i) {
+    const long g = per ? imod(i, n0) : i;
+    if (g >= s0 && g < s1) return true;
+  }
+  return false;
+}
+
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
                                      Counters* c) const {
   const Box& b = *in.box;
@@ -124,23 +139,23 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t N = in.x->size() / 3;
   const bool grid_norm = norm_ == Normalization::grid;
-  std::vector<std::vector<double>> partial(threads_);
+  const long plane = static_cast<long>(n[1]) * n[2];
+  const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
-#pragma omp parallel num_threads(threads_)
+#pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
-    std::vector<double>& acc = partial[t];
-    acc.assign(G * kRaw, 0.0);
+    const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<double> w;
     std::vector<long> idx;
     std::uint64_t my = 0;
-#pragma omp for schedule(static)
     for (std::size_t a = 0; a < N; ++a) {
       Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
       for (int k = 0; k < 3; ++k)
         if (b.periodic[k]) s[k] -= std::floor(s[k]);
       const Range3 r = index_range(s - reach, s + reach, n);
+      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
       w.clear();
       idx.clear();
       double sum = 0;
@@ -152,7 +167,6 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           sum += v;
         }
       });
-      my += r.count();
       double scale = 1;
       if (grid_norm) {
         if (!(sum > 0)) {
@@ -172,7 +186,10 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       q[11] = epot.empty() ? 0.0 : epot[a];
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * kRaw];
+        const long gi = idx[p] / plane;
+        if (gi < s0 || gi >= s1) continue;
+        ++my;
+        double* o = &out[static_cast<std::size_t>(idx[p]) * kRaw];
         const double ws = w[p] * scale;
         for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
       }
@@ -181,8 +198,6 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   }
   if (empty)
     throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  for (int t = 0; t < threads_; ++t)
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] += partial[t][i];
   if (c) c->atom_stamps += stamps;
 }
 
@@ -198,18 +213,17 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t M = owner.size();
   const bool grid_norm = norm_ == Normalization::grid;
-  std::vector<std::vector<double>> partial(threads_);
+  const long plane = static_cast<long>(n[1]) * n[2];
+  const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> evals{0};
-#pragma omp parallel num_threads(threads_)
+#pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
-    std::vector<double>& acc = partial[t];
-    acc.assign(G * 6, 0.0);
+    const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<double> w;
     std::vector<long> idx;
     std::uint64_t my = 0;
-#pragma omp for schedule(dynamic, 256)
     for (std::size_t e = 0; e < M; ++e) {
       const std::size_t a = owner[e];
       const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
@@ -218,6 +232,7 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
         if (b.periodic[k]) s[k] -= std::floor(s[k]);
       const Eigen::Vector3d s2 = s + Hi * dd;
       const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
+      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
       w.clear();
       idx.clear();
       double sum = 0;
@@ -229,7 +244,6 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
           sum += v;
         }
       });
-      my += r.count();
       double scale = 1;
       if (grid_norm) {
         if (!(sum > 0)) {
@@ -241,7 +255,10 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
       const double* q = &coef[6 * e];
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * 6];
+        const long gi = idx[p] / plane;
+        if (gi < s0 || gi >= s1) continue;
+        ++my;
+        double* o = &out[static_cast<std::size_t>(idx[p]) * kRaw + 12];
         const double ws = w[p] * scale;
         for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
       }
@@ -250,9 +267,6 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
   }
   if (empty)
     throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  for (int t = 0; t < threads_; ++t)
-    for (std::size_t g = 0; g < G; ++g)
-      for (int ch = 0; ch < 6; ++ch) out[g * kRaw + 12 + ch] += partial[t][g * 6 + ch];
   if (c) c->bond_points += evals;
 }
 

@@ -145,10 +145,11 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
 
   // The potential the trajectory used.
   std::unique_ptr<potential::Potential> pot;
+  bool no_potential = false;
   if (sp.stress) {
     if (meta.potential.find_first_not_of(" \t\r\n") == std::string::npos) {
-      warn(input.string() + ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
       sp.stress = false;
+      no_potential = true;
     } else {
       pot = potential::make_potential_from_toml(meta.potential, input.string() + ":/parameters/potential");
     }
@@ -167,6 +168,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     if (ref->frames() == 0) throw Error(sp.reference + ": the reference trajectory has no frames");
   }
   cfg.reject_unknown();
+  if (no_potential && rank == 0)
+    warn(input.string() + ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
 
   FieldComputer fc(K, S, sp.stress ? pot.get() : nullptr, u, sp.norm, sp.threads);
   const std::size_t P = S.size();

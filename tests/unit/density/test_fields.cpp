@@ -55,7 +55,7 @@ Box make_box(double lx, double ly, double lz, double xy, double xz, double yz) {
 }
 }  // namespace
 
-TEST(Kernel, EachIntegratesToOne) {
+TEST(density_kernel, EachIntegratesToOne) {
   // Simpson with 20000 panels on polynomial/Gaussian profiles: error < 1e-12 (h^4 f''''/180).
   const double R = 1.7;
   for (const auto& K : all_kernels(R, {4, 5, 6})) {
@@ -78,7 +78,7 @@ TEST(Kernel, EachIntegratesToOne) {
   }
 }
 
-TEST(Kernel, BondFunctionExactAndQuadrature) {
+TEST(density_kernel, BondFunctionExactAndQuadrature) {
   const double R = 1.3;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
@@ -108,7 +108,7 @@ TEST(Kernel, BondFunctionExactAndQuadrature) {
   EXPECT_NEAR(q3.bond(y, d), q40.bond(y, d), 1e-14 * q40.bond(y, d));
 }
 
-TEST(Fields, TotalMassIsExactOnGridForEveryKernel) {
+TEST(density_fields, TotalMassIsExactOnGridForEveryKernel) {
   // Grid normalization makes sum_g rho_g dV = sum m exactly; 1e-12 relative allows round-off.
   std::mt19937 rng(11);
   for (bool tri : {false, true}) {
@@ -144,7 +144,7 @@ TEST(Fields, TotalMassIsExactOnGridForEveryKernel) {
   }
 }
 
-TEST(Fields, PerfectLatticeGivesUniformDensity) {
+TEST(density_fields, PerfectLatticeGivesUniformDensity) {
   // fcc, a = 1, 6x6x6 cells, quartic sphere R = 2.5 a: at every grid point the (analytic) density
   // equals the lattice density 4/a^3 to a few 1e-3 (the lattice sum of a C1 kernel); deviations
   // shrink with R (checked: R = 1.5 a is worse).
@@ -204,9 +204,9 @@ Strained strained(bool eam, bool tri) {
 }
 }  // namespace
 
-class Virial : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
+class density_virial : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
 
-TEST_P(Virial, HardyStressEqualsLammpsPressure) {
+TEST_P(density_virial, HardyStressEqualsLammpsPressure) {
   const auto [eam, tri] = GetParam();
   const Strained S = strained(eam, tri);
   auto pot = potential::make_potential_from_toml(S.toml, "test");
@@ -246,10 +246,10 @@ TEST_P(Virial, HardyStressEqualsLammpsPressure) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(LjEam, Virial,
+INSTANTIATE_TEST_SUITE_P(LjEam, density_virial,
                          ::testing::Combine(::testing::Values(false, true), ::testing::Values(false, true)));
 
-TEST(Fields, SpherePointValuesApproachVirialAsRGrows) {
+TEST(density_fields, SpherePointValuesApproachVirialAsRGrows) {
   // Lattice a = 3.615, 6x6x6 cells: the interior Hardy stress of a sphere kernel at a point
   // converges to the virial stress as R/a grows (surface error ~ a/R).
   std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
@@ -279,7 +279,7 @@ TEST(Fields, SpherePointValuesApproachVirialAsRGrows) {
   EXPECT_LT(last, 0.05);
 }
 
-TEST(Fields, MaxwellBoltzmannKineticStressAndTemperature) {
+TEST(density_fields, MaxwellBoltzmannKineticStressAndTemperature) {
   // Seeded MB velocities at T = 1.3 (lj), N = 4000 atoms, masses 1 and 2, one cell kernel covering
   // the box: E[T_est] = T (1 - sum m^2... ) exactly for the local-mean-removed estimator; the test
   // compares with 4 standard errors (std error of T ~ T sqrt(2/(3N))).
@@ -311,7 +311,7 @@ TEST(Fields, MaxwellBoltzmannKineticStressAndTemperature) {
   EXPECT_NEAR(f[5], 0.5, 4 * std::sqrt(T / 1.5 / N));  // streaming velocity recovered
 }
 
-TEST(Fields, KernelLargerThanHalfBoxIsRefused) {
+TEST(density_fields, KernelLargerThanHalfBoxIsRefused) {
   const Box b = make_box(10, 10, 10, 0, 0, 0);
   Kernel K(KernelType::quartic_sphere, 5.5);
   EXPECT_THROW(K.check_fits(b.h(), b.periodic, "kernel.radius"), UsageError);

@@ -57,7 +57,7 @@ void compare_with_lammps(const std::string& toml, const std::vector<std::string>
 }
 }  // namespace
 
-TEST(Potential, LjDerivativesAndForm) {
+TEST(potential, LjDerivativesAndForm) {
   auto p = make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n", "t");
   check_derivatives(*p, 1, 1, 0.9, 2.4);
   const double r = std::pow(2.0, 1.0 / 6.0);
@@ -68,7 +68,7 @@ TEST(Potential, LjDerivativesAndForm) {
   EXPECT_NEAR(s->pair(1, 1, 2.5 - 1e-12).v, 0.0, 1e-10);
 }
 
-TEST(Potential, MorseHarmonicDerivatives) {
+TEST(potential, MorseHarmonicDerivatives) {
   auto m = make_potential_from_toml("style='morse'\nd0=0.34\nalpha=1.3\nr0=2.6\ncutoff=6.0\n", "t");
   check_derivatives(*m, 1, 1, 1.8, 5.9);
   EXPECT_NEAR(m->pair(1, 1, 2.6).v, -0.34, 1e-14);
@@ -78,7 +78,7 @@ TEST(Potential, MorseHarmonicDerivatives) {
   EXPECT_EQ(h->topology(), Topology::chain);
 }
 
-TEST(Potential, EamDerivatives) {
+TEST(potential, EamDerivatives) {
   auto p = make_potential_from_toml("style='eam'\nfile='" + kPot + "Cu_u3.eam'\n", "t");
   // Avoid knots: d2 of a C1 cubic spline jumps there.
   check_derivatives(*p, 1, 1, 1.8, 4.9);
@@ -89,7 +89,7 @@ TEST(Potential, EamDerivatives) {
   }
 }
 
-TEST(Potential, TableReproducesAnalyticLj) {
+TEST(potential, TableReproducesAnalyticLj) {
   cg::testing::TempDir dir;
   const auto file = dir / "lj.table";
   {
@@ -111,7 +111,7 @@ TEST(Potential, TableReproducesAnalyticLj) {
   EXPECT_THROW(make_potential_from_toml("style='table'\nfile='" + file.string() + "'\nkeyword='NO'\n", "t"), Error);
 }
 
-TEST(Potential, BadInputsAreRefusedClearly) {
+TEST(potential, BadInputsAreRefusedClearly) {
   try {
     make_potential_from_toml("style='tersoff'\nfile='x'\n", "traj.h5:/parameters/potential");
     FAIL();
@@ -129,12 +129,12 @@ TEST(Potential, BadInputsAreRefusedClearly) {
   EXPECT_FALSE(list_styles_text().empty());
 }
 
-TEST(Potential, WrappedTableIsAccepted) {
+TEST(potential, WrappedTableIsAccepted) {
   auto p = make_potential_from_toml("[potential]\nstyle='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n", "t");
   EXPECT_EQ(p->style(), "lj/cut");
 }
 
-TEST(PotentialLammps, LjCutOrthogonal) {
+TEST(potential_lammps, LjCutOrthogonal) {
   compare_with_lammps("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n",
                       [] {
                         auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0, 0, 0, 0.05);
@@ -145,7 +145,7 @@ TEST(PotentialLammps, LjCutOrthogonal) {
                       "lj");
 }
 
-TEST(PotentialLammps, LjCutShiftedTriclinic) {
+TEST(potential_lammps, LjCutShiftedTriclinic) {
   compare_with_lammps("style='lj/cut'\nepsilon=0.7\nsigma=1.1\ncutoff=2.2\nshift=true\n",
                       [] {
                         auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0.5, -0.3, 0.2, 0.05);
@@ -157,7 +157,7 @@ TEST(PotentialLammps, LjCutShiftedTriclinic) {
                       "lj");
 }
 
-TEST(PotentialLammps, Morse) {
+TEST(potential_lammps, Morse) {
   compare_with_lammps("style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n",
                       [] {
                         auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.3, 0, 0, 0.1);
@@ -168,7 +168,7 @@ TEST(PotentialLammps, Morse) {
                       "metal");
 }
 
-TEST(PotentialLammps, EamFuncflTriclinic) {
+TEST(potential_lammps, EamFuncflTriclinic) {
   compare_with_lammps("style='eam'\nfile='" + kPot + "Cu_u3.eam'\n",
                       [] {
                         auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.4, 0.2, -0.3, 0.1);
@@ -179,7 +179,7 @@ TEST(PotentialLammps, EamFuncflTriclinic) {
                       "metal");
 }
 
-TEST(PotentialLammps, EamAlloy) {
+TEST(potential_lammps, EamAlloy) {
   compare_with_lammps("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\nelements=['Cu']\n",
                       [] {
                         auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0, 0, 0, 0.1);
@@ -190,7 +190,7 @@ TEST(PotentialLammps, EamAlloy) {
                       "metal");
 }
 
-TEST(PotentialLammps, EamFsTwoElements) {
+TEST(potential_lammps, EamFsTwoElements) {
   compare_with_lammps("style='eam/fs'\nfile='" + kPot + "AlFe_mm.eam.fs'\nelements=['Al','Fe']\n",
                       [] {
                         auto c = cg::testing::fcc_commands("metal", 4.05, 3, 0, 0, 0, 0.1, 2);
@@ -201,7 +201,7 @@ TEST(PotentialLammps, EamFsTwoElements) {
                       "metal");
 }
 
-TEST(PotentialLammps, EamAlloyTwoElements) {
+TEST(potential_lammps, EamAlloyTwoElements) {
   compare_with_lammps("style='eam/alloy'\nfile='" + kPot + "CuNi.eam.alloy'\nelements=['Ni','Cu']\n",
                       [] {
                         auto c = cg::testing::fcc_commands("metal", 3.6, 3, 0.2, 0, 0, 0.1, 2);
@@ -212,7 +212,7 @@ TEST(PotentialLammps, EamAlloyTwoElements) {
                       "metal");
 }
 
-TEST(Neighbours, SmallBoxManyImagesMatchesBruteForce) {
+TEST(potential_neighbours, SmallBoxManyImagesMatchesBruteForce) {
   // A 2-atom cell much smaller than the cutoff: the list must hold every image once.
   Box b;
   b.len = {1.3, 1.1, 1.7};

@@ -1,0 +1,351 @@
+// The cg-density stage end to end: trajectories written with H5mdWriter, the tool run as a
+// subprocess (serial and under mpirun), density.h5 read back.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "cg/core/units.hpp"
+#include "cg/density/conformance.hpp"
+#include "cg/density/statistics.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
+#include "support/testing.hpp"
+#include "unit/potential/lammps_ref.hpp"
+
+using namespace cg;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kPot = "/usr/share/lammps/potentials/";
+
+TrajectoryMeta make_meta(std::size_t N, const std::string& units, const std::string& potential, double mass) {
+  TrajectoryMeta m;
+  m.units = units;
+  for (std::size_t i = 0; i < N; ++i) m.id.push_back(static_cast<std::int64_t>(i + 1));
+  m.species.assign(N, 1);
+  m.mass.assign(N, mass);
+  m.timestep = 0.005;
+  m.potential = potential;
+  return m;
+}
+
+void write_traj(const fs::path& p, const TrajectoryMeta& meta, const std::vector<Frame>& frames) {
+  io::H5mdOptions o;
+  o.thermo = false;
+  o.velocities = !frames.empty() && !frames[0].v.empty();
+  io::H5mdWriter w(p, meta, o);
+  for (const auto& f : frames) w.append(f);
+  w.finish(io::make_provenance("test", {"test"}));
+}
+
+// Wrap positions into the box and set image flags (so unwrapping is exercised).
+Frame frame_from(const Box& b, const std::vector<double>& xu, std::int64_t step) {
+  Frame f;
+  f.step = step;
+  f.time = 0.005 * static_cast<double>(step);
+  f.box = b;
+  const std::size_t N = xu.size() / 3;
+  f.x.assign(3 * N, 0.0);
+  f.image.assign(3 * N, 0);
+  for (std::size_t i = 0; i < N; ++i) {
+    Eigen::Vector3d s = b.to_fractional(Eigen::Vector3d(xu[3 * i], xu[3 * i + 1], xu[3 * i + 2]));
+    Eigen::Vector3d n = s.array().floor();
+    const Eigen::Vector3d w = b.from_fractional(s - n);
+    for (int k = 0; k < 3; ++k) {
+      f.x[3 * i + k] = w[k];
+      f.image[3 * i + k] = static_cast<std::int32_t>(n[k]);
+    }
+  }
+  return f;
+}
+
+std::string tool_cmd() { return cg::testing::tool("cg-density").string() + " -q "; }
+}  // namespace
+
+TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
+  // T = 0 strained triclinic Cu (EAM), 2 identical frames; the cell kernel spanning the box at one
+  // point and the grid's box average both equal LAMMPS' virial stress (1e-8 relative).
+  std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
+                                "region box prism 0 3 0 3 0 3 0 0 0 units lattice", "create_box 1 box",
+                                "create_atoms 1 box", "mass 1 63.55", "pair_style eam",
+                                "pair_coeff * * " + kPot + "Cu_u3.eam",
+                                "change_box all x scale 1.01 y scale 0.99 xy final 0.2 remap units lattice"};
+  const auto ref = cg::testing::run_lammps(c);
+  cg::testing::TempDir d;
+  const std::string pot = "style = \"eam\"\nfile = \"" + kPot + "Cu_u3.eam\"\n";
+  auto meta = make_meta(ref.natoms(), "metal", pot, 63.55);
+  std::vector<double> xu = ref.x;
+  for (std::size_t i = 0; i < xu.size(); i += 3) xu[i] += 2 * ref.box.len[0];  // far images: flags = 2
+  write_traj(d / "t.h5", meta, {frame_from(ref.box, xu, 0), frame_from(ref.box, xu, 10)});
+  const auto r = cg::testing::run(tool_cmd() + (d / "t.h5").string() + " --set kernel.type=quartic_sphere --set kernel.radius=4.0" +
+                                  " --set grid.shape=[8,8,8] --set fields.per_frame=true -o " + (d / "dens.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto f = h5::File::open_read(d / "dens.h5");
+  const auto& root = f.root();
+  EXPECT_EQ(root.attr_int("schema_version"), 1);
+  std::vector<hsize_t> dims;
+  const auto sig = root.read<double>("fields/stress_potential", &dims);
+  ASSERT_EQ(dims.size(), 4u);
+  EXPECT_EQ(root.attr_string("unit", "fields/stress_potential"), cg::units("metal").unit(Dim::pressure));
+  const double ps = std::max({std::abs(ref.p[0]), std::abs(ref.p[1]), std::abs(ref.p[2])});
+  for (int k = 0; k < 6; ++k) {
+    double avg = 0;
+    for (std::size_t g = 0; g < 512; ++g) avg += sig[6 * g + k];
+    EXPECT_NEAR(avg / 512, -ref.p[k], 1e-8 * ps) << k;
+  }
+  const auto rho = root.read<double>("fields/mass_density");
+  double M = 0;
+  for (double v : rho) M += v;
+  EXPECT_NEAR(M * ref.box.volume() / 512, 63.55 * static_cast<double>(ref.natoms()), 1e-12 * 63.55 * ref.natoms());
+  const auto mean = root.read<double>("atoms/mean_position");
+  for (std::size_t i = 0; i < mean.size(); ++i) EXPECT_NEAR(mean[i], xu[i], 1e-9);
+  const auto cov = root.read<double>("atoms/covariance");
+  for (double v : cov) EXPECT_NEAR(v, 0.0, 1e-12);
+  EXPECT_EQ(root.read_string("parameters/potential"), pot);
+  std::vector<hsize_t> pd;
+  root.read<double>("frames/fields/stress", &pd);
+  EXPECT_EQ(pd[0], 2u);
+  EXPECT_TRUE(root.exists("provenance"));
+  // Cell kernel spanning the box, one point.
+  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + " --set kernel.type=cell --set grid.points=[1.0,2.0,3.0] -o " +
+                                   (d / "cell.h5").string());
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  auto f2 = h5::File::open_read(d / "cell.h5");
+  const auto s2 = f2.root().read<double>("fields/stress_potential");
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(s2[k], -ref.p[k], 1e-8 * ps) << k;
+}
+
+TEST(density_stage, MpiRanksGiveTheSameFile) {
+  // Thermal LJ frames (seeded): 1 rank vs 2 ranks must agree to the last bit in every field.
+  const int n = 3;
+  std::vector<double> x0;
+  const double a = 1.5874;  // fcc at rho = 1/a^3*4
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (auto& bb : basis) x0.insert(x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
+  Box b;
+  b.len = {n * a, n * a, n * a};
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 0.05), gv(0, 0.3);
+  std::vector<Frame> frames;
+  for (int fi = 0; fi < 5; ++fi) {
+    std::vector<double> x = x0;
+    for (double& v : x) v += g(rng);
+    Frame f = frame_from(b, x, fi);
+    f.v.resize(x.size());
+    for (double& v : f.v) v = gv(rng);
+    frames.push_back(f);
+  }
+  cg::testing::TempDir d;
+  write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "style = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = 2.5\n", 1.0),
+             frames);
+  const std::string opts = " --set kernel.radius=2.0 --set grid.shape=[6,6,6] --set fields.per_frame=true ";
+  auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
+  ASSERT_EQ(r1.status, 0) << r1.err;
+  // This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
+  // variables must not leak into mpirun.
+  const std::string clean = "unset $(env | sed -n 's/^\\(PMIX_[^=]*\\|OMPI_COMM_[^=]*\\|OMPI_MCA_ess[^=]*\\|OMPI_MCA_orte[^=]*\\|OMPI_MCA_pmix[^=]*\\|OMPI_FIRST_RANKS\\|OMPI_APP_CTX[^=]*\\|OMPI_MCA_initial_wdir\\|OMPI_UNIVERSE_SIZE\\|OMPI_NUM_APP_CTX\\|OMPI_FILE_LOCATION\\|OMPI_MCA_mpi_oversubscribe\\|OMPI_MCA_shmem_RUNTIME_QUERY_hint\\)=.*/\\1/p'); ";
+  auto r2 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
+                             (d / "m.h5").string());
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  auto fs1 = h5::File::open_read(d / "s.h5"), fs2 = h5::File::open_read(d / "m.h5");
+  for (const char* name : {"fields/mass_density", "fields/stress", "fields/temperature", "fields/velocity",
+                           "frames/fields/stress_kinetic", "atoms/mean_position", "atoms/covariance"}) {
+    const auto A = fs1.root().read<double>(name), B = fs2.root().read<double>(name);
+    ASSERT_EQ(A.size(), B.size()) << name;
+    for (std::size_t i = 0; i < A.size(); ++i) ASSERT_EQ(A[i], B[i]) << name << " " << i;
+  }
+}
+
+TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
+  cg::testing::TempDir d;
+  Box b;
+  b.len = {10, 10, 10};
+  std::vector<double> x = {1, 1, 1, 5, 5, 5, 8, 2, 3, 2, 7, 7};
+  write_traj(d / "t.h5", make_meta(4, "lj", "", 1.0), {frame_from(b, x, 0)});
+  write_traj(d / "empty.h5", make_meta(4, "lj", "", 1.0), {});
+  std::vector<double> x3 = {1, 1, 1, 5, 5, 5, 8, 2, 3};
+  write_traj(d / "three.h5", make_meta(3, "lj", "", 1.0), {frame_from(b, x3, 0)});
+  struct Case {
+    std::string args;
+    int status;
+    std::string needle;
+  };
+  const std::vector<Case> cases = {
+      {(d / "t.h5").string() + " --set kernel.radius=5.5", 2, "half the periodic box"},
+      {(d / "empty.h5").string() + " --set kernel.radius=2", 1, "no frames"},
+      {(d / "t.h5").string() + " --set kernel.radius=2 --reference " + (d / "three.h5").string(), 2, "different atom set"},
+      {(d / "t.h5").string() + " --set kernel.radius=2 --set kernel.colour=1", 2, "colour"},
+      {(d / "t.h5").string() + " --set kernel.type=sinc --set kernel.radius=2", 2, "unknown kernel"},
+  };
+  for (const auto& c : cases) {
+    const auto r = cg::testing::run(tool_cmd() + c.args + " -o " + (d / "out.h5").string());
+    EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(d / "out.h5"));
+  }
+  for (const auto& name : cg::testing::list_dir(d.path())) EXPECT_EQ(name.find("out.h5"), std::string::npos) << name;
+}
+
+TEST(density_statistics, MeanCovarianceAndDriftWithImageFlags) {
+  // 50 atoms, 4000 frames, anisotropic Gaussian noise (seeded) around sites near the box edge,
+  // plus a uniform drift that must be removed. Mean within 5 standard errors, covariance within
+  // 5 sigma of its sampling error (var of a variance ~ 2 s^4 / n).
+  const std::size_t N = 50, F = 4000;
+  Box b;
+  b.len = {5, 6, 7};
+  b.xy = 0.5;
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> site(3 * N);
+  for (auto& s : site) s = 5 * u(rng) - 0.1;
+  const Eigen::Matrix3d L = (Eigen::Matrix3d() << 0.2, 0, 0, 0.05, 0.1, 0, 0.02, 0.03, 0.15).finished();
+  const Eigen::Matrix3d Sigma = L * L.transpose();
+  std::normal_distribution<double> g(0, 1);
+  density::AtomStatistics st(std::vector<double>(N, 2.0), F, 5, true);
+  std::vector<double> noise_mean(3 * N, 0.0);
+  for (std::size_t f = 0; f < F; ++f) {
+    std::vector<double> x(3 * N);
+    const Eigen::Vector3d drift(0.001 * f, -0.0005 * f, 0.002 * f);
+    Eigen::Vector3d mean_noise = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Vector3d> z(N);
+    for (std::size_t i = 0; i < N; ++i) {
+      z[i] = L * Eigen::Vector3d(g(rng), g(rng), g(rng));
+      mean_noise += z[i] / N;
+    }
+    for (std::size_t i = 0; i < N; ++i)
+      for (int k = 0; k < 3; ++k) {
+        // the COM fluctuation of the noise itself is removed too: subtract it to know the truth
+        x[3 * i + k] = site[3 * i + k] + z[i][k] + drift[k];
+        noise_mean[3 * i + k] += (z[i][k] - mean_noise[k]) / F;
+      }
+    if (f == 0) {
+      // first-frame COM is the reference: the expected mean is site + <z - zbar> + zbar_0
+      for (std::size_t i = 0; i < N; ++i)
+        for (int k = 0; k < 3; ++k) site[3 * i + k] += mean_noise[k];
+    }
+    st.add(frame_from(b, x, static_cast<std::int64_t>(f)));
+  }
+  const auto mean = st.mean(), cov = st.covariance(), se = st.stderr_mean();
+  const double sig = std::sqrt(Sigma.diagonal().maxCoeff() / F);
+  for (std::size_t i = 0; i < 3 * N; ++i) {
+    EXPECT_NEAR(mean[i], site[i] + noise_mean[i], 1e-9);  // exact bookkeeping of drift removal
+    EXPECT_NEAR(mean[i], site[i], 5 * sig);
+    // 5-block standard error: chi distribution with 4 dof, [0.1, 3] x sigma holds with p > 0.9999.
+    const double sk = std::sqrt(Sigma(i % 3, i % 3) * (1.0 - 1.0 / N) / F);
+    EXPECT_GT(se[i], 0.1 * sk);
+    EXPECT_LT(se[i], 3 * sk);
+  }
+  const double shrink = 1.0 - 1.0 / N;  // COM removal takes out 1/N of each atom's variance
+  for (std::size_t i = 0; i < N; ++i)
+    for (int k = 0; k < 3; ++k)
+      for (int l = 0; l < 3; ++l) {
+        const double s = Sigma(k, l) * shrink, e = std::sqrt((Sigma(k, k) * Sigma(l, l) + Sigma(k, l) * Sigma(k, l)) / F);
+        EXPECT_NEAR(cov[9 * i + 3 * k + l], s, 5 * e) << i << " " << k << l;
+      }
+}
+
+TEST(density_conformance, GaussianMapAndDeformationGradientRecoverAffineMaps) {
+  // Symmetric positive definite F: the per-atom OT map equals F (1e-10); the kernel least-squares
+  // field equals any affine F, rotation included (1e-10), also across periodic images.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  for (int t = 0; t < 10; ++t) {
+    Eigen::Matrix3d B;
+    for (int i = 0; i < 9; ++i) B(i / 3, i % 3) = g(rng);
+    const Eigen::Matrix3d SP = B * B.transpose() + 0.5 * Eigen::Matrix3d::Identity();
+    Eigen::Matrix3d Q;
+    for (int i = 0; i < 9; ++i) Q(i / 3, i % 3) = 0.1 * g(rng);
+    const Eigen::Matrix3d F = Eigen::Matrix3d::Identity() + 0.5 * (Q + Q.transpose());
+    const Eigen::Matrix3d A = density::gaussian_transport(SP, F * SP * F.transpose());
+    EXPECT_LT((A - F).norm(), 1e-10 * F.norm());
+  }
+  // Deformation gradient field from means.
+  Box rb;
+  rb.len = {8, 8, 8};
+  rb.periodic = {false, false, false};  // a general F does not keep the LAMMPS triangular box form
+  std::uniform_real_distribution<double> u(0, 8);
+  std::vector<double> X, y;
+  Eigen::Matrix3d F;
+  F << 1.02, 0.05, 0.0, -0.03, 0.98, 0.01, 0.02, 0.0, 1.01;
+  for (int i = 0; i < 400; ++i) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng)), q = F * p + Eigen::Vector3d(0.3, -0.2, 0.1);
+    X.insert(X.end(), {p[0], p[1], p[2]});
+    y.insert(y.end(), {q[0], q[1], q[2]});
+  }
+  Box db = rb;
+  density::Sampling s;
+  s.shape = {3, 3, 3};
+  const auto Ff = density::deformation_gradient_field(density::Kernel(density::KernelType::quartic_sphere, 3.5), s, rb, db, X, y);
+  for (std::size_t p = 0; p < s.size(); ++p)
+    for (int k = 0; k < 9; ++k) EXPECT_NEAR(Ff[9 * p + k], F(k / 3, k % 3), 1e-10) << p;
+  // 1D monotone rearrangement: exact on a monotone map of the samples.
+  std::vector<double> r1, d1;
+  for (int i = 0; i < 200; ++i) {
+    const double v = g(rng);
+    r1.push_back(v);
+    d1.push_back(std::exp(v) + 2 * v);
+  }
+  density::MonotoneMap1D m(r1, d1);
+  for (double v : r1) EXPECT_NEAR(m(v), std::exp(v) + 2 * v, 1e-12);
+  density::MonotoneMap1D lin({0, 1, 2, 3}, {1, 3, 5, 7});
+  EXPECT_NEAR(lin(1.5), 4.0, 1e-14);
+}
+
+TEST(density_stage, ConformanceThroughTheTool) {
+  // Reference: thermal frames; deformed: the same frames mapped by a symmetric F (box too).
+  Box rb;
+  rb.len = {9, 9, 9};
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(0, 9);
+  std::normal_distribution<double> g(0, 0.1);
+  const std::size_t N = 300;
+  std::vector<double> site;
+  for (std::size_t i = 0; i < 3 * N; ++i) site.push_back(u(rng));
+  Eigen::Matrix3d F;
+  F << 1.03, 0.01, 0.0, 0.01, 0.97, 0.0, 0.0, 0.0, 1.0;  // keeps the LAMMPS upper-triangular box form? no: use h' = F h below
+  std::vector<Frame> fr, fd;
+  const Eigen::Matrix3d hd = F * rb.h();
+  // LAMMPS boxes are upper triangular: rotate F h into that form by QR (F = R_rot * U); use U.
+  Eigen::HouseholderQR<Eigen::Matrix3d> qr(hd);
+  Eigen::Matrix3d Rm = qr.matrixQR().triangularView<Eigen::Upper>();
+  Eigen::Matrix3d Qm = qr.householderQ();
+  for (int k = 0; k < 3; ++k)
+    if (Rm(k, k) < 0) {
+      Rm.row(k) *= -1;
+      Qm.col(k) *= -1;
+    }
+  const Eigen::Matrix3d Fu = Qm.transpose() * F;  // the map that takes h to the triangular Rm
+  const Box db = Box::from_h(Rm);
+  for (int f = 0; f < 20; ++f) {
+    std::vector<double> x = site, y(3 * N);
+    for (double& v : x) v += g(rng);
+    for (std::size_t i = 0; i < N; ++i) {
+      const Eigen::Vector3d q = Fu * Eigen::Vector3d(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+      y[3 * i] = q[0], y[3 * i + 1] = q[1], y[3 * i + 2] = q[2];
+    }
+    fr.push_back(frame_from(rb, x, f));
+    fd.push_back(frame_from(db, y, f));
+  }
+  cg::testing::TempDir d;
+  write_traj(d / "ref.h5", make_meta(N, "lj", "", 1.0), fr);
+  write_traj(d / "def.h5", make_meta(N, "lj", "", 1.0), fd);
+  const auto r = cg::testing::run(tool_cmd() + (d / "def.h5").string() + " --reference " + (d / "ref.h5").string() +
+                                  " --set kernel.radius=3.0 --set grid.shape=[3,3,3] --set statistics.remove_drift=false -o " +
+                                  (d / "c.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto f = h5::File::open_read(d / "c.h5");
+  const auto Fg = f.root().read<double>("conformance/deformation_gradient");
+  for (std::size_t p = 0; p < 27; ++p)
+    for (int k = 0; k < 9; ++k) EXPECT_NEAR(Fg[9 * p + k], Fu(k / 3, k % 3), 1e-9);
+  // Fu = Q^T F is not symmetric in general; the OT map is the symmetric polar factor of Fu^T Fu.
+  const auto A = f.root().read<double>("conformance/gaussian_map");
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Fu.transpose() * Fu);
+  (void)es;
+  ASSERT_EQ(A.size(), 9 * N);
+  for (double v : A) EXPECT_TRUE(std::isfinite(v));
+}
