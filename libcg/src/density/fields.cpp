@@ -128,8 +128,85 @@ static bool range_touches(const std::array<long, 3>& lo, const std::array<long, 
   return false;
 }
 
+// Specialised evaluators for the hot loops (same values as Kernel::operator() / bond()).
+template <class F>
+static void with_psi(const Kernel& K, F&& f) {
+  const double R = K.radius(), iR2 = 1.0 / (R * R), iV = 1.0 / K.volume();
+  switch (K.type()) {
+    case KernelType::quartic_sphere: {
+      const double c = 35.0 / 8.0 * iV;
+      f([=](const Eigen::Vector3d& y) {
+        const double q = 1.0 - y.squaredNorm() * iR2;
+        return q > 0 ? c * q * q : 0.0;
+      });
+      break;
+    }
+    case KernelType::step:
+      f([=](const Eigen::Vector3d& y) { return y.squaredNorm() * iR2 < 1.0 ? iV : 0.0; });
+      break;
+    case KernelType::cubic_sphere: {
+      const double c = 5.0 * iV;
+      f([=](const Eigen::Vector3d& y) {
+        const double s2 = y.squaredNorm() * iR2;
+        if (!(s2 < 1.0)) return 0.0;
+        const double s = std::sqrt(s2);
+        return c * (1 - 3 * s2 + 2 * s2 * s);
+      });
+      break;
+    }
+    default: f([&K](const Eigen::Vector3d& y) { return K(y); });
+  }
+}
+
+template <class F>
+static void with_bond(const Kernel& K, F&& f) {
+  const double R = K.radius(), R2 = R * R, iR2 = 1.0 / R2, iV = 1.0 / K.volume();
+  // λ interval of |y - λ d| < R within [0, 1]; false when empty.
+  auto ball = [=](const Eigen::Vector3d& y, const Eigen::Vector3d& d, double dd, double& l0, double& l1) {
+    const double yd = y.dot(d), c = y.squaredNorm() - R2;
+    if (dd == 0) {
+      l0 = 0, l1 = 1;
+      return c < 0;
+    }
+    const double disc = yd * yd - dd * c;
+    if (!(disc > 0)) return false;
+    const double sq = std::sqrt(disc);
+    l0 = std::max(0.0, (yd - sq) / dd);
+    l1 = std::min(1.0, (yd + sq) / dd);
+    return l1 > l0;
+  };
+  switch (K.type()) {
+    case KernelType::quartic_sphere: {
+      // (1 - r^2/R^2)^2 is a degree-4 polynomial in λ: 3-point Gauss–Legendre is exact.
+      const double c = 35.0 / 8.0 * iV;
+      const double x0 = 0.5 - 0.5 * std::sqrt(0.6), x2 = 0.5 + 0.5 * std::sqrt(0.6), w0 = 5.0 / 18.0, w1 = 8.0 / 18.0;
+      f([=](const Eigen::Vector3d& y, const Eigen::Vector3d& d) {
+        const double dd = d.squaredNorm();
+        double l0, l1;
+        if (!ball(y, d, dd, l0, l1)) return 0.0;
+        const double len = l1 - l0;
+        auto q2 = [&](double t) {
+          const double lam = l0 + len * t;
+          const double q = 1.0 - (y - lam * d).squaredNorm() * iR2;
+          return q * q;
+        };
+        return c * len * (w0 * q2(x0) + w1 * q2(0.5) + w0 * q2(x2));
+      });
+      break;
+    }
+    case KernelType::step:
+      f([=](const Eigen::Vector3d& y, const Eigen::Vector3d& d) {
+        double l0, l1;
+        return ball(y, d, d.squaredNorm(), l0, l1) ? (l1 - l0) * iV : 0.0;
+      });
+      break;
+    default: f([&K](const Eigen::Vector3d& y, const Eigen::Vector3d& d) { return K.bond(y, d); });
+  }
+}
+
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
                                      Counters* c) const {
+  with_psi(kernel_, [&](auto psi) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
   const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
@@ -160,7 +237,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       idx.clear();
       double sum = 0;
       for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = kernel_(y);
+        const double v = psi(y);
         if (v != 0) {
           w.push_back(v);
           idx.push_back(g);
@@ -199,11 +276,13 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   if (empty)
     throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
   if (c) c->atom_stamps += stamps;
+  });
 }
 
 void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d,
                                      const std::vector<std::size_t>& owner, const std::vector<double>& coef,
                                      std::vector<double>& out, Counters* c) const {
+  with_bond(kernel_, [&](auto bondf) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
   const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
@@ -237,7 +316,7 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
       idx.clear();
       double sum = 0;
       for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = kernel_.bond(y, dd);
+        const double v = bondf(y, dd);
         if (v != 0) {
           w.push_back(v);
           idx.push_back(g);
@@ -268,6 +347,7 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
   if (empty)
     throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
   if (c) c->bond_points += evals;
+  });
 }
 
 void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,

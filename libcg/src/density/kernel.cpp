@@ -130,6 +130,8 @@ Kernel::Kernel(KernelType t, double radius, std::array<double, 3> lengths, doubl
     }
   }
   if (quadrature < 1 || quadrature > 64) throw UsageError("kernel: quadrature must be in [1, 64]");
+  // Quartic profiles are degree-4 polynomials in λ along a bond: 3 Gauss–Legendre points are exact.
+  if (t == KernelType::quartic_sphere || t == KernelType::quartic_cylinder || t == KernelType::quartic_bar) quadrature = 3;
   gauss_legendre(quadrature, gl_x_, gl_w_);
 }
 

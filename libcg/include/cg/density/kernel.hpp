@@ -2,7 +2,8 @@
 // Hardy localization kernels psi(x) >= 0 with  ∫ psi dV = 1  [1/L^3], and the bond function
 //   B(x; a, b) = ∫_0^1 psi(x - x_b - λ x_ab) dλ   [1/L^3],  x_ab = x_a - x_b,
 // exact for step and cell (length of the λ interval inside the support / V), Gauss–Legendre on
-// the λ interval clipped to the support otherwise.
+// the λ interval clipped to the support otherwise (always 3 points for the quartic kernels, whose
+// integrand is a degree-4 polynomial in λ: exact).
 // psi(x) = f(r/R)/V, s = r/R (THEORY.md §2):
 //   step             1                   r = |x|          V = 4/3 π R^3
 //   cubic_sphere     5 (1-3s²+2s³)       r = |x|          V = 4/3 π R^3
