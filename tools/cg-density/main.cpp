@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
         if (app.rank == 0)
           std::cout << "cg-density: " << s.frames << " frames of " << s.natoms << " atoms, " << s.points << " points, "
                     << s.atom_stamps << " atom stamps, " << s.bond_points << " bond-point evaluations in " << s.seconds
-                    << " s -> " << fs::absolute(app.output).string() << "\n";
+                    << " s (stamping " << s.field_seconds << " s) -> " << fs::absolute(app.output).string() << "\n";
         return 0;
       },
       true);

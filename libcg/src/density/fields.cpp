@@ -204,6 +204,22 @@ static void with_bond(const Kernel& K, F&& f) {
   }
 }
 
+// Atoms in grid-cell order (stable counting sort by the cell holding the wrapped position), so
+// consecutive stamps touch neighbouring memory; deterministic for any thread count.
+static std::vector<std::size_t> cell_order(const std::vector<Eigen::Vector3d>& s, const std::array<int, 3>& n) {
+  const std::size_t G = static_cast<std::size_t>(n[0]) * n[1] * n[2];
+  std::vector<std::size_t> key(s.size()), start(G + 1, 0), order(s.size());
+  for (std::size_t a = 0; a < s.size(); ++a) {
+    std::array<long, 3> c;
+    for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<long>(std::floor(s[a][k] * n[k])), 0L, static_cast<long>(n[k] - 1));
+    key[a] = (static_cast<std::size_t>(c[0]) * n[1] + c[1]) * n[2] + c[2];
+    ++start[key[a] + 1];
+  }
+  for (std::size_t g = 0; g < G; ++g) start[g + 1] += start[g];
+  for (std::size_t a = 0; a < s.size(); ++a) order[start[key[a]]++] = a;
+  return order;
+}
+
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
                                      Counters* c) const {
   with_psi(kernel_, [&](auto psi) {
@@ -220,17 +236,25 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
+  std::vector<Eigen::Vector3d> sf(N);
+  for (std::size_t a = 0; a < N; ++a) {
+    sf[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+    for (int k = 0; k < 3; ++k)
+      if (b.periodic[k]) sf[a][k] -= std::floor(sf[a][k]);
+  }
+  const std::vector<std::size_t> order = cell_order(sf, n);
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<double> w;
     std::vector<long> idx;
+    w.reserve(4096);
+    idx.reserve(4096);
     std::uint64_t my = 0;
-    for (std::size_t a = 0; a < N; ++a) {
-      Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
-      for (int k = 0; k < 3; ++k)
-        if (b.periodic[k]) s[k] -= std::floor(s[k]);
+    for (std::size_t oa = 0; oa < N; ++oa) {
+      const std::size_t a = order[oa];
+      const Eigen::Vector3d& s = sf[a];
       const Range3 r = index_range(s - reach, s + reach, n);
       if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
       w.clear();
@@ -426,10 +450,17 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
 }
 
 std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters) const {
+  std::vector<double> out;
+  raw(in, out, counters);
+  return out;
+}
+
+void FieldComputer::raw(const FrameInput& in, std::vector<double>& out, Counters* counters) const {
   const std::size_t N = in.x->size() / 3;
   if (in.mass->size() != N || (in.v && in.v->size() != 3 * N))
     throw Error("density: masses/velocities do not match the atom count");
-  std::vector<double> out(sampling_.size() * kRaw, 0.0);
+  out.resize(sampling_.size() * kRaw);
+  std::fill(out.begin(), out.end(), 0.0);
   std::vector<double> epot, d, coef;
   std::vector<std::size_t> owner;
   if (pot_) {
@@ -454,13 +485,18 @@ std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters)
     points_atoms(in, epot, out, counters);
     if (!owner.empty()) points_bonds(in, d, owner, coef, out, counters);
   }
-  return out;
 }
 
 std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const {
+  std::vector<double> f;
+  derive(raw, f);
+  return f;
+}
+
+void FieldComputer::derive(const std::vector<double>& raw, std::vector<double>& f) const {
   const std::size_t P = raw.size() / kRaw;
   const int C = total_components();
-  std::vector<double> f(P * C, 0.0);
+  f.resize(P * C);
   const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
   for (std::size_t p = 0; p < P; ++p) {
     const double* r = &raw[p * kRaw];
@@ -483,7 +519,6 @@ std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const 
     }
     o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
   }
-  return f;
 }
 
 }  // namespace cg::density

@@ -216,10 +216,11 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   std::vector<double> times;
   Counters cnt;
   Progress prog("cg-density", sp.count);
+  std::vector<double> fields, rawbuf;  // reused between frames
+  double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
   for (std::size_t q = 0; q < sp.count; ++q) {
     const std::size_t fi = sp.first + q * sp.stride;
     const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
-    std::vector<double> fields;
     Frame fr;
     const bool need_frame = rank == owner || rank == 0;
     if (need_frame) fr = rd.frame(fi);
@@ -228,7 +229,11 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
       const std::vector<double> x = unwrapped_positions(fr);
       FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
-      fields = fc.derive(fc.raw(in, &cnt));
+      const auto c0 = std::chrono::steady_clock::now();
+      fc.raw(in, rawbuf, &cnt);
+      const auto c1 = std::chrono::steady_clock::now();
+      fc.derive(rawbuf, fields);
+      field_seconds += std::chrono::duration<double>(c1 - c0).count();
       if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
     }
     if (rank == 0) {
@@ -260,8 +265,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     }
   }
   prog.done();
-  double local[2] = {static_cast<double>(cnt.atom_stamps), static_cast<double>(cnt.bond_points)}, total[2] = {local[0], local[1]};
-  if (mpi_on && size > 1) MPI_Reduce(local, total, 2, MPI_DOUBLE, MPI_SUM, 0, comm);
+  double local[3] = {static_cast<double>(cnt.atom_stamps), static_cast<double>(cnt.bond_points), field_seconds},
+         total[3] = {local[0], local[1], local[2]};
+  if (mpi_on && size > 1) MPI_Reduce(local, total, 3, MPI_DOUBLE, MPI_SUM, 0, comm);
 
   DensitySummary sum_out;
   sum_out.natoms = N;
@@ -269,6 +275,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   sum_out.points = P;
   sum_out.atom_stamps = total[0];
   sum_out.bond_points = total[1];
+  sum_out.field_seconds = total[2];
   if (rank != 0) return sum_out;
 
   const double inv = 1.0 / static_cast<double>(sp.count);

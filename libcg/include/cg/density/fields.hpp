@@ -71,8 +71,11 @@ class FieldComputer {
                 Normalization norm = Normalization::grid, int threads = 0);
   // Raw accumulators [size() x kRaw] of one frame.
   std::vector<double> raw(const FrameInput& in, Counters* counters = nullptr) const;
+  // Same into a reused buffer (no reallocation between frames).
+  void raw(const FrameInput& in, std::vector<double>& out, Counters* counters = nullptr) const;
   // Derived fields [size() x sum(components)] in field_defs() order from raw accumulators.
   std::vector<double> derive(const std::vector<double>& raw) const;
+  void derive(const std::vector<double>& raw, std::vector<double>& out) const;
   std::size_t size() const { return sampling_.size(); }
   static int total_components();
   const Kernel& kernel() const { return kernel_; }

@@ -23,6 +23,7 @@ struct DensitySummary {
   std::size_t natoms = 0, frames = 0, points = 0;
   double seconds = 0;
   double atom_stamps = 0, bond_points = 0;  // totals over frames and ranks
+  double field_seconds = 0;                 // time spent stamping (neighbours, forces, kernels), summed over ranks
 };
 
 // `reference` (conformance) may be empty. Throws UsageError / Error with one-line messages;
