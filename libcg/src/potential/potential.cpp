@@ -1,5 +1,6 @@
 #include "cg/potential/potential.hpp"
 
+#include <filesystem>
 #include <set>
 #include <sstream>
 
@@ -28,6 +29,13 @@ std::string list_styles_text() {
 }
 
 namespace {
+// A potential file given by name only is looked up in LAMMPS' potentials folder (as cg-md does).
+std::string resolve_file(const std::string& f) {
+  namespace fs = std::filesystem;
+  if (fs::exists(f) || fs::path(f).is_absolute()) return f;
+  const fs::path alt = fs::path("/usr/share/lammps/potentials") / f;
+  return fs::exists(alt) ? alt.string() : f;
+}
 const std::set<std::string>& non_central() {
   static const std::set<std::string> s = {"tersoff", "sw", "airebo", "rebo", "meam", "meam/c", "bop", "comb",
                                           "comb3", "vashishta", "reaxff", "reax/c", "snap", "gw", "polymorphic",
@@ -54,10 +62,10 @@ std::unique_ptr<Potential> make_potential(const Config& cfg, const std::string& 
   } else if (style == "harmonic") {
     p = detail::make_harmonic(cfg.get_double(k("spring"), Range::positive()), cfg.get_double(k("r0"), Range::nonnegative()));
   } else if (style == "table") {
-    p = detail::make_table(cfg.get_string(k("file")), cfg.get_string(k("keyword")),
+    p = detail::make_table(resolve_file(cfg.get_string(k("file"))), cfg.get_string(k("keyword")),
                            cfg.get_double(k("cutoff"), 0.0, Range::nonnegative()));
   } else if (style == "eam" || style == "eam/alloy" || style == "eam/fs") {
-    const std::string file = cfg.get_string(k("file"));
+    const std::string file = resolve_file(cfg.get_string(k("file")));
     std::vector<std::string> el;
     if (style != "eam") {
       if (!cfg.has(k("elements"))) cfg.fail(k("elements"), "required for " + style + " (one element name per atom type)");

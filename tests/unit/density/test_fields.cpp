@@ -318,3 +318,34 @@ TEST(density_fields, KernelLargerThanHalfBoxIsRefused) {
   Kernel ok(KernelType::quartic_sphere, 5.0);
   EXPECT_NO_THROW(ok.check_fits(b.h(), b.periodic, "kernel.radius"));
 }
+
+TEST(density_fields, StretchedHarmonicChainStressIsAnalytic) {
+  // Periodic chain, spacing h > r0: each of the N springs carries tension mu (h - r0), so the
+  // box-average stress is sigma_xx = N mu (h - r0) h / V exactly (1e-12), other components 0.
+  const int N = 20;
+  const double h = 1.1, r0 = 1.0, mu = 2.0;
+  auto pot = potential::make_potential_from_toml("style='harmonic'\nspring=2.0\nr0=1.0\n", "t");
+  std::vector<double> x, m(N, 1.0);
+  for (int i = 0; i < N; ++i) x.insert(x.end(), {(i + 0.5) * h, 0.0, 0.0});
+  std::vector<std::int32_t> sp(N, 1);
+  const Box b = make_box(N * h, 2.0, 2.0, 0, 0, 0);
+  const double expect = N * mu * (h - r0) * h / b.volume();
+  for (KernelType t : {KernelType::quartic_bar, KernelType::cubic_bar, KernelType::cell}) {
+    Sampling s;
+    s.shape = {40, 1, 1};
+    Kernel K = t == KernelType::cell ? Kernel(t, 0, {2.2, 1.0, 1.0}) : Kernel(t, 3.0, {2.0, 2.0, 0});
+    FieldComputer fc(K, s, pot.get(), cg::units("lj"));
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    const auto f = fc.derive(fc.raw(in));
+    const int C = FieldComputer::total_components();
+    double avg = 0, off = 0;
+    for (std::size_t g = 0; g < s.size(); ++g) {
+      avg += f[g * C + 10];
+      off = std::max(off, std::abs(f[g * C + 11]) + std::abs(f[g * C + 13]));
+    }
+    EXPECT_NEAR(avg / static_cast<double>(s.size()), expect, 1e-12 * expect) << K.name();
+    EXPECT_LT(off, 1e-14);
+    // uniform chain: the bar-kernel stress is the same at every grid point (interior = everywhere)
+    for (std::size_t g = 0; g < s.size(); ++g) EXPECT_NEAR(f[g * C + 10], expect, 1e-9 * expect) << K.name() << " " << g;
+  }
+}
