@@ -37,10 +37,11 @@ def cgd(label, sets):
     return sec / frames
 
 grid = "grid.shape=[63,63,63]"  # spacing 0.504 sigma, as MDAnalysis' delta = 0.5 below
-t_q = cgd("cg-density quartic_sphere R=1.0, density only", ["kernel.radius=1.0", grid, "fields.stress=false"])
-cgd("cg-density step R=1.0, density only", ["kernel.type=step", "kernel.radius=1.0", grid, "fields.stress=false"])
-cgd("cg-density cubic_sphere R=1.0, density only", ["kernel.type=cubic_sphere", "kernel.radius=1.0", grid, "fields.stress=false"])
-cgd("cg-density quartic_sphere R=0.5 (~4 points/atom), density only", ["kernel.radius=0.5", grid, "fields.stress=false"])
+t_q = cgd("cg-density quartic_sphere R=1.0, density only (mass + number)", ["kernel.radius=1.0", grid, "fields.stress=false", "fields.kinetic=false"])
+cgd("cg-density step R=1.0, density only (mass + number)", ["kernel.type=step", "kernel.radius=1.0", grid, "fields.stress=false", "fields.kinetic=false"])
+cgd("cg-density cubic_sphere R=1.0, density only (mass + number)", ["kernel.type=cubic_sphere", "kernel.radius=1.0", grid, "fields.stress=false", "fields.kinetic=false"])
+cgd("cg-density quartic_sphere R=0.5 (~4 points/atom), density only (mass + number)", ["kernel.radius=0.5", grid, "fields.stress=false", "fields.kinetic=false"])
+cgd("cg-density quartic_sphere R=1.0, all 12 atom channels (velocities, energies)", ["kernel.radius=1.0", grid, "fields.stress=false"])
 cgd("cg-density quartic_sphere R=2.0, all fields incl. Hardy stress", ["kernel.radius=2.0", "grid.shape=[32,32,32]"])
 
 # MDAnalysis

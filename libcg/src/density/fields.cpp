@@ -243,6 +243,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       if (b.periodic[k]) sf[a][k] -= std::floor(sf[a][k]);
   }
   const std::vector<std::size_t> order = cell_order(sf, n);
+  const bool full = in.v != nullptr || !epot.empty();
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
@@ -292,7 +293,12 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         ++my;
         double* o = &out[static_cast<std::size_t>(idx[p]) * kRaw];
         const double ws = w[p] * scale;
-        for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
+        if (full) {
+          for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
+        } else {  // no velocities, no potential energies: mass and number only
+          o[0] += ws * q[0];
+          o[1] += ws;
+        }
       }
     }
     stamps += my;

@@ -34,6 +34,7 @@ quadrature = 8            # Gauss–Legendre points of the bond function
 normalize = "grid"        # grid | analytic
 [fields]
 stress = true             # Hardy stress (needs the trajectory's potential)
+kinetic = true            # velocity fields, kinetic stress, temperature (needs velocities)
 per_frame = false         # also store every frame's fields
 [frames]
 first = 0
@@ -115,6 +116,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   if (sp.count > avail) cfg.fail("frames.count", "only " + std::to_string(avail) + " frames available");
   sp.per_frame = cfg.get_bool("fields.per_frame", false);
   sp.stress = cfg.get_bool("fields.stress", true);
+  const bool kinetic = cfg.get_bool("fields.kinetic", true);
   sp.blocks = static_cast<int>(cfg.get_int("statistics.blocks", 5, Range::between(1, 1000)));
   sp.drift = cfg.get_bool("statistics.remove_drift", true);
   sp.threads = static_cast<int>(cfg.get_int("run.threads", 0, Range::between(0, 1024)));
@@ -154,7 +156,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       pot = potential::make_potential_from_toml(meta.potential, input.string() + ":/parameters/potential");
     }
   }
-  const bool have_v = rd.has_velocity();
+  const bool have_v = rd.has_velocity() && kinetic;
 
   // Conformance reference: same atoms.
   std::unique_ptr<io::H5mdReader> ref;
