@@ -349,3 +349,49 @@ TEST(density_stage, ConformanceThroughTheTool) {
   ASSERT_EQ(A.size(), 9 * N);
   for (double v : A) EXPECT_TRUE(std::isfinite(v));
 }
+
+TEST(density_stage, CgMdEamTrajectoryCellStressEqualsLammpsPressureTensor) {
+  // End to end at T = 300 K: cg-md (LAMMPS, EAM/alloy Cu) -> cg-density with the cell kernel
+  // spanning the box. Per frame the Hardy stress (potential + kinetic about the box's mean
+  // velocity) equals minus LAMMPS' pressure tensor; the kinetic parts differ only by the
+  // centre-of-mass term, M |v_cm|^2/V, which the Langevin run keeps below 1e-6 of the pressure.
+  cg::testing::TempDir d;
+  d.write("md.toml", R"(units = "metal"
+masses = [63.55]
+[lattice]
+style = "fcc"
+constant = 3.615
+replicate = [3, 3, 3]
+[potential]
+style = "eam/alloy"
+file = "Cu_mishin1.eam.alloy"
+elements = ["Cu"]
+[run]
+temperature = 300.0
+ensemble = "langevin"
+timestep = 0.002
+damping = 0.1
+equilibration_steps = 200
+production_steps = 200
+sample_every = 50
+seed = 1234
+)");
+  const auto md = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " +
+                                   (d / "traj.h5").string());
+  ASSERT_EQ(md.status, 0) << md.err;
+  const auto r = cg::testing::run(tool_cmd() + (d / "traj.h5").string() +
+                                  " --set kernel.type=cell --set grid.points=[1.0,1.0,1.0] --set fields.per_frame=true -o " +
+                                  (d / "c.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto t = h5::File::open_read(d / "traj.h5");
+  auto c = h5::File::open_read(d / "c.h5");
+  const auto P = t.root().read<double>("observables/pressure_tensor/value");  // [F,3,3]
+  const auto S = c.root().read<double>("frames/fields/stress");               // [F,1,6]
+  const std::size_t F = S.size() / 6;
+  ASSERT_EQ(P.size(), 9 * F);
+  const int ij[6] = {0, 4, 8, 1, 2, 5};
+  for (std::size_t f = 0; f < F; ++f) {
+    const double scale = std::abs(P[9 * f]) + std::abs(P[9 * f + 4]) + std::abs(P[9 * f + 8]);
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(S[6 * f + k], -P[9 * f + ij[k]], 1e-6 * scale) << "frame " << f << " comp " << k;
+  }
+}
