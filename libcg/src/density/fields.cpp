@@ -46,6 +46,7 @@ FieldComputer::FieldComputer(Kernel kernel, Sampling sampling, const potential::
     : kernel_(std::move(kernel)), sampling_(std::move(sampling)), pot_(pot), units_(units), norm_(norm),
       threads_(threads > 0 ? threads : omp_get_max_threads()) {
   if (sampling_.size() == 0) throw UsageError("density: no sampling points (grid shape or points)");
+  if (total_components() != 29) throw Error("density: internal error: field table and derive() disagree");
   if (sampling_.is_grid())
     for (int k = 0; k < 3; ++k)
       if (sampling_.shape[k] < 1) throw UsageError("density: grid shape entries must be >= 1");
@@ -291,13 +292,13 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         const long gi = idx[p] / plane;
         if (gi < s0 || gi >= s1) continue;
         ++my;
-        double* o = &out[static_cast<std::size_t>(idx[p]) * kRaw];
+        double* o = &out[static_cast<std::size_t>(idx[p])];
         const double ws = w[p] * scale;
         if (full) {
-          for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
+          for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
         } else {  // no velocities, no potential energies: mass and number only
           o[0] += ws * q[0];
-          o[1] += ws;
+          o[G] += ws;
         }
       }
     }
@@ -367,9 +368,9 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
         const long gi = idx[p] / plane;
         if (gi < s0 || gi >= s1) continue;
         ++my;
-        double* o = &out[static_cast<std::size_t>(idx[p]) * kRaw + 12];
+        double* o = &out[12 * G + static_cast<std::size_t>(idx[p])];
         const double ws = w[p] * scale;
-        for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
+        for (int ch = 0; ch < 6; ++ch) o[ch * G] += ws * q[ch];
       }
     }
     evals += my;
@@ -389,7 +390,7 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
   std::uint64_t cnt = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
   for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[p * kRaw];
+    double* o = &out[p];
     for (std::size_t a = 0; a < N; ++a) {
       const Eigen::Vector3d ds =
           Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
@@ -411,7 +412,7 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
             if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
             const double q[12] = {m, 1, m * vx, m * vy, m * vz, m * vx * vx, m * vy * vy, m * vz * vz,
                                   m * vx * vy, m * vx * vz, m * vy * vz, epot.empty() ? 0.0 : epot[a]};
-            for (int ch = 0; ch < 12; ++ch) o[ch] += w * q[ch];
+            for (int ch = 0; ch < 12; ++ch) o[ch * P] += w * q[ch];
           }
     }
   }
@@ -428,7 +429,7 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
   std::uint64_t cnt = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
   for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[p * kRaw + 12];
+    double* o = &out[12 * P + p];
     for (std::size_t e = 0; e < M; ++e) {
       const std::size_t a = owner[e];
       const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
@@ -448,7 +449,7 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
             ++cnt;
             const double B = kernel_.bond(y, dd);
             if (B == 0) continue;
-            for (int ch = 0; ch < 6; ++ch) o[ch] += B * coef[6 * e + ch];
+            for (int ch = 0; ch < 6; ++ch) o[ch * P] += B * coef[6 * e + ch];
           }
     }
   }
@@ -465,8 +466,19 @@ void FieldComputer::raw(const FrameInput& in, std::vector<double>& out, Counters
   const std::size_t N = in.x->size() / 3;
   if (in.mass->size() != N || (in.v && in.v->size() != 3 * N))
     throw Error("density: masses/velocities do not match the atom count");
-  out.resize(sampling_.size() * kRaw);
-  std::fill(out.begin(), out.end(), 0.0);
+  // Channel-major buffer; only the channels this frame writes are cleared (the others stay zero
+  // from allocation as long as the kind of input does not change).
+  const std::size_t G = sampling_.size();
+  const int mask = (in.v ? 1 : 0) | (pot_ ? 2 : 0);
+  if (out.size() != G * kRaw || mask != last_mask_) {
+    out.assign(G * kRaw, 0.0);
+    last_mask_ = mask;
+  } else {
+    auto clear = [&](int c0, int c1) { std::fill(out.begin() + c0 * G, out.begin() + c1 * G, 0.0); };
+    clear(0, 2);
+    if (in.v) clear(2, 11);
+    if (pot_) clear(11, 18);
+  }
   std::vector<double> epot, d, coef;
   std::vector<std::size_t> owner;
   if (pot_) {
@@ -500,13 +512,24 @@ std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const 
 }
 
 void FieldComputer::derive(const std::vector<double>& raw, std::vector<double>& f) const {
+  f.resize(raw.size() / kRaw * total_components());
+  derive_impl(raw, f, false);
+}
+
+void FieldComputer::derive_add(const std::vector<double>& raw, std::vector<double>& sum) const {
+  if (sum.size() != raw.size() / kRaw * total_components()) throw Error("derive_add: sum has the wrong size");
+  derive_impl(raw, sum, true);
+}
+
+void FieldComputer::derive_impl(const std::vector<double>& raw, std::vector<double>& f, bool add) const {
   const std::size_t P = raw.size() / kRaw;
   const int C = total_components();
-  f.resize(P * C);
   const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
   for (std::size_t p = 0; p < P; ++p) {
-    const double* r = &raw[p * kRaw];
-    double* o = &f[p * C];
+    double r[kRaw];
+    for (int ch = 0; ch < kRaw; ++ch) r[ch] = raw[ch * P + p];
+    double ob[29];
+    double* o = ob;
     const double rho = r[0], n = r[1];
     o[0] = rho;
     o[1] = n;
@@ -524,6 +547,12 @@ void FieldComputer::derive(const std::vector<double>& raw, std::vector<double>& 
       o[22 + c] = o[10 + c] + o[16 + c];
     }
     o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
+    double* dst = &f[p * C];
+    if (add) {
+      for (int c = 0; c < C; ++c) dst[c] += ob[c];
+    } else {
+      for (int c = 0; c < C; ++c) dst[c] = ob[c];
+    }
   }
 }
 

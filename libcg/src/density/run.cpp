@@ -219,6 +219,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   Counters cnt;
   Progress prog("cg-density", sp.count);
   std::vector<double> fields, rawbuf;  // reused between frames
+  const bool direct = size == 1 && !sp.per_frame;
   double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
   for (std::size_t q = 0; q < sp.count; ++q) {
     const std::size_t fi = sp.first + q * sp.stride;
@@ -234,8 +235,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       const auto c0 = std::chrono::steady_clock::now();
       fc.raw(in, rawbuf, &cnt);
       const auto c1 = std::chrono::steady_clock::now();
-      fc.derive(rawbuf, fields);
       field_seconds += std::chrono::duration<double>(c1 - c0).count();
+      if (direct) fc.derive_add(rawbuf, sum);  // serial time average: no per-frame copy
+      else fc.derive(rawbuf, fields);
       if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
     }
     if (rank == 0) {
@@ -244,7 +246,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
         MPI_Recv(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, owner, static_cast<int>(q % 30000), comm,
                  MPI_STATUS_IGNORE);
       }
-      for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
+      if (!direct)
+        for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
       stats.add(fr);
       hsum += fr.box.h();
       losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);

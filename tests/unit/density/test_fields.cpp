@@ -130,14 +130,14 @@ TEST(density_fields, TotalMassIsExactOnGridForEveryKernel) {
       FrameInput in{&b, &x, nullptr, &m, &sp};
       const auto raw = fc.raw(in);
       double tot = 0;
-      for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g * kRaw];
+      for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g];
       tot *= b.volume() / static_cast<double>(s.size());
       EXPECT_NEAR(tot, M, 1e-12 * M) << K.name() << (tri ? " triclinic" : "");
       // Analytic normalization: a quadrature of the kernel, close but not exact.
       FieldComputer fa(K, s, nullptr, cg::units("lj"), Normalization::analytic);
       const auto ra = fa.raw(in);
       double ta = 0;
-      for (std::size_t g = 0; g < s.size(); ++g) ta += ra[g * kRaw];
+      for (std::size_t g = 0; g < s.size(); ++g) ta += ra[g];
       ta *= b.volume() / static_cast<double>(s.size());
       EXPECT_NEAR(ta, M, (K.exact_bond() ? 0.1 : 0.02) * M) << K.name();
     }
@@ -167,7 +167,7 @@ TEST(density_fields, PerfectLatticeGivesUniformDensity) {
     FrameInput in{&b, &x, nullptr, &m, &sp};
     const auto raw = fc.raw(in);
     double worst = 0;
-    for (std::size_t g = 0; g < s.size(); ++g) worst = std::max(worst, std::abs(raw[g * kRaw] - 4.0) / 4.0);
+    for (std::size_t g = 0; g < s.size(); ++g) worst = std::max(worst, std::abs(raw[g] - 4.0) / 4.0);
     return worst;
   };
   const double w25 = spread(2.5), w15 = spread(1.5);

@@ -40,8 +40,8 @@ struct Sampling {
 
 enum class Normalization { grid, analytic };
 
-// Raw per-point accumulators (one frame): m, n, p[3], mvv[6] (xx yy zz xy xz yz), e_pot,
-// virial part W[6] = sum_pairs (g/r) d⊗d B  [E/L^3].
+// Raw per-point accumulators (one frame), channel-major (raw[ch * size() + point]):
+// m, n, p[3], mvv[6] (xx yy zz xy xz yz), e_pot, virial part W[6] = sum_pairs (g/r) d⊗d B [E/L^3].
 constexpr int kRaw = 18;
 
 struct FieldDef {
@@ -69,13 +69,15 @@ class FieldComputer {
  public:
   FieldComputer(Kernel kernel, Sampling sampling, const potential::Potential* pot, const UnitSystem& units,
                 Normalization norm = Normalization::grid, int threads = 0);
-  // Raw accumulators [size() x kRaw] of one frame.
+  // Raw accumulators [kRaw x size()] of one frame.
   std::vector<double> raw(const FrameInput& in, Counters* counters = nullptr) const;
   // Same into a reused buffer (no reallocation between frames).
   void raw(const FrameInput& in, std::vector<double>& out, Counters* counters = nullptr) const;
   // Derived fields [size() x sum(components)] in field_defs() order from raw accumulators.
   std::vector<double> derive(const std::vector<double>& raw) const;
   void derive(const std::vector<double>& raw, std::vector<double>& out) const;
+  // sum += derive(raw) without a temporary (time averages).
+  void derive_add(const std::vector<double>& raw, std::vector<double>& sum) const;
   std::size_t size() const { return sampling_.size(); }
   static int total_components();
   const Kernel& kernel() const { return kernel_; }
@@ -89,8 +91,10 @@ class FieldComputer {
   void points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out, Counters* c) const;
   void points_bonds(const FrameInput& in, const std::vector<double>& d, const std::vector<std::size_t>& owner,
                     const std::vector<double>& coef, std::vector<double>& out, Counters* c) const;
+  void derive_impl(const std::vector<double>& raw, std::vector<double>& f, bool add) const;
   Kernel kernel_;
   Sampling sampling_;
+  mutable int last_mask_ = -1;  // kind of the last raw() input (velocities, potential)
   const potential::Potential* pot_;
   UnitSystem units_;
   Normalization norm_;
