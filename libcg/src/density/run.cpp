@@ -43,6 +43,9 @@ stride = 1
 [statistics]
 blocks = 5
 remove_drift = true
+kde_points = 0            # > 0: kernel density estimate of each P_k on a kde_points^3 local grid
+# kde_half_width = 0.5    # half width of the local grid around the mean position [length] (2nd pass)
+# kde_bandwidth = 0.25    # quartic-sphere radius (default 4 kde_half_width / kde_points)
 [conformance]
 # reference = "ref.h5"    # reference trajectory of the same atoms
 [run]
@@ -119,6 +122,14 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   const bool kinetic = cfg.get_bool("fields.kinetic", true);
   sp.blocks = static_cast<int>(cfg.get_int("statistics.blocks", 5, Range::between(1, 1000)));
   sp.drift = cfg.get_bool("statistics.remove_drift", true);
+  const int kde_n = static_cast<int>(cfg.get_int("statistics.kde_points", 0, Range::between(0, 128)));
+  double kde_hw = 0, kde_b = 0;
+  if (kde_n > 0) {
+    kde_hw = cfg.get_double("statistics.kde_half_width", Range::positive());
+    kde_b = cfg.get_double("statistics.kde_bandwidth", 4 * kde_hw / kde_n, Range::positive());
+    if (kde_b < 2 * kde_hw / kde_n)
+      cfg.fail("statistics.kde_bandwidth", "must be at least the kde grid spacing 2 kde_half_width / kde_points");
+  }
   sp.threads = static_cast<int>(cfg.get_int("run.threads", 0, Range::between(0, 1024)));
   sp.norm = cfg.get_choice("grid.normalize", {"grid", "analytic"}, "grid") == "grid" ? Normalization::grid
                                                                                       : Normalization::analytic;
@@ -211,6 +222,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   }
 
   AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
+  if (kde_n > 0 && rank == 0) stats.enable_kde(kde_n, kde_hw, kde_b);
   std::vector<double> sum(P * C, 0.0);
   Eigen::Matrix3d hsum = Eigen::Matrix3d::Zero();
   Eigen::Vector3d losum = Eigen::Vector3d::Zero();
@@ -270,6 +282,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     }
   }
   prog.done();
+  if (rank == 0 && stats.kde_enabled())  // second pass: KDE around the now known means
+    for (std::size_t q = 0; q < sp.count; ++q) stats.add_kde(rd.frame(sp.first + q * sp.stride));
   double local[3] = {static_cast<double>(cnt.atom_stamps), static_cast<double>(cnt.bond_points), field_seconds},
          total[3] = {local[0], local[1], local[2]};
   if (mpi_on && size > 1) MPI_Reduce(local, total, 3, MPI_DOUBLE, MPI_SUM, 0, comm);
@@ -320,6 +334,13 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     at.write("mean_position", stats.mean(), {N, 3}, u.unit(Dim::length));
     at.write("covariance", stats.covariance(), {N, 3, 3}, u.unit(Dim::area));
     at.write("stderr_position", stats.stderr_mean(), {N, 3}, u.unit(Dim::length));
+    if (stats.kde_enabled()) {
+      const auto n = static_cast<hsize_t>(stats.kde_n());
+      at.write("kde", stats.kde(), {N, n, n, n}, u.unit(Dim::number_density));
+      at.write("kde_origin", stats.kde_origin(), {N, 3}, u.unit(Dim::length));
+      at.set_attr("spacing", 2 * stats.kde_half_width() / static_cast<double>(stats.kde_n()), "kde");
+      at.set_attr("bandwidth", kde_b, "kde");
+    }
   }
   {
     const auto gr = root.create("grid");

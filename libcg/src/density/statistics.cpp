@@ -65,6 +65,78 @@ void AtomStatistics::add(const Frame& f) {
   ++n_;
 }
 
+void AtomStatistics::add_kde(const Frame& f) {
+  if (kde_n_ <= 0) return;
+  const std::size_t N = mass_.size();
+  if (n_ == 0) throw Error("statistics: add_kde before the statistics pass");
+  if (kde_centre_.empty()) kde_centre_ = mean();
+  std::vector<double> x = unwrapped_positions(f);
+  if (drift_) {
+    const Eigen::Vector3d shift = centre_of_mass(x, mass_) - com0_;
+    for (std::size_t i = 0; i < N; ++i)
+      for (int k = 0; k < 3; ++k) x[3 * i + k] -= shift[k];
+  }
+  ++kde_frames_;
+    const int n = kde_n_;
+    const double h = 2 * kde_hw_ / n, R = kde_b_, iR2 = 1.0 / (R * R), dV = h * h * h;
+    const std::size_t n3 = static_cast<std::size_t>(n) * n * n;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < N; ++i) {
+      // grid point (a,b,c) at ref + (-hw + (a + 1/2) h, ...); stamp over the unclipped lattice
+      double u[3];
+      long lo[3], hi[3];
+      for (int k = 0; k < 3; ++k) {
+        u[k] = x[3 * i + k] - kde_centre_[3 * i + k] + kde_hw_;  // position in grid coordinates [0, 2hw)
+        lo[k] = static_cast<long>(std::ceil((u[k] - R) / h - 0.5));
+        hi[k] = static_cast<long>(std::floor((u[k] + R) / h - 0.5));
+      }
+      double sum = 0;
+      for (long a = lo[0]; a <= hi[0]; ++a)
+        for (long b2 = lo[1]; b2 <= hi[1]; ++b2)
+          for (long c = lo[2]; c <= hi[2]; ++c) {
+            const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
+            const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
+            if (q > 0) sum += q * q;
+          }
+      if (!(sum > 0)) continue;
+      const double scale = 1.0 / (sum * dV);
+      double* out = &kde_[i * n3];
+      for (long a = std::max(0L, lo[0]); a <= std::min<long>(n - 1, hi[0]); ++a)
+        for (long b2 = std::max(0L, lo[1]); b2 <= std::min<long>(n - 1, hi[1]); ++b2)
+          for (long c = std::max(0L, lo[2]); c <= std::min<long>(n - 1, hi[2]); ++c) {
+            const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
+            const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
+            if (q > 0) out[(a * n + b2) * n + c] += q * q * scale;
+          }
+    }
+  }
+
+void AtomStatistics::enable_kde(int n, double half_width, double bandwidth) {
+  if (n_ > 0) throw Error("statistics: enable_kde after frames were added");
+  if (n < 1 || !(half_width > 0) || !(bandwidth > 0)) throw UsageError("statistics: bad kde parameters");
+  if (bandwidth < 2 * half_width / n)
+    throw UsageError("statistics.kde_bandwidth must be at least the kde grid spacing (2 kde_half_width / n)");
+  kde_n_ = n;
+  kde_hw_ = half_width;
+  kde_b_ = bandwidth;
+  kde_.assign(mass_.size() * static_cast<std::size_t>(n) * n * n, 0.0);
+}
+
+std::vector<double> AtomStatistics::kde() const {
+  std::vector<double> k = kde_;
+  const double inv = kde_frames_ ? 1.0 / static_cast<double>(kde_frames_) : 0.0;
+  for (double& v : k) v *= inv;
+  return k;
+}
+
+std::vector<double> AtomStatistics::kde_origin() const {
+  std::vector<double> o(ref_.size());
+  const double h = 2 * kde_hw_ / kde_n_;
+  const std::vector<double> c = kde_centre_.empty() ? mean() : kde_centre_;
+  for (std::size_t i = 0; i < o.size(); ++i) o[i] = c[i] - kde_hw_ + 0.5 * h;
+  return o;
+}
+
 std::vector<double> AtomStatistics::mean() const {
   std::vector<double> m(s1_.size());
   for (std::size_t i = 0; i < m.size(); ++i) m[i] = ref_[i] + s1_[i] / static_cast<double>(n_);

@@ -395,3 +395,46 @@ seed = 1234
     for (int k = 0; k < 6; ++k) EXPECT_NEAR(S[6 * f + k], -P[9 * f + ij[k]], 1e-6 * scale) << "frame " << f << " comp " << k;
   }
 }
+
+TEST(density_statistics, KernelDensityEstimateIsNormalizedAndCentred) {
+  // 3 atoms, 3000 isotropic Gaussian samples (sd 0.1) each; local grid 21^3, half width 0.6 about
+  // the mean, bandwidth 0.15: sum P dV = 1 to 1e-6 (the grid covers 4.5 sd + bandwidth); the KDE mean
+  // matches the sample mean within a grid spacing / 10; per-axis variance = s^2 + b^2/9 (the
+  // quartic sphere's) within 10%.
+  const std::size_t N = 3, F = 3000;
+  Box b;
+  b.len = {10, 10, 10};
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> g(0, 0.1);
+  density::AtomStatistics st(std::vector<double>(N, 1.0), F, 5, false);
+  st.enable_kde(21, 0.6, 0.15);
+  const std::vector<double> site = {2, 3, 4, 5, 5, 5, 9.95, 0.02, 7};
+  std::vector<Frame> frames;
+  for (std::size_t f = 0; f < F; ++f) {
+    std::vector<double> x(3 * N);
+    for (std::size_t i = 0; i < 3 * N; ++i) x[i] = site[i] + g(rng);
+    frames.push_back(frame_from(b, x, static_cast<std::int64_t>(f)));
+    st.add(frames.back());
+  }
+  for (const auto& fr : frames) st.add_kde(fr);
+  const auto k = st.kde(), o = st.kde_origin(), mean = st.mean(), cov = st.covariance();
+  const int n = 21;
+  const double h = 1.2 / n, dV = h * h * h;
+  for (std::size_t i = 0; i < N; ++i) {
+    double tot = 0, m[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+    for (int a = 0; a < n; ++a)
+      for (int bb = 0; bb < n; ++bb)
+        for (int c = 0; c < n; ++c) {
+          const double p = k[i * n * n * n + (a * n + bb) * n + c] * dV;
+          const double xg[3] = {o[3 * i] + a * h, o[3 * i + 1] + bb * h, o[3 * i + 2] + c * h};
+          tot += p;
+          for (int q = 0; q < 3; ++q) m[q] += p * xg[q], v[q] += p * xg[q] * xg[q];
+        }
+    EXPECT_NEAR(tot, 1.0, 1e-6);
+    for (int q = 0; q < 3; ++q) {
+      EXPECT_NEAR(m[q], mean[3 * i + q], h / 10) << i << " " << q;
+      const double var = v[q] - m[q] * m[q], expect = cov[9 * i + 4 * q] + 0.15 * 0.15 / 9;
+      EXPECT_NEAR(var, expect, 0.1 * expect) << i << " " << q;
+    }
+  }
+}
