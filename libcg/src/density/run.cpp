@@ -1,12 +1,14 @@
 #include "cg/density/run.hpp"
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <sstream>
 
 #include "cg/core/error.hpp"
+#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/core/units.hpp"
 #include "cg/density/conformance.hpp"
@@ -205,7 +207,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
                                                                  static_cast<hsize_t>(S.shape[2])}
                                           : std::vector<hsize_t>{static_cast<hsize_t>(P)};
   std::vector<std::unique_ptr<h5::Appendable<double>>> per_frame;
-  if (rank == 0) {
+  auto create_output = [&] {
     out = std::make_unique<io::AtomicOutput>(output);
     file = std::make_unique<h5::File>(h5::File::create(out->temp_path()));
     if (sp.per_frame) {
@@ -219,7 +221,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
         off += def.components;
       }
     }
-  }
+    };
+  if (mpi_on && size > 1) rank0_do(comm, [&] { create_output(); });  // a failure here stops every rank
+  else create_output();
 
   AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
   if (kde_n > 0 && rank == 0) stats.enable_kde(kde_n, kde_hw, kde_b);
@@ -233,6 +237,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   std::vector<double> fields, rawbuf;  // reused between frames
   const bool direct = size == 1 && !sp.per_frame;
   double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
+  try {
   for (std::size_t q = 0; q < sp.count; ++q) {
     const std::size_t fi = sp.first + q * sp.stride;
     const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
@@ -280,6 +285,15 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       }
       prog.tick();
     }
+  }
+  } catch (const std::exception& e) {
+    // Ranks exchange frames point to point: a failure on one rank cannot be reported through a
+    // collective, so end the whole job (temporary outputs are removed on the signal).
+    if (mpi_on && size > 1) {
+      std::fprintf(stderr, "cg-density: rank %d: %s\n", rank, e.what());
+      MPI_Abort(comm, dynamic_cast<const UsageError*>(&e) ? 2 : 1);
+    }
+    throw;
   }
   prog.done();
   if (rank == 0 && stats.kde_enabled())  // second pass: KDE around the now known means

@@ -7,6 +7,7 @@
 
 #include "cg/core/units.hpp"
 #include "cg/density/conformance.hpp"
+#include "cg/density/density_file.hpp"
 #include "cg/density/statistics.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
@@ -103,6 +104,14 @@ TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
   const auto cov = root.read<double>("atoms/covariance");
   for (double v : cov) EXPECT_NEAR(v, 0.0, 1e-12);
   EXPECT_EQ(root.read_string("parameters/potential"), pot);
+  // What cg-body reads back.
+  const auto atoms = density::read_density_atoms(d / "dens.h5");
+  EXPECT_EQ(atoms.natoms(), ref.natoms());
+  EXPECT_EQ(atoms.units, "metal");
+  EXPECT_EQ(atoms.potential, pot);
+  EXPECT_NEAR(atoms.box.xy, ref.box.xy, 1e-12);
+  EXPECT_NEAR(atoms.mean_of(3)[0], xu[9], 1e-9);
+  EXPECT_NEAR(atoms.covariance_of(3).norm(), 0.0, 1e-12);
   std::vector<hsize_t> pd;
   root.read<double>("frames/fields/stress", &pd);
   EXPECT_EQ(pd[0], 2u);
@@ -151,6 +160,12 @@ TEST(density_stage, MpiRanksGiveTheSameFile) {
   auto r2 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
                              (d / "m.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
+  // An output failure on rank 0 ends every rank with one clear line (no hang).
+  auto bad = cg::testing::run(clean + "timeout 60 mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts +
+                              "-o " + (d / "missing" / "m.h5").string());
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.status, 124) << "timed out";
+  EXPECT_NE(bad.err.find("does not exist"), std::string::npos) << bad.err;
   auto fs1 = h5::File::open_read(d / "s.h5"), fs2 = h5::File::open_read(d / "m.h5");
   for (const char* name : {"fields/mass_density", "fields/stress", "fields/temperature", "fields/velocity",
                            "frames/fields/stress_kinetic", "atoms/mean_position", "atoms/covariance"}) {
