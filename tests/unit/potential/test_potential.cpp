@@ -236,3 +236,36 @@ TEST(potential_neighbours, SmallBoxManyImagesMatchesBruteForce) {
           }
   EXPECT_EQ(2 * nl.size(), count);
 }
+
+TEST(potential_lammps, PairTableSpline) {
+  // LAMMPS re-tabulates the file (pair_style table spline N, from a spline of the file) while we
+  // evaluate the spline of the file directly: on this smooth, dense table the two agree to ~1e-11
+  // (measured 1e-13 energy, 7e-12 forces); 1e-10 relative leaves room for round-off only.
+  cg::testing::TempDir dir;
+  const auto file = dir / "lj.table";
+  {
+    std::ofstream o(file);
+    o << "# LJ\n\nLJ\nN 2000 R 0.8 3.0\n\n";
+    o.precision(17);
+    for (int i = 0; i < 2000; ++i) {
+      const double r = 0.8 + 2.2 * i / 1999.0, s6 = std::pow(r, -6);
+      o << i + 1 << " " << r << " " << 4 * (s6 * s6 - s6) << " " << 4 * (12 * s6 * s6 - 6 * s6) / r << "\n";
+    }
+  }
+  auto pot = make_potential_from_toml("style='table'\nfile='" + file.string() + "'\nkeyword='LJ'\ncutoff=2.5\n", "t");
+  auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0, 0, 0, 0.05);
+  c.push_back("pair_style table spline 10000");
+  c.push_back("pair_coeff * * " + file.string() + " LJ 2.5");
+  const auto ref = cg::testing::run_lammps(c);
+  auto nl = build_neighbours(ref.box, ref.x, pot->cutoff());
+  auto ev = evaluate(*pot, nl, ref.type);
+  EXPECT_NEAR(ev.energy, ref.pe, 1e-10 * std::abs(ref.pe));
+  double fmax = 0, worst = 0;
+  for (std::size_t i = 0; i < ref.f.size(); ++i) {
+    fmax = std::max(fmax, std::abs(ref.f[i]));
+    worst = std::max(worst, std::abs(ev.force[i] - ref.f[i]));
+  }
+  std::printf("pair table vs LAMMPS table spline 10000: |dE/E| = %.2e, max|dF|/max|F| = %.2e\n",
+              std::abs(ev.energy - ref.pe) / std::abs(ref.pe), worst / fmax);
+  EXPECT_LT(worst, 1e-10 * fmax);
+}
