@@ -245,10 +245,16 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   }
   const std::vector<std::size_t> order = cell_order(sf, n);
   const bool full = in.v != nullptr || !epot.empty();
+  const KernelType kt = kernel_.type();
+  const bool ortho = !b.triclinic() && b.periodic[0] && b.periodic[1] && b.periodic[2] &&
+                     (kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
+                      kt == KernelType::gaussian);
+  const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const auto [s0, s1] = slab_of(t, T, n[0]);
+    std::vector<double> wbuf;
     std::vector<double> w;
     std::vector<long> idx;
     w.reserve(4096);
@@ -259,6 +265,71 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       const Eigen::Vector3d& s = sf[a];
       const Range3 r = index_range(s - reach, s + reach, n);
       if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
+      if (ortho) {
+        // Orthogonal periodic box, radial kernel: rows along z are contiguous in memory, so the
+        // weights of a stamp go to a dense buffer (pass 1) and are added row by row (pass 2).
+        const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1, L2 = r.hi[2] - r.lo[2] + 1;
+        if (L0 <= 0 || L1 <= 0 || L2 <= 0) continue;
+        wbuf.resize(static_cast<std::size_t>(L0 * L1 * L2));
+        double sum = 0;
+        const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
+        for (long ii = 0; ii < L0; ++ii) {
+          const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
+          for (long jj = 0; jj < L1; ++jj) {
+            const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
+            double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
+            double rs = 0;
+            for (long kk = 0; kk < L2; ++kk) {
+              const double dz = (static_cast<double>(r.lo[2] + kk) - oz) * hz;
+              const double v = psi(Eigen::Vector3d(dx, dy, dz));
+              wr[kk] = v;
+              rs += v;
+            }
+            sum += rs;
+          }
+        }
+        double scale = 1;
+        if (grid_norm) {
+          if (!(sum > 0)) {
+            empty = true;
+            continue;
+          }
+          scale = 1.0 / (sum * dV);
+        }
+        const double m = (*in.mass)[a];
+        double q[12];
+        double vx = 0, vy = 0, vz = 0;
+        if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
+        q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
+        q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
+        q[11] = epot.empty() ? 0.0 : epot[a];
+        const long k0 = imod(r.lo[2], n[2]);
+        for (long ii = 0; ii < L0; ++ii) {
+          const long gi = imod(r.lo[0] + ii, n[0]);
+          if (gi < s0 || gi >= s1) continue;
+          for (long jj = 0; jj < L1; ++jj) {
+            const long gj = imod(r.lo[1] + jj, n[1]);
+            const std::size_t row = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+            const double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
+            long gk = k0;
+            for (long kk = 0; kk < L2; ++kk) {
+              const double ws = wr[kk] * scale;
+              if (wr[kk] != 0) {
+                ++my;
+                double* o = &out[row + static_cast<std::size_t>(gk)];
+                if (full) {
+                  for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
+                } else {
+                  o[0] += ws * m;
+                  o[G] += ws;
+                }
+              }
+              if (++gk == n[2]) gk = 0;
+            }
+          }
+        }
+        continue;
+      }
       w.clear();
       idx.clear();
       double sum = 0;

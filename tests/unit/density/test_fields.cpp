@@ -349,3 +349,29 @@ TEST(density_fields, StretchedHarmonicChainStressIsAnalytic) {
     for (std::size_t g = 0; g < s.size(); ++g) EXPECT_NEAR(f[g * C + 10], expect, 1e-9 * expect) << K.name() << " " << g;
   }
 }
+
+TEST(density_fields, OrthogonalFastPathMatchesGeneralPath) {
+  // The row-wise stamping used for orthogonal periodic boxes must give the general (triclinic)
+  // path's values: a tilt of 1e-300 selects the general path without changing the geometry.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-2, 12);
+  std::vector<double> x, v, m;
+  for (int i = 0; i < 300; ++i) {
+    x.insert(x.end(), {u(rng), u(rng), u(rng)});
+    v.insert(v.end(), {u(rng), u(rng), u(rng)});
+    m.push_back(1 + 0.01 * i);
+  }
+  std::vector<std::int32_t> sp(300, 1);
+  const Box bo = make_box(10, 9, 11, 0, 0, 0), bt = make_box(10, 9, 11, 1e-300, 0, 0);
+  ASSERT_TRUE(bt.triclinic());
+  for (KernelType t : {KernelType::step, KernelType::cubic_sphere, KernelType::quartic_sphere, KernelType::gaussian}) {
+    Sampling s;
+    s.shape = {13, 11, 12};
+    FieldComputer fc(Kernel(t, 2.3), s, nullptr, cg::units("lj"));
+    FrameInput io{&bo, &x, &v, &m, &sp}, it{&bt, &x, &v, &m, &sp};
+    const auto ro = fc.raw(io), rt = fc.raw(it);
+    double scale = 0;
+    for (double a : rt) scale = std::max(scale, std::abs(a));
+    for (std::size_t i = 0; i < ro.size(); ++i) ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << kernel_name(t) << " " << i;
+  }
+}
