@@ -11,6 +11,7 @@
 #include "cg/core/units.hpp"
 #include "cg/density/fields.hpp"
 #include "cg/density/kernel.hpp"
+#include "cg/potential/neighbours.hpp"
 #include "cg/potential/potential.hpp"
 #include "unit/potential/lammps_ref.hpp"
 
@@ -374,4 +375,36 @@ TEST(density_fields, OrthogonalFastPathMatchesGeneralPath) {
     for (double a : rt) scale = std::max(scale, std::abs(a));
     for (std::size_t i = 0; i < ro.size(); ++i) ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << kernel_name(t) << " " << i;
   }
+}
+
+TEST(density_fields, NonPeriodicDirectionConservesMassAwayFromTheWalls) {
+  // z not periodic: atoms at least R from the z walls keep all their mass on the grid (1e-12);
+  // the neighbour list and the stress use no z images (LJ pair across the z "wall" absent).
+  Box b = make_box(6, 6, 12, 0, 0, 0);
+  b.periodic = {true, true, false};
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> x, m;
+  for (int i = 0; i < 100; ++i) {
+    x.insert(x.end(), {6 * u(rng), 6 * u(rng), 2.5 + 7 * u(rng)});
+    m.push_back(2.0);
+  }
+  std::vector<std::int32_t> sp(100, 1);
+  for (KernelType t : {KernelType::quartic_sphere, KernelType::cubic_sphere, KernelType::step}) {
+    Sampling s;
+    s.shape = {12, 12, 24};
+    FieldComputer fc(Kernel(t, 2.0), s, nullptr, cg::units("lj"));
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    const auto raw = fc.raw(in);
+    double tot = 0;
+    for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g];
+    EXPECT_NEAR(tot * b.volume() / static_cast<double>(s.size()), 200.0, 1e-12 * 200) << kernel_name(t);
+  }
+  // two atoms 1.1 apart across z = 0 / z = 12 interact only when z is periodic
+  std::vector<double> x2 = {3, 3, 0.3, 3, 3, 11.5};
+  auto pot = potential::make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n", "t");
+  EXPECT_EQ(potential::build_neighbours(b, x2, 2.5).size(), 0u);
+  Box bp = b;
+  bp.periodic = {true, true, true};
+  EXPECT_EQ(potential::build_neighbours(bp, x2, 2.5).size(), 1u);
 }

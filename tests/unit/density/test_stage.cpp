@@ -204,6 +204,11 @@ TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
     EXPECT_FALSE(fs::exists(d / "out.h5"));
   }
   for (const auto& name : cg::testing::list_dir(d.path())) EXPECT_EQ(name.find("out.h5"), std::string::npos) << name;
+  // Registries.
+  const auto lk = cg::testing::run(tool_cmd() + "--list-kernels --list-potentials");
+  EXPECT_EQ(lk.status, 0);
+  for (const char* w : {"quartic_sphere", "cell", "gaussian", "eam/fs", "lj/cut", "harmonic"})
+    EXPECT_NE(lk.out.find(w), std::string::npos) << w;
 }
 
 TEST(density_statistics, MeanCovarianceAndDriftWithImageFlags) {
