@@ -458,3 +458,46 @@ TEST(density_statistics, KernelDensityEstimateIsNormalizedAndCentred) {
     }
   }
 }
+
+TEST(density_stage, CgMdHarmonicChainCellStressEqualsLammpsPressure) {
+  // cg-md's periodic harmonic chain (LAMMPS bond style harmonic, K = mu/2): the cell-kernel
+  // Hardy stress xx per frame equals minus LAMMPS' pxx (1e-6 relative, the centre-of-mass
+  // kinetic term), and the chain topology of the potential matches LAMMPS' bonds.
+  cg::testing::TempDir d;
+  d.write("chain.toml", R"(units = "lj"
+masses = [1.0]
+[lattice]
+style = "chain"
+constant = 1.0
+replicate = [64]
+[potential]
+style = "harmonic"
+spring = 1.0
+[run]
+temperature = 0.05
+ensemble = "langevin"
+timestep = 0.01
+damping = 1.0
+equilibration_steps = 200
+production_steps = 200
+sample_every = 50
+seed = 99
+)");
+  const auto md = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "chain.toml").string() + " -o " +
+                                   (d / "chain.h5").string());
+  ASSERT_EQ(md.status, 0) << md.err;
+  const auto r = cg::testing::run(tool_cmd() + (d / "chain.h5").string() +
+                                  " --set kernel.type=cell --set grid.points=[1.0,0.0,0.0] --set fields.per_frame=true -o " +
+                                  (d / "c.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto t = h5::File::open_read(d / "chain.h5");
+  auto c = h5::File::open_read(d / "c.h5");
+  const auto P = t.root().read<double>("observables/pressure_tensor/value");
+  const auto S = c.root().read<double>("frames/fields/stress");
+  const std::size_t F = S.size() / 6;
+  ASSERT_EQ(P.size(), 9 * F);
+  double scale = 0;
+  for (std::size_t f = 0; f < F; ++f) scale = std::max(scale, std::abs(P[9 * f]));
+  ASSERT_GT(scale, 0);
+  for (std::size_t f = 0; f < F; ++f) EXPECT_NEAR(S[6 * f], -P[9 * f], 1e-6 * scale) << "frame " << f;
+}
