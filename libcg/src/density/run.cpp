@@ -1,5 +1,6 @@
 #include "cg/density/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -50,6 +51,8 @@ kde_points = 0            # > 0: kernel density estimate of each P_k on a kde_po
 # kde_bandwidth = 0.25    # quartic-sphere radius (default 4 kde_half_width / kde_points)
 [conformance]
 # reference = "ref.h5"    # reference trajectory of the same atoms
+monotone_axis = "none"    # x | y | z: per-atom 1D monotone rearrangement along that axis
+quantiles = 19            # levels (j + 1/2)/quantiles at which the 1D maps are stored
 [run]
 threads = 0               # OpenMP threads per rank (0: OMP_NUM_THREADS)
 )";
@@ -136,6 +139,11 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   sp.norm = cfg.get_choice("grid.normalize", {"grid", "analytic"}, "grid") == "grid" ? Normalization::grid
                                                                                       : Normalization::analytic;
   sp.reference = cfg.get_string("conformance.reference", "");
+  const std::string mono = cfg.get_choice("conformance.monotone_axis", {"none", "x", "y", "z"}, "none");
+  const int mono_axis = mono == "none" ? -1 : mono[0] - 'x';
+  const int mono_q = static_cast<int>(cfg.get_int("conformance.quantiles", 19, Range::between(1, 1000)));
+  if (mono_axis >= 0 && sp.reference.empty())
+    cfg.fail("conformance.monotone_axis", "needs a reference trajectory (conformance.reference or --reference)");
 
   const Frame f0 = rd.frame(sp.first);
   const Box& b0 = f0.box;
@@ -226,6 +234,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   else create_output();
 
   AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
+  std::vector<std::vector<double>> mono_def(mono_axis >= 0 ? N : 0), mono_ref(mono_axis >= 0 ? N : 0);
   if (kde_n > 0 && rank == 0) stats.enable_kde(kde_n, kde_hw, kde_b);
   std::vector<double> sum(P * C, 0.0);
   Eigen::Matrix3d hsum = Eigen::Matrix3d::Zero();
@@ -266,6 +275,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       if (!direct)
         for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
       stats.add(fr);
+      if (mono_axis >= 0)
+        for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
       hsum += fr.box.h();
       losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);
       steps.push_back(fr.step);
@@ -385,6 +396,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     for (std::size_t i = 0; i < ref->frames(); ++i) {
       const Frame f = ref->frame(i);
       rs.add(f);
+      if (mono_axis >= 0)
+        for (std::size_t k = 0; k < N; ++k) mono_ref[k].push_back(rs.last_positions()[3 * k + mono_axis]);
       rh += f.box.h();
       rl += Eigen::Vector3d(f.box.lo[0], f.box.lo[1], f.box.lo[2]);
     }
@@ -417,6 +430,30 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     fd.push_back(3);
     fd.push_back(3);
     cg_.write("deformation_gradient", F, fd);
+    if (mono_axis >= 0) {
+      // 1D monotone rearrangement per atom along the axis: y = F_p^{-1}(F_P(x)) is the piecewise
+      // linear map through (reference quantile, deformed quantile) at levels (j + 1/2)/Q.
+      const auto Q = static_cast<hsize_t>(mono_q);
+      std::vector<double> qr(N * Q), qd(N * Q);
+      auto quantile = [](std::vector<double>& v, double level) {
+        std::sort(v.begin(), v.end());
+        const double pos = level * static_cast<double>(v.size()) - 0.5;
+        if (pos <= 0) return v.front();
+        if (pos >= static_cast<double>(v.size() - 1)) return v.back();
+        const auto i = static_cast<std::size_t>(pos);
+        const double t = pos - static_cast<double>(i);
+        return (1 - t) * v[i] + t * v[i + 1];
+      };
+      for (std::size_t k = 0; k < N; ++k)
+        for (hsize_t j = 0; j < Q; ++j) {
+          const double level = (static_cast<double>(j) + 0.5) / static_cast<double>(Q);
+          qr[k * Q + j] = quantile(mono_ref[k], level);
+          qd[k * Q + j] = quantile(mono_def[k], level);
+        }
+      cg_.write("monotone_reference_quantiles", qr, {N, Q}, u.unit(Dim::length));
+      cg_.write("monotone_deformed_quantiles", qd, {N, Q}, u.unit(Dim::length));
+      cg_.set_attr("monotone_axis", mono);
+    }
   }
   sum_out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   {

@@ -501,3 +501,46 @@ seed = 99
   ASSERT_GT(scale, 0);
   for (std::size_t f = 0; f < F; ++f) EXPECT_NEAR(S[6 * f], -P[9 * f], 1e-6 * scale) << "frame " << f;
 }
+
+TEST(density_stage, MonotoneMapAlongXThroughTheTool) {
+  // Deformed = reference stretched along x (x -> 1.2 x + 0.3, box too): the per-atom 1D monotone
+  // rearrangement is exactly that affine map, so deformed quantiles = 1.2 reference + 0.3 (1e-10).
+  Box rb;
+  rb.len = {20, 6, 6};
+  Box db = rb;
+  db.len[0] = 24;
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> g(0, 0.1);
+  const std::size_t N = 20;
+  std::vector<Frame> fr, fd;
+  for (int f = 0; f < 40; ++f) {
+    std::vector<double> x(3 * N), y(3 * N);
+    for (std::size_t i = 0; i < N; ++i) {
+      x[3 * i] = 1.0 * static_cast<double>(i) + 0.5 + g(rng);
+      x[3 * i + 1] = 3 + g(rng);
+      x[3 * i + 2] = 3 + g(rng);
+      y[3 * i] = 1.2 * x[3 * i] + 0.3;
+      y[3 * i + 1] = x[3 * i + 1];
+      y[3 * i + 2] = x[3 * i + 2];
+    }
+    fr.push_back(frame_from(rb, x, f));
+    fd.push_back(frame_from(db, y, f));
+  }
+  cg::testing::TempDir d;
+  write_traj(d / "ref.h5", make_meta(N, "lj", "", 1.0), fr);
+  write_traj(d / "def.h5", make_meta(N, "lj", "", 1.0), fd);
+  const auto r = cg::testing::run(tool_cmd() + (d / "def.h5").string() + " --reference " + (d / "ref.h5").string() +
+                                  " --set kernel.radius=2.5 --set grid.shape=[12,3,3] --set conformance.monotone_axis=x"
+                                  " --set statistics.remove_drift=false -o " + (d / "m.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto f = h5::File::open_read(d / "m.h5");
+  const auto qr = f.root().read<double>("conformance/monotone_reference_quantiles");
+  const auto qd = f.root().read<double>("conformance/monotone_deformed_quantiles");
+  ASSERT_EQ(qr.size(), N * 19);
+  for (std::size_t i = 0; i < qr.size(); ++i) EXPECT_NEAR(qd[i], 1.2 * qr[i] + 0.3, 1e-10) << i;
+  // monotone_axis without a reference is refused
+  const auto bad = cg::testing::run(tool_cmd() + (d / "def.h5").string() +
+                                    " --set kernel.radius=2.5 --set conformance.monotone_axis=x -o " + (d / "n.h5").string());
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_FALSE(fs::exists(d / "n.h5"));
+}
