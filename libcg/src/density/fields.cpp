@@ -46,6 +46,7 @@ FieldComputer::FieldComputer(Kernel kernel, Sampling sampling, const potential::
     : kernel_(std::move(kernel)), sampling_(std::move(sampling)), pot_(pot), units_(units), norm_(norm),
       threads_(threads > 0 ? threads : omp_get_max_threads()) {
   if (sampling_.size() == 0) throw UsageError("density: no sampling points (grid shape or points)");
+  if (total_components() != 29) throw Error("density: internal error: field table and derive() disagree");
   if (sampling_.is_grid())
     for (int k = 0; k < 3; ++k)
       if (sampling_.shape[k] < 1) throw UsageError("density: grid shape entries must be >= 1");
@@ -113,8 +114,116 @@ static void for_range(const Range3& r, const std::array<int, 3>& n, const std::a
   }
 }
 
+// Threads own slabs of the grid (ranges of the first index) and each adds only into its slab, in
+// atom (bond) order: every grid value is the same sum in the same order for any thread count.
+static std::pair<long, long> slab_of(int t, int T, int n0) {
+  return {static_cast<long>(n0) * t / T, static_cast<long>(n0) * (t + 1) / T};
+}
+static bool range_touches(const std::array<long, 3>& lo, const std::array<long, 3>& hi, bool per, int n0, long s0, long s1) {
+  if (hi[0] < lo[0]) return false;
+  if (per && hi[0] - lo[0] + 1 >= n0) return true;
+  for (long i = lo[0]; i <= hi[0]; ++i) {
+    const long g = per ? imod(i, n0) : i;
+    if (g >= s0 && g < s1) return true;
+  }
+  return false;
+}
+
+// Specialised evaluators for the hot loops (same values as Kernel::operator() / bond()).
+template <class F>
+static void with_psi(const Kernel& K, F&& f) {
+  const double R = K.radius(), iR2 = 1.0 / (R * R), iV = 1.0 / K.volume();
+  switch (K.type()) {
+    case KernelType::quartic_sphere: {
+      const double c = 35.0 / 8.0 * iV;
+      f([=](const Eigen::Vector3d& y) {
+        const double q = 1.0 - y.squaredNorm() * iR2;
+        return q > 0 ? c * q * q : 0.0;
+      });
+      break;
+    }
+    case KernelType::step:
+      f([=](const Eigen::Vector3d& y) { return y.squaredNorm() * iR2 < 1.0 ? iV : 0.0; });
+      break;
+    case KernelType::cubic_sphere: {
+      const double c = 5.0 * iV;
+      f([=](const Eigen::Vector3d& y) {
+        const double s2 = y.squaredNorm() * iR2;
+        if (!(s2 < 1.0)) return 0.0;
+        const double s = std::sqrt(s2);
+        return c * (1 - 3 * s2 + 2 * s2 * s);
+      });
+      break;
+    }
+    default: f([&K](const Eigen::Vector3d& y) { return K(y); });
+  }
+}
+
+template <class F>
+static void with_bond(const Kernel& K, F&& f) {
+  const double R = K.radius(), R2 = R * R, iR2 = 1.0 / R2, iV = 1.0 / K.volume();
+  // λ interval of |y - λ d| < R within [0, 1]; false when empty.
+  auto ball = [=](const Eigen::Vector3d& y, const Eigen::Vector3d& d, double dd, double& l0, double& l1) {
+    const double yd = y.dot(d), c = y.squaredNorm() - R2;
+    if (dd == 0) {
+      l0 = 0, l1 = 1;
+      return c < 0;
+    }
+    const double disc = yd * yd - dd * c;
+    if (!(disc > 0)) return false;
+    const double sq = std::sqrt(disc);
+    l0 = std::max(0.0, (yd - sq) / dd);
+    l1 = std::min(1.0, (yd + sq) / dd);
+    return l1 > l0;
+  };
+  switch (K.type()) {
+    case KernelType::quartic_sphere: {
+      // (1 - r^2/R^2)^2 is a degree-4 polynomial in λ: 3-point Gauss–Legendre is exact.
+      const double c = 35.0 / 8.0 * iV;
+      const double x0 = 0.5 - 0.5 * std::sqrt(0.6), x2 = 0.5 + 0.5 * std::sqrt(0.6), w0 = 5.0 / 18.0, w1 = 8.0 / 18.0;
+      f([=](const Eigen::Vector3d& y, const Eigen::Vector3d& d) {
+        const double dd = d.squaredNorm();
+        double l0, l1;
+        if (!ball(y, d, dd, l0, l1)) return 0.0;
+        const double len = l1 - l0;
+        auto q2 = [&](double t) {
+          const double lam = l0 + len * t;
+          const double q = 1.0 - (y - lam * d).squaredNorm() * iR2;
+          return q * q;
+        };
+        return c * len * (w0 * q2(x0) + w1 * q2(0.5) + w0 * q2(x2));
+      });
+      break;
+    }
+    case KernelType::step:
+      f([=](const Eigen::Vector3d& y, const Eigen::Vector3d& d) {
+        double l0, l1;
+        return ball(y, d, d.squaredNorm(), l0, l1) ? (l1 - l0) * iV : 0.0;
+      });
+      break;
+    default: f([&K](const Eigen::Vector3d& y, const Eigen::Vector3d& d) { return K.bond(y, d); });
+  }
+}
+
+// Atoms in grid-cell order (stable counting sort by the cell holding the wrapped position), so
+// consecutive stamps touch neighbouring memory; deterministic for any thread count.
+static std::vector<std::size_t> cell_order(const std::vector<Eigen::Vector3d>& s, const std::array<int, 3>& n) {
+  const std::size_t G = static_cast<std::size_t>(n[0]) * n[1] * n[2];
+  std::vector<std::size_t> key(s.size()), start(G + 1, 0), order(s.size());
+  for (std::size_t a = 0; a < s.size(); ++a) {
+    std::array<long, 3> c;
+    for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<long>(std::floor(s[a][k] * n[k])), 0L, static_cast<long>(n[k] - 1));
+    key[a] = (static_cast<std::size_t>(c[0]) * n[1] + c[1]) * n[2] + c[2];
+    ++start[key[a] + 1];
+  }
+  for (std::size_t g = 0; g < G; ++g) start[g + 1] += start[g];
+  for (std::size_t a = 0; a < s.size(); ++a) order[start[key[a]]++] = a;
+  return order;
+}
+
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
                                      Counters* c) const {
+  with_psi(kernel_, [&](auto psi) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
   const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
@@ -124,35 +233,114 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t N = in.x->size() / 3;
   const bool grid_norm = norm_ == Normalization::grid;
-  std::vector<std::vector<double>> partial(threads_);
+  const long plane = static_cast<long>(n[1]) * n[2];
+  const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
-#pragma omp parallel num_threads(threads_)
+  std::vector<Eigen::Vector3d> sf(N);
+  for (std::size_t a = 0; a < N; ++a) {
+    sf[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+    for (int k = 0; k < 3; ++k)
+      if (b.periodic[k]) sf[a][k] -= std::floor(sf[a][k]);
+  }
+  const std::vector<std::size_t> order = cell_order(sf, n);
+  const bool full = in.v != nullptr || !epot.empty();
+  const KernelType kt = kernel_.type();
+  const bool ortho = !b.triclinic() && b.periodic[0] && b.periodic[1] && b.periodic[2] &&
+                     (kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
+                      kt == KernelType::gaussian);
+  const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
+#pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
-    std::vector<double>& acc = partial[t];
-    acc.assign(G * kRaw, 0.0);
+    const auto [s0, s1] = slab_of(t, T, n[0]);
+    std::vector<double> wbuf;
     std::vector<double> w;
     std::vector<long> idx;
+    w.reserve(4096);
+    idx.reserve(4096);
     std::uint64_t my = 0;
-#pragma omp for schedule(static)
-    for (std::size_t a = 0; a < N; ++a) {
-      Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
-      for (int k = 0; k < 3; ++k)
-        if (b.periodic[k]) s[k] -= std::floor(s[k]);
+    for (std::size_t oa = 0; oa < N; ++oa) {
+      const std::size_t a = order[oa];
+      const Eigen::Vector3d& s = sf[a];
       const Range3 r = index_range(s - reach, s + reach, n);
+      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
+      if (ortho) {
+        // Orthogonal periodic box, radial kernel: rows along z are contiguous in memory, so the
+        // weights of a stamp go to a dense buffer (pass 1) and are added row by row (pass 2).
+        const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1, L2 = r.hi[2] - r.lo[2] + 1;
+        if (L0 <= 0 || L1 <= 0 || L2 <= 0) continue;
+        wbuf.resize(static_cast<std::size_t>(L0 * L1 * L2));
+        double sum = 0;
+        const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
+        for (long ii = 0; ii < L0; ++ii) {
+          const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
+          for (long jj = 0; jj < L1; ++jj) {
+            const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
+            double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
+            double rs = 0;
+            for (long kk = 0; kk < L2; ++kk) {
+              const double dz = (static_cast<double>(r.lo[2] + kk) - oz) * hz;
+              const double v = psi(Eigen::Vector3d(dx, dy, dz));
+              wr[kk] = v;
+              rs += v;
+            }
+            sum += rs;
+          }
+        }
+        double scale = 1;
+        if (grid_norm) {
+          if (!(sum > 0)) {
+            empty = true;
+            continue;
+          }
+          scale = 1.0 / (sum * dV);
+        }
+        const double m = (*in.mass)[a];
+        double q[12];
+        double vx = 0, vy = 0, vz = 0;
+        if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
+        q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
+        q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
+        q[11] = epot.empty() ? 0.0 : epot[a];
+        const long k0 = imod(r.lo[2], n[2]);
+        for (long ii = 0; ii < L0; ++ii) {
+          const long gi = imod(r.lo[0] + ii, n[0]);
+          if (gi < s0 || gi >= s1) continue;
+          for (long jj = 0; jj < L1; ++jj) {
+            const long gj = imod(r.lo[1] + jj, n[1]);
+            const std::size_t row = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+            const double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
+            long gk = k0;
+            for (long kk = 0; kk < L2; ++kk) {
+              const double ws = wr[kk] * scale;
+              if (wr[kk] != 0) {
+                ++my;
+                double* o = &out[row + static_cast<std::size_t>(gk)];
+                if (full) {
+                  for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
+                } else {
+                  o[0] += ws * m;
+                  o[G] += ws;
+                }
+              }
+              if (++gk == n[2]) gk = 0;
+            }
+          }
+        }
+        continue;
+      }
       w.clear();
       idx.clear();
       double sum = 0;
       for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = kernel_(y);
+        const double v = psi(y);
         if (v != 0) {
           w.push_back(v);
           idx.push_back(g);
           sum += v;
         }
       });
-      my += r.count();
       double scale = 1;
       if (grid_norm) {
         if (!(sum > 0)) {
@@ -172,23 +360,31 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       q[11] = epot.empty() ? 0.0 : epot[a];
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * kRaw];
+        const long gi = idx[p] / plane;
+        if (gi < s0 || gi >= s1) continue;
+        ++my;
+        double* o = &out[static_cast<std::size_t>(idx[p])];
         const double ws = w[p] * scale;
-        for (int ch = 0; ch < 12; ++ch) o[ch] += ws * q[ch];
+        if (full) {
+          for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
+        } else {  // no velocities, no potential energies: mass and number only
+          o[0] += ws * q[0];
+          o[G] += ws;
+        }
       }
     }
     stamps += my;
   }
   if (empty)
     throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  for (int t = 0; t < threads_; ++t)
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] += partial[t][i];
   if (c) c->atom_stamps += stamps;
+  });
 }
 
 void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d,
                                      const std::vector<std::size_t>& owner, const std::vector<double>& coef,
                                      std::vector<double>& out, Counters* c) const {
+  with_bond(kernel_, [&](auto bondf) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
   const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
@@ -198,18 +394,17 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t M = owner.size();
   const bool grid_norm = norm_ == Normalization::grid;
-  std::vector<std::vector<double>> partial(threads_);
+  const long plane = static_cast<long>(n[1]) * n[2];
+  const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> evals{0};
-#pragma omp parallel num_threads(threads_)
+#pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
-    std::vector<double>& acc = partial[t];
-    acc.assign(G * 6, 0.0);
+    const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<double> w;
     std::vector<long> idx;
     std::uint64_t my = 0;
-#pragma omp for schedule(dynamic, 256)
     for (std::size_t e = 0; e < M; ++e) {
       const std::size_t a = owner[e];
       const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
@@ -218,18 +413,18 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
         if (b.periodic[k]) s[k] -= std::floor(s[k]);
       const Eigen::Vector3d s2 = s + Hi * dd;
       const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
+      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
       w.clear();
       idx.clear();
       double sum = 0;
       for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = kernel_.bond(y, dd);
+        const double v = bondf(y, dd);
         if (v != 0) {
           w.push_back(v);
           idx.push_back(g);
           sum += v;
         }
       });
-      my += r.count();
       double scale = 1;
       if (grid_norm) {
         if (!(sum > 0)) {
@@ -241,19 +436,20 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
       const double* q = &coef[6 * e];
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * 6];
+        const long gi = idx[p] / plane;
+        if (gi < s0 || gi >= s1) continue;
+        ++my;
+        double* o = &out[12 * G + static_cast<std::size_t>(idx[p])];
         const double ws = w[p] * scale;
-        for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
+        for (int ch = 0; ch < 6; ++ch) o[ch * G] += ws * q[ch];
       }
     }
     evals += my;
   }
   if (empty)
     throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  for (int t = 0; t < threads_; ++t)
-    for (std::size_t g = 0; g < G; ++g)
-      for (int ch = 0; ch < 6; ++ch) out[g * kRaw + 12 + ch] += partial[t][g * 6 + ch];
   if (c) c->bond_points += evals;
+  });
 }
 
 void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
@@ -265,7 +461,7 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
   std::uint64_t cnt = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
   for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[p * kRaw];
+    double* o = &out[p];
     for (std::size_t a = 0; a < N; ++a) {
       const Eigen::Vector3d ds =
           Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
@@ -287,7 +483,7 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
             if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
             const double q[12] = {m, 1, m * vx, m * vy, m * vz, m * vx * vx, m * vy * vy, m * vz * vz,
                                   m * vx * vy, m * vx * vz, m * vy * vz, epot.empty() ? 0.0 : epot[a]};
-            for (int ch = 0; ch < 12; ++ch) o[ch] += w * q[ch];
+            for (int ch = 0; ch < 12; ++ch) o[ch * P] += w * q[ch];
           }
     }
   }
@@ -304,7 +500,7 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
   std::uint64_t cnt = 0;
 #pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
   for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[p * kRaw + 12];
+    double* o = &out[12 * P + p];
     for (std::size_t e = 0; e < M; ++e) {
       const std::size_t a = owner[e];
       const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
@@ -324,7 +520,7 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
             ++cnt;
             const double B = kernel_.bond(y, dd);
             if (B == 0) continue;
-            for (int ch = 0; ch < 6; ++ch) o[ch] += B * coef[6 * e + ch];
+            for (int ch = 0; ch < 6; ++ch) o[ch * P] += B * coef[6 * e + ch];
           }
     }
   }
@@ -332,10 +528,28 @@ void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>
 }
 
 std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters) const {
+  std::vector<double> out;
+  raw(in, out, counters);
+  return out;
+}
+
+void FieldComputer::raw(const FrameInput& in, std::vector<double>& out, Counters* counters) const {
   const std::size_t N = in.x->size() / 3;
   if (in.mass->size() != N || (in.v && in.v->size() != 3 * N))
     throw Error("density: masses/velocities do not match the atom count");
-  std::vector<double> out(sampling_.size() * kRaw, 0.0);
+  // Channel-major buffer; only the channels this frame writes are cleared (the others stay zero
+  // from allocation as long as the kind of input does not change).
+  const std::size_t G = sampling_.size();
+  const int mask = (in.v ? 1 : 0) | (pot_ ? 2 : 0);
+  if (out.size() != G * kRaw || mask != last_mask_) {
+    out.assign(G * kRaw, 0.0);
+    last_mask_ = mask;
+  } else {
+    auto clear = [&](int c0, int c1) { std::fill(out.begin() + c0 * G, out.begin() + c1 * G, 0.0); };
+    clear(0, 2);
+    if (in.v) clear(2, 11);
+    if (pot_) clear(11, 18);
+  }
   std::vector<double> epot, d, coef;
   std::vector<std::size_t> owner;
   if (pot_) {
@@ -360,17 +574,33 @@ std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters)
     points_atoms(in, epot, out, counters);
     if (!owner.empty()) points_bonds(in, d, owner, coef, out, counters);
   }
-  return out;
 }
 
 std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const {
+  std::vector<double> f;
+  derive(raw, f);
+  return f;
+}
+
+void FieldComputer::derive(const std::vector<double>& raw, std::vector<double>& f) const {
+  f.resize(raw.size() / kRaw * total_components());
+  derive_impl(raw, f, false);
+}
+
+void FieldComputer::derive_add(const std::vector<double>& raw, std::vector<double>& sum) const {
+  if (sum.size() != raw.size() / kRaw * total_components()) throw Error("derive_add: sum has the wrong size");
+  derive_impl(raw, sum, true);
+}
+
+void FieldComputer::derive_impl(const std::vector<double>& raw, std::vector<double>& f, bool add) const {
   const std::size_t P = raw.size() / kRaw;
   const int C = total_components();
-  std::vector<double> f(P * C, 0.0);
   const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
   for (std::size_t p = 0; p < P; ++p) {
-    const double* r = &raw[p * kRaw];
-    double* o = &f[p * C];
+    double r[kRaw];
+    for (int ch = 0; ch < kRaw; ++ch) r[ch] = raw[ch * P + p];
+    double ob[29];
+    double* o = ob;
     const double rho = r[0], n = r[1];
     o[0] = rho;
     o[1] = n;
@@ -388,8 +618,13 @@ std::vector<double> FieldComputer::derive(const std::vector<double>& raw) const 
       o[22 + c] = o[10 + c] + o[16 + c];
     }
     o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
+    double* dst = &f[p * C];
+    if (add) {
+      for (int c = 0; c < C; ++c) dst[c] += ob[c];
+    } else {
+      for (int c = 0; c < C; ++c) dst[c] = ob[c];
+    }
   }
-  return f;
 }
 
 }  // namespace cg::density

@@ -11,6 +11,7 @@
 #include "cg/core/units.hpp"
 #include "cg/density/fields.hpp"
 #include "cg/density/kernel.hpp"
+#include "cg/potential/neighbours.hpp"
 #include "cg/potential/potential.hpp"
 #include "unit/potential/lammps_ref.hpp"
 
@@ -55,7 +56,7 @@ Box make_box(double lx, double ly, double lz, double xy, double xz, double yz) {
 }
 }  // namespace
 
-TEST(Kernel, EachIntegratesToOne) {
+TEST(density_kernel, EachIntegratesToOne) {
   // Simpson with 20000 panels on polynomial/Gaussian profiles: error < 1e-12 (h^4 f''''/180).
   const double R = 1.7;
   for (const auto& K : all_kernels(R, {4, 5, 6})) {
@@ -78,7 +79,7 @@ TEST(Kernel, EachIntegratesToOne) {
   }
 }
 
-TEST(Kernel, BondFunctionExactAndQuadrature) {
+TEST(density_kernel, BondFunctionExactAndQuadrature) {
   const double R = 1.3;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
@@ -108,7 +109,7 @@ TEST(Kernel, BondFunctionExactAndQuadrature) {
   EXPECT_NEAR(q3.bond(y, d), q40.bond(y, d), 1e-14 * q40.bond(y, d));
 }
 
-TEST(Fields, TotalMassIsExactOnGridForEveryKernel) {
+TEST(density_fields, TotalMassIsExactOnGridForEveryKernel) {
   // Grid normalization makes sum_g rho_g dV = sum m exactly; 1e-12 relative allows round-off.
   std::mt19937 rng(11);
   for (bool tri : {false, true}) {
@@ -130,21 +131,21 @@ TEST(Fields, TotalMassIsExactOnGridForEveryKernel) {
       FrameInput in{&b, &x, nullptr, &m, &sp};
       const auto raw = fc.raw(in);
       double tot = 0;
-      for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g * kRaw];
+      for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g];
       tot *= b.volume() / static_cast<double>(s.size());
       EXPECT_NEAR(tot, M, 1e-12 * M) << K.name() << (tri ? " triclinic" : "");
       // Analytic normalization: a quadrature of the kernel, close but not exact.
       FieldComputer fa(K, s, nullptr, cg::units("lj"), Normalization::analytic);
       const auto ra = fa.raw(in);
       double ta = 0;
-      for (std::size_t g = 0; g < s.size(); ++g) ta += ra[g * kRaw];
+      for (std::size_t g = 0; g < s.size(); ++g) ta += ra[g];
       ta *= b.volume() / static_cast<double>(s.size());
       EXPECT_NEAR(ta, M, (K.exact_bond() ? 0.1 : 0.02) * M) << K.name();
     }
   }
 }
 
-TEST(Fields, PerfectLatticeGivesUniformDensity) {
+TEST(density_fields, PerfectLatticeGivesUniformDensity) {
   // fcc, a = 1, 6x6x6 cells, quartic sphere R = 2.5 a: at every grid point the (analytic) density
   // equals the lattice density 4/a^3 to a few 1e-3 (the lattice sum of a C1 kernel); deviations
   // shrink with R (checked: R = 1.5 a is worse).
@@ -167,7 +168,7 @@ TEST(Fields, PerfectLatticeGivesUniformDensity) {
     FrameInput in{&b, &x, nullptr, &m, &sp};
     const auto raw = fc.raw(in);
     double worst = 0;
-    for (std::size_t g = 0; g < s.size(); ++g) worst = std::max(worst, std::abs(raw[g * kRaw] - 4.0) / 4.0);
+    for (std::size_t g = 0; g < s.size(); ++g) worst = std::max(worst, std::abs(raw[g] - 4.0) / 4.0);
     return worst;
   };
   const double w25 = spread(2.5), w15 = spread(1.5);
@@ -204,9 +205,9 @@ Strained strained(bool eam, bool tri) {
 }
 }  // namespace
 
-class Virial : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
+class density_virial : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
 
-TEST_P(Virial, HardyStressEqualsLammpsPressure) {
+TEST_P(density_virial, HardyStressEqualsLammpsPressure) {
   const auto [eam, tri] = GetParam();
   const Strained S = strained(eam, tri);
   auto pot = potential::make_potential_from_toml(S.toml, "test");
@@ -246,10 +247,10 @@ TEST_P(Virial, HardyStressEqualsLammpsPressure) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(LjEam, Virial,
+INSTANTIATE_TEST_SUITE_P(LjEam, density_virial,
                          ::testing::Combine(::testing::Values(false, true), ::testing::Values(false, true)));
 
-TEST(Fields, SpherePointValuesApproachVirialAsRGrows) {
+TEST(density_fields, SpherePointValuesApproachVirialAsRGrows) {
   // Lattice a = 3.615, 6x6x6 cells: the interior Hardy stress of a sphere kernel at a point
   // converges to the virial stress as R/a grows (surface error ~ a/R).
   std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
@@ -279,7 +280,7 @@ TEST(Fields, SpherePointValuesApproachVirialAsRGrows) {
   EXPECT_LT(last, 0.05);
 }
 
-TEST(Fields, MaxwellBoltzmannKineticStressAndTemperature) {
+TEST(density_fields, MaxwellBoltzmannKineticStressAndTemperature) {
   // Seeded MB velocities at T = 1.3 (lj), N = 4000 atoms, masses 1 and 2, one cell kernel covering
   // the box: E[T_est] = T (1 - sum m^2... ) exactly for the local-mean-removed estimator; the test
   // compares with 4 standard errors (std error of T ~ T sqrt(2/(3N))).
@@ -311,10 +312,99 @@ TEST(Fields, MaxwellBoltzmannKineticStressAndTemperature) {
   EXPECT_NEAR(f[5], 0.5, 4 * std::sqrt(T / 1.5 / N));  // streaming velocity recovered
 }
 
-TEST(Fields, KernelLargerThanHalfBoxIsRefused) {
+TEST(density_fields, KernelLargerThanHalfBoxIsRefused) {
   const Box b = make_box(10, 10, 10, 0, 0, 0);
   Kernel K(KernelType::quartic_sphere, 5.5);
   EXPECT_THROW(K.check_fits(b.h(), b.periodic, "kernel.radius"), UsageError);
   Kernel ok(KernelType::quartic_sphere, 5.0);
   EXPECT_NO_THROW(ok.check_fits(b.h(), b.periodic, "kernel.radius"));
+}
+
+TEST(density_fields, StretchedHarmonicChainStressIsAnalytic) {
+  // Periodic chain, spacing h > r0: each of the N springs carries tension mu (h - r0), so the
+  // box-average stress is sigma_xx = N mu (h - r0) h / V exactly (1e-12), other components 0.
+  const int N = 20;
+  const double h = 1.1, r0 = 1.0, mu = 2.0;
+  auto pot = potential::make_potential_from_toml("style='harmonic'\nspring=2.0\nr0=1.0\n", "t");
+  std::vector<double> x, m(N, 1.0);
+  for (int i = 0; i < N; ++i) x.insert(x.end(), {(i + 0.5) * h, 0.0, 0.0});
+  std::vector<std::int32_t> sp(N, 1);
+  const Box b = make_box(N * h, 2.0, 2.0, 0, 0, 0);
+  const double expect = N * mu * (h - r0) * h / b.volume();
+  for (KernelType t : {KernelType::quartic_bar, KernelType::cubic_bar, KernelType::cell}) {
+    Sampling s;
+    s.shape = {40, 1, 1};
+    Kernel K = t == KernelType::cell ? Kernel(t, 0, {2.2, 1.0, 1.0}) : Kernel(t, 3.0, {2.0, 2.0, 0});
+    FieldComputer fc(K, s, pot.get(), cg::units("lj"));
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    const auto f = fc.derive(fc.raw(in));
+    const int C = FieldComputer::total_components();
+    double avg = 0, off = 0;
+    for (std::size_t g = 0; g < s.size(); ++g) {
+      avg += f[g * C + 10];
+      off = std::max(off, std::abs(f[g * C + 11]) + std::abs(f[g * C + 13]));
+    }
+    EXPECT_NEAR(avg / static_cast<double>(s.size()), expect, 1e-12 * expect) << K.name();
+    EXPECT_LT(off, 1e-14);
+    // uniform chain: the bar-kernel stress is the same at every grid point (interior = everywhere)
+    for (std::size_t g = 0; g < s.size(); ++g) EXPECT_NEAR(f[g * C + 10], expect, 1e-9 * expect) << K.name() << " " << g;
+  }
+}
+
+TEST(density_fields, OrthogonalFastPathMatchesGeneralPath) {
+  // The row-wise stamping used for orthogonal periodic boxes must give the general (triclinic)
+  // path's values: a tilt of 1e-300 selects the general path without changing the geometry.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-2, 12);
+  std::vector<double> x, v, m;
+  for (int i = 0; i < 300; ++i) {
+    x.insert(x.end(), {u(rng), u(rng), u(rng)});
+    v.insert(v.end(), {u(rng), u(rng), u(rng)});
+    m.push_back(1 + 0.01 * i);
+  }
+  std::vector<std::int32_t> sp(300, 1);
+  const Box bo = make_box(10, 9, 11, 0, 0, 0), bt = make_box(10, 9, 11, 1e-300, 0, 0);
+  ASSERT_TRUE(bt.triclinic());
+  for (KernelType t : {KernelType::step, KernelType::cubic_sphere, KernelType::quartic_sphere, KernelType::gaussian}) {
+    Sampling s;
+    s.shape = {13, 11, 12};
+    FieldComputer fc(Kernel(t, 2.3), s, nullptr, cg::units("lj"));
+    FrameInput io{&bo, &x, &v, &m, &sp}, it{&bt, &x, &v, &m, &sp};
+    const auto ro = fc.raw(io), rt = fc.raw(it);
+    double scale = 0;
+    for (double a : rt) scale = std::max(scale, std::abs(a));
+    for (std::size_t i = 0; i < ro.size(); ++i) ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << kernel_name(t) << " " << i;
+  }
+}
+
+TEST(density_fields, NonPeriodicDirectionConservesMassAwayFromTheWalls) {
+  // z not periodic: atoms at least R from the z walls keep all their mass on the grid (1e-12);
+  // the neighbour list and the stress use no z images (LJ pair across the z "wall" absent).
+  Box b = make_box(6, 6, 12, 0, 0, 0);
+  b.periodic = {true, true, false};
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> x, m;
+  for (int i = 0; i < 100; ++i) {
+    x.insert(x.end(), {6 * u(rng), 6 * u(rng), 2.5 + 7 * u(rng)});
+    m.push_back(2.0);
+  }
+  std::vector<std::int32_t> sp(100, 1);
+  for (KernelType t : {KernelType::quartic_sphere, KernelType::cubic_sphere, KernelType::step}) {
+    Sampling s;
+    s.shape = {12, 12, 24};
+    FieldComputer fc(Kernel(t, 2.0), s, nullptr, cg::units("lj"));
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    const auto raw = fc.raw(in);
+    double tot = 0;
+    for (std::size_t g = 0; g < s.size(); ++g) tot += raw[g];
+    EXPECT_NEAR(tot * b.volume() / static_cast<double>(s.size()), 200.0, 1e-12 * 200) << kernel_name(t);
+  }
+  // two atoms 1.1 apart across z = 0 / z = 12 interact only when z is periodic
+  std::vector<double> x2 = {3, 3, 0.3, 3, 3, 11.5};
+  auto pot = potential::make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n", "t");
+  EXPECT_EQ(potential::build_neighbours(b, x2, 2.5).size(), 0u);
+  Box bp = b;
+  bp.periodic = {true, true, true};
+  EXPECT_EQ(potential::build_neighbours(bp, x2, 2.5).size(), 1u);
 }
