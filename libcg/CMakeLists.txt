@@ -19,3 +19,7 @@ install(TARGETS cg EXPORT cgTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/cg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/cg/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cg)
+# pd: the hot bond loops vectorize only without errno/trapping semantics for sqrt and division
+# (those flags cannot be set by a pragma). Affects only these two files.
+set_source_files_properties(src/pd/kernels_generic.cpp src/pd/kernels_avx2.cpp
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

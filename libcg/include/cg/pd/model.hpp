@@ -1,0 +1,92 @@
+#pragma once
+// Peridynamic material models behind one generic bond loop.
+// Force density on node i (force/length^3, the quantity LAMMPS PERI stores in f):
+//   f_i = sum_j (T[x_i]<xi_ij> - T[x_j]<xi_ji>) V_j beta_ij,   node force F_i = V_i f_i,
+//   acceleration a_i = f_i / rho_i. Potential energy E = sum_i V_i W_i (energy).
+// Bond-based models: T = 1/2 f(s) e (e = unit deformed bond), so f_i = -sum_j f(s_ij) V_j beta (x_i-x_j)/r;
+//   stretch s = (r - r0)/r0, micropotential w = r0 int_0^s f ds', W_i = 1/2 sum_j w V_j beta.
+//   PMB: f = c s (c force/length^6, c = 18K/(pi delta^4)); table: f(s) tabulated per bond family;
+//   linear: f_i = -sum_j c (xi_hat . (u_i - u_j))/r0 xi_hat V_j beta  (linearized PMB, xi_hat reference).
+// LPS (LAMMPS peri/lps): m_i = sum_j w |xi|^2 V_j beta, theta_i = (3/m_i) sum_j w |xi| e V_j beta,
+//   t_ij = ((3K - 5G) theta_i / m_i) w |xi| + (15 G / m_i) w e,  e = r - r0, w = 1 or 1/|xi|;
+//   W_i = K theta_i^2 / 2 + (15 G / (2 m_i)) sum_j w (e - theta_i |xi|/3)^2 V_j beta.
+// Failure (as LAMMPS): a bond breaks when s > min(s0_i, s0_j) of the previous step, and
+//   s0_i <- s00 - alpha * min_j s_ij over unbroken bonds (alpha = 0: constant critical stretch).
+// Adding a model: one class below (or a bond functor in models.cpp), one registry entry, one test.
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cg/core/config.hpp"
+#include "cg/pd/bonds.hpp"
+
+namespace cg::pd {
+
+struct Failure {
+  double s00 = std::numeric_limits<double>::infinity();
+  double alpha = 0;
+};
+
+// Everything a force evaluation reads and writes. Arrays are node-indexed (3N interleaved).
+struct ForceInput {
+  std::size_t n = 0;
+  const double* x = nullptr;    // current positions (unwrapped)
+  const double* x0 = nullptr;   // reference positions
+  const double* vol = nullptr;  // volumes
+  const std::uint8_t* no_fail = nullptr;
+  Periodicity per;
+  double half_lc = 0;           // half the lattice spacing (partial volumes)
+  const double* s0 = nullptr;   // critical stretch per node (previous step)
+};
+
+struct ForceOutput {
+  double* f = nullptr;          // force density, accumulated (3N)
+  double* s0_new = nullptr;     // per node
+  double* energy = nullptr;     // per-node energy density W_i, or null when not wanted
+  double virial[6] = {0, 0, 0, 0, 0, 0};  // sum over bonds of F ⊗ r (xx yy zz xy xz yz), energy
+};
+
+class Model {
+ public:
+  virtual ~Model() = default;
+  virtual std::string name() const = 0;
+  virtual double horizon() const = 0;
+  // Equivalent PMB micromodulus for the short-range contact force and the stable step.
+  virtual double contact_micromodulus() const = 0;
+  virtual const Failure& failure() const = 0;
+  // One-time setup after the bonds are built (LPS weighted volumes).
+  virtual void setup(const Bonds& bonds, const ForceInput& in) { (void)bonds; (void)in; }
+  // Adds bond forces to out.f; updates bond broken flags and s0_new.
+  virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
+  // Sum_j C_ij V_j beta (force/length^5 ... i.e. the stiffness of node i per unit volume), for dt.
+  virtual double node_stiffness(const Bonds& bonds, const ForceInput& in, std::size_t i) const;
+  // Parameters as "key=value" text for provenance and LAMMPS export.
+  virtual std::string describe() const = 0;
+};
+
+struct ModelInfo {
+  std::string name;
+  std::string summary;
+  // Builds the model from the [model] table (keys under `table`).
+  std::function<std::unique_ptr<Model>(const Config&, const std::string& table, const Body&)> make;
+};
+const std::vector<ModelInfo>& model_registry();
+std::unique_ptr<Model> make_model(const Config& cfg, const std::string& table, const Body& body);
+
+// Direct constructors (tests, benchmarks).
+std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail);
+std::unique_ptr<Model> make_linear_pmb(double c, double delta);
+std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, bool inverse_influence = true);
+// Tabulated bond force: stretch samples (ascending) and f(s) per family; bonds.family selects one
+// (family 0 when absent). Linear interpolation inside, linear extrapolation outside.
+std::unique_ptr<Model> make_table(std::vector<std::vector<double>> stretch, std::vector<std::vector<double>> force,
+                                  double delta, Failure fail);
+// PMB with per-bond micromodulus from the body (bonds.micromodulus).
+std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail);
+
+// 3D critical stretch from a fracture energy G0 (energy/length^2): s0 = sqrt(5 G0 / (9 K delta)).
+double critical_stretch_from_fracture_energy(double G0, double K, double delta);
+
+}  // namespace cg::pd

@@ -1,0 +1,144 @@
+#pragma once
+// The PD dynamics engine: velocity Verlet for nodes of mass m_i = rho_i V_i,
+//   v += dt/2 a;  x += dt v;  a = f/rho (+ thermostat);  v += dt/2 a,
+// with f the force density (bonds + contact + indenter + walls + body force, force/length^3).
+// Ensembles: NVE; Langevin (as LAMMPS fix langevin: force -m v/tau + R, R Gaussian of variance
+//   2 m k_B T/(tau dt) per component, drawn from a counter-based generator keyed on
+//   (seed, step, node id, component): reproducible and independent of the thread count);
+// NPH: isotropic Andersen-type barostat on a periodic body, box strain rate eps' with
+//   W eps'' = 3 Vol (P - P_target), P = (sum m v^2 + virial)/(3 Vol), positions and velocities
+//   rescaled affinely with the box.
+// Temperature: sum m v^2 / (dof k_B), dof = 3 (free nodes). Stable step (Silling & Askari 2005):
+//   dt_c = min_i sqrt(2 rho_i / sum_j C_ij V_j beta_ij), C = c / |xi|.
+// Indenter (LAMMPS fix indent sphere): force density K (R - r)^2 outward for r < R, centre moving
+//   with constant velocity; planar walls likewise K d^2 along the wall normal.
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cg/core/units.hpp"
+#include "cg/pd/bonds.hpp"
+#include "cg/pd/contact.hpp"
+#include "cg/pd/model.hpp"
+
+namespace cg::pd {
+
+struct Indenter {
+  bool enabled = false;
+  std::array<double, 3> center{};    // at step 0 (length)
+  std::array<double, 3> velocity{};  // (length/time)
+  double radius = 0;                 // (length)
+  double k = 0;                      // force density / length^2
+};
+
+struct Wall {
+  int axis = 0;          // 0,1,2
+  double position = 0;   // plane x_axis = position
+  int side = 1;          // +1: nodes are kept at x_axis >= position; -1: at <= position
+  double k = 0;          // force density / length^2
+};
+
+// A node group with a prescribed motion or load (selected by a box of reference positions).
+struct BoundaryCondition {
+  enum class Kind { fixed, velocity, body_force } kind = Kind::fixed;
+  std::array<double, 3> lo{}, hi{};  // region of x0
+  std::array<double, 3> value{};     // velocity (length/time) or body force density (force/length^3)
+  std::string name;
+};
+
+struct Options {
+  double dt = 0;
+  std::string ensemble = "nve";  // nve | langevin | nph
+  double temperature = 0;        // Langevin target (temperature units)
+  double tau = 0;                // Langevin damping time (time)
+  std::uint64_t seed = 1;
+  double pressure = 0;           // NPH target (pressure units)
+  double piston_mass = 0;        // NPH: W (mass / length^4 ... chosen so that W eps'' is energy)
+  bool contact = true;
+  double contact_skin = 0;       // default 0.5 lc
+  Indenter indenter;
+  std::vector<Wall> walls;
+  std::vector<BoundaryCondition> boundaries;
+  int extra_dof = 0;             // subtracted from 3 N_free in the temperature
+};
+
+struct ThermoRow {
+  std::int64_t step = 0;
+  double time = 0;
+  double kinetic = 0, potential = 0, total = 0, temperature = 0;
+  double pressure = 0;
+  std::array<double, 6> stress{};  // tension positive (xx yy zz xy xz yz), pressure units
+  std::size_t broken_bonds = 0;    // undirected
+  double indenter_energy = 0;
+  double lammps_ke = 0;            // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
+  double volume = 0;
+};
+
+class Simulation {
+ public:
+  Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bonds bonds = {});
+  // Evaluates forces at the initial state (breaks bonds as LAMMPS' setup does).
+  void setup();
+  void step();
+  void run(std::int64_t steps);
+  // Thermo at the current state (recomputes energies; does not change the state).
+  ThermoRow thermo();
+
+  const Body& body() const { return body_; }
+  const Bonds& bonds() const { return bonds_; }
+  Bonds& bonds() { return bonds_; }
+  Model& model() { return *model_; }
+  const Options& options() const { return opt_; }
+  std::size_t size() const { return body_.size(); }
+  std::int64_t step_count() const { return step_; }
+  double time() const { return static_cast<double>(step_) * opt_.dt; }
+  std::vector<double>& x() { return x_; }
+  std::vector<double>& v() { return v_; }
+  const std::vector<double>& x() const { return x_; }
+  const std::vector<double>& v() const { return v_; }
+  const std::vector<double>& force_density() const { return f_; }
+  const std::vector<double>& acceleration() const { return a_; }
+  const Box& box() const { return box_; }
+  const UnitSystem& units() const { return *u_; }
+  std::vector<double> damage() const { return pd::damage(bonds_, body_); }
+  double stable_dt() const;
+  // Recomputes f (force density) without advancing (no bond breaking), for tests.
+  void compute_forces_only();
+  const ContactList& contacts() const { return contacts_; }
+
+  // Checkpoint: full state (x, v, a, s0, broken, step, box, barostat) in an HDF5 file.
+  void write_checkpoint(const std::filesystem::path& path) const;
+  void read_checkpoint(const std::filesystem::path& path);
+
+ private:
+  void forces(bool energy, bool allow_break);
+  void add_external(bool energy);
+  void thermostat();
+  void apply_velocity_bcs();
+
+  Body body_;
+  std::unique_ptr<Model> model_;
+  Options opt_;
+  Bonds bonds_;
+  const UnitSystem* u_;
+  Box box_;
+  Periodicity per_;
+  std::vector<double> x_, v_, f_, a_, s0_, s0_new_, energy_;
+  std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity
+  std::vector<std::array<double, 3>> group_velocity_;
+  std::vector<double> body_force_;   // 3N or empty
+  std::vector<std::uint8_t> keep_bonds_;
+  ContactList contacts_;
+  ContactParams cparams_;
+  std::int64_t step_ = 0;
+  double indenter_energy_ = 0, wall_energy_ = 0;
+  double virial_[6] = {0, 0, 0, 0, 0, 0};
+  double eps_rate_ = 0;  // NPH box strain rate
+  double box_scale_ = 1;
+  bool setup_done_ = false;
+};
+
+}  // namespace cg::pd

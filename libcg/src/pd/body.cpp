@@ -1,0 +1,420 @@
+#include "cg/pd/body.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+#include <unordered_set>
+
+#include "cg/core/error.hpp"
+#include "cg/core/units.hpp"
+#include "cg/io/hdf5.hpp"
+
+namespace cg::pd {
+
+void validate(const Body& b, const std::string& where) {
+  const std::size_t n = b.size();
+  if (n == 0) throw Error(where + ": the body has no nodes");
+  if (b.x0.size() != 3 * n || b.volume.size() != n || b.density.size() != n || b.type.size() != n)
+    throw Error(where + ": node arrays have inconsistent sizes");
+  std::unordered_set<std::int64_t> seen;
+  seen.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string node = "node id " + std::to_string(b.id[i]);
+    for (int d = 0; d < 3; ++d)
+      if (!std::isfinite(b.x0[3 * i + d])) throw Error(where + ": " + node + ": position is not finite");
+    if (!b.v0.empty())
+      for (int d = 0; d < 3; ++d)
+        if (!std::isfinite(b.v0[3 * i + d])) throw Error(where + ": " + node + ": velocity is not finite");
+    if (!(b.volume[i] > 0) || !std::isfinite(b.volume[i]))
+      throw Error(where + ": " + node + ": volume must be positive and finite (got " + std::to_string(b.volume[i]) + ")");
+    if (!(b.density[i] > 0) || !std::isfinite(b.density[i]))
+      throw Error(where + ": " + node + ": density must be positive and finite (got " + std::to_string(b.density[i]) + ")");
+    if (!seen.insert(b.id[i]).second) throw Error(where + ": " + node + ": duplicate node id");
+  }
+  if (!(b.lattice_spacing > 0)) throw Error(where + ": lattice spacing must be positive");
+}
+
+namespace {
+
+std::string trim_comment(const std::string& s) {
+  const auto h = s.find('#');
+  std::string t = h == std::string::npos ? s : s.substr(0, h);
+  const auto a = t.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  const auto z = t.find_last_not_of(" \t\r");
+  return t.substr(a, z - a + 1);
+}
+
+}  // namespace
+
+Body read_lammps_peri_data(const std::filesystem::path& path, const std::string& unit_style) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open the LAMMPS data file");
+  Body b;
+  b.units = unit_style;
+  b.source = "lammps-data:" + path.string();
+  b.box.periodic = {false, false, false};
+  std::string line;
+  long lineno = 1;
+  std::getline(in, line);  // title line
+  std::int64_t natoms = -1;
+  const std::string file = path.string();
+  auto fail = [&](const std::string& what) -> void { throw Error(file + ":" + std::to_string(lineno) + ": " + what); };
+  std::string section;
+  std::vector<double> vel;  // by id lookup later
+  std::vector<std::int64_t> vel_id;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const std::string t = trim_comment(line);
+    if (t.empty()) continue;
+    std::istringstream ss(t);
+    if (std::isalpha(static_cast<unsigned char>(t[0]))) {
+      section = t.substr(0, t.find_first_of(" \t"));
+      if (section != "Atoms" && section != "Velocities" && section != "Masses")
+        fail("unsupported section '" + section + "' (atom_style peri data files have Atoms and Velocities)");
+      if (section == "Atoms") {
+        const auto h = line.find('#');
+        if (h != std::string::npos && trim_comment(line.substr(h + 1) + "").empty()) {
+          std::string style = line.substr(h + 1);
+          style.erase(0, style.find_first_not_of(" \t"));
+          style = style.substr(0, style.find_first_of(" \t\r"));
+          if (!style.empty() && style != "peri") fail("Atoms section is atom_style '" + style + "', expected 'peri'");
+        }
+      }
+      continue;
+    }
+    if (section.empty()) {
+      // header
+      if (t.find("atom types") != std::string::npos) continue;
+      if (t.find("atoms") != std::string::npos) {
+        ss >> natoms;
+        if (!ss || natoms <= 0) fail("bad atom count");
+        continue;
+      }
+      double a = 0, z = 0;
+      std::string k1, k2;
+      ss >> a >> z >> k1 >> k2;
+      if (!ss) continue;  // other header lines (bonds etc.) are ignored
+      int d = k1 == "xlo" ? 0 : k1 == "ylo" ? 1 : k1 == "zlo" ? 2 : -1;
+      if (d >= 0) {
+        b.box.lo[static_cast<std::size_t>(d)] = a;
+        b.box.len[static_cast<std::size_t>(d)] = z - a;
+      }
+      continue;
+    }
+    if (section == "Masses") continue;
+    if (section == "Atoms") {
+      std::int64_t id = 0;
+      int type = 0;
+      double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
+      ss >> id >> type >> vol >> rho >> x >> y >> zz;
+      if (!ss) fail("expected 'id type volume density x y z' (atom_style peri)");
+      if (!(vol > 0) || !std::isfinite(vol)) fail("atom " + std::to_string(id) + ": volume must be positive and finite");
+      if (!(rho > 0) || !std::isfinite(rho)) fail("atom " + std::to_string(id) + ": density must be positive and finite");
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(zz)) fail("atom " + std::to_string(id) + ": position is not finite");
+      b.id.push_back(id);
+      b.type.push_back(type);
+      b.volume.push_back(vol);
+      b.density.push_back(rho);
+      b.x0.insert(b.x0.end(), {x, y, zz});
+    } else if (section == "Velocities") {
+      std::int64_t id = 0;
+      double vx = 0, vy = 0, vz = 0;
+      ss >> id >> vx >> vy >> vz;
+      if (!ss) fail("expected 'id vx vy vz'");
+      vel_id.push_back(id);
+      vel.insert(vel.end(), {vx, vy, vz});
+    }
+  }
+  if (natoms < 0) throw Error(file + ": no 'atoms' count in the header");
+  if (static_cast<std::int64_t>(b.id.size()) != natoms)
+    throw Error(file + ": header says " + std::to_string(natoms) + " atoms, Atoms section has " + std::to_string(b.id.size()));
+  b.v0.assign(3 * b.id.size(), 0.0);
+  b.no_fail.assign(b.id.size(), 0);
+  if (!vel_id.empty()) {
+    std::vector<std::size_t> order(b.id.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
+    for (std::size_t k = 0; k < vel_id.size(); ++k) {
+      auto it = std::lower_bound(order.begin(), order.end(), vel_id[k], [&](std::size_t p, std::int64_t v) { return b.id[p] < v; });
+      if (it == order.end() || b.id[*it] != vel_id[k]) throw Error(file + ": Velocities: unknown atom id " + std::to_string(vel_id[k]));
+      for (int d = 0; d < 3; ++d) b.v0[3 * *it + d] = vel[3 * k + d];
+    }
+  }
+  return b;
+}
+
+Body read_body_h5(const std::filesystem::path& path) {
+  const h5::File f = h5::File::open_read(path);
+  const h5::Group& r = f.root();
+  const std::string file = path.string();
+  if (!r.exists("nodes")) throw Error(file + ": no /nodes group (see docs/schemas/body-input.md)");
+  const h5::Group nodes = r.open("nodes");
+  Body b;
+  b.source = "body.h5:" + file;
+  b.units = r.has_attr("units") ? r.attr_string("units") : (nodes.has_attr("units") ? nodes.attr_string("units") : "");
+  if (b.units.empty()) throw Error(file + ": missing attribute 'units' on / (lj, metal, real or si)");
+  if (!is_unit_style(b.units)) throw Error(file + ": attribute 'units': unknown unit style '" + b.units + "'");
+  std::vector<hsize_t> dims;
+  if (!nodes.exists("x")) throw Error(file + ":/nodes/x: missing (reference positions [N,3])");
+  b.x0 = nodes.read<double>("x", &dims);
+  if (dims.size() != 2 || dims[1] != 3) throw Error(file + ":/nodes/x: expected shape [N,3]");
+  const std::size_t n = dims[0];
+  auto need = [&](const std::string& name) {
+    if (!nodes.exists(name)) throw Error(file + ":/nodes/" + name + ": missing");
+    std::vector<double> v = nodes.read<double>(name);
+    if (v.size() != n) throw Error(file + ":/nodes/" + name + ": expected " + std::to_string(n) + " values, found " + std::to_string(v.size()));
+    return v;
+  };
+  b.volume = need("volume");
+  if (nodes.exists("density")) b.density = need("density");
+  else if (nodes.exists("mass")) {
+    const auto m = need("mass");
+    b.density.resize(n);
+    for (std::size_t i = 0; i < n; ++i) b.density[i] = m[i] / b.volume[i];
+  } else throw Error(file + ":/nodes: needs 'density' or 'mass'");
+  if (nodes.exists("id")) b.id = nodes.read<std::int64_t>("id");
+  else { b.id.resize(n); std::iota(b.id.begin(), b.id.end(), 1); }
+  if (nodes.exists("type")) b.type = nodes.read<std::int32_t>("type");
+  else b.type.assign(n, 1);
+  if (b.id.size() != n || b.type.size() != n) throw Error(file + ":/nodes/id or type: wrong length");
+  b.v0.assign(3 * n, 0.0);
+  if (nodes.exists("velocity")) {
+    b.v0 = nodes.read<double>("velocity");
+    if (b.v0.size() != 3 * n) throw Error(file + ":/nodes/velocity: expected shape [N,3]");
+  }
+  b.no_fail.assign(n, 0);
+  if (nodes.exists("no_fail")) {
+    auto nf = nodes.read<std::int32_t>("no_fail");
+    if (nf.size() != n) throw Error(file + ":/nodes/no_fail: wrong length");
+    for (std::size_t i = 0; i < n; ++i) b.no_fail[i] = nf[i] != 0;
+  }
+  b.lattice_spacing = nodes.has_attr("lattice_spacing") ? nodes.attr_double("lattice_spacing") : 0.0;
+  if (!(b.lattice_spacing > 0)) {
+    double vm = 0;
+    for (double v : b.volume) vm += v;
+    b.lattice_spacing = std::cbrt(vm / static_cast<double>(n));
+  }
+  // Box: optional /box with lo[3], edges[3], periodic[3] (int).
+  b.box.periodic = {false, false, false};
+  if (r.exists("box")) {
+    const h5::Group bx = r.open("box");
+    const auto lo = bx.read<double>("lo"), len = bx.read<double>("edges");
+    const auto per = bx.read<std::int32_t>("periodic");
+    if (lo.size() != 3 || len.size() != 3 || per.size() != 3) throw Error(file + ":/box: lo, edges, periodic must have 3 values");
+    for (std::size_t d = 0; d < 3; ++d) { b.box.lo[d] = lo[d]; b.box.len[d] = len[d]; b.box.periodic[d] = per[d] != 0; }
+  }
+  if (r.exists("bonds")) {
+    const h5::Group g = r.open("bonds");
+    b.bonds.offsets = g.read<std::int64_t>("offsets");
+    b.bonds.partners = g.read<std::int32_t>("partners");
+    if (b.bonds.offsets.size() != n + 1) throw Error(file + ":/bonds/offsets: expected N+1 values");
+    if (b.bonds.offsets.front() != 0 || b.bonds.offsets.back() != static_cast<std::int64_t>(b.bonds.partners.size()))
+      throw Error(file + ":/bonds/offsets: must start at 0 and end at len(partners)");
+    for (std::size_t i = 0; i < n; ++i)
+      if (b.bonds.offsets[i + 1] < b.bonds.offsets[i]) throw Error(file + ":/bonds/offsets: not monotone at node " + std::to_string(i));
+    for (auto p : b.bonds.partners)
+      if (p < 0 || static_cast<std::size_t>(p) >= n) throw Error(file + ":/bonds/partners: index " + std::to_string(p) + " out of range");
+    if (g.exists("micromodulus")) {
+      b.bonds.micromodulus = g.read<double>("micromodulus");
+      if (b.bonds.micromodulus.size() != b.bonds.partners.size()) throw Error(file + ":/bonds/micromodulus: expected one value per bond");
+      for (double c : b.bonds.micromodulus)
+        if (!std::isfinite(c)) throw Error(file + ":/bonds/micromodulus: value is not finite");
+    }
+    if (g.exists("family")) {
+      b.bonds.family = g.read<std::int32_t>("family");
+      if (b.bonds.family.size() != b.bonds.partners.size()) throw Error(file + ":/bonds/family: expected one value per bond");
+      const h5::Group t = g.open("tables");
+      std::vector<hsize_t> td;
+      const auto s = t.read<double>("stretch", &td);
+      const auto fo = t.read<double>("force");
+      if (td.size() != 2 || fo.size() != s.size()) throw Error(file + ":/bonds/tables: stretch and force must be [F,M]");
+      const std::size_t F = td[0], M = td[1];
+      for (std::size_t k = 0; k < F; ++k) {
+        b.bonds.table_stretch.emplace_back(s.begin() + static_cast<long>(k * M), s.begin() + static_cast<long>((k + 1) * M));
+        b.bonds.table_force.emplace_back(fo.begin() + static_cast<long>(k * M), fo.begin() + static_cast<long>((k + 1) * M));
+      }
+      for (auto fam : b.bonds.family)
+        if (fam < 0 || static_cast<std::size_t>(fam) >= F) throw Error(file + ":/bonds/family: index out of range");
+    }
+  }
+  validate(b, file);
+  if (!r.exists("box")) {
+    for (std::size_t d = 0; d < 3; ++d) {
+      double lo = 1e300, hi = -1e300;
+      for (std::size_t i = 0; i < n; ++i) { lo = std::min(lo, b.x0[3 * i + d]); hi = std::max(hi, b.x0[3 * i + d]); }
+      b.box.lo[d] = lo;
+      b.box.len[d] = std::max(hi - lo, b.lattice_spacing);
+    }
+  }
+  return b;
+}
+
+Body lattice_body(const Config& cfg, const std::string& t, const std::string& unit_style) {
+  Body b;
+  b.units = unit_style;
+  const double a = cfg.get_double(t + ".spacing", Range::positive());
+  const std::string region = cfg.get_choice(t + ".region", {"block", "cylinder", "sphere"});
+  const double rho = cfg.get_double(t + ".density", Range::positive());
+  const double vol = cfg.get_double(t + ".volume", a * a * a, Range::positive());
+  std::vector<double> origin = cfg.has(t + ".origin") ? cfg.get_doubles(t + ".origin") : std::vector<double>{0, 0, 0};
+  if (origin.size() != 3) cfg.fail(t + ".origin", "expected 3 numbers");
+  std::vector<double> vel = cfg.has(t + ".velocity") ? cfg.get_doubles(t + ".velocity") : std::vector<double>{0, 0, 0};
+  if (vel.size() != 3) cfg.fail(t + ".velocity", "expected 3 numbers");
+  b.lattice_spacing = a;
+  b.source = "lattice:" + region;
+  std::array<double, 3> lo{}, hi{};
+  std::array<bool, 3> per{false, false, false};
+  // Region test and bounding box.
+  std::vector<double> c3;
+  double radius = 0, alo = 0, ahi = 0;
+  int axis = 0;
+  std::array<double, 2> c2{};
+  if (region == "block") {
+    const auto l = cfg.get_doubles(t + ".lo"), h = cfg.get_doubles(t + ".hi");
+    if (l.size() != 3) cfg.fail(t + ".lo", "expected 3 numbers");
+    if (h.size() != 3) cfg.fail(t + ".hi", "expected 3 numbers");
+    for (std::size_t d = 0; d < 3; ++d) {
+      lo[d] = l[d];
+      hi[d] = h[d];
+      if (!(hi[d] > lo[d])) cfg.fail(t + ".hi", "must exceed lo in every direction");
+    }
+    // periodic = "xyz" (any subset): the block is a periodic cell along those directions.
+    const std::string p = cfg.get_string(t + ".periodic", "");
+    for (char ch : p) {
+      if (ch < 'x' || ch > 'z') cfg.fail(t + ".periodic", "expected letters from 'xyz', got '" + p + "'");
+      per[static_cast<std::size_t>(ch - 'x')] = true;
+    }
+  } else if (region == "cylinder") {
+    const std::string ax = cfg.get_choice(t + ".axis", {"x", "y", "z"});
+    axis = ax == "x" ? 0 : ax == "y" ? 1 : 2;
+    const auto c = cfg.get_doubles(t + ".center");
+    if (c.size() != 2) cfg.fail(t + ".center", "expected 2 numbers (the two coordinates other than the axis)");
+    c2 = {c[0], c[1]};
+    radius = cfg.get_double(t + ".radius", Range::positive());
+    alo = cfg.get_double(t + ".lo");
+    ahi = cfg.get_double(t + ".hi");
+    if (!(ahi > alo)) cfg.fail(t + ".hi", "must exceed lo");
+    int k = 0;
+    for (int d = 0; d < 3; ++d) {
+      const auto du = static_cast<std::size_t>(d);
+      if (d == axis) { lo[du] = alo; hi[du] = ahi; }
+      else { lo[du] = c2[static_cast<std::size_t>(k)] - radius; hi[du] = c2[static_cast<std::size_t>(k)] + radius; ++k; }
+    }
+  } else {
+    c3 = cfg.get_doubles(t + ".center");
+    if (c3.size() != 3) cfg.fail(t + ".center", "expected 3 numbers");
+    radius = cfg.get_double(t + ".radius", Range::positive());
+    for (std::size_t d = 0; d < 3; ++d) { lo[d] = c3[d] - radius; hi[d] = c3[d] + radius; }
+  }
+  b.box.periodic = per;
+  const double eps = 1e-9 * a;
+  auto inside = [&](const std::array<double, 3>& x) {
+    if (region == "block") {
+      for (std::size_t d = 0; d < 3; ++d) {
+        if (x[d] < lo[d] - eps) return false;
+        if (per[d] ? x[d] >= hi[d] - eps : x[d] > hi[d] + eps) return false;
+      }
+      return true;
+    }
+    if (region == "cylinder") {
+      const auto ax = static_cast<std::size_t>(axis);
+      if (x[ax] < alo - eps || x[ax] > ahi + eps) return false;
+      double r2 = 0;
+      int k = 0;
+      for (std::size_t d = 0; d < 3; ++d)
+        if (d != ax) { const double q = x[d] - c2[static_cast<std::size_t>(k++)]; r2 += q * q; }
+      return r2 <= radius * radius * (1 + 1e-12);
+    }
+    double r2 = 0;
+    for (std::size_t d = 0; d < 3; ++d) { const double q = x[d] - c3[d]; r2 += q * q; }
+    return r2 <= radius * radius * (1 + 1e-12);
+  };
+  std::array<long, 3> i0{}, i1{};
+  for (std::size_t d = 0; d < 3; ++d) {
+    i0[d] = static_cast<long>(std::floor((lo[d] - origin[d]) / a)) - 1;
+    i1[d] = static_cast<long>(std::ceil((hi[d] - origin[d]) / a)) + 1;
+  }
+  std::int64_t id = 1;
+  for (long k = i0[2]; k <= i1[2]; ++k)
+    for (long j = i0[1]; j <= i1[1]; ++j)
+      for (long i = i0[0]; i <= i1[0]; ++i) {
+        const std::array<double, 3> x{origin[0] + static_cast<double>(i) * a, origin[1] + static_cast<double>(j) * a,
+                                      origin[2] + static_cast<double>(k) * a};
+        if (!inside(x)) continue;
+        b.id.push_back(id++);
+        b.type.push_back(1);
+        b.x0.insert(b.x0.end(), x.begin(), x.end());
+        b.v0.insert(b.v0.end(), vel.begin(), vel.end());
+        b.volume.push_back(vol);
+        b.density.push_back(rho);
+      }
+  b.no_fail.assign(b.id.size(), 0);
+  for (std::size_t d = 0; d < 3; ++d) { b.box.lo[d] = lo[d]; b.box.len[d] = hi[d] - lo[d]; }
+  validate(b, cfg.where(t + ".region"));
+  return b;
+}
+
+namespace {
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+}  // namespace
+
+std::vector<std::size_t> sort_morton(Body& b) {
+  const std::size_t n = b.size();
+  std::array<double, 3> mn{1e300, 1e300, 1e300};
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t d = 0; d < 3; ++d) mn[d] = std::min(mn[d], b.x0[3 * i + d]);
+  const double cell = b.lattice_spacing > 0 ? b.lattice_spacing : 1.0;
+  std::vector<std::uint64_t> code(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t c = 0;
+    for (std::size_t d = 0; d < 3; ++d) {
+      const double q = std::floor((b.x0[3 * i + d] - mn[d]) / cell + 0.5);
+      c |= spread3(static_cast<std::uint64_t>(std::max(0.0, q))) << d;
+    }
+    code[i] = c;
+  }
+  std::vector<std::size_t> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::stable_sort(perm.begin(), perm.end(), [&](auto p, auto q) { return code[p] < code[q]; });
+  auto apply = [&](auto& v, std::size_t w) {
+    if (v.empty()) return;
+    auto old = v;
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t c = 0; c < w; ++c) v[w * k + c] = old[w * perm[k] + c];
+  };
+  apply(b.id, 1); apply(b.type, 1); apply(b.x0, 3); apply(b.v0, 3); apply(b.volume, 1); apply(b.density, 1);
+  apply(b.no_fail, 1);
+  if (!b.bonds.empty()) {
+    std::vector<std::size_t> inv(n);
+    for (std::size_t k = 0; k < n; ++k) inv[perm[k]] = k;
+    BodyBonds nb;
+    nb.offsets.assign(n + 1, 0);
+    nb.table_stretch = b.bonds.table_stretch;
+    nb.table_force = b.bonds.table_force;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t o = perm[k];
+      for (auto e = b.bonds.offsets[o]; e < b.bonds.offsets[o + 1]; ++e) {
+        const auto eu = static_cast<std::size_t>(e);
+        nb.partners.push_back(static_cast<std::int32_t>(inv[static_cast<std::size_t>(b.bonds.partners[eu])]));
+        if (!b.bonds.micromodulus.empty()) nb.micromodulus.push_back(b.bonds.micromodulus[eu]);
+        if (!b.bonds.family.empty()) nb.family.push_back(b.bonds.family[eu]);
+      }
+      nb.offsets[k + 1] = static_cast<std::int64_t>(nb.partners.size());
+    }
+    b.bonds = std::move(nb);
+  }
+  return perm;
+}
+
+}  // namespace cg::pd

@@ -1,0 +1,192 @@
+#include "cg/pd/bonds.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "cg/core/error.hpp"
+
+namespace cg::pd {
+
+std::size_t Bonds::broken_count() const {
+  std::size_t n = 0;
+  for (auto b : broken) n += b;
+  return n;
+}
+
+std::size_t Bonds::bytes() const {
+  return offsets.size() * sizeof(std::int64_t) + partner.size() * sizeof(std::int32_t) + r0.size() * sizeof(double) +
+         broken.size() + micromodulus.size() * sizeof(double) + family.size() * sizeof(std::int32_t);
+}
+
+Periodicity periodicity(const Box& box) {
+  Periodicity p;
+  for (int d = 0; d < 3; ++d) {
+    p.p[d] = box.periodic[static_cast<std::size_t>(d)];
+    p.len[d] = box.len[static_cast<std::size_t>(d)];
+    p.any = p.any || p.p[d];
+  }
+  return p;
+}
+
+Bonds build_bonds(const Body& b, double delta) {
+  const std::size_t n = b.size();
+  const Periodicity per = periodicity(b.box);
+  for (int d = 0; d < 3; ++d)
+    if (per.p[d] && per.len[d] < 2 * delta)
+      throw Error(b.source + ": periodic box length " + std::to_string(per.len[d]) + " along " + "xyz"[d] +
+                  " is shorter than twice the horizon " + std::to_string(delta));
+  // Cell list over x0 (cells >= delta).
+  std::array<double, 3> lo{}, hi{};
+  for (std::size_t d = 0; d < 3; ++d) {
+    lo[d] = 1e300;
+    hi[d] = -1e300;
+    for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], b.x0[3 * i + d]); hi[d] = std::max(hi[d], b.x0[3 * i + d]); }
+    if (per.p[d]) { lo[d] = b.box.lo[d]; hi[d] = b.box.lo[d] + b.box.len[d]; }
+  }
+  std::array<long, 3> nc{};
+  std::array<double, 3> cs{};
+  for (std::size_t d = 0; d < 3; ++d) {
+    const double L = std::max(hi[d] - lo[d], delta);
+    nc[d] = std::max(1L, static_cast<long>(std::floor(L / delta)));
+    if (!per.p[d]) nc[d] = std::max(1L, static_cast<long>(std::floor(L / delta)) + 1);
+    nc[d] = std::min(nc[d], 1024L);
+    cs[d] = per.p[d] ? L / static_cast<double>(nc[d]) : std::max(delta, L / static_cast<double>(nc[d]));
+  }
+  auto cell_of = [&](std::size_t i, std::size_t d) {
+    double q = (b.x0[3 * i + d] - lo[d]) / cs[d];
+    long c = static_cast<long>(std::floor(q));
+    if (per.p[d]) c = ((c % nc[d]) + nc[d]) % nc[d];
+    return std::clamp(c, 0L, nc[d] - 1);
+  };
+  const std::size_t ncell = static_cast<std::size_t>(nc[0] * nc[1] * nc[2]);
+  std::vector<std::size_t> head(ncell + 1, 0), cell(n), items(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = static_cast<std::size_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
+    head[cell[i] + 1]++;
+  }
+  for (std::size_t c = 0; c < ncell; ++c) head[c + 1] += head[c];
+  {
+    auto fill = head;
+    for (std::size_t i = 0; i < n; ++i) items[fill[cell[i]]++] = i;
+  }
+  const double d2 = delta * delta;
+  std::vector<std::vector<std::int32_t>> rows(n);
+  std::vector<std::vector<double>> rr(n);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    const long cx = cell_of(i, 0), cy = cell_of(i, 1), cz = cell_of(i, 2);
+    std::vector<std::pair<std::int32_t, double>> found;
+    auto range = [&](long c, std::size_t d, long& a, long& z) {
+      a = c - 1;
+      z = c + 1;
+      if (per.p[d] && nc[d] < 3) { a = 0; z = nc[d] - 1; }
+      if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
+    };
+    long ax, zx, ay, zy, az, zz;
+    range(cx, 0, ax, zx);
+    range(cy, 1, ay, zy);
+    range(cz, 2, az, zz);
+    for (long kz = az; kz <= zz; ++kz)
+      for (long ky = ay; ky <= zy; ++ky)
+        for (long kx = ax; kx <= zx; ++kx) {
+          const long wx = per.p[0] ? ((kx % nc[0]) + nc[0]) % nc[0] : kx;
+          const long wy = per.p[1] ? ((ky % nc[1]) + nc[1]) % nc[1] : ky;
+          const long wz = per.p[2] ? ((kz % nc[2]) + nc[2]) % nc[2] : kz;
+          const auto c = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
+          for (std::size_t q = head[c]; q < head[c + 1]; ++q) {
+            const std::size_t j = items[q];
+            if (j == i) continue;
+            double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
+            if (per.any) per.apply(dx, dy, dz);
+            const double rsq = dx * dx + dy * dy + dz * dz;
+            if (rsq <= d2) found.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq));
+          }
+        }
+    std::sort(found.begin(), found.end());
+    found.erase(std::unique(found.begin(), found.end(), [](auto& p, auto& q) { return p.first == q.first; }), found.end());
+    for (auto& [j, r] : found) { rows[i].push_back(j); rr[i].push_back(r); }
+  }
+  Bonds bo;
+  bo.offsets.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = bo.offsets[i] + static_cast<std::int64_t>(rows[i].size());
+  bo.partner.resize(static_cast<std::size_t>(bo.offsets[n]));
+  bo.r0.resize(bo.partner.size());
+  bo.broken.assign(bo.partner.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::copy(rows[i].begin(), rows[i].end(), bo.partner.begin() + bo.offsets[i]);
+    std::copy(rr[i].begin(), rr[i].end(), bo.r0.begin() + bo.offsets[i]);
+    std::vector<std::int32_t>().swap(rows[i]);
+    std::vector<double>().swap(rr[i]);
+  }
+  for (double r : bo.r0)
+    if (!(r > 0)) throw Error(b.source + ": two nodes share the same reference position");
+  if (bo.partner.empty())
+    throw Error(b.source + ": horizon " + std::to_string(delta) + " is below the node spacing: no bonds");
+  return bo;
+}
+
+Bonds bonds_from_body(const Body& b) {
+  const std::size_t n = b.size();
+  const Periodicity per = periodicity(b.box);
+  Bonds bo;
+  bo.offsets = b.bonds.offsets;
+  bo.partner = b.bonds.partners;
+  bo.micromodulus = b.bonds.micromodulus;
+  bo.family = b.bonds.family;
+  bo.broken.assign(bo.partner.size(), 0);
+  bo.r0.resize(bo.partner.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bo.partner[k]);
+      double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
+      if (per.any) per.apply(dx, dy, dz);
+      bo.r0[k] = std::sqrt(dx * dx + dy * dy + dz * dz);
+      if (!(bo.r0[k] > 0)) throw Error(b.source + ": bond " + std::to_string(b.id[i]) + "-" + std::to_string(b.id[j]) + " has zero length");
+    }
+  return bo;
+}
+
+std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const double u[3], const double w[3]) {
+  // Segment-parallelogram intersection (solve p0 + a u + c w = x_i + t (x_j - x_i)).
+  const Periodicity per = periodicity(b.box);
+  std::size_t cut = 0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bonds.partner[k]);
+      double d[3] = {b.x0[3 * j] - b.x0[3 * i], b.x0[3 * j + 1] - b.x0[3 * i + 1], b.x0[3 * j + 2] - b.x0[3 * i + 2]};
+      if (per.any) per.apply(d[0], d[1], d[2]);
+      const Eigen::Vector3d D(d[0], d[1], d[2]), U(u[0], u[1], u[2]), W(w[0], w[1], w[2]);
+      const Eigen::Vector3d r(b.x0[3 * i] - p0[0], b.x0[3 * i + 1] - p0[1], b.x0[3 * i + 2] - p0[2]);
+      Eigen::Matrix3d M;
+      M.col(0) = U;
+      M.col(1) = W;
+      M.col(2) = -D;
+      if (std::abs(M.determinant()) < 1e-300) continue;
+      const Eigen::Vector3d s = M.colPivHouseholderQr().solve(r);
+      if (s[0] >= 0 && s[0] <= 1 && s[1] >= 0 && s[1] <= 1 && s[2] > 0 && s[2] < 1 && !bonds.broken[k]) {
+        bonds.broken[k] = 1;
+        ++cut;
+      }
+    }
+  return cut;
+}
+
+std::vector<double> damage(const Bonds& bonds, const Body& b) {
+  std::vector<double> d(b.size(), 0.0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    double all = 0, alive = 0;
+    for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+      const double v = b.volume[static_cast<std::size_t>(bonds.partner[k])];
+      all += v;
+      if (!bonds.broken[k]) alive += v;
+    }
+    d[i] = all != 0.0 ? 1.0 - alive / all : 0.0;
+  }
+  return d;
+}
+
+}  // namespace cg::pd

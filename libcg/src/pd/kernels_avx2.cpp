@@ -1,0 +1,23 @@
+// The bond loops compiled for avx2 x86-64 (see kernels.hpp).
+#pragma GCC optimize("no-math-errno", "no-trapping-math")
+#pragma GCC target("avx2,fma")
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+#include "kernels.hpp"
+
+namespace cg::pd::kernels {
+namespace avx2_isa {
+#include "bond_kernels.inc"
+}  // namespace avx2_isa
+
+const Table& avx2() {
+  static const Table t{&avx2_isa::pmb_entry, &avx2_isa::pmb_per_bond_entry, &avx2_isa::table_entry, &avx2_isa::lps_entry, "avx2"};
+  return t;
+}
+
+}  // namespace cg::pd::kernels

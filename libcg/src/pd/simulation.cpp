@@ -1,0 +1,329 @@
+#include "cg/pd/simulation.hpp"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <numeric>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/io/hdf5.hpp"
+
+namespace cg::pd {
+namespace {
+
+inline std::uint64_t splitmix(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// Standard normal deviate keyed on (seed, step, id, component).
+inline double gauss(std::uint64_t seed, std::int64_t step, std::int64_t id, int d) {
+  const std::uint64_t base = splitmix(seed ^ splitmix(static_cast<std::uint64_t>(step) * 0x100000001b3ULL ^
+                                                      splitmix(static_cast<std::uint64_t>(id) * 4 + static_cast<std::uint64_t>(d))));
+  const std::uint64_t h1 = splitmix(base), h2 = splitmix(base ^ 0xdeadbeefcafef00dULL);
+  const double u1 = (static_cast<double>(h1 >> 11) + 0.5) * 0x1.0p-53;
+  const double u2 = static_cast<double>(h2 >> 11) * 0x1.0p-53;
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+bool in_box(const double* p, const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
+  for (std::size_t d = 0; d < 3; ++d)
+    if (p[d] < lo[d] || p[d] > hi[d]) return false;
+  return true;
+}
+
+}  // namespace
+
+Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bonds bonds)
+    : body_(std::move(body)), model_(std::move(model)), opt_(std::move(opt)), bonds_(std::move(bonds)) {
+  u_ = &cg::units(body_.units);
+  if (!(opt_.dt > 0)) throw UsageError("time step must be positive");
+  const std::size_t n = body_.size();
+  box_ = body_.box;
+  per_ = periodicity(box_);
+  if (opt_.ensemble == "nph" && !(per_.p[0] && per_.p[1] && per_.p[2]))
+    throw UsageError("ensemble 'nph' needs a body periodic in x, y and z");
+  if (bonds_.offsets.empty()) bonds_ = body_.bonds.empty() ? build_bonds(body_, model_->horizon()) : bonds_from_body(body_);
+  x_ = body_.x0;
+  v_ = body_.v0.empty() ? std::vector<double>(3 * n, 0.0) : body_.v0;
+  f_.assign(3 * n, 0.0);
+  a_.assign(3 * n, 0.0);
+  s0_.assign(n, DBL_MAX);  // LAMMPS: no bond breaks in the setup force call
+  s0_new_.assign(n, DBL_MAX);
+  energy_.assign(n, 0.0);
+  if (body_.no_fail.size() != n) body_.no_fail.assign(n, 0);
+  group_.assign(n, 0);
+  group_velocity_.assign(n, {0, 0, 0});
+  for (const auto& bc : opt_.boundaries) {
+    std::size_t hit = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!in_box(&body_.x0[3 * i], bc.lo, bc.hi)) continue;
+      ++hit;
+      if (bc.kind == BoundaryCondition::Kind::fixed) { group_[i] = 1; for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0; }
+      else if (bc.kind == BoundaryCondition::Kind::velocity) { group_[i] = 2; group_velocity_[i] = bc.value; }
+      else {
+        if (body_force_.empty()) body_force_.assign(3 * n, 0.0);
+        for (std::size_t d = 0; d < 3; ++d) body_force_[3 * i + d] += bc.value[d];
+      }
+    }
+    if (hit == 0) throw UsageError("boundary '" + bc.name + "': its region contains no node");
+  }
+  apply_velocity_bcs();
+  cparams_.c = model_->contact_micromodulus();
+  cparams_.delta = model_->horizon();
+  cparams_.lc = body_.lattice_spacing;
+  if (opt_.contact_skin <= 0) opt_.contact_skin = 0.5 * body_.lattice_spacing;
+  ForceInput in;
+  in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
+  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  model_->setup(bonds_, in);
+}
+
+void Simulation::apply_velocity_bcs() {
+  for (std::size_t i = 0; i < body_.size(); ++i) {
+    if (group_[i] == 1) for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
+    else if (group_[i] == 2) for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] = group_velocity_[i][d];
+  }
+}
+
+double Simulation::stable_dt() const {
+  ForceInput in;
+  in.n = body_.size(); in.vol = body_.volume.data(); in.half_lc = 0.5 * body_.lattice_spacing;
+  double dt = DBL_MAX;
+  for (std::size_t i = 0; i < body_.size(); ++i) {
+    const double k = model_->node_stiffness(bonds_, in, i);
+    if (k > 0) dt = std::min(dt, std::sqrt(2.0 * body_.density[i] / (k * u_->ftm2v)));
+  }
+  return dt;
+}
+
+void Simulation::forces(bool energy, bool allow_break) {
+  const std::size_t n = body_.size();
+  std::fill(f_.begin(), f_.end(), 0.0);
+  if (energy) std::fill(energy_.begin(), energy_.end(), 0.0);
+  per_.len[0] = box_.len[0]; per_.len[1] = box_.len[1]; per_.len[2] = box_.len[2];
+  if (opt_.contact) {
+    if (contacts_.stale(x_.data(), n)) contacts_.build(x_.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin);
+    contact_forces(contacts_, cparams_, x_.data(), body_.x0.data(), body_.volume.data(), n, per_, f_.data(),
+                   energy ? energy_.data() : nullptr);
+  }
+  ForceInput in;
+  in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
+  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  ForceOutput out;
+  out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
+  std::vector<std::uint8_t> saved;
+  if (!allow_break) saved = bonds_.broken;
+  model_->compute(bonds_, in, out);
+  for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
+  if (allow_break) s0_.swap(s0_new_);
+  else bonds_.broken = std::move(saved);
+  add_external(energy);
+  const double ftm2v = u_->ftm2v;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = ftm2v / body_.density[i];
+    a_[3 * i] = f_[3 * i] * s; a_[3 * i + 1] = f_[3 * i + 1] * s; a_[3 * i + 2] = f_[3 * i + 2] * s;
+  }
+}
+
+void Simulation::add_external(bool energy) {
+  const std::size_t n = body_.size();
+  indenter_energy_ = 0;
+  wall_energy_ = 0;
+  if (opt_.indenter.enabled) {
+    const auto& id = opt_.indenter;
+    const double t = time();
+    const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
+    double e = 0;
+#pragma omp parallel for schedule(static) reduction(+ : e)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
+      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double dr = r - id.radius;
+      if (dr >= 0.0) continue;
+      const double fmag = id.k * dr * dr;
+      f_[3 * i] += dx * fmag / r; f_[3 * i + 1] += dy * fmag / r; f_[3 * i + 2] += dz * fmag / r;
+      e -= body_.volume[i] * id.k / 3.0 * dr * dr * dr;
+    }
+    indenter_energy_ = e;
+  }
+  for (const auto& w : opt_.walls) {
+    double e = 0;
+    const auto ax = static_cast<std::size_t>(w.axis);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d = (x_[3 * i + ax] - w.position) * w.side;  // >= 0 on the allowed side
+      if (d >= 0) continue;
+      f_[3 * i + ax] += w.side * w.k * d * d;
+      e -= body_.volume[i] * w.k / 3.0 * d * d * d;
+    }
+    wall_energy_ += e;
+  }
+  if (!body_force_.empty())
+    for (std::size_t k = 0; k < 3 * n; ++k) f_[k] += body_force_[k];
+  (void)energy;
+}
+
+void Simulation::thermostat() {
+  if (opt_.ensemble != "langevin") return;
+  const std::size_t n = body_.size();
+  const double kT = u_->boltz * opt_.temperature / u_->mvv2e;
+  const double tau = opt_.tau, dt = opt_.dt;
+  const auto seed = opt_.seed;
+  const std::int64_t st = step_;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (group_[i] != 0) continue;
+    const double m = body_.density[i] * body_.volume[i];
+    const double sig = std::sqrt(2.0 * kT / (m * tau * dt));
+    for (int d = 0; d < 3; ++d)
+      a_[3 * i + static_cast<std::size_t>(d)] += -v_[3 * i + static_cast<std::size_t>(d)] / tau + sig * gauss(seed, st, body_.id[i], d);
+  }
+}
+
+void Simulation::setup() {
+  forces(false, true);
+  thermostat();
+  setup_done_ = true;
+}
+
+void Simulation::step() {
+  if (!setup_done_) setup();
+  const std::size_t n = body_.size();
+  const double dt = opt_.dt, h = 0.5 * dt;
+  const bool nph = opt_.ensemble == "nph";
+  if (nph) {
+    // half kick of the barostat
+    ThermoRow t = thermo();
+    const double vol = box_.volume();
+    eps_rate_ += h * 3.0 * vol * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
+  }
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (group_[i] == 1) continue;
+    for (std::size_t d = 0; d < 3; ++d) {
+      const std::size_t k = 3 * i + d;
+      if (group_[i] == 0) v_[k] += h * a_[k];
+      x_[k] += dt * v_[k];
+    }
+  }
+  if (nph) {
+    const double g = std::exp(eps_rate_ * dt);
+    const double c = std::exp(-eps_rate_ * dt);
+    for (std::size_t k = 0; k < 3 * n; ++k) {
+      const std::size_t d = k % 3;
+      x_[k] = box_.lo[d] + (x_[k] - box_.lo[d]) * g;
+      v_[k] *= c;
+    }
+    for (auto& L : box_.len) L *= g;
+    box_scale_ *= g;
+  }
+  ++step_;
+  forces(false, true);
+  thermostat();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (group_[i] != 0) continue;
+    for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
+  }
+  if (nph) {
+    ThermoRow t = thermo();
+    eps_rate_ += h * 3.0 * box_.volume() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
+  }
+}
+
+void Simulation::run(std::int64_t steps) {
+  for (std::int64_t s = 0; s < steps; ++s) step();
+}
+
+void Simulation::compute_forces_only() { forces(false, false); }
+
+ThermoRow Simulation::thermo() {
+  // Energies need a force evaluation with energy accumulation; keep f, a and the bonds untouched.
+  const auto f_save = f_;
+  const auto a_save = a_;
+  forces(true, false);
+  f_ = f_save;
+  a_ = a_save;
+  ThermoRow t;
+  t.step = step_;
+  t.time = time();
+  const std::size_t n = body_.size();
+  double ke = 0, lke = 0, pe = 0;
+  double kt[6] = {0, 0, 0, 0, 0, 0};
+  std::size_t nfree = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double m = body_.density[i] * body_.volume[i];
+    const double* v = &v_[3 * i];
+    const double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    ke += 0.5 * m * v2;
+    lke += 0.5 * body_.density[i] * v2;
+    pe += body_.volume[i] * energy_[i];
+    kt[0] += m * v[0] * v[0]; kt[1] += m * v[1] * v[1]; kt[2] += m * v[2] * v[2];
+    kt[3] += m * v[0] * v[1]; kt[4] += m * v[0] * v[2]; kt[5] += m * v[1] * v[2];
+    if (group_[i] == 0) ++nfree;
+  }
+  t.kinetic = ke * u_->mvv2e;
+  t.lammps_ke = lke * u_->mvv2e;
+  t.potential = pe + wall_energy_;
+  t.total = t.kinetic + t.potential;
+  t.indenter_energy = indenter_energy_;
+  const double dof = 3.0 * static_cast<double>(nfree) - opt_.extra_dof;
+  t.temperature = dof > 0 ? 2.0 * t.kinetic / (dof * u_->boltz) : 0.0;
+  double vol = 0;
+  if (per_.p[0] && per_.p[1] && per_.p[2]) vol = box_.volume();
+  else for (std::size_t i = 0; i < n; ++i) vol += body_.volume[i];
+  t.volume = vol;
+  for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
+  t.pressure = -(t.stress[0] + t.stress[1] + t.stress[2]) / 3.0;
+  t.broken_bonds = bonds_.broken_count() / 2;
+  return t;
+}
+
+void Simulation::write_checkpoint(const std::filesystem::path& path) const {
+  const h5::File f = h5::File::create(path);
+  const h5::Group g = f.root().create("checkpoint");
+  g.set_attr("schema_version", std::int64_t{1});
+  g.set_attr("model", model_->describe());
+  g.set_attr("step", step_);
+  g.set_attr("eps_rate", eps_rate_);
+  g.set_attr("box_len", std::vector<double>{box_.len[0], box_.len[1], box_.len[2]});
+  const auto n = static_cast<hsize_t>(body_.size());
+  g.write("id", body_.id, {n});
+  g.write("x", x_, {n, 3});
+  g.write("v", v_, {n, 3});
+  g.write("a", a_, {n, 3});
+  g.write("f", f_, {n, 3});
+  g.write("s0", s0_, {n});
+  g.write("broken", bonds_.broken, {static_cast<hsize_t>(bonds_.broken.size())});
+}
+
+void Simulation::read_checkpoint(const std::filesystem::path& path) {
+  const h5::File f = h5::File::open_read(path);
+  const std::string where = path.string() + ":/checkpoint";
+  if (!f.root().exists("checkpoint")) throw Error(where + ": missing (not a cg-pd checkpoint)");
+  const h5::Group g = f.root().open("checkpoint");
+  if (g.attr_string("model") != model_->describe())
+    throw Error(where + ": written for '" + g.attr_string("model") + "', this run uses '" + model_->describe() + "'");
+  const auto id = g.read<std::int64_t>("id");
+  if (id != body_.id) throw Error(where + "/id: the checkpoint's nodes differ from this body's");
+  auto rd = [&](const std::string& name, std::vector<double>& v) {
+    auto r = g.read<double>(name);
+    if (r.size() != v.size()) throw Error(where + "/" + name + ": wrong size");
+    v = std::move(r);
+  };
+  rd("x", x_); rd("v", v_); rd("a", a_); rd("f", f_); rd("s0", s0_);
+  auto br = g.read<std::uint8_t>("broken");
+  if (br.size() != bonds_.broken.size()) throw Error(where + "/broken: the bond count differs from this body's");
+  bonds_.broken = std::move(br);
+  step_ = g.attr_int("step");
+  eps_rate_ = g.attr_double("eps_rate");
+  const auto L = g.attr_doubles("box_len");
+  for (std::size_t d = 0; d < 3; ++d) box_.len[d] = L[d];
+  setup_done_ = true;
+}
+
+}  // namespace cg::pd

@@ -1,0 +1,37 @@
+// cg-pd: the peridynamic dynamics engine (PMB, linear, tabulated, LPS; NVE, Langevin, NPH;
+// damage, contact, indenter, walls). Options are parsed here; the physics is in libcg/pd.
+#include <cstdio>
+
+#include "app/app.hpp"
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/io/atomic_file.hpp"
+#include "cg/pd/run.hpp"
+
+int main(int argc, char** argv) {
+  cg::app::App app("cg-pd", "Peridynamic dynamics of a PD body (LAMMPS PERI conventions)",
+                   "cg-pd -c run.toml -o pd.h5   (see docs/tools/cg-pd.md)");
+  app.add_config();
+  app.add_output("pd.h5", "H5MD trajectory of the nodes");
+  bool list_models = false;
+  std::string export_dir;
+  app.cli().add_flag("--list-models", list_models, "list the registered PD models and exit");
+  app.cli().add_option("--export-lammps", export_dir,
+                       "write DIR/body.data and DIR/in.pd for the same problem under LAMMPS (mpirun lmp -in in.pd) and exit");
+  return app.run(argc, argv, [&] {
+    if (list_models) {
+      for (const auto& m : cg::pd::model_registry()) std::printf("%-10s %s\n", m.name.c_str(), m.summary.c_str());
+      return 0;
+    }
+    if (app.config_path.empty()) throw cg::UsageError("-c/--config: a run configuration is required (see --help)");
+    cg::Config cfg = app.load_config();
+    cg::pd::RunPlan plan = cg::pd::plan_from_config(cfg);
+    if (!export_dir.empty()) {
+      cg::pd::export_lammps(*plan.sim, plan.steps, plan.thermo_every, export_dir);
+      cg::info("wrote " + export_dir + "/body.data and " + export_dir + "/in.pd");
+      return 0;
+    }
+    cg::pd::execute(plan, app.output, app.provenance(cfg));
+    return 0;
+  });
+}
