@@ -179,7 +179,7 @@ void bond_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
   constexpr double inf = std::numeric_limits<double>::infinity();
   double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
   const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5)
+#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < n; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     const std::int64_t k0 = off[i], k1 = off[i + 1];
@@ -299,7 +299,7 @@ void lps_loop(const LpsData& L, double delta, const Failure& fail, Bonds& b, con
   a.inverse = L.inverse;
   const std::int64_t* off = b.offsets.data();
   const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < n; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     const double th = lps_theta_row<Periodic>(a, i, off[i], off[i + 1]);
@@ -307,7 +307,7 @@ void lps_loop(const LpsData& L, double delta, const Failure& fail, Bonds& b, con
   }
   constexpr double inf = std::numeric_limits<double>::infinity();
   double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5)
+#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < n; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     const std::int64_t k0 = off[i], k1 = off[i + 1];

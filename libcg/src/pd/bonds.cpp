@@ -75,7 +75,7 @@ Bonds build_bonds(const Body& b, double delta) {
   const double d2 = delta * delta;
   std::vector<std::vector<std::int32_t>> rows(n);
   std::vector<std::vector<double>> rr(n);
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const long cx = cell_of(i, 0), cy = cell_of(i, 1), cz = cell_of(i, 2);
     std::vector<std::pair<std::int32_t, double>> found;
@@ -176,7 +176,7 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 
 std::vector<double> damage(const Bonds& bonds, const Body& b) {
   std::vector<double> d(b.size(), 0.0);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (b.size() >= kOmpMinNodes)
   for (std::size_t i = 0; i < b.size(); ++i) {
     double all = 0, alive = 0;
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {

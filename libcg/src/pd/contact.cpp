@@ -63,7 +63,7 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
   const double rc2 = rc * rc;
   std::vector<std::int32_t> count(n, 0);
   std::vector<std::vector<std::int32_t>> rows(n);
-#pragma omp parallel for schedule(dynamic, 512)
+#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
     std::array<long, 3> a{}, z{};
@@ -100,7 +100,7 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   if (xbuild_.size() != 3 * n) return true;
   const double lim = 0.25 * skin_ * skin_;
   int bad = 0;
-#pragma omp parallel for schedule(static) reduction(| : bad)
+#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
     if (dx * dx + dy * dy + dz * dz > lim) bad |= 1;
@@ -114,7 +114,7 @@ void contact_forces(const ContactList& list, const ContactParams& p, const doubl
   const auto& pa = list.partners();
   const double dmax = 1.35 * p.lc;
   const auto nn = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < nn; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
     double fx = 0, fy = 0, fz = 0, e = 0;

@@ -122,7 +122,7 @@ class LinearPmb final : public BondBasedModel {
     const double* x0 = in.x0;
     double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
     const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5)
+#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
     for (std::int64_t ii = 0; ii < n; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
       const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];

@@ -123,7 +123,7 @@ void Simulation::forces(bool energy, bool allow_break) {
   else bonds_.broken = std::move(saved);
   add_external(energy);
   const double ftm2v = u_->ftm2v;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const double s = ftm2v / body_.density[i];
     a_[3 * i] = f_[3 * i] * s; a_[3 * i + 1] = f_[3 * i + 1] * s; a_[3 * i + 2] = f_[3 * i + 2] * s;
@@ -139,7 +139,7 @@ void Simulation::add_external(bool energy) {
     const double t = time();
     const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
     double e = 0;
-#pragma omp parallel for schedule(static) reduction(+ : e)
+#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodes)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
       const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -174,7 +174,7 @@ void Simulation::thermostat() {
   const double tau = opt_.tau, dt = opt_.dt;
   const auto seed = opt_.seed;
   const std::int64_t st = step_;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
     const double m = body_.density[i] * body_.volume[i];
@@ -201,7 +201,7 @@ void Simulation::step() {
     const double vol = box_.volume();
     eps_rate_ += h * 3.0 * vol * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
   }
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] == 1) continue;
     for (std::size_t d = 0; d < 3; ++d) {
@@ -224,7 +224,7 @@ void Simulation::step() {
   ++step_;
   forces(false, true);
   thermostat();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
     for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];

@@ -16,6 +16,10 @@
 
 namespace cg::pd {
 
+// Loops over fewer nodes than this run on one thread (OpenMP start-up and barriers cost more
+// than they save on small bodies, and much more on a loaded machine).
+inline constexpr std::size_t kOmpMinNodes = 2048;
+
 struct Bonds {
   std::vector<std::int64_t> offsets;   // N+1
   std::vector<std::int32_t> partner;   // nnz

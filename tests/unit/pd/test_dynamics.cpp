@@ -1,0 +1,273 @@
+// Dynamics tests: NVE energy conservation, Langevin statistics (temperature, Maxwell-Boltzmann,
+// equipartition, heat capacity), dispersion, NPH, checkpoint continuity. lj units (k_B = 1).
+#include <gsl/gsl_cdf.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <random>
+
+#include "pd_util.hpp"
+#include "support/testing.hpp"
+
+using namespace cg::pd;
+using cg::pd::test::block;
+using cg::pd::test::simulate;
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+
+struct Stats {
+  double mean = 0, err = 0;  // block-average standard error
+};
+
+// Mean and its standard error from `nb` block averages (blocks much longer than the
+// correlation time make the block means independent).
+Stats block_stats(const std::vector<double>& x, int nb = 20) {
+  Stats s;
+  const std::size_t len = x.size() / static_cast<std::size_t>(nb);
+  std::vector<double> m(static_cast<std::size_t>(nb));
+  for (int b = 0; b < nb; ++b)
+    m[static_cast<std::size_t>(b)] = std::accumulate(x.begin() + static_cast<long>(b * len), x.begin() + static_cast<long>((b + 1) * len), 0.0) / static_cast<double>(len);
+  s.mean = std::accumulate(m.begin(), m.end(), 0.0) / nb;
+  double v = 0;
+  for (double q : m) v += (q - s.mean) * (q - s.mean);
+  s.err = std::sqrt(v / (nb - 1) / nb);
+  return s;
+}
+
+Body lj_block(int nx, int ny, int nz) { return block(nx, ny, nz, 1.0, 1.0, true, "lj"); }
+
+}  // namespace
+
+// NVE: velocity Verlet is symplectic, so the total energy shows bounded O((omega dt)^2)
+// fluctuations and no drift. Over 1e4 steps at dt = 0.005 of the stable step (fluctuations
+// ~ (omega_max dt)^2/24 ~ 4e-6), the drift (least-squares slope x duration) must be below 1e-6
+// of the total energy, and the largest deviation below 1e-5.
+TEST(PdNve, EnergyDrift) {
+  for (const std::string name : {"pmb", "lps"}) {
+    auto m = name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{});
+    Options o;
+    o.dt = 1.0;
+    auto probe = simulate(lj_block(6, 6, 6), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{}), o);
+    o.dt = 0.005 * probe->stable_dt();
+    auto sim = simulate(lj_block(6, 6, 6), std::move(m), o);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> g(0, 0.05);
+    for (auto& v : sim->v()) v = g(rng);
+    sim->setup();
+    std::vector<double> t, e;
+    for (int s = 0; s <= 10000; ++s) {
+      if (s % 20 == 0) {
+        const auto th = sim->thermo();
+        t.push_back(th.time);
+        e.push_back(th.total);
+      }
+      if (s < 10000) sim->step();
+    }
+    const double tm = std::accumulate(t.begin(), t.end(), 0.0) / static_cast<double>(t.size());
+    const double em = std::accumulate(e.begin(), e.end(), 0.0) / static_cast<double>(e.size());
+    double sxy = 0, sxx = 0, dev = 0;
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      sxy += (t[k] - tm) * (e[k] - em);
+      sxx += (t[k] - tm) * (t[k] - tm);
+      dev = std::max(dev, std::abs(e[k] - e[0]));
+    }
+    const double drift = std::abs(sxy / sxx) * (t.back() - t.front());
+    EXPECT_LT(drift, 1e-6 * std::abs(em)) << name;
+    EXPECT_LT(dev, 1e-5 * std::abs(em)) << name;
+    RecordProperty("drift_" + name, std::to_string(drift / std::abs(em)));
+    EXPECT_GT(em, 0.0);
+  }
+}
+
+// Langevin on a linear (harmonic) periodic PD body, N = 216 nodes, 3 translational zero modes:
+//  - mean temperature within 1% of the target (statistical error ~0.2%, time-step bias
+//    ~dt/(2 tau) = 0.5%);
+//  - velocities v sqrt(m/kT) pass a Kolmogorov-Smirnov test against N(0,1) at the 1% level
+//    (frames 5 tau apart, so independent);
+//  - KE = 3N kT/2 and PE = (3N-3) kT/2 within 4 standard errors (block averages) and 1.5%;
+//  - heat capacity <dE^2>/(k_B T^2) = (3N - 3/2) k_B (i.e. 3N k_B less the zero modes' PE)
+//    within 4 standard errors of the block estimates.
+TEST(PdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
+  Options o;
+  o.dt = 0.01;
+  o.ensemble = "langevin";
+  o.temperature = 1.0;
+  o.tau = 1.0;
+  o.seed = 42;
+  o.contact = false;
+  auto sim = simulate(lj_block(6, 6, 6), make_linear_pmb(1.0, 1.5), o);
+  ASSERT_LT(o.dt, 0.2 * sim->stable_dt());
+  const double N = static_cast<double>(sim->size());
+  sim->setup();
+  sim->run(2000);  // equilibrate (20 tau)
+  std::vector<double> T, KE, PE, E;
+  std::vector<double> z;  // standardized velocity components
+  const int steps = 120000;
+  for (int s = 1; s <= steps; ++s) {
+    sim->step();
+    if (s % 10 == 0) {
+      const auto th = sim->thermo();
+      T.push_back(th.temperature);
+      KE.push_back(th.kinetic);
+      PE.push_back(th.potential);
+      E.push_back(th.total);
+    }
+    if (s % 500 == 0)
+      for (std::size_t i = 0; i < sim->size(); ++i)
+        for (int d = 0; d < 3; ++d) z.push_back(sim->v()[3 * i + d] * std::sqrt(sim->body().mass(i) / o.temperature));
+  }
+  const Stats t = block_stats(T);
+  EXPECT_NEAR(t.mean, 1.0, 0.01) << "mean T " << t.mean << " +- " << t.err;
+  const Stats ke = block_stats(KE), pe = block_stats(PE);
+  const double ke_x = 1.5 * N, pe_x = 0.5 * (3 * N - 3);
+  EXPECT_LT(std::abs(ke.mean - ke_x), std::max(4 * ke.err, 0.0)) << ke.mean << " vs " << ke_x << " +- " << ke.err;
+  EXPECT_LT(std::abs(ke.mean / ke_x - 1), 0.015);
+  EXPECT_LT(std::abs(pe.mean - pe_x), 4 * pe.err + 0.005 * pe_x) << pe.mean << " vs " << pe_x << " +- " << pe.err;
+  EXPECT_LT(std::abs(pe.mean / pe_x - 1), 0.015);
+  // Heat capacity from block variances of E.
+  const int nb = 20;
+  const std::size_t len = E.size() / nb;
+  std::vector<double> cb;
+  for (int b = 0; b < nb; ++b) {
+    const auto first = E.begin() + static_cast<long>(b * len), last = first + static_cast<long>(len);
+    const double m = std::accumulate(first, last, 0.0) / static_cast<double>(len);
+    double v = 0;
+    for (auto it = first; it != last; ++it) v += (*it - m) * (*it - m);
+    cb.push_back(v / static_cast<double>(len - 1) / (o.temperature * o.temperature));
+  }
+  const Stats C = block_stats(cb, nb);
+  const double C_x = 3 * N - 1.5;
+  EXPECT_LT(std::abs(C.mean - C_x), 4 * C.err) << "C = " << C.mean << " +- " << C.err << " expected " << C_x;
+  ::testing::Test::RecordProperty("heat_capacity", std::to_string(C.mean) + " +- " + std::to_string(C.err));
+  // Kolmogorov-Smirnov against the standard normal.
+  std::sort(z.begin(), z.end());
+  double D = 0;
+  const double n = static_cast<double>(z.size());
+  for (std::size_t k = 0; k < z.size(); ++k) {
+    const double F = gsl_cdf_ugaussian_P(z[k]);
+    D = std::max({D, std::abs(F - static_cast<double>(k) / n), std::abs(static_cast<double>(k + 1) / n - F)});
+  }
+  EXPECT_LT(D * std::sqrt(n), 1.628) << "KS D = " << D << " with n = " << n;  // alpha = 0.01
+}
+
+// Dispersion measured from a run: a standing longitudinal wave u_x = A sin(k x) in a periodic
+// linear body oscillates at rho omega^2 = sum_j (c/|xi|) V_j beta_j (xi_x/|xi|)^2 (1 - cos k xi_x),
+// the discrete form of (1/rho) int C(xi)(1 - cos k.xi) dV. The frequency is measured from the
+// zero crossings of the mode amplitude; tolerance 1e-3 (velocity Verlet's frequency error is
+// (omega dt)^2/24 ~ 1e-5 here). The nonlinear PMB at small amplitude (1e-6) must agree too.
+TEST(PdDispersion, StandingWaveFrequency) {
+  for (const std::string name : {"linear", "pmb"})
+    for (int mode : {1, 5}) {
+      Options o;
+      o.dt = 0.02;
+      o.contact = false;
+      const int nx = 24;
+      auto sim = simulate(lj_block(nx, 4, 4), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_linear_pmb(1.0, 1.5), o);
+      const double k = 2 * kPi * mode / nx, A = name == "pmb" ? 1e-6 : 1e-2;
+      const auto& x0 = sim->body().x0;
+      double w2 = 0;
+      {
+        const auto& b = sim->bonds();
+        const std::size_t i = 0;
+        for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+          const auto j = static_cast<std::size_t>(b.partner[q]);
+          double dx = x0[3 * j] - x0[3 * i];
+          dx -= nx * std::round(dx / nx);
+          const double r0 = b.r0[q];
+          w2 += (1.0 / r0) * 1.0 * partial_volume_scale(r0, 1.5, 0.5) * (dx / r0) * (dx / r0) * (1 - std::cos(k * dx));
+        }
+      }
+      const double omega = std::sqrt(w2);
+      for (std::size_t i = 0; i < sim->size(); ++i) sim->x()[3 * i] = x0[3 * i] + A * std::sin(k * x0[3 * i]);
+      auto amp = [&] {
+        double p = 0, q = 0;
+        for (std::size_t i = 0; i < sim->size(); ++i) {
+          const double s = std::sin(k * x0[3 * i]);
+          p += (sim->x()[3 * i] - x0[3 * i]) * s;
+          q += s * s;
+        }
+        return p / q / A;
+      };
+      sim->setup();
+      std::vector<double> crossings;
+      double prev = amp();
+      const int steps = static_cast<int>(std::ceil(6 * kPi / omega / o.dt));
+      for (int s = 1; s <= steps; ++s) {
+        sim->step();
+        const double cur = amp();
+        if ((prev > 0) != (cur > 0)) crossings.push_back(sim->time() - o.dt * cur / (cur - prev));
+        prev = cur;
+      }
+      ASSERT_GE(crossings.size(), 3u);
+      const double period = 2 * (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+      const double measured = 2 * kPi / period;
+      EXPECT_NEAR(measured / omega, 1.0, 1e-3) << name << " mode " << mode << ": " << measured << " vs " << omega;
+    }
+}
+
+// NPH: the barostat drives a periodic PMB body (T = 0) to the target pressure; the box
+// oscillates about the equilibrium volume, so the time average of the pressure over whole
+// oscillations equals the target up to the (small) nonlinearity: tolerance 5% of the target.
+TEST(PdNph, HoldsTargetPressure) {
+  Options o;
+  o.dt = 0.02;
+  o.ensemble = "nph";
+  o.pressure = 0.01;
+  o.piston_mass = 5e4;
+  o.contact = false;
+  auto sim = simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
+  sim->setup();
+  std::vector<double> p;
+  double vol0 = sim->box().volume();
+  for (int s = 1; s <= 20000; ++s) {
+    sim->step();
+    if (s > 2000 && s % 5 == 0) p.push_back(sim->thermo().pressure);
+  }
+  const double mean = std::accumulate(p.begin(), p.end(), 0.0) / static_cast<double>(p.size());
+  EXPECT_NEAR(mean, o.pressure, 0.05 * o.pressure);
+  EXPECT_LT(sim->box().volume(), vol0);  // compressed by the positive pressure
+}
+
+// Checkpoint / restart: a run of 2n steps and a run of n steps + checkpoint + fresh simulation
+// restarted from it + n steps give bitwise identical positions, velocities and broken bonds
+// (Langevin noise is counter-based; contact candidate rows are sorted; same thread count).
+TEST(PdCheckpoint, BitwiseContinuation) {
+  cg::testing::TempDir dir;
+  auto make = [] {
+    Options o;
+    o.dt = 0.02;
+    o.ensemble = "langevin";
+    o.temperature = 0.02;
+    o.tau = 0.5;
+    o.seed = 7;
+    o.indenter.enabled = true;
+    o.indenter.center = {4.0, 4.0, 10.0};
+    o.indenter.velocity = {0, 0, -1.0};
+    o.indenter.radius = 3.0;
+    o.indenter.k = 5.0;
+    Failure f;
+    f.s00 = 0.02;
+    f.alpha = 0.25;
+    return simulate(block(8, 8, 8, 1.0, 1.0, false, "lj"), make_pmb(1.0, 2.0, f), o);
+  };
+  auto a = make();
+  a->setup();
+  a->run(400);
+  auto b = make();
+  b->setup();
+  b->run(200);
+  b->write_checkpoint(dir / "ck.h5");
+  auto c = make();
+  c->read_checkpoint(dir / "ck.h5");
+  c->run(200);
+  EXPECT_GT(a->bonds().broken_count(), 0u);
+  EXPECT_EQ(a->step_count(), c->step_count());
+  EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
+  EXPECT_EQ(a->bonds().broken, c->bonds().broken);
+}
