@@ -1,0 +1,205 @@
+// cg-pd as a program: model registry, error handling (one line, exit 1/2, no output left), and
+// the projectile problem of LAMMPS examples/peri exported with --export-lammps and run by
+// `mpirun -np 2 lmp`, compared with cg-pd's own run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
+#include "support/testing.hpp"
+
+namespace t = cg::testing;
+
+namespace {
+
+std::string cgpd() { return t::tool("cg-pd").string(); }
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+const char* kData =
+    "test\n\n4 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # peri\n\n"
+    "1 1 1e-3 2 0.1 0.1 0.1\n2 1 1e-3 2 0.2 0.1 0.1\n3 1 1e-3 2 0.1 0.2 0.1\n4 1 1e-3 2 0.1 0.1 0.2\n";
+
+std::string config(const std::string& data_file, double horizon, const std::string& extra = "") {
+  std::ostringstream c;
+  c << "units = \"si\"\n[body]\nsource = \"lammps_data\"\nfile = \"" << data_file << "\"\nlattice_spacing = 0.1\n"
+    << "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = " << horizon << "\n[run]\ndt = 1e-6\nsteps = 5\n" << extra;
+  return c.str();
+}
+
+// Runs cg-pd in `dir` and checks the failure contract; returns stderr.
+std::string expect_failure(const t::TempDir& dir, const std::string& needle) {
+  const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -c run.toml -o pd.h5");
+  EXPECT_TRUE(r.status == 1 || r.status == 2) << "status " << r.status << ": " << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
+  for (const auto& f : t::list_dir(dir.path())) EXPECT_TRUE(f == "run.toml" || f == "body.data" || f == "body.h5") << "left behind: " << f;
+  return r.err;
+}
+
+}  // namespace
+
+TEST(CgPdTool, ListModels) {
+  const auto r = t::run(cgpd() + " --list-models");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* m : {"pmb", "linear", "table", "pmb_bond", "lps"}) EXPECT_NE(r.out.find(m), std::string::npos) << m;
+}
+
+TEST(CgPdTool, RunsAndWritesH5md) {
+  t::TempDir dir;
+  dir.write("body.data", kData);
+  dir.write("run.toml", config("body.data", 0.15, "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"));
+  const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  cg::io::H5mdReader h(dir / "pd.h5");
+  EXPECT_EQ(h.meta().natoms(), 4u);
+  EXPECT_EQ(h.frames(), 2u);
+  EXPECT_TRUE(std::filesystem::exists(dir / "thermo.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "ck.h5"));
+  EXPECT_TRUE(h.root().exists("particles/all/damage/value"));
+}
+
+TEST(CgPdTool, MissingVolumeColumn) {
+  t::TempDir dir;
+  std::string d = kData;
+  d.replace(d.find("2 1 1e-3 2 0.2"), 14, "2 1 2 0.2");
+  dir.write("body.data", d);
+  dir.write("run.toml", config("body.data", 0.15));
+  expect_failure(dir, "body.data:13:");
+}
+
+TEST(CgPdTool, ZeroDensity) {
+  t::TempDir dir;
+  std::string d = kData;
+  d.replace(d.find("3 1 1e-3 2 "), 11, "3 1 1e-3 0 ");
+  dir.write("body.data", d);
+  dir.write("run.toml", config("body.data", 0.15));
+  expect_failure(dir, "density must be positive");
+}
+
+TEST(CgPdTool, HorizonBelowSpacing) {
+  t::TempDir dir;
+  dir.write("body.data", kData);
+  dir.write("run.toml", config("body.data", 0.05));
+  const auto err = expect_failure(dir, "run.toml:");
+  EXPECT_NE(err.find("horizon"), std::string::npos);
+}
+
+TEST(CgPdTool, UnknownKey) {
+  t::TempDir dir;
+  dir.write("body.data", kData);
+  dir.write("run.toml", config("body.data", 0.15, "temprature = 3\n"));
+  expect_failure(dir, "temprature");
+}
+
+TEST(CgPdTool, NanInBodyH5) {
+  t::TempDir dir;
+  {
+    const auto f = cg::h5::File::create(dir / "body.h5");
+    f.root().set_attr("units", std::string("si"));
+    const auto g = f.root().create("nodes");
+    g.write<double>("x", {0, 0, 0, 0.1, 0, 0, 0, std::nan(""), 0}, {3, 3});
+    g.write<double>("volume", {1e-3, 1e-3, 1e-3});
+    g.write<double>("density", {2, 2, 2});
+  }
+  dir.write("run.toml", "units = \"si\"\n[body]\nsource = \"body_h5\"\nfile = \"body.h5\"\nlattice_spacing = 0.1\n"
+                        "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = 0.15\n[run]\ndt = 1e-6\nsteps = 5\n");
+  expect_failure(dir, "not finite");
+}
+
+// The projectile problem (LAMMPS examples/peri/in.peri.pmb, 300 of its 1000 steps, before most
+// of the fracture): cg-pd exports the deck, `mpirun -np 2 lmp` runs it, and cg-pd runs it too.
+// Kinetic energy (sum 1/2 rho v^2, LAMMPS' convention) within 1% at every thermo step, summed
+// damage within 2%: the physics is identical, but brittle fracture amplifies round-off (the
+// summation orders differ), so the histories are not bitwise equal.
+TEST(CgPdTool, ProjectileMatchesLammpsOnTwoRanks) {
+  t::TempDir dir;
+  const std::string d = dir.path().string();
+  dir.write("in.mk",
+            "units si\nboundary s s s\natom_style peri\natom_modify map array\nlattice sc 0.0005\n"
+            "region target cylinder y 0.0 0.0 0.0050 -0.0050 0.0 units box\ncreate_box 1 target\n"
+            "create_atoms 1 region target\nset group all density 2200\nset group all volume 1.25e-10\n"
+            "write_data target.data\n");
+  ASSERT_EQ(t::run("cd '" + d + "' && lmp -in in.mk -log none -screen none").status, 0);
+  dir.write("run.toml",
+            "units = \"si\"\n[body]\nsource = \"lammps_data\"\nfile = \"target.data\"\nlattice_spacing = 0.0005\n"
+            "[model]\nname = \"pmb\"\nc = 1.6863e22\nhorizon = 0.0015001\ns00 = 0.0005\nalpha = 0.25\n"
+            "[run]\ndt = 1.0e-7\nsteps = 300\nthermo_every = 50\n"
+            "[indenter]\ncenter = [0.0, 0.00155, 0.0]\nvelocity = [0.0, -100.0, 0.0]\nradius = 0.0015\nk = 1e17\n"
+            "[output]\nthermo = \"thermo.csv\"\n");
+  auto r = t::run("cd '" + d + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = t::run("cd '" + d + "' && " + cgpd() + " -q -c run.toml --export-lammps lmp");
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = t::run("cd '" + d + "/lmp' && mpirun -np 2 --oversubscribe lmp -in in.pd -log log.lammps -screen none");
+  ASSERT_EQ(r.status, 0) << r.err << t::read_text(dir / "lmp/log.lammps");
+  // LAMMPS thermo: "Step c_ke PotEng TotEng"
+  std::map<long, double> lke;
+  {
+    std::istringstream log(t::read_text(dir / "lmp/log.lammps"));
+    std::string line;
+    bool on = false;
+    while (std::getline(log, line)) {
+      if (line.rfind("Step c_ke", 0) == 0 || line.find("   Step ") != std::string::npos) { on = true; continue; }
+      if (line.rfind("Loop time", 0) == 0) on = false;
+      if (!on) continue;
+      std::istringstream ls(line);
+      long s;
+      double ke;
+      if (ls >> s >> ke) lke[s] = ke;
+    }
+  }
+  ASSERT_EQ(lke.size(), 7u) << t::read_text(dir / "lmp/log.lammps");
+  std::map<long, double> cke;
+  {
+    std::istringstream csv(t::read_text(dir / "thermo.csv"));
+    std::string line;
+    std::getline(csv, line);
+    while (std::getline(csv, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
+      cke[std::stol(f[0])] = std::stod(f.back());
+    }
+  }
+  for (const auto& [s, ke] : lke) {
+    if (s == 0) continue;
+    ASSERT_TRUE(cke.count(s)) << s;
+    EXPECT_NEAR(cke[s] / ke, 1.0, 0.01) << "step " << s << ": cg-pd " << cke[s] << " LAMMPS " << ke;
+  }
+  // Summed damage at the last step.
+  double ldmg = 0;
+  {
+    std::ifstream dump(dir / "lmp/dump.pd");
+    std::string line;
+    std::vector<std::string> block;
+    while (std::getline(dump, line)) {
+      if (line.rfind("ITEM: TIMESTEP", 0) == 0) block.clear();
+      block.push_back(line);
+    }
+    bool atoms = false;
+    for (const auto& l : block) {
+      if (l.rfind("ITEM: ATOMS", 0) == 0) { atoms = true; continue; }
+      if (!atoms) continue;
+      std::istringstream ls(l);
+      std::vector<double> v;
+      for (double q; ls >> q;) v.push_back(q);
+      ldmg += v.back();
+    }
+  }
+  cg::io::H5mdReader h(dir / "pd.h5");
+  std::vector<hsize_t> dims;
+  const auto dmg = h.root().read<double>("particles/all/damage/value", &dims);
+  double cdmg = 0;
+  for (std::size_t k = (dims[0] - 1) * dims[1]; k < dims[0] * dims[1]; ++k) cdmg += dmg[k];
+  EXPECT_GT(ldmg, 1.0);
+  EXPECT_NEAR(cdmg / ldmg, 1.0, 0.02) << "cg-pd " << cdmg << " LAMMPS " << ldmg;
+}
