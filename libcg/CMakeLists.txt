@@ -20,6 +20,7 @@ install(TARGETS cg EXPORT cgTargets
 install(DIRECTORY include/cg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/cg/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cg)
 # pd: the hot bond loops vectorize only without errno/trapping semantics for sqrt and division
+# and with reassociation of their sums
 # (those flags cannot be set by a pragma). Affects only these two files.
 set_source_files_properties(src/pd/kernels_generic.cpp src/pd/kernels_avx2.cpp
-  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-fassociative-math;-fno-signed-zeros")

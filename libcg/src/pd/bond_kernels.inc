@@ -93,7 +93,7 @@ __attribute__((noinline)) RowSums bond_row(const F& fn, const RowArgs& a, std::s
   double fx = 0, fy = 0, fz = 0, e = 0, smin = inf;
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
   if constexpr (!Energy) {
-#pragma omp simd reduction(+ : fx, fy, fz) reduction(min : smin)
+    // Plain loop: vectorized by the compiler (reassociation allowed for this file only).
     for (std::int64_t k = k0; k < k1; ++k) {
       const std::int64_t j = partner[k];
       double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
@@ -105,15 +105,14 @@ __attribute__((noinline)) RowSums bond_row(const F& fn, const RowArgs& a, std::s
       const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
       const double s = dr / r0;
       const double rk = (f.force(static_cast<std::size_t>(k), s, r0) * vol[j]) * beta;
-      const double alive = broken[k] == 0 ? 1.0 : 0.0;
+      const double alive = 1.0 - static_cast<double>(broken[k]);
       const double fb = -(rk / r) * alive;
       fx += dx * fb;
       fy += dy * fb;
       fz += dz * fb;
-      const double sk = alive != 0.0 ? s : inf;
-      sb[k - k0] = sk;
-      smin = std::min(smin, sk);
+      sb[k - k0] = alive != 0.0 ? s : inf;
     }
+    for (std::int64_t k = k0; k < k1; ++k) smin = std::min(smin, sb[k - k0]);
   } else {
   for (std::int64_t k = k0; k < k1; ++k) {
     const std::int64_t j = partner[k];
@@ -155,6 +154,13 @@ inline void break_row(const Failure& fail, const ForceInput& in, std::uint8_t* b
   constexpr double inf = std::numeric_limits<double>::infinity();
   if (!std::isfinite(fail.s00) || in.no_fail[i] != 0) return;
   const double s0i = in.s0[i];
+  // Fast path: no bond of the row can break when its largest stretch is below every threshold.
+  double smax = -inf;
+  for (std::int64_t k = k0; k < k1; ++k) {
+    const double sk = sb[k - k0];
+    smax = std::max(smax, sk < inf ? sk : -inf);
+  }
+  if (smax <= std::min(s0i, in.s0_min)) return;
   for (std::int64_t k = k0; k < k1; ++k) {
     const double sk = sb[k - k0];
     if (sk == inf) continue;
@@ -223,7 +229,6 @@ __attribute__((noinline)) double lps_theta_row(const RowArgs& a, std::size_t i, 
   const bool inv = a.inverse;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   double th = 0;
-#pragma omp simd reduction(+ : th)
   for (std::int64_t k = k0; k < k1; ++k) {
     const std::int64_t j = partner[k];
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
@@ -234,7 +239,7 @@ __attribute__((noinline)) double lps_theta_row(const RowArgs& a, std::size_t i, 
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
     const double t = influence(inv, r0) * r0 * dr * vol[j] * beta;
-    th += broken[k] == 0 ? t : 0.0;
+    th += t * (1.0 - static_cast<double>(broken[k]));
   }
   return th;
 }
@@ -256,7 +261,26 @@ __attribute__((noinline)) RowSums lps_force_row(const RowArgs& a, std::size_t i,
   const double thi = theta[i], mi = m[i], vi = vol[i];
   double fx = 0, fy = 0, fz = 0, e = 0, smin = inf;
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
-#pragma omp simd reduction(+ : fx, fy, fz, e, w0, w1, w2, w3, w4, w5) reduction(min : smin)
+  if constexpr (!Energy) {
+    for (std::int64_t k = k0; k < k1; ++k) {
+      const std::int64_t j = partner[k];
+      double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
+      if constexpr (Periodic) a.per.apply(dx, dy, dz);
+      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double r0 = r0v[k];
+      double dr = r - r0;
+      dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
+      const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
+      const double om = influence(inv, r0);
+      double rk = a1 * vol[j] * beta * ((om * thi / mi) + (om * theta[j] / m[j])) * r0;
+      rk += 15.0 * (G * vol[j] * beta) * ((om / mi) + (om / m[j])) * dr;
+      const double alive = 1.0 - static_cast<double>(broken[k]);
+      const double fb = -(rk / r) * alive;
+      fx += dx * fb; fy += dy * fb; fz += dz * fb;
+      sb[k - k0] = alive != 0.0 ? dr / r0 : inf;
+    }
+    for (std::int64_t k = k0; k < k1; ++k) smin = std::min(smin, sb[k - k0]);
+  } else {
   for (std::int64_t k = k0; k < k1; ++k) {
     const std::int64_t j = partner[k];
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
@@ -282,6 +306,7 @@ __attribute__((noinline)) RowSums lps_force_row(const RowArgs& a, std::size_t i,
     const double sk = alive ? dr / r0 : inf;
     sb[k - k0] = sk;
     smin = std::min(smin, sk);
+  }
   }
   RowSums r;
   r.fx = fx; r.fy = fy; r.fz = fz; r.e = e; r.smin = smin;

@@ -61,10 +61,8 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
     for (std::size_t i = 0; i < n; ++i) items[fill[cell[i]]++] = i;
   }
   const double rc2 = rc * rc;
-  std::vector<std::int32_t> count(n, 0);
-  std::vector<std::vector<std::int32_t>> rows(n);
-#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
+  // Visits the candidates of node i (cells may repeat on short periodic axes: rows are deduplicated).
+  auto visit = [&](std::size_t i, auto&& emit) {
     std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
     std::array<long, 3> a{}, z{};
     for (std::size_t d = 0; d < 3; ++d) {
@@ -73,7 +71,6 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
       if (nc[d] == 1) a[d] = z[d] = 0;
       else if (!per.p[d]) { a[d] = std::max(a[d], 0L); z[d] = std::min(z[d], nc[d] - 1); }
     }
-    auto& row = rows[i];
     for (long kz = a[2]; kz <= z[2]; ++kz)
       for (long ky = a[1]; ky <= z[1]; ++ky)
         for (long kx = a[0]; kx <= z[0]; ++kx) {
@@ -84,16 +81,37 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
             if (j == i) continue;
             double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
             if (per.any) per.apply(dx, dy, dz);
-            if (dx * dx + dy * dy + dz * dz < rc2) row.push_back(static_cast<std::int32_t>(j));
+            if (dx * dx + dy * dy + dz * dz < rc2) emit(j);
           }
         }
-    std::sort(row.begin(), row.end());
-    row.erase(std::unique(row.begin(), row.end()), row.end());
-  }
+  };
+  // Pass 1: counts; pass 2: fill, sort and deduplicate each row in place; then compact.
   off_.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) off_[i + 1] = off_[i] + static_cast<std::int64_t>(rows[i].size());
+#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::int64_t c = 0;
+    visit(i, [&](std::size_t) { ++c; });
+    off_[i + 1] = c;
+  }
+  for (std::size_t i = 0; i < n; ++i) off_[i + 1] += off_[i];
   partner_.resize(static_cast<std::size_t>(off_[n]));
-  for (std::size_t i = 0; i < n; ++i) std::copy(rows[i].begin(), rows[i].end(), partner_.begin() + off_[i]);
+  count_.assign(n, 0);
+#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::int32_t* row = partner_.data() + off_[i];
+    std::int64_t c = 0;
+    visit(i, [&](std::size_t j) { row[c++] = static_cast<std::int32_t>(j); });
+    std::sort(row, row + c);
+    count_[i] = static_cast<std::int64_t>(std::unique(row, row + c) - row);
+  }
+  std::int64_t wpos = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t start = off_[i];
+    off_[i] = wpos;
+    for (std::int64_t k = 0; k < count_[i]; ++k) partner_[static_cast<std::size_t>(wpos++)] = partner_[static_cast<std::size_t>(start + k)];
+  }
+  off_[n] = wpos;
+  partner_.resize(static_cast<std::size_t>(wpos));
 }
 
 bool ContactList::stale(const double* x, std::size_t n) const {

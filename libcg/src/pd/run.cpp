@@ -1,6 +1,7 @@
 #include "cg/pd/run.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -163,7 +164,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     thermo_out = std::make_unique<io::AtomicOutput>(plan.thermo_path);
     csv.open(thermo_out->temp_path());
     csv << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,lammps_ke\n";
+           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke\n";
     csv.precision(17);
   }
   io::H5mdOptions ho;
@@ -220,16 +221,19 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       csv << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
           << ',' << t.pressure;
       for (double s : t.stress) csv << ',' << s;
-      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.lammps_ke << '\n';
+      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << '\n';
     };
     if (plan.restart_path.empty()) sim.setup();
     ThermoRow t0 = sim.thermo();
     row(t0);
     frame(t0);
     Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
+    double seconds = 0;
     const std::int64_t start = sim.step_count();
     for (std::int64_t s = 1; s <= plan.steps; ++s) {
+      const auto t_a = std::chrono::steady_clock::now();
       sim.step();
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
       bar.tick();
       const bool last = s == plan.steps;
       const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
@@ -248,6 +252,15 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     }
     (void)start;
     bar.done();
+    {
+      const double nnz = static_cast<double>(sim.bonds().size());
+      std::ostringstream msg;
+      msg.precision(4);
+      msg << plan.steps << " steps in " << seconds << " s (time stepping only): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+          << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << static_cast<double>(sim.bonds().bytes()) / nnz
+          << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node";
+      info(msg.str());
+    }
     w.finish(prov);
   }
   if (!plan.checkpoint_path.empty()) {

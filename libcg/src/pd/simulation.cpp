@@ -113,6 +113,7 @@ void Simulation::forces(bool energy, bool allow_break) {
   ForceInput in;
   in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  in.s0_min = *std::min_element(s0_.begin(), s0_.end());
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
   std::vector<std::uint8_t> saved;
@@ -280,7 +281,17 @@ ThermoRow Simulation::thermo() {
   for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
   t.pressure = -(t.stress[0] + t.stress[1] + t.stress[2]) / 3.0;
   t.broken_bonds = bonds_.broken_count() / 2;
+  for (double d : damage()) t.damage_sum += d;
   return t;
+}
+
+std::size_t Simulation::node_bytes() const {
+  const std::size_t n = body_.size();
+  std::size_t b = n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
+  b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 + energy_.size() * 8;
+  b += group_.size() + group_velocity_.size() * 24 + body_force_.size() * 8;
+  b += contacts_.offsets().size() * 8 + contacts_.partners().size() * 4 + 3 * n * 8;
+  return b;
 }
 
 void Simulation::write_checkpoint(const std::filesystem::path& path) const {

@@ -139,7 +139,7 @@ TEST(CgPdTool, ProjectileMatchesLammpsOnTwoRanks) {
   ASSERT_EQ(r.status, 0) << r.err;
   r = t::run("cd '" + d + "' && " + cgpd() + " -q -c run.toml --export-lammps lmp");
   ASSERT_EQ(r.status, 0) << r.err;
-  r = t::run("cd '" + d + "/lmp' && mpirun -np 2 --oversubscribe lmp -in in.pd -log log.lammps -screen none");
+  r = t::run("cd '" + d + "/lmp' && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -np 2 --oversubscribe lmp -in in.pd -log log.lammps -screen none");
   ASSERT_EQ(r.status, 0) << r.err << t::read_text(dir / "lmp/log.lammps");
   // LAMMPS thermo: "Step c_ke PotEng TotEng"
   std::map<long, double> lke;

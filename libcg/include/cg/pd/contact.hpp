@@ -27,6 +27,7 @@ class ContactList {
   std::vector<std::int64_t> off_;
   std::vector<std::int32_t> partner_;
   std::vector<double> xbuild_;
+  std::vector<std::int64_t> count_;
   double skin_ = 0;
   std::size_t builds_ = 0;
 };

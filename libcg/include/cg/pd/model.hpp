@@ -39,6 +39,7 @@ struct ForceInput {
   Periodicity per;
   double half_lc = 0;           // half the lattice spacing (partial volumes)
   const double* s0 = nullptr;   // critical stretch per node (previous step)
+  double s0_min = -std::numeric_limits<double>::infinity();  // min of s0 (fast path; -inf: unknown)
 };
 
 struct ForceOutput {

@@ -73,6 +73,7 @@ struct ThermoRow {
   std::array<double, 6> stress{};  // tension positive (xx yy zz xy xz yz), pressure units
   std::size_t broken_bonds = 0;    // undirected
   double indenter_energy = 0;
+  double damage_sum = 0;           // sum over nodes of the damage (LAMMPS compute damage/atom)
   double lammps_ke = 0;            // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
   double volume = 0;
 };
@@ -108,6 +109,8 @@ class Simulation {
   // Recomputes f (force density) without advancing (no bond breaking), for tests.
   void compute_forces_only();
   const ContactList& contacts() const { return contacts_; }
+  // Bytes held per node by the engine's state arrays (body + dynamics + contact list).
+  std::size_t node_bytes() const;
 
   // Checkpoint: full state (x, v, a, s0, broken, step, box, barostat) in an HDF5 file.
   void write_checkpoint(const std::filesystem::path& path) const;
