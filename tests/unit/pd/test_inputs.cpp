@@ -1,0 +1,202 @@
+// Inputs and loads: body.h5 (CSR bonds, per-bond micromodulus, force tables), boundary
+// conditions, walls, pre-cracks, the stable-step warning.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "cg/io/hdf5.hpp"
+#include "pd_util.hpp"
+#include "support/testing.hpp"
+
+using namespace cg::pd;
+using cg::pd::test::block;
+using cg::pd::test::simulate;
+
+namespace {
+constexpr double a = 1.0, delta = 2.0001;
+
+Options opts() {
+  Options o;
+  o.dt = 0.01;
+  return o;
+}
+
+void displace(Simulation& s, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-0.03, 0.03);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (int d = 0; d < 3; ++d) s.x()[3 * i + d] = s.body().x0[3 * i + d] + u(rng);
+}
+
+double max_diff(const std::vector<double>& p, const std::vector<double>& q, double* scale) {
+  double m = 0;
+  *scale = 0;
+  for (std::size_t k = 0; k < p.size(); ++k) { m = std::max(m, std::abs(p[k] - q[k])); *scale = std::max(*scale, std::abs(q[k])); }
+  return m;
+}
+}  // namespace
+
+// A body.h5 with CSR bonds and a per-bond micromodulus equal to c, read back, gives PMB's forces;
+// so does the tabulated model with f(s) = c s. Tolerance 1e-12 of the largest force (same
+// arithmetic up to the order of two multiplications).
+TEST(PdInputs, BodyH5BondsAndTablesReproducePmb) {
+  cg::testing::TempDir dir;
+  Body b = block(6, 6, 6, a, 1.0, false, "lj");
+  Options o = opts();
+  o.contact = false;
+  auto ref = simulate(b, make_pmb(1.0, delta, Failure{}), o);
+  {
+    const auto f = cg::h5::File::create(dir / "body.h5");
+    f.root().set_attr("units", std::string("lj"));
+    const auto g = f.root().create("nodes");
+    const auto n = static_cast<hsize_t>(b.size());
+    g.write("x", b.x0, {n, 3});
+    g.write("volume", b.volume);
+    g.write("mass", b.volume);  // rho = 1
+    g.write("id", b.id);
+    g.set_attr("lattice_spacing", a);
+    const Bonds bo = build_bonds(b, delta);
+    const auto bg = f.root().create("bonds");
+    bg.write("offsets", bo.offsets);
+    bg.write("partners", bo.partner);
+    bg.write("micromodulus", std::vector<double>(bo.size(), 1.0));
+    bg.write("family", std::vector<std::int32_t>(bo.size(), 0));
+    bg.write<double>("tables/stretch", {-1.0, 0.0, 1.0}, {1, 3});
+    bg.write<double>("tables/force", {-1.0, 0.0, 1.0}, {1, 3});
+  }
+  Body rb = read_body_h5(dir / "body.h5");
+  ASSERT_FALSE(rb.bonds.empty());
+  auto perbond = simulate(rb, make_pmb_per_bond(delta, Failure{}), o);
+  auto table = simulate(rb, make_table(rb.bonds.table_stretch, rb.bonds.table_force, delta, Failure{}), o);
+  for (auto* s : {ref.get(), perbond.get(), table.get()}) {
+    displace(*s, 9);  // same ids -> same Morton order -> same displacements
+    s->compute_forces_only();
+  }
+  double scale = 0;
+  const double d1 = max_diff(perbond->force_density(), ref->force_density(), &scale);
+  EXPECT_GT(scale, 0.0);
+  EXPECT_LT(d1, 1e-12 * scale);
+  const double d2 = max_diff(table->force_density(), ref->force_density(), &scale);
+  EXPECT_LT(d2, 1e-12 * scale);
+}
+
+// Fixed nodes stay put, prescribed-velocity nodes move at that velocity (exactly), a wall keeps
+// nodes on its side (penetration bounded by k d^2 balancing the inertia), a body force
+// accelerates a free body at b/rho (momentum grows as b V t to round-off).
+TEST(PdInputs, BoundaryConditionsAndWalls) {
+  Options o = opts();
+  BoundaryCondition fix;
+  fix.kind = BoundaryCondition::Kind::fixed;
+  fix.lo = {-1, -1, -1};
+  fix.hi = {10, 10, 0.6};  // bottom layer
+  BoundaryCondition pull;
+  pull.kind = BoundaryCondition::Kind::velocity;
+  pull.lo = {-1, -1, 5.4};
+  pull.hi = {10, 10, 10};  // top layer
+  pull.value = {0, 0, 0.01};
+  o.boundaries = {fix, pull};
+  auto s = simulate(block(6, 6, 6, a, 1.0, false, "lj"), make_pmb(1.0, delta, Failure{}), o);
+  s->setup();
+  s->run(100);
+  for (std::size_t i = 0; i < s->size(); ++i) {
+    const double z0 = s->body().x0[3 * i + 2];
+    if (z0 < 0.6) {
+      EXPECT_EQ(s->x()[3 * i + 2], z0);
+    }
+    if (z0 > 5.4) {
+      EXPECT_NEAR(s->x()[3 * i + 2], z0 + 100 * 0.01 * 0.01, 1e-12);
+    }
+  }
+  // Wall: a body moving down onto a wall at z = 0.
+  Options w = opts();
+  Wall wall;
+  wall.axis = 2;
+  wall.position = 0.0;
+  wall.side = 1;
+  wall.k = 1e3;
+  w.walls = {wall};
+  Body b = block(4, 4, 4, a, 1.0, false, "lj");
+  for (std::size_t i = 0; i < b.size(); ++i) b.v0[3 * i + 2] = -0.2;
+  auto ws = simulate(b, make_pmb(1.0, delta, Failure{}), w);
+  ws->setup();
+  double zmin = 1e9;
+  for (int k = 0; k < 1000; ++k) {
+    ws->step();
+    for (std::size_t i = 0; i < ws->size(); ++i) zmin = std::min(zmin, ws->x()[3 * i + 2]);
+  }
+  EXPECT_LT(zmin, 0.0);   // it touched the wall
+  EXPECT_GT(zmin, -0.1);  // but did not pass through
+  double vz = 0;
+  for (std::size_t i = 0; i < ws->size(); ++i) vz += ws->v()[3 * i + 2];
+  EXPECT_GT(vz, 0.0);  // bounced
+  // Body force on a free body.
+  Options bf = opts();
+  BoundaryCondition g;
+  g.kind = BoundaryCondition::Kind::body_force;
+  g.lo = {-1, -1, -1};
+  g.hi = {10, 10, 10};
+  g.value = {0, 0, -0.5};
+  bf.boundaries = {g};
+  auto gs = simulate(block(4, 4, 4, a, 2.0, false, "lj"), make_pmb(1.0, delta, Failure{}), bf);
+  gs->setup();
+  gs->run(50);
+  double pz = 0;
+  for (std::size_t i = 0; i < gs->size(); ++i) pz += gs->body().mass(i) * gs->v()[3 * i + 2];
+  EXPECT_NEAR(pz, -0.5 * 64 * 50 * 0.01, 1e-10);
+}
+
+// A pre-crack cuts exactly the bonds crossing the plane z = 2.5 inside the rectangle; damage
+// is nonzero only on nodes within a horizon of it.
+TEST(PdInputs, PrecrackAndDamage) {
+  auto s = simulate(block(6, 6, 6, a, 1.0, false, "lj"), make_pmb(1.0, delta, Failure{}), opts());
+  const double p0[3] = {-1, -1, 3.0}, u[3] = {10, 0, 0}, w[3] = {0, 10, 0};
+  const std::size_t cut = precrack(s->bonds(), s->body(), p0, u, w);
+  std::size_t expect = 0;
+  const auto& b = s->bonds();
+  const auto& x0 = s->body().x0;
+  for (std::size_t i = 0; i < s->size(); ++i)
+    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+      const double zi = x0[3 * i + 2], zj = x0[3 * static_cast<std::size_t>(b.partner[k]) + 2];
+      expect += (zi - 3.0) * (zj - 3.0) < 0;
+    }
+  EXPECT_EQ(cut, expect);
+  EXPECT_GT(cut, 0u);
+  const auto d = s->damage();
+  for (std::size_t i = 0; i < s->size(); ++i) {
+    if (std::abs(x0[3 * i + 2] - 3.0) > delta) {
+      EXPECT_EQ(d[i], 0.0);
+    } else {
+      EXPECT_GT(d[i], 0.0);
+    }
+  }
+}
+
+// The stable-step estimate is a real bound: velocity Verlet blows up for a step a few times
+// above it, not at 0.5 of it; and cg-pd warns when run.dt exceeds it.
+TEST(PdInputs, StableStep) {
+  auto probe = simulate(block(6, 6, 6, a, 1.0, true, "lj"), make_linear_pmb(1.0, delta), opts());
+  const double dtc = probe->stable_dt();
+  auto energy_after = [&](double f) {
+    Options o;
+    o.dt = f * dtc;
+    o.contact = false;
+    auto s = simulate(block(6, 6, 6, a, 1.0, true, "lj"), make_linear_pmb(1.0, delta), o);
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> g(0, 1e-3);
+    for (auto& v : s->v()) v = g(rng);
+    s->setup();
+    const double e0 = s->thermo().total;
+    s->run(400);
+    return s->thermo().total / e0;
+  };
+  EXPECT_NEAR(energy_after(0.5), 1.0, 0.05);
+  const double big = energy_after(2.5);
+  EXPECT_TRUE(!std::isfinite(big) || big > 1e3) << big;
+  cg::testing::TempDir dir;
+  dir.write("run.toml", "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0,0,0]\n"
+                        "hi = [5,5,5]\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\n[run]\ndt = 5.0\nsteps = 0\n");
+  const auto r = cg::testing::run("cd '" + dir.path().string() + "' && " + cg::testing::tool("cg-pd").string() + " -q -c run.toml -o pd.h5");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("exceeds the stable step"), std::string::npos) << r.err;
+}
