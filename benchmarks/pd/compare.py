@@ -24,7 +24,7 @@ def lammps(log):
 
 
 def cgpd(err):
-    m = re.search(r"(\d+) steps in ([0-9.eE+-]+) s \(time stepping only\): ([0-9.eE+-]+) directed-bond updates/s; "
+    m = re.search(r"(\d+) steps in ([0-9.eE+-]+) s \(time stepping only; CPU time of all threads ([0-9.eE+-]+) s\): ([0-9.eE+-]+) directed-bond updates/s; "
                   r"(\d+) nodes, ([0-9.eE+-]+) directed bonds, ([0-9.eE+-]+) bytes per directed bond, ([0-9.eE+-]+) bytes per node",
                   open(err).read())
     return m
@@ -62,8 +62,8 @@ for model, lrows, crows in phys:
         print(f"| {model} | {s} | {lk:.6e} | {ck:.6e} | {(ck - lk) / lk:+.2e} | {ld:.2f} | {cd:.2f} | {dd:+.2e} | {nb} |")
 
 print()
-print("| 1M-node block (PMB, horizon 3.0001 spacings) | threads | nodes | directed bonds | s / step | directed-bond updates / s | bytes / directed bond | bytes / node | peak RSS (GB) |")
-print("|---|---|---|---|---|---|---|---|---|")
+print("| 1M-node block (PMB, horizon 3.0001 spacings) | threads | nodes | directed bonds | wall s / step | CPU s / step (all threads) | directed-bond updates / s (wall) | bytes / directed bond | bytes / node | peak RSS (GB) |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 for t in (1, 2):
     e = f"block.t{t}.err"
     if not os.path.exists(e):
@@ -72,5 +72,5 @@ for t in (1, 2):
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", open(e).read())
     if m:
         steps, sec = int(m.group(1)), float(m.group(2))
-        print(f"| block | {t} | {m.group(4)} | {float(m.group(5)):.4g} | {sec / steps:.3f} | {float(m.group(3)):.3g} | "
-              f"{float(m.group(6)):.1f} | {float(m.group(7)):.0f} | {int(rss.group(1)) / 1e6 if rss else float('nan'):.2f} |")
+        print(f"| block | {t} | {m.group(5)} | {float(m.group(6)):.4g} | {sec / steps:.3f} | {float(m.group(3)) / steps:.3f} | {float(m.group(4)):.3g} | "
+              f"{float(m.group(7)):.1f} | {float(m.group(8)):.0f} | {int(rss.group(1)) / 1e6 if rss else float('nan'):.2f} |")

@@ -43,7 +43,7 @@ for model in pmb lps; do
   done
 done
 
-# ~1M nodes, horizon 3 spacings (PMB, lj units), 20 steps of NVE with contact on.
+# ~1M nodes, horizon 3 spacings (PMB, lj units), 50 steps of NVE with contact on.
 cat > block.toml <<'TOML'
 units = "lj"
 [body]
@@ -60,8 +60,8 @@ c = 1.0
 horizon = 3.0001
 [run]
 dt = 0.01
-steps = 20
-thermo_every = 20
+steps = 50
+thermo_every = 50
 TOML
 for t in 1 2; do
   /usr/bin/time -v env OMP_NUM_THREADS=$t "$CGPD" -c block.toml -o block.h5 2> block.t$t.err || true

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -228,12 +229,14 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     row(t0);
     frame(t0);
     Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
-    double seconds = 0;
+    double seconds = 0, cpu_seconds = 0;
     const std::int64_t start = sim.step_count();
     for (std::int64_t s = 1; s <= plan.steps; ++s) {
       const auto t_a = std::chrono::steady_clock::now();
+      const std::clock_t c_a = std::clock();
       sim.step();
       seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
+      cpu_seconds += static_cast<double>(std::clock() - c_a) / CLOCKS_PER_SEC;
       bar.tick();
       const bool last = s == plan.steps;
       const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
@@ -256,7 +259,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       const double nnz = static_cast<double>(sim.bonds().size());
       std::ostringstream msg;
       msg.precision(4);
-      msg << plan.steps << " steps in " << seconds << " s (time stepping only): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+      msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
           << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << static_cast<double>(sim.bonds().bytes()) / nnz
           << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node";
       info(msg.str());
