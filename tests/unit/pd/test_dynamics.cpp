@@ -47,7 +47,7 @@ Body lj_block(int nx, int ny, int nz) { return block(nx, ny, nz, 1.0, 1.0, true,
 // fluctuations and no drift. Over 1e4 steps at dt = 0.005 of the stable step (fluctuations
 // ~ (omega_max dt)^2/24 ~ 4e-6), the drift (least-squares slope x duration) must be below 1e-6
 // of the total energy, and the largest deviation below 1e-5.
-TEST(PdNve, EnergyDrift) {
+TEST(pdNve, EnergyDrift) {
   for (const std::string name : {"pmb", "lps"}) {
     auto m = name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{});
     Options o;
@@ -92,7 +92,7 @@ TEST(PdNve, EnergyDrift) {
 //  - KE = 3N kT/2 and PE = (3N-3) kT/2 within 4 standard errors (block averages) and 1.5%;
 //  - heat capacity <dE^2>/(k_B T^2) = (3N - 3/2) k_B (i.e. 3N k_B less the zero modes' PE)
 //    within 4 standard errors of the block estimates.
-TEST(PdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
+TEST(pdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
   Options o;
   o.dt = 0.01;
   o.ensemble = "langevin";
@@ -160,7 +160,7 @@ TEST(PdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
 // the discrete form of (1/rho) int C(xi)(1 - cos k.xi) dV. The frequency is measured from the
 // zero crossings of the mode amplitude; tolerance 1e-3 (velocity Verlet's frequency error is
 // (omega dt)^2/24 ~ 1e-5 here). The nonlinear PMB at small amplitude (1e-6) must agree too.
-TEST(PdDispersion, StandingWaveFrequency) {
+TEST(pdDispersion, StandingWaveFrequency) {
   for (const std::string name : {"linear", "pmb"})
     for (int mode : {1, 5}) {
       Options o;
@@ -213,7 +213,7 @@ TEST(PdDispersion, StandingWaveFrequency) {
 // NPH: the barostat drives a periodic PMB body (T = 0) to the target pressure; the box
 // oscillates about the equilibrium volume, so the time average of the pressure over whole
 // oscillations equals the target up to the (small) nonlinearity: tolerance 5% of the target.
-TEST(PdNph, HoldsTargetPressure) {
+TEST(pdNph, HoldsTargetPressure) {
   Options o;
   o.dt = 0.02;
   o.ensemble = "nph";
@@ -236,7 +236,7 @@ TEST(PdNph, HoldsTargetPressure) {
 // Checkpoint / restart: a run of 2n steps and a run of n steps + checkpoint + fresh simulation
 // restarted from it + n steps give bitwise identical positions, velocities and broken bonds
 // (Langevin noise is counter-based; contact candidate rows are sorted; same thread count).
-TEST(PdCheckpoint, BitwiseContinuation) {
+TEST(pdCheckpoint, BitwiseContinuation) {
   cg::testing::TempDir dir;
   auto make = [] {
     Options o;

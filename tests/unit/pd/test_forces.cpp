@@ -44,13 +44,13 @@ Options opts() {
 
 }  // namespace
 
-class RigidMotion : public ::testing::TestWithParam<std::string> {};
+class pdRigidMotion : public ::testing::TestWithParam<std::string> {};
 
 // Zero internal force under a rigid motion (translation + finite rotation for the nonlinear
 // models; translation + infinitesimal rotation for the linearized one). Tolerance 1e-9 of the
 // force of a 1% stretch: the bond lengths are unchanged up to round-off (~1e-16 relative), so
 // stretches are ~1e-13 at most and forces ~1e-11 of that scale.
-TEST_P(RigidMotion, ZeroForce) {
+TEST_P(pdRigidMotion, ZeroForce) {
   auto sim = simulate(block(8, 7, 6, a, rho, false), model(GetParam()), opts());
   const double th = GetParam() == "linear" ? 1e-7 : 0.7;
   const double c = std::cos(th), s = std::sin(th);
@@ -69,7 +69,7 @@ TEST_P(RigidMotion, ZeroForce) {
 // every neighbour has a full neighbourhood) under a linear displacement field u = H x: every
 // interior node sees a centrosymmetric neighbourhood with the same stretches (and dilatations)
 // for xi and -xi. Tolerance as above.
-TEST_P(RigidMotion, LinearFieldInterior) {
+TEST_P(pdRigidMotion, LinearFieldInterior) {
   auto sim = simulate(block(18, 18, 18, a, rho, false), model(GetParam()), opts());
   const double H[3][3] = {{2e-3, 5e-4, -3e-4}, {1e-4, -1e-3, 2e-4}, {-2e-4, 3e-4, 1.5e-3}};
   auto& x = sim->x();
@@ -96,12 +96,12 @@ TEST_P(RigidMotion, LinearFieldInterior) {
   EXPECT_LT(worst, 1e-9 * force_scale()) << GetParam();
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, RigidMotion, ::testing::Values("pmb", "lps", "lps1", "linear", "table"));
+INSTANTIATE_TEST_SUITE_P(pdModels, pdRigidMotion, ::testing::Values("pmb", "lps", "lps1", "linear", "table"));
 
 // Total momentum sum_i m_i v_i is conserved by the internal forces (bonds, contact) to
 // round-off. Random velocities large enough to compress some bonds below 0.9 r0 (contact).
 // Tolerance 1e-11 of sum_i m_i |v_i|: each step adds round-off ~1e-16 of the largest forces.
-TEST(PdDynamics, MomentumConservation) {
+TEST(pdDynamics, MomentumConservation) {
   for (const std::string name : {"pmb", "lps"}) {
     Options o = opts();
     auto sim = simulate(block(7, 7, 7, a, rho, false), model(name), o);
@@ -129,9 +129,9 @@ TEST(PdDynamics, MomentumConservation) {
 // Forces equal LAMMPS' (lmp subprocess, same data file, displaced configuration, dump of f) to
 // 1e-10 of the largest force: both evaluate the same expressions in double precision; only the
 // summation order differs (round-off ~1e-15 of the largest terms).
-class LammpsForces : public ::testing::TestWithParam<std::string> {};
+class pdLammpsForces : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(LammpsForces, Agree) {
+TEST_P(pdLammpsForces, Agree) {
   cg::testing::TempDir dir;
   const std::string name = GetParam();
   auto sim = simulate(block(9, 8, 7, a, rho, false), model(name), opts());
@@ -178,4 +178,4 @@ TEST_P(LammpsForces, Agree) {
   EXPECT_LE(err, 1e-10 * fmax) << name << ": max |f - f_lammps| = " << err << ", max |f| = " << fmax;
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, LammpsForces, ::testing::Values("pmb", "lps"));
+INSTANTIATE_TEST_SUITE_P(pdModels, pdLammpsForces, ::testing::Values("pmb", "lps"));

@@ -40,7 +40,7 @@ double max_diff(const std::vector<double>& p, const std::vector<double>& q, doub
 // A body.h5 with CSR bonds and a per-bond micromodulus equal to c, read back, gives PMB's forces;
 // so does the tabulated model with f(s) = c s. Tolerance 1e-12 of the largest force (same
 // arithmetic up to the order of two multiplications).
-TEST(PdInputs, BodyH5BondsAndTablesReproducePmb) {
+TEST(pdInputs, BodyH5BondsAndTablesReproducePmb) {
   cg::testing::TempDir dir;
   Body b = block(6, 6, 6, a, 1.0, false, "lj");
   Options o = opts();
@@ -84,7 +84,7 @@ TEST(PdInputs, BodyH5BondsAndTablesReproducePmb) {
 // Fixed nodes stay put, prescribed-velocity nodes move at that velocity (exactly), a wall keeps
 // nodes on its side (penetration bounded by k d^2 balancing the inertia), a body force
 // accelerates a free body at b/rho (momentum grows as b V t to round-off).
-TEST(PdInputs, BoundaryConditionsAndWalls) {
+TEST(pdInputs, BoundaryConditionsAndWalls) {
   Options o = opts();
   BoundaryCondition fix;
   fix.kind = BoundaryCondition::Kind::fixed;
@@ -148,7 +148,7 @@ TEST(PdInputs, BoundaryConditionsAndWalls) {
 
 // A pre-crack cuts exactly the bonds crossing the plane z = 2.5 inside the rectangle; damage
 // is nonzero only on nodes within a horizon of it.
-TEST(PdInputs, PrecrackAndDamage) {
+TEST(pdInputs, PrecrackAndDamage) {
   auto s = simulate(block(6, 6, 6, a, 1.0, false, "lj"), make_pmb(1.0, delta, Failure{}), opts());
   const double p0[3] = {-1, -1, 3.0}, u[3] = {10, 0, 0}, w[3] = {0, 10, 0};
   const std::size_t cut = precrack(s->bonds(), s->body(), p0, u, w);
@@ -174,7 +174,7 @@ TEST(PdInputs, PrecrackAndDamage) {
 
 // The stable-step estimate is a real bound: velocity Verlet blows up for a step a few times
 // above it, not at 0.5 of it; and cg-pd warns when run.dt exceeds it.
-TEST(PdInputs, StableStep) {
+TEST(pdInputs, StableStep) {
   auto probe = simulate(block(6, 6, 6, a, 1.0, true, "lj"), make_linear_pmb(1.0, delta), opts());
   const double dtc = probe->stable_dt();
   auto energy_after = [&](double f) {

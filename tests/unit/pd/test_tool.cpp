@@ -47,13 +47,13 @@ std::string expect_failure(const t::TempDir& dir, const std::string& needle) {
 
 }  // namespace
 
-TEST(CgPdTool, ListModels) {
+TEST(pdTool, ListModels) {
   const auto r = t::run(cgpd() + " --list-models");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* m : {"pmb", "linear", "table", "pmb_bond", "lps"}) EXPECT_NE(r.out.find(m), std::string::npos) << m;
 }
 
-TEST(CgPdTool, RunsAndWritesH5md) {
+TEST(pdTool, RunsAndWritesH5md) {
   t::TempDir dir;
   dir.write("body.data", kData);
   dir.write("run.toml", config("body.data", 0.15, "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"));
@@ -67,7 +67,7 @@ TEST(CgPdTool, RunsAndWritesH5md) {
   EXPECT_TRUE(h.root().exists("particles/all/damage/value"));
 }
 
-TEST(CgPdTool, MissingVolumeColumn) {
+TEST(pdTool, MissingVolumeColumn) {
   t::TempDir dir;
   std::string d = kData;
   d.replace(d.find("2 1 1e-3 2 0.2"), 14, "2 1 2 0.2");
@@ -76,7 +76,7 @@ TEST(CgPdTool, MissingVolumeColumn) {
   expect_failure(dir, "body.data:13:");
 }
 
-TEST(CgPdTool, ZeroDensity) {
+TEST(pdTool, ZeroDensity) {
   t::TempDir dir;
   std::string d = kData;
   d.replace(d.find("3 1 1e-3 2 "), 11, "3 1 1e-3 0 ");
@@ -85,7 +85,7 @@ TEST(CgPdTool, ZeroDensity) {
   expect_failure(dir, "density must be positive");
 }
 
-TEST(CgPdTool, HorizonBelowSpacing) {
+TEST(pdTool, HorizonBelowSpacing) {
   t::TempDir dir;
   dir.write("body.data", kData);
   dir.write("run.toml", config("body.data", 0.05));
@@ -93,14 +93,14 @@ TEST(CgPdTool, HorizonBelowSpacing) {
   EXPECT_NE(err.find("horizon"), std::string::npos);
 }
 
-TEST(CgPdTool, UnknownKey) {
+TEST(pdTool, UnknownKey) {
   t::TempDir dir;
   dir.write("body.data", kData);
   dir.write("run.toml", config("body.data", 0.15, "temprature = 3\n"));
   expect_failure(dir, "temprature");
 }
 
-TEST(CgPdTool, NanInBodyH5) {
+TEST(pdTool, NanInBodyH5) {
   t::TempDir dir;
   {
     const auto f = cg::h5::File::create(dir / "body.h5");
@@ -120,7 +120,7 @@ TEST(CgPdTool, NanInBodyH5) {
 // Kinetic energy (sum 1/2 rho v^2, LAMMPS' convention) within 1% at every thermo step, summed
 // damage within 2%: the physics is identical, but brittle fracture amplifies round-off (the
 // summation orders differ), so the histories are not bitwise equal.
-TEST(CgPdTool, ProjectileMatchesLammpsOnTwoRanks) {
+TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
   t::TempDir dir;
   const std::string d = dir.path().string();
   dir.write("in.mk",
