@@ -203,3 +203,32 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
   EXPECT_GT(ldmg, 1.0);
   EXPECT_NEAR(cdmg / ldmg, 1.0, 0.02) << "cg-pd " << cdmg << " LAMMPS " << ldmg;
 }
+
+// Restart through the tool: 40 steps in one run equal 20 steps + checkpoint + 20 steps from
+// run.restart, bitwise (positions and velocities of the final H5MD frame), with Langevin,
+// contact and bond breaking active; the restarted file starts at step 20.
+TEST(pdTool, RestartContinuesBitwise) {
+  t::TempDir dir;
+  const std::string base =
+      "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"sphere\"\ncenter = [0,0,0]\nradius = 4.0\n"
+      "density = 1.0\nvelocity = [0.0, 0.0, -0.5]\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\ns00 = 0.01\nalpha = 0.25\n"
+      "[wall.floor]\naxis = \"z\"\nposition = -4.2\nside = \"above\"\nk = 100.0\n"
+      "[run]\ndt = 0.02\nensemble = \"langevin\"\ntemperature = 0.01\ntau = 1.0\nseed = 3\n";
+  dir.write("full.toml", base + "steps = 40\n");
+  dir.write("first.toml", base + "steps = 20\n[output]\ncheckpoint = \"ck.h5\"\n");
+  dir.write("second.toml", base + "steps = 20\nrestart = \"ck.h5\"\n");
+  const std::string cd = "cd '" + dir.path().string() + "' && ";
+  for (const auto& [cfg, out] : {std::pair{"full.toml", "full.h5"}, {"first.toml", "first.h5"}, {"second.toml", "second.h5"}}) {
+    const auto r = t::run(cd + cgpd() + " -q -c " + cfg + " -o " + out);
+    ASSERT_EQ(r.status, 0) << cfg << ": " << r.err;
+  }
+  cg::io::H5mdReader full(dir / "full.h5"), second(dir / "second.h5");
+  const auto a = full.frame(full.frames() - 1), b = second.frame(second.frames() - 1);
+  EXPECT_EQ(second.frame(0).step, 20);
+  EXPECT_EQ(a.step, 40);
+  EXPECT_EQ(b.step, 40);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.v, b.v);
+  const auto broken = full.observable("broken_bonds");
+  EXPECT_GT(broken.back(), 0.0);
+}
