@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <omp.h>
+
 #include "cg/core/error.hpp"
 #include "cg/pd/model.hpp"
 #include "kernels.hpp"
@@ -51,6 +53,105 @@ class Pmb final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out); }
+};
+
+// PMB with each bond stored once (i < j) and its force applied to both ends; threads accumulate
+// into private force/stretch buffers that are summed afterwards (race-free; the result depends
+// on the thread count). The energy path (thermo) uses the directed loop, which gives the same
+// energies. Kept to compare the two storage schemes (docs/benchmarks-pd.md).
+class PmbHalf final : public BondBasedModel {
+ public:
+  using BondBasedModel::BondBasedModel;
+  void setup(const Bonds& b, const ForceInput& in) override {
+    const std::size_t n = in.n;
+    hoff_.assign(n + 1, 0);
+    hj_.clear(); hr0_.clear(); hk_.clear(); hkr_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+        const auto j = static_cast<std::size_t>(b.partner[k]);
+        if (j <= i) continue;
+        const auto first = b.partner.begin() + b.offsets[j], last = b.partner.begin() + b.offsets[j + 1];
+        const auto it = std::lower_bound(first, last, static_cast<std::int32_t>(i));
+        if (it == last || *it != static_cast<std::int32_t>(i)) throw Error("pmb (half storage): bond list is not symmetric");
+        hj_.push_back(static_cast<std::int32_t>(j));
+        hr0_.push_back(b.r0[k]);
+        hk_.push_back(static_cast<std::int64_t>(k));
+        hkr_.push_back(static_cast<std::int64_t>(it - b.partner.begin()));
+      }
+      hoff_[i + 1] = static_cast<std::int64_t>(hj_.size());
+    }
+  }
+  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
+    if (out.energy != nullptr || hoff_.size() != in.n + 1) {
+      if (hoff_.size() != in.n + 1) setup(b, in);
+      if (out.energy != nullptr) { kernels::best().pmb(c_, delta_, fail_, b, in, out); return; }
+    }
+    const std::size_t n = in.n;
+    const int T = in.n >= kOmpMinNodes ? omp_get_max_threads() : 1;
+    fbuf_.resize(static_cast<std::size_t>(T) * 3 * n);
+    sbuf_.resize(static_cast<std::size_t>(T) * n);
+    const double inf = std::numeric_limits<double>::infinity();
+    const double half_lc = in.half_lc;
+    const bool can_break = std::isfinite(fail_.s00);
+    std::uint8_t* broken = b.broken.data();
+    const double* x = in.x;
+    const double* vol = in.vol;
+#pragma omp parallel num_threads(T)
+    {
+      const auto t = static_cast<std::size_t>(omp_get_thread_num());
+      double* F = fbuf_.data() + t * 3 * n;
+      double* S = sbuf_.data() + t * n;
+      std::fill(F, F + 3 * n, 0.0);
+      std::fill(S, S + n, inf);
+#pragma omp for schedule(static)
+      for (std::size_t i = 0; i < n; ++i) {
+        const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], vi = vol[i];
+        double fx = 0, fy = 0, fz = 0, si = S[i];
+        const bool nfi = in.no_fail[i] != 0;
+        const double s0i = in.s0[i];
+        for (auto h = static_cast<std::size_t>(hoff_[i]); h < static_cast<std::size_t>(hoff_[i + 1]); ++h) {
+          if (broken[hk_[h]]) continue;
+          const auto j = static_cast<std::size_t>(hj_[h]);
+          double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
+          if (in.per.any) in.per.apply(dx, dy, dz);
+          const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+          const double r0 = hr0_[h];
+          double dr = r - r0;
+          if (std::fabs(dr) < kNearZero) dr = 0.0;
+          const double beta = partial_volume_scale(r0, delta_, half_lc);
+          const double st = dr / r0;
+          const double g = r > 0.0 ? -(c_ * st * beta) / r : 0.0;
+          const double gi = g * vol[j], gj = g * vi;
+          fx += dx * gi; fy += dy * gi; fz += dz * gi;
+          F[3 * j] -= dx * gj; F[3 * j + 1] -= dy * gj; F[3 * j + 2] -= dz * gj;
+          si = std::min(si, st);
+          S[j] = std::min(S[j], st);
+          if (can_break && !nfi && in.no_fail[j] == 0 && st > std::min(s0i, in.s0[j])) {
+            broken[hk_[h]] = 1;
+            broken[hkr_[h]] = 1;
+          }
+        }
+        F[3 * i] += fx; F[3 * i + 1] += fy; F[3 * i + 2] += fz;
+        S[i] = si;
+      }
+#pragma omp for schedule(static)
+      for (std::size_t i = 0; i < n; ++i) {
+        double fx = 0, fy = 0, fz = 0, sm = inf;
+        for (std::size_t q = 0; q < static_cast<std::size_t>(T); ++q) {
+          const double* Fq = fbuf_.data() + q * 3 * n;
+          fx += Fq[3 * i]; fy += Fq[3 * i + 1]; fz += Fq[3 * i + 2];
+          sm = std::min(sm, sbuf_[q * n + i]);
+        }
+        out.f[3 * i] += fx; out.f[3 * i + 1] += fy; out.f[3 * i + 2] += fz;
+        out.s0_new[i] = sm < inf ? fail_.s00 - fail_.alpha * sm : DBL_MAX;
+      }
+    }
+  }
+
+ private:
+  std::vector<std::int64_t> hoff_, hk_, hkr_;
+  std::vector<std::int32_t> hj_;
+  std::vector<double> hr0_, fbuf_, sbuf_;
 };
 
 class PmbPerBond final : public BondBasedModel {
@@ -231,7 +332,10 @@ double critical_stretch_from_fracture_energy(double G0, double K, double delta) 
   return std::sqrt(5.0 * G0 / (9.0 * K * delta));
 }
 
-std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail) { return std::make_unique<Pmb>("pmb", delta, fail, c); }
+std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail, bool half_storage) {
+  if (half_storage) return std::make_unique<PmbHalf>("pmb", delta, fail, c);
+  return std::make_unique<Pmb>("pmb", delta, fail, c);
+}
 std::unique_ptr<Model> make_linear_pmb(double c, double delta) { return std::make_unique<LinearPmb>(c, delta); }
 std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, bool inverse) {
   return std::make_unique<Lps>(K, G, delta, fail, inverse);
@@ -249,7 +353,8 @@ const std::vector<ModelInfo>& model_registry() {
        [](const Config& c, const std::string& t, const Body& b) {
          const double delta = read_horizon(c, t, b);
          const double mm = c.get_double(t + ".c", Range::positive());
-         return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta));
+         const bool half = c.get_choice(t + ".storage", {"directed", "half"}, "directed") == "half";
+         return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta), half);
        }},
       {"linear", "linearized PMB bond-based (small displacements): c, horizon",
        [](const Config& c, const std::string& t, const Body& b) {

@@ -179,3 +179,37 @@ TEST_P(pdLammpsForces, Agree) {
 }
 
 INSTANTIATE_TEST_SUITE_P(pdModels, pdLammpsForces, ::testing::Values("pmb", "lps"));
+
+// The half-storage PMB (each bond once, forces to both ends) gives the directed loop's forces to
+// 1e-12 of the largest force (same terms, different summation order), and after a run with
+// breaking both schemes have broken the same bonds (both directions of each).
+TEST(pdStorage, HalfEqualsDirected) {
+  Failure f;
+  f.s00 = 0.02;
+  f.alpha = 0.25;
+  Options o = opts();
+  auto d = simulate(block(9, 8, 7, a, rho, false), make_pmb(cPMB, delta, f, false), o);
+  auto h = simulate(block(9, 8, 7, a, rho, false), make_pmb(cPMB, delta, f, true), o);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);
+  for (std::size_t i = 0; i < d->size(); ++i)
+    for (int c = 0; c < 3; ++c) d->x()[3 * i + c] = h->x()[3 * i + c] = d->body().x0[3 * i + c] + u(rng);
+  d->compute_forces_only();
+  h->compute_forces_only();
+  double err = 0, fmax = 0;
+  for (std::size_t k = 0; k < d->force_density().size(); ++k) {
+    err = std::max(err, std::abs(d->force_density()[k] - h->force_density()[k]));
+    fmax = std::max(fmax, std::abs(d->force_density()[k]));
+  }
+  EXPECT_GT(fmax, 0.0);
+  EXPECT_LT(err, 1e-12 * fmax);
+  for (auto* s : {d.get(), h.get()}) {
+    std::mt19937_64 r2(8);
+    std::normal_distribution<double> g(0, 30.0);
+    for (auto& v : s->v()) v = g(r2);
+    s->setup();
+    s->run(50);
+  }
+  EXPECT_GT(d->bonds().broken_count(), 0u);
+  EXPECT_EQ(d->bonds().broken, h->bonds().broken);
+}

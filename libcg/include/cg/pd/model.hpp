@@ -77,7 +77,8 @@ const std::vector<ModelInfo>& model_registry();
 std::unique_ptr<Model> make_model(const Config& cfg, const std::string& table, const Body& body);
 
 // Direct constructors (tests, benchmarks).
-std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail);
+// half_storage: each bond once, forces to both ends (per-thread buffers); default directed rows.
+std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail, bool half_storage = false);
 std::unique_ptr<Model> make_linear_pmb(double c, double delta);
 std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, bool inverse_influence = true);
 // Tabulated bond force: stretch samples (ascending) and f(s) per family; bonds.family selects one
