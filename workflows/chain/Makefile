@@ -1,5 +1,7 @@
-# 1D harmonic chain: MD -> ... (stages are added as their tools land)
+# 1D harmonic chain (mu = M = h = 1): MD -> densities -> body -> homogenized (h' = 2h)
+# -> rescaled (delta' = 8). out/parameters.toml: EA (= mu h at T -> 0) and the long-wave speed
+# (= h sqrt(mu/M) = 1), kept by every stage.
 include ../common.mk
 
-all: $(OUT)/traj.h5
+all: $(OUT)/rescaled.h5
 .PHONY: all

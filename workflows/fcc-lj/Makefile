@@ -1,5 +1,10 @@
-# fcc LJ: MD -> ... (stages are added as their tools land; see docs/architecture.md)
+# fcc Lennard-Jones crystal at T* = 0.01: MD -> densities -> body -> homogenized on the unit cell
+# -> rescaled to horizon 3 -> cg-pd (per-bond PMB from the body, Langevin at the MD temperature).
 include ../common.mk
 
-all: $(OUT)/traj.h5
+all: $(OUT)/pd.h5
 .PHONY: all
+
+# 6. PD dynamics of the coarse-grained body
+$(OUT)/pd.h5: $(OUT)/rescaled.h5 pd.toml
+	cd $(OUT) && $(BIN)/cg-pd $(Q) -c ../pd.toml -o pd.h5
