@@ -221,6 +221,17 @@ static std::vector<std::size_t> cell_order(const std::vector<Eigen::Vector3d>& s
   return order;
 }
 
+// The 12 per-atom quantities an atom stamps (channel order of the raw accumulators): m, 1,
+// m v (3), m v_i v_j (xx yy zz xy xz yz), potential energy.
+static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12]) {
+  const double m = (*in.mass)[a];
+  double vx = 0, vy = 0, vz = 0;
+  if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
+  q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
+  q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
+  q[11] = epot.empty() ? 0.0 : epot[a];
+}
+
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
                                      Counters* c) const {
   with_psi(kernel_, [&](auto psi) {
@@ -298,11 +309,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         }
         const double m = (*in.mass)[a];
         double q[12];
-        double vx = 0, vy = 0, vz = 0;
-        if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
-        q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
-        q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
-        q[11] = epot.empty() ? 0.0 : epot[a];
+        atom_channels(in, epot, a, q);
         const long k0 = imod(r.lo[2], n[2]);
         for (long ii = 0; ii < L0; ++ii) {
           const long gi = imod(r.lo[0] + ii, n[0]);
@@ -349,15 +356,8 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         }
         scale = 1.0 / (sum * dV);
       }
-      const double m = (*in.mass)[a];
       double q[12];
-      double vx = 0, vy = 0, vz = 0;
-      if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
-      q[0] = m;
-      q[1] = 1;
-      q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
-      q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
-      q[11] = epot.empty() ? 0.0 : epot[a];
+      atom_channels(in, epot, a, q);
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
         const long gi = idx[p] / plane;
