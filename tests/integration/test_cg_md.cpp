@@ -9,6 +9,7 @@
 #include "cg/io/h5md.hpp"
 #include "support/testing.hpp"
 
+using cg::testing::count_lines;
 using cg::testing::run;
 using cg::testing::TempDir;
 using cg::testing::tool;
@@ -29,7 +30,6 @@ std::pair<double, double> block_mean(const std::vector<double>& x, int nblocks =
   return {m, std::sqrt(v / (nblocks - 1) / nblocks)};
 }
 
-int count_lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
 
 const std::string kFcc = R"(units = "lj"
 masses = [1.0]

@@ -32,6 +32,8 @@ std::filesystem::path tool(const std::string& name);
 // Runs a shell command line (sh -c), capturing stdout and stderr.
 RunResult run(const std::string& command_line);
 std::string read_text(const std::filesystem::path& p);
+// Number of lines (newlines) in a tool's output: error messages must be exactly one line.
+int count_lines(const std::string& s);
 // Files in `dir` (names only), to check that failed runs leave nothing behind.
 std::vector<std::string> list_dir(const std::filesystem::path& dir);
 

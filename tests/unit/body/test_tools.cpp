@@ -77,16 +77,11 @@ void write_density(const fs::path& p, int n) {
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 // A failed run: exit status 2, exactly one line on stderr naming the problem, no output.
 void expect_usage_failure(const cg::testing::RunResult& r, const fs::path& out, const std::string& needle) {
   EXPECT_EQ(r.status, 2) << r.err;
-  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_EQ(cg::testing::count_lines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
 }
@@ -178,7 +173,7 @@ TEST(body_Tools, BadInputGivesOneLineExitTwoAndNoOutput) {
   // not a body file: runtime error, exit 1
   const auto r = cg::testing::run(hom.string() + " " + q(d / "traj.h5") + " --set spacing=0.79 -o " + q(d / "h.h5"));
   EXPECT_EQ(r.status, 1) << r.err;
-  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_EQ(cg::testing::count_lines(r.err), 1) << r.err;
   EXPECT_FALSE(fs::exists(d / "h.h5"));
   std::vector<std::string> left = cg::testing::list_dir(d.path());
   for (const auto& n : left) EXPECT_EQ(n.find(".tmp"), std::string::npos) << n;

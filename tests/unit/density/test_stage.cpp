@@ -200,7 +200,7 @@ TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
     const auto r = cg::testing::run(tool_cmd() + c.args + " -o " + (d / "out.h5").string());
     EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.err;
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(cg::testing::count_lines(r.err), 1) << r.err;
     EXPECT_FALSE(fs::exists(d / "out.h5"));
   }
   for (const auto& name : cg::testing::list_dir(d.path())) EXPECT_EQ(name.find("out.h5"), std::string::npos) << name;

@@ -18,11 +18,6 @@ namespace {
 
 std::string cgpd() { return t::tool("cg-pd").string(); }
 
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 const char* kData =
     "test\n\n4 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # peri\n\n"
@@ -39,7 +34,7 @@ std::string config(const std::string& data_file, double horizon, const std::stri
 std::string expect_failure(const t::TempDir& dir, const std::string& needle) {
   const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -c run.toml -o pd.h5");
   EXPECT_TRUE(r.status == 1 || r.status == 2) << "status " << r.status << ": " << r.err;
-  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_EQ(cg::testing::count_lines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
   for (const auto& f : t::list_dir(dir.path())) EXPECT_TRUE(f == "run.toml" || f == "body.data" || f == "body.h5") << "left behind: " << f;
   return r.err;
