@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "cell_bins.hpp"
+
 namespace cg::pd {
 
 void ContactList::build(const double* x, std::size_t n, const Periodicity& per, double cutoff, double skin) {
@@ -50,16 +52,11 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
     return std::clamp(c, 0L, nc[d] - 1);
   };
   const auto ncell = static_cast<std::size_t>(nc[0] * nc[1] * nc[2]);
-  std::vector<std::size_t> head(ncell + 1, 0), cell(n), items(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell[i] = static_cast<std::size_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
-    head[cell[i] + 1]++;
-  }
-  for (std::size_t c = 0; c < ncell; ++c) head[c + 1] += head[c];
-  {
-    auto fill = head;
-    for (std::size_t i = 0; i < n; ++i) items[fill[cell[i]]++] = i;
-  }
+  const CellBins bins = bin_nodes(n, ncell, [&](std::size_t i) {
+    return static_cast<std::size_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
+  });
+  const auto& head = bins.head;
+  const auto& items = bins.items;
   const double rc2 = rc * rc;
   // Visits the candidates of node i (cells may repeat on short periodic axes: rows are deduplicated).
   auto visit = [&](std::size_t i, auto&& emit) {

@@ -1,0 +1,29 @@
+#pragma once
+// Nodes binned into cells by a stable counting sort: the nodes of cell c are
+// items[head[c]], ..., items[head[c+1] - 1], in ascending node order. O(nodes + cells).
+#include <cstddef>
+#include <vector>
+
+namespace cg::pd {
+
+struct CellBins {
+  std::vector<std::size_t> head;   // ncell + 1 offsets
+  std::vector<std::size_t> items;  // node indices grouped by cell
+};
+
+// cell_of(i) gives the linear cell index (< ncell) of node i.
+template <class CellOf>
+CellBins bin_nodes(std::size_t n, std::size_t ncell, CellOf&& cell_of) {
+  CellBins b{std::vector<std::size_t>(ncell + 1, 0), std::vector<std::size_t>(n)};
+  std::vector<std::size_t> cell(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = cell_of(i);
+    b.head[cell[i] + 1]++;
+  }
+  for (std::size_t c = 0; c < ncell; ++c) b.head[c + 1] += b.head[c];
+  std::vector<std::size_t> fill(b.head.begin(), b.head.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) b.items[fill[cell[i]]++] = i;
+  return b;
+}
+
+}  // namespace cg::pd
