@@ -221,6 +221,36 @@ static std::vector<std::size_t> cell_order(const std::vector<Eigen::Vector3d>& s
   return order;
 }
 
+// The nonzero values value(y) of one stamp over the grid points g of range r, in visiting order,
+// into w and idx; returns their sum.
+template <class V>
+static double gather_stamp(const Range3& r, const std::array<int, 3>& n, const std::array<bool, 3>& per,
+                           const Eigen::Matrix3d& H, const Eigen::Vector3d& s, const V& value, std::vector<double>& w,
+                           std::vector<long>& idx) {
+  w.clear();
+  idx.clear();
+  double sum = 0;
+  for_range(r, n, per, H, s, [&](long g, const Eigen::Vector3d& y) {
+    const double v = value(y);
+    if (v != 0) {
+      w.push_back(v);
+      idx.push_back(g);
+      sum += v;
+    }
+  });
+  return sum;
+}
+
+// Weight factor of a stamp: 1, or with grid normalization 1/(sum dV) so the stamp sums to 1 over
+// the grid. False when a normalized stamp caught no grid point.
+static bool stamp_scale(bool grid_norm, double sum, double dV, double& scale) {
+  scale = 1;
+  if (!grid_norm) return true;
+  if (!(sum > 0)) return false;
+  scale = 1.0 / (sum * dV);
+  return true;
+}
+
 // The 12 per-atom quantities an atom stamps (channel order of the raw accumulators): m, 1,
 // m v (3), m v_i v_j (xx yy zz xy xz yz), potential energy.
 static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12]) {
@@ -300,12 +330,9 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           }
         }
         double scale = 1;
-        if (grid_norm) {
-          if (!(sum > 0)) {
-            empty = true;
-            continue;
-          }
-          scale = 1.0 / (sum * dV);
+        if (!stamp_scale(grid_norm, sum, dV, scale)) {
+          empty = true;
+          continue;
         }
         const double m = (*in.mass)[a];
         double q[12];
@@ -337,24 +364,11 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         }
         continue;
       }
-      w.clear();
-      idx.clear();
-      double sum = 0;
-      for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = psi(y);
-        if (v != 0) {
-          w.push_back(v);
-          idx.push_back(g);
-          sum += v;
-        }
-      });
+      const double sum = gather_stamp(r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return psi(y); }, w, idx);
       double scale = 1;
-      if (grid_norm) {
-        if (!(sum > 0)) {
-          empty = true;
-          continue;
-        }
-        scale = 1.0 / (sum * dV);
+      if (!stamp_scale(grid_norm, sum, dV, scale)) {
+        empty = true;
+        continue;
       }
       double q[12];
       atom_channels(in, epot, a, q);
@@ -414,24 +428,11 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
       const Eigen::Vector3d s2 = s + Hi * dd;
       const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
       if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
-      w.clear();
-      idx.clear();
-      double sum = 0;
-      for_range(r, n, b.periodic, H, s, [&](long g, const Eigen::Vector3d& y) {
-        const double v = bondf(y, dd);
-        if (v != 0) {
-          w.push_back(v);
-          idx.push_back(g);
-          sum += v;
-        }
-      });
+      const double sum = gather_stamp(r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return bondf(y, dd); }, w, idx);
       double scale = 1;
-      if (grid_norm) {
-        if (!(sum > 0)) {
-          empty = true;
-          continue;
-        }
-        scale = 1.0 / (sum * dV);
+      if (!stamp_scale(grid_norm, sum, dV, scale)) {
+        empty = true;
+        continue;
       }
       const double* q = &coef[6 * e];
       for (std::size_t p = 0; p < w.size(); ++p) {
