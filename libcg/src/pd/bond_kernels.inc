@@ -1,43 +1,60 @@
-// Included by kernels_generic.cpp and kernels_avx2.cpp inside namespace cg::pd::kernels::CG_PD_ISA
-// (distinct namespaces, so the two instantiations never mix). Math: see cg/pd/model.hpp.
+// Included by kernels_generic.cpp, kernels_avx2.cpp and kernels_avx512.cpp inside namespace
+// cg::pd::kernels::CG_PD_ISA (distinct namespaces, so the instantiations never mix).
+// Math: see cg/pd/model.hpp; storage and thread scheme: cg/pd/bonds.hpp and kernels.hpp.
+// Each bond (i < j) is evaluated once; its force goes to both ends:
+//   f_i += -ci V_j (x_i - x_j)/r,  f_j += +cj V_i (x_i - x_j)/r,
+// with (ci, cj) from the bond functor (bond-based: c_dir f(s) beta; LPS: the state-based scalar).
 constexpr double kNearZero = 2.2204e-16;  // LAMMPS PERI's NEAR_ZERO (dr below it is set to 0)
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 inline double influence(bool inverse, double r0) { return inverse ? 1.0 / r0 : 1.0; }
 
-// ---- bond functors: force per unit V_i V_j (f(s), force/length^6) and micropotential w/(V_i V_j) ----
+// ---- bond functors ----
+// force(k, i, j, s, dr, r0, beta, ci, cj): coefficients of bond k (i -> j) as above.
+// energy(...): ei, ej with W_i += ei V_j and W_j += ej V_i (energy density).
 struct PmbBond {
   double c;
-  double force(std::size_t, double s, double) const { return c * s; }
-  double energy(std::size_t, double s, double r0) const { return 0.5 * c * s * s * r0; }
+  void force(std::size_t, std::size_t, std::size_t, double s, double, double, double beta, double& ci, double& cj) const {
+    ci = c * s * beta;
+    cj = ci;
+  }
+  void energy(std::size_t, std::size_t, std::size_t, double s, double, double r0, double beta, double& ei, double& ej) const {
+    ei = 0.5 * (0.5 * c * s * s * r0) * beta;
+    ej = ei;
+  }
 };
 
 struct PerBondPmb {
-  const double* c;
-  double force(std::size_t k, double s, double) const { return c[k] * s; }
-  double energy(std::size_t k, double s, double r0) const { return 0.5 * c[k] * s * s * r0; }
+  const double* c;  // 2 per bond: i->j, j->i
+  void force(std::size_t k, std::size_t, std::size_t, double s, double, double, double beta, double& ci, double& cj) const {
+    ci = c[2 * k] * s * beta;
+    cj = c[2 * k + 1] * s * beta;
+  }
+  void energy(std::size_t k, std::size_t, std::size_t, double s, double, double r0, double beta, double& ei, double& ej) const {
+    ei = 0.5 * (0.5 * c[2 * k] * s * s * r0) * beta;
+    ej = 0.5 * (0.5 * c[2 * k + 1] * s * s * r0) * beta;
+  }
 };
 
 struct TableBond {
   const std::vector<std::vector<double>>* s;
   const std::vector<std::vector<double>>* f;
   const std::vector<std::vector<double>>* w;  // cumulative integral of f ds
-  const std::int32_t* family;                 // may be null
+  const std::int32_t* family;                 // 2 per bond, may be null
   explicit TableBond(const TableData& t) : s(t.s), f(t.f), w(t.w), family(t.family) {}
-  std::size_t seg(const std::vector<double>& ss, double x) const {
+  static std::size_t seg(const std::vector<double>& ss, double x) {
     auto it = std::upper_bound(ss.begin(), ss.end(), x);
     std::size_t q = static_cast<std::size_t>(it - ss.begin());
     return std::clamp<std::size_t>(q, 1, ss.size() - 1) - 1;
   }
-  double force(std::size_t k, double x, double) const {
-    const std::size_t fam = family ? static_cast<std::size_t>(family[k]) : 0;
+  double f_of(std::size_t fam, double x) const {
     const auto& ss = (*s)[fam];
     const auto& ff = (*f)[fam];
     const std::size_t q = seg(ss, x);
     const double t = (x - ss[q]) / (ss[q + 1] - ss[q]);
     return ff[q] + t * (ff[q + 1] - ff[q]);
   }
-  double energy(std::size_t k, double x, double r0) const {
-    const std::size_t fam = family ? static_cast<std::size_t>(family[k]) : 0;
+  double w_of(std::size_t fam, double x, double r0) const {
     const auto& ss = (*s)[fam];
     const auto& ff = (*f)[fam];
     const auto& ww = (*w)[fam];
@@ -46,12 +63,42 @@ struct TableBond {
     const double slope = (ff[q + 1] - ff[q]) / (ss[q + 1] - ss[q]);
     return r0 * (ww[q] + ff[q] * h + 0.5 * slope * h * h);
   }
+  std::size_t fam(std::size_t k, int d) const { return family ? static_cast<std::size_t>(family[2 * k + static_cast<std::size_t>(d)]) : 0; }
+  void force(std::size_t k, std::size_t, std::size_t, double x, double, double, double beta, double& ci, double& cj) const {
+    const std::size_t fi = fam(k, 0), fj = fam(k, 1);
+    ci = f_of(fi, x) * beta;
+    cj = fj == fi ? ci : f_of(fj, x) * beta;
+  }
+  void energy(std::size_t k, std::size_t, std::size_t, double x, double, double r0, double beta, double& ei, double& ej) const {
+    ei = 0.5 * w_of(fam(k, 0), x, r0) * beta;
+    ej = 0.5 * w_of(fam(k, 1), x, r0) * beta;
+  }
 };
 
-// Scratch per thread for the stretches of one node's bonds (grows, never shrinks: no per-step allocation).
-inline double* stretch_scratch(std::size_t len) {
+// LPS (LAMMPS peri/lps): ci = cj = beta ((3K - 5G) w (theta_i/m_i + theta_j/m_j) r0 + 15 G w (1/m_i + 1/m_j) e).
+struct LpsBond {
+  double a1, g15;       // 3K - 5G, 15 G
+  bool inverse;
+  const double* tm;     // theta / m per node
+  const double* im;     // 1 / m per node (0 without bonds)
+  const double* theta;
+  void force(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double beta, double& ci, double& cj) const {
+    const double om = influence(inverse, r0);
+    ci = beta * (a1 * om * (tm[i] + tm[j]) * r0 + g15 * om * (im[i] + im[j]) * dr);
+    cj = ci;
+  }
+  void energy(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double beta, double& ei, double& ej) const {
+    const double om = influence(inverse, r0);
+    const double edi = dr - (theta[i] * r0 / 3.0), edj = dr - (theta[j] * r0 / 3.0);
+    ei = 0.5 * g15 * im[i] * om * (edi * edi) * beta;
+    ej = 0.5 * g15 * im[j] * om * (edj * edj) * beta;
+  }
+};
+
+// Scratch per thread for the per-bond values of one row (grows, never shrinks: no per-step allocation).
+inline double* row_scratch(std::size_t len) {
   thread_local std::vector<double> buf;
-  if (buf.size() < len) buf.resize(len + 64);
+  if (buf.size() < len) buf.resize(len + 256);
   return buf.data();
 }
 
@@ -60,309 +107,309 @@ struct RowArgs {
   const double* vol;
   const std::int32_t* partner;
   const double* r0v;
-  const std::uint8_t* broken;
+  std::uint8_t* broken;
+  const std::uint8_t* no_fail;
+  const double* s0;
+  double s0_min;
+  bool can_break;
   double delta, half_lc, pa, pb;
   Periodicity per;
-  // LPS
-  const double* theta = nullptr;
-  const double* m = nullptr;
-  double a1 = 0, G = 0;
-  bool inverse = true;
+};
+
+inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
+  RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), bonds.broken.data(), in.no_fail, in.s0, in.s0_min,
+            std::isfinite(fail.s00), delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
+            in.per};
+  return a;
+}
+
+// Where a thread puts what it adds to nodes of its window [lo, hi): F (3 per node), S (stretch
+// minimum), E (energy density).
+struct Window {
+  double* F;
+  double* S;
+  double* E;
+  std::size_t lo;
 };
 
 struct RowSums {
-  double fx = 0, fy = 0, fz = 0, e = 0, smin = 0;
   double w[6] = {0, 0, 0, 0, 0, 0};
 };
 
-// One node's row of bonds, branch-free and vectorized (noinline: OpenMP outlines the parallel
-// loop into a function without this file's optimize flags; this one keeps them).
+// One node's row of bonds: (A) the bond terms, vectorized (broken bonds masked), the i-side sums
+// in registers and the j-side terms into scratch; (B) the j-side scatter into the window;
+// (C) failure bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the
+// previous step). noinline: OpenMP outlines the parallel region into a function without this
+// file's target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic>
-__attribute__((noinline)) RowSums bond_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                           double* __restrict sb) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
+__attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
+                                           const Window& win) {
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  double* __restrict gx = row_scratch(5 * L);
+  double* __restrict gy = gx + L;
+  double* __restrict gz = gy + L;
+  double* __restrict sv = gz + L;
+  double* __restrict ev = sv + L;
   const double* __restrict x = a.x;
   const double* __restrict vol = a.vol;
-  const std::int32_t* __restrict partner = a.partner;
-  const double* __restrict r0v = a.r0v;
-  const std::uint8_t* __restrict broken = a.broken;
+  const std::int32_t* __restrict partner = a.partner + k0;
+  const double* __restrict r0v = a.r0v + k0;
+  const std::uint8_t* broken = a.broken + k0;  // not restrict: (C) writes the flags
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double vi = vol[i];
   const F f = fn;
-  double fx = 0, fy = 0, fz = 0, e = 0, smin = inf;
+  double fx = 0, fy = 0, fz = 0, e = 0;
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
-  if constexpr (!Energy) {
-    // Plain loop: vectorized by the compiler (reassociation allowed for this file only).
-    for (std::int64_t k = k0; k < k1; ++k) {
-      const std::int64_t j = partner[k];
-      double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-      if constexpr (Periodic) a.per.apply(dx, dy, dz);
-      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-      const double r0 = r0v[k];
-      double dr = r - r0;
-      dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
-      const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-      const double s = dr / r0;
-      const double rk = (f.force(static_cast<std::size_t>(k), s, r0) * vol[j]) * beta;
-      const double alive = 1.0 - static_cast<double>(broken[k]);
-      const double fb = -(rk / r) * alive;
-      fx += dx * fb;
-      fy += dy * fb;
-      fz += dz * fb;
-      sb[k - k0] = alive != 0.0 ? s : inf;
-    }
-    for (std::int64_t k = k0; k < k1; ++k) smin = std::min(smin, sb[k - k0]);
-  } else {
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const std::int64_t j = partner[k];
+  // (A)
+  for (std::size_t q = 0; q < L; ++q) {
+    const auto j = static_cast<std::size_t>(partner[q]);
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
-    const double rsq = dx * dx + dy * dy + dz * dz;
-    const double r = std::sqrt(rsq);
-    const double r0 = r0v[k];
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double r0 = r0v[q];
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
     const double s = dr / r0;
-    const double rk = (fn.force(static_cast<std::size_t>(k), s, r0) * vol[j]) * beta;
-    const bool alive = broken[k] == 0;
-    const double fb = alive ? -(rk / r) : 0.0;
-    fx += dx * fb;
-    fy += dy * fb;
-    fz += dz * fb;
+    double ci, cj;
+    f.force(static_cast<std::size_t>(k0) + q, i, j, s, dr, r0, beta, ci, cj);
+    const double alive = 1.0 - static_cast<double>(broken[q]);
+    const double g = -(alive / r);
+    const double ti = (ci * g) * vol[j], tj = (cj * g) * vi;
+    fx += dx * ti;
+    fy += dy * ti;
+    fz += dz * ti;
+    gx[q] = dx * tj;
+    gy[q] = dy * tj;
+    gz[q] = dz * tj;
+    sv[q] = alive != 0.0 ? s : kInf;
     if constexpr (Energy) {
-      e += alive ? 0.5 * fn.energy(static_cast<std::size_t>(k), s, r0) * vol[j] * beta : 0.0;
-      const double w = 0.5 * vi * fb;
+      double ei, ej;
+      f.energy(static_cast<std::size_t>(k0) + q, i, j, s, dr, r0, beta, ei, ej);
+      e += alive * (ei * vol[j]);
+      ev[q] = alive * (ej * vi);
+      const double w = 0.5 * (vi * ti + vol[j] * tj);
       w0 += w * dx * dx; w1 += w * dy * dy; w2 += w * dz * dz;
       w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
     }
-    const double sk = alive ? s : inf;
-    sb[k - k0] = sk;
-    smin = std::min(smin, sk);
   }
+  double smin = kInf, smax = -kInf;
+  for (std::size_t q = 0; q < L; ++q) {
+    smin = std::min(smin, sv[q]);
+    smax = std::max(smax, sv[q] < kInf ? sv[q] : -kInf);
   }
-  RowSums r;
-  r.fx = fx; r.fy = fy; r.fz = fz; r.e = e; r.smin = smin;
-  r.w[0] = w0; r.w[1] = w1; r.w[2] = w2; r.w[3] = w3; r.w[4] = w4; r.w[5] = w5;
-  return r;
+  // (B)
+  {
+    double* __restrict Fw = win.F;
+    double* __restrict Sw = win.S;
+    const std::size_t lo = win.lo;
+    const std::size_t ii = i - lo;
+    Fw[3 * ii] += fx;
+    Fw[3 * ii + 1] += fy;
+    Fw[3 * ii + 2] += fz;
+    Sw[ii] = std::min(Sw[ii], smin);
+    if constexpr (Energy) win.E[ii] += e;
+    for (std::size_t q = 0; q < L; ++q) {
+      const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
+      Fw[3 * jj] -= gx[q];
+      Fw[3 * jj + 1] -= gy[q];
+      Fw[3 * jj + 2] -= gz[q];
+      Sw[jj] = std::min(Sw[jj], sv[q]);
+      if constexpr (Energy) win.E[jj] += ev[q];
+    }
+  }
+  // (C)
+  if (a.can_break && a.no_fail[i] == 0) {
+    const double s0i = a.s0[i];
+    // Fast path: no bond of the row can break when its largest stretch is below every threshold.
+    if (smax > std::min(s0i, a.s0_min)) {
+      std::uint8_t* br = a.broken + k0;
+      for (std::size_t q = 0; q < L; ++q) {
+        const double sk = sv[q];
+        if (sk == kInf) continue;
+        const auto j = static_cast<std::size_t>(partner[q]);
+        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = 1;
+      }
+    }
+  }
+  RowSums rs;
+  rs.w[0] = w0; rs.w[1] = w1; rs.w[2] = w2; rs.w[3] = w3; rs.w[4] = w4; rs.w[5] = w5;
+  return rs;
 }
 
-// Failure bookkeeping on the stored stretches of row i (LAMMPS: break when s > min(s0_i, s0_j)).
-inline void break_row(const Failure& fail, const ForceInput& in, std::uint8_t* broken, const std::int32_t* partner,
-                      std::size_t i, std::int64_t k0, std::int64_t k1, const double* sb) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  if (!std::isfinite(fail.s00) || in.no_fail[i] != 0) return;
-  const double s0i = in.s0[i];
-  // Fast path: no bond of the row can break when its largest stretch is below every threshold.
-  double smax = -inf;
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const double sk = sb[k - k0];
-    smax = std::max(smax, sk < inf ? sk : -inf);
-  }
-  if (smax <= std::min(s0i, in.s0_min)) return;
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const double sk = sb[k - k0];
-    if (sk == inf) continue;
-    const auto j = static_cast<std::size_t>(partner[k]);
-    if (sk > std::min(s0i, in.s0[j]) && in.no_fail[j] == 0) broken[k] = 1;
-  }
+inline int threads_for(std::size_t n) {
+  if (n < kOmpMinNodes) return 1;
+  return std::max(1, std::min(omp_get_max_threads(), static_cast<int>(n / 64)));
 }
 
-inline RowArgs row_args(const Bonds& bonds, const ForceInput& in, double delta) {
-  RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), bonds.broken.data(), delta, in.half_lc,
-            -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)), in.per};
-  return a;
-}
-
-// The generic bond loop: LAMMPS peri/pmb's arithmetic, directed and race-free (node i gathers
-// from its own row): forces first (vectorized, broken bonds masked), then failure bookkeeping.
-template <class F, bool Energy, bool Periodic>
-void bond_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out) {
-  const RowArgs a = row_args(bonds, in, delta);
-  const std::int64_t* off = bonds.offsets.data();
-  std::uint8_t* broken = bonds.broken.data();
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-  const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
-  for (std::int64_t ii = 0; ii < n; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    const std::int64_t k0 = off[i], k1 = off[i + 1];
-    double* sb = stretch_scratch(static_cast<std::size_t>(k1 - k0));
-    const RowSums r = bond_row<F, Energy, Periodic>(fn, a, i, k0, k1, sb);
-    v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
-    out.f[3 * i] += r.fx;
-    out.f[3 * i + 1] += r.fy;
-    out.f[3 * i + 2] += r.fz;
+// Sums the thread windows into the node arrays in thread order (T > 1) and sets s0_new.
+// F_out/E_out may be null (not wanted); on 1 thread they were written directly.
+inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_out, double* s0_new, const Failure& fail,
+                           bool energy) {
+  const int T = sc.threads;
+#pragma omp for schedule(static)
+  for (std::size_t j = 0; j < n; ++j) {
+    double fx = 0, fy = 0, fz = 0, e = 0, sm = kInf;
+    for (int t = 0; t < T; ++t) {
+      const auto tt = static_cast<std::size_t>(t);
+      if (j < sc.lo[tt] || j >= sc.hi[tt]) continue;
+      const std::size_t jj = j - sc.lo[tt];
+      if (T > 1) {
+        const double* Ft = sc.F[tt].data();
+        fx += Ft[3 * jj]; fy += Ft[3 * jj + 1]; fz += Ft[3 * jj + 2];
+        if (energy) e += sc.E[tt][jj];
+      }
+      sm = std::min(sm, sc.S[tt][jj]);
+    }
+    if (T > 1) {
+      f_out[3 * j] += fx; f_out[3 * j + 1] += fy; f_out[3 * j + 2] += fz;
+      if (energy) e_out[j] += e;
+    }
     // s0 for the next step: max over unbroken bonds of (s00 - alpha s) = s00 - alpha min(s).
-    out.s0_new[i] = r.smin < inf ? fail.s00 - fail.alpha * r.smin : DBL_MAX;
-    if constexpr (Energy) out.energy[i] += r.e;
-    break_row(fail, in, broken, a.partner, i, k0, k1, sb);
+    s0_new[j] = sm < kInf ? fail.s00 - fail.alpha * sm : DBL_MAX;
+  }
+}
+
+// The generic bond loop (see the top of this file and kernels.hpp).
+template <class F, bool Energy, bool Periodic>
+void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
+               Scratch& sc) {
+  const RowArgs a = row_args(bonds, in, delta, fail);
+  const std::int64_t* off = bonds.offsets.data();
+  const std::size_t n = in.n;
+  const int T = threads_for(n);
+  sc.plan(bonds, n, T);
+  if (Energy) sc.want_energy();
+  double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
+#pragma omp parallel num_threads(T) reduction(+ : v0, v1, v2, v3, v4, v5) if (T > 1)
+  {
+    const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
+    const std::size_t lo = sc.lo[t], mid = sc.lo[t + 1], hi = sc.hi[t];
+    Window w{T > 1 ? sc.F[t].data() : out.f, sc.S[t].data(), nullptr, lo};
+    if (Energy) w.E = T > 1 ? sc.E[t].data() : out.energy;
+    if (T > 1) {
+      std::fill(w.F, w.F + 3 * (hi - lo), 0.0);
+      if (Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
+    }
+    std::fill(w.S, w.S + (hi - lo), kInf);
+    for (std::size_t i = lo; i < mid; ++i) {
+      if (off[i + 1] == off[i]) continue;
+      const RowSums r = pair_row<F, Energy, Periodic>(fn, a, i, off[i], off[i + 1], w);
+      if constexpr (Energy) {
+        v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
+      }
+    }
+#pragma omp barrier
+    reduce_windows(sc, n, out.f, out.energy, out.s0_new, fail, Energy);
   }
   out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
   out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
 }
 
 template <class F>
-void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out) {
+void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
   const bool e = out.energy != nullptr;
   if (in.per.any) {
-    if (e) bond_loop<F, true, true>(fn, delta, fail, b, in, out);
-    else bond_loop<F, false, true>(fn, delta, fail, b, in, out);
+    if (e) pair_loop<F, true, true>(fn, delta, fail, b, in, out, sc);
+    else pair_loop<F, false, true>(fn, delta, fail, b, in, out, sc);
   } else {
-    if (e) bond_loop<F, true, false>(fn, delta, fail, b, in, out);
-    else bond_loop<F, false, false>(fn, delta, fail, b, in, out);
+    if (e) pair_loop<F, true, false>(fn, delta, fail, b, in, out, sc);
+    else pair_loop<F, false, false>(fn, delta, fail, b, in, out, sc);
   }
 }
 
-
-
+// LPS dilatation sums of one row: theta_i += w r0 e V_j beta, theta_j += w r0 e V_i beta.
 template <bool Periodic>
-__attribute__((noinline)) double lps_theta_row(const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1) {
+__attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std::size_t i, std::int64_t k0, std::int64_t k1,
+                                             double* __restrict TH, std::size_t lo) {
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  double* __restrict tv = row_scratch(L);
   const double* __restrict x = a.x;
   const double* __restrict vol = a.vol;
-  const std::int32_t* __restrict partner = a.partner;
-  const double* __restrict r0v = a.r0v;
-  const std::uint8_t* __restrict broken = a.broken;
+  const std::int32_t* __restrict partner = a.partner + k0;
+  const double* __restrict r0v = a.r0v + k0;
+  const std::uint8_t* broken = a.broken + k0;  // not restrict: (C) writes the flags
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
-  const bool inv = a.inverse;
-  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], vi = vol[i];
   double th = 0;
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const std::int64_t j = partner[k];
+  for (std::size_t q = 0; q < L; ++q) {
+    const auto j = static_cast<std::size_t>(partner[q]);
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double r0 = r0v[k];
+    const double r0 = r0v[q];
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    const double t = influence(inv, r0) * r0 * dr * vol[j] * beta;
-    th += t * (1.0 - static_cast<double>(broken[k]));
+    const double t = influence(inverse, r0) * r0 * dr * beta * (1.0 - static_cast<double>(broken[q]));
+    th += t * vol[j];
+    tv[q] = t * vi;
   }
-  return th;
+  TH[i - lo] += th;
+  for (std::size_t q = 0; q < L; ++q) TH[static_cast<std::size_t>(partner[q]) - lo] += tv[q];
 }
 
 template <bool Energy, bool Periodic>
-__attribute__((noinline)) RowSums lps_force_row(const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                                double* __restrict sb) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  const double* __restrict x = a.x;
-  const double* __restrict vol = a.vol;
-  const std::int32_t* __restrict partner = a.partner;
-  const double* __restrict r0v = a.r0v;
-  const std::uint8_t* __restrict broken = a.broken;
-  const double* __restrict theta = a.theta;
-  const double* __restrict m = a.m;
-  const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb, a1 = a.a1, G = a.G;
-  const bool inv = a.inverse;
-  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
-  const double thi = theta[i], mi = m[i], vi = vol[i];
-  double fx = 0, fy = 0, fz = 0, e = 0, smin = inf;
-  double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
-  if constexpr (!Energy) {
-    for (std::int64_t k = k0; k < k1; ++k) {
-      const std::int64_t j = partner[k];
-      double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-      if constexpr (Periodic) a.per.apply(dx, dy, dz);
-      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-      const double r0 = r0v[k];
-      double dr = r - r0;
-      dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
-      const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-      const double om = influence(inv, r0);
-      double rk = a1 * vol[j] * beta * ((om * thi / mi) + (om * theta[j] / m[j])) * r0;
-      rk += 15.0 * (G * vol[j] * beta) * ((om / mi) + (om / m[j])) * dr;
-      const double alive = 1.0 - static_cast<double>(broken[k]);
-      const double fb = -(rk / r) * alive;
-      fx += dx * fb; fy += dy * fb; fz += dz * fb;
-      sb[k - k0] = alive != 0.0 ? dr / r0 : inf;
-    }
-    for (std::int64_t k = k0; k < k1; ++k) smin = std::min(smin, sb[k - k0]);
-  } else {
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const std::int64_t j = partner[k];
-    double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-    if constexpr (Periodic) a.per.apply(dx, dy, dz);
-    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double r0 = r0v[k];
-    double dr = r - r0;
-    dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
-    const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    const double om = influence(inv, r0);
-    double rk = a1 * vol[j] * beta * ((om * thi / mi) + (om * theta[j] / m[j])) * r0;
-    rk += 15.0 * (G * vol[j] * beta) * ((om / mi) + (om / m[j])) * dr;
-    const bool alive = broken[k] == 0;
-    const double fb = alive ? -(rk / r) : 0.0;
-    fx += dx * fb; fy += dy * fb; fz += dz * fb;
-    if constexpr (Energy) {
-      const double ed = dr - (thi * r0 / 3.0);
-      e += alive ? 0.5 * 15.0 * (G / mi) * om * (ed * ed) * vol[j] * beta : 0.0;
-      const double w = 0.5 * vi * fb;
-      w0 += w * dx * dx; w1 += w * dy * dy; w2 += w * dz * dz;
-      w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
-    }
-    const double sk = alive ? dr / r0 : inf;
-    sb[k - k0] = sk;
-    smin = std::min(smin, sk);
-  }
-  }
-  RowSums r;
-  r.fx = fx; r.fy = fy; r.fz = fz; r.e = e; r.smin = smin;
-  r.w[0] = w0; r.w[1] = w1; r.w[2] = w2; r.w[3] = w3; r.w[4] = w4; r.w[5] = w5;
-  return r;
-}
-
-template <bool Energy, bool Periodic>
-void lps_loop(const LpsData& L, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out) {
-  RowArgs a = row_args(b, in, delta);
-  a.theta = L.theta;
-  a.m = L.m;
-  a.a1 = 3.0 * L.K - 5.0 * L.G;
-  a.G = L.G;
-  a.inverse = L.inverse;
+void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
+  const RowArgs a = row_args(b, in, delta, fail);
   const std::int64_t* off = b.offsets.data();
-  const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
-  for (std::int64_t ii = 0; ii < n; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    const double th = lps_theta_row<Periodic>(a, i, off[i], off[i + 1]);
-    L.theta[i] = L.m[i] != 0.0 ? (3.0 / L.m[i]) * th : 0.0;
+  const std::size_t n = in.n;
+  const int T = threads_for(n);
+  sc.plan(b, n, T);
+  sc.node_a.resize(n);
+  sc.node_b.resize(n);
+  double* theta = Ld.theta;
+  const double* m = Ld.m;
+  double* tm = sc.node_a.data();
+  double* im = sc.node_b.data();
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
+    const std::size_t lo = sc.lo[t], mid = sc.lo[t + 1], hi = sc.hi[t];
+    double* TH = T > 1 ? sc.S[t].data() : theta;
+    if (T > 1) std::fill(TH, TH + (hi - lo), 0.0);
+    else std::fill(theta, theta + n, 0.0);
+    for (std::size_t i = lo; i < mid; ++i)
+      if (off[i + 1] > off[i]) lps_theta_row<Periodic>(a, Ld.inverse, i, off[i], off[i + 1], TH, lo);
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (std::size_t j = 0; j < n; ++j) {
+      double th = 0;
+      if (T > 1) {
+        for (int c = 0; c < T; ++c) {
+          const auto cc = static_cast<std::size_t>(c);
+          if (j >= sc.lo[cc] && j < sc.hi[cc]) th += sc.S[cc][j - sc.lo[cc]];
+        }
+      } else {
+        th = theta[j];
+      }
+      theta[j] = m[j] != 0.0 ? (3.0 / m[j]) * th : 0.0;
+      im[j] = m[j] != 0.0 ? 1.0 / m[j] : 0.0;
+      tm[j] = theta[j] * im[j];
+    }
   }
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
-  for (std::int64_t ii = 0; ii < n; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    const std::int64_t k0 = off[i], k1 = off[i + 1];
-    double* sb = stretch_scratch(static_cast<std::size_t>(k1 - k0));
-    const RowSums r = lps_force_row<Energy, Periodic>(a, i, k0, k1, sb);
-    v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
-    out.f[3 * i] += r.fx; out.f[3 * i + 1] += r.fy; out.f[3 * i + 2] += r.fz;
-    out.s0_new[i] = r.smin < inf ? fail.s00 - fail.alpha * r.smin : DBL_MAX;
-    if constexpr (Energy) out.energy[i] += r.e + 0.5 * L.K * L.theta[i] * L.theta[i];
-    break_row(fail, in, b.broken.data(), a.partner, i, k0, k1, sb);
-  }
-  out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
-  out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
+  const LpsBond fn{3.0 * Ld.K - 5.0 * Ld.G, 15.0 * Ld.G, Ld.inverse, tm, im, theta};
+  pair_loop<LpsBond, Energy, Periodic>(fn, delta, fail, b, in, out, sc);
+  if constexpr (Energy)
+    for (std::size_t i = 0; i < n; ++i) out.energy[i] += 0.5 * Ld.K * theta[i] * theta[i];
 }
 
-void lps_entry(const LpsData& L, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out) {
+void lps_entry(const LpsData& L, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
   const bool e = out.energy != nullptr;
   if (in.per.any) {
-    if (e) lps_loop<true, true>(L, delta, fail, b, in, out); else lps_loop<false, true>(L, delta, fail, b, in, out);
+    if (e) lps_loop<true, true>(L, delta, fail, b, in, out, sc); else lps_loop<false, true>(L, delta, fail, b, in, out, sc);
   } else {
-    if (e) lps_loop<true, false>(L, delta, fail, b, in, out); else lps_loop<false, false>(L, delta, fail, b, in, out);
+    if (e) lps_loop<true, false>(L, delta, fail, b, in, out, sc); else lps_loop<false, false>(L, delta, fail, b, in, out, sc);
   }
 }
 
-void pmb_entry(double c, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out) {
-  dispatch(PmbBond{c}, delta, f, b, in, out);
+void pmb_entry(double c, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
+  dispatch(PmbBond{c}, delta, f, b, in, out, sc);
 }
-void pmb_per_bond_entry(const double* c, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out) {
-  dispatch(PerBondPmb{c}, delta, f, b, in, out);
+void pmb_per_bond_entry(const double* c, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
+  dispatch(PerBondPmb{c}, delta, f, b, in, out, sc);
 }
-void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out) {
-  dispatch(TableBond(t), delta, f, b, in, out);
+void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
+  dispatch(TableBond(t), delta, f, b, in, out, sc);
 }

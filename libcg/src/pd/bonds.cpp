@@ -94,7 +94,7 @@ Bonds build_bonds(const Body& b, double delta) {
           const auto c = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
           for (std::size_t q = head[c]; q < head[c + 1]; ++q) {
             const std::size_t j = items[q];
-            if (j == i) continue;
+            if (j <= i) continue;  // each bond once, in the row of its lower node
             double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
             if (per.any) per.apply(dx, dy, dz);
             const double rsq = dx * dx + dy * dy + dz * dz;
@@ -127,11 +127,49 @@ Bonds build_bonds(const Body& b, double delta) {
 Bonds bonds_from_body(const Body& b) {
   const std::size_t n = b.size();
   const Periodicity per = periodicity(b.box);
+  const auto& bb = b.bonds;
+  // Directed entries keyed by (lower node, upper node, direction); each bond must appear once
+  // from each end.
+  struct Entry {
+    std::int32_t lo, hi;
+    std::uint8_t rev;  // 0: listed in the row of lo (lo -> hi), 1: in the row of hi
+    std::int64_t k;
+  };
+  std::vector<Entry> e;
+  e.reserve(bb.partners.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = bb.offsets[i]; k < bb.offsets[i + 1]; ++k) {
+      const auto j = bb.partners[static_cast<std::size_t>(k)];
+      const auto ii = static_cast<std::int32_t>(i);
+      if (j == ii) throw Error(b.source + ": node " + std::to_string(b.id[i]) + " is bonded to itself");
+      e.push_back(j > ii ? Entry{ii, j, 0, k} : Entry{j, ii, 1, k});
+    }
+  std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
+    return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev < q.rev;
+  });
   Bonds bo;
-  bo.offsets = b.bonds.offsets;
-  bo.partner = b.bonds.partners;
-  bo.micromodulus = b.bonds.micromodulus;
-  bo.family = b.bonds.family;
+  bo.offsets.assign(n + 1, 0);
+  const bool mm = !bb.micromodulus.empty(), fam = !bb.family.empty();
+  for (std::size_t q = 0; q < e.size(); q += 2) {
+    const auto bad = [&](std::size_t at) {
+      const Entry& x = e[at];
+      return Error(b.source + ": bond " + std::to_string(b.id[static_cast<std::size_t>(x.lo)]) + "-" +
+                   std::to_string(b.id[static_cast<std::size_t>(x.hi)]) +
+                   " is not listed exactly once from each end (/bonds/partners must be symmetric)");
+    };
+    if (q + 1 >= e.size() || e[q].lo != e[q + 1].lo || e[q].hi != e[q + 1].hi || e[q].rev != 0 || e[q + 1].rev != 1) throw bad(q);
+    bo.partner.push_back(e[q].hi);
+    bo.offsets[static_cast<std::size_t>(e[q].lo) + 1]++;
+    if (mm) {
+      bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(e[q].k)]);
+      bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(e[q + 1].k)]);
+    }
+    if (fam) {
+      bo.family.push_back(bb.family[static_cast<std::size_t>(e[q].k)]);
+      bo.family.push_back(bb.family[static_cast<std::size_t>(e[q + 1].k)]);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
   bo.broken.assign(bo.partner.size(), 0);
   bo.r0.resize(bo.partner.size());
   for (std::size_t i = 0; i < n; ++i)
@@ -143,6 +181,35 @@ Bonds bonds_from_body(const Body& b) {
       if (!(bo.r0[k] > 0)) throw Error(b.source + ": bond " + std::to_string(b.id[i]) + "-" + std::to_string(b.id[j]) + " has zero length");
     }
   return bo;
+}
+
+DirectedRows directed_rows(const Bonds& bonds) {
+  const std::size_t n = bonds.nodes();
+  DirectedRows d;
+  d.offsets.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = bonds.offsets[i]; k < bonds.offsets[i + 1]; ++k) {
+      d.offsets[i + 1]++;
+      d.offsets[static_cast<std::size_t>(bonds.partner[static_cast<std::size_t>(k)]) + 1]++;
+    }
+  for (std::size_t i = 0; i < n; ++i) d.offsets[i + 1] += d.offsets[i];
+  d.partner.resize(bonds.directed());
+  d.bond.resize(bonds.directed());
+  std::vector<std::int64_t> fill(d.offsets.begin(), d.offsets.end() - 1);
+  // Rows come out ascending: entries j < i are written first (while scanning rows j < i), then
+  // the row of i itself (partners j > i, ascending).
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = bonds.offsets[i]; k < bonds.offsets[i + 1]; ++k) {
+      const auto j = static_cast<std::size_t>(bonds.partner[static_cast<std::size_t>(k)]);
+      d.partner[static_cast<std::size_t>(fill[j])] = static_cast<std::int32_t>(i);
+      d.bond[static_cast<std::size_t>(fill[j]++)] = k;
+    }
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = bonds.offsets[i]; k < bonds.offsets[i + 1]; ++k) {
+      d.partner[static_cast<std::size_t>(fill[i])] = bonds.partner[static_cast<std::size_t>(k)];
+      d.bond[static_cast<std::size_t>(fill[i]++)] = k;
+    }
+  return d;
 }
 
 std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const double u[3], const double w[3]) {
@@ -171,17 +238,19 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 }
 
 std::vector<double> damage(const Bonds& bonds, const Body& b) {
-  std::vector<double> d(b.size(), 0.0);
-#pragma omp parallel for schedule(static) if (b.size() >= kOmpMinNodes)
-  for (std::size_t i = 0; i < b.size(); ++i) {
-    double all = 0, alive = 0;
+  const std::size_t n = b.size();
+  std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
-      const double v = b.volume[static_cast<std::size_t>(bonds.partner[k])];
-      all += v;
-      if (!bonds.broken[k]) alive += v;
+      const auto j = static_cast<std::size_t>(bonds.partner[k]);
+      all[i] += b.volume[j];
+      all[j] += b.volume[i];
+      if (!bonds.broken[k]) {
+        alive[i] += b.volume[j];
+        alive[j] += b.volume[i];
+      }
     }
-    d[i] = all != 0.0 ? 1.0 - alive / all : 0.0;
-  }
+  for (std::size_t i = 0; i < n; ++i) d[i] = all[i] != 0.0 ? 1.0 - alive[i] / all[i] : 0.0;
   return d;
 }
 

@@ -1,6 +1,17 @@
 #pragma once
-// Private to libcg/pd: the hot bond loops, compiled twice (generic x86-64 and AVX2+FMA, see
-// kernels_generic.cpp / kernels_avx2.cpp) and chosen at run time by the CPU's features.
+// Private to libcg/pd: the hot bond loops, compiled three times (generic x86-64, AVX2+FMA and
+// AVX-512, see kernels_generic.cpp / kernels_avx2.cpp / kernels_avx512.cpp) and chosen at run
+// time by the CPU's features.
+//
+// Thread scheme (bonds stored once, forces to both ends, see cg/pd/bonds.hpp): thread t owns the
+// rows [lo_t, lo_{t+1}) (balanced by bond count) and so the bonds in them (their broken flags
+// are written by that thread only). It accumulates forces, stretch minima and energies into a
+// private window buffer covering the nodes it can touch, [lo_t, hi_t) with hi_t = 1 + the
+// largest partner in its rows (nodes are sorted along a space-filling curve, so windows are
+// short). The windows are then summed node by node in thread order: no data races, no atomics,
+// and bitwise reproducible for a fixed thread count (on 1 thread the loop writes f directly).
+// Buffers grow and are reused: no per-step allocation.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -12,7 +23,47 @@ struct TableData {
   const std::vector<std::vector<double>>* s = nullptr;  // stretch samples per family
   const std::vector<std::vector<double>>* f = nullptr;  // force per family
   const std::vector<std::vector<double>>* w = nullptr;  // integral of f from 0 at each sample
-  const std::int32_t* family = nullptr;                 // per bond, or null (family 0)
+  const std::int32_t* family = nullptr;                 // 2 per bond (i->j, j->i), or null (family 0)
+};
+
+struct Scratch {
+  int threads = 0;
+  std::size_t n = 0, nb = 0;
+  std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
+  std::vector<std::vector<double>> F, S, E;  // per thread: 3 w, w, w (w = hi - lo)
+  std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
+  // (Re)plans the row split for T threads when the bonds or the thread count changed.
+  void plan(const Bonds& b, std::size_t nodes, int T) {
+    if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;
+    threads = T; n = nodes; nb = b.size();
+    lo.assign(static_cast<std::size_t>(T) + 1, nodes);
+    hi.assign(static_cast<std::size_t>(T), 0);
+    lo[0] = 0;
+    std::size_t row = 0;
+    for (int t = 1; t < T; ++t) {
+      const auto target = static_cast<std::int64_t>(nb * static_cast<std::size_t>(t) / static_cast<std::size_t>(T));
+      while (row < nodes && b.offsets[row] < target) ++row;
+      lo[static_cast<std::size_t>(t)] = row;
+    }
+    for (int t = 0; t < T; ++t) {
+      const auto a = lo[static_cast<std::size_t>(t)], z = lo[static_cast<std::size_t>(t) + 1];
+      std::size_t h = z;
+      for (std::size_t i = a; i < z; ++i)
+        if (b.offsets[i + 1] > b.offsets[i]) h = std::max(h, static_cast<std::size_t>(b.partner[static_cast<std::size_t>(b.offsets[i + 1] - 1)]) + 1);
+      hi[static_cast<std::size_t>(t)] = std::max(h, a);
+    }
+    F.resize(static_cast<std::size_t>(T));
+    S.resize(static_cast<std::size_t>(T));
+    E.resize(static_cast<std::size_t>(T));
+    for (int t = 0; t < T; ++t) {
+      const std::size_t w = hi[static_cast<std::size_t>(t)] - lo[static_cast<std::size_t>(t)];
+      F[static_cast<std::size_t>(t)].resize(3 * w);
+      S[static_cast<std::size_t>(t)].resize(w);
+    }
+  }
+  void want_energy() {
+    for (std::size_t t = 0; t < E.size(); ++t) E[t].resize(hi[t] - lo[t]);
+  }
 };
 
 struct LpsData {
@@ -23,16 +74,17 @@ struct LpsData {
 };
 
 struct Table {
-  void (*pmb)(double c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&);
-  void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&);
-  void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&);
-  void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&);
+  void (*pmb)(double c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   const char* isa;
 };
 
 const Table& generic();
-const Table& avx2();  // only call when the CPU has AVX2 and FMA
-// The best table for this CPU (CG_PD_ISA=generic in the environment forces the generic one).
+const Table& avx2();    // only call when the CPU has AVX2 and FMA
+const Table& avx512();  // only call when the CPU has AVX-512 F/DQ/VL
+// The best table for this CPU (CG_PD_ISA=generic|avx2 in the environment forces that one).
 const Table& best();
 
 }  // namespace cg::pd::kernels

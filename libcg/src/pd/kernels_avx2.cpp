@@ -8,6 +8,8 @@
 #include <cstring>
 #include <limits>
 
+#include <omp.h>
+
 #include "kernels.hpp"
 
 namespace cg::pd::kernels {

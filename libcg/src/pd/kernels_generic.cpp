@@ -7,6 +7,8 @@
 #include <cstring>
 #include <limits>
 
+#include <omp.h>
+
 #include "kernels.hpp"
 
 namespace cg::pd::kernels {
@@ -24,7 +26,11 @@ const Table& best() {
     const char* e = std::getenv("CG_PD_ISA");
     if (e && std::strcmp(e, "generic") == 0) return generic();
     __builtin_cpu_init();
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return avx2();
+    const bool has_avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    if (e && std::strcmp(e, "avx2") == 0 && has_avx2) return avx2();
+    if (has_avx2 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
+      return avx512();
+    if (has_avx2) return avx2();
     return generic();
   }();
   return t;

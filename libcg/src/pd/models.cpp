@@ -17,14 +17,17 @@ namespace {
 constexpr double kPi = 3.141592653589793;
 constexpr double kNearZero = 2.2204e-16;
 
-double stiffness_bond_based(const Bonds& bonds, const ForceInput& in, std::size_t i, double delta,
-                            const std::function<double(std::size_t)>& c) {
-  double sum = 0;
-  for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
-    const auto j = static_cast<std::size_t>(bonds.partner[k]);
-    sum += c(k) / bonds.r0[k] * in.vol[j] * partial_volume_scale(bonds.r0[k], delta, in.half_lc);
-  }
-  return sum;
+// k_i = sum over the bonds of i of c_dir / r0 V_j beta (c_dir(k, d): d = 0 for i->j, 1 for j->i).
+void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta, const std::function<double(std::size_t, int)>& c,
+                          std::vector<double>& k) {
+  k.assign(in.n, 0.0);
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(bonds.offsets[i]); q < static_cast<std::size_t>(bonds.offsets[i + 1]); ++q) {
+      const auto j = static_cast<std::size_t>(bonds.partner[q]);
+      const double beta = partial_volume_scale(bonds.r0[q], delta, in.half_lc);
+      k[i] += c(q, 0) / bonds.r0[q] * in.vol[j] * beta;
+      k[j] += c(q, 1) / bonds.r0[q] * in.vol[i] * beta;
+    }
 }
 
 class BondBasedModel : public Model {
@@ -52,123 +55,30 @@ class BondBasedModel : public Model {
 class Pmb final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
-  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out); }
-};
-
-// PMB with each bond stored once (i < j) and its force applied to both ends; threads accumulate
-// into private force/stretch buffers that are summed afterwards (race-free; the result depends
-// on the thread count). The energy path (thermo) uses the directed loop, which gives the same
-// energies. Kept to compare the two storage schemes (docs/benchmarks-pd.md).
-class PmbHalf final : public BondBasedModel {
- public:
-  using BondBasedModel::BondBasedModel;
-  void setup(const Bonds& b, const ForceInput& in) override {
-    const std::size_t n = in.n;
-    hoff_.assign(n + 1, 0);
-    hj_.clear(); hr0_.clear(); hk_.clear(); hkr_.clear();
-    for (std::size_t i = 0; i < n; ++i) {
-      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
-        const auto j = static_cast<std::size_t>(b.partner[k]);
-        if (j <= i) continue;
-        const auto first = b.partner.begin() + b.offsets[j], last = b.partner.begin() + b.offsets[j + 1];
-        const auto it = std::lower_bound(first, last, static_cast<std::int32_t>(i));
-        if (it == last || *it != static_cast<std::int32_t>(i)) throw Error("pmb (half storage): bond list is not symmetric");
-        hj_.push_back(static_cast<std::int32_t>(j));
-        hr0_.push_back(b.r0[k]);
-        hk_.push_back(static_cast<std::int64_t>(k));
-        hkr_.push_back(static_cast<std::int64_t>(it - b.partner.begin()));
-      }
-      hoff_[i + 1] = static_cast<std::int64_t>(hj_.size());
-    }
-  }
-  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    if (out.energy != nullptr || hoff_.size() != in.n + 1) {
-      if (hoff_.size() != in.n + 1) setup(b, in);
-      if (out.energy != nullptr) { kernels::best().pmb(c_, delta_, fail_, b, in, out); return; }
-    }
-    const std::size_t n = in.n;
-    const int T = in.n >= kOmpMinNodes ? omp_get_max_threads() : 1;
-    fbuf_.resize(static_cast<std::size_t>(T) * 3 * n);
-    sbuf_.resize(static_cast<std::size_t>(T) * n);
-    const double inf = std::numeric_limits<double>::infinity();
-    const double half_lc = in.half_lc;
-    const bool can_break = std::isfinite(fail_.s00);
-    std::uint8_t* broken = b.broken.data();
-    const double* x = in.x;
-    const double* vol = in.vol;
-#pragma omp parallel num_threads(T)
-    {
-      const auto t = static_cast<std::size_t>(omp_get_thread_num());
-      double* F = fbuf_.data() + t * 3 * n;
-      double* S = sbuf_.data() + t * n;
-      std::fill(F, F + 3 * n, 0.0);
-      std::fill(S, S + n, inf);
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], vi = vol[i];
-        double fx = 0, fy = 0, fz = 0, si = S[i];
-        const bool nfi = in.no_fail[i] != 0;
-        const double s0i = in.s0[i];
-        for (auto h = static_cast<std::size_t>(hoff_[i]); h < static_cast<std::size_t>(hoff_[i + 1]); ++h) {
-          if (broken[hk_[h]]) continue;
-          const auto j = static_cast<std::size_t>(hj_[h]);
-          double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-          if (in.per.any) in.per.apply(dx, dy, dz);
-          const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-          const double r0 = hr0_[h];
-          double dr = r - r0;
-          if (std::fabs(dr) < kNearZero) dr = 0.0;
-          const double beta = partial_volume_scale(r0, delta_, half_lc);
-          const double st = dr / r0;
-          const double g = r > 0.0 ? -(c_ * st * beta) / r : 0.0;
-          const double gi = g * vol[j], gj = g * vi;
-          fx += dx * gi; fy += dy * gi; fz += dz * gi;
-          F[3 * j] -= dx * gj; F[3 * j + 1] -= dy * gj; F[3 * j + 2] -= dz * gj;
-          si = std::min(si, st);
-          S[j] = std::min(S[j], st);
-          if (can_break && !nfi && in.no_fail[j] == 0 && st > std::min(s0i, in.s0[j])) {
-            broken[hk_[h]] = 1;
-            broken[hkr_[h]] = 1;
-          }
-        }
-        F[3 * i] += fx; F[3 * i + 1] += fy; F[3 * i + 2] += fz;
-        S[i] = si;
-      }
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        double fx = 0, fy = 0, fz = 0, sm = inf;
-        for (std::size_t q = 0; q < static_cast<std::size_t>(T); ++q) {
-          const double* Fq = fbuf_.data() + q * 3 * n;
-          fx += Fq[3 * i]; fy += Fq[3 * i + 1]; fz += Fq[3 * i + 2];
-          sm = std::min(sm, sbuf_[q * n + i]);
-        }
-        out.f[3 * i] += fx; out.f[3 * i + 1] += fy; out.f[3 * i + 2] += fz;
-        out.s0_new[i] = sm < inf ? fail_.s00 - fail_.alpha * sm : DBL_MAX;
-      }
-    }
-  }
+  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_); }
 
  private:
-  std::vector<std::int64_t> hoff_, hk_, hkr_;
-  std::vector<std::int32_t> hj_;
-  std::vector<double> hr0_, fbuf_, sbuf_;
+  kernels::Scratch sc_;
 };
 
 class PmbPerBond final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
   void setup(const Bonds& b, const ForceInput&) override {
-    if (b.micromodulus.size() != b.size()) throw Error("model pmb_bond: the body has no per-bond micromodulus (/bonds/micromodulus)");
+    if (b.micromodulus.size() != 2 * b.size()) throw Error("model pmb_bond: the body has no per-bond micromodulus (/bonds/micromodulus)");
     double m = 0;
     for (double c : b.micromodulus) m = std::max(m, c);
     c_ = m;
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    kernels::best().pmb_per_bond(b.micromodulus.data(), delta_, fail_, b, in, out);
+    kernels::best().pmb_per_bond(b.micromodulus.data(), delta_, fail_, b, in, out, sc_);
   }
-  double node_stiffness(const Bonds& b, const ForceInput& in, std::size_t i) const override {
-    return stiffness_bond_based(b, in, i, delta_, [&](std::size_t k) { return b.micromodulus[k]; });
+  void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
+    stiffness_bond_based(b, in, delta_, [&](std::size_t q, int d) { return b.micromodulus[2 * q + static_cast<std::size_t>(d)]; }, k);
   }
+
+ private:
+  kernels::Scratch sc_;
 };
 
 class TableModel final : public BondBasedModel {
@@ -207,27 +117,24 @@ class TableModel final : public BondBasedModel {
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     kernels::TableData t{&s_, &f_, &w_, b.family.empty() ? nullptr : b.family.data()};
-    kernels::best().table(t, delta_, fail_, b, in, out);
+    kernels::best().table(t, delta_, fail_, b, in, out, sc_);
   }
 
  private:
   std::vector<std::vector<double>> s_, f_, w_;
+  kernels::Scratch sc_;
 };
 
 class LinearPmb final : public BondBasedModel {
  public:
   LinearPmb(double c, double delta) : BondBasedModel("linear", delta, Failure{}, c) {}
+  // Serial loop over the bonds (each once, both ends): a reference model for small-displacement tests.
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
     const double* x = in.x;
     const double* x0 = in.x0;
-    double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-    const auto n = static_cast<std::int64_t>(in.n);
-#pragma omp parallel for schedule(static) reduction(+ : v0, v1, v2, v3, v4, v5) if (static_cast<std::size_t>(n) >= kOmpMinNodes)
-    for (std::int64_t ii = 0; ii < n; ++ii) {
-      const auto i = static_cast<std::size_t>(ii);
+    for (std::size_t i = 0; i < in.n; ++i) {
       const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
-      double fx = 0, fy = 0, fz = 0, e = 0;
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.broken[k]) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
@@ -238,21 +145,21 @@ class LinearPmb final : public BondBasedModel {
                           (uz - (x[3 * j + 2] - x0[3 * j + 2])) * dz;  // xi_hat.(u_i-u_j) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);
         const double s = du / (r0 * r0);  // linearized stretch
-        const double fb = -(c_ * s * in.vol[j] * beta) / r0;
-        fx += dx * fb; fy += dy * fb; fz += dz * fb;
+        const double g = -(c_ * s * beta) / r0;
+        const double fi = g * in.vol[j], fj = g * in.vol[i];
+        out.f[3 * i] += dx * fi; out.f[3 * i + 1] += dy * fi; out.f[3 * i + 2] += dz * fi;
+        out.f[3 * j] -= dx * fj; out.f[3 * j + 1] -= dy * fj; out.f[3 * j + 2] -= dz * fj;
         if (en) {
-          e += 0.5 * 0.5 * c_ * s * s * r0 * in.vol[j] * beta;
-          const double w = 0.5 * in.vol[i];
-          v0 += w * dx * dx * fb; v1 += w * dy * dy * fb; v2 += w * dz * dz * fb;
-          v3 += w * dx * dy * fb; v4 += w * dx * dz * fb; v5 += w * dy * dz * fb;
+          const double w = 0.5 * 0.5 * c_ * s * s * r0 * beta;
+          out.energy[i] += w * in.vol[j];
+          out.energy[j] += w * in.vol[i];
+          const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
+          out.virial[0] += vv * dx * dx; out.virial[1] += vv * dy * dy; out.virial[2] += vv * dz * dz;
+          out.virial[3] += vv * dx * dy; out.virial[4] += vv * dx * dz; out.virial[5] += vv * dy * dz;
         }
       }
-      out.f[3 * i] += fx; out.f[3 * i + 1] += fy; out.f[3 * i + 2] += fz;
-      out.s0_new[i] = DBL_MAX;
-      if (en) out.energy[i] += e;
     }
-    out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
-    out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
+    for (std::size_t i = 0; i < in.n; ++i) out.s0_new[i] = DBL_MAX;
   }
 };
 
@@ -279,18 +186,20 @@ class Lps final : public Model {
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
         const auto j = static_cast<std::size_t>(b.partner[k]);
         const double r0 = b.r0[k];
-        m_[i] += influence(r0) * (r0 * r0) * in.vol[j] * partial_volume_scale(r0, delta_, in.half_lc);
+        const double w = influence(r0) * (r0 * r0) * partial_volume_scale(r0, delta_, in.half_lc);
+        m_[i] += w * in.vol[j];
+        m_[j] += w * in.vol[i];
       }
   }
-  double node_stiffness(const Bonds& b, const ForceInput& in, std::size_t i) const override {
+  void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
     // Equivalent bond stiffness of LPS: C ~ (18 K_eff / (pi delta^4)) / |xi| with K_eff = K + 4G/3.
     const double c = 18.0 * (K_ + 4.0 * G_ / 3.0) / (kPi * std::pow(delta_, 4));
-    return stiffness_bond_based(b, in, i, delta_, [&](std::size_t) { return c; });
+    stiffness_bond_based(b, in, delta_, [&](std::size_t, int) { return c; }, k);
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     if (m_.size() != in.n) setup(b, in);
     kernels::LpsData L{K_, G_, inverse_, m_.data(), theta_.data()};
-    kernels::best().lps(L, delta_, fail_, b, in, out);
+    kernels::best().lps(L, delta_, fail_, b, in, out, sc_);
   }
   const std::vector<double>& theta() const { return theta_; }
 
@@ -299,6 +208,7 @@ class Lps final : public Model {
   Failure fail_;
   bool inverse_;
   std::vector<double> m_, theta_;
+  kernels::Scratch sc_;
 };
 
 Failure read_failure(const Config& cfg, const std::string& t, double K, double delta) {
@@ -323,17 +233,16 @@ double read_horizon(const Config& cfg, const std::string& t, const Body& b) {
 
 }  // namespace
 
-double Model::node_stiffness(const Bonds& bonds, const ForceInput& in, std::size_t i) const {
+void Model::node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const {
   const double c = contact_micromodulus();
-  return stiffness_bond_based(bonds, in, i, horizon(), [&](std::size_t) { return c; });
+  stiffness_bond_based(bonds, in, horizon(), [&](std::size_t, int) { return c; }, k);
 }
 
 double critical_stretch_from_fracture_energy(double G0, double K, double delta) {
   return std::sqrt(5.0 * G0 / (9.0 * K * delta));
 }
 
-std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail, bool half_storage) {
-  if (half_storage) return std::make_unique<PmbHalf>("pmb", delta, fail, c);
+std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail) {
   return std::make_unique<Pmb>("pmb", delta, fail, c);
 }
 std::unique_ptr<Model> make_linear_pmb(double c, double delta) { return std::make_unique<LinearPmb>(c, delta); }
@@ -353,8 +262,7 @@ const std::vector<ModelInfo>& model_registry() {
        [](const Config& c, const std::string& t, const Body& b) {
          const double delta = read_horizon(c, t, b);
          const double mm = c.get_double(t + ".c", Range::positive());
-         const bool half = c.get_choice(t + ".storage", {"directed", "half"}, "directed") == "half";
-         return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta), half);
+         return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta));
        }},
       {"linear", "linearized PMB bond-based (small displacements): c, horizon",
        [](const Config& c, const std::string& t, const Body& b) {

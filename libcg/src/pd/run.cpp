@@ -256,12 +256,15 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     (void)start;
     bar.done();
     {
-      const double nnz = static_cast<double>(sim.bonds().size());
+      // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
+      const double nnz = static_cast<double>(sim.bonds().directed());
       std::ostringstream msg;
       msg.precision(4);
       msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
           << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << static_cast<double>(sim.bonds().bytes()) / nnz
-          << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; contact list built " << sim.contacts().builds() << " times";
+          << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
+          << static_cast<double>(sim.bonds().bytes()) / static_cast<double>(sim.bonds().size()) << " bytes per bond; contact list built "
+          << sim.contacts().builds() << " times";
       info(msg.str());
     }
     w.finish(prov);

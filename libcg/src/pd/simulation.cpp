@@ -93,8 +93,10 @@ double Simulation::stable_dt() const {
   ForceInput in;
   in.n = body_.size(); in.vol = body_.volume.data(); in.half_lc = 0.5 * body_.lattice_spacing;
   double dt = DBL_MAX;
+  std::vector<double> stiff;
+  model_->node_stiffness(bonds_, in, stiff);
   for (std::size_t i = 0; i < body_.size(); ++i) {
-    const double k = model_->node_stiffness(bonds_, in, i);
+    const double k = stiff[i];
     if (k > 0) dt = std::min(dt, std::sqrt(2.0 * body_.density[i] / (k * u_->ftm2v)));
   }
   return dt;
@@ -280,7 +282,7 @@ ThermoRow Simulation::thermo() {
   t.volume = vol;
   for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
   t.pressure = -(t.stress[0] + t.stress[1] + t.stress[2]) / 3.0;
-  t.broken_bonds = bonds_.broken_count() / 2;
+  t.broken_bonds = bonds_.broken_count();
   for (double d : damage()) t.damage_sum += d;
   return t;
 }
@@ -297,7 +299,7 @@ std::size_t Simulation::node_bytes() const {
 void Simulation::write_checkpoint(const std::filesystem::path& path) const {
   const h5::File f = h5::File::create(path);
   const h5::Group g = f.root().create("checkpoint");
-  g.set_attr("schema_version", std::int64_t{1});
+  g.set_attr("schema_version", std::int64_t{2});  // 2: one broken flag per bond (each pair once)
   g.set_attr("model", model_->describe());
   g.set_attr("step", step_);
   g.set_attr("eps_rate", eps_rate_);
@@ -317,6 +319,8 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   const std::string where = path.string() + ":/checkpoint";
   if (!f.root().exists("checkpoint")) throw Error(where + ": missing (not a cg-pd checkpoint)");
   const h5::Group g = f.root().open("checkpoint");
+  if (g.attr_int("schema_version") != 2)
+    throw Error(where + ": schema version " + std::to_string(g.attr_int("schema_version")) + " (this cg-pd reads version 2)");
   if (g.attr_string("model") != model_->describe())
     throw Error(where + ": written for '" + g.attr_string("model") + "', this run uses '" + model_->describe() + "'");
   const auto id = g.read<std::int64_t>("id");

@@ -1,5 +1,6 @@
 // Force-level tests of the PD models: invariances, momentum, and agreement with LAMMPS PERI.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <fstream>
@@ -180,36 +181,90 @@ TEST_P(pdLammpsForces, Agree) {
 
 INSTANTIATE_TEST_SUITE_P(pdModels, pdLammpsForces, ::testing::Values("pmb", "lps"));
 
-// The half-storage PMB (each bond once, forces to both ends) gives the directed loop's forces to
-// 1e-12 of the largest force (same terms, different summation order), and after a run with
-// breaking both schemes have broken the same bonds (both directions of each).
-TEST(pdStorage, HalfEqualsDirected) {
-  Failure f;
-  f.s00 = 0.02;
-  f.alpha = 0.25;
-  Options o = opts();
-  auto d = simulate(block(9, 8, 7, a, rho, false), make_pmb(cPMB, delta, f, false), o);
-  auto h = simulate(block(9, 8, 7, a, rho, false), make_pmb(cPMB, delta, f, true), o);
-  std::mt19937_64 rng(4);
-  std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);
-  for (std::size_t i = 0; i < d->size(); ++i)
-    for (int c = 0; c < 3; ++c) d->x()[3 * i + c] = h->x()[3 * i + c] = d->body().x0[3 * i + c] + u(rng);
-  d->compute_forces_only();
-  h->compute_forces_only();
-  double err = 0, fmax = 0;
-  for (std::size_t k = 0; k < d->force_density().size(); ++k) {
-    err = std::max(err, std::abs(d->force_density()[k] - h->force_density()[k]));
-    fmax = std::max(fmax, std::abs(d->force_density()[k]));
+// Bonds are stored once (row of the lower node, partners ascending); read back as directed rows
+// they are exactly the brute-force set of pairs within the horizon (minimum image on periodic
+// axes), with r0 bitwise the brute-force distance.
+TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
+  for (bool periodic : {false, true}) {
+    Body b = block(9, 8, 7, a, rho, periodic);
+    sort_morton(b);
+    const Bonds bo = build_bonds(b, delta);
+    const Periodicity per = periodicity(b.box);
+    const std::size_t n = b.size();
+    ASSERT_EQ(bo.nodes(), n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (auto k = bo.offsets[i]; k < bo.offsets[i + 1]; ++k) {
+        ASSERT_GT(bo.partner[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
+        if (k > bo.offsets[i]) {
+          ASSERT_GT(bo.partner[static_cast<std::size_t>(k)], bo.partner[static_cast<std::size_t>(k - 1)]);
+        }
+      }
+    const DirectedRows d = directed_rows(bo);
+    std::size_t brute = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      std::vector<std::pair<std::int32_t, double>> want;
+      for (std::size_t j = 0; j < n; ++j) {
+        if (j == i) continue;
+        double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
+        if (per.any) per.apply(dx, dy, dz);
+        const double rsq = dx * dx + dy * dy + dz * dz;
+        if (rsq <= delta * delta) want.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq));
+      }
+      brute += want.size();
+      ASSERT_EQ(static_cast<std::size_t>(d.offsets[i + 1] - d.offsets[i]), want.size()) << "node " << i;
+      for (std::size_t q = 0; q < want.size(); ++q) {
+        const auto e = static_cast<std::size_t>(d.offsets[i]) + q;
+        EXPECT_EQ(d.partner[e], want[q].first);
+        EXPECT_EQ(bo.r0[static_cast<std::size_t>(d.bond[e])], want[q].second);
+      }
+    }
+    EXPECT_EQ(bo.directed(), brute);
+    EXPECT_EQ(2 * bo.size(), brute);
   }
-  EXPECT_GT(fmax, 0.0);
-  EXPECT_LT(err, 1e-12 * fmax);
-  for (auto* s : {d.get(), h.get()}) {
-    std::mt19937_64 r2(8);
-    std::normal_distribution<double> g(0, 30.0);
-    for (auto& v : s->v()) v = g(r2);
-    s->setup();
-    s->run(50);
+}
+
+// Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a
+// repeat with the same thread count; equal across 1, 2 and 3 threads to 1e-12 of the largest
+// force (same terms, different summation order: round-off only); the same bonds break in a step.
+// The block has more than kOmpMinNodes nodes so the loops really run threaded.
+TEST(pdStorage, ThreadCountIndependentAndDeterministic) {
+  for (const std::string name : {"pmb", "lps"}) {
+    Failure f;
+    f.s00 = 0.004;
+    f.alpha = 0.25;
+    std::map<int, std::vector<double>> force;
+    std::map<int, std::vector<std::uint8_t>> broken;
+    std::vector<double> again;
+    for (int T : {1, 2, 3, 2}) {
+      omp_set_num_threads(T);
+      auto s = simulate(block(14, 13, 12, a, rho, false), name == "pmb" ? make_pmb(cPMB, delta, f) : make_lps(K, G, delta, f), opts());
+      ASSERT_GE(s->size(), kOmpMinNodes);
+      std::mt19937_64 rng(11);
+      std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);
+      for (std::size_t i = 0; i < s->size(); ++i)
+        for (int c = 0; c < 3; ++c) s->x()[3 * i + c] = s->body().x0[3 * i + c] + u(rng);
+      s->compute_forces_only();
+      if (force.count(T)) {
+        again = s->force_density();
+      } else {
+        force[T] = s->force_density();
+      }
+      s->setup();
+      s->step();
+      broken[T] = s->bonds().broken;
+    }
+    omp_set_num_threads(2);
+    EXPECT_EQ(again, force[2]) << name << ": not bitwise reproducible on 2 threads";
+    const double fmax = max_abs(force[1]);
+    ASSERT_GT(fmax, 0.0);
+    for (int T : {2, 3}) {
+      double err = 0;
+      for (std::size_t k = 0; k < force[1].size(); ++k) err = std::max(err, std::abs(force[T][k] - force[1][k]));
+      EXPECT_LT(err, 1e-12 * fmax) << name << " on " << T << " threads";
+      EXPECT_EQ(broken[T], broken[1]) << name << " on " << T << " threads";
+    }
+    std::size_t nb = 0;
+    for (auto x : broken[1]) nb += x;
+    EXPECT_GT(nb, 0u) << name;
   }
-  EXPECT_GT(d->bonds().broken_count(), 0u);
-  EXPECT_EQ(d->bonds().broken, h->bonds().broken);
 }

@@ -56,12 +56,12 @@ TEST(pdInputs, BodyH5BondsAndTablesReproducePmb) {
     g.write("mass", b.volume);  // rho = 1
     g.write("id", b.id);
     g.set_attr("lattice_spacing", a);
-    const Bonds bo = build_bonds(b, delta);
+    const DirectedRows bo = directed_rows(build_bonds(b, delta));  // body.h5 lists each bond from both ends
     const auto bg = f.root().create("bonds");
     bg.write("offsets", bo.offsets);
     bg.write("partners", bo.partner);
-    bg.write("micromodulus", std::vector<double>(bo.size(), 1.0));
-    bg.write("family", std::vector<std::int32_t>(bo.size(), 0));
+    bg.write("micromodulus", std::vector<double>(bo.partner.size(), 1.0));
+    bg.write("family", std::vector<std::int32_t>(bo.partner.size(), 0));
     bg.write<double>("tables/stretch", {-1.0, 0.0, 1.0}, {1, 3});
     bg.write<double>("tables/force", {-1.0, 0.0, 1.0}, {1, 3});
   }

@@ -1,10 +1,15 @@
 #pragma once
 // Peridynamic bonds: every pair of nodes with reference distance |xi| = |x0_j - x0_i| <= delta
-// (horizon, length) as LAMMPS fix PERI_NEIGH builds them, stored directed in CSR form
-// (i->j and j->i both present; the force on node i is gathered from its own row, so the bond
-// loop is race-free under OpenMP). Per directed bond: partner j (int32), r0 = |xi| (double),
-// broken flag (uint8): 13 bytes. Per-bond micromodulus or force-table family when a body.h5
-// supplies them.
+// (horizon, length) as LAMMPS fix PERI_NEIGH builds them, each bond stored ONCE: CSR rows by the
+// lower node index i, holding the partners j > i in ascending order (structure of arrays).
+// The bond loops evaluate a bond once and apply its force to both ends (see
+// libcg/src/pd/bond_kernels.inc for the thread scheme: no data races, bitwise reproducible for a
+// fixed thread count). A bond breaks for both ends at once (LAMMPS' criterion s > min(s0_i, s0_j)
+// is symmetric), so one flag per bond.
+// Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length) + broken flag
+// (uint8, 1 B) = 13 B per bond = 6.5 B per directed bond (LAMMPS' i->j and j->i), plus 8 B per
+// node of row offsets; a body.h5 may add a micromodulus (2 doubles per bond, one per direction)
+// or a force-table family (2 int32 per bond).
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
 #include <cmath>
@@ -21,17 +26,27 @@ namespace cg::pd {
 inline constexpr std::size_t kOmpMinNodes = 2048;
 
 struct Bonds {
-  std::vector<std::int64_t> offsets;   // N+1
-  std::vector<std::int32_t> partner;   // nnz
-  std::vector<double> r0;              // nnz, reference length (length)
-  std::vector<std::uint8_t> broken;    // nnz, 1 = broken
-  std::vector<double> micromodulus;    // nnz or empty (per-bond c from body.h5)
-  std::vector<std::int32_t> family;    // nnz or empty (force table of the bond)
+  std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
+  std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row
+  std::vector<double> r0;              // nb, reference length (length)
+  std::vector<std::uint8_t> broken;    // nb, 1 = broken (both directions)
+  std::vector<double> micromodulus;    // 2 nb or empty: [2b] = c of i->j (acts on i), [2b+1] = c of j->i (acts on j)
+  std::vector<std::int32_t> family;    // 2 nb or empty, same layout: force table of each direction
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
-  std::size_t size() const { return partner.size(); }
-  std::size_t broken_count() const;    // directed broken bonds
+  std::size_t size() const { return partner.size(); }       // bonds (each pair once)
+  std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
+  std::size_t broken_count() const;    // broken bonds (each pair once)
   std::size_t bytes() const;
 };
+
+// The same bonds as directed rows (i->j and j->i, partners ascending in each row), with the
+// index of the stored bond of each entry: for tests, export and diagnostics (not the hot loops).
+struct DirectedRows {
+  std::vector<std::int64_t> offsets;  // N+1
+  std::vector<std::int32_t> partner;  // 2 nb
+  std::vector<std::int64_t> bond;     // 2 nb, index into Bonds
+};
+DirectedRows directed_rows(const Bonds& bonds);
 
 inline double partial_volume_scale(double r0, double delta, double half_lc) {
   // Same expression as LAMMPS PERI (so results agree to round-off).
@@ -56,11 +71,12 @@ Periodicity periodicity(const Box& box);
 // Builds the bond list with a cell list over x0. Throws cg::Error when delta is below the
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
 Bonds build_bonds(const Body& b, double delta);
-// Uses the body's own CSR bonds (body.h5), computing r0 from x0.
+// Uses the body's own CSR bonds (body.h5, directed: each bond listed from both ends), computing
+// r0 from x0. Throws cg::Error when a bond is listed from one end only or twice.
 Bonds bonds_from_body(const Body& b);
 
 // Pre-crack: breaks every bond whose reference segment x0_i -> x0_j crosses the planar
-// rectangle {p0 + a u + b w : 0 <= a, b <= 1} (u, w edge vectors). Returns directed bonds cut.
+// rectangle {p0 + a u + b w : 0 <= a, b <= 1} (u, w edge vectors). Returns bonds cut.
 std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const double u[3], const double w[3]);
 
 // Damage per node (LAMMPS compute damage/atom): 1 - sum_unbroken V_j / sum_all V_j.

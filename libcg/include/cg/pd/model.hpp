@@ -59,10 +59,11 @@ class Model {
   virtual const Failure& failure() const = 0;
   // One-time setup after the bonds are built (LPS weighted volumes).
   virtual void setup(const Bonds& bonds, const ForceInput& in) { (void)bonds; (void)in; }
-  // Adds bond forces to out.f; updates bond broken flags and s0_new.
+  // Adds bond forces to out.f (and energy densities to out.energy when non-null); sets s0_new;
+  // breaks bonds (flags in bonds.broken).
   virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
-  // Sum_j C_ij V_j beta (force/length^5 ... i.e. the stiffness of node i per unit volume), for dt.
-  virtual double node_stiffness(const Bonds& bonds, const ForceInput& in, std::size_t i) const;
+  // k_i = sum_j C_ij V_j beta (C = c/|xi|: the stiffness of node i per unit volume), all nodes, for dt.
+  virtual void node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const;
   // Parameters as "key=value" text for provenance and LAMMPS export.
   virtual std::string describe() const = 0;
 };
@@ -77,8 +78,7 @@ const std::vector<ModelInfo>& model_registry();
 std::unique_ptr<Model> make_model(const Config& cfg, const std::string& table, const Body& body);
 
 // Direct constructors (tests, benchmarks).
-// half_storage: each bond once, forces to both ends (per-thread buffers); default directed rows.
-std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail, bool half_storage = false);
+std::unique_ptr<Model> make_pmb(double c, double delta, Failure fail);
 std::unique_ptr<Model> make_linear_pmb(double c, double delta);
 std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, bool inverse_influence = true);
 // Tabulated bond force: stretch samples (ascending) and f(s) per family; bonds.family selects one

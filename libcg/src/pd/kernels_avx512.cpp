@@ -1,0 +1,25 @@
+// The bond loops compiled for AVX-512 (F, DQ, VL; 512-bit vectors) x86-64 (see kernels.hpp).
+#pragma GCC optimize("no-math-errno", "no-trapping-math")
+#pragma GCC target("avx2,fma,avx512f,avx512dq,avx512vl,avx512cd,avx512bw")
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+#include <omp.h>
+
+#include "kernels.hpp"
+
+namespace cg::pd::kernels {
+namespace avx512_isa {
+#include "bond_kernels.inc"
+}  // namespace avx512_isa
+
+const Table& avx512() {
+  static const Table t{&avx512_isa::pmb_entry, &avx512_isa::pmb_per_bond_entry, &avx512_isa::table_entry, &avx512_isa::lps_entry, "avx512"};
+  return t;
+}
+
+}  // namespace cg::pd::kernels
