@@ -106,8 +106,7 @@ struct RowArgs {
   const double* x;
   const double* vol;
   const std::int32_t* partner;
-  const double* r0v;
-  std::uint8_t* broken;
+  double* r0v;  // sign bit = broken
   const std::uint8_t* no_fail;
   const double* s0;
   double s0_min;
@@ -117,7 +116,7 @@ struct RowArgs {
 };
 
 inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
-  RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), bonds.broken.data(), in.no_fail, in.s0, in.s0_min,
+  RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
             std::isfinite(fail.s00), delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
             in.per};
   return a;
@@ -143,18 +142,15 @@ struct RowSums {
 // file's target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                           const Window& win) {
+                                           const Window& win, double* __restrict gx, double* __restrict gy,
+                                           double* __restrict gz, double* __restrict sv, double* __restrict ev) {
+  // gx .. ev: scratch of the row's length, restrict parameters (GCC honours restrict on
+  // parameters, which lets the gathers from x vectorize next to these stores).
   const auto L = static_cast<std::size_t>(k1 - k0);
-  double* __restrict gx = row_scratch(5 * L);
-  double* __restrict gy = gx + L;
-  double* __restrict gz = gy + L;
-  double* __restrict sv = gz + L;
-  double* __restrict ev = sv + L;
   const double* __restrict x = a.x;
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
-  const double* __restrict r0v = a.r0v + k0;
-  const std::uint8_t* broken = a.broken + k0;  // not restrict: (C) writes the flags
+  const double* r0v = a.r0v + k0;  // not restrict: (C) writes the broken flags (sign bits)
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double vi = vol[i];
@@ -163,18 +159,19 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
   // (A)
   for (std::size_t q = 0; q < L; ++q) {
-    const auto j = static_cast<std::size_t>(partner[q]);
+    const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double r0 = r0v[q];
+    const double r0s = r0v[q];
+    const double r0 = std::fabs(r0s);
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
     const double s = dr / r0;
     double ci, cj;
-    f.force(static_cast<std::size_t>(k0) + q, i, j, s, dr, r0, beta, ci, cj);
-    const double alive = 1.0 - static_cast<double>(broken[q]);
+    f.force(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ci, cj);
+    const double alive = r0s > 0.0 ? 1.0 : 0.0;
     const double g = -(alive / r);
     const double ti = (ci * g) * vol[j], tj = (cj * g) * vi;
     fx += dx * ti;
@@ -186,7 +183,7 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     sv[q] = alive != 0.0 ? s : kInf;
     if constexpr (Energy) {
       double ei, ej;
-      f.energy(static_cast<std::size_t>(k0) + q, i, j, s, dr, r0, beta, ei, ej);
+      f.energy(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ei, ej);
       e += alive * (ei * vol[j]);
       ev[q] = alive * (ej * vi);
       const double w = 0.5 * (vi * ti + vol[j] * tj);
@@ -224,12 +221,12 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     const double s0i = a.s0[i];
     // Fast path: no bond of the row can break when its largest stretch is below every threshold.
     if (smax > std::min(s0i, a.s0_min)) {
-      std::uint8_t* br = a.broken + k0;
+      double* br = a.r0v + k0;
       for (std::size_t q = 0; q < L; ++q) {
         const double sk = sv[q];
         if (sk == kInf) continue;
         const auto j = static_cast<std::size_t>(partner[q]);
-        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = 1;
+        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = -br[q];  // intact (> 0) -> broken
       }
     }
   }
@@ -295,7 +292,9 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
     std::fill(w.S, w.S + (hi - lo), kInf);
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
-      const RowSums r = pair_row<F, Energy, Periodic>(fn, a, i, off[i], off[i + 1], w);
+      const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
+      double* sc0 = row_scratch(5 * L);
+      const RowSums r = pair_row<F, Energy, Periodic>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
@@ -322,27 +321,26 @@ void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const Fo
 // LPS dilatation sums of one row: theta_i += w r0 e V_j beta, theta_j += w r0 e V_i beta.
 template <bool Periodic>
 __attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                             double* __restrict TH, std::size_t lo) {
+                                             double* __restrict TH, std::size_t lo, double* __restrict tv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
-  double* __restrict tv = row_scratch(L);
   const double* __restrict x = a.x;
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
-  const double* __restrict r0v = a.r0v + k0;
-  const std::uint8_t* broken = a.broken + k0;  // not restrict: (C) writes the flags
+  const double* __restrict r0v = a.r0v + k0;  // sign bit = broken
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], vi = vol[i];
   double th = 0;
   for (std::size_t q = 0; q < L; ++q) {
-    const auto j = static_cast<std::size_t>(partner[q]);
+    const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double r0 = r0v[q];
+    const double r0s = r0v[q];
+    const double r0 = std::fabs(r0s);
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    const double t = influence(inverse, r0) * r0 * dr * beta * (1.0 - static_cast<double>(broken[q]));
+    const double t = influence(inverse, r0) * r0 * dr * beta * (r0s > 0.0 ? 1.0 : 0.0);
     th += t * vol[j];
     tv[q] = t * vi;
   }
@@ -371,7 +369,8 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
     if (T > 1) std::fill(TH, TH + (hi - lo), 0.0);
     else std::fill(theta, theta + n, 0.0);
     for (std::size_t i = lo; i < mid; ++i)
-      if (off[i + 1] > off[i]) lps_theta_row<Periodic>(a, Ld.inverse, i, off[i], off[i + 1], TH, lo);
+      if (off[i + 1] > off[i])
+        lps_theta_row<Periodic>(a, Ld.inverse, i, off[i], off[i + 1], TH, lo, row_scratch(static_cast<std::size_t>(off[i + 1] - off[i])));
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (std::size_t j = 0; j < n; ++j) {

@@ -13,13 +13,25 @@ namespace cg::pd {
 
 std::size_t Bonds::broken_count() const {
   std::size_t n = 0;
-  for (auto b : broken) n += b;
+  for (double r : r0) n += std::signbit(r) ? 1 : 0;
   return n;
+}
+
+std::vector<std::uint8_t> Bonds::broken_flags() const {
+  std::vector<std::uint8_t> f(r0.size());
+  for (std::size_t k = 0; k < r0.size(); ++k) f[k] = std::signbit(r0[k]) ? 1 : 0;
+  return f;
+}
+
+void Bonds::set_broken_flags(const std::vector<std::uint8_t>& flags) {
+  if (flags.size() != r0.size())
+    throw Error("broken flags: " + std::to_string(flags.size()) + " values for " + std::to_string(r0.size()) + " bonds");
+  for (std::size_t k = 0; k < r0.size(); ++k) r0[k] = flags[k] ? -std::fabs(r0[k]) : std::fabs(r0[k]);
 }
 
 std::size_t Bonds::bytes() const {
   return offsets.size() * sizeof(std::int64_t) + partner.size() * sizeof(std::int32_t) + r0.size() * sizeof(double) +
-         broken.size() + micromodulus.size() * sizeof(double) + family.size() * sizeof(std::int32_t);
+         micromodulus.size() * sizeof(double) + family.size() * sizeof(std::int32_t);
 }
 
 Periodicity periodicity(const Box& box) {
@@ -110,7 +122,6 @@ Bonds build_bonds(const Body& b, double delta) {
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = bo.offsets[i] + static_cast<std::int64_t>(rows[i].size());
   bo.partner.resize(static_cast<std::size_t>(bo.offsets[n]));
   bo.r0.resize(bo.partner.size());
-  bo.broken.assign(bo.partner.size(), 0);
   for (std::size_t i = 0; i < n; ++i) {
     std::copy(rows[i].begin(), rows[i].end(), bo.partner.begin() + bo.offsets[i]);
     std::copy(rr[i].begin(), rr[i].end(), bo.r0.begin() + bo.offsets[i]);
@@ -170,7 +181,6 @@ Bonds bonds_from_body(const Body& b) {
     }
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
-  bo.broken.assign(bo.partner.size(), 0);
   bo.r0.resize(bo.partner.size());
   for (std::size_t i = 0; i < n; ++i)
     for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
@@ -229,8 +239,8 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
       M.col(2) = -D;
       if (std::abs(M.determinant()) < 1e-300) continue;
       const Eigen::Vector3d s = M.colPivHouseholderQr().solve(r);
-      if (s[0] >= 0 && s[0] <= 1 && s[1] >= 0 && s[1] <= 1 && s[2] > 0 && s[2] < 1 && !bonds.broken[k]) {
-        bonds.broken[k] = 1;
+      if (s[0] >= 0 && s[0] <= 1 && s[1] >= 0 && s[1] <= 1 && s[2] > 0 && s[2] < 1 && !bonds.is_broken(k)) {
+        bonds.set_broken(k);
         ++cut;
       }
     }
@@ -245,7 +255,7 @@ std::vector<double> damage(const Bonds& bonds, const Body& b) {
       const auto j = static_cast<std::size_t>(bonds.partner[k]);
       all[i] += b.volume[j];
       all[j] += b.volume[i];
-      if (!bonds.broken[k]) {
+      if (!bonds.is_broken(k)) {
         alive[i] += b.volume[j];
         alive[j] += b.volume[i];
       }

@@ -4,7 +4,7 @@
 #include <array>
 #include <cmath>
 
-#include "cell_bins.hpp"
+#include <omp.h>
 
 namespace cg::pd {
 
@@ -17,16 +17,16 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
   std::array<long, 3> nc{};
   std::array<double, 3> cs{};
   // Wrapped coordinates along periodic axes for binning.
-  std::vector<double> w(x, x + 3 * n);
+  w_.assign(x, x + 3 * n);
   for (std::size_t d = 0; d < 3; ++d) {
     if (per.p[d]) {
-      for (std::size_t i = 0; i < n; ++i) w[3 * i + d] -= per.len[d] * std::floor(w[3 * i + d] / per.len[d]);
+      for (std::size_t i = 0; i < n; ++i) w_[3 * i + d] -= per.len[d] * std::floor(w_[3 * i + d] / per.len[d]);
       lo[d] = 0;
       hi[d] = per.len[d];
     } else {
       lo[d] = 1e300;
       hi[d] = -1e300;
-      for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], w[3 * i + d]); hi[d] = std::max(hi[d], w[3 * i + d]); }
+      for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], w_[3 * i + d]); hi[d] = std::max(hi[d], w_[3 * i + d]); }
     }
   }
   // Cell size >= rc; cap the number of cells at ~ 8 n (fragments flying apart).
@@ -45,70 +45,81 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
   for (std::size_t d = 0; d < 3; ++d) {
     const double L = std::max(hi[d] - lo[d], rc);
     cs[d] = per.p[d] ? L / static_cast<double>(nc[d]) : std::max(rc * scale, L / static_cast<double>(nc[d]));
-    if (per.p[d] && nc[d] < 3) nc[d] = 1, cs[d] = L;  // whole axis in one cell
+    if (per.p[d] && nc[d] < 3) nc[d] = 1, cs[d] = L;  // whole axis in one cell (no cell is visited twice)
   }
   auto cell_of = [&](std::size_t i, std::size_t d) {
-    const long c = static_cast<long>(std::floor((w[3 * i + d] - lo[d]) / cs[d]));
+    const long c = static_cast<long>(std::floor((w_[3 * i + d] - lo[d]) / cs[d]));
     return std::clamp(c, 0L, nc[d] - 1);
   };
+  // Counting sort of the nodes by cell (stable: ascending node index within a cell), with their
+  // positions copied in cell order so that a cell's candidates are contiguous in memory.
   const auto ncell = static_cast<std::size_t>(nc[0] * nc[1] * nc[2]);
-  const CellBins bins = bin_nodes(n, ncell, [&](std::size_t i) {
-    return static_cast<std::size_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
-  });
-  const auto& head = bins.head;
-  const auto& items = bins.items;
-  const double rc2 = rc * rc;
-  // Visits the candidates of node i (cells may repeat on short periodic axes: rows are deduplicated).
-  auto visit = [&](std::size_t i, auto&& emit) {
-    std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
-    std::array<long, 3> a{}, z{};
-    for (std::size_t d = 0; d < 3; ++d) {
-      a[d] = c[d] - 1;
-      z[d] = c[d] + 1;
-      if (nc[d] == 1) a[d] = z[d] = 0;
-      else if (!per.p[d]) { a[d] = std::max(a[d], 0L); z[d] = std::min(z[d], nc[d] - 1); }
-    }
-    for (long kz = a[2]; kz <= z[2]; ++kz)
-      for (long ky = a[1]; ky <= z[1]; ++ky)
-        for (long kx = a[0]; kx <= z[0]; ++kx) {
-          const long wx = (kx + nc[0]) % nc[0], wy = (ky + nc[1]) % nc[1], wz = (kz + nc[2]) % nc[2];
-          const auto cc = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
-          for (std::size_t q = head[cc]; q < head[cc + 1]; ++q) {
-            const std::size_t j = items[q];
-            if (j == i) continue;
-            double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
-            if (per.any) per.apply(dx, dy, dz);
-            if (dx * dx + dy * dy + dz * dz < rc2) emit(j);
-          }
-        }
-  };
-  // Pass 1: counts; pass 2: fill, sort and deduplicate each row in place; then compact.
-  off_.assign(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
+  cell_.resize(n);
+  head_.assign(ncell + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t c = 0;
-    visit(i, [&](std::size_t) { ++c; });
-    off_[i + 1] = c;
+    cell_[i] = static_cast<std::int32_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
+    head_[static_cast<std::size_t>(cell_[i]) + 1]++;
+  }
+  for (std::size_t c = 0; c < ncell; ++c) head_[c + 1] += head_[c];
+  items_.resize(n);
+  xs_.resize(3 * n);
+  {
+    // head_[c] is used as the fill pointer, then restored.
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto q = static_cast<std::size_t>(head_[static_cast<std::size_t>(cell_[i])]++);
+      items_[q] = static_cast<std::int32_t>(i);
+      xs_[3 * q] = w_[3 * i]; xs_[3 * q + 1] = w_[3 * i + 1]; xs_[3 * q + 2] = w_[3 * i + 2];
+    }
+    for (std::size_t c = ncell; c > 0; --c) head_[c] = head_[c - 1];
+    head_[0] = 0;
+  }
+  const double rc2 = rc * rc;
+  const int T = n >= kOmpMinNodes ? omp_get_max_threads() : 1;
+  tbuf_.resize(static_cast<std::size_t>(T));
+  off_.assign(n + 1, 0);
+  // One pass: each thread appends the sorted rows of a contiguous block of nodes to its buffer.
+#pragma omp parallel num_threads(T) if (T > 1)
+  {
+    const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
+    // A local vector (capacity kept between builds): appending to tbuf_[t] in place would make
+    // the threads write the same cache line (the vectors' headers are adjacent).
+    std::vector<std::int32_t> buf = std::move(tbuf_[t]);
+    buf.clear();
+    const std::size_t a = n * t / static_cast<std::size_t>(T), z = n * (t + 1) / static_cast<std::size_t>(T);
+    for (std::size_t i = a; i < z; ++i) {
+      const std::size_t start = buf.size();
+      const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
+      std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
+      std::array<long, 3> ca{}, cz{};
+      for (std::size_t d = 0; d < 3; ++d) {
+        ca[d] = c[d] - 1;
+        cz[d] = c[d] + 1;
+        if (nc[d] == 1) ca[d] = cz[d] = 0;
+        else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
+      }
+      for (long kz = ca[2]; kz <= cz[2]; ++kz)
+        for (long ky = ca[1]; ky <= cz[1]; ++ky)
+          for (long kx = ca[0]; kx <= cz[0]; ++kx) {
+            const long wx = (kx + nc[0]) % nc[0], wy = (ky + nc[1]) % nc[1], wz = (kz + nc[2]) % nc[2];
+            const auto cc = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
+            const auto q0 = static_cast<std::size_t>(head_[cc]), q1 = static_cast<std::size_t>(head_[cc + 1]);
+            for (std::size_t q = q0; q < q1; ++q) {
+              double dx = xi - xs_[3 * q], dy = yi - xs_[3 * q + 1], dz = zi - xs_[3 * q + 2];
+              if (per.any) per.apply(dx, dy, dz);
+              if (dx * dx + dy * dy + dz * dz < rc2 && static_cast<std::size_t>(items_[q]) != i) buf.push_back(items_[q]);
+            }
+          }
+      std::sort(buf.begin() + static_cast<std::ptrdiff_t>(start), buf.end());
+      off_[i + 1] = static_cast<std::int64_t>(buf.size() - start);
+    }
+    tbuf_[t] = std::move(buf);
   }
   for (std::size_t i = 0; i < n; ++i) off_[i + 1] += off_[i];
   partner_.resize(static_cast<std::size_t>(off_[n]));
-  count_.assign(n, 0);
-#pragma omp parallel for schedule(dynamic, 512) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::int32_t* row = partner_.data() + off_[i];
-    std::int64_t c = 0;
-    visit(i, [&](std::size_t j) { row[c++] = static_cast<std::int32_t>(j); });
-    std::sort(row, row + c);
-    count_[i] = static_cast<std::int64_t>(std::unique(row, row + c) - row);
+  for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t) {
+    const std::size_t a = n * t / static_cast<std::size_t>(T);
+    std::copy(tbuf_[t].begin(), tbuf_[t].end(), partner_.begin() + off_[a]);
   }
-  std::int64_t wpos = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::int64_t start = off_[i];
-    off_[i] = wpos;
-    for (std::int64_t k = 0; k < count_[i]; ++k) partner_[static_cast<std::size_t>(wpos++)] = partner_[static_cast<std::size_t>(start + k)];
-  }
-  off_[n] = wpos;
-  partner_.resize(static_cast<std::size_t>(wpos));
 }
 
 bool ContactList::stale(const double* x, std::size_t n) const {
@@ -118,42 +129,69 @@ bool ContactList::stale(const double* x, std::size_t n) const {
 #pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
-    if (dx * dx + dy * dy + dz * dz > lim) bad |= 1;
+    bad |= dx * dx + dy * dy + dz * dz > lim ? 1 : 0;
   }
   return bad != 0;
 }
 
-void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
-                    const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
-  const auto& off = list.offsets();
-  const auto& pa = list.partners();
+namespace {
+
+// One node's contact row, branch-free so that it vectorizes (candidates out of contact add 0).
+template <bool Periodic, bool Energy>
+inline void contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1, const ContactParams& p,
+                        const double* __restrict x, const double* __restrict x0, const double* __restrict vol,
+                        const Periodicity& per, double* __restrict f, double* __restrict energy) {
   const double dmax = 1.35 * p.lc;
+  const double c15 = 15.0 * p.c, delta = p.delta;
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
+  const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
+  double fx = 0, fy = 0, fz = 0, e = 0;
+  for (std::int64_t k = k0; k < k1; ++k) {
+    const std::int64_t j = pa[k];
+    double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
+    double ax = ai - x0[3 * j], ay = bi - x0[3 * j + 1], az = ci - x0[3 * j + 2];
+    if constexpr (Periodic) {
+      per.apply(dx, dy, dz);
+      per.apply(ax, ay, az);
+    }
+    const double rsq = dx * dx + dy * dy + dz * dz;
+    const double rsq0 = ax * ax + ay * ay + az * az;
+    const double r = std::sqrt(rsq);
+    const double d = std::min(0.9 * std::sqrt(rsq0), dmax);
+    const double dr = r - d;
+    const bool on = r < d && r > 0.0;
+    const double rk = (c15 * vol[j]) * (dr / delta);
+    const double fp = on ? -(rk / r) : 0.0;
+    fx += dx * fp; fy += dy * fp; fz += dz * fp;
+    if constexpr (Energy) e += on ? 0.5 * 0.5 * rk * dr : 0.0;
+  }
+  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
+  if constexpr (Energy) energy[i] += e;
+}
+
+template <bool Periodic, bool Energy>
+void contact_loop(const ContactList& list, const ContactParams& p, const double* x, const double* x0, const double* vol,
+                  std::size_t n, const Periodicity& per, double* f, double* energy) {
+  const std::int64_t* off = list.offsets().data();
+  const std::int32_t* pa = list.partners().data();
   const auto nn = static_cast<std::int64_t>(n);
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < nn; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
-    double fx = 0, fy = 0, fz = 0, e = 0;
-    for (auto k = static_cast<std::size_t>(off[i]); k < static_cast<std::size_t>(off[i + 1]); ++k) {
-      const auto j = static_cast<std::size_t>(pa[k]);
-      double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
-      if (per.any) per.apply(dx, dy, dz);
-      const double rsq = dx * dx + dy * dy + dz * dz;
-      if (rsq >= dmax * dmax) continue;
-      double ax = x0[3 * i] - x0[3 * j], ay = x0[3 * i + 1] - x0[3 * j + 1], az = x0[3 * i + 2] - x0[3 * j + 2];
-      if (per.any) per.apply(ax, ay, az);
-      const double rsq0 = ax * ax + ay * ay + az * az;
-      const double r = std::sqrt(rsq);
-      const double d = std::min(0.9 * std::sqrt(rsq0), dmax);
-      if (r < d) {
-        const double dr = r - d;
-        const double rk = (15.0 * p.c * vol[j]) * (dr / p.delta);
-        const double fp = r > 0.0 ? -(rk / r) : 0.0;
-        fx += dx * fp; fy += dy * fp; fz += dz * fp;
-        if (energy) e += 0.5 * 0.5 * rk * dr;
-      }
-    }
-    f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
-    if (energy) energy[i] += e;
+    contact_row<Periodic, Energy>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, energy);
+  }
+}
+
+}  // namespace
+
+void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
+                    const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+  if (per.any) {
+    if (energy) contact_loop<true, true>(list, p, x, x0, vol, n, per, f, energy);
+    else contact_loop<true, false>(list, p, x, x0, vol, n, per, f, energy);
+  } else {
+    if (energy) contact_loop<false, true>(list, p, x, x0, vol, n, per, f, energy);
+    else contact_loop<false, false>(list, p, x, x0, vol, n, per, f, energy);
   }
 }
 

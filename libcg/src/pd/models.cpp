@@ -24,9 +24,10 @@ void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(bonds.offsets[i]); q < static_cast<std::size_t>(bonds.offsets[i + 1]); ++q) {
       const auto j = static_cast<std::size_t>(bonds.partner[q]);
-      const double beta = partial_volume_scale(bonds.r0[q], delta, in.half_lc);
-      k[i] += c(q, 0) / bonds.r0[q] * in.vol[j] * beta;
-      k[j] += c(q, 1) / bonds.r0[q] * in.vol[i] * beta;
+      const double r0 = bonds.length(q);
+      const double beta = partial_volume_scale(r0, delta, in.half_lc);
+      k[i] += c(q, 0) / r0 * in.vol[j] * beta;
+      k[j] += c(q, 1) / r0 * in.vol[i] * beta;
     }
 }
 
@@ -136,11 +137,11 @@ class LinearPmb final : public BondBasedModel {
     for (std::size_t i = 0; i < in.n; ++i) {
       const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
-        if (bonds.broken[k]) continue;
+        if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         double dx = x0[3 * i] - x0[3 * j], dy = x0[3 * i + 1] - x0[3 * j + 1], dz = x0[3 * i + 2] - x0[3 * j + 2];
         if (in.per.any) in.per.apply(dx, dy, dz);
-        const double r0 = bonds.r0[k];
+        const double r0 = bonds.length(k);
         const double du = (ux - (x[3 * j] - x0[3 * j])) * dx + (uy - (x[3 * j + 1] - x0[3 * j + 1])) * dy +
                           (uz - (x[3 * j + 2] - x0[3 * j + 2])) * dz;  // xi_hat.(u_i-u_j) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);
@@ -185,7 +186,7 @@ class Lps final : public Model {
     for (std::size_t i = 0; i < in.n; ++i)
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
         const auto j = static_cast<std::size_t>(b.partner[k]);
-        const double r0 = b.r0[k];
+        const double r0 = b.length(k);
         const double w = influence(r0) * (r0 * r0) * partial_volume_scale(r0, delta_, in.half_lc);
         m_[i] += w * in.vol[j];
         m_[j] += w * in.vol[i];

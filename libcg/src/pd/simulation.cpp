@@ -119,11 +119,11 @@ void Simulation::forces(bool energy, bool allow_break) {
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
   std::vector<std::uint8_t> saved;
-  if (!allow_break) saved = bonds_.broken;
+  if (!allow_break) saved = bonds_.broken_flags();
   model_->compute(bonds_, in, out);
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
   if (allow_break) s0_.swap(s0_new_);
-  else bonds_.broken = std::move(saved);
+  else bonds_.set_broken_flags(saved);
   add_external(energy);
   const double ftm2v = u_->ftm2v;
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
@@ -311,7 +311,7 @@ void Simulation::write_checkpoint(const std::filesystem::path& path) const {
   g.write("a", a_, {n, 3});
   g.write("f", f_, {n, 3});
   g.write("s0", s0_, {n});
-  g.write("broken", bonds_.broken, {static_cast<hsize_t>(bonds_.broken.size())});
+  g.write("broken", bonds_.broken_flags(), {static_cast<hsize_t>(bonds_.size())});
 }
 
 void Simulation::read_checkpoint(const std::filesystem::path& path) {
@@ -332,8 +332,8 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   };
   rd("x", x_); rd("v", v_); rd("a", a_); rd("f", f_); rd("s0", s0_);
   auto br = g.read<std::uint8_t>("broken");
-  if (br.size() != bonds_.broken.size()) throw Error(where + "/broken: the bond count differs from this body's");
-  bonds_.broken = std::move(br);
+  if (br.size() != bonds_.size()) throw Error(where + "/broken: the bond count differs from this body's");
+  bonds_.set_broken_flags(br);
   step_ = g.attr_int("step");
   eps_rate_ = g.attr_double("eps_rate");
   const auto L = g.attr_doubles("box_len");

@@ -269,5 +269,5 @@ TEST(pdCheckpoint, BitwiseContinuation) {
   EXPECT_EQ(a->step_count(), c->step_count());
   EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
   EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
-  EXPECT_EQ(a->bonds().broken, c->bonds().broken);
+  EXPECT_EQ(a->bonds().broken_flags(), c->bonds().broken_flags());
 }

@@ -251,7 +251,7 @@ TEST(pdStorage, ThreadCountIndependentAndDeterministic) {
       }
       s->setup();
       s->step();
-      broken[T] = s->bonds().broken;
+      broken[T] = s->bonds().broken_flags();
     }
     omp_set_num_threads(2);
     EXPECT_EQ(again, force[2]) << name << ": not bitwise reproducible on 2 threads";

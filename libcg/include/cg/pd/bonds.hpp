@@ -6,9 +6,9 @@
 // libcg/src/pd/bond_kernels.inc for the thread scheme: no data races, bitwise reproducible for a
 // fixed thread count). A bond breaks for both ends at once (LAMMPS' criterion s > min(s0_i, s0_j)
 // is symmetric), so one flag per bond.
-// Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length) + broken flag
-// (uint8, 1 B) = 13 B per bond = 6.5 B per directed bond (LAMMPS' i->j and j->i), plus 8 B per
-// node of row offsets; a body.h5 may add a micromodulus (2 doubles per bond, one per direction)
+// Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length; its sign bit is the
+// broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed
+// bond (LAMMPS' i->j and j->i), plus 8 B per node of row offsets; a body.h5 may add a micromodulus (2 doubles per bond, one per direction)
 // or a force-table family (2 int32 per bond).
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
@@ -28,13 +28,17 @@ inline constexpr std::size_t kOmpMinNodes = 2048;
 struct Bonds {
   std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
   std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row
-  std::vector<double> r0;              // nb, reference length (length)
-  std::vector<std::uint8_t> broken;    // nb, 1 = broken (both directions)
+  std::vector<double> r0;              // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
   std::vector<double> micromodulus;    // 2 nb or empty: [2b] = c of i->j (acts on i), [2b+1] = c of j->i (acts on j)
   std::vector<std::int32_t> family;    // 2 nb or empty, same layout: force table of each direction
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   std::size_t size() const { return partner.size(); }       // bonds (each pair once)
   std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
+  double length(std::size_t k) const { return std::fabs(r0[k]); }   // |xi| (length)
+  bool is_broken(std::size_t k) const { return std::signbit(r0[k]); }
+  void set_broken(std::size_t k) { r0[k] = -std::fabs(r0[k]); }
+  std::vector<std::uint8_t> broken_flags() const;                 // nb, 1 = broken
+  void set_broken_flags(const std::vector<std::uint8_t>& flags);  // nb values (throws cg::Error otherwise)
   std::size_t broken_count() const;    // broken bonds (each pair once)
   std::size_t bytes() const;
 };

@@ -4,7 +4,11 @@
 //   f_i = -(15 c V_j (r - d_ij) / delta) (x_i - x_j) / r,   energy 1/2 * 15 c V_i V_j (r - d_ij)^2 / delta
 // (c the model's micromodulus 18K/(pi delta^4), delta the horizon). Candidates come from a cell
 // list over the current positions with a Verlet skin (not from the horizon list); each node's
-// candidates are sorted by index so the force sum does not depend on when the list was built.
+// candidates are sorted by index so the force sum does not depend on when the list was built
+// (a candidate out of contact adds nothing). Each node gathers over its own row (race-free).
+// Memory: 4 B per candidate (about 26 per node on a simple-cubic lattice with the default skin)
+// + 8 B per node of offsets + 24 B per node of reference positions for the skin test; the
+// cell-list scratch (reused between builds) adds about 40 B per node.
 #include <cstdint>
 #include <vector>
 
@@ -27,7 +31,12 @@ class ContactList {
   std::vector<std::int64_t> off_;
   std::vector<std::int32_t> partner_;
   std::vector<double> xbuild_;
-  std::vector<std::int64_t> count_;
+  // Scratch reused between builds (no allocation once sized).
+  std::vector<double> w_;                  // 3N wrapped positions
+  std::vector<double> xs_;                 // 3N wrapped positions in cell order
+  std::vector<std::int32_t> cell_, items_;  // N cell of each node; nodes in cell order
+  std::vector<std::int64_t> head_;         // ncell + 1
+  std::vector<std::vector<std::int32_t>> tbuf_;  // per thread: rows of its nodes
   double skin_ = 0;
   std::size_t builds_ = 0;
 };

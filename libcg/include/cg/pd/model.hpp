@@ -60,7 +60,7 @@ class Model {
   // One-time setup after the bonds are built (LPS weighted volumes).
   virtual void setup(const Bonds& bonds, const ForceInput& in) { (void)bonds; (void)in; }
   // Adds bond forces to out.f (and energy densities to out.energy when non-null); sets s0_new;
-  // breaks bonds (flags in bonds.broken).
+  // breaks bonds (sign bits of bonds.r0, see bonds.hpp).
   virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
   // k_i = sum_j C_ij V_j beta (C = c/|xi|: the stiffness of node i per unit volume), all nodes, for dt.
   virtual void node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const;
