@@ -23,6 +23,6 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/cg/version.hpp DESTINATION ${C
 # and with reassociation of their sums
 # (those flags cannot be set by a pragma). Affects only these files. The AVX-512 one also asks for
 # 512-bit vectors (GCC otherwise prefers 256-bit ones).
-set_source_files_properties(src/pd/kernels_generic.cpp src/pd/kernels_avx2.cpp src/pd/kernels_avx512.cpp src/pd/contact.cpp
+set_source_files_properties(src/pd/kernels_generic.cpp src/pd/kernels_avx2.cpp src/pd/kernels_avx512.cpp
   PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-fassociative-math;-fno-signed-zeros")
 set_property(SOURCE src/pd/kernels_avx512.cpp APPEND PROPERTY COMPILE_OPTIONS "-mprefer-vector-width=512")

@@ -10,11 +10,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 inline double influence(bool inverse, double r0) { return inverse ? 1.0 / r0 : 1.0; }
 
 // ---- bond functors ----
-// force(k, i, j, s, dr, r0, beta, ci, cj): coefficients of bond k (i -> j) as above.
-// energy(...): ei, ej with W_i += ei V_j and W_j += ej V_i (energy density).
+// force(k, i, j, s, dr, r0, ir0, beta, ci, cj): coefficients of bond k (i -> j) as above
+// (ir0 = 1/r0). energy(...): ei, ej with W_i += ei V_j and W_j += ej V_i (energy density).
 struct PmbBond {
   double c;
-  void force(std::size_t, std::size_t, std::size_t, double s, double, double, double beta, double& ci, double& cj) const {
+  void force(std::size_t, std::size_t, std::size_t, double s, double, double, double, double beta, double& ci, double& cj) const {
     ci = c * s * beta;
     cj = ci;
   }
@@ -26,7 +26,7 @@ struct PmbBond {
 
 struct PerBondPmb {
   const double* c;  // 2 per bond: i->j, j->i
-  void force(std::size_t k, std::size_t, std::size_t, double s, double, double, double beta, double& ci, double& cj) const {
+  void force(std::size_t k, std::size_t, std::size_t, double s, double, double, double, double beta, double& ci, double& cj) const {
     ci = c[2 * k] * s * beta;
     cj = c[2 * k + 1] * s * beta;
   }
@@ -64,7 +64,7 @@ struct TableBond {
     return r0 * (ww[q] + ff[q] * h + 0.5 * slope * h * h);
   }
   std::size_t fam(std::size_t k, int d) const { return family ? static_cast<std::size_t>(family[2 * k + static_cast<std::size_t>(d)]) : 0; }
-  void force(std::size_t k, std::size_t, std::size_t, double x, double, double, double beta, double& ci, double& cj) const {
+  void force(std::size_t k, std::size_t, std::size_t, double x, double, double, double, double beta, double& ci, double& cj) const {
     const std::size_t fi = fam(k, 0), fj = fam(k, 1);
     ci = f_of(fi, x) * beta;
     cj = fj == fi ? ci : f_of(fj, x) * beta;
@@ -82,8 +82,9 @@ struct LpsBond {
   const double* tm;     // theta / m per node
   const double* im;     // 1 / m per node (0 without bonds)
   const double* theta;
-  void force(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double beta, double& ci, double& cj) const {
-    const double om = influence(inverse, r0);
+  void force(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double ir0, double beta, double& ci,
+             double& cj) const {
+    const double om = inverse ? ir0 : 1.0;
     ci = beta * (a1 * om * (tm[i] + tm[j]) * r0 + g15 * om * (im[i] + im[j]) * dr);
     cj = ci;
   }
@@ -140,7 +141,7 @@ struct RowSums {
 // (C) failure bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the
 // previous step). noinline: OpenMP outlines the parallel region into a function without this
 // file's target/optimize flags; this one keeps them.
-template <class F, bool Energy, bool Periodic>
+template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                            const Window& win, double* __restrict gx, double* __restrict gy,
                                            double* __restrict gz, double* __restrict sv, double* __restrict ev) {
@@ -168,12 +169,16 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    const double s = dr / r0;
+    // One division for 1/r0 and 1/r (LAMMPS divides twice; the results differ in the last bits).
+    const double inv = 1.0 / (r * r0);
+    const double ir0 = r * inv;
+    const double s = dr * ir0;
     double ci, cj;
-    f.force(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ci, cj);
+    f.force(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, ir0, beta, ci, cj);
     const double alive = r0s > 0.0 ? 1.0 : 0.0;
-    const double g = -(alive / r);
-    const double ti = (ci * g) * vol[j], tj = (cj * g) * vi;
+    const double g = -(alive * r0) * inv;  // -alive / r
+    const double vj = Uniform ? vi : vol[j];  // uniform volumes: no gather
+    const double ti = (ci * g) * vj, tj = (cj * g) * vi;
     fx += dx * ti;
     fy += dy * ti;
     fz += dz * ti;
@@ -184,37 +189,36 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     if constexpr (Energy) {
       double ei, ej;
       f.energy(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ei, ej);
-      e += alive * (ei * vol[j]);
+      e += alive * (ei * vj);
       ev[q] = alive * (ej * vi);
-      const double w = 0.5 * (vi * ti + vol[j] * tj);
+      const double w = 0.5 * (vi * ti + vj * tj);
       w0 += w * dx * dx; w1 += w * dy * dy; w2 += w * dz * dz;
       w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
     }
   }
+  // (B) (and the row's stretch extremes, for s0 and the breaking fast path)
   double smin = kInf, smax = -kInf;
-  for (std::size_t q = 0; q < L; ++q) {
-    smin = std::min(smin, sv[q]);
-    smax = std::max(smax, sv[q] < kInf ? sv[q] : -kInf);
-  }
-  // (B)
   {
     double* __restrict Fw = win.F;
     double* __restrict Sw = win.S;
     const std::size_t lo = win.lo;
     const std::size_t ii = i - lo;
+    for (std::size_t q = 0; q < L; ++q) {
+      const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
+      const double sq = sv[q];
+      Fw[3 * jj] -= gx[q];
+      Fw[3 * jj + 1] -= gy[q];
+      Fw[3 * jj + 2] -= gz[q];
+      Sw[jj] = std::min(Sw[jj], sq);
+      smin = std::min(smin, sq);
+      smax = std::max(smax, sq < kInf ? sq : -kInf);
+      if constexpr (Energy) win.E[jj] += ev[q];
+    }
     Fw[3 * ii] += fx;
     Fw[3 * ii + 1] += fy;
     Fw[3 * ii + 2] += fz;
     Sw[ii] = std::min(Sw[ii], smin);
     if constexpr (Energy) win.E[ii] += e;
-    for (std::size_t q = 0; q < L; ++q) {
-      const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
-      Fw[3 * jj] -= gx[q];
-      Fw[3 * jj + 1] -= gy[q];
-      Fw[3 * jj + 2] -= gz[q];
-      Sw[jj] = std::min(Sw[jj], sv[q]);
-      if constexpr (Energy) win.E[jj] += ev[q];
-    }
   }
   // (C)
   if (a.can_break && a.no_fail[i] == 0) {
@@ -269,7 +273,7 @@ inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_
 }
 
 // The generic bond loop (see the top of this file and kernels.hpp).
-template <class F, bool Energy, bool Periodic>
+template <class F, bool Energy, bool Periodic, bool Uniform>
 void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
                Scratch& sc) {
   const RowArgs a = row_args(bonds, in, delta, fail);
@@ -294,7 +298,7 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       if (off[i + 1] == off[i]) continue;
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
       double* sc0 = row_scratch(5 * L);
-      const RowSums r = pair_row<F, Energy, Periodic>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
+      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
@@ -308,13 +312,15 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
 
 template <class F>
 void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
-  const bool e = out.energy != nullptr;
+  const bool e = out.energy != nullptr, u = in.uniform_volume;
   if (in.per.any) {
-    if (e) pair_loop<F, true, true>(fn, delta, fail, b, in, out, sc);
-    else pair_loop<F, false, true>(fn, delta, fail, b, in, out, sc);
+    if (e) pair_loop<F, true, true, false>(fn, delta, fail, b, in, out, sc);
+    else if (u) pair_loop<F, false, true, true>(fn, delta, fail, b, in, out, sc);
+    else pair_loop<F, false, true, false>(fn, delta, fail, b, in, out, sc);
   } else {
-    if (e) pair_loop<F, true, false>(fn, delta, fail, b, in, out, sc);
-    else pair_loop<F, false, false>(fn, delta, fail, b, in, out, sc);
+    if (e) pair_loop<F, true, false, false>(fn, delta, fail, b, in, out, sc);
+    else if (u) pair_loop<F, false, false, true>(fn, delta, fail, b, in, out, sc);
+    else pair_loop<F, false, false, false>(fn, delta, fail, b, in, out, sc);
   }
 }
 
@@ -340,7 +346,8 @@ __attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    const double t = influence(inverse, r0) * r0 * dr * beta * (r0s > 0.0 ? 1.0 : 0.0);
+    // LAMMPS: w r0 e with w = 1/r0 (inverse influence) or 1; w r0 = 1 up to round-off.
+    const double t = (inverse ? 1.0 : r0) * dr * beta * (r0s > 0.0 ? 1.0 : 0.0);
     th += t * vol[j];
     tv[q] = t * vi;
   }
@@ -389,7 +396,8 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
     }
   }
   const LpsBond fn{3.0 * Ld.K - 5.0 * Ld.G, 15.0 * Ld.G, Ld.inverse, tm, im, theta};
-  pair_loop<LpsBond, Energy, Periodic>(fn, delta, fail, b, in, out, sc);
+  if (!Energy && in.uniform_volume) pair_loop<LpsBond, Energy, Periodic, true>(fn, delta, fail, b, in, out, sc);
+  else pair_loop<LpsBond, Energy, Periodic, false>(fn, delta, fail, b, in, out, sc);
   if constexpr (Energy)
     for (std::size_t i = 0; i < n; ++i) out.energy[i] += 0.5 * Ld.K * theta[i] * theta[i];
 }
@@ -411,4 +419,63 @@ void pmb_per_bond_entry(const double* c, double delta, const Failure& f, Bonds& 
 }
 void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
   dispatch(TableBond(t), delta, f, b, in, out, sc);
+}
+
+// ---- contact (cg/pd/contact.hpp): one node's row, branch-free so that it vectorizes
+// (candidates out of contact add 0) ----
+template <bool Periodic, bool Energy>
+__attribute__((noinline)) void contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1,
+                                           const ContactParams& p, const double* __restrict x, const double* __restrict x0,
+                                           const double* __restrict vol, const Periodicity& per, double* __restrict f,
+                                           double* __restrict energy) {
+  const double dmax = 1.35 * p.lc;
+  const double c15 = 15.0 * p.c, delta = p.delta;
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
+  const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
+  double fx = 0, fy = 0, fz = 0, e = 0;
+  for (std::int64_t k = k0; k < k1; ++k) {
+    const std::int64_t j = pa[k];
+    double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
+    double ax = ai - x0[3 * j], ay = bi - x0[3 * j + 1], az = ci - x0[3 * j + 2];
+    if constexpr (Periodic) {
+      per.apply(dx, dy, dz);
+      per.apply(ax, ay, az);
+    }
+    const double rsq = dx * dx + dy * dy + dz * dz;
+    const double rsq0 = ax * ax + ay * ay + az * az;
+    const double r = std::sqrt(rsq);
+    const double d = std::min(0.9 * std::sqrt(rsq0), dmax);
+    const double dr = r - d;
+    // In contact: r < d (and r > 0). A 0/1 factor rather than a select keeps the sums simple
+    // reductions, so the loop vectorizes.
+    const double on = ((r < d) & (r > 0.0)) ? 1.0 : 0.0;
+    const double rk = (c15 * vol[j]) * (dr / delta);
+    const double fp = -(rk * on) / (r > 0.0 ? r : 1.0);
+    fx += dx * fp; fy += dy * fp; fz += dz * fp;
+    if constexpr (Energy) e += 0.5 * 0.5 * (rk * on) * dr;
+  }
+  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
+  if constexpr (Energy) energy[i] += e;
+}
+
+template <bool Periodic, bool Energy>
+void contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
+                  const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+  const auto nn = static_cast<std::int64_t>(n);
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+  for (std::int64_t ii = 0; ii < nn; ++ii) {
+    const auto i = static_cast<std::size_t>(ii);
+    if (off[i + 1] > off[i]) contact_row<Periodic, Energy>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, energy);
+  }
+}
+
+void contact_entry(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
+                   const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+  if (per.any) {
+    if (energy) contact_loop<true, true>(off, pa, p, x, x0, vol, n, per, f, energy);
+    else contact_loop<true, false>(off, pa, p, x, x0, vol, n, per, f, energy);
+  } else {
+    if (energy) contact_loop<false, true>(off, pa, p, x, x0, vol, n, per, f, energy);
+    else contact_loop<false, false>(off, pa, p, x, x0, vol, n, per, f, energy);
+  }
 }

@@ -6,6 +6,8 @@
 
 #include <omp.h>
 
+#include "kernels.hpp"
+
 namespace cg::pd {
 
 void ContactList::build(const double* x, std::size_t n, const Periodicity& per, double cutoff, double skin) {
@@ -86,8 +88,9 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
     std::vector<std::int32_t> buf = std::move(tbuf_[t]);
     buf.clear();
     const std::size_t a = n * t / static_cast<std::size_t>(T), z = n * (t + 1) / static_cast<std::size_t>(T);
+    thread_local std::vector<std::int32_t> row;
+    thread_local std::vector<double> d2;
     for (std::size_t i = a; i < z; ++i) {
-      const std::size_t start = buf.size();
       const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
       std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
       std::array<long, 3> ca{}, cz{};
@@ -97,20 +100,42 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
         if (nc[d] == 1) ca[d] = cz[d] = 0;
         else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
       }
+      std::size_t cnt = 0;
       for (long kz = ca[2]; kz <= cz[2]; ++kz)
         for (long ky = ca[1]; ky <= cz[1]; ++ky)
           for (long kx = ca[0]; kx <= cz[0]; ++kx) {
             const long wx = (kx + nc[0]) % nc[0], wy = (ky + nc[1]) % nc[1], wz = (kz + nc[2]) % nc[2];
             const auto cc = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
             const auto q0 = static_cast<std::size_t>(head_[cc]), q1 = static_cast<std::size_t>(head_[cc + 1]);
-            for (std::size_t q = q0; q < q1; ++q) {
-              double dx = xi - xs_[3 * q], dy = yi - xs_[3 * q + 1], dz = zi - xs_[3 * q + 2];
-              if (per.any) per.apply(dx, dy, dz);
-              if (dx * dx + dy * dy + dz * dz < rc2 && static_cast<std::size_t>(items_[q]) != i) buf.push_back(items_[q]);
+            if (row.size() < cnt + (q1 - q0)) row.resize(2 * (cnt + (q1 - q0)) + 64);
+            if (d2.size() < q1 - q0) d2.resize(2 * (q1 - q0) + 64);
+            std::int32_t* __restrict out = row.data();
+            double* __restrict dd = d2.data();
+            const double* __restrict xs = xs_.data() + 3 * q0;
+            const std::size_t m = q1 - q0;
+            // Distances first (contiguous positions: vectorizes), then a branch-free compaction
+            // (the test is unpredictable): write always, advance on a hit.
+            if (per.any) {
+              for (std::size_t q = 0; q < m; ++q) {
+                double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+                per.apply(dx, dy, dz);
+                dd[q] = dx * dx + dy * dy + dz * dz;
+              }
+            } else {
+              for (std::size_t q = 0; q < m; ++q) {
+                const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+                dd[q] = dx * dx + dy * dy + dz * dz;
+              }
+            }
+            const std::int32_t* __restrict it = items_.data() + q0;
+            for (std::size_t q = 0; q < m; ++q) {
+              out[cnt] = it[q];
+              cnt += static_cast<std::size_t>((dd[q] < rc2) & (static_cast<std::size_t>(it[q]) != i));
             }
           }
-      std::sort(buf.begin() + static_cast<std::ptrdiff_t>(start), buf.end());
-      off_[i + 1] = static_cast<std::int64_t>(buf.size() - start);
+      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
+      buf.insert(buf.end(), row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
+      off_[i + 1] = static_cast<std::int64_t>(cnt);
     }
     tbuf_[t] = std::move(buf);
   }
@@ -126,7 +151,7 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   if (xbuild_.size() != 3 * n) return true;
   const double lim = 0.25 * skin_ * skin_;
   int bad = 0;
-#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
+#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodesStreaming)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
     bad |= dx * dx + dy * dy + dz * dz > lim ? 1 : 0;
@@ -134,65 +159,9 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   return bad != 0;
 }
 
-namespace {
-
-// One node's contact row, branch-free so that it vectorizes (candidates out of contact add 0).
-template <bool Periodic, bool Energy>
-inline void contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1, const ContactParams& p,
-                        const double* __restrict x, const double* __restrict x0, const double* __restrict vol,
-                        const Periodicity& per, double* __restrict f, double* __restrict energy) {
-  const double dmax = 1.35 * p.lc;
-  const double c15 = 15.0 * p.c, delta = p.delta;
-  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
-  const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
-  double fx = 0, fy = 0, fz = 0, e = 0;
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const std::int64_t j = pa[k];
-    double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-    double ax = ai - x0[3 * j], ay = bi - x0[3 * j + 1], az = ci - x0[3 * j + 2];
-    if constexpr (Periodic) {
-      per.apply(dx, dy, dz);
-      per.apply(ax, ay, az);
-    }
-    const double rsq = dx * dx + dy * dy + dz * dz;
-    const double rsq0 = ax * ax + ay * ay + az * az;
-    const double r = std::sqrt(rsq);
-    const double d = std::min(0.9 * std::sqrt(rsq0), dmax);
-    const double dr = r - d;
-    const bool on = r < d && r > 0.0;
-    const double rk = (c15 * vol[j]) * (dr / delta);
-    const double fp = on ? -(rk / r) : 0.0;
-    fx += dx * fp; fy += dy * fp; fz += dz * fp;
-    if constexpr (Energy) e += on ? 0.5 * 0.5 * rk * dr : 0.0;
-  }
-  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
-  if constexpr (Energy) energy[i] += e;
-}
-
-template <bool Periodic, bool Energy>
-void contact_loop(const ContactList& list, const ContactParams& p, const double* x, const double* x0, const double* vol,
-                  std::size_t n, const Periodicity& per, double* f, double* energy) {
-  const std::int64_t* off = list.offsets().data();
-  const std::int32_t* pa = list.partners().data();
-  const auto nn = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::int64_t ii = 0; ii < nn; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    contact_row<Periodic, Energy>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, energy);
-  }
-}
-
-}  // namespace
-
 void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
                     const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
-  if (per.any) {
-    if (energy) contact_loop<true, true>(list, p, x, x0, vol, n, per, f, energy);
-    else contact_loop<true, false>(list, p, x, x0, vol, n, per, f, energy);
-  } else {
-    if (energy) contact_loop<false, true>(list, p, x, x0, vol, n, per, f, energy);
-    else contact_loop<false, false>(list, p, x, x0, vol, n, per, f, energy);
-  }
+  kernels::best().contact(list.offsets().data(), list.partners().data(), p, x, x0, vol, n, per, f, energy);
 }
 
 }  // namespace cg::pd

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "cg/pd/contact.hpp"
 #include "cg/pd/model.hpp"
 
 namespace cg::pd::kernels {
@@ -78,6 +79,9 @@ struct Table {
   void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  // Contact forces (cg/pd/contact.hpp) over a full candidate list (each node gathers its row).
+  void (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x, const double* x0,
+                  const double* vol, std::size_t n, const Periodicity&, double* f, double* energy);
   const char* isa;
 };
 

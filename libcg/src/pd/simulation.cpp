@@ -72,6 +72,7 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
     if (hit == 0) throw UsageError("boundary '" + bc.name + "': its region contains no node");
   }
   apply_velocity_bcs();
+  uniform_volume_ = std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
   cparams_.c = model_->contact_micromodulus();
   cparams_.delta = model_->horizon();
   cparams_.lc = body_.lattice_spacing;
@@ -115,6 +116,7 @@ void Simulation::forces(bool energy, bool allow_break) {
   ForceInput in;
   in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  in.uniform_volume = uniform_volume_;
   in.s0_min = *std::min_element(s0_.begin(), s0_.end());
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
@@ -126,7 +128,7 @@ void Simulation::forces(bool energy, bool allow_break) {
   else bonds_.set_broken_flags(saved);
   add_external(energy);
   const double ftm2v = u_->ftm2v;
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
   for (std::size_t i = 0; i < n; ++i) {
     const double s = ftm2v / body_.density[i];
     a_[3 * i] = f_[3 * i] * s; a_[3 * i + 1] = f_[3 * i + 1] * s; a_[3 * i + 2] = f_[3 * i + 2] * s;
@@ -142,7 +144,7 @@ void Simulation::add_external(bool energy) {
     const double t = time();
     const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
     double e = 0;
-#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodes)
+#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodesStreaming)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
       const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -204,7 +206,7 @@ void Simulation::step() {
     const double vol = box_.volume();
     eps_rate_ += h * 3.0 * vol * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
   }
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] == 1) continue;
     for (std::size_t d = 0; d < 3; ++d) {
@@ -227,7 +229,7 @@ void Simulation::step() {
   ++step_;
   forces(false, true);
   thermostat();
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
     for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];

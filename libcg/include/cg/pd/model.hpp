@@ -35,6 +35,7 @@ struct ForceInput {
   const double* x = nullptr;    // current positions (unwrapped)
   const double* x0 = nullptr;   // reference positions
   const double* vol = nullptr;  // volumes
+  bool uniform_volume = false;  // all volumes equal (the loops then skip gathering V_j)
   const std::uint8_t* no_fail = nullptr;
   Periodicity per;
   double half_lc = 0;           // half the lattice spacing (partial volumes)

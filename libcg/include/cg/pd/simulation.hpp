@@ -142,6 +142,7 @@ class Simulation {
   double eps_rate_ = 0;  // NPH box strain rate
   double box_scale_ = 1;
   bool setup_done_ = false;
+  bool uniform_volume_ = false;
 };
 
 }  // namespace cg::pd
