@@ -421,20 +421,25 @@ void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, c
   dispatch(TableBond(t), delta, f, b, in, out, sc);
 }
 
-// ---- contact (cg/pd/contact.hpp): one node's row, branch-free so that it vectorizes
-// (candidates out of contact add 0) ----
-template <bool Periodic, bool Energy>
+// ---- contact (cg/pd/contact.hpp) ----
+// A branch-free (vectorized) pass flags a node's candidates that may be in contact, with a
+// relative margin of 1e-9 (the vector body and the remainder loop may round differently); rows
+// with a flag then evaluate those exactly and sum them in candidate (= node index) order in
+// contact.cpp, so the force does not depend on which out-of-contact candidates the current list
+// holds nor on their position in it (bitwise restarts).
+template <bool Periodic>
 __attribute__((noinline)) void contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1,
                                            const ContactParams& p, const double* __restrict x, const double* __restrict x0,
                                            const double* __restrict vol, const Periodicity& per, double* __restrict f,
-                                           double* __restrict energy) {
+                                           double* __restrict energy, double* __restrict flag) {
   const double dmax = 1.35 * p.lc;
-  const double c15 = 15.0 * p.c, delta = p.delta;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
-  double fx = 0, fy = 0, fz = 0, e = 0;
-  for (std::int64_t k = k0; k < k1; ++k) {
-    const std::int64_t j = pa[k];
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  const std::int32_t* __restrict row = pa + k0;
+  double any = 0;
+  for (std::size_t q = 0; q < L; ++q) {
+    const std::int64_t j = row[q];
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     double ax = ai - x0[3 * j], ay = bi - x0[3 * j + 1], az = ci - x0[3 * j + 2];
     if constexpr (Periodic) {
@@ -442,20 +447,13 @@ __attribute__((noinline)) void contact_row(std::size_t i, const std::int32_t* __
       per.apply(ax, ay, az);
     }
     const double rsq = dx * dx + dy * dy + dz * dz;
-    const double rsq0 = ax * ax + ay * ay + az * az;
-    const double r = std::sqrt(rsq);
-    const double d = std::min(0.9 * std::sqrt(rsq0), dmax);
-    const double dr = r - d;
-    // In contact: r < d (and r > 0). A 0/1 factor rather than a select keeps the sums simple
-    // reductions, so the loop vectorizes.
-    const double on = ((r < d) & (r > 0.0)) ? 1.0 : 0.0;
-    const double rk = (c15 * vol[j]) * (dr / delta);
-    const double fp = -(rk * on) / (r > 0.0 ? r : 1.0);
-    fx += dx * fp; fy += dy * fp; fz += dz * fp;
-    if constexpr (Energy) e += 0.5 * 0.5 * (rk * on) * dr;
+    const double d = std::min(0.9 * std::sqrt(ax * ax + ay * ay + az * az), dmax) * (1.0 + 1e-9);
+    const double on = rsq < d * d ? 1.0 : 0.0;
+    flag[q] = on;
+    any += on;
   }
-  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
-  if constexpr (Energy) energy[i] += e;
+  if (any == 0.0) return;
+  contact_row_sum(i, row, L, flag, p, x, x0, vol, per, f, energy);
 }
 
 template <bool Periodic, bool Energy>
@@ -465,7 +463,9 @@ void contact_loop(const std::int64_t* off, const std::int32_t* pa, const Contact
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::int64_t ii = 0; ii < nn; ++ii) {
     const auto i = static_cast<std::size_t>(ii);
-    if (off[i + 1] > off[i]) contact_row<Periodic, Energy>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, energy);
+    const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
+    if (L == 0) continue;
+    contact_row<Periodic>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, Energy ? energy : nullptr, row_scratch(L));
   }
 }
 

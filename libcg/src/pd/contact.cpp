@@ -159,6 +159,34 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   return bad != 0;
 }
 
+namespace kernels {
+void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
+                     const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy) {
+  const double dmax = 1.35 * p.lc;
+  double fx = 0, fy = 0, fz = 0, e = 0;
+  for (std::size_t q = 0; q < L; ++q) {
+    if (flag[q] == 0.0) continue;
+    const auto j = static_cast<std::size_t>(row[q]);
+    double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
+    double ax = x0[3 * i] - x0[3 * j], ay = x0[3 * i + 1] - x0[3 * j + 1], az = x0[3 * i + 2] - x0[3 * j + 2];
+    if (per.any) {
+      per.apply(dx, dy, dz);
+      per.apply(ax, ay, az);
+    }
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double d = std::min(0.9 * std::sqrt(ax * ax + ay * ay + az * az), dmax);
+    if (!(r < d) || !(r > 0.0)) continue;
+    const double dr = r - d;
+    const double rk = (15.0 * p.c * vol[j]) * (dr / p.delta);
+    const double fp = -(rk / r);
+    fx += dx * fp; fy += dy * fp; fz += dz * fp;
+    e += 0.5 * 0.5 * rk * dr;
+  }
+  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
+  if (energy) energy[i] += e;
+}
+}  // namespace kernels
+
 void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
                     const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
   kernels::best().contact(list.offsets().data(), list.partners().data(), p, x, x0, vol, n, per, f, energy);

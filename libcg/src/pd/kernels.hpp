@@ -85,6 +85,11 @@ struct Table {
   const char* isa;
 };
 
+// Contact force (and energy when non-null) on node i from the candidates with flag[q] != 0,
+// evaluated and summed in candidate order (contact.cpp, no reassociation).
+void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
+                     const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy);
+
 const Table& generic();
 const Table& avx2();    // only call when the CPU has AVX2 and FMA
 const Table& avx512();  // only call when the CPU has AVX-512 F/DQ/VL
