@@ -7,7 +7,6 @@
 constexpr double kNearZero = 2.2204e-16;  // LAMMPS PERI's NEAR_ZERO (dr below it is set to 0)
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-inline double influence(bool inverse, double r0) { return inverse ? 1.0 / r0 : 1.0; }
 
 // ---- bond functors ----
 // force(k, i, j, s, dr, r0, ir0, beta, ci, cj): coefficients of bond k (i -> j) as above
@@ -76,20 +75,21 @@ struct TableBond {
 };
 
 // LPS (LAMMPS peri/lps): ci = cj = beta ((3K - 5G) w (theta_i/m_i + theta_j/m_j) r0 + 15 G w (1/m_i + 1/m_j) e).
+// Inverse: influence w = 1/|xi| (else 1); a template parameter so that the loops vectorize.
+template <bool Inverse>
 struct LpsBond {
   double a1, g15;       // 3K - 5G, 15 G
-  bool inverse;
   const double* tm;     // theta / m per node
   const double* im;     // 1 / m per node (0 without bonds)
   const double* theta;
   void force(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double ir0, double beta, double& ci,
              double& cj) const {
-    const double om = inverse ? ir0 : 1.0;
+    const double om = Inverse ? ir0 : 1.0;
     ci = beta * (a1 * om * (tm[i] + tm[j]) * r0 + g15 * om * (im[i] + im[j]) * dr);
     cj = ci;
   }
   void energy(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double beta, double& ei, double& ej) const {
-    const double om = influence(inverse, r0);
+    const double om = Inverse ? 1.0 / r0 : 1.0;
     const double edi = dr - (theta[i] * r0 / 3.0), edj = dr - (theta[j] * r0 / 3.0);
     ei = 0.5 * g15 * im[i] * om * (edi * edi) * beta;
     ej = 0.5 * g15 * im[j] * om * (edj * edj) * beta;
@@ -325,8 +325,8 @@ void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const Fo
 }
 
 // LPS dilatation sums of one row: theta_i += w r0 e V_j beta, theta_j += w r0 e V_i beta.
-template <bool Periodic>
-__attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std::size_t i, std::int64_t k0, std::int64_t k1,
+template <bool Periodic, bool Inverse>
+__attribute__((noinline)) void lps_theta_row(const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                              double* __restrict TH, std::size_t lo, double* __restrict tv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
   const double* __restrict x = a.x;
@@ -347,7 +347,7 @@ __attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
     // LAMMPS: w r0 e with w = 1/r0 (inverse influence) or 1; w r0 = 1 up to round-off.
-    const double t = (inverse ? 1.0 : r0) * dr * beta * (r0s > 0.0 ? 1.0 : 0.0);
+    const double t = (Inverse ? 1.0 : r0) * dr * beta * (r0s > 0.0 ? 1.0 : 0.0);
     th += t * vol[j];
     tv[q] = t * vi;
   }
@@ -355,7 +355,7 @@ __attribute__((noinline)) void lps_theta_row(const RowArgs& a, bool inverse, std
   for (std::size_t q = 0; q < L; ++q) TH[static_cast<std::size_t>(partner[q]) - lo] += tv[q];
 }
 
-template <bool Energy, bool Periodic>
+template <bool Energy, bool Periodic, bool Inverse>
 void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
   const RowArgs a = row_args(b, in, delta, fail);
   const std::int64_t* off = b.offsets.data();
@@ -377,7 +377,7 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
     else std::fill(theta, theta + n, 0.0);
     for (std::size_t i = lo; i < mid; ++i)
       if (off[i + 1] > off[i])
-        lps_theta_row<Periodic>(a, Ld.inverse, i, off[i], off[i + 1], TH, lo, row_scratch(static_cast<std::size_t>(off[i + 1] - off[i])));
+        lps_theta_row<Periodic, Inverse>(a, i, off[i], off[i + 1], TH, lo, row_scratch(static_cast<std::size_t>(off[i + 1] - off[i])));
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (std::size_t j = 0; j < n; ++j) {
@@ -395,19 +395,27 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
       tm[j] = theta[j] * im[j];
     }
   }
-  const LpsBond fn{3.0 * Ld.K - 5.0 * Ld.G, 15.0 * Ld.G, Ld.inverse, tm, im, theta};
-  if (!Energy && in.uniform_volume) pair_loop<LpsBond, Energy, Periodic, true>(fn, delta, fail, b, in, out, sc);
-  else pair_loop<LpsBond, Energy, Periodic, false>(fn, delta, fail, b, in, out, sc);
+  const LpsBond<Inverse> fn{3.0 * Ld.K - 5.0 * Ld.G, 15.0 * Ld.G, tm, im, theta};
+  if (!Energy && in.uniform_volume) pair_loop<LpsBond<Inverse>, Energy, Periodic, true>(fn, delta, fail, b, in, out, sc);
+  else pair_loop<LpsBond<Inverse>, Energy, Periodic, false>(fn, delta, fail, b, in, out, sc);
   if constexpr (Energy)
     for (std::size_t i = 0; i < n; ++i) out.energy[i] += 0.5 * Ld.K * theta[i] * theta[i];
 }
 
 void lps_entry(const LpsData& L, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
   const bool e = out.energy != nullptr;
-  if (in.per.any) {
-    if (e) lps_loop<true, true>(L, delta, fail, b, in, out, sc); else lps_loop<false, true>(L, delta, fail, b, in, out, sc);
+  if (L.inverse) {
+    if (in.per.any) {
+      if (e) lps_loop<true, true, true>(L, delta, fail, b, in, out, sc); else lps_loop<false, true, true>(L, delta, fail, b, in, out, sc);
+    } else {
+      if (e) lps_loop<true, false, true>(L, delta, fail, b, in, out, sc); else lps_loop<false, false, true>(L, delta, fail, b, in, out, sc);
+    }
   } else {
-    if (e) lps_loop<true, false>(L, delta, fail, b, in, out, sc); else lps_loop<false, false>(L, delta, fail, b, in, out, sc);
+    if (in.per.any) {
+      if (e) lps_loop<true, true, false>(L, delta, fail, b, in, out, sc); else lps_loop<false, true, false>(L, delta, fail, b, in, out, sc);
+    } else {
+      if (e) lps_loop<true, false, false>(L, delta, fail, b, in, out, sc); else lps_loop<false, false, false>(L, delta, fail, b, in, out, sc);
+    }
   }
 }
 
