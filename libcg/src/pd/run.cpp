@@ -110,12 +110,15 @@ RunPlan plan_from_config(const Config& cfg) {
     const std::string t = "boundary." + name;
     BoundaryCondition bc;
     bc.name = name;
-    const std::string kind = cfg.get_choice(t + ".kind", {"fixed", "velocity", "body_force"});
-    bc.kind = kind == "fixed" ? BoundaryCondition::Kind::fixed
-              : kind == "velocity" ? BoundaryCondition::Kind::velocity : BoundaryCondition::Kind::body_force;
+    const std::string kind = cfg.get_choice(t + ".kind", {"fixed", "velocity", "displacement", "body_force"});
+    bc.kind = kind == "fixed"          ? BoundaryCondition::Kind::fixed
+              : kind == "velocity"     ? BoundaryCondition::Kind::velocity
+              : kind == "displacement" ? BoundaryCondition::Kind::displacement
+                                       : BoundaryCondition::Kind::body_force;
     bc.lo = vec3(cfg, t + ".lo");
     bc.hi = vec3(cfg, t + ".hi");
     if (bc.kind != BoundaryCondition::Kind::fixed) bc.value = vec3(cfg, t + ".value");
+    if (bc.kind == BoundaryCondition::Kind::displacement) bc.ramp = cfg.get_double(t + ".ramp", 0.0, Range::at_least(0.0));
     o.boundaries.push_back(bc);
   }
   plan.thermo_path = cfg.get_string("output.thermo", "");
@@ -165,7 +168,9 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     thermo_out = std::make_unique<io::AtomicOutput>(plan.thermo_path);
     csv.open(thermo_out->temp_path());
     csv << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke\n";
+           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke";
+    for (const auto& bc : sim.options().boundaries) csv << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
+    csv << '\n';
     csv.precision(17);
   }
   io::H5mdOptions ho;
@@ -222,7 +227,9 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       csv << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
           << ',' << t.pressure;
       for (double s : t.stress) csv << ',' << s;
-      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << '\n';
+      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke;
+      for (const auto& g : t.group_force) csv << ',' << g[0] << ',' << g[1] << ',' << g[2];
+      csv << '\n';
     };
     if (plan.restart_path.empty()) sim.setup();
     ThermoRow t0 = sim.thermo();

@@ -57,20 +57,32 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   if (body_.no_fail.size() != n) body_.no_fail.assign(n, 0);
   group_.assign(n, 0);
   group_velocity_.assign(n, {0, 0, 0});
-  for (const auto& bc : opt_.boundaries) {
-    std::size_t hit = 0;
+  group_bc_.assign(n, -1);
+  bc_nodes_.assign(opt_.boundaries.size(), {});
+  for (std::size_t q = 0; q < opt_.boundaries.size(); ++q) {
+    const auto& bc = opt_.boundaries[q];
+    if (bc.kind == BoundaryCondition::Kind::displacement && !(bc.ramp >= 0))
+      throw UsageError("boundary '" + bc.name + "': ramp must be >= 0");
     for (std::size_t i = 0; i < n; ++i) {
       if (!in_box(&body_.x0[3 * i], bc.lo, bc.hi)) continue;
-      ++hit;
-      if (bc.kind == BoundaryCondition::Kind::fixed) { group_[i] = 1; for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0; }
-      else if (bc.kind == BoundaryCondition::Kind::velocity) { group_[i] = 2; group_velocity_[i] = bc.value; }
-      else {
-        if (body_force_.empty()) body_force_.assign(3 * n, 0.0);
-        for (std::size_t d = 0; d < 3; ++d) body_force_[3 * i + d] += bc.value[d];
+      bc_nodes_[q].push_back(static_cast<std::uint32_t>(i));
+      switch (bc.kind) {
+        case BoundaryCondition::Kind::fixed:
+          group_[i] = 1;
+          for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
+          break;
+        case BoundaryCondition::Kind::velocity: group_[i] = 2; group_velocity_[i] = bc.value; break;
+        case BoundaryCondition::Kind::displacement: group_[i] = 3; break;
+        case BoundaryCondition::Kind::body_force:
+          if (body_force_.empty()) body_force_.assign(3 * n, 0.0);
+          for (std::size_t d = 0; d < 3; ++d) body_force_[3 * i + d] += bc.value[d];
+          break;
       }
+      if (bc.kind != BoundaryCondition::Kind::body_force) group_bc_[i] = static_cast<std::int32_t>(q);
     }
-    if (hit == 0) throw UsageError("boundary '" + bc.name + "': its region contains no node");
+    if (bc_nodes_[q].empty()) throw UsageError("boundary '" + bc.name + "': its region contains no node");
   }
+  apply_displacement_bcs(0.0);
   apply_velocity_bcs();
   cparams_.c = model_->contact_micromodulus();
   cparams_.delta = model_->horizon();
@@ -86,6 +98,20 @@ void Simulation::apply_velocity_bcs() {
   for (std::size_t i = 0; i < body_.size(); ++i) {
     if (group_[i] == 1) for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
     else if (group_[i] == 2) for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] = group_velocity_[i][d];
+  }
+}
+
+void Simulation::apply_displacement_bcs(double t) {
+  for (std::size_t i = 0; i < body_.size(); ++i) {
+    if (group_[i] != 3) continue;
+    const auto& bc = opt_.boundaries[static_cast<std::size_t>(group_bc_[i])];
+    const bool ramping = bc.ramp > 0 && t < bc.ramp;
+    const double r = ramping ? t / bc.ramp : 1.0;
+    const double rdot = ramping ? 1.0 / bc.ramp : 0.0;
+    for (std::size_t d = 0; d < 3; ++d) {
+      x_[3 * i + d] = body_.x0[3 * i + d] + bc.value[d] * r;
+      v_[3 * i + d] = bc.value[d] * rdot;
+    }
   }
 }
 
@@ -220,9 +246,9 @@ void Simulation::step() {
       v_[k] *= c;
     }
     for (auto& L : box_.len) L *= g;
-    box_scale_ *= g;
   }
   ++step_;
+  apply_displacement_bcs(time());
   forces(false, true);
   thermostat();
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
@@ -281,6 +307,10 @@ ThermoRow Simulation::thermo() {
   for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
   t.pressure = -(t.stress[0] + t.stress[1] + t.stress[2]) / 3.0;
   t.broken_bonds = bonds_.broken_count() / 2;
+  t.group_force.assign(bc_nodes_.size(), {0, 0, 0});
+  for (std::size_t q = 0; q < bc_nodes_.size(); ++q)
+    for (const std::uint32_t i : bc_nodes_[q])
+      for (std::size_t d = 0; d < 3; ++d) t.group_force[q][d] += f_[3 * i + d] * body_.volume[i];
   for (double d : damage()) t.damage_sum += d;
   return t;
 }
@@ -289,7 +319,8 @@ std::size_t Simulation::node_bytes() const {
   const std::size_t n = body_.size();
   std::size_t b = n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
   b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 + energy_.size() * 8;
-  b += group_.size() + group_velocity_.size() * 24 + body_force_.size() * 8;
+  b += group_.size() + group_velocity_.size() * 24 + group_bc_.size() * 4 + body_force_.size() * 8;
+  for (const auto& g : bc_nodes_) b += g.size() * 4;
   b += contacts_.offsets().size() * 8 + contacts_.partners().size() * 4 + 3 * n * 8;
   return b;
 }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numeric>
 #include <random>
@@ -210,6 +211,73 @@ TEST(pdDispersion, StandingWaveFrequency) {
     }
 }
 
+// PMB long-wave speed in a bar (the 1D peridynamic bar of Weckner & Abeyaratne): a chain of
+// nodes of spacing a and volume V = A a (A = a^2) with PMB micromodulus c is, for small
+// longitudinal displacements, rho u_tt = int_{-delta}^{delta} (c A / |xi|) (u(x+xi) - u(x)) dxi,
+// whose long waves travel at sqrt(E/rho) with E = (1/2) int C xi^2 dxi = c A delta^2 / 2.
+// A Gaussian displacement pulse (width w = 20 a >> delta, strain 5e-6) splits into two pulses;
+// the right one's peak is tracked (parabolic interpolation of the three largest samples) and
+// its speed is the least-squares slope of peak position against time. It must be sqrt(E/rho)
+// within 1% (the bound). Sharper: the bar's dispersion omega = c_0 kappa (1 - (kappa
+// delta)^2/48) makes a Gaussian's peak travel at c_0 (1 - delta^2/(16 w^2)) (from
+// u_t + c_0 u_x + c_0 delta^2/48 u_xxx = 0 at the peak), 1.4e-3 and 3.9e-3 below c_0 here; the
+// measured speed must match that within 5e-4 (what is left is the lattice sum's O(kappa^4)
+// term, ~1.5e-4 for delta = 3a, and the peak fit).
+TEST(pdBar, PmbLongWaveSpeedIsSqrtEOverRho) {
+  for (const double delta : {3.0001, 5.0001}) {
+    const int nx = 1400;
+    const double c = 2.0, rho = 1.5, A = 1.0, w = 20.0, amp = 1e-4;
+    Body b = block(nx, 1, 1, 1.0, rho, false, "lj");
+    const double xc = 0.5 * nx;
+    Options o;
+    o.dt = 0.1;
+    auto sim = simulate(b, make_pmb(c, delta, Failure{}), o);
+    ASSERT_LT(o.dt, sim->stable_dt());
+    for (std::size_t i = 0; i < sim->size(); ++i) {
+      const double x0 = sim->body().x0[3 * i];
+      sim->x()[3 * i] = x0 + amp * std::exp(-(x0 - xc) * (x0 - xc) / (2 * w * w));
+    }
+    const double E = c * A * delta * delta / 2;
+    const double expected = std::sqrt(E / rho);
+    // node index by position (the body is Morton-sorted)
+    std::vector<std::size_t> at(static_cast<std::size_t>(nx));
+    for (std::size_t i = 0; i < sim->size(); ++i) at[static_cast<std::size_t>(std::floor(sim->body().x0[3 * i]))] = i;
+    auto peak = [&] {
+      std::size_t best = static_cast<std::size_t>(xc) + 1;
+      double ub = -1;
+      for (std::size_t k = static_cast<std::size_t>(xc) + 1; k + 1 < static_cast<std::size_t>(nx); ++k) {
+        const std::size_t i = at[k];
+        const double u = sim->x()[3 * i] - sim->body().x0[3 * i];
+        if (u > ub) { ub = u; best = k; }
+      }
+      auto u = [&](std::size_t k) { return sim->x()[3 * at[k]] - sim->body().x0[3 * at[k]]; };
+      const double um = u(best - 1), u0 = u(best), up = u(best + 1);
+      return static_cast<double>(best) + 0.5 + 0.5 * (um - up) / (um - 2 * u0 + up);
+    };
+    sim->setup();
+    std::vector<double> tt, xx;
+    const double t_end = 0.4 * nx / expected;  // the pulse stays well inside the chain
+    while (sim->time() < t_end) {
+      sim->step();
+      if (sim->time() > 8 * w / expected && sim->step_count() % 50 == 0) {
+        tt.push_back(sim->time());
+        xx.push_back(peak());
+      }
+    }
+    ASSERT_GE(tt.size(), 10u);
+    const double tm = std::accumulate(tt.begin(), tt.end(), 0.0) / static_cast<double>(tt.size());
+    const double xm = std::accumulate(xx.begin(), xx.end(), 0.0) / static_cast<double>(xx.size());
+    double sxy = 0, sxx = 0;
+    for (std::size_t k = 0; k < tt.size(); ++k) { sxy += (tt[k] - tm) * (xx[k] - xm); sxx += (tt[k] - tm) * (tt[k] - tm); }
+    const double speed = sxy / sxx;
+    const double dispersed = expected * (1 - delta * delta / (16 * w * w));
+    EXPECT_NEAR(speed / expected, 1.0, 0.01) << "delta " << delta << ": measured " << speed << ", sqrt(E/rho) " << expected;
+    EXPECT_NEAR(speed / dispersed, 1.0, 5e-4) << "delta " << delta << ": measured " << speed << ", with dispersion " << dispersed;
+    std::printf("bar delta = %.4f: pulse speed %.6f, sqrt(E/rho) %.6f (%+.2e), with the pulse's dispersion %.6f (%+.2e)\n", delta,
+                speed, expected, speed / expected - 1, dispersed, speed / dispersed - 1);
+  }
+}
+
 // NPH: the barostat drives a periodic PMB body (T = 0) to the target pressure; the box
 // oscillates about the equilibrium volume, so the time average of the pressure over whole
 // oscillations equals the target up to the (small) nonlinearity: tolerance 5% of the target.
@@ -270,4 +338,32 @@ TEST(pdCheckpoint, BitwiseContinuation) {
   EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
   EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
   EXPECT_EQ(a->bonds().broken, c->bonds().broken);
+}
+
+// NPH checkpoint: the barostat state (box and strain rate) is part of the checkpoint, so an NPH
+// run restarted half way is bitwise identical to the uninterrupted run (same thread count).
+TEST(pdCheckpoint, NphBitwiseContinuation) {
+  cg::testing::TempDir dir;
+  auto make = [] {
+    Options o;
+    o.dt = 0.02;
+    o.ensemble = "nph";
+    o.pressure = 0.01;
+    o.piston_mass = 5e3;
+    return simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
+  };
+  auto a = make();
+  a->setup();
+  a->run(600);
+  auto b = make();
+  b->setup();
+  b->run(300);
+  b->write_checkpoint(dir / "ck.h5");
+  auto c = make();
+  c->read_checkpoint(dir / "ck.h5");
+  c->run(300);
+  EXPECT_NE(a->box().len[0], 6.0);  // the box did move
+  for (std::size_t d = 0; d < 3; ++d) EXPECT_EQ(a->box().len[d], c->box().len[d]);
+  EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
 }

@@ -146,6 +146,62 @@ TEST(pdInputs, BoundaryConditionsAndWalls) {
   EXPECT_NEAR(pz, -0.5 * 64 * 50 * 0.01, 1e-10);
 }
 
+// Prescribed displacement: the gripped nodes follow x0 + d min(t/ramp, 1) exactly at every step.
+// After the bar (linear PMB: exactly quadratic energy) is relaxed by a T = 0 Langevin friction,
+// it is in static equilibrium, so (Clapeyron) its elastic energy equals minus half the work of
+// the grip reactions, U = -(1/2) d . F_grip, and the two grips' reactions balance. Tolerance
+// 1e-6 relative: the residual of the damped relaxation after 60 decay times is far below it.
+TEST(pdInputs, PrescribedDisplacementClapeyron) {
+  Options o;
+  o.dt = 0.1;
+  o.ensemble = "langevin";
+  o.temperature = 0.0;
+  o.tau = 4.0;
+  o.contact = false;
+  BoundaryCondition fix;
+  fix.name = "left";
+  fix.kind = BoundaryCondition::Kind::fixed;
+  fix.lo = {-1, -1, -1};
+  fix.hi = {2.0, 10, 10};  // x0 = 0.5, 1.5
+  BoundaryCondition grip;
+  grip.name = "right";
+  grip.kind = BoundaryCondition::Kind::displacement;
+  grip.lo = {28.0, -1, -1};
+  grip.hi = {40, 10, 10};  // x0 = 28.5, 29.5
+  grip.value = {0.03, 0.0, 0.0};
+  grip.ramp = 20.0;
+  o.boundaries = {fix, grip};
+  auto s = simulate(block(30, 3, 3, 1.0, 1.0, false, "lj"), make_linear_pmb(1.0, 2.0001), o);
+  s->setup();
+  const auto& x0 = s->body().x0;
+  for (int k = 1; k <= 6000; ++k) {
+    s->step();
+    const double r = std::min(s->time() / grip.ramp, 1.0);
+    if (k % 97 != 0 && k != 200) continue;
+    for (std::size_t i = 0; i < s->size(); ++i) {
+      if (x0[3 * i] > 28.0) {
+        ASSERT_EQ(s->x()[3 * i], x0[3 * i] + 0.03 * r) << "step " << k;
+        ASSERT_EQ(s->x()[3 * i + 1], x0[3 * i + 1]);
+      } else if (x0[3 * i] < 2.0) {
+        ASSERT_EQ(s->x()[3 * i], x0[3 * i]);
+      }
+    }
+  }
+  const ThermoRow t = s->thermo();
+  ASSERT_EQ(t.group_force.size(), 2u);
+  const double Fr = t.group_force[1][0], Fl = t.group_force[0][0];
+  EXPECT_LT(Fr, 0.0);  // the bar pulls the grip back
+  EXPECT_NEAR(t.potential, -0.5 * 0.03 * Fr, 1e-6 * t.potential);
+  EXPECT_NEAR(Fl, -Fr, 1e-6 * std::abs(Fr));
+  EXPECT_LT(t.kinetic, 1e-10 * t.potential);
+  // Interior displacement increases monotonically along the bar (no oscillation left).
+  double umax_left = 0;
+  for (std::size_t i = 0; i < s->size(); ++i)
+    if (x0[3 * i] > 14 && x0[3 * i] < 15) umax_left = std::max(umax_left, s->x()[3 * i] - x0[3 * i]);
+  EXPECT_GT(umax_left, 0.3 * 0.03);
+  EXPECT_LT(umax_left, 0.7 * 0.03);
+}
+
 // A pre-crack cuts exactly the bonds crossing the plane z = 2.5 inside the rectangle; damage
 // is nonzero only on nodes within a horizon of it.
 TEST(pdInputs, PrecrackAndDamage) {

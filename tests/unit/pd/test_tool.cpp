@@ -51,13 +51,23 @@ TEST(pdTool, ListModels) {
 TEST(pdTool, RunsAndWritesH5md) {
   t::TempDir dir;
   dir.write("body.data", kData);
-  dir.write("run.toml", config("body.data", 0.15, "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"));
+  // Node 2 (x0 = 0.2, 0.1, 0.1) is gripped and displaced by 1e-4 along x at t = 0.
+  dir.write("run.toml", config("body.data", 0.15, "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"
+                                                   "[boundary.grip]\nkind = \"displacement\"\nvalue = [1e-4, 0, 0]\n"
+                                                   "lo = [0.15, 0, 0]\nhi = [0.25, 0.15, 0.15]\n"));
   const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   cg::io::H5mdReader h(dir / "pd.h5");
   EXPECT_EQ(h.meta().natoms(), 4u);
   EXPECT_EQ(h.frames(), 2u);
-  EXPECT_TRUE(std::filesystem::exists(dir / "thermo.csv"));
+  const cg::Frame last = h.frame(1);
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (h.meta().id[k] == 2) { EXPECT_DOUBLE_EQ(last.x[3 * k], 0.2 + 1e-4); }
+  }
+  std::ifstream csv(dir / "thermo.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_NE(header.find(",grip_fx,grip_fy,grip_fz"), std::string::npos) << header;
   EXPECT_TRUE(std::filesystem::exists(dir / "ck.h5"));
   EXPECT_TRUE(h.root().exists("particles/all/damage/value"));
 }

@@ -41,11 +41,20 @@ struct Wall {
   double k = 0;          // force density / length^2
 };
 
-// A node group with a prescribed motion or load (selected by a box of reference positions).
+// A node group with a prescribed motion or load (selected by a box of reference positions x0).
+//   fixed:        x = x0, v = 0;
+//   velocity:     v = value (length/time) at every step, x integrated from it;
+//   displacement: x(t) = x0 + value r(t), v = value r'(t), with the ramp r(t) = min(t/ramp, 1)
+//                 (ramp = 0: the displacement is applied at t = 0 and held; value in length);
+//   body_force:   force density value (force/length^3) added to the free motion.
+// A node in several kinematic groups follows the last one listed. Each group's reaction, the
+// sum over its nodes of f_i V_i (force: bonds, contact, indenter, walls, body force), is
+// reported in ThermoRow::group_force.
 struct BoundaryCondition {
-  enum class Kind { fixed, velocity, body_force } kind = Kind::fixed;
+  enum class Kind { fixed, velocity, displacement, body_force } kind = Kind::fixed;
   std::array<double, 3> lo{}, hi{};  // region of x0
-  std::array<double, 3> value{};     // velocity (length/time) or body force density (force/length^3)
+  std::array<double, 3> value{};     // velocity, displacement or body force density (see above)
+  double ramp = 0;                   // displacement: ramp time (time), 0 = applied at once
   std::string name;
 };
 
@@ -76,6 +85,7 @@ struct ThermoRow {
   double damage_sum = 0;           // sum over nodes of the damage (LAMMPS compute damage/atom)
   double lammps_ke = 0;            // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
   double volume = 0;
+  std::vector<std::array<double, 3>> group_force;  // per Options::boundaries entry (force)
 };
 
 class Simulation {
@@ -121,6 +131,7 @@ class Simulation {
   void add_external(bool energy);
   void thermostat();
   void apply_velocity_bcs();
+  void apply_displacement_bcs(double t);
 
   Body body_;
   std::unique_ptr<Model> model_;
@@ -130,8 +141,10 @@ class Simulation {
   Box box_;
   Periodicity per_;
   std::vector<double> x_, v_, f_, a_, s0_, s0_new_, energy_;
-  std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity
+  std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
   std::vector<std::array<double, 3>> group_velocity_;
+  std::vector<std::int32_t> group_bc_;                 // node -> index of its kinematic boundary (or -1)
+  std::vector<std::vector<std::uint32_t>> bc_nodes_;   // boundary -> its nodes
   std::vector<double> body_force_;   // 3N or empty
   std::vector<std::uint8_t> keep_bonds_;
   ContactList contacts_;
@@ -140,7 +153,6 @@ class Simulation {
   double indenter_energy_ = 0, wall_energy_ = 0;
   double virial_[6] = {0, 0, 0, 0, 0, 0};
   double eps_rate_ = 0;  // NPH box strain rate
-  double box_scale_ = 1;
   bool setup_done_ = false;
 };
 
