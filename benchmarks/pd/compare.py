@@ -30,18 +30,26 @@ def cgpd(err):
     return m
 
 
-print("| problem | code | cores | time (s), best of %d | speed-up vs LAMMPS same cores |" % repeat)
-print("|---|---|---|---|---|")
+def wall(pattern):
+    ts = [float(open(f).read().split()[-1]) for f in glob.glob(pattern)]
+    return min(ts) if ts else float("nan")
+
+
+print("| problem | code | cores | process wall (s), best of %d | speed-up (wall) | loop time (s), best of %d | speed-up (loop) |" % (repeat, repeat))
+print("|---|---|---|---|---|---|---|")
 phys = []
 for model in ("pmb", "lps"):
     best = {}
     for np in (1, 2):
         best[("lammps", np)] = min(lammps(l)[0] for l in glob.glob(f"log.{model}.np{np}.*"))
         best[("cg-pd", np)] = min(float(cgpd(e).group(2)) for e in glob.glob(f"cg.{model}.t{np}.*.err"))
+        best[("lammps-wall", np)] = wall(f"wall.lmp.{model}.np{np}.*")
+        best[("cg-pd-wall", np)] = wall(f"wall.cg.{model}.t{np}.*")
     for np in (1, 2):
         l, c = best[("lammps", np)], best[("cg-pd", np)]
-        print(f"| {model} projectile | LAMMPS `lmp` {'serial' if np == 1 else 'mpirun -np 2'} | {np} | {l:.3f} | |")
-        print(f"| {model} projectile | cg-pd OMP_NUM_THREADS={np} | {np} | {c:.3f} | {l / c:.1f}x |")
+        lw, cw = best[("lammps-wall", np)], best[("cg-pd-wall", np)]
+        print(f"| {model} projectile | LAMMPS `lmp` {'serial' if np == 1 else 'mpirun -np 2'} | {np} | {lw:.3f} | | {l:.3f} | |")
+        print(f"| {model} projectile | cg-pd OMP_NUM_THREADS={np} | {np} | {cw:.3f} | {lw / cw:.1f}x | {c:.3f} | {l / c:.1f}x |")
     _, lrows = lammps(sorted(glob.glob(f"log.{model}.np1.*"))[0])
     crows = {}
     with open(f"thermo_{model}.csv") as f:
@@ -49,6 +57,9 @@ for model in ("pmb", "lps"):
             crows[int(r["step"])] = (float(r["lammps_ke"]), float(r["damage_sum"]), int(r["broken_bonds"]))
     phys.append((model, lrows, crows))
 
+if os.path.exists("load.txt"):
+    print()
+    print(open("load.txt").read().strip())
 print()
 print("| problem | step | KE LAMMPS | KE cg-pd | rel. diff | summed damage LAMMPS | cg-pd | rel. diff | broken bonds cg-pd |")
 print("|---|---|---|---|---|---|---|---|---|")

@@ -34,11 +34,12 @@ for model in pmb lps; do
       "$EX/in.peri.$model" > in.$model
   cp "$HERE/projectile_$model.toml" cg_$model.toml
   sed -i "s|^thermo = .*|thermo = \"thermo_$model.csv\"|" cg_$model.toml
+  # Process wall times (start-up, I/O and all) go to wall.*; the codes' own loop timers to the logs.
   for r in $(seq "$REPEAT"); do
-    lmp -in in.$model -log log.$model.np1.$r -screen none
-    mpirun -np 2 --oversubscribe lmp -in in.$model -log log.$model.np2.$r -screen none
+    /usr/bin/time -f %e -o wall.lmp.$model.np1.$r lmp -in in.$model -log log.$model.np1.$r -screen none
+    /usr/bin/time -f %e -o wall.lmp.$model.np2.$r mpirun -np 2 --oversubscribe lmp -in in.$model -log log.$model.np2.$r -screen none
     for t in 1 2; do
-      OMP_NUM_THREADS=$t "$CGPD" -c cg_$model.toml -o pd_$model.h5 2> cg.$model.t$t.$r.err
+      /usr/bin/time -f %e -o wall.cg.$model.t$t.$r env OMP_NUM_THREADS=$t "$CGPD" -c cg_$model.toml -o pd_$model.h5 2> cg.$model.t$t.$r.err
     done
   done
 done
@@ -67,5 +68,6 @@ for t in 1 2; do
   /usr/bin/time -v env OMP_NUM_THREADS=$t "$CGPD" -c block.toml -o block.h5 2> block.t$t.err || true
   rm -f block.h5
 done
+echo "load average at the end: $(cut -d' ' -f1-3 /proc/loadavg)" > load.txt
 python3 "$HERE/compare.py" "$OUT" "$REPEAT" > results.md
 cat results.md

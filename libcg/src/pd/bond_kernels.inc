@@ -294,10 +294,11 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       if (Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
     }
     std::fill(w.S, w.S + (hi - lo), kInf);
+    double* scr = row_scratch(5 * sc.max_row);  // once per thread (thread_local lookups are calls in PIC code)
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
-      double* sc0 = row_scratch(5 * L);
+      double* sc0 = scr;
       const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
@@ -375,9 +376,9 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
     double* TH = T > 1 ? sc.S[t].data() : theta;
     if (T > 1) std::fill(TH, TH + (hi - lo), 0.0);
     else std::fill(theta, theta + n, 0.0);
+    double* scr = row_scratch(sc.max_row);
     for (std::size_t i = lo; i < mid; ++i)
-      if (off[i + 1] > off[i])
-        lps_theta_row<Periodic, Inverse>(a, i, off[i], off[i + 1], TH, lo, row_scratch(static_cast<std::size_t>(off[i + 1] - off[i])));
+      if (off[i + 1] > off[i]) lps_theta_row<Periodic, Inverse>(a, i, off[i], off[i + 1], TH, lo, scr);
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (std::size_t j = 0; j < n; ++j) {
@@ -468,12 +469,17 @@ template <bool Periodic, bool Energy>
 void contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
                   const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
   const auto nn = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::int64_t ii = 0; ii < nn; ++ii) {
-    const auto i = static_cast<std::size_t>(ii);
-    const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
-    if (L == 0) continue;
-    contact_row<Periodic>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, Energy ? energy : nullptr, row_scratch(L));
+  std::size_t max_row = 0;
+  for (std::size_t i = 0; i < n; ++i) max_row = std::max(max_row, static_cast<std::size_t>(off[i + 1] - off[i]));
+#pragma omp parallel if (n >= kOmpMinNodes)
+  {
+    double* scr = row_scratch(max_row);  // once per thread
+#pragma omp for schedule(static)
+    for (std::int64_t ii = 0; ii < nn; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      if (off[i + 1] == off[i]) continue;
+      contact_row<Periodic>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, Energy ? energy : nullptr, scr);
+    }
   }
 }
 

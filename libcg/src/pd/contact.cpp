@@ -78,6 +78,8 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
   const double rc2 = rc * rc;
   const int T = n >= kOmpMinNodes ? omp_get_max_threads() : 1;
   tbuf_.resize(static_cast<std::size_t>(T));
+  trow_.resize(static_cast<std::size_t>(T));
+  td2_.resize(static_cast<std::size_t>(T));
   off_.assign(n + 1, 0);
   // One pass: each thread appends the sorted rows of a contiguous block of nodes to its buffer.
 #pragma omp parallel num_threads(T) if (T > 1)
@@ -88,8 +90,10 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
     std::vector<std::int32_t> buf = std::move(tbuf_[t]);
     buf.clear();
     const std::size_t a = n * t / static_cast<std::size_t>(T), z = n * (t + 1) / static_cast<std::size_t>(T);
-    thread_local std::vector<std::int32_t> row;
-    thread_local std::vector<double> d2;
+    // Per-thread scratch kept in the list between builds (plain locals here: a thread_local
+    // lookup is a call in PIC code).
+    std::vector<std::int32_t> row = std::move(trow_[t]);
+    std::vector<double> d2 = std::move(td2_[t]);
     for (std::size_t i = a; i < z; ++i) {
       const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
       std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
@@ -104,7 +108,10 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
       for (long kz = ca[2]; kz <= cz[2]; ++kz)
         for (long ky = ca[1]; ky <= cz[1]; ++ky)
           for (long kx = ca[0]; kx <= cz[0]; ++kx) {
-            const long wx = (kx + nc[0]) % nc[0], wy = (ky + nc[1]) % nc[1], wz = (kz + nc[2]) % nc[2];
+            // Wrap (periodic axes only reach -1 and nc): no integer division per cell.
+            const long wx = kx < 0 ? kx + nc[0] : kx >= nc[0] ? kx - nc[0] : kx;
+            const long wy = ky < 0 ? ky + nc[1] : ky >= nc[1] ? ky - nc[1] : ky;
+            const long wz = kz < 0 ? kz + nc[2] : kz >= nc[2] ? kz - nc[2] : kz;
             const auto cc = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
             const auto q0 = static_cast<std::size_t>(head_[cc]), q1 = static_cast<std::size_t>(head_[cc + 1]);
             if (row.size() < cnt + (q1 - q0)) row.resize(2 * (cnt + (q1 - q0)) + 64);
@@ -138,6 +145,8 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
       off_[i + 1] = static_cast<std::int64_t>(cnt);
     }
     tbuf_[t] = std::move(buf);
+    trow_[t] = std::move(row);
+    td2_[t] = std::move(d2);
   }
   for (std::size_t i = 0; i < n; ++i) off_[i + 1] += off_[i];
   partner_.resize(static_cast<std::size_t>(off_[n]));

@@ -29,7 +29,7 @@ struct TableData {
 
 struct Scratch {
   int threads = 0;
-  std::size_t n = 0, nb = 0;
+  std::size_t n = 0, nb = 0, max_row = 0;
   std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
   std::vector<std::vector<double>> F, S, E;  // per thread: 3 w, w, w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
@@ -37,6 +37,8 @@ struct Scratch {
   void plan(const Bonds& b, std::size_t nodes, int T) {
     if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;
     threads = T; n = nodes; nb = b.size();
+    max_row = 0;
+    for (std::size_t i = 0; i < nodes; ++i) max_row = std::max(max_row, static_cast<std::size_t>(b.offsets[i + 1] - b.offsets[i]));
     lo.assign(static_cast<std::size_t>(T) + 1, nodes);
     hi.assign(static_cast<std::size_t>(T), 0);
     lo[0] = 0;

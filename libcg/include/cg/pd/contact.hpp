@@ -37,6 +37,8 @@ class ContactList {
   std::vector<std::int32_t> cell_, items_;  // N cell of each node; nodes in cell order
   std::vector<std::int64_t> head_;         // ncell + 1
   std::vector<std::vector<std::int32_t>> tbuf_;  // per thread: rows of its nodes
+  std::vector<std::vector<std::int32_t>> trow_;  // per thread: one row being built
+  std::vector<std::vector<double>> td2_;         // per thread: squared distances of one cell
   double skin_ = 0;
   std::size_t builds_ = 0;
 };
