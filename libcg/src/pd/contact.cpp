@@ -31,7 +31,8 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
       for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], w_[3 * i + d]); hi[d] = std::max(hi[d], w_[3 * i + d]); }
     }
   }
-  // Cell size >= rc; cap the number of cells at ~ 8 n (fragments flying apart).
+  // Cell size >= rc; cap the number of cells at ~ 64 n (fragments flying apart spread the
+  // bounding box; a lower cap enlarges the cells and multiplies the candidates to test).
   double scale = 1.0;
   for (;;) {
     double total = 1;
@@ -41,7 +42,7 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
       if (!per.p[d]) nc[d] += 1;
       total *= static_cast<double>(nc[d]);
     }
-    if (total <= 8.0 * static_cast<double>(n) + 64) break;
+    if (total <= std::min(64.0 * static_cast<double>(n) + 64, 6.7e7)) break;
     scale *= 1.5;
   }
   for (std::size_t d = 0; d < 3; ++d) {
@@ -105,41 +106,51 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
         else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
       }
       std::size_t cnt = 0;
+      // Candidates of the items q0 .. q1-1 (cell order).
+      auto scan = [&](std::size_t q0, std::size_t q1) {
+        if (row.size() < cnt + (q1 - q0)) row.resize(2 * (cnt + (q1 - q0)) + 64);
+        if (d2.size() < q1 - q0) d2.resize(2 * (q1 - q0) + 64);
+        std::int32_t* __restrict out = row.data();
+        double* __restrict dd = d2.data();
+        const double* __restrict xs = xs_.data() + 3 * q0;
+        const std::size_t m = q1 - q0;
+        // Distances first (contiguous positions: vectorizes), then a branch-free compaction
+        // (the test is unpredictable): write always, advance on a hit.
+        if (per.any) {
+          for (std::size_t q = 0; q < m; ++q) {
+            double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+            per.apply(dx, dy, dz);
+            dd[q] = dx * dx + dy * dy + dz * dz;
+          }
+        } else {
+          for (std::size_t q = 0; q < m; ++q) {
+            const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+            dd[q] = dx * dx + dy * dy + dz * dz;
+          }
+        }
+        const std::int32_t* __restrict it = items_.data() + q0;
+        for (std::size_t q = 0; q < m; ++q) {
+          out[cnt] = it[q];
+          cnt += static_cast<std::size_t>((dd[q] < rc2) & (static_cast<std::size_t>(it[q]) != i));
+        }
+      };
+      // Wrap (periodic axes only reach -1 and nc): no integer division per cell.
+      auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
+      const bool xrun = ca[0] >= 0 && cz[0] < nc[0];  // the x-neighbour cells are consecutive
       for (long kz = ca[2]; kz <= cz[2]; ++kz)
-        for (long ky = ca[1]; ky <= cz[1]; ++ky)
-          for (long kx = ca[0]; kx <= cz[0]; ++kx) {
-            // Wrap (periodic axes only reach -1 and nc): no integer division per cell.
-            const long wx = kx < 0 ? kx + nc[0] : kx >= nc[0] ? kx - nc[0] : kx;
-            const long wy = ky < 0 ? ky + nc[1] : ky >= nc[1] ? ky - nc[1] : ky;
-            const long wz = kz < 0 ? kz + nc[2] : kz >= nc[2] ? kz - nc[2] : kz;
-            const auto cc = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
-            const auto q0 = static_cast<std::size_t>(head_[cc]), q1 = static_cast<std::size_t>(head_[cc + 1]);
-            if (row.size() < cnt + (q1 - q0)) row.resize(2 * (cnt + (q1 - q0)) + 64);
-            if (d2.size() < q1 - q0) d2.resize(2 * (q1 - q0) + 64);
-            std::int32_t* __restrict out = row.data();
-            double* __restrict dd = d2.data();
-            const double* __restrict xs = xs_.data() + 3 * q0;
-            const std::size_t m = q1 - q0;
-            // Distances first (contiguous positions: vectorizes), then a branch-free compaction
-            // (the test is unpredictable): write always, advance on a hit.
-            if (per.any) {
-              for (std::size_t q = 0; q < m; ++q) {
-                double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-                per.apply(dx, dy, dz);
-                dd[q] = dx * dx + dy * dy + dz * dz;
-              }
-            } else {
-              for (std::size_t q = 0; q < m; ++q) {
-                const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-                dd[q] = dx * dx + dy * dy + dz * dz;
-              }
-            }
-            const std::int32_t* __restrict it = items_.data() + q0;
-            for (std::size_t q = 0; q < m; ++q) {
-              out[cnt] = it[q];
-              cnt += static_cast<std::size_t>((dd[q] < rc2) & (static_cast<std::size_t>(it[q]) != i));
+        for (long ky = ca[1]; ky <= cz[1]; ++ky) {
+          const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
+          if (xrun) {
+            // Consecutive cells hold consecutive items: one contiguous range per (y, z) row.
+            scan(static_cast<std::size_t>(head_[base + static_cast<std::size_t>(ca[0])]),
+                 static_cast<std::size_t>(head_[base + static_cast<std::size_t>(cz[0]) + 1]));
+          } else {
+            for (long kx = ca[0]; kx <= cz[0]; ++kx) {
+              const std::size_t cc = base + static_cast<std::size_t>(wrap(kx, nc[0]));
+              scan(static_cast<std::size_t>(head_[cc]), static_cast<std::size_t>(head_[cc + 1]));
             }
           }
+        }
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       buf.insert(buf.end(), row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       off_[i + 1] = static_cast<std::int64_t>(cnt);
