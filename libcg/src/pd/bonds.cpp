@@ -156,29 +156,37 @@ Bonds bonds_from_body(const Body& b) {
       e.push_back(j > ii ? Entry{ii, j, 0, k} : Entry{j, ii, 1, k});
     }
   std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
-    return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev < q.rev;
+    return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev != q.rev ? p.rev < q.rev : p.k < q.k;
   });
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
   const bool mm = !bb.micromodulus.empty(), fam = !bb.family.empty();
-  for (std::size_t q = 0; q < e.size(); q += 2) {
-    const auto bad = [&](std::size_t at) {
-      const Entry& x = e[at];
-      return Error(b.source + ": bond " + std::to_string(b.id[static_cast<std::size_t>(x.lo)]) + "-" +
-                   std::to_string(b.id[static_cast<std::size_t>(x.hi)]) +
-                   " is not listed exactly once from each end (/bonds/partners must be symmetric)");
-    };
-    if (q + 1 >= e.size() || e[q].lo != e[q + 1].lo || e[q].hi != e[q + 1].hi || e[q].rev != 0 || e[q + 1].rev != 1) throw bad(q);
-    bo.partner.push_back(e[q].hi);
-    bo.offsets[static_cast<std::size_t>(e[q].lo) + 1]++;
-    if (mm) {
-      bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(e[q].k)]);
-      bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(e[q + 1].k)]);
+  // A pair may carry several bonds (periodic images in a small cell): within a group of equal
+  // (lo, hi) the m-th entry listed from lo pairs with the m-th listed from hi.
+  for (std::size_t q = 0; q < e.size();) {
+    std::size_t z = q;
+    while (z < e.size() && e[z].lo == e[q].lo && e[z].hi == e[q].hi) ++z;
+    std::size_t nf = 0;
+    while (q + nf < z && e[q + nf].rev == 0) ++nf;
+    if (2 * nf != z - q)
+      throw Error(b.source + ": bond " + std::to_string(b.id[static_cast<std::size_t>(e[q].lo)]) + "-" +
+                  std::to_string(b.id[static_cast<std::size_t>(e[q].hi)]) +
+                  " is not listed as often from each end (/bonds/partners must be symmetric)");
+    for (std::size_t m = 0; m < nf; ++m) {
+      const Entry& fw = e[q + m];
+      const Entry& rv = e[q + nf + m];
+      bo.partner.push_back(fw.hi);
+      bo.offsets[static_cast<std::size_t>(fw.lo) + 1]++;
+      if (mm) {
+        bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(fw.k)]);
+        bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(rv.k)]);
+      }
+      if (fam) {
+        bo.family.push_back(bb.family[static_cast<std::size_t>(fw.k)]);
+        bo.family.push_back(bb.family[static_cast<std::size_t>(rv.k)]);
+      }
     }
-    if (fam) {
-      bo.family.push_back(bb.family[static_cast<std::size_t>(e[q].k)]);
-      bo.family.push_back(bb.family[static_cast<std::size_t>(e[q + 1].k)]);
-    }
+    q = z;
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
   bo.r0.resize(bo.partner.size());

@@ -31,7 +31,7 @@ inline constexpr std::size_t kOmpMinNodesStreaming = 65536;
 
 struct Bonds {
   std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
-  std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row
+  std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row (repeated for a pair with several bonds)
   std::vector<double> r0;              // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
   std::vector<double> micromodulus;    // 2 nb or empty: [2b] = c of i->j (acts on i), [2b+1] = c of j->i (acts on j)
   std::vector<std::int32_t> family;    // 2 nb or empty, same layout: force table of each direction
@@ -80,7 +80,8 @@ Periodicity periodicity(const Box& box);
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
 Bonds build_bonds(const Body& b, double delta);
 // Uses the body's own CSR bonds (body.h5, directed: each bond listed from both ends), computing
-// r0 from x0. Throws cg::Error when a bond is listed from one end only or twice.
+// r0 from x0. A pair may carry several bonds (listed as often from each end; the m-th from each
+// end form one bond). Throws cg::Error when a pair is not listed as often from both ends.
 Bonds bonds_from_body(const Body& b);
 
 // Pre-crack: breaks every bond whose reference segment x0_i -> x0_j crosses the planar
