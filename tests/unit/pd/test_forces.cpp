@@ -8,6 +8,7 @@
 #include <random>
 #include <sstream>
 
+#include "cg/core/error.hpp"
 #include "cg/pd/run.hpp"
 #include "pd_util.hpp"
 #include "support/testing.hpp"
@@ -221,6 +222,33 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
     EXPECT_EQ(bo.directed(), brute);
     EXPECT_EQ(2 * bo.size(), brute);
   }
+}
+
+// A body.h5's directed CSR bonds become bonds stored once: each pair listed from both ends is one
+// bond with the micromodulus of each direction kept; a pair listed twice from each end (periodic
+// images) is two bonds; a pair listed from one end only is refused.
+TEST(pdStorage, BodyBondsToStoredOnce) {
+  Body b = block(3, 1, 1, a, rho, false);
+  // directed rows: 0 -> {1, 2}, 1 -> {0, 2, 2}, 2 -> {0, 1, 1}
+  b.bonds.offsets = {0, 2, 5, 8};
+  b.bonds.partners = {1, 2, 0, 2, 2, 0, 1, 1};
+  b.bonds.micromodulus = {10, 20, 11, 30, 31, 21, 40, 41};
+  const Bonds bo = bonds_from_body(b);
+  ASSERT_EQ(bo.size(), 4u);
+  EXPECT_EQ(bo.partner, (std::vector<std::int32_t>{1, 2, 2, 2}));
+  EXPECT_EQ(bo.offsets, (std::vector<std::int64_t>{0, 2, 4, 4}));
+  // [2b] acts on the lower node (its own entry), [2b+1] on the partner.
+  EXPECT_EQ(bo.micromodulus, (std::vector<double>{10, 11, 20, 21, 30, 40, 31, 41}));
+  EXPECT_DOUBLE_EQ(bo.length(0), a);
+  EXPECT_DOUBLE_EQ(bo.length(1), 2 * a);
+  EXPECT_EQ(bo.broken_count(), 0u);
+  const DirectedRows d = directed_rows(bo);
+  EXPECT_EQ(d.offsets, b.bonds.offsets);
+  EXPECT_EQ(d.partner, b.bonds.partners);
+  b.bonds.offsets = {0, 1, 1, 1};  // 0 -> 1 only
+  b.bonds.partners = {1};
+  b.bonds.micromodulus.clear();
+  EXPECT_THROW(bonds_from_body(b), cg::Error);
 }
 
 // Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a
