@@ -2,14 +2,15 @@
 // Peridynamic bonds: every pair of nodes with reference distance |xi| = |x0_j - x0_i| <= delta
 // (horizon, length) as LAMMPS fix PERI_NEIGH builds them, each bond stored ONCE: CSR rows by the
 // lower node index i, holding the partners j > i in ascending order (structure of arrays).
-// The bond loops evaluate a bond once and apply its force to both ends (see
-// libcg/src/pd/bond_kernels.inc for the thread scheme: no data races, bitwise reproducible for a
-// fixed thread count). A bond breaks for both ends at once (LAMMPS' criterion s > min(s0_i, s0_j)
-// is symmetric), so one flag per bond.
+// The bond loops evaluate a bond once and apply its force to both ends (thread scheme in
+// libcg/src/pd/kernels.hpp: no data races, bitwise reproducible for a fixed thread count). A bond
+// breaks for both ends at once (LAMMPS' criterion s > min(s0_i, s0_j) is symmetric), so one flag
+// per bond.
 // Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length; its sign bit is the
-// broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed
-// bond (LAMMPS' i->j and j->i), plus 8 B per node of row offsets; a body.h5 may add a micromodulus (2 doubles per bond, one per direction)
-// or a force-table family (2 int32 per bond).
+// broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed bond
+// (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. A body.h5 may add a micromodulus
+// (2 doubles per bond, one per direction) or a force-table family (2 int32 per bond). With T > 1
+// threads the loops add window buffers of about 32 B per node per thread.
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
 #include <cmath>
