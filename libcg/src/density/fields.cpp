@@ -205,20 +205,59 @@ static void with_bond(const Kernel& K, F&& f) {
   }
 }
 
-// Atoms in grid-cell order (stable counting sort by the cell holding the wrapped position), so
-// consecutive stamps touch neighbouring memory; deterministic for any thread count.
-static std::vector<std::size_t> cell_order(const std::vector<Eigen::Vector3d>& s, const std::array<int, 3>& n) {
-  const std::size_t G = static_cast<std::size_t>(n[0]) * n[1] * n[2];
-  std::vector<std::size_t> key(s.size()), start(G + 1, 0), order(s.size());
-  for (std::size_t a = 0; a < s.size(); ++a) {
-    std::array<long, 3> c;
-    for (int k = 0; k < 3; ++k) c[k] = std::clamp(static_cast<long>(std::floor(s[a][k] * n[k])), 0L, static_cast<long>(n[k] - 1));
-    key[a] = (static_cast<std::size_t>(c[0]) * n[1] + c[1]) * n[2] + c[2];
-    ++start[key[a] + 1];
+// Atoms binned for stamping: wrapped fractional positions in bin order (bins: grid rows along
+// the first axis, at most 16 x 16 coarse bins across; stable counting sort), so consecutive
+// stamps touch neighbouring memory and a thread can skip the rows that cannot reach its slab.
+struct AtomBins {
+  std::vector<Eigen::Vector3d> s;   // wrapped fractional positions, in bin order
+  std::vector<std::size_t> atom;    // atom index of each entry
+  std::vector<std::size_t> row;     // row[i]..row[i+1]: entries whose first-axis bin is i
+};
+static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, const Eigen::Vector3d& lo,
+                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b,
+                      std::vector<Eigen::Vector3d>& sf, std::vector<std::uint32_t>& key) {
+  const std::size_t N = x.size() / 3;
+  const int nb[3] = {n[0], std::min(n[1], 16), std::min(n[2], 16)};
+  const std::size_t NB = static_cast<std::size_t>(nb[0]) * nb[1] * nb[2];
+  sf.resize(N);
+  key.resize(N);
+#pragma omp parallel for num_threads(T) schedule(static)
+  for (std::size_t a = 0; a < N; ++a) {
+    Eigen::Vector3d s = Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo);
+    long c[3];
+    for (int k = 0; k < 3; ++k) {
+      if (per[k]) s[k] -= std::floor(s[k]);
+      c[k] = std::clamp(static_cast<long>(std::floor(s[k] * nb[k])), 0L, static_cast<long>(nb[k] - 1));
+    }
+    sf[a] = s;
+    key[a] = static_cast<std::uint32_t>((c[0] * nb[1] + c[1]) * nb[2] + c[2]);
   }
-  for (std::size_t g = 0; g < G; ++g) start[g + 1] += start[g];
-  for (std::size_t a = 0; a < s.size(); ++a) order[start[key[a]]++] = a;
-  return order;
+  std::vector<std::size_t> start(NB + 1, 0);
+  for (std::size_t a = 0; a < N; ++a) ++start[key[a] + 1];
+  for (std::size_t g = 0; g < NB; ++g) start[g + 1] += start[g];
+  b.row.resize(static_cast<std::size_t>(nb[0]) + 1);
+  for (int i = 0; i <= nb[0]; ++i) b.row[i] = start[static_cast<std::size_t>(i) * nb[1] * nb[2]];
+  b.s.resize(N);
+  b.atom.resize(N);
+  for (std::size_t a = 0; a < N; ++a) {
+    const std::size_t p = start[key[a]]++;
+    b.s[p] = sf[a];
+    b.atom[p] = a;
+  }
+}
+
+// The first-axis rows of the grid whose atoms can reach slab [s0, s1): row bins within
+// `margin` of the slab (periodically wrapped), as flags in ascending row order.
+static void rows_near_slab(long s0, long s1, long margin, bool per, int n0, std::vector<char>& near) {
+  near.assign(static_cast<std::size_t>(n0), 0);
+  if (per && s1 - s0 + 2 * margin >= n0) {
+    std::fill(near.begin(), near.end(), 1);
+    return;
+  }
+  for (long i = s0 - margin; i < s1 + margin; ++i) {
+    if (per) near[static_cast<std::size_t>(imod(i, n0))] = 1;
+    else if (i >= 0 && i < n0) near[static_cast<std::size_t>(i)] = 1;
+  }
 }
 
 // The nonzero values value(y) of one stamp over the grid points g of range r, in visiting order,
@@ -262,8 +301,37 @@ static void atom_channels(const FrameInput& in, const std::vector<double>& epot,
   q[11] = epot.empty() ? 0.0 : epot[a];
 }
 
-void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
-                                     Counters* c) const {
+// Grid index along axis k of lattice index i: wrapped when periodic, -1 when off a non-periodic grid.
+static inline long axis_index(long i, int n, bool per) {
+  if (per) return imod(i, n);
+  return i >= 0 && i < n ? i : -1;
+}
+
+// o[u * nch + ch] += w[u] * scale * q[ch] for u < len, ch < nc; returns the nonzero weights.
+static inline std::uint64_t add_row(double* o, const double* w, long len, double scale, const double* q, int nc, int nch) {
+  std::uint64_t nz = 0;
+  if (nc == 2 && nch == 2) {
+    const double m = q[0];
+    for (long u = 0; u < len; ++u) {
+      const double ws = w[u] * scale;
+      o[2 * u] += ws * m;
+      o[2 * u + 1] += ws;
+      nz += w[u] != 0;
+    }
+    return nz;
+  }
+  for (long u = 0; u < len; ++u) {
+    if (w[u] == 0) continue;
+    ++nz;
+    const double ws = w[u] * scale;
+    double* p = o + u * nch;
+    for (int ch = 0; ch < nc; ++ch) p[ch] += ws * q[ch];
+  }
+  return nz;
+}
+
+void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
+                                     int nch, Counters* c) const {
   with_psi(kernel_, [&](auto psi) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
@@ -272,61 +340,78 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const std::size_t G = sampling_.size();
   const double dV = std::abs(H.determinant()) / static_cast<double>(G);
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
-  const std::size_t N = in.x->size() / 3;
   const bool grid_norm = norm_ == Normalization::grid;
   const long plane = static_cast<long>(n[1]) * n[2];
   const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
-  std::vector<Eigen::Vector3d> sf(N);
-  for (std::size_t a = 0; a < N; ++a) {
-    sf[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
-    for (int k = 0; k < 3; ++k)
-      if (b.periodic[k]) sf[a][k] -= std::floor(sf[a][k]);
+  AtomBins bins_;
+  {
+    std::vector<Eigen::Vector3d> sf;
+    std::vector<std::uint32_t> key;
+    bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_, sf, key);
   }
-  const std::vector<std::size_t> order = cell_order(sf, n);
   const bool full = in.v != nullptr || !epot.empty();
+  const int nc = full ? 12 : 2;  // atom channels written
   const KernelType kt = kernel_.type();
-  const bool ortho = !b.triclinic() && b.periodic[0] && b.periodic[1] && b.periodic[2] &&
-                     (kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
-                      kt == KernelType::gaussian);
+  const bool radial = kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
+                      kt == KernelType::gaussian;
+  const bool ortho = !b.triclinic() && (radial || kt == KernelType::cell);
   const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
+  const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12);
+  const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const auto [s0, s1] = slab_of(t, T, n[0]);
-    std::vector<double> wbuf;
-    std::vector<double> w;
-    std::vector<long> idx;
+    std::vector<char> near;
+    rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
+    struct Row { long ii, jj, k0, len; std::size_t off; };
+    std::vector<Row> rows;
+    std::vector<double> wbuf, w;
+    std::vector<long> idx, ax[3];
     w.reserve(4096);
     idx.reserve(4096);
     std::uint64_t my = 0;
-    for (std::size_t oa = 0; oa < N; ++oa) {
-      const std::size_t a = order[oa];
-      const Eigen::Vector3d& s = sf[a];
+    for (int rb = 0; rb < n[0]; ++rb) {
+      if (!near[static_cast<std::size_t>(rb)]) continue;
+      for (std::size_t oa = bins_.row[rb]; oa < bins_.row[rb + 1]; ++oa) {
+      const std::size_t a = bins_.atom[oa];
+      const Eigen::Vector3d& s = bins_.s[oa];
       const Range3 r = index_range(s - reach, s + reach, n);
       if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
-      if (ortho) {
-        // Orthogonal periodic box, radial kernel: rows along z are contiguous in memory, so the
-        // weights of a stamp go to a dense buffer (pass 1) and are added row by row (pass 2).
-        const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1, L2 = r.hi[2] - r.lo[2] + 1;
-        if (L0 <= 0 || L1 <= 0 || L2 <= 0) continue;
-        wbuf.resize(static_cast<std::size_t>(L0 * L1 * L2));
+      if (ortho && radial) {
+        // Orthogonal box, radial kernel: for each (i, j) row the z range of the sphere (widened by
+        // one point; psi decides exactly), weights to a dense buffer (pass 1, in the lattice order
+        // of the general path), then added row by row to contiguous accumulators (pass 2).
+        const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
+        if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
+        rows.clear();
+        wbuf.clear();
         double sum = 0;
         const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
         for (long ii = 0; ii < L0; ++ii) {
           const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
           for (long jj = 0; jj < L1; ++jj) {
             const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
-            double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
+            const double rem = R2m - dx * dx - dy * dy;
+            if (rem < 0) continue;
+            const double hw = std::sqrt(rem) / hz;
+            const long k0 = std::max(r.lo[2], static_cast<long>(std::floor(oz - hw)) - 1);
+            const long k1 = std::min(r.hi[2], static_cast<long>(std::ceil(oz + hw)) + 1);
+            if (k1 < k0) continue;
+            const std::size_t off = wbuf.size();
+            wbuf.resize(off + static_cast<std::size_t>(k1 - k0 + 1));
+            double* wr = &wbuf[off];
             double rs = 0;
-            for (long kk = 0; kk < L2; ++kk) {
-              const double dz = (static_cast<double>(r.lo[2] + kk) - oz) * hz;
+            for (long k = k0; k <= k1; ++k) {
+              const double dz = (static_cast<double>(k) - oz) * hz;
               const double v = psi(Eigen::Vector3d(dx, dy, dz));
-              wr[kk] = v;
+              wr[k - k0] = v;
               rs += v;
             }
             sum += rs;
+            rows.push_back({ii, jj, k0, k1 - k0 + 1, off});
           }
         }
         double scale = 1;
@@ -334,31 +419,68 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           empty = true;
           continue;
         }
-        const double m = (*in.mass)[a];
         double q[12];
         atom_channels(in, epot, a, q);
-        const long k0 = imod(r.lo[2], n[2]);
-        for (long ii = 0; ii < L0; ++ii) {
-          const long gi = imod(r.lo[0] + ii, n[0]);
+        for (const Row& row : rows) {
+          const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
           if (gi < s0 || gi >= s1) continue;
-          for (long jj = 0; jj < L1; ++jj) {
-            const long gj = imod(r.lo[1] + jj, n[1]);
-            const std::size_t row = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-            const double* wr = &wbuf[static_cast<std::size_t>((ii * L1 + jj) * L2)];
-            long gk = k0;
-            for (long kk = 0; kk < L2; ++kk) {
-              const double ws = wr[kk] * scale;
-              if (wr[kk] != 0) {
-                ++my;
-                double* o = &out[row + static_cast<std::size_t>(gk)];
-                if (full) {
-                  for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
-                } else {
-                  o[0] += ws * m;
-                  o[G] += ws;
-                }
-              }
-              if (++gk == n[2]) gk = 0;
+          const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
+          if (gj < 0) continue;
+          const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+          const double* wr = &wbuf[row.off];
+          if (b.periodic[2]) {
+            long gk = imod(row.k0, n[2]), u = 0;
+            while (u < row.len) {  // contiguous segments between wraps
+              const long seg = std::min(row.len - u, static_cast<long>(n[2]) - gk);
+              my += add_row(&acc[(base + static_cast<std::size_t>(gk)) * nch], wr + u, seg, scale, q, nc, nch);
+              u += seg;
+              gk = 0;
+            }
+          } else {
+            const long u0 = std::max(0L, -row.k0), u1 = std::min(row.len, static_cast<long>(n[2]) - row.k0);
+            if (u1 > u0)
+              my += add_row(&acc[(base + static_cast<std::size_t>(row.k0 + u0)) * nch], wr + u0, u1 - u0, scale, q, nc, nch);
+          }
+        }
+        continue;
+      }
+      if (ortho) {
+        // Orthogonal box, cell kernel (separable): per-axis sets of lattice indices inside the
+        // half-open cell; all stamps have weight 1/V. A cell of the grid spacing is a histogram.
+        const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5}, h3[3] = {hx, hy, hz};
+        const auto& Lh = kernel_.lengths();
+        for (int k = 0; k < 3; ++k) {
+          ax[k].clear();
+          for (long i = r.lo[k]; i <= r.hi[k]; ++i) {
+            const double d = (static_cast<double>(i) - o3[k]) * h3[k];
+            if (d >= -Lh[k] && d < Lh[k]) ax[k].push_back(i);
+          }
+        }
+        const double iV = 1.0 / kernel_.volume();
+        const std::size_t cnt = ax[0].size() * ax[1].size() * ax[2].size();
+        double sum = 0;
+        for (std::size_t p = 0; p < cnt; ++p) sum += iV;
+        double scale = 1;
+        if (!stamp_scale(grid_norm, sum, dV, scale)) {
+          empty = true;
+          continue;
+        }
+        double q[12];
+        atom_channels(in, epot, a, q);
+        const double ws = iV * scale;
+        for (long i : ax[0]) {
+          const long gi = axis_index(i, n[0], b.periodic[0]);
+          if (gi < s0 || gi >= s1) continue;
+          for (long j : ax[1]) {
+            const long gj = axis_index(j, n[1], b.periodic[1]);
+            if (gj < 0) continue;
+            const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+            for (long k : ax[2]) {
+              const long gk = axis_index(k, n[2], b.periodic[2]);
+              if (gk < 0) continue;
+              double* o = &acc[(base + static_cast<std::size_t>(gk)) * nch];
+              for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+              ++my;
             }
           }
         }
@@ -377,14 +499,10 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         const long gi = idx[p] / plane;
         if (gi < s0 || gi >= s1) continue;
         ++my;
-        double* o = &out[static_cast<std::size_t>(idx[p])];
+        double* o = &acc[static_cast<std::size_t>(idx[p]) * nch];
         const double ws = w[p] * scale;
-        if (full) {
-          for (int ch = 0; ch < 12; ++ch) o[ch * G] += ws * q[ch];
-        } else {  // no velocities, no potential energies: mass and number only
-          o[0] += ws * q[0];
-          o[G] += ws;
-        }
+        for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+      }
       }
     }
     stamps += my;
@@ -397,7 +515,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
 
 void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d,
                                      const std::vector<std::size_t>& owner, const std::vector<double>& coef,
-                                     std::vector<double>& out, Counters* c) const {
+                                     std::vector<double>& acc, int nch, Counters* c) const {
   with_bond(kernel_, [&](auto bondf) {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
@@ -440,9 +558,9 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
         const long gi = idx[p] / plane;
         if (gi < s0 || gi >= s1) continue;
         ++my;
-        double* o = &out[12 * G + static_cast<std::size_t>(idx[p])];
+        double* o = &acc[static_cast<std::size_t>(idx[p]) * nch + 12];
         const double ws = w[p] * scale;
-        for (int ch = 0; ch < 6; ++ch) o[ch * G] += ws * q[ch];
+        for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
       }
     }
     evals += my;
@@ -453,39 +571,117 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
   });
 }
 
-void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
-                                 Counters* c) const {
+namespace {
+// Cell list over fractional coordinates for explicit sampling points: items (atoms or bonds)
+// binned by the wrapped fractional position of an anchor; candidates(p) returns, in ascending
+// item order, every item whose anchor lies within `reach` (fractional, per axis, periodically
+// wrapped) of fractional point p, plus possibly some farther ones (one bin of slack).
+class CellList {
+ public:
+  CellList(const std::vector<Eigen::Vector3d>& anchor, const Eigen::Vector3d& reach, const std::array<bool, 3>& per)
+      : reach_(reach), per_(per) {
+    for (int k = 0; k < 3; ++k) nb_[k] = std::clamp(static_cast<int>(std::floor(1.0 / std::max(reach[k], 1e-300))), 1, 64);
+    const std::size_t NB = static_cast<std::size_t>(nb_[0]) * nb_[1] * nb_[2];
+    start_.assign(NB + 1, 0);
+    std::vector<std::size_t> key(anchor.size());
+    for (std::size_t a = 0; a < anchor.size(); ++a) {
+      key[a] = bin(anchor[a]);
+      ++start_[key[a] + 1];
+    }
+    for (std::size_t g = 0; g < NB; ++g) start_[g + 1] += start_[g];
+    items_.resize(anchor.size());
+    std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t a = 0; a < anchor.size(); ++a) items_[fill[key[a]]++] = a;  // ascending within a bin
+  }
+  void candidates(const Eigen::Vector3d& p, std::vector<std::size_t>& out) const {
+    out.clear();
+    std::array<std::vector<int>, 3> ax;
+    for (int k = 0; k < 3; ++k) {
+      double c = p[k];
+      if (per_[k]) c -= std::floor(c);
+      const long b0 = static_cast<long>(std::floor((c - reach_[k]) * nb_[k])) - 1;
+      const long b1 = static_cast<long>(std::floor((c + reach_[k]) * nb_[k])) + 1;
+      if (per_[k] && b1 - b0 + 1 >= nb_[k]) {
+        for (int i = 0; i < nb_[k]; ++i) ax[k].push_back(i);
+      } else {
+        for (long i = b0; i <= b1; ++i) {
+          if (per_[k]) ax[k].push_back(imod(i, nb_[k]));
+          else if (i >= 0 && i < nb_[k]) ax[k].push_back(static_cast<int>(i));
+          else if (i < 0 && b1 >= 0 && std::find(ax[k].begin(), ax[k].end(), 0) == ax[k].end()) ax[k].push_back(0);
+          else if (i >= nb_[k] && b0 < nb_[k] && std::find(ax[k].begin(), ax[k].end(), nb_[k] - 1) == ax[k].end())
+            ax[k].push_back(nb_[k] - 1);
+        }
+        // a non-periodic query beyond the grid still sees the edge bins (anchors are clamped there)
+        if (!per_[k] && ax[k].empty()) ax[k].push_back(b1 < 0 ? 0 : nb_[k] - 1);
+      }
+    }
+    for (int i : ax[0])
+      for (int j : ax[1])
+        for (int k : ax[2]) {
+          const std::size_t g = (static_cast<std::size_t>(i) * nb_[1] + j) * nb_[2] + k;
+          out.insert(out.end(), items_.begin() + static_cast<long>(start_[g]), items_.begin() + static_cast<long>(start_[g + 1]));
+        }
+    std::sort(out.begin(), out.end());
+  }
+
+ private:
+  std::size_t bin(const Eigen::Vector3d& s) const {
+    long c[3];
+    for (int k = 0; k < 3; ++k) {
+      double v = s[k];
+      if (per_[k]) v -= std::floor(v);
+      c[k] = std::clamp(static_cast<long>(std::floor(v * nb_[k])), 0L, static_cast<long>(nb_[k] - 1));
+    }
+    return (static_cast<std::size_t>(c[0]) * nb_[1] + c[1]) * nb_[2] + c[2];
+  }
+  Eigen::Vector3d reach_;
+  std::array<bool, 3> per_;
+  int nb_[3];
+  std::vector<std::size_t> start_, items_;
+};
+}  // namespace
+
+void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
+                                 int nch, Counters* c) const {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t N = in.x->size() / 3, P = sampling_.size();
+  const bool full = in.v != nullptr || !epot.empty();
+  const int nc = full ? 12 : 2;
+  std::vector<Eigen::Vector3d> sa(N);
+  for (std::size_t a = 0; a < N; ++a) sa[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+  const CellList cl(sa, reach, b.periodic);
   std::uint64_t cnt = 0;
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
-  for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[p];
-    for (std::size_t a = 0; a < N; ++a) {
-      const Eigen::Vector3d ds =
-          Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
-      std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
-      for (int k = 0; k < 3; ++k)
-        if (b.periodic[k]) {
-          nlo[k] = static_cast<long>(std::ceil(ds[k] - reach[k]));
-          nhi[k] = static_cast<long>(std::floor(ds[k] + reach[k]));
-        }
-      for (long i = nlo[0]; i <= nhi[0]; ++i)
-        for (long j = nlo[1]; j <= nhi[1]; ++j)
-          for (long k = nlo[2]; k <= nhi[2]; ++k) {
-            const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
-            ++cnt;
-            const double w = kernel_(y);
-            if (w == 0) continue;
-            const double m = (*in.mass)[a];
-            double vx = 0, vy = 0, vz = 0;
-            if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
-            const double q[12] = {m, 1, m * vx, m * vy, m * vz, m * vx * vx, m * vy * vy, m * vz * vz,
-                                  m * vx * vy, m * vx * vz, m * vy * vz, epot.empty() ? 0.0 : epot[a]};
-            for (int ch = 0; ch < 12; ++ch) o[ch * P] += w * q[ch];
+#pragma omp parallel num_threads(threads_) reduction(+ : cnt)
+  {
+    std::vector<std::size_t> cand;
+#pragma omp for schedule(dynamic, 8)
+    for (std::size_t p = 0; p < P; ++p) {
+      double* o = &acc[p * nch];
+      cl.candidates(Hi * (sampling_.points[p] - lo), cand);
+      for (const std::size_t a : cand) {
+        const Eigen::Vector3d ds =
+            Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
+        std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
+        for (int k = 0; k < 3; ++k)
+          if (b.periodic[k]) {
+            nlo[k] = static_cast<long>(std::ceil(ds[k] - reach[k]));
+            nhi[k] = static_cast<long>(std::floor(ds[k] + reach[k]));
           }
+        for (long i = nlo[0]; i <= nhi[0]; ++i)
+          for (long j = nlo[1]; j <= nhi[1]; ++j)
+            for (long k = nlo[2]; k <= nhi[2]; ++k) {
+              const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
+              ++cnt;
+              const double w = kernel_(y);
+              if (w == 0) continue;
+              double q[12];
+              atom_channels(in, epot, a, q);
+              for (int ch = 0; ch < nc; ++ch) o[ch] += w * q[ch];
+            }
+      }
     }
   }
   if (c) c->atom_stamps += cnt;
@@ -493,36 +689,51 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
 
 void FieldComputer::points_bonds(const FrameInput& in, const std::vector<double>& d,
                                  const std::vector<std::size_t>& owner, const std::vector<double>& coef,
-                                 std::vector<double>& out, Counters* c) const {
+                                 std::vector<double>& acc, int nch, Counters* c) const {
   const Box& b = *in.box;
   const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const std::size_t M = owner.size(), P = sampling_.size();
+  // Bonds anchored at their owner atom; the reach grows by the longest bond (fractional, per axis).
+  std::vector<Eigen::Vector3d> sa(M);
+  Eigen::Vector3d ext = Eigen::Vector3d::Zero();
+  for (std::size_t e = 0; e < M; ++e) {
+    const std::size_t a = owner[e];
+    sa[e] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+    ext = ext.cwiseMax((Hi * Eigen::Vector3d(d[3 * e], d[3 * e + 1], d[3 * e + 2])).cwiseAbs());
+  }
+  const CellList cl(sa, reach + ext, b.periodic);
   std::uint64_t cnt = 0;
-#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : cnt)
-  for (std::size_t p = 0; p < P; ++p) {
-    double* o = &out[12 * P + p];
-    for (std::size_t e = 0; e < M; ++e) {
-      const std::size_t a = owner[e];
-      const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
-      const Eigen::Vector3d ds =
-          Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
-      const Eigen::Vector3d sd = Hi * dd;
-      std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
-      for (int k = 0; k < 3; ++k)
-        if (b.periodic[k]) {
-          nlo[k] = static_cast<long>(std::ceil(ds[k] - std::max(0.0, sd[k]) - reach[k]));
-          nhi[k] = static_cast<long>(std::floor(ds[k] - std::min(0.0, sd[k]) + reach[k]));
-        }
-      for (long i = nlo[0]; i <= nhi[0]; ++i)
-        for (long j = nlo[1]; j <= nhi[1]; ++j)
-          for (long k = nlo[2]; k <= nhi[2]; ++k) {
-            const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
-            ++cnt;
-            const double B = kernel_.bond(y, dd);
-            if (B == 0) continue;
-            for (int ch = 0; ch < 6; ++ch) o[ch * P] += B * coef[6 * e + ch];
+#pragma omp parallel num_threads(threads_) reduction(+ : cnt)
+  {
+    std::vector<std::size_t> cand;
+#pragma omp for schedule(dynamic, 8)
+    for (std::size_t p = 0; p < P; ++p) {
+      double* o = &acc[p * nch + 12];
+      cl.candidates(Hi * (sampling_.points[p] - lo), cand);
+      for (const std::size_t e : cand) {
+        const std::size_t a = owner[e];
+        const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
+        const Eigen::Vector3d ds =
+            Hi * (sampling_.points[p] - Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]));
+        const Eigen::Vector3d sd = Hi * dd;
+        std::array<long, 3> nlo{0, 0, 0}, nhi{0, 0, 0};
+        for (int k = 0; k < 3; ++k)
+          if (b.periodic[k]) {
+            nlo[k] = static_cast<long>(std::ceil(ds[k] - std::max(0.0, sd[k]) - reach[k]));
+            nhi[k] = static_cast<long>(std::floor(ds[k] - std::min(0.0, sd[k]) + reach[k]));
           }
+        for (long i = nlo[0]; i <= nhi[0]; ++i)
+          for (long j = nlo[1]; j <= nhi[1]; ++j)
+            for (long k = nlo[2]; k <= nhi[2]; ++k) {
+              const Eigen::Vector3d y = H * (ds - Eigen::Vector3d(i, j, k));
+              ++cnt;
+              const double B = kernel_.bond(y, dd);
+              if (B == 0) continue;
+              for (int ch = 0; ch < 6; ++ch) o[ch] += B * coef[6 * e + ch];
+            }
+      }
     }
   }
   if (c) c->bond_points += cnt;
@@ -534,23 +745,31 @@ std::vector<double> FieldComputer::raw(const FrameInput& in, Counters* counters)
   return out;
 }
 
+int FieldComputer::raw_channels(const FrameInput& in) const { return pot_ ? 18 : in.v ? 12 : 2; }
+
 void FieldComputer::raw(const FrameInput& in, std::vector<double>& out, Counters* counters) const {
+  const std::size_t G = sampling_.size();
+  const int nch = raw_channels(in);
+  scratch_.assign(G * static_cast<std::size_t>(nch), 0.0);
+  accumulate(in, scratch_, counters);
+  out.resize(G * kRaw);
+  for (int ch = 0; ch < kRaw; ++ch) {
+    double* dst = &out[static_cast<std::size_t>(ch) * G];
+    if (ch >= nch) {
+      std::fill(dst, dst + G, 0.0);
+      continue;
+    }
+    for (std::size_t p = 0; p < G; ++p) dst[p] = scratch_[p * nch + ch];
+  }
+}
+
+void FieldComputer::accumulate(const FrameInput& in, std::vector<double>& acc, Counters* counters) const {
   const std::size_t N = in.x->size() / 3;
   if (in.mass->size() != N || (in.v && in.v->size() != 3 * N))
     throw Error("density: masses/velocities do not match the atom count");
-  // Channel-major buffer; only the channels this frame writes are cleared (the others stay zero
-  // from allocation as long as the kind of input does not change).
   const std::size_t G = sampling_.size();
-  const int mask = (in.v ? 1 : 0) | (pot_ ? 2 : 0);
-  if (out.size() != G * kRaw || mask != last_mask_) {
-    out.assign(G * kRaw, 0.0);
-    last_mask_ = mask;
-  } else {
-    auto clear = [&](int c0, int c1) { std::fill(out.begin() + c0 * G, out.begin() + c1 * G, 0.0); };
-    clear(0, 2);
-    if (in.v) clear(2, 11);
-    if (pot_) clear(11, 18);
-  }
+  const int nch = raw_channels(in);
+  if (acc.size() != G * static_cast<std::size_t>(nch)) acc.assign(G * static_cast<std::size_t>(nch), 0.0);
   std::vector<double> epot, d, coef;
   std::vector<std::size_t> owner;
   if (pot_) {
@@ -569,11 +788,11 @@ void FieldComputer::raw(const FrameInput& in, std::vector<double>& out, Counters
       }
   }
   if (sampling_.is_grid()) {
-    stamp_atoms_grid(in, epot, out, counters);
-    if (!owner.empty()) stamp_bonds_grid(in, d, owner, coef, out, counters);
+    stamp_atoms_grid(in, epot, acc, nch, counters);
+    if (!owner.empty()) stamp_bonds_grid(in, d, owner, coef, acc, nch, counters);
   } else {
-    points_atoms(in, epot, out, counters);
-    if (!owner.empty()) points_bonds(in, d, owner, coef, out, counters);
+    points_atoms(in, epot, acc, nch, counters);
+    if (!owner.empty()) points_bonds(in, d, owner, coef, acc, nch, counters);
   }
 }
 
@@ -593,37 +812,89 @@ void FieldComputer::derive_add(const std::vector<double>& raw, std::vector<doubl
   derive_impl(raw, sum, true);
 }
 
+// The 29 derived components of one point from its 18 raw accumulators (field_defs() order).
+void FieldComputer::derive_point(const double r[kRaw], double o[29]) const {
+  const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
+  const double rho = r[0], n = r[1];
+  o[0] = rho;
+  o[1] = n;
+  for (int k = 0; k < 3; ++k) o[2 + k] = r[2 + k];
+  for (int k = 0; k < 3; ++k) o[5 + k] = rho > 0 ? r[2 + k] / rho : 0.0;
+  o[8] = 0.5 * mvv2e * (r[5] + r[6] + r[7]);
+  o[9] = r[11];
+  // thermal part of sum m v v psi: mvv - p p / rho
+  const int pi[6] = {0, 1, 2, 0, 0, 1}, pj[6] = {0, 1, 2, 1, 2, 2};
+  double th[6];
+  for (int c = 0; c < 6; ++c) th[c] = r[5 + c] - (rho > 0 ? r[2 + pi[c]] * r[2 + pj[c]] / rho : 0.0);
+  for (int c = 0; c < 6; ++c) {
+    o[10 + c] = r[12 + c] * nktv2p;
+    o[16 + c] = -th[c] * mvv2e * nktv2p;
+    o[22 + c] = o[10 + c] + o[16 + c];
+  }
+  o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
+}
+
 void FieldComputer::derive_impl(const std::vector<double>& raw, std::vector<double>& f, bool add) const {
   const std::size_t P = raw.size() / kRaw;
   const int C = total_components();
-  const double mvv2e = units_.mvv2e, nktv2p = units_.nktv2p, kB = units_.boltz;
   for (std::size_t p = 0; p < P; ++p) {
     double r[kRaw];
     for (int ch = 0; ch < kRaw; ++ch) r[ch] = raw[ch * P + p];
     double ob[29];
-    double* o = ob;
-    const double rho = r[0], n = r[1];
-    o[0] = rho;
-    o[1] = n;
-    for (int k = 0; k < 3; ++k) o[2 + k] = r[2 + k];
-    for (int k = 0; k < 3; ++k) o[5 + k] = rho > 0 ? r[2 + k] / rho : 0.0;
-    o[8] = 0.5 * mvv2e * (r[5] + r[6] + r[7]);
-    o[9] = r[11];
-    // thermal part of sum m v v psi: mvv - p p / rho
-    const int pi[6] = {0, 1, 2, 0, 0, 1}, pj[6] = {0, 1, 2, 1, 2, 2};
-    double th[6];
-    for (int c = 0; c < 6; ++c) th[c] = r[5 + c] - (rho > 0 ? r[2 + pi[c]] * r[2 + pj[c]] / rho : 0.0);
-    for (int c = 0; c < 6; ++c) {
-      o[10 + c] = r[12 + c] * nktv2p;
-      o[16 + c] = -th[c] * mvv2e * nktv2p;
-      o[22 + c] = o[10 + c] + o[16 + c];
-    }
-    o[28] = n > 0 ? mvv2e * (th[0] + th[1] + th[2]) / (3 * kB * n) : 0.0;
+    derive_point(r, ob);
     double* dst = &f[p * C];
     if (add) {
       for (int c = 0; c < C; ++c) dst[c] += ob[c];
     } else {
       for (int c = 0; c < C; ++c) dst[c] = ob[c];
+    }
+  }
+}
+
+int FieldComputer::kept_components(const std::vector<bool>& keep) {
+  int n = 0;
+  const auto& defs = field_defs();
+  for (std::size_t d = 0; d < defs.size(); ++d)
+    if (d < keep.size() && keep[d]) n += defs[d].components;
+  return n;
+}
+
+void FieldComputer::derive_selected(const std::vector<double>& acc, int nch, const std::vector<bool>& keep,
+                                    std::vector<double>& out, bool add) const {
+  const std::size_t P = sampling_.size();
+  if (acc.size() != P * static_cast<std::size_t>(nch)) throw Error("derive_selected: accumulators have the wrong size");
+  const int K = kept_components(keep);
+  if (add && out.size() != P * static_cast<std::size_t>(K)) throw Error("derive_selected: sum has the wrong size");
+  out.resize(P * static_cast<std::size_t>(K));
+  // component map: kept component c <- derived component src[c]
+  std::vector<int> src;
+  {
+    int off = 0;
+    const auto& defs = field_defs();
+    for (std::size_t d = 0; d < defs.size(); ++d) {
+      if (d < keep.size() && keep[d])
+        for (int c = 0; c < defs[d].components; ++c) src.push_back(off + c);
+      off += defs[d].components;
+    }
+  }
+  const bool density_only = std::all_of(src.begin(), src.end(), [](int s) { return s < 2; });
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t p = 0; p < P; ++p) {
+    double* dst = &out[p * K];
+    const double* a = &acc[p * nch];
+    double ob[29];
+    if (density_only) {
+      ob[0] = a[0];
+      ob[1] = a[1];
+    } else {
+      double r[kRaw] = {};
+      for (int ch = 0; ch < nch; ++ch) r[ch] = a[ch];
+      derive_point(r, ob);
+    }
+    if (add) {
+      for (int c = 0; c < K; ++c) dst[c] += ob[src[c]];
+    } else {
+      for (int c = 0; c < K; ++c) dst[c] = ob[src[c]];
     }
   }
 }

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cmath>
+#include <future>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -76,22 +77,22 @@ std::vector<double> box_edges(const Box& b) {  // rows a, b, c
   return e;
 }
 
+// f: the kept fields only, point-major (FieldComputer::derive_selected layout).
 void write_fields(const h5::Group& g, const std::vector<double>& f, const std::vector<hsize_t>& lead,
                   const std::vector<bool>& keep, const UnitSystem& u) {
-  const int C = FieldComputer::total_components();
+  const int C = FieldComputer::kept_components(keep);
   const std::size_t P = f.size() / C;
   int off = 0;
   const auto& defs = field_defs();
   for (std::size_t d = 0; d < defs.size(); ++d) {
+    if (!keep[d]) continue;
     const int nc = defs[d].components;
-    if (keep[d]) {
-      std::vector<double> v(P * nc);
-      for (std::size_t p = 0; p < P; ++p)
-        for (int c = 0; c < nc; ++c) v[p * nc + c] = f[p * C + off + c];
-      std::vector<hsize_t> dims = lead;
-      if (nc > 1) dims.push_back(static_cast<hsize_t>(nc));
-      g.write(defs[d].name, v, dims, u.unit(defs[d].dim));
-    }
+    std::vector<double> v(P * nc);
+    for (std::size_t p = 0; p < P; ++p)
+      for (int c = 0; c < nc; ++c) v[p * nc + c] = f[p * C + off + c];
+    std::vector<hsize_t> dims = lead;
+    if (nc > 1) dims.push_back(static_cast<hsize_t>(nc));
+    g.write(defs[d].name, v, dims, u.unit(defs[d].dim));
     off += nc;
   }
 }
@@ -194,9 +195,16 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   if (no_potential && rank == 0)
     warn(input.string() + ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
 
+  // The content hashes for /provenance, in the background while the frames are processed.
+  std::future<std::string> hash_input, hash_ref;
+  if (rank == 0) {
+    hash_input = std::async(std::launch::async, [p = input] { return io::sha256_file(p); });
+    if (!sp.reference.empty()) hash_ref = std::async(std::launch::async, [p = fs::path(sp.reference)] { return io::sha256_file(p); });
+  }
+  rd.set_read_parts(have_v, false);  // positions, images and box only (plus velocities when used)
+
   FieldComputer fc(K, S, sp.stress ? pot.get() : nullptr, u, sp.norm, sp.threads);
   const std::size_t P = S.size();
-  const int C = FieldComputer::total_components();
   std::vector<bool> keep;
   for (const auto& d : field_defs()) {
     const std::string n = d.name;
@@ -207,6 +215,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     if (!sp.stress && (n == "stress_potential" || n == "potential_energy_density" || n == "stress")) k = false;
     keep.push_back(k);
   }
+  const int C = FieldComputer::kept_components(keep);  // kept components per point (compact layout)
 
   // Output file (rank 0), created only after validation.
   std::unique_ptr<io::AtomicOutput> out;
@@ -236,14 +245,19 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
   std::vector<std::vector<double>> mono_def(mono_axis >= 0 ? N : 0), mono_ref(mono_axis >= 0 ? N : 0);
   if (kde_n > 0 && rank == 0) stats.enable_kde(kde_n, kde_hw, kde_b);
-  std::vector<double> sum(P * C, 0.0);
+  std::vector<double> sum(P * static_cast<std::size_t>(C), 0.0);
   Eigen::Matrix3d hsum = Eigen::Matrix3d::Zero();
   Eigen::Vector3d losum = Eigen::Vector3d::Zero();
   std::vector<std::int64_t> steps;
   std::vector<double> times;
   Counters cnt;
   Progress prog("cg-density", sp.count);
-  std::vector<double> fields, rawbuf;  // reused between frames
+  std::vector<double> fields, acc;  // reused between frames
+  // Only mass and number density (no velocities, no stress): the fields are linear in the raw
+  // accumulators, so every frame is stamped straight into one accumulator (no per-frame clearing
+  // or derivation); with MPI each rank sums its frames and the ranks' sums are added at the end
+  // (equal to the serial result to round-off; the per-frame path below is bitwise rank-independent).
+  const bool linear = !have_v && !sp.stress && !sp.per_frame;
   const bool direct = size == 1 && !sp.per_frame;
   double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
   try {
@@ -259,20 +273,23 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       const std::vector<double> x = unwrapped_positions(fr);
       FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
       const auto c0 = std::chrono::steady_clock::now();
-      fc.raw(in, rawbuf, &cnt);
+      if (!linear) std::fill(acc.begin(), acc.end(), 0.0);
+      fc.accumulate(in, acc, &cnt);
       const auto c1 = std::chrono::steady_clock::now();
       field_seconds += std::chrono::duration<double>(c1 - c0).count();
-      if (direct) fc.derive_add(rawbuf, sum);  // serial time average: no per-frame copy
-      else fc.derive(rawbuf, fields);
-      if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
+      if (!linear) {
+        if (direct) fc.derive_selected(acc, fc.raw_channels(in), keep, sum, true);  // serial time average
+        else fc.derive_selected(acc, fc.raw_channels(in), keep, fields, false);
+        if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
+      }
     }
     if (rank == 0) {
-      if (owner != 0) {
+      if (owner != 0 && !linear) {
         fields.resize(P * C);
         MPI_Recv(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, owner, static_cast<int>(q % 30000), comm,
                  MPI_STATUS_IGNORE);
       }
-      if (!direct)
+      if (!direct && !linear)
         for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
       stats.add(fr);
       if (mono_axis >= 0)
@@ -290,8 +307,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
             for (std::size_t p = 0; p < P; ++p)
               for (int c = 0; c < nc; ++c) v[p * nc + c] = fields[p * C + off + c];
             per_frame[d]->append(v);
+            off += nc;  // compact layout: kept fields only
           }
-          off += nc;
         }
       }
       prog.tick();
@@ -307,6 +324,15 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     throw;
   }
   prog.done();
+  if (linear) {
+    // Sum of the frames' accumulators (ranks without frames contribute zeros).
+    const FrameInput kind{&b0, &f0.x, nullptr, &meta.mass, &meta.species};
+    const int nch = fc.raw_channels(kind);
+    acc.resize(P * static_cast<std::size_t>(nch), 0.0);
+    if (mpi_on && size > 1)
+      MPI_Reduce(rank == 0 ? MPI_IN_PLACE : acc.data(), acc.data(), static_cast<int>(acc.size()), MPI_DOUBLE, MPI_SUM, 0, comm);
+    if (rank == 0) fc.derive_selected(acc, nch, keep, sum, false);
+  }
   if (rank == 0 && stats.kde_enabled())  // second pass: KDE around the now known means
     for (std::size_t q = 0; q < sp.count; ++q) stats.add_kde(rd.frame(sp.first + q * sp.stride));
   double local[3] = {static_cast<double>(cnt.atom_stamps), static_cast<double>(cnt.bond_points), field_seconds},
@@ -461,8 +487,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     perf.set_attr("atom_stamps", sum_out.atom_stamps);
     perf.set_attr("bond_points", sum_out.bond_points);
   }
-  prov.add_input(input);
-  if (!sp.reference.empty()) prov.add_input(sp.reference);
+  prov.add_input(input, hash_input.get());
+  if (!sp.reference.empty()) prov.add_input(sp.reference, hash_ref.get());
   io::write_provenance(root, prov);
   file->close();
   out->commit();

@@ -188,6 +188,7 @@ struct H5mdReader::Impl {
   std::size_t n = 0;
   bool lammps = false;
   bool has_v = false, has_img = false, has_thermo = false;
+  bool read_v = true, read_thermo = true;
   bool fixed_position = false;
   bool edges_matrix = true;
   bool edges_fixed = false;
@@ -312,6 +313,10 @@ H5mdReader::H5mdReader(H5mdReader&&) noexcept = default;
 const TrajectoryMeta& H5mdReader::meta() const { return impl_->meta; }
 std::size_t H5mdReader::frames() const { return impl_->n; }
 bool H5mdReader::has_velocity() const { return impl_->has_v; }
+void H5mdReader::set_read_parts(bool velocities, bool thermo) {
+  impl_->read_v = velocities;
+  impl_->read_thermo = thermo;
+}
 bool H5mdReader::has_image() const { return impl_->has_img; }
 bool H5mdReader::has_thermo() const { return impl_->has_thermo; }
 bool H5mdReader::is_lammps_dump() const { return impl_->lammps; }
@@ -337,7 +342,7 @@ Frame H5mdReader::frame(std::size_t i) const {
   if (m.has_img) {
     f.image = P.read_rows<std::int32_t>("image/value", i, 1);
   }
-  if (m.has_v) f.v = P.read_rows<double>("velocity/value", i, 1);
+  if (m.has_v && m.read_v) f.v = P.read_rows<double>("velocity/value", i, 1);
   if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
   std::vector<double> e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", i, 1);
   Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
@@ -358,7 +363,7 @@ Frame H5mdReader::frame(std::size_t i) const {
   }
   f.box = Box::from_h(h, lo);
   f.box.periodic = m.periodic;
-  if (m.has_thermo) {
+  if (m.has_thermo && m.read_thermo) {
     const h5::Group& R = m.file.root();
     auto scalar = [&](const std::string& k) {
       const std::string p = "observables/" + k + "/value";

@@ -47,8 +47,10 @@ std::string sha256_file(const std::filesystem::path& p) {
   return hex;
 }
 
-void Provenance::add_input(const std::filesystem::path& p) {
-  inputs.emplace_back(std::filesystem::absolute(p).lexically_normal().string(), sha256_file(p));
+void Provenance::add_input(const std::filesystem::path& p) { add_input(p, sha256_file(p)); }
+
+void Provenance::add_input(const std::filesystem::path& p, std::string sha256_hex) {
+  inputs.emplace_back(std::filesystem::absolute(p).lexically_normal().string(), std::move(sha256_hex));
 }
 
 Provenance make_provenance(const std::string& tool, const std::vector<std::string>& argv) {

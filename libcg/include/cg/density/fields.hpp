@@ -13,7 +13,14 @@
 // grid quadrature sums exactly to m_a (resp. 1): sum_g rho_g dV = total mass and the box average
 // of sigma_V equals the virial stress to round-off, for every kernel. `analytic` uses psi as is.
 // Cost: O(atoms x points in the kernel support + bonds x points near the bond), via direct index
-// ranges on the grid; OpenMP threads over atoms/bonds with per-thread grids reduced in thread order.
+// ranges on the grid. Threads own slabs of the grid's first index; atoms are binned by grid row
+// so each thread visits only the atoms (bonds: all bonds) that can reach its slab, in one global
+// order: every grid value is the same sum in the same order for any thread count.
+// Orthogonal boxes with a radial or cell kernel take a row-wise path: the z range of each (i, j)
+// row is computed from the sphere (cell: per-axis index sets), weights go to a dense buffer and
+// are added to contiguous point-major accumulators (one or two cache lines per stamp).
+// Explicit points use cell lists of atoms (bonds by their owner atom): cost O(points x atoms
+// within the kernel reach), each point's sum in atom (bond) order as without cell lists.
 #include <Eigen/Dense>
 #include <array>
 #include <cstdint>
@@ -40,8 +47,14 @@ struct Sampling {
 
 enum class Normalization { grid, analytic };
 
-// Raw per-point accumulators (one frame), channel-major (raw[ch * size() + point]):
-// m, n, p[3], mvv[6] (xx yy zz xy xz yz), e_pot, virial part W[6] = sum_pairs (g/r) d⊗d B [E/L^3].
+// Raw per-point accumulators (one frame), channel order:
+// m [M/L^3], n [1/L^3], p[3] = sum m v psi, mvv[6] = sum m v_i v_j psi (xx yy zz xy xz yz),
+// e_pot [E/L^3], virial part W[6] = sum_pairs (g/r) d⊗d B [E/L^3].
+// raw() returns them channel-major (raw[ch * size() + point]); accumulate() adds them point-major
+// with only the channels the input needs (acc[point * nch + ch], nch = raw_channels(in)):
+//   nch = 2  (m, n)            no velocities and no potential
+//   nch = 12 (+ p, mvv, e_pot) velocities, no potential
+//   nch = 18 (all)             with a potential
 constexpr int kRaw = 18;
 
 struct FieldDef {
@@ -69,10 +82,21 @@ class FieldComputer {
  public:
   FieldComputer(Kernel kernel, Sampling sampling, const potential::Potential* pot, const UnitSystem& units,
                 Normalization norm = Normalization::grid, int threads = 0);
-  // Raw accumulators [kRaw x size()] of one frame.
+  // Raw accumulators [kRaw x size()] of one frame, channel-major.
   std::vector<double> raw(const FrameInput& in, Counters* counters = nullptr) const;
   // Same into a reused buffer (no reallocation between frames).
   void raw(const FrameInput& in, std::vector<double>& out, Counters* counters = nullptr) const;
+  // Channels per point of accumulate() for this kind of input (2, 12 or 18).
+  int raw_channels(const FrameInput& in) const;
+  // acc += this frame's raw accumulators, point-major with raw_channels(in) channels per point
+  // (acc is resized and zeroed when its size does not match). Not clearing acc between frames
+  // sums the frames (the time average of the linear fields mass and number density).
+  void accumulate(const FrameInput& in, std::vector<double>& acc, Counters* counters = nullptr) const;
+  // Derived fields of point-major accumulators acc [size() x nch], only the fields with keep[d]
+  // (field_defs() order), compactly: out[p * kept_components(keep) + c]; add: out += instead of =.
+  void derive_selected(const std::vector<double>& acc, int nch, const std::vector<bool>& keep, std::vector<double>& out,
+                       bool add) const;
+  static int kept_components(const std::vector<bool>& keep);
   // Derived fields [size() x sum(components)] in field_defs() order from raw accumulators.
   std::vector<double> derive(const std::vector<double>& raw) const;
   void derive(const std::vector<double>& raw, std::vector<double>& out) const;
@@ -84,17 +108,20 @@ class FieldComputer {
   const Sampling& sampling() const { return sampling_; }
 
  private:
-  void stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out,
+  // All write point-major accumulators with stride nch (atoms: channels 0..1 or 0..11; bonds 12..17).
+  void stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc, int nch,
                         Counters* c) const;
   void stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d, const std::vector<std::size_t>& owner,
-                        const std::vector<double>& coef, std::vector<double>& out, Counters* c) const;
-  void points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& out, Counters* c) const;
+                        const std::vector<double>& coef, std::vector<double>& acc, int nch, Counters* c) const;
+  void points_atoms(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc, int nch,
+                    Counters* c) const;
   void points_bonds(const FrameInput& in, const std::vector<double>& d, const std::vector<std::size_t>& owner,
-                    const std::vector<double>& coef, std::vector<double>& out, Counters* c) const;
+                    const std::vector<double>& coef, std::vector<double>& acc, int nch, Counters* c) const;
   void derive_impl(const std::vector<double>& raw, std::vector<double>& f, bool add) const;
+  void derive_point(const double r[kRaw], double o[29]) const;
   Kernel kernel_;
   Sampling sampling_;
-  mutable int last_mask_ = -1;  // kind of the last raw() input (velocities, potential)
+  mutable std::vector<double> scratch_;  // point-major accumulators of raw()
   const potential::Potential* pot_;
   UnitSystem units_;
   Normalization norm_;

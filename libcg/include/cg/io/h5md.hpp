@@ -70,6 +70,8 @@ class H5mdReader {
   const TrajectoryMeta& meta() const;
   std::size_t frames() const;
   Frame frame(std::size_t i) const;
+  // Skip datasets a caller does not use in frame(): velocities, thermo observables (default: read).
+  void set_read_parts(bool velocities, bool thermo);
   bool has_velocity() const;
   bool has_image() const;
   bool has_thermo() const;

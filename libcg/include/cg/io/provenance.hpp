@@ -19,6 +19,8 @@ struct Provenance {
   std::vector<std::pair<std::string, std::string>> inputs;  // path, sha256 hex
 
   void add_input(const std::filesystem::path& p);
+  // Same with a SHA-256 (hex) computed elsewhere, e.g. by sha256_file in a background thread.
+  void add_input(const std::filesystem::path& p, std::string sha256_hex);
 };
 
 Provenance make_provenance(const std::string& tool, const std::vector<std::string>& argv);
