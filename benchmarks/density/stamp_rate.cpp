@@ -1,12 +1,14 @@
 // Steady-state kernel throughput of cg::density::FieldComputer on frame 0 of a trajectory:
 // atom-kernel stamps/s (density only, and all channels) and bond-point evaluations/s (Hardy
 // stress), best of 5 repetitions after a warm-up (the first call pays the page faults of the
-// grid buffers). Build (after building libcg in build/):
+// grid buffers). Each repetition clears the point-major accumulators and calls
+// FieldComputer::accumulate (binning, neighbour list and forces included), as cg-density does per frame. Build (after building libcg in build/):
 //   g++ -O3 -std=c++20 -fopenmp -Ilibcg/include -Ibuild/libcg/include -I/usr/include/eigen3 \
 //     -I/usr/include/hdf5/serial benchmarks/density/stamp_rate.cpp -o build/stamp_rate \
 //     build/libcg/libcg.a -L/usr/lib/x86_64-linux-gnu/hdf5/serial -lhdf5 -lssl -lcrypto -lz
 // Run: OMP_NUM_THREADS=2 build/stamp_rate traj.h5 [R_density=1.0] [R_stress=2.0]
 #include <algorithm>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -24,7 +26,8 @@ static double best(const density::FieldComputer& fc, const density::FrameInput& 
   for (int it = 0; it < 6; ++it) {
     density::Counters c;
     const auto t0 = std::chrono::steady_clock::now();
-    fc.raw(in, out, &c);
+    std::fill(out.begin(), out.end(), 0.0);  // what cg-density does per frame (unless density only)
+    fc.accumulate(in, out, &c);
     const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (it > 0) rate = std::max(rate, (bonds ? c.bond_points : c.atom_stamps) / dt);
   }
@@ -46,6 +49,12 @@ int main(int argc, char** argv) {
   std::printf("atoms %zu, threads %s\n", rd.meta().natoms(), std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default");
   std::printf("atom stamps/s, quartic R=%g, 63^3 grid, mass+number     : %.3g\n", Rd, best(dens, none, false));
   std::printf("atom stamps/s, quartic R=%g, 63^3 grid, all 11 channels : %.3g\n", Rd, best(dens, withv, false));
+  {
+    const double h = f.box.len[0] / 63 / 2;
+    density::FieldComputer hist(density::Kernel(density::KernelType::cell, 0, {h, f.box.len[1] / 126, f.box.len[2] / 126}), g63,
+                                nullptr, u);
+    std::printf("atom stamps/s, histogram (cell kernel = grid cell), 63^3, mass+number: %.3g\n", best(hist, none, false));
+  }
   auto pot = potential::make_potential_from_toml(rd.meta().potential, "traj");
   density::Sampling g32;
   g32.shape = {32, 32, 32};

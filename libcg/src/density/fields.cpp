@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 
 #include "cg/core/error.hpp"
 #include "cg/potential/evaluate.hpp"
@@ -66,8 +67,21 @@ Eigen::Vector3d frac_reach(const Kernel& K, const Eigen::Matrix3d& Hi) {
 }
 
 inline int imod(long a, int n) {
+  if (a >= 0 && a < n) return static_cast<int>(a);  // the common cases without a division
+  if (a < 0 && a >= -n) return static_cast<int>(a + n);
+  if (a >= n && a < 2L * n) return static_cast<int>(a - n);
   long r = a % n;
   return static_cast<int>(r < 0 ? r + n : r);
+}
+// floor / ceil to an integer, inline (std::floor is a library call without SSE4.1); exact for
+// |v| < 2^63 (callers: fractional coordinates times grid sizes).
+inline long ifloor(double v) {
+  const long i = static_cast<long>(v);
+  return i - (v < static_cast<double>(i));
+}
+inline long iceil(double v) {
+  const long i = static_cast<long>(v);
+  return i + (v > static_cast<double>(i));
 }
 
 struct Range3 {
@@ -82,8 +96,8 @@ struct Range3 {
 Range3 index_range(const Eigen::Vector3d& smin, const Eigen::Vector3d& smax, const std::array<int, 3>& n) {
   Range3 r;
   for (int k = 0; k < 3; ++k) {
-    r.lo[k] = static_cast<long>(std::ceil(smin[k] * n[k] - 0.5));
-    r.hi[k] = static_cast<long>(std::floor(smax[k] * n[k] - 0.5));
+    r.lo[k] = iceil(smin[k] * n[k] - 0.5);
+    r.hi[k] = ifloor(smax[k] * n[k] - 0.5);
   }
   return r;
 }
@@ -208,14 +222,11 @@ static void with_bond(const Kernel& K, F&& f) {
 // Atoms binned for stamping: wrapped fractional positions in bin order (bins: grid rows along
 // the first axis, at most 16 x 16 coarse bins across; stable counting sort), so consecutive
 // stamps touch neighbouring memory and a thread can skip the rows that cannot reach its slab.
-struct AtomBins {
-  std::vector<Eigen::Vector3d> s;   // wrapped fractional positions, in bin order
-  std::vector<std::size_t> atom;    // atom index of each entry
-  std::vector<std::size_t> row;     // row[i]..row[i+1]: entries whose first-axis bin is i
-};
+template <class AtomBins>
 static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, const Eigen::Vector3d& lo,
-                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b,
-                      std::vector<Eigen::Vector3d>& sf, std::vector<std::uint32_t>& key) {
+                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b) {
+  auto& sf = b.sf;
+  auto& key = b.key;
   const std::size_t N = x.size() / 3;
   const int nb[3] = {n[0], std::min(n[1], 16), std::min(n[2], 16)};
   const std::size_t NB = static_cast<std::size_t>(nb[0]) * nb[1] * nb[2];
@@ -226,13 +237,14 @@ static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, c
     Eigen::Vector3d s = Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo);
     long c[3];
     for (int k = 0; k < 3; ++k) {
-      if (per[k]) s[k] -= std::floor(s[k]);
-      c[k] = std::clamp(static_cast<long>(std::floor(s[k] * nb[k])), 0L, static_cast<long>(nb[k] - 1));
+      if (per[k]) s[k] -= static_cast<double>(ifloor(s[k]));
+      c[k] = std::clamp(ifloor(s[k] * nb[k]), 0L, static_cast<long>(nb[k] - 1));
     }
     sf[a] = s;
     key[a] = static_cast<std::uint32_t>((c[0] * nb[1] + c[1]) * nb[2] + c[2]);
   }
-  std::vector<std::size_t> start(NB + 1, 0);
+  auto& start = b.start;
+  start.assign(NB + 1, 0);
   for (std::size_t a = 0; a < N; ++a) ++start[key[a] + 1];
   for (std::size_t g = 0; g < NB; ++g) start[g + 1] += start[g];
   b.row.resize(static_cast<std::size_t>(nb[0]) + 1);
@@ -292,8 +304,12 @@ static bool stamp_scale(bool grid_norm, double sum, double dV, double& scale) {
 
 // The 12 per-atom quantities an atom stamps (channel order of the raw accumulators): m, 1,
 // m v (3), m v_i v_j (xx yy zz xy xz yz), potential energy.
-static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12]) {
+static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12], int nc = 12) {
   const double m = (*in.mass)[a];
+  if (nc == 2) {
+    q[0] = m, q[1] = 1;
+    return;
+  }
   double vx = 0, vy = 0, vz = 0;
   if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
   q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
@@ -307,15 +323,44 @@ static inline long axis_index(long i, int n, bool per) {
   return i >= 0 && i < n ? i : -1;
 }
 
+// Range r lies inside the grid (no periodic wrap, no clipping).
+static inline bool inside_grid(const Range3& r, const std::array<int, 3>& n) {
+  return r.lo[0] >= 0 && r.lo[1] >= 0 && r.lo[2] >= 0 && r.hi[0] < n[0] && r.hi[1] < n[1] && r.hi[2] < n[2];
+}
+
+// o[u * nch + ch] += w[u] * scale * q[ch] for u < len, ch < nc (zero weights add zero).
+__attribute__((always_inline)) static inline void add_row_fast(double* o, const double* w, long len, double scale,
+                                                               const double* q, int nc, int nch) {
+  if (nc == 2 && nch == 2) {  // (m, n) pairs: one 16-byte update per stamp
+    typedef double v2d __attribute__((vector_size(16)));
+    const v2d mq = {q[0], 1.0};
+    for (long u = 0; u < len; ++u) {
+      v2d acc;
+      std::memcpy(&acc, o + 2 * u, sizeof acc);
+      acc += (w[u] * scale) * mq;
+      std::memcpy(o + 2 * u, &acc, sizeof acc);
+    }
+    return;
+  }
+  for (long u = 0; u < len; ++u) {
+    const double ws = w[u] * scale;
+    double* p = o + u * nch;
+    for (int ch = 0; ch < nc; ++ch) p[ch] += ws * q[ch];
+  }
+}
+
 // o[u * nch + ch] += w[u] * scale * q[ch] for u < len, ch < nc; returns the nonzero weights.
 static inline std::uint64_t add_row(double* o, const double* w, long len, double scale, const double* q, int nc, int nch) {
   std::uint64_t nz = 0;
-  if (nc == 2 && nch == 2) {
-    const double m = q[0];
+  if (nc == 2 && nch == 2) {  // (m, n) pairs: one 16-byte update per stamp
+    typedef double v2d __attribute__((vector_size(16)));
+    const v2d mq = {q[0], 1.0};
     for (long u = 0; u < len; ++u) {
       const double ws = w[u] * scale;
-      o[2 * u] += ws * m;
-      o[2 * u + 1] += ws;
+      v2d acc;
+      std::memcpy(&acc, o + 2 * u, sizeof acc);
+      acc += ws * mq;
+      std::memcpy(o + 2 * u, &acc, sizeof acc);
       nz += w[u] != 0;
     }
     return nz;
@@ -345,12 +390,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
-  AtomBins bins_;
-  {
-    std::vector<Eigen::Vector3d> sf;
-    std::vector<std::uint32_t> key;
-    bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_, sf, key);
-  }
+  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
   const bool full = in.v != nullptr || !epot.empty();
   const int nc = full ? 12 : 2;  // atom channels written
   const KernelType kt = kernel_.type();
@@ -358,7 +398,8 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
                       kt == KernelType::gaussian;
   const bool ortho = !b.triclinic() && (radial || kt == KernelType::cell);
   const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
-  const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12);
+  const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
+  const double cq = 35.0 / 8.0 * (1.0 / kernel_.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
   const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
 #pragma omp parallel num_threads(T)
   {
@@ -366,9 +407,9 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
     const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<char> near;
     rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
-    struct Row { long ii, jj, k0, len; std::size_t off; };
+    struct Row { long ii, jj, k0, len, nz; std::size_t off; };
     std::vector<Row> rows;
-    std::vector<double> wbuf, w;
+    std::vector<double> wbuf, w, kidx;
     std::vector<long> idx, ax[3];
     w.reserve(4096);
     idx.reserve(4096);
@@ -387,31 +428,47 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
         if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
         rows.clear();
-        wbuf.clear();
+        const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
+        if (wbuf.size() < need) wbuf.resize(need);
+        if (kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
+          kidx.resize(static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1));
+          for (std::size_t u = 0; u < kidx.size(); ++u) kidx[u] = static_cast<double>(u);
+        }
+        std::size_t used = 0;
         double sum = 0;
         const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
         for (long ii = 0; ii < L0; ++ii) {
           const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
           for (long jj = 0; jj < L1; ++jj) {
             const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
-            const double rem = R2m - dx * dx - dy * dy;
+            const double dxy2 = dx * dx + dy * dy, rem = R2m - dxy2;
             if (rem < 0) continue;
+            // |k - oz| hz < sqrt(R^2 - dx^2 - dy^2); the 1e-12 margin of R2m covers the rounding
             const double hw = std::sqrt(rem) / hz;
-            const long k0 = std::max(r.lo[2], static_cast<long>(std::floor(oz - hw)) - 1);
-            const long k1 = std::min(r.hi[2], static_cast<long>(std::ceil(oz + hw)) + 1);
+            const long k0 = std::max(r.lo[2], iceil(oz - hw));
+            const long k1 = std::min(r.hi[2], ifloor(oz + hw));
             if (k1 < k0) continue;
-            const std::size_t off = wbuf.size();
-            wbuf.resize(off + static_cast<std::size_t>(k1 - k0 + 1));
-            double* wr = &wbuf[off];
+            const long len = k1 - k0 + 1;
+            double* wr = &wbuf[used];
+            const double kd0 = static_cast<double>(k0);
+            if (kt == KernelType::quartic_sphere) {
+              for (long u = 0; u < len; ++u) {  // psi of with_psi, vectorizable (no sqrt)
+                const double dz = (kd0 + kidx[u] - oz) * hz;
+                const double q = 1.0 - (dxy2 + dz * dz) * iR2;
+                wr[u] = q > 0 ? cq * q * q : 0.0;
+              }
+            } else {
+              for (long u = 0; u < len; ++u) wr[u] = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
+            }
             double rs = 0;
-            for (long k = k0; k <= k1; ++k) {
-              const double dz = (static_cast<double>(k) - oz) * hz;
-              const double v = psi(Eigen::Vector3d(dx, dy, dz));
-              wr[k - k0] = v;
-              rs += v;
+            long nz = 0;
+            for (long u = 0; u < len; ++u) {
+              rs += wr[u];
+              nz += wr[u] != 0;
             }
             sum += rs;
-            rows.push_back({ii, jj, k0, k1 - k0 + 1, off});
+            rows.push_back({ii, jj, k0, len, nz, used});
+            used += static_cast<std::size_t>(len);
           }
         }
         double scale = 1;
@@ -420,7 +477,17 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           continue;
         }
         double q[12];
-        atom_channels(in, epot, a, q);
+        atom_channels(in, epot, a, q, nc);
+        if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
+          for (const Row& row : rows) {
+            const long gi = r.lo[0] + row.ii;
+            if (gi < s0 || gi >= s1) continue;
+            const std::size_t off = static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
+            add_row_fast(&acc[off], &wbuf[row.off], row.len, scale, q, nc, nch);
+            my += static_cast<std::uint64_t>(row.nz);
+          }
+          continue;
+        }
         for (const Row& row : rows) {
           const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
           if (gi < s0 || gi >= s1) continue;
@@ -445,19 +512,25 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         continue;
       }
       if (ortho) {
-        // Orthogonal box, cell kernel (separable): per-axis sets of lattice indices inside the
-        // half-open cell; all stamps have weight 1/V. A cell of the grid spacing is a histogram.
+        // Orthogonal box, cell kernel (separable): along each axis the lattice indices inside the
+        // half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of the
+        // grid spacing is a histogram (one point per atom).
         const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5}, h3[3] = {hx, hy, hz};
         const auto& Lh = kernel_.lengths();
+        long ia[3], ib[3];
+        std::size_t cnt = 1;
         for (int k = 0; k < 3; ++k) {
-          ax[k].clear();
-          for (long i = r.lo[k]; i <= r.hi[k]; ++i) {
+          auto in_cell = [&](long i) {
             const double d = (static_cast<double>(i) - o3[k]) * h3[k];
-            if (d >= -Lh[k] && d < Lh[k]) ax[k].push_back(i);
-          }
+            return d >= -Lh[k] && d < Lh[k];
+          };
+          ia[k] = r.lo[k];
+          ib[k] = r.hi[k];
+          while (ia[k] <= ib[k] && !in_cell(ia[k])) ++ia[k];
+          while (ib[k] >= ia[k] && !in_cell(ib[k])) --ib[k];
+          cnt *= ib[k] >= ia[k] ? static_cast<std::size_t>(ib[k] - ia[k] + 1) : 0;
         }
         const double iV = 1.0 / kernel_.volume();
-        const std::size_t cnt = ax[0].size() * ax[1].size() * ax[2].size();
         double sum = 0;
         for (std::size_t p = 0; p < cnt; ++p) sum += iV;
         double scale = 1;
@@ -466,20 +539,26 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           continue;
         }
         double q[12];
-        atom_channels(in, epot, a, q);
+        atom_channels(in, epot, a, q, nc);
         const double ws = iV * scale;
-        for (long i : ax[0]) {
-          const long gi = axis_index(i, n[0], b.periodic[0]);
+        const bool direct = ia[0] >= 0 && ia[1] >= 0 && ia[2] >= 0 && ib[0] < n[0] && ib[1] < n[1] && ib[2] < n[2];
+        for (long i = ia[0]; i <= ib[0]; ++i) {
+          const long gi = direct ? i : axis_index(i, n[0], b.periodic[0]);
           if (gi < s0 || gi >= s1) continue;
-          for (long j : ax[1]) {
-            const long gj = axis_index(j, n[1], b.periodic[1]);
+          for (long j = ia[1]; j <= ib[1]; ++j) {
+            const long gj = direct ? j : axis_index(j, n[1], b.periodic[1]);
             if (gj < 0) continue;
             const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-            for (long k : ax[2]) {
-              const long gk = axis_index(k, n[2], b.periodic[2]);
+            for (long k = ia[2]; k <= ib[2]; ++k) {
+              const long gk = direct ? k : axis_index(k, n[2], b.periodic[2]);
               if (gk < 0) continue;
               double* o = &acc[(base + static_cast<std::size_t>(gk)) * nch];
-              for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+              if (nc == 2) {
+                o[0] += ws * q[0];
+                o[1] += ws;
+              } else {
+                for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+              }
               ++my;
             }
           }
@@ -493,7 +572,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         continue;
       }
       double q[12];
-      atom_channels(in, epot, a, q);
+      atom_channels(in, epot, a, q, nc);
       for (std::size_t p = 0; p < w.size(); ++p) {
         if (idx[p] < 0) continue;
         const long gi = idx[p] / plane;

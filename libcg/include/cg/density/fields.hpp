@@ -122,6 +122,15 @@ class FieldComputer {
   Kernel kernel_;
   Sampling sampling_;
   mutable std::vector<double> scratch_;  // point-major accumulators of raw()
+  // Atoms binned by grid row for stamping, kept between frames (no reallocation).
+  struct AtomBins {
+    std::vector<Eigen::Vector3d> s, sf;  // wrapped fractional positions: in bin order, in atom order
+    std::vector<std::size_t> atom;       // atom index of each binned entry
+    std::vector<std::size_t> row;        // row[i]..row[i+1]: entries whose first-axis bin is i
+    std::vector<std::size_t> start;      // counting-sort offsets
+    std::vector<std::uint32_t> key;      // bin of each atom
+  };
+  mutable AtomBins bins_;
   const potential::Potential* pot_;
   UnitSystem units_;
   Normalization norm_;
