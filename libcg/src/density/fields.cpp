@@ -401,6 +401,10 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
   const double cq = 35.0 / 8.0 * (1.0 / kernel_.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
   const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
+  const double h3[3] = {hx, hy, hz}, iVc = 1.0 / kernel_.volume();
+  const auto& Lh = kernel_.lengths();
+  const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
+                    Lh[2] <= 0.5 * hz * (1 + 1e-9);
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
@@ -419,6 +423,58 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       for (std::size_t oa = bins_.row[rb]; oa < bins_.row[rb + 1]; ++oa) {
       const std::size_t a = bins_.atom[oa];
       const Eigen::Vector3d& s = bins_.s[oa];
+      if (hist) {
+        // Histogram: a cell kernel no wider than the grid spacing catches the lattice index
+        // nearest to the atom along each axis (its neighbours checked for rounding); the same
+        // predicate as the cell path below.
+        long c3[3], cn[3];
+        std::size_t cnt = 1;
+        for (int k = 0; k < 3; ++k) {
+          const double o = s[k] * n[k] - 0.5;
+          const long ci = ifloor(o + 0.5);
+          cn[k] = 0;
+          c3[k] = ci;
+          for (long i = ci - 1; i <= ci + 1; ++i) {
+            const double d = (static_cast<double>(i) - o) * h3[k];
+            if (d >= -Lh[k] && d < Lh[k]) {
+              if (cn[k] == 0) c3[k] = i;
+              ++cn[k];
+            }
+          }
+          cnt *= static_cast<std::size_t>(cn[k]);
+        }
+        double sum = 0;
+        for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
+        double scale = 1;
+        if (!stamp_scale(grid_norm, sum, dV, scale)) {
+          empty = true;
+          continue;
+        }
+        const double ws = iVc * scale, m = (*in.mass)[a];
+        double q[12];
+        if (nc > 2) atom_channels(in, epot, a, q, nc);
+        for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
+          const long gi = axis_index(i, n[0], b.periodic[0]);
+          if (gi < s0 || gi >= s1) continue;
+          for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
+            const long gj = axis_index(j, n[1], b.periodic[1]);
+            if (gj < 0) continue;
+            for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
+              const long gk = axis_index(k, n[2], b.periodic[2]);
+              if (gk < 0) continue;
+              double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+              if (nc == 2) {
+                o[0] += ws * m;
+                o[1] += ws;
+              } else {
+                for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+              }
+              ++my;
+            }
+          }
+        }
+        continue;
+      }
       const Range3 r = index_range(s - reach, s + reach, n);
       if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
       if (ortho && radial) {
@@ -515,8 +571,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         // Orthogonal box, cell kernel (separable): along each axis the lattice indices inside the
         // half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of the
         // grid spacing is a histogram (one point per atom).
-        const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5}, h3[3] = {hx, hy, hz};
-        const auto& Lh = kernel_.lengths();
+        const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5};
         long ia[3], ib[3];
         std::size_t cnt = 1;
         for (int k = 0; k < 3; ++k) {

@@ -267,10 +267,13 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     Frame fr;
     const bool need_frame = rank == owner || rank == 0;
     if (need_frame) fr = rd.frame(fi);
-    if (rank == owner) {
+    std::vector<double> x;  // unwrapped positions (owner and rank 0)
+    if (need_frame) {
       if (fr.x.size() != 3 * N) throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
+      x = unwrapped_positions(fr);
+    }
+    if (rank == owner) {
       K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
-      const std::vector<double> x = unwrapped_positions(fr);
       FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
       const auto c0 = std::chrono::steady_clock::now();
       if (!linear) std::fill(acc.begin(), acc.end(), 0.0);
@@ -291,7 +294,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       }
       if (!direct && !linear)
         for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
-      stats.add(fr);
+      stats.add(fr, std::move(x));
       if (mono_axis >= 0)
         for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
       hsum += fr.box.h();

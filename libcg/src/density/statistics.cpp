@@ -9,9 +9,13 @@ namespace cg::density {
 
 std::vector<double> unwrapped_positions(const Frame& f) {
   const std::size_t N = f.x.size() / 3;
-  std::vector<double> x(3 * N);
+  std::vector<double> x(f.x);
+  if (f.image.empty()) return x;
+  const Eigen::Matrix3d h = f.box.h();  // x + h n, as Frame::unwrapped, with h formed once
+#pragma omp parallel for schedule(static) if (N > 20000)
   for (std::size_t i = 0; i < N; ++i) {
-    const Eigen::Vector3d p = f.unwrapped(i);
+    const Eigen::Vector3d p = Eigen::Vector3d(f.x[3 * i], f.x[3 * i + 1], f.x[3 * i + 2]) +
+                              h * Eigen::Vector3d(f.image[3 * i], f.image[3 * i + 1], f.image[3 * i + 2]);
     x[3 * i] = p[0], x[3 * i + 1] = p[1], x[3 * i + 2] = p[2];
   }
   return x;
@@ -37,10 +41,12 @@ AtomStatistics::AtomStatistics(std::vector<double> mass, std::size_t nframes, in
   block_n_.assign(blocks_, 0);
 }
 
-void AtomStatistics::add(const Frame& f) {
+void AtomStatistics::add(const Frame& f) { add(f, unwrapped_positions(f)); }
+
+void AtomStatistics::add(const Frame& f, std::vector<double> unwrapped) {
   const std::size_t N = mass_.size();
-  if (f.x.size() != 3 * N) throw Error("statistics: frame atom count does not match");
-  last_ = unwrapped_positions(f);
+  if (f.x.size() != 3 * N || unwrapped.size() != 3 * N) throw Error("statistics: frame atom count does not match");
+  last_ = std::move(unwrapped);
   const Eigen::Vector3d com = centre_of_mass(last_, mass_);
   if (n_ == 0) {
     com0_ = com;
@@ -52,6 +58,7 @@ void AtomStatistics::add(const Frame& f) {
       for (int k = 0; k < 3; ++k) last_[3 * i + k] -= shift[k];
   }
   const std::size_t b = std::min<std::size_t>(blocks_ - 1, expected_ ? n_ * blocks_ / expected_ : 0);
+#pragma omp parallel for schedule(static) if (N > 20000)
   for (std::size_t i = 0; i < N; ++i) {
     double dx[3];
     for (int k = 0; k < 3; ++k) dx[k] = last_[3 * i + k] - ref_[3 * i + k];

@@ -21,6 +21,8 @@ class AtomStatistics {
   // nframes: how many frames add() will see (fixes the block boundaries).
   AtomStatistics(std::vector<double> mass, std::size_t nframes, int blocks, bool remove_drift);
   void add(const Frame& f);
+  // Same with the frame's unwrapped positions already computed (unwrapped_positions(f)).
+  void add(const Frame& f, std::vector<double> unwrapped);
   // Enable the kernel density estimate (call before the first add()); after all add() calls,
   // pass the same frames again to add_kde().
   void enable_kde(int n, double half_width, double bandwidth);
