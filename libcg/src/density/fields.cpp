@@ -737,16 +737,12 @@ class CellList {
       const long b1 = static_cast<long>(std::floor((c + reach_[k]) * nb_[k])) + 1;
       if (per_[k] && b1 - b0 + 1 >= nb_[k]) {
         for (int i = 0; i < nb_[k]; ++i) ax[k].push_back(i);
+      } else if (per_[k]) {
+        for (long i = b0; i <= b1; ++i) ax[k].push_back(imod(i, nb_[k]));
       } else {
-        for (long i = b0; i <= b1; ++i) {
-          if (per_[k]) ax[k].push_back(imod(i, nb_[k]));
-          else if (i >= 0 && i < nb_[k]) ax[k].push_back(static_cast<int>(i));
-          else if (i < 0 && b1 >= 0 && std::find(ax[k].begin(), ax[k].end(), 0) == ax[k].end()) ax[k].push_back(0);
-          else if (i >= nb_[k] && b0 < nb_[k] && std::find(ax[k].begin(), ax[k].end(), nb_[k] - 1) == ax[k].end())
-            ax[k].push_back(nb_[k] - 1);
-        }
-        // a non-periodic query beyond the grid still sees the edge bins (anchors are clamped there)
-        if (!per_[k] && ax[k].empty()) ax[k].push_back(b1 < 0 ? 0 : nb_[k] - 1);
+        // anchors beyond a non-periodic edge sit in the edge bin: clamp the query likewise
+        const long lo = std::clamp(b0, 0L, static_cast<long>(nb_[k] - 1)), hi = std::clamp(b1, 0L, static_cast<long>(nb_[k] - 1));
+        for (long i = lo; i <= hi; ++i) ax[k].push_back(static_cast<int>(i));
       }
     }
     for (int i : ax[0])

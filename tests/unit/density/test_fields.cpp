@@ -363,17 +363,29 @@ TEST(density_fields, OrthogonalFastPathMatchesGeneralPath) {
     m.push_back(1 + 0.01 * i);
   }
   std::vector<std::int32_t> sp(300, 1);
-  const Box bo = make_box(10, 9, 11, 0, 0, 0), bt = make_box(10, 9, 11, 1e-300, 0, 0);
-  ASSERT_TRUE(bt.triclinic());
-  for (KernelType t : {KernelType::step, KernelType::cubic_sphere, KernelType::quartic_sphere, KernelType::gaussian}) {
-    Sampling s;
-    s.shape = {13, 11, 12};
-    FieldComputer fc(Kernel(t, 2.3), s, nullptr, cg::units("lj"));
-    FrameInput io{&bo, &x, &v, &m, &sp}, it{&bt, &x, &v, &m, &sp};
-    const auto ro = fc.raw(io), rt = fc.raw(it);
-    double scale = 0;
-    for (double a : rt) scale = std::max(scale, std::abs(a));
-    for (std::size_t i = 0; i < ro.size(); ++i) ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << kernel_name(t) << " " << i;
+  // Also the cell kernel (interval and histogram paths) and a non-periodic z (clipped stamps).
+  std::vector<Kernel> kernels;
+  for (KernelType t : {KernelType::step, KernelType::cubic_sphere, KernelType::quartic_sphere, KernelType::gaussian})
+    kernels.emplace_back(t, 2.3);
+  kernels.emplace_back(KernelType::cell, 0, std::array<double, 3>{1.1, 0.9, 1.3});
+  kernels.emplace_back(KernelType::cell, 0, std::array<double, 3>{5.0 / 13, 4.5 / 11, 5.5 / 12});  // histogram
+  for (const bool zper : {true, false}) {
+    Box bo = make_box(10, 9, 11, 0, 0, 0), bt = make_box(10, 9, 11, 1e-300, 0, 0);
+    bo.periodic[2] = bt.periodic[2] = zper;
+    ASSERT_TRUE(bt.triclinic());
+    for (const Kernel& K : kernels) {
+      Sampling s;
+      s.shape = {13, 11, 12};
+      for (int threads : {1, 2}) {
+        FieldComputer fc(K, s, nullptr, cg::units("lj"), Normalization::grid, threads);
+        FrameInput io{&bo, &x, &v, &m, &sp}, it{&bt, &x, &v, &m, &sp};
+        const auto ro = fc.raw(io), rt = fc.raw(it);
+        double scale = 0;
+        for (double a : rt) scale = std::max(scale, std::abs(a));
+        for (std::size_t i = 0; i < ro.size(); ++i)
+          ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << K.name() << " z periodic " << zper << " threads " << threads << " " << i;
+      }
+    }
   }
 }
 
@@ -407,4 +419,143 @@ TEST(density_fields, NonPeriodicDirectionConservesMassAwayFromTheWalls) {
   Box bp = b;
   bp.periodic = {true, true, true};
   EXPECT_EQ(potential::build_neighbours(bp, x2, 2.5).size(), 1u);
+}
+
+TEST(density_fields, CellKernelOfTheGridSpacingIsTheHistogram) {
+  // A cell kernel whose half widths are half the grid spacing puts each atom on exactly one grid
+  // point: rho_g = (sum of the masses in bin g) / dV, n_g = count_g / dV, with the bin of an atom
+  // floor(s n) of its wrapped fractional coordinate (histogramdd). Counted here independently.
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-5, 15);
+  const std::array<int, 3> n{7, 9, 8};
+  const Box b = make_box(10, 9, 11, 0, 0, 0);
+  std::vector<double> x, m;
+  for (int i = 0; i < 2000; ++i) {
+    x.insert(x.end(), {u(rng), u(rng), u(rng)});
+    m.push_back(1 + 0.01 * (i % 7));
+  }
+  std::vector<std::int32_t> sp(m.size(), 1);
+  const std::size_t G = static_cast<std::size_t>(n[0]) * n[1] * n[2];
+  std::vector<double> mass_hist(G, 0.0), count(G, 0.0);
+  for (std::size_t a = 0; a < m.size(); ++a) {
+    std::size_t g = 0;
+    for (int k = 0; k < 3; ++k) {
+      double s = x[3 * a + k] / b.len[k];
+      s -= std::floor(s);
+      g = g * static_cast<std::size_t>(n[k]) + static_cast<std::size_t>(std::floor(s * n[k]));
+    }
+    mass_hist[g] += m[a];
+    count[g] += 1;
+  }
+  const double dV = b.volume() / static_cast<double>(G);
+  Sampling s;
+  s.shape = n;
+  for (int threads : {1, 2}) {
+    FieldComputer fc(Kernel(KernelType::cell, 0, {5.0 / n[0], 4.5 / n[1], 5.5 / n[2]}), s, nullptr, cg::units("lj"),
+                     Normalization::grid, threads);
+    FrameInput in{&b, &x, nullptr, &m, &sp};
+    Counters c;
+    const auto raw = fc.raw(in, &c);
+    EXPECT_EQ(c.atom_stamps, m.size());  // one grid point per atom
+    for (std::size_t g = 0; g < G; ++g) {
+      ASSERT_NEAR(raw[g] * dV, mass_hist[g], 1e-12 * (1 + mass_hist[g])) << g;
+      ASSERT_NEAR(raw[G + g] * dV, count[g], 1e-12 * (1 + count[g])) << g;
+    }
+  }
+}
+
+TEST(density_fields, PointsWithCellListsEqualBruteForceAndTheGrid) {
+  // Explicit points use cell lists; their fields must equal (a) a brute-force sum over all atoms
+  // and periodic images computed here with Kernel::operator(), (b) the grid path with analytic
+  // normalization at points placed on the grid (atom and bond stamps), orthogonal, triclinic and
+  // with a non-periodic direction.
+  auto pot = potential::make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n", "t");
+  std::mt19937 rng(23);
+  for (int variant = 0; variant < 3; ++variant) {
+    Box b = variant == 1 ? make_box(8, 7.5, 9, 1.2, -0.8, 0.6) : make_box(8, 7.5, 9, 0, 0, 0);
+    if (variant == 2) b.periodic = {true, false, true};
+    // jittered simple cubic lattice (no overlapping atoms)
+    std::normal_distribution<double> g(0, 0.05), gv(0, 0.5);
+    std::vector<double> x, v, m;
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 6; ++j)
+        for (int k = 0; k < 8; ++k) {
+          const Eigen::Vector3d p = b.from_fractional(Eigen::Vector3d((i + 0.3) / 7, (j + 0.4) / 6, (k + 0.5) / 8));
+          x.insert(x.end(), {p[0] + g(rng), p[1] + g(rng), p[2] + g(rng)});
+          v.insert(v.end(), {gv(rng), gv(rng), gv(rng)});
+          m.push_back(1.0 + 0.1 * (k % 3));
+        }
+    std::vector<std::int32_t> sp(m.size(), 1);
+    const Kernel K(KernelType::quartic_sphere, 1.7);
+    Sampling grid;
+    grid.shape = {6, 5, 7};
+    Sampling pts;
+    for (std::size_t p = 0; p < grid.size(); ++p) pts.points.push_back(grid.position(p, b));
+    FrameInput in{&b, &x, &v, &m, &sp};
+    FieldComputer fg(K, grid, pot.get(), cg::units("lj"), Normalization::analytic, 2);
+    FieldComputer fp(K, pts, pot.get(), cg::units("lj"), Normalization::analytic, 2);
+    const auto rg = fg.raw(in), rp = fp.raw(in);
+    const std::size_t P = pts.size();
+    ASSERT_EQ(rg.size(), rp.size());
+    double scale = 0;
+    for (double a : rg) scale = std::max(scale, std::abs(a));
+    for (std::size_t i = 0; i < rg.size(); ++i) ASSERT_NEAR(rp[i], rg[i], 1e-12 * scale) << variant << " " << i;
+    // brute force, mass and number channels
+    const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+    for (std::size_t p = 0; p < P; ++p) {
+      double rho = 0, num = 0;
+      for (std::size_t a = 0; a < m.size(); ++a) {
+        const Eigen::Vector3d ds = Hi * (pts.points[p] - Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]));
+        for (int i = -2; i <= 2; ++i)
+          for (int j = -2; j <= 2; ++j)
+            for (int k = -2; k <= 2; ++k) {
+              const std::array<int, 3> img{i, j, k};
+              bool skip = false;
+              for (int c = 0; c < 3; ++c) skip |= !b.periodic[c] && img[c] != 0;
+              if (skip) continue;
+              const double w = K(H * (ds - Eigen::Vector3d(i, j, k)));
+              rho += m[a] * w;
+              num += w;
+            }
+      }
+      ASSERT_NEAR(rp[p], rho, 1e-12 * (1 + rho)) << variant << " " << p;
+      ASSERT_NEAR(rp[P + p], num, 1e-12 * (1 + num)) << variant << " " << p;
+    }
+  }
+}
+
+TEST(density_fields, PointMajorAccumulatorsHoldTheRawChannels) {
+  // accumulate() (point-major, only the channels the input needs) and raw() (channel-major, 18)
+  // carry the same numbers; repeated accumulate() calls sum frames.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 9);
+  std::vector<double> x, v, m;
+  for (int i = 0; i < 200; ++i) {
+    x.insert(x.end(), {u(rng), u(rng), u(rng)});
+    v.insert(v.end(), {u(rng) - 4.5, u(rng) - 4.5, u(rng) - 4.5});
+    m.push_back(2.0);
+  }
+  std::vector<std::int32_t> sp(200, 1);
+  const Box b = make_box(9, 9, 9, 0, 0, 0);
+  Sampling s;
+  s.shape = {9, 10, 11};
+  FieldComputer fc(Kernel(KernelType::quartic_sphere, 2.0), s, nullptr, cg::units("lj"));
+  const std::vector<double>* none = nullptr;
+  for (const std::vector<double>* vel : {none, static_cast<const std::vector<double>*>(&v)}) {
+    FrameInput in{&b, &x, vel, &m, &sp};
+    const int nch = fc.raw_channels(in);
+    EXPECT_EQ(nch, vel ? 12 : 2);
+    const auto raw = fc.raw(in);
+    std::vector<double> acc;
+    fc.accumulate(in, acc);
+    fc.accumulate(in, acc);
+    const std::size_t G = s.size();
+    ASSERT_EQ(acc.size(), G * nch);
+    for (std::size_t p = 0; p < G; ++p)
+      for (int ch = 0; ch < kRaw; ++ch) {
+        const double want = ch < nch ? 2 * raw[ch * G + p] : 0.0;
+        if (ch < nch) ASSERT_NEAR(acc[p * nch + ch], want, 1e-13 * (1 + std::abs(want))) << p << " " << ch;
+        else ASSERT_EQ(raw[ch * G + p], 0.0);
+      }
+  }
 }

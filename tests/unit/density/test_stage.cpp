@@ -62,6 +62,9 @@ Frame frame_from(const Box& b, const std::vector<double>& xu, std::int64_t step)
 }
 
 std::string tool_cmd() { return cg::testing::tool("cg-density").string() + " -q "; }
+// This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
+// variables must not leak into mpirun.
+const std::string clean = "unset $(env | sed -n 's/^\\(PMIX_[^=]*\\|OMPI_COMM_[^=]*\\|OMPI_MCA_ess[^=]*\\|OMPI_MCA_orte[^=]*\\|OMPI_MCA_pmix[^=]*\\|OMPI_FIRST_RANKS\\|OMPI_APP_CTX[^=]*\\|OMPI_MCA_initial_wdir\\|OMPI_UNIVERSE_SIZE\\|OMPI_NUM_APP_CTX\\|OMPI_FILE_LOCATION\\|OMPI_MCA_mpi_oversubscribe\\|OMPI_MCA_shmem_RUNTIME_QUERY_hint\\)=.*/\\1/p'); ";
 }  // namespace
 
 TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
@@ -154,9 +157,6 @@ TEST(density_stage, MpiRanksGiveTheSameFile) {
   const std::string opts = " --set kernel.radius=2.0 --set grid.shape=[6,6,6] --set fields.per_frame=true ";
   auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
   ASSERT_EQ(r1.status, 0) << r1.err;
-  // This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
-  // variables must not leak into mpirun.
-  const std::string clean = "unset $(env | sed -n 's/^\\(PMIX_[^=]*\\|OMPI_COMM_[^=]*\\|OMPI_MCA_ess[^=]*\\|OMPI_MCA_orte[^=]*\\|OMPI_MCA_pmix[^=]*\\|OMPI_FIRST_RANKS\\|OMPI_APP_CTX[^=]*\\|OMPI_MCA_initial_wdir\\|OMPI_UNIVERSE_SIZE\\|OMPI_NUM_APP_CTX\\|OMPI_FILE_LOCATION\\|OMPI_MCA_mpi_oversubscribe\\|OMPI_MCA_shmem_RUNTIME_QUERY_hint\\)=.*/\\1/p'); ";
   auto r2 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
                              (d / "m.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
@@ -172,6 +172,56 @@ TEST(density_stage, MpiRanksGiveTheSameFile) {
     const auto A = fs1.root().read<double>(name), B = fs2.root().read<double>(name);
     ASSERT_EQ(A.size(), B.size()) << name;
     for (std::size_t i = 0; i < A.size(); ++i) ASSERT_EQ(A[i], B[i]) << name << " " << i;
+  }
+}
+
+TEST(density_stage, DensityOnlyFramesSummedDirectlyEqualThePerFramePath) {
+  // Mass and number density only: every frame is stamped into one accumulator (no per-frame
+  // derivation); with fields.per_frame the frames go through the per-frame path; under mpirun
+  // the ranks' sums are added. All equal to round-off; the statistics are bitwise equal.
+  const double a = 1.5874;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  std::vector<double> x0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k)
+        for (auto& bb : basis) x0.insert(x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
+  Box b;
+  b.len = {3 * a, 3 * a, 3 * a};
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> g(0, 0.08);
+  std::vector<Frame> frames;
+  for (int fi = 0; fi < 6; ++fi) {
+    std::vector<double> x = x0;
+    for (double& v : x) v += g(rng);
+    frames.push_back(frame_from(b, x, fi));
+  }
+  cg::testing::TempDir d;
+  write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
+  const std::string opts = " --set kernel.radius=1.5 --set grid.shape=[9,9,9] --set fields.stress=false ";
+  const auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
+  ASSERT_EQ(r1.status, 0) << r1.err;
+  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set fields.per_frame=true -o " + (d / "p.h5").string());
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  const auto r3 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
+                                   (d / "m.h5").string());
+  ASSERT_EQ(r3.status, 0) << r3.err;
+  auto fs1 = h5::File::open_read(d / "s.h5");
+  for (const char* other : {"p.h5", "m.h5"}) {
+    auto fs2 = h5::File::open_read(d / other);
+    for (const char* name : {"fields/mass_density", "fields/number_density"}) {
+      const auto A = fs1.root().read<double>(name), B = fs2.root().read<double>(name);
+      ASSERT_EQ(A.size(), B.size()) << name;
+      double scale = 0;
+      for (double v : A) scale = std::max(scale, std::abs(v));
+      ASSERT_GT(scale, 0);
+      for (std::size_t i = 0; i < A.size(); ++i) ASSERT_NEAR(A[i], B[i], 1e-13 * scale) << other << " " << name << " " << i;
+    }
+    for (const char* name : {"atoms/mean_position", "atoms/covariance"}) {
+      const auto A = fs1.root().read<double>(name), B = fs2.root().read<double>(name);
+      ASSERT_EQ(A, B) << other << " " << name;
+    }
+    EXPECT_FALSE(fs2.root().exists("fields/velocity")) << other;
   }
 }
 
