@@ -224,8 +224,8 @@ static void with_bond(const Kernel& K, F&& f) {
 // stamps touch neighbouring memory and a thread can skip the rows that cannot reach its slab.
 template <class AtomBins>
 static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, const Eigen::Vector3d& lo,
-                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b) {
-  auto& sf = b.sf;
+                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b, bool sort = true) {
+  auto& sf = sort ? b.sf : b.s;  // unsorted: positions straight into the entries, in atom order
   auto& key = b.key;
   const std::size_t N = x.size() / 3;
   const int nb[3] = {n[0], std::min(n[1], 16), std::min(n[2], 16)};
@@ -242,6 +242,13 @@ static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, c
     }
     sf[a] = s;
     key[a] = static_cast<std::uint32_t>((c[0] * nb[1] + c[1]) * nb[2] + c[2]);
+  }
+  if (!sort) {  // one "row" holding every atom in atom order
+    b.atom.resize(N);
+    for (std::size_t a = 0; a < N; ++a) b.atom[a] = a;
+    b.row.assign(static_cast<std::size_t>(nb[0]) + 1, N);
+    b.row[0] = 0;
+    return;
   }
   auto& start = b.start;
   start.assign(NB + 1, 0);
@@ -390,7 +397,6 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const int T = std::max(1, std::min(threads_, n[0]));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
-  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
   const bool full = in.v != nullptr || !epot.empty();
   const int nc = full ? 12 : 2;  // atom channels written
   const KernelType kt = kernel_.type();
@@ -405,12 +411,16 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const auto& Lh = kernel_.lengths();
   const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
                     Lh[2] <= 0.5 * hz * (1 + 1e-9);
+  // The histogram touches one point per atom: sorting the atoms costs more than it saves, so
+  // every thread scans all atoms in atom order and keeps those on its slab.
+  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_, !hist);
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<char> near;
     rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
+    if (hist) near.assign(near.size(), 1);
     struct Row { long ii, jj, k0, len, nz; std::size_t off; };
     std::vector<Row> rows;
     std::vector<double> wbuf, w, kidx;
@@ -427,6 +437,15 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         // Histogram: a cell kernel no wider than the grid spacing catches the lattice index
         // nearest to the atom along each axis (its neighbours checked for rounding); the same
         // predicate as the cell path below.
+        if (T > 1) {  // atoms of other slabs: skip before the other axes
+          const long ci = ifloor((s[0] * n[0] - 0.5) + 0.5);
+          bool mine = false;
+          for (long i = ci - 1; i <= ci + 1; ++i) {
+            const long gi = axis_index(i, n[0], b.periodic[0]);
+            mine |= gi >= s0 && gi < s1;
+          }
+          if (!mine) continue;
+        }
         long c3[3], cn[3];
         std::size_t cnt = 1;
         for (int k = 0; k < 3; ++k) {

@@ -1,9 +1,15 @@
 #pragma once
 // cg-density's stage function: traj.h5 (H5MD) -> density.h5 (docs/schemas/density.md).
-// Reads frames one at a time (memory independent of the number of frames), computes per-atom
-// statistics (rank 0) and Hardy fields per frame (frames distributed over MPI ranks round-robin;
-// rank 0 sums the per-frame fields in frame order, so any number of ranks gives the same file),
-// and writes the result atomically with provenance.
+// Reads frames one at a time (memory independent of the number of frames; only the datasets the
+// requested fields need), computes per-atom statistics (rank 0) and Hardy fields per frame
+// (frames distributed over MPI ranks round-robin; rank 0 sums the per-frame fields in frame
+// order, so any number of ranks gives the same file), and writes the result atomically with
+// provenance (the SHA-256 of the inputs is computed in a background thread meanwhile).
+// Mass and number density only (no velocities, no stress, no per-frame output): these fields are
+// linear in the stamps, so all frames are stamped into one accumulator and derived once; with MPI
+// the ranks' sums are added at the end (the same file as serial up to round-off, ~1e-16 relative).
+// Per-frame work then: read positions/images/box, unwrap, per-atom statistics, bin atoms, stamp.
+// A cell kernel with half widths of half the grid spacing is a histogram (one point per atom).
 #include <mpi.h>
 
 #include <filesystem>
