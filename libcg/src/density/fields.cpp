@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include "cg/core/error.hpp"
@@ -411,16 +412,16 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const auto& Lh = kernel_.lengths();
   const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
                     Lh[2] <= 0.5 * hz * (1 + 1e-9);
-  // The histogram touches one point per atom: sorting the atoms costs more than it saves, so
-  // every thread scans all atoms in atom order and keeps those on its slab.
-  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_, !hist);
+  // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
+  // nearly ascending address order whatever the atom order of the input (tried: unsorted atom
+  // order was no faster on the lattice-ordered benchmark trajectory and cannot be on shuffled ones).
+  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const auto [s0, s1] = slab_of(t, T, n[0]);
     std::vector<char> near;
     rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
-    if (hist) near.assign(near.size(), 1);
     struct Row { long ii, jj, k0, len, nz; std::size_t off; };
     std::vector<Row> rows;
     std::vector<double> wbuf, w, kidx;
@@ -437,15 +438,6 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         // Histogram: a cell kernel no wider than the grid spacing catches the lattice index
         // nearest to the atom along each axis (its neighbours checked for rounding); the same
         // predicate as the cell path below.
-        if (T > 1) {  // atoms of other slabs: skip before the other axes
-          const long ci = ifloor((s[0] * n[0] - 0.5) + 0.5);
-          bool mine = false;
-          for (long i = ci - 1; i <= ci + 1; ++i) {
-            const long gi = axis_index(i, n[0], b.periodic[0]);
-            mine |= gi >= s0 && gi < s1;
-          }
-          if (!mine) continue;
-        }
         long c3[3], cn[3];
         std::size_t cnt = 1;
         for (int k = 0; k < 3; ++k) {
@@ -502,7 +494,8 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         // of the general path), then added row by row to contiguous accumulators (pass 2).
         const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
         if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
-        rows.clear();
+        if (rows.size() < static_cast<std::size_t>(L0 * L1)) rows.resize(static_cast<std::size_t>(L0 * L1));
+        std::size_t nrows = 0;
         const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
         if (wbuf.size() < need) wbuf.resize(need);
         if (kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
@@ -526,23 +519,27 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
             const long len = k1 - k0 + 1;
             double* wr = &wbuf[used];
             const double kd0 = static_cast<double>(k0);
+            double rs = 0;  // row sum in lattice order (as the general path)
+            long nz = 0;
             if (kt == KernelType::quartic_sphere) {
-              for (long u = 0; u < len; ++u) {  // psi of with_psi, vectorizable (no sqrt)
+              for (long u = 0; u < len; ++u) {  // psi of with_psi, polynomial in r^2 (no sqrt)
                 const double dz = (kd0 + kidx[u] - oz) * hz;
                 const double q = 1.0 - (dxy2 + dz * dz) * iR2;
-                wr[u] = q > 0 ? cq * q * q : 0.0;
+                const double v = q > 0 ? cq * q * q : 0.0;
+                wr[u] = v;
+                rs += v;
+                nz += v != 0;
               }
             } else {
-              for (long u = 0; u < len; ++u) wr[u] = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
-            }
-            double rs = 0;
-            long nz = 0;
-            for (long u = 0; u < len; ++u) {
-              rs += wr[u];
-              nz += wr[u] != 0;
+              for (long u = 0; u < len; ++u) {
+                const double v = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
+                wr[u] = v;
+                rs += v;
+                nz += v != 0;
+              }
             }
             sum += rs;
-            rows.push_back({ii, jj, k0, len, nz, used});
+            rows[nrows++] = {ii, jj, k0, len, nz, used};
             used += static_cast<std::size_t>(len);
           }
         }
@@ -554,7 +551,8 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
         double q[12];
         atom_channels(in, epot, a, q, nc);
         if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
-          for (const Row& row : rows) {
+          for (std::size_t ri = 0; ri < nrows; ++ri) {
+            const Row& row = rows[ri];
             const long gi = r.lo[0] + row.ii;
             if (gi < s0 || gi >= s1) continue;
             const std::size_t off = static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
@@ -563,7 +561,8 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           }
           continue;
         }
-        for (const Row& row : rows) {
+        for (std::size_t ri = 0; ri < nrows; ++ri) {
+          const Row& row = rows[ri];
           const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
           if (gi < s0 || gi >= s1) continue;
           const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
