@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   density::FrameInput withv{&f.box, &x, &f.v, &rd.meta().mass, &rd.meta().species};
   std::printf("atoms %zu, threads %s\n", rd.meta().natoms(), std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default");
   std::printf("atom stamps/s, quartic R=%g, 63^3 grid, mass+number     : %.3g\n", Rd, best(dens, none, false));
-  std::printf("atom stamps/s, quartic R=%g, 63^3 grid, all 11 channels : %.3g\n", Rd, best(dens, withv, false));
+  std::printf("atom stamps/s, quartic R=%g, 63^3 grid, all 12 channels : %.3g\n", Rd, best(dens, withv, false));
   {
     const double h = f.box.len[0] / 63 / 2;
     density::FieldComputer hist(density::Kernel(density::KernelType::cell, 0, {h, f.box.len[1] / 126, f.box.len[2] / 126}), g63,
