@@ -395,7 +395,12 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
   const bool grid_norm = norm_ == Normalization::grid;
   const long plane = static_cast<long>(n[1]) * n[2];
-  const int T = std::max(1, std::min(threads_, n[0]));
+  // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
+  // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
+  double box = 1;
+  for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
+  const double work = static_cast<double>(in.x->size() / 3) * box;
+  const int T = std::max(1, std::min({threads_, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
   std::atomic<bool> empty{false};
   std::atomic<std::uint64_t> stamps{0};
   const bool full = in.v != nullptr || !epot.empty();

@@ -12,7 +12,7 @@ std::vector<double> unwrapped_positions(const Frame& f) {
   std::vector<double> x(f.x);
   if (f.image.empty()) return x;
   const Eigen::Matrix3d h = f.box.h();  // x + h n, as Frame::unwrapped, with h formed once
-#pragma omp parallel for schedule(static) if (N > 20000)
+#pragma omp parallel for schedule(static) if (N > 200000)
   for (std::size_t i = 0; i < N; ++i) {
     const Eigen::Vector3d p = Eigen::Vector3d(f.x[3 * i], f.x[3 * i + 1], f.x[3 * i + 2]) +
                               h * Eigen::Vector3d(f.image[3 * i], f.image[3 * i + 1], f.image[3 * i + 2]);
@@ -58,7 +58,7 @@ void AtomStatistics::add(const Frame& f, std::vector<double> unwrapped) {
       for (int k = 0; k < 3; ++k) last_[3 * i + k] -= shift[k];
   }
   const std::size_t b = std::min<std::size_t>(blocks_ - 1, expected_ ? n_ * blocks_ / expected_ : 0);
-#pragma omp parallel for schedule(static) if (N > 20000)
+#pragma omp parallel for schedule(static) if (N > 200000)
   for (std::size_t i = 0; i < N; ++i) {
     double dx[3];
     for (int k = 0; k < 3; ++k) dx[k] = last_[3 * i + k] - ref_[3 * i + k];

@@ -13,9 +13,10 @@
 // grid quadrature sums exactly to m_a (resp. 1): sum_g rho_g dV = total mass and the box average
 // of sigma_V equals the virial stress to round-off, for every kernel. `analytic` uses psi as is.
 // Cost: O(atoms x points in the kernel support + bonds x points near the bond), via direct index
-// ranges on the grid. Threads own slabs of the grid's first index; atoms are binned by grid row
-// so each thread visits only the atoms (bonds: all bonds) that can reach its slab, in one global
-// order: every grid value is the same sum in the same order for any thread count.
+// ranges on the grid. Threads (as many as there is work for, ~2e5 stamp-box points each) own
+// slabs of the grid's first index; atoms are binned by grid row so each thread visits only the
+// atoms (bonds: all bonds) that can reach its slab, in one global order: every grid value is the
+// same sum in the same order for any thread count.
 // Orthogonal boxes with a radial or cell kernel take a row-wise path: the z range of each (i, j)
 // row is computed from the sphere (cell: per-axis index sets), weights go to a dense buffer and
 // are added to contiguous point-major accumulators (one or two cache lines per stamp).
