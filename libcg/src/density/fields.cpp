@@ -233,9 +233,14 @@ static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, c
   const std::size_t NB = static_cast<std::size_t>(nb[0]) * nb[1] * nb[2];
   sf.resize(N);
   key.resize(N);
+  // Orthogonal box: Hi is diagonal (exact zeros off the diagonal), s_k = Hi_kk (x_k - lo_k) is the
+  // same number as the full product.
+  const bool diag = Hi(0, 1) == 0 && Hi(0, 2) == 0 && Hi(1, 0) == 0 && Hi(1, 2) == 0 && Hi(2, 0) == 0 && Hi(2, 1) == 0;
+  const double d0 = Hi(0, 0), d1 = Hi(1, 1), d2 = Hi(2, 2);
 #pragma omp parallel for num_threads(T) schedule(static)
   for (std::size_t a = 0; a < N; ++a) {
-    Eigen::Vector3d s = Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo);
+    Eigen::Vector3d s = diag ? Eigen::Vector3d(d0 * (x[3 * a] - lo[0]), d1 * (x[3 * a + 1] - lo[1]), d2 * (x[3 * a + 2] - lo[2]))
+                             : Eigen::Vector3d(Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo));
     long c[3];
     for (int k = 0; k < 3; ++k) {
       if (per[k]) s[k] -= static_cast<double>(ifloor(s[k]));
@@ -450,6 +455,12 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           const long ci = ifloor(o + 0.5);
           cn[k] = 0;
           c3[k] = ci;
+          const double d0 = (static_cast<double>(ci) - o) * h3[k];
+          if (std::abs(d0) <= 0.25 * h3[k]) {  // well inside: the neighbours are >= 0.75 h > L away
+            cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
+            cnt *= static_cast<std::size_t>(cn[k]);
+            continue;
+          }
           for (long i = ci - 1; i <= ci + 1; ++i) {
             const double d = (static_cast<double>(i) - o) * h3[k];
             if (d >= -Lh[k] && d < Lh[k]) {
@@ -459,8 +470,9 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           }
           cnt *= static_cast<std::size_t>(cn[k]);
         }
-        double sum = 0;
-        for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
+        double sum = cnt == 1 ? iVc : 0.0;
+        if (cnt > 1)
+          for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
         double scale = 1;
         if (!stamp_scale(grid_norm, sum, dV, scale)) {
           empty = true;
