@@ -479,6 +479,17 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
           continue;
         }
         const double ws = iVc * scale, m = (*in.mass)[a];
+        if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
+          const long gi = axis_index(c3[0], n[0], b.periodic[0]);
+          if (gi < s0 || gi >= s1) continue;
+          const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
+          if (gj < 0 || gk < 0) continue;
+          double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+          o[0] += ws * m;
+          o[1] += ws;
+          ++my;
+          continue;
+        }
         double q[12];
         if (nc > 2) atom_channels(in, epot, a, q, nc);
         for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
