@@ -52,20 +52,26 @@ void AtomStatistics::add(const Frame& f, std::vector<double> unwrapped) {
     com0_ = com;
     ref_ = last_;
   }
-  if (drift_) {
-    const Eigen::Vector3d shift = com - com0_;
-    for (std::size_t i = 0; i < N; ++i)
-      for (int k = 0; k < 3; ++k) last_[3 * i + k] -= shift[k];
-  }
+  const Eigen::Vector3d shift = drift_ ? Eigen::Vector3d(com - com0_) : Eigen::Vector3d::Zero();
   const std::size_t b = std::min<std::size_t>(blocks_ - 1, expected_ ? n_ * blocks_ / expected_ : 0);
+  // One pass: drift removal, sums of dx, block sums, sums of dx dx^T (raw pointers: no aliasing).
+  double* __restrict X = last_.data();
+  const double* __restrict R = ref_.data();
+  double* __restrict S1 = s1_.data();
+  double* __restrict B = block_sum_[b].data();
+  double* __restrict S2 = s2_.data();
+  const bool drift = drift_;
 #pragma omp parallel for schedule(static) if (N > 200000)
   for (std::size_t i = 0; i < N; ++i) {
     double dx[3];
-    for (int k = 0; k < 3; ++k) dx[k] = last_[3 * i + k] - ref_[3 * i + k];
     for (int k = 0; k < 3; ++k) {
-      s1_[3 * i + k] += dx[k];
-      block_sum_[b][3 * i + k] += dx[k];
-      for (int l = 0; l < 3; ++l) s2_[9 * i + 3 * k + l] += dx[k] * dx[l];
+      if (drift) X[3 * i + k] -= shift[k];
+      dx[k] = X[3 * i + k] - R[3 * i + k];
+    }
+    for (int k = 0; k < 3; ++k) {
+      S1[3 * i + k] += dx[k];
+      B[3 * i + k] += dx[k];
+      for (int l = 0; l < 3; ++l) S2[9 * i + 3 * k + l] += dx[k] * dx[l];
     }
   }
   ++block_n_[b];
