@@ -72,9 +72,15 @@ hw = [L[k][k] / n / 2 for k in range(3)]
 hist = ["kernel.type=\"cell\"", f"kernel.half_widths=[{hw[0]!r},{hw[1]!r},{hw[2]!r}]", f"grid.shape=[{n},{n},{n}]",
         "fields.stress=false", "fields.kinetic=false"]
 short = 10
-c10 = cgd(hist, short)
-call = cgd(hist)
+# The same work as DensityAnalysis (fields only) and, for comparison, with cg-density's per-atom
+# statistics (mean, covariance, block sums over unwrapped positions) computed as well.
+fields_only = hist + ["statistics.per_atom=false"]
+c10 = cgd(fields_only, short)
+call = cgd(fields_only)
 cg_steady = (call["wall"] - c10["wall"]) / (call["frames"] - short)
+s10 = cgd(hist, short)
+sall = cgd(hist)
+st_steady = (sall["wall"] - s10["wall"]) / (sall["frames"] - short)
 
 def mda_run(nf):
     best = None
@@ -101,11 +107,14 @@ mda_steady = (mall["wall"] - m10["wall"]) / (nframes - short)
 print(f"threads {a.threads}, best of {a.repeat}; trajectory {traj}: {call['atoms']} atoms, {nframes} frames\n")
 print("| histogram (one grid point per atom) | frames | grid points | steady-state s/frame | frames/s | process wall s (all frames) | load |")
 print("|---|---|---|---|---|---|---|")
-print(f"| cg-density cell kernel, half widths = spacing/2, {n}^3 grid (mass + number) | {call['frames']} | {call['points']} | "
+print(f"| cg-density cell kernel, half widths = spacing/2, {n}^3 grid (mass + number), statistics.per_atom=false | {call['frames']} | {call['points']} | "
       f"{cg_steady:.3g} | {1 / cg_steady:.3g} | {call['wall']:.2f} | {call['load']:.2f} |")
+print(f"| the same with the per-atom statistics (default) | {sall['frames']} | {sall['points']} | "
+      f"{st_steady:.3g} | {1 / st_steady:.3g} | {sall['wall']:.2f} | {sall['load']:.2f} |")
 print(f"| MDAnalysis {mda.__version__} DensityAnalysis delta=0.5 (number histogram) | {nframes} | {mall['points']} | "
       f"{mda_steady:.3g} | {1 / mda_steady:.3g} | {mall['wall']:.2f} | {mall['load']:.2f} |")
-print(f"\nsteady-state frames/s, cg-density / MDAnalysis: {mda_steady / cg_steady:.1f}x; "
+print(f"\nsteady-state frames/s, cg-density / MDAnalysis: {mda_steady / cg_steady:.1f}x "
+      f"({mda_steady / st_steady:.1f}x with the per-atom statistics); "
       f"process wall time (all frames): {mall['wall'] / call['wall']:.1f}x; "
       f"cg-density stamping time alone {call['stamping'] / call['frames']:.3g} s/frame\n")
 

@@ -294,6 +294,8 @@ AtomSet read_atom_set_density(const std::filesystem::path& path) {
   const h5::Group at = r.open("atoms");
   a.mass = at.read<double>("mass");
   const std::size_t N = a.mass.size();
+  if (!at.exists("mean_position") && at.has_attr("statistics") && at.attr_string("statistics") == "none")
+    throw Error(p + ": written by cg-density with statistics.per_atom = false (fields only, no per-atom statistics to build a body from)");
   a.mean = need<double>(at, "mean_position", 3 * N, "[N,3] mean positions");
   a.covariance = need<double>(at, "covariance", 9 * N, "[N,3,3] covariances");
   a.species = need<std::int32_t>(at, "species", N, "one per atom");

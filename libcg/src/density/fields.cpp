@@ -422,6 +422,137 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const auto& Lh = kernel_.lengths();
   const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
                     Lh[2] <= 0.5 * hz * (1 + 1e-9);
+  // Histogram stamp of atom a at fractional position s (slab [s0, s1) of grid rows): a cell
+  // kernel no wider than the grid spacing catches the lattice index nearest to the atom along
+  // each axis (its neighbours checked for rounding); the same predicate as the cell path below.
+  // |d0| below far[k]: the neighbouring lattice indices are farther than the half width L from
+  // the atom (h - |d0| > L by 1e-9 h, far above the round-off of d), so only the nearest one is in.
+  const double far[3] = {h3[0] - Lh[0] - 1e-9 * h3[0], h3[1] - Lh[1] - 1e-9 * h3[1], h3[2] - Lh[2] - 1e-9 * h3[2]};
+  auto hist_atom = [&](std::size_t a, const Eigen::Vector3d& s, long s0, long s1, std::uint64_t& my) {
+    long c3[3], cn[3];
+    std::size_t cnt = 1;
+    for (int k = 0; k < 3; ++k) {
+      const double o = s[k] * n[k] - 0.5;
+      const long ci = ifloor(o + 0.5);
+      cn[k] = 0;
+      c3[k] = ci;
+      const double d0 = (static_cast<double>(ci) - o) * h3[k];
+      if (std::abs(d0) <= far[k]) {  // well inside: the neighbours are >= h - |d0| > L away
+        cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
+        cnt *= static_cast<std::size_t>(cn[k]);
+        continue;
+      }
+      for (long i = ci - 1; i <= ci + 1; ++i) {
+        const double d = (static_cast<double>(i) - o) * h3[k];
+        if (d >= -Lh[k] && d < Lh[k]) {
+          if (cn[k] == 0) c3[k] = i;
+          ++cn[k];
+        }
+      }
+      cnt *= static_cast<std::size_t>(cn[k]);
+    }
+    double sum = cnt == 1 ? iVc : 0.0;
+    if (cnt > 1)
+      for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
+    double scale = 1;
+    if (!stamp_scale(grid_norm, sum, dV, scale)) {
+      empty = true;
+      return;
+    }
+    const double ws = iVc * scale, m = (*in.mass)[a];
+    if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
+      const long gi = axis_index(c3[0], n[0], b.periodic[0]);
+      if (gi < s0 || gi >= s1) return;
+      const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
+      if (gj < 0 || gk < 0) return;
+      double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+      o[0] += ws * m;
+      o[1] += ws;
+      ++my;
+      return;
+    }
+    double q[12];
+    if (nc > 2) atom_channels(in, epot, a, q, nc);
+    for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
+      const long gi = axis_index(i, n[0], b.periodic[0]);
+      if (gi < s0 || gi >= s1) continue;
+      for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
+        const long gj = axis_index(j, n[1], b.periodic[1]);
+        if (gj < 0) continue;
+        for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
+          const long gk = axis_index(k, n[2], b.periodic[2]);
+          if (gk < 0) continue;
+          double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+          if (nc == 2) {
+            o[0] += ws * m;
+            o[1] += ws;
+          } else {
+            for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+          }
+          ++my;
+        }
+      }
+    }
+  };
+  const bool hi_diag = Hi(0, 1) == 0 && Hi(0, 2) == 0 && Hi(1, 0) == 0 && Hi(1, 2) == 0 && Hi(2, 0) == 0 && Hi(2, 1) == 0;
+  if (hist && T == 1 && nc == 2 && hi_diag) {
+    // One thread, mass and number only: the histogram straight from the positions in input order
+    // (no binning). The common case -- along every axis the nearest lattice index is well inside
+    // the atom's cell -- is a few operations; every other atom takes hist_atom. Fractional
+    // positions, predicate and weights are the binned path's expressions (same numbers).
+    const double d[3] = {Hi(0, 0), Hi(1, 1), Hi(2, 2)}, lo3[3] = {lo[0], lo[1], lo[2]};
+    const double nd[3] = {static_cast<double>(n[0]), static_cast<double>(n[1]), static_cast<double>(n[2])};
+    const bool per3[3] = {b.periodic[0], b.periodic[1], b.periodic[2]};
+    const double L3[3] = {Lh[0], Lh[1], Lh[2]};
+    double scale1 = 1;
+    const bool ok1 = stamp_scale(grid_norm, iVc, dV, scale1);
+    const double ws1 = iVc * scale1;
+    const double* __restrict x = in.x->data();
+    const double* __restrict mass = in.mass->data();
+    double* __restrict accp = acc.data();
+    const std::size_t N = in.x->size() / 3;
+    std::uint64_t my = 0;
+    // In cell units, how far from its cell's centre an atom may be for the fast path: inside its
+    // own cell and outside the neighbours' (L and h - L), by 1e-9 cells -- far above the
+    // round-off between this t = v n and the general path's (v - floor v) n for |v| < 5 boxes.
+    double lim[3];
+    for (int k = 0; k < 3; ++k) lim[k] = (std::min(L3[k], h3[k] - L3[k]) - 1e-9 * h3[k]) / h3[k];
+    for (std::size_t a = 0; a < N; ++a) {
+      long g[3];
+      bool fast = ok1;
+      for (int k = 0; k < 3; ++k) {
+        const double v = d[k] * (x[3 * a + k] - lo3[k]);  // fractional coordinate (unwrapped)
+        const double t = v * nd[k];
+        long ci = ifloor(t);                               // the cell (i/n, (i+1)/n] of point i, away from its faces
+        const double f = t - static_cast<double>(ci);
+        fast &= (std::abs(0.5 - f) < lim[k]) & (v > -4.0) & (v < 5.0);
+        if (per3[k]) {
+          if (ci < 0 || ci >= n[k]) ci = imod(ci, n[k]);
+        } else {
+          fast &= (ci >= 0) & (ci < n[k]);
+        }
+        g[k] = ci;
+      }
+      if (!fast) [[unlikely]] {
+        Eigen::Vector3d sk;
+        for (int k = 0; k < 3; ++k) {
+          double v = d[k] * (x[3 * a + k] - lo3[k]);
+          if (per3[k]) v -= static_cast<double>(ifloor(v));
+          sk[k] = v;
+        }
+        hist_atom(a, sk, 0, n[0], my);
+        continue;
+      }
+      double* o = accp + static_cast<std::size_t>((g[0] * n[1] + g[1]) * n[2] + g[2]) * nch;
+      o[0] += ws1 * mass[a];
+      o[1] += ws1;
+      ++my;
+    }
+    if (empty)
+      throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
+    if (c) c->atom_stamps += my;
+    return;
+  }
   // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
   // nearly ascending address order whatever the atom order of the input (tried: unsorted atom
   // order was no faster on the lattice-ordered benchmark trajectory and cannot be on shuffled ones).
@@ -445,73 +576,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       const std::size_t a = bins_.atom[oa];
       const Eigen::Vector3d& s = bins_.s[oa];
       if (hist) {
-        // Histogram: a cell kernel no wider than the grid spacing catches the lattice index
-        // nearest to the atom along each axis (its neighbours checked for rounding); the same
-        // predicate as the cell path below.
-        long c3[3], cn[3];
-        std::size_t cnt = 1;
-        for (int k = 0; k < 3; ++k) {
-          const double o = s[k] * n[k] - 0.5;
-          const long ci = ifloor(o + 0.5);
-          cn[k] = 0;
-          c3[k] = ci;
-          const double d0 = (static_cast<double>(ci) - o) * h3[k];
-          if (std::abs(d0) <= 0.25 * h3[k]) {  // well inside: the neighbours are >= 0.75 h > L away
-            cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
-            cnt *= static_cast<std::size_t>(cn[k]);
-            continue;
-          }
-          for (long i = ci - 1; i <= ci + 1; ++i) {
-            const double d = (static_cast<double>(i) - o) * h3[k];
-            if (d >= -Lh[k] && d < Lh[k]) {
-              if (cn[k] == 0) c3[k] = i;
-              ++cn[k];
-            }
-          }
-          cnt *= static_cast<std::size_t>(cn[k]);
-        }
-        double sum = cnt == 1 ? iVc : 0.0;
-        if (cnt > 1)
-          for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
-        double scale = 1;
-        if (!stamp_scale(grid_norm, sum, dV, scale)) {
-          empty = true;
-          continue;
-        }
-        const double ws = iVc * scale, m = (*in.mass)[a];
-        if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
-          const long gi = axis_index(c3[0], n[0], b.periodic[0]);
-          if (gi < s0 || gi >= s1) continue;
-          const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
-          if (gj < 0 || gk < 0) continue;
-          double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-          o[0] += ws * m;
-          o[1] += ws;
-          ++my;
-          continue;
-        }
-        double q[12];
-        if (nc > 2) atom_channels(in, epot, a, q, nc);
-        for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
-          const long gi = axis_index(i, n[0], b.periodic[0]);
-          if (gi < s0 || gi >= s1) continue;
-          for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
-            const long gj = axis_index(j, n[1], b.periodic[1]);
-            if (gj < 0) continue;
-            for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
-              const long gk = axis_index(k, n[2], b.periodic[2]);
-              if (gk < 0) continue;
-              double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-              if (nc == 2) {
-                o[0] += ws * m;
-                o[1] += ws;
-              } else {
-                for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-              }
-              ++my;
-            }
-          }
-        }
+        hist_atom(a, s, s0, s1, my);
         continue;
       }
       const Range3 r = index_range(s - reach, s + reach, n);

@@ -45,6 +45,7 @@ first = 0
 stride = 1
 # count = 100             # default: all from first
 [statistics]
+per_atom = true           # false: fields only (no /atoms statistics; cg-body cannot use the file)
 blocks = 5
 remove_drift = true
 kde_points = 0            # > 0: kernel density estimate of each P_k on a kde_points^3 local grid
@@ -63,7 +64,7 @@ namespace {
 
 struct Spec {
   std::size_t first = 0, stride = 1, count = 0;
-  bool per_frame = false, stress = true, drift = true;
+  bool per_frame = false, stress = true, drift = true, per_atom = true;
   int blocks = 5, threads = 0;
   Normalization norm = Normalization::grid;
   std::string reference;
@@ -126,6 +127,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   sp.per_frame = cfg.get_bool("fields.per_frame", false);
   sp.stress = cfg.get_bool("fields.stress", true);
   const bool kinetic = cfg.get_bool("fields.kinetic", true);
+  sp.per_atom = cfg.get_bool("statistics.per_atom", true);
   sp.blocks = static_cast<int>(cfg.get_int("statistics.blocks", 5, Range::between(1, 1000)));
   sp.drift = cfg.get_bool("statistics.remove_drift", true);
   const int kde_n = static_cast<int>(cfg.get_int("statistics.kde_points", 0, Range::between(0, 128)));
@@ -145,6 +147,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   const int mono_q = static_cast<int>(cfg.get_int("conformance.quantiles", 19, Range::between(1, 1000)));
   if (mono_axis >= 0 && sp.reference.empty())
     cfg.fail("conformance.monotone_axis", "needs a reference trajectory (conformance.reference or --reference)");
+  if (!sp.per_atom && kde_n > 0) cfg.fail("statistics.kde_points", "needs the per-atom statistics (statistics.per_atom = false)");
+  if (!sp.per_atom && !sp.reference.empty())
+    cfg.fail("statistics.per_atom", "conformance needs the per-atom statistics; remove the reference or set per_atom = true");
 
   const Frame f0 = rd.frame(sp.first);
   const Box& b0 = f0.box;
@@ -267,10 +272,11 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     Frame fr;
     const bool need_frame = rank == owner || rank == 0;
     if (need_frame) fr = rd.frame(fi);
-    std::vector<double> x;  // unwrapped positions (owner and rank 0)
+    std::vector<double> x;  // unwrapped positions (owner and rank 0); as stored without statistics
     if (need_frame) {
       if (fr.x.size() != 3 * N) throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
-      x = unwrapped_positions(fr);
+      if (sp.per_atom) x = unwrapped_positions(fr);
+      else x.swap(fr.x);  // the fields see periodic images either way
     }
     if (rank == owner) {
       K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
@@ -294,7 +300,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       }
       if (!direct && !linear)
         for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
-      stats.add(fr, std::move(x));
+      if (sp.per_atom) stats.add(fr, std::move(x));
       if (mono_axis >= 0)
         for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
       hsum += fr.box.h();
@@ -385,9 +391,12 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     at.write("id", meta.id);
     at.write("species", meta.species);
     at.write("mass", meta.mass, {static_cast<hsize_t>(N)}, u.unit(Dim::mass));
-    at.write("mean_position", stats.mean(), {N, 3}, u.unit(Dim::length));
-    at.write("covariance", stats.covariance(), {N, 3, 3}, u.unit(Dim::area));
-    at.write("stderr_position", stats.stderr_mean(), {N, 3}, u.unit(Dim::length));
+    at.set_attr("statistics", std::string(sp.per_atom ? "per_atom" : "none"));
+    if (sp.per_atom) {
+      at.write("mean_position", stats.mean(), {N, 3}, u.unit(Dim::length));
+      at.write("covariance", stats.covariance(), {N, 3, 3}, u.unit(Dim::area));
+      at.write("stderr_position", stats.stderr_mean(), {N, 3}, u.unit(Dim::length));
+    }
     if (stats.kde_enabled()) {
       const auto n = static_cast<hsize_t>(stats.kde_n());
       at.write("kde", stats.kde(), {N, n, n, n}, u.unit(Dim::number_density));

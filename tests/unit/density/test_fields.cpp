@@ -376,15 +376,18 @@ TEST(density_fields, OrthogonalFastPathMatchesGeneralPath) {
     for (const Kernel& K : kernels) {
       Sampling s;
       s.shape = {13, 11, 12};
-      for (int threads : {1, 2}) {
-        FieldComputer fc(K, s, nullptr, cg::units("lj"), Normalization::grid, threads);
-        FrameInput io{&bo, &x, &v, &m, &sp}, it{&bt, &x, &v, &m, &sp};
-        const auto ro = fc.raw(io), rt = fc.raw(it);
-        double scale = 0;
-        for (double a : rt) scale = std::max(scale, std::abs(a));
-        for (std::size_t i = 0; i < ro.size(); ++i)
-          ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale) << K.name() << " z periodic " << zper << " threads " << threads << " " << i;
-      }
+      for (int threads : {1, 2})
+        for (const bool with_v : {true, false}) {  // without velocities: mass and number only (own fast paths)
+          FieldComputer fc(K, s, nullptr, cg::units("lj"), Normalization::grid, threads);
+          const std::vector<double>* vp = with_v ? &v : nullptr;
+          FrameInput io{&bo, &x, vp, &m, &sp}, it{&bt, &x, vp, &m, &sp};
+          const auto ro = fc.raw(io), rt = fc.raw(it);
+          double scale = 0;
+          for (double a : rt) scale = std::max(scale, std::abs(a));
+          for (std::size_t i = 0; i < ro.size(); ++i)
+            ASSERT_NEAR(ro[i], rt[i], 1e-12 * scale)
+                << K.name() << " z periodic " << zper << " threads " << threads << " velocities " << with_v << " " << i;
+        }
     }
   }
 }
@@ -424,7 +427,8 @@ TEST(density_fields, NonPeriodicDirectionConservesMassAwayFromTheWalls) {
 TEST(density_fields, CellKernelOfTheGridSpacingIsTheHistogram) {
   // A cell kernel whose half widths are half the grid spacing puts each atom on exactly one grid
   // point: rho_g = (sum of the masses in bin g) / dV, n_g = count_g / dV, with the bin of an atom
-  // floor(s n) of its wrapped fractional coordinate (histogramdd). Counted here independently.
+  // floor(s n) of its wrapped fractional coordinate (histogramdd; on a face see below). Counted
+  // here independently.
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> u(-5, 15);
   const std::array<int, 3> n{7, 9, 8};
@@ -434,6 +438,9 @@ TEST(density_fields, CellKernelOfTheGridSpacingIsTheHistogram) {
     x.insert(x.end(), {u(rng), u(rng), u(rng)});
     m.push_back(1 + 0.01 * (i % 7));
   }
+  // far periodic images (more than 5 boxes out) and atoms on bin faces take the general path
+  x.insert(x.end(), {57.3, -48.1, 101.0, 0.0, 0.0, 0.0, -10.0, 9.0, 0.0});
+  m.insert(m.end(), {1.5, 1.25, 1.75});
   std::vector<std::int32_t> sp(m.size(), 1);
   const std::size_t G = static_cast<std::size_t>(n[0]) * n[1] * n[2];
   std::vector<double> mass_hist(G, 0.0), count(G, 0.0);
@@ -442,7 +449,10 @@ TEST(density_fields, CellKernelOfTheGridSpacingIsTheHistogram) {
     for (int k = 0; k < 3; ++k) {
       double s = x[3 * a + k] / b.len[k];
       s -= std::floor(s);
-      g = g * static_cast<std::size_t>(n[k]) + static_cast<std::size_t>(std::floor(s * n[k]));
+      // The cell kernel is half open, grid point minus atom in [-L, L): an atom exactly on a bin
+      // face belongs to the lower bin, ceil(s n) - 1 (floor(s n) everywhere else).
+      const long bin = static_cast<long>(std::ceil(s * n[k])) - 1;
+      g = g * static_cast<std::size_t>(n[k]) + static_cast<std::size_t>(bin < 0 ? bin + n[k] : bin);
     }
     mass_hist[g] += m[a];
     count[g] += 1;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "cg/core/units.hpp"
@@ -223,6 +224,60 @@ TEST(density_stage, DensityOnlyFramesSummedDirectlyEqualThePerFramePath) {
     }
     EXPECT_FALSE(fs2.root().exists("fields/velocity")) << other;
   }
+}
+
+TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
+  // statistics.per_atom = false: the fields are stamped from the stored (wrapped) positions
+  // instead of the unwrapped ones -- the same periodic images, so the same fields to round-off
+  // (here bitwise: a histogram, whose bins do not depend on the image) -- and /atoms keeps only
+  // id, species and mass. cg-body refuses such a file with one line; kde and conformance need
+  // the statistics and are refused.
+  const double a = 1.5874;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  std::vector<double> x0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k)
+        for (auto& bb : basis) x0.insert(x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
+  Box b;
+  b.len = {3 * a, 3 * a, 3 * a};
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(0, 0.3);  // atoms cross the box faces: image flags in use
+  std::vector<Frame> frames;
+  for (int fi = 0; fi < 4; ++fi) {
+    std::vector<double> x = x0;
+    for (double& v : x) v += g(rng);
+    frames.push_back(frame_from(b, x, fi));
+  }
+  cg::testing::TempDir d;
+  write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
+  const double hw = 3 * a / 9 / 2;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw, hw, hw);
+  const std::string opts = std::string(buf) + "--set fields.stress=false ";
+  const auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
+  ASSERT_EQ(r1.status, 0) << r1.err;
+  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set statistics.per_atom=false -o " + (d / "f.h5").string());
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  auto A = h5::File::open_read(d / "s.h5"), B = h5::File::open_read(d / "f.h5");
+  for (const char* name : {"fields/mass_density", "fields/number_density"})
+    EXPECT_EQ(A.root().read<double>(name), B.root().read<double>(name)) << name;
+  EXPECT_TRUE(A.root().exists("atoms/mean_position"));
+  EXPECT_FALSE(B.root().exists("atoms/mean_position"));
+  EXPECT_FALSE(B.root().exists("atoms/covariance"));
+  EXPECT_EQ(B.root().read<double>("atoms/mass"), A.root().read<double>("atoms/mass"));
+  EXPECT_EQ(B.root().open("atoms").attr_string("statistics"), "none");
+  const auto body = cg::testing::run(cg::testing::tool("cg-body").string() + " " + (d / "f.h5").string() + " -o " + (d / "b.h5").string());
+  EXPECT_NE(body.status, 0);
+  EXPECT_NE(body.err.find("per_atom = false"), std::string::npos) << body.err;
+  EXPECT_EQ(cg::testing::count_lines(body.err), 1) << body.err;
+  EXPECT_FALSE(fs::exists(d / "b.h5"));
+  const auto kde = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts +
+                                    "--set statistics.per_atom=false --set statistics.kde_points=4 --set statistics.kde_half_width=0.5 -o " +
+                                    (d / "k.h5").string());
+  EXPECT_EQ(kde.status, 2) << kde.err;
+  EXPECT_NE(kde.err.find("statistics.kde_points"), std::string::npos) << kde.err;
+  EXPECT_FALSE(fs::exists(d / "k.h5"));
 }
 
 TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
