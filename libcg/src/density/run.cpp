@@ -265,18 +265,18 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   const bool linear = !have_v && !sp.stress && !sp.per_frame;
   const bool direct = size == 1 && !sp.per_frame;
   double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
+  Frame fr;               // reused: streaming the frames does not allocate
+  std::vector<double> x;  // unwrapped positions (owner and rank 0); as stored without statistics
   try {
   for (std::size_t q = 0; q < sp.count; ++q) {
     const std::size_t fi = sp.first + q * sp.stride;
     const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
-    Frame fr;
     const bool need_frame = rank == owner || rank == 0;
-    if (need_frame) fr = rd.frame(fi);
-    std::vector<double> x;  // unwrapped positions (owner and rank 0); as stored without statistics
     if (need_frame) {
+      rd.frame_into(fi, fr);
       if (fr.x.size() != 3 * N) throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
       if (sp.per_atom) x = unwrapped_positions(fr);
-      else x.swap(fr.x);  // the fields see periodic images either way
+      else x.swap(fr.x);  // the fields see periodic images either way (swapped back below)
     }
     if (rank == owner) {
       K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
@@ -301,6 +301,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       if (!direct && !linear)
         for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
       if (sp.per_atom) stats.add(fr, std::move(x));
+      else x.swap(fr.x);
       if (mono_axis >= 0)
         for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
       hsum += fr.box.h();
@@ -413,8 +414,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     }
     std::vector<double> pts(3 * P);
     for (std::size_t p = 0; p < P; ++p) {
-      const Eigen::Vector3d x = S.position(p, mean_box);
-      pts[3 * p] = x[0], pts[3 * p + 1] = x[1], pts[3 * p + 2] = x[2];
+      const Eigen::Vector3d xp = S.position(p, mean_box);
+      pts[3 * p] = xp[0], pts[3 * p + 1] = xp[1], pts[3 * p + 2] = xp[2];
     }
     std::vector<hsize_t> pd = lead;
     pd.push_back(3);
@@ -422,9 +423,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   }
   write_fields(root.create("fields"), sum, lead, keep, u);
   if (sp.per_frame) {
-    const auto fr = root.open("frames");
-    fr.write("step", steps);
-    fr.write("time", times, {static_cast<hsize_t>(times.size())}, u.unit(Dim::time));
+    const auto fg = root.open("frames");
+    fg.write("step", steps);
+    fg.write("time", times, {static_cast<hsize_t>(times.size())}, u.unit(Dim::time));
   }
   if (ref) {
     // Reference statistics over all reference frames.

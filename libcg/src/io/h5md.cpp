@@ -331,18 +331,26 @@ std::vector<double> H5mdReader::observable(const std::string& name) const {
 }
 
 Frame H5mdReader::frame(std::size_t i) const {
+  Frame f;
+  frame_into(i, f);
+  return f;
+}
+
+void H5mdReader::frame_into(std::size_t i, Frame& f) const {
   const auto& m = *impl_;
   if (i >= m.n) bad(m.path, "frame " + std::to_string(i) + " out of range (" + std::to_string(m.n) + " frames)");
   const h5::Group& P = m.particles;
   const std::size_t N = m.meta.natoms();
-  Frame f;
   f.step = m.steps[i];
   f.time = m.times[i];
-  f.x = m.fixed_position ? P.read<double>("position") : P.read_rows<double>("position/value", i, 1);
-  if (m.has_img) {
-    f.image = P.read_rows<std::int32_t>("image/value", i, 1);
-  }
-  if (m.has_v && m.read_v) f.v = P.read_rows<double>("velocity/value", i, 1);
+  if (m.fixed_position) f.x = P.read<double>("position");
+  else P.read_rows_into<double>("position/value", i, 1, f.x);
+  if (m.has_img) P.read_rows_into<std::int32_t>("image/value", i, 1, f.image);
+  else f.image.clear();
+  if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", i, 1, f.v);
+  else f.v.clear();
+  f.has_thermo = false;
+  f.thermo = Thermo{};
   if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
   std::vector<double> e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", i, 1);
   Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
@@ -379,7 +387,6 @@ Frame H5mdReader::frame(std::size_t i) const {
       if (p.size() == 9) f.thermo.pressure_tensor = {p[0], p[4], p[8], p[1], p[2], p[5]};
     }
   }
-  return f;
 }
 
 }  // namespace cg::io

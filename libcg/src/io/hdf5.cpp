@@ -268,6 +268,13 @@ T Group::read_scalar(const std::string& name) const {
 
 template <class T>
 std::vector<T> Group::read_rows(const std::string& name, hsize_t first, hsize_t count) const {
+  std::vector<T> out;
+  read_rows_into(name, first, count, out);
+  return out;
+}
+
+template <class T>
+void Group::read_rows_into(const std::string& name, hsize_t first, hsize_t count, std::vector<T>& out) const {
   const DataInfo inf = info(name);
   if (inf.dims.empty() || first + count > inf.dims[0]) fail(where(name), "row range out of bounds");
   Id ds(H5Dopen2(id_.get(), name.c_str(), H5P_DEFAULT));
@@ -277,10 +284,9 @@ std::vector<T> Group::read_rows(const std::string& name, hsize_t first, hsize_t 
   cnt[0] = count;
   H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start.data(), nullptr, cnt.data(), nullptr);
   Id mspace(H5Screate_simple(static_cast<int>(cnt.size()), cnt.data(), nullptr));
-  std::vector<T> out(product(cnt));
+  out.resize(product(cnt));
   if (!out.empty() && H5Dread(ds.get(), native_type<T>(), mspace.get(), fspace.get(), H5P_DEFAULT, out.data()) < 0)
     fail(where(name), "cannot read rows (truncated or corrupt file?)");
-  return out;
 }
 
 std::string Group::read_string(const std::string& name) const {
@@ -453,6 +459,7 @@ void Appendable<T>::append(const std::vector<T>& frame) {
   template std::vector<T> Group::read<T>(const std::string&, std::vector<hsize_t>*) const;          \
   template T Group::read_scalar<T>(const std::string&) const;                                      \
   template std::vector<T> Group::read_rows<T>(const std::string&, hsize_t, hsize_t) const;          \
+  template void Group::read_rows_into<T>(const std::string&, hsize_t, hsize_t, std::vector<T>&) const; \
   template class Appendable<T>;
 CG_H5_INSTANTIATE(double)
 CG_H5_INSTANTIATE(float)

@@ -90,6 +90,27 @@ TEST(H5md, RoundTripsBitForBit) {
     EXPECT_EQ(g.thermo.pressure_tensor, f.thermo.pressure_tensor);
     EXPECT_EQ(g.thermo.temperature, f.thermo.temperature);
   }
+  // frame_into reuses one Frame's buffers (out of order, and after a read without velocities)
+  // and gives the same frames; reading positions only leaves the velocities empty.
+  cg::Frame buf;
+  for (const std::size_t k : {2u, 0u, 3u, 3u, 1u}) {
+    r.frame_into(k, buf);
+    EXPECT_EQ(buf.step, frames[k].step);
+    EXPECT_TRUE(same_bits(buf.x, frames[k].x));
+    EXPECT_TRUE(same_bits(buf.v, frames[k].v));
+    EXPECT_EQ(buf.image, frames[k].image);
+    EXPECT_EQ(buf.box.len, frames[k].box.len);
+    EXPECT_EQ(buf.thermo.temperature, frames[k].thermo.temperature);
+  }
+  const double* data = buf.x.data();
+  r.frame_into(0, buf);
+  EXPECT_EQ(buf.x.data(), data);  // no reallocation
+  r.set_read_parts(false, false);
+  r.frame_into(2, buf);
+  EXPECT_TRUE(buf.v.empty());
+  EXPECT_FALSE(buf.has_thermo);
+  EXPECT_TRUE(same_bits(buf.x, frames[2].x));
+  r.set_read_parts(true, true);
   // Units travel with the data; the box is stored as a 3x3 matrix of row vectors.
   const auto& root = r.root();
   EXPECT_EQ(root.attr_string("unit", "particles/all/position/value"), "Angstrom");

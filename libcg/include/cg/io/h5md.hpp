@@ -70,6 +70,8 @@ class H5mdReader {
   const TrajectoryMeta& meta() const;
   std::size_t frames() const;
   Frame frame(std::size_t i) const;
+  // Frame i into f, reusing its buffers (no allocation when streaming frames of one trajectory).
+  void frame_into(std::size_t i, Frame& f) const;
   // Skip datasets a caller does not use in frame(): velocities, thermo observables (default: read).
   void set_read_parts(bool velocities, bool thermo);
   bool has_velocity() const;

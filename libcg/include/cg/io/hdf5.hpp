@@ -82,6 +82,8 @@ class Group {
   std::vector<std::string> read_strings(const std::string& name) const;
   // Read rows [first, first+count) along dimension 0 of an N-d dataset.
   template <class T> std::vector<T> read_rows(const std::string& name, hsize_t first, hsize_t count) const;
+  // The same into `out` (resized; its memory is reused, so streaming frames does not allocate).
+  template <class T> void read_rows_into(const std::string& name, hsize_t first, hsize_t count, std::vector<T>& out) const;
 
   // Attributes on this group (obj = "") or on a child object.
   void set_attr(const std::string& name, const std::string& value, const std::string& obj = "") const;
