@@ -8,8 +8,10 @@
 // Mass and number density only (no velocities, no stress, no per-frame output): these fields are
 // linear in the stamps, so all frames are stamped into one accumulator and derived once; with MPI
 // the ranks' sums are added at the end (the same file as serial up to round-off, ~1e-16 relative).
-// Per-frame work then: read positions/images/box, unwrap, per-atom statistics, bin atoms, stamp.
-// A cell kernel with half widths of half the grid spacing is a histogram (one point per atom).
+// Per-frame work then: read positions/images/box into one reused Frame, unwrap and accumulate the
+// per-atom statistics (unless statistics.per_atom = false: the stored positions are stamped
+// directly), bin atoms, stamp. A cell kernel with half widths of half the grid spacing is a
+// histogram (one point per atom; on one thread stamped straight from the positions, no binning).
 #include <mpi.h>
 
 #include <filesystem>
