@@ -62,6 +62,31 @@ Frame frame_from(const Box& b, const std::vector<double>& xu, std::int64_t step)
   return f;
 }
 
+// An fcc crystal of cells^3 cells (lattice constant a) in its periodic box, and `nframes` frames
+// with Gaussian displacements of width sigma (seeded), wrapped with image flags.
+struct NoisyCrystal {
+  std::vector<double> x0;
+  Box box;
+  std::vector<Frame> frames;
+};
+NoisyCrystal noisy_fcc(int cells, double a, int nframes, double sigma, unsigned seed) {
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  NoisyCrystal c;
+  for (int i = 0; i < cells; ++i)
+    for (int j = 0; j < cells; ++j)
+      for (int k = 0; k < cells; ++k)
+        for (auto& bb : basis) c.x0.insert(c.x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
+  c.box.len = {cells * a, cells * a, cells * a};
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0, sigma);
+  for (int fi = 0; fi < nframes; ++fi) {
+    std::vector<double> x = c.x0;
+    for (double& v : x) v += g(rng);
+    c.frames.push_back(frame_from(c.box, x, fi));
+  }
+  return c;
+}
+
 std::string tool_cmd() { return cg::testing::tool("cg-density").string() + " -q "; }
 // This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
 // variables must not leak into mpirun.
@@ -180,23 +205,7 @@ TEST(density_stage, DensityOnlyFramesSummedDirectlyEqualThePerFramePath) {
   // Mass and number density only: every frame is stamped into one accumulator (no per-frame
   // derivation); with fields.per_frame the frames go through the per-frame path; under mpirun
   // the ranks' sums are added. All equal to round-off; the statistics are bitwise equal.
-  const double a = 1.5874;
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  std::vector<double> x0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      for (int k = 0; k < 3; ++k)
-        for (auto& bb : basis) x0.insert(x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
-  Box b;
-  b.len = {3 * a, 3 * a, 3 * a};
-  std::mt19937_64 rng(8);
-  std::normal_distribution<double> g(0, 0.08);
-  std::vector<Frame> frames;
-  for (int fi = 0; fi < 6; ++fi) {
-    std::vector<double> x = x0;
-    for (double& v : x) v += g(rng);
-    frames.push_back(frame_from(b, x, fi));
-  }
+  const auto [x0, b, frames] = noisy_fcc(3, 1.5874, 6, 0.08, 8);
   cg::testing::TempDir d;
   write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
   const std::string opts = " --set kernel.radius=1.5 --set grid.shape=[9,9,9] --set fields.stress=false ";
@@ -233,22 +242,7 @@ TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
   // id, species and mass. cg-body refuses such a file with one line; kde and conformance need
   // the statistics and are refused.
   const double a = 1.5874;
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  std::vector<double> x0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j)
-      for (int k = 0; k < 3; ++k)
-        for (auto& bb : basis) x0.insert(x0.end(), {(i + bb[0]) * a, (j + bb[1]) * a, (k + bb[2]) * a});
-  Box b;
-  b.len = {3 * a, 3 * a, 3 * a};
-  std::mt19937_64 rng(9);
-  std::normal_distribution<double> g(0, 0.3);  // atoms cross the box faces: image flags in use
-  std::vector<Frame> frames;
-  for (int fi = 0; fi < 4; ++fi) {
-    std::vector<double> x = x0;
-    for (double& v : x) v += g(rng);
-    frames.push_back(frame_from(b, x, fi));
-  }
+  const auto [x0, b, frames] = noisy_fcc(3, a, 4, 0.3, 9);  // sigma 0.3: atoms cross the box faces (image flags)
   cg::testing::TempDir d;
   write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
   const double hw = 3 * a / 9 / 2;

@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <memory>
+#include <utility>
 #include <numeric>
 #include <random>
 
@@ -41,6 +44,31 @@ Stats block_stats(const std::vector<double>& x, int nb = 20) {
 }
 
 Body lj_block(int nx, int ny, int nz) { return block(nx, ny, nz, 1.0, 1.0, true, "lj"); }
+
+// Runs 2n steps in one simulation and n + checkpoint + a fresh simulation restarted from it + n
+// in others (make() builds identical ones); returns the uninterrupted and the restarted ones.
+template <class Make>
+std::pair<std::unique_ptr<Simulation>, std::unique_ptr<Simulation>> run_with_restart(Make make, int n,
+                                                                                     const std::filesystem::path& ck) {
+  auto a = make();
+  a->setup();
+  a->run(2 * n);
+  auto b = make();
+  b->setup();
+  b->run(n);
+  b->write_checkpoint(ck);
+  auto c = make();
+  c->read_checkpoint(ck);
+  c->run(n);
+  return {std::move(a), std::move(c)};
+}
+
+void expect_same_state(const Simulation& a, const Simulation& c) {
+  EXPECT_EQ(a.step_count(), c.step_count());
+  EXPECT_EQ(0, std::memcmp(a.x().data(), c.x().data(), a.x().size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(a.v().data(), c.v().data(), a.v().size() * sizeof(double)));
+  EXPECT_EQ(a.bonds().broken_flags(), c.bonds().broken_flags());
+}
 
 }  // namespace
 
@@ -323,21 +351,9 @@ TEST(pdCheckpoint, BitwiseContinuation) {
     f.alpha = 0.25;
     return simulate(block(8, 8, 8, 1.0, 1.0, false, "lj"), make_pmb(1.0, 2.0, f), o);
   };
-  auto a = make();
-  a->setup();
-  a->run(400);
-  auto b = make();
-  b->setup();
-  b->run(200);
-  b->write_checkpoint(dir / "ck.h5");
-  auto c = make();
-  c->read_checkpoint(dir / "ck.h5");
-  c->run(200);
+  const auto [a, c] = run_with_restart(make, 200, dir / "ck.h5");
   EXPECT_GT(a->bonds().broken_count(), 0u);
-  EXPECT_EQ(a->step_count(), c->step_count());
-  EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
-  EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
-  EXPECT_EQ(a->bonds().broken_flags(), c->bonds().broken_flags());
+  expect_same_state(*a, *c);
 }
 
 // NPH checkpoint: the barostat state (box and strain rate) is part of the checkpoint, so an NPH
@@ -352,18 +368,8 @@ TEST(pdCheckpoint, NphBitwiseContinuation) {
     o.piston_mass = 5e3;
     return simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
   };
-  auto a = make();
-  a->setup();
-  a->run(600);
-  auto b = make();
-  b->setup();
-  b->run(300);
-  b->write_checkpoint(dir / "ck.h5");
-  auto c = make();
-  c->read_checkpoint(dir / "ck.h5");
-  c->run(300);
+  const auto [a, c] = run_with_restart(make, 300, dir / "ck.h5");
   EXPECT_NE(a->box().len[0], 6.0);  // the box did move
   for (std::size_t d = 0; d < 3; ++d) EXPECT_EQ(a->box().len[d], c->box().len[d]);
-  EXPECT_EQ(0, std::memcmp(a->x().data(), c->x().data(), a->x().size() * sizeof(double)));
-  EXPECT_EQ(0, std::memcmp(a->v().data(), c->v().data(), a->v().size() * sizeof(double)));
+  expect_same_state(*a, *c);
 }
