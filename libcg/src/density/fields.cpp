@@ -422,6 +422,12 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
   const auto& Lh = kernel_.lengths();
   const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
                     Lh[2] <= 0.5 * hz * (1 + 1e-9);
+  // The end of every path: an atom without a grid point in its support is an error; count stamps.
+  auto finish = [&](std::uint64_t added) {
+    if (empty)
+      throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
+    if (c) c->atom_stamps += added;
+  };
   // Histogram stamp of atom a at fractional position s (slab [s0, s1) of grid rows): a cell
   // kernel no wider than the grid spacing catches the lattice index nearest to the atom along
   // each axis (its neighbours checked for rounding); the same predicate as the cell path below.
@@ -548,9 +554,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
       o[1] += ws1;
       ++my;
     }
-    if (empty)
-      throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-    if (c) c->atom_stamps += my;
+    finish(my);
     return;
   }
   // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
@@ -752,9 +756,7 @@ void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<dou
     }
     stamps += my;
   }
-  if (empty)
-    throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  if (c) c->atom_stamps += stamps;
+  finish(stamps);
   });
 }
 
