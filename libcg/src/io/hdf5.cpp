@@ -1,5 +1,6 @@
 #include "cg/io/hdf5.hpp"
 
+#include <algorithm>
 #include <numeric>
 
 #include "cg/core/error.hpp"
@@ -20,6 +21,16 @@ Id string_type() {
   H5Tset_size(t.get(), H5T_VARIABLE);
   H5Tset_cset(t.get(), H5T_CSET_UTF8);
   return t;
+}
+
+// Transfer properties for variable-length string data: HDF5 converts it through a type-conversion
+// and a background buffer of H5Pset_buffer's size (1 MiB each by default), allocated zeroed on
+// every H5Dread/H5Dwrite; that cost ~1 ms of page faults per string dataset. 32 bytes per
+// element hold the larger of the memory (char*) and the file (heap id) element.
+Id string_xfer(hsize_t n) {
+  Id p(H5Pcreate(H5P_DATASET_XFER));
+  H5Pset_buffer(p.get(), std::max<hsize_t>(n, 1) * 32 + 64, nullptr, nullptr);
+  return p;
 }
 
 std::string join(const std::string& a, const std::string& b) {
@@ -76,7 +87,7 @@ std::vector<std::string> read_string_values(hid_t obj, bool is_attr, const std::
     Id mem = string_type();
     std::vector<char*> buf(n, nullptr);
     herr_t st = is_attr ? H5Aread(obj, mem.get(), buf.data())
-                        : H5Dread(obj, mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data());
+                        : H5Dread(obj, mem.get(), H5S_ALL, H5S_ALL, string_xfer(n).get(), buf.data());
     if (st < 0) fail(where, "cannot read strings");
     for (auto* p : buf) out.emplace_back(p ? p : "");
     H5Dvlen_reclaim(mem.get(), space.get(), H5P_DEFAULT, buf.data());
@@ -215,7 +226,7 @@ void Group::write_string(const std::string& name, const std::string& value) cons
   Id ds(H5Dcreate2(id_.get(), name.c_str(), t.get(), space.get(), lcpl.get(), H5P_DEFAULT, H5P_DEFAULT));
   if (!ds.valid()) fail(where(name), "cannot create dataset");
   const char* p = value.c_str();
-  if (H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &p) < 0) fail(where(name), "cannot write");
+  if (H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, string_xfer(1).get(), &p) < 0) fail(where(name), "cannot write");
 }
 
 void Group::write_strings(const std::string& name, const std::vector<std::string>& values) const {
@@ -228,7 +239,7 @@ void Group::write_strings(const std::string& name, const std::vector<std::string
   if (!ds.valid()) fail(where(name), "cannot create dataset");
   std::vector<const char*> p;
   for (const auto& s : values) p.push_back(s.c_str());
-  if (n && H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data()) < 0) fail(where(name), "cannot write");
+  if (n && H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, string_xfer(n).get(), p.data()) < 0) fail(where(name), "cannot write");
 }
 
 DataInfo Group::info(const std::string& name) const {

@@ -81,22 +81,20 @@ Bonds build_bonds(const Body& b, double delta) {
   const auto& head = bins.head;
   const auto& items = bins.items;
   const double d2 = delta * delta;
-  std::vector<std::vector<std::int32_t>> rows(n);
-  std::vector<std::vector<double>> rr(n);
-#pragma omp parallel for schedule(dynamic, 256) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    const long cx = cell_of(i, 0), cy = cell_of(i, 1), cz = cell_of(i, 2);
-    std::vector<std::pair<std::int32_t, double>> found;
-    auto range = [&](long c, std::size_t d, long& a, long& z) {
-      a = c - 1;
-      z = c + 1;
-      if (per.p[d] && nc[d] < 3) { a = 0; z = nc[d] - 1; }
-      if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
-    };
+  auto range = [&](long c, std::size_t d, long& a, long& z) {
+    a = c - 1;
+    z = c + 1;
+    if (per.p[d] && nc[d] < 3) { a = 0; z = nc[d] - 1; }
+    if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
+  };
+  // Calls visit(j, rsq) for every node j > i within the horizon of node i (each bond once, in
+  // the row of its lower node; the cells of the stencil are distinct, so no pair twice).
+  auto scan = [&](std::size_t i, auto&& visit) {
     long ax, zx, ay, zy, az, zz;
-    range(cx, 0, ax, zx);
-    range(cy, 1, ay, zy);
-    range(cz, 2, az, zz);
+    range(cell_of(i, 0), 0, ax, zx);
+    range(cell_of(i, 1), 1, ay, zy);
+    range(cell_of(i, 2), 2, az, zz);
+    const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
     for (long kz = az; kz <= zz; ++kz)
       for (long ky = ay; ky <= zy; ++ky)
         for (long kx = ax; kx <= zx; ++kx) {
@@ -106,27 +104,39 @@ Bonds build_bonds(const Body& b, double delta) {
           const auto c = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
           for (std::size_t q = head[c]; q < head[c + 1]; ++q) {
             const std::size_t j = items[q];
-            if (j <= i) continue;  // each bond once, in the row of its lower node
-            double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
+            if (j <= i) continue;
+            double dx = xi - b.x0[3 * j], dy = yi - b.x0[3 * j + 1], dz = zi - b.x0[3 * j + 2];
             if (per.any) per.apply(dx, dy, dz);
             const double rsq = dx * dx + dy * dy + dz * dz;
-            if (rsq <= d2) found.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq));
+            if (rsq <= d2) visit(j, rsq);
           }
         }
-    std::sort(found.begin(), found.end());
-    found.erase(std::unique(found.begin(), found.end(), [](auto& p, auto& q) { return p.first == q.first; }), found.end());
-    for (auto& [j, r] : found) { rows[i].push_back(j); rr[i].push_back(r); }
-  }
+  };
+  // Two passes, count then fill: the bond arrays are allocated once at their final size (no
+  // growth copies; fresh pages cost ~10 us each on a virtual machine) and each row is written
+  // in place, so the result does not depend on the thread count.
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = bo.offsets[i] + static_cast<std::int64_t>(rows[i].size());
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::int64_t c = 0;
+    scan(i, [&](std::size_t, double) { ++c; });
+    bo.offsets[i + 1] = c;
+  }
+  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
   bo.partner.resize(static_cast<std::size_t>(bo.offsets[n]));
   bo.r0.resize(bo.partner.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    std::copy(rows[i].begin(), rows[i].end(), bo.partner.begin() + bo.offsets[i]);
-    std::copy(rr[i].begin(), rr[i].end(), bo.r0.begin() + bo.offsets[i]);
-    std::vector<std::int32_t>().swap(rows[i]);
-    std::vector<double>().swap(rr[i]);
+#pragma omp parallel if (n >= kOmpMinNodes)
+  {
+    std::vector<std::pair<std::int32_t, double>> found;
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      found.clear();
+      scan(i, [&](std::size_t j, double rsq) { found.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq)); });
+      std::sort(found.begin(), found.end());
+      auto k = static_cast<std::size_t>(bo.offsets[i]);
+      for (const auto& [j, r] : found) { bo.partner[k] = j; bo.r0[k++] = r; }
+    }
   }
   for (double r : bo.r0)
     if (!(r > 0)) throw Error(b.source + ": two nodes share the same reference position");
