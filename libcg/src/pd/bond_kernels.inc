@@ -114,12 +114,17 @@ struct RowArgs {
   bool can_break;
   double delta, half_lc, pa, pb;
   Periodicity per;
+  // Contact screen (cg/pd/contact.hpp): a bond may be in contact when r < min(c09 r0, cdmax)
+  // (0.9 and 1.35 lc with a relative margin of 1e-9; the hits are then evaluated exactly).
+  // cdmax < 0 when contact is off.
+  double c09, cdmax;
+  const ContactParams* contact;
 };
 
 inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
   RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
             std::isfinite(fail.s00), delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
-            in.per};
+            in.per, 0.9 * (1.0 + 1e-9), in.contact ? 1.35 * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
   return a;
 }
 
@@ -134,12 +139,14 @@ struct Window {
 
 struct RowSums {
   double w[6] = {0, 0, 0, 0, 0, 0};
+  std::size_t contacts = 0;
 };
 
 // One node's row of bonds: (A) the bond terms, vectorized (broken bonds masked), the i-side sums
 // in registers and the j-side terms into scratch; (B) the j-side scatter into the window;
 // (C) failure bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the
-// previous step). noinline: OpenMP outlines the parallel region into a function without this
+// previous step); (D) when (A) saw a bond that may be in contact, the contact forces of the
+// row's pairs (contact.cpp, exact and in bond order). noinline: OpenMP outlines the parallel region into a function without this
 // file's target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
@@ -158,6 +165,8 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   const F f = fn;
   double fx = 0, fy = 0, fz = 0, e = 0;
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
+  double hits = 0;
+  const double c09 = a.c09, cdmax = a.cdmax;
   // (A)
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
@@ -169,6 +178,7 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
+    hits += r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
     // One division for 1/r0 and 1/r (LAMMPS divides twice; the results differ in the last bits).
     const double inv = 1.0 / (r * r0);
     const double ir0 = r * inv;
@@ -235,6 +245,9 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     }
   }
   RowSums rs;
+  // (D)
+  if (hits != 0.0)
+    rs.contacts = contact_bond_row(i, partner, r0v, L, *a.contact, x, vol, a.per, win.F, Energy ? win.E : nullptr, win.lo);
   rs.w[0] = w0; rs.w[1] = w1; rs.w[2] = w2; rs.w[3] = w3; rs.w[4] = w4; rs.w[5] = w5;
   return rs;
 }
@@ -283,7 +296,8 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
   sc.plan(bonds, n, T);
   if (Energy) sc.want_energy();
   double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-#pragma omp parallel num_threads(T) reduction(+ : v0, v1, v2, v3, v4, v5) if (T > 1)
+  std::size_t nc = 0;
+#pragma omp parallel num_threads(T) reduction(+ : v0, v1, v2, v3, v4, v5, nc) if (T > 1)
   {
     const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
     const std::size_t lo = sc.lo[t], mid = sc.lo[t + 1], hi = sc.hi[t];
@@ -300,6 +314,7 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
       double* sc0 = scr;
       const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
+      nc += r.contacts;
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
@@ -309,6 +324,7 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
   }
   out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
   out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
+  out.contacts += nc;
 }
 
 template <class F>
@@ -437,7 +453,7 @@ void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, c
 // contact.cpp, so the force does not depend on which out-of-contact candidates the current list
 // holds nor on their position in it (bitwise restarts).
 template <bool Periodic>
-__attribute__((noinline)) void contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1,
+__attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1,
                                            const ContactParams& p, const double* __restrict x, const double* __restrict x0,
                                            const double* __restrict vol, const Periodicity& per, double* __restrict f,
                                            double* __restrict energy, double* __restrict flag) {
@@ -461,35 +477,37 @@ __attribute__((noinline)) void contact_row(std::size_t i, const std::int32_t* __
     flag[q] = on;
     any += on;
   }
-  if (any == 0.0) return;
-  contact_row_sum(i, row, L, flag, p, x, x0, vol, per, f, energy);
+  if (any == 0.0) return 0;
+  return contact_row_sum(i, row, L, flag, p, x, x0, vol, per, f, energy);
 }
 
 template <bool Periodic, bool Energy>
-void contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
+std::size_t contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
                   const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
   const auto nn = static_cast<std::int64_t>(n);
   std::size_t max_row = 0;
   for (std::size_t i = 0; i < n; ++i) max_row = std::max(max_row, static_cast<std::size_t>(off[i + 1] - off[i]));
-#pragma omp parallel if (n >= kOmpMinNodes)
+  std::size_t hits = 0;
+#pragma omp parallel reduction(+ : hits) if (n >= kOmpMinNodes && off[n] > 0)
   {
     double* scr = row_scratch(max_row);  // once per thread
 #pragma omp for schedule(static)
     for (std::int64_t ii = 0; ii < nn; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
       if (off[i + 1] == off[i]) continue;
-      contact_row<Periodic>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, Energy ? energy : nullptr, scr);
+      hits += contact_row<Periodic>(i, pa, off[i], off[i + 1], p, x, x0, vol, per, f, Energy ? energy : nullptr, scr);
     }
   }
+  return hits / 2;  // each pair is in both rows
 }
 
-void contact_entry(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
-                   const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+std::size_t contact_entry(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
+                          const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+  if (off[n] == 0) return 0;
   if (per.any) {
-    if (energy) contact_loop<true, true>(off, pa, p, x, x0, vol, n, per, f, energy);
-    else contact_loop<true, false>(off, pa, p, x, x0, vol, n, per, f, energy);
-  } else {
-    if (energy) contact_loop<false, true>(off, pa, p, x, x0, vol, n, per, f, energy);
-    else contact_loop<false, false>(off, pa, p, x, x0, vol, n, per, f, energy);
+    if (energy) return contact_loop<true, true>(off, pa, p, x, x0, vol, n, per, f, energy);
+    return contact_loop<true, false>(off, pa, p, x, x0, vol, n, per, f, energy);
   }
+  if (energy) return contact_loop<false, true>(off, pa, p, x, x0, vol, n, per, f, energy);
+  return contact_loop<false, false>(off, pa, p, x, x0, vol, n, per, f, energy);
 }

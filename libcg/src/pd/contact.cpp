@@ -10,10 +10,38 @@
 
 namespace cg::pd {
 
-void ContactList::build(const double* x, std::size_t n, const Periodicity& per, double cutoff, double skin) {
+namespace {
+// True when the pair (i, j) is in the bond list (rows hold partners > i in ascending order).
+bool bonded_pair(const Bonds& b, std::size_t i, std::size_t j) {
+  const std::size_t lo = std::min(i, j), hi = std::max(i, j);
+  const auto* first = b.partner.data() + b.offsets[lo];
+  const auto* last = b.partner.data() + b.offsets[lo + 1];
+  return std::binary_search(first, last, static_cast<std::int32_t>(hi));
+}
+}  // namespace
+
+void ContactList::build(const double* x, const double* x0, std::size_t n, const Periodicity& per, double cutoff, double skin,
+                        const Bonds* bonded, double min_unbonded_r0) {
   skin_ = skin;
   ++builds_;
   xbuild_.assign(x, x + 3 * n);
+  off_.assign(n + 1, 0);
+  partner_.clear();
+  // The nodes to search from (see contact.hpp): all of them unless the bond loop covers the
+  // bonded pairs and the other pairs start far enough apart.
+  const double lim = 0.5 * (min_unbonded_r0 - cutoff - skin);
+  mobile_.assign(n, 1);
+  std::size_t searched = n;
+  if (bonded != nullptr && lim > 0) {
+    searched = 0;
+    const double lim2 = lim * lim;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
+      mobile_[i] = ux * ux + uy * uy + uz * uz >= lim2 ? 1 : 0;
+      searched += mobile_[i];
+    }
+  }
+  if (searched == 0) return;
   const double rc = cutoff + skin;
   std::array<double, 3> lo{}, hi{};
   std::array<long, 3> nc{};
@@ -77,94 +105,88 @@ void ContactList::build(const double* x, std::size_t n, const Periodicity& per, 
     head_[0] = 0;
   }
   const double rc2 = rc * rc;
-  const int T = n >= kOmpMinNodes ? omp_get_max_threads() : 1;
-  tbuf_.resize(static_cast<std::size_t>(T));
-  trow_.resize(static_cast<std::size_t>(T));
-  td2_.resize(static_cast<std::size_t>(T));
-  off_.assign(n + 1, 0);
-  // One pass: each thread appends the sorted rows of a contiguous block of nodes to its buffer.
-#pragma omp parallel num_threads(T) if (T > 1)
-  {
-    const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
-    // A local vector (capacity kept between builds): appending to tbuf_[t] in place would make
-    // the threads write the same cache line (the vectors' headers are adjacent).
-    std::vector<std::int32_t> buf = std::move(tbuf_[t]);
-    buf.clear();
-    const std::size_t a = n * t / static_cast<std::size_t>(T), z = n * (t + 1) / static_cast<std::size_t>(T);
-    // Per-thread scratch kept in the list between builds (plain locals here: a thread_local
-    // lookup is a call in PIC code).
-    std::vector<std::int32_t> row = std::move(trow_[t]);
-    std::vector<double> d2 = std::move(td2_[t]);
-    for (std::size_t i = a; i < z; ++i) {
-      const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
-      std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
-      std::array<long, 3> ca{}, cz{};
-      for (std::size_t d = 0; d < 3; ++d) {
-        ca[d] = c[d] - 1;
-        cz[d] = c[d] + 1;
-        if (nc[d] == 1) ca[d] = cz[d] = 0;
-        else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
-      }
-      std::size_t cnt = 0;
-      // Candidates of the items q0 .. q1-1 (cell order).
-      auto scan = [&](std::size_t q0, std::size_t q1) {
-        if (row.size() < cnt + (q1 - q0)) row.resize(2 * (cnt + (q1 - q0)) + 64);
-        if (d2.size() < q1 - q0) d2.resize(2 * (q1 - q0) + 64);
-        std::int32_t* __restrict out = row.data();
-        double* __restrict dd = d2.data();
-        const double* __restrict xs = xs_.data() + 3 * q0;
-        const std::size_t m = q1 - q0;
-        // Distances first (contiguous positions: vectorizes), then a branch-free compaction
-        // (the test is unpredictable): write always, advance on a hit.
-        if (per.any) {
-          for (std::size_t q = 0; q < m; ++q) {
-            double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-            per.apply(dx, dy, dz);
-            dd[q] = dx * dx + dy * dy + dz * dz;
-          }
-        } else {
-          for (std::size_t q = 0; q < m; ++q) {
-            const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-            dd[q] = dx * dx + dy * dy + dz * dz;
-          }
-        }
-        const std::int32_t* __restrict it = items_.data() + q0;
-        for (std::size_t q = 0; q < m; ++q) {
-          out[cnt] = it[q];
-          cnt += static_cast<std::size_t>((dd[q] < rc2) & (static_cast<std::size_t>(it[q]) != i));
-        }
-      };
-      // Wrap (periodic axes only reach -1 and nc): no integer division per cell.
-      auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
-      const bool xrun = ca[0] >= 0 && cz[0] < nc[0];  // the x-neighbour cells are consecutive
-      for (long kz = ca[2]; kz <= cz[2]; ++kz)
-        for (long ky = ca[1]; ky <= cz[1]; ++ky) {
-          const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
-          if (xrun) {
-            // Consecutive cells hold consecutive items: one contiguous range per (y, z) row.
-            scan(static_cast<std::size_t>(head_[base + static_cast<std::size_t>(ca[0])]),
-                 static_cast<std::size_t>(head_[base + static_cast<std::size_t>(cz[0]) + 1]));
-          } else {
-            for (long kx = ca[0]; kx <= cz[0]; ++kx) {
-              const std::size_t cc = base + static_cast<std::size_t>(wrap(kx, nc[0]));
-              scan(static_cast<std::size_t>(head_[cc]), static_cast<std::size_t>(head_[cc + 1]));
-            }
-          }
-        }
-      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
-      buf.insert(buf.end(), row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
-      off_[i + 1] = static_cast<std::int64_t>(cnt);
+  pairs_.clear();
+  // Candidates j of each searched node i; a pair of two searched nodes is kept from its lower
+  // node only, so each pair appears once.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!mobile_[i]) continue;
+    const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
+    std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
+    std::array<long, 3> ca{}, cz{};
+    for (std::size_t d = 0; d < 3; ++d) {
+      ca[d] = c[d] - 1;
+      cz[d] = c[d] + 1;
+      if (nc[d] == 1) ca[d] = cz[d] = 0;
+      else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
     }
-    tbuf_[t] = std::move(buf);
-    trow_[t] = std::move(row);
-    td2_[t] = std::move(d2);
+    std::size_t cnt = 0;
+    // Candidates of the items q0 .. q1-1 (cell order).
+    auto scan = [&](std::size_t q0, std::size_t q1) {
+      if (row_.size() < cnt + (q1 - q0)) row_.resize(2 * (cnt + (q1 - q0)) + 64);
+      if (d2_.size() < q1 - q0) d2_.resize(2 * (q1 - q0) + 64);
+      std::int32_t* __restrict out = row_.data();
+      double* __restrict dd = d2_.data();
+      const double* __restrict xs = xs_.data() + 3 * q0;
+      const std::size_t m = q1 - q0;
+      // Distances first (contiguous positions: vectorizes), then a branch-free compaction
+      // (the test is unpredictable): write always, advance on a hit.
+      if (per.any) {
+        for (std::size_t q = 0; q < m; ++q) {
+          double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+          per.apply(dx, dy, dz);
+          dd[q] = dx * dx + dy * dy + dz * dz;
+        }
+      } else {
+        for (std::size_t q = 0; q < m; ++q) {
+          const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
+          dd[q] = dx * dx + dy * dy + dz * dz;
+        }
+      }
+      const std::int32_t* __restrict it = items_.data() + q0;
+      for (std::size_t q = 0; q < m; ++q) {
+        out[cnt] = it[q];
+        cnt += static_cast<std::size_t>((dd[q] < rc2) & (static_cast<std::size_t>(it[q]) != i));
+      }
+    };
+    // Wrap (periodic axes only reach -1 and nc): no integer division per cell.
+    auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
+    const bool xrun = ca[0] >= 0 && cz[0] < nc[0];  // the x-neighbour cells are consecutive
+    for (long kz = ca[2]; kz <= cz[2]; ++kz)
+      for (long ky = ca[1]; ky <= cz[1]; ++ky) {
+        const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
+        if (xrun) {
+          // Consecutive cells hold consecutive items: one contiguous range per (y, z) row.
+          scan(static_cast<std::size_t>(head_[base + static_cast<std::size_t>(ca[0])]),
+               static_cast<std::size_t>(head_[base + static_cast<std::size_t>(cz[0]) + 1]));
+        } else {
+          for (long kx = ca[0]; kx <= cz[0]; ++kx) {
+            const std::size_t cc = base + static_cast<std::size_t>(wrap(kx, nc[0]));
+            scan(static_cast<std::size_t>(head_[cc]), static_cast<std::size_t>(head_[cc + 1]));
+          }
+        }
+      }
+    for (std::size_t q = 0; q < cnt; ++q) {
+      const auto j = static_cast<std::size_t>(row_[q]);
+      if (mobile_[j] && j < i) continue;                     // found from j
+      if (bonded != nullptr && bonded_pair(*bonded, i, j)) continue;  // the bond loop's
+      pairs_.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+    }
+  }
+  // Full rows (each node gathers over its own), ascending partners.
+  for (const auto& [i, j] : pairs_) {
+    off_[static_cast<std::size_t>(i) + 1]++;
+    off_[static_cast<std::size_t>(j) + 1]++;
   }
   for (std::size_t i = 0; i < n; ++i) off_[i + 1] += off_[i];
   partner_.resize(static_cast<std::size_t>(off_[n]));
-  for (std::size_t t = 0; t < static_cast<std::size_t>(T); ++t) {
-    const std::size_t a = n * t / static_cast<std::size_t>(T);
-    std::copy(tbuf_[t].begin(), tbuf_[t].end(), partner_.begin() + off_[a]);
+  std::vector<std::int64_t>& fill = fill_;
+  fill.assign(off_.begin(), off_.end() - 1);
+  for (const auto& [i, j] : pairs_) {
+    partner_[static_cast<std::size_t>(fill[static_cast<std::size_t>(i)]++)] = j;
+    partner_[static_cast<std::size_t>(fill[static_cast<std::size_t>(j)]++)] = i;
   }
+  for (std::size_t i = 0; i < n; ++i)
+    if (off_[i + 1] - off_[i] > 1) std::sort(partner_.begin() + off_[i], partner_.begin() + off_[i + 1]);
 }
 
 bool ContactList::stale(const double* x, std::size_t n) const {
@@ -180,10 +202,11 @@ bool ContactList::stale(const double* x, std::size_t n) const {
 }
 
 namespace kernels {
-void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
+std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
                      const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy) {
   const double dmax = 1.35 * p.lc;
   double fx = 0, fy = 0, fz = 0, e = 0;
+  std::size_t hits = 0;
   for (std::size_t q = 0; q < L; ++q) {
     if (flag[q] == 0.0) continue;
     const auto j = static_cast<std::size_t>(row[q]);
@@ -196,6 +219,7 @@ void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, cons
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double d = std::min(0.9 * std::sqrt(ax * ax + ay * ay + az * az), dmax);
     if (!(r < d) || !(r > 0.0)) continue;
+    ++hits;
     const double dr = r - d;
     const double rk = (15.0 * p.c * vol[j]) * (dr / p.delta);
     const double fp = -(rk / r);
@@ -204,12 +228,44 @@ void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, cons
   }
   f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
   if (energy) energy[i] += e;
+  return hits;
+}
+
+std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L, const ContactParams& p,
+                             const double* x, const double* vol, const Periodicity& per, double* F, double* E, std::size_t lo) {
+  const double dmax = 1.35 * p.lc;
+  const std::size_t ii = i - lo;
+  std::size_t hits = 0;
+  double fx = 0, fy = 0, fz = 0, e = 0;
+  for (std::size_t q = 0; q < L; ++q) {
+    if (q > 0 && row[q] == row[q - 1]) continue;  // one pair, several bonds: one contact
+    const auto j = static_cast<std::size_t>(row[q]);
+    double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1], dz = x[3 * i + 2] - x[3 * j + 2];
+    if (per.any) per.apply(dx, dy, dz);
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double d = std::min(0.9 * std::fabs(r0v[q]), dmax);
+    if (!(r < d) || !(r > 0.0)) continue;
+    ++hits;
+    const double dr = r - d;
+    const double rki = (15.0 * p.c * vol[j]) * (dr / p.delta), rkj = (15.0 * p.c * vol[i]) * (dr / p.delta);
+    const double fpi = -(rki / r), fpj = -(rkj / r);
+    fx += dx * fpi; fy += dy * fpi; fz += dz * fpi;
+    const std::size_t jj = j - lo;
+    F[3 * jj] -= dx * fpj; F[3 * jj + 1] -= dy * fpj; F[3 * jj + 2] -= dz * fpj;
+    if (E) {
+      e += 0.5 * 0.5 * rki * dr;
+      E[jj] += 0.5 * 0.5 * rkj * dr;
+    }
+  }
+  F[3 * ii] += fx; F[3 * ii + 1] += fy; F[3 * ii + 2] += fz;
+  if (E) E[ii] += e;
+  return hits;
 }
 }  // namespace kernels
 
-void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
-                    const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
-  kernels::best().contact(list.offsets().data(), list.partners().data(), p, x, x0, vol, n, per, f, energy);
+std::size_t contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
+                           const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+  return kernels::best().contact(list.offsets().data(), list.partners().data(), p, x, x0, vol, n, per, f, energy);
 }
 
 }  // namespace cg::pd

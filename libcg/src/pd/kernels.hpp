@@ -82,15 +82,23 @@ struct Table {
   void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   // Contact forces (cg/pd/contact.hpp) over a full candidate list (each node gathers its row).
-  void (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x, const double* x0,
+  std::size_t (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x, const double* x0,
                   const double* vol, std::size_t n, const Periodicity&, double* f, double* energy);
   const char* isa;
 };
 
 // Contact force (and energy when non-null) on node i from the candidates with flag[q] != 0,
-// evaluated and summed in candidate order (contact.cpp, no reassociation).
-void contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
+// evaluated and summed in candidate order (contact.cpp, no reassociation); returns how many
+// candidates are in contact.
+std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
                      const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy);
+
+// Contact forces of the pairs of one bond row (node i, partners row[0..L), reference lengths
+// |r0v[q]|): for each pair in contact (r < min(0.9 r0, 1.35 lc)) adds its force and energy
+// densities to both ends in window coordinates (F[3 (k - lo)], E[k - lo]; E may be null);
+// a pair listed twice (several bonds) counts once. Returns the number of pairs in contact.
+std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L, const ContactParams& p,
+                             const double* x, const double* vol, const Periodicity& per, double* F, double* E, std::size_t lo);
 
 const Table& generic();
 const Table& avx2();    // only call when the CPU has AVX2 and FMA

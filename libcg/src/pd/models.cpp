@@ -57,6 +57,7 @@ class Pmb final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_); }
+  bool bond_loop_contact() const override { return true; }
 
  private:
   kernels::Scratch sc_;
@@ -74,6 +75,7 @@ class PmbPerBond final : public BondBasedModel {
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     kernels::best().pmb_per_bond(b.micromodulus.data(), delta_, fail_, b, in, out, sc_);
   }
+  bool bond_loop_contact() const override { return true; }
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
     stiffness_bond_based(b, in, delta_, [&](std::size_t q, int d) { return b.micromodulus[2 * q + static_cast<std::size_t>(d)]; }, k);
   }
@@ -120,6 +122,7 @@ class TableModel final : public BondBasedModel {
     kernels::TableData t{&s_, &f_, &w_, b.family.empty() ? nullptr : b.family.data()};
     kernels::best().table(t, delta_, fail_, b, in, out, sc_);
   }
+  bool bond_loop_contact() const override { return true; }
 
  private:
   std::vector<std::vector<double>> s_, f_, w_;
@@ -202,6 +205,7 @@ class Lps final : public Model {
     kernels::LpsData L{K_, G_, inverse_, m_.data(), theta_.data()};
     kernels::best().lps(L, delta_, fail_, b, in, out, sc_);
   }
+  bool bond_loop_contact() const override { return true; }
   const std::vector<double>& theta() const { return theta_; }
 
  private:

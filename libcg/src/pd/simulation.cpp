@@ -46,7 +46,16 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   per_ = periodicity(box_);
   if (opt_.ensemble == "nph" && !(per_.p[0] && per_.p[1] && per_.p[2]))
     throw UsageError("ensemble 'nph' needs a body periodic in x, y and z");
-  if (bonds_.offsets.empty()) bonds_ = body_.bonds.empty() ? build_bonds(body_, model_->horizon()) : bonds_from_body(body_);
+  if (bonds_.offsets.empty()) {
+    if (body_.bonds.empty()) {
+      bonds_ = build_bonds(body_, model_->horizon());
+      // Every pair within the horizon is bonded: the others start farther apart (contact.hpp).
+      // Not under NPH: the periodic images move with the box, which u = x - x0 does not see.
+      if (opt_.ensemble != "nph") min_unbonded_r0_ = model_->horizon();
+    } else {
+      bonds_ = bonds_from_body(body_);
+    }
+  }
   x_ = body_.x0;
   v_ = body_.v0.empty() ? std::vector<double>(3 * n, 0.0) : body_.v0;
   f_.assign(3 * n, 0.0);
@@ -134,21 +143,28 @@ void Simulation::forces(bool energy, bool allow_break) {
   std::fill(f_.begin(), f_.end(), 0.0);
   if (energy) std::fill(energy_.begin(), energy_.end(), 0.0);
   per_.len[0] = box_.len[0]; per_.len[1] = box_.len[1]; per_.len[2] = box_.len[2];
+  // Contact: the bond loop takes the bonded pairs when the model can, the list the others.
+  const bool in_loop = opt_.contact && model_->bond_loop_contact();
+  contact_pairs_ = 0;
   if (opt_.contact) {
-    if (contacts_.stale(x_.data(), n)) contacts_.build(x_.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin);
-    contact_forces(contacts_, cparams_, x_.data(), body_.x0.data(), body_.volume.data(), n, per_, f_.data(),
-                   energy ? energy_.data() : nullptr);
+    if (contacts_.stale(x_.data(), n))
+      contacts_.build(x_.data(), body_.x0.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
+                      in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
+    contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x0.data(), body_.volume.data(), n, per_, f_.data(),
+                                    energy ? energy_.data() : nullptr);
   }
   ForceInput in;
   in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
   in.uniform_volume = uniform_volume_;
   in.s0_min = *std::min_element(s0_.begin(), s0_.end());
+  in.contact = in_loop ? &cparams_ : nullptr;
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
   std::vector<std::uint8_t> saved;
   if (!allow_break) saved = bonds_.broken_flags();
   model_->compute(bonds_, in, out);
+  contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
   if (allow_break) s0_.swap(s0_new_);
   else bonds_.set_broken_flags(saved);

@@ -101,14 +101,15 @@ TEST_P(pdRigidMotion, LinearFieldInterior) {
 INSTANTIATE_TEST_SUITE_P(pdModels, pdRigidMotion, ::testing::Values("pmb", "lps", "lps1", "linear", "table"));
 
 // Total momentum sum_i m_i v_i is conserved by the internal forces (bonds, contact) to
-// round-off. Random velocities large enough to compress some bonds below 0.9 r0 (contact).
+// round-off. Random velocities large enough (strains ~ v / c_sound ~ 0.1) to compress some
+// bonds below 0.9 r0 (contact).
 // Tolerance 1e-11 of sum_i m_i |v_i|: each step adds round-off ~1e-16 of the largest forces.
 TEST(pdDynamics, MomentumConservation) {
   for (const std::string name : {"pmb", "lps"}) {
     Options o = opts();
     auto sim = simulate(block(7, 7, 7, a, rho, false), model(name), o);
     std::mt19937_64 rng(5);
-    std::normal_distribution<double> g(0, 20.0);
+    std::normal_distribution<double> g(0, 300.0);
     for (auto& v : sim->v()) v = g(rng);
     auto momentum = [&](double* scale) {
       std::array<double, 3> p{0, 0, 0};
@@ -121,10 +122,14 @@ TEST(pdDynamics, MomentumConservation) {
     };
     double s0 = 0, s1 = 0;
     const auto p0 = momentum(&s0);
-    sim->run(300);
+    std::size_t touching = 0;  // most pairs in contact at once
+    for (int s = 0; s < 300; ++s) {
+      sim->run(1);
+      touching = std::max(touching, sim->contact_pairs());
+    }
     const auto p1 = momentum(&s1);
     for (int d = 0; d < 3; ++d) EXPECT_LT(std::abs(p1[d] - p0[d]), 1e-11 * s0) << name << " component " << d;
-    EXPECT_GT(sim->contacts().pairs(), 0u);
+    EXPECT_GT(touching, 0u) << name;
   }
 }
 
@@ -176,7 +181,7 @@ TEST_P(pdLammpsForces, Agree) {
     }
   }
   EXPECT_GT(fmax, 0.01 * force_scale());
-  EXPECT_GT(sim->contacts().pairs(), 0u);
+  EXPECT_GT(sim->contact_pairs(), 0u);
   EXPECT_LE(err, 1e-10 * fmax) << name << ": max |f - f_lammps| = " << err << ", max |f| = " << fmax;
 }
 

@@ -2,14 +2,20 @@
 // Short-range contact between nodes (any pair, bonded or not, as LAMMPS PERI): with
 // d_ij = min(0.9 |x0_i - x0_j|, 1.35 lc), a pair closer than d_ij repels with force density on i
 //   f_i = -(15 c V_j (r - d_ij) / delta) (x_i - x_j) / r,   energy 1/2 * 15 c V_i V_j (r - d_ij)^2 / delta
-// (c the model's micromodulus 18K/(pi delta^4), delta the horizon). Candidates come from a cell
-// list over the current positions with a Verlet skin (not from the horizon list); each node's
-// candidates are sorted by index so the force sum does not depend on when the list was built
-// (a candidate out of contact adds nothing). Each node gathers over its own row (race-free).
-// Memory: 4 B per candidate (about 26 per node on a simple-cubic lattice with the default skin)
-// + 8 B per node of offsets + 24 B per node of reference positions for the skin test; the
-// cell-list scratch (reused between builds) adds about 40 B per node.
+// (c the model's micromodulus 18K/(pi delta^4), delta the horizon).
+// Pairs in the bond list (intact or broken) are handled by the models' bond loops, which already
+// have their distance (Model::bond_loop_contact). The ContactList holds the other candidates:
+// found with a cell list over the current positions and a Verlet skin (never from the horizon
+// list), each node's candidates sorted by index so the force sum does not depend on when the
+// list was built (a candidate out of contact adds nothing); each node gathers over its own row.
+// Only pairs with a node that may have moved far enough are searched: a pair outside the bond
+// list has |x0_i - x0_j| >= R (R = delta when the bonds are all pairs within the horizon), so it
+// can only touch (r < 1.35 lc) once |u_i| + |u_j| > R - 1.35 lc (u = x - x0): the nodes with
+// |u| < (R - 1.35 lc - skin)/2 at a build cannot, until the next build, touch each other.
+// Memory: 4 B per candidate + 8 B per node of offsets + 24 B per node of reference positions
+// for the skin test; the cell-list scratch (reused between builds) adds about 40 B per node.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "cg/pd/bonds.hpp"
@@ -18,8 +24,11 @@ namespace cg::pd {
 
 class ContactList {
  public:
-  // cutoff = 1.35 lc; skin extra (length).
-  void build(const double* x, std::size_t n, const Periodicity& per, double cutoff, double skin);
+  // cutoff = 1.35 lc; skin extra (length). bonded: the pairs to leave out (the bond loop's), or
+  // null for all pairs; min_unbonded_r0: a lower bound of |x0_i - x0_j| over the pairs not in
+  // `bonded` (0 when unknown: every node is searched).
+  void build(const double* x, const double* x0, std::size_t n, const Periodicity& per, double cutoff, double skin,
+             const Bonds* bonded, double min_unbonded_r0);
   // True when some node moved more than skin/2 since the last build.
   bool stale(const double* x, std::size_t n) const;
   std::size_t pairs() const { return partner_.size(); }
@@ -36,9 +45,11 @@ class ContactList {
   std::vector<double> xs_;                 // 3N wrapped positions in cell order
   std::vector<std::int32_t> cell_, items_;  // N cell of each node; nodes in cell order
   std::vector<std::int64_t> head_;         // ncell + 1
-  std::vector<std::vector<std::int32_t>> tbuf_;  // per thread: rows of its nodes
-  std::vector<std::vector<std::int32_t>> trow_;  // per thread: one row being built
-  std::vector<std::vector<double>> td2_;         // per thread: squared distances of one cell
+  std::vector<std::uint8_t> mobile_;        // N: searched at this build
+  std::vector<std::int32_t> row_;          // candidates of one node
+  std::vector<double> d2_;                 // squared distances of one cell range
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;  // (i, j) found, each pair once
+  std::vector<std::int64_t> fill_;         // N row fill pointers
   double skin_ = 0;
   std::size_t builds_ = 0;
 };
@@ -49,8 +60,9 @@ struct ContactParams {
   double lc = 0;     // lattice spacing
 };
 
-// Adds contact force densities to f; adds energy densities to energy when non-null.
-void contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
-                    const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy);
+// Adds contact force densities to f; adds energy densities to energy when non-null. Returns the
+// number of the list's pairs in contact.
+std::size_t contact_forces(const ContactList& list, const ContactParams& p, const double* x, const double* x0,
+                           const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy);
 
 }  // namespace cg::pd

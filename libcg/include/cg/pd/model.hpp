@@ -21,6 +21,7 @@
 
 #include "cg/core/config.hpp"
 #include "cg/pd/bonds.hpp"
+#include "cg/pd/contact.hpp"
 
 namespace cg::pd {
 
@@ -41,6 +42,9 @@ struct ForceInput {
   double half_lc = 0;           // half the lattice spacing (partial volumes)
   const double* s0 = nullptr;   // critical stretch per node (previous step)
   double s0_min = -std::numeric_limits<double>::infinity();  // min of s0 (fast path; -inf: unknown)
+  // Short-range contact of the bonded pairs (cg/pd/contact.hpp), added by models whose
+  // bond_loop_contact() is true; null: none.
+  const ContactParams* contact = nullptr;
 };
 
 struct ForceOutput {
@@ -48,6 +52,7 @@ struct ForceOutput {
   double* s0_new = nullptr;     // per node
   double* energy = nullptr;     // per-node energy density W_i, or null when not wanted
   double virial[6] = {0, 0, 0, 0, 0, 0};  // sum over bonds of F ⊗ r (xx yy zz xy xz yz), energy
+  std::size_t contacts = 0;     // bonded pairs in contact (in.contact), accumulated
 };
 
 class Model {
@@ -63,6 +68,9 @@ class Model {
   // Adds bond forces to out.f (and energy densities to out.energy when non-null); sets s0_new;
   // breaks bonds (sign bits of bonds.r0, see bonds.hpp).
   virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
+  // True when compute() adds the contact forces of the bonded pairs for in.contact (the
+  // ContactList then holds only the other pairs); false: the ContactList holds all pairs.
+  virtual bool bond_loop_contact() const { return false; }
   // k_i = sum_j C_ij V_j beta (C = c/|xi|: the stiffness of node i per unit volume), all nodes, for dt.
   virtual void node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const;
   // Parameters as "key=value" text for provenance and LAMMPS export.

@@ -119,6 +119,8 @@ class Simulation {
   // Recomputes f (force density) without advancing (no bond breaking), for tests.
   void compute_forces_only();
   const ContactList& contacts() const { return contacts_; }
+  // Pairs in short-range contact at the last force evaluation (bonded and not).
+  std::size_t contact_pairs() const { return contact_pairs_; }
   // Bytes held per node by the engine's state arrays (body + dynamics + contact list).
   std::size_t node_bytes() const;
 
@@ -149,6 +151,8 @@ class Simulation {
   std::vector<std::uint8_t> keep_bonds_;
   ContactList contacts_;
   ContactParams cparams_;
+  std::size_t contact_pairs_ = 0;
+  double min_unbonded_r0_ = 0;  // lower bound of |xi| over the pairs not bonded (0: unknown)
   std::int64_t step_ = 0;
   double indenter_energy_ = 0, wall_energy_ = 0;
   double virial_[6] = {0, 0, 0, 0, 0, 0};
