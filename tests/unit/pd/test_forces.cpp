@@ -133,25 +133,17 @@ TEST(pdDynamics, MomentumConservation) {
   }
 }
 
-// Forces equal LAMMPS' (lmp subprocess, same data file, displaced configuration, dump of f) to
-// 1e-10 of the largest force: both evaluate the same expressions in double precision; only the
-// summation order differs (round-off ~1e-15 of the largest terms).
-class pdLammpsForces : public ::testing::TestWithParam<std::string> {};
-
-TEST_P(pdLammpsForces, Agree) {
+// Runs lmp (subprocess) on the simulation's body at its current positions x (data file written
+// from x0, then `set atom` to x) and returns the largest |f - f_lammps| and the largest |f_lammps|
+// over all components.
+std::pair<double, double> lammps_force_error(Simulation& sim, const std::string& name) {
   cg::testing::TempDir dir;
-  const std::string name = GetParam();
-  auto sim = simulate(block(9, 8, 7, a, rho, false), model(name), opts());
-  write_lammps_data(*sim, dir / "body.data");
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
+  write_lammps_data(sim, dir / "body.data");
   std::ostringstream set;
   set.precision(17);
-  for (std::size_t i = 0; i < sim->size(); ++i) {
-    for (int d = 0; d < 3; ++d) sim->x()[3 * i + d] = sim->body().x0[3 * i + d] + u(rng);
-    set << "set atom " << sim->body().id[i] << " x " << sim->x()[3 * i] << " y " << sim->x()[3 * i + 1] << " z "
-        << sim->x()[3 * i + 2] << "\n";
-  }
+  for (std::size_t i = 0; i < sim.size(); ++i)
+    set << "set atom " << sim.body().id[i] << " x " << sim.x()[3 * i] << " y " << sim.x()[3 * i + 1] << " z "
+        << sim.x()[3 * i + 2] << "\n";
   dir.write("displace.in", set.str());
   std::ostringstream in;
   in.precision(17);
@@ -162,8 +154,8 @@ TEST_P(pdLammpsForces, Agree) {
      << "dump 1 all custom 1 forces.dump id fx fy fz\ndump_modify 1 format float %.17g sort id\nrun 0\n";
   dir.write("in.test", in.str());
   const auto r = cg::testing::run("cd '" + dir.path().string() + "' && lmp -in in.test -log none -screen none");
-  ASSERT_EQ(r.status, 0) << r.err << r.out;
-  sim->compute_forces_only();
+  EXPECT_EQ(r.status, 0) << r.err << r.out;
+  sim.compute_forces_only();
   std::ifstream df(dir / "forces.dump");
   std::string line;
   for (int k = 0; k < 9; ++k) std::getline(df, line);
@@ -171,21 +163,101 @@ TEST_P(pdLammpsForces, Agree) {
   std::int64_t id;
   double fx, fy, fz;
   while (df >> id >> fx >> fy >> fz) lmp[id] = {fx, fy, fz};
-  ASSERT_EQ(lmp.size(), sim->size());
+  EXPECT_EQ(lmp.size(), sim.size());
   double fmax = 0, err = 0;
-  for (std::size_t i = 0; i < sim->size(); ++i) {
-    const auto& L = lmp.at(sim->body().id[i]);
+  for (std::size_t i = 0; i < sim.size() && lmp.size() == sim.size(); ++i) {
+    const auto& L = lmp.at(sim.body().id[i]);
     for (int d = 0; d < 3; ++d) {
       fmax = std::max(fmax, std::abs(L[d]));
-      err = std::max(err, std::abs(sim->force_density()[3 * i + d] - L[d]));
+      err = std::max(err, std::abs(sim.force_density()[3 * i + d] - L[d]));
     }
   }
+  return {err, fmax};
+}
+
+// Forces equal LAMMPS' (lmp subprocess, same data file, displaced configuration, dump of f) to
+// 1e-10 of the largest force: both evaluate the same expressions in double precision; only the
+// summation order differs (round-off ~1e-15 of the largest terms). The displacements (6% of the
+// spacing) press some bonded neighbours below 0.9 r0: the bond loop's contact is in.
+class pdLammpsForces : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(pdLammpsForces, Agree) {
+  const std::string name = GetParam();
+  auto sim = simulate(block(9, 8, 7, a, rho, false), model(name), opts());
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
+  for (std::size_t i = 0; i < sim->size(); ++i)
+    for (int d = 0; d < 3; ++d) sim->x()[3 * i + d] = sim->body().x0[3 * i + d] + u(rng);
+  const auto [err, fmax] = lammps_force_error(*sim, name);
   EXPECT_GT(fmax, 0.01 * force_scale());
   EXPECT_GT(sim->contact_pairs(), 0u);
   EXPECT_LE(err, 1e-10 * fmax) << name << ": max |f - f_lammps| = " << err << ", max |f| = " << fmax;
 }
 
+// Contact between pairs that share no bond (from the contact list, not the bond loop): two
+// blocks 4 spacings apart (beyond the horizon of 3: no bonds between them), the upper one then
+// moved down by 3.2 spacings (facing layers 0.8 spacing apart, under 1.35 lc) with a 6% jitter.
+// Same tolerance as above. The pressed faces carry forces of order 15 c V 0.55 lc / delta
+// (0.55 lc overlap), far above the round-off; the interior of the blocks (rigid shifts) feels
+// only the jitter.
+TEST_P(pdLammpsForces, UnbondedContact) {
+  const std::string name = GetParam();
+  Body b = block(6, 6, 8, a, rho, false);
+  const double gap = 3 * a;
+  std::vector<char> upper(b.size(), 0);
+  for (std::size_t i = 0; i < b.size(); ++i)
+    if (b.x0[3 * i + 2] > 4 * a) { b.x0[3 * i + 2] += gap; upper[i] = 1; }
+  b.box.len[2] += gap;
+  // Upper-block membership by id (simulate() reorders the nodes).
+  std::map<std::int64_t, char> up;
+  for (std::size_t i = 0; i < b.size(); ++i) up[b.id[i]] = upper[i];
+  auto sim = simulate(std::move(b), model(name), opts());
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
+  for (std::size_t i = 0; i < sim->size(); ++i)
+    for (int d = 0; d < 3; ++d)
+      sim->x()[3 * i + d] = sim->body().x0[3 * i + d] + u(rng) - (d == 2 && up.at(sim->body().id[i]) ? gap + 0.2 * a : 0.0);
+  const auto [err, fmax] = lammps_force_error(*sim, name);
+  EXPECT_GT(sim->contacts().pairs(), 0u);  // the unbonded pairs are in the list
+  EXPECT_GT(fmax, 1.0 * force_scale());
+  EXPECT_LE(err, 1e-10 * fmax) << name << ": max |f - f_lammps| = " << err << ", max |f| = " << fmax;
+}
+
 INSTANTIATE_TEST_SUITE_P(pdModels, pdLammpsForces, ::testing::Values("pmb", "lps"));
+
+// The contact list searches only from nodes that moved far enough to touch an unbonded one
+// (contact.hpp). Two blocks 4 spacings apart collide at 2 x 60 m/s: the run must be bitwise the
+// same as with every node searched at every build (a simulation given its bonds explicitly does
+// not assume they are all the pairs within the horizon), and the collision must really happen
+// through the list (unbonded pairs in contact).
+TEST(pdContact, MovedNodeSearchEqualsFullSearch) {
+  Body b = block(5, 5, 8, a, rho, false);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const bool up = b.x0[3 * i + 2] > 4 * a;
+    if (up) b.x0[3 * i + 2] += 3 * a;
+    b.v0[3 * i + 2] = up ? -60.0 : 60.0;
+  }
+  b.box.len[2] += 3 * a;
+  sort_morton(b);
+  Options o = opts();
+  Failure f;
+  f.s00 = 0.01;
+  Simulation moved(b, make_pmb(cPMB, delta, f), o);
+  Simulation full(b, make_pmb(cPMB, delta, f), o, build_bonds(b, delta));
+  std::size_t listed = 0, touching = 0;
+  for (int s = 0; s < 40; ++s) {
+    moved.run(10);
+    full.run(10);
+    listed = std::max(listed, moved.contacts().pairs());
+    touching = std::max(touching, moved.contact_pairs());
+  }
+  EXPECT_GT(listed, 0u);
+  EXPECT_GT(touching, 0u);
+  EXPECT_GT(full.contacts().builds(), 1u);
+  EXPECT_EQ(moved.x(), full.x());
+  EXPECT_EQ(moved.v(), full.v());
+  EXPECT_EQ(moved.bonds().broken_flags(), full.bonds().broken_flags());
+}
 
 // Bonds are stored once (row of the lower node, partners ascending); read back as directed rows
 // they are exactly the brute-force set of pairs within the horizon (minimum image on periodic
