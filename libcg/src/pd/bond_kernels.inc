@@ -128,14 +128,25 @@ inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const 
   return a;
 }
 
-// Where a thread puts what it adds to nodes of its window [lo, hi): F (3 per node), S (stretch
-// minimum), E (energy density).
+// Where a thread puts what it adds to nodes of its window [lo, hi): F, 4 doubles per node
+// (force density x, y, z and the stretch minimum: one 32-byte read-modify-write per bond end),
+// and E (energy density, 1 per node).
 struct Window {
   double* F;
-  double* S;
   double* E;
   std::size_t lo;
 };
+
+// p[0..2] -= (gx, gy, gz), p[3] = min(p[3], s): one 32-byte read-modify-write.
+inline void update4(double* __restrict p, double gx, double gy, double gz, double s) {
+#if defined(__AVX2__)
+  const __m256d w = _mm256_loadu_pd(p), v = _mm256_set_pd(s, gz, gy, gx);
+  _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+#else
+  p[0] -= gx; p[1] -= gy; p[2] -= gz;
+  p[3] = std::min(p[3], s);
+#endif
+}
 
 struct RowSums {
   double w[6] = {0, 0, 0, 0, 0, 0};
@@ -143,7 +154,8 @@ struct RowSums {
 };
 
 // One node's row of bonds: (A) the bond terms, vectorized (broken bonds masked), the i-side sums
-// in registers and the j-side terms into scratch; (B) the j-side scatter into the window;
+// in registers and the j-side terms into scratch; (B) the j-side scatter into the window (one
+// 32-byte read-modify-write per bond, update4);
 // (C) failure bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the
 // previous step); (D) when (A) saw a bond that may be in contact, the contact forces of the
 // row's pairs (contact.cpp, exact and in bond order). noinline: OpenMP outlines the parallel region into a function without this
@@ -210,24 +222,20 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   double smin = kInf, smax = -kInf;
   {
     double* __restrict Fw = win.F;
-    double* __restrict Sw = win.S;
     const std::size_t lo = win.lo;
     const std::size_t ii = i - lo;
     for (std::size_t q = 0; q < L; ++q) {
       const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
       const double sq = sv[q];
-      Fw[3 * jj] -= gx[q];
-      Fw[3 * jj + 1] -= gy[q];
-      Fw[3 * jj + 2] -= gz[q];
-      Sw[jj] = std::min(Sw[jj], sq);
+      update4(Fw + 4 * jj, gx[q], gy[q], gz[q], sq);
       smin = std::min(smin, sq);
       smax = std::max(smax, sq < kInf ? sq : -kInf);
       if constexpr (Energy) win.E[jj] += ev[q];
     }
-    Fw[3 * ii] += fx;
-    Fw[3 * ii + 1] += fy;
-    Fw[3 * ii + 2] += fz;
-    Sw[ii] = std::min(Sw[ii], smin);
+    Fw[4 * ii] += fx;
+    Fw[4 * ii + 1] += fy;
+    Fw[4 * ii + 2] += fz;
+    Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);  // (scalar: a vector built from the (A) sums stops GCC 12 vectorizing (A))
     if constexpr (Energy) win.E[ii] += e;
   }
   // (C)
@@ -257,8 +265,8 @@ inline int threads_for(std::size_t n) {
   return std::max(1, std::min(omp_get_max_threads(), static_cast<int>(n / 64)));
 }
 
-// Sums the thread windows into the node arrays in thread order (T > 1) and sets s0_new.
-// F_out/E_out may be null (not wanted); on 1 thread they were written directly.
+// Sums the thread windows into the node arrays in thread order and sets s0_new. E_out may be
+// null (not wanted); on 1 thread the energy was written directly.
 inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_out, double* s0_new, const Failure& fail,
                            bool energy) {
   const int T = sc.threads;
@@ -269,17 +277,13 @@ inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_
       const auto tt = static_cast<std::size_t>(t);
       if (j < sc.lo[tt] || j >= sc.hi[tt]) continue;
       const std::size_t jj = j - sc.lo[tt];
-      if (T > 1) {
-        const double* Ft = sc.F[tt].data();
-        fx += Ft[3 * jj]; fy += Ft[3 * jj + 1]; fz += Ft[3 * jj + 2];
-        if (energy) e += sc.E[tt][jj];
-      }
-      sm = std::min(sm, sc.S[tt][jj]);
+      const double* Ft = sc.F[tt].data() + 4 * jj;
+      fx += Ft[0]; fy += Ft[1]; fz += Ft[2];
+      sm = std::min(sm, Ft[3]);
+      if (T > 1 && energy) e += sc.E[tt][jj];
     }
-    if (T > 1) {
-      f_out[3 * j] += fx; f_out[3 * j + 1] += fy; f_out[3 * j + 2] += fz;
-      if (energy) e_out[j] += e;
-    }
+    f_out[3 * j] += fx; f_out[3 * j + 1] += fy; f_out[3 * j + 2] += fz;
+    if (T > 1 && energy) e_out[j] += e;
     // s0 for the next step: max over unbroken bonds of (s00 - alpha s) = s00 - alpha min(s).
     s0_new[j] = sm < kInf ? fail.s00 - fail.alpha * sm : DBL_MAX;
   }
@@ -301,13 +305,12 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
   {
     const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
     const std::size_t lo = sc.lo[t], mid = sc.lo[t + 1], hi = sc.hi[t];
-    Window w{T > 1 ? sc.F[t].data() : out.f, sc.S[t].data(), nullptr, lo};
+    Window w{sc.F[t].data(), nullptr, lo};
     if (Energy) w.E = T > 1 ? sc.E[t].data() : out.energy;
-    if (T > 1) {
-      std::fill(w.F, w.F + 3 * (hi - lo), 0.0);
-      if (Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
+    for (std::size_t k = 0; k < hi - lo; ++k) {
+      w.F[4 * k] = 0; w.F[4 * k + 1] = 0; w.F[4 * k + 2] = 0; w.F[4 * k + 3] = kInf;
     }
-    std::fill(w.S, w.S + (hi - lo), kInf);
+    if (T > 1 && Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
     double* scr = row_scratch(5 * sc.max_row);  // once per thread (thread_local lookups are calls in PIC code)
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;

@@ -251,13 +251,13 @@ std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const doubl
     const double fpi = -(rki / r), fpj = -(rkj / r);
     fx += dx * fpi; fy += dy * fpi; fz += dz * fpi;
     const std::size_t jj = j - lo;
-    F[3 * jj] -= dx * fpj; F[3 * jj + 1] -= dy * fpj; F[3 * jj + 2] -= dz * fpj;
+    F[4 * jj] -= dx * fpj; F[4 * jj + 1] -= dy * fpj; F[4 * jj + 2] -= dz * fpj;
     if (E) {
       e += 0.5 * 0.5 * rki * dr;
       E[jj] += 0.5 * 0.5 * rkj * dr;
     }
   }
-  F[3 * ii] += fx; F[3 * ii + 1] += fy; F[3 * ii + 2] += fz;
+  F[4 * ii] += fx; F[4 * ii + 1] += fy; F[4 * ii + 2] += fz;
   if (E) E[ii] += e;
   return hits;
 }

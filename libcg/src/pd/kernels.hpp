@@ -9,7 +9,7 @@
 // private window buffer covering the nodes it can touch, [lo_t, hi_t) with hi_t = 1 + the
 // largest partner in its rows (nodes are sorted along a space-filling curve, so windows are
 // short). The windows are then summed node by node in thread order: no data races, no atomics,
-// and bitwise reproducible for a fixed thread count (on 1 thread the loop writes f directly).
+// and bitwise reproducible for a fixed thread count.
 // Buffers grow and are reused: no per-step allocation.
 #include <algorithm>
 #include <cstdint>
@@ -31,7 +31,7 @@ struct Scratch {
   int threads = 0;
   std::size_t n = 0, nb = 0, max_row = 0;
   std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
-  std::vector<std::vector<double>> F, S, E;  // per thread: 3 w, w, w (w = hi - lo)
+  std::vector<std::vector<double>> F, S, E;  // per thread: 4 w (force, stretch minimum), w (LPS), w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
   // (Re)plans the row split for T threads when the bonds or the thread count changed.
   void plan(const Bonds& b, std::size_t nodes, int T) {
@@ -60,7 +60,7 @@ struct Scratch {
     E.resize(static_cast<std::size_t>(T));
     for (int t = 0; t < T; ++t) {
       const std::size_t w = hi[static_cast<std::size_t>(t)] - lo[static_cast<std::size_t>(t)];
-      F[static_cast<std::size_t>(t)].resize(3 * w);
+      F[static_cast<std::size_t>(t)].resize(4 * w);
       S[static_cast<std::size_t>(t)].resize(w);
     }
   }
@@ -95,7 +95,7 @@ std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t 
 
 // Contact forces of the pairs of one bond row (node i, partners row[0..L), reference lengths
 // |r0v[q]|): for each pair in contact (r < min(0.9 r0, 1.35 lc)) adds its force and energy
-// densities to both ends in window coordinates (F[3 (k - lo)], E[k - lo]; E may be null);
+// densities to both ends in window coordinates (F[4 (k - lo) + 0..2], E[k - lo]; E may be null);
 // a pair listed twice (several bonds) counts once. Returns the number of pairs in contact.
 std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L, const ContactParams& p,
                              const double* x, const double* vol, const Periodicity& per, double* F, double* E, std::size_t lo);
