@@ -139,7 +139,7 @@ struct Window {
 
 // p[0..2] -= (gx, gy, gz), p[3] = min(p[3], s): one 32-byte read-modify-write.
 inline void update4(double* __restrict p, double gx, double gy, double gz, double s) {
-#if defined(__AVX2__)
+#if defined(CG_PD_VEC256)
   const __m256d w = _mm256_loadu_pd(p), v = _mm256_set_pd(s, gz, gy, gx);
   _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
 #else
@@ -177,8 +177,11 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   const F f = fn;
   double fx = 0, fy = 0, fz = 0, e = 0;
   double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
-  double hits = 0;
+  double hits = 0, over = 0;
   const double c09 = a.c09, cdmax = a.cdmax;
+  // Breaking fast path: no bond of the row can break unless an intact one is stretched beyond
+  // every threshold it could meet, min(s0_i, min_k s0_k).
+  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   // (A)
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
@@ -207,7 +210,9 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     gx[q] = dx * tj;
     gy[q] = dy * tj;
     gz[q] = dz * tj;
-    sv[q] = alive != 0.0 ? s : kInf;
+    const double sq = alive != 0.0 ? s : kInf;
+    sv[q] = sq;
+    over += sq > thr && sq < kInf ? 1.0 : 0.0;
     if constexpr (Energy) {
       double ei, ej;
       f.energy(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ei, ej);
@@ -218,18 +223,32 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
       w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
     }
   }
-  // (B) (and the row's stretch extremes, for s0 and the breaking fast path)
-  double smin = kInf, smax = -kInf;
+  // (B) (and the row's stretch minimum, for s0: the order of a min does not matter, there is no
+  // -0 stretch and no NaN)
+  double smin = kInf;
   {
     double* __restrict Fw = win.F;
     const std::size_t lo = win.lo;
     const std::size_t ii = i - lo;
-    for (std::size_t q = 0; q < L; ++q) {
+    std::size_t q = 0;
+#if defined(CG_PD_VEC256)
+    __m256d mn = _mm256_set1_pd(kInf);
+    for (; q + 4 <= L; q += 4) {
+      mn = _mm256_min_pd(mn, _mm256_loadu_pd(sv + q));
+      for (std::size_t k = q; k < q + 4; ++k) {
+        const std::size_t jj = static_cast<std::size_t>(partner[k]) - lo;
+        update4(Fw + 4 * jj, gx[k], gy[k], gz[k], sv[k]);
+        if constexpr (Energy) win.E[jj] += ev[k];
+      }
+    }
+    alignas(32) double m4[4];
+    _mm256_store_pd(m4, mn);
+    smin = std::min(std::min(m4[0], m4[1]), std::min(m4[2], m4[3]));
+#endif
+    for (; q < L; ++q) {
       const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
-      const double sq = sv[q];
-      update4(Fw + 4 * jj, gx[q], gy[q], gz[q], sq);
-      smin = std::min(smin, sq);
-      smax = std::max(smax, sq < kInf ? sq : -kInf);
+      update4(Fw + 4 * jj, gx[q], gy[q], gz[q], sv[q]);
+      smin = std::min(smin, sv[q]);
       if constexpr (Energy) win.E[jj] += ev[q];
     }
     Fw[4 * ii] += fx;
@@ -241,8 +260,7 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   // (C)
   if (a.can_break && a.no_fail[i] == 0) {
     const double s0i = a.s0[i];
-    // Fast path: no bond of the row can break when its largest stretch is below every threshold.
-    if (smax > std::min(s0i, a.s0_min)) {
+    if (over != 0.0) {
       double* br = a.r0v + k0;
       for (std::size_t q = 0; q < L; ++q) {
         const double sk = sv[q];

@@ -15,7 +15,9 @@
 
 namespace cg::pd::kernels {
 namespace avx512_isa {
+#define CG_PD_VEC256 1  // 256-bit intrinsics in bond_kernels.inc (#pragma GCC target defines no __AVX2__)
 #include "bond_kernels.inc"
+#undef CG_PD_VEC256
 }  // namespace avx512_isa
 
 const Table& avx512() {
