@@ -1,6 +1,7 @@
 #include "cg/pd/body.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <numeric>
@@ -49,6 +50,25 @@ std::string trim_comment(const std::string& s) {
 
 }  // namespace
 
+namespace {
+// Whitespace-separated numbers of one line, parsed with std::from_chars (an istringstream per
+// line cost ~2 us; data files have one line per node). A token must be a whole number.
+struct Tokens {
+  const char* p;
+  const char* end;
+  explicit Tokens(const std::string& s) : p(s.data()), end(s.data() + s.size()) {}
+  template <class T>
+  bool next(T& v) {
+    while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+    if (p < end && *p == '+') ++p;  // from_chars takes no leading '+'
+    const auto r = std::from_chars(p, end, v);
+    if (r.ec != std::errc() || (r.ptr < end && *r.ptr != ' ' && *r.ptr != '\t' && *r.ptr != '\r')) return false;
+    p = r.ptr;
+    return true;
+  }
+};
+}  // namespace
+
 Body read_lammps_peri_data(const std::filesystem::path& path, const std::string& unit_style) {
   std::ifstream in(path);
   if (!in) throw Error(path.string() + ": cannot open the LAMMPS data file");
@@ -69,7 +89,6 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
     ++lineno;
     const std::string t = trim_comment(line);
     if (t.empty()) continue;
-    std::istringstream ss(t);
     if (std::isalpha(static_cast<unsigned char>(t[0]))) {
       section = t.substr(0, t.find_first_of(" \t"));
       if (section != "Atoms" && section != "Velocities" && section != "Masses")
@@ -87,6 +106,7 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
     }
     if (section.empty()) {
       // header
+      std::istringstream ss(t);
       if (t.find("atom types") != std::string::npos) continue;
       if (t.find("atoms") != std::string::npos) {
         ss >> natoms;
@@ -109,8 +129,8 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       std::int64_t id = 0;
       int type = 0;
       double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
-      ss >> id >> type >> vol >> rho >> x >> y >> zz;
-      if (!ss) fail("expected 'id type volume density x y z' (atom_style peri)");
+      Tokens tk(t);
+      if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz))) fail("expected 'id type volume density x y z' (atom_style peri)");
       if (!(vol > 0) || !std::isfinite(vol)) fail("atom " + std::to_string(id) + ": volume must be positive and finite");
       if (!(rho > 0) || !std::isfinite(rho)) fail("atom " + std::to_string(id) + ": density must be positive and finite");
       if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(zz)) fail("atom " + std::to_string(id) + ": position is not finite");
@@ -122,8 +142,8 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
     } else if (section == "Velocities") {
       std::int64_t id = 0;
       double vx = 0, vy = 0, vz = 0;
-      ss >> id >> vx >> vy >> vz;
-      if (!ss) fail("expected 'id vx vy vz'");
+      Tokens tk(t);
+      if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
       vel_id.push_back(id);
       vel.insert(vel.end(), {vx, vy, vz});
     }
