@@ -24,7 +24,7 @@ def lammps(log):
 
 
 def cgpd(err):
-    m = re.search(r"(\d+) steps in ([0-9.eE+-]+) s \(time stepping only; CPU time of all threads ([0-9.eE+-]+) s\): ([0-9.eE+-]+) directed-bond updates/s; "
+    m = re.search(r"(\d+) steps in ([0-9.eE+-]+) s \(time stepping only; CPU time of all threads(?: over the loop, output included,)? ([0-9.eE+-]+) s\): ([0-9.eE+-]+) directed-bond updates/s; "
                   r"(\d+) nodes, ([0-9.eE+-]+) directed bonds, ([0-9.eE+-]+) bytes per directed bond, ([0-9.eE+-]+) bytes per node",
                   open(err).read())
     return m

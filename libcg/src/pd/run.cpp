@@ -238,12 +238,12 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
     double seconds = 0, cpu_seconds = 0;
     const std::int64_t start = sim.step_count();
+    // CPU time over the whole loop (std::clock is a system call, ~1.4 us: not per step).
+    const std::clock_t c_loop = std::clock();
     for (std::int64_t s = 1; s <= plan.steps; ++s) {
       const auto t_a = std::chrono::steady_clock::now();
-      const std::clock_t c_a = std::clock();
       sim.step();
       seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
-      cpu_seconds += static_cast<double>(std::clock() - c_a) / CLOCKS_PER_SEC;
       bar.tick();
       const bool last = s == plan.steps;
       const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
@@ -261,13 +261,14 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       }
     }
     (void)start;
+    cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
     bar.done();
     {
       // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
       const double nnz = static_cast<double>(sim.bonds().directed());
       std::ostringstream msg;
       msg.precision(4);
-      msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+      msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
           << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << static_cast<double>(sim.bonds().bytes()) / nnz
           << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
           << static_cast<double>(sim.bonds().bytes()) / static_cast<double>(sim.bonds().size()) << " bytes per bond; contact list built "
