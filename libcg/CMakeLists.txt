@@ -10,7 +10,7 @@ target_include_directories(cg PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(cg SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 target_link_libraries(cg
-  PUBLIC Eigen3::Eigen LAMMPS::lammps MPI::MPI_CXX ${HDF5_C_LIBRARIES} GSL::gsl PkgConfig::FFTW3
+  PUBLIC Eigen3::Eigen LAMMPS::lammps MPI::MPI_CXX ${CG_HDF5_LIBRARIES} GSL::gsl PkgConfig::FFTW3
          OpenMP::OpenMP_CXX Threads::Threads
   PRIVATE toml11::toml11 OpenSSL::Crypto ZLIB::ZLIB)
 target_compile_options(cg PRIVATE ${CG_WARNINGS})
