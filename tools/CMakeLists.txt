@@ -1,5 +1,5 @@
 # One executable per folder tools/<name>/main.cpp, all sharing tools/app (CLI base).
-add_library(cg_app STATIC app/app.cpp)
+add_library(cg_app STATIC app/app.cpp app/app_mpi.cpp)
 target_include_directories(cg_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cg_app PUBLIC cg::cg CLI11::CLI11)
 target_compile_options(cg_app PRIVATE ${CG_WARNINGS})

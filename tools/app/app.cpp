@@ -1,7 +1,5 @@
 #include "app/app.hpp"
 
-#include <mpi.h>
-
 #include <cstdio>
 
 #include "cg/core/error.hpp"
@@ -41,23 +39,10 @@ io::Provenance App::provenance(const Config& cfg) const {
   return p;
 }
 
-int App::run(int argc, char** argv, const std::function<int()>& body, bool mpi) {
+int App::run(int argc, char** argv, const std::function<int()>& body, const MpiHooks* mpi) {
   argv_.assign(argv, argv + argc);
-  if (mpi) {
-    int provided = 0;
-    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  }
-  auto finish = [&](int code) {
-    if (mpi) {
-      // A failure on one rank only (e.g. I/O on rank 0) must not leave the others waiting.
-      int worst = code;
-      MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-      MPI_Finalize();
-      return worst;
-    }
-    return code;
-  };
+  if (mpi) mpi->init(&argc, &argv, &rank);
+  auto finish = [&](int code) { return mpi ? mpi->finish(code) : code; };
   auto say = [&](const std::string& msg) {
     if (rank == 0) std::fprintf(stderr, "%s: %s\n", name_.c_str(), msg.c_str());
   };

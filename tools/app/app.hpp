@@ -13,6 +13,12 @@
 
 namespace cg::app {
 
+// MPI start and end for App::run (defined in app_mpi.cpp, linked only by the tools that use it).
+struct MpiHooks {
+  void (*init)(int* argc, char*** argv, int* rank);
+  int (*finish)(int code);  // worst exit code over the ranks; finalises MPI
+};
+
 class App {
  public:
   App(std::string name, std::string description, std::string example);
@@ -24,9 +30,10 @@ class App {
   // Adds -c/--config and --set.
   void add_config(const std::string& help = "configuration file (TOML)");
 
-  // Parses argv and calls body; maps exceptions to exit codes. With mpi = true, MPI is
-  // initialised before parsing and finalised after; only rank 0 prints errors.
-  int run(int argc, char** argv, const std::function<int()>& body, bool mpi = false);
+  // Parses argv and calls body; maps exceptions to exit codes. With mpi (mpi_hooks() of
+  // app_mpi.hpp), MPI is initialised before parsing and finalised after; only rank 0 prints
+  // errors. Tools without MPI do not link it (one fewer set of libraries to load at start-up).
+  int run(int argc, char** argv, const std::function<int()>& body, const MpiHooks* mpi = nullptr);
 
   // The configuration: the file given with -c (or `defaults` text when none), plus --set.
   Config load_config(const std::string& defaults = "") const;

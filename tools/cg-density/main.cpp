@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
-#include "app/app.hpp"
+#include "app/app_mpi.hpp"
 #include "cg/core/error.hpp"
 #include "cg/density/kernel.hpp"
 #include "cg/density/run.hpp"
@@ -47,5 +47,5 @@ int main(int argc, char** argv) {
                     << " s (stamping " << s.field_seconds << " s) -> " << fs::absolute(app.output).string() << "\n";
         return 0;
       },
-      true);
+      cg::app::mpi_hooks());
 }

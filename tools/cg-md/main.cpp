@@ -2,7 +2,7 @@
 #include <filesystem>
 #include <iostream>
 
-#include "app/app.hpp"
+#include "app/app_mpi.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
@@ -74,5 +74,5 @@ int main(int argc, char** argv) {
                     << " (mean T " << sum.mean_temperature << "; LAMMPS log " << sum.log.string() << ")\n";
         return 0;
       },
-      true);
+      cg::app::mpi_hooks());
 }
