@@ -123,7 +123,7 @@ struct RowArgs {
 
 inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
   RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
-            std::isfinite(fail.s00), delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
+            std::isfinite(fail.s00) && in.allow_break, delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
             in.per, 0.9 * (1.0 + 1e-9), in.contact ? 1.35 * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
   return a;
 }

@@ -161,13 +161,11 @@ void Simulation::forces(bool energy, bool allow_break) {
   in.contact = in_loop ? &cparams_ : nullptr;
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
-  std::vector<std::uint8_t> saved;
-  if (!allow_break) saved = bonds_.broken_flags();
+  in.allow_break = allow_break;
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
   if (allow_break) s0_.swap(s0_new_);
-  else bonds_.set_broken_flags(saved);
   add_external(energy);
   const double ftm2v = u_->ftm2v;
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
@@ -289,12 +287,13 @@ void Simulation::run(std::int64_t steps) {
 void Simulation::compute_forces_only() { forces(false, false); }
 
 ThermoRow Simulation::thermo() {
-  // Energies need a force evaluation with energy accumulation; keep f, a and the bonds untouched.
-  const auto f_save = f_;
-  const auto a_save = a_;
+  // Energies need a force evaluation with energy accumulation; keep f, a and the bonds untouched
+  // (buffers kept between calls: no allocation per thermo row).
+  f_save_ = f_;
+  a_save_ = a_;
   forces(true, false);
-  f_ = f_save;
-  a_ = a_save;
+  f_.swap(f_save_);
+  a_.swap(a_save_);
   ThermoRow t;
   t.step = step_;
   t.time = time();

@@ -45,6 +45,7 @@ struct ForceInput {
   // Short-range contact of the bonded pairs (cg/pd/contact.hpp), added by models whose
   // bond_loop_contact() is true; null: none.
   const ContactParams* contact = nullptr;
+  bool allow_break = true;      // false: evaluate only (energies for thermo output), break no bond
 };
 
 struct ForceOutput {

@@ -143,6 +143,7 @@ class Simulation {
   Box box_;
   Periodicity per_;
   std::vector<double> x_, v_, f_, a_, s0_, s0_new_, energy_;
+  std::vector<double> f_save_, a_save_;  // thermo(): f and a around its energy evaluation
   std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
   std::vector<std::array<double, 3>> group_velocity_;
   std::vector<std::int32_t> group_bc_;                 // node -> index of its kinematic boundary (or -1)
