@@ -338,6 +338,7 @@ std::size_t Simulation::node_bytes() const {
   const std::size_t n = body_.size();
   std::size_t b = n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
   b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 + energy_.size() * 8;
+  b += f_save_.size() * 8 + a_save_.size() * 8;
   b += group_.size() + group_velocity_.size() * 24 + group_bc_.size() * 4 + body_force_.size() * 8;
   for (const auto& g : bc_nodes_) b += g.size() * 4;
   b += contacts_.offsets().size() * 8 + contacts_.partners().size() * 4 + 3 * n * 8;

@@ -9,8 +9,9 @@
 // Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length; its sign bit is the
 // broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed bond
 // (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. A body.h5 may add a micromodulus
-// (2 doubles per bond, one per direction) or a force-table family (2 int32 per bond). With T > 1
-// threads the loops add window buffers of about 32 B per node per thread.
+// (2 doubles per bond, one per direction) or a force-table family (2 int32 per bond). The bond
+// loops add a window of 32 B per node per thread (force and stretch minimum of the nodes the
+// thread's rows reach, kernels.hpp), 8 B more with energies.
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
 #include <cmath>
