@@ -155,11 +155,11 @@ struct RowSums {
 
 // One node's row of bonds: (A) the bond terms, vectorized (broken bonds masked), the i-side sums
 // in registers and the j-side terms into scratch; (B) the j-side scatter into the window (one
-// 32-byte read-modify-write per bond, update4);
-// (C) failure bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the
-// previous step); (D) when (A) saw a bond that may be in contact, the contact forces of the
-// row's pairs (contact.cpp, exact and in bond order). noinline: OpenMP outlines the parallel region into a function without this
-// file's target/optimize flags; this one keeps them.
+// 32-byte read-modify-write per bond, update4); (C) failure bookkeeping on the stretches
+// (LAMMPS: break when s > min(s0_i, s0_j) of the previous step); (D) when (A) saw a bond that
+// may be in contact, the contact forces of the row's pairs (contact.cpp, exact, in bond order).
+// noinline: OpenMP outlines the parallel region into a function without this file's
+// target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                            const Window& win, double* __restrict gx, double* __restrict gy,
@@ -251,10 +251,11 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
       smin = std::min(smin, sv[q]);
       if constexpr (Energy) win.E[jj] += ev[q];
     }
+    // Scalar on purpose: building a vector from the (A) sums stops GCC 12 from vectorizing (A).
     Fw[4 * ii] += fx;
     Fw[4 * ii + 1] += fy;
     Fw[4 * ii + 2] += fz;
-    Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);  // (scalar: a vector built from the (A) sums stops GCC 12 vectorizing (A))
+    Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);
     if constexpr (Energy) win.E[ii] += e;
   }
   // (C)
@@ -474,10 +475,11 @@ void table_entry(const TableData& t, double delta, const Failure& f, Bonds& b, c
 // contact.cpp, so the force does not depend on which out-of-contact candidates the current list
 // holds nor on their position in it (bitwise restarts).
 template <bool Periodic>
-__attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0, std::int64_t k1,
-                                           const ContactParams& p, const double* __restrict x, const double* __restrict x0,
-                                           const double* __restrict vol, const Periodicity& per, double* __restrict f,
-                                           double* __restrict energy, double* __restrict flag) {
+__attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int32_t* __restrict pa, std::int64_t k0,
+                                                  std::int64_t k1, const ContactParams& p, const double* __restrict x,
+                                                  const double* __restrict x0, const double* __restrict vol,
+                                                  const Periodicity& per, double* __restrict f, double* __restrict energy,
+                                                  double* __restrict flag) {
   const double dmax = 1.35 * p.lc;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
@@ -503,8 +505,9 @@ __attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int3
 }
 
 template <bool Periodic, bool Energy>
-std::size_t contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x, const double* x0,
-                  const double* vol, std::size_t n, const Periodicity& per, double* f, double* energy) {
+std::size_t contact_loop(const std::int64_t* off, const std::int32_t* pa, const ContactParams& p, const double* x,
+                         const double* x0, const double* vol, std::size_t n, const Periodicity& per, double* f,
+                         double* energy) {
   const auto nn = static_cast<std::int64_t>(n);
   std::size_t max_row = 0;
   for (std::size_t i = 0; i < n; ++i) max_row = std::max(max_row, static_cast<std::size_t>(off[i + 1] - off[i]));
