@@ -48,9 +48,6 @@ std::string trim_comment(const std::string& s) {
   return t.substr(a, z - a + 1);
 }
 
-}  // namespace
-
-namespace {
 // Whitespace-separated numbers of one line, parsed with std::from_chars (an istringstream per
 // line cost ~2 us; data files have one line per node). A token must be a whole number.
 struct Tokens {
@@ -130,7 +127,8 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       int type = 0;
       double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
       Tokens tk(t);
-      if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz))) fail("expected 'id type volume density x y z' (atom_style peri)");
+      if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
+        fail("expected 'id type volume density x y z' (atom_style peri)");
       if (!(vol > 0) || !std::isfinite(vol)) fail("atom " + std::to_string(id) + ": volume must be positive and finite");
       if (!(rho > 0) || !std::isfinite(rho)) fail("atom " + std::to_string(id) + ": density must be positive and finite");
       if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(zz)) fail("atom " + std::to_string(id) + ": position is not finite");

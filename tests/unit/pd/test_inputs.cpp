@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "cg/core/error.hpp"
 #include "cg/io/hdf5.hpp"
 #include "pd_util.hpp"
 #include "support/testing.hpp"
@@ -255,4 +256,30 @@ TEST(pdInputs, StableStep) {
   const auto r = cg::testing::run("cd '" + dir.path().string() + "' && " + cg::testing::tool("cg-pd").string() + " -q -c run.toml -o pd.h5");
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("exceeds the stable step"), std::string::npos) << r.err;
+}
+
+// LAMMPS data file (atom_style peri) parsing: numbers in any C format (signs, exponents), extra
+// columns (image flags) ignored, Velocities matched by id; a malformed number is one error naming
+// the file and line.
+TEST(pdInputs, LammpsPeriDataParsing) {
+  cg::testing::TempDir dir;
+  const std::string head = "title\n\n2 atoms\n1 atom types\n-1 1 xlo xhi\n-1 1 ylo yhi\n-1 1 zlo zhi\n\nAtoms # peri\n\n";
+  dir.write("ok.data", head + "1 1 1.25e-10 2200 +0.5e-3 -0.0 0 0 0 0\n2 1 1.25E-10 2.2e3 0.0005 0.0005 0 1 0 0\n\n"
+                                  "Velocities\n\n2 1.5 -2 0\n1 0 0 +3\n");
+  const Body b = read_lammps_peri_data(dir / "ok.data", "si");
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_EQ(b.id[1], 2);
+  EXPECT_DOUBLE_EQ(b.volume[1], 1.25e-10);
+  EXPECT_DOUBLE_EQ(b.density[1], 2200.0);
+  EXPECT_DOUBLE_EQ(b.x0[0], 0.5e-3);
+  EXPECT_DOUBLE_EQ(b.x0[4], 0.0005);
+  EXPECT_DOUBLE_EQ(b.v0[3], 1.5);
+  EXPECT_DOUBLE_EQ(b.v0[2], 3.0);
+  dir.write("bad.data", head + "1 1 1.25e-10 2200 0 0 0\n2 1 1.25e-10 2200 0.0005 0.0x05 0\n");
+  try {
+    (void)read_lammps_peri_data(dir / "bad.data", "si");
+    FAIL() << "no error for a malformed number";
+  } catch (const cg::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.data:12: expected 'id type volume density x y z'"), std::string::npos) << e.what();
+  }
 }
