@@ -4,7 +4,6 @@
 #include <array>
 #include <cmath>
 
-#include <omp.h>
 
 #include "kernels.hpp"
 
