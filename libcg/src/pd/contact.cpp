@@ -4,7 +4,6 @@
 #include <array>
 #include <cmath>
 
-
 #include "kernels.hpp"
 
 namespace cg::pd {
