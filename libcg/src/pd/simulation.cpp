@@ -183,11 +183,16 @@ void Simulation::add_external(bool energy) {
     const auto& id = opt_.indenter;
     const double t = time();
     const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
+    // r >= radius exactly when r^2 >= radius^2 rounded up: a margin keeps every node the exact
+    // test (dr < 0) would take.
+    const double r2 = id.radius * id.radius * (1.0 + 1e-12);
     double e = 0;
 #pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodesStreaming)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
-      const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double rsq = dx * dx + dy * dy + dz * dz;
+      if (rsq >= r2) continue;  // outside (no square root for the many nodes away from it)
+      const double r = std::sqrt(rsq);
       const double dr = r - id.radius;
       if (dr >= 0.0) continue;
       const double fmag = id.k * dr * dr;
