@@ -512,7 +512,7 @@ std::size_t contact_loop(const std::int64_t* off, const std::int32_t* pa, const 
   std::size_t max_row = 0;
   for (std::size_t i = 0; i < n; ++i) max_row = std::max(max_row, static_cast<std::size_t>(off[i + 1] - off[i]));
   std::size_t hits = 0;
-#pragma omp parallel reduction(+ : hits) if (n >= kOmpMinNodes && off[n] > 0)
+#pragma omp parallel reduction(+ : hits) if (n >= kOmpMinNodes)
   {
     double* scr = row_scratch(max_row);  // once per thread
 #pragma omp for schedule(static)
