@@ -4,7 +4,7 @@
 // time by the CPU's features.
 //
 // Thread scheme (bonds stored once, forces to both ends, see cg/pd/bonds.hpp): thread t owns the
-// rows [lo_t, lo_{t+1}) (balanced by bond count) and so the bonds in them (their broken flags
+// rows [lo_t, lo_{t+1}) (balanced by the row cost model below) and so the bonds in them (their broken flags
 // are written by that thread only). It accumulates forces, stretch minima and energies into a
 // private window buffer covering the nodes it can touch, [lo_t, hi_t) with hi_t = 1 + the
 // largest partner in its rows (nodes are sorted along a space-filling curve, so windows are
@@ -33,6 +33,13 @@ struct Scratch {
   std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
   std::vector<std::vector<double>> F, S, E;  // per thread: 4 w (force, stretch minimum), w (LPS), w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
+  // Cost of a row of L bonds in units of one bond of the vectorized pass: a fixed part per row
+  // (call, set-up, reductions) and the bonds of the scalar remainder (L mod 8 on AVX-512) at
+  // about twice a vector bond. Fitted to per-row cycle counts of the projectile benchmark
+  // (83 + 7.3 L + 15.5 (L mod 8) cycles); splitting by bond count alone left the rows of the
+  // short-row end of the space-filling curve 8% slower. A function of the bonds only, so the
+  // split (and the bits of the result) depends on the thread count alone.
+  static std::int64_t row_cost(std::int64_t L) { return L == 0 ? 0 : 10 * (11 + L + 2 * (L % 8)); }
   // (Re)plans the row split for T threads when the bonds or the thread count changed.
   void plan(const Bonds& b, std::size_t nodes, int T) {
     if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;
@@ -42,10 +49,13 @@ struct Scratch {
     lo.assign(static_cast<std::size_t>(T) + 1, nodes);
     hi.assign(static_cast<std::size_t>(T), 0);
     lo[0] = 0;
+    std::int64_t total = 0;
+    for (std::size_t i = 0; i < nodes; ++i) total += row_cost(b.offsets[i + 1] - b.offsets[i]);
     std::size_t row = 0;
+    std::int64_t done = 0;
     for (int t = 1; t < T; ++t) {
-      const auto target = static_cast<std::int64_t>(nb * static_cast<std::size_t>(t) / static_cast<std::size_t>(T));
-      while (row < nodes && b.offsets[row] < target) ++row;
+      const std::int64_t target = total * t / T;
+      while (row < nodes && done < target) done += row_cost(b.offsets[row + 1] - b.offsets[row]), ++row;
       lo[static_cast<std::size_t>(t)] = row;
     }
     for (int t = 0; t < T; ++t) {
