@@ -191,7 +191,7 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   if (xbuild_.size() != 3 * n) return true;
   const double lim = 0.25 * skin_ * skin_;
   int bad = 0;
-#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodesStreaming)
+#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
     bad |= dx * dx + dy * dy + dz * dz > lim ? 1 : 0;

@@ -168,7 +168,7 @@ void Simulation::forces(bool energy, bool allow_break) {
   if (allow_break) s0_.swap(s0_new_);
   add_external(energy);
   const double ftm2v = u_->ftm2v;
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     const double s = ftm2v / body_.density[i];
     a_[3 * i] = f_[3 * i] * s; a_[3 * i + 1] = f_[3 * i + 1] * s; a_[3 * i + 2] = f_[3 * i + 2] * s;
@@ -187,7 +187,7 @@ void Simulation::add_external(bool energy) {
     // test (dr < 0) would take.
     const double r2 = id.radius * id.radius * (1.0 + 1e-12);
     double e = 0;
-#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodesStreaming)
+#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodes)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
       const double rsq = dx * dx + dy * dy + dz * dz;
@@ -251,7 +251,7 @@ void Simulation::step() {
     const double vol = box_.volume();
     eps_rate_ += h * 3.0 * vol * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
   }
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] == 1) continue;
     for (std::size_t d = 0; d < 3; ++d) {
@@ -274,7 +274,7 @@ void Simulation::step() {
   apply_displacement_bcs(time());
   forces(false, true);
   thermostat();
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodesStreaming)
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
     for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];

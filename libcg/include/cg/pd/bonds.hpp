@@ -24,12 +24,12 @@
 namespace cg::pd {
 
 // Loops over fewer nodes than this run on one thread (OpenMP start-up and barriers cost more
-// than they save on small bodies, and much more on a loaded machine).
+// than they save on small bodies, and much more on a loaded machine). Above it, the per-node
+// loops (integrator updates, skin test, indenter, a = f/rho) run on the same threads with the
+// same static partition as the bond kernels' window reduction, so each thread updates the nodes
+// whose forces it has just summed: on one thread those loops cost the projectile benchmark twice
+// as much on two cores (the other core's cache lines move over), more than the fork and join.
 inline constexpr std::size_t kOmpMinNodes = 2048;
-// The same for loops doing a few flops per node (integrator updates, skin test, indenter): each
-// parallel region costs a fork and a join (barriers), which on a shared machine can cost a time
-// slice when a thread is preempted; below this size they run on one thread.
-inline constexpr std::size_t kOmpMinNodesStreaming = 65536;
 
 struct Bonds {
   std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
