@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "cg/core/error.hpp"
+#include "cg/core/memory.hpp"
 #include "cg/core/progress.hpp"
 
 namespace cg::app {
@@ -41,6 +42,9 @@ io::Provenance App::provenance(const Config& cfg) const {
 
 int App::run(int argc, char** argv, const std::function<int()>& body, const MpiHooks* mpi) {
   argv_.assign(argv, argv + argc);
+  // Tools without MPI: pre-populate the heap (cg/core/memory.hpp); MPI tools leave malloc to
+  // the MPI library's own memory hooks.
+  if (mpi == nullptr) prefault_heap(std::size_t{8} << 20);
   if (mpi) mpi->init(&argc, &argv, &rank);
   auto finish = [&](int code) { return mpi ? mpi->finish(code) : code; };
   auto say = [&](const std::string& msg) {

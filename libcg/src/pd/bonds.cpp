@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include "cg/core/error.hpp"
+#include "cg/core/memory.hpp"
 #include "cell_bins.hpp"
 
 namespace cg::pd {
@@ -51,7 +52,9 @@ Bonds build_bonds(const Body& b, double delta) {
     if (per.p[d] && per.len[d] < 2 * delta)
       throw Error(b.source + ": periodic box length " + std::to_string(per.len[d]) + " along " + "xyz"[d] +
                   " is shorter than twice the horizon " + std::to_string(delta));
-  // Cell list over x0 (cells >= delta).
+  // Cell list over x0: cells >= delta / K with a stencil of +-K cells. K = 2 tests ~40% fewer
+  // candidates than K = 1 (125 cells of delta/2 against 27 of delta); K = 1 when the cells would
+  // outnumber the nodes by far (a sparse body in a large bounding box).
   std::array<double, 3> lo{}, hi{};
   for (std::size_t d = 0; d < 3; ++d) {
     lo[d] = 1e300;
@@ -61,12 +64,19 @@ Bonds build_bonds(const Body& b, double delta) {
   }
   std::array<long, 3> nc{};
   std::array<double, 3> cs{};
-  for (std::size_t d = 0; d < 3; ++d) {
-    const double L = std::max(hi[d] - lo[d], delta);
-    nc[d] = std::max(1L, static_cast<long>(std::floor(L / delta)));
-    if (!per.p[d]) nc[d] = std::max(1L, static_cast<long>(std::floor(L / delta)) + 1);
-    nc[d] = std::min(nc[d], 1024L);
-    cs[d] = per.p[d] ? L / static_cast<double>(nc[d]) : std::max(delta, L / static_cast<double>(nc[d]));
+  long K = 2;
+  for (;; K = 1) {
+    double total = 1;
+    const double w = delta / static_cast<double>(K);
+    for (std::size_t d = 0; d < 3; ++d) {
+      const double L = std::max(hi[d] - lo[d], delta);
+      nc[d] = std::max(1L, static_cast<long>(std::floor(L / w)));
+      if (!per.p[d]) nc[d] += 1;
+      nc[d] = std::min(nc[d], 1024L);
+      cs[d] = per.p[d] ? L / static_cast<double>(nc[d]) : std::max(w, L / static_cast<double>(nc[d]));
+      total *= static_cast<double>(nc[d]);
+    }
+    if (K == 1 || total <= 8.0 * static_cast<double>(n) + 64) break;
   }
   auto cell_of = [&](std::size_t i, std::size_t d) {
     double q = (b.x0[3 * i + d] - lo[d]) / cs[d];
@@ -80,62 +90,122 @@ Bonds build_bonds(const Body& b, double delta) {
   });
   const auto& head = bins.head;
   const auto& items = bins.items;
+  // Positions and indices in cell order: the candidates of a run of cells are contiguous, so
+  // the distance loop vectorizes and the horizon test (true for ~1 candidate in 6,
+  // unpredictable for a branch) compacts branch-free.
+  std::vector<double> xs(3 * n);
+  std::vector<std::int32_t> ids(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::size_t i = items[q];
+    ids[q] = static_cast<std::int32_t>(i);
+    for (std::size_t d = 0; d < 3; ++d) xs[3 * q + d] = b.x0[3 * i + d];
+  }
   const double d2 = delta * delta;
   auto range = [&](long c, std::size_t d, long& a, long& z) {
-    a = c - 1;
-    z = c + 1;
-    if (per.p[d] && nc[d] < 3) { a = 0; z = nc[d] - 1; }
+    a = c - K;
+    z = c + K;
+    if (per.p[d] && nc[d] < 2 * K + 1) { a = 0; z = nc[d] - 1; }  // whole axis: no cell twice
     if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
   };
-  // Calls visit(j, rsq) for every node j > i within the horizon of node i (each bond once, in
-  // the row of its lower node; the cells of the stencil are distinct, so no pair twice).
-  auto scan = [&](std::size_t i, auto&& visit) {
+  // Calls run(q0, q1) for the runs of candidates (cell order) of node i's stencil: its cells
+  // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
+  auto stencil = [&](std::size_t i, auto&& run) {
     long ax, zx, ay, zy, az, zz;
     range(cell_of(i, 0), 0, ax, zx);
     range(cell_of(i, 1), 1, ay, zy);
     range(cell_of(i, 2), 2, az, zz);
-    const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
+    auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
+    const bool xrun = ax >= 0 && zx < nc[0];
     for (long kz = az; kz <= zz; ++kz)
-      for (long ky = ay; ky <= zy; ++ky)
-        for (long kx = ax; kx <= zx; ++kx) {
-          const long wx = per.p[0] ? ((kx % nc[0]) + nc[0]) % nc[0] : kx;
-          const long wy = per.p[1] ? ((ky % nc[1]) + nc[1]) % nc[1] : ky;
-          const long wz = per.p[2] ? ((kz % nc[2]) + nc[2]) % nc[2] : kz;
-          const auto c = static_cast<std::size_t>((wz * nc[1] + wy) * nc[0] + wx);
-          for (std::size_t q = head[c]; q < head[c + 1]; ++q) {
-            const std::size_t j = items[q];
-            if (j <= i) continue;
-            double dx = xi - b.x0[3 * j], dy = yi - b.x0[3 * j + 1], dz = zi - b.x0[3 * j + 2];
-            if (per.any) per.apply(dx, dy, dz);
-            const double rsq = dx * dx + dy * dy + dz * dz;
-            if (rsq <= d2) visit(j, rsq);
+      for (long ky = ay; ky <= zy; ++ky) {
+        const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
+        if (xrun) {
+          run(head[base + static_cast<std::size_t>(ax)], head[base + static_cast<std::size_t>(zx) + 1]);
+        } else {
+          for (long kx = ax; kx <= zx; ++kx) {
+            const std::size_t c = base + static_cast<std::size_t>(wrap(kx, nc[0]));
+            run(head[c], head[c + 1]);
           }
         }
+      }
   };
-  // Two passes, count then fill: the bond arrays are allocated once at their final size (no
-  // growth copies; fresh pages cost ~10 us each on a virtual machine) and each row is written
-  // in place, so the result does not depend on the thread count.
+  std::size_t max_cell = 0;
+  for (std::size_t c = 0; c < ncell; ++c) max_cell = std::max(max_cell, head[c + 1] - head[c]);
+  const std::size_t max_cand = max_cell * static_cast<std::size_t>((2 * K + 1) * (2 * K + 1) * (2 * K + 1));
+  // Squared distances from node i to the candidates q0 .. q1-1, into r2[0 .. q1-q0-1].
+  auto distances = [&](std::size_t i, std::size_t q0, std::size_t q1, double* __restrict r2) {
+    const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
+    const double* __restrict p = xs.data() + 3 * q0;
+    const std::size_t m = q1 - q0;
+    if (per.any) {
+      for (std::size_t q = 0; q < m; ++q) {
+        double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
+        per.apply(dx, dy, dz);
+        r2[q] = dx * dx + dy * dy + dz * dz;
+      }
+    } else {
+      for (std::size_t q = 0; q < m; ++q) {
+        const double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
+        r2[q] = dx * dx + dy * dy + dz * dz;
+      }
+    }
+  };
+  // Two passes, count then fill: the bond arrays are allocated once at their final size and
+  // populated in one call (no growth copies, no page fault per page: cg/core/memory.hpp), and
+  // each row is written in place, so the result does not depend on the thread count.
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::int64_t c = 0;
-    scan(i, [&](std::size_t, double) { ++c; });
-    bo.offsets[i + 1] = c;
-  }
-  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
-  bo.partner.resize(static_cast<std::size_t>(bo.offsets[n]));
-  bo.r0.resize(bo.partner.size());
 #pragma omp parallel if (n >= kOmpMinNodes)
   {
-    std::vector<std::pair<std::int32_t, double>> found;
+    std::vector<double> dd(max_cand);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      found.clear();
-      scan(i, [&](std::size_t j, double rsq) { found.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq)); });
-      std::sort(found.begin(), found.end());
-      auto k = static_cast<std::size_t>(bo.offsets[i]);
-      for (const auto& [j, r] : found) { bo.partner[k] = j; bo.r0[k++] = r; }
+      const auto ii = static_cast<std::int32_t>(i);
+      std::int64_t c = 0;
+      stencil(i, [&](std::size_t q0, std::size_t q1) {
+        distances(i, q0, q1, dd.data());
+        const std::int32_t* __restrict id = ids.data() + q0;
+        for (std::size_t q = 0; q < q1 - q0; ++q) c += (dd[q] <= d2) & (id[q] > ii);
+      });
+      bo.offsets[i + 1] = c;
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
+  const auto nb = static_cast<std::size_t>(bo.offsets[n]);
+  bo.partner.reserve(nb);
+  bo.r0.reserve(nb);
+  populate(bo.partner.data(), nb * sizeof(std::int32_t));
+  populate(bo.r0.data(), nb * sizeof(double));
+  bo.partner.resize(nb);
+  bo.r0.resize(nb);
+#pragma omp parallel if (n >= kOmpMinNodes)
+  {
+    std::vector<double> dd(max_cand);
+    std::vector<std::int32_t> row(max_cand);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto ii = static_cast<std::int32_t>(i);
+      std::size_t cnt = 0;
+      stencil(i, [&](std::size_t q0, std::size_t q1) {
+        distances(i, q0, q1, dd.data());
+        const std::int32_t* __restrict id = ids.data() + q0;
+        std::int32_t* __restrict out = row.data();
+        for (std::size_t q = 0; q < q1 - q0; ++q) {  // write always, advance on a hit
+          out[cnt] = id[q];
+          cnt += static_cast<std::size_t>((dd[q] <= d2) & (id[q] > ii));
+        }
+      });
+      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
+      // r0 in partner order, by the tested expression (r0^2 <= delta^2).
+      const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
+      const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
+      for (std::size_t k = 0; k < cnt; ++k) {
+        const auto j = static_cast<std::size_t>(row[k]);
+        double dx = xi - b.x0[3 * j], dy = yi - b.x0[3 * j + 1], dz = zi - b.x0[3 * j + 2];
+        if (per.any) per.apply(dx, dy, dz);
+        bo.partner[k0 + k] = row[k];
+        bo.r0[k0 + k] = std::sqrt(dx * dx + dy * dy + dz * dz);
+      }
     }
   }
   for (double r : bo.r0)

@@ -262,9 +262,14 @@ TEST(pdContact, MovedNodeSearchEqualsFullSearch) {
 // Bonds are stored once (row of the lower node, partners ascending); read back as directed rows
 // they are exactly the brute-force set of pairs within the horizon (minimum image on periodic
 // axes), with r0 bitwise the brute-force distance.
+// Cases: the cell search with cells of delta/2 (K = 2) on one thread, periodic or not; the
+// threaded search (>= 2048 nodes); and a sparse body (one node far away: the cells of delta/2
+// would outnumber the nodes, so cells of delta, K = 1).
 TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
-  for (bool periodic : {false, true}) {
-    Body b = block(9, 8, 7, a, rho, periodic);
+  for (int c = 0; c < 4; ++c) {
+    const bool periodic = c == 1;
+    Body b = c == 2 ? block(16, 13, 12, a, rho, false) : block(9, 8, 7, a, rho, periodic);
+    if (c == 3) b.x0[3 * (b.size() - 1)] += 2000 * a;
     sort_morton(b);
     const Bonds bo = build_bonds(b, delta);
     const Periodicity per = periodicity(b.box);

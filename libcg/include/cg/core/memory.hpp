@@ -1,0 +1,21 @@
+#pragma once
+// Process memory set-up for the tools.
+//
+// First-touch page faults are expensive on virtual machines (measured ~11 us per 4 KiB page on
+// the 2-core development VM, against ~1 us per page when the kernel populates a range in one
+// call), and a tool run touches its memory once: the bond arrays, HDF5's caches and buffers,
+// the node arrays. prefault_heap() keeps allocations below 32 MiB in malloc's main heap, asks
+// that freed memory is not returned to the system below 64 MiB, and populates `bytes` of that
+// heap in one madvise(MADV_POPULATE_WRITE) call, so the first few MiB a tool allocates are
+// already mapped. Larger allocations still come from fresh mappings. Best effort: on a kernel
+// without MADV_POPULATE_WRITE (Linux < 5.14) it only sets the malloc thresholds.
+#include <cstddef>
+
+namespace cg {
+
+void prefault_heap(std::size_t bytes);
+// Maps the whole pages inside [p, p + bytes) in one call (MADV_POPULATE_WRITE), for a large
+// buffer about to be written once (e.g. after std::vector::reserve). Best effort, as above.
+void populate(void* p, std::size_t bytes);
+
+}  // namespace cg
