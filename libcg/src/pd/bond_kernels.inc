@@ -285,15 +285,20 @@ inline int threads_for(std::size_t n) {
 }
 
 // Sums the thread windows into the node arrays in thread order and sets s0_new. E_out may be
-// null (not wanted); on 1 thread the energy was written directly.
-inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_out, double* s0_new, const Failure& fail,
-                           bool energy) {
+// null (not wanted); on 1 thread the energy was written directly. With out.accel, also
+// a = f * scale of each node (its final force) and this thread's minimum of s0_new (tmin[t]).
+inline void reduce_windows(Scratch& sc, std::size_t n, const ForceOutput& out, const Failure& fail, bool energy,
+                           std::size_t t) {
   const int T = sc.threads;
+  double* __restrict f_out = out.f;
+  double* __restrict acc = out.accel;
+  const double* __restrict scale = out.accel_scale;
+  double tmin = kInf;
 #pragma omp for schedule(static)
   for (std::size_t j = 0; j < n; ++j) {
     double fx = 0, fy = 0, fz = 0, e = 0, sm = kInf;
-    for (int t = 0; t < T; ++t) {
-      const auto tt = static_cast<std::size_t>(t);
+    for (int u = 0; u < T; ++u) {
+      const auto tt = static_cast<std::size_t>(u);
       if (j < sc.lo[tt] || j >= sc.hi[tt]) continue;
       const std::size_t jj = j - sc.lo[tt];
       const double* Ft = sc.F[tt].data() + 4 * jj;
@@ -302,10 +307,17 @@ inline void reduce_windows(Scratch& sc, std::size_t n, double* f_out, double* e_
       if (T > 1 && energy) e += sc.E[tt][jj];
     }
     f_out[3 * j] += fx; f_out[3 * j + 1] += fy; f_out[3 * j + 2] += fz;
-    if (T > 1 && energy) e_out[j] += e;
+    if (acc != nullptr) {
+      const double s = scale[j];
+      acc[3 * j] = f_out[3 * j] * s; acc[3 * j + 1] = f_out[3 * j + 1] * s; acc[3 * j + 2] = f_out[3 * j + 2] * s;
+    }
+    if (T > 1 && energy) out.energy[j] += e;
     // s0 for the next step: max over unbroken bonds of (s00 - alpha s) = s00 - alpha min(s).
-    s0_new[j] = sm < kInf ? fail.s00 - fail.alpha * sm : DBL_MAX;
+    const double s0 = sm < kInf ? fail.s00 - fail.alpha * sm : DBL_MAX;
+    out.s0_new[j] = s0;
+    tmin = std::min(tmin, s0);
   }
+  sc.tmin[t] = tmin;
 }
 
 // The generic bond loop (see the top of this file and kernels.hpp).
@@ -342,11 +354,15 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       }
     }
 #pragma omp barrier
-    reduce_windows(sc, n, out.f, out.energy, out.s0_new, fail, Energy);
+    reduce_windows(sc, n, out, fail, Energy, t);
   }
   out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
   out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
   out.contacts += nc;
+  // The minimum is exact in any order: the same for every thread count.
+  out.s0_new_min = *std::min_element(sc.tmin.begin(), sc.tmin.begin() + T);
+  out.s0_new_min_done = true;
+  out.accel_done = out.accel != nullptr;
 }
 
 template <class F>

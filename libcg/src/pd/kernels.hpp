@@ -33,6 +33,7 @@ struct Scratch {
   std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
   std::vector<std::vector<double>> F, S, E;  // per thread: 4 w (force, stretch minimum), w (LPS), w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
+  std::vector<double> tmin;                  // per thread: minimum of s0_new over its nodes
   // Cost of a row of L bonds in units of one bond of the vectorized pass: a fixed part per row
   // (call, set-up, reductions) and the bonds of the scalar remainder (L mod 8 on AVX-512) at
   // about twice a vector bond. Fitted to per-row cycle counts of the projectile benchmark
@@ -66,6 +67,7 @@ struct Scratch {
       hi[static_cast<std::size_t>(t)] = std::max(h, a);
     }
     F.resize(static_cast<std::size_t>(T));
+    tmin.assign(static_cast<std::size_t>(T), 0.0);
     S.resize(static_cast<std::size_t>(T));
     E.resize(static_cast<std::size_t>(T));
     for (int t = 0; t < T; ++t) {

@@ -62,6 +62,9 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   a_.assign(3 * n, 0.0);
   s0_.assign(n, DBL_MAX);  // LAMMPS: no bond breaks in the setup force call
   s0_new_.assign(n, DBL_MAX);
+  s0_min_ = DBL_MAX;
+  accel_scale_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) accel_scale_[i] = u_->ftm2v / body_.density[i];
   energy_.assign(n, 0.0);
   if (body_.no_fail.size() != n) body_.no_fail.assign(n, 0);
   group_.assign(n, 0);
@@ -111,18 +114,20 @@ void Simulation::apply_velocity_bcs() {
   }
 }
 
-void Simulation::apply_displacement_bcs(double t) {
-  for (std::size_t i = 0; i < body_.size(); ++i) {
-    if (group_[i] != 3) continue;
-    const auto& bc = opt_.boundaries[static_cast<std::size_t>(group_bc_[i])];
-    const bool ramping = bc.ramp > 0 && t < bc.ramp;
-    const double r = ramping ? t / bc.ramp : 1.0;
-    const double rdot = ramping ? 1.0 / bc.ramp : 0.0;
-    for (std::size_t d = 0; d < 3; ++d) {
-      x_[3 * i + d] = body_.x0[3 * i + d] + bc.value[d] * r;
-      v_[3 * i + d] = bc.value[d] * rdot;
-    }
+void Simulation::displace_node(std::size_t i, double t) {
+  const auto& bc = opt_.boundaries[static_cast<std::size_t>(group_bc_[i])];
+  const bool ramping = bc.ramp > 0 && t < bc.ramp;
+  const double r = ramping ? t / bc.ramp : 1.0;
+  const double rdot = ramping ? 1.0 / bc.ramp : 0.0;
+  for (std::size_t d = 0; d < 3; ++d) {
+    x_[3 * i + d] = body_.x0[3 * i + d] + bc.value[d] * r;
+    v_[3 * i + d] = bc.value[d] * rdot;
   }
+}
+
+void Simulation::apply_displacement_bcs(double t) {
+  for (std::size_t i = 0; i < body_.size(); ++i)
+    if (group_[i] == 3) displace_node(i, t);
 }
 
 double Simulation::stable_dt() const {
@@ -138,16 +143,16 @@ double Simulation::stable_dt() const {
   return dt;
 }
 
-void Simulation::forces(bool energy, bool allow_break) {
+void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   const std::size_t n = body_.size();
-  std::fill(f_.begin(), f_.end(), 0.0);
+  if (!external_set) set_external(energy, time());
   if (energy) std::fill(energy_.begin(), energy_.end(), 0.0);
   per_.len[0] = box_.len[0]; per_.len[1] = box_.len[1]; per_.len[2] = box_.len[2];
   // Contact: the bond loop takes the bonded pairs when the model can, the list the others.
   const bool in_loop = opt_.contact && model_->bond_loop_contact();
   contact_pairs_ = 0;
   if (opt_.contact) {
-    if (contacts_.stale(x_.data(), n))
+    if (external_set ? contact_stale_ : contacts_.stale(x_.data(), n))
       contacts_.build(x_.data(), body_.x0.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
                       in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
     contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x0.data(), body_.volume.data(), n, per_, f_.data(),
@@ -157,64 +162,72 @@ void Simulation::forces(bool energy, bool allow_break) {
   in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
   in.uniform_volume = uniform_volume_;
-  in.s0_min = *std::min_element(s0_.begin(), s0_.end());
+  in.s0_min = s0_min_;
   in.contact = in_loop ? &cparams_ : nullptr;
   ForceOutput out;
   out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
+  out.accel = a_.data(); out.accel_scale = accel_scale_.data();
   in.allow_break = allow_break;
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
-  if (allow_break) s0_.swap(s0_new_);
-  add_external(energy);
-  const double ftm2v = u_->ftm2v;
+  if (allow_break) {
+    s0_.swap(s0_new_);
+    s0_min_ = out.s0_new_min_done ? out.s0_new_min : *std::min_element(s0_.begin(), s0_.end());
+  }
+  if (!out.accel_done) {
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double s = ftm2v / body_.density[i];
-    a_[3 * i] = f_[3 * i] * s; a_[3 * i + 1] = f_[3 * i + 1] * s; a_[3 * i + 2] = f_[3 * i + 2] * s;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double sc = accel_scale_[i];
+      a_[3 * i] = f_[3 * i] * sc; a_[3 * i + 1] = f_[3 * i + 1] * sc; a_[3 * i + 2] = f_[3 * i + 2] * sc;
+    }
   }
 }
 
-void Simulation::add_external(bool energy) {
+Simulation::External Simulation::external(double t) {
+  External e;
+  e.x = x_.data();
+  e.f = f_.data();
+  e.body_force = body_force_.empty() ? nullptr : body_force_.data();
+  if (opt_.indenter.enabled) {
+    const auto& id = opt_.indenter;
+    e.indenter = true;
+    for (std::size_t d = 0; d < 3; ++d) e.c[d] = id.center[d] + t * id.velocity[d];
+    e.radius = id.radius;
+    // r >= radius exactly when r^2 >= radius^2 rounded up: a margin keeps every node the exact
+    // test (dr < 0) would take; no square root for the many nodes away from it.
+    e.r2 = id.radius * id.radius * (1.0 + 1e-12);
+    e.k = id.k;
+  }
+  e.walls = opt_.walls.empty() ? nullptr : &opt_.walls;
+  return e;
+}
+
+void Simulation::set_external(bool energy, double t) {
   const std::size_t n = body_.size();
+  const External ext = external(t);
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) ext.apply(i);
+  if (!energy) return;
+  // Energies (thermo rows only): serial sums in node order.
   indenter_energy_ = 0;
   wall_energy_ = 0;
   if (opt_.indenter.enabled) {
     const auto& id = opt_.indenter;
-    const double t = time();
     const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
-    // r >= radius exactly when r^2 >= radius^2 rounded up: a margin keeps every node the exact
-    // test (dr < 0) would take.
-    const double r2 = id.radius * id.radius * (1.0 + 1e-12);
-    double e = 0;
-#pragma omp parallel for schedule(static) reduction(+ : e) if (n >= kOmpMinNodes)
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
-      const double rsq = dx * dx + dy * dy + dz * dz;
-      if (rsq >= r2) continue;  // outside (no square root for the many nodes away from it)
-      const double r = std::sqrt(rsq);
-      const double dr = r - id.radius;
-      if (dr >= 0.0) continue;
-      const double fmag = id.k * dr * dr;
-      f_[3 * i] += dx * fmag / r; f_[3 * i + 1] += dy * fmag / r; f_[3 * i + 2] += dz * fmag / r;
-      e -= body_.volume[i] * id.k / 3.0 * dr * dr * dr;
+      const double dr = std::sqrt(dx * dx + dy * dy + dz * dz) - id.radius;
+      if (dr < 0.0) indenter_energy_ -= body_.volume[i] * id.k / 3.0 * dr * dr * dr;
     }
-    indenter_energy_ = e;
   }
   for (const auto& w : opt_.walls) {
-    double e = 0;
     const auto ax = static_cast<std::size_t>(w.axis);
     for (std::size_t i = 0; i < n; ++i) {
-      const double d = (x_[3 * i + ax] - w.position) * w.side;  // >= 0 on the allowed side
-      if (d >= 0) continue;
-      f_[3 * i + ax] += w.side * w.k * d * d;
-      e -= body_.volume[i] * w.k / 3.0 * d * d * d;
+      const double d = (x_[3 * i + ax] - w.position) * w.side;
+      if (d < 0) wall_energy_ -= body_.volume[i] * w.k / 3.0 * d * d * d;
     }
-    wall_energy_ += e;
   }
-  if (!body_force_.empty())
-    for (std::size_t k = 0; k < 3 * n; ++k) f_[k] += body_force_[k];
-  (void)energy;
 }
 
 void Simulation::thermostat() {
@@ -245,7 +258,46 @@ void Simulation::step() {
   const std::size_t n = body_.size();
   const double dt = opt_.dt, h = 0.5 * dt;
   const bool nph = opt_.ensemble == "nph";
-  if (nph) {
+  if (!nph) {
+    // One pass over the nodes: half kick, drift, prescribed displacements, the external forces
+    // at the new positions and time (f starts from them), and the contact list's skin test.
+    const double t1 = static_cast<double>(step_ + 1) * dt;
+    const External ext = external(t1);
+    const bool contact = opt_.contact;
+    int stale = 0;
+    // Two loops in one parallel region; the same static schedule gives each thread the same
+    // nodes in both (nowait: a node's second pass needs only its own first).
+#pragma omp parallel if (n >= kOmpMinNodes)
+    {
+#pragma omp for schedule(static) nowait
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint8_t g = group_[i];
+        if (g == 1) continue;
+        double* __restrict x = x_.data() + 3 * i;
+        double* __restrict v = v_.data() + 3 * i;
+        const double* __restrict a = a_.data() + 3 * i;
+        if (g == 0) { v[0] += h * a[0]; v[1] += h * a[1]; v[2] += h * a[2]; }
+        x[0] += dt * v[0]; x[1] += dt * v[1]; x[2] += dt * v[2];
+        if (g == 3) displace_node(i, t1);
+      }
+#pragma omp for schedule(static) reduction(| : stale) nowait
+      for (std::size_t i = 0; i < n; ++i) {
+        ext.apply(i);
+        stale |= contact && contacts_.node_stale(i, ext.x) ? 1 : 0;
+      }
+    }
+    contact_stale_ = stale != 0;
+    ++step_;
+    forces(false, true, true);
+    thermostat();
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (group_[i] != 0) continue;
+      for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
+    }
+    return;
+  }
+  {
     // half kick of the barostat
     ThermoRow t = thermo();
     const double vol = box_.volume();
@@ -260,7 +312,7 @@ void Simulation::step() {
       x_[k] += dt * v_[k];
     }
   }
-  if (nph) {
+  {
     const double g = std::exp(eps_rate_ * dt);
     const double c = std::exp(-eps_rate_ * dt);
     for (std::size_t k = 0; k < 3 * n; ++k) {
@@ -385,6 +437,7 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
     v = std::move(r);
   };
   rd("x", x_); rd("v", v_); rd("a", a_); rd("f", f_); rd("s0", s0_);
+  s0_min_ = *std::min_element(s0_.begin(), s0_.end());
   auto br = g.read<std::uint8_t>("broken");
   if (br.size() != bonds_.size()) throw Error(where + "/broken: the bond count differs from this body's");
   bonds_.set_broken_flags(br);

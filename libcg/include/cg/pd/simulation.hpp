@@ -13,6 +13,7 @@
 // Indenter (LAMMPS fix indent sphere): force density K (R - r)^2 outward for r < R, centre moving
 //   with constant velocity; planar walls likewise K d^2 along the wall normal.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -129,11 +130,50 @@ class Simulation {
   void read_checkpoint(const std::filesystem::path& path);
 
  private:
-  void forces(bool energy, bool allow_break);
-  void add_external(bool energy);
+  // f = external + contact + bonds, a = f ftm2v / rho, s0 update. external_set: f already
+  // holds the external forces (the fused drift loop of step()).
+  void forces(bool energy, bool allow_break, bool external_set = false);
+  // f = external force density (indenter, walls, body force) at time t; with energy, also the
+  // indenter and wall energies.
+  void set_external(bool energy, double t);
+  // The external force density at time t (indenter, walls, body force), node by node:
+  // apply(i) sets f_i (a copy of the parameters, so that thread loops read no shared object).
+  struct External {
+    const double* x = nullptr;
+    double* f = nullptr;
+    const double* body_force = nullptr;
+    bool indenter = false;
+    double c[3] = {0, 0, 0}, radius = 0, r2 = 0, k = 0;
+    const std::vector<Wall>* walls = nullptr;
+    void apply(std::size_t i) const {
+      double fx = 0, fy = 0, fz = 0;
+      if (body_force != nullptr) { fx = body_force[3 * i]; fy = body_force[3 * i + 1]; fz = body_force[3 * i + 2]; }
+      if (indenter) {
+        const double dx = x[3 * i] - c[0], dy = x[3 * i + 1] - c[1], dz = x[3 * i + 2] - c[2];
+        const double rsq = dx * dx + dy * dy + dz * dz;
+        if (rsq < r2) {
+          const double r = std::sqrt(rsq);
+          const double dr = r - radius;
+          if (dr < 0.0) {
+            const double fmag = k * dr * dr;
+            fx += dx * fmag / r; fy += dy * fmag / r; fz += dz * fmag / r;
+          }
+        }
+      }
+      if (walls != nullptr)
+        for (const auto& w : *walls) {
+          const auto ax = static_cast<std::size_t>(w.axis);
+          const double d = (x[3 * i + ax] - w.position) * w.side;  // >= 0 on the allowed side
+          if (d < 0) (ax == 0 ? fx : ax == 1 ? fy : fz) += w.side * w.k * d * d;
+        }
+      f[3 * i] = fx; f[3 * i + 1] = fy; f[3 * i + 2] = fz;
+    }
+  };
+  External external(double t);
   void thermostat();
   void apply_velocity_bcs();
   void apply_displacement_bcs(double t);
+  void displace_node(std::size_t i, double t);  // prescribed displacement of node i at time t
 
   Body body_;
   std::unique_ptr<Model> model_;
@@ -143,6 +183,9 @@ class Simulation {
   Box box_;
   Periodicity per_;
   std::vector<double> x_, v_, f_, a_, s0_, s0_new_, energy_;
+  std::vector<double> accel_scale_;  // ftm2v / rho per node
+  double s0_min_ = 0;                // min of s0_ (breaking fast path of the bond loops)
+  bool contact_stale_ = true;        // set by the fused drift loop of step()
   std::vector<double> f_save_, a_save_;  // thermo(): f and a around its energy evaluation
   std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
   std::vector<std::array<double, 3>> group_velocity_;
