@@ -97,10 +97,12 @@ struct LpsBond {
 };
 
 // Scratch per thread for the per-bond values of one row (grows, never shrinks: no per-step allocation).
+// 64-byte aligned (the bond loops assume it: no peeled scalar iterations).
 inline double* row_scratch(std::size_t len) {
   thread_local std::vector<double> buf;
-  if (buf.size() < len) buf.resize(len + 256);
-  return buf.data();
+  if (buf.size() < len + 8) buf.resize(len + 256);
+  const auto p = reinterpret_cast<std::uintptr_t>(buf.data());
+  return reinterpret_cast<double*>((p + 63) & ~std::uintptr_t{63});
 }
 
 struct RowArgs {
@@ -162,11 +164,16 @@ struct RowSums {
 // target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                           const Window& win, double* __restrict gx, double* __restrict gy,
+                                           std::size_t La, const Window& win, double* __restrict gx, double* __restrict gy,
                                            double* __restrict gz, double* __restrict sv, double* __restrict ev) {
   // gx .. ev: scratch of the row's length, restrict parameters (GCC honours restrict on
   // parameters, which lets the gathers from x vectorize next to these stores).
   const auto L = static_cast<std::size_t>(k1 - k0);
+  gx = static_cast<double*>(__builtin_assume_aligned(gx, 64));
+  gy = static_cast<double*>(__builtin_assume_aligned(gy, 64));
+  gz = static_cast<double*>(__builtin_assume_aligned(gz, 64));
+  sv = static_cast<double*>(__builtin_assume_aligned(sv, 64));
+  ev = static_cast<double*>(__builtin_assume_aligned(ev, 64));
   const double* __restrict x = a.x;
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
@@ -183,17 +190,20 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   // every threshold it could meet, min(s0_i, min_k s0_k).
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   // (A)
-  for (std::size_t q = 0; q < L; ++q) {
+  // La >= L: lanes q >= L (the next rows' bonds, whole vectors instead of a scalar remainder)
+  // are masked: they add exactly nothing.
+  for (std::size_t q = 0; q < La; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double r0s = r0v[q];
+    const bool lane = q < L;
+    const double r0s = lane ? r0v[q] : -1.0;
     const double r0 = std::fabs(r0s);
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    hits += r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
+    hits += lane && r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
     // One division for 1/r0 and 1/r (LAMMPS divides twice; the results differ in the last bits).
     const double inv = 1.0 / (r * r0);
     const double ir0 = r * inv;
@@ -342,12 +352,17 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       w.F[4 * k] = 0; w.F[4 * k + 1] = 0; w.F[4 * k + 2] = 0; w.F[4 * k + 3] = kInf;
     }
     if (T > 1 && Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
-    double* scr = row_scratch(5 * sc.max_row);  // once per thread (thread_local lookups are calls in PIC code)
+    double* scr = row_scratch(5 * (sc.max_row + 8));  // once per thread (thread_local lookups are calls in PIC code)
+    const auto nb = static_cast<std::size_t>(off[n]);
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
       double* sc0 = scr;
-      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L, sc0 + 2 * L, sc0 + 3 * L, sc0 + 4 * L);
+      // Whole 8-lane vectors when the bonds after the row exist (all rows but the last few).
+      const std::size_t L8 = (L + 7) & ~std::size_t{7};
+      const std::size_t La = static_cast<std::size_t>(off[i]) + L8 <= nb ? L8 : L;
+      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], La, w, sc0, sc0 + L8, sc0 + 2 * L8,
+                                                               sc0 + 3 * L8, sc0 + 4 * L8);
       nc += r.contacts;
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
