@@ -244,11 +244,21 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
 #if defined(CG_PD_VEC256)
     __m256d mn = _mm256_set1_pd(kInf);
     for (; q + 4 <= L; q += 4) {
-      mn = _mm256_min_pd(mn, _mm256_loadu_pd(sv + q));
-      for (std::size_t k = q; k < q + 4; ++k) {
-        const std::size_t jj = static_cast<std::size_t>(partner[k]) - lo;
-        update4(Fw + 4 * jj, gx[k], gy[k], gz[k], sv[k]);
-        if constexpr (Energy) win.E[jj] += ev[k];
+      // Four bonds' (gx, gy, gz, s) transposed into one vector each (the scratch is 64-byte
+      // aligned and q a multiple of 4), then one 32-byte read-modify-write per bond end.
+      const __m256d X = _mm256_load_pd(gx + q), Y = _mm256_load_pd(gy + q);
+      const __m256d Z = _mm256_load_pd(gz + q), S = _mm256_load_pd(sv + q);
+      mn = _mm256_min_pd(mn, S);
+      const __m256d t0 = _mm256_unpacklo_pd(X, Y), t1 = _mm256_unpackhi_pd(X, Y);
+      const __m256d t2 = _mm256_unpacklo_pd(Z, S), t3 = _mm256_unpackhi_pd(Z, S);
+      const __m256d b[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+                            _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+      for (std::size_t k = 0; k < 4; ++k) {
+        const std::size_t jj = static_cast<std::size_t>(partner[q + k]) - lo;
+        double* p = Fw + 4 * jj;
+        const __m256d w = _mm256_loadu_pd(p);
+        _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, b[k]), _mm256_min_pd(b[k], w), 0x8));
+        if constexpr (Energy) win.E[jj] += ev[q + k];
       }
     }
     alignas(32) double m4[4];
