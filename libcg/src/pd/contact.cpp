@@ -30,6 +30,7 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
   const double lim = 0.5 * (min_unbonded_r0 - cutoff - skin);
   mobile_.assign(n, 1);
   std::size_t searched = n;
+  std::array<double, 3> mlo{1e300, 1e300, 1e300}, mhi{-1e300, -1e300, -1e300};  // box of the searched nodes
   if (bonded != nullptr && lim > 0) {
     searched = 0;
     const double lim2 = lim * lim;
@@ -37,24 +38,50 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
       mobile_[i] = ux * ux + uy * uy + uz * uz >= lim2 ? 1 : 0;
       searched += mobile_[i];
+      if (mobile_[i])
+        for (std::size_t d = 0; d < 3; ++d) { mlo[d] = std::min(mlo[d], x[3 * i + d]); mhi[d] = std::max(mhi[d], x[3 * i + d]); }
     }
   }
   if (searched == 0) return;
   const double rc = cutoff + skin;
+  // The nodes to bin: those that can be within rc of a searched node. Without periodic axes and
+  // with a subset searched, the nodes inside the searched nodes' box grown by rc (a few hundred
+  // around an impact instead of all); otherwise all nodes.
+  cand_.clear();
+  const bool subset = !per.any && searched < n;
+  if (subset) {
+    for (std::size_t i = 0; i < n; ++i) {
+      bool in = true;
+      for (std::size_t d = 0; d < 3; ++d) in = in && x[3 * i + d] >= mlo[d] - rc && x[3 * i + d] <= mhi[d] + rc;
+      if (in) cand_.push_back(static_cast<std::int32_t>(i));
+    }
+  } else {
+    cand_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) cand_[i] = static_cast<std::int32_t>(i);
+  }
+  const std::size_t nbin = cand_.size();
   std::array<double, 3> lo{}, hi{};
   std::array<long, 3> nc{};
   std::array<double, 3> cs{};
-  // Wrapped coordinates along periodic axes for binning.
-  w_.assign(x, x + 3 * n);
+  // Wrapped coordinates along periodic axes for binning (the positions themselves otherwise).
+  if (per.any) {
+    w_.assign(x, x + 3 * n);
+    for (std::size_t d = 0; d < 3; ++d)
+      if (per.p[d])
+        for (std::size_t i = 0; i < n; ++i) w_[3 * i + d] -= per.len[d] * std::floor(w_[3 * i + d] / per.len[d]);
+  }
+  const double* w = per.any ? w_.data() : x;
   for (std::size_t d = 0; d < 3; ++d) {
     if (per.p[d]) {
-      for (std::size_t i = 0; i < n; ++i) w_[3 * i + d] -= per.len[d] * std::floor(w_[3 * i + d] / per.len[d]);
       lo[d] = 0;
       hi[d] = per.len[d];
     } else {
       lo[d] = 1e300;
       hi[d] = -1e300;
-      for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], w_[3 * i + d]); hi[d] = std::max(hi[d], w_[3 * i + d]); }
+      for (const std::int32_t c : cand_) {
+        const double v = w[3 * static_cast<std::size_t>(c) + d];
+        lo[d] = std::min(lo[d], v); hi[d] = std::max(hi[d], v);
+      }
     }
   }
   // Cell size >= rc; cap the number of cells at ~ 64 n (fragments flying apart spread the
@@ -68,7 +95,7 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       if (!per.p[d]) nc[d] += 1;
       total *= static_cast<double>(nc[d]);
     }
-    if (total <= std::min(64.0 * static_cast<double>(n) + 64, 6.7e7)) break;
+    if (total <= std::min(64.0 * static_cast<double>(nbin) + 64, 6.7e7)) break;
     scale *= 1.5;
   }
   for (std::size_t d = 0; d < 3; ++d) {
@@ -77,27 +104,29 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
     if (per.p[d] && nc[d] < 3) nc[d] = 1, cs[d] = L;  // whole axis in one cell (no cell is visited twice)
   }
   auto cell_of = [&](std::size_t i, std::size_t d) {
-    const long c = static_cast<long>(std::floor((w_[3 * i + d] - lo[d]) / cs[d]));
+    const long c = static_cast<long>(std::floor((w[3 * i + d] - lo[d]) / cs[d]));
     return std::clamp(c, 0L, nc[d] - 1);
   };
-  // Counting sort of the nodes by cell (stable: ascending node index within a cell), with their
-  // positions copied in cell order so that a cell's candidates are contiguous in memory.
+  // Counting sort of the binned nodes by cell (stable: ascending node index within a cell),
+  // with their positions copied in cell order so that a cell's candidates are contiguous.
   const auto ncell = static_cast<std::size_t>(nc[0] * nc[1] * nc[2]);
-  cell_.resize(n);
+  cell_.resize(nbin);
   head_.assign(ncell + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell_[i] = static_cast<std::int32_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
-    head_[static_cast<std::size_t>(cell_[i]) + 1]++;
+  for (std::size_t k = 0; k < nbin; ++k) {
+    const auto i = static_cast<std::size_t>(cand_[k]);
+    cell_[k] = static_cast<std::int32_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
+    head_[static_cast<std::size_t>(cell_[k]) + 1]++;
   }
   for (std::size_t c = 0; c < ncell; ++c) head_[c + 1] += head_[c];
-  items_.resize(n);
-  xs_.resize(3 * n);
+  items_.resize(nbin);
+  xs_.resize(3 * nbin);
   {
     // head_[c] is used as the fill pointer, then restored.
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto q = static_cast<std::size_t>(head_[static_cast<std::size_t>(cell_[i])]++);
-      items_[q] = static_cast<std::int32_t>(i);
-      xs_[3 * q] = w_[3 * i]; xs_[3 * q + 1] = w_[3 * i + 1]; xs_[3 * q + 2] = w_[3 * i + 2];
+    for (std::size_t k = 0; k < nbin; ++k) {
+      const auto i = static_cast<std::size_t>(cand_[k]);
+      const auto q = static_cast<std::size_t>(head_[static_cast<std::size_t>(cell_[k])]++);
+      items_[q] = cand_[k];
+      xs_[3 * q] = w[3 * i]; xs_[3 * q + 1] = w[3 * i + 1]; xs_[3 * q + 2] = w[3 * i + 2];
     }
     for (std::size_t c = ncell; c > 0; --c) head_[c] = head_[c - 1];
     head_[0] = 0;
@@ -108,7 +137,7 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
   // node only, so each pair appears once.
   for (std::size_t i = 0; i < n; ++i) {
     if (!mobile_[i]) continue;
-    const double xi = w_[3 * i], yi = w_[3 * i + 1], zi = w_[3 * i + 2];
+    const double xi = w[3 * i], yi = w[3 * i + 1], zi = w[3 * i + 2];
     std::array<long, 3> c{cell_of(i, 0), cell_of(i, 1), cell_of(i, 2)};
     std::array<long, 3> ca{}, cz{};
     for (std::size_t d = 0; d < 3; ++d) {

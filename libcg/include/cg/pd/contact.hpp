@@ -52,7 +52,8 @@ class ContactList {
   // Scratch reused between builds (no allocation once sized).
   std::vector<double> w_;                  // 3N wrapped positions
   std::vector<double> xs_;                 // 3N wrapped positions in cell order
-  std::vector<std::int32_t> cell_, items_;  // N cell of each node; nodes in cell order
+  std::vector<std::int32_t> cand_;          // the nodes binned (all, or those near searched ones)
+  std::vector<std::int32_t> cell_, items_;  // cell of each binned node; binned nodes in cell order
   std::vector<std::int64_t> head_;         // ncell + 1
   std::vector<std::uint8_t> mobile_;        // N: searched at this build
   std::vector<std::int32_t> row_;          // candidates of one node
