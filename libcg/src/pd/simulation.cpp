@@ -94,6 +94,7 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
     }
     if (bc_nodes_[q].empty()) throw UsageError("boundary '" + bc.name + "': its region contains no node");
   }
+  has_displacement_ = std::find(group_.begin(), group_.end(), std::uint8_t{3}) != group_.end();
   apply_displacement_bcs(0.0);
   apply_velocity_bcs();
   uniform_volume_ = std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
@@ -263,27 +264,43 @@ void Simulation::step() {
     // at the new positions and time (f starts from them), and the contact list's skin test.
     const double t1 = static_cast<double>(step_ + 1) * dt;
     const External ext = external(t1);
-    const bool contact = opt_.contact;
-    int stale = 0;
+    const double* xb = opt_.contact ? contacts_.xbuild(n) : nullptr;
+    const double lim2 = contacts_.stale_distance2();
+    int stale = opt_.contact && xb == nullptr ? 1 : 0;
     // Two loops in one parallel region; the same static schedule gives each thread the same
     // nodes in both (nowait: a node's second pass needs only its own first).
 #pragma omp parallel if (n >= kOmpMinNodes)
     {
+      {
+        // Branch-free (vectorizes): free nodes kick, all but fixed ones drift; adding the
+        // masked (h a) 0 or (dt v) 0 leaves the others bitwise as they were.
+        double* __restrict x = x_.data();
+        double* __restrict v = v_.data();
+        const double* __restrict a = a_.data();
+        const std::uint8_t* __restrict grp = group_.data();
 #pragma omp for schedule(static) nowait
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::uint8_t g = group_[i];
-        if (g == 1) continue;
-        double* __restrict x = x_.data() + 3 * i;
-        double* __restrict v = v_.data() + 3 * i;
-        const double* __restrict a = a_.data() + 3 * i;
-        if (g == 0) { v[0] += h * a[0]; v[1] += h * a[1]; v[2] += h * a[2]; }
-        x[0] += dt * v[0]; x[1] += dt * v[1]; x[2] += dt * v[2];
-        if (g == 3) displace_node(i, t1);
+        for (std::size_t i = 0; i < n; ++i) {
+          const double kick = grp[i] == 0 ? 1.0 : 0.0, drift = grp[i] != 1 ? 1.0 : 0.0;
+          for (std::size_t d = 0; d < 3; ++d) {
+            v[3 * i + d] += (h * a[3 * i + d]) * kick;
+            x[3 * i + d] += (dt * v[3 * i + d]) * drift;
+          }
+        }
       }
+      if (has_displacement_) {
+#pragma omp for schedule(static) nowait
+        for (std::size_t i = 0; i < n; ++i)
+          if (group_[i] == 3) displace_node(i, t1);
+      }
+#pragma omp for schedule(static) nowait
+      for (std::size_t i = 0; i < n; ++i) ext.apply(i);
+      if (xb != nullptr) {
+        const double* __restrict xx = x_.data();
 #pragma omp for schedule(static) reduction(| : stale) nowait
-      for (std::size_t i = 0; i < n; ++i) {
-        ext.apply(i);
-        stale |= contact && contacts_.node_stale(i, ext.x) ? 1 : 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          const double dx = xx[3 * i] - xb[3 * i], dy = xx[3 * i + 1] - xb[3 * i + 1], dz = xx[3 * i + 2] - xb[3 * i + 2];
+          stale |= dx * dx + dy * dy + dz * dz > lim2 ? 1 : 0;
+        }
       }
     }
     contact_stale_ = stale != 0;

@@ -33,13 +33,10 @@ class ContactList {
              const Bonds* bonded, double min_unbonded_r0);
   // True when some node moved more than skin/2 since the last build.
   bool stale(const double* x, std::size_t n) const;
-  // The same test for node i alone (for a caller's own loop over the nodes); true before the
-  // first build.
-  bool node_stale(std::size_t i, const double* x) const {
-    if (3 * i + 2 >= xbuild_.size()) return true;
-    const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
-    return dx * dx + dy * dy + dz * dz > 0.25 * skin_ * skin_;
-  }
+  // For a caller's own loop over the nodes: the positions at the last build (null before the
+  // first) and the squared displacement beyond which the list is stale, (skin/2)^2.
+  const double* xbuild(std::size_t n) const { return xbuild_.size() == 3 * n ? xbuild_.data() : nullptr; }
+  double stale_distance2() const { return 0.25 * skin_ * skin_; }
   std::size_t pairs() const { return partner_.size(); }
   const std::vector<std::int64_t>& offsets() const { return off_; }
   const std::vector<std::int32_t>& partners() const { return partner_; }

@@ -186,6 +186,7 @@ class Simulation {
   std::vector<double> accel_scale_;  // ftm2v / rho per node
   double s0_min_ = 0;                // min of s0_ (breaking fast path of the bond loops)
   bool contact_stale_ = true;        // set by the fused drift loop of step()
+  bool has_displacement_ = false;    // some node has a prescribed displacement (group 3)
   std::vector<double> f_save_, a_save_;  // thermo(): f and a around its energy evaluation
   std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
   std::vector<std::array<double, 3>> group_velocity_;
