@@ -338,16 +338,22 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 std::vector<double> damage(const Bonds& bonds, const Body& b) {
   const std::size_t n = b.size();
   std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
-  for (std::size_t i = 0; i < n; ++i)
+  // Branch-free (the broken flags are unpredictable in a fracture zone); the sums of node i's
+  // own row in registers, the partners' in the arrays, in the same order as before.
+  for (std::size_t i = 0; i < n; ++i) {
+    double ai = all[i], li = alive[i];
+    const double vi = b.volume[i];
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
       const auto j = static_cast<std::size_t>(bonds.partner[k]);
-      all[i] += b.volume[j];
-      all[j] += b.volume[i];
-      if (!bonds.is_broken(k)) {
-        alive[i] += b.volume[j];
-        alive[j] += b.volume[i];
-      }
+      const double keep = std::signbit(bonds.r0[k]) ? 0.0 : 1.0;
+      ai += b.volume[j];
+      all[j] += vi;
+      li += keep * b.volume[j];
+      alive[j] += keep * vi;
     }
+    all[i] = ai;
+    alive[i] = li;
+  }
   for (std::size_t i = 0; i < n; ++i) d[i] = all[i] != 0.0 ? 1.0 - alive[i] / all[i] : 0.0;
   return d;
 }
