@@ -164,7 +164,7 @@ struct RowSums {
 // target/optimize flags; this one keeps them.
 template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
-                                           std::size_t La, const Window& win, double* __restrict gx, double* __restrict gy,
+                                           const Window& win, double* __restrict gx, double* __restrict gy,
                                            double* __restrict gz, double* __restrict sv, double* __restrict ev) {
   // gx .. ev: scratch of the row's length, restrict parameters (GCC honours restrict on
   // parameters, which lets the gathers from x vectorize next to these stores).
@@ -190,20 +190,17 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   // every threshold it could meet, min(s0_i, min_k s0_k).
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   // (A)
-  // La >= L: lanes q >= L (the next rows' bonds, whole vectors instead of a scalar remainder)
-  // are masked: they add exactly nothing.
-  for (std::size_t q = 0; q < La; ++q) {
+  for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
     if constexpr (Periodic) a.per.apply(dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const bool lane = q < L;
-    const double r0s = lane ? r0v[q] : -1.0;
+    const double r0s = r0v[q];
     const double r0 = std::fabs(r0s);
     double dr = r - r0;
     dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
     const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
-    hits += lane && r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
+    hits += r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
     // One division for 1/r0 and 1/r (LAMMPS divides twice; the results differ in the last bits).
     const double inv = 1.0 / (r * r0);
     const double ir0 = r * inv;
@@ -363,15 +360,13 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
     }
     if (T > 1 && Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
     double* scr = row_scratch(5 * (sc.max_row + 8));  // once per thread (thread_local lookups are calls in PIC code)
-    const auto nb = static_cast<std::size_t>(off[n]);
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
       double* sc0 = scr;
-      // Whole 8-lane vectors when the bonds after the row exist (all rows but the last few).
+      // Scratch arrays of the row 64-byte aligned (their stride rounded up to 8 doubles).
       const std::size_t L8 = (L + 7) & ~std::size_t{7};
-      const std::size_t La = static_cast<std::size_t>(off[i]) + L8 <= nb ? L8 : L;
-      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], La, w, sc0, sc0 + L8, sc0 + 2 * L8,
+      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8,
                                                                sc0 + 3 * L8, sc0 + 4 * L8);
       nc += r.contacts;
       if constexpr (Energy) {

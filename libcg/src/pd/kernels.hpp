@@ -34,13 +34,13 @@ struct Scratch {
   std::vector<std::vector<double>> F, S, E;  // per thread: 4 w (force, stretch minimum), w (LPS), w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
   std::vector<double> tmin;                  // per thread: minimum of s0_new over its nodes
-  // Cost of a row of L bonds in units of half a bond of the vectorized pass: a fixed part per
-  // row (call, set-up, reductions) and the row's bonds rounded up to whole 8-lane vectors.
-  // Fitted to per-row cycle counts of the projectile benchmark (66 + 7.8 ceil8(L) cycles);
-  // splitting by bond count alone left the short-row end of the space-filling curve ~5% slower.
-  // A function of the bonds only, so the split (and the bits of the result) depends on the
-  // thread count alone.
-  static std::int64_t row_cost(std::int64_t L) { return L == 0 ? 0 : 17 + 2 * ((L + 7) & ~std::int64_t{7}); }
+  // Cost of a row of L bonds in units of a tenth of a bond of the vectorized pass: a fixed part
+  // per row (call, set-up, reductions) and the bonds of the scalar remainder (L mod 8 on
+  // AVX-512) at about twice a vector bond. Fitted to per-row cycle counts of the projectile
+  // benchmark (83 + 7.3 L + 15.5 (L mod 8) cycles); splitting by bond count alone left the rows
+  // of the short-row end of the space-filling curve 8% slower. A function of the bonds only, so
+  // the split (and the bits of the result) depends on the thread count alone.
+  static std::int64_t row_cost(std::int64_t L) { return L == 0 ? 0 : 10 * (11 + L + 2 * (L % 8)); }
   // (Re)plans the row split for T threads when the bonds or the thread count changed.
   void plan(const Bonds& b, std::size_t nodes, int T) {
     if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;

@@ -1,5 +1,5 @@
 // The bond loops compiled for avx2 x86-64 (see kernels.hpp).
-#pragma GCC optimize("no-math-errno", "no-trapping-math", "no-split-loops")
+#pragma GCC optimize("no-math-errno", "no-trapping-math")
 #pragma GCC target("avx2,fma")
 #include <algorithm>
 #include <cfloat>

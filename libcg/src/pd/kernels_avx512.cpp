@@ -1,5 +1,5 @@
 // The bond loops compiled for AVX-512 (F, DQ, VL; 512-bit vectors) x86-64 (see kernels.hpp).
-#pragma GCC optimize("no-math-errno", "no-trapping-math", "no-split-loops")
+#pragma GCC optimize("no-math-errno", "no-trapping-math")
 #pragma GCC target("avx2,fma,avx512f,avx512dq,avx512vl,avx512cd,avx512bw")
 #include <algorithm>
 #include <cfloat>

@@ -1,5 +1,5 @@
 // The bond loops compiled for generic x86-64 (see kernels.hpp).
-#pragma GCC optimize("no-math-errno", "no-trapping-math", "no-split-loops")
+#pragma GCC optimize("no-math-errno", "no-trapping-math")
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
