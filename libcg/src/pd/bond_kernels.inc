@@ -97,7 +97,8 @@ struct LpsBond {
 };
 
 // Scratch per thread for the per-bond values of one row (grows, never shrinks: no per-step allocation).
-// 64-byte aligned (the bond loops assume it: no peeled scalar iterations).
+// 64-byte aligned: the row's scratch arrays start on 64-byte boundaries (strides rounded up to 8
+// doubles), so (B) reads them with aligned vector loads.
 inline double* row_scratch(std::size_t len) {
   thread_local std::vector<double> buf;
   if (buf.size() < len + 8) buf.resize(len + 256);
@@ -166,7 +167,7 @@ template <class F, bool Energy, bool Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                            const Window& win, double* __restrict gx, double* __restrict gy,
                                            double* __restrict gz, double* __restrict sv, double* __restrict ev) {
-  // gx .. ev: scratch of the row's length, restrict parameters (GCC honours restrict on
+  // gx .. ev: scratch of the row's length (64-byte aligned), restrict parameters (GCC honours restrict on
   // parameters, which lets the gathers from x vectorize next to these stores).
   const auto L = static_cast<std::size_t>(k1 - k0);
   gx = static_cast<double*>(__builtin_assume_aligned(gx, 64));

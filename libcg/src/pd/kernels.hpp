@@ -56,7 +56,10 @@ struct Scratch {
     std::int64_t done = 0;
     for (int t = 1; t < T; ++t) {
       const std::int64_t target = total * t / T;
-      while (row < nodes && done < target) done += row_cost(b.offsets[row + 1] - b.offsets[row]), ++row;
+      while (row < nodes && done < target) {
+        done += row_cost(b.offsets[row + 1] - b.offsets[row]);
+        ++row;
+      }
       lo[static_cast<std::size_t>(t)] = row;
     }
     for (int t = 0; t < T; ++t) {
