@@ -133,22 +133,8 @@ Bonds build_bonds(const Body& b, double delta) {
   for (std::size_t c = 0; c < ncell; ++c) max_cell = std::max(max_cell, head[c + 1] - head[c]);
   const std::size_t max_cand = max_cell * static_cast<std::size_t>((2 * K + 1) * (2 * K + 1) * (2 * K + 1));
   // Squared distances from node i to the candidates q0 .. q1-1, into r2[0 .. q1-q0-1].
-  auto distances = [&](std::size_t i, std::size_t q0, std::size_t q1, double* __restrict r2) {
-    const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
-    const double* __restrict p = xs.data() + 3 * q0;
-    const std::size_t m = q1 - q0;
-    if (per.any) {
-      for (std::size_t q = 0; q < m; ++q) {
-        double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
-        per.apply(dx, dy, dz);
-        r2[q] = dx * dx + dy * dy + dz * dz;
-      }
-    } else {
-      for (std::size_t q = 0; q < m; ++q) {
-        const double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
-        r2[q] = dx * dx + dy * dy + dz * dz;
-      }
-    }
+  auto distances = [&](std::size_t i, std::size_t q0, std::size_t q1, double* r2) {
+    squared_distances(b.x0[3 * i], b.x0[3 * i + 1], b.x0[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, r2);
   };
   // Two passes, count then fill: the bond arrays are allocated once at their final size and
   // populated in one call (no growth copies, no page fault per page: cg/core/memory.hpp), and

@@ -1,8 +1,11 @@
 #pragma once
-// Nodes binned into cells by a stable counting sort: the nodes of cell c are
+// Cell-list helpers of the bond and contact searches. Nodes binned into cells by a stable
+// counting sort: the nodes of cell c are
 // items[head[c]], ..., items[head[c+1] - 1], in ascending node order. O(nodes + cells).
 #include <cstddef>
 #include <vector>
+
+#include "cg/pd/bonds.hpp"
 
 namespace cg::pd {
 
@@ -24,6 +27,24 @@ CellBins bin_nodes(std::size_t n, std::size_t ncell, CellOf&& cell_of) {
   std::vector<std::size_t> fill(b.head.begin(), b.head.end() - 1);
   for (std::size_t i = 0; i < n; ++i) b.items[fill[cell[i]]++] = i;
   return b;
+}
+
+// Squared distances from (xi, yi, zi) to the m positions p[3q..3q+2] (minimum image on the
+// periodic axes), into r2[0 .. m-1]. Contiguous positions: the loop vectorizes.
+inline void squared_distances(double xi, double yi, double zi, const double* __restrict p, std::size_t m,
+                              const Periodicity& per, double* __restrict r2) {
+  if (per.any) {
+    for (std::size_t q = 0; q < m; ++q) {
+      double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
+      per.apply(dx, dy, dz);
+      r2[q] = dx * dx + dy * dy + dz * dz;
+    }
+  } else {
+    for (std::size_t q = 0; q < m; ++q) {
+      const double dx = xi - p[3 * q], dy = yi - p[3 * q + 1], dz = zi - p[3 * q + 2];
+      r2[q] = dx * dx + dy * dy + dz * dz;
+    }
+  }
 }
 
 }  // namespace cg::pd

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 
+#include "cell_bins.hpp"
 #include "kernels.hpp"
 
 namespace cg::pd {
@@ -153,22 +154,10 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       if (d2_.size() < q1 - q0) d2_.resize(2 * (q1 - q0) + 64);
       std::int32_t* __restrict out = row_.data();
       double* __restrict dd = d2_.data();
-      const double* __restrict xs = xs_.data() + 3 * q0;
       const std::size_t m = q1 - q0;
       // Distances first (contiguous positions: vectorizes), then a branch-free compaction
       // (the test is unpredictable): write always, advance on a hit.
-      if (per.any) {
-        for (std::size_t q = 0; q < m; ++q) {
-          double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-          per.apply(dx, dy, dz);
-          dd[q] = dx * dx + dy * dy + dz * dz;
-        }
-      } else {
-        for (std::size_t q = 0; q < m; ++q) {
-          const double dx = xi - xs[3 * q], dy = yi - xs[3 * q + 1], dz = zi - xs[3 * q + 2];
-          dd[q] = dx * dx + dy * dy + dz * dz;
-        }
-      }
+      squared_distances(xi, yi, zi, xs_.data() + 3 * q0, m, per, dd);
       const std::int32_t* __restrict it = items_.data() + q0;
       for (std::size_t q = 0; q < m; ++q) {
         out[cnt] = it[q];
