@@ -11,7 +11,9 @@
 // Only pairs with a node that may have moved far enough are searched: a pair outside the bond
 // list has |x0_i - x0_j| >= R (R = delta when the bonds are all pairs within the horizon), so it
 // can only touch (r < 1.35 lc) once |u_i| + |u_j| > R - 1.35 lc (u = x - x0): the nodes with
-// |u| < (R - 1.35 lc - skin)/2 at a build cannot, until the next build, touch each other.
+// |u| < (R - 1.35 lc - skin)/2 at a build cannot, until the next build, touch each other. On
+// non-periodic bodies only the nodes within 1.35 lc + skin of the searched nodes' bounding box
+// are binned.
 // The search runs on one thread (its cost is proportional to the nodes searched, usually few;
 // bodies from a body.h5, whose bonds need not be all pairs within the horizon, search all nodes).
 // Memory: 4 B per candidate + 8 B per node of offsets + 24 B per node of reference positions
