@@ -132,9 +132,13 @@ Bonds build_bonds(const Body& b, double delta) {
   std::size_t max_cell = 0;
   for (std::size_t c = 0; c < ncell; ++c) max_cell = std::max(max_cell, head[c + 1] - head[c]);
   const std::size_t max_cand = max_cell * static_cast<std::size_t>((2 * K + 1) * (2 * K + 1) * (2 * K + 1));
-  // Squared distances from node i to the candidates q0 .. q1-1, into r2[0 .. q1-q0-1].
-  auto distances = [&](std::size_t i, std::size_t q0, std::size_t q1, double* r2) {
-    squared_distances(b.x0[3 * i], b.x0[3 * i + 1], b.x0[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, r2);
+  // Calls body(r2, id, m) for each run of node i's candidates: their squared distances (into the
+  // scratch dd) and node indices, m of them.
+  auto candidates = [&](std::size_t i, double* dd, auto&& body) {
+    stencil(i, [&](std::size_t q0, std::size_t q1) {
+      squared_distances(b.x0[3 * i], b.x0[3 * i + 1], b.x0[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, dd);
+      body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
+    });
   };
   // Two passes, count then fill: the bond arrays are allocated once at their final size and
   // populated in one call (no growth copies, no page fault per page: cg/core/memory.hpp), and
@@ -148,10 +152,8 @@ Bonds build_bonds(const Body& b, double delta) {
     for (std::size_t i = 0; i < n; ++i) {
       const auto ii = static_cast<std::int32_t>(i);
       std::int64_t c = 0;
-      stencil(i, [&](std::size_t q0, std::size_t q1) {
-        distances(i, q0, q1, dd.data());
-        const std::int32_t* __restrict id = ids.data() + q0;
-        for (std::size_t q = 0; q < q1 - q0; ++q) c += (dd[q] <= d2) & (id[q] > ii);
+      candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
+        for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
       });
       bo.offsets[i + 1] = c;
     }
@@ -172,13 +174,11 @@ Bonds build_bonds(const Body& b, double delta) {
     for (std::size_t i = 0; i < n; ++i) {
       const auto ii = static_cast<std::int32_t>(i);
       std::size_t cnt = 0;
-      stencil(i, [&](std::size_t q0, std::size_t q1) {
-        distances(i, q0, q1, dd.data());
-        const std::int32_t* __restrict id = ids.data() + q0;
+      candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
         std::int32_t* __restrict out = row.data();
-        for (std::size_t q = 0; q < q1 - q0; ++q) {  // write always, advance on a hit
+        for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
           out[cnt] = id[q];
-          cnt += static_cast<std::size_t>((dd[q] <= d2) & (id[q] > ii));
+          cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
         }
       });
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
