@@ -69,6 +69,59 @@ std::vector<T> need(const h5::Group& g, const std::string& name, std::size_t n, 
 }
 }  // namespace
 
+// Nonlinear force tables: bond k of an exact-position (T = 0) pair body uses table family[k]:
+// force density f(s) [E/L^(2d+1)] along the deformed bond versus stretch s = |y|/|xi| - 1,
+// f = c/V_J dPhi/dr at r = |xi| (1 + s). Bonds with equal species, scale, |xi| and weight share
+// a table; none when a bond has no full family bond or thermal covariance, or when there would be
+// more than kMaxTables tables (an irregular T = 0 configuration would need one per bond).
+BondTables bond_force_tables(const Body& b) {
+  BondTables out;
+  const std::size_t nnz = b.nbonds();
+  if (b.embedded || nnz == 0 || b.potential.empty()) return out;
+  constexpr std::size_t kMaxTables = 4096;
+  constexpr int np = 256;
+  std::map<std::tuple<int, int, double, long long, long long>, int> tid;
+  struct Key {
+    int ti, tj;
+    double scale, length, weight;
+  };
+  std::vector<Key> keys;
+  std::vector<std::int32_t> family(nnz, -1);
+  for (std::size_t k = 0; k < nnz; ++k) {
+    const auto fi = b.family_of_bond[k];
+    if (fi < 0) return out;
+    const FamilyBond& fb = b.family[static_cast<std::size_t>(fi)];
+    for (double c : fb.cov)
+      if (c != 0) return out;
+    const double len = fb.xi.norm(), w = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
+    const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale, std::llround(len * 1e9 / b.horizon), std::llround(std::log(w) * 1e9));
+    auto it = tid.find(key);
+    if (it == tid.end()) {
+      it = tid.emplace(key, static_cast<int>(keys.size())).first;
+      keys.push_back({fb.ti, fb.tj, fb.scale, len, w});
+    }
+    family[k] = it->second;
+    if (keys.size() > kMaxTables) return out;
+  }
+  auto pot = potential::make_potential_from_toml(b.potential, "body potential");
+  const std::size_t F = keys.size();
+  out.tables = F;
+  out.samples = np;
+  out.stretch.resize(F * np);
+  out.force.resize(F * np);
+  for (std::size_t t = 0; t < F; ++t) {
+    const Key& kk = keys[t];
+    const double smax = std::max(0.5, 1.25 * b.horizon / kk.length - 1);
+    for (int i = 0; i < np; ++i) {
+      const double sv = -0.3 + (smax + 0.3) * i / (np - 1);
+      out.stretch[t * np + static_cast<std::size_t>(i)] = sv;
+      out.force[t * np + static_cast<std::size_t>(i)] = kk.weight * kk.scale * pot->pair(kk.ti, kk.tj, kk.scale * kk.length * (1 + sv)).d1;
+    }
+  }
+  out.family = std::move(family);
+  return out;
+}
+
 void write_body(const std::filesystem::path& path, const Body& b, const io::Provenance& prov) {
   const UnitSystem& u = units(b.units);
   const int d = b.dimension;
@@ -103,8 +156,15 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   for (std::size_t i = 0; i < N; ++i) rho[i] = b.mass[i] / b.volume[i];
   g.write("density", rho, {n}, power(u, u.unit(Dim::mass), -d));
   g.write("type", b.species.empty() ? std::vector<std::int32_t>(N, 1) : b.species, {n});
-  if (b.node_spacing > 0) g.set_attr("lattice_spacing", b.node_spacing);
+  if (b.lattice_spacing > 0) g.set_attr("lattice_spacing", b.lattice_spacing);
+  else if (b.node_spacing > 0) g.set_attr("lattice_spacing", b.node_spacing);
   if (!b.embedding.empty()) g.write("embedding_energy", b.embedding, {n}, E);
+  if (!b.id.empty()) g.write("id", b.id, {n});
+  if (!b.velocity.empty()) g.write("velocity", b.velocity, {n, 3}, u.unit(Dim::velocity));
+  if (!b.no_fail.empty()) {
+    std::vector<std::int32_t> nf(b.no_fail.begin(), b.no_fail.end());
+    g.write("no_fail", nf, {n});
+  }
 
   const h5::Group bo = r.create("bonds");
   bo.write("offsets", b.offsets, {n + 1});
@@ -122,59 +182,13 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   bo.write("micromodulus", cs, {m}, power(u, E, -(2 * d + 1)));
   bo.write("family_bond", b.family_of_bond, {m});
 
-  // Nonlinear force tables (the form cg-pd reads): bond k of an exact-position (T = 0) pair body
-  // uses table family[k]: force density f(s) [E/L^(2d+1)] along the deformed bond versus
-  // stretch s = |y|/|xi| - 1, f = c/V_J dPhi/dr at r = |xi| (1 + s). Bonds with equal species,
-  // scale, |xi| and weight share a table; written only when every bond has one and there are at
-  // most kMaxTables tables (an irregular T = 0 configuration would need one per bond).
-  if (!b.embedded && nnz > 0) {
-    constexpr std::size_t kMaxTables = 4096;
-    constexpr int np = 256;
-    auto pot = potential::make_potential_from_toml(b.potential, "body potential");
-    std::map<std::tuple<int, int, double, long long, long long>, int> tid;
-    struct Key {
-      int ti, tj;
-      double scale, length, weight;
-    };
-    std::vector<Key> keys;
-    std::vector<std::int32_t> family(nnz, -1);
-    bool all = true;
-    for (std::size_t k = 0; k < nnz && all; ++k) {
-      const auto fi = b.family_of_bond[k];
-      if (fi < 0) {
-        all = false;
-        break;
-      }
-      const FamilyBond& fb = b.family[static_cast<std::size_t>(fi)];
-      for (double c : fb.cov) all = all && c == 0;
-      const double len = fb.xi.norm(), w = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
-      const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale, std::llround(len * 1e9 / b.horizon), std::llround(std::log(w) * 1e9));
-      auto it = tid.find(key);
-      if (it == tid.end()) {
-        it = tid.emplace(key, static_cast<int>(keys.size())).first;
-        keys.push_back({fb.ti, fb.tj, fb.scale, len, w});
-      }
-      family[k] = it->second;
-      if (keys.size() > kMaxTables) all = false;
-    }
-    if (all) {
-      const std::size_t F = keys.size();
-      std::vector<double> st(F * np), fo(F * np);
-      for (std::size_t t = 0; t < F; ++t) {
-        const Key& kk = keys[t];
-        const double smax = std::max(0.5, 1.25 * b.horizon / kk.length - 1);
-        for (int i = 0; i < np; ++i) {
-          const double sv = -0.3 + (smax + 0.3) * i / (np - 1);
-          st[t * np + static_cast<std::size_t>(i)] = sv;
-          fo[t * np + static_cast<std::size_t>(i)] =
-              kk.weight * kk.scale * pot->pair(kk.ti, kk.tj, kk.scale * kk.length * (1 + sv)).d1;
-        }
-      }
-      bo.write("family", family, {m});
-      const h5::Group tg = bo.create("tables");
-      tg.write("stretch", st, {static_cast<hsize_t>(F), static_cast<hsize_t>(np)});
-      tg.write("force", fo, {static_cast<hsize_t>(F), static_cast<hsize_t>(np)}, power(u, E, -(2 * d + 1)));
-    }
+  const BondTables tab = bond_force_tables(b);
+  if (!tab.family.empty()) {
+    bo.write("family", tab.family, {m});
+    const h5::Group tg = bo.create("tables");
+    const auto F = static_cast<hsize_t>(tab.tables), M = static_cast<hsize_t>(tab.samples);
+    tg.write("stretch", tab.stretch, {F, M});
+    tg.write("force", tab.force, {F, M}, power(u, E, -(2 * d + 1)));
   }
 
   const h5::Group fa = r.create("family");
@@ -202,56 +216,93 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   f.close();
 }
 
-Body read_body(const std::filesystem::path& path) {
-  const std::string p = path.string();
-  if (!std::filesystem::exists(path)) throw Error(p + ": no such file");
-  if (!h5::is_hdf5(path)) throw Error(p + ": not an HDF5 file");
-  h5::File f = h5::File::open_read(path);
-  const h5::Group& r = f.root();
-  if (!r.has_attr("schema_version") || !r.has_attr("format") || r.attr_string("format") != "cg-body")
-    throw Error(p + ": not a body.h5 file (no format = cg-body / schema_version attribute)");
-  const auto ver = r.attr_int("schema_version");
-  if (ver != kBodySchemaVersion)
-    throw Error(p + ": body schema_version " + std::to_string(ver) + " is not supported (this build reads " +
-                std::to_string(kBodySchemaVersion) + ")");
-  Body b;
-  b.kind = r.attr_string("kind");
-  b.units = r.attr_string("units");
-  if (!is_unit_style(b.units)) throw Error(p + ":/@units: unknown unit style '" + b.units + "'");
-  b.dimension = static_cast<int>(r.attr_int("dimension"));
-  b.horizon = r.attr_double("horizon");
-  b.temperature = r.attr_double("temperature");
-  b.embedded = r.attr_int("embedded") != 0;
-  b.node_spacing = r.attr_double("node_spacing");
-  {
-    const auto gs = r.attr_ints("grid_shape");
-    const auto gh = r.attr_doubles("grid_spacing");
-    if (gs.size() != 3 || gh.size() != 3) throw Error(p + ":/@grid_shape, grid_spacing: need 3 values each");
-    for (int d = 0; d < 3; ++d) {
-      b.grid_shape[d] = static_cast<int>(gs[d]);
-      b.grid_spacing[d] = gh[d];
-    }
+namespace {
+// Optional root attributes of hand-made files take their documented defaults.
+template <class Get>
+auto attr_or(const h5::Group& r, const std::string& name, Get&& get, decltype(get()) dflt) {
+  return r.has_attr(name) ? get() : dflt;
+}
+
+void read_nodes(const h5::Group& g, Body& b) {
+  std::vector<hsize_t> dims;
+  if (!g.exists("x")) throw Error(g.where("x") + ": missing (node reference positions [N,3])");
+  b.x = g.read<double>("x", &dims);
+  if (dims.size() != 2 || dims[1] != 3) throw Error(g.where("x") + ": expected shape [N,3]");
+  const std::size_t N = dims[0];
+  if (!g.exists("volume")) throw Error(g.where("volume") + ": missing (node volumes [N])");
+  b.volume = need<double>(g, "volume", N, "one per node");
+  if (g.exists("mass")) {
+    b.mass = need<double>(g, "mass", N, "one per node");
+  } else if (g.exists("density")) {
+    const auto rho = need<double>(g, "density", N, "one per node");
+    b.mass.resize(N);
+    for (std::size_t i = 0; i < N; ++i) b.mass[i] = rho[i] * b.volume[i];
+  } else {
+    throw Error(g.where() + ": needs 'mass' or 'density'");
   }
-  b.potential = r.read_string("potential");
-  b.history = r.read_strings("history");
-  b.box = read_body_box(r.open("box"));
-  const h5::Group g = r.open("nodes");
-  b.volume = g.read<double>("volume");
-  const std::size_t N = b.volume.size();
-  b.x = need<double>(g, "x", 3 * N, "3 per node");
-  b.mass = need<double>(g, "mass", N, "one per node");
-  if (b.kind == "atomistic") b.species = need<std::int32_t>(g, "type", N, "one per node");
+  if (g.exists("type")) b.species = need<std::int32_t>(g, "type", N, "one per node");
+  if (g.exists("id")) b.id = need<std::int64_t>(g, "id", N, "one per node");
+  if (g.exists("velocity")) b.velocity = need<double>(g, "velocity", 3 * N, "[N,3]");
+  if (g.exists("no_fail")) {
+    const auto nf = need<std::int32_t>(g, "no_fail", N, "one per node");
+    b.no_fail.resize(N);
+    for (std::size_t i = 0; i < N; ++i) b.no_fail[i] = nf[i] != 0 ? 1 : 0;
+  }
   if (g.exists("embedding_energy")) b.embedding = need<double>(g, "embedding_energy", N, "one per node");
-  const h5::Group bo = r.open("bonds");
-  b.offsets = need<std::int64_t>(bo, "offsets", N + 1, "N+1 CSR offsets");
+  if (g.has_attr("lattice_spacing")) b.lattice_spacing = g.attr_double("lattice_spacing");
+}
+
+// /bonds: offsets and partners required; xi (default: minimum image of x_J - x_I), force0
+// (default 0), micromodulus_tensor (or a scalar micromodulus c: C = c/|xi| e e^T), family_bond
+// (default -1) optional.
+void read_bonds(const h5::Group& g, Body& b) {
+  const std::size_t N = b.nodes();
+  b.offsets = need<std::int64_t>(g, "offsets", N + 1, "N+1 CSR offsets");
+  if (b.offsets.back() < 0) throw Error(g.where("offsets") + ": negative bond count");
   const auto nnz = static_cast<std::size_t>(b.offsets.back());
-  b.partner = need<std::int32_t>(bo, "partners", nnz, "offsets[N]");
-  b.zeta = need<double>(bo, "xi", 3 * nnz, "3 per bond");
-  b.f0 = need<double>(bo, "force0", 3 * nnz, "3 per bond");
-  b.C = need<double>(bo, "micromodulus_tensor", 9 * nnz, "9 per bond");
-  b.family_of_bond = need<std::int64_t>(bo, "family_bond", nnz, "one per bond");
-  const h5::Group fa = r.open("family");
+  b.partner = need<std::int32_t>(g, "partners", nnz, "offsets[N]");
+  for (const auto j : b.partner)
+    if (j < 0 || static_cast<std::size_t>(j) >= N)
+      throw Error(g.where("partners") + ": partner " + std::to_string(j) + " is not a node (0.." + std::to_string(N - 1) + ")");
+  for (std::size_t i = 0; i < N; ++i)
+    if (b.offsets[i + 1] < b.offsets[i] || b.offsets[i] < 0) throw Error(g.where("offsets") + ": not monotone at node " + std::to_string(i));
+  if (g.exists("xi")) {
+    b.zeta = need<double>(g, "xi", 3 * nnz, "3 per bond");
+  } else {
+    b.zeta.resize(3 * nnz);
+    for (std::size_t i = 0; i < N; ++i)
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+        const auto j = static_cast<std::size_t>(b.partner[k]);
+        const Eigen::Vector3d d = b.box.minimum_image(Eigen::Vector3d(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1],
+                                                                      b.x[3 * j + 2] - b.x[3 * i + 2]));
+        for (int c = 0; c < 3; ++c) b.zeta[3 * k + static_cast<std::size_t>(c)] = d[c];
+      }
+  }
+  b.f0 = g.exists("force0") ? need<double>(g, "force0", 3 * nnz, "3 per bond") : std::vector<double>(3 * nnz, 0.0);
+  if (g.exists("micromodulus_tensor")) {
+    b.C = need<double>(g, "micromodulus_tensor", 9 * nnz, "9 per bond");
+  } else if (g.exists("micromodulus")) {
+    const auto c = need<double>(g, "micromodulus", nnz, "one per bond");
+    b.C.assign(9 * nnz, 0.0);
+    for (std::size_t k = 0; k < nnz; ++k) {
+      const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]);
+      const double r = z.norm();
+      if (!(r > 0)) throw Error(g.where("xi") + ": bond " + std::to_string(k) + " has zero length");
+      const Eigen::Matrix3d Ck = (c[k] / r) * (z / r) * (z / r).transpose();
+      for (int a = 0; a < 3; ++a)
+        for (int e = 0; e < 3; ++e) b.C[9 * k + static_cast<std::size_t>(3 * a + e)] = Ck(a, e);
+    }
+  } else {
+    throw Error(g.where() + ": needs 'micromodulus_tensor' (or a scalar 'micromodulus')");
+  }
+  b.family_of_bond = g.exists("family_bond") ? need<std::int64_t>(g, "family_bond", nnz, "one per bond")
+                                             : std::vector<std::int64_t>(nnz, -1);
+}
+
+void read_family(const h5::Group& fa, Body& b) {
+  const std::size_t N = b.nodes();
   b.family_offsets = need<std::int64_t>(fa, "offsets", N + 1, "N+1 CSR offsets");
+  if (b.family_offsets.back() < 0) throw Error(fa.where("offsets") + ": negative family size");
   const auto nf = static_cast<std::size_t>(b.family_offsets.back());
   const auto xi = need<double>(fa, "xi", 3 * nf, "3 per family bond");
   const auto cov = need<double>(fa, "covariance", 6 * nf, "6 per family bond");
@@ -263,18 +314,77 @@ Body read_body(const std::filesystem::path& path) {
   for (std::size_t k = 0; k < nf; ++k) {
     FamilyBond& fb = b.family[k];
     fb.xi = Eigen::Vector3d(xi[3 * k], xi[3 * k + 1], xi[3 * k + 2]);
-    for (int c = 0; c < 6; ++c) fb.cov[c] = cov[6 * k + c];
+    for (std::size_t c = 0; c < 6; ++c) fb.cov[c] = cov[6 * k + c];
     fb.weight = w[k];
     fb.scale = s[k];
     fb.ti = sp[2 * k];
     fb.tj = sp[2 * k + 1];
     fb.partner = pa[k];
   }
-  for (std::size_t i = 0; i < N; ++i)
-    if (b.offsets[i + 1] < b.offsets[i] || b.family_offsets[i + 1] < b.family_offsets[i])
-      throw Error(p + ": CSR offsets are not monotone at node " + std::to_string(i));
-  for (const auto j : b.partner)
-    if (j < 0 || static_cast<std::size_t>(j) >= N) throw Error(p + ":/bonds/partners: partner out of range");
+}
+
+// Bounding box of the nodes (non-periodic) for files without /box.
+Box bounding_box(const Body& b) {
+  Box box;
+  box.periodic = {false, false, false};
+  for (std::size_t d = 0; d < 3; ++d) {
+    double lo = 1e300, hi = -1e300;
+    for (std::size_t i = 0; i < b.nodes(); ++i) {
+      lo = std::min(lo, b.x[3 * i + d]);
+      hi = std::max(hi, b.x[3 * i + d]);
+    }
+    box.lo[d] = lo;
+    box.len[d] = std::max(hi - lo, b.spacing());
+  }
+  return box;
+}
+}  // namespace
+
+Body read_body(const std::filesystem::path& path) {
+  const std::string p = path.string();
+  if (!std::filesystem::exists(path)) throw Error(p + ": no such file");
+  if (!h5::is_hdf5(path)) throw Error(p + ": not an HDF5 file");
+  h5::File f = h5::File::open_read(path);
+  const h5::Group& r = f.root();
+  if (!r.has_attr("schema_version") || !r.has_attr("format") || r.attr_string("format") != "cg-body")
+    throw Error(p + ": not a body.h5 file (needs the root attributes format = \"cg-body\" and schema_version = " +
+                std::to_string(kBodySchemaVersion) + ", docs/schemas/body.md)");
+  const auto ver = r.attr_int("schema_version");
+  if (ver != kBodySchemaVersion)
+    throw Error(p + ": body schema_version " + std::to_string(ver) + " is not supported (this build reads " +
+                std::to_string(kBodySchemaVersion) + ")");
+  Body b;
+  b.source = p;
+  if (!r.has_attr("units")) throw Error(p + ":/@units: missing (lj, metal, real or si)");
+  b.units = r.attr_string("units");
+  if (!is_unit_style(b.units)) throw Error(p + ":/@units: unknown unit style '" + b.units + "'");
+  b.kind = attr_or(r, "kind", [&] { return r.attr_string("kind"); }, std::string("atomistic"));
+  b.dimension = static_cast<int>(attr_or(r, "dimension", [&] { return r.attr_int("dimension"); }, std::int64_t{3}));
+  if (b.dimension < 1 || b.dimension > 3) throw Error(p + ":/@dimension: must be 1, 2 or 3 (got " + std::to_string(b.dimension) + ")");
+  b.temperature = attr_or(r, "temperature", [&] { return r.attr_double("temperature"); }, 0.0);
+  b.embedded = attr_or(r, "embedded", [&] { return r.attr_int("embedded"); }, std::int64_t{0}) != 0;
+  b.node_spacing = attr_or(r, "node_spacing", [&] { return r.attr_double("node_spacing"); }, 0.0);
+  if (r.has_attr("grid_shape") || r.has_attr("grid_spacing")) {
+    const auto gs = r.attr_ints("grid_shape");
+    const auto gh = r.attr_doubles("grid_spacing");
+    if (gs.size() != 3 || gh.size() != 3) throw Error(p + ":/@grid_shape, grid_spacing: need 3 values each");
+    for (std::size_t d = 0; d < 3; ++d) {
+      b.grid_shape[d] = static_cast<int>(gs[d]);
+      b.grid_spacing[d] = gh[d];
+    }
+  }
+  if (r.exists("potential")) b.potential = r.read_string("potential");
+  if (r.exists("history")) b.history = r.read_strings("history");
+  if (!r.exists("nodes")) throw Error(p + ":/nodes: missing (docs/schemas/body.md)");
+  read_nodes(r.open("nodes"), b);
+  b.box = r.exists("box") ? read_body_box(r.open("box")) : bounding_box(b);
+  if (r.exists("bonds")) read_bonds(r.open("bonds"), b);
+  if (r.exists("family")) read_family(r.open("family"), b);
+  b.horizon = attr_or(r, "horizon", [&] { return r.attr_double("horizon"); }, 0.0);
+  if (!r.has_attr("horizon"))
+    for (std::size_t k = 0; k < b.nbonds(); ++k)
+      b.horizon = std::max(b.horizon, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
+  validate(b, p);
   return b;
 }
 

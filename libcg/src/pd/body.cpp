@@ -14,29 +14,6 @@
 
 namespace cg::pd {
 
-void validate(const Body& b, const std::string& where) {
-  const std::size_t n = b.size();
-  if (n == 0) throw Error(where + ": the body has no nodes");
-  if (b.x0.size() != 3 * n || b.volume.size() != n || b.density.size() != n || b.type.size() != n)
-    throw Error(where + ": node arrays have inconsistent sizes");
-  std::unordered_set<std::int64_t> seen;
-  seen.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::string node = "node id " + std::to_string(b.id[i]);
-    for (int d = 0; d < 3; ++d)
-      if (!std::isfinite(b.x0[3 * i + d])) throw Error(where + ": " + node + ": position is not finite");
-    if (!b.v0.empty())
-      for (int d = 0; d < 3; ++d)
-        if (!std::isfinite(b.v0[3 * i + d])) throw Error(where + ": " + node + ": velocity is not finite");
-    if (!(b.volume[i] > 0) || !std::isfinite(b.volume[i]))
-      throw Error(where + ": " + node + ": volume must be positive and finite (got " + std::to_string(b.volume[i]) + ")");
-    if (!(b.density[i] > 0) || !std::isfinite(b.density[i]))
-      throw Error(where + ": " + node + ": density must be positive and finite (got " + std::to_string(b.density[i]) + ")");
-    if (!seen.insert(b.id[i]).second) throw Error(where + ": " + node + ": duplicate node id");
-  }
-  if (!(b.lattice_spacing > 0)) throw Error(where + ": lattice spacing must be positive");
-}
-
 namespace {
 
 std::string trim_comment(const std::string& s) {
@@ -72,6 +49,7 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
   Body b;
   b.units = unit_style;
   b.source = "lammps-data:" + path.string();
+  b.kind = "lammps_peri";
   b.box.periodic = {false, false, false};
   std::string line;
   long lineno = 1;
@@ -133,10 +111,10 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       if (!(rho > 0) || !std::isfinite(rho)) fail("atom " + std::to_string(id) + ": density must be positive and finite");
       if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(zz)) fail("atom " + std::to_string(id) + ": position is not finite");
       b.id.push_back(id);
-      b.type.push_back(type);
+      b.species.push_back(type);
       b.volume.push_back(vol);
-      b.density.push_back(rho);
-      b.x0.insert(b.x0.end(), {x, y, zz});
+      b.mass.push_back(rho * vol);
+      b.x.insert(b.x.end(), {x, y, zz});
     } else if (section == "Velocities") {
       std::int64_t id = 0;
       double vx = 0, vy = 0, vz = 0;
@@ -149,7 +127,7 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
   if (natoms < 0) throw Error(file + ": no 'atoms' count in the header");
   if (static_cast<std::int64_t>(b.id.size()) != natoms)
     throw Error(file + ": header says " + std::to_string(natoms) + " atoms, Atoms section has " + std::to_string(b.id.size()));
-  b.v0.assign(3 * b.id.size(), 0.0);
+  b.velocity.assign(3 * b.id.size(), 0.0);
   b.no_fail.assign(b.id.size(), 0);
   if (!vel_id.empty()) {
     std::vector<std::size_t> order(b.id.size());
@@ -158,113 +136,7 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
     for (std::size_t k = 0; k < vel_id.size(); ++k) {
       auto it = std::lower_bound(order.begin(), order.end(), vel_id[k], [&](std::size_t p, std::int64_t v) { return b.id[p] < v; });
       if (it == order.end() || b.id[*it] != vel_id[k]) throw Error(file + ": Velocities: unknown atom id " + std::to_string(vel_id[k]));
-      for (int d = 0; d < 3; ++d) b.v0[3 * *it + d] = vel[3 * k + d];
-    }
-  }
-  return b;
-}
-
-Body read_body_h5(const std::filesystem::path& path) {
-  const h5::File f = h5::File::open_read(path);
-  const h5::Group& r = f.root();
-  const std::string file = path.string();
-  if (!r.exists("nodes")) throw Error(file + ": no /nodes group (see docs/schemas/body-input.md)");
-  const h5::Group nodes = r.open("nodes");
-  Body b;
-  b.source = "body.h5:" + file;
-  b.units = r.has_attr("units") ? r.attr_string("units") : (nodes.has_attr("units") ? nodes.attr_string("units") : "");
-  if (b.units.empty()) throw Error(file + ": missing attribute 'units' on / (lj, metal, real or si)");
-  if (!is_unit_style(b.units)) throw Error(file + ": attribute 'units': unknown unit style '" + b.units + "'");
-  std::vector<hsize_t> dims;
-  if (!nodes.exists("x")) throw Error(file + ":/nodes/x: missing (reference positions [N,3])");
-  b.x0 = nodes.read<double>("x", &dims);
-  if (dims.size() != 2 || dims[1] != 3) throw Error(file + ":/nodes/x: expected shape [N,3]");
-  const std::size_t n = dims[0];
-  auto need = [&](const std::string& name) {
-    if (!nodes.exists(name)) throw Error(file + ":/nodes/" + name + ": missing");
-    std::vector<double> v = nodes.read<double>(name);
-    if (v.size() != n) throw Error(file + ":/nodes/" + name + ": expected " + std::to_string(n) + " values, found " + std::to_string(v.size()));
-    return v;
-  };
-  b.volume = need("volume");
-  if (nodes.exists("density")) b.density = need("density");
-  else if (nodes.exists("mass")) {
-    const auto m = need("mass");
-    b.density.resize(n);
-    for (std::size_t i = 0; i < n; ++i) b.density[i] = m[i] / b.volume[i];
-  } else throw Error(file + ":/nodes: needs 'density' or 'mass'");
-  if (nodes.exists("id")) b.id = nodes.read<std::int64_t>("id");
-  else { b.id.resize(n); std::iota(b.id.begin(), b.id.end(), 1); }
-  if (nodes.exists("type")) b.type = nodes.read<std::int32_t>("type");
-  else b.type.assign(n, 1);
-  if (b.id.size() != n || b.type.size() != n) throw Error(file + ":/nodes/id or type: wrong length");
-  b.v0.assign(3 * n, 0.0);
-  if (nodes.exists("velocity")) {
-    b.v0 = nodes.read<double>("velocity");
-    if (b.v0.size() != 3 * n) throw Error(file + ":/nodes/velocity: expected shape [N,3]");
-  }
-  b.no_fail.assign(n, 0);
-  if (nodes.exists("no_fail")) {
-    auto nf = nodes.read<std::int32_t>("no_fail");
-    if (nf.size() != n) throw Error(file + ":/nodes/no_fail: wrong length");
-    for (std::size_t i = 0; i < n; ++i) b.no_fail[i] = nf[i] != 0;
-  }
-  b.lattice_spacing = nodes.has_attr("lattice_spacing") ? nodes.attr_double("lattice_spacing") : 0.0;
-  if (!(b.lattice_spacing > 0)) {
-    double vm = 0;
-    for (double v : b.volume) vm += v;
-    b.lattice_spacing = std::cbrt(vm / static_cast<double>(n));
-  }
-  // Box: optional /box with lo[3], edges[3], periodic[3] (int).
-  b.box.periodic = {false, false, false};
-  if (r.exists("box")) {
-    const h5::Group bx = r.open("box");
-    const auto lo = bx.read<double>("lo"), len = bx.read<double>("edges");
-    const auto per = bx.read<std::int32_t>("periodic");
-    if (lo.size() != 3 || len.size() != 3 || per.size() != 3) throw Error(file + ":/box: lo, edges, periodic must have 3 values");
-    for (std::size_t d = 0; d < 3; ++d) { b.box.lo[d] = lo[d]; b.box.len[d] = len[d]; b.box.periodic[d] = per[d] != 0; }
-  }
-  if (r.exists("bonds")) {
-    const h5::Group g = r.open("bonds");
-    b.bonds.offsets = g.read<std::int64_t>("offsets");
-    b.bonds.partners = g.read<std::int32_t>("partners");
-    if (b.bonds.offsets.size() != n + 1) throw Error(file + ":/bonds/offsets: expected N+1 values");
-    if (b.bonds.offsets.front() != 0 || b.bonds.offsets.back() != static_cast<std::int64_t>(b.bonds.partners.size()))
-      throw Error(file + ":/bonds/offsets: must start at 0 and end at len(partners)");
-    for (std::size_t i = 0; i < n; ++i)
-      if (b.bonds.offsets[i + 1] < b.bonds.offsets[i]) throw Error(file + ":/bonds/offsets: not monotone at node " + std::to_string(i));
-    for (auto p : b.bonds.partners)
-      if (p < 0 || static_cast<std::size_t>(p) >= n) throw Error(file + ":/bonds/partners: index " + std::to_string(p) + " out of range");
-    if (g.exists("micromodulus")) {
-      b.bonds.micromodulus = g.read<double>("micromodulus");
-      if (b.bonds.micromodulus.size() != b.bonds.partners.size()) throw Error(file + ":/bonds/micromodulus: expected one value per bond");
-      for (double c : b.bonds.micromodulus)
-        if (!std::isfinite(c)) throw Error(file + ":/bonds/micromodulus: value is not finite");
-    }
-    if (g.exists("family")) {
-      b.bonds.family = g.read<std::int32_t>("family");
-      if (b.bonds.family.size() != b.bonds.partners.size()) throw Error(file + ":/bonds/family: expected one value per bond");
-      const h5::Group t = g.open("tables");
-      std::vector<hsize_t> td;
-      const auto s = t.read<double>("stretch", &td);
-      const auto fo = t.read<double>("force");
-      if (td.size() != 2 || fo.size() != s.size()) throw Error(file + ":/bonds/tables: stretch and force must be [F,M]");
-      const std::size_t F = td[0], M = td[1];
-      for (std::size_t k = 0; k < F; ++k) {
-        b.bonds.table_stretch.emplace_back(s.begin() + static_cast<long>(k * M), s.begin() + static_cast<long>((k + 1) * M));
-        b.bonds.table_force.emplace_back(fo.begin() + static_cast<long>(k * M), fo.begin() + static_cast<long>((k + 1) * M));
-      }
-      for (auto fam : b.bonds.family)
-        if (fam < 0 || static_cast<std::size_t>(fam) >= F) throw Error(file + ":/bonds/family: index out of range");
-    }
-  }
-  validate(b, file);
-  if (!r.exists("box")) {
-    for (std::size_t d = 0; d < 3; ++d) {
-      double lo = 1e300, hi = -1e300;
-      for (std::size_t i = 0; i < n; ++i) { lo = std::min(lo, b.x0[3 * i + d]); hi = std::max(hi, b.x0[3 * i + d]); }
-      b.box.lo[d] = lo;
-      b.box.len[d] = std::max(hi - lo, b.lattice_spacing);
+      for (int d = 0; d < 3; ++d) b.velocity[3 * *it + d] = vel[3 * k + d];
     }
   }
   return b;
@@ -283,6 +155,7 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
   if (vel.size() != 3) cfg.fail(t + ".velocity", "expected 3 numbers");
   b.lattice_spacing = a;
   b.source = "lattice:" + region;
+  b.kind = "lattice";
   std::array<double, 3> lo{}, hi{};
   std::array<bool, 3> per{false, false, false};
   // Region test and bounding box.
@@ -363,15 +236,15 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
                                       origin[2] + static_cast<double>(k) * a};
         if (!inside(x)) continue;
         b.id.push_back(id++);
-        b.type.push_back(1);
-        b.x0.insert(b.x0.end(), x.begin(), x.end());
-        b.v0.insert(b.v0.end(), vel.begin(), vel.end());
+        b.species.push_back(1);
+        b.x.insert(b.x.end(), x.begin(), x.end());
+        b.velocity.insert(b.velocity.end(), vel.begin(), vel.end());
         b.volume.push_back(vol);
-        b.density.push_back(rho);
+        b.mass.push_back(rho * vol);
       }
   b.no_fail.assign(b.id.size(), 0);
   for (std::size_t d = 0; d < 3; ++d) { b.box.lo[d] = lo[d]; b.box.len[d] = hi[d] - lo[d]; }
-  validate(b, cfg.where(t + ".region"));
+  body::validate(b, cfg.where(t + ".region"));
   return b;
 }
 
@@ -387,17 +260,29 @@ std::uint64_t spread3(std::uint64_t v) {
 }
 }  // namespace
 
+void complete_for_engine(Body& b) {
+  const std::size_t n = b.nodes();
+  if (b.id.empty()) {
+    b.id.resize(n);
+    std::iota(b.id.begin(), b.id.end(), 1);
+  }
+  if (b.species.empty()) b.species.assign(n, 1);
+  if (b.velocity.empty()) b.velocity.assign(3 * n, 0.0);
+  if (b.no_fail.empty()) b.no_fail.assign(n, 0);
+  if (!(b.lattice_spacing > 0)) b.lattice_spacing = b.spacing();
+}
+
 std::vector<std::size_t> sort_morton(Body& b) {
-  const std::size_t n = b.size();
+  const std::size_t n = b.nodes();
   std::array<double, 3> mn{1e300, 1e300, 1e300};
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t d = 0; d < 3; ++d) mn[d] = std::min(mn[d], b.x0[3 * i + d]);
-  const double cell = b.lattice_spacing > 0 ? b.lattice_spacing : 1.0;
+    for (std::size_t d = 0; d < 3; ++d) mn[d] = std::min(mn[d], b.x[3 * i + d]);
+  const double cell = b.spacing() > 0 ? b.spacing() : 1.0;
   std::vector<std::uint64_t> code(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::uint64_t c = 0;
     for (std::size_t d = 0; d < 3; ++d) {
-      const double q = std::floor((b.x0[3 * i + d] - mn[d]) / cell + 0.5);
+      const double q = std::floor((b.x[3 * i + d] - mn[d]) / cell + 0.5);
       c |= spread3(static_cast<std::uint64_t>(std::max(0.0, q))) << d;
     }
     code[i] = c;
@@ -405,33 +290,7 @@ std::vector<std::size_t> sort_morton(Body& b) {
   std::vector<std::size_t> perm(n);
   std::iota(perm.begin(), perm.end(), 0);
   std::stable_sort(perm.begin(), perm.end(), [&](auto p, auto q) { return code[p] < code[q]; });
-  auto apply = [&](auto& v, std::size_t w) {
-    if (v.empty()) return;
-    auto old = v;
-    for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t c = 0; c < w; ++c) v[w * k + c] = old[w * perm[k] + c];
-  };
-  apply(b.id, 1); apply(b.type, 1); apply(b.x0, 3); apply(b.v0, 3); apply(b.volume, 1); apply(b.density, 1);
-  apply(b.no_fail, 1);
-  if (!b.bonds.empty()) {
-    std::vector<std::size_t> inv(n);
-    for (std::size_t k = 0; k < n; ++k) inv[perm[k]] = k;
-    BodyBonds nb;
-    nb.offsets.assign(n + 1, 0);
-    nb.table_stretch = b.bonds.table_stretch;
-    nb.table_force = b.bonds.table_force;
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::size_t o = perm[k];
-      for (auto e = b.bonds.offsets[o]; e < b.bonds.offsets[o + 1]; ++e) {
-        const auto eu = static_cast<std::size_t>(e);
-        nb.partners.push_back(static_cast<std::int32_t>(inv[static_cast<std::size_t>(b.bonds.partners[eu])]));
-        if (!b.bonds.micromodulus.empty()) nb.micromodulus.push_back(b.bonds.micromodulus[eu]);
-        if (!b.bonds.family.empty()) nb.family.push_back(b.bonds.family[eu]);
-      }
-      nb.offsets[k + 1] = static_cast<std::int64_t>(nb.partners.size());
-    }
-    b.bonds = std::move(nb);
-  }
+  body::permute_nodes(b, perm);
   return perm;
 }
 

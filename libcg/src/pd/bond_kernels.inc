@@ -156,6 +156,87 @@ struct RowSums {
   std::size_t contacts = 0;
 };
 
+// The rest of a row after its bond terms (A): (B) the j-side scatter into the window (one
+// 32-byte read-modify-write per bond, update4) and the row's stretch minimum; (C) failure
+// bookkeeping on the stretches (LAMMPS: break when s > min(s0_i, s0_j) of the previous step);
+// (D) when (A) saw a bond that may be in contact, the contact forces of the row's pairs
+// (contact.cpp, exact, in bond order). Shared by every row kernel.
+template <bool Energy>
+__attribute__((always_inline)) inline RowSums row_tail(const RowArgs& a, std::size_t i, std::int64_t k0, std::size_t L,
+                                                       const Window& win, const double* __restrict gx,
+                                                       const double* __restrict gy, const double* __restrict gz,
+                                                       const double* __restrict sv, const double* __restrict ev, double fx,
+                                                       double fy, double fz, double e, double over, double hits) {
+  const std::int32_t* __restrict partner = a.partner + k0;
+  const double* r0v = a.r0v + k0;
+  const double* __restrict x = a.x;
+  const double* __restrict vol = a.vol;
+  // (B) (and the row's stretch minimum, for s0: the order of a min does not matter, there is no
+  // -0 stretch and no NaN)
+  double smin = kInf;
+  {
+    double* __restrict Fw = win.F;
+    const std::size_t lo = win.lo;
+    const std::size_t ii = i - lo;
+    std::size_t q = 0;
+#if defined(CG_PD_VEC256)
+    __m256d mn = _mm256_set1_pd(kInf);
+    for (; q + 4 <= L; q += 4) {
+      // Four bonds' (gx, gy, gz, s) transposed into one vector each (the scratch is 64-byte
+      // aligned and q a multiple of 4), then one 32-byte read-modify-write per bond end.
+      const __m256d X = _mm256_load_pd(gx + q), Y = _mm256_load_pd(gy + q);
+      const __m256d Z = _mm256_load_pd(gz + q), S = _mm256_load_pd(sv + q);
+      mn = _mm256_min_pd(mn, S);
+      const __m256d t0 = _mm256_unpacklo_pd(X, Y), t1 = _mm256_unpackhi_pd(X, Y);
+      const __m256d t2 = _mm256_unpacklo_pd(Z, S), t3 = _mm256_unpackhi_pd(Z, S);
+      const __m256d b[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+                            _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
+      for (std::size_t k = 0; k < 4; ++k) {
+        const std::size_t jj = static_cast<std::size_t>(partner[q + k]) - lo;
+        double* p = Fw + 4 * jj;
+        const __m256d w = _mm256_loadu_pd(p);
+        _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, b[k]), _mm256_min_pd(b[k], w), 0x8));
+        if constexpr (Energy) win.E[jj] += ev[q + k];
+      }
+    }
+    alignas(32) double m4[4];
+    _mm256_store_pd(m4, mn);
+    smin = std::min(std::min(m4[0], m4[1]), std::min(m4[2], m4[3]));
+#endif
+    for (; q < L; ++q) {
+      const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
+      update4(Fw + 4 * jj, gx[q], gy[q], gz[q], sv[q]);
+      smin = std::min(smin, sv[q]);
+      if constexpr (Energy) win.E[jj] += ev[q];
+    }
+    // Scalar on purpose: building a vector from the (A) sums stops GCC 12 from vectorizing (A).
+    Fw[4 * ii] += fx;
+    Fw[4 * ii + 1] += fy;
+    Fw[4 * ii + 2] += fz;
+    Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);
+    if constexpr (Energy) win.E[ii] += e;
+  }
+  // (C)
+  if (a.can_break && a.no_fail[i] == 0) {
+    const double s0i = a.s0[i];
+    if (over != 0.0) {
+      double* br = a.r0v + k0;
+      for (std::size_t q = 0; q < L; ++q) {
+        const double sk = sv[q];
+        if (sk == kInf) continue;
+        const auto j = static_cast<std::size_t>(partner[q]);
+        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = -br[q];  // intact (> 0) -> broken
+      }
+    }
+  }
+  RowSums rs;
+  // (D)
+  if (hits != 0.0)
+    rs.contacts = contact_bond_row(i, partner, r0v, L, *a.contact, x, vol, a.per, win.F, Energy ? win.E : nullptr, win.lo);
+  return rs;
+}
+
+
 // One node's row of bonds: (A) the bond terms, vectorized (broken bonds masked), the i-side sums
 // in registers and the j-side terms into scratch; (B) the j-side scatter into the window (one
 // 32-byte read-modify-write per bond, update4); (C) failure bookkeeping on the stretches
@@ -231,68 +312,7 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
       w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
     }
   }
-  // (B) (and the row's stretch minimum, for s0: the order of a min does not matter, there is no
-  // -0 stretch and no NaN)
-  double smin = kInf;
-  {
-    double* __restrict Fw = win.F;
-    const std::size_t lo = win.lo;
-    const std::size_t ii = i - lo;
-    std::size_t q = 0;
-#if defined(CG_PD_VEC256)
-    __m256d mn = _mm256_set1_pd(kInf);
-    for (; q + 4 <= L; q += 4) {
-      // Four bonds' (gx, gy, gz, s) transposed into one vector each (the scratch is 64-byte
-      // aligned and q a multiple of 4), then one 32-byte read-modify-write per bond end.
-      const __m256d X = _mm256_load_pd(gx + q), Y = _mm256_load_pd(gy + q);
-      const __m256d Z = _mm256_load_pd(gz + q), S = _mm256_load_pd(sv + q);
-      mn = _mm256_min_pd(mn, S);
-      const __m256d t0 = _mm256_unpacklo_pd(X, Y), t1 = _mm256_unpackhi_pd(X, Y);
-      const __m256d t2 = _mm256_unpacklo_pd(Z, S), t3 = _mm256_unpackhi_pd(Z, S);
-      const __m256d b[4] = {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
-                            _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
-      for (std::size_t k = 0; k < 4; ++k) {
-        const std::size_t jj = static_cast<std::size_t>(partner[q + k]) - lo;
-        double* p = Fw + 4 * jj;
-        const __m256d w = _mm256_loadu_pd(p);
-        _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, b[k]), _mm256_min_pd(b[k], w), 0x8));
-        if constexpr (Energy) win.E[jj] += ev[q + k];
-      }
-    }
-    alignas(32) double m4[4];
-    _mm256_store_pd(m4, mn);
-    smin = std::min(std::min(m4[0], m4[1]), std::min(m4[2], m4[3]));
-#endif
-    for (; q < L; ++q) {
-      const std::size_t jj = static_cast<std::size_t>(partner[q]) - lo;
-      update4(Fw + 4 * jj, gx[q], gy[q], gz[q], sv[q]);
-      smin = std::min(smin, sv[q]);
-      if constexpr (Energy) win.E[jj] += ev[q];
-    }
-    // Scalar on purpose: building a vector from the (A) sums stops GCC 12 from vectorizing (A).
-    Fw[4 * ii] += fx;
-    Fw[4 * ii + 1] += fy;
-    Fw[4 * ii + 2] += fz;
-    Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);
-    if constexpr (Energy) win.E[ii] += e;
-  }
-  // (C)
-  if (a.can_break && a.no_fail[i] == 0) {
-    const double s0i = a.s0[i];
-    if (over != 0.0) {
-      double* br = a.r0v + k0;
-      for (std::size_t q = 0; q < L; ++q) {
-        const double sk = sv[q];
-        if (sk == kInf) continue;
-        const auto j = static_cast<std::size_t>(partner[q]);
-        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = -br[q];  // intact (> 0) -> broken
-      }
-    }
-  }
-  RowSums rs;
-  // (D)
-  if (hits != 0.0)
-    rs.contacts = contact_bond_row(i, partner, r0v, L, *a.contact, x, vol, a.per, win.F, Energy ? win.E : nullptr, win.lo);
+  RowSums rs = row_tail<Energy>(a, i, k0, L, win, gx, gy, gz, sv, ev, fx, fy, fz, e, over, hits);
   rs.w[0] = w0; rs.w[1] = w1; rs.w[2] = w2; rs.w[3] = w3; rs.w[4] = w4; rs.w[5] = w5;
   return rs;
 }
@@ -338,10 +358,11 @@ inline void reduce_windows(Scratch& sc, std::size_t n, const ForceOutput& out, c
   sc.tmin[t] = tmin;
 }
 
-// The generic bond loop (see the top of this file and kernels.hpp).
-template <class F, bool Energy, bool Periodic, bool Uniform>
-void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
-               Scratch& sc) {
+// The generic bond loop (see the top of this file and kernels.hpp): threads own row blocks,
+// row(a, i, k0, k1, window, 5 scratch arrays) evaluates one row, the windows are then reduced.
+template <bool Energy, class Row>
+void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
+              Scratch& sc) {
   const RowArgs a = row_args(bonds, in, delta, fail);
   const std::int64_t* off = bonds.offsets.data();
   const std::size_t n = in.n;
@@ -367,8 +388,7 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
       double* sc0 = scr;
       // Scratch arrays of the row 64-byte aligned (their stride rounded up to 8 doubles).
       const std::size_t L8 = (L + 7) & ~std::size_t{7};
-      const RowSums r = pair_row<F, Energy, Periodic, Uniform>(fn, a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8,
-                                                               sc0 + 3 * L8, sc0 + 4 * L8);
+      const RowSums r = row(a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8, sc0 + 3 * L8, sc0 + 4 * L8);
       nc += r.contacts;
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
@@ -384,6 +404,112 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
   out.s0_new_min = *std::min_element(sc.tmin.begin(), sc.tmin.begin() + T);
   out.s0_new_min_done = true;
   out.accel_done = out.accel != nullptr;
+}
+
+template <class F, bool Energy, bool Periodic, bool Uniform>
+void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
+               Scratch& sc) {
+  row_loop<Energy>(
+      [&fn](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
+            double* gz, double* sv, double* ev) { return pair_row<F, Energy, Periodic, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev); },
+      delta, fail, bonds, in, out, sc);
+}
+
+// ---- linearized tensor bonds (TensorBond in kernels.hpp) ----
+// Bond I -> J of class c (table t = td.table + kTensorStride c: xi, f0, C):
+//   d = y_J - y_I (periodic image nearest to xi: d -= L round((d - xi)/L)), eta = d - xi,
+//   g = f0 + C eta (force density per V_I V_J on I, along +eta for tension),
+//   f_I += V_J g, f_J -= V_I g; w = f0.eta + 1/2 eta.C.eta, W_I += 1/2 V_J w, W_J += 1/2 V_I w;
+//   virial sum F_I (x) (y_I - y_J) = -V_I V_J g (x) d (symmetric part). Stretch s = |d|/|xi| - 1
+//   for failure and the contact screen as in pair_row.
+template <bool Energy, bool Periodic, bool Uniform>
+__attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs& a, std::size_t i, std::int64_t k0,
+                                             std::int64_t k1, const Window& win, double* __restrict gx,
+                                             double* __restrict gy, double* __restrict gz, double* __restrict sv,
+                                             double* __restrict ev) {
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  gx = static_cast<double*>(__builtin_assume_aligned(gx, 64));
+  gy = static_cast<double*>(__builtin_assume_aligned(gy, 64));
+  gz = static_cast<double*>(__builtin_assume_aligned(gz, 64));
+  sv = static_cast<double*>(__builtin_assume_aligned(sv, 64));
+  ev = static_cast<double*>(__builtin_assume_aligned(ev, 64));
+  const double* __restrict x = a.x;
+  const double* __restrict vol = a.vol;
+  const std::int32_t* __restrict partner = a.partner + k0;
+  const std::int32_t* __restrict cls = td.cls + k0;
+  const double* __restrict tab = td.table;
+  const double* r0v = a.r0v + k0;
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
+  const double vi = vol[i];
+  // Periodic axes: image nearest to the reference vector (inverse length 0 on the others).
+  const double Lx = a.per.len[0], Ly = a.per.len[1], Lz = a.per.len[2];
+  const double iLx = a.per.p[0] ? 1.0 / Lx : 0.0, iLy = a.per.p[1] ? 1.0 / Ly : 0.0, iLz = a.per.p[2] ? 1.0 / Lz : 0.0;
+  double fx = 0, fy = 0, fz = 0, e = 0;
+  double w0 = 0, w1 = 0, w2 = 0, w3 = 0, w4 = 0, w5 = 0;
+  double hits = 0, over = 0;
+  const double c09 = a.c09, cdmax = a.cdmax;
+  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
+  for (std::size_t q = 0; q < L; ++q) {
+    const std::int64_t j = partner[q];
+    const double* t = tab + kTensorStride * static_cast<std::int64_t>(cls[q]);
+    const double zx = t[0], zy = t[1], zz = t[2];
+    double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
+    if constexpr (Periodic) {
+      dx -= Lx * std::nearbyint((dx - zx) * iLx);
+      dy -= Ly * std::nearbyint((dy - zy) * iLy);
+      dz -= Lz * std::nearbyint((dz - zz) * iLz);
+    }
+    const double ex = dx - zx, ey = dy - zy, ez = dz - zz;
+    const double gfx = t[3] + t[6] * ex + t[9] * ey + t[10] * ez;
+    const double gfy = t[4] + t[9] * ex + t[7] * ey + t[11] * ez;
+    const double gfz = t[5] + t[10] * ex + t[11] * ey + t[8] * ez;
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double r0s = r0v[q];
+    const double r0 = std::fabs(r0s);
+    const double s = (r - r0) / r0;
+    hits += r < std::min(c09 * r0, cdmax) ? 1.0 : 0.0;
+    const double alive = r0s > 0.0 ? 1.0 : 0.0;
+    const double vj = Uniform ? vi : vol[j];
+    const double ai = alive * vj, aj = alive * vi;
+    fx += ai * gfx;
+    fy += ai * gfy;
+    fz += ai * gfz;
+    gx[q] = aj * gfx;
+    gy[q] = aj * gfy;
+    gz[q] = aj * gfz;
+    const double sq = alive != 0.0 ? s : kInf;
+    sv[q] = sq;
+    over += sq > thr && sq < kInf ? 1.0 : 0.0;
+    if constexpr (Energy) {
+      const double wb = 0.5 * ((t[3] + gfx) * ex + (t[4] + gfy) * ey + (t[5] + gfz) * ez);  // f0.eta + 1/2 eta.C.eta
+      e += 0.5 * ai * wb;
+      ev[q] = 0.5 * aj * wb;
+      const double vv = -ai * vi;
+      w0 += vv * gfx * dx; w1 += vv * gfy * dy; w2 += vv * gfz * dz;
+      w3 += vv * 0.5 * (gfx * dy + gfy * dx); w4 += vv * 0.5 * (gfx * dz + gfz * dx); w5 += vv * 0.5 * (gfy * dz + gfz * dy);
+    }
+  }
+  RowSums rs = row_tail<Energy>(a, i, k0, L, win, gx, gy, gz, sv, ev, fx, fy, fz, e, over, hits);
+  rs.w[0] = w0; rs.w[1] = w1; rs.w[2] = w2; rs.w[3] = w3; rs.w[4] = w4; rs.w[5] = w5;
+  return rs;
+}
+
+void tensor_entry(const TensorData& td, const Failure& f, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
+  const bool e = out.energy != nullptr, u = in.uniform_volume, p = in.per.any;
+  auto run = [&](auto energy, auto periodic, auto uniform) {
+    constexpr bool E = decltype(energy)::value, P = decltype(periodic)::value, U = decltype(uniform)::value;
+    row_loop<E>(
+        [&td](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
+              double* gz, double* sv, double* ev) { return tensor_row<E, P, U>(td, a, i, k0, k1, w, gx, gy, gz, sv, ev); },
+        td.horizon, f, b, in, out, sc);
+  };
+  using T = std::true_type;
+  using F = std::false_type;
+  if (p) {
+    if (e) run(T{}, T{}, F{}); else if (u) run(F{}, T{}, T{}); else run(F{}, T{}, F{});
+  } else {
+    if (e) run(T{}, F{}, F{}); else if (u) run(F{}, F{}, T{}); else run(F{}, F{}, F{});
+  }
 }
 
 template <class F>

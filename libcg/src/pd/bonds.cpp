@@ -32,7 +32,7 @@ void Bonds::set_broken_flags(const std::vector<std::uint8_t>& flags) {
 
 std::size_t Bonds::bytes() const {
   return offsets.size() * sizeof(std::int64_t) + partner.size() * sizeof(std::int32_t) + r0.size() * sizeof(double) +
-         micromodulus.size() * sizeof(double) + family.size() * sizeof(std::int32_t);
+         origin.size() * sizeof(std::int64_t);
 }
 
 Periodicity periodicity(const Box& box) {
@@ -46,7 +46,7 @@ Periodicity periodicity(const Box& box) {
 }
 
 Bonds build_bonds(const Body& b, double delta) {
-  const std::size_t n = b.size();
+  const std::size_t n = b.nodes();
   const Periodicity per = periodicity(b.box);
   for (int d = 0; d < 3; ++d)
     if (per.p[d] && per.len[d] < 2 * delta)
@@ -59,7 +59,7 @@ Bonds build_bonds(const Body& b, double delta) {
   for (std::size_t d = 0; d < 3; ++d) {
     lo[d] = 1e300;
     hi[d] = -1e300;
-    for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], b.x0[3 * i + d]); hi[d] = std::max(hi[d], b.x0[3 * i + d]); }
+    for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], b.x[3 * i + d]); hi[d] = std::max(hi[d], b.x[3 * i + d]); }
     if (per.p[d]) { lo[d] = b.box.lo[d]; hi[d] = b.box.lo[d] + b.box.len[d]; }
   }
   std::array<long, 3> nc{};
@@ -79,7 +79,7 @@ Bonds build_bonds(const Body& b, double delta) {
     if (K == 1 || total <= 8.0 * static_cast<double>(n) + 64) break;
   }
   auto cell_of = [&](std::size_t i, std::size_t d) {
-    double q = (b.x0[3 * i + d] - lo[d]) / cs[d];
+    double q = (b.x[3 * i + d] - lo[d]) / cs[d];
     long c = static_cast<long>(std::floor(q));
     if (per.p[d]) c = ((c % nc[d]) + nc[d]) % nc[d];
     return std::clamp(c, 0L, nc[d] - 1);
@@ -98,7 +98,7 @@ Bonds build_bonds(const Body& b, double delta) {
   for (std::size_t q = 0; q < n; ++q) {
     const std::size_t i = items[q];
     ids[q] = static_cast<std::int32_t>(i);
-    for (std::size_t d = 0; d < 3; ++d) xs[3 * q + d] = b.x0[3 * i + d];
+    for (std::size_t d = 0; d < 3; ++d) xs[3 * q + d] = b.x[3 * i + d];
   }
   const double d2 = delta * delta;
   auto range = [&](long c, std::size_t d, long& a, long& z) {
@@ -136,7 +136,7 @@ Bonds build_bonds(const Body& b, double delta) {
   // scratch dd) and node indices, m of them.
   auto candidates = [&](std::size_t i, double* dd, auto&& body) {
     stencil(i, [&](std::size_t q0, std::size_t q1) {
-      squared_distances(b.x0[3 * i], b.x0[3 * i + 1], b.x0[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, dd);
+      squared_distances(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, dd);
       body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
     });
   };
@@ -183,11 +183,11 @@ Bonds build_bonds(const Body& b, double delta) {
       });
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       // r0 in partner order, by the tested expression (r0^2 <= delta^2).
-      const double xi = b.x0[3 * i], yi = b.x0[3 * i + 1], zi = b.x0[3 * i + 2];
+      const double xi = b.x[3 * i], yi = b.x[3 * i + 1], zi = b.x[3 * i + 2];
       const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
       for (std::size_t k = 0; k < cnt; ++k) {
         const auto j = static_cast<std::size_t>(row[k]);
-        double dx = xi - b.x0[3 * j], dy = yi - b.x0[3 * j + 1], dz = zi - b.x0[3 * j + 2];
+        double dx = xi - b.x[3 * j], dy = yi - b.x[3 * j + 1], dz = zi - b.x[3 * j + 2];
         if (per.any) per.apply(dx, dy, dz);
         bo.partner[k0 + k] = row[k];
         bo.r0[k0 + k] = std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -201,69 +201,79 @@ Bonds build_bonds(const Body& b, double delta) {
   return bo;
 }
 
-Bonds bonds_from_body(const Body& b) {
-  const std::size_t n = b.size();
-  const Periodicity per = periodicity(b.box);
-  const auto& bb = b.bonds;
-  // Directed entries keyed by (lower node, upper node, direction); each bond must appear once
-  // from each end.
+Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
+  const std::size_t n = b.nodes();
+  // Directed entries keyed by (lower node, upper node, direction, vector); entry i -> j (i < j)
+  // pairs with the entry j -> i of the opposite vector.
   struct Entry {
     std::int32_t lo, hi;
     std::uint8_t rev;  // 0: listed in the row of lo (lo -> hi), 1: in the row of hi
+    double key[3];     // the bond vector from lo to hi
     std::int64_t k;
   };
   std::vector<Entry> e;
-  e.reserve(bb.partners.size());
+  e.reserve(b.nbonds());
+  std::size_t self = 0;
   for (std::size_t i = 0; i < n; ++i)
-    for (auto k = bb.offsets[i]; k < bb.offsets[i + 1]; ++k) {
-      const auto j = bb.partners[static_cast<std::size_t>(k)];
+    for (auto k = b.offsets[i]; k < b.offsets[i + 1]; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      const auto j = b.partner[ku];
       const auto ii = static_cast<std::int32_t>(i);
-      if (j == ii) throw Error(b.source + ": node " + std::to_string(b.id[i]) + " is bonded to itself");
-      e.push_back(j > ii ? Entry{ii, j, 0, k} : Entry{j, ii, 1, k});
+      const double* z = &b.zeta[3 * ku];
+      if (!(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] > 0))
+        throw Error(b.source + ": bond " + std::to_string(b.node_id(i)) + "-" + std::to_string(b.node_id(static_cast<std::size_t>(j))) +
+                    " has zero length");
+      if (j == ii) {
+        ++self;
+        continue;
+      }
+      if (j > ii) e.push_back(Entry{ii, j, 0, {z[0], z[1], z[2]}, k});
+      else e.push_back(Entry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
     }
+  if (self_image) *self_image = self / 2;  // each listed from both "ends"
   std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
     return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev != q.rev ? p.rev < q.rev : p.k < q.k;
   });
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-  const bool mm = !bb.micromodulus.empty(), fam = !bb.family.empty();
-  // A pair may carry several bonds (periodic images in a small cell): within a group of equal
-  // (lo, hi) the m-th entry listed from lo pairs with the m-th listed from hi.
+  auto fail = [&](const Entry& x) {
+    throw Error(b.source + ": bond " + std::to_string(b.node_id(static_cast<std::size_t>(x.lo))) + "-" +
+                std::to_string(b.node_id(static_cast<std::size_t>(x.hi))) +
+                " is not listed from both ends with opposite vectors (/bonds/partners and /bonds/xi must be symmetric)");
+  };
+  // A group of equal (lo, hi): its forward entries (rev 0), shortest first (the contact screen
+  // takes a pair's first bond as its nearest image), each matched with the reverse entry of the
+  // nearest vector (groups hold the few periodic images of one pair).
+  auto length = [](const Entry& x) { return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]); };
+  std::vector<char> used;
   for (std::size_t q = 0; q < e.size();) {
-    std::size_t z = q;
-    while (z < e.size() && e[z].lo == e[q].lo && e[z].hi == e[q].hi) ++z;
-    std::size_t nf = 0;
-    while (q + nf < z && e[q + nf].rev == 0) ++nf;
-    if (2 * nf != z - q)
-      throw Error(b.source + ": bond " + std::to_string(b.id[static_cast<std::size_t>(e[q].lo)]) + "-" +
-                  std::to_string(b.id[static_cast<std::size_t>(e[q].hi)]) +
-                  " is not listed as often from each end (/bonds/partners must be symmetric)");
-    for (std::size_t m = 0; m < nf; ++m) {
-      const Entry& fw = e[q + m];
-      const Entry& rv = e[q + nf + m];
-      bo.partner.push_back(fw.hi);
-      bo.offsets[static_cast<std::size_t>(fw.lo) + 1]++;
-      if (mm) {
-        bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(fw.k)]);
-        bo.micromodulus.push_back(bb.micromodulus[static_cast<std::size_t>(rv.k)]);
+    std::size_t z = q, nf = 0;
+    while (z < e.size() && e[z].lo == e[q].lo && e[z].hi == e[q].hi) nf += e[z++].rev == 0 ? 1 : 0;
+    if (2 * nf != z - q) fail(e[q]);
+    std::stable_sort(e.begin() + static_cast<std::ptrdiff_t>(q), e.begin() + static_cast<std::ptrdiff_t>(q + nf),
+                     [&](const Entry& p1, const Entry& p2) { return length(p1) < length(p2); });
+    used.assign(nf, 0);
+    for (std::size_t a = q; a < q + nf; ++a) {
+      const double len = length(e[a]);
+      std::size_t best = z;
+      double dev = 1e300;
+      for (std::size_t r = q + nf; r < z; ++r) {
+        if (used[r - q - nf]) continue;
+        double d = 0;
+        for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(e[a].key[c] - e[r].key[c]));
+        if (d < dev) { dev = d; best = r; }
       }
-      if (fam) {
-        bo.family.push_back(bb.family[static_cast<std::size_t>(fw.k)]);
-        bo.family.push_back(bb.family[static_cast<std::size_t>(rv.k)]);
-      }
+      if (best == z || dev > 1e-9 * len) fail(e[a]);
+      used[best - q - nf] = 1;
+      bo.partner.push_back(e[a].hi);
+      bo.offsets[static_cast<std::size_t>(e[a].lo) + 1]++;
+      bo.r0.push_back(len);
+      bo.origin.push_back(e[a].k);
+      bo.origin.push_back(e[best].k);
     }
     q = z;
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
-  bo.r0.resize(bo.partner.size());
-  for (std::size_t i = 0; i < n; ++i)
-    for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
-      const auto j = static_cast<std::size_t>(bo.partner[k]);
-      double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
-      if (per.any) per.apply(dx, dy, dz);
-      bo.r0[k] = std::sqrt(dx * dx + dy * dy + dz * dz);
-      if (!(bo.r0[k] > 0)) throw Error(b.source + ": bond " + std::to_string(b.id[i]) + "-" + std::to_string(b.id[j]) + " has zero length");
-    }
   return bo;
 }
 
@@ -300,13 +310,13 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
   // Segment-parallelogram intersection (solve p0 + a u + c w = x_i + t (x_j - x_i)).
   const Periodicity per = periodicity(b.box);
   std::size_t cut = 0;
-  for (std::size_t i = 0; i < b.size(); ++i)
+  for (std::size_t i = 0; i < b.nodes(); ++i)
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
       const auto j = static_cast<std::size_t>(bonds.partner[k]);
-      double d[3] = {b.x0[3 * j] - b.x0[3 * i], b.x0[3 * j + 1] - b.x0[3 * i + 1], b.x0[3 * j + 2] - b.x0[3 * i + 2]};
+      double d[3] = {b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]};
       if (per.any) per.apply(d[0], d[1], d[2]);
       const Eigen::Vector3d D(d[0], d[1], d[2]), U(u[0], u[1], u[2]), W(w[0], w[1], w[2]);
-      const Eigen::Vector3d r(b.x0[3 * i] - p0[0], b.x0[3 * i + 1] - p0[1], b.x0[3 * i + 2] - p0[2]);
+      const Eigen::Vector3d r(b.x[3 * i] - p0[0], b.x[3 * i + 1] - p0[1], b.x[3 * i + 2] - p0[2]);
       Eigen::Matrix3d M;
       M.col(0) = U;
       M.col(1) = W;
@@ -322,7 +332,7 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 }
 
 std::vector<double> damage(const Bonds& bonds, const Body& b) {
-  const std::size_t n = b.size();
+  const std::size_t n = b.nodes();
   std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
   // Branch-free (the broken flags are unpredictable in a fracture zone); the sums of node i's
   // own row in registers, the partners' in the arrays, in the same order as before.

@@ -13,6 +13,7 @@
 // Buffers grow and are reused: no per-step allocation.
 #include <algorithm>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "cg/pd/contact.hpp"
@@ -25,6 +26,16 @@ struct TableData {
   const std::vector<std::vector<double>>* f = nullptr;  // force per family
   const std::vector<std::vector<double>>* w = nullptr;  // integral of f from 0 at each sample
   const std::int32_t* family = nullptr;                 // 2 per bond (i->j, j->i), or null (family 0)
+};
+
+// Linearized tensor bonds (model linear_tensor): per stored bond a class index into a table of
+// kTensorStride doubles per class: xi x y z [L], f0 x y z [E/L^(2d+1)], C xx yy zz xy xz yz
+// [E/L^(2d+2)] (the symmetrized data of the bond's two directed entries, cg/pd/model.hpp).
+inline constexpr std::int64_t kTensorStride = 12;
+struct TensorData {
+  const std::int32_t* cls = nullptr;
+  const double* table = nullptr;
+  double horizon = 0;  // the longest bond (for RowArgs; no partial volumes)
 };
 
 struct Scratch {
@@ -96,6 +107,7 @@ struct Table {
   void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  void (*tensor)(const TensorData&, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   // Contact forces (cg/pd/contact.hpp) over a full candidate list (each node gathers its row).
   std::size_t (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x, const double* x0,
                   const double* vol, std::size_t n, const Periodicity&, double* f, double* energy);

@@ -21,7 +21,7 @@ namespace avx2_isa {
 }  // namespace avx2_isa
 
 const Table& avx2() {
-  static const Table t{&avx2_isa::pmb_entry, &avx2_isa::pmb_per_bond_entry, &avx2_isa::table_entry, &avx2_isa::lps_entry, &avx2_isa::contact_entry, "avx2"};
+  static const Table t{&avx2_isa::pmb_entry, &avx2_isa::pmb_per_bond_entry, &avx2_isa::table_entry, &avx2_isa::lps_entry, &avx2_isa::tensor_entry, &avx2_isa::contact_entry, "avx2"};
   return t;
 }
 

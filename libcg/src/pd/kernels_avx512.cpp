@@ -21,7 +21,7 @@ namespace avx512_isa {
 }  // namespace avx512_isa
 
 const Table& avx512() {
-  static const Table t{&avx512_isa::pmb_entry, &avx512_isa::pmb_per_bond_entry, &avx512_isa::table_entry, &avx512_isa::lps_entry, &avx512_isa::contact_entry, "avx512"};
+  static const Table t{&avx512_isa::pmb_entry, &avx512_isa::pmb_per_bond_entry, &avx512_isa::table_entry, &avx512_isa::lps_entry, &avx512_isa::tensor_entry, &avx512_isa::contact_entry, "avx512"};
   return t;
 }
 

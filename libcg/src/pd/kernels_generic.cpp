@@ -18,7 +18,7 @@ namespace generic_isa {
 }  // namespace generic_isa
 
 const Table& generic() {
-  static const Table t{&generic_isa::pmb_entry, &generic_isa::pmb_per_bond_entry, &generic_isa::table_entry, &generic_isa::lps_entry, &generic_isa::contact_entry, "generic"};
+  static const Table t{&generic_isa::pmb_entry, &generic_isa::pmb_per_bond_entry, &generic_isa::table_entry, &generic_isa::lps_entry, &generic_isa::tensor_entry, &generic_isa::contact_entry, "generic"};
   return t;
 }
 

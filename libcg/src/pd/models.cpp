@@ -3,11 +3,17 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <array>
+#include <cstring>
 #include <sstream>
+#include <unordered_map>
+
+#include <Eigen/Dense>
 
 #include <omp.h>
 
 #include "cg/core/error.hpp"
+#include "cg/body/body_io.hpp"
 #include "cg/pd/model.hpp"
 #include "kernels.hpp"
 
@@ -58,29 +64,45 @@ class Pmb final : public BondBasedModel {
   using BondBasedModel::BondBasedModel;
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_); }
   bool bond_loop_contact() const override { return true; }
+  std::optional<LammpsPeri> lammps_peri() const override { return LammpsPeri{"peri/pmb", {c_, delta_, fail_.s00, fail_.alpha}}; }
 
  private:
   kernels::Scratch sc_;
 };
 
+// The central projection of a body's bonds: c = xi.C xi/|xi| per directed entry, no partial
+// volumes (the body's volumes are in C).
 class PmbPerBond final : public BondBasedModel {
  public:
-  using BondBasedModel::BondBasedModel;
-  void setup(const Bonds& b, const ForceInput&) override {
-    if (b.micromodulus.size() != 2 * b.size()) throw Error("model pmb_bond: the body has no per-bond micromodulus (/bonds/micromodulus)");
-    double m = 0;
-    for (double c : b.micromodulus) m = std::max(m, c);
-    c_ = m;
+  PmbPerBond(double delta, Failure f, const Body& body) : BondBasedModel("pmb_bond", delta, f, 0) {
+    if (!body.has_bonds()) throw UsageError("model pmb_bond: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
+    for (std::size_t k = 0; k < body.nbonds(); ++k) c_ = std::max(c_, central(body, k));
+  }
+  void setup(const Bonds& b, const ForceInput&, const Body& body) override {
+    if (b.origin.size() != 2 * b.size()) throw Error("model pmb_bond: the bonds were not taken from the body");
+    cdir_.resize(2 * b.size());
+    for (std::size_t q = 0; q < 2 * b.size(); ++q) cdir_[q] = central(body, static_cast<std::size_t>(b.origin[q]));
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    kernels::best().pmb_per_bond(b.micromodulus.data(), delta_, fail_, b, in, out, sc_);
+    // An infinite horizon turns LAMMPS' partial-volume factor off (beta = 1 for every bond).
+    kernels::best().pmb_per_bond(cdir_.data(), std::numeric_limits<double>::infinity(), fail_, b, in, out, sc_);
   }
   bool bond_loop_contact() const override { return true; }
+  std::size_t bytes() const override { return cdir_.size() * sizeof(double); }
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
-    stiffness_bond_based(b, in, delta_, [&](std::size_t q, int d) { return b.micromodulus[2 * q + static_cast<std::size_t>(d)]; }, k);
+    ForceInput full = in;
+    full.half_lc = 0;
+    stiffness_bond_based(b, full, std::numeric_limits<double>::infinity(),
+                         [&](std::size_t q, int d) { return cdir_[2 * q + static_cast<std::size_t>(d)]; }, k);
+  }
+  static double central(const Body& body, std::size_t k) {
+    const Eigen::Vector3d z(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]);
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&body.C[9 * k]);
+    return z.dot(C * z) / z.norm();
   }
 
  private:
+  std::vector<double> cdir_;  // 2 per bond: c of i -> j (acts on i), of j -> i (acts on j)
   kernels::Scratch sc_;
 };
 
@@ -118,16 +140,128 @@ class TableModel final : public BondBasedModel {
       c_ = std::max(c_, std::abs(sl0));
     }
   }
+  // Body tables: entry_family holds the table of each of the body's directed bond entries.
+  // (The body's volumes are in its tables: no partial volumes then.)
+  void use_body_tables(std::vector<std::int32_t> entry_family) {
+    entry_family_ = std::move(entry_family);
+    kernel_delta_ = std::numeric_limits<double>::infinity();
+  }
+  void setup(const Bonds& b, const ForceInput&, const Body&) override {
+    if (entry_family_.empty()) return;
+    if (b.origin.size() != 2 * b.size()) throw Error("model table: the bonds were not taken from the body");
+    family_.resize(2 * b.size());
+    for (std::size_t q = 0; q < 2 * b.size(); ++q) family_[q] = entry_family_[static_cast<std::size_t>(b.origin[q])];
+    entry_family_.clear();
+    entry_family_.shrink_to_fit();
+  }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    kernels::TableData t{&s_, &f_, &w_, b.family.empty() ? nullptr : b.family.data()};
-    kernels::best().table(t, delta_, fail_, b, in, out, sc_);
+    kernels::TableData t{&s_, &f_, &w_, family_.empty() ? nullptr : family_.data()};
+    kernels::best().table(t, kernel_delta_, fail_, b, in, out, sc_);
   }
   bool bond_loop_contact() const override { return true; }
+  std::size_t bytes() const override { return family_.size() * sizeof(std::int32_t); }
 
  private:
   std::vector<std::vector<double>> s_, f_, w_;
+  std::vector<std::int32_t> entry_family_, family_;  // per body entry / 2 per stored bond
+  double kernel_delta_ = delta_;                     // horizon of the partial-volume rule
   kernels::Scratch sc_;
 };
+
+// The body's own linearized bonds (cg/pd/model.hpp): bonds with equal (xi, f0, C) share a class
+// (interior bonds of a periodic grid body, or of a perfect crystal, take a few hundred classes).
+class LinearTensor final : public Model {
+ public:
+  LinearTensor(Failure f, const Body& body) : fail_(f) {
+    if (!body.has_bonds() || body.nbonds() == 0)
+      throw UsageError("model linear_tensor: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
+    for (std::size_t k = 0; k < body.nbonds(); ++k) {
+      const Eigen::Vector3d z(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]);
+      const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&body.C[9 * k]);
+      horizon_ = std::max(horizon_, z.norm());
+      c_ = std::max(c_, z.dot(C * z) / z.norm());
+    }
+  }
+  std::string name() const override { return "linear_tensor"; }
+  double horizon() const override { return horizon_; }
+  double contact_micromodulus() const override { return c_; }
+  const Failure& failure() const override { return fail_; }
+  std::string describe() const override {
+    std::ostringstream s;
+    s.precision(17);
+    s << "model=linear_tensor horizon=" << horizon_ << " s00=" << fail_.s00 << " alpha=" << fail_.alpha;
+    return s.str();
+  }
+  void setup(const Bonds& b, const ForceInput&, const Body& body) override;
+  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
+    const kernels::TensorData td{cls_.data(), table_.data(), horizon_};
+    kernels::best().tensor(td, fail_, b, in, out, sc_);
+  }
+  bool bond_loop_contact() const override { return true; }
+  std::size_t bytes() const override { return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double); }
+  std::size_t classes() const { return table_.size() / kernels::kTensorStride; }
+  // k_i = sum_j V_j |C_ij|_2 (largest eigenvalue magnitude of the class's C).
+  void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override;
+
+ private:
+  Failure fail_;
+  double horizon_ = 0, c_ = 0;
+  std::vector<std::int32_t> cls_;  // per stored bond
+  std::vector<double> table_;      // kTensorStride per class
+  kernels::Scratch sc_;
+};
+
+void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
+  if (b.origin.size() != 2 * b.size()) throw Error("model linear_tensor: the bonds were not taken from the body");
+  struct Hash {
+    std::size_t operator()(const std::array<double, kernels::kTensorStride>& a) const {
+      std::size_t h = 1469598103934665603ULL;
+      for (double v : a) {
+        std::uint64_t u;
+        std::memcpy(&u, &v, sizeof u);
+        h = (h ^ u) * 1099511628211ULL;
+      }
+      return h;
+    }
+  };
+  std::unordered_map<std::array<double, kernels::kTensorStride>, std::int32_t, Hash> index;
+  cls_.resize(b.size());
+  table_.clear();
+  for (std::size_t q = 0; q < b.size(); ++q) {
+    const auto fw = static_cast<std::size_t>(b.origin[2 * q]), rv = static_cast<std::size_t>(b.origin[2 * q + 1]);
+    std::array<double, kernels::kTensorStride> t{};
+    const double* Cf = &body.C[9 * fw];
+    const double* Cr = &body.C[9 * rv];
+    auto c = [&](int r, int col) { return 0.25 * (Cf[3 * r + col] + Cf[3 * col + r] + Cr[3 * r + col] + Cr[3 * col + r]); };
+    for (std::size_t d = 0; d < 3; ++d) {
+      t[d] = body.zeta[3 * fw + d];
+      t[3 + d] = 0.5 * (body.f0[3 * fw + d] - body.f0[3 * rv + d]);
+    }
+    t[6] = c(0, 0); t[7] = c(1, 1); t[8] = c(2, 2); t[9] = c(0, 1); t[10] = c(0, 2); t[11] = c(1, 2);
+    for (double& v : t) v = v == 0.0 ? 0.0 : v;  // -0 and +0: one class
+    const auto [it, fresh] = index.try_emplace(t, static_cast<std::int32_t>(index.size()));
+    if (fresh) table_.insert(table_.end(), t.begin(), t.end());
+    cls_[q] = it->second;
+  }
+}
+
+void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {
+  std::vector<double> norm(classes());
+  for (std::size_t c = 0; c < norm.size(); ++c) {
+    const double* t = &table_[kernels::kTensorStride * c];
+    Eigen::Matrix3d C;
+    C << t[6], t[9], t[10], t[9], t[7], t[11], t[10], t[11], t[8];
+    norm[c] = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().cwiseAbs().maxCoeff();
+  }
+  k.assign(in.n, 0.0);
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+      const auto j = static_cast<std::size_t>(b.partner[q]);
+      const double cq = norm[static_cast<std::size_t>(cls_[q])];
+      k[i] += cq * in.vol[j];
+      k[j] += cq * in.vol[i];
+    }
+}
 
 class LinearPmb final : public BondBasedModel {
  public:
@@ -183,7 +317,13 @@ class Lps final : public Model {
     return s.str();
   }
   double influence(double r0) const { return inverse_ ? 1.0 / r0 : 1.0; }
-  void setup(const Bonds& b, const ForceInput& in) override {
+  // LAMMPS peri/lps has the influence function 1/|xi| only.
+  std::optional<LammpsPeri> lammps_peri() const override {
+    if (!inverse_) return std::nullopt;
+    return LammpsPeri{"peri/lps", {K_, G_, delta_, fail_.s00, fail_.alpha}};
+  }
+  void setup(const Bonds& b, const ForceInput& in, const Body&) override { weighted_volumes(b, in); }
+  void weighted_volumes(const Bonds& b, const ForceInput& in) {
     m_.assign(in.n, 0.0);
     theta_.assign(in.n, 0.0);
     for (std::size_t i = 0; i < in.n; ++i)
@@ -201,7 +341,7 @@ class Lps final : public Model {
     stiffness_bond_based(b, in, delta_, [&](std::size_t, int) { return c; }, k);
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    if (m_.size() != in.n) setup(b, in);
+    if (m_.size() != in.n) weighted_volumes(b, in);
     kernels::LpsData L{K_, G_, inverse_, m_.data(), theta_.data()};
     kernels::best().lps(L, delta_, fail_, b, in, out, sc_);
   }
@@ -229,10 +369,17 @@ Failure read_failure(const Config& cfg, const std::string& t, double K, double d
   return f;
 }
 
+Failure read_bond_failure(const Config& cfg, const std::string& t) {
+  Failure fl;
+  fl.s00 = cfg.get_double(t + ".s00", std::numeric_limits<double>::infinity(), Range::positive());
+  fl.alpha = cfg.get_double(t + ".alpha", 0.0, Range::nonnegative());
+  return fl;
+}
+
 double read_horizon(const Config& cfg, const std::string& t, const Body& b) {
   const double delta = cfg.get_double(t + ".horizon", Range::positive());
-  if (delta < b.lattice_spacing * (1 - 1e-12))
-    cfg.fail(t + ".horizon", "horizon " + std::to_string(delta) + " is below the lattice spacing " + std::to_string(b.lattice_spacing));
+  if (delta < b.spacing() * (1 - 1e-12))
+    cfg.fail(t + ".horizon", "horizon " + std::to_string(delta) + " is below the lattice spacing " + std::to_string(b.spacing()));
   return delta;
 }
 
@@ -257,9 +404,10 @@ std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, 
 std::unique_ptr<Model> make_table(std::vector<std::vector<double>> s, std::vector<std::vector<double>> f, double delta, Failure fail) {
   return std::make_unique<TableModel>(std::move(s), std::move(f), delta, fail);
 }
-std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail) {
-  return std::make_unique<PmbPerBond>("pmb_bond", delta, fail, 0.0);
+std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail, const Body& body) {
+  return std::make_unique<PmbPerBond>(delta, fail, body);
 }
+std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body) { return std::make_unique<LinearTensor>(fail, body); }
 
 const std::vector<ModelInfo>& model_registry() {
   static const std::vector<ModelInfo> reg = {
@@ -282,23 +430,33 @@ const std::vector<ModelInfo>& model_registry() {
            s.push_back(c.get_doubles(t + ".stretch"));
            f.push_back(c.get_doubles(t + ".force"));
            if (s[0].size() != f[0].size()) c.fail(t + ".force", "needs as many values as stretch");
-         } else {
-           if (b.bonds.table_stretch.empty()) c.fail(t + ".stretch", "missing (and the body has no /bonds/tables)");
-           s = b.bonds.table_stretch;
-           f = b.bonds.table_force;
+           return make_table(std::move(s), std::move(f), delta, read_bond_failure(c, t));
          }
-         Failure fl;
-         fl.s00 = c.get_double(t + ".s00", std::numeric_limits<double>::infinity(), Range::positive());
-         fl.alpha = c.get_double(t + ".alpha", 0.0, Range::nonnegative());
-         return make_table(std::move(s), std::move(f), delta, fl);
+         const body::BondTables tab = b.has_bonds() ? body::bond_force_tables(b) : body::BondTables{};
+         if (tab.family.empty())
+           c.fail(t + ".stretch", "missing (and the body has no force tables: only T = 0 pair bodies whose bonds carry their family bond have them)");
+         for (std::size_t k = 0; k < tab.tables; ++k) {
+           const auto a = static_cast<std::ptrdiff_t>(k * tab.samples), z = static_cast<std::ptrdiff_t>((k + 1) * tab.samples);
+           s.emplace_back(tab.stretch.begin() + a, tab.stretch.begin() + z);
+           f.emplace_back(tab.force.begin() + a, tab.force.begin() + z);
+         }
+         auto m = std::make_unique<TableModel>(std::move(s), std::move(f), delta, read_bond_failure(c, t));
+         m->use_body_tables(tab.family);
+         return std::unique_ptr<Model>(std::move(m));
        }},
-      {"pmb_bond", "PMB with a per-bond micromodulus from body.h5 (/bonds/micromodulus): horizon, s00, alpha",
+      {"linear_tensor", "the body's linearized bonds (body.h5 micromodulus tensor C and reference force f0, "
+                        "f = f0 + C eta), the default for a body with bonds: s00, alpha",
        [](const Config& c, const std::string& t, const Body& b) {
-         const double delta = read_horizon(c, t, b);
-         Failure fl;
-         fl.s00 = c.get_double(t + ".s00", std::numeric_limits<double>::infinity(), Range::positive());
-         fl.alpha = c.get_double(t + ".alpha", 0.0, Range::nonnegative());
-         return make_pmb_per_bond(delta, fl);
+         return make_linear_tensor(read_bond_failure(c, t), b);
+       }},
+      {"pmb_bond", "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
+                   "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
+       [](const Config& c, const std::string& t, const Body& b) {
+         double delta = 0;
+         for (std::size_t k = 0; k < b.nbonds(); ++k)
+           delta = std::max(delta, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
+         if (c.has(t + ".horizon")) delta = read_horizon(c, t, b);
+         return make_pmb_per_bond(delta, read_bond_failure(c, t), b);
        }},
       {"lps", "linear peridynamic solid, ordinary state-based (LAMMPS peri/lps): K, G, horizon, s00, alpha, influence",
        [](const Config& c, const std::string& t, const Body& b) {
@@ -315,7 +473,8 @@ const std::vector<ModelInfo>& model_registry() {
 std::unique_ptr<Model> make_model(const Config& cfg, const std::string& t, const Body& body) {
   std::vector<std::string> names;
   for (const auto& m : model_registry()) names.push_back(m.name);
-  const std::string name = cfg.get_choice(t + ".name", names);
+  // A body with its own bonds runs them as they are (linear_tensor) unless a model is named.
+  const std::string name = body.has_bonds() ? cfg.get_choice(t + ".name", names, "linear_tensor") : cfg.get_choice(t + ".name", names);
   for (const auto& m : model_registry())
     if (m.name == name) return m.make(cfg, t, body);
   cfg.fail(t + ".name", "unknown model");

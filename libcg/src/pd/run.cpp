@@ -13,6 +13,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
+#include "cg/body/body_io.hpp"
 #include "cg/io/h5md.hpp"
 
 namespace cg::pd {
@@ -52,19 +53,20 @@ RunPlan plan_from_config(const Config& cfg) {
         if (ch < 'x' || ch > 'z') cfg.fail("body.periodic", "expected letters from 'xyz'");
         body.box.periodic[static_cast<std::size_t>(ch - 'x')] = true;
       }
-      validate(body, file);
+      body::validate(body, file);
     } else {
-      body = read_body_h5(file);
+      body = body::read_body(file);
       if (cfg.has("body.lattice_spacing")) body.lattice_spacing = cfg.get_double("body.lattice_spacing", Range::positive());
       if (body.units != units) cfg.fail("units", "the body is in '" + body.units + "' units, the run in '" + units + "'");
     }
   }
+  complete_for_engine(body);
   for (const auto& name : cfg.keys("nofail")) {
     const std::string t = "nofail." + name;
     const auto lo = vec3(cfg, t + ".lo"), hi = vec3(cfg, t + ".hi");
-    for (std::size_t i = 0; i < body.size(); ++i) {
+    for (std::size_t i = 0; i < body.nodes(); ++i) {
       bool in = true;
-      for (std::size_t d = 0; d < 3; ++d) in = in && body.x0[3 * i + d] >= lo[d] && body.x0[3 * i + d] <= hi[d];
+      for (std::size_t d = 0; d < 3; ++d) in = in && body.x[3 * i + d] >= lo[d] && body.x[3 * i + d] <= hi[d];
       if (in) body.no_fail[i] = 1;
     }
   }
@@ -145,7 +147,7 @@ RunPlan plan_from_config(const Config& cfg) {
 void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
   Simulation& sim = *plan.sim;
   const Body& b = sim.body();
-  const std::size_t n = b.size();
+  const std::size_t n = b.nodes();
   for (const auto& f : plan.inputs) prov.add_input(f);
   // Output order: ascending node id.
   std::vector<std::size_t> order(n);
@@ -158,8 +160,8 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
   meta.potential = sim.model().describe();
   for (auto i : order) {
     meta.id.push_back(b.id[i]);
-    meta.species.push_back(b.type[i]);
-    meta.mass.push_back(b.mass(i));
+    meta.species.push_back(b.type(i));
+    meta.mass.push_back(b.mass[i]);
   }
   io::AtomicOutput out(trajectory);
   std::unique_ptr<io::AtomicOutput> thermo_out, ckpt_out;
@@ -296,29 +298,29 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
 
 void write_lammps_data(const Simulation& sim, const std::filesystem::path& path) {
   const Body& b = sim.body();
-  const std::size_t n = b.size();
+  const std::size_t n = b.nodes();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
   std::ofstream o(path);
   if (!o) throw Error(path.string() + ": cannot write");
   int ntypes = 1;
-  for (auto t : b.type) ntypes = std::max(ntypes, static_cast<int>(t));
+  for (auto t : b.species) ntypes = std::max(ntypes, static_cast<int>(t));
   o << "LAMMPS data file (atom_style peri) written by cg-pd\n\n" << n << " atoms\n" << ntypes << " atom types\n\n";
   const Box& bx = sim.box();
   for (std::size_t d = 0; d < 3; ++d) {
     double lo = bx.lo[d], hi = bx.lo[d] + bx.len[d];
     if (!bx.periodic[d]) {
       lo = 1e300; hi = -1e300;
-      for (std::size_t i = 0; i < n; ++i) { lo = std::min(lo, b.x0[3 * i + d]); hi = std::max(hi, b.x0[3 * i + d]); }
+      for (std::size_t i = 0; i < n; ++i) { lo = std::min(lo, b.x[3 * i + d]); hi = std::max(hi, b.x[3 * i + d]); }
       lo -= b.lattice_spacing; hi += b.lattice_spacing;
     }
     o << fmt(lo) << ' ' << fmt(hi) << ' ' << "xyz"[d] << "lo " << "xyz"[d] << "hi\n";
   }
   o << "\nAtoms # peri\n\n";
   for (auto i : order)
-    o << b.id[i] << ' ' << b.type[i] << ' ' << fmt(b.volume[i]) << ' ' << fmt(b.density[i]) << ' ' << fmt(b.x0[3 * i]) << ' '
-      << fmt(b.x0[3 * i + 1]) << ' ' << fmt(b.x0[3 * i + 2]) << '\n';
+    o << b.id[i] << ' ' << b.type(i) << ' ' << fmt(b.volume[i]) << ' ' << fmt(b.density(i)) << ' ' << fmt(b.x[3 * i]) << ' '
+      << fmt(b.x[3 * i + 1]) << ' ' << fmt(b.x[3 * i + 2]) << '\n';
   o << "\nVelocities\n\n";
   for (auto i : order)
     o << b.id[i] << ' ' << fmt(sim.v()[3 * i]) << ' ' << fmt(sim.v()[3 * i + 1]) << ' ' << fmt(sim.v()[3 * i + 2]) << '\n';
@@ -327,21 +329,11 @@ void write_lammps_data(const Simulation& sim, const std::filesystem::path& path)
 
 void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t thermo_every, const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
-  Simulation& s = const_cast<Simulation&>(sim);
-  const std::string desc = s.model().describe();
-  std::istringstream ds(desc);
-  std::map<std::string, std::string> kv;
-  for (std::string tok; ds >> tok;) {
-    const auto e = tok.find('=');
-    if (e != std::string::npos) kv[tok.substr(0, e)] = tok.substr(e + 1);
-  }
-  const std::string model = kv["model"];
-  if (model != "pmb" && model != "lps") throw UsageError("--export-lammps: LAMMPS has no equivalent of model '" + model + "' (pmb or lps)");
-  if (model == "lps" && kv["influence"] != "inverse") throw UsageError("--export-lammps: LAMMPS peri/lps uses influence = \"inverse\"");
-  auto num = [&](const std::string& k) {
-    const double v = std::stod(kv[k]);
-    return std::isfinite(v) ? fmt(v) : std::string("1e300");
-  };
+  const auto peri = sim.model().lammps_peri();
+  if (!peri)
+    throw UsageError("--export-lammps: LAMMPS has no equivalent of model '" + sim.model().name() +
+                     "' (pmb, or lps with influence = \"inverse\")");
+  auto num = [](double v) { return std::isfinite(v) ? fmt(v) : std::string("1e300"); };
   write_lammps_data(sim, dir / "body.data");
   const Body& b = sim.body();
   const Options& o = sim.options();
@@ -354,8 +346,9 @@ void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t therm
   in << "\natom_style peri\natom_modify map array\n";
   in << "lattice sc " << fmt(b.lattice_spacing) << "\n";
   in << "read_data body.data\n";
-  if (model == "pmb") in << "pair_style peri/pmb\npair_coeff * * " << num("c") << ' ' << num("horizon") << ' ' << num("s00") << ' ' << num("alpha") << "\n";
-  else in << "pair_style peri/lps\npair_coeff * * " << num("K") << ' ' << num("G") << ' ' << num("horizon") << ' ' << num("s00") << ' ' << num("alpha") << "\n";
+  in << "pair_style " << peri->style << "\npair_coeff * *";
+  for (const double v : peri->coeffs) in << ' ' << num(v);
+  in << "\n";
   in << "neighbor " << fmt(b.lattice_spacing) << " bin\n";
   in << "fix 1 all nve\n";
   if (o.indenter.enabled) {

@@ -39,32 +39,39 @@ bool in_box(const double* p, const std::array<double, 3>& lo, const std::array<d
 
 Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bonds bonds)
     : body_(std::move(body)), model_(std::move(model)), opt_(std::move(opt)), bonds_(std::move(bonds)) {
+  complete_for_engine(body_);
   u_ = &cg::units(body_.units);
   if (!(opt_.dt > 0)) throw UsageError("time step must be positive");
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   box_ = body_.box;
   per_ = periodicity(box_);
   if (opt_.ensemble == "nph" && !(per_.p[0] && per_.p[1] && per_.p[2]))
     throw UsageError("ensemble 'nph' needs a body periodic in x, y and z");
   if (bonds_.offsets.empty()) {
-    if (body_.bonds.empty()) {
+    if (!body_.has_bonds()) {
       bonds_ = build_bonds(body_, model_->horizon());
       // Every pair within the horizon is bonded: the others start farther apart (contact.hpp).
       // Not under NPH: the periodic images move with the box, which u = x - x0 does not see.
       if (opt_.ensemble != "nph") min_unbonded_r0_ = model_->horizon();
     } else {
-      bonds_ = bonds_from_body(body_);
+      std::size_t self = 0;
+      bonds_ = bonds_from_body(body_, &self);
+      // A bond of a node to its own periodic image exerts no force while the box is fixed; under
+      // NPH it would stress the box, which the engine does not model.
+      if (self > 0 && opt_.ensemble == "nph")
+        throw UsageError(body_.source + ": " + std::to_string(self) +
+                         " bonds join a node to its own periodic image; ensemble 'nph' needs a body without them (a larger cell)");
     }
   }
-  x_ = body_.x0;
-  v_ = body_.v0.empty() ? std::vector<double>(3 * n, 0.0) : body_.v0;
+  x_ = body_.x;
+  v_ = body_.velocity.empty() ? std::vector<double>(3 * n, 0.0) : body_.velocity;
   f_.assign(3 * n, 0.0);
   a_.assign(3 * n, 0.0);
   s0_.assign(n, DBL_MAX);  // LAMMPS: no bond breaks in the setup force call
   s0_new_.assign(n, DBL_MAX);
   s0_min_ = DBL_MAX;
   accel_scale_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) accel_scale_[i] = u_->ftm2v / body_.density[i];
+  for (std::size_t i = 0; i < n; ++i) accel_scale_[i] = u_->ftm2v / body_.density(i);
   energy_.assign(n, 0.0);
   if (body_.no_fail.size() != n) body_.no_fail.assign(n, 0);
   group_.assign(n, 0);
@@ -76,7 +83,7 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
     if (bc.kind == BoundaryCondition::Kind::displacement && !(bc.ramp >= 0))
       throw UsageError("boundary '" + bc.name + "': ramp must be >= 0");
     for (std::size_t i = 0; i < n; ++i) {
-      if (!in_box(&body_.x0[3 * i], bc.lo, bc.hi)) continue;
+      if (!in_box(&body_.x[3 * i], bc.lo, bc.hi)) continue;
       bc_nodes_[q].push_back(static_cast<std::uint32_t>(i));
       switch (bc.kind) {
         case BoundaryCondition::Kind::fixed:
@@ -98,18 +105,20 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   apply_displacement_bcs(0.0);
   apply_velocity_bcs();
   uniform_volume_ = std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
+  ForceInput in;
+  in.n = n; in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
+  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  model_->setup(bonds_, in, body_);
+  bonds_.origin.clear();  // the models have taken their per-bond data
+  bonds_.origin.shrink_to_fit();
   cparams_.c = model_->contact_micromodulus();
   cparams_.delta = model_->horizon();
   cparams_.lc = body_.lattice_spacing;
   if (opt_.contact_skin <= 0) opt_.contact_skin = 0.5 * body_.lattice_spacing;
-  ForceInput in;
-  in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
-  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
-  model_->setup(bonds_, in);
 }
 
 void Simulation::apply_velocity_bcs() {
-  for (std::size_t i = 0; i < body_.size(); ++i) {
+  for (std::size_t i = 0; i < body_.nodes(); ++i) {
     if (group_[i] == 1) for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
     else if (group_[i] == 2) for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] = group_velocity_[i][d];
   }
@@ -121,31 +130,31 @@ void Simulation::displace_node(std::size_t i, double t) {
   const double r = ramping ? t / bc.ramp : 1.0;
   const double rdot = ramping ? 1.0 / bc.ramp : 0.0;
   for (std::size_t d = 0; d < 3; ++d) {
-    x_[3 * i + d] = body_.x0[3 * i + d] + bc.value[d] * r;
+    x_[3 * i + d] = body_.x[3 * i + d] + bc.value[d] * r;
     v_[3 * i + d] = bc.value[d] * rdot;
   }
 }
 
 void Simulation::apply_displacement_bcs(double t) {
-  for (std::size_t i = 0; i < body_.size(); ++i)
+  for (std::size_t i = 0; i < body_.nodes(); ++i)
     if (group_[i] == 3) displace_node(i, t);
 }
 
 double Simulation::stable_dt() const {
   ForceInput in;
-  in.n = body_.size(); in.vol = body_.volume.data(); in.half_lc = 0.5 * body_.lattice_spacing;
+  in.n = body_.nodes(); in.vol = body_.volume.data(); in.half_lc = 0.5 * body_.lattice_spacing;
   double dt = DBL_MAX;
   std::vector<double> stiff;
   model_->node_stiffness(bonds_, in, stiff);
-  for (std::size_t i = 0; i < body_.size(); ++i) {
+  for (std::size_t i = 0; i < body_.nodes(); ++i) {
     const double k = stiff[i];
-    if (k > 0) dt = std::min(dt, std::sqrt(2.0 * body_.density[i] / (k * u_->ftm2v)));
+    if (k > 0) dt = std::min(dt, std::sqrt(2.0 * body_.density(i) / (k * u_->ftm2v)));
   }
   return dt;
 }
 
 void Simulation::forces(bool energy, bool allow_break, bool external_set) {
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   if (!external_set) set_external(energy, time());
   if (energy) std::fill(energy_.begin(), energy_.end(), 0.0);
   per_.len[0] = box_.len[0]; per_.len[1] = box_.len[1]; per_.len[2] = box_.len[2];
@@ -154,13 +163,13 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   contact_pairs_ = 0;
   if (opt_.contact) {
     if (external_set ? contact_stale_ : contacts_.stale(x_.data(), n))
-      contacts_.build(x_.data(), body_.x0.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
+      contacts_.build(x_.data(), body_.x.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
                       in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
-    contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x0.data(), body_.volume.data(), n, per_, f_.data(),
+    contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x.data(), body_.volume.data(), n, per_, f_.data(),
                                     energy ? energy_.data() : nullptr);
   }
   ForceInput in;
-  in.n = n; in.x = x_.data(); in.x0 = body_.x0.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
+  in.n = n; in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
   in.uniform_volume = uniform_volume_;
   in.s0_min = s0_min_;
@@ -205,7 +214,7 @@ Simulation::External Simulation::external(double t) {
 }
 
 void Simulation::set_external(bool energy, double t) {
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   const External ext = external(t);
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) ext.apply(i);
@@ -233,7 +242,7 @@ void Simulation::set_external(bool energy, double t) {
 
 void Simulation::thermostat() {
   if (opt_.ensemble != "langevin") return;
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   const double kT = u_->boltz * opt_.temperature / u_->mvv2e;
   const double tau = opt_.tau, dt = opt_.dt;
   const auto seed = opt_.seed;
@@ -241,7 +250,7 @@ void Simulation::thermostat() {
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
-    const double m = body_.density[i] * body_.volume[i];
+    const double m = body_.mass[i];
     const double sig = std::sqrt(2.0 * kT / (m * tau * dt));
     for (int d = 0; d < 3; ++d)
       a_[3 * i + static_cast<std::size_t>(d)] += -v_[3 * i + static_cast<std::size_t>(d)] / tau + sig * gauss(seed, st, body_.id[i], d);
@@ -256,7 +265,7 @@ void Simulation::setup() {
 
 void Simulation::step() {
   if (!setup_done_) setup();
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   const double dt = opt_.dt, h = 0.5 * dt;
   const bool nph = opt_.ensemble == "nph";
   if (!nph) {
@@ -371,16 +380,16 @@ ThermoRow Simulation::thermo() {
   ThermoRow t;
   t.step = step_;
   t.time = time();
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   double ke = 0, lke = 0, pe = 0;
   double kt[6] = {0, 0, 0, 0, 0, 0};
   std::size_t nfree = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double m = body_.density[i] * body_.volume[i];
+    const double m = body_.mass[i];
     const double* v = &v_[3 * i];
     const double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
     ke += 0.5 * m * v2;
-    lke += 0.5 * body_.density[i] * v2;
+    lke += 0.5 * body_.density(i) * v2;
     pe += body_.volume[i] * energy_[i];
     kt[0] += m * v[0] * v[0]; kt[1] += m * v[1] * v[1]; kt[2] += m * v[2] * v[2];
     kt[3] += m * v[0] * v[1]; kt[4] += m * v[0] * v[2]; kt[5] += m * v[1] * v[2];
@@ -409,7 +418,7 @@ ThermoRow Simulation::thermo() {
 }
 
 std::size_t Simulation::node_bytes() const {
-  const std::size_t n = body_.size();
+  const std::size_t n = body_.nodes();
   std::size_t b = n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
   b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 + energy_.size() * 8;
   b += f_save_.size() * 8 + a_save_.size() * 8;
@@ -427,7 +436,7 @@ void Simulation::write_checkpoint(const std::filesystem::path& path) const {
   g.set_attr("step", step_);
   g.set_attr("eps_rate", eps_rate_);
   g.set_attr("box_len", std::vector<double>{box_.len[0], box_.len[1], box_.len[2]});
-  const auto n = static_cast<hsize_t>(body_.size());
+  const auto n = static_cast<hsize_t>(body_.nodes());
   g.write("id", body_.id, {n});
   g.write("x", x_, {n, 3});
   g.write("v", v_, {n, 3});

@@ -11,24 +11,37 @@ namespace cg::pd::test {
 inline Body block(int nx, int ny, int nz, double a, double rho, bool periodic, std::string units = "si") {
   Body b;
   b.units = std::move(units);
+  b.kind = "lattice";
   b.lattice_spacing = a;
   std::int64_t id = 1;
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         b.id.push_back(id++);
-        b.type.push_back(1);
-        b.x0.insert(b.x0.end(), {(i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a});
+        b.species.push_back(1);
+        b.x.insert(b.x.end(), {(i + 0.5) * a, (j + 0.5) * a, (k + 0.5) * a});
         b.volume.push_back(a * a * a);
-        b.density.push_back(rho);
+        b.mass.push_back(rho * a * a * a);
       }
-  b.v0.assign(b.x0.size(), 0.0);
+  b.velocity.assign(b.x.size(), 0.0);
   b.no_fail.assign(b.id.size(), 0);
   b.box.lo = {0, 0, 0};
   b.box.len = {nx * a, ny * a, nz * a};
   b.box.periodic = {periodic, periodic, periodic};
   b.source = "test block";
   return b;
+}
+
+// Gives a body directed CSR bonds (offsets, partners, vectors xi), f0 = 0 and C = I.
+inline void set_bonds(Body& b, std::vector<std::int64_t> offsets, std::vector<std::int32_t> partners, std::vector<double> xi) {
+  const std::size_t nnz = partners.size();
+  b.offsets = std::move(offsets);
+  b.partner = std::move(partners);
+  b.zeta = std::move(xi);
+  b.f0.assign(3 * nnz, 0.0);
+  b.C.assign(9 * nnz, 0.0);
+  for (std::size_t k = 0; k < nnz; ++k) b.C[9 * k] = b.C[9 * k + 4] = b.C[9 * k + 8] = 1.0;
+  b.family_of_bond.assign(nnz, -1);
 }
 
 inline std::unique_ptr<Simulation> simulate(Body b, std::unique_ptr<Model> m, Options o) {

@@ -148,7 +148,7 @@ TEST(pdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
     }
     if (s % 500 == 0)
       for (std::size_t i = 0; i < sim->size(); ++i)
-        for (int d = 0; d < 3; ++d) z.push_back(sim->v()[3 * i + d] * std::sqrt(sim->body().mass(i) / o.temperature));
+        for (int d = 0; d < 3; ++d) z.push_back(sim->v()[3 * i + d] * std::sqrt(sim->body().mass[i] / o.temperature));
   }
   const Stats t = block_stats(T);
   EXPECT_NEAR(t.mean, 1.0, 0.01) << "mean T " << t.mean << " +- " << t.err;
@@ -198,7 +198,7 @@ TEST(pdDispersion, StandingWaveFrequency) {
       const int nx = 24;
       auto sim = simulate(lj_block(nx, 4, 4), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_linear_pmb(1.0, 1.5), o);
       const double k = 2 * kPi * mode / nx, A = name == "pmb" ? 1e-6 : 1e-2;
-      const auto& x0 = sim->body().x0;
+      const auto& x0 = sim->body().x;
       double w2 = 0;
       {
         const auto& b = sim->bonds();
@@ -262,23 +262,23 @@ TEST(pdBar, PmbLongWaveSpeedIsSqrtEOverRho) {
     auto sim = simulate(b, make_pmb(c, delta, Failure{}), o);
     ASSERT_LT(o.dt, sim->stable_dt());
     for (std::size_t i = 0; i < sim->size(); ++i) {
-      const double x0 = sim->body().x0[3 * i];
+      const double x0 = sim->body().x[3 * i];
       sim->x()[3 * i] = x0 + amp * std::exp(-(x0 - xc) * (x0 - xc) / (2 * w * w));
     }
     const double E = c * A * delta * delta / 2;
     const double expected = std::sqrt(E / rho);
     // node index by position (the body is Morton-sorted)
     std::vector<std::size_t> at(static_cast<std::size_t>(nx));
-    for (std::size_t i = 0; i < sim->size(); ++i) at[static_cast<std::size_t>(std::floor(sim->body().x0[3 * i]))] = i;
+    for (std::size_t i = 0; i < sim->size(); ++i) at[static_cast<std::size_t>(std::floor(sim->body().x[3 * i]))] = i;
     auto peak = [&] {
       std::size_t best = static_cast<std::size_t>(xc) + 1;
       double ub = -1;
       for (std::size_t k = static_cast<std::size_t>(xc) + 1; k + 1 < static_cast<std::size_t>(nx); ++k) {
         const std::size_t i = at[k];
-        const double u = sim->x()[3 * i] - sim->body().x0[3 * i];
+        const double u = sim->x()[3 * i] - sim->body().x[3 * i];
         if (u > ub) { ub = u; best = k; }
       }
-      auto u = [&](std::size_t k) { return sim->x()[3 * at[k]] - sim->body().x0[3 * at[k]]; };
+      auto u = [&](std::size_t k) { return sim->x()[3 * at[k]] - sim->body().x[3 * at[k]]; };
       const double um = u(best - 1), u0 = u(best), up = u(best + 1);
       return static_cast<double>(best) + 0.5 + 0.5 * (um - up) / (um - 2 * u0 + up);
     };

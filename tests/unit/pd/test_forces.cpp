@@ -16,6 +16,7 @@
 using namespace cg::pd;
 using cg::pd::test::block;
 using cg::pd::test::simulate;
+using cg::pd::test::set_bonds;
 
 namespace {
 
@@ -75,7 +76,7 @@ TEST_P(pdRigidMotion, LinearFieldInterior) {
   auto sim = simulate(block(18, 18, 18, a, rho, false), model(GetParam()), opts());
   const double H[3][3] = {{2e-3, 5e-4, -3e-4}, {1e-4, -1e-3, 2e-4}, {-2e-4, 3e-4, 1.5e-3}};
   auto& x = sim->x();
-  const auto& x0 = sim->body().x0;
+  const auto& x0 = sim->body().x;
   for (std::size_t i = 0; i < sim->size(); ++i)
     for (int r = 0; r < 3; ++r) {
       double u = 0;
@@ -115,7 +116,7 @@ TEST(pdDynamics, MomentumConservation) {
       std::array<double, 3> p{0, 0, 0};
       *scale = 0;
       for (std::size_t i = 0; i < sim->size(); ++i) {
-        const double mi = sim->body().mass(i);
+        const double mi = sim->body().mass[i];
         for (int d = 0; d < 3; ++d) { p[d] += mi * sim->v()[3 * i + d]; *scale += mi * std::abs(sim->v()[3 * i + d]); }
       }
       return p;
@@ -187,7 +188,7 @@ TEST_P(pdLammpsForces, Agree) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
   for (std::size_t i = 0; i < sim->size(); ++i)
-    for (int d = 0; d < 3; ++d) sim->x()[3 * i + d] = sim->body().x0[3 * i + d] + u(rng);
+    for (int d = 0; d < 3; ++d) sim->x()[3 * i + d] = sim->body().x[3 * i + d] + u(rng);
   const auto [err, fmax] = lammps_force_error(*sim, name);
   EXPECT_GT(fmax, 0.01 * force_scale());
   EXPECT_GT(sim->contact_pairs(), 0u);
@@ -204,19 +205,19 @@ TEST_P(pdLammpsForces, UnbondedContact) {
   const std::string name = GetParam();
   Body b = block(6, 6, 8, a, rho, false);
   const double gap = 3 * a;
-  std::vector<char> upper(b.size(), 0);
-  for (std::size_t i = 0; i < b.size(); ++i)
-    if (b.x0[3 * i + 2] > 4 * a) { b.x0[3 * i + 2] += gap; upper[i] = 1; }
+  std::vector<char> upper(b.nodes(), 0);
+  for (std::size_t i = 0; i < b.nodes(); ++i)
+    if (b.x[3 * i + 2] > 4 * a) { b.x[3 * i + 2] += gap; upper[i] = 1; }
   b.box.len[2] += gap;
   // Upper-block membership by id (simulate() reorders the nodes).
   std::map<std::int64_t, char> up;
-  for (std::size_t i = 0; i < b.size(); ++i) up[b.id[i]] = upper[i];
+  for (std::size_t i = 0; i < b.nodes(); ++i) up[b.id[i]] = upper[i];
   auto sim = simulate(std::move(b), model(name), opts());
   std::mt19937_64 rng(12);
   std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
   for (std::size_t i = 0; i < sim->size(); ++i)
     for (int d = 0; d < 3; ++d)
-      sim->x()[3 * i + d] = sim->body().x0[3 * i + d] + u(rng) - (d == 2 && up.at(sim->body().id[i]) ? gap + 0.2 * a : 0.0);
+      sim->x()[3 * i + d] = sim->body().x[3 * i + d] + u(rng) - (d == 2 && up.at(sim->body().id[i]) ? gap + 0.2 * a : 0.0);
   const auto [err, fmax] = lammps_force_error(*sim, name);
   EXPECT_GT(sim->contacts().pairs(), 0u);  // the unbonded pairs are in the list
   EXPECT_GT(fmax, 1.0 * force_scale());
@@ -232,10 +233,10 @@ INSTANTIATE_TEST_SUITE_P(pdModels, pdLammpsForces, ::testing::Values("pmb", "lps
 // through the list (unbonded pairs in contact).
 TEST(pdContact, MovedNodeSearchEqualsFullSearch) {
   Body b = block(5, 5, 8, a, rho, false);
-  for (std::size_t i = 0; i < b.size(); ++i) {
-    const bool up = b.x0[3 * i + 2] > 4 * a;
-    if (up) b.x0[3 * i + 2] += 3 * a;
-    b.v0[3 * i + 2] = up ? -60.0 : 60.0;
+  for (std::size_t i = 0; i < b.nodes(); ++i) {
+    const bool up = b.x[3 * i + 2] > 4 * a;
+    if (up) b.x[3 * i + 2] += 3 * a;
+    b.velocity[3 * i + 2] = up ? -60.0 : 60.0;
   }
   b.box.len[2] += 3 * a;
   sort_morton(b);
@@ -269,11 +270,11 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
   for (int c = 0; c < 4; ++c) {
     const bool periodic = c == 1;
     Body b = c == 2 ? block(16, 13, 12, a, rho, false) : block(9, 8, 7, a, rho, periodic);
-    if (c == 3) b.x0[3 * (b.size() - 1)] += 2000 * a;
+    if (c == 3) b.x[3 * (b.nodes() - 1)] += 2000 * a;
     sort_morton(b);
     const Bonds bo = build_bonds(b, delta);
     const Periodicity per = periodicity(b.box);
-    const std::size_t n = b.size();
+    const std::size_t n = b.nodes();
     ASSERT_EQ(bo.nodes(), n);
     for (std::size_t i = 0; i < n; ++i)
       for (auto k = bo.offsets[i]; k < bo.offsets[i + 1]; ++k) {
@@ -288,7 +289,7 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
       std::vector<std::pair<std::int32_t, double>> want;
       for (std::size_t j = 0; j < n; ++j) {
         if (j == i) continue;
-        double dx = b.x0[3 * i] - b.x0[3 * j], dy = b.x0[3 * i + 1] - b.x0[3 * j + 1], dz = b.x0[3 * i + 2] - b.x0[3 * j + 2];
+        double dx = b.x[3 * i] - b.x[3 * j], dy = b.x[3 * i + 1] - b.x[3 * j + 1], dz = b.x[3 * i + 2] - b.x[3 * j + 2];
         if (per.any) per.apply(dx, dy, dz);
         const double rsq = dx * dx + dy * dy + dz * dz;
         if (rsq <= delta * delta) want.emplace_back(static_cast<std::int32_t>(j), std::sqrt(rsq));
@@ -306,31 +307,38 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
   }
 }
 
-// A body.h5's directed CSR bonds become bonds stored once: each pair listed from both ends is one
-// bond with the micromodulus of each direction kept; a pair listed twice from each end (periodic
-// images) is two bonds; a pair listed from one end only is refused.
+// A body's directed CSR bonds become bonds stored once: an entry i -> j pairs with the entry
+// j -> i of the opposite vector (origin keeps both); a pair with two periodic images is two bonds,
+// shortest first; an entry without its mirror is refused, so is a mirror with another vector.
 TEST(pdStorage, BodyBondsToStoredOnce) {
-  Body b = block(3, 1, 1, a, rho, false);
-  // directed rows: 0 -> {1, 2}, 1 -> {0, 2, 2}, 2 -> {0, 1, 1}
-  b.bonds.offsets = {0, 2, 5, 8};
-  b.bonds.partners = {1, 2, 0, 2, 2, 0, 1, 1};
-  b.bonds.micromodulus = {10, 20, 11, 30, 31, 21, 40, 41};
+  Body b = block(3, 1, 1, a, rho, true);
+  // directed rows: 0 -> {1, 2}, 1 -> {0, 2 (+a), 2 (-2a)}, 2 -> {0, 1 (-a), 1 (+2a)}
+  set_bonds(b, {0, 2, 5, 8}, {1, 2, 0, 2, 2, 0, 1, 1},
+            {a, 0, 0, 2 * a, 0, 0, -a, 0, 0, a, 0, 0, -2 * a, 0, 0, -2 * a, 0, 0, -a, 0, 0, 2 * a, 0, 0});
   const Bonds bo = bonds_from_body(b);
   ASSERT_EQ(bo.size(), 4u);
   EXPECT_EQ(bo.partner, (std::vector<std::int32_t>{1, 2, 2, 2}));
   EXPECT_EQ(bo.offsets, (std::vector<std::int64_t>{0, 2, 4, 4}));
-  // [2b] acts on the lower node (its own entry), [2b+1] on the partner.
-  EXPECT_EQ(bo.micromodulus, (std::vector<double>{10, 11, 20, 21, 30, 40, 31, 41}));
+  // [2b] the lower node's own entry, [2b+1] the partner's.
+  EXPECT_EQ(bo.origin, (std::vector<std::int64_t>{0, 2, 1, 5, 3, 6, 4, 7}));
   EXPECT_DOUBLE_EQ(bo.length(0), a);
   EXPECT_DOUBLE_EQ(bo.length(1), 2 * a);
+  EXPECT_DOUBLE_EQ(bo.length(2), a);
+  EXPECT_DOUBLE_EQ(bo.length(3), 2 * a);
   EXPECT_EQ(bo.broken_count(), 0u);
   const DirectedRows d = directed_rows(bo);
-  EXPECT_EQ(d.offsets, b.bonds.offsets);
-  EXPECT_EQ(d.partner, b.bonds.partners);
-  b.bonds.offsets = {0, 1, 1, 1};  // 0 -> 1 only
-  b.bonds.partners = {1};
-  b.bonds.micromodulus.clear();
+  EXPECT_EQ(d.offsets, b.offsets);
+  EXPECT_EQ(d.partner, b.partner);
+  Body bad = b;
+  bad.zeta[3 * 7] = 1.5 * a;  // 2 -> 1 at +1.5a mirrors nothing
+  EXPECT_THROW(bonds_from_body(bad), cg::Error);
+  set_bonds(b, {0, 1, 1, 1}, {1}, {a, 0, 0});  // 0 -> 1 only
   EXPECT_THROW(bonds_from_body(b), cg::Error);
+  // A node's bond to its own image carries no force at a fixed box: skipped, counted.
+  set_bonds(b, {0, 2, 2, 2}, {0, 0}, {3 * a, 0, 0, -3 * a, 0, 0});
+  std::size_t self = 0;
+  EXPECT_EQ(bonds_from_body(b, &self).size(), 0u);
+  EXPECT_EQ(self, 1u);
 }
 
 // Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a
@@ -352,7 +360,7 @@ TEST(pdStorage, ThreadCountIndependentAndDeterministic) {
       std::mt19937_64 rng(11);
       std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);
       for (std::size_t i = 0; i < s->size(); ++i)
-        for (int c = 0; c < 3; ++c) s->x()[3 * i + c] = s->body().x0[3 * i + c] + u(rng);
+        for (int c = 0; c < 3; ++c) s->x()[3 * i + c] = s->body().x[3 * i + c] + u(rng);
       s->compute_forces_only();
       if (force.count(T)) {
         again = s->force_density();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "cg/body/body_io.hpp"
 #include "cg/core/error.hpp"
 #include "cg/io/hdf5.hpp"
 #include "pd_util.hpp"
@@ -27,7 +28,7 @@ void displace(Simulation& s, unsigned seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-0.03, 0.03);
   for (std::size_t i = 0; i < s.size(); ++i)
-    for (int d = 0; d < 3; ++d) s.x()[3 * i + d] = s.body().x0[3 * i + d] + u(rng);
+    for (int d = 0; d < 3; ++d) s.x()[3 * i + d] = s.body().x[3 * i + d] + u(rng);
 }
 
 double max_diff(const std::vector<double>& p, const std::vector<double>& q, double* scale) {
@@ -38,39 +39,48 @@ double max_diff(const std::vector<double>& p, const std::vector<double>& q, doub
 }
 }  // namespace
 
-// A body.h5 with CSR bonds and a per-bond micromodulus equal to c, read back, gives PMB's forces;
-// so does the tabulated model with f(s) = c s. Tolerance 1e-12 of the largest force (same
-// arithmetic up to the order of two multiplications).
-TEST(pdInputs, BodyH5BondsAndTablesReproducePmb) {
+// A hand-made body.h5 (the minimal subset of docs/schemas/body.md: nodes, CSR bonds, a scalar
+// micromodulus) holding PMB's bonds with LAMMPS' partial volumes folded into c (c beta(|xi|), as a
+// body carries its volumes): pmb_bond (no partial volumes of its own) gives PMB's forces, and
+// linear_tensor (C = c beta/|xi| e e^T read from the scalar) the linearized PMB's. Tolerance 1e-12
+// of the largest force (same arithmetic up to the order of a few products).
+TEST(pdInputs, HandMadeBodyH5ReproducesPmbAndLinearPmb) {
   cg::testing::TempDir dir;
   Body b = block(6, 6, 6, a, 1.0, false, "lj");
   Options o = opts();
   o.contact = false;
   auto ref = simulate(b, make_pmb(1.0, delta, Failure{}), o);
+  auto lin = simulate(b, make_linear_pmb(1.0, delta), o);
   {
     const auto f = cg::h5::File::create(dir / "body.h5");
     f.root().set_attr("units", std::string("lj"));
+    f.root().set_attr("format", std::string("cg-body"));
+    f.root().set_attr("schema_version", std::int64_t{1});
     const auto g = f.root().create("nodes");
-    const auto n = static_cast<hsize_t>(b.size());
-    g.write("x", b.x0, {n, 3});
+    const auto n = static_cast<hsize_t>(b.nodes());
+    g.write("x", b.x, {n, 3});
     g.write("volume", b.volume);
     g.write("mass", b.volume);  // rho = 1
     g.write("id", b.id);
     g.set_attr("lattice_spacing", a);
     const DirectedRows bo = directed_rows(build_bonds(b, delta));  // body.h5 lists each bond from both ends
+    std::vector<double> c;
+    for (std::size_t i = 0; i < b.nodes(); ++i)
+      for (auto k = bo.offsets[i]; k < bo.offsets[i + 1]; ++k) {
+        const auto j = static_cast<std::size_t>(bo.partner[static_cast<std::size_t>(k)]);
+        const double r = std::hypot(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]);
+        c.push_back(partial_volume_scale(r, delta, 0.5 * a));
+      }
     const auto bg = f.root().create("bonds");
     bg.write("offsets", bo.offsets);
     bg.write("partners", bo.partner);
-    bg.write("micromodulus", std::vector<double>(bo.partner.size(), 1.0));
-    bg.write("family", std::vector<std::int32_t>(bo.partner.size(), 0));
-    bg.write<double>("tables/stretch", {-1.0, 0.0, 1.0}, {1, 3});
-    bg.write<double>("tables/force", {-1.0, 0.0, 1.0}, {1, 3});
+    bg.write("micromodulus", c);
   }
-  Body rb = read_body_h5(dir / "body.h5");
-  ASSERT_FALSE(rb.bonds.empty());
-  auto perbond = simulate(rb, make_pmb_per_bond(delta, Failure{}), o);
-  auto table = simulate(rb, make_table(rb.bonds.table_stretch, rb.bonds.table_force, delta, Failure{}), o);
-  for (auto* s : {ref.get(), perbond.get(), table.get()}) {
+  const Body rb = cg::body::read_body(dir / "body.h5");
+  ASSERT_TRUE(rb.has_bonds());
+  auto perbond = simulate(rb, make_pmb_per_bond(delta, Failure{}, rb), o);
+  auto tensor = simulate(rb, make_linear_tensor(Failure{}, rb), o);
+  for (auto* s : {ref.get(), perbond.get(), lin.get(), tensor.get()}) {
     displace(*s, 9);  // same ids -> same Morton order -> same displacements
     s->compute_forces_only();
   }
@@ -78,7 +88,8 @@ TEST(pdInputs, BodyH5BondsAndTablesReproducePmb) {
   const double d1 = max_diff(perbond->force_density(), ref->force_density(), &scale);
   EXPECT_GT(scale, 0.0);
   EXPECT_LT(d1, 1e-12 * scale);
-  const double d2 = max_diff(table->force_density(), ref->force_density(), &scale);
+  const double d2 = max_diff(tensor->force_density(), lin->force_density(), &scale);
+  EXPECT_GT(scale, 0.0);
   EXPECT_LT(d2, 1e-12 * scale);
 }
 
@@ -101,7 +112,7 @@ TEST(pdInputs, BoundaryConditionsAndWalls) {
   s->setup();
   s->run(100);
   for (std::size_t i = 0; i < s->size(); ++i) {
-    const double z0 = s->body().x0[3 * i + 2];
+    const double z0 = s->body().x[3 * i + 2];
     if (z0 < 0.6) {
       EXPECT_EQ(s->x()[3 * i + 2], z0);
     }
@@ -118,7 +129,7 @@ TEST(pdInputs, BoundaryConditionsAndWalls) {
   wall.k = 1e3;
   w.walls = {wall};
   Body b = block(4, 4, 4, a, 1.0, false, "lj");
-  for (std::size_t i = 0; i < b.size(); ++i) b.v0[3 * i + 2] = -0.2;
+  for (std::size_t i = 0; i < b.nodes(); ++i) b.velocity[3 * i + 2] = -0.2;
   auto ws = simulate(b, make_pmb(1.0, delta, Failure{}), w);
   ws->setup();
   double zmin = 1e9;
@@ -143,7 +154,7 @@ TEST(pdInputs, BoundaryConditionsAndWalls) {
   gs->setup();
   gs->run(50);
   double pz = 0;
-  for (std::size_t i = 0; i < gs->size(); ++i) pz += gs->body().mass(i) * gs->v()[3 * i + 2];
+  for (std::size_t i = 0; i < gs->size(); ++i) pz += gs->body().mass[i] * gs->v()[3 * i + 2];
   EXPECT_NEAR(pz, -0.5 * 64 * 50 * 0.01, 1e-10);
 }
 
@@ -174,7 +185,7 @@ TEST(pdInputs, PrescribedDisplacementClapeyron) {
   o.boundaries = {fix, grip};
   auto s = simulate(block(30, 3, 3, 1.0, 1.0, false, "lj"), make_linear_pmb(1.0, 2.0001), o);
   s->setup();
-  const auto& x0 = s->body().x0;
+  const auto& x0 = s->body().x;
   for (int k = 1; k <= 6000; ++k) {
     s->step();
     const double r = std::min(s->time() / grip.ramp, 1.0);
@@ -211,7 +222,7 @@ TEST(pdInputs, PrecrackAndDamage) {
   const std::size_t cut = precrack(s->bonds(), s->body(), p0, u, w);
   std::size_t expect = 0;
   const auto& b = s->bonds();
-  const auto& x0 = s->body().x0;
+  const auto& x0 = s->body().x;
   for (std::size_t i = 0; i < s->size(); ++i)
     for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
       const double zi = x0[3 * i + 2], zj = x0[3 * static_cast<std::size_t>(b.partner[k]) + 2];
@@ -267,14 +278,14 @@ TEST(pdInputs, LammpsPeriDataParsing) {
   dir.write("ok.data", head + "1 1 1.25e-10 2200 +0.5e-3 -0.0 0 0 0 0\n2 1 1.25E-10 2.2e3 0.0005 0.0005 0 1 0 0\n\n"
                                   "Velocities\n\n2 1.5 -2 0\n1 0 0 +3\n");
   const Body b = read_lammps_peri_data(dir / "ok.data", "si");
-  ASSERT_EQ(b.size(), 2u);
+  ASSERT_EQ(b.nodes(), 2u);
   EXPECT_EQ(b.id[1], 2);
   EXPECT_DOUBLE_EQ(b.volume[1], 1.25e-10);
-  EXPECT_DOUBLE_EQ(b.density[1], 2200.0);
-  EXPECT_DOUBLE_EQ(b.x0[0], 0.5e-3);
-  EXPECT_DOUBLE_EQ(b.x0[4], 0.0005);
-  EXPECT_DOUBLE_EQ(b.v0[3], 1.5);
-  EXPECT_DOUBLE_EQ(b.v0[2], 3.0);
+  EXPECT_DOUBLE_EQ(b.density(1), 2200.0);
+  EXPECT_DOUBLE_EQ(b.x[0], 0.5e-3);
+  EXPECT_DOUBLE_EQ(b.x[4], 0.0005);
+  EXPECT_DOUBLE_EQ(b.velocity[3], 1.5);
+  EXPECT_DOUBLE_EQ(b.velocity[2], 3.0);
   dir.write("bad.data", head + "1 1 1.25e-10 2200 0 0 0\n2 1 1.25e-10 2200 0.0005 0.0x05 0\n");
   try {
     (void)read_lammps_peri_data(dir / "bad.data", "si");

@@ -110,6 +110,8 @@ TEST(pdTool, NanInBodyH5) {
   {
     const auto f = cg::h5::File::create(dir / "body.h5");
     f.root().set_attr("units", std::string("si"));
+    f.root().set_attr("format", std::string("cg-body"));
+    f.root().set_attr("schema_version", std::int64_t{1});
     const auto g = f.root().create("nodes");
     g.write<double>("x", {0, 0, 0, 0.1, 0, 0, 0, std::nan(""), 0}, {3, 3});
     g.write<double>("volume", {1e-3, 1e-3, 1e-3});

@@ -32,7 +32,7 @@
 #include <string>
 #include <vector>
 
-#include "cg/io/trajectory.hpp"
+#include "cg/core/geometry.hpp"
 #include "cg/potential/potential.hpp"
 
 namespace cg::body {
@@ -70,6 +70,10 @@ struct FamilyBond {
   std::int32_t partner = -1;                     // node of the partner (atomistic bodies), else -1
 };
 
+// The one peridynamic body data model of the toolchain: written by cg-body, cg-homogenize and
+// cg-rescale (body.h5, docs/schemas/body.md), simulated by cg-pd (which also makes bodies from
+// LAMMPS PERI data files and lattices: those have no bonds, the engine builds them from its
+// model's horizon), analysed by cg-dispersion.
 struct Body {
   std::string units = "lj";
   int dimension = 3;
@@ -90,6 +94,13 @@ struct Body {
   std::vector<double> mass;           // N [M]
   std::vector<std::int32_t> species;  // N (atomistic) or 0 (mixed)
   std::vector<double> embedding;      // EAM: per-node embedding energy F(rho_I) at reference [E]
+  // optional node data (empty: the default)
+  std::vector<std::int64_t> id;       // N unique node ids (default 1..N)
+  std::vector<double> velocity;       // 3N initial velocities [L/T] (default at rest)
+  std::vector<std::uint8_t> no_fail;  // N, 1: the node's bonds never break (default 0)
+  double lattice_spacing = 0;         // lc [L] of the engine's contact and partial-volume rules
+                                      // (0: spacing())
+  std::string source = "<body>";      // names the body in messages (file or generator)
 
   // family (continuum energy density), CSR over nodes
   std::vector<std::int64_t> family_offsets;  // N+1
@@ -105,9 +116,24 @@ struct Body {
 
   std::size_t nodes() const { return volume.size(); }
   std::size_t nbonds() const { return partner.size(); }
+  bool has_bonds() const { return !offsets.empty(); }
   double total_mass() const;
   double total_volume() const;
+  double density(std::size_t i) const { return mass[i] / volume[i]; }  // [M/L^d]
+  std::int64_t node_id(std::size_t i) const { return id.empty() ? static_cast<std::int64_t>(i) + 1 : id[i]; }
+  std::int32_t type(std::size_t i) const { return species.empty() ? 1 : species[i]; }
+  // Node spacing [L]: lattice_spacing, else the grid's node_spacing, else (mean volume)^(1/d).
+  double spacing() const;
 };
+
+// Checks sizes and values: finite positions and velocities, positive finite volumes and
+// masses, unique ids, CSR offsets monotone with partners in range, finite bond and family data,
+// dimension 1..3. Throws cg::Error naming `where`, the node (id) or the bond and the value.
+void validate(const Body& b, const std::string& where);
+
+// Reorders the nodes: new node k is old node perm[k] (every per-node array, both CSR structures
+// with their partner indices, the family bonds' partners). perm must be a permutation of 0..N-1.
+void permute_nodes(Body& b, const std::vector<std::size_t>& perm);
 
 // cg-body: build the atomistic statistical body. Throws cg::UsageError for a horizon that
 // is too small to hold any bond or smaller than the nearest-neighbour distance.

@@ -1,7 +1,6 @@
 #pragma once
-// The in-memory trajectory data model shared by every stage.
-// Box: LAMMPS convention. Origin lo; edge vectors a = (lx,0,0), b = (xy,ly,0), c = (xz,yz,lz)
-// (lengths in the run's length unit). Positions are stored wrapped into the box together with
+// The in-memory trajectory data model shared by every stage (the Box is cg/core/geometry.hpp).
+// Positions are stored wrapped into the box together with
 // integer image flags; unwrapped = x + ix a + iy b + iz c.
 #include <array>
 #include <cstdint>
@@ -10,27 +9,10 @@
 
 #include <Eigen/Dense>
 
+#include "cg/core/geometry.hpp"
 #include "cg/core/units.hpp"
 
 namespace cg {
-
-struct Box {
-  std::array<double, 3> lo{0, 0, 0};
-  std::array<double, 3> len{1, 1, 1};  // lx, ly, lz
-  double xy = 0, xz = 0, yz = 0;
-  std::array<bool, 3> periodic{true, true, true};
-
-  bool triclinic() const { return xy != 0 || xz != 0 || yz != 0; }
-  // Columns are the edge vectors a, b, c.
-  Eigen::Matrix3d h() const;
-  double volume() const { return len[0] * len[1] * len[2]; }
-  // Fractional coordinates of a point (0..1 inside the box).
-  Eigen::Vector3d to_fractional(const Eigen::Vector3d& x) const;
-  Eigen::Vector3d from_fractional(const Eigen::Vector3d& s) const;
-  // Minimum-image displacement along periodic directions.
-  Eigen::Vector3d minimum_image(Eigen::Vector3d d) const;
-  static Box from_h(const Eigen::Matrix3d& h, const std::array<double, 3>& lo = {0, 0, 0});
-};
 
 // Per-frame thermodynamic observables (NaN where not recorded).
 struct Thermo {

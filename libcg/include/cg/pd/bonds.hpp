@@ -8,10 +8,11 @@
 // per bond.
 // Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length; its sign bit is the
 // broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed bond
-// (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. A body.h5 may add a micromodulus
-// (2 doubles per bond, one per direction) or a force-table family (2 int32 per bond). The bond
-// loops add a window of 32 B per node per thread (force and stretch minimum of the nodes the
-// thread's rows reach, kernels.hpp), 8 B more with energies.
+// (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. Models add their own per-bond data
+// (Model::bytes()). Bonds taken from a body.h5 keep, until the model's setup, the two body
+// entries each stored bond came from (`origin`, 16 B per bond). The bond loops add a window of
+// 32 B per node per thread (force and stretch minimum of the nodes the thread's rows reach,
+// kernels.hpp), 8 B more with energies.
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
 #include <cmath>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include "cg/pd/body.hpp"
+#include "cg/core/geometry.hpp"
 
 namespace cg::pd {
 
@@ -35,8 +37,9 @@ struct Bonds {
   std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
   std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row (repeated for a pair with several bonds)
   std::vector<double> r0;              // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
-  std::vector<double> micromodulus;    // 2 nb or empty: [2b] = c of i->j (acts on i), [2b+1] = c of j->i (acts on j)
-  std::vector<std::int32_t> family;    // 2 nb or empty, same layout: force table of each direction
+  // Bonds from a body (bonds_from_body): [2b] = the body's bond entry i -> j of stored bond b,
+  // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C). Empty otherwise.
+  std::vector<std::int64_t> origin;
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   std::size_t size() const { return partner.size(); }       // bonds (each pair once)
   std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
@@ -81,10 +84,12 @@ Periodicity periodicity(const Box& box);
 // Builds the bond list with a cell list over x0. Throws cg::Error when delta is below the
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
 Bonds build_bonds(const Body& b, double delta);
-// Uses the body's own CSR bonds (body.h5, directed: each bond listed from both ends), computing
-// r0 from x0. A pair may carry several bonds (listed as often from each end; the m-th from each
-// end form one bond). Throws cg::Error when a pair is not listed as often from both ends.
-Bonds bonds_from_body(const Body& b);
+// Uses the body's own CSR bonds (body.h5, directed: each bond listed from both ends), r0 = |xi|
+// of the body. A pair may carry several bonds (periodic images in a small cell): entry i -> j
+// with vector xi pairs with the entry j -> i whose vector is -xi (within 1e-9 |xi|). Bonds of a
+// node to its own periodic image (i -> i, xi != 0) exert no force at a fixed box and are
+// skipped (counted in `self_image`). Throws cg::Error when an entry has no mirror entry.
+Bonds bonds_from_body(const Body& b, std::size_t* self_image = nullptr);
 
 // Pre-crack: breaks every bond whose reference segment x0_i -> x0_j crosses the planar
 // rectangle {p0 + a u + b w : 0 <= a, b <= 1} (u, w edge vectors). Returns bonds cut.

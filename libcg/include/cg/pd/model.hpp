@@ -7,6 +7,13 @@
 //   stretch s = (r - r0)/r0, micropotential w = r0 int_0^s f ds', W_i = 1/2 sum_j w V_j beta.
 //   PMB: f = c s (c force/length^6, c = 18K/(pi delta^4)); table: f(s) tabulated per bond family;
 //   linear: f_i = -sum_j c (xi_hat . (u_i - u_j))/r0 xi_hat V_j beta  (linearized PMB, xi_hat reference).
+//   pmb_bond: f = c_ij s with c_ij = xi.C xi/|xi| from the body's micromodulus tensor (the central
+//     projection of a body's bonds: drops their transverse stiffness and reference force).
+// Tensor bonds of a body (linear_tensor, the body's own linearized bonds, body.h5 /bonds):
+//   f_i = sum_j V_j (f0_ij + C_ij eta_ij), eta_ij = (y_j - y_i) - xi_ij, no partial volumes (the
+//   body's volumes and quadrature weights are in C), W_i = 1/2 sum_j V_j (f0.eta + 1/2 eta.C.eta).
+//   A bond stored once carries the symmetrized data of its two entries, f0 = (f0_ij - f0_ji)/2,
+//   C = (C_ij + C_ji)/2: the exact gradient of U = 1/2 sum_i V_i sum_j V_j w_ij.
 // LPS (LAMMPS peri/lps): m_i = sum_j w |xi|^2 V_j beta, theta_i = (3/m_i) sum_j w |xi| e V_j beta,
 //   t_ij = ((3K - 5G) theta_i / m_i) w |xi| + (15 G / m_i) w e,  e = r - r0, w = 1 or 1/|xi|;
 //   W_i = K theta_i^2 / 2 + (15 G / (2 m_i)) sum_j w (e - theta_i |xi|/3)^2 V_j beta.
@@ -16,6 +23,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -64,6 +72,11 @@ struct ForceOutput {
   bool s0_new_min_done = false;
 };
 
+struct LammpsPeri {
+  std::string style;            // peri/pmb or peri/lps
+  std::vector<double> coeffs;   // pair_coeff * * ... (s00 infinite: no failure)
+};
+
 class Model {
  public:
   virtual ~Model() = default;
@@ -72,8 +85,16 @@ class Model {
   // Equivalent PMB micromodulus for the short-range contact force and the stable step.
   virtual double contact_micromodulus() const = 0;
   virtual const Failure& failure() const = 0;
-  // One-time setup after the bonds are built (LPS weighted volumes).
-  virtual void setup(const Bonds& bonds, const ForceInput& in) { (void)bonds; (void)in; }
+  // One-time setup after the bonds are built (LPS weighted volumes, per-bond data taken from the
+  // body through bonds.origin). Throws cg::Error when the body lacks what the model needs.
+  virtual void setup(const Bonds& bonds, const ForceInput& in, const Body& body) {
+    (void)bonds; (void)in; (void)body;
+  }
+  // Bytes of per-bond data the model holds (beyond Bonds::bytes()).
+  virtual std::size_t bytes() const { return 0; }
+  // LAMMPS' equivalent pair style and coefficients (peri/pmb: c horizon s00 alpha; peri/lps:
+  // K G horizon s00 alpha), or none.
+  virtual std::optional<LammpsPeri> lammps_peri() const { return std::nullopt; }
   // Adds bond forces to out.f (and energy densities to out.energy when non-null); sets s0_new;
   // breaks bonds (sign bits of bonds.r0, see bonds.hpp).
   virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
@@ -103,8 +124,10 @@ std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, 
 // (family 0 when absent). Linear interpolation inside, linear extrapolation outside.
 std::unique_ptr<Model> make_table(std::vector<std::vector<double>> stretch, std::vector<std::vector<double>> force,
                                   double delta, Failure fail);
-// PMB with per-bond micromodulus from the body (bonds.micromodulus).
-std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail);
+// PMB with per-bond micromodulus c = xi.C xi/|xi| from the body's bonds.
+std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail, const Body& body);
+// The body's linearized tensor bonds (f0, C per bond, classes of equal bonds shared).
+std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body);
 
 // 3D critical stretch from a fracture energy G0 (energy/length^2): s0 = sqrt(5 G0 / (9 K delta)).
 double critical_stretch_from_fracture_energy(double G0, double K, double delta);

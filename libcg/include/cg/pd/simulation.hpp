@@ -103,8 +103,9 @@ class Simulation {
   const Bonds& bonds() const { return bonds_; }
   Bonds& bonds() { return bonds_; }
   Model& model() { return *model_; }
+  const Model& model() const { return *model_; }
   const Options& options() const { return opt_; }
-  std::size_t size() const { return body_.size(); }
+  std::size_t size() const { return body_.nodes(); }
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * opt_.dt; }
   std::vector<double>& x() { return x_; }
