@@ -230,46 +230,49 @@ Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
       if (j > ii) e.push_back(Entry{ii, j, 0, {z[0], z[1], z[2]}, k});
       else e.push_back(Entry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
     }
-  if (self_image) *self_image = self / 2;  // each listed from both "ends"
+  if (self_image) *self_image = self;
   std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
     return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev != q.rev ? p.rev < q.rev : p.k < q.k;
   });
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-  auto fail = [&](const Entry& x) {
-    throw Error(b.source + ": bond " + std::to_string(b.node_id(static_cast<std::size_t>(x.lo))) + "-" +
-                std::to_string(b.node_id(static_cast<std::size_t>(x.hi))) +
-                " is not listed from both ends with opposite vectors (/bonds/partners and /bonds/xi must be symmetric)");
-  };
-  // A group of equal (lo, hi): its forward entries (rev 0), shortest first (the contact screen
-  // takes a pair's first bond as its nearest image), each matched with the reverse entry of the
-  // nearest vector (groups hold the few periodic images of one pair).
   auto length = [](const Entry& x) { return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]); };
+  // A group of equal (lo, hi) holds the entries of one pair's few periodic images: each forward
+  // entry (rev 0) takes the reverse entry of the nearest vector when it is its mirror (within
+  // 1e-9 |xi|); entries without a mirror are bonds of their own. Bonds of a pair shortest first
+  // (the contact screen takes a pair's first bond as its nearest image).
+  struct Pair {
+    double len;
+    std::int64_t fw, rv;
+  };
+  std::vector<Pair> pairs;
   std::vector<char> used;
   for (std::size_t q = 0; q < e.size();) {
     std::size_t z = q, nf = 0;
     while (z < e.size() && e[z].lo == e[q].lo && e[z].hi == e[q].hi) nf += e[z++].rev == 0 ? 1 : 0;
-    if (2 * nf != z - q) fail(e[q]);
-    std::stable_sort(e.begin() + static_cast<std::ptrdiff_t>(q), e.begin() + static_cast<std::ptrdiff_t>(q + nf),
-                     [&](const Entry& p1, const Entry& p2) { return length(p1) < length(p2); });
-    used.assign(nf, 0);
+    used.assign(z - q - nf, 0);
+    pairs.clear();
     for (std::size_t a = q; a < q + nf; ++a) {
       const double len = length(e[a]);
       std::size_t best = z;
-      double dev = 1e300;
+      double dev = 1e-9 * len;
       for (std::size_t r = q + nf; r < z; ++r) {
-        if (used[r - q - nf]) continue;
         double d = 0;
         for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(e[a].key[c] - e[r].key[c]));
-        if (d < dev) { dev = d; best = r; }
+        if (!used[r - q - nf] && d <= dev) { dev = d; best = r; }
       }
-      if (best == z || dev > 1e-9 * len) fail(e[a]);
-      used[best - q - nf] = 1;
-      bo.partner.push_back(e[a].hi);
-      bo.offsets[static_cast<std::size_t>(e[a].lo) + 1]++;
-      bo.r0.push_back(len);
-      bo.origin.push_back(e[a].k);
-      bo.origin.push_back(e[best].k);
+      if (best < z) used[best - q - nf] = 1;
+      pairs.push_back({len, e[a].k, best < z ? e[best].k : -1});
+    }
+    for (std::size_t r = q + nf; r < z; ++r)
+      if (!used[r - q - nf]) pairs.push_back({length(e[r]), -1, e[r].k});
+    std::stable_sort(pairs.begin(), pairs.end(), [](const Pair& p1, const Pair& p2) { return p1.len < p2.len; });
+    for (const Pair& p : pairs) {
+      bo.partner.push_back(e[q].hi);
+      bo.offsets[static_cast<std::size_t>(e[q].lo) + 1]++;
+      bo.r0.push_back(p.len);
+      bo.origin.push_back(p.fw);
+      bo.origin.push_back(p.rv);
     }
     q = z;
   }

@@ -80,8 +80,17 @@ class PmbPerBond final : public BondBasedModel {
   }
   void setup(const Bonds& b, const ForceInput&, const Body& body) override {
     if (b.origin.size() != 2 * b.size()) throw Error("model pmb_bond: the bonds were not taken from the body");
+    // Both ends take the mean of the two entries (a missing entry counts 0): the gradient of
+    // U = 1/2 sum_I V_I sum_J V_J w_IJ with w = 1/2 c s^2 |xi|.
     cdir_.resize(2 * b.size());
-    for (std::size_t q = 0; q < 2 * b.size(); ++q) cdir_[q] = central(body, static_cast<std::size_t>(b.origin[q]));
+    for (std::size_t q = 0; q < b.size(); ++q) {
+      double c = 0;
+      for (int d = 0; d < 2; ++d) {
+        const std::int64_t e = b.origin[2 * q + static_cast<std::size_t>(d)];
+        if (e >= 0) c += 0.5 * central(body, static_cast<std::size_t>(e));
+      }
+      cdir_[2 * q] = cdir_[2 * q + 1] = c;
+    }
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     // An infinite horizon turns LAMMPS' partial-volume factor off (beta = 1 for every bond).
@@ -150,7 +159,10 @@ class TableModel final : public BondBasedModel {
     if (entry_family_.empty()) return;
     if (b.origin.size() != 2 * b.size()) throw Error("model table: the bonds were not taken from the body");
     family_.resize(2 * b.size());
-    for (std::size_t q = 0; q < 2 * b.size(); ++q) family_[q] = entry_family_[static_cast<std::size_t>(b.origin[q])];
+    for (std::size_t q = 0; q < 2 * b.size(); ++q) {
+      if (b.origin[q] < 0) throw Error("model table: the body's bond lists are not symmetric (a bond entry has no mirror)");
+      family_[q] = entry_family_[static_cast<std::size_t>(b.origin[q])];
+    }
     entry_family_.clear();
     entry_family_.shrink_to_fit();
   }
@@ -183,6 +195,7 @@ class LinearTensor final : public Model {
     }
   }
   std::string name() const override { return "linear_tensor"; }
+  bool image_aware() const override { return true; }
   double horizon() const override { return horizon_; }
   double contact_micromodulus() const override { return c_; }
   const Failure& failure() const override { return fail_; }
@@ -228,16 +241,22 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
   cls_.resize(b.size());
   table_.clear();
   for (std::size_t q = 0; q < b.size(); ++q) {
-    const auto fw = static_cast<std::size_t>(b.origin[2 * q]), rv = static_cast<std::size_t>(b.origin[2 * q + 1]);
+    // Entry i -> j (fw) and its mirror j -> i (rv); a missing one counts 0.
+    const std::int64_t fw = b.origin[2 * q], rv = b.origin[2 * q + 1];
     std::array<double, kernels::kTensorStride> t{};
-    const double* Cf = &body.C[9 * fw];
-    const double* Cr = &body.C[9 * rv];
-    auto c = [&](int r, int col) { return 0.25 * (Cf[3 * r + col] + Cf[3 * col + r] + Cr[3 * r + col] + Cr[3 * col + r]); };
-    for (std::size_t d = 0; d < 3; ++d) {
-      t[d] = body.zeta[3 * fw + d];
-      t[3 + d] = 0.5 * (body.f0[3 * fw + d] - body.f0[3 * rv + d]);
+    double C[3][3] = {};
+    for (const std::int64_t e : {fw, rv}) {
+      if (e < 0) continue;
+      const double* Ce = &body.C[9 * static_cast<std::size_t>(e)];
+      for (int r = 0; r < 3; ++r)
+        for (int col = 0; col < 3; ++col) C[r][col] += 0.25 * (Ce[3 * r + col] + Ce[3 * col + r]);
     }
-    t[6] = c(0, 0); t[7] = c(1, 1); t[8] = c(2, 2); t[9] = c(0, 1); t[10] = c(0, 2); t[11] = c(1, 2);
+    for (std::size_t d = 0; d < 3; ++d) {
+      t[d] = fw >= 0 ? body.zeta[3 * static_cast<std::size_t>(fw) + d] : -body.zeta[3 * static_cast<std::size_t>(rv) + d];
+      t[3 + d] = 0.5 * ((fw >= 0 ? body.f0[3 * static_cast<std::size_t>(fw) + d] : 0.0) -
+                        (rv >= 0 ? body.f0[3 * static_cast<std::size_t>(rv) + d] : 0.0));
+    }
+    t[6] = C[0][0]; t[7] = C[1][1]; t[8] = C[2][2]; t[9] = C[0][1]; t[10] = C[0][2]; t[11] = C[1][2];
     for (double& v : t) v = v == 0.0 ? 0.0 : v;  // -0 and +0: one class
     const auto [it, fresh] = index.try_emplace(t, static_cast<std::int32_t>(index.size()));
     if (fresh) table_.insert(table_.end(), t.begin(), t.end());

@@ -155,6 +155,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
   TrajectoryMeta meta;
   meta.units = b.units;
+  meta.dimension = b.dimension;
   meta.timestep = sim.options().dt;
   meta.spec = prov.parameters;
   meta.potential = sim.model().describe();

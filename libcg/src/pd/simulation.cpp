@@ -58,13 +58,32 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
       bonds_ = bonds_from_body(body_, &self);
       // A bond of a node to its own periodic image exerts no force while the box is fixed; under
       // NPH it would stress the box, which the engine does not model.
+      // The central models find a bond's current vector by the minimum image: right only for bonds
+      // shorter than half the periodic box (body.h5 bonds of a small cell can be longer).
+      if (!model_->image_aware())
+        for (std::size_t q = 0; q < bonds_.origin.size(); ++q) {
+          const std::int64_t e = bonds_.origin[q];
+          if (e < 0) continue;
+          for (std::size_t d = 0; d < 3; ++d)
+            if (per_.p[d] && std::abs(body_.zeta[3 * static_cast<std::size_t>(e) + d]) > 0.45 * per_.len[d])
+              throw UsageError(body_.source + ": a bond spans " + std::to_string(body_.zeta[3 * static_cast<std::size_t>(e) + d]) +
+                               " along " + "xyz"[d] + ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) +
+                               "); model '" + model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
+        }
       if (self > 0 && opt_.ensemble == "nph")
         throw UsageError(body_.source + ": " + std::to_string(self) +
-                         " bonds join a node to its own periodic image; ensemble 'nph' needs a body without them (a larger cell)");
+                         " bond entries join a node to its own periodic image; ensemble 'nph' needs a body without them (a larger cell)");
     }
   }
+  dim_ = body_.dimension;
+  for (const auto& w : opt_.walls)
+    if (w.axis >= dim_)
+      throw UsageError("wall along " + std::string(1, "xyz"[w.axis]) + ": the body is " + std::to_string(dim_) + "-dimensional");
   x_ = body_.x;
   v_ = body_.velocity.empty() ? std::vector<double>(3 * n, 0.0) : body_.velocity;
+  // A d-dimensional body moves in its first d coordinates only.
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto d = static_cast<std::size_t>(dim_); d < 3; ++d) v_[3 * i + d] = 0;
   f_.assign(3 * n, 0.0);
   a_.assign(3 * n, 0.0);
   s0_.assign(n, DBL_MAX);  // LAMMPS: no bond breaks in the setup force call
@@ -192,6 +211,23 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
       a_[3 * i] = f_[3 * i] * sc; a_[3 * i + 1] = f_[3 * i + 1] * sc; a_[3 * i + 2] = f_[3 * i + 2] * sc;
     }
   }
+  if (dim_ < 3)
+    for (std::size_t i = 0; i < n; ++i)
+      for (auto d = static_cast<std::size_t>(dim_); d < 3; ++d) f_[3 * i + d] = a_[3 * i + d] = 0;
+}
+
+double Simulation::measure() const {
+  if (per_.p[0] && per_.p[1] && per_.p[2] && dim_ == 3) return box_.volume();
+  bool periodic = true;
+  double m = 1;
+  for (int d = 0; d < dim_; ++d) {
+    periodic = periodic && per_.p[d];
+    m *= box_.len[static_cast<std::size_t>(d)];
+  }
+  if (periodic) return m;
+  double v = 0;
+  for (double vi : body_.volume) v += vi;
+  return v;
 }
 
 Simulation::External Simulation::external(double t) {
@@ -252,7 +288,7 @@ void Simulation::thermostat() {
     if (group_[i] != 0) continue;
     const double m = body_.mass[i];
     const double sig = std::sqrt(2.0 * kT / (m * tau * dt));
-    for (int d = 0; d < 3; ++d)
+    for (int d = 0; d < dim_; ++d)
       a_[3 * i + static_cast<std::size_t>(d)] += -v_[3 * i + static_cast<std::size_t>(d)] / tau + sig * gauss(seed, st, body_.id[i], d);
   }
 }
@@ -326,8 +362,7 @@ void Simulation::step() {
   {
     // half kick of the barostat
     ThermoRow t = thermo();
-    const double vol = box_.volume();
-    eps_rate_ += h * 3.0 * vol * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
+    eps_rate_ += h * dim_ * measure() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
   }
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
@@ -341,12 +376,14 @@ void Simulation::step() {
   {
     const double g = std::exp(eps_rate_ * dt);
     const double c = std::exp(-eps_rate_ * dt);
+    const auto D = static_cast<std::size_t>(dim_);
     for (std::size_t k = 0; k < 3 * n; ++k) {
       const std::size_t d = k % 3;
+      if (d >= D) continue;
       x_[k] = box_.lo[d] + (x_[k] - box_.lo[d]) * g;
       v_[k] *= c;
     }
-    for (auto& L : box_.len) L *= g;
+    for (std::size_t d = 0; d < D; ++d) box_.len[d] *= g;
   }
   ++step_;
   apply_displacement_bcs(time());
@@ -359,7 +396,7 @@ void Simulation::step() {
   }
   if (nph) {
     ThermoRow t = thermo();
-    eps_rate_ += h * 3.0 * box_.volume() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
+    eps_rate_ += h * dim_ * measure() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
   }
 }
 
@@ -400,14 +437,14 @@ ThermoRow Simulation::thermo() {
   t.potential = pe + wall_energy_;
   t.total = t.kinetic + t.potential;
   t.indenter_energy = indenter_energy_;
-  const double dof = 3.0 * static_cast<double>(nfree) - opt_.extra_dof;
+  const double dof = dim_ * static_cast<double>(nfree) - opt_.extra_dof;
   t.temperature = dof > 0 ? 2.0 * t.kinetic / (dof * u_->boltz) : 0.0;
-  double vol = 0;
-  if (per_.p[0] && per_.p[1] && per_.p[2]) vol = box_.volume();
-  else for (std::size_t i = 0; i < n; ++i) vol += body_.volume[i];
+  const double vol = measure();
   t.volume = vol;
   for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
-  t.pressure = -(t.stress[0] + t.stress[1] + t.stress[2]) / 3.0;
+  double tr = 0;
+  for (std::size_t c = 0; c < static_cast<std::size_t>(dim_); ++c) tr += t.stress[c];
+  t.pressure = -tr / dim_;
   t.broken_bonds = bonds_.broken_count();
   t.group_force.assign(bc_nodes_.size(), {0, 0, 0});
   for (std::size_t q = 0; q < bc_nodes_.size(); ++q)

@@ -309,7 +309,7 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
 
 // A body's directed CSR bonds become bonds stored once: an entry i -> j pairs with the entry
 // j -> i of the opposite vector (origin keeps both); a pair with two periodic images is two bonds,
-// shortest first; an entry without its mirror is refused, so is a mirror with another vector.
+// shortest first.
 TEST(pdStorage, BodyBondsToStoredOnce) {
   Body b = block(3, 1, 1, a, rho, true);
   // directed rows: 0 -> {1, 2}, 1 -> {0, 2 (+a), 2 (-2a)}, 2 -> {0, 1 (-a), 1 (+2a)}
@@ -329,16 +329,21 @@ TEST(pdStorage, BodyBondsToStoredOnce) {
   const DirectedRows d = directed_rows(bo);
   EXPECT_EQ(d.offsets, b.offsets);
   EXPECT_EQ(d.partner, b.partner);
-  Body bad = b;
-  bad.zeta[3 * 7] = 1.5 * a;  // 2 -> 1 at +1.5a mirrors nothing
-  EXPECT_THROW(bonds_from_body(bad), cg::Error);
+  // An entry without a mirror is a bond of its own (the body's lists need not be symmetric):
+  // 2 -> 1 at -1.5a (vector 1 -> 2 of +1.5a) mirrors neither 1 -> 2 entry.
+  Body odd = b;
+  odd.zeta[3 * 7] = 1.5 * a;
+  const Bonds bd = bonds_from_body(odd);
+  EXPECT_EQ(bd.partner, (std::vector<std::int32_t>{1, 2, 2, 2, 2}));
+  EXPECT_EQ(bd.origin, (std::vector<std::int64_t>{0, 2, 1, 5, 3, 6, -1, 7, 4, -1}));
+  EXPECT_DOUBLE_EQ(bd.length(3), 1.5 * a);
   set_bonds(b, {0, 1, 1, 1}, {1}, {a, 0, 0});  // 0 -> 1 only
-  EXPECT_THROW(bonds_from_body(b), cg::Error);
+  EXPECT_EQ(bonds_from_body(b).origin, (std::vector<std::int64_t>{0, -1}));
   // A node's bond to its own image carries no force at a fixed box: skipped, counted.
   set_bonds(b, {0, 2, 2, 2}, {0, 0}, {3 * a, 0, 0, -3 * a, 0, 0});
   std::size_t self = 0;
   EXPECT_EQ(bonds_from_body(b, &self).size(), 0u);
-  EXPECT_EQ(self, 1u);
+  EXPECT_EQ(self, 2u);
 }
 
 // Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a

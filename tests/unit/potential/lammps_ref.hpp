@@ -3,7 +3,10 @@
 // and collect positions, types, forces, potential energy and the pressure tensor, in id order.
 #include <lammps/library.h>
 
+#include <Eigen/Dense>
+
 #include <array>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -51,6 +54,35 @@ inline LammpsRef run_lammps(const std::vector<std::string>& commands) {
   r.box.periodic = {pf[0] != 0, pf[1] != 0, pf[2] != 0};
   lammps_close(lmp);
   return r;
+}
+
+// LAMMPS' potential energy of a crystal set up by `setup` (a prism box with lo = 0 and edges
+// lx, ly, lz, tilts zero) after the homogeneous deformation F (atoms remapped affinely), then
+// `pair`. Energies are rotation invariant, so F is replaced by R of F = QR (upper triangular,
+// LAMMPS' box matrix): box edges R diag(lx, ly, lz).
+inline double deformed_energy(std::vector<std::string> setup, const std::vector<std::string>& pair, const Eigen::Matrix3d& F,
+                              double lx, double ly, double lz) {
+  Eigen::HouseholderQR<Eigen::Matrix3d> qr(F);
+  Eigen::Matrix3d R = qr.matrixQR().triangularView<Eigen::Upper>();
+  for (int i = 0; i < 3; ++i)
+    if (R(i, i) < 0) R.row(i) *= -1;
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "change_box all x final 0 %.17g y final 0 %.17g z final 0 %.17g xy final %.17g xz final %.17g yz final "
+                "%.17g remap units box",
+                R(0, 0) * lx, R(1, 1) * ly, R(2, 2) * lz, R(0, 1) * ly, R(0, 2) * lz, R(1, 2) * lz);
+  setup.push_back(buf);
+  setup.insert(setup.end(), pair.begin(), pair.end());
+  return run_lammps(setup).pe;
+}
+
+// Second derivative of E at 0 by central differences with Richardson extrapolation (steps e,
+// e/2): truncation O(e^4).
+template <class Fn>
+double second_derivative(Fn E, double e) {
+  const double E0 = E(0.0);
+  auto D = [&](double h) { return (E(h) - 2 * E0 + E(-h)) / (h * h); };
+  return (4 * D(e / 2) - D(e)) / 3;
 }
 
 // A perturbed fcc crystal (seeded displacements) in a possibly triclinic periodic box.

@@ -38,7 +38,8 @@ struct Bonds {
   std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row (repeated for a pair with several bonds)
   std::vector<double> r0;              // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
   // Bonds from a body (bonds_from_body): [2b] = the body's bond entry i -> j of stored bond b,
-  // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C). Empty otherwise.
+  // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C; -1: the body has no such
+  // entry). Empty otherwise.
   std::vector<std::int64_t> origin;
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   std::size_t size() const { return partner.size(); }       // bonds (each pair once)
@@ -84,11 +85,13 @@ Periodicity periodicity(const Box& box);
 // Builds the bond list with a cell list over x0. Throws cg::Error when delta is below the
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
 Bonds build_bonds(const Body& b, double delta);
-// Uses the body's own CSR bonds (body.h5, directed: each bond listed from both ends), r0 = |xi|
-// of the body. A pair may carry several bonds (periodic images in a small cell): entry i -> j
-// with vector xi pairs with the entry j -> i whose vector is -xi (within 1e-9 |xi|). Bonds of a
-// node to its own periodic image (i -> i, xi != 0) exert no force at a fixed box and are
-// skipped (counted in `self_image`). Throws cg::Error when an entry has no mirror entry.
+// Uses the body's own CSR bonds (directed entries, body.h5 /bonds), r0 = |xi| of the body. The
+// entry i -> j with vector xi and its mirror j -> i with vector -xi (within 1e-9 |xi|) form one
+// stored bond; an entry without a mirror (the body's bond lists need not be symmetric: each entry
+// is a term of U = 1/2 sum_I V_I sum_J V_J w_IJ) is a stored bond of its own (origin -1 for the
+// missing direction). A pair may carry several bonds (periodic images in a small cell). Entries of
+// a node to its own periodic image (i -> i, xi != 0) exert no force at a fixed box and are
+// skipped (`self_image` counts those entries).
 Bonds bonds_from_body(const Body& b, std::size_t* self_image = nullptr);
 
 // Pre-crack: breaks every bond whose reference segment x0_i -> x0_j crosses the planar

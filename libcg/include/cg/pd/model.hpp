@@ -98,6 +98,9 @@ class Model {
   // Adds bond forces to out.f (and energy densities to out.energy when non-null); sets s0_new;
   // breaks bonds (sign bits of bonds.r0, see bonds.hpp).
   virtual void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) = 0;
+  // True when the model takes a periodic bond's current vector as the image nearest to its
+  // reference vector (any bond length); false: the minimum image (bonds below half the box).
+  virtual bool image_aware() const { return false; }
   // True when compute() adds the contact forces of the bonded pairs for in.contact (the
   // ContactList then holds only the other pairs); false: the ContactList holds all pairs.
   virtual bool bond_loop_contact() const { return false; }

@@ -8,7 +8,9 @@
 // NPH: isotropic Andersen-type barostat on a periodic body, box strain rate eps' with
 //   W eps'' = 3 Vol (P - P_target), P = (sum m v^2 + virial)/(3 Vol), positions and velocities
 //   rescaled affinely with the box.
-// Temperature: sum m v^2 / (dof k_B), dof = 3 (free nodes). Stable step (Silling & Askari 2005):
+// A d-dimensional body (Body::dimension) moves in its first d coordinates: d degrees of freedom
+// per node, volumes and stresses in L^d, NPH scales the first d box edges.
+// Temperature: sum m v^2 / (dof k_B), dof = d (free nodes). Stable step (Silling & Askari 2005):
 //   dt_c = min_i sqrt(2 rho_i / sum_j C_ij V_j beta_ij), C = c / |xi|.
 // Indenter (LAMMPS fix indent sphere): force density K (R - r)^2 outward for r < R, centre moving
 //   with constant velocity; planar walls likewise K d^2 along the wall normal.
@@ -172,6 +174,8 @@ class Simulation {
   };
   External external(double t);
   void thermostat();
+  // The body's measure [L^d]: the periodic box's (along all dim_ axes), else the sum of volumes.
+  double measure() const;
   void apply_velocity_bcs();
   void apply_displacement_bcs(double t);
   void displace_node(std::size_t i, double t);  // prescribed displacement of node i at time t
@@ -203,6 +207,7 @@ class Simulation {
   double indenter_energy_ = 0, wall_energy_ = 0;
   double virial_[6] = {0, 0, 0, 0, 0, 0};
   double eps_rate_ = 0;  // NPH box strain rate
+  int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
 };

@@ -1,0 +1,289 @@
+// cg-pd runs the bodies the pipeline builds with the physics they define (model linear_tensor:
+// the body's linearized bonds f = f0 + C eta), checked against independent references: the
+// body's linearized energy summed directly from its file arrays, and the crystal's own long-wave
+// sound speeds from LAMMPS energies of the deformed crystal.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "cg/body/body.hpp"
+#include "cg/homogenize/homogenize.hpp"
+#include "cg/rescale/rescale.hpp"
+#include "pd_util.hpp"
+#include "unit/potential/lammps_ref.hpp"
+
+using namespace cg::pd;
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+constexpr double kA = 1.5496;  // fcc lattice constant (near zero pressure for lj/cut 2.5)
+const char* kLj = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+const std::vector<std::string> kPair = {"pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"};
+
+std::vector<std::string> fcc_setup(int nx, int ny, int nz) {
+  char lat[64];
+  std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (kA * kA * kA));  // lj: reduced density
+  return {"units lj", "atom_style atomic", "boundary p p p", lat,
+          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) + " 0 " + std::to_string(nz) + " 0 0 0 units lattice",
+          "create_box 1 box", "create_atoms 1 box", "mass 1 1.0"};
+}
+
+cg::body::AtomSet atoms_of(const cg::testing::LammpsRef& ref, const std::string& potential) {
+  cg::body::AtomSet a;
+  a.units = "lj";
+  a.box = ref.box;
+  a.mean = ref.x;
+  a.covariance.assign(9 * ref.natoms(), 0.0);
+  a.mass.assign(ref.natoms(), 1.0);
+  a.species = ref.type;
+  a.potential = potential;
+  return a;
+}
+
+// The fcc LJ crystal of 48 x 2 x 2 cells (long along x for long waves) and its [100] long-wave
+// speeds from LAMMPS: rho c_L^2 = d^2(E/V)/dH_xx^2, rho c_T^2 = d^2(E/V)/dH_yx^2 (H the
+// displacement gradient: the acoustic tensor of the possibly pre-stressed crystal), Richardson
+// second differences of energies at |H| <= 2e-3 (truncation ~1e-8, LAMMPS round-off ~1e-8).
+struct Crystal {
+  cg::body::Body atoms;
+  double rho = 0, cL = 0, cT = 0;
+};
+
+const Crystal& crystal() {
+  static const Crystal c = [] {
+    constexpr int nx = 48, ny = 2, nz = 2;
+    const auto ref = cg::testing::run_lammps([&] {
+      auto s = fcc_setup(nx, ny, nz);
+      s.insert(s.end(), kPair.begin(), kPair.end());
+      return s;
+    }());
+    Crystal out;
+    out.atoms = cg::body::build_body(atoms_of(ref, kLj));
+    const double V = ref.box.volume();
+    out.rho = static_cast<double>(ref.natoms()) / V;
+    auto E = [&](int r, int col) {
+      return [&, r, col](double e) {
+        Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+        F(r, col) += e;
+        return cg::testing::deformed_energy(fcc_setup(nx, ny, nz), kPair, F, ref.box.len[0], ref.box.len[1], ref.box.len[2]);
+      };
+    };
+    out.cL = std::sqrt(cg::testing::second_derivative(E(0, 0), 2e-3) / V / out.rho);
+    out.cT = std::sqrt(cg::testing::second_derivative(E(1, 0), 2e-3) / V / out.rho);
+    return out;
+  }();
+  return c;
+}
+
+cg::body::Body homogenized(const cg::body::Body& atoms) {
+  cg::homogenize::Weighting phi("cubic_spline", {kA / 2, kA / 2, kA / 2}, 3);
+  cg::homogenize::HomogenizeOptions opt;
+  opt.spacing = {kA, kA, kA};  // one node per cubic cell
+  return cg::homogenize::homogenize_body(atoms, phi, opt);
+}
+
+cg::body::Body rescaled(const cg::body::Body& hom) {
+  cg::rescale::RescaleOptions opt;
+  opt.horizon = 2 * kA;
+  return cg::rescale::rescale_body(hom, opt);
+}
+
+std::unique_ptr<Simulation> run_of(const Body& b, std::unique_ptr<Model> m, double dt_fraction = 0.1) {
+  Options o;
+  o.contact = false;
+  o.dt = 1;
+  const double dtc = Simulation(b, make_linear_tensor(Failure{}, b), o).stable_dt();
+  o.dt = dt_fraction * dtc;
+  return cg::pd::test::simulate(b, std::move(m), o);
+}
+
+// [100] standing waves of the body: u_x and u_y = A (sin k1 x + sin k2 x), k1 = 2 pi / Lx,
+// k2 = 2 k1 (normal modes of a periodic Bravais body). Each mode's amplitude, the mass-weighted
+// projection of u on sin(k x), follows cos(omega t); omega from its zero crossings (linear
+// interpolation between steps) over two periods. c(k) = omega/k, and the long-wave speed by
+// Richardson extrapolation in k^2: c0 = (4 c(k1) - c(k2)) / 3 (dispersion is even in k).
+struct Speeds {
+  double cL = 0, cT = 0, cL1 = 0, cT1 = 0;  // long-wave, and at k1 itself
+};
+
+Speeds standing_waves(const Body& b, std::unique_ptr<Model> model) {
+  auto sim = run_of(b, std::move(model));
+  const Body& body = sim->body();
+  const std::size_t n = sim->size();
+  const double Lx = body.box.len[0], k1 = 2 * kPi / Lx, A = 1e-4 * kA;
+  const double ks[2] = {k1, 2 * k1};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = body.x[3 * i];
+    const double u = A * (std::sin(ks[0] * x) + std::sin(ks[1] * x));
+    sim->x()[3 * i] = x + u;
+    sim->x()[3 * i + 1] = body.x[3 * i + 1] + u;
+  }
+  // signal s = 2 q + c: mode q (0: k1, 1: k2) of component c (0: x, 1: y)
+  std::vector<double> prev(4), t_first(4, -1), t_last(4, -1);
+  std::vector<int> count(4, 0);
+  std::vector<double> wq[2];  // m_i sin(k_q x_i) / sum m sin^2
+  for (int q = 0; q < 2; ++q) {
+    double den = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      wq[q].push_back(body.mass[i] * std::sin(ks[q] * body.x[3 * i]));
+      den += wq[q].back() * std::sin(ks[q] * body.x[3 * i]);
+    }
+    for (double& w : wq[q]) w /= den;
+  }
+  auto project = [&](std::vector<double>& p) {
+    for (std::size_t s = 0; s < 4; ++s) {
+      const std::size_t q = s / 2, c = s % 2;
+      double num = 0;
+      for (std::size_t i = 0; i < n; ++i) num += wq[q][i] * (sim->x()[3 * i + c] - body.x[3 * i + c]);
+      p[s] = num;
+    }
+  };
+  project(prev);
+  std::vector<double> cur(4);
+  const double dt = sim->options().dt;
+  for (long step = 1; step < 2000000; ++step) {
+    sim->step();
+    project(cur);
+    for (std::size_t s = 0; s < 4; ++s) {
+      if ((prev[s] > 0) != (cur[s] > 0)) {
+        const double t = (static_cast<double>(step) - 1 + prev[s] / (prev[s] - cur[s])) * dt;
+        if (count[s] == 0) t_first[s] = t;
+        t_last[s] = t;
+        ++count[s];
+      }
+      prev[s] = cur[s];
+    }
+    if (*std::min_element(count.begin(), count.end()) >= 5) break;
+  }
+  Speeds out;
+  double c[4];
+  for (std::size_t s = 0; s < 4; ++s) {
+    EXPECT_GE(count[s], 5) << "signal " << s;
+    const double half_period = (t_last[s] - t_first[s]) / (count[s] - 1);
+    c[s] = (kPi / half_period) / ks[s / 2];
+  }
+  out.cL1 = c[0];
+  out.cT1 = c[1];
+  out.cL = (4 * c[0] - c[2]) / 3;
+  out.cT = (4 * c[1] - c[3]) / 3;
+  return out;
+}
+
+// The body's linearized energy summed straight from its arrays (docs/schemas/body.md):
+// U = 1/2 sum_I V_I sum_J V_J (f0.eta + 1/2 eta.C eta), eta = u_J - u_I (fixed box, unwrapped).
+double direct_linear_energy(const Body& b, const std::vector<double>& y) {
+  double U = 0;
+  for (std::size_t i = 0; i < b.nodes(); ++i)
+    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(b.partner[k]);
+      double eta[3], w = 0;
+      for (std::size_t d = 0; d < 3; ++d) eta[d] = (y[3 * j + d] - b.x[3 * j + d]) - (y[3 * i + d] - b.x[3 * i + d]);
+      for (std::size_t r = 0; r < 3; ++r) {
+        w += b.f0[3 * k + r] * eta[r];
+        for (std::size_t c = 0; c < 3; ++c) w += 0.5 * eta[r] * b.C[9 * k + 3 * r + c] * eta[c];
+      }
+      U += 0.5 * b.volume[i] * b.volume[j] * w;
+    }
+  return U;
+}
+
+}  // namespace
+
+// linear_tensor on an atomistic fcc body with random reference positions (f0 unbalanced) and on
+// its homogenized grid body: the engine's energy equals the body's linearized energy summed
+// directly from the arrays (1e-10), its forces are minus that energy's gradient by central
+// differences (1e-8 of the largest force; the energy is quadratic, so the differences are exact
+// but for round-off), and a rigid translation changes no force (1e-12 of the largest).
+TEST(pdBodyModels, LinearTensorForcesAreTheGradientOfTheBodysEnergy) {
+  auto setup = fcc_setup(3, 3, 3);
+  setup.push_back("displace_atoms all random 0.05 0.05 0.05 8642 units box");
+  setup.insert(setup.end(), kPair.begin(), kPair.end());
+  const Body atoms = cg::body::build_body(atoms_of(cg::testing::run_lammps(setup), kLj));
+  for (const Body& b : {atoms, homogenized(atoms)}) {
+    Options o;
+    o.dt = 1e-3;
+    o.contact = false;
+    auto sim = cg::pd::test::simulate(b, make_linear_tensor(Failure{}, b), o);
+    const Body& body = sim->body();
+    const std::size_t n = sim->size();
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(-0.02, 0.02);
+    for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] = body.x[k] + u(rng);
+    sim->compute_forces_only();
+    std::vector<double> F(3 * n);
+    double fmax = 0;
+    for (std::size_t k = 0; k < 3 * n; ++k) {
+      F[k] = sim->force_density()[k] * body.volume[k / 3];
+      fmax = std::max(fmax, std::abs(F[k]));
+    }
+    ASSERT_GT(fmax, 0.0);
+    const double U = sim->thermo().potential, Ud = direct_linear_energy(body, sim->x());
+    EXPECT_NEAR(U, Ud, 1e-10 * std::abs(Ud)) << body.kind;
+    const double h = 1e-4;
+    double err = 0;
+    for (std::size_t k = 0; k < 3 * n; k += 7) {
+      const double x0 = sim->x()[k];
+      sim->x()[k] = x0 + h;
+      const double Up = sim->thermo().potential;
+      sim->x()[k] = x0 - h;
+      const double Um = sim->thermo().potential;
+      sim->x()[k] = x0;
+      err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F[k]));
+    }
+    EXPECT_LT(err, 1e-8 * fmax) << body.kind;
+    for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] += (k % 3 == 0 ? 0.3 : k % 3 == 1 ? -0.2 : 0.1);
+    sim->compute_forces_only();
+    double dmax = 0;
+    for (std::size_t k = 0; k < 3 * n; ++k) dmax = std::max(dmax, std::abs(sim->force_density()[k] * body.volume[k / 3] - F[k]));
+    EXPECT_LT(dmax, 1e-12 * fmax) << body.kind;
+  }
+}
+
+// A perfect periodic crystal's bonds are balanced at the reference: sum_J V_J f0_IJ = 0 at
+// every node (1e-12 of the sum of the terms' magnitudes), for the atomistic, homogenized and
+// rescaled bodies.
+TEST(pdBodyModels, ReferenceForcesBalanceInAPeriodicCrystal) {
+  const Body& atoms = crystal().atoms;
+  const Body hom = homogenized(atoms);
+  for (const Body& b : {atoms, hom, rescaled(hom)}) {
+    double scale = 0;  // largest sum over a node's bonds of V_J |f0_IJ|
+    for (std::size_t i = 0; i < b.nodes(); ++i) {
+      double sum = 0;
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k)
+        sum += b.volume[static_cast<std::size_t>(b.partner[k])] * std::hypot(b.f0[3 * k], b.f0[3 * k + 1], b.f0[3 * k + 2]);
+      scale = std::max(scale, sum);
+    }
+    Options o;
+    o.dt = 1e-3;
+    o.contact = false;
+    auto sim = cg::pd::test::simulate(b, make_linear_tensor(Failure{}, b), o);
+    sim->compute_forces_only();
+    double fmax = 0;
+    for (double f : sim->force_density()) fmax = std::max(fmax, std::abs(f));
+    std::printf("%-12s |f| %.3g of sum V|f0| %.3g\n", b.kind.c_str(), fmax, scale);
+    EXPECT_GT(scale, 0.0) << b.kind;
+    EXPECT_LT(fmax, 1e-12 * scale) << b.kind;
+  }
+}
+
+// The fcc LJ chain of bodies (atomistic, homogenized with one node per cubic cell, rescaled to
+// horizon 2a) run in cg-pd with linear_tensor: the measured [100] long-wave longitudinal and
+// transverse speeds equal the crystal's from LAMMPS within 1e-3 (measured: 4e-7 atomistic,
+// 3e-5 and 5e-5 for the grid bodies, the residual of the k^2 extrapolation; the bound the issue
+// asks is 1e-2).
+TEST(pdBodyModels, FccLjWaveSpeedsEqualTheCrystals) {
+  const Crystal& c = crystal();
+  const Body hom = homogenized(c.atoms);
+  const Body res = rescaled(hom);
+  std::printf("crystal (LAMMPS): c_L %.6f  c_T %.6f  rho %.6f\n", c.cL, c.cT, c.rho);
+  for (const Body* b : {&c.atoms, &hom, &res}) {
+    const Speeds s = standing_waves(*b, make_linear_tensor(Failure{}, *b));
+    std::printf("%-12s linear_tensor: c_L %.6f (%+.2e)  c_T %.6f (%+.2e); at k1: %.6f %.6f\n", b->kind.c_str(), s.cL,
+                s.cL / c.cL - 1, s.cT, s.cT / c.cT - 1, s.cL1, s.cT1);
+    EXPECT_NEAR(s.cL, c.cL, 1e-3 * c.cL) << b->kind;
+    EXPECT_NEAR(s.cT, c.cT, 1e-3 * c.cT) << b->kind;
+  }
+}
