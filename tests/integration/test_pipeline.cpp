@@ -101,7 +101,7 @@ TEST(Pipeline, FccLjKeepsElasticConstantsUnderRescalingAndRunsInCgPd) {
   EXPECT_NEAR(a.get_double("K"), (a.get_double("C11") + 2 * a.get_double("C12")) / 3, 1e-10 * a.get_double("K"));
 
   d.write("pd.toml", "units = \"lj\"\n[body]\nsource = \"body_h5\"\nfile = \"" + p +
-                         "rb.h5\"\n[model]\nname = \"pmb_bond\"\nhorizon = 3.0\ns00 = 1.0\nalpha = 0.0\n[run]\n"
+                         "rb.h5\"\n[model]\nname = \"linear_tensor\"\n[run]\n"
                          "dt = 0.005\nsteps = 100\nthermo_every = 50\ndump_every = 50\nensemble = \"langevin\"\n"
                          "temperature = 0.01\ntau = 0.5\nseed = 5\ncontact = false\n");
   must(bin("cg-pd") + " -q -c " + p + "pd.toml -o " + p + "pd.h5");

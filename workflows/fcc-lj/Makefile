@@ -1,5 +1,5 @@
 # fcc Lennard-Jones crystal at T* = 0.01: MD -> densities -> body -> homogenized on the unit cell
-# -> rescaled to horizon 3 -> cg-pd (per-bond PMB from the body, Langevin at the MD temperature).
+# -> rescaled to horizon 3 -> cg-pd (the body's linearized bonds, Langevin at the MD temperature).
 include ../common.mk
 
 all: $(OUT)/pd.h5
