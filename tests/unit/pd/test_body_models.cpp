@@ -242,10 +242,35 @@ TEST(pdBodyModels, LinearTensorForcesAreTheGradientOfTheBodysEnergy) {
   }
 }
 
-// A perfect periodic crystal's bonds are balanced at the reference: sum_J V_J f0_IJ = 0 at
-// every node (1e-12 of the sum of the terms' magnitudes), for the atomistic, homogenized and
-// rescaled bodies.
+// At the reference positions the force density on node I is sum_J V_J f0_IJ, summed directly
+// from the body's arrays (1e-12 of the largest), on a crystal with jittered atoms where it is not
+// zero; a perfect periodic crystal's bonds are balanced: zero at every node (1e-12 of the
+// largest sum over a node's bonds of V_J |f0_IJ|), for the atomistic, homogenized and rescaled
+// bodies.
 TEST(pdBodyModels, ReferenceForcesBalanceInAPeriodicCrystal) {
+  {
+    auto setup = fcc_setup(3, 3, 3);
+    setup.push_back("displace_atoms all random 0.05 0.05 0.05 8642 units box");
+    setup.insert(setup.end(), kPair.begin(), kPair.end());
+    const Body b = cg::body::build_body(atoms_of(cg::testing::run_lammps(setup), kLj));
+    Options o;
+    o.dt = 1e-3;
+    o.contact = false;
+    auto sim = cg::pd::test::simulate(b, make_linear_tensor(Failure{}, b), o);
+    sim->compute_forces_only();
+    const Body& sb = sim->body();
+    double err = 0, fmax = 0;
+    for (std::size_t i = 0; i < sb.nodes(); ++i)
+      for (std::size_t d = 0; d < 3; ++d) {
+        double f = 0;
+        for (auto k = static_cast<std::size_t>(sb.offsets[i]); k < static_cast<std::size_t>(sb.offsets[i + 1]); ++k)
+          f += sb.volume[static_cast<std::size_t>(sb.partner[k])] * sb.f0[3 * k + d];
+        err = std::max(err, std::abs(sim->force_density()[3 * i + d] - f));
+        fmax = std::max(fmax, std::abs(f));
+      }
+    EXPECT_GT(fmax, 0.0);
+    EXPECT_LT(err, 1e-12 * fmax);
+  }
   const Body& atoms = crystal().atoms;
   const Body hom = homogenized(atoms);
   for (const Body& b : {atoms, hom, rescaled(hom)}) {
@@ -285,5 +310,70 @@ TEST(pdBodyModels, FccLjWaveSpeedsEqualTheCrystals) {
                 s.cL / c.cL - 1, s.cT, s.cT / c.cT - 1, s.cL1, s.cT1);
     EXPECT_NEAR(s.cL, c.cL, 1e-3 * c.cL) << b->kind;
     EXPECT_NEAR(s.cT, c.cT, 1e-3 * c.cT) << b->kind;
+  }
+}
+
+// The harmonic chain (mu = M = h = 1, 64 atoms, periodic) as a 1D atomistic body run in cg-pd as
+// 1D: a standing wave u = A sin(kappa x) oscillates at the chain's omega = 2 sqrt(mu/M)
+// |sin(kappa h/2)| within 1e-5 (velocity Verlet's (omega dt)^2/24 is 4e-6 at dt = 0.01; the
+// issue's bound is 1e-3); nodes never leave the line, and the temperature counts one degree of
+// freedom per node.
+TEST(pdBodyModels, ChainStandingWaveIn1D) {
+  constexpr int N = 64;
+  cg::body::AtomSet a;
+  a.units = "lj";
+  a.dimension = 1;
+  a.box.lo = {0, -0.5, -0.5};
+  a.box.len = {double(N), 1, 1};
+  a.box.periodic = {true, false, false};
+  for (int k = 0; k < N; ++k) a.mean.insert(a.mean.end(), {k + 0.25, 0.0, 0.0});
+  a.covariance.assign(9 * N, 0.0);
+  a.mass.assign(N, 1.0);
+  a.species.assign(N, 1);
+  a.potential = "style='harmonic'\nspring=1.0\nr0=1.0\n";
+  const Body chain = cg::body::build_body(a);
+  ASSERT_EQ(chain.dimension, 1);
+  for (const int m : {1, 5, 16}) {
+    Options o;
+    o.dt = 0.01;
+    o.contact = false;
+    auto sim = cg::pd::test::simulate(chain, make_linear_tensor(Failure{}, chain), o);
+    const Body& b = sim->body();
+    const double kappa = 2 * kPi * m / N, A = 1e-3;
+    std::vector<double> w(N);
+    double den = 0;
+    for (std::size_t i = 0; i < b.nodes(); ++i) {
+      w[i] = std::sin(kappa * b.x[3 * i]);
+      den += w[i] * w[i];
+      sim->x()[3 * i] = b.x[3 * i] + A * w[i];
+      sim->x()[3 * i + 1] = b.x[3 * i + 1] + 0.1;  // off the line: a 1D body ignores it (stays)
+    }
+    auto amp = [&] {
+      double s = 0;
+      for (std::size_t i = 0; i < b.nodes(); ++i) s += w[i] * (sim->x()[3 * i] - b.x[3 * i]);
+      return s / den;
+    };
+    const double omega = 2 * std::abs(std::sin(kappa / 2));
+    double prev = amp(), first = -1, last = -1;
+    int crossings = 0;
+    for (long step = 1; crossings < 6; ++step) {
+      sim->step();
+      const double cur = amp();
+      if ((prev > 0) != (cur > 0)) {
+        const double t = (static_cast<double>(step) - 1 + prev / (prev - cur)) * o.dt;
+        if (crossings++ == 0) first = t;
+        last = t;
+      }
+      prev = cur;
+      ASSERT_LT(step, 1000000);
+    }
+    const double measured = kPi * (crossings - 1) / (last - first);
+    EXPECT_NEAR(measured, omega, 1e-5 * omega) << "mode " << m;
+    for (std::size_t i = 0; i < b.nodes(); ++i) {
+      ASSERT_EQ(sim->x()[3 * i + 1], b.x[3 * i + 1] + 0.1);
+      ASSERT_EQ(sim->x()[3 * i + 2], b.x[3 * i + 2]);
+    }
+    const ThermoRow t = sim->thermo();
+    EXPECT_NEAR(t.temperature, 2 * t.kinetic / N, 1e-12 * t.temperature);
   }
 }
