@@ -377,3 +377,41 @@ TEST(pdBodyModels, ChainStandingWaveIn1D) {
     EXPECT_NEAR(t.temperature, 2 * t.kinetic / N, 1e-12 * t.temperature);
   }
 }
+
+// EAM copper (Cu_u3, metal units) linearized atomistic body (bonds from the analytic force
+// constants, reaching 2 x cutoff) run in cg-pd: its [100] long-wave speeds equal the acoustic
+// tensor of the atoms from LAMMPS energies (rho c^2 = d^2(E/V)/dH^2) within 1e-3 (the issue's
+// bound is 1e-2).
+TEST(pdBodyModels, EamCopperWaveSpeedsEqualTheAtoms) {
+  constexpr int nx = 32, ny = 2, nz = 2;
+  const std::string file = "/usr/share/lammps/potentials/Cu_u3.eam";
+  const std::vector<std::string> setup = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
+                                          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) + " 0 " +
+                                              std::to_string(nz) + " 0 0 0 units lattice",
+                                          "create_box 1 box", "create_atoms 1 box", "mass 1 63.55"};
+  const std::vector<std::string> pair = {"pair_style eam", "pair_coeff * * " + file};
+  auto all = setup;
+  all.insert(all.end(), pair.begin(), pair.end());
+  const auto ref = cg::testing::run_lammps(all);
+  cg::body::AtomSet a = atoms_of(ref, "style='eam'\nfile='" + file + "'\n");
+  a.units = "metal";
+  a.mass.assign(ref.natoms(), 63.55);
+  const Body b = cg::body::build_body(a);
+  ASSERT_TRUE(b.embedded);
+  const double V = ref.box.volume(), rho = 63.55 * static_cast<double>(ref.natoms()) / V;
+  const double mvv2e = cg::units("metal").mvv2e;
+  auto E = [&](int r, int col) {
+    return [&, r, col](double e) {
+      Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+      F(r, col) += e;
+      return cg::testing::deformed_energy(setup, pair, F, ref.box.len[0], ref.box.len[1], ref.box.len[2]);
+    };
+  };
+  const double cL = std::sqrt(cg::testing::second_derivative(E(0, 0), 2e-3) / (V * rho * mvv2e));
+  const double cT = std::sqrt(cg::testing::second_derivative(E(1, 0), 2e-3) / (V * rho * mvv2e));
+  const Speeds s = standing_waves(b, make_linear_tensor(Failure{}, b));
+  std::printf("Cu_u3: atoms c_L %.6f c_T %.6f A/ps; body c_L %.6f (%+.2e) c_T %.6f (%+.2e)\n", cL, cT, s.cL, s.cL / cL - 1, s.cT,
+              s.cT / cT - 1);
+  EXPECT_NEAR(s.cL, cL, 1e-3 * cL);
+  EXPECT_NEAR(s.cT, cT, 1e-3 * cT);
+}
