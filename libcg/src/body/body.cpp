@@ -97,33 +97,43 @@ BondEvaluator::BondEvaluator(const std::string& toml, int quadrature)
 }
 BondEvaluator::~BondEvaluator() = default;
 
+BondEvaluator::Axes BondEvaluator::axes(const FamilyBond& b) {
+  Axes ax;
+  const Eigen::Matrix3d S = sym_from6(b.cov);
+  if (S.cwiseAbs().maxCoeff() == 0) return ax;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+  for (int k = 0; k < 3; ++k) {
+    const double lam = es.eigenvalues()(k);
+    if (lam > 1e-300) ax.v[static_cast<std::size_t>(ax.n++)] = std::sqrt(lam) * es.eigenvectors().col(k);
+  }
+  return ax;
+}
+
 double BondEvaluator::energy(const FamilyBond& b, const Eigen::Vector3d& y, Eigen::Vector3d* grad,
+                             Eigen::Matrix3d* hess) const {
+  return energy(b, axes(b), y, grad, hess);
+}
+
+double BondEvaluator::energy(const FamilyBond& b, const Axes& ax, const Eigen::Vector3d& y, Eigen::Vector3d* grad,
                              Eigen::Matrix3d* hess) const {
   const Eigen::Vector3d ys = b.scale * y;
   const bool want_h = hess != nullptr;
-  const Eigen::Matrix3d S = sym_from6(b.cov);
   PairDeriv tot;
-  if (S.cwiseAbs().maxCoeff() == 0) {
+  if (ax.n == 0) {
     tot = pair_at(*pot_, b.ti, b.tj, ys, want_h);
   } else {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
-    std::vector<Eigen::Vector3d> axes;
-    for (int k = 0; k < 3; ++k) {
-      const double lam = es.eigenvalues()(k);
-      if (lam > 1e-300) axes.push_back(std::sqrt(lam) * es.eigenvectors().col(k));
-    }
     const std::size_t n = weights_.size();
     std::size_t total = 1;
-    for (std::size_t a = 0; a < axes.size(); ++a) total *= n;
+    for (int a = 0; a < ax.n; ++a) total *= n;
     for (std::size_t q = 0; q < total; ++q) {
       std::size_t rest = q;
       double w = 1;
       Eigen::Vector3d v = ys;
-      for (const auto& ax : axes) {
+      for (int a = 0; a < ax.n; ++a) {
         const std::size_t k = rest % n;
         rest /= n;
         w *= weights_[k];
-        v += nodes_[k][0] * ax;
+        v += nodes_[k][0] * ax.v[static_cast<std::size_t>(a)];
       }
       const PairDeriv p = pair_at(*pot_, b.ti, b.tj, v, want_h);
       tot.e += w * p.e;

@@ -162,8 +162,8 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   if (!b.id.empty()) g.write("id", b.id, {n});
   if (!b.velocity.empty()) g.write("velocity", b.velocity, {n, 3}, u.unit(Dim::velocity));
   if (!b.no_fail.empty()) {
-    std::vector<std::int32_t> nf(b.no_fail.begin(), b.no_fail.end());
-    g.write("no_fail", nf, {n});
+    std::vector<std::int32_t> flags(b.no_fail.begin(), b.no_fail.end());
+    g.write("no_fail", flags, {n});
   }
 
   const h5::Group bo = r.create("bonds");

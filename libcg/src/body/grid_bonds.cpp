@@ -37,6 +37,58 @@ double Grid::cell_measure() const {
   return v;
 }
 
+std::vector<GridSplit> split_on_grid(const Grid& g, std::size_t I, const Eigen::Vector3d& xi) {
+  // 1D weights per dimension.
+  std::array<std::array<double, 3>, 3> w{};
+  std::array<int, 3> base{0, 0, 0};
+  for (int d = 0; d < 3; ++d) {
+    if (d >= g.dimension) {
+      if (std::abs(xi[d]) > 1e-12 * (1 + xi.norm())) throw Error("grid bonds: a bond has a component along an unused dimension");
+      w[d] = {0, 1, 0};
+      continue;
+    }
+    const double s = xi[d] / g.h[d];
+    base[d] = static_cast<int>(std::lround(s));
+    if (!g.periodic[d] && g.n[d] >= 3) {
+      // Keep the 3-point stencil inside a non-periodic grid (extrapolating weights keep the
+      // moments too); with fewer than 3 nodes partners outside are cut below.
+      const int c = g.index(I)[d];
+      base[d] = std::clamp(base[d], 1 - c, g.n[d] - 2 - c);
+    }
+    const double t = s - base[d];
+    if (std::abs(t) < 1e-10) {
+      w[d] = {0, 1, 0};
+    } else {
+      w[d] = {0.5 * t * (t - 1), 1 - t * t, 0.5 * t * (t + 1)};
+    }
+  }
+  std::vector<GridSplit> out;
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c)
+      for (int e = 0; e < 3; ++e) {
+        const double N3 = w[0][a] * w[1][c] * w[2][e];
+        if (N3 == 0) continue;
+        const std::array<int, 3> m{base[0] + a - 1, base[1] + c - 1, base[2] + e - 1};
+        if (m[0] == 0 && m[1] == 0 && m[2] == 0) continue;  // zero-length: no energy
+        const long J = g.offset(I, m);
+        if (J < 0) continue;  // partner outside a non-periodic grid: the bond is cut
+        out.push_back({m, N3, static_cast<std::size_t>(J)});
+      }
+  return out;
+}
+
+Grid grid_of(const Body& b) {
+  if (b.grid_shape[0] < 1 || b.grid_shape[1] < 1 || b.grid_shape[2] < 1)
+    throw Error(b.source + ": not a grid body (" + b.kind + ": no grid_shape)");
+  Grid g;
+  g.dimension = b.dimension;
+  g.n = b.grid_shape;
+  g.h = b.grid_spacing;
+  g.lo = b.box.lo;
+  g.periodic = b.box.periodic;
+  return g;
+}
+
 void grid_bonds_from_terms(Body& b, const Grid& g, const std::function<void(std::size_t, std::vector<LinearTerm>&)>& terms) {
   if (g.size() != b.nodes()) throw Error("grid bonds: grid and body sizes differ");
   const std::size_t N = b.nodes();
@@ -54,53 +106,26 @@ void grid_bonds_from_terms(Body& b, const Grid& g, const std::function<void(std:
     std::vector<LinearTerm> list;
     terms(I, list);
     for (const LinearTerm& lt : list) {
-      // 1D weights per dimension.
-      std::array<std::array<double, 3>, 3> w{};
-      std::array<int, 3> base{0, 0, 0};
-      for (int d = 0; d < 3; ++d) {
-        if (d >= g.dimension) {
-          if (std::abs(lt.xi[d]) > 1e-12 * (1 + lt.xi.norm())) {
+      std::vector<GridSplit> split;
+      try {
+        split = split_on_grid(g, I, lt.xi);
+      } catch (const Error&) {
 #pragma omp atomic write
-            unused_component = true;
-          }
-          w[d] = {0, 1, 0};
-          continue;
-        }
-        const double s = lt.xi[d] / g.h[d];
-        base[d] = static_cast<int>(std::lround(s));
-        if (!g.periodic[d] && g.n[d] >= 3) {
-          // Keep the 3-point stencil inside a non-periodic grid (extrapolating weights keep the
-          // moments too); with fewer than 3 nodes partners outside are cut below.
-          const int c = g.index(I)[d];
-          base[d] = std::clamp(base[d], 1 - c, g.n[d] - 2 - c);
-        }
-        const double t = s - base[d];
-        if (std::abs(t) < 1e-10) {
-          w[d] = {0, 1, 0};
-        } else {
-          w[d] = {0.5 * t * (t - 1), 1 - t * t, 0.5 * t * (t + 1)};
-        }
+        unused_component = true;
+        continue;
       }
-      for (int a = 0; a < 3; ++a)
-        for (int c = 0; c < 3; ++c)
-          for (int e = 0; e < 3; ++e) {
-            const double N3 = w[0][a] * w[1][c] * w[2][e];
-            if (N3 == 0) continue;
-            const std::array<int, 3> m{base[0] + a - 1, base[1] + c - 1, base[2] + e - 1};
-            if (m[0] == 0 && m[1] == 0 && m[2] == 0) continue;  // zero-length: no energy
-            const long J = g.offset(I, m);
-            if (J < 0) continue;  // partner outside a non-periodic grid: the bond is cut
-            auto it = acc.find(m);
-            if (it == acc.end()) {
-              Acc n;
-              n.j = static_cast<std::int32_t>(J);
-              n.zeta = Eigen::Vector3d(m[0] * g.h[0], m[1] * g.h[1], m[2] * g.h[2]);
-              it = acc.emplace(m, n).first;
-            }
-            const double s = N3 / b.volume[static_cast<std::size_t>(J)];
-            it->second.f0 += s * lt.g;
-            it->second.C += s * lt.K;
-          }
+      for (const GridSplit& sp : split) {
+        auto it = acc.find(sp.m);
+        if (it == acc.end()) {
+          Acc n;
+          n.j = static_cast<std::int32_t>(sp.node);
+          n.zeta = Eigen::Vector3d(sp.m[0] * g.h[0], sp.m[1] * g.h[1], sp.m[2] * g.h[2]);
+          it = acc.emplace(sp.m, n).first;
+        }
+        const double s = sp.weight / b.volume[sp.node];
+        it->second.f0 += s * lt.g;
+        it->second.C += s * lt.K;
+      }
     }
     for (auto& [m, a] : acc) bonds[I].push_back(a);
   }

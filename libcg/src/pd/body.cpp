@@ -273,6 +273,7 @@ void complete_for_engine(Body& b) {
 }
 
 std::vector<std::size_t> sort_morton(Body& b) {
+  complete_for_engine(b);  // ids name the nodes as given, before they are reordered
   const std::size_t n = b.nodes();
   std::array<double, 3> mn{1e300, 1e300, 1e300};
   for (std::size_t i = 0; i < n; ++i)

@@ -468,6 +468,11 @@ const std::vector<ModelInfo>& model_registry() {
        [](const Config& c, const std::string& t, const Body& b) {
          return make_linear_tensor(read_bond_failure(c, t), b);
        }},
+      {"statistical", "the body's nonlinear family bonds (thermally averaged pair micropotentials Phi_b, W = sum P psi; "
+                      "pair bodies at any T): quadrature (Gauss-Hermite points per direction, 5 as cg-body)",
+       [](const Config& c, const std::string& t, const Body& b) {
+         return make_statistical(b, static_cast<int>(c.get_int(t + ".quadrature", 5, Range::between(1, 40))));
+       }},
       {"pmb_bond", "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
                    "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
        [](const Config& c, const std::string& t, const Body& b) {

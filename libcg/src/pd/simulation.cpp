@@ -406,6 +406,17 @@ void Simulation::run(std::int64_t steps) {
 
 void Simulation::compute_forces_only() { forces(false, false); }
 
+void Simulation::stretch_box(const std::array<double, 3>& s) {
+  for (std::size_t d = 0; d < 3; ++d)
+    if (!(s[d] > 0) || !std::isfinite(s[d])) throw UsageError("stretch_box: stretches must be positive and finite");
+  for (std::size_t k = 0; k < x_.size(); ++k) {
+    const std::size_t d = k % 3;
+    x_[k] = box_.lo[d] + (x_[k] - box_.lo[d]) * s[d];
+  }
+  for (std::size_t d = 0; d < 3; ++d) box_.len[d] *= s[d];
+  contact_stale_ = true;
+}
+
 ThermoRow Simulation::thermo() {
   // Energies need a force evaluation with energy accumulation; keep f, a and the bonds untouched
   // (buffers kept between calls: no allocation per thermo row).

@@ -28,13 +28,7 @@ body::Body rescale_body(const Body& in, const RescaleOptions& opt) {
     f.xi /= eps;
     f.scale *= eps;
   }
-  body::Grid g;
-  g.dimension = in.dimension;
-  g.n = in.grid_shape;
-  g.h = in.grid_spacing;
-  g.lo = in.box.lo;
-  g.periodic = in.box.periodic;
-  body::grid_bonds_from_family(out, g, opt.quadrature);
+  body::grid_bonds_from_family(out, body::grid_of(in), opt.quadrature);
   out.horizon = dp;
   out.kind = "rescaled";
   std::ostringstream h;

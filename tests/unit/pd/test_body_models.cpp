@@ -415,3 +415,126 @@ TEST(pdBodyModels, EamCopperWaveSpeedsEqualTheAtoms) {
   EXPECT_NEAR(s.cL, cL, 1e-3 * cL);
   EXPECT_NEAR(s.cT, cT, 1e-3 * cT);
 }
+
+namespace {
+// fcc LJ 3 x 3 x 3 with jittered atoms, as LAMMPS has it.
+cg::testing::LammpsRef jittered_fcc(const std::vector<std::string>& extra = {}) {
+  auto setup = fcc_setup(3, 3, 3);
+  setup.push_back("displace_atoms all random 0.05 0.05 0.05 8642 units box");
+  setup.insert(setup.end(), extra.begin(), extra.end());
+  setup.insert(setup.end(), kPair.begin(), kPair.end());
+  return cg::testing::run_lammps(setup);
+}
+
+// Largest |f_engine V - f_lammps| over atoms (ids map nodes to atoms) and the largest |f_lammps|.
+std::pair<double, double> force_error(const Simulation& sim, const cg::testing::LammpsRef& ref) {
+  double err = 0, scale = 0;
+  for (std::size_t i = 0; i < sim.size(); ++i) {
+    const auto a = static_cast<std::size_t>(sim.body().id[i] - 1);
+    for (std::size_t d = 0; d < 3; ++d) {
+      err = std::max(err, std::abs(sim.force_density()[3 * i + d] * sim.body().volume[i] - ref.f[3 * a + d]));
+      scale = std::max(scale, std::abs(ref.f[3 * a + d]));
+    }
+  }
+  return {err, scale};
+}
+}  // namespace
+
+// statistical on a T = 0 atomistic body is the MD: forces and energy equal LAMMPS' for the
+// jittered crystal it was built from (1e-10) and for that crystal stretched by 1% along x
+// (periodic images follow the box: 1e-10).
+TEST(pdBodyModels, StatisticalAtZeroTemperatureIsTheMd) {
+  const auto ref = jittered_fcc();
+  const Body b = cg::body::build_body(atoms_of(ref, kLj));
+  Options o;
+  o.dt = 1e-3;
+  o.contact = false;
+  auto sim = cg::pd::test::simulate(b, make_statistical(b), o);
+  sim->compute_forces_only();
+  auto [err, scale] = force_error(*sim, ref);
+  EXPECT_GT(scale, 0.0);
+  EXPECT_LT(err, 1e-10 * scale);
+  EXPECT_NEAR(sim->thermo().potential, ref.pe, 1e-10 * std::abs(ref.pe));
+  const double L = ref.box.len[0];
+  char cmd[160];
+  std::snprintf(cmd, sizeof cmd, "change_box all x final 0 %.17g remap units box", 1.01 * L);
+  const auto stretched = jittered_fcc({cmd});
+  sim->stretch_box({1.01, 1, 1});
+  sim->compute_forces_only();
+  std::tie(err, scale) = force_error(*sim, stretched);
+  EXPECT_LT(err, 1e-10 * scale);
+  EXPECT_NEAR(sim->thermo().potential, stretched.pe, 1e-10 * std::abs(stretched.pe));
+}
+
+namespace {
+// A thermal atomistic body: the fcc crystal's atoms with isotropic position covariances
+// sigma^2 (sigma^2 = 0.002 is about T* = 0.05), so Phi_b is the Gauss-Hermite average.
+Body thermal_body(double sigma2 = 0.002, const char* potential = kLj) {
+  auto setup = fcc_setup(3, 3, 3);
+  setup.insert(setup.end(), kPair.begin(), kPair.end());
+  auto a = atoms_of(cg::testing::run_lammps(setup), potential);
+  for (std::size_t k = 0; k < a.natoms(); ++k)
+    for (std::size_t d = 0; d < 3; ++d) a.covariance[9 * k + 4 * d] = sigma2;
+  a.temperature = 0.05;
+  return cg::body::build_body(a);
+}
+}  // namespace
+
+// A T > 0 statistical body under NVE (sigma^2 = 5e-4, velocities of T* ~ 0.01, 1000 steps of
+// dt = 0.001, 3-point rule): total energy constant within 1e-6 relative (measured 1.2e-7;
+// velocity Verlet's error is O(dt^2): 4.8e-7 at dt = 0.002). The cutoff 2.05 lies between the third and fourth neighbour shells (1.90,
+// 2.19), farther than the quadrature points and thermal motion reach: lj/cut's energy jump at
+// its cutoff would otherwise break the conservation (the body's family is fixed).
+TEST(pdBodyModels, StatisticalThermalBodyConservesEnergy) {
+  const Body b = thermal_body(5e-4, "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.05\n");
+  ASSERT_NE(b.family[0].cov[0], 0.0);
+  Options o;
+  o.dt = 0.001;
+  o.contact = false;
+  auto sim = cg::pd::test::simulate(b, make_statistical(b, 3), o);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, std::sqrt(0.01));
+  for (double& v : sim->v()) v = g(rng);
+  const double E0 = sim->thermo().total;
+  double dev = 0;
+  for (int s = 0; s < 10; ++s) {
+    sim->run(100);
+    const ThermoRow t = sim->thermo();
+    dev = std::max(dev, std::abs(t.total - E0));
+    EXPECT_GT(t.kinetic, 0.0);
+  }
+  std::printf("NVE: |E - E0| <= %.3g of |E0| = %.6g\n", dev / std::abs(E0), E0);
+  EXPECT_LT(dev, 1e-6 * std::abs(E0));
+}
+
+// The static response of T > 0 statistical bodies (atomistic, and homogenized with one node per
+// cubic cell) to a homogeneous uniaxial strain: the engine's stress sigma_xx at F = diag(1 + e,
+// 1, 1) equals (1/V0) dU/dF_xx of the body's own homogeneous_energy (central differences,
+// truncation ~1e-10), and its slope d sigma_xx / de at e = 0 equals d^2U/dF_xx^2 / V0 (1e-6).
+TEST(pdBodyModels, StatisticalStaticResponseIsTheHomogeneousEnergys) {
+  const Body atoms = thermal_body();
+  for (const Body& b : {atoms, homogenized(atoms)}) {
+    const double V0 = b.box.volume();
+    auto U = [&](double e) {
+      Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+      F(0, 0) += e;
+      return cg::body::homogeneous_energy(b, F);
+    };
+    auto sigma = [&](double e) {
+      Options o;
+      o.dt = 1e-3;
+      o.contact = false;
+      auto sim = cg::pd::test::simulate(b, make_statistical(b), o);
+      sim->stretch_box({1 + e, 1, 1});
+      return sim->thermo().stress[0];
+    };
+    const double e = 0.004, h = 1e-5;
+    const double P = (U(e + h) - U(e - h)) / (2 * h) / V0;
+    const double s = sigma(e);
+    std::printf("%-12s sigma_xx(%g) %.12g vs dU/dF/V0 %.12g\n", b.kind.c_str(), e, s, P);
+    EXPECT_NEAR(s, P, 1e-6 * std::abs(P)) << b.kind;
+    const double C11 = cg::testing::second_derivative(U, 2e-3) / V0;
+    const double slope = (sigma(1e-4) - sigma(-1e-4)) / 2e-4;
+    EXPECT_NEAR(slope, C11, 1e-6 * C11) << b.kind;
+  }
+}

@@ -150,6 +150,15 @@ class BondEvaluator {
   // Phi_b(s_b y) [E], its gradient with respect to y [E/L], and Hessian [E/L^2].
   double energy(const FamilyBond& b, const Eigen::Vector3d& y, Eigen::Vector3d* grad = nullptr,
                 Eigen::Matrix3d* hess = nullptr) const;
+  // The quadrature's directions of a bond: sqrt(lambda_k) times the eigenvectors of S_b with
+  // lambda_k > 0 (none when S_b = 0). Computed once, they make repeated evaluations cheaper.
+  struct Axes {
+    std::array<Eigen::Vector3d, 3> v;
+    int n = 0;
+  };
+  static Axes axes(const FamilyBond& b);
+  double energy(const FamilyBond& b, const Axes& ax, const Eigen::Vector3d& y, Eigen::Vector3d* grad = nullptr,
+                Eigen::Matrix3d* hess = nullptr) const;
   const potential::Potential& potential() const { return *pot_; }
 
  private:
@@ -206,6 +215,22 @@ struct Grid {
   long offset(std::size_t I, const std::array<int, 3>& m) const;
   double cell_measure() const;  // h0 (1D), h0 h1 (2D), h0 h1 h2 (3D)
 };
+
+// The grid of a grid body (cg-homogenize, cg-rescale): grid_shape, grid_spacing, the box's lo
+// and periodic flags. Throws cg::Error for an atomistic body.
+Grid grid_of(const Body& b);
+
+// One grid vector of the split below: offset m (in nodes), weight N(m), partner node.
+struct GridSplit {
+  std::array<int, 3> m{0, 0, 0};
+  double weight = 0;
+  std::size_t node = 0;
+};
+// The split of a bond vector xi of node I onto the grid vectors zeta = m h used by
+// grid_bonds_from_family (weights keeping sum N = 1, sum N zeta = xi, sum N zeta zeta^T =
+// xi xi^T, per used dimension); m = 0 is left out (zero length), as are partners outside a
+// non-periodic grid. Throws cg::Error when xi has a component along an unused dimension.
+std::vector<GridSplit> split_on_grid(const Grid& g, std::size_t I, const Eigen::Vector3d& xi);
 
 // Rebuild the node-pair bonds of a grid body from its family (the re-discretization
 // quadrature): each family bond xi (geometric vector) is split onto the grid vectors

@@ -14,6 +14,12 @@
 //   body's volumes and quadrature weights are in C), W_i = 1/2 sum_j V_j (f0.eta + 1/2 eta.C.eta).
 //   A bond stored once carries the symmetrized data of its two entries, f0 = (f0_ij - f0_ji)/2,
 //   C = (C_ij + C_ji)/2: the exact gradient of U = 1/2 sum_i V_i sum_j V_j w_ij.
+// Family bonds of a pair body (statistical: the nonlinear, thermally averaged W = sum P psi):
+//   W_i = 1/2 sum_b c_b Phi_b(s_b Y_b), Phi_b(y) = E_Z[phi(|y + Z|)], Z ~ N(0, S_b) (Gauss-Hermite
+//   as cg-body; exact when S_b = 0), Y_b the deformed family bond: atomistic bodies y_j - y_i of
+//   the bond carrying it; grid bodies sum_m N_m (y_jm - y_i) with the weights of the bonds'
+//   re-discretization (Y = F xi for every homogeneous F, so the energy of every homogeneous
+//   deformation is the family's exactly). No failure; contact from the contact list.
 // LPS (LAMMPS peri/lps): m_i = sum_j w |xi|^2 V_j beta, theta_i = (3/m_i) sum_j w |xi| e V_j beta,
 //   t_ij = ((3K - 5G) theta_i / m_i) w |xi| + (15 G / m_i) w e,  e = r - r0, w = 1 or 1/|xi|;
 //   W_i = K theta_i^2 / 2 + (15 G / (2 m_i)) sum_j w (e - theta_i |xi|/3)^2 V_j beta.
@@ -131,6 +137,8 @@ std::unique_ptr<Model> make_table(std::vector<std::vector<double>> stretch, std:
 std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail, const Body& body);
 // The body's linearized tensor bonds (f0, C per bond, classes of equal bonds shared).
 std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body);
+// The body's nonlinear family bonds, Gauss-Hermite rule of `quadrature` points per direction.
+std::unique_ptr<Model> make_statistical(const Body& body, int quadrature = 5);
 
 // 3D critical stretch from a fracture energy G0 (energy/length^2): s0 = sqrt(5 G0 / (9 K delta)).
 double critical_stretch_from_fracture_energy(double G0, double K, double delta);

@@ -122,6 +122,9 @@ class Simulation {
   double stable_dt() const;
   // Recomputes f (force density) without advancing (no bond breaking), for tests.
   void compute_forces_only();
+  // Affine stretch of the box and the positions about the box origin, x_d -> lo_d + s_d (x_d - lo_d)
+  // along each axis (as NPH does isotropically); velocities unchanged. For static loading.
+  void stretch_box(const std::array<double, 3>& s);
   const ContactList& contacts() const { return contacts_; }
   // Pairs in short-range contact at the last force evaluation (bonded and not).
   std::size_t contact_pairs() const { return contact_pairs_; }
