@@ -8,93 +8,7 @@ constexpr double kNearZero = 2.2204e-16;  // LAMMPS PERI's NEAR_ZERO (dr below i
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 
-// ---- bond functors ----
-// force(k, i, j, s, dr, r0, ir0, beta, ci, cj): coefficients of bond k (i -> j) as above
-// (ir0 = 1/r0). energy(...): ei, ej with W_i += ei V_j and W_j += ej V_i (energy density).
-struct PmbBond {
-  double c;
-  void force(std::size_t, std::size_t, std::size_t, double s, double, double, double, double beta, double& ci, double& cj) const {
-    ci = c * s * beta;
-    cj = ci;
-  }
-  void energy(std::size_t, std::size_t, std::size_t, double s, double, double r0, double beta, double& ei, double& ej) const {
-    ei = 0.5 * (0.5 * c * s * s * r0) * beta;
-    ej = ei;
-  }
-};
-
-struct PerBondPmb {
-  const double* c;  // 2 per bond: i->j, j->i
-  void force(std::size_t k, std::size_t, std::size_t, double s, double, double, double, double beta, double& ci, double& cj) const {
-    ci = c[2 * k] * s * beta;
-    cj = c[2 * k + 1] * s * beta;
-  }
-  void energy(std::size_t k, std::size_t, std::size_t, double s, double, double r0, double beta, double& ei, double& ej) const {
-    ei = 0.5 * (0.5 * c[2 * k] * s * s * r0) * beta;
-    ej = 0.5 * (0.5 * c[2 * k + 1] * s * s * r0) * beta;
-  }
-};
-
-struct TableBond {
-  const std::vector<std::vector<double>>* s;
-  const std::vector<std::vector<double>>* f;
-  const std::vector<std::vector<double>>* w;  // cumulative integral of f ds
-  const std::int32_t* family;                 // 2 per bond, may be null
-  explicit TableBond(const TableData& t) : s(t.s), f(t.f), w(t.w), family(t.family) {}
-  static std::size_t seg(const std::vector<double>& ss, double x) {
-    auto it = std::upper_bound(ss.begin(), ss.end(), x);
-    std::size_t q = static_cast<std::size_t>(it - ss.begin());
-    return std::clamp<std::size_t>(q, 1, ss.size() - 1) - 1;
-  }
-  double f_of(std::size_t fam, double x) const {
-    const auto& ss = (*s)[fam];
-    const auto& ff = (*f)[fam];
-    const std::size_t q = seg(ss, x);
-    const double t = (x - ss[q]) / (ss[q + 1] - ss[q]);
-    return ff[q] + t * (ff[q + 1] - ff[q]);
-  }
-  double w_of(std::size_t fam, double x, double r0) const {
-    const auto& ss = (*s)[fam];
-    const auto& ff = (*f)[fam];
-    const auto& ww = (*w)[fam];
-    const std::size_t q = seg(ss, x);
-    const double h = x - ss[q];
-    const double slope = (ff[q + 1] - ff[q]) / (ss[q + 1] - ss[q]);
-    return r0 * (ww[q] + ff[q] * h + 0.5 * slope * h * h);
-  }
-  std::size_t fam(std::size_t k, int d) const { return family ? static_cast<std::size_t>(family[2 * k + static_cast<std::size_t>(d)]) : 0; }
-  void force(std::size_t k, std::size_t, std::size_t, double x, double, double, double, double beta, double& ci, double& cj) const {
-    const std::size_t fi = fam(k, 0), fj = fam(k, 1);
-    ci = f_of(fi, x) * beta;
-    cj = fj == fi ? ci : f_of(fj, x) * beta;
-  }
-  void energy(std::size_t k, std::size_t, std::size_t, double x, double, double r0, double beta, double& ei, double& ej) const {
-    ei = 0.5 * w_of(fam(k, 0), x, r0) * beta;
-    ej = 0.5 * w_of(fam(k, 1), x, r0) * beta;
-  }
-};
-
-// LPS (LAMMPS peri/lps): ci = cj = beta ((3K - 5G) w (theta_i/m_i + theta_j/m_j) r0 + 15 G w (1/m_i + 1/m_j) e).
-// Inverse: influence w = 1/|xi| (else 1); a template parameter so that the loops vectorize.
-template <bool Inverse>
-struct LpsBond {
-  double a1, g15;       // 3K - 5G, 15 G
-  const double* tm;     // theta / m per node
-  const double* im;     // 1 / m per node (0 without bonds)
-  const double* theta;
-  void force(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double ir0, double beta, double& ci,
-             double& cj) const {
-    const double om = Inverse ? ir0 : 1.0;
-    ci = beta * (a1 * om * (tm[i] + tm[j]) * r0 + g15 * om * (im[i] + im[j]) * dr);
-    cj = ci;
-  }
-  void energy(std::size_t, std::size_t i, std::size_t j, double, double dr, double r0, double beta, double& ei, double& ej) const {
-    const double om = Inverse ? 1.0 / r0 : 1.0;
-    const double edi = dr - (theta[i] * r0 / 3.0), edj = dr - (theta[j] * r0 / 3.0);
-    ei = 0.5 * g15 * im[i] * om * (edi * edi) * beta;
-    ej = 0.5 * g15 * im[j] * om * (edj * edj) * beta;
-  }
-};
+// ---- bond laws: libcg/src/pd/laws/ (force(BondState) and energy(BondState), inlined below) ----
 
 // Scratch per thread for the per-bond values of one row (grows, never shrinks: no per-step allocation).
 // 64-byte aligned: the row's scratch arrays start on 64-byte boundaries (strides rounded up to 8
@@ -287,8 +201,9 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     const double inv = 1.0 / (r * r0);
     const double ir0 = r * inv;
     const double s = dr * ir0;
-    double ci, cj;
-    f.force(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, ir0, beta, ci, cj);
+    const BondState st{static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, ir0, beta};
+    const BondPair c = f.force(st);
+    const double ci = c.i, cj = c.j;
     const double alive = r0s > 0.0 ? 1.0 : 0.0;
     const double g = -(alive * r0) * inv;  // -alive / r
     const double vj = Uniform ? vi : vol[j];  // uniform volumes: no gather
@@ -303,10 +218,9 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
     sv[q] = sq;
     over += sq > thr && sq < kInf ? 1.0 : 0.0;
     if constexpr (Energy) {
-      double ei, ej;
-      f.energy(static_cast<std::size_t>(k0) + q, i, static_cast<std::size_t>(j), s, dr, r0, beta, ei, ej);
-      e += alive * (ei * vj);
-      ev[q] = alive * (ej * vi);
+      const BondPair en = f.energy(st);
+      e += alive * (en.i * vj);
+      ev[q] = alive * (en.j * vi);
       const double w = 0.5 * (vi * ti + vj * tj);
       w0 += w * dx * dx; w1 += w * dy * dy; w2 += w * dz * dz;
       w3 += w * dx * dy; w4 += w * dx * dz; w5 += w * dy * dz;
@@ -437,7 +351,8 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
   const std::int32_t* __restrict cls = td.cls + k0;
-  const double* __restrict tab = td.table;
+  const double* col[kTensorStride];
+  for (std::int64_t k = 0; k < kTensorStride; ++k) col[k] = td.table + k * td.classes;
   const double* r0v = a.r0v + k0;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double vi = vol[i];
@@ -451,8 +366,8 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];
-    const double* t = tab + kTensorStride * static_cast<std::int64_t>(cls[q]);
-    const double zx = t[0], zy = t[1], zz = t[2];
+    const TensorBond t = load_tensor(col, cls[q]);
+    const double zx = t.zx, zy = t.zy, zz = t.zz;
     double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
     if constexpr (Periodic) {
       dx -= Lx * std::nearbyint((dx - zx) * iLx);
@@ -460,9 +375,8 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
       dz -= Lz * std::nearbyint((dz - zz) * iLz);
     }
     const double ex = dx - zx, ey = dy - zy, ez = dz - zz;
-    const double gfx = t[3] + t[6] * ex + t[9] * ey + t[10] * ez;
-    const double gfy = t[4] + t[9] * ex + t[7] * ey + t[11] * ez;
-    const double gfz = t[5] + t[10] * ex + t[11] * ey + t[8] * ez;
+    const TensorForce g = tensor_force(t, ex, ey, ez);
+    const double gfx = g.x, gfy = g.y, gfz = g.z;
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double r0s = r0v[q];
     const double r0 = std::fabs(r0s);
@@ -481,7 +395,7 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
     sv[q] = sq;
     over += sq > thr && sq < kInf ? 1.0 : 0.0;
     if constexpr (Energy) {
-      const double wb = 0.5 * ((t[3] + gfx) * ex + (t[4] + gfy) * ey + (t[5] + gfz) * ez);  // f0.eta + 1/2 eta.C.eta
+      const double wb = tensor_energy(t, g, ex, ey, ez);
       e += 0.5 * ai * wb;
       ev[q] = 0.5 * aj * wb;
       const double vv = -ai * vi;

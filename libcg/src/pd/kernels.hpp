@@ -18,25 +18,13 @@
 
 #include "cg/pd/contact.hpp"
 #include "cg/pd/model.hpp"
+#include "laws/lps.hpp"
+#include "laws/pmb.hpp"
+#include "laws/pmb_bond.hpp"
+#include "laws/table.hpp"
+#include "laws/tensor.hpp"
 
 namespace cg::pd::kernels {
-
-struct TableData {
-  const std::vector<std::vector<double>>* s = nullptr;  // stretch samples per family
-  const std::vector<std::vector<double>>* f = nullptr;  // force per family
-  const std::vector<std::vector<double>>* w = nullptr;  // integral of f from 0 at each sample
-  const std::int32_t* family = nullptr;                 // 2 per bond (i->j, j->i), or null (family 0)
-};
-
-// Linearized tensor bonds (model linear_tensor): per stored bond a class index into a table of
-// kTensorStride doubles per class: xi x y z [L], f0 x y z [E/L^(2d+1)], C xx yy zz xy xz yz
-// [E/L^(2d+2)] (the symmetrized data of the bond's two directed entries, cg/pd/model.hpp).
-inline constexpr std::int64_t kTensorStride = 12;
-struct TensorData {
-  const std::int32_t* cls = nullptr;
-  const double* table = nullptr;
-  double horizon = 0;  // the longest bond (for RowArgs; no partial volumes)
-};
 
 struct Scratch {
   int threads = 0;
@@ -93,13 +81,6 @@ struct Scratch {
   void want_energy() {
     for (std::size_t t = 0; t < E.size(); ++t) E[t].resize(hi[t] - lo[t]);
   }
-};
-
-struct LpsData {
-  double K = 0, G = 0;
-  bool inverse = true;
-  const double* m = nullptr;  // weighted volume per node
-  double* theta = nullptr;    // dilatation per node (written)
 };
 
 struct Table {

@@ -207,7 +207,7 @@ class LinearTensor final : public Model {
   }
   void setup(const Bonds& b, const ForceInput&, const Body& body) override;
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    const kernels::TensorData td{cls_.data(), table_.data(), horizon_};
+    const kernels::TensorData td{cls_.data(), table_.data(), static_cast<std::int64_t>(classes()), horizon_};
     kernels::best().tensor(td, fail_, b, in, out, sc_);
   }
   bool bond_loop_contact() const override { return true; }
@@ -220,7 +220,7 @@ class LinearTensor final : public Model {
   Failure fail_;
   double horizon_ = 0, c_ = 0;
   std::vector<std::int32_t> cls_;  // per stored bond
-  std::vector<double> table_;      // kTensorStride per class
+  std::vector<double> table_;      // kTensorStride columns of classes() values (laws/tensor.hpp)
   kernels::Scratch sc_;
 };
 
@@ -239,7 +239,7 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
   };
   std::unordered_map<std::array<double, kernels::kTensorStride>, std::int32_t, Hash> index;
   cls_.resize(b.size());
-  table_.clear();
+  std::vector<double> rows;  // kTensorStride per class
   for (std::size_t q = 0; q < b.size(); ++q) {
     // Entry i -> j (fw) and its mirror j -> i (rv); a missing one counts 0.
     const std::int64_t fw = b.origin[2 * q], rv = b.origin[2 * q + 1];
@@ -259,17 +259,23 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
     t[6] = C[0][0]; t[7] = C[1][1]; t[8] = C[2][2]; t[9] = C[0][1]; t[10] = C[0][2]; t[11] = C[1][2];
     for (double& v : t) v = v == 0.0 ? 0.0 : v;  // -0 and +0: one class
     const auto [it, fresh] = index.try_emplace(t, static_cast<std::int32_t>(index.size()));
-    if (fresh) table_.insert(table_.end(), t.begin(), t.end());
+    if (fresh) rows.insert(rows.end(), t.begin(), t.end());
     cls_[q] = it->second;
   }
+  // Column-major for the kernels (laws/tensor.hpp).
+  const std::size_t nc = index.size(), S = kernels::kTensorStride;
+  table_.resize(rows.size());
+  for (std::size_t c = 0; c < nc; ++c)
+    for (std::size_t k = 0; k < S; ++k) table_[k * nc + c] = rows[S * c + k];
 }
 
 void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {
-  std::vector<double> norm(classes());
-  for (std::size_t c = 0; c < norm.size(); ++c) {
-    const double* t = &table_[kernels::kTensorStride * c];
+  const std::size_t nc = classes();
+  std::vector<double> norm(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    auto t = [&](std::size_t col) { return table_[col * nc + c]; };
     Eigen::Matrix3d C;
-    C << t[6], t[9], t[10], t[9], t[7], t[11], t[10], t[11], t[8];
+    C << t(6), t(9), t(10), t(9), t(7), t(11), t(10), t(11), t(8);
     norm[c] = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().cwiseAbs().maxCoeff();
   }
   k.assign(in.n, 0.0);
