@@ -140,6 +140,13 @@ std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body);
 // The body's nonlinear family bonds, Gauss-Hermite rule of `quadrature` points per direction.
 std::unique_ptr<Model> make_statistical(const Body& body, int quadrature = 5);
 
+// The bond loops' instruction sets this CPU runs ("generic", "avx2", "avx512"; the best last).
+// use_kernel_isa selects one for the whole process (tests, benchmarks; default: the best, or
+// the environment's CG_PD_ISA = generic | avx2); kernel_isa() names the one in use.
+std::vector<std::string> kernel_isas();
+void use_kernel_isa(const std::string& name);
+std::string kernel_isa();
+
 // 3D critical stretch from a fracture energy G0 (energy/length^2): s0 = sqrt(5 G0 / (9 K delta)).
 double critical_stretch_from_fracture_energy(double G0, double K, double delta);
 
