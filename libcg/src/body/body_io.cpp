@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "cg/core/error.hpp"
+#include "cg/density/density_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
 #include "cg/potential/potential.hpp"
@@ -39,22 +40,6 @@ Box read_body_box(const h5::Group& g) {
   b.xy = t[0];
   b.xz = t[1];
   b.yz = t[2];
-  b.periodic = {p[0] != 0, p[1] != 0, p[2] != 0};
-  return b;
-}
-
-// density.h5 box: edges[3,3] rows a, b, c; offset[3]; periodic[3].
-Box read_box(const h5::Group& g) {
-  const auto e = g.read<double>("edges");
-  const auto o = g.read<double>("offset");
-  const auto p = g.read<std::int32_t>("periodic");
-  if (e.size() != 9 || o.size() != 3 || p.size() != 3) throw Error(g.where() + ": malformed box");
-  Eigen::Matrix3d H;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) H(c, r) = e[3 * r + c];
-  if (std::abs(H(1, 0)) + std::abs(H(2, 0)) + std::abs(H(2, 1)) > 1e-12 * H.norm())
-    throw Error(g.where("edges") + ": box vectors must be LAMMPS' upper-triangular form");
-  Box b = Box::from_h(H, {o[0], o[1], o[2]});
   b.periodic = {p[0] != 0, p[1] != 0, p[2] != 0};
   return b;
 }
@@ -389,32 +374,18 @@ Body read_body(const std::filesystem::path& path) {
 }
 
 AtomSet read_atom_set_density(const std::filesystem::path& path) {
-  // Layout: the density branch's docs/schemas/density.md (schema_version 1).
-  const std::string p = path.string();
-  h5::File f = h5::File::open_read(path);
-  const h5::Group& r = f.root();
-  if (!r.has_attr("schema_version"))
-    throw Error(p + ": neither an H5MD trajectory nor a density.h5 file (no schema_version attribute)");
-  if (r.attr_int("schema_version") != 1)
-    throw Error(p + ": density.h5 schema_version " + std::to_string(r.attr_int("schema_version")) +
-                " is not supported (this build reads 1)");
+  const density::DensityAtoms d = density::read_density_atoms(path);
   AtomSet a;
-  a.source = p;
-  if (!r.exists("atoms")) throw Error(p + ": no /atoms group (per-atom statistics)");
-  const h5::Group at = r.open("atoms");
-  a.mass = at.read<double>("mass");
-  const std::size_t N = a.mass.size();
-  if (!at.exists("mean_position") && at.has_attr("statistics") && at.attr_string("statistics") == "none")
-    throw Error(p + ": written by cg-density with statistics.per_atom = false (fields only, no per-atom statistics to build a body from)");
-  a.mean = need<double>(at, "mean_position", 3 * N, "[N,3] mean positions");
-  a.covariance = need<double>(at, "covariance", 9 * N, "[N,3,3] covariances");
-  a.species = need<std::int32_t>(at, "species", N, "one per atom");
-  a.box = read_box(r.open("box"));
-  const h5::Group par = r.open("parameters");
-  a.units = par.read_string("units");
-  if (par.exists("potential")) a.potential = par.read_string("potential");
-  if (par.exists("dimension")) a.dimension = static_cast<int>(par.read_scalar<std::int64_t>("dimension"));
-  if (par.exists("temperature")) a.temperature = par.read_scalar<double>("temperature");
+  a.source = path.string();
+  a.units = d.units;
+  a.potential = d.potential;
+  a.dimension = d.dimension;
+  a.temperature = d.temperature;
+  a.box = d.box;
+  a.mass = d.mass;
+  a.species = d.species;
+  a.mean = d.mean;
+  a.covariance = d.covariance;
   return a;
 }
 

@@ -22,9 +22,16 @@ DensityAtoms read_density_atoms(const std::filesystem::path& path) {
     throw Error(path.string() + ": density.h5 schema version " + std::to_string(v) + " is not supported (expected " +
                 std::to_string(kSchemaVersion) + ")");
   DensityAtoms d;
+  if (!r.exists("atoms")) throw Error(path.string() + ": no /atoms group (per-atom statistics)");
+  const h5::Group at = r.open("atoms");
+  if (!at.exists("mean_position") && at.has_attr("statistics") && at.attr_string("statistics") == "none")
+    throw Error(path.string() +
+                ": written by cg-density with statistics.per_atom = false (fields only, no per-atom statistics to build a body from)");
   d.units = r.read_string("parameters/units");
-  d.potential = r.read_string("parameters/potential");
-  d.frames_used = r.read_scalar<std::int64_t>("parameters/frames_used");
+  if (r.exists("parameters/potential")) d.potential = r.read_string("parameters/potential");
+  if (r.exists("parameters/dimension")) d.dimension = static_cast<int>(r.read_scalar<std::int64_t>("parameters/dimension"));
+  if (r.exists("parameters/temperature")) d.temperature = r.read_scalar<double>("parameters/temperature");
+  if (r.exists("parameters/frames_used")) d.frames_used = r.read_scalar<std::int64_t>("parameters/frames_used");
   const auto e = r.read<double>("box/edges");
   const auto o = r.read<double>("box/offset");
   const auto p = r.read<std::uint8_t>("box/periodic");
@@ -34,15 +41,21 @@ DensityAtoms read_density_atoms(const std::filesystem::path& path) {
     for (int c = 0; c < 3; ++c) h(c, row) = e[3 * row + c];
   d.box = Box::from_h(h, {o[0], o[1], o[2]});
   d.box.periodic = {p[0] != 0, p[1] != 0, p[2] != 0};
-  d.id = r.read<std::int64_t>("atoms/id");
-  d.species = r.read<std::int32_t>("atoms/species");
   d.mass = r.read<double>("atoms/mass");
+  const std::size_t N = d.mass.size();
+  if (r.exists("atoms/id")) {
+    d.id = r.read<std::int64_t>("atoms/id");
+  } else {
+    d.id.resize(N);
+    for (std::size_t k = 0; k < N; ++k) d.id[k] = static_cast<std::int64_t>(k) + 1;
+  }
+  d.species = r.read<std::int32_t>("atoms/species");
   d.mean = r.read<double>("atoms/mean_position");
   d.covariance = r.read<double>("atoms/covariance");
-  d.stderr_mean = r.read<double>("atoms/stderr_position");
-  const std::size_t N = d.id.size();
-  if (d.species.size() != N || d.mass.size() != N || d.mean.size() != 3 * N || d.covariance.size() != 9 * N)
-    throw Error(r.where("atoms") + ": per-atom datasets do not match the atom count");
+  if (r.exists("atoms/stderr_position")) d.stderr_mean = r.read<double>("atoms/stderr_position");
+  if (d.id.size() != N || d.species.size() != N || d.mean.size() != 3 * N || d.covariance.size() != 9 * N ||
+      (!d.stderr_mean.empty() && d.stderr_mean.size() != 3 * N))
+    throw Error(r.where("atoms") + ": per-atom datasets do not match the atom count (" + std::to_string(N) + " masses)");
   return d;
 }
 

@@ -3,10 +3,8 @@
 //   write_body  : the whole Body plus /provenance; the caller passes the temporary path of an
 //                 io::AtomicOutput and commits it.
 //   read_body   : refuses files without schema_version 1 or with inconsistent sizes.
-//   read_atom_set_density    : per-atom statistics from density.h5 (schema_version 1 of the
-//                              density branch's docs/schemas/density.md: /atoms/{mean_position
-//                              [N,3] L, covariance [N,3,3] L^2, mass, species}, /box, /parameters/
-//                              {units, potential, dimension}).
+//   read_atom_set_density    : per-atom statistics from density.h5 (docs/schemas/density.md),
+//                              through density's one reader (cg::density::read_density_atoms).
 //   read_atom_set_trajectory : one frame of an H5MD trajectory as exact positions (T = 0
 //                              statistics: covariance zero), with the potential cg-md recorded.
 #include <filesystem>

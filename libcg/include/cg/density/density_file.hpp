@@ -22,13 +22,16 @@ struct DensityAtoms {
   std::vector<double> covariance;     // 9N, row-major 3x3 per atom [L^2]
   std::vector<double> stderr_mean;    // 3N [L]
   std::int64_t frames_used = 0;
+  int dimension = 3;                  // /parameters/dimension (3 when absent)
+  double temperature = 0;             // /parameters/temperature: mean temperature of the frames (0 when absent)
   std::size_t natoms() const { return id.size(); }
   Eigen::Vector3d mean_of(std::size_t k) const { return {mean[3 * k], mean[3 * k + 1], mean[3 * k + 2]}; }
   Eigen::Matrix3d covariance_of(std::size_t k) const;
 };
 
-// Throws cg::Error naming the file and dataset when something is missing or the schema
-// version is not supported.
+// The one reader of density.h5's per-atom statistics (cg-body reads them through it). Throws
+// cg::Error naming the file and dataset when something is missing, the schema version is not
+// supported, or the file holds fields only (statistics.per_atom = false).
 DensityAtoms read_density_atoms(const std::filesystem::path& path);
 
 }  // namespace cg::density
