@@ -68,6 +68,7 @@ inline void update4(double* __restrict p, double gx, double gy, double gz, doubl
 struct RowSums {
   double w[6] = {0, 0, 0, 0, 0, 0};
   std::size_t contacts = 0;
+  std::size_t broken = 0;  // bonds this row broke
 };
 
 // The rest of a row after its bond terms (A): (B) the j-side scatter into the window (one
@@ -130,6 +131,7 @@ __attribute__((always_inline)) inline RowSums row_tail(const RowArgs& a, std::si
     Fw[4 * ii + 3] = std::min(Fw[4 * ii + 3], smin);
     if constexpr (Energy) win.E[ii] += e;
   }
+  RowSums rs;
   // (C)
   if (a.can_break && a.no_fail[i] == 0) {
     const double s0i = a.s0[i];
@@ -139,11 +141,13 @@ __attribute__((always_inline)) inline RowSums row_tail(const RowArgs& a, std::si
         const double sk = sv[q];
         if (sk == kInf) continue;
         const auto j = static_cast<std::size_t>(partner[q]);
-        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) br[q] = -br[q];  // intact (> 0) -> broken
+        if (sk > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) {
+          br[q] = -br[q];  // intact (> 0) -> broken
+          ++rs.broken;
+        }
       }
     }
   }
-  RowSums rs;
   // (D)
   if (hits != 0.0)
     rs.contacts = contact_bond_row(i, partner, r0v, L, *a.contact, x, vol, a.per, win.F, Energy ? win.E : nullptr, win.lo);
@@ -284,8 +288,8 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
   sc.plan(bonds, n, T);
   if (Energy) sc.want_energy();
   double v0 = 0, v1 = 0, v2 = 0, v3 = 0, v4 = 0, v5 = 0;
-  std::size_t nc = 0;
-#pragma omp parallel num_threads(T) reduction(+ : v0, v1, v2, v3, v4, v5, nc) if (T > 1)
+  std::size_t nc = 0, nbroken = 0;
+#pragma omp parallel num_threads(T) reduction(+ : v0, v1, v2, v3, v4, v5, nc, nbroken) if (T > 1)
   {
     const auto t = static_cast<std::size_t>(T > 1 ? omp_get_thread_num() : 0);
     const std::size_t lo = sc.lo[t], mid = sc.lo[t + 1], hi = sc.hi[t];
@@ -304,6 +308,7 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
       const std::size_t L8 = (L + 7) & ~std::size_t{7};
       const RowSums r = row(a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8, sc0 + 3 * L8, sc0 + 4 * L8);
       nc += r.contacts;
+      nbroken += r.broken;
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
@@ -314,6 +319,7 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
   out.virial[0] += v0; out.virial[1] += v1; out.virial[2] += v2;
   out.virial[3] += v3; out.virial[4] += v4; out.virial[5] += v5;
   out.contacts += nc;
+  out.broken += nbroken;
   // The minimum is exact in any order: the same for every thread count.
   out.s0_new_min = *std::min_element(sc.tmin.begin(), sc.tmin.begin() + T);
   out.s0_new_min_done = true;
@@ -336,7 +342,7 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
 //   f_I += V_J g, f_J -= V_I g; w = f0.eta + 1/2 eta.C.eta, W_I += 1/2 V_J w, W_J += 1/2 V_I w;
 //   virial sum F_I (x) (y_I - y_J) = -V_I V_J g (x) d (symmetric part). Stretch s = |d|/|xi| - 1
 //   for failure and the contact screen as in pair_row.
-template <bool Energy, bool Periodic, bool Uniform>
+template <bool Energy, bool Periodic, bool Uniform, bool WithF0>
 __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs& a, std::size_t i, std::int64_t k0,
                                              std::int64_t k1, const Window& win, double* __restrict gx,
                                              double* __restrict gy, double* __restrict gz, double* __restrict sv,
@@ -366,7 +372,7 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];
-    const TensorBond t = load_tensor(col, cls[q]);
+    const TensorBond t = load_tensor<WithF0>(col, cls[q]);
     const double zx = t.zx, zy = t.zy, zz = t.zz;
     double dx = x[3 * j] - xi, dy = x[3 * j + 1] - yi, dz = x[3 * j + 2] - zi;
     if constexpr (Periodic) {
@@ -375,7 +381,8 @@ __attribute__((noinline)) RowSums tensor_row(const TensorData& td, const RowArgs
       dz -= Lz * std::nearbyint((dz - zz) * iLz);
     }
     const double ex = dx - zx, ey = dy - zy, ez = dz - zz;
-    const TensorForce g = tensor_force(t, ex, ey, ez);
+    // Without f0 here the model adds the nodes' constant sums of V_J f0 (laws/tensor.hpp).
+    const TensorForce g = tensor_force<WithF0>(t, ex, ey, ez);
     const double gfx = g.x, gfy = g.y, gfz = g.z;
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double r0s = r0v[q];
@@ -414,7 +421,10 @@ void tensor_entry(const TensorData& td, const Failure& f, Bonds& b, const ForceI
     constexpr bool E = decltype(energy)::value, P = decltype(periodic)::value, U = decltype(uniform)::value;
     row_loop<E>(
         [&td](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
-              double* gz, double* sv, double* ev) { return tensor_row<E, P, U>(td, a, i, k0, k1, w, gx, gy, gz, sv, ev); },
+              double* gz, double* sv, double* ev) {
+          if (td.f0_in_nodes) return tensor_row<E, P, U, false>(td, a, i, k0, k1, w, gx, gy, gz, sv, ev);
+          return tensor_row<E, P, U, true>(td, a, i, k0, k1, w, gx, gy, gz, sv, ev);
+        },
         td.horizon, f, b, in, out, sc);
   };
   using T = std::true_type;

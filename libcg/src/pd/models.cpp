@@ -206,13 +206,24 @@ class LinearTensor final : public Model {
     return s.str();
   }
   void setup(const Bonds& b, const ForceInput&, const Body& body) override;
+  // Force passes add the nodes' constant sums of V_J f0 over intact bonds (recomputed after a
+  // bond breaks) and run the bond loop on C eta alone; energy passes take f0 bond by bond.
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
-    const kernels::TensorData td{cls_.data(), table_.data(), static_cast<std::int64_t>(classes()), horizon_};
+    const bool energy = out.energy != nullptr;
+    if (!energy) {
+      if (f0_node_.size() != 3 * in.n) reference_forces(b, in);
+      for (std::size_t k = 0; k < 3 * in.n; ++k) out.f[k] += f0_node_[k];
+    }
+    const std::size_t broken = out.broken;
+    const kernels::TensorData td{cls_.data(), table_.data(), static_cast<std::int64_t>(classes()), horizon_, !energy};
     kernels::best().tensor(td, fail_, b, in, out, sc_);
+    if (out.broken != broken) f0_node_.clear();
   }
   bool bond_loop_contact() const override { return true; }
   std::size_t bytes() const override { return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double); }
   std::size_t classes() const { return table_.size() / kernels::kTensorStride; }
+  // f0_node_ = sum over the intact bonds of each node of V_J f0 (f0 of the bond from that node).
+  void reference_forces(const Bonds& b, const ForceInput& in);
   // k_i = sum_j V_j |C_ij|_2 (largest eigenvalue magnitude of the class's C).
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override;
 
@@ -221,6 +232,7 @@ class LinearTensor final : public Model {
   double horizon_ = 0, c_ = 0;
   std::vector<std::int32_t> cls_;  // per stored bond
   std::vector<double> table_;      // kTensorStride columns of classes() values (laws/tensor.hpp)
+  std::vector<double> f0_node_;    // 3N, empty when stale
   kernels::Scratch sc_;
 };
 
@@ -267,6 +279,22 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
   table_.resize(rows.size());
   for (std::size_t c = 0; c < nc; ++c)
     for (std::size_t k = 0; k < S; ++k) table_[k * nc + c] = rows[S * c + k];
+}
+
+void LinearTensor::reference_forces(const Bonds& b, const ForceInput& in) {
+  const std::size_t nc = classes();
+  f0_node_.assign(3 * in.n, 0.0);
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+      if (b.is_broken(q)) continue;
+      const auto j = static_cast<std::size_t>(b.partner[q]);
+      const auto c = static_cast<std::size_t>(cls_[q]);
+      for (std::size_t d = 0; d < 3; ++d) {
+        const double f0 = table_[(3 + d) * nc + c];
+        f0_node_[3 * i + d] += in.vol[j] * f0;
+        f0_node_[3 * j + d] -= in.vol[i] * f0;
+      }
+    }
 }
 
 void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {

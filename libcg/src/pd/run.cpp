@@ -269,12 +269,13 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     {
       // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
       const double nnz = static_cast<double>(sim.bonds().directed());
+      const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
       std::ostringstream msg;
       msg.precision(4);
       msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
-          << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << static_cast<double>(sim.bonds().bytes()) / nnz
+          << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
           << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
-          << static_cast<double>(sim.bonds().bytes()) / static_cast<double>(sim.bonds().size()) << " bytes per bond; contact list built "
+          << bond_bytes / static_cast<double>(sim.bonds().size()) << " bytes per bond (model data included); contact list built "
           << sim.contacts().builds() << " times";
       info(msg.str());
     }

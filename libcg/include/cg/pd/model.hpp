@@ -68,6 +68,7 @@ struct ForceOutput {
   double* energy = nullptr;     // per-node energy density W_i, or null when not wanted
   double virial[6] = {0, 0, 0, 0, 0, 0};  // sum over bonds of F ⊗ r (xx yy zz xy xz yz), energy
   std::size_t contacts = 0;     // bonded pairs in contact (in.contact), accumulated
+  std::size_t broken = 0;       // bonds broken by this evaluation, accumulated
   // Optional, for the integrator: a model may, in the same pass as its last write of f, set
   // accel[3j+d] = f[3j+d] * accel_scale[j] (scale = ftm2v / rho) and the minimum of s0_new; it
   // then sets accel_done / s0_new_min_done. Models that do not leave them false.
