@@ -234,3 +234,107 @@ TEST(body_BadInput, HorizonBelowNodeSpacingAndBadAtoms) {
   bad.units = "cgs";
   EXPECT_THROW(build_body(bad), Error);
 }
+
+namespace {
+// Every field of two bodies equal (doubles bitwise: HDF5 stores them exactly).
+void expect_same_body(const Body& a, const Body& b) {
+  EXPECT_EQ(a.units, b.units);
+  EXPECT_EQ(a.dimension, b.dimension);
+  EXPECT_EQ(a.kind, b.kind);
+  EXPECT_EQ(a.potential, b.potential);
+  EXPECT_EQ(a.history, b.history);
+  EXPECT_EQ(a.embedded, b.embedded);
+  EXPECT_EQ(a.horizon, b.horizon);
+  EXPECT_EQ(a.temperature, b.temperature);
+  EXPECT_EQ(a.node_spacing, b.node_spacing);
+  EXPECT_EQ(a.grid_shape, b.grid_shape);
+  EXPECT_EQ(a.grid_spacing, b.grid_spacing);
+  EXPECT_EQ(a.box.lo, b.box.lo);
+  EXPECT_EQ(a.box.len, b.box.len);
+  EXPECT_EQ(a.box.xy, b.box.xy);
+  EXPECT_EQ(a.box.xz, b.box.xz);
+  EXPECT_EQ(a.box.yz, b.box.yz);
+  EXPECT_EQ(a.box.periodic, b.box.periodic);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.volume, b.volume);
+  EXPECT_EQ(a.mass, b.mass);
+  EXPECT_EQ(a.species, b.species);
+  EXPECT_EQ(a.embedding, b.embedding);
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.velocity, b.velocity);
+  EXPECT_EQ(a.no_fail, b.no_fail);
+  EXPECT_EQ(a.lattice_spacing, b.lattice_spacing);
+  EXPECT_EQ(a.family_offsets, b.family_offsets);
+  ASSERT_EQ(a.family.size(), b.family.size());
+  for (std::size_t k = 0; k < a.family.size(); ++k) {
+    const FamilyBond &p = a.family[k], &q = b.family[k];
+    EXPECT_TRUE(p.xi == q.xi && p.ti == q.ti && p.tj == q.tj && p.cov == q.cov && p.weight == q.weight && p.scale == q.scale &&
+                p.partner == q.partner)
+        << "family bond " << k;
+  }
+  EXPECT_EQ(a.offsets, b.offsets);
+  EXPECT_EQ(a.partner, b.partner);
+  EXPECT_EQ(a.zeta, b.zeta);
+  EXPECT_EQ(a.f0, b.f0);
+  EXPECT_EQ(a.C, b.C);
+  EXPECT_EQ(a.family_of_bond, b.family_of_bond);
+}
+}  // namespace
+
+// write_body -> read_body keeps every field of the data model, the optional node data too (ids,
+// velocities, no_fail flags, lattice spacing), for a thermal two-type triclinic body.
+TEST(body_Io, EveryFieldRoundTrips) {
+  auto lat = cg::testing::fcc_commands("metal", 3.615, 2, 0.2, 0.1, 0, 0.02, 2);
+  lat.push_back("pair_style morse 6.0");
+  lat.push_back("pair_coeff * * 0.3429 1.3588 2.866");
+  AtomSet a = atoms_from(cg::testing::run_lammps(lat), "metal", "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n");
+  for (std::size_t k = 0; k < a.natoms(); ++k) {
+    a.covariance[9 * k] = 1e-3 * (1 + 0.01 * static_cast<double>(k));
+    a.covariance[9 * k + 4] = a.covariance[9 * k + 8] = 2e-3;
+  }
+  a.temperature = 12.5;
+  Body b = build_body(a);
+  b.id.clear();
+  for (std::size_t i = 0; i < b.nodes(); ++i) {
+    b.id.push_back(static_cast<std::int64_t>(1000 + 3 * i));
+    b.velocity.insert(b.velocity.end(), {0.1 * static_cast<double>(i), -1.5, 2e-3});
+    b.no_fail.push_back(i % 3 == 0 ? 1 : 0);
+  }
+  b.lattice_spacing = 2.5;
+  b.embedding.assign(b.nodes(), -3.25);
+  cg::testing::TempDir dir;
+  write_body(dir / "body.h5", b, io::make_provenance("test", {"test"}));
+  const Body c = read_body(dir / "body.h5");
+  expect_same_body(b, c);
+}
+
+// permute_nodes reorders every per-node array and both CSR structures with their partner and
+// family indices: reversing the node order leaves the nonlinear energy of a deformation and the
+// nodal forces of a displacement unchanged (1e-12), and reversing back restores the body exactly.
+TEST(body_Model, PermuteNodesKeepsTheBody) {
+  const auto ref = cg::testing::run_lammps([] {
+    auto c = cg::testing::fcc_commands("lj", 1.0, 2, 0, 0, 0, 0.05);
+    c.push_back("pair_style lj/cut 2.0");
+    c.push_back("pair_coeff * * 1.0 1.0");
+    return c;
+  }());
+  const Body b = build_body(atoms_from(ref, "lj", "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.0\n"));
+  std::vector<std::size_t> perm(b.nodes());
+  for (std::size_t k = 0; k < perm.size(); ++k) perm[k] = perm.size() - 1 - k;
+  Body p = b;
+  permute_nodes(p, perm);
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 1) = 0.01;
+  F(2, 2) = 0.99;
+  EXPECT_NEAR(homogeneous_energy(p, F), homogeneous_energy(b, F), 1e-12 * std::abs(homogeneous_energy(b, F)));
+  std::vector<double> y = b.x, yp(3 * b.nodes());
+  for (std::size_t k = 0; k < y.size(); ++k) y[k] += 0.01 * std::sin(static_cast<double>(k));
+  for (std::size_t k = 0; k < perm.size(); ++k)
+    for (std::size_t c = 0; c < 3; ++c) yp[3 * k + c] = y[3 * perm[k] + c];
+  const auto fb = nodal_energy_forces(b, y), fp = nodal_energy_forces(p, yp);
+  EXPECT_NEAR(fp.energy, fb.energy, 1e-12 * std::abs(fb.energy));
+  for (std::size_t k = 0; k < perm.size(); ++k)
+    for (std::size_t c = 0; c < 3; ++c) EXPECT_NEAR(fp.force[3 * k + c], fb.force[3 * perm[k] + c], 1e-12);
+  permute_nodes(p, perm);
+  expect_same_body(p, b);
+}
