@@ -8,6 +8,7 @@
 #include "cg/io/atomic_file.hpp"
 #include "cg/md/import.hpp"
 #include "cg/md/run.hpp"
+#include "cg/potential/potential.hpp"
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
@@ -15,7 +16,8 @@ int main(int argc, char** argv) {
                             "Without -c a built-in default runs: 256-atom fcc Lennard-Jones crystal at T* = 0.1.",
                    "cg-md -c spec.toml --set run.temperature=0.2 -o traj.h5\n"
                    "  mpirun -np 2 cg-md -c spec.toml -o traj.h5\n"
-                   "  cg-md import dump.lammpstrj.gz --data system.data -o traj.h5");
+                   "  cg-md import dump.lammpstrj.gz --data system.data --units metal --pair 'pair_style eam' \\\n"
+                   "      --pair 'pair_coeff * * Cu_u3.eam' -o traj.h5");
   app.add_config("run specification (TOML); see docs/tools/cg-md.md");
   app.add_output("traj.h5", "output H5MD trajectory");
   std::string log;
@@ -32,19 +34,47 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   import->add_option("--data", imp.data_file, "LAMMPS data file for the masses (and atom types)")
       ->check(CLI::ExistingFile);
-  import->add_option("--units", imp.units, "unit style of the dump: lj, metal, real, si")->default_val("lj");
-  import->add_option("--mass", imp.masses, "per-type mass TYPE=MASS (repeatable), instead of --data");
+  std::string units, potential_file;
+  std::vector<std::string> pair;
+  double timestep = 0;
+  import->add_option("--units", units, "unit style of the dump: lj, metal, real, si (default lj)");
+  import->add_option("--mass", imp.masses, "per-type mass TYPE=MASS (repeatable), instead of --data")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   import->add_option("-o,--output", app.output, "output H5MD trajectory");
-  import->add_option("--timestep", imp.timestep, "MD time step, to convert steps to time")->default_val(0.0);
-  app.cli().fallthrough();
+  import->add_option("--timestep", timestep, "MD time step, to convert steps to time (default 0)");
+  import->add_option("--potential", potential_file,
+                     "the potential the dump was made with: a cg::potential TOML table, or a LAMMPS input whose "
+                     "pair_style/pair_coeff lines are taken")
+      ->check(CLI::ExistingFile);
+  import->add_option("--pair", pair,
+                     "a LAMMPS pair command of the run (repeatable): --pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam'")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  import->fallthrough();  // -q, -c, --set given after "import" are the main options
 
   return app.run(
       argc, argv,
       [&]() -> int {
         const fs::path output = fs::absolute(app.output);
         if (*import) {
+          // Configuration first (-c / --set: units, timestep, masses, data, potential...), then
+          // the options given on the command line.
+          cg::Config cfg;
+          if (!app.config_path.empty() || !app.sets.empty()) {
+            cfg = app.load_config();
+            cg::md::apply_import_config(cfg, imp);
+          }
+          if (import->count("--units")) imp.units = units;
+          if (import->count("--timestep")) imp.timestep = timestep;
+          if (!potential_file.empty() && !pair.empty()) throw cg::UsageError("import: give --potential or --pair, not both");
+          if (!potential_file.empty()) imp.potential = cg::md::potential_of_file(potential_file);
+          if (!pair.empty()) imp.potential = cg::potential::toml_from_lammps(pair, "--pair");
+          if (imp.potential.empty())
+            cg::warn("cg-md import: no potential recorded (--potential or --pair): cg-density will compute no Hardy stress "
+                     "and cg-body cannot build a body from this trajectory");
           imp.output = output;
-          auto prov = app.provenance(cg::Config());
+          auto prov = app.provenance(cfg);
           const auto n = cg::md::import_trajectory(imp, prov);
           cg::info("cg-md: imported " + std::to_string(n) + " frames into " + output.string());
           return 0;

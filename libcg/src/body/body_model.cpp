@@ -138,10 +138,11 @@ std::vector<std::int64_t> permute_csr(const std::vector<std::int64_t>& off, cons
 template <class T>
 void gather(std::vector<T>& v, const std::vector<std::size_t>& perm, std::size_t w) {
   if (v.empty()) return;
-  std::vector<T> old(std::move(v));
-  v.resize(old.size());
+  std::vector<T> out;
+  out.reserve(v.size());
   for (std::size_t k = 0; k < perm.size(); ++k)
-    for (std::size_t c = 0; c < w; ++c) v[w * k + c] = old[w * perm[k] + c];
+    for (std::size_t c = 0; c < w; ++c) out.push_back(v[w * perm[k] + c]);
+  v.swap(out);
 }
 }  // namespace
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <toml.hpp>
 
@@ -312,6 +313,15 @@ void Config::reject_unknown() const {
   std::sort(unknown.begin(), unknown.end());
   const std::string& key = unknown.front().second;
   fail(key, "unknown key (misspelt, or not used by this tool)");
+}
+
+std::string Config::table_toml(std::string_view table) const {
+  const toml::value* v = find(impl_->root, table);
+  if (v == nullptr || !v->is_table()) fail(table, "expected a table");
+  toml::value copy = toml::table(v->as_table().begin(), v->as_table().end());  // without the source's comments
+  std::ostringstream s;
+  s << std::setprecision(17) << copy;
+  return s.str();
 }
 
 std::string Config::dump() const {

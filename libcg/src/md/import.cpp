@@ -1,12 +1,17 @@
 #include "cg/md/import.hpp"
 
+#include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
 
 #include "cg/core/error.hpp"
 #include "cg/core/units.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/lammps_dump.hpp"
+#include "cg/potential/potential.hpp"
 
 namespace cg::md {
 
@@ -42,9 +47,48 @@ std::vector<double> masses_for(const std::map<int, double>& table, const std::ve
 
 }  // namespace
 
+std::string potential_of_file(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw UsageError(path + ": no such file");
+  const auto lines = potential::pair_commands_of_file(path);
+  bool lammps = false;
+  for (const auto& l : lines) lammps = lammps || !l.empty();
+  if (lammps) return potential::toml_from_lammps(lines, path);
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  potential::make_potential_from_toml(text.str(), path);  // validates
+  return text.str();
+}
+
+void apply_import_config(const Config& cfg, ImportOptions& opt) {
+  opt.units = cfg.get_choice("units", {"lj", "metal", "real", "si"}, opt.units);
+  opt.timestep = cfg.get_double("timestep", opt.timestep, Range::nonnegative());
+  if (cfg.has("data")) opt.data_file = cfg.get_string("data");
+  if (cfg.has("masses")) {
+    const auto m = cfg.get_doubles("masses");
+    for (std::size_t t = 0; t < m.size(); ++t) {
+      if (!(m[t] > 0) || !std::isfinite(m[t])) cfg.fail("masses", "must be positive and finite");
+      opt.masses.push_back(std::to_string(t + 1) + "=" + std::to_string(m[t]));
+    }
+  }
+  const int given = (cfg.has("potential") ? 1 : 0) + (cfg.has("potential_file") ? 1 : 0) + (cfg.has("pair") ? 1 : 0);
+  if (given > 1) cfg.fail("potential", "give one of potential, potential_file, pair");
+  if (cfg.has("potential")) {
+    auto p = potential::make_potential(cfg, "potential.");  // validates and marks the keys read
+    (void)p;
+    opt.potential = cfg.table_toml("potential");
+  } else if (cfg.has("potential_file")) {
+    opt.potential = potential_of_file(cfg.get_string("potential_file"));
+  } else if (cfg.has("pair")) {
+    opt.potential = potential::toml_from_lammps(cfg.get_strings("pair"), cfg.where("pair"));
+  }
+  cfg.reject_unknown();
+}
+
 std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
   if (opt.dumps.empty()) throw UsageError("import: no dump files given");
   (void)units(opt.units);  // validates
+  if (!opt.potential.empty()) potential::make_potential_from_toml(opt.potential, "import: potential");
   if (!(opt.timestep >= 0)) throw UsageError("--timestep must be >= 0");
   const auto table = mass_table(opt);
   io::AtomicOutput out(opt.output);
@@ -62,6 +106,7 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
     meta.mass = masses_for(table, species, where);
     meta.spec = "# imported by cg-md import from:\n";
     for (const auto& d : opt.dumps) meta.spec += "# " + d + "\n";
+    meta.potential = opt.potential;
     io::H5mdOptions ho;
     ho.creator = "cg-md import";
     ho.velocities = has_v;

@@ -66,6 +66,9 @@ class Config {
   [[noreturn]] void fail(std::string_view key, const std::string& what) const;
   // The resolved configuration as TOML text (for provenance).
   std::string dump() const;
+  // One table of it as standalone TOML text (its keys at the top level); UsageError when `table`
+  // is not a table.
+  std::string table_toml(std::string_view table) const;
   const std::string& source_name() const;
 
  private:

@@ -80,4 +80,14 @@ std::unique_ptr<Potential> make_potential(const Config& cfg, const std::string& 
 // Build from TOML text (e.g. traj.h5:/parameters/potential); `source` names it in errors.
 std::unique_ptr<Potential> make_potential_from_toml(const std::string& toml_text, const std::string& source);
 
+// The TOML table of the potential LAMMPS' pair commands define: the last pair_style with its
+// pair_coeff (one for every type pair, "* *") and pair_modify shift. Styles lj/cut, morse,
+// eam, eam/alloy, eam/fs, table linear; files by name are looked up in LAMMPS' potentials
+// folder. `lines` are the commands (other lines are ignored), `source` names them in errors
+// (source:line). Throws cg::UsageError for what cannot be represented.
+std::string toml_from_lammps(const std::vector<std::string>& lines, const std::string& source);
+// The lines of a LAMMPS input file, with every line but pair_style/pair_coeff/pair_modify
+// blanked (so line numbers stay).
+std::vector<std::string> pair_commands_of_file(const std::string& path);
+
 }  // namespace cg::potential
