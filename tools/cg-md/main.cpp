@@ -70,13 +70,13 @@ int main(int argc, char** argv) {
           if (!potential_file.empty() && !pair.empty()) throw cg::UsageError("import: give --potential or --pair, not both");
           if (!potential_file.empty()) imp.potential = cg::md::potential_of_file(potential_file);
           if (!pair.empty()) imp.potential = cg::potential::toml_from_lammps(pair, "--pair");
-          if (imp.potential.empty())
-            cg::warn("cg-md import: no potential recorded (--potential or --pair): cg-density will compute no Hardy stress "
-                     "and cg-body cannot build a body from this trajectory");
           imp.output = output;
           auto prov = app.provenance(cfg);
           const auto n = cg::md::import_trajectory(imp, prov);
           cg::info("cg-md: imported " + std::to_string(n) + " frames into " + output.string());
+          if (imp.potential.empty())
+            cg::warn("cg-md import: no potential recorded (--potential or --pair): cg-density will compute no Hardy stress "
+                     "and cg-body cannot build a body from this trajectory");
           return 0;
         }
         const cg::Config cfg = app.load_config(cg::md::default_md_spec());
