@@ -1,0 +1,219 @@
+// Frequencies from the accumulated trajectory modes: fluctuation estimators and SED peaks.
+#include <fftw3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/core/units.hpp"
+#include "cg/dispersion/trajectory_modes.hpp"
+
+namespace cg::dispersion {
+namespace {
+using cplx = std::complex<double>;
+using Mat = Eigen::MatrixXcd;
+constexpr double kPi = std::numbers::pi;
+
+// Ascending frequencies of one estimate from frame-averaged G and K.
+Eigen::VectorXd frequencies(const Mat& G, const Mat& K, const std::string& estimator, double kT, double ftm2v) {
+  Eigen::VectorXd lam;
+  if (estimator == "modal") {
+    Eigen::GeneralizedSelfAdjointEigenSolver<Mat> es(0.5 * (K + K.adjoint()), 0.5 * (G + G.adjoint()));
+    if (es.info() != Eigen::Success) throw Error("fluctuation: the displacement covariance is not positive definite");
+    lam = es.eigenvalues();
+  } else {
+    const Mat D = kT * ftm2v * G.inverse();
+    Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (D + D.adjoint()));
+    lam = es.eigenvalues();
+  }
+  return lam.unaryExpr([](double l) { return l >= 0 ? std::sqrt(l) : -std::sqrt(-l); });
+}
+
+Curve base_curve(const TrajectoryModes& m, const std::string& kind, const std::string& method) {
+  Curve c;
+  c.kind = kind;
+  c.method = method;
+  c.units = m.units;
+  c.crystal = m.map.crystal;
+  c.crystal.units = m.units;
+  c.nbranch = m.map.crystal.nbasis() * static_cast<std::size_t>(m.map.crystal.dimension);
+  c.points = m.points;
+  c.omega.assign(c.points.size() * c.nbranch, 0.0);
+  c.omega_error.assign(c.points.size() * c.nbranch, 0.0);
+  c.notes = m.notes;
+  return c;
+}
+
+// Lorentzian with p = (A, x0, FWHM, B); value and gradient.
+double lorentz(double x, const Eigen::Vector4d& p, Eigen::Vector4d* g) {
+  const double h = 0.25 * p[2] * p[2], dx = x - p[1], D = dx * dx + h;
+  if (g) *g << h / D, p[0] * h * 2 * dx / (D * D), p[0] * dx * dx / (D * D) * 0.5 * p[2], 1.0;
+  return p[0] * h / D + p[3];
+}
+}  // namespace
+
+bool fit_lorentzian(const std::vector<double>& x, const std::vector<double>& y, Eigen::Vector4d& p, double* sigma_x0) {
+  const auto n = x.size();
+  if (n < 5) return false;
+  auto rss = [&](const Eigen::Vector4d& q) {
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += std::pow(y[i] - lorentz(x[i], q, nullptr), 2);
+    return s;
+  };
+  double lambda = 1e-3, r0 = rss(p);
+  Eigen::Matrix4d JtJ;
+  bool converged = false;
+  for (int it = 0; it < 500 && !converged; ++it) {
+    JtJ.setZero();
+    Eigen::Vector4d g = Eigen::Vector4d::Zero(), gi;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = y[i] - lorentz(x[i], p, &gi);
+      JtJ += gi * gi.transpose();
+      g += gi * r;
+    }
+    for (;;) {
+      Eigen::Matrix4d A = JtJ;
+      A.diagonal() *= 1 + lambda;
+      const Eigen::Vector4d step = A.ldlt().solve(g);
+      const Eigen::Vector4d q = p + step;
+      const double r1 = q[2] > 0 ? rss(q) : std::numeric_limits<double>::infinity();
+      if (r1 <= r0) {
+        converged = std::abs(r0 - r1) <= 1e-14 * std::max(r0, 1e-300) || step.norm() <= 1e-12 * p.norm();
+        p = q;
+        r0 = r1;
+        lambda = std::max(lambda / 10, 1e-12);
+        break;
+      }
+      lambda *= 10;
+      if (lambda > 1e12) return std::isfinite(r0) && p[2] > 0;
+    }
+  }
+  if (sigma_x0) {
+    const Eigen::Matrix4d cov = JtJ.inverse() * (r0 / static_cast<double>(n - 4));
+    *sigma_x0 = std::sqrt(std::max(cov(1, 1), 0.0));
+  }
+  return p.allFinite() && p[2] > 0;
+}
+
+Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator) {
+  if (estimator != "modal" && estimator != "fix_phonon")
+    throw UsageError("estimator: expected \"modal\" or \"fix_phonon\", got '" + estimator + "'");
+  if (m.kT <= 0) throw UsageError("fluctuation: no velocities in the trajectory (needed for k_B T and the modal estimator)");
+  Curve c = base_curve(m, "fluctuation", estimator);
+  const double ftm2v = cg::units(m.units).ftm2v;
+  const std::size_t B = m.G.size(), F = m.frames;
+  for (std::size_t p = 0; p < m.points.size(); ++p) {
+    Mat G = Mat::Zero(m.G[0][p].rows(), m.G[0][p].cols()), K = G;
+    for (std::size_t b = 0; b < B; ++b) {
+      G += m.G[b][p];
+      K += m.K[b][p];
+    }
+    const Eigen::VectorXd w = frequencies(G / F, K / F, estimator, m.kT, ftm2v);
+    // Jackknife over blocks.
+    Eigen::VectorXd s2 = Eigen::VectorXd::Zero(w.size());
+    for (std::size_t b = 0; B > 1 && b < B; ++b) {
+      const double Fb = static_cast<double>(F - m.block_frames[b]);
+      const Eigen::VectorXd wj = frequencies((G - m.G[b][p]) / Fb, (K - m.K[b][p]) / Fb, estimator, m.kT, ftm2v);
+      s2 += (wj - w).cwiseAbs2();
+    }
+    for (std::size_t j = 0; j < c.nbranch; ++j) {
+      c.omega[p * c.nbranch + j] = w[static_cast<Eigen::Index>(j)];
+      c.omega_error[p * c.nbranch + j] = B > 1 ? std::sqrt(s2[static_cast<Eigen::Index>(j)] * static_cast<double>(B - 1) / static_cast<double>(B)) : 0.0;
+    }
+  }
+  c.notes.push_back(estimator == "modal" ? "modal estimator: <w' w'^H> e = omega^2 <w w^H> e, jackknife errors over " + std::to_string(B) + " blocks"
+                                         : "fix_phonon estimator: Phi(q) = k_B T G^-1(q), jackknife errors over " + std::to_string(B) + " blocks");
+  return c;
+}
+
+Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
+  if (m.wdot.empty()) throw Error("sed: internal error: no velocity series");
+  const std::size_t F = m.frames, nseg = static_cast<std::size_t>(std::max(1, opt.segments));
+  const std::size_t M = F / nseg, pad = static_cast<std::size_t>(std::max(1, opt.padding)), Mp = M * pad;
+  if (M < 16) throw UsageError("sed.segments: " + std::to_string(nseg) + " segments of " + std::to_string(F) + " frames are too short (< 16 frames)");
+  Curve c = base_curve(m, "sed", "spectral energy density");
+  c.linewidth.assign(c.omega.size(), 0.0);
+  const double dw = 2 * kPi / (static_cast<double>(Mp) * m.sample_dt), res = 2 * kPi / (static_cast<double>(M) * m.sample_dt);
+  const double nyquist = kPi / m.sample_dt;
+  fftw_complex* buf = fftw_alloc_complex(Mp);
+  fftw_plan plan = fftw_plan_dft_1d(static_cast<int>(Mp), buf, buf, FFTW_FORWARD, FFTW_ESTIMATE);
+  const std::size_t nd = c.nbranch;
+  std::size_t at_resolution = 0, failed = 0;
+  double wmax = 0;
+  for (std::size_t p = 0; p < m.points.size(); ++p) {
+    Mat G = Mat::Zero(static_cast<Eigen::Index>(nd), static_cast<Eigen::Index>(nd));
+    for (const auto& blk : m.G) G += blk[p];
+    Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (G + G.adjoint()));
+    for (std::size_t s = 0; s < nd; ++s) {
+      const Eigen::VectorXcd e = es.eigenvectors().col(static_cast<Eigen::Index>(nd - 1 - s));  // largest <|w|^2>: lowest omega
+      std::vector<double> power(Mp / 2 + 1, 0.0);
+      for (std::size_t g = 0; g < nseg; ++g) {
+        for (std::size_t t = 0; t < Mp; ++t) {
+          cplx v = 0;
+          if (t < M) {
+            const cplx* row = &m.wdot[p][(g * M + t) * nd];
+            for (std::size_t j = 0; j < nd; ++j) v += std::conj(e[static_cast<Eigen::Index>(j)]) * row[j];
+            v *= 0.5 * (1 - std::cos(2 * kPi * static_cast<double>(t) / static_cast<double>(M)));  // Hann
+          }
+          buf[t][0] = v.real();
+          buf[t][1] = v.imag();
+        }
+        fftw_execute(plan);
+        for (std::size_t k = 0; k <= Mp / 2; ++k) {
+          power[k] += buf[k][0] * buf[k][0] + buf[k][1] * buf[k][1];
+          if (k > 0 && k < Mp - k) power[k] += buf[Mp - k][0] * buf[Mp - k][0] + buf[Mp - k][1] * buf[Mp - k][1];
+        }
+      }
+      const auto kstar = static_cast<std::size_t>(std::max_element(power.begin() + 1, power.end()) - power.begin());
+      std::size_t lo = kstar, hi = kstar;
+      while (lo > 1 && (power[lo - 1] > 0.05 * power[kstar] || kstar - lo < 3 * pad)) --lo;
+      while (hi + 1 < power.size() && (power[hi + 1] > 0.05 * power[kstar] || hi - kstar < 3 * pad)) ++hi;
+      std::vector<double> x, y;
+      for (std::size_t k = lo; k <= hi; ++k) {
+        x.push_back(static_cast<double>(k) * dw / res);  // in resolution units
+        y.push_back(power[k] / power[kstar]);
+      }
+      Eigen::Vector4d par(1.0, static_cast<double>(kstar) * dw / res, 1.5, 0.0);
+      double sig = 0;
+      const bool ok = fit_lorentzian(x, y, par, &sig) && par[1] > x.front() && par[1] < x.back();
+      const std::size_t at = p * nd + s;
+      if (ok) {
+        c.omega[at] = par[1] * res;
+        c.linewidth[at] = par[2] * res;
+        c.omega_error[at] = sig * res;
+        if (par[2] < 2.0) ++at_resolution;
+      } else {
+        c.omega[at] = static_cast<double>(kstar) * dw;
+        c.linewidth[at] = std::numeric_limits<double>::quiet_NaN();
+        c.omega_error[at] = res;
+        ++failed;
+      }
+      wmax = std::max(wmax, c.omega[at]);
+    }
+    // Branches ascending at each point.
+    std::vector<std::size_t> order(nd);
+    for (std::size_t s = 0; s < nd; ++s) order[s] = s;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return c.omega[p * nd + a] < c.omega[p * nd + b]; });
+    std::vector<double> w(nd), lw(nd), er(nd);
+    for (std::size_t s = 0; s < nd; ++s) w[s] = c.omega[p * nd + order[s]], lw[s] = c.linewidth[p * nd + order[s]], er[s] = c.omega_error[p * nd + order[s]];
+    std::copy(w.begin(), w.end(), c.omega.begin() + static_cast<std::ptrdiff_t>(p * nd));
+    std::copy(lw.begin(), lw.end(), c.linewidth.begin() + static_cast<std::ptrdiff_t>(p * nd));
+    std::copy(er.begin(), er.end(), c.omega_error.begin() + static_cast<std::ptrdiff_t>(p * nd));
+  }
+  fftw_destroy_plan(plan);
+  fftw_free(buf);
+  std::ostringstream o;
+  o << "SED: " << nseg << " Hann segment(s) of " << M << " frames (resolution 2 pi/T = " << res << ", Nyquist " << nyquist
+    << "), Lorentzian fits; " << at_resolution << " of " << c.omega.size() << " linewidths below 2 resolution bins (resolution-limited)";
+  if (failed) o << "; " << failed << " fit(s) failed (peak position reported, linewidth NaN)";
+  c.notes.push_back(o.str());
+  if (wmax > 0.8 * nyquist)
+    warn("sed: a peak at " + std::to_string(wmax) + " is near the Nyquist frequency " + std::to_string(nyquist) +
+         "; sample the trajectory more often (aliasing)");
+  return c;
+}
+
+}  // namespace cg::dispersion

@@ -1,0 +1,220 @@
+#include "cg/dispersion/trajectory_modes.hpp"
+
+#include <fftw3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "cg/core/error.hpp"
+#include "cg/core/progress.hpp"
+#include "cg/core/units.hpp"
+#include "cg/io/h5md.hpp"
+
+namespace cg::dispersion {
+namespace {
+using V3 = Eigen::Vector3d;
+using cplx = std::complex<double>;
+constexpr double kTwoPi = 2 * std::numbers::pi;
+
+// One complex 3D FFT of the cell grid, reused for every field and frame.
+class GridFft {
+ public:
+  explicit GridFft(const std::array<int, 3>& n) : size_(static_cast<std::size_t>(n[0]) * n[1] * n[2]) {
+    in_ = fftw_alloc_complex(size_);
+    out_ = fftw_alloc_complex(size_);
+    plan_ = fftw_plan_dft_3d(n[0], n[1], n[2], in_, out_, FFTW_FORWARD, FFTW_ESTIMATE);
+    if (!plan_) throw Error("FFTW could not plan a " + std::to_string(size_) + "-point transform");
+  }
+  ~GridFft() {
+    fftw_destroy_plan(plan_);
+    fftw_free(in_);
+    fftw_free(out_);
+  }
+  GridFft(const GridFft&) = delete;
+  GridFft& operator=(const GridFft&) = delete;
+  void set(std::size_t i, double v) {
+    in_[i][0] = v;
+    in_[i][1] = 0;
+  }
+  void run() { fftw_execute(plan_); }
+  cplx out(std::size_t i) const { return {out_[i][0], out_[i][1]}; }
+
+ private:
+  std::size_t size_;
+  fftw_complex *in_ = nullptr, *out_ = nullptr;
+  fftw_plan plan_ = nullptr;
+};
+
+struct Selection {
+  std::vector<std::size_t> frames;
+};
+
+Selection select_frames(const TrajectoryOptions& opt, std::size_t NF) {
+  if (opt.first >= NF)
+    throw UsageError(opt.where + ".first_frame: " + std::to_string(opt.first) + " is beyond the last frame (" +
+                     std::to_string(NF) + " frames)");
+  Selection s;
+  for (std::size_t i = opt.first; i < NF && (opt.count == 0 || s.frames.size() < opt.count); i += opt.stride)
+    s.frames.push_back(i);
+  if (s.frames.size() < 2) throw UsageError(opt.where + ": fewer than 2 frames selected");
+  return s;
+}
+
+bool same_box(const Box& a, const Box& b) {
+  const double tol = 1e-9 * std::max({a.len[0], a.len[1], a.len[2]});
+  for (int j = 0; j < 3; ++j)
+    if (std::abs(a.len[j] - b.len[j]) > tol) return false;
+  return std::abs(a.xy - b.xy) <= tol && std::abs(a.xz - b.xz) <= tol && std::abs(a.yz - b.yz) <= tol;
+}
+
+V3 centre_of_mass(const Frame& f, const std::vector<double>& m) {
+  V3 c = V3::Zero();
+  double M = 0;
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    c += m[i] * f.unwrapped(i);
+    M += m[i];
+  }
+  return c / M;
+}
+}  // namespace
+
+TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& path, const TrajectoryOptions& opt,
+                                 bool keep_series) {
+  io::H5mdReader rd(file);
+  const auto& meta = rd.meta();
+  const std::size_t N = meta.natoms();
+  if (N == 0) throw Error(file + ": the trajectory has no particles");
+  if (meta.mass.size() != N) throw Error(file + ": no per-particle masses");
+  for (double m : meta.mass)
+    if (!(m > 0) || !std::isfinite(m)) throw Error(file + ": non-positive or non-finite particle mass");
+  const bool vel = opt.velocities && rd.has_velocity();
+  if (keep_series && !vel) throw UsageError(file + ": the spectral energy density needs velocities in the trajectory");
+  rd.set_read_parts(vel, false);
+  const Selection sel = select_frames(opt, rd.frames());
+  const int d = meta.dimension;
+  TrajectoryModes tm;
+  tm.units = meta.units;
+  tm.frames = sel.frames.size();
+
+  // Pass 1: mean positions with the centre-of-mass drift removed; a fixed box.
+  Frame f;
+  std::vector<double> mean(3 * N, 0.0);
+  std::vector<double> times;
+  Box box0;
+  V3 com0 = V3::Zero();
+  for (std::size_t k = 0; k < sel.frames.size(); ++k) {
+    rd.frame_into(sel.frames[k], f);
+    for (double v : f.x)
+      if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
+    if (k == 0) box0 = f.box, com0 = centre_of_mass(f, meta.mass);
+    else if (!same_box(f.box, box0))
+      throw UsageError(file + ": the box changes at frame " + std::to_string(sel.frames[k]) +
+                       "; phonons from a trajectory need a fixed box (NVE, NVT or Langevin, not NPT/NPH)");
+    const V3 shift = centre_of_mass(f, meta.mass) - com0;
+    for (std::size_t i = 0; i < N; ++i) {
+      const V3 x = f.unwrapped(i) - shift;
+      for (int c = 0; c < 3; ++c) mean[3 * i + static_cast<std::size_t>(c)] += x[c];
+    }
+    times.push_back(f.time);
+  }
+  for (double& v : mean) v /= static_cast<double>(sel.frames.size());
+  tm.sample_dt = times[1] - times[0];
+  for (std::size_t k = 1; k < times.size(); ++k)
+    if (std::abs(times[k] - times[k - 1] - tm.sample_dt) > 1e-6 * std::abs(tm.sample_dt))
+      throw UsageError(file + ": frames are not equally spaced in time (frame " + std::to_string(sel.frames[k]) + ")");
+  if (!(tm.sample_dt > 0)) throw Error(file + ": frame times do not increase");
+
+  LatticeInput in;
+  in.box = box0;
+  in.dimension = d;
+  in.x = &mean;
+  in.cls.assign(meta.species.begin(), meta.species.end());
+  in.species = in.cls;
+  in.mass = meta.mass;
+  in.tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(box0, d, N);
+  in.where = file;
+  tm.map = find_lattice(in);
+  const CellGrid grid(tm.map);
+  const Crystal& cr = tm.map.crystal;
+  const std::size_t nb = cr.nbasis(), nd = nb * static_cast<std::size_t>(d), Nc = grid.size();
+  const Eigen::Matrix3d Pt = cr.cell.transpose();
+
+  // Path points commensurate with the box, without q = 0 and reciprocal lattice vectors.
+  std::vector<std::size_t> gidx;
+  for (const auto& p : path.commensurate(box0.h(), d)) {
+    const V3 r = Pt * p.q / kTwoPi;
+    bool lattice_vector = true;
+    for (int j = 0; j < d; ++j) lattice_vector = lattice_vector && std::abs(r[j] - std::round(r[j])) < 1e-7;
+    std::size_t idx = 0;
+    if (lattice_vector || !grid.frequency(p.q, idx)) continue;
+    tm.points.push_back(p);
+    gidx.push_back(idx);
+  }
+  if (tm.points.empty())
+    throw UsageError(file + ": no wave vector of the path (other than q = 0) is commensurate with the box; use a larger box");
+  const std::size_t P = tm.points.size();
+  std::vector<std::vector<cplx>> phase(P, std::vector<cplx>(nb));
+  for (std::size_t p = 0; p < P; ++p)
+    for (std::size_t b = 0; b < nb; ++b) phase[p][b] = std::polar(1.0 / std::sqrt(static_cast<double>(Nc)), -tm.points[p].q.dot(cr.tau[b]));
+  std::vector<std::size_t> cell_of(N);
+  for (std::size_t i = 0; i < N; ++i) cell_of[i] = grid.index(tm.map.cell[i]);
+
+  // Pass 2: Fourier amplitudes per frame, accumulated per block.
+  const int B = std::max(1, std::min<int>(opt.blocks, static_cast<int>(sel.frames.size())));
+  tm.G.assign(static_cast<std::size_t>(B), std::vector<Eigen::MatrixXcd>(P, Eigen::MatrixXcd::Zero(static_cast<Eigen::Index>(nd), static_cast<Eigen::Index>(nd))));
+  tm.K = tm.G;
+  tm.block_frames.assign(static_cast<std::size_t>(B), 0);
+  if (keep_series) tm.wdot.assign(P, std::vector<cplx>(sel.frames.size() * nd));
+  GridFft fft(grid.shape());
+  std::vector<Eigen::VectorXcd> w(P, Eigen::VectorXcd(static_cast<Eigen::Index>(nd))), wd = w;
+  const UnitSystem& us = cg::units(meta.units);
+  double kinetic = 0;
+  auto transform = [&](const std::vector<double>& field, std::vector<Eigen::VectorXcd>& out) {
+    for (std::size_t b = 0; b < nb; ++b)
+      for (int a = 0; a < d; ++a) {
+        for (std::size_t i = 0; i < N; ++i)
+          if (static_cast<std::size_t>(tm.map.basis[i]) == b) fft.set(cell_of[i], field[3 * i + static_cast<std::size_t>(a)]);
+        fft.run();
+        for (std::size_t p = 0; p < P; ++p) out[p][static_cast<Eigen::Index>(b * static_cast<std::size_t>(d)) + a] = fft.out(gidx[p]) * phase[p][b];
+      }
+  };
+  std::vector<double> field(3 * N);
+  Progress bar("trajectory modes", sel.frames.size());
+  for (std::size_t k = 0; k < sel.frames.size(); ++k) {
+    rd.frame_into(sel.frames[k], f);
+    const auto blk = static_cast<std::size_t>(k * static_cast<std::size_t>(B) / sel.frames.size());
+    const V3 shift = centre_of_mass(f, meta.mass) - com0;
+    for (std::size_t i = 0; i < N; ++i) {
+      const V3 u = f.unwrapped(i) - shift - V3(mean[3 * i], mean[3 * i + 1], mean[3 * i + 2]);
+      for (int c = 0; c < 3; ++c) field[3 * i + static_cast<std::size_t>(c)] = std::sqrt(meta.mass[i]) * u[c];
+    }
+    transform(field, w);
+    if (vel) {
+      for (std::size_t i = 0; i < 3 * N; ++i) {
+        if (!std::isfinite(f.v[i])) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite velocities");
+        field[i] = std::sqrt(meta.mass[i / 3]) * f.v[i];
+        if (static_cast<int>(i % 3) < d) kinetic += field[i] * field[i];
+      }
+      transform(field, wd);
+    }
+    for (std::size_t p = 0; p < P; ++p) {
+      tm.G[blk][p] += w[p] * w[p].adjoint();
+      if (vel) tm.K[blk][p] += wd[p] * wd[p].adjoint();
+      if (keep_series) std::copy(wd[p].data(), wd[p].data() + nd, tm.wdot[p].begin() + static_cast<std::ptrdiff_t>(k * nd));
+    }
+    ++tm.block_frames[blk];
+    bar.tick();
+  }
+  bar.done();
+  if (vel) tm.kT = kinetic * us.mvv2e / (static_cast<double>(sel.frames.size()) * static_cast<double>(d) * static_cast<double>(N - 1));
+  std::ostringstream o;
+  o << file << ": " << sel.frames.size() << " frames every " << tm.sample_dt << " time units, " << N << " particles on "
+    << Nc << " cells x " << nb << " sites (lattice found from mean positions), " << P << " commensurate path points";
+  if (vel) o << ", kinetic k_B T = " << tm.kT;
+  tm.notes.push_back(o.str());
+  return tm;
+}
+
+}  // namespace cg::dispersion
