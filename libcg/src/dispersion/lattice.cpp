@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <sstream>
 
 #include "cg/core/error.hpp"
 
@@ -130,15 +131,15 @@ std::vector<V3> translation_basis(const LatticeInput& in, const SpatialHash& has
         }
   }
   std::stable_sort(cand.begin(), cand.end(), [](const V3& a, const V3& b) { return a.squaredNorm() < b.squaredNorm(); });
-  std::vector<V3> basis;
+  std::vector<V3> basis, ortho;
   for (const V3& t : cand) {
-    Eigen::MatrixXd m(3, basis.size() + 1);
-    for (std::size_t i = 0; i < basis.size(); ++i) m.col(static_cast<Eigen::Index>(i)) = basis[i].normalized();
-    m.col(static_cast<Eigen::Index>(basis.size())) = t.normalized();
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(m);
-    if (svd.singularValues().minCoeff() < 1e-6) continue;  // not independent of those found
+    // Independent of those found: its part orthogonal to their span exceeds the noise (2 tol).
+    V3 r = t;
+    for (const V3& q : ortho) r -= q.dot(r) * q;
+    if (r.norm() <= 2 * in.tol) continue;
     if (!hash.valid(t)) continue;
     basis.push_back(t);
+    ortho.push_back(r.normalized());
     if (static_cast<int>(basis.size()) == d) break;
   }
   if (static_cast<int>(basis.size()) != d)
@@ -169,8 +170,11 @@ LatticeMap find_lattice(const LatticeInput& in) {
   const Eigen::Matrix3d Mf = P.inverse() * H;
   LatticeMap map;
   map.supercell = Mf.array().round().cast<int>().matrix();
-  if ((P * map.supercell.cast<double>() - H).norm() > 1e-6 * H.norm())
+  // The translations carry the positions' noise: snap P to the box (H = P M exactly).
+  const Eigen::Matrix3d Pexact = H * map.supercell.cast<double>().inverse();
+  if (std::abs(map.supercell.cast<double>().determinant()) < 0.5 || (Pexact - P).norm() > 3 * in.tol)
     throw Error(in.where + ": internal error: the box is not a supercell of the lattice found");
+  P = Pexact;
   Crystal& cr = map.crystal;
   cr.dimension = d;
   cr.cell = P;

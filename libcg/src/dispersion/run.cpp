@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "cg/body/body_io.hpp"
@@ -33,7 +34,9 @@ struct Source {
   std::vector<std::string> inputs;
   std::string modes_key;     // trajectory + frame selection (shared by fluctuation and sed sources)
   bool needs_series = false; // sed: keep the velocity series
-  std::function<Curve(Context&)> compute;
+  bool dense = true;         // evaluated at the path's sample points (false: its own points)
+  // The curve at the given points (dense sources; trajectory sources choose their points).
+  std::function<Curve(Context&, const std::vector<KPoint>&)> compute;
 };
 
 std::string existing_file(const Config& c, const std::string& key) {
@@ -66,9 +69,11 @@ Source lattice_dynamics(const Config& c, const std::string& p, Source s) {
   s.a = spec.a;
   s.lattice = spec.lattice;
   s.inputs.push_back(file);
-  s.compute = [spec, method, fd](Context& ctx) {
-    const ForceConstants fc = method == "analytic" ? analytic_force_constants(spec) : finite_displacement_force_constants(spec, fd);
-    Curve cv = solve_bands(fc, ctx.dense);
+  auto cache = std::make_shared<std::optional<ForceConstants>>();
+  s.compute = [spec, method, fd, cache](Context&, const std::vector<KPoint>& pts) {
+    if (!*cache) *cache = method == "analytic" ? analytic_force_constants(spec) : finite_displacement_force_constants(spec, fd);
+    const ForceConstants& fc = **cache;
+    Curve cv = solve_bands(fc, pts);
     cv.kind = "lattice_dynamics";
     cv.method = method;
     cv.notes.push_back(fc.description);
@@ -96,7 +101,7 @@ Source trajectory_source(const Config& c, const std::string& p, Source s) {
   if (s.kind == "fluctuation") {
     estimator = c.get_choice(p + "estimator", {"modal", "fix_phonon"}, "modal");
   } else {
-    so.segments = static_cast<int>(c.get_int(p + "segments", 1, Range::between(1, 1000)));
+    so.segments = static_cast<int>(c.get_int(p + "segments", 4, Range::between(1, 1000)));
     so.padding = static_cast<int>(c.get_int(p + "padding", 4, Range::between(1, 64)));
   }
   try {
@@ -113,7 +118,8 @@ Source trajectory_source(const Config& c, const std::string& p, Source s) {
   const bool sed = s.kind == "sed";
   s.modes_key = k;
   s.needs_series = sed;
-  s.compute = [file, to, estimator, so, k, sed](Context& ctx) {
+  s.dense = false;
+  s.compute = [file, to, estimator, so, k, sed](Context& ctx, const std::vector<KPoint>&) {
     auto& m = ctx.modes[k];
     if (!m) m = std::make_shared<TrajectoryModes>(trajectory_modes(file, ctx.path, to, ctx.wants_series[k]));
     return sed ? sed_curve(*m, so) : fluctuation_curve(*m, estimator);
@@ -129,10 +135,11 @@ Source body_source(const Config& c, const std::string& p, Source s) {
   bo.class_tolerance = c.get_double(p + "class_tolerance", 1e-6, Range::positive());
   bo.where = file;
   s.inputs.push_back(file);
-  s.compute = [file, bo](Context& ctx) {
-    const body::Body b = body::read_body(file);
-    const ForceConstants fc = body_force_constants(b, bo);
-    Curve cv = solve_bands(fc, ctx.dense);
+  auto cache = std::make_shared<std::optional<ForceConstants>>();
+  s.compute = [file, bo, cache](Context&, const std::vector<KPoint>& pts) {
+    if (!*cache) *cache = body_force_constants(body::read_body(file), bo);
+    const ForceConstants& fc = **cache;
+    Curve cv = solve_bands(fc, pts);
     cv.kind = "body";
     cv.method = "bloch";
     cv.notes.push_back(file + ": " + fc.description);
@@ -161,7 +168,7 @@ Source closed_form_source(const Config& c, const std::string& p, Source s, const
   } catch (const UsageError& e) {
     c.fail(p + "micromodulus", e.what());
   }
-  s.compute = [cf](Context& ctx) { return closed_form_curve(cf, ctx.dense); };
+  s.compute = [cf](Context&, const std::vector<KPoint>& pts) { return closed_form_curve(cf, pts); };
   return s;
 }
 
@@ -178,9 +185,9 @@ Source pd_lattice_source(const Config& c, const std::string& p, Source s, const 
   pl.volume = c.get_double(p + "volume", 0.0, Range::nonnegative());
   if (pl.horizon < pl.spacing) c.fail(p + "horizon", "is smaller than the lattice spacing (no bonds)");
   s.lattice = "sc";
-  s.compute = [pl](Context& ctx) {
+  s.compute = [pl](Context&, const std::vector<KPoint>& pts) {
     const ForceConstants fc = pd_lattice_force_constants(pl);
-    Curve cv = solve_bands(fc, ctx.dense);
+    Curve cv = solve_bands(fc, pts);
     cv.kind = "pd_lattice";
     cv.method = pl.model;
     cv.notes.push_back(fc.description);
@@ -273,7 +280,7 @@ DispersionResult run_dispersion(const Config& c) {
   r.path = ctx.path;
   for (auto& s : sources) {
     const auto t0 = std::chrono::steady_clock::now();
-    Curve cv = s.compute(ctx);
+    Curve cv = s.compute(ctx, ctx.dense);
     cv.name = s.name;
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!units.empty() && cv.units != units)
@@ -290,7 +297,21 @@ DispersionResult run_dispersion(const Config& c) {
     r.curves.push_back(std::move(cv));
     r.inputs.insert(r.inputs.end(), s.inputs.begin(), s.inputs.end());
   }
-  if (reference) r.comparison = compare(r.curves, *reference, k_max);
+  if (reference) {
+    // A dense reference is evaluated exactly at the other sources' own points (no interpolation).
+    std::vector<Curve> cmp = r.curves;
+    for (std::size_t i = 0; i < sources.size(); ++i) {
+      if (sources[i].name != *reference || !sources[i].dense) continue;
+      std::vector<KPoint> extra;
+      for (std::size_t j = 0; j < sources.size(); ++j)
+        if (!sources[j].dense) extra.insert(extra.end(), r.curves[j].points.begin(), r.curves[j].points.end());
+      if (extra.empty()) continue;
+      const Curve more = sources[i].compute(ctx, extra);
+      cmp[i].points.insert(cmp[i].points.end(), more.points.begin(), more.points.end());
+      cmp[i].omega.insert(cmp[i].omega.end(), more.omega.begin(), more.omega.end());
+    }
+    r.comparison = compare(cmp, *reference, k_max);
+  }
   return r;
 }
 

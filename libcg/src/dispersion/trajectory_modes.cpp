@@ -51,6 +51,33 @@ struct Selection {
   std::vector<std::size_t> frames;
 };
 
+// Sequential access to the selected frames, read in contiguous ranges of up to ~48 MB.
+class FrameStream {
+ public:
+  FrameStream(const io::H5mdReader& rd, const std::vector<std::size_t>& frames, std::size_t natoms)
+      : rd_(rd), frames_(frames), cap_(std::clamp<std::size_t>((std::size_t{6} << 20) / (6 * natoms + 1), 1, 4096)) {}
+  const Frame& get(std::size_t k) {
+    if (k < first_ || k >= first_ + count_) {
+      std::size_t m = 1;
+      while (k + m < frames_.size() && frames_[k + m] - frames_[k] < cap_) ++m;
+      const std::size_t span = frames_[k + m - 1] - frames_[k] + 1;
+      rd_.frames_into(frames_[k], span, buf_);
+      pos_.assign(m, 0);
+      for (std::size_t j = 0; j < m; ++j) pos_[j] = frames_[k + j] - frames_[k];
+      first_ = k;
+      count_ = m;
+    }
+    return buf_[pos_[k - first_]];
+  }
+
+ private:
+  const io::H5mdReader& rd_;
+  const std::vector<std::size_t>& frames_;
+  std::size_t cap_, first_ = 0, count_ = 0;
+  std::vector<Frame> buf_;
+  std::vector<std::size_t> pos_;
+};
+
 Selection select_frames(const TrajectoryOptions& opt, std::size_t NF) {
   if (opt.first >= NF)
     throw UsageError(opt.where + ".first_frame: " + std::to_string(opt.first) + " is beyond the last frame (" +
@@ -99,13 +126,13 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   tm.frames = sel.frames.size();
 
   // Pass 1: mean positions with the centre-of-mass drift removed; a fixed box.
-  Frame f;
+  FrameStream stream(rd, sel.frames, N);
   std::vector<double> mean(3 * N, 0.0);
   std::vector<double> times;
   Box box0;
   V3 com0 = V3::Zero();
   for (std::size_t k = 0; k < sel.frames.size(); ++k) {
-    rd.frame_into(sel.frames[k], f);
+    const Frame& f = stream.get(k);
     for (double v : f.x)
       if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
     if (k == 0) box0 = f.box, com0 = centre_of_mass(f, meta.mass);
@@ -183,7 +210,7 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   std::vector<double> field(3 * N);
   Progress bar("trajectory modes", sel.frames.size());
   for (std::size_t k = 0; k < sel.frames.size(); ++k) {
-    rd.frame_into(sel.frames[k], f);
+    const Frame& f = stream.get(k);
     const auto blk = static_cast<std::size_t>(k * static_cast<std::size_t>(B) / sel.frames.size());
     const V3 shift = centre_of_mass(f, meta.mass) - com0;
     for (std::size_t i = 0; i < N; ++i) {

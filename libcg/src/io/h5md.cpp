@@ -199,6 +199,22 @@ struct H5mdReader::Impl {
 
 namespace {
 [[noreturn]] void bad(const std::string& where, const std::string& what) { throw Error(where + ": " + what); }
+
+// A box from H5MD edges: 9 values (rows a, b, c) or 3 (orthogonal lengths, LAMMPS' dump h5md).
+Box box_from_edges(const h5::Group& P, const double* e, std::size_t n, bool matrix, const std::array<double, 3>& lo) {
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  if (matrix && n == 9) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) h(c, r) = e[3 * r + c];
+  } else if (n == 3) {
+    h.diagonal() << e[0], e[1], e[2];
+  } else {
+    bad(P.where("box/edges"), "unexpected shape");
+  }
+  if (std::abs(h(1, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 1)) > 1e-12 * h(1, 1))
+    bad(P.where("box/edges"), "box vectors are not in LAMMPS' restricted triclinic form");
+  return Box::from_h(h, lo);
+}
 }  // namespace
 
 H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group)
@@ -353,23 +369,12 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
   f.thermo = Thermo{};
   if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
   std::vector<double> e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", i, 1);
-  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-  if (m.edges_matrix && e.size() == 9) {
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) h(c, r) = e[3 * r + c];
-  } else if (e.size() == 3) {
-    h.diagonal() << e[0], e[1], e[2];
-  } else {
-    bad(P.where("box/edges"), "unexpected shape");
-  }
-  if (std::abs(h(1, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 0)) > 1e-12 * h(0, 0) || std::abs(h(2, 1)) > 1e-12 * h(1, 1))
-    bad(P.where("box/edges"), "box vectors are not in LAMMPS' restricted triclinic form");
   std::array<double, 3> lo{0, 0, 0};
   if (P.is_group("box/offset")) {
     auto o = P.read_rows<double>("box/offset/value", i, 1);
     lo = {o[0], o[1], o[2]};
   }
-  f.box = Box::from_h(h, lo);
+  f.box = box_from_edges(P, e.data(), e.size(), m.edges_matrix, lo);
   f.box.periodic = m.periodic;
   if (m.has_thermo && m.read_thermo) {
     const h5::Group& R = m.file.root();
@@ -386,6 +391,46 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
       auto p = R.read_rows<double>("observables/pressure_tensor/value", i, 1);
       if (p.size() == 9) f.thermo.pressure_tensor = {p[0], p[4], p[8], p[1], p[2], p[5]};
     }
+  }
+}
+
+void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<Frame>& out) const {
+  const auto& m = *impl_;
+  if (first + count > m.n || count == 0)
+    bad(m.path, "frames " + std::to_string(first) + "+" + std::to_string(count) + " out of range (" + std::to_string(m.n) + " frames)");
+  if (m.fixed_position || (m.has_thermo && m.read_thermo)) {  // rare layouts: frame by frame
+    out.resize(count);
+    for (std::size_t k = 0; k < count; ++k) frame_into(first + k, out[k]);
+    return;
+  }
+  const h5::Group& P = m.particles;
+  const std::size_t N = m.meta.natoms();
+  std::vector<double> x, v, e, o;
+  std::vector<std::int32_t> img;
+  P.read_rows_into<double>("position/value", first, count, x);
+  if (x.size() != 3 * N * count) bad(P.where("position"), "frames have the wrong atom count");
+  if (m.has_img) P.read_rows_into<std::int32_t>("image/value", first, count, img);
+  if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", first, count, v);
+  e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", first, count);
+  const bool has_offset = P.is_group("box/offset");
+  if (has_offset) o = P.read_rows<double>("box/offset/value", first, count);
+  const std::size_t ne = m.edges_fixed ? e.size() : e.size() / count;
+  out.resize(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    Frame& f = out[k];
+    f.step = m.steps[first + k];
+    f.time = m.times[first + k];
+    f.x.assign(x.begin() + static_cast<std::ptrdiff_t>(3 * N * k), x.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    if (m.has_img) f.image.assign(img.begin() + static_cast<std::ptrdiff_t>(3 * N * k), img.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else f.image.clear();
+    if (!v.empty()) f.v.assign(v.begin() + static_cast<std::ptrdiff_t>(3 * N * k), v.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else f.v.clear();
+    std::array<double, 3> lo{0, 0, 0};
+    if (has_offset) lo = {o[3 * k], o[3 * k + 1], o[3 * k + 2]};
+    f.box = box_from_edges(P, e.data() + (m.edges_fixed ? 0 : ne * k), ne, m.edges_matrix, lo);
+    f.box.periodic = m.periodic;
+    f.has_thermo = false;
+    f.thermo = Thermo{};
   }
 }
 

@@ -68,7 +68,7 @@ TrajectoryModes trajectory_modes(const std::string& path_h5, const BrillouinPath
 Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator);
 
 struct SedOptions {
-  int segments = 1;     // Welch segments
+  int segments = 4;     // Welch segments (non-overlapping)
   int padding = 4;      // zero-padding factor of each segment's FFT
 };
 Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt);

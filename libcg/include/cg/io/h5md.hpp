@@ -72,6 +72,9 @@ class H5mdReader {
   Frame frame(std::size_t i) const;
   // Frame i into f, reusing its buffers (no allocation when streaming frames of one trajectory).
   void frame_into(std::size_t i, Frame& f) const;
+  // Frames [first, first + count) into out (resized; buffers reused), each dataset read once
+  // for the whole range (the per-dataset cost of HDF5 dominates frame by frame for small systems).
+  void frames_into(std::size_t first, std::size_t count, std::vector<Frame>& out) const;
   // Skip datasets a caller does not use in frame(): velocities, thermo observables (default: read).
   void set_read_parts(bool velocities, bool thermo);
   bool has_velocity() const;
