@@ -175,6 +175,10 @@ LatticeMap find_lattice(const LatticeInput& in) {
   if (std::abs(map.supercell.cast<double>().determinant()) < 0.5 || (Pexact - P).norm() > 3 * in.tol)
     throw Error(in.where + ": internal error: the box is not a supercell of the lattice found");
   P = Pexact;
+  if (map.ncells() == 1 && in.cls.size() >= 16)
+    throw Error(in.where + ": the " + std::to_string(in.cls.size()) +
+                " points have no translational symmetry smaller than the box (vacancies, interstitials, disorder, or a "
+                "tolerance too small for the noise?)");
   Crystal& cr = map.crystal;
   cr.dimension = d;
   cr.cell = P;

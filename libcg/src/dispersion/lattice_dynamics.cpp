@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -57,6 +58,13 @@ void ensure_mpi() {
   });
 }
 
+std::string brief(double v) {
+  std::ostringstream o;
+  o.precision(10);
+  o << v;
+  return o.str();
+}
+
 std::string num(double v) {
   std::ostringstream o;
   o.precision(17);
@@ -82,7 +90,60 @@ std::vector<V3> shortest_images(const Box& box, int dim, const V3& d) {
     if (v.norm() <= best * (1 + 1e-6) + 1e-12) out.push_back(v);
   return out;
 }
+
+// LAMMPS' pair_coeff for eam, eam/alloy and eam/fs sets each type's mass from the potential file
+// (funcfl line 2; setfl: the first line of each element block), overriding the spec's masses.
+std::vector<double> eam_file_masses(const md::MdSpec& s) {
+  std::ifstream in(s.potential.file);
+  if (!in) throw Error(s.potential.file + ": cannot read the EAM file");
+  std::string line;
+  std::getline(in, line);  // comment
+  if (s.potential.style == "eam") {
+    int z = 0;
+    double m = 0;
+    if (!(in >> z >> m) || !(m > 0)) throw Error(s.potential.file + ":2: expected 'atomic-number mass ...'");
+    return std::vector<double>(s.masses.size(), m);
+  }
+  std::getline(in, line);
+  std::getline(in, line);
+  std::size_t nel = 0;
+  std::vector<std::string> els;
+  in >> nel;
+  for (std::size_t i = 0; i < nel; ++i) {
+    std::string e;
+    in >> e;
+    els.push_back(e);
+  }
+  std::size_t nrho = 0, nr = 0;
+  double drho = 0, dr = 0, cut = 0;
+  if (!(in >> nrho >> drho >> nr >> dr >> cut)) throw Error(s.potential.file + ":5: malformed setfl header");
+  std::vector<double> mass(nel);
+  const std::size_t per = nrho + (s.potential.style == "eam/fs" ? nel : 1) * nr;
+  for (std::size_t e = 0; e < nel; ++e) {
+    double z = 0, a = 0, skip = 0;
+    std::string lat;
+    if (!(in >> z >> mass[e] >> a >> lat)) throw Error(s.potential.file + ": malformed element block " + std::to_string(e + 1));
+    for (std::size_t k = 0; k < per; ++k) in >> skip;
+  }
+  std::vector<double> out;
+  for (const auto& el : s.potential.elements) {
+    const auto it = std::find(els.begin(), els.end(), el);
+    if (it == els.end()) throw Error(s.potential.file + ": no element " + el);
+    out.push_back(mass[static_cast<std::size_t>(it - els.begin())]);
+  }
+  return out;
+}
 }  // namespace
+
+std::vector<double> lammps_masses(const md::MdSpec& s) {
+  if (s.potential.style.rfind("eam", 0) != 0) return s.masses;
+  const auto m = eam_file_masses(s);
+  for (std::size_t t = 0; t < m.size() && t < s.masses.size(); ++t)
+    if (std::abs(m[t] - s.masses[t]) > 1e-12 * m[t])
+      warn("spec: LAMMPS takes the mass of type " + std::to_string(t + 1) + " from " + s.potential.file + " (" + brief(m[t]) +
+           "), not masses = " + brief(s.masses[t]) + " (so does cg-md's run); using the file's");
+  return m;
+}
 
 LatticeMap body_lattice(const body::Body& b, const BodyLatticeOptions& opt) {
   const std::size_t N = b.nodes();
@@ -174,11 +235,12 @@ body::AtomSet spec_atoms(const md::MdSpec& s, const std::array<std::int64_t, 3>&
   const auto periodic = a.box.periodic;
   a.box = Box::from_h(H, lo);
   a.box.periodic = periodic;
+  const std::vector<double> masses = lammps_masses(s);
   auto add = [&](const V3& x0, int type) {
     const V3 sfrac = H0.inverse() * (x0 - V3(lo[0], lo[1], lo[2]));
     const V3 x = V3(lo[0], lo[1], lo[2]) + H * sfrac;
     a.mean.insert(a.mean.end(), {x[0], x[1], x[2]});
-    a.mass.push_back(s.masses.at(static_cast<std::size_t>(type - 1)));
+    a.mass.push_back(masses.at(static_cast<std::size_t>(type - 1)));
     a.species.push_back(type);
   };
   if (s.is_chain()) {

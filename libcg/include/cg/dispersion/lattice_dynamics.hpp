@@ -44,7 +44,10 @@ struct BodyLatticeOptions {
 LatticeMap body_lattice(const body::Body& b, const BodyLatticeOptions& opt);
 ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOptions& opt);
 
-// T = 0 atoms of the spec's crystal: `cells` conventional cells per axis (strain applied as
+// The masses LAMMPS runs the spec with: pair_style eam* takes them from the potential file
+// (a warning says so when they differ from the spec's `masses`); otherwise `masses`.
+std::vector<double> lammps_masses(const md::MdSpec& spec);
+// T = 0 atoms of the spec's crystal (masses as LAMMPS uses them): `cells` conventional cells per axis (strain applied as
 // cg-md does), the potential as a TOML table. Throws UsageError for lammps.input specs.
 body::AtomSet spec_atoms(const md::MdSpec& spec, const std::array<std::int64_t, 3>& cells);
 ForceConstants analytic_force_constants(const md::MdSpec& spec);
