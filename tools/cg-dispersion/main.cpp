@@ -1,6 +1,5 @@
 // cg-dispersion: dispersion curves of crystals (lattice dynamics, MD fluctuations, spectral
 // energy density) and of PD bodies and PD runs along a Brillouin-zone path, and their comparison.
-#include <mpi.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,7 +11,6 @@
 #include <memory>
 
 #include "app/app.hpp"
-#include "app/app_mpi.hpp"
 #include "cg-dispersion/plot_script.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
@@ -73,7 +71,7 @@ int main(int argc, char** argv) {
                        cg::dispersion::sources_help() + "Path: [path] lattice (sc bcc fcc chain custom), a, path (\"G-X-W-K-G-L\"), points (200).",
                    "cg-dispersion -c dispersion.toml -o out/dispersion.csv   # + out/dispersion.h5, .<source>.band.yaml, .png");
   app.add_config();
-  app.add_output("", "CSV table (source,path,k,branch,omega,...)");
+  app.add_output("dispersion.csv", "CSV table (source,path,k,branch,omega,...)");
   std::string h5, figure, yaml_prefix;
   bool no_figure = false, no_yaml = false, print_script = false;
   app.cli().add_option("--h5", h5, "HDF5 table (default: the CSV name with .h5)");
@@ -91,9 +89,10 @@ int main(int argc, char** argv) {
         }
         if (app.config_path.empty())
           throw cg::UsageError("-c/--config: required (a [path] and at least one [source.NAME]); see --help");
-        int size = 1;
-        MPI_Comm_size(MPI_COMM_WORLD, &size);
-        if (size > 1) throw cg::UsageError("cg-dispersion runs on one MPI rank (got " + std::to_string(size) + ")");
+        // Serial: MPI starts only if LAMMPS is needed (finite displacements), on one rank.
+        for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+          if (const char* n = std::getenv(v); n && std::atoi(n) > 1)
+            throw cg::UsageError("cg-dispersion is serial; do not start it under mpirun (" + std::string(v) + "=" + n + ")");
         const cg::Config cfg = app.load_config();
         const fs::path csv = fs::absolute(app.output);
         const fs::path h5p = h5.empty() ? with_suffix(csv, ".h5") : fs::absolute(h5);
@@ -122,6 +121,5 @@ int main(int argc, char** argv) {
         cg::info("cg-dispersion: " + std::to_string(res.curves.size()) + " source(s) -> " + csv.string() + ", " + h5p.string() +
                  (no_yaml ? "" : ", " + yprefix + ".<source>.band.yaml") + (no_figure ? "" : ", " + png.string()));
         return 0;
-      },
-      cg::app::mpi_hooks());
+      });
 }

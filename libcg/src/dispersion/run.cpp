@@ -30,6 +30,7 @@ struct Context {
 struct Source {
   std::string name, kind;
   double a = 0;              // conventional lattice constant the source knows (0: none)
+  std::string units;         // known before computing ("" when only the data will tell)
   std::string lattice;       // its lattice style, when known
   std::vector<std::string> inputs;
   std::string modes_key;     // trajectory + frame selection (shared by fluctuation and sed sources)
@@ -68,6 +69,7 @@ Source lattice_dynamics(const Config& c, const std::string& p, Source s) {
     c.fail(p + "method", "'supercell' and 'displacement' belong to method = \"finite_displacement\"");
   s.a = spec.a;
   s.lattice = spec.lattice;
+  s.units = spec.units;
   s.inputs.push_back(file);
   auto cache = std::make_shared<std::optional<ForceConstants>>();
   s.compute = [spec, method, fd, cache](Context&, const std::vector<KPoint>& pts) {
@@ -168,6 +170,7 @@ Source closed_form_source(const Config& c, const std::string& p, Source s, const
   } catch (const UsageError& e) {
     c.fail(p + "micromodulus", e.what());
   }
+  s.units = cf.units;
   s.compute = [cf](Context&, const std::vector<KPoint>& pts) { return closed_form_curve(cf, pts); };
   return s;
 }
@@ -185,6 +188,7 @@ Source pd_lattice_source(const Config& c, const std::string& p, Source s, const 
   pl.volume = c.get_double(p + "volume", 0.0, Range::nonnegative());
   if (pl.horizon < pl.spacing) c.fail(p + "horizon", "is smaller than the lattice spacing (no bonds)");
   s.lattice = "sc";
+  s.units = pl.units;
   s.compute = [pl](Context&, const std::vector<KPoint>& pts) {
     const ForceConstants fc = pd_lattice_force_constants(pl);
     Curve cv = solve_bands(fc, pts);
@@ -259,6 +263,17 @@ std::string sources_help() {
 DispersionResult run_dispersion(const Config& c) {
   const std::string units = c.has("units") ? c.get_choice("units", {"lj", "metal", "real", "si"}) : "";
   std::vector<Source> sources = parse_sources(c, units);
+  // Units known from the configuration itself are checked before anything is computed.
+  const Source* first = nullptr;
+  for (const auto& s : sources) {
+    if (s.units.empty()) continue;
+    if (!units.empty() && s.units != units)
+      c.fail("source." + s.name, "is in " + s.units + " units, the configuration says units = \"" + units + "\"");
+    if (first && s.units != first->units)
+      c.fail("source." + s.name, s.units + " units differ from source '" + first->name + "' (" + first->units +
+                                     "); every source of one table must use one unit style");
+    if (!first) first = &s;
+  }
   Context ctx;
   const PathSpec ps = parse_path(c, sources);
   const int npoints = ps.npoints;
