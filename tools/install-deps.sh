@@ -2,7 +2,8 @@
 # Installs every OS package the toolchain needs on Debian 12 (bookworm), idempotently:
 # compiler, CMake, LAMMPS (library, headers, potentials, examples), Open MPI, Eigen, HDF5, FFTW,
 # GSL, GoogleTest, CLI11, toml11, OpenSSL, zlib, and Python's h5py/matplotlib/MDAnalysis for
-# figures, benchmarks and the reader checks. Uses sudo when not run as root.
+# figures, benchmarks and the reader checks, phonopy (and its YAML) for the dispersion benchmark
+# and the band.yaml check. Uses sudo when not run as root.
 set -euo pipefail
 
 packages=(
@@ -13,6 +14,7 @@ packages=(
   libgtest-dev libgmock-dev libcli11-dev libtoml11-dev libfmt-dev
   libssl-dev zlib1g-dev
   python3 python3-numpy python3-scipy python3-h5py python3-matplotlib python3-mdanalysis
+  python3-phonopy python3-yaml
   hyperfine bc
 )
 

@@ -5,3 +5,12 @@ include ../common.mk
 
 all: $(OUT)/rescaled.h5
 .PHONY: all
+
+# 6. dispersion of every stage against the chain's lattice dynamics (not part of `all`: needs
+#    matplotlib for the figure): table on stdout, out/dispersion.{csv,h5,png}, band.yaml per source
+dispersion: $(OUT)/dispersion.csv
+.PHONY: dispersion
+$(OUT)/dispersion.csv: $(OUT)/traj.h5 $(OUT)/body.h5 $(OUT)/homogenized.h5 $(OUT)/rescaled.h5 dispersion.toml
+	$(BIN)/cg-dispersion $(Q) -c dispersion.toml --set source.atoms.trajectory=$(OUT)/traj.h5 \
+	  --set source.md.trajectory=$(OUT)/traj.h5 --set source.body.file=$(OUT)/body.h5 \
+	  --set source.homogenized.file=$(OUT)/homogenized.h5 --set source.rescaled.file=$(OUT)/rescaled.h5 -o $@

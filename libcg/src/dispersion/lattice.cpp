@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "cg/core/error.hpp"
@@ -45,8 +46,8 @@ class SpatialHash {
   }
   V3 point(std::size_t i) const { return V3((*in_.x)[3 * i], (*in_.x)[3 * i + 1], (*in_.x)[3 * i + 2]); }
   V3 image(const V3& d) const { return box_.minimum_image(d); }
-  // The point of class c within tol of y, or -1.
-  long find(const V3& y, int c) const {
+  // The point of class c within tol (times `widen`) of y, or -1.
+  long find(const V3& y, int c, double widen = 1) const {
     const auto b = bins(y);
     int lo[3], hi[3];
     for (int j = 0; j < 3; ++j) {
@@ -60,16 +61,22 @@ class SpatialHash {
           const std::size_t f = flat({wrap(i0, 0), wrap(i1, 1), wrap(i2, 2)});
           for (std::size_t e = start_[f]; e < start_[f + 1]; ++e) {
             const std::size_t p = items_[e];
-            if (in_.cls[p] == c && image(y - point(p)).norm() < in_.tol) return static_cast<long>(p);
+            if (in_.cls[p] == c && image(y - point(p)).norm() < widen * in_.tol) return static_cast<long>(p);
           }
         }
     return -1;
   }
-  // True when x_i + t lands on a point of the same class for every i.
-  bool valid(const V3& t) const {
-    for (std::size_t i = 0; i < in_.cls.size(); ++i)
-      if (find(point(i) + t, in_.cls[i]) < 0) return false;
-    return true;
+  // When x_i + t lands on a point of the same class for every i: the mean matched displacement
+  // (noise-free for a periodic set: over each cycle of the induced permutation the displacements
+  // add up to a box vector), else nothing.
+  std::optional<V3> valid(const V3& t) const {
+    V3 sum = V3::Zero();
+    for (std::size_t i = 0; i < in_.cls.size(); ++i) {
+      const long j = find(point(i) + t, in_.cls[i]);
+      if (j < 0) return std::nullopt;
+      sum += t + image(point(static_cast<std::size_t>(j)) - point(i) - t);
+    }
+    return sum / static_cast<double>(in_.cls.size());
   }
 
  private:
@@ -137,8 +144,9 @@ std::vector<V3> translation_basis(const LatticeInput& in, const SpatialHash& has
     V3 r = t;
     for (const V3& q : ortho) r -= q.dot(r) * q;
     if (r.norm() <= 2 * in.tol) continue;
-    if (!hash.valid(t)) continue;
-    basis.push_back(t);
+    const auto refined = hash.valid(t);
+    if (!refined) continue;
+    basis.push_back(*refined);
     ortho.push_back(r.normalized());
     if (static_cast<int>(basis.size()) == d) break;
   }
@@ -155,7 +163,7 @@ std::size_t LatticeMap::ncells() const {
 }
 
 double default_tolerance(const Box& box, int dimension, std::size_t npoints) {
-  return 0.05 * std::pow(measure(box.h(), dimension) / static_cast<double>(std::max<std::size_t>(npoints, 1)), 1.0 / dimension);
+  return 0.15 * std::pow(measure(box.h(), dimension) / static_cast<double>(std::max<std::size_t>(npoints, 1)), 1.0 / dimension);
 }
 
 LatticeMap find_lattice(const LatticeInput& in) {
@@ -182,51 +190,64 @@ LatticeMap find_lattice(const LatticeInput& in) {
   Crystal& cr = map.crystal;
   cr.dimension = d;
   cr.cell = P;
-  // Basis sites by fractional coordinates relative to point 0, modulo the lattice.
-  const Eigen::Matrix3d Pinv = P.inverse();
-  const V3 origin = hash.point(0);
+  // Sites and cells by walking the lattice translations from point to matched point (local
+  // matches only, so a long-wave drift of noisy positions does not matter): every orbit of the
+  // translations is one basis site, a step along p_k adds e_k to the cell.
   const std::size_t N = in.cls.size();
-  map.basis = std::vector<int>(N, 0);
+  std::vector<std::vector<long>> fwd(static_cast<std::size_t>(d), std::vector<long>(N)), back = fwd;
+  for (int k = 0; k < d; ++k)
+    for (std::size_t i = 0; i < N; ++i) {
+      // the exact lattice vector may sit up to one tolerance from the noisy translation validated
+      const long j = hash.find(hash.point(i) + P.col(k), in.cls[i], 2.0);
+      if (j < 0) throw Error(in.where + ": internal error: a lattice translation lost its match");
+      fwd[static_cast<std::size_t>(k)][i] = j;
+      back[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)] = static_cast<long>(i);
+    }
+  map.basis = std::vector<int>(N, -1);
   map.cell = std::vector<Eigen::Vector3i>(N, Eigen::Vector3i::Zero());
-  std::vector<V3> frac;
   std::vector<V3> tau_sum;
   std::vector<std::size_t> nsite;
-  for (std::size_t i = 0; i < N; ++i) {
-    const V3 di = hash.image(hash.point(i) - origin);
-    const V3 s = Pinv * di;
-    int b = -1;
-    Eigen::Vector3d r = Eigen::Vector3d::Zero();
-    for (std::size_t k = 0; k < frac.size() && b < 0; ++k) {
-      r = (s - frac[k]).array().round().matrix();
-      if ((P * (s - frac[k] - r)).norm() < in.tol && in.cls[map.representative[k]] == in.cls[i]) b = static_cast<int>(k);
+  for (std::size_t i0 = 0; i0 < N; ++i0) {
+    if (map.basis[i0] >= 0) continue;
+    const int b = static_cast<int>(map.representative.size());
+    map.representative.push_back(i0);
+    const V3 ref = hash.point(i0);
+    V3 sum = V3::Zero();
+    std::size_t n = 0;
+    std::vector<std::size_t> queue{i0};
+    map.basis[i0] = b;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const std::size_t i = queue[q];
+      sum += hash.image(hash.point(i) - P * map.cell[i].cast<double>() - ref);
+      ++n;
+      for (int k = 0; k < d; ++k)
+        for (int dir : {1, -1}) {
+          const auto j = static_cast<std::size_t>((dir > 0 ? fwd : back)[static_cast<std::size_t>(k)][i]);
+          if (map.basis[j] >= 0) continue;
+          map.basis[j] = b;
+          map.cell[j] = map.cell[i];
+          map.cell[j][k] += dir;
+          queue.push_back(j);
+        }
     }
-    if (b < 0) {
-      b = static_cast<int>(frac.size());
-      frac.push_back(s);
-      r.setZero();
-      map.representative.push_back(i);
-      tau_sum.push_back(V3::Zero());
-      nsite.push_back(0);
-    }
-    map.basis[i] = b;
-    map.cell[i] = r.cast<int>();
-    tau_sum[static_cast<std::size_t>(b)] += origin + di - P * r;
-    ++nsite[static_cast<std::size_t>(b)];
+    tau_sum.push_back(ref + sum / static_cast<double>(n));
+    nsite.push_back(n);
   }
   const std::size_t nc = map.ncells();
-  for (std::size_t b = 0; b < frac.size(); ++b) {
+  for (std::size_t b = 0; b < nsite.size(); ++b) {
     if (nsite[b] != nc)
       throw Error(in.where + ": basis site " + std::to_string(b) + " is occupied " + std::to_string(nsite[b]) + " times in " +
                   std::to_string(nc) + " cells (vacancies, interstitials or atoms that left their sites?)");
-    cr.tau.push_back(tau_sum[b] / static_cast<double>(nsite[b]));
+    cr.tau.push_back(tau_sum[b]);
     cr.mass.push_back(in.mass[map.representative[b]]);
     cr.species.push_back(in.species.empty() ? 0 : in.species[map.representative[b]]);
   }
   // One point per site: (cell grid index, basis) unique.
   const CellGrid grid(map);
-  std::vector<char> seen(grid.size() * frac.size(), 0);
+  const std::size_t nb = nsite.size();
+  std::vector<char> seen(grid.size() * nb, 0);
   for (std::size_t i = 0; i < N; ++i) {
-    char& s = seen[grid.index(map.cell[i]) * frac.size() + static_cast<std::size_t>(map.basis[i])];
+    char& s = seen[grid.index(map.cell[i]) * nb + static_cast<std::size_t>(map.basis[i])];
     if (s) throw Error(in.where + ": two points sit on one lattice site (point " + std::to_string(i) + ")");
     s = 1;
   }

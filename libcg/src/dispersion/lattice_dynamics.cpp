@@ -172,15 +172,22 @@ LatticeMap body_lattice(const body::Body& b, const BodyLatticeOptions& opt) {
       const Eigen::Map<const V3> z(&b.zeta[3 * e]);
       const double VJ = b.volume[static_cast<std::size_t>(b.partner[e])];
       if (!C.allFinite() || !z.allFinite()) throw Error(opt.where + ": bond " + std::to_string(e) + " has non-finite data");
-      inv[4][I] += VJ * C.trace();
-      inv[5][I] += VJ * z.dot(C * z);
+      // only the components that take part in the dynamics (the first d)
+      const int d = b.dimension;
+      inv[4][I] += VJ * C.topLeftCorner(d, d).trace();
+      inv[5][I] += VJ * z.head(d).dot(C.topLeftCorner(d, d) * z.head(d));
       inv[6][I] += z.squaredNorm();
     }
   }
   in.cls = cluster_classes(inv, N, opt.class_tolerance);
   if (opt.cell == "box") return box_as_cell(in);
   if (opt.cell != "auto") throw UsageError(opt.where + ".cell: expected \"auto\" or \"box\", got '" + opt.cell + "'");
-  return find_lattice(in);
+  try {
+    return find_lattice(in);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + "; nodes alike up to noise (a body from finite-temperature statistics) need a larger "
+                                        "class_tolerance, e.g. 0.05, or cell = \"box\"");
+  }
 }
 
 ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOptions& opt) {
@@ -188,23 +195,61 @@ ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOption
   ForceConstants fc;
   fc.crystal = map.crystal;
   fc.crystal.units = b.units;
+  const Crystal& cr = map.crystal;
+  const Eigen::Matrix3d Pinv = cr.cell.inverse();
   const double small = 1e-12 * std::max(b.horizon, 1e-300);
-  for (std::size_t a = 0; a < map.representative.size(); ++a) {
-    const std::size_t I = map.representative[a];
+  const double tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(b.box, b.dimension, b.nodes());
+  // Phi_{a0,bR} averaged over the periods (every node's bonds; one period for a periodic body):
+  // terms keyed by (a, b, R), R from the bond vector, d = tau_b + P R - tau_a.
+  struct Acc {
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero(), sum2 = Eigen::Matrix3d::Zero();
+  };
+  std::map<std::array<long, 5>, Acc> acc;
+  for (std::size_t I = 0; I < b.nodes(); ++I) {
+    const int a = map.basis[I];
     for (auto e = static_cast<std::size_t>(b.offsets[I]); e < static_cast<std::size_t>(b.offsets[I + 1]); ++e) {
       const auto J = static_cast<std::size_t>(b.partner[e]);
       const V3 z(b.zeta[3 * e], b.zeta[3 * e + 1], b.zeta[3 * e + 2]);
       if (J == I && z.norm() <= small) continue;  // a bond to itself carries no force
+      const int bb = map.basis[J];
+      const V3 Rf = Pinv * (z - (cr.tau[static_cast<std::size_t>(bb)] - cr.tau[static_cast<std::size_t>(a)]));
+      const V3 R = Rf.array().round().matrix();
+      if ((cr.cell * (Rf - R)).norm() > 2 * tol)
+        throw Error(opt.where + ": bond " + std::to_string(e) + " of node " + std::to_string(I) +
+                    " does not join two lattice sites (zeta off the lattice by " + std::to_string((cr.cell * (Rf - R)).norm()) + ")");
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&b.C[9 * e]);
-      fc.terms.push_back({static_cast<int>(a), map.basis[J], z, -b.volume[I] * b.volume[J] * Eigen::Matrix3d(C)});
+      const Eigen::Matrix3d phi = -b.volume[I] * b.volume[J] * Eigen::Matrix3d(C);
+      auto& t = acc[{a, bb, std::lround(R[0]), std::lround(R[1]), std::lround(R[2])}];
+      t.sum += phi;
+      t.sum2 += phi.cwiseProduct(phi);
     }
   }
+  const double nc = static_cast<double>(map.ncells());
+  // masses averaged over the periods too (the same for a periodic body)
+  std::vector<double> msum(cr.nbasis(), 0.0);
+  for (std::size_t I = 0; I < b.nodes(); ++I) msum[static_cast<std::size_t>(map.basis[I])] += b.mass[I];
+  for (std::size_t a = 0; a < cr.nbasis(); ++a) fc.crystal.mass[a] = msum[a] / nc;
+  double spread = 0, biggest = 0;
+  for (const auto& [k, t] : acc) {
+    const std::size_t a = static_cast<std::size_t>(k[0]), bb = static_cast<std::size_t>(k[1]);
+    const Eigen::Matrix3d mean = t.sum / nc;
+    const V3 d = cr.tau[bb] + cr.cell * V3(static_cast<double>(k[2]), static_cast<double>(k[3]), static_cast<double>(k[4])) - cr.tau[a];
+    fc.terms.push_back({static_cast<int>(a), static_cast<int>(bb), d, mean});
+    const int dm = b.dimension;  // the components that take part in the dynamics
+    biggest = std::max(biggest, mean.topLeftCorner(dm, dm).cwiseAbs().maxCoeff());
+    const Eigen::Matrix3d var = (t.sum2 / nc - mean.cwiseProduct(mean)).cwiseMax(0.0);
+    spread = std::max(spread, var.topLeftCorner(dm, dm).cwiseSqrt().maxCoeff());
+  }
   std::ostringstream o;
-  o << b.kind << " body, " << b.nodes() << " nodes, " << map.crystal.nbasis() << " per period (" << map.ncells()
-    << " periods), Phi_IJ = -V_I V_J C_IJ";
+  o << b.kind << " body, " << b.nodes() << " nodes, " << cr.nbasis() << " per period (" << map.ncells()
+    << " periods), Phi_IJ = -V_I V_J C_IJ averaged over the periods (largest spread between periods "
+    << (biggest > 0 ? spread / biggest : 0.0) << " of the largest constant)";
   fc.description = o.str();
-  if (map.crystal.nbasis() > 64)
-    warn(opt.where + ": " + std::to_string(map.crystal.nbasis()) + " nodes per period (" + std::to_string(3 * map.crystal.nbasis()) +
+  if (biggest > 0 && spread > 1e-3 * biggest)
+    warn(opt.where + ": the bonds differ between periods by up to " + brief(spread / biggest) +
+         " of the largest constant (a body periodic only up to noise): the curve is that of the period-averaged bonds");
+  if (cr.nbasis() > 64)
+    warn(opt.where + ": " + std::to_string(cr.nbasis()) + " nodes per period (" + std::to_string(3 * cr.nbasis()) +
          "x that many branches); set class_tolerance larger if the body is periodic up to noise");
   return fc;
 }
@@ -316,7 +361,7 @@ ForceConstants finite_displacement_force_constants(const md::MdSpec& spec, const
     in.cls = type;
     in.species = type;
     for (int t : type) in.mass.push_back(tm.at(static_cast<std::size_t>(t)));
-    const double spacing = default_tolerance(in.box, in.dimension, N) / 0.05;
+    const double spacing = default_tolerance(in.box, in.dimension, N) / 0.15;  // (V/N)^(1/d)
     in.tol = 1e-4 * spacing;
     in.where = opt.where;
     const LatticeMap map = find_lattice(in);

@@ -144,11 +144,16 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
   std::size_t at_resolution = 0, failed = 0;
   double wmax = 0;
   for (std::size_t p = 0; p < m.points.size(); ++p) {
-    Mat G = Mat::Zero(static_cast<Eigen::Index>(nd), static_cast<Eigen::Index>(nd));
+    // Mode directions: the generalized eigenvectors of <w' w'^H> e = omega^2 <w w^H> e (in the
+    // harmonic limit the normal modes), normalized; unlike the eigenvectors of G alone they keep
+    // modes of different frequency apart when the run is short (G's own eigenvalues are then noisy).
+    Mat G = Mat::Zero(static_cast<Eigen::Index>(nd), static_cast<Eigen::Index>(nd)), K = G;
     for (const auto& blk : m.G) G += blk[p];
-    Eigen::SelfAdjointEigenSolver<Mat> es(0.5 * (G + G.adjoint()));
+    for (const auto& blk : m.K) K += blk[p];
+    Eigen::GeneralizedSelfAdjointEigenSolver<Mat> es(0.5 * (K + K.adjoint()), 0.5 * (G + G.adjoint()));
+    if (es.info() != Eigen::Success) throw Error("sed: the displacement covariance is not positive definite");
     for (std::size_t s = 0; s < nd; ++s) {
-      const Eigen::VectorXcd e = es.eigenvectors().col(static_cast<Eigen::Index>(nd - 1 - s));  // largest <|w|^2>: lowest omega
+      const Eigen::VectorXcd e = es.eigenvectors().col(static_cast<Eigen::Index>(s)).normalized();
       std::vector<double> power(Mp / 2 + 1, 0.0);
       for (std::size_t g = 0; g < nseg; ++g) {
         for (std::size_t t = 0; t < Mp; ++t) {

@@ -118,7 +118,7 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     if (!(m > 0) || !std::isfinite(m)) throw Error(file + ": non-positive or non-finite particle mass");
   const bool vel = opt.velocities && rd.has_velocity();
   if (keep_series && !vel) throw UsageError(file + ": the spectral energy density needs velocities in the trajectory");
-  rd.set_read_parts(vel, false);
+  rd.set_read_parts(false, false);  // pass 1 needs positions only
   const Selection sel = select_frames(opt, rd.frames());
   const int d = meta.dimension;
   TrajectoryModes tm;
@@ -126,13 +126,13 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   tm.frames = sel.frames.size();
 
   // Pass 1: mean positions with the centre-of-mass drift removed; a fixed box.
-  FrameStream stream(rd, sel.frames, N);
+  FrameStream stream1(rd, sel.frames, N);
   std::vector<double> mean(3 * N, 0.0);
   std::vector<double> times;
   Box box0;
   V3 com0 = V3::Zero();
   for (std::size_t k = 0; k < sel.frames.size(); ++k) {
-    const Frame& f = stream.get(k);
+    const Frame& f = stream1.get(k);
     for (double v : f.x)
       if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
     if (k == 0) box0 = f.box, com0 = centre_of_mass(f, meta.mass);
@@ -209,6 +209,8 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   };
   std::vector<double> field(3 * N);
   Progress bar("trajectory modes", sel.frames.size());
+  rd.set_read_parts(vel, false);
+  FrameStream stream(rd, sel.frames, N);
   for (std::size_t k = 0; k < sel.frames.size(); ++k) {
     const Frame& f = stream.get(k);
     const auto blk = static_cast<std::size_t>(k * static_cast<std::size_t>(B) / sel.frames.size());

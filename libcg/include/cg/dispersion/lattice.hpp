@@ -62,7 +62,8 @@ LatticeMap find_lattice(const LatticeInput& in);
 // The box itself as the cell (every point its own basis site): always valid, 3N branches.
 LatticeMap box_as_cell(const LatticeInput& in);
 
-// Default position tolerance: 0.05 (V/N)^(1/d), V the box measure in d dimensions.
+// Default position tolerance: 0.15 (V/N)^(1/d), V the box measure in d dimensions (well below
+// half a nearest-neighbour distance; thermal noise of mean positions is ~0.01-0.05 of it).
 double default_tolerance(const Box& box, int dimension, std::size_t npoints);
 
 struct SmithForm {

@@ -15,7 +15,9 @@
 //       thermostat times).
 //   Error bars: jackknife over `blocks` contiguous blocks of frames.
 //   Spectral energy density (SED) per branch: the mode velocity Q'_s(t) = e_s^H w'(q,t), e_s the
-//   eigenvectors of G(q); |FFT_t|^2 with a Hann window, averaged over `segments` (Welch), folded
+//   normalized modal eigenvectors (the normal modes in the harmonic limit; they keep modes of
+//   different frequency apart even when G alone is noisy); |FFT_t|^2 with a Hann window,
+//   averaged over `segments` (Welch), folded
 //   onto omega >= 0; a Lorentzian A (G/2)^2 / ((omega - omega_0)^2 + (G/2)^2) + B is fitted
 //   (Levenberg-Marquardt) around the highest peak: frequency omega_0 and linewidth (FWHM) G [1/T].
 //   Sampling: omega must stay below the Nyquist frequency pi / (sample interval).
