@@ -152,7 +152,7 @@ TEST(CgDispersion, ComparesAtomsBodiesAndClosedFormInOneCall) {
     const auto py = run("/usr/bin/python3 -c \"import yaml,sys; d=yaml.safe_load(open(sys.argv[1])); "
                         "assert d['nqpoint']==len(d['phonon'])==101; assert sum(d['segment_nqpoint'])==101\" " + y.string());
     EXPECT_EQ(py.status, 0) << py.err;
-    if (std::filesystem::exists("/usr/bin/phonopy-bandplot")) {  // phonopy's own reader and plot
+    if (s == "homogenized" && std::filesystem::exists("/usr/bin/phonopy-bandplot")) {  // phonopy's reader, 4 branches
       const auto pdf = c.d / ("bandplot." + s + ".pdf");
       const auto bp = run("cd " + c.d.path().string() + " && /usr/bin/phonopy-bandplot -o " + pdf.string() + " " + y.string());
       EXPECT_EQ(bp.status, 0) << bp.err;

@@ -219,3 +219,25 @@ TEST(dispersion_Lattice, CellGridFftEqualsDirectSum) {
   fftw_destroy_plan(plan);
   fftw_free(buf);
 }
+
+// User points: reduced coordinates of a given cell and Cartesian [1/L] give the same q.
+TEST(dispersion_Path, UserPointsReducedAndCartesian) {
+  PathSpec r;
+  r.lattice = "custom";
+  r.path = "O-A";
+  r.cell << 2.0, 0.5, 0.0,  //
+      0.0, 3.0, 0.0,        //
+      0.0, 0.0, 1.5;        // columns a1 = (2,0,0), a2 = (0.5,3,0), a3 = (0,0,1.5)
+  r.points["O"] = V3::Zero();
+  r.points["A"] = V3(0.5, 0.25, -0.1);
+  const BrillouinPath pr(r);
+  const V3 q = kTwoPi * r.cell.inverse().transpose() * r.points["A"];
+  PathSpec c = r;
+  c.coordinates = "cartesian";
+  c.points["A"] = q;
+  const BrillouinPath pc(c);
+  EXPECT_NEAR((pr.segments()[0].qb - q).norm(), 0, 1e-14);
+  EXPECT_NEAR((pc.segments()[0].qb - q).norm(), 0, 1e-14);
+  EXPECT_NEAR((pr.reduced(q) - r.points["A"]).norm(), 0, 1e-14);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.cell.col(j).dot(q), kTwoPi * r.points["A"][j], 1e-13);  // a_j . q = 2 pi kr_j
+}

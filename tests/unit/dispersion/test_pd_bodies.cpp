@@ -257,3 +257,56 @@ TEST(dispersion_Bodies, BadBodiesAreRefused) {
   b.mass[0] = -1;
   EXPECT_THROW(body_force_constants(b, BodyLatticeOptions{}), Error);
 }
+
+// Branch connection by eigenvector overlap through a crossing: a 1D body with two decoupled
+// nodes per period 2h, node 0 bonded to its images at +-2h, node 1 to its images at +-4h, has
+// omega_0^2 = (2 V C0/rho)(1 - cos 2 kappa h) and omega_1^2 = (2 V C1/rho)(1 - cos 4 kappa h),
+// which cross once before X; connected branch j follows curve j on both sides (1e-12),
+// where sorting by frequency would swap them.
+TEST(dispersion_Bodies, BranchesConnectedThroughCrossings) {
+  const double h = 1.0, rho = 1.0, C0 = 1.0, C1 = 3.0;
+  body::Body b;
+  b.units = "lj";
+  b.dimension = 1;
+  b.box.len = {2 * h, 1, 1};
+  b.box.periodic = {true, false, false};
+  b.horizon = 4 * h;
+  b.x = {0, 0.5, 0.5, h, 0.5, 0.5};
+  b.volume = {h, h};
+  b.mass = {rho * h, 2 * rho * h};  // different masses: the nodes are different sites
+  b.species = {1, 2};
+  b.offsets = {0, 2, 4};
+  for (int n = 0; n < 2; ++n)
+    for (int s : {-1, 1}) {
+      b.partner.push_back(n);
+      b.zeta.insert(b.zeta.end(), {s * (n == 0 ? 2 : 4) * h, 0, 0});
+      std::array<double, 9> c{};
+      c[0] = n == 0 ? C0 : C1;
+      b.C.insert(b.C.end(), c.begin(), c.end());
+    }
+  PathSpec ps;
+  ps.lattice = "custom";
+  ps.cell = 2 * h * Eigen::Matrix3d::Identity();
+  ps.path = "A-X";
+  ps.points["A"] = V3(0.02, 0, 0);  // start off q = 0, where both branches are degenerate zeros
+  ps.points["X"] = V3(0.5, 0, 0);
+  const auto pts = BrillouinPath(ps).sample(301);
+  const Curve c = solve_bands(body_force_constants(b, BodyLatticeOptions{}), pts);
+  ASSERT_EQ(c.nbranch, 2u);
+  const double m0 = rho * h, m1 = 2 * rho * h;
+  int crossings = 0;
+  double prev = 0;
+  for (std::size_t p = 0; p < pts.size(); ++p) {
+    const double k = pts[p].q[0];
+    const double w0 = std::sqrt(2 * h * h * C0 / m0 * (1 - std::cos(2 * k * h)));
+    const double w1 = std::sqrt(2 * h * h * C1 / m1 * (1 - std::cos(4 * k * h)));
+    // branch order at the first point is ascending; identify which curve each branch follows there
+    const bool first_is_0 = std::sqrt(2 * h * h * C0 / m0 * (1 - std::cos(2 * pts[0].q[0] * h))) <
+                            std::sqrt(2 * h * h * C1 / m1 * (1 - std::cos(4 * pts[0].q[0] * h)));
+    EXPECT_NEAR(c.w(p, first_is_0 ? 0 : 1), w0, 1e-12 * 4) << "k " << k;
+    EXPECT_NEAR(c.w(p, first_is_0 ? 1 : 0), w1, 1e-12 * 4) << "k " << k;
+    if (p > 0 && (w0 - w1) * prev < 0) ++crossings;
+    prev = w0 - w1;
+  }
+  EXPECT_EQ(crossings, 1);
+}
