@@ -154,6 +154,52 @@ std::vector<V3> translation_basis(const LatticeInput& in, const SpatialHash& has
     throw Error(in.where + ": internal error: the box vectors are not valid translations (inconsistent periodic box)");
   return basis;
 }
+// Sites and cells by walking the lattice translations from point to matched point (local
+// matches only, so a long-wave drift of noisy positions does not matter): every orbit of the
+// translations is one basis site, a step along p_k adds e_k to the cell. Returns per site the
+// mean position tau_b and the number of points.
+void walk_sites(const LatticeInput& in, const SpatialHash& hash, const Eigen::Matrix3d& P, LatticeMap& map,
+                std::vector<V3>& tau_sum, std::vector<std::size_t>& nsite) {
+  const int d = in.dimension;
+  const std::size_t N = in.cls.size();
+  std::vector<std::vector<long>> fwd(static_cast<std::size_t>(d), std::vector<long>(N)), back = fwd;
+  for (int k = 0; k < d; ++k)
+    for (std::size_t i = 0; i < N; ++i) {
+      // the exact lattice vector may sit up to one tolerance from the noisy translation validated
+      const long j = hash.find(hash.point(i) + P.col(k), in.cls[i], 2.0);
+      if (j < 0) throw Error(in.where + ": internal error: a lattice translation lost its match");
+      fwd[static_cast<std::size_t>(k)][i] = j;
+      back[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)] = static_cast<long>(i);
+    }
+  map.basis = std::vector<int>(N, -1);
+  map.cell = std::vector<Eigen::Vector3i>(N, Eigen::Vector3i::Zero());
+  for (std::size_t i0 = 0; i0 < N; ++i0) {
+    if (map.basis[i0] >= 0) continue;
+    const int b = static_cast<int>(map.representative.size());
+    map.representative.push_back(i0);
+    const V3 ref = hash.point(i0);
+    V3 sum = V3::Zero();
+    std::size_t n = 0;
+    std::vector<std::size_t> queue{i0};
+    map.basis[i0] = b;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const std::size_t i = queue[q];
+      sum += hash.image(hash.point(i) - P * map.cell[i].cast<double>() - ref);
+      ++n;
+      for (int k = 0; k < d; ++k)
+        for (int dir : {1, -1}) {
+          const auto j = static_cast<std::size_t>((dir > 0 ? fwd : back)[static_cast<std::size_t>(k)][i]);
+          if (map.basis[j] >= 0) continue;
+          map.basis[j] = b;
+          map.cell[j] = map.cell[i];
+          map.cell[j][k] += dir;
+          queue.push_back(j);
+        }
+    }
+    tau_sum.push_back(ref + sum / static_cast<double>(n));
+    nsite.push_back(n);
+  }
+}
 }  // namespace
 
 double Crystal::cell_measure() const { return measure(cell, dimension); }
@@ -190,49 +236,10 @@ LatticeMap find_lattice(const LatticeInput& in) {
   Crystal& cr = map.crystal;
   cr.dimension = d;
   cr.cell = P;
-  // Sites and cells by walking the lattice translations from point to matched point (local
-  // matches only, so a long-wave drift of noisy positions does not matter): every orbit of the
-  // translations is one basis site, a step along p_k adds e_k to the cell.
-  const std::size_t N = in.cls.size();
-  std::vector<std::vector<long>> fwd(static_cast<std::size_t>(d), std::vector<long>(N)), back = fwd;
-  for (int k = 0; k < d; ++k)
-    for (std::size_t i = 0; i < N; ++i) {
-      // the exact lattice vector may sit up to one tolerance from the noisy translation validated
-      const long j = hash.find(hash.point(i) + P.col(k), in.cls[i], 2.0);
-      if (j < 0) throw Error(in.where + ": internal error: a lattice translation lost its match");
-      fwd[static_cast<std::size_t>(k)][i] = j;
-      back[static_cast<std::size_t>(k)][static_cast<std::size_t>(j)] = static_cast<long>(i);
-    }
-  map.basis = std::vector<int>(N, -1);
-  map.cell = std::vector<Eigen::Vector3i>(N, Eigen::Vector3i::Zero());
   std::vector<V3> tau_sum;
   std::vector<std::size_t> nsite;
-  for (std::size_t i0 = 0; i0 < N; ++i0) {
-    if (map.basis[i0] >= 0) continue;
-    const int b = static_cast<int>(map.representative.size());
-    map.representative.push_back(i0);
-    const V3 ref = hash.point(i0);
-    V3 sum = V3::Zero();
-    std::size_t n = 0;
-    std::vector<std::size_t> queue{i0};
-    map.basis[i0] = b;
-    for (std::size_t q = 0; q < queue.size(); ++q) {
-      const std::size_t i = queue[q];
-      sum += hash.image(hash.point(i) - P * map.cell[i].cast<double>() - ref);
-      ++n;
-      for (int k = 0; k < d; ++k)
-        for (int dir : {1, -1}) {
-          const auto j = static_cast<std::size_t>((dir > 0 ? fwd : back)[static_cast<std::size_t>(k)][i]);
-          if (map.basis[j] >= 0) continue;
-          map.basis[j] = b;
-          map.cell[j] = map.cell[i];
-          map.cell[j][k] += dir;
-          queue.push_back(j);
-        }
-    }
-    tau_sum.push_back(ref + sum / static_cast<double>(n));
-    nsite.push_back(n);
-  }
+  walk_sites(in, hash, P, map, tau_sum, nsite);
+  const std::size_t N = in.cls.size();
   const std::size_t nc = map.ncells();
   for (std::size_t b = 0; b < nsite.size(); ++b) {
     if (nsite[b] != nc)

@@ -14,6 +14,7 @@
 #include "cg/core/config.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
+#include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/md/lammps_session.hpp"
 #include "cg/md/run.hpp"
@@ -330,26 +331,79 @@ md::MdSpec spec_from_trajectory(const std::string& path) {
   }
 }
 
+namespace {
+// Central differences of LAMMPS' forces for atom `id` (1-based) moved by +-h along each of the
+// first d axes: dF[alpha][3 j + beta] = -(F_j beta(+h) - F_j beta(-h)) / (2h) = Phi_{a alpha, j beta}.
+std::vector<std::vector<double>> force_columns(md::LammpsSession& lmp, std::size_t id, int d, double h, Progress& bar) {
+  lmp.command("group cg_fd id " + std::to_string(id));
+  std::vector<std::vector<double>> dF(static_cast<std::size_t>(d));
+  for (int al = 0; al < d; ++al) {
+    auto move = [&](double dx) {
+      V3 m = V3::Zero();
+      m[al] = dx;
+      lmp.command("displace_atoms cg_fd move " + num(m[0]) + " " + num(m[1]) + " " + num(m[2]) + " units box");
+      lmp.command("run 0 post no");
+      return lmp.gather_double("f", 3);
+    };
+    const auto Fp = move(h);
+    const auto Fm = move(-2 * h);
+    move(h);
+    auto& col = dF[static_cast<std::size_t>(al)];
+    col.resize(Fp.size());
+    for (std::size_t k = 0; k < Fp.size(); ++k) col[k] = -(Fp[k] - Fm[k]) / (2 * h);
+    bar.tick();
+  }
+  lmp.command("group cg_fd delete");
+  return dF;
+}
+
+// Terms of basis site a (atom i) from its force columns: the on-site block is kept for the sum
+// rule report; every other atom at its shortest image(s) in the supercell.
+void add_site_terms(ForceConstants& fc, std::size_t a, std::size_t i, const std::vector<std::vector<double>>& dF,
+                    const std::vector<double>& x, const Box& box, const LatticeMap& map) {
+  const int d = static_cast<int>(dF.size());
+  const std::size_t N = x.size() / 3;
+  auto block = [&](std::size_t j) {
+    Eigen::Matrix3d phi = Eigen::Matrix3d::Zero();
+    for (int al = 0; al < d; ++al)
+      for (int be = 0; be < 3; ++be) phi(al, be) = dF[static_cast<std::size_t>(al)][3 * j + static_cast<std::size_t>(be)];
+    return phi;
+  };
+  fc.onsite_raw.resize(map.representative.size(), Eigen::Matrix3d::Zero());
+  fc.onsite_raw[a] = block(i);
+  // Atoms out of range differ only by summation-order round-off (~1e-16 / h): dropped.
+  const double floor = 1e-11 * fc.onsite_raw[a].norm();
+  const V3 xa(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+  for (std::size_t j = 0; j < N; ++j) {
+    if (j == i) continue;
+    const Eigen::Matrix3d phi = block(j);
+    if (phi.norm() <= floor) continue;
+    const auto imgs = shortest_images(box, d, V3(x[3 * j], x[3 * j + 1], x[3 * j + 2]) - xa);
+    for (const auto& dv : imgs) fc.terms.push_back({static_cast<int>(a), map.basis[j], dv, phi / static_cast<double>(imgs.size())});
+  }
+}
+}  // namespace
+
 ForceConstants finite_displacement_force_constants(const md::MdSpec& spec, const FdOptions& opt) {
   if (!spec.input_file.empty())
     throw UsageError(opt.where + ": lammps.input specs set up their own system; finite displacements need the [lattice] keys");
-  md::MdSpec s = spec;
+  md::MdSpec s = spec;  // the crystal at rest: no thermostat, no velocities
   s.ensemble = "nve";
   s.temperature = 0;
-  for (int j = 0; j < 3; ++j)
-    if (opt.supercell[static_cast<std::size_t>(j)] > 0) s.replicate[static_cast<std::size_t>(j)] = opt.supercell[static_cast<std::size_t>(j)];
+  for (std::size_t j = 0; j < 3; ++j)
+    if (opt.supercell[j] > 0) s.replicate[j] = opt.supercell[j];
   ensure_mpi();
   const fs::path tmp = fs::temp_directory_path();
   const std::string stem = "cg-dispersion-" + std::to_string(::getpid());
-  const fs::path data = tmp / (stem + ".data"), log = tmp / (stem + ".lammps.log");
-  md::write_system_data(s, data);
+  const fs::path log = tmp / (stem + ".lammps.log");  // kept when LAMMPS fails (its exit note names it)
   ForceConstants fc;
   {
+    io::AtomicOutput data(tmp / (stem + ".data"));  // never committed: removed on any exit
+    md::write_system_data(s, data.temp_path());
     md::LammpsSession lmp(MPI_COMM_SELF, log.string(), false);
-    lmp.commands(md::setup_commands(s, data.string()));
+    lmp.commands(md::setup_commands(s, data.temp_path().string()));
     lmp.commands(s.extra_commands);
     lmp.command("run 0 post no");
-    fs::remove(data);
     const auto N = static_cast<std::size_t>(lmp.natoms());
     const std::vector<double> x = lmp.gather_double("x", 3);
     const std::vector<int> type = lmp.gather_int("type", 1);
@@ -366,48 +420,12 @@ ForceConstants finite_displacement_force_constants(const md::MdSpec& spec, const
     in.where = opt.where;
     const LatticeMap map = find_lattice(in);
     const double h = opt.displacement > 0 ? opt.displacement : 1e-3 * spacing;
-    const int d = in.dimension;
     fc.crystal = map.crystal;
     fc.crystal.units = s.units;
-    Progress bar("finite displacements", map.representative.size() * static_cast<std::size_t>(d));
+    Progress bar("finite displacements", map.representative.size() * static_cast<std::size_t>(in.dimension));
     for (std::size_t a = 0; a < map.representative.size(); ++a) {
       const std::size_t i = map.representative[a];
-      lmp.command("group cg_fd id " + std::to_string(i + 1));
-      std::vector<double> dF(3 * N * 3, 0.0);  // [alpha][j][beta]
-      for (int al = 0; al < d; ++al) {
-        auto move = [&](double dx) {
-          V3 m = V3::Zero();
-          m[al] = dx;
-          lmp.command("displace_atoms cg_fd move " + num(m[0]) + " " + num(m[1]) + " " + num(m[2]) + " units box");
-          lmp.command("run 0 post no");
-          return lmp.gather_double("f", 3);
-        };
-        const auto Fp = move(h);
-        const auto Fm = move(-2 * h);
-        move(h);
-        for (std::size_t k = 0; k < 3 * N; ++k) dF[static_cast<std::size_t>(al) * 3 * N + k] = -(Fp[k] - Fm[k]) / (2 * h);
-        bar.tick();
-      }
-      lmp.command("group cg_fd delete");
-      fc.onsite_raw.resize(map.representative.size(), Eigen::Matrix3d::Zero());
-      const V3 xa(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-      auto block = [&](std::size_t j) {
-        Eigen::Matrix3d phi = Eigen::Matrix3d::Zero();
-        for (int al = 0; al < d; ++al)
-          for (int be = 0; be < 3; ++be) phi(al, be) = dF[static_cast<std::size_t>(al) * 3 * N + 3 * j + static_cast<std::size_t>(be)];
-        return phi;
-      };
-      fc.onsite_raw[a] = block(i);
-      // Atoms out of range differ only by summation-order round-off (~1e-16 / h): dropped.
-      const double floor = 1e-11 * fc.onsite_raw[a].norm();
-      for (std::size_t j = 0; j < N; ++j) {
-        if (j == i) continue;
-        const Eigen::Matrix3d phi = block(j);
-        if (phi.norm() <= floor) continue;
-        const auto imgs = shortest_images(in.box, d, V3(x[3 * j], x[3 * j + 1], x[3 * j + 2]) - xa);
-        for (const auto& dv : imgs)
-          fc.terms.push_back({static_cast<int>(a), map.basis[j], dv, phi / static_cast<double>(imgs.size())});
-      }
+      add_site_terms(fc, a, i, force_columns(lmp, i + 1, in.dimension, h, bar), x, in.box, map);
     }
     bar.done();
     std::ostringstream o;

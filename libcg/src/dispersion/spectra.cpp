@@ -129,6 +129,73 @@ Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator) 
   return c;
 }
 
+namespace {
+// Welch power spectrum of one mode velocity Q'(t) = e^H w'(t): `nseg` Hann segments of M frames,
+// each zero-padded to Mp, |FFT|^2 folded onto k = 0 .. Mp/2 (omega >= 0).
+class ModeSpectrum {
+ public:
+  ModeSpectrum(std::size_t M, std::size_t Mp, std::size_t nseg) : M_(M), Mp_(Mp), nseg_(nseg), buf_(fftw_alloc_complex(Mp)) {
+    plan_ = fftw_plan_dft_1d(static_cast<int>(Mp), buf_, buf_, FFTW_FORWARD, FFTW_ESTIMATE);
+  }
+  ~ModeSpectrum() {
+    fftw_destroy_plan(plan_);
+    fftw_free(buf_);
+  }
+  ModeSpectrum(const ModeSpectrum&) = delete;
+  ModeSpectrum& operator=(const ModeSpectrum&) = delete;
+  std::vector<double> operator()(const std::vector<cplx>& series, const Eigen::VectorXcd& e) {
+    const auto nd = static_cast<std::size_t>(e.size());
+    std::vector<double> power(Mp_ / 2 + 1, 0.0);
+    for (std::size_t g = 0; g < nseg_; ++g) {
+      for (std::size_t t = 0; t < Mp_; ++t) {
+        cplx v = 0;
+        if (t < M_) {
+          const cplx* row = &series[(g * M_ + t) * nd];
+          for (std::size_t j = 0; j < nd; ++j) v += std::conj(e[static_cast<Eigen::Index>(j)]) * row[j];
+          v *= 0.5 * (1 - std::cos(2 * kPi * static_cast<double>(t) / static_cast<double>(M_)));  // Hann
+        }
+        buf_[t][0] = v.real();
+        buf_[t][1] = v.imag();
+      }
+      fftw_execute(plan_);
+      for (std::size_t k = 0; k <= Mp_ / 2; ++k) {
+        power[k] += buf_[k][0] * buf_[k][0] + buf_[k][1] * buf_[k][1];
+        if (k > 0 && k < Mp_ - k) power[k] += buf_[Mp_ - k][0] * buf_[Mp_ - k][0] + buf_[Mp_ - k][1] * buf_[Mp_ - k][1];
+      }
+    }
+    return power;
+  }
+
+ private:
+  std::size_t M_, Mp_, nseg_;
+  fftw_complex* buf_;
+  fftw_plan plan_ = nullptr;
+};
+
+struct Peak {
+  double omega = 0, width = 0, sigma = 0;
+  bool fitted = false;
+};
+// The highest peak (k >= 1) fitted by a Lorentzian over the bins above 5% of it (at least
+// +-3 resolution bins); dw the padded bin, res = pad dw the resolution [1/T].
+Peak fit_peak(const std::vector<double>& power, double dw, double res, std::size_t pad) {
+  const auto kstar = static_cast<std::size_t>(std::max_element(power.begin() + 1, power.end()) - power.begin());
+  std::size_t lo = kstar, hi = kstar;
+  while (lo > 1 && (power[lo - 1] > 0.05 * power[kstar] || kstar - lo < 3 * pad)) --lo;
+  while (hi + 1 < power.size() && (power[hi + 1] > 0.05 * power[kstar] || hi - kstar < 3 * pad)) ++hi;
+  std::vector<double> x, y;
+  for (std::size_t k = lo; k <= hi; ++k) {
+    x.push_back(static_cast<double>(k) * dw / res);  // in resolution units
+    y.push_back(power[k] / power[kstar]);
+  }
+  Eigen::Vector4d par(1.0, static_cast<double>(kstar) * dw / res, 1.5, 0.0);
+  double sig = 0;
+  if (fit_lorentzian(x, y, par, &sig) && par[1] > x.front() && par[1] < x.back())
+    return {par[1] * res, par[2] * res, sig * res, true};
+  return {static_cast<double>(kstar) * dw, std::numeric_limits<double>::quiet_NaN(), res, false};
+}
+}  // namespace
+
 Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
   if (m.wdot.empty()) throw Error("sed: internal error: no velocity series");
   const std::size_t F = m.frames, nseg = static_cast<std::size_t>(std::max(1, opt.segments));
@@ -138,8 +205,7 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
   c.linewidth.assign(c.omega.size(), 0.0);
   const double dw = 2 * kPi / (static_cast<double>(Mp) * m.sample_dt), res = 2 * kPi / (static_cast<double>(M) * m.sample_dt);
   const double nyquist = kPi / m.sample_dt;
-  fftw_complex* buf = fftw_alloc_complex(Mp);
-  fftw_plan plan = fftw_plan_dft_1d(static_cast<int>(Mp), buf, buf, FFTW_FORWARD, FFTW_ESTIMATE);
+  ModeSpectrum spectrum(M, Mp, nseg);
   const std::size_t nd = c.nbranch;
   std::size_t at_resolution = 0, failed = 0;
   double wmax = 0;
@@ -152,64 +218,20 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
     for (const auto& blk : m.K) K += blk[p];
     Eigen::GeneralizedSelfAdjointEigenSolver<Mat> es(0.5 * (K + K.adjoint()), 0.5 * (G + G.adjoint()));
     if (es.info() != Eigen::Success) throw Error("sed: the displacement covariance is not positive definite");
+    std::vector<Peak> peaks;
     for (std::size_t s = 0; s < nd; ++s) {
-      const Eigen::VectorXcd e = es.eigenvectors().col(static_cast<Eigen::Index>(s)).normalized();
-      std::vector<double> power(Mp / 2 + 1, 0.0);
-      for (std::size_t g = 0; g < nseg; ++g) {
-        for (std::size_t t = 0; t < Mp; ++t) {
-          cplx v = 0;
-          if (t < M) {
-            const cplx* row = &m.wdot[p][(g * M + t) * nd];
-            for (std::size_t j = 0; j < nd; ++j) v += std::conj(e[static_cast<Eigen::Index>(j)]) * row[j];
-            v *= 0.5 * (1 - std::cos(2 * kPi * static_cast<double>(t) / static_cast<double>(M)));  // Hann
-          }
-          buf[t][0] = v.real();
-          buf[t][1] = v.imag();
-        }
-        fftw_execute(plan);
-        for (std::size_t k = 0; k <= Mp / 2; ++k) {
-          power[k] += buf[k][0] * buf[k][0] + buf[k][1] * buf[k][1];
-          if (k > 0 && k < Mp - k) power[k] += buf[Mp - k][0] * buf[Mp - k][0] + buf[Mp - k][1] * buf[Mp - k][1];
-        }
-      }
-      const auto kstar = static_cast<std::size_t>(std::max_element(power.begin() + 1, power.end()) - power.begin());
-      std::size_t lo = kstar, hi = kstar;
-      while (lo > 1 && (power[lo - 1] > 0.05 * power[kstar] || kstar - lo < 3 * pad)) --lo;
-      while (hi + 1 < power.size() && (power[hi + 1] > 0.05 * power[kstar] || hi - kstar < 3 * pad)) ++hi;
-      std::vector<double> x, y;
-      for (std::size_t k = lo; k <= hi; ++k) {
-        x.push_back(static_cast<double>(k) * dw / res);  // in resolution units
-        y.push_back(power[k] / power[kstar]);
-      }
-      Eigen::Vector4d par(1.0, static_cast<double>(kstar) * dw / res, 1.5, 0.0);
-      double sig = 0;
-      const bool ok = fit_lorentzian(x, y, par, &sig) && par[1] > x.front() && par[1] < x.back();
-      const std::size_t at = p * nd + s;
-      if (ok) {
-        c.omega[at] = par[1] * res;
-        c.linewidth[at] = par[2] * res;
-        c.omega_error[at] = sig * res;
-        if (par[2] < 2.0) ++at_resolution;
-      } else {
-        c.omega[at] = static_cast<double>(kstar) * dw;
-        c.linewidth[at] = std::numeric_limits<double>::quiet_NaN();
-        c.omega_error[at] = res;
-        ++failed;
-      }
-      wmax = std::max(wmax, c.omega[at]);
+      peaks.push_back(fit_peak(spectrum(m.wdot[p], es.eigenvectors().col(static_cast<Eigen::Index>(s)).normalized()), dw, res, pad));
+      if (!peaks.back().fitted) ++failed;
+      else if (peaks.back().width < 2 * res) ++at_resolution;
+      wmax = std::max(wmax, peaks.back().omega);
     }
-    // Branches ascending at each point.
-    std::vector<std::size_t> order(nd);
-    for (std::size_t s = 0; s < nd; ++s) order[s] = s;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return c.omega[p * nd + a] < c.omega[p * nd + b]; });
-    std::vector<double> w(nd), lw(nd), er(nd);
-    for (std::size_t s = 0; s < nd; ++s) w[s] = c.omega[p * nd + order[s]], lw[s] = c.linewidth[p * nd + order[s]], er[s] = c.omega_error[p * nd + order[s]];
-    std::copy(w.begin(), w.end(), c.omega.begin() + static_cast<std::ptrdiff_t>(p * nd));
-    std::copy(lw.begin(), lw.end(), c.linewidth.begin() + static_cast<std::ptrdiff_t>(p * nd));
-    std::copy(er.begin(), er.end(), c.omega_error.begin() + static_cast<std::ptrdiff_t>(p * nd));
+    std::sort(peaks.begin(), peaks.end(), [](const Peak& a, const Peak& b) { return a.omega < b.omega; });  // ascending bands
+    for (std::size_t s = 0; s < nd; ++s) {
+      c.omega[p * nd + s] = peaks[s].omega;
+      c.linewidth[p * nd + s] = peaks[s].width;
+      c.omega_error[p * nd + s] = peaks[s].sigma;
+    }
   }
-  fftw_destroy_plan(plan);
-  fftw_free(buf);
   std::ostringstream o;
   o << "SED: " << nseg << " Hann segment(s) of " << M << " frames (resolution 2 pi/T = " << res << ", Nyquist " << nyquist
     << "), Lorentzian fits; " << at_resolution << " of " << c.omega.size() << " linewidths below 2 resolution bins (resolution-limited)";

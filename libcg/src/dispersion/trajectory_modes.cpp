@@ -107,6 +107,98 @@ V3 centre_of_mass(const Frame& f, const std::vector<double>& m) {
 }
 }  // namespace
 
+namespace {
+struct MeanPass {
+  std::vector<double> mean;  // 3N unwrapped mean positions, centre-of-mass drift removed [L]
+  Box box;
+  V3 com0 = V3::Zero();      // centre of mass of the first frame
+  double dt = 0;             // time between the frames used
+};
+
+// Pass 1: mean positions; the box must stay fixed and the frames equally spaced in time.
+MeanPass mean_positions(const io::H5mdReader& rd, const Selection& sel, const std::string& file) {
+  const auto& m = rd.meta().mass;
+  const std::size_t N = m.size();
+  FrameStream stream(rd, sel.frames, N);
+  MeanPass mp;
+  mp.mean.assign(3 * N, 0.0);
+  std::vector<double> times;
+  for (std::size_t k = 0; k < sel.frames.size(); ++k) {
+    const Frame& f = stream.get(k);
+    for (double v : f.x)
+      if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
+    if (k == 0) mp.box = f.box, mp.com0 = centre_of_mass(f, m);
+    else if (!same_box(f.box, mp.box))
+      throw UsageError(file + ": the box changes at frame " + std::to_string(sel.frames[k]) +
+                       "; phonons from a trajectory need a fixed box (NVE, NVT or Langevin, not NPT/NPH)");
+    const V3 shift = centre_of_mass(f, m) - mp.com0;
+    for (std::size_t i = 0; i < N; ++i) {
+      const V3 x = f.unwrapped(i) - shift;
+      for (int c = 0; c < 3; ++c) mp.mean[3 * i + static_cast<std::size_t>(c)] += x[c];
+    }
+    times.push_back(f.time);
+  }
+  for (double& v : mp.mean) v /= static_cast<double>(sel.frames.size());
+  mp.dt = times[1] - times[0];
+  for (std::size_t k = 1; k < times.size(); ++k)
+    if (std::abs(times[k] - times[k - 1] - mp.dt) > 1e-6 * std::abs(mp.dt))
+      throw UsageError(file + ": frames are not equally spaced in time (frame " + std::to_string(sel.frames[k]) + ")");
+  if (!(mp.dt > 0)) throw Error(file + ": frame times do not increase");
+  return mp;
+}
+
+// Path points commensurate with the box and their grid frequencies, without q = 0 and the
+// reciprocal lattice vectors of the crystal (no fluctuation there).
+void commensurate_points(const BrillouinPath& path, const Box& box, const Crystal& cr, const CellGrid& grid,
+                         std::vector<KPoint>& pts, std::vector<std::size_t>& gidx, const std::string& file) {
+  const int d = cr.dimension;
+  const Eigen::Matrix3d Pt = cr.cell.transpose();
+  for (const auto& p : path.commensurate(box.h(), d)) {
+    const V3 r = Pt * p.q / kTwoPi;
+    bool lattice_vector = true;
+    for (int j = 0; j < d; ++j) lattice_vector = lattice_vector && std::abs(r[j] - std::round(r[j])) < 1e-7;
+    std::size_t idx = 0;
+    if (lattice_vector || !grid.frequency(p.q, idx)) continue;
+    pts.push_back(p);
+    gidx.push_back(idx);
+  }
+  if (pts.empty())
+    throw UsageError(file + ": no wave vector of the path (other than q = 0) is commensurate with the box; use a larger box");
+}
+
+// A per-atom field (3N, mass-weighted) to its normal coordinates at the chosen points:
+// out[p][b d + alpha] = Nc^-1/2 sum_R f_{R b alpha} e^{-i q_p.(R + tau_b)}, one FFT per (b, alpha).
+class ModeTransform {
+ public:
+  ModeTransform(const LatticeMap& map, const CellGrid& grid, const std::vector<KPoint>& pts, std::vector<std::size_t> gidx)
+      : map_(map), fft_(grid.shape()), gidx_(std::move(gidx)), cell_(map.cell.size()) {
+    const Crystal& cr = map.crystal;
+    const double norm = 1.0 / std::sqrt(static_cast<double>(grid.size()));
+    phase_.assign(pts.size(), std::vector<cplx>(cr.nbasis()));
+    for (std::size_t p = 0; p < pts.size(); ++p)
+      for (std::size_t b = 0; b < cr.nbasis(); ++b) phase_[p][b] = std::polar(norm, -pts[p].q.dot(cr.tau[b]));
+    for (std::size_t i = 0; i < cell_.size(); ++i) cell_[i] = grid.index(map.cell[i]);
+  }
+  void operator()(const std::vector<double>& field, std::vector<Eigen::VectorXcd>& out) {
+    const int d = map_.crystal.dimension;
+    for (std::size_t b = 0; b < map_.crystal.nbasis(); ++b)
+      for (int a = 0; a < d; ++a) {
+        for (std::size_t i = 0; i < cell_.size(); ++i)
+          if (static_cast<std::size_t>(map_.basis[i]) == b) fft_.set(cell_[i], field[3 * i + static_cast<std::size_t>(a)]);
+        fft_.run();
+        for (std::size_t p = 0; p < gidx_.size(); ++p)
+          out[p][static_cast<Eigen::Index>(b * static_cast<std::size_t>(d)) + a] = fft_.out(gidx_[p]) * phase_[p][b];
+      }
+  }
+
+ private:
+  const LatticeMap& map_;
+  GridFft fft_;
+  std::vector<std::size_t> gidx_, cell_;
+  std::vector<std::vector<cplx>> phase_;
+};
+}  // namespace
+
 TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& path, const TrajectoryOptions& opt,
                                  bool keep_series) {
   io::H5mdReader rd(file);
@@ -118,105 +210,51 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     if (!(m > 0) || !std::isfinite(m)) throw Error(file + ": non-positive or non-finite particle mass");
   const bool vel = opt.velocities && rd.has_velocity();
   if (keep_series && !vel) throw UsageError(file + ": the spectral energy density needs velocities in the trajectory");
-  rd.set_read_parts(false, false);  // pass 1 needs positions only
   const Selection sel = select_frames(opt, rd.frames());
+  const std::size_t F = sel.frames.size();
   const int d = meta.dimension;
   TrajectoryModes tm;
   tm.units = meta.units;
-  tm.frames = sel.frames.size();
-
-  // Pass 1: mean positions with the centre-of-mass drift removed; a fixed box.
-  FrameStream stream1(rd, sel.frames, N);
-  std::vector<double> mean(3 * N, 0.0);
-  std::vector<double> times;
-  Box box0;
-  V3 com0 = V3::Zero();
-  for (std::size_t k = 0; k < sel.frames.size(); ++k) {
-    const Frame& f = stream1.get(k);
-    for (double v : f.x)
-      if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
-    if (k == 0) box0 = f.box, com0 = centre_of_mass(f, meta.mass);
-    else if (!same_box(f.box, box0))
-      throw UsageError(file + ": the box changes at frame " + std::to_string(sel.frames[k]) +
-                       "; phonons from a trajectory need a fixed box (NVE, NVT or Langevin, not NPT/NPH)");
-    const V3 shift = centre_of_mass(f, meta.mass) - com0;
-    for (std::size_t i = 0; i < N; ++i) {
-      const V3 x = f.unwrapped(i) - shift;
-      for (int c = 0; c < 3; ++c) mean[3 * i + static_cast<std::size_t>(c)] += x[c];
-    }
-    times.push_back(f.time);
-  }
-  for (double& v : mean) v /= static_cast<double>(sel.frames.size());
-  tm.sample_dt = times[1] - times[0];
-  for (std::size_t k = 1; k < times.size(); ++k)
-    if (std::abs(times[k] - times[k - 1] - tm.sample_dt) > 1e-6 * std::abs(tm.sample_dt))
-      throw UsageError(file + ": frames are not equally spaced in time (frame " + std::to_string(sel.frames[k]) + ")");
-  if (!(tm.sample_dt > 0)) throw Error(file + ": frame times do not increase");
+  tm.frames = F;
+  rd.set_read_parts(false, false);  // pass 1 needs positions only
+  const MeanPass mp = mean_positions(rd, sel, file);
+  tm.sample_dt = mp.dt;
 
   LatticeInput in;
-  in.box = box0;
+  in.box = mp.box;
   in.dimension = d;
-  in.x = &mean;
+  in.x = &mp.mean;
   in.cls.assign(meta.species.begin(), meta.species.end());
   in.species = in.cls;
   in.mass = meta.mass;
-  in.tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(box0, d, N);
+  in.tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(mp.box, d, N);
   in.where = file;
   tm.map = find_lattice(in);
   const CellGrid grid(tm.map);
-  const Crystal& cr = tm.map.crystal;
-  const std::size_t nb = cr.nbasis(), nd = nb * static_cast<std::size_t>(d), Nc = grid.size();
-  const Eigen::Matrix3d Pt = cr.cell.transpose();
-
-  // Path points commensurate with the box, without q = 0 and reciprocal lattice vectors.
   std::vector<std::size_t> gidx;
-  for (const auto& p : path.commensurate(box0.h(), d)) {
-    const V3 r = Pt * p.q / kTwoPi;
-    bool lattice_vector = true;
-    for (int j = 0; j < d; ++j) lattice_vector = lattice_vector && std::abs(r[j] - std::round(r[j])) < 1e-7;
-    std::size_t idx = 0;
-    if (lattice_vector || !grid.frequency(p.q, idx)) continue;
-    tm.points.push_back(p);
-    gidx.push_back(idx);
-  }
-  if (tm.points.empty())
-    throw UsageError(file + ": no wave vector of the path (other than q = 0) is commensurate with the box; use a larger box");
-  const std::size_t P = tm.points.size();
-  std::vector<std::vector<cplx>> phase(P, std::vector<cplx>(nb));
-  for (std::size_t p = 0; p < P; ++p)
-    for (std::size_t b = 0; b < nb; ++b) phase[p][b] = std::polar(1.0 / std::sqrt(static_cast<double>(Nc)), -tm.points[p].q.dot(cr.tau[b]));
-  std::vector<std::size_t> cell_of(N);
-  for (std::size_t i = 0; i < N; ++i) cell_of[i] = grid.index(tm.map.cell[i]);
+  commensurate_points(path, mp.box, tm.map.crystal, grid, tm.points, gidx, file);
+  const std::size_t P = tm.points.size(), nd = tm.map.crystal.nbasis() * static_cast<std::size_t>(d);
+  ModeTransform transform(tm.map, grid, tm.points, gidx);
 
-  // Pass 2: Fourier amplitudes per frame, accumulated per block.
-  const int B = std::max(1, std::min<int>(opt.blocks, static_cast<int>(sel.frames.size())));
-  tm.G.assign(static_cast<std::size_t>(B), std::vector<Eigen::MatrixXcd>(P, Eigen::MatrixXcd::Zero(static_cast<Eigen::Index>(nd), static_cast<Eigen::Index>(nd))));
+  // Pass 2: normal coordinates per frame, outer products summed per block of frames.
+  const auto B = static_cast<std::size_t>(std::max(1, std::min<int>(opt.blocks, static_cast<int>(F))));
+  const auto ndi = static_cast<Eigen::Index>(nd);
+  tm.G.assign(B, std::vector<Eigen::MatrixXcd>(P, Eigen::MatrixXcd::Zero(ndi, ndi)));
   tm.K = tm.G;
-  tm.block_frames.assign(static_cast<std::size_t>(B), 0);
-  if (keep_series) tm.wdot.assign(P, std::vector<cplx>(sel.frames.size() * nd));
-  GridFft fft(grid.shape());
-  std::vector<Eigen::VectorXcd> w(P, Eigen::VectorXcd(static_cast<Eigen::Index>(nd))), wd = w;
-  const UnitSystem& us = cg::units(meta.units);
-  double kinetic = 0;
-  auto transform = [&](const std::vector<double>& field, std::vector<Eigen::VectorXcd>& out) {
-    for (std::size_t b = 0; b < nb; ++b)
-      for (int a = 0; a < d; ++a) {
-        for (std::size_t i = 0; i < N; ++i)
-          if (static_cast<std::size_t>(tm.map.basis[i]) == b) fft.set(cell_of[i], field[3 * i + static_cast<std::size_t>(a)]);
-        fft.run();
-        for (std::size_t p = 0; p < P; ++p) out[p][static_cast<Eigen::Index>(b * static_cast<std::size_t>(d)) + a] = fft.out(gidx[p]) * phase[p][b];
-      }
-  };
+  tm.block_frames.assign(B, 0);
+  if (keep_series) tm.wdot.assign(P, std::vector<cplx>(F * nd));
+  std::vector<Eigen::VectorXcd> w(P, Eigen::VectorXcd(ndi)), wd = w;
   std::vector<double> field(3 * N);
-  Progress bar("trajectory modes", sel.frames.size());
+  double kinetic = 0;
+  Progress bar("trajectory modes", F);
   rd.set_read_parts(vel, false);
   FrameStream stream(rd, sel.frames, N);
-  for (std::size_t k = 0; k < sel.frames.size(); ++k) {
+  for (std::size_t k = 0; k < F; ++k) {
     const Frame& f = stream.get(k);
-    const auto blk = static_cast<std::size_t>(k * static_cast<std::size_t>(B) / sel.frames.size());
-    const V3 shift = centre_of_mass(f, meta.mass) - com0;
+    const std::size_t blk = k * B / F;
+    const V3 shift = centre_of_mass(f, meta.mass) - mp.com0;
     for (std::size_t i = 0; i < N; ++i) {
-      const V3 u = f.unwrapped(i) - shift - V3(mean[3 * i], mean[3 * i + 1], mean[3 * i + 2]);
+      const V3 u = f.unwrapped(i) - shift - V3(mp.mean[3 * i], mp.mean[3 * i + 1], mp.mean[3 * i + 2]);
       for (int c = 0; c < 3; ++c) field[3 * i + static_cast<std::size_t>(c)] = std::sqrt(meta.mass[i]) * u[c];
     }
     transform(field, w);
@@ -237,10 +275,10 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     bar.tick();
   }
   bar.done();
-  if (vel) tm.kT = kinetic * us.mvv2e / (static_cast<double>(sel.frames.size()) * static_cast<double>(d) * static_cast<double>(N - 1));
+  if (vel) tm.kT = kinetic * cg::units(meta.units).mvv2e / (static_cast<double>(F) * d * static_cast<double>(N - 1));
   std::ostringstream o;
-  o << file << ": " << sel.frames.size() << " frames every " << tm.sample_dt << " time units, " << N << " particles on "
-    << Nc << " cells x " << nb << " sites (lattice found from mean positions), " << P << " commensurate path points";
+  o << file << ": " << F << " frames every " << tm.sample_dt << " time units, " << N << " particles on " << grid.size()
+    << " cells x " << tm.map.crystal.nbasis() << " sites (lattice found from mean positions), " << P << " commensurate path points";
   if (vel) o << ", kinetic k_B T = " << tm.kT;
   tm.notes.push_back(o.str());
   return tm;

@@ -6,10 +6,15 @@
 //
 // find_lattice: the translations t that map every point onto a point of the same class (within
 // tol [L], through the box's periodicity) form a lattice containing the box vectors. Its
-// successive minima (shortest valid t, shortest one independent of it, ...) are a basis of it
-// in d <= 3 dimensions, so P is built from them; every point is then assigned a basis site b and
-// integer cell r with |x - (tau_b + P r)| < tol (modulo the box). Cost: O(N) per tested
-// translation with a spatial hash; invalid translations fail at their first unmatched point.
+// successive minima (shortest valid t, shortest one independent of it by more than 2 tol, ...)
+// are a basis of it in d <= 3 dimensions, so P is built from them (each refined to the mean
+// matched displacement, exact for a periodic set even when positions are noisy, then snapped to
+// H = P M). Sites and cells come from walking the matched translations point to point (an orbit
+// is a basis site b, a step along p_k adds e_k to the cell r), so a long-wave drift of noisy mean
+// positions does not matter; tau_b is the mean of x - P r over the site. Every site must be
+// occupied once per cell; 16 or more points with no translation smaller than the box are
+// refused (defects or disorder). Cost: O(N) per tested translation with a spatial hash
+// (invalid translations fail at their first unmatched point), O(N d) for the walk.
 //
 // Smith normal form U M V = D = diag(d_0, d_1, d_2) (U, V unimodular): r -> s = U r mod D is an
 // isomorphism of the box's cells onto a d_0 x d_1 x d_2 grid, so a field over the cells is
