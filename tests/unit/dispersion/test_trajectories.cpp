@@ -12,6 +12,7 @@
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/pd_analytic.hpp"
 #include "cg/dispersion/trajectory_modes.hpp"
+#include "cg/io/h5md.hpp"
 #include "support/testing.hpp"
 
 using namespace cg;
@@ -205,9 +206,8 @@ contact = false
   EXPECT_LT(fl.max_rel, 0.02);
 }
 
-// Bad trajectories: a file that is not H5MD, a selection beyond the frames, no velocities for
-// the SED (cg-md with velocities off is not possible, so an NPT run's changing box is used for
-// the fixed-box check).
+// Bad trajectories: a file that is not H5MD, an NPT run's changing box (phonons need a fixed
+// box), a selection beyond the frames; and the range reader against the frame reader.
 TEST(dispersion_Md, BadTrajectoriesAreRefused) {
   TempDir d;
   d.write("not.h5", "plain text");
@@ -242,4 +242,21 @@ seed = 3
   }
   to.first = 100;
   EXPECT_THROW(trajectory_modes(traj, path("fcc", 1.5874), to, false), UsageError);
+  // io::H5mdReader::frames_into (the range reader the analysis streams with) returns exactly the
+  // frames frame_into does: positions, images, velocities, the changing NPT box, step and time.
+  io::H5mdReader rd(traj);
+  std::vector<Frame> block;
+  rd.frames_into(1, 3, block);
+  ASSERT_EQ(block.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Frame one = rd.frame(1 + k);
+    EXPECT_EQ(block[k].x, one.x);
+    EXPECT_EQ(block[k].v, one.v);
+    EXPECT_EQ(block[k].image, one.image);
+    EXPECT_EQ(block[k].step, one.step);
+    EXPECT_EQ(block[k].time, one.time);
+    EXPECT_EQ(block[k].box.h(), one.box.h());
+    EXPECT_EQ(block[k].box.lo, one.box.lo);
+  }
+  EXPECT_THROW(rd.frames_into(3, 5, block), Error);  // beyond the last frame
 }
