@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "cg/body/body.hpp"
+#include "cg/body/body_io.hpp"
 #include "cg/core/config.hpp"
 #include "cg/core/error.hpp"
 #include "cg/dispersion/lattice_dynamics.hpp"
@@ -14,6 +16,7 @@
 #include "cg/dispersion/trajectory_modes.hpp"
 #include "cg/io/h5md.hpp"
 #include "support/testing.hpp"
+#include "unit/potential/lammps_ref.hpp"
 
 using namespace cg;
 using namespace cg::dispersion;
@@ -259,4 +262,54 @@ seed = 3
     EXPECT_EQ(block[k].box.lo, one.box.lo);
   }
   EXPECT_THROW(rd.frames_into(3, 5, block), Error);  // beyond the last frame
+}
+
+// A body the pipeline builds, run by cg-pd with its own linearized bonds (linear_tensor: the
+// full micromodulus tensor): fcc LJ at T = 0 (a = 1.5496, lj/cut 2.5, 4 x 4 x 4 cells), the
+// atomistic body written by cg-body's library, Langevin tau = 50 at T = 1e-4 for 20000 steps of
+// dt = 0.005 (a frame every 10). The SED and the modal estimator of the run at the commensurate
+// fcc path points match the Bloch analysis of the same body.h5 within 2%.
+TEST(dispersion_Pd, BodyRunWithItsOwnBondsMatchesItsBlochCurve) {
+  TempDir d;
+  const double a = 1.5496;
+  char lat[64];
+  std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (a * a * a));
+  const auto ref = cg::testing::run_lammps({"units lj", "atom_style atomic", "boundary p p p", lat, "region box block 0 4 0 4 0 4",
+                                            "create_box 1 box", "create_atoms 1 box", "mass 1 1.0", "pair_style lj/cut 2.5",
+                                            "pair_coeff * * 1.0 1.0"});
+  body::AtomSet atoms;
+  atoms.units = "lj";
+  atoms.box = ref.box;
+  atoms.mean = ref.x;
+  atoms.covariance.assign(9 * ref.natoms(), 0.0);
+  atoms.mass.assign(ref.natoms(), 1.0);
+  atoms.species = ref.type;
+  atoms.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+  const body::Body b = body::build_body(atoms);
+  body::write_body(d / "body.h5", b, io::make_provenance("test", {"test"}));
+  d.write("pd.toml", "units = \"lj\"\n[body]\nsource = \"body_h5\"\nfile = \"" + (d / "body.h5").string() + R"("
+[model]
+name = "linear_tensor"
+[run]
+dt = 0.005
+steps = 20000
+dump_every = 10
+thermo_every = 20000
+ensemble = "langevin"
+temperature = 1e-4
+tau = 50.0
+seed = 7
+contact = false
+)");
+  const std::string traj = run_tool("cg-pd", d, "pd.toml", "pd.h5");
+  const ForceConstants fc = body_force_constants(b, BodyLatticeOptions{});
+  TrajectoryOptions to;
+  const TrajectoryModes m = trajectory_modes(traj, path("fcc", a), to, true);
+  ASSERT_GE(m.points.size(), 5u);
+  SedOptions so;
+  so.segments = 8;
+  const Deviation sd = deviation(sed_curve(m, so), fc), fl = deviation(fluctuation_curve(m, "modal"), fc);
+  std::printf("linear_tensor body run: %zu points, SED max rel %.4f, modal max rel %.4f\n", m.points.size(), sd.max_rel, fl.max_rel);
+  EXPECT_LT(sd.max_rel, 0.02);
+  EXPECT_LT(fl.max_rel, 0.02);
 }
