@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
                    "Homogenize a PD body (THEORY.md section 3): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
                    "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
                    "energy of every homogeneous deformation are kept exactly.\n"
-                   "Keys: spacing (required; one value or one per dimension) [L], weighting.kind (tophat, cosine,\n"
+                   "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind (tophat, cosine,\n"
                    "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
                    "default = spacing), weighting.s / weighting.phi (table on s in [0,1]), method (auto, fft, direct),\n"
                    "quadrature (5).",
@@ -44,8 +44,13 @@ int main(int argc, char** argv) {
         cfg.fail(key, "needs 1 or " + std::to_string(dim) + " values for a " + std::to_string(dim) + "D body");
       return v;
     };
-    if (!cfg.has("spacing")) cfg.fail("spacing", "required: the node spacing of the homogenized body");
-    const std::vector<double> spacing = per_dim("spacing", {});
+    const auto h0 = cg::homogenize::default_spacing(in);
+    const std::vector<double> spacing = per_dim("spacing", std::vector<double>(h0.begin(), h0.begin() + dim));
+    if (!cfg.has("spacing")) {
+      std::string t;
+      for (const double h : spacing) t += (t.empty() ? "" : ", ") + std::to_string(h);
+      cg::info("cg-homogenize: spacing = " + t + " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
+    }
     const std::string kind = cfg.get_choice("weighting.kind", cg::homogenize::Weighting::kinds(), "cosine");
     const std::vector<double> region = per_dim("weighting.region", spacing);
     std::vector<double> ts, tg;

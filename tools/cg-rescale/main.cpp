@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
                    "Rescale the horizon of a homogenized PD body (THEORY.md section 4): eps = delta/delta',\n"
                    "W'(Y) = W(E_eps Y), bond-based C'(xi') = eps^(d+2) C(eps xi'). Prints (and with --parameters\n"
                    "writes) the PMB constant c, LPS K and G and, with fracture_energy G0, the critical stretch s0.\n"
-                   "Keys: horizon (new delta', required) [L], fracture_energy (G0) [E/L^2], area (1D cross-section,\n"
+                   "Keys: horizon (new delta', default twice the body's) [L], fracture_energy (G0) [E/L^2], area (1D cross-section,\n"
                    "1) [L^2], quadrature (5).",
                    "cg-rescale hom.h5 --set horizon=4.8 --set fracture_energy=0.5 -o body3.h5");
   app.add_config();
@@ -27,13 +27,14 @@ int main(int argc, char** argv) {
   return app.run(argc, argv, [&]() -> int {
     const cg::Config cfg = app.load_config();
     cg::rescale::RescaleOptions opt;
-    if (!cfg.has("horizon")) cfg.fail("horizon", "required: the new horizon delta'");
-    opt.horizon = cfg.get_double("horizon", cg::Range::positive());
+    const cg::body::Body in = cg::body::read_body(input);
+    opt.horizon = cfg.get_double("horizon", 2 * in.horizon, cg::Range::positive());
+    if (!cfg.has("horizon"))
+      cg::info("cg-rescale: horizon = " + std::to_string(opt.horizon) + " (default: twice the body's, " + std::to_string(in.horizon) + ")");
     opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
     const double G0 = cfg.get_double("fracture_energy", 0.0, cg::Range::nonnegative());
     const double area = cfg.get_double("area", 1.0, cg::Range::positive());
     cfg.reject_unknown();
-    const cg::body::Body in = cg::body::read_body(input);
     const cg::body::Body out = cg::rescale::rescale_body(in, opt);
     const auto p = cg::rescale::pd_parameters(out, G0, area);
     auto prov = app.provenance(cfg);

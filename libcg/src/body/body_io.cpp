@@ -325,6 +325,13 @@ Box bounding_box(const Body& b) {
 }
 }  // namespace
 
+std::string read_body_units(const std::filesystem::path& path) {
+  if (!h5::is_hdf5(path)) throw Error(path.string() + ": not an HDF5 file");
+  h5::File f = h5::File::open_read(path);
+  if (!f.root().has_attr("units")) throw Error(path.string() + ":/@units: missing (lj, metal, real or si)");
+  return f.root().attr_string("units");
+}
+
 Body read_body(const std::filesystem::path& path) {
   const std::string p = path.string();
   if (!std::filesystem::exists(path)) throw Error(p + ": no such file");

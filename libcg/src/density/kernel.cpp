@@ -135,7 +135,23 @@ Kernel::Kernel(KernelType t, double radius, std::array<double, 3> lengths, doubl
   gauss_legendre(quadrature, gl_x_, gl_w_);
 }
 
-Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::array<double, 3>& box) {
+double Kernel::default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms, int dimension) {
+  const int d = std::clamp(dimension, 1, 3);
+  double measure = 1;
+  for (int k = 0; k < d; ++k) measure *= h(k, k);  // upper-triangular box: the diagonal's product
+  double R = 1.5 * std::pow(measure / static_cast<double>(std::max<std::size_t>(atoms, 1)), 1.0 / d);
+  // The narrowest width of the box across each periodic direction (the distance between the
+  // opposite faces): |det h| / |cross of the other two edges|.
+  const double V = std::abs(h.determinant());
+  for (int k = 0; k < 3; ++k)
+    if (periodic[static_cast<std::size_t>(k)] && k < d) {
+      const Eigen::Vector3d c = h.col((k + 1) % 3).cross(h.col((k + 2) % 3));
+      R = std::min(R, (1 - 1e-9) * 0.5 * V / c.norm());
+    }
+  return R;
+}
+
+Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::array<double, 3>& box, double default_radius) {
   const std::string tname = cfg.get_string(p + "type", "quartic_sphere");
   KernelType t;
   try {
@@ -145,7 +161,8 @@ Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::a
   }
   double R = 0, sigma = 0;
   std::array<double, 3> L{0, 0, 0};
-  if (t != KernelType::cell) R = cfg.get_double(p + "radius", Range::positive());
+  if (t != KernelType::cell)
+    R = default_radius > 0 ? cfg.get_double(p + "radius", default_radius, Range::positive()) : cfg.get_double(p + "radius", Range::positive());
   const int q = static_cast<int>(cfg.get_int(p + "quadrature", 8, Range::between(1, 64)));
   switch (t) {
     case KernelType::cubic_cylinder:

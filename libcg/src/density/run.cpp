@@ -153,7 +153,10 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
 
   const Frame f0 = rd.frame(sp.first);
   const Box& b0 = f0.box;
-  Kernel K = Kernel::from_config(cfg, "kernel.", b0.len);
+  const double R0 = Kernel::default_radius(b0.h(), b0.periodic, N, meta.dimension);
+  Kernel K = Kernel::from_config(cfg, "kernel.", b0.len, R0);
+  if (!cfg.has("kernel.radius") && K.type() != KernelType::cell && rank == 0)
+    info("cg-density: kernel.radius = " + std::to_string(K.radius()) + " (default: 1.5 x the mean atomic spacing (V/N)^(1/d))");
   K.check_fits(b0.h(), b0.periodic, cfg.where(K.type() == KernelType::cell ? "kernel.half_widths" : "kernel.radius"));
 
   Sampling S;
@@ -252,6 +255,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   if (kde_n > 0 && rank == 0) stats.enable_kde(kde_n, kde_hw, kde_b);
   std::vector<double> sum(P * static_cast<std::size_t>(C), 0.0);
   Eigen::Matrix3d hsum = Eigen::Matrix3d::Zero();
+
   Eigen::Vector3d losum = Eigen::Vector3d::Zero();
   std::vector<std::int64_t> steps;
   std::vector<double> times;
@@ -305,6 +309,7 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
       if (mono_axis >= 0)
         for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
       hsum += fr.box.h();
+
       losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);
       steps.push_back(fr.step);
       times.push_back(fr.time);
@@ -377,6 +382,20 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     par.write_scalar<double>("timestep", meta.timestep, u.unit(Dim::time));
     par.write_scalar<std::int64_t>("dimension", meta.dimension);
     par.write_scalar<std::int64_t>("frames_used", static_cast<std::int64_t>(sp.count));
+    // The mean of the frames' recorded temperatures (what the statistics describe; cg-body keeps it).
+    if (rd.has_thermo()) {
+      const auto T = rd.observable("temperature");
+      double tsum = 0;
+      std::size_t tn = 0;
+      for (std::size_t q = 0; q < sp.count; ++q) {
+        const std::size_t fi = sp.first + q * sp.stride;
+        if (fi < T.size() && std::isfinite(T[fi])) {
+          tsum += T[fi];
+          ++tn;
+        }
+      }
+      if (tn > 0) par.write_scalar<double>("temperature", tsum / static_cast<double>(tn), u.unit(Dim::temperature));
+    }
     par.write_scalar<std::int64_t>("first_frame", static_cast<std::int64_t>(sp.first));
     par.write_scalar<std::int64_t>("frame_stride", static_cast<std::int64_t>(sp.stride));
   }

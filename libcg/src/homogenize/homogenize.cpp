@@ -30,6 +30,24 @@ std::string class_key(const FamilyBond& b, double q) {
   return s.str();
 }
 
+}  // namespace
+
+std::array<double, 3> default_spacing(const Body& in) {
+  const int dim = in.dimension;
+  double measure = 1;
+  for (int d = 0; d < dim; ++d) measure *= in.box.len[static_cast<std::size_t>(d)];
+  const double per_node = dim == 3 ? 4.0 : 2.0;
+  const double target = std::pow(per_node * measure / static_cast<double>(in.nodes()), 1.0 / dim);
+  std::array<double, 3> h{0, 0, 0};
+  for (int d = 0; d < dim; ++d) {
+    const double L = in.box.len[static_cast<std::size_t>(d)];
+    h[static_cast<std::size_t>(d)] = L / static_cast<double>(std::max(1L, std::lround(L / target)));
+  }
+  return h;
+}
+
+namespace {
+
 Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
   if (in.box.triclinic()) throw UsageError("cg-homogenize: triclinic boxes are not supported (orthogonal grids only)");
   Grid g;

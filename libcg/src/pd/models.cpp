@@ -222,6 +222,8 @@ class LinearTensor final : public Model {
   bool bond_loop_contact() const override { return true; }
   std::size_t bytes() const override { return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double); }
   std::size_t classes() const { return table_.size() / kernels::kTensorStride; }
+  // Bonds whose xi, f0 and C agree to this fraction of the largest magnitude of each share a class.
+  static constexpr double kClassTolerance = 1e-12;
   // f0_node_ = sum over the intact bonds of each node of V_J f0 (f0 of the bond from that node).
   void reference_forces(const Bonds& b, const ForceInput& in);
   // k_i = sum_j V_j |C_ij|_2 (largest eigenvalue magnitude of the class's C).
@@ -236,26 +238,17 @@ class LinearTensor final : public Model {
   kernels::Scratch sc_;
 };
 
+// The stored bonds' data (symmetrized entries), then classes of bonds whose data agree to
+// kClassTolerance of each quantity's largest magnitude (xi, f0, C: the round-off by which
+// equal bonds of a crystal or a grid body differ); a class takes its first bond's values.
 void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
   if (b.origin.size() != 2 * b.size()) throw Error("model linear_tensor: the bonds were not taken from the body");
-  struct Hash {
-    std::size_t operator()(const std::array<double, kernels::kTensorStride>& a) const {
-      std::size_t h = 1469598103934665603ULL;
-      for (double v : a) {
-        std::uint64_t u;
-        std::memcpy(&u, &v, sizeof u);
-        h = (h ^ u) * 1099511628211ULL;
-      }
-      return h;
-    }
-  };
-  std::unordered_map<std::array<double, kernels::kTensorStride>, std::int32_t, Hash> index;
-  cls_.resize(b.size());
-  std::vector<double> rows;  // kTensorStride per class
+  constexpr std::size_t S = kernels::kTensorStride;
+  std::vector<double> data(S * b.size());
   for (std::size_t q = 0; q < b.size(); ++q) {
     // Entry i -> j (fw) and its mirror j -> i (rv); a missing one counts 0.
     const std::int64_t fw = b.origin[2 * q], rv = b.origin[2 * q + 1];
-    std::array<double, kernels::kTensorStride> t{};
+    double* t = &data[S * q];
     double C[3][3] = {};
     for (const std::int64_t e : {fw, rv}) {
       if (e < 0) continue;
@@ -269,13 +262,34 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
                         (rv >= 0 ? body.f0[3 * static_cast<std::size_t>(rv) + d] : 0.0));
     }
     t[6] = C[0][0]; t[7] = C[1][1]; t[8] = C[2][2]; t[9] = C[0][1]; t[10] = C[0][2]; t[11] = C[1][2];
-    for (double& v : t) v = v == 0.0 ? 0.0 : v;  // -0 and +0: one class
-    const auto [it, fresh] = index.try_emplace(t, static_cast<std::int32_t>(index.size()));
-    if (fresh) rows.insert(rows.end(), t.begin(), t.end());
+  }
+  // Quanta: kClassTolerance of the largest |xi|, |f0| and |C| component.
+  double scale[3] = {0, 0, 0};
+  for (std::size_t k = 0; k < data.size(); ++k) scale[std::min<std::size_t>(k % S / 3, 2)] = std::max(scale[std::min<std::size_t>(k % S / 3, 2)], std::abs(data[k]));
+  double quantum[S];
+  for (std::size_t k = 0; k < S; ++k) {
+    const double sc = scale[std::min<std::size_t>(k / 3, 2)];
+    quantum[k] = sc > 0 ? kClassTolerance * sc : 1.0;
+  }
+  struct Hash {
+    std::size_t operator()(const std::array<std::int64_t, S>& a) const {
+      std::size_t h = 1469598103934665603ULL;
+      for (const std::int64_t v : a) h = (h ^ static_cast<std::uint64_t>(v)) * 1099511628211ULL;
+      return h;
+    }
+  };
+  std::unordered_map<std::array<std::int64_t, S>, std::int32_t, Hash> index;
+  cls_.resize(b.size());
+  std::vector<double> rows;  // S per class
+  for (std::size_t q = 0; q < b.size(); ++q) {
+    std::array<std::int64_t, S> key{};
+    for (std::size_t k = 0; k < S; ++k) key[k] = std::llround(data[S * q + k] / quantum[k]);
+    const auto [it, fresh] = index.try_emplace(key, static_cast<std::int32_t>(index.size()));
+    if (fresh) rows.insert(rows.end(), data.begin() + static_cast<std::ptrdiff_t>(S * q), data.begin() + static_cast<std::ptrdiff_t>(S * (q + 1)));
     cls_[q] = it->second;
   }
   // Column-major for the kernels (laws/tensor.hpp).
-  const std::size_t nc = index.size(), S = kernels::kTensorStride;
+  const std::size_t nc = index.size();
   table_.resize(rows.size());
   for (std::size_t c = 0; c < nc; ++c)
     for (std::size_t k = 0; k < S; ++k) table_[k * nc + c] = rows[S * c + k];

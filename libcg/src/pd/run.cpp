@@ -35,9 +35,13 @@ std::string fmt(double v) {
 
 RunPlan plan_from_config(const Config& cfg) {
   RunPlan plan;
-  const std::string units = cfg.get_string("units", "si");
-  if (!is_unit_style(units)) cfg.fail("units", "unknown unit style '" + units + "' (lj, metal, real, si)");
   const std::string src = cfg.get_choice("body.source", {"lammps_data", "body_h5", "lattice"});
+  // A body.h5 carries its units (the run's by default); the others are in `units` (default si).
+  std::string body_units;
+  if (src == "body_h5" && cfg.has("body.file") && std::filesystem::exists(cfg.get_string("body.file")))
+    body_units = body::read_body_units(cfg.get_string("body.file"));
+  const std::string units = cfg.get_string("units", body_units.empty() ? "si" : body_units);
+  if (!is_unit_style(units)) cfg.fail("units", "unknown unit style '" + units + "' (lj, metal, real, si)");
   Body body;
   if (src == "lattice") {
     body = lattice_body(cfg, "body", units);
@@ -73,15 +77,20 @@ RunPlan plan_from_config(const Config& cfg) {
   sort_morton(body);
   auto model = make_model(cfg, "model", body);
   Options o;
-  o.dt = cfg.get_double("run.dt", Range::positive());
-  plan.steps = cfg.get_int("run.steps", Range::nonnegative());
+  // Without run.dt the step is a fifth of the stable estimate (set below, once the bonds exist).
+  const bool auto_dt = !cfg.has("run.dt");
+  o.dt = auto_dt ? 1.0 : cfg.get_double("run.dt", Range::positive());
+  plan.steps = cfg.get_int("run.steps", 1000, Range::nonnegative());
   plan.thermo_every = cfg.get_int("run.thermo_every", 100, Range::at_least(1));
   plan.dump_every = cfg.get_int("run.dump_every", 0, Range::nonnegative());
   plan.checkpoint_every = cfg.get_int("run.checkpoint_every", 0, Range::nonnegative());
-  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph"}, "nve");
+  // A body of a temperature is run at it (Langevin) unless an ensemble is named.
+  const double body_T = body.temperature;
+  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph"}, body_T > 0 ? "langevin" : "nve");
   if (o.ensemble == "langevin") {
-    o.temperature = cfg.get_double("run.temperature", Range::nonnegative());
-    o.tau = cfg.get_double("run.tau", Range::positive());
+    o.temperature = body_T > 0 ? cfg.get_double("run.temperature", body_T, Range::nonnegative())
+                               : cfg.get_double("run.temperature", Range::nonnegative());
+    o.tau = cfg.has("run.tau") || !auto_dt ? cfg.get_double("run.tau", Range::positive()) : 0.0;  // auto: 100 dt
   }
   if (o.ensemble == "nph") {
     o.pressure = cfg.get_double("run.pressure");
@@ -139,8 +148,13 @@ RunPlan plan_from_config(const Config& cfg) {
     plan.sim->read_checkpoint(plan.restart_path);
   }
   const double dtc = plan.sim->stable_dt();
-  if (o.dt > dtc)
+  if (auto_dt) {
+    plan.sim->set_time_step(0.2 * dtc);
+    info("cg-pd: run.dt = " + fmt(0.2 * dtc) + " (default: 0.2 x the stable step estimate)" +
+         (o.ensemble == "langevin" && !cfg.has("run.tau") ? ", run.tau = 100 dt" : ""));
+  } else if (o.dt > dtc) {
     warn("run.dt = " + fmt(o.dt) + " exceeds the stable step estimate " + fmt(dtc) + " (Silling-Askari)");
+  }
   return plan;
 }
 

@@ -406,6 +406,12 @@ void Simulation::run(std::int64_t steps) {
 
 void Simulation::compute_forces_only() { forces(false, false); }
 
+void Simulation::set_time_step(double dt) {
+  if (!(dt > 0) || !std::isfinite(dt)) throw UsageError("time step must be positive and finite");
+  opt_.dt = dt;
+  if (opt_.ensemble == "langevin" && !(opt_.tau > 0)) opt_.tau = 100 * dt;
+}
+
 void Simulation::stretch_box(const std::array<double, 3>& s) {
   for (std::size_t d = 0; d < 3; ++d)
     if (!(s[d] > 0) || !std::isfinite(s[d])) throw UsageError("stretch_box: stretches must be positive and finite");

@@ -22,6 +22,8 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
 // hand-made subset docs/schemas/body.md lists (nodes only; bonds given by partners and a
 // scalar or tensor micromodulus; no family). Validates everything (validate()).
 Body read_body(const std::filesystem::path& path);
+// The unit style of a body.h5 (its root attribute units), without reading the rest.
+std::string read_body_units(const std::filesystem::path& path);
 
 // Piecewise-linear force-versus-stretch tables of the bonds of a T = 0 pair body (body.h5
 // /bonds/family and /bonds/tables; cg-pd's `table` model): empty `family` when the body has

@@ -40,8 +40,14 @@ class Kernel {
   // radius R [L]; lengths: cylinder {Lz}, bar {Ly, Lz}, cell {hx, hy, hz}; sigma for gaussian.
   Kernel(KernelType t, double radius, std::array<double, 3> lengths = {0, 0, 0}, double sigma = 0, int quadrature = 8);
   // From [kernel] keys (prefix "kernel."): type, radius, length / lengths / half_widths, sigma,
-  // quadrature. `box_len` gives defaults (cylinder Lz = lz, bar Ly = ly, Lz = lz, cell = box/2).
-  static Kernel from_config(const Config& cfg, const std::string& prefix, const std::array<double, 3>& box_len);
+  // quadrature. `box_len` gives defaults (cylinder Lz = lz, bar Ly = ly, Lz = lz, cell = box/2);
+  // default_radius > 0 is the radius when the key is absent (else it is required).
+  static Kernel from_config(const Config& cfg, const std::string& prefix, const std::array<double, 3>& box_len,
+                            double default_radius = 0);
+  // The radius cg-density takes when none is given: 1.5 (V/N)^(1/d), the atoms' mean spacing
+  // times 1.5 (a few neighbours inside the kernel), capped below half the narrowest periodic
+  // width of the box h [L] so that the kernel fits.
+  static double default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms, int dimension);
 
   KernelType type() const { return type_; }
   std::string name() const;

@@ -38,6 +38,11 @@ struct HomogenizeReport {
   body::Grid grid;
 };
 
+// The node spacing cg-homogenize takes when none is given: per used dimension d, the box
+// length divided into the whole number of cells nearest to L_d / (n V/N)^(1/dim), n = 4 atoms
+// per node in 3D (one node per cubic cell of an fcc crystal), 2 in 1D and 2D [L].
+std::array<double, 3> default_spacing(const body::Body& in);
+
 body::Body homogenize_body(const body::Body& in, const Weighting& phi, const HomogenizeOptions& opt,
                       HomogenizeReport* report = nullptr);
 

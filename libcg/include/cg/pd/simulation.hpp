@@ -122,6 +122,9 @@ class Simulation {
   double stable_dt() const;
   // Recomputes f (force density) without advancing (no bond breaking), for tests.
   void compute_forces_only();
+  // Changes the time step (before the run: cg-pd's default step comes from stable_dt()); a
+  // Langevin run without a damping time gets tau = 100 dt.
+  void set_time_step(double dt);
   // Affine stretch of the box and the positions about the box origin, x_d -> lo_d + s_d (x_d - lo_d)
   // along each axis (as NPH does isotropically); velocities unchanged. For static loading.
   void stretch_box(const std::array<double, 3>& s);
