@@ -69,11 +69,16 @@ int main(int argc, char** argv) {
                    "figure; with [compare] a table of relative errors per band is printed and stored.\n"
                    "Sources ([source.NAME] kind = ...):\n" +
                        cg::dispersion::sources_help() + "Path: [path] lattice (sc bcc fcc chain custom), a, path (\"G-X-W-K-G-L\"), points (200).",
-                   "cg-dispersion -c dispersion.toml -o out/dispersion.csv   # + out/dispersion.h5, .<source>.band.yaml, .png");
+                   "cg-dispersion traj.h5 body.h5 homogenized.h5 rescaled.h5 pd.h5 -o dispersion.csv\n"
+                   "  cg-dispersion -c dispersion.toml -o out/dispersion.csv   # + out/dispersion.h5, .<source>.band.yaml, .png");
   app.add_config();
   app.add_output("dispersion.csv", "CSV table (source,path,k,branch,omega,...)");
   std::string h5, figure, yaml_prefix;
   bool no_figure = false, no_yaml = false, print_script = false;
+  std::vector<std::string> inputs;
+  app.cli().add_option("inputs", inputs,
+                       "cg-md traj.h5 (lattice dynamics of its crystal + its fluctuations), cg-pd pd.h5, body.h5 files: "
+                       "sources named after them, compared with the crystal's lattice dynamics");
   app.cli().add_option("--h5", h5, "HDF5 table (default: the CSV name with .h5)");
   app.cli().add_option("--figure", figure, "PNG figure (default: the CSV name with .png)");
   app.cli().add_flag("--no-figure", no_figure, "do not draw the figure (no Python needed)");
@@ -87,13 +92,14 @@ int main(int argc, char** argv) {
           std::cout << cg_dispersion_tool::plot_script();
           return 0;
         }
-        if (app.config_path.empty())
-          throw cg::UsageError("-c/--config: required (a [path] and at least one [source.NAME]); see --help");
+        if (app.config_path.empty() && inputs.empty())
+          throw cg::UsageError("give trajectories and bodies to compare, or -c/--config (a [path] and [source.NAME] tables); see --help");
         // Serial: MPI starts only if LAMMPS is needed (finite displacements), on one rank.
         for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
           if (const char* n = std::getenv(v); n && std::atoi(n) > 1)
             throw cg::UsageError("cg-dispersion is serial; do not start it under mpirun (" + std::string(v) + "=" + n + ")");
-        const cg::Config cfg = app.load_config();
+        cg::Config cfg = app.load_config();
+        for (const auto& kv : cg::dispersion::sources_for_files(inputs, cfg)) cfg.apply_override(kv);
         const fs::path csv = fs::absolute(app.output);
         const fs::path h5p = h5.empty() ? with_suffix(csv, ".h5") : fs::absolute(h5);
         const fs::path png = figure.empty() ? with_suffix(csv, ".png") : fs::absolute(figure);

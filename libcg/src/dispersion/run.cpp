@@ -1,11 +1,13 @@
 #include "cg/dispersion/run.hpp"
 
+
 #include <chrono>
 #include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "cg/body/body_io.hpp"
@@ -15,6 +17,7 @@
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/pd_analytic.hpp"
 #include "cg/dispersion/trajectory_modes.hpp"
+#include "cg/io/hdf5.hpp"
 
 namespace cg::dispersion {
 namespace fs = std::filesystem;
@@ -250,6 +253,64 @@ PathSpec parse_path(const Config& c, const std::vector<Source>& sources) {
   return ps;
 }
 }  // namespace
+
+std::vector<std::string> sources_for_files(const std::vector<std::string>& files, const Config& existing) {
+  std::vector<std::string> keys;
+  std::set<std::string> taken;
+  for (const auto& n : existing.keys("source")) taken.insert(n);
+  auto q = [](const std::string& v) {
+    std::string o = "\"";
+    for (const char ch : v) o += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
+    return o + "\"";
+  };
+  auto add = [&](std::string name, const std::string& file, const std::vector<std::string>& kv) {
+    if (taken.count(name)) name = std::filesystem::path(file).stem().string();
+    for (int k = 2; taken.count(name); ++k) name = std::filesystem::path(file).stem().string() + "_" + std::to_string(k);
+    taken.insert(name);
+    for (const auto& s : kv) keys.push_back("source." + name + "." + s);
+    return name;
+  };
+  bool atoms = false;
+  double h_max = 0;  // the coarsest grid body's node spacing
+  for (const auto& f : files) {
+    if (!std::filesystem::exists(f)) throw UsageError(f + ": no such file");
+    if (!h5::is_hdf5(f)) throw UsageError(f + ": not an HDF5 file (a cg-md or cg-pd trajectory, or a body.h5)");
+    const h5::File file = h5::File::open_read(f);
+    const h5::Group& r = file.root();
+    if (r.exists("h5md")) {
+      const std::string creator = r.exists("h5md/creator") && r.has_attr("name", "h5md/creator") ? r.attr_string("name", "h5md/creator") : "";
+      if (creator == "cg-pd") {
+        add("pd_run", f, {"kind=\"fluctuation\"", "trajectory=" + q(f)});
+      } else {
+        if (!atoms && r.exists("parameters/spec")) {
+          atoms = add("atoms", f, {"kind=\"lattice_dynamics\"", "trajectory=" + q(f), "method=\"analytic\""}) == "atoms";
+        }
+        add("md", f, {"kind=\"fluctuation\"", "trajectory=" + q(f)});
+      }
+    } else if (r.has_attr("format") && r.attr_string("format") == "cg-body") {
+      // A body of finite-temperature statistics is periodic up to noise (its covariances come
+      // from a finite sample of frames): its nodes are matched with a 30% tolerance on their
+      // invariants and its bonds averaged over the periods (the tool warns how far they differ).
+      std::vector<std::string> kv{"kind=\"body\"", "file=" + q(f)};
+      if (r.has_attr("temperature") && r.attr_double("temperature") > 0) kv.push_back("class_tolerance=0.3");
+      if (r.has_attr("node_spacing")) h_max = std::max(h_max, r.attr_double("node_spacing"));
+      add(r.has_attr("kind") ? r.attr_string("kind") : "body", f, kv);
+    } else {
+      throw UsageError(f + ": neither an H5MD trajectory (cg-md, cg-pd) nor a body.h5");
+    }
+  }
+  if (atoms && !existing.has("compare")) {
+    keys.push_back("compare.reference=\"atoms\"");
+    // A grid body resolves waves up to its zone boundary pi/h; its re-discretized bonds follow the
+    // continuum to ~1% for k h <= pi/8 (fcc LJ, one node per cell): compare the long waves there.
+    if (h_max > 0) {
+      char b[64];
+      std::snprintf(b, sizeof b, "compare.k_max=%.17g", 3.141592653589793 / (8 * h_max));
+      keys.push_back(b);
+    }
+  }
+  return keys;
+}
 
 std::string sources_help() {
   return "  lattice_dynamics  spec | trajectory, method = analytic | finite_displacement, supercell, displacement\n"

@@ -219,6 +219,11 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   rd.set_read_parts(false, false);  // pass 1 needs positions only
   const MeanPass mp = mean_positions(rd, sel, file);
   tm.sample_dt = mp.dt;
+  // Fluctuations are averages over frames: fewer than 4 per jackknife block are noise, not a curve.
+  if (F < 4 * static_cast<std::size_t>(std::max(1, opt.blocks)))
+    throw UsageError(file + ": " + std::to_string(F) + " frames selected; the fluctuation and SED estimates need at least " +
+                     std::to_string(4 * std::max(1, opt.blocks)) + " (4 per jackknife block, blocks = " + std::to_string(opt.blocks) +
+                     "): write frames more often (cg-md run.sample_every, cg-pd run.dump_every)");
 
   LatticeInput in;
   in.box = mp.box;
