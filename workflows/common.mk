@@ -1,39 +1,63 @@
 # Shared rules of the workflows: each stage is one tool reading the previous stage's file, so a
-# stage reruns alone when its input or configuration changes.
-#   make            the whole chain          make BIN=/usr/local/bin    installed tools
-#   make MPIRUN="mpirun -np 2"   MD and densities on 2 ranks
+# stage reruns alone when its input or configuration changes; a rerun with nothing changed does
+# nothing; `make -j2` runs independent stages side by side.
+#   make                       the whole case          make BIN=/usr/local/bin    installed tools
+#   make MPIRUN="mpirun -np 2" MD and densities on 2 ranks
+# A stage reads its configuration file when the case has one (md.toml, density.toml, body.toml,
+# homogenize.toml, rescale.toml, pd.toml, dispersion.toml), else the tool's built-in defaults;
+# <STAGE>_SET adds --set options (e.g. MD_SET = --set run.sample_every=10).
 .DEFAULT_GOAL := all
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST)))/..)
 BIN ?= $(ROOT)/build/release/bin
 MPIRUN ?=
 OUT ?= out
 Q ?= -q
+PYTHON ?= /usr/bin/python3
 
 export OMPI_ALLOW_RUN_AS_ROOT=1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+
+# -c FILE when the case has FILE (given as an absolute path: some stages run inside $(OUT)).
+config = $(if $(wildcard $(1)),-c $(abspath $(1)))
 
 $(OUT):
 	mkdir -p $@
 
 # 1. atomistic trajectory
-$(OUT)/traj.h5: md.toml | $(OUT)
-	$(MPIRUN) $(BIN)/cg-md $(Q) -c md.toml -o $@
+$(OUT)/traj.h5: $(wildcard md.toml) | $(OUT)
+	$(MPIRUN) $(BIN)/cg-md $(Q) $(call config,md.toml) $(MD_SET) -o $@
 
 # 2. per-atom statistics and Hardy fields
-$(OUT)/density.h5: $(OUT)/traj.h5 density.toml
-	$(MPIRUN) $(BIN)/cg-density $< $(Q) -c density.toml -o $@
+$(OUT)/density.h5: $(OUT)/traj.h5 $(wildcard density.toml)
+	$(MPIRUN) $(BIN)/cg-density $< $(Q) $(call config,density.toml) $(DENSITY_SET) -o $@
 
 # 3. the statistical PD body (the potential comes from the trajectory)
-$(OUT)/body.h5: $(OUT)/density.h5 $(OUT)/traj.h5
-	$(BIN)/cg-body $< --trajectory $(OUT)/traj.h5 $(Q) -o $@
+$(OUT)/body.h5: $(OUT)/density.h5 $(OUT)/traj.h5 $(wildcard body.toml)
+	$(BIN)/cg-body $< --trajectory $(OUT)/traj.h5 $(Q) $(call config,body.toml) $(BODY_SET) -o $@
 
-# 4. homogenized on the grid of homogenize.toml
-$(OUT)/homogenized.h5: $(OUT)/body.h5 homogenize.toml
-	$(BIN)/cg-homogenize $< $(Q) -c homogenize.toml -o $@
+# 4. homogenized on a node grid
+$(OUT)/homogenized.h5: $(OUT)/body.h5 $(wildcard homogenize.toml)
+	$(BIN)/cg-homogenize $< $(Q) $(call config,homogenize.toml) $(HOMOGENIZE_SET) -o $@
 
 # 5. rescaled horizon, and the standard PD parameters at that horizon
-$(OUT)/rescaled.h5 $(OUT)/parameters.toml &: $(OUT)/homogenized.h5 rescale.toml
-	$(BIN)/cg-rescale $< $(Q) -c rescale.toml --parameters $(OUT)/parameters.toml -o $(OUT)/rescaled.h5
+$(OUT)/rescaled.h5 $(OUT)/parameters.toml &: $(OUT)/homogenized.h5 $(wildcard rescale.toml)
+	$(BIN)/cg-rescale $< $(Q) $(call config,rescale.toml) $(RESCALE_SET) --parameters $(OUT)/parameters.toml -o $(OUT)/rescaled.h5
+
+# 6. PD dynamics of the rescaled body (run in $(OUT): thermo and checkpoint files land there)
+$(OUT)/pd.h5: $(OUT)/rescaled.h5 $(wildcard pd.toml)
+	cd $(OUT) && $(BIN)/cg-pd rescaled.h5 $(Q) $(call config,pd.toml) $(PD_SET) -o pd.h5
+
+# 7. dispersion of the stages against the crystal's lattice dynamics: out/dispersion.{csv,h5,png},
+#    a band.yaml per source, the comparison table
+DISPERSION_DEPS ?= $(OUT)/traj.h5 $(OUT)/body.h5 $(OUT)/homogenized.h5 $(OUT)/rescaled.h5 $(OUT)/pd.h5
+DISPERSION_INPUTS ?= $(DISPERSION_DEPS)
+$(OUT)/dispersion.csv: $(DISPERSION_DEPS) $(wildcard dispersion.toml)
+	$(BIN)/cg-dispersion $(Q) $(call config,dispersion.toml) $(DISPERSION_INPUTS) $(DISPERSION_SET) -o $@ > $(OUT)/dispersion.txt
+
+# 8. the one-screen summary of the case
+$(OUT)/summary.txt: $(OUT)/dispersion.csv $(OUT)/pd.h5 $(ROOT)/workflows/summary.py
+	$(PYTHON) $(ROOT)/workflows/summary.py $(OUT) > $@.tmp && mv $@.tmp $@
+	@cat $@
 
 .PHONY: clean
 clean:

@@ -1,6 +1,7 @@
 #include "cg/dispersion/output.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -74,8 +75,15 @@ Comparison compare(const std::vector<Curve>& curves, const std::string& referenc
     const std::size_t nb = std::min(c.nbranch, ref.nbranch);
     std::vector<ComparisonRow> rows(nb);
     std::vector<double> sum2(nb, 0.0);
+    // A source with no point within k_max (a trajectory's commensurate wave vectors may all lie
+    // beyond it) is compared at its longest waves: the points of its smallest nonzero |q|.
+    double qmin = std::numeric_limits<double>::infinity();
+    for (const auto& pt : c.points)
+      if (pt.q.norm() > 0) qmin = std::min(qmin, pt.q.norm());
+    const double limit = k_max > 0 && qmin > k_max * (1 + 1e-12) && std::isfinite(qmin) ? qmin : k_max;
+    for (auto& row : rows) row.k_limit = limit;
     for (std::size_t p = 0; p < c.points.size(); ++p) {
-      if (k_max > 0 && c.points[p].q.norm() > k_max * (1 + 1e-12)) continue;
+      if (limit > 0 && c.points[p].q.norm() > limit * (1 + 1e-9)) continue;
       const auto wr = reference_at(ref, c.points[p]);
       if (wr.empty()) continue;
       const auto ws = sorted_at(c, p);
@@ -103,11 +111,12 @@ std::string Comparison::table() const {
   o << "relative frequency errors against '" << reference << "'"
     << (k_max > 0 ? " for |q| <= " + g(k_max, 6) : std::string(" on the whole path")) << " (band i = i-th lowest):\n";
   char line[256];
-  std::snprintf(line, sizeof line, "%-20s %5s %8s %12s %12s %12s\n", "source", "band", "points", "max_rel", "rms_rel", "k_at_max");
+  std::snprintf(line, sizeof line, "%-20s %5s %8s %12s %12s %12s %12s\n", "source", "band", "points", "max_rel", "rms_rel", "k_at_max",
+                "up_to_|q|");
   o << line;
   for (const auto& r : rows) {
-    std::snprintf(line, sizeof line, "%-20s %5zu %8zu %12.4e %12.4e %12.5g\n", r.source.c_str(), r.band, r.npoints, r.max_rel,
-                  r.rms_rel, r.k_at_max);
+    std::snprintf(line, sizeof line, "%-20s %5zu %8zu %12.4e %12.4e %12.5g %12.5g%s\n", r.source.c_str(), r.band, r.npoints, r.max_rel,
+                  r.rms_rel, r.k_at_max, r.k_limit, r.k_limit != k_max ? " (its longest waves)" : "");
     o << line;
   }
   return o.str();
@@ -201,10 +210,10 @@ void write_h5(const std::filesystem::path& file, const std::vector<Curve>& curve
     cg.set_attr("k_max", cmp->k_max);
     std::vector<std::string> src;
     std::vector<std::int64_t> band, n;
-    std::vector<double> mx, rms, kat;
+    std::vector<double> mx, rms, kat, lim;
     for (const auto& r : cmp->rows) {
       src.push_back(r.source), band.push_back(static_cast<std::int64_t>(r.band)), n.push_back(static_cast<std::int64_t>(r.npoints));
-      mx.push_back(r.max_rel), rms.push_back(r.rms_rel), kat.push_back(r.k_at_max);
+      mx.push_back(r.max_rel), rms.push_back(r.rms_rel), kat.push_back(r.k_at_max), lim.push_back(r.k_limit);
     }
     cg.write_strings("source", src);
     cg.write("band", band);
@@ -212,6 +221,7 @@ void write_h5(const std::filesystem::path& file, const std::vector<Curve>& curve
     cg.write("max_rel_error", mx);
     cg.write("rms_rel_error", rms);
     cg.write("k_at_max", kat, {static_cast<hsize_t>(kat.size())}, us.unit(Dim::inverse_length));
+    cg.write("k_limit", lim, {static_cast<hsize_t>(lim.size())}, us.unit(Dim::inverse_length));
     cg.write_string("table", cmp->table());
   }
   io::write_provenance(root, prov);

@@ -31,6 +31,7 @@ struct ComparisonRow {
   std::size_t npoints = 0;
   double max_rel = 0, rms_rel = 0;
   double k_at_max = 0;   // [1/L]
+  double k_limit = 0;    // [1/L] the |q| up to which this source was compared (0: every point)
 };
 
 struct Comparison {
