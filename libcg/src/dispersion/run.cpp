@@ -14,9 +14,11 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/core/units.hpp"
+#include "cg/dispersion/lattice.hpp"
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/pd_analytic.hpp"
 #include "cg/dispersion/trajectory_modes.hpp"
+#include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
 
 namespace cg::dispersion {
@@ -99,6 +101,7 @@ Source trajectory_source(const Config& c, const std::string& p, Source s) {
   to.stride = static_cast<std::size_t>(c.get_int(p + "stride", 1, Range::at_least(1)));
   to.count = static_cast<std::size_t>(c.get_int(p + "frames", 0, Range::nonnegative()));
   to.tolerance = c.get_double(p + "tolerance", 0.0, Range::nonnegative());
+  to.sites = c.get_choice(p + "sites", {"mean", "first_frame"}, "mean");
   to.blocks = static_cast<int>(c.get_int(p + "blocks", 8, Range::between(1, 1000)));
   to.where = c.where(p + "trajectory");
   std::string estimator;
@@ -118,7 +121,7 @@ Source trajectory_source(const Config& c, const std::string& p, Source s) {
   }
   s.inputs.push_back(file);
   std::ostringstream key;
-  key << file << "|" << to.first << "|" << to.stride << "|" << to.count << "|" << to.tolerance << "|" << to.blocks;
+  key << file << "|" << to.first << "|" << to.stride << "|" << to.count << "|" << to.tolerance << "|" << to.blocks << "|" << to.sites;
   const std::string k = key.str();
   const bool sed = s.kind == "sed";
   s.modes_key = k;
@@ -280,7 +283,9 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
     if (r.exists("h5md")) {
       const std::string creator = r.exists("h5md/creator") && r.has_attr("name", "h5md/creator") ? r.attr_string("name", "h5md/creator") : "";
       if (creator == "cg-pd") {
-        add("pd_run", f, {"kind=\"fluctuation\"", "trajectory=" + q(f)});
+        // Nodes of a PD body at a temperature wander with its long waves (1D bodies most): the
+        // lattice is that of the run's first frame, the body's reference positions.
+        add("pd_run", f, {"kind=\"fluctuation\"", "trajectory=" + q(f), "sites=\"first_frame\""});
       } else {
         if (!atoms && r.exists("parameters/spec")) {
           atoms = add("atoms", f, {"kind=\"lattice_dynamics\"", "trajectory=" + q(f), "method=\"analytic\""}) == "atoms";
@@ -289,12 +294,17 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
       }
     } else if (r.has_attr("format") && r.attr_string("format") == "cg-body") {
       // A body of finite-temperature statistics is periodic up to noise (its covariances come
-      // from a finite sample of frames): its nodes are matched with a 30% tolerance on their
-      // invariants and its bonds averaged over the periods (the tool warns how far they differ).
+      // from a finite sample of frames): an atomistic one's nodes are matched with a 30%
+      // tolerance on their invariants; a grid body's grid is its lattice (one node per cell):
+      // its nodes are one site. Bonds are then averaged over the periods (the tool warns how far
+      // they differ).
       std::vector<std::string> kv{"kind=\"body\"", "file=" + q(f)};
-      if (r.has_attr("temperature") && r.attr_double("temperature") > 0) kv.push_back("class_tolerance=0.3");
-      if (r.has_attr("node_spacing")) h_max = std::max(h_max, r.attr_double("node_spacing"));
-      add(r.has_attr("kind") ? r.attr_string("kind") : "body", f, kv);
+      const double h = r.has_attr("node_spacing") ? r.attr_double("node_spacing") : 0.0;
+      if (h > 0) kv.push_back("class_tolerance=1.0");
+      else if (r.has_attr("temperature") && r.attr_double("temperature") > 0) kv.push_back("class_tolerance=0.3");
+      h_max = std::max(h_max, h);
+      const std::string stem = std::filesystem::path(f).stem().string();
+      add(stem == "body" && r.has_attr("kind") ? r.attr_string("kind") : stem, f, kv);
     } else {
       throw UsageError(f + ": neither an H5MD trajectory (cg-md, cg-pd) nor a body.h5");
     }
@@ -314,7 +324,7 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
 
 std::string sources_help() {
   return "  lattice_dynamics  spec | trajectory, method = analytic | finite_displacement, supercell, displacement\n"
-         "  fluctuation       trajectory, estimator = modal | fix_phonon, first_frame, stride, frames, tolerance, blocks\n"
+         "  fluctuation       trajectory, estimator = modal | fix_phonon, first_frame, stride, frames, tolerance, sites = mean | first_frame, blocks\n"
          "  sed               trajectory, segments, padding, first_frame, stride, frames, tolerance, blocks\n"
          "  body              file (body.h5), cell = auto | box, tolerance, class_tolerance\n"
          "  closed_form       micromodulus = constant | pmb | gaussian, dimension (1 | 3), modulus | c, density, horizon | length, units\n"

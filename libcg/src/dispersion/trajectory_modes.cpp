@@ -228,7 +228,18 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   LatticeInput in;
   in.box = mp.box;
   in.dimension = d;
-  in.x = &mp.mean;
+  std::vector<double> first;
+  if (opt.sites == "first_frame") {
+    const Frame f0 = rd.frame(0);
+    first.resize(3 * N);
+    for (std::size_t i = 0; i < N; ++i) {
+      const Eigen::Vector3d x = f0.unwrapped(i);
+      for (int c = 0; c < 3; ++c) first[3 * i + static_cast<std::size_t>(c)] = x[c];
+    }
+  } else if (opt.sites != "mean") {
+    throw UsageError(opt.where + ": sites must be \"mean\" or \"first_frame\" (got \"" + opt.sites + "\")");
+  }
+  in.x = opt.sites == "first_frame" ? &first : &mp.mean;
   in.cls.assign(meta.species.begin(), meta.species.end());
   in.species = in.cls;
   in.mass = meta.mass;
@@ -283,7 +294,7 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   if (vel) tm.kT = kinetic * cg::units(meta.units).mvv2e / (static_cast<double>(F) * d * static_cast<double>(N - 1));
   std::ostringstream o;
   o << file << ": " << F << " frames every " << tm.sample_dt << " time units, " << N << " particles on " << grid.size()
-    << " cells x " << tm.map.crystal.nbasis() << " sites (lattice found from mean positions), " << P << " commensurate path points";
+    << " cells x " << tm.map.crystal.nbasis() << " sites (lattice found from " << (opt.sites == "first_frame" ? "the first frame" : "mean positions") << "), " << P << " commensurate path points";
   if (vel) o << ", kinetic k_B T = " << tm.kT;
   tm.notes.push_back(o.str());
   return tm;

@@ -29,9 +29,9 @@ DispersionResult run_dispersion(const Config& cfg);
 // Sources for files given on the command line, as configuration keys ("key=value", for
 // Config::apply_override), named after what each file is: a cg-md trajectory gives `atoms`
 // (lattice dynamics, analytic force constants of its spec) and `md` (its fluctuations, modal);
-// a cg-pd trajectory `pd_run` (modal); a body.h5 a `body` source named by its kind (atomistic,
-// homogenized, rescaled; the file's stem when two share a kind; class_tolerance 0.3 for a body
-// of a temperature > 0, periodic up to noise). With `atoms`, the comparison
+// a cg-pd trajectory `pd_run` (modal); a body.h5 a `body` source named by its file's stem (by
+// its kind, e.g. atomistic, for body.h5; class_tolerance 1 for a grid body, whose grid is its
+// lattice, 0.3 for an atomistic body of a temperature > 0: both periodic up to noise). With `atoms`, the comparison
 // takes it as the reference, over |k| <= pi/(8h) when a grid body of node spacing h is among them. Names a configuration already uses are kept out.
 std::vector<std::string> sources_for_files(const std::vector<std::string>& files, const Config& existing);
 

@@ -42,6 +42,10 @@ struct TrajectoryOptions {
   std::size_t stride = 1;      // every stride-th frame
   std::size_t count = 0;       // frames used (0: all from first)
   double tolerance = 0;        // lattice position tolerance [L] (0: default_tolerance)
+  // Where the lattice is found: "mean" (the frames' mean positions) or "first_frame" (the file's
+  // first frame: a cg-pd run starting from its body's reference positions, whose nodes may wander
+  // far with the long waves of a 1D body at a temperature). Displacements are from the means.
+  std::string sites = "mean";
   int blocks = 8;              // jackknife blocks
   bool velocities = true;      // read velocities (modal estimator, SED, temperature)
   std::string where = "trajectory";
