@@ -68,9 +68,10 @@ $(OUT)/dispersion.csv: $(DISPERSION_DEPS) $(wildcard $(DISPERSION_TOML))
 	$(BIN)/cg-dispersion $(Q) $(call config,$(DISPERSION_TOML)) $(DISPERSION_INPUTS) $(DISPERSION_SET) -o $@ > $(OUT)/dispersion.txt
 
 # 8. the one-screen summary of the case
-SUMMARY_DEPS ?= $(OUT)/dispersion.csv $(OUT)/pd.h5
-$(OUT)/summary.txt: $(SUMMARY_DEPS) $(ROOT)/workflows/summary.py
-	$(PYTHON) $(ROOT)/workflows/summary.py $(OUT) > $@.tmp && mv $@.tmp $@
+SUMMARY_DEPS ?= $(OUT)/dispersion.csv $(OUT)/pd.h5 $(ROOT)/workflows/summary.py
+SUMMARY_COMMAND ?= $(PYTHON) $(ROOT)/workflows/summary.py $(OUT)
+$(OUT)/summary.txt: $(SUMMARY_DEPS)
+	$(SUMMARY_COMMAND) > $@.tmp && mv $@.tmp $@
 	@cat $@
 
 .PHONY: clean

@@ -11,7 +11,7 @@ RESS = $(foreach w,$(WEIGHTINGS),$(foreach h,$(HORIZONS),$(OUT)/res-$(w)-$(h).h5
 PDS = $(patsubst $(OUT)/res-%,$(OUT)/pd-%,$(RESS))
 # dispersion: the MD, the atomistic body, every homogenized and rescaled body, one PD run
 DISPERSION_DEPS = $(OUT)/traj.h5 $(OUT)/body.h5 $(HOMS) $(RESS) $(OUT)/pd-cosine-8.h5
-SUMMARY_DEPS = $(OUT)/dispersion.csv $(PDS)
+SUMMARY_DEPS = $(OUT)/dispersion.csv $(PDS) ../summary.py
 include ../common.mk
 
 # the stem of res-<weighting>-<horizon>
