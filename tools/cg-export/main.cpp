@@ -101,6 +101,7 @@ std::string peri(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& ou
 std::string bonds(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
   ex::BondedOptions o;
   o.tolerance = finite(c, "bonds.tolerance", o.tolerance, cg::Range::between(0, 1e-3));
+  o.length_tolerance = finite(c, "bonds.length_tolerance", o.length_tolerance, cg::Range::between(0, 1e-3));
   o.dt = finite(c, "bonds.dt", 0.0, cg::Range::nonnegative());
   o.steps = c.get_int("bonds.steps", o.steps, cg::Range::nonnegative());
   o.thermo_every = c.get_int("bonds.thermo_every", 0, cg::Range::nonnegative());
@@ -123,7 +124,7 @@ std::string bonds(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& o
   ex::check_written(f, p);
   std::ostringstream s;
   s << b.nodes() << " atoms (" << n.mass.size() << " atom types), " << n.bi.size() << " bonds (" << n.K.size()
-    << " bond types, largest relative change by merging " << n.type_change << ")";
+    << " bond types; merging changed K or masses by at most " << n.type_change << " and r0 by " << n.length_change << ", relative)";
   if (n.self_image > 0) s << ", " << n.self_image << " self-image entries skipped";
   if (n.unmirrored > 0) s << ", " << n.unmirrored << " bonds with one entry";
   s << "\nstable time step estimate " << n.stable_dt << "\n" << cp.text();
@@ -142,7 +143,7 @@ int main(int argc, char** argv) {
                    "  peri          LAMMPS PERI deck body.data, in.pd with peri/lps or peri/pmb fitted to the bonds' K, G\n"
                    "                ([peri] model, fit, horizon, lattice_spacing, s00, alpha, dt, steps, thermo_every)\n"
                    "  bonds         LAMMPS bonded network bonds.data, in.bonds (bond_style harmonic; cg-pd's pmb_bond) for\n"
-                   "                mpirun -np N lmp ([bonds] tolerance, dt, steps, thermo_every, dump_every)\n"
+                   "                mpirun -np N lmp ([bonds] tolerance, length_tolerance, dt, steps, thermo_every, dump_every)\n"
                    "Keys of the other kinds' tables are left to their runs. See docs/tools/cg-export.md.",
                    "cg-export bonds body.h5 --set bonds.steps=1000 -o lmp && cd lmp && mpirun -np 4 lmp -in in.bonds\n"
                    "  cg-export pair body.h5 -o tables\n  cg-export peri body.h5 --set peri.model=pmb -o peri");

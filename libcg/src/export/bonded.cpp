@@ -17,8 +17,9 @@ namespace {
 
 using body::Body;
 
-void check_body(const Body& b, double tol) {
-  if (!(tol >= 0 && tol <= 1e-3)) throw UsageError("tolerance: must be in [0, 1e-3]");
+void check_body(const Body& b, const BondedOptions& o) {
+  if (!(o.tolerance >= 0 && o.tolerance <= 1e-3)) throw UsageError("tolerance: must be in [0, 1e-3]");
+  if (!(o.length_tolerance >= 0 && o.length_tolerance <= 1e-3)) throw UsageError("length_tolerance: must be in [0, 1e-3]");
   if (!b.has_bonds() || b.nbonds() == 0) throw Error(b.source + ": bonded network: the body has no bonds");
   if (b.box.triclinic()) throw Error(b.source + ": bonded network: triclinic boxes are not exported (cg-pd's central models do not handle them)");
   for (int d = b.dimension; d < 3; ++d)
@@ -40,32 +41,31 @@ std::vector<std::size_t> clusters(const std::vector<std::size_t>& order, const s
   return head;
 }
 
-// Types of items keyed by two values (a first, then b), merged within tol. Returns the 1-based
-// type of each item; `rep` gets each type's representative item; `change` the largest relative
-// change an item's values undergo.
-std::vector<std::int32_t> types_of(const std::vector<double>& a, const std::vector<double>& bv, double tol,
-                                   std::vector<std::size_t>& rep, double& change) {
+// Types of items keyed by two values (a first, then b), merged within tol_a and tol_b. Returns
+// the 1-based type of each item; `rep` gets each type's representative item; change_a, change_b
+// the largest relative change an item's values undergo.
+std::vector<std::int32_t> types_of(const std::vector<double>& a, const std::vector<double>& bv, double tol_a, double tol_b,
+                                   std::vector<std::size_t>& rep, double& change_a, double& change_b) {
   const std::size_t n = a.size();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t p, std::size_t q) { return a[p] != a[q] ? a[p] < a[q] : bv[p] < bv[q]; });
-  const auto ha = clusters(order, a, tol);
+  const auto ha = clusters(order, a, tol_a);
+  auto rel = [](double x, double ref) { return ref == 0 ? (x == 0 ? 0.0 : INFINITY) : std::abs(x - ref) / std::abs(ref); };
   std::vector<std::int32_t> type(n, 0);
   for (std::size_t s = 0; s < n;) {
     std::size_t z = s;
     while (z < n && ha[z] == ha[s]) ++z;
     std::vector<std::size_t> sub(order.begin() + static_cast<std::ptrdiff_t>(s), order.begin() + static_cast<std::ptrdiff_t>(z));
     std::stable_sort(sub.begin(), sub.end(), [&](std::size_t p, std::size_t q) { return bv[p] < bv[q]; });
-    const auto hb = clusters(sub, bv, tol);
-    const std::size_t r0 = sub[0];
+    const auto hb = clusters(sub, bv, tol_b);
     for (std::size_t t = 0; t < sub.size(); ++t) {
       if (hb[t] == t) rep.push_back(sub[t]);
       const std::size_t r = rep.back(), item = sub[t];
       type[item] = static_cast<std::int32_t>(rep.size());
-      auto rel = [](double x, double ref) { return ref == 0 ? (x == 0 ? 0.0 : INFINITY) : std::abs(x - ref) / std::abs(ref); };
-      change = std::max({change, rel(a[item], a[r]), rel(bv[item], bv[r])});
+      change_a = std::max(change_a, rel(a[item], a[r]));
+      change_b = std::max(change_b, rel(bv[item], bv[r]));
     }
-    (void)r0;
     s = z;
   }
   return type;
@@ -76,7 +76,7 @@ double fmax_abs(double a, double b) { return std::max(std::abs(a), std::abs(b));
 }  // namespace
 
 BondedNetwork bonded_network(const Body& b, const BondedOptions& opt) {
-  check_body(b, opt.tolerance);
+  check_body(b, opt);
   BondedNetwork net;
   const pd::Bonds bo = pd::bonds_from_body(b, &net.self_image);
   const std::size_t n = b.nodes(), nb = bo.size();
@@ -108,7 +108,7 @@ BondedNetwork bonded_network(const Body& b, const BondedOptions& opt) {
       net.max_r0 = std::max(net.max_r0, r0[q]);
     }
   std::vector<std::size_t> rep;
-  net.btype = types_of(r0, K, opt.tolerance, rep, net.type_change);
+  net.btype = types_of(r0, K, opt.length_tolerance, opt.tolerance, rep, net.length_change, net.type_change);
   for (const auto r : rep) {
     net.r0.push_back(r0[r]);
     net.K.push_back(K[r]);
@@ -116,7 +116,8 @@ BondedNetwork bonded_network(const Body& b, const BondedOptions& opt) {
   std::vector<double> sp(n), m(n);
   for (std::size_t i = 0; i < n; ++i) { sp[i] = b.type(i); m[i] = b.mass[i]; }
   rep.clear();
-  net.atype = types_of(sp, m, opt.tolerance, rep, net.type_change);
+  double species_change = 0;
+  net.atype = types_of(sp, m, 0.0, opt.tolerance, rep, species_change, net.type_change);
   for (const auto r : rep) {
     net.species.push_back(b.type(r));
     net.mass.push_back(b.mass[r]);

@@ -2,6 +2,8 @@
 // Helpers of the export tests: fcc Lennard-Jones crystals made by LAMMPS (the independent
 // reference) turned into cg-body bodies, and a LAMMPS dump reader.
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -22,7 +24,7 @@ inline std::vector<std::string> fcc(int n, double jitter, int ntypes = 1, bool p
   char lat[64];
   std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (kA * kA * kA));
   const std::string N = std::to_string(n);
-  std::vector<std::string> c = {"units lj", "atom_style atomic", periodic ? "boundary p p p" : "boundary f f f", lat,
+  std::vector<std::string> c = {"units lj", "atom_style atomic", periodic ? "boundary p p p" : "boundary s s s", lat,
                                 "region box block 0 " + N + " 0 " + N + " 0 " + N + " units lattice",
                                 "create_box " + std::to_string(ntypes) + " box", "create_atoms 1 box"};
   for (int t = 1; t <= ntypes; ++t) c.push_back("mass " + std::to_string(t) + " 1.0");
@@ -52,6 +54,16 @@ inline body::AtomSet atoms_of(const cg::testing::LammpsRef& ref, const std::stri
 inline std::vector<std::string> plus(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
+}
+
+// The command line running `mpirun -np n lmp -in input` (log log.lammps) in dir. The embedded
+// LAMMPS of earlier tests made this process an MPI singleton, whose PMIx/Open MPI variables
+// would make the child mpirun fail: it starts from a clean environment.
+inline std::string mpirun_lmp(const std::filesystem::path& dir, int n, const std::string& input) {
+  const char* path = std::getenv("PATH");
+  return "cd '" + dir.string() + "' && env -i PATH='" + (path ? path : "/usr/bin:/bin") +
+         "' HOME=/tmp OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -np " + std::to_string(n) +
+         " --oversubscribe lmp -in " + input + " -log log.lammps -screen none";
 }
 
 // Frames of a LAMMPS text dump (dump custom ... sort id): step -> rows of numbers.

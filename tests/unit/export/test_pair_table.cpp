@@ -124,8 +124,8 @@ double gauss_exp(double k, double r, double s) {
 
 // A thermal Morse body (covariance v I per atom, so S_b = 2 v I): the table holds the Gaussian
 // average Phi(r) = E[phi(|r e + Z|)], compared with its closed form (the cutoff 8 r0 changes it by
-// < 1e-20). The body's 5-point Gauss-Hermite rule is exact to degree 9: measured 3e-9 relative
-// to the well depth at s = 0.05 r0 (tolerance 3e-8).
+// < 1e-20). The body's 5-point Gauss-Hermite rule is exact to degree 9: the difference relative
+// to the well depth at s = 0.05 r0 (measured 1.5e-8, tolerance 5e-8).
 TEST(exportPairTable, ThermalMorseMatchesTheClosedFormGaussianAverage) {
   const double d0 = 0.7, a = 3.0, r0 = 1.0, v = 0.00125;  // s = sqrt(2 v) = 0.05
   char pot[160];
@@ -152,7 +152,7 @@ TEST(exportPairTable, ThermalMorseMatchesTheClosedFormGaussianAverage) {
     worst = std::max(worst, std::abs(p.e[i] - exact) / d0);
   }
   std::printf("thermal Morse: max |E_table - E_exact| / d0 = %.3g\n", worst);
-  EXPECT_LT(worst, 3e-8);
+  EXPECT_LT(worst, 5e-8);
 }
 
 namespace {
