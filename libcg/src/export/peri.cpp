@@ -28,6 +28,10 @@ void check(const Body& b, const PeriOptions& o) {
   if (b.dimension != 3) throw Error(b.source + ": PERI export: LAMMPS PERI is 3D, the body is " + std::to_string(b.dimension) + "D");
   if (!b.has_bonds() || b.nbonds() == 0) throw Error(b.source + ": PERI export: the body has no bonds to fit the moduli to");
   if (b.box.triclinic()) throw Error(b.source + ": PERI export: triclinic boxes are not exported");
+  if (o.model == "lps" && (b.box.periodic[0] || b.box.periodic[1] || b.box.periodic[2]))
+    throw Error(b.source + ": PERI export: peri/lps in a periodic box is wrong in LAMMPS (29 Sep 2021, the OS package: fix PERI_NEIGH "
+                "sums the weighted volume m without the minimum image, so every bond across the boundary counts with the box length; "
+                "measured bulk modulus 0.49 of the fitted); use model = \"pmb\" or a non-periodic body");
 }
 
 // The body's nodes with lc set, no bonds (the PD engine builds LAMMPS' family from the horizon).

@@ -346,7 +346,10 @@ void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t therm
   in << "boundary";
   for (std::size_t d = 0; d < 3; ++d) in << (b.box.periodic[d] ? " p" : " s");
   in << "\natom_style peri\natom_modify map array\n";
-  in << "lattice sc " << fmt(b.lattice_spacing) << "\n";
+  // LAMMPS' lattice scale is the spacing, except in lj units, where it is the reduced density
+  // (an sc lattice of density rho* has the spacing (1/rho*)^(1/3)).
+  const double lc = b.lattice_spacing;
+  in << "lattice sc " << fmt(b.units == "lj" ? 1.0 / (lc * lc * lc) : lc) << "\n";
   in << "read_data body.data\n";
   in << "pair_style " << peri->style << "\npair_coeff * *";
   for (const double v : peri->coeffs) in << ' ' << num(v);

@@ -13,6 +13,9 @@
 //   moments M = m/3 I: K and G themselves);
 // fit = "continuum": PMB c = 18 K/(pi delta^4), LPS K, G (the continuum formulas; the discrete
 //   body's moduli differ by the quadrature error of the family sums, reported).
+// peri/lps is refused for periodic bodies: LAMMPS' fix PERI_NEIGH (29 Sep 2021) sums the
+// weighted volume m without the minimum image (bonds across the boundary count with the box
+// length), which gave half the fitted bulk modulus on a periodic test crystal.
 // The files are cg-pd's --export-lammps (cg::pd::export_lammps: body.data, in.pd with fix nve,
 // damage, a final %.17g dump), with this fit's comment lines added.
 #include <Eigen/Dense>
