@@ -203,10 +203,12 @@ CentralProjection central_projection(const Body& b) {
   Body c = b;
   CentralProjection p;
   const double V = b.total_volume();
-  for (std::size_t i = 0; i < b.nodes(); ++i) {
-    Eigen::Vector3d F = Eigen::Vector3d::Zero();
+  // The reference force -dU/dy_K of U's f0 term: each entry I -> J pushes I by 1/2 V_I V_J f0
+  // and J by the opposite (no assumption that the entries mirror each other).
+  std::vector<Eigen::Vector3d> F(b.nodes(), Eigen::Vector3d::Zero());
+  for (std::size_t i = 0; i < b.nodes(); ++i)
     for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
-      const double vj = b.volume[static_cast<std::size_t>(b.partner[k])];
+      const auto j = static_cast<std::size_t>(b.partner[k]);
       const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]), f0(b.f0[3 * k], b.f0[3 * k + 1], b.f0[3 * k + 2]);
       const Eigen::Vector3d e = z.normalized();
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&b.C[9 * k]);
@@ -214,11 +216,12 @@ CentralProjection central_projection(const Body& b) {
       for (int r = 0; r < 3; ++r)
         for (int s = 0; s < 3; ++s) c.C[9 * k + static_cast<std::size_t>(3 * r + s)] = Cc(r, s);
       for (std::size_t d = 0; d < 3; ++d) c.f0[3 * k + d] = 0;
-      p.prestress += 0.5 * b.volume[i] * vj * f0 * z.transpose() / V;
-      F += vj * f0;
+      const double vv = b.volume[i] * b.volume[j];
+      p.prestress += 0.5 * vv * f0 * z.transpose() / V;
+      F[i] += 0.5 * vv * f0;
+      F[j] -= 0.5 * vv * f0;
     }
-    p.max_residual_force = std::max(p.max_residual_force, b.volume[i] * F.norm());
-  }
+  for (const auto& f : F) p.max_residual_force = std::max(p.max_residual_force, f.norm());
   p.full = body::elastic_tensor(b);
   p.central = body::elastic_tensor(c);
   return p;

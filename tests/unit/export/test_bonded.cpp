@@ -9,6 +9,7 @@
 #include "cg/core/error.hpp"
 #include "cg/export/bonded.hpp"
 #include "cg/export/micromodulus.hpp"
+#include "cg/homogenize/homogenize.hpp"
 #include "cg/pd/model.hpp"
 #include "cg/pd/simulation.hpp"
 #include "export_util.hpp"
@@ -214,4 +215,73 @@ TEST(exportBonded, RefusesBondsAcrossHalfTheBox) {
     EXPECT_NE(m.find("small.h5: bonded network: bond "), std::string::npos) << m;
     EXPECT_NE(m.find("more than 0.45 of the periodic box"), std::string::npos) << m;
   }
+}
+
+// A 1D body: a harmonic chain homogenized onto a grid of spacing 0.32 h (each family bond split
+// onto three grid vectors with quadratic Lagrange weights, one of them negative: stiffnesses of
+// both signs). LAMMPS runs it in 3D with y, z fixed ('f' boundaries, zero
+// velocities: the chain's bond forces have no y, z component); cg-pd moves it along x. Measured
+// ~1e-13; the test asks 1e-10.
+TEST(exportBonded, HomogenizedChainMatchesCgPdOnTwoRanks) {
+  const double h = 1.0, M = 1.0, mu = 1.0;
+  cg::body::AtomSet s;
+  s.units = "lj";
+  s.dimension = 1;
+  s.box.len = {32 * h, 1, 1};
+  for (int k = 0; k < 32; ++k) {
+    s.mean.insert(s.mean.end(), {k * h, 0.5, 0.5});
+    s.mass.push_back(M);
+    s.species.push_back(1);
+  }
+  s.covariance.assign(9 * 32, 0.0);
+  s.potential = "style='harmonic'\nspring=" + std::to_string(mu) + "\nr0=" + std::to_string(h) + "\n";
+  cg::homogenize::Weighting phi("gaussian", {1.2 * h, 1, 1}, 1);
+  cg::homogenize::HomogenizeOptions opt;
+  opt.spacing = {0.32 * h, 0, 0};
+  auto body = cg::homogenize::homogenize_body(cg::body::build_body(s), phi, opt);
+  double cmin = INFINITY;
+  for (std::size_t k = 0; k < body.nbonds(); ++k) cmin = std::min(cmin, ex::central_micromodulus(body, k));
+  std::printf("chain: %zu nodes, %zu bond entries, smallest c %.3g\n", body.nodes(), body.nbonds(), cmin);
+  EXPECT_LT(cmin, 0.0);
+  random_velocities(body, 0.05, 5);
+  for (std::size_t i = 0; i < body.nodes(); ++i) body.velocity[3 * i + 1] = body.velocity[3 * i + 2] = 0;
+  t::TempDir dir;
+  double strict = 1;
+  const Deviation d = compare_runs(body, 200, dir, &strict);
+  EXPECT_LT(d.x, 1e-10);
+  EXPECT_LT(d.v, 1e-10);
+  EXPECT_LT(d.f, 1e-10);
+  EXPECT_LT(strict, 1e-10);
+}
+
+// What a non-central body loses: the homogenized fcc LJ body (grid h = a, full tensor bonds)
+// exported as a network; the network's own elastic tensor, c_ijkl = (1/V) sum_bonds 2 K r0^2
+// e_i e_j e_k e_l (from the written K, r0 and the node positions), is central_projection's
+// `central` (1e-12), and differs from the body's (`full`): C11 105.50 against 97.72 (the numbers
+// docs/tools/cg-pd.md reports for pmb_bond).
+TEST(exportBonded, CentralProjectionOfAGridBody) {
+  const auto ref = t::run_lammps(et::plus(et::fcc(8, 0.0), et::kLjPair));
+  const auto atoms = cg::body::build_body(et::atoms_of(ref, et::kLj));
+  cg::homogenize::Weighting phi("cubic_spline", {et::kA / 2, et::kA / 2, et::kA / 2}, 3);
+  cg::homogenize::HomogenizeOptions opt;
+  opt.spacing = {et::kA, et::kA, et::kA};
+  const auto grid = cg::homogenize::homogenize_body(atoms, phi, opt);
+  const auto net = ex::bonded_network(grid);
+  const auto cp = ex::central_projection(grid);
+  Eigen::Matrix<double, 9, 9> c = Eigen::Matrix<double, 9, 9>::Zero();
+  for (std::size_t q = 0; q < net.bi.size(); ++q) {
+    const auto t = static_cast<std::size_t>(net.btype[q] - 1);
+    Eigen::Vector3d d(grid.x[3 * net.bj[q]] - grid.x[3 * net.bi[q]], grid.x[3 * net.bj[q] + 1] - grid.x[3 * net.bi[q] + 1],
+                      grid.x[3 * net.bj[q] + 2] - grid.x[3 * net.bi[q] + 2]);
+    d = grid.box.minimum_image(d);
+    Eigen::Matrix<double, 9, 1> p;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) p(3 * i + j) = d[i] * d[j] / d.squaredNorm();
+    c += 2 * net.K[t] * net.r0[t] * net.r0[t] * p * p.transpose();
+  }
+  c /= grid.total_volume();
+  EXPECT_LT((c - cp.central).norm(), 1e-12 * cp.central.norm());
+  std::printf("%s", cp.text().c_str());
+  EXPECT_NEAR(cp.full(0, 0), 97.72, 0.01);
+  EXPECT_NEAR(cp.central(0, 0), 105.50, 0.01);
 }

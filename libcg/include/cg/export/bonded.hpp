@@ -73,7 +73,7 @@ void write_bonded_input(std::ostream& o, const body::Body& b, const BondedNetwor
 struct CentralProjection {
   Eigen::Matrix<double, 9, 9> full, central;
   Eigen::Matrix3d prestress = Eigen::Matrix3d::Zero();
-  double max_residual_force = 0;     // max_I |V_I sum_J V_J f0_IJ| [E/L], dropped with f0
+  double max_residual_force = 0;     // max_K |dU/dy_K| of U's f0 term at the reference [E/L], dropped with f0
   std::string text() const;          // cubic averages C11 C12 C44 of both, and the pre-stress
 };
 CentralProjection central_projection(const body::Body& b);
