@@ -257,8 +257,9 @@ TEST(exportBonded, HomogenizedChainMatchesCgPdOnTwoRanks) {
 // What a non-central body loses: the homogenized fcc LJ body (grid h = a, full tensor bonds)
 // exported as a network; the network's own elastic tensor, c_ijkl = (1/V) sum_bonds 2 K r0^2
 // e_i e_j e_k e_l (from the written K, r0 and the node positions), is central_projection's
-// `central` (1e-12), and differs from the body's (`full`): C11 105.50 against 97.72 (the numbers
-// docs/tools/cg-pd.md reports for pmb_bond).
+// `central` (1e-12), and differs from the body's (`full`): C11 105.50 against 97.72, C12 51.74
+// against 55.63; the atomistic body's 98.67, 55.16 (the numbers docs/tools/cg-pd.md reports for
+// pmb_bond, from numpy sums over the files).
 TEST(exportBonded, CentralProjectionOfAGridBody) {
   const auto ref = t::run_lammps(et::plus(et::fcc(8, 0.0), et::kLjPair));
   const auto atoms = cg::body::build_body(et::atoms_of(ref, et::kLj));
@@ -284,4 +285,9 @@ TEST(exportBonded, CentralProjectionOfAGridBody) {
   std::printf("%s", cp.text().c_str());
   EXPECT_NEAR(cp.full(0, 0), 97.72, 0.01);
   EXPECT_NEAR(cp.central(0, 0), 105.50, 0.01);
+  EXPECT_NEAR(cp.central(0, 4), 51.74, 0.01);
+  const auto ca = ex::central_projection(atoms);  // the atomistic body: 98.67 55.16
+  EXPECT_NEAR(ca.central(0, 0), 98.67, 0.01);
+  EXPECT_NEAR(ca.central(0, 4), 55.16, 0.01);
+  EXPECT_LT(ca.max_residual_force, 1e-10);  // a perfect periodic crystal: f0 balanced
 }
