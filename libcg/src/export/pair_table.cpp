@@ -7,6 +7,7 @@
 
 #include "cg/core/error.hpp"
 #include "cg/export/output.hpp"
+#include "cg/potential/neighbours.hpp"
 #include "cg/potential/potential.hpp"
 
 namespace cg::exporter {
@@ -134,6 +135,33 @@ void tabulate(const body::BondEvaluator& ev, const PairTableOptions& o, double l
   }
 }
 
+// LAMMPS applies a table to every pair of its type pair closer than its r_hi; the body's bonds
+// must be exactly those pairs (cg-body's are: every pair within the horizon).
+void check_pairs(const Body& b, const PairTables& t) {
+  auto hi = [&](int ti, int tj) {
+    for (const auto& p : t.tables)
+      if (p.ti == std::min(ti, tj) && p.tj == std::max(ti, tj)) return p.hi;
+    return 0.0;
+  };
+  Box box = b.box;
+  for (int d = b.dimension; d < 3; ++d) box.periodic[static_cast<std::size_t>(d)] = false;
+  const auto nl = potential::build_neighbours(box, b.x, t.cutoff);
+  std::size_t pairs = 0, entries = 0;
+  for (std::size_t i = 0; i < b.nodes(); ++i)
+    for (std::size_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
+      const double r = Eigen::Vector3d(nl.d[3 * e], nl.d[3 * e + 1], nl.d[3 * e + 2]).norm();
+      if (r < hi(b.type(i), b.type(static_cast<std::size_t>(nl.j[e])))) ++pairs;
+    }
+  for (std::size_t i = 0; i < b.nodes(); ++i)
+    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+      const double r = Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm();
+      if (r < hi(b.type(i), b.type(static_cast<std::size_t>(b.partner[k])))) ++entries;
+    }
+  if (entries != 2 * pairs)
+    throw Error(b.source + ": pair table: the body's bonds are not every pair within the table's cutoff (" + std::to_string(pairs) +
+                " pairs, " + std::to_string(entries) + " bond entries; a pair style would act on every pair)");
+}
+
 }  // namespace
 
 PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
@@ -143,6 +171,7 @@ PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
   if (pot->topology() == potential::Topology::chain)
     throw Error(b.source + ": pair table: the potential '" + pot->style() +
                 "' bonds chain neighbours only, which a pair style (every pair within the cutoff) cannot express; export 'bonds'");
+  if (!(std::isfinite(b.horizon) && b.horizon > 0)) throw Error(b.source + ": pair table: the body's horizon " + num(b.horizon) + " is not a positive length");
   const body::BondEvaluator ev(b.potential, opt.quadrature);
   double shortest = INFINITY;
   for (std::size_t k = 0; k < b.nbonds(); ++k)
@@ -172,6 +201,7 @@ PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
       out.cutoff = std::max(out.cutoff, hi);
       out.tables.push_back(std::move(t));
     }
+  check_pairs(b, out);
   return out;
 }
 

@@ -186,6 +186,7 @@ PeriFit fit_peri(const Body& b, const PeriOptions& o) {
   f.fit = o.fit;
   f.style = o.model == "pmb" ? "peri/pmb" : "peri/lps";
   f.horizon = o.horizon > 0 ? o.horizon : b.horizon;
+  if (!(std::isfinite(f.horizon) && f.horizon > 0)) throw Error(b.source + ": PERI export: the body's horizon " + num(f.horizon) + " is not a positive length");
   f.lattice_spacing = o.lattice_spacing > 0 ? o.lattice_spacing : b.spacing();
   if (!(f.horizon > f.lattice_spacing))
     throw UsageError("horizon: " + num(f.horizon) + " must exceed the lattice spacing " + num(f.lattice_spacing));

@@ -242,3 +242,31 @@ TEST(exportPairTable, RefusesBodiesWithoutPairBonds) {
   bad.inner = 3.0;
   EXPECT_THROW(ex::pair_tables(body, bad), cg::UsageError);
 }
+
+// A body missing bonds that LAMMPS' pair style would add (every pair within the cutoff) is
+// refused: here the bonds beyond 2 sigma are removed, the cutoff stays 2.5.
+TEST(exportPairTable, RefusesBodiesMissingPairs) {
+  const auto ref = t::run_lammps(et::plus(et::fcc(4, 0.0), et::kLjPair));
+  auto body = cg::body::build_body(et::atoms_of(ref, et::kLj));
+  cg::body::Body cut = body;
+  cut.offsets.assign(1, 0);
+  cut.partner.clear(); cut.zeta.clear(); cut.f0.clear(); cut.C.clear(); cut.family_of_bond.clear();
+  for (std::size_t i = 0; i < body.nodes(); ++i) {
+    for (auto k = static_cast<std::size_t>(body.offsets[i]); k < static_cast<std::size_t>(body.offsets[i + 1]); ++k) {
+      if (Eigen::Vector3d(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]).norm() > 2.0) continue;
+      cut.partner.push_back(body.partner[k]);
+      cut.zeta.insert(cut.zeta.end(), body.zeta.begin() + 3 * k, body.zeta.begin() + 3 * k + 3);
+      cut.f0.insert(cut.f0.end(), body.f0.begin() + 3 * k, body.f0.begin() + 3 * k + 3);
+      cut.C.insert(cut.C.end(), body.C.begin() + 9 * k, body.C.begin() + 9 * k + 9);
+      cut.family_of_bond.push_back(body.family_of_bond[k]);
+    }
+    cut.offsets.push_back(static_cast<std::int64_t>(cut.partner.size()));
+  }
+  try {
+    ex::pair_tables(cut);
+    ADD_FAILURE();
+  } catch (const cg::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not every pair within the table's cutoff"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(ex::pair_tables(body));
+}

@@ -15,7 +15,9 @@
 //     tolerance); "isotropic_mean" takes s^2 = mean of tr(S_b)/3 over the type pair's bonds and
 //     reports the largest deviation max |S_b - s^2 I| / s^2.
 // One table per pair of LAMMPS types (ti <= tj), every bond of the pair class must share V_I c_b,
-// s_b and S_b. Refused: EAM bodies (linearized multibody bonds), grid bodies (linear sub-bonds),
+// s_b and S_b. LAMMPS applies a table to every pair closer than its r_hi, so the body's bonds must
+// be exactly those pairs (checked with a neighbour search; cg-body bonds every pair within the
+// horizon). Refused: EAM bodies (linearized multibody bonds), grid bodies (linear sub-bonds),
 // chain potentials (their springs are not "every pair within the cutoff").
 // Rows: N points uniform in r^2 from r_lo to r_hi (LAMMPS' RSQ), r_hi = min(horizon, cutoff of
 // Phi); columns r [L], E [E], F = -dE/dr [E/L]. LAMMPS: pair_style table spline|linear N with the
