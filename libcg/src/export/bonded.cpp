@@ -29,28 +29,28 @@ void check_body(const Body& b, const BondedOptions& o) {
                     std::string(1, "xyz"[d]) + " coordinate (node " + std::to_string(b.node_id(i)) + ")");
 }
 
-// Clusters of values equal within tol (relative to the first member) in sorted order: for
-// each index of `order`, the index (into `order`) of its cluster's first member.
-std::vector<std::size_t> clusters(const std::vector<std::size_t>& order, const std::vector<double>& v, double tol) {
+// Clusters of values equal within rel |v_head| + abs in sorted order: for each index of `order`,
+// the index (into `order`) of its cluster's first member.
+std::vector<std::size_t> clusters(const std::vector<std::size_t>& order, const std::vector<double>& v, double rel, double abs) {
   std::vector<std::size_t> head(order.size());
   std::size_t h = 0;
   for (std::size_t a = 0; a < order.size(); ++a) {
-    if (std::abs(v[order[a]] - v[order[h]]) > tol * std::abs(v[order[h]])) h = a;
+    if (std::abs(v[order[a]] - v[order[h]]) > rel * std::abs(v[order[h]]) + abs) h = a;
     head[a] = h;
   }
   return head;
 }
 
-// Types of items keyed by two values (a first, then b), merged within tol_a and tol_b. Returns
-// the 1-based type of each item; `rep` gets each type's representative item; change_a, change_b
-// the largest relative change an item's values undergo.
-std::vector<std::int32_t> types_of(const std::vector<double>& a, const std::vector<double>& bv, double tol_a, double tol_b,
+// Types of items keyed by two values (a first, within the absolute abs_a, then b, within the
+// relative rel_b). Returns the 1-based type of each item; `rep` gets each type's representative
+// item; change_a, change_b the largest relative change an item's values undergo.
+std::vector<std::int32_t> types_of(const std::vector<double>& a, const std::vector<double>& bv, double abs_a, double rel_b,
                                    std::vector<std::size_t>& rep, double& change_a, double& change_b) {
   const std::size_t n = a.size();
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t p, std::size_t q) { return a[p] != a[q] ? a[p] < a[q] : bv[p] < bv[q]; });
-  const auto ha = clusters(order, a, tol_a);
+  const auto ha = clusters(order, a, 0.0, abs_a);
   auto rel = [](double x, double ref) { return ref == 0 ? (x == 0 ? 0.0 : INFINITY) : std::abs(x - ref) / std::abs(ref); };
   std::vector<std::int32_t> type(n, 0);
   for (std::size_t s = 0; s < n;) {
@@ -58,7 +58,7 @@ std::vector<std::int32_t> types_of(const std::vector<double>& a, const std::vect
     while (z < n && ha[z] == ha[s]) ++z;
     std::vector<std::size_t> sub(order.begin() + static_cast<std::ptrdiff_t>(s), order.begin() + static_cast<std::ptrdiff_t>(z));
     std::stable_sort(sub.begin(), sub.end(), [&](std::size_t p, std::size_t q) { return bv[p] < bv[q]; });
-    const auto hb = clusters(sub, bv, tol_b);
+    const auto hb = clusters(sub, bv, rel_b, 0.0);
     for (std::size_t t = 0; t < sub.size(); ++t) {
       if (hb[t] == t) rep.push_back(sub[t]);
       const std::size_t r = rep.back(), item = sub[t];
@@ -108,7 +108,11 @@ BondedNetwork bonded_network(const Body& b, const BondedOptions& opt) {
       net.max_r0 = std::max(net.max_r0, r0[q]);
     }
   std::vector<std::size_t> rep;
-  net.btype = types_of(r0, K, opt.length_tolerance, opt.tolerance, rep, net.length_change, net.type_change);
+  // Rest lengths merge within length_tolerance of the largest coordinate: the scale of the
+  // round-off of any distance computed from the positions.
+  double extent = 0;
+  for (const double x : b.x) extent = std::max(extent, std::abs(x));
+  net.btype = types_of(r0, K, opt.length_tolerance * extent, opt.tolerance, rep, net.length_change, net.type_change);
   for (const auto r : rep) {
     net.r0.push_back(r0[r]);
     net.K.push_back(K[r]);

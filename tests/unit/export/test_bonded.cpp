@@ -184,7 +184,7 @@ TEST(exportBonded, BondTypesMergeWithinTheTolerance) {
   const auto n = ex::bonded_network(body);
   EXPECT_EQ(n.K.size(), 5u);  // the fcc shells within 2.5 sigma: 1.096, 1.550, 1.898, 2.191, 2.450
   EXPECT_LE(n.type_change, 1e-12);
-  EXPECT_LE(n.length_change, 1e-14);
+  EXPECT_LE(n.length_change, 1e-14 * 6.2 / 1.09);  // within 1e-14 of the largest coordinate
   EXPECT_EQ(n.mass.size(), 1u);
   for (std::size_t q = 0; q < n.bi.size(); ++q) {
     const auto t = static_cast<std::size_t>(n.btype[q] - 1);
@@ -290,4 +290,20 @@ TEST(exportBonded, CentralProjectionOfAGridBody) {
   EXPECT_NEAR(ca.central(0, 0), 98.67, 0.01);
   EXPECT_NEAR(ca.central(0, 4), 55.16, 0.01);
   EXPECT_LT(ca.max_residual_force, 1e-10);  // a perfect periodic crystal: f0 balanced
+}
+
+// Units travel: the same crystal labelled metal (eV, Angstrom, ps, g/mol: ftm2v = 1/1.0364e-4)
+// runs in LAMMPS with the deck's default time step (half the stable estimate, in ps) and agrees
+// with cg-pd as in lj units.
+TEST(exportBonded, MetalUnitsMatchCgPd) {
+  const auto ref = t::run_lammps(et::plus(et::fcc(4, 0.05), et::kLjPair));
+  auto body = cg::body::build_body(et::atoms_of(ref, et::kLj));
+  body.units = "metal";
+  random_velocities(body, 0.5, 9);  // A/ps
+  t::TempDir dir;
+  const Deviation d = compare_runs(body, 100, dir);
+  EXPECT_LT(d.x, 1e-10);
+  EXPECT_LT(d.v, 1e-10);
+  EXPECT_LT(d.f, 1e-10);
+  EXPECT_NE(t::read_text(dir / "in.bonds").find("units metal"), std::string::npos);
 }

@@ -8,12 +8,13 @@
 // which is LAMMPS' harmonic bond E = K (r - r0)^2 with K = V_i V_j c_q / (2 r0) [E/L^2]. Atoms
 // carry m = rho V (the body's masses) and ids; force densities are not involved (LAMMPS forces
 // are node forces V_i f_i, accelerations a = F/m as cg-pd's f/rho).
-// Bond types: bonds whose r0 agree within `length_tolerance` and whose K agree within `tolerance`
-// (relative) share a type with the values of the first one met (sorted by r0, then K); atom
-// types likewise by (species, mass within `tolerance`). A bond's force changes by at most
-// tolerance |F| from K and by K length_tolerance r0 from r0, i.e. length_tolerance r0/|r - r0|
-// relative to it: hence the tight default, which still merges rest lengths equal to round-off
-// (a perfect crystal's equivalent bonds differ by a few ulp, their K by ~1e-14).
+// Bond types: bonds whose r0 agree within length_tolerance X (X the largest |coordinate| of the
+// nodes: the scale of the round-off of any distance computed from them) and whose K agree within
+// `tolerance` (relative) share a type with the values of the first one met (sorted by r0, then
+// K); atom types likewise by (species, mass within `tolerance`). A bond's force changes by at
+// most tolerance |F| from K and by K length_tolerance X from r0, i.e. length_tolerance X/|r - r0|
+// relative to it: hence the tight default (45 ulps of X), which still merges rest lengths equal
+// to round-off (a perfect crystal's equivalent bonds differ by a few ulps, their K by ~1e-13).
 // What is dropped (cg-pd's pmb_bond drops the same): the transverse part of C and the reference
 // force f0 (measured by `central_projection`), bond failure, short-range contact. Refused: bonds
 // longer than 0.45 of a periodic box length (LAMMPS finds a bond's partner as its closest image,
@@ -35,7 +36,7 @@ namespace cg::exporter {
 
 struct BondedOptions {
   double tolerance = 1e-12;         // relative, merging K of bond types and masses of atom types
-  double length_tolerance = 1e-14;  // relative, merging r0 of bond types
+  double length_tolerance = 1e-14;  // merging r0 of bond types, relative to the largest |coordinate|
   // The input deck's run (docs/tools/cg-export.md): time step (0: half the stable estimate),
   // steps, thermo and dump intervals (0: steps / 10 and steps).
   double dt = 0;
