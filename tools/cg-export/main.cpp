@@ -146,13 +146,15 @@ int main(int argc, char** argv) {
                    "                mpirun -np N lmp ([bonds] tolerance, length_tolerance, dt, steps, thermo_every, dump_every)\n"
                    "Keys of the other kinds' tables are left to their runs. See docs/tools/cg-export.md.",
                    "cg-export bonds body.h5 --set bonds.steps=1000 -o lmp && cd lmp && mpirun -np 4 lmp -in in.bonds\n"
-                   "  cg-export pair body.h5 -o tables\n  cg-export peri body.h5 --set peri.model=pmb -o peri");
+                   "  cg-export pair body.h5                  (writes ./pair/pair.table and ./pair/pair.in)\n"
+                   "  cg-export peri body.h5 --set peri.model=pmb -o peri");
   app.add_config();
-  app.add_output("", "output folder (created if missing)");
+  app.cli().add_option("-o,--output", app.output, "output folder, created if missing (default: ./<kind>)");
   std::string kind, input;
   app.cli().add_option("kind", kind, "what to export: pair | micromodulus | peri | bonds")->required()->check(CLI::IsMember(kKinds));
   app.cli().add_option("input", input, "body.h5 (cg-body, cg-homogenize, cg-rescale or hand-made)")->required()->check(CLI::ExistingFile);
   return app.run(argc, argv, [&]() -> int {
+    if (app.output.empty()) app.output = kind;
     const cg::Config cfg = app.load_config();
     for (const auto& k : kKinds)
       if (k != kind) cfg.mark_used(k);

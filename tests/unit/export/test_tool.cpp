@@ -103,11 +103,12 @@ TEST(exportTool, PairTableRunsInLmp) {
   EXPECT_NEAR(pe / bodies().lj_pe, 1.0, 1e-12);
 }
 
+// Without -o the files go to ./<kind>.
 TEST(exportTool, MicromodulusTables) {
   t::TempDir dir;
-  auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5") + " -o mm");
+  auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5"));
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(t::read_text(dir / "mm/micromodulus.csv").find("\nclass,count,volume_i,volume_j,xi_x"), std::string::npos);
+  EXPECT_NE(t::read_text(dir / "micromodulus/micromodulus.csv").find("\nclass,count,volume_i,volume_j,xi_x"), std::string::npos);
   r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5") + " --set micromodulus.by=length -o mm2");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(t::read_text(dir / "mm2/micromodulus.csv").find("\nshell,length,count,vv,c_mean,c_min,c_max\n"), std::string::npos);
@@ -143,7 +144,6 @@ TEST(exportTool, BondedNetworkRunsOnTwoRanks) {
 TEST(exportTool, UsageErrors) {
   expect_failure("foo " + body("body.h5") + " -o out", 2, "kind");
   expect_failure("pair /nonexistent.h5 -o out", 2, "/nonexistent.h5");
-  expect_failure("pair " + body("body.h5"), 2, "--output");
   expect_failure("pair " + body("body.h5") + " --set pair.pionts=5 -o out", 2, "pair.pionts");
   expect_failure("pair " + body("body.h5") + " --set pair.points=1 -o out", 2, "pair.points");
   expect_failure("bonds " + body("body.h5") + " --set bonds.dt=inf -o out", 2, "bonds.dt");
