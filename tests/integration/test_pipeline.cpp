@@ -1,6 +1,6 @@
 // The pipeline through the tools, as the workflows run it: cg-md -> cg-density -> cg-body ->
 // cg-homogenize -> cg-rescale (-> cg-pd), on the 1D harmonic chain and on fcc Lennard-Jones.
-// Each output body keeps what the theory says it keeps (THEORY.md §3-4): total mass, and under
+// Each output body keeps what the theory says it keeps (docs/theory.md §4-5): total mass, and under
 // rescaling the elastic constants and long-wave sound speeds.
 #include <gtest/gtest.h>
 

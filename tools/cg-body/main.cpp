@@ -29,7 +29,7 @@ void check_same_atoms(const cg::body::AtomSet& a, const cg::body::AtomSet& t) {
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   cg::app::App app("cg-body",
-                   "Build the statistically defined peridynamic body of THEORY.md section 1: nodes at the mean atomic\n"
+                   "Build the statistically defined peridynamic body of docs/theory.md section 3: nodes at the mean atomic\n"
                    "positions with volumes and masses, a bond to every partner within the horizon (CSR), each bond\n"
                    "carrying the thermally averaged pair micropotential and its linearization (micromodulus tensor).\n"
                    "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0).\n"

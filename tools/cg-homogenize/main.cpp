@@ -12,7 +12,7 @@
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   cg::app::App app("cg-homogenize",
-                   "Homogenize a PD body (THEORY.md section 3): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
+                   "Homogenize a PD body (docs/theory.md section 4): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
                    "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
                    "energy of every homogeneous deformation are kept exactly.\n"
                    "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind (tophat, cosine,\n"

@@ -13,7 +13,7 @@
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   cg::app::App app("cg-rescale",
-                   "Rescale the horizon of a homogenized PD body (THEORY.md section 4): eps = delta/delta',\n"
+                   "Rescale the horizon of a homogenized PD body (docs/theory.md section 5): eps = delta/delta',\n"
                    "W'(Y) = W(E_eps Y), bond-based C'(xi') = eps^(d+2) C(eps xi'). Prints (and with --parameters\n"
                    "writes) the PMB constant c, LPS K and G and, with fracture_energy G0, the critical stretch s0.\n"
                    "Keys: horizon (new delta', default twice the body's) [L], fracture_energy (G0) [E/L^2], area (1D cross-section,\n"
@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
     if (!params.empty()) {
       po = std::make_unique<cg::io::AtomicOutput>(fs::absolute(params));
       std::ofstream f(po->temp_path());
-      f << "# cg-rescale: standard PD parameters of " << app.output << " (THEORY.md section 5)\n" << p.text();
+      f << "# cg-rescale: standard PD parameters of " << app.output << " (docs/theory.md section 5.2)\n" << p.text();
       if (!f) throw cg::Error(params + ": cannot write");
     }
     o.commit();

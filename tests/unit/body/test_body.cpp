@@ -127,7 +127,7 @@ TEST(body_Linear, BondTensorsAreTheSecondOrderExpansion) {
 }
 
 // T > 0: the body's expected energy is that of independent Gaussian atoms (the product form of
-// THEORY §1). Monte Carlo sampling of independent atoms must agree within 4 standard errors
+// docs/theory.md §3). Monte Carlo sampling of independent atoms must agree within 4 standard errors
 // (plus the Gauss-Hermite error, < 1e-6 relative here). This is not MD: real thermal motion is
 // correlated between neighbours, which the product form ignores (documented in cg-body.md).
 TEST(body_Thermal, GaussianAverageMatchesMonteCarlo) {

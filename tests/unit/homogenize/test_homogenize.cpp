@@ -152,7 +152,7 @@ TEST(homogenize_Invariance, FftEqualsDirectForOnGridAtoms) {
   EXPECT_LT(diff, 1e-12 * cmax);
 }
 
-// THEORY §3: the homogenized spring-mass chain keeps omega^2 = 2 mu (1 - cos kappa h)/M at every
+// docs/theory.md §4.3: the homogenized spring-mass chain keeps omega^2 = 2 mu (1 - cos kappa h)/M at every
 // node for every phi (n(x) cancels). Node spacing h/4 (commensurate: bonds +-h land on nodes).
 // 1e-10 relative: ratios of sums of the same normalized weights.
 TEST(homogenize_Invariance, ChainDispersionForFourWeightings) {

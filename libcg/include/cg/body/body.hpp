@@ -1,5 +1,5 @@
 #pragma once
-// The statistically defined peridynamic body (THEORY.md §1) and its discretization.
+// The statistically defined peridynamic body (docs/theory.md §3) and its discretization.
 //
 // Input (AtomSet): per-atom Gaussian position statistics P_k = N(x_k, S_k), masses M_k [M],
 // species, the periodic box and the potential (TOML). Output (Body):

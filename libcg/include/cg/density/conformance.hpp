@@ -1,5 +1,5 @@
 #pragma once
-// Conformance (THEORY.md §1): maps ŷ with p_k(ŷ(x)) dV_y = P_k(x) dV_x.
+// Conformance (docs/theory.md §2.4): maps ŷ with p_k(ŷ(x)) dV_y = P_k(x) dV_x.
 //   1D monotone rearrangement      ŷ = F_p^{-1} ∘ F_P   (F = empirical CDF, linear between samples)
 //   3D Gaussian optimal transport  y = mu_p + A (x - mu_P),
 //       A = S_P^{-1/2} (S_P^{1/2} S_p S_P^{1/2})^{1/2} S_P^{-1/2}   (symmetric positive definite)

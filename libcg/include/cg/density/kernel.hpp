@@ -4,7 +4,7 @@
 // exact for step and cell (length of the λ interval inside the support / V), Gauss–Legendre on
 // the λ interval clipped to the support otherwise (always 3 points for the quartic kernels, whose
 // integrand is a degree-4 polynomial in λ: exact).
-// psi(x) = f(r/R)/V, s = r/R (THEORY.md §2):
+// psi(x) = f(r/R)/V, s = r/R (docs/theory.md §2.2):
 //   step             1                   r = |x|          V = 4/3 π R^3
 //   cubic_sphere     5 (1-3s²+2s³)       r = |x|          V = 4/3 π R^3
 //   quartic_sphere   35/8 (1-s²)²        r = |x|          V = 4/3 π R^3

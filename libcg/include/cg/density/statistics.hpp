@@ -1,5 +1,5 @@
 #pragma once
-// Per-atom position statistics over frames (the P_k of THEORY.md §1 summarised as Gaussians).
+// Per-atom position statistics over frames (the P_k of docs/theory.md §3 summarised as Gaussians, §2.1).
 // Positions are unwrapped with the image flags; the centre-of-mass drift relative to the first
 // frame is removed (x_k -= X_cm(t) - X_cm(t0)) unless disabled.
 //   mean        mu_k = <x_k>                                    [L]

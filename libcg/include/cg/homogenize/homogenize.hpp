@@ -1,5 +1,5 @@
 #pragma once
-// Homogenization of a PD body (THEORY.md §3, slides 28-31):
+// Homogenization of a PD body (docs/theory.md §4):
 //   rho_bar(x) = int_A phi(q) rho(x + q) dV_q          [M/L^d]
 //   W_bar(x, Y) = int_A phi(q) W(x + q, Y) dV_q         [E/L^d]   (Y held fixed while q moves)
 // evaluated at the nodes x_I of a regular grid of spacing h (may exceed the lattice constant).

@@ -1,5 +1,5 @@
 #pragma once
-// Weighting functions phi(q) of homogenization (THEORY.md §3) over a box-shaped averaging
+// Weighting functions phi(q) of homogenization (docs/theory.md §4.1) over a box-shaped averaging
 // region A = [-R_0, R_0] x ... (R_d half-widths [L], d < dimension), separable:
 //   phi(q) = prod_{d < dim} g(q_d / R_d) / R_d        [1/L^dim],  int_A phi dV = 1, phi(-q) = phi(q)
 // with a 1D profile g on [-1, 1], int g = 1, g >= 0, even:

@@ -1,5 +1,5 @@
 #pragma once
-// Rescaling the horizon of a PD body (THEORY.md §4, slide 32): delta -> delta', eps = delta/delta',
+// Rescaling the horizon of a PD body (docs/theory.md §5): delta -> delta', eps = delta/delta',
 //   W'(x, Y') = W(x, E_eps Y'),  (E_eps Y')<xi> = eps Y'<xi / eps>.
 // On the family of a node: a bond xi with micropotential Phi becomes a bond xi' = xi/eps with
 // Phi'(y') = Phi(eps y') and the same weight c [1/L^d]; rho is unchanged. Hence for homogeneous
@@ -9,7 +9,7 @@
 // bodies (from cg-homogenize) can be rescaled; delta' below the node spacing is refused.
 //
 // Standard PD parameters that best represent the body at delta' (same long-wave elastic moduli;
-// THEORY §5): from the elastic tensor of the bonds c_ijkl [E/L^d], symmetrized,
+// docs/theory.md §5.2): from the elastic tensor of the bonds c_ijkl [E/L^d], symmetrized,
 //   3D  K = Voigt bulk, G = Voigt shear;  PMB c = 18 K / (pi delta'^4)  [E/L^6 per unit stretch];
 //       LPS K, G;  critical stretch s0 = sqrt(5 G0 / (9 K delta'))  (G0 [E/L^2])
 //   1D  EA = c_1111 [E/L] (axial stiffness, a force);  E = EA / A;  PMB c = 2 E / (A delta'^2);
