@@ -30,7 +30,7 @@ std::string default_density_config() {
   return R"(# cg-density defaults
 [kernel]
 type = "quartic_sphere"   # see --list-kernels
-# radius = 5.0            # required except for cell [length]
+# radius = 5.0            # [length] default 1.5 (V/N)^(1/d), capped to fit the box
 quadrature = 8            # Gauss–Legendre points of the bond function
 [grid]
 # shape = [nx, ny, nz]    # regular grid over the box (default: spacing ~ radius/2)
