@@ -37,6 +37,36 @@ void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta
     }
 }
 
+// Pairwise forces of a central bond law (what pair_row of bond_kernels.inc evaluates, serially):
+// the force on i per unit V_i V_j is c (y_j - y_i)/r with c the mean of the law's two ends
+// (equal for every law but a table with two families on one bond, where the mean is the
+// antisymmetric part of the pair: the momentum-conserving force).
+template <class Law>
+void law_pair_forces(const Law& law, const Bonds& b, const ForceInput& in, double delta, const Periodicity& ref,
+                     PairForces& out) {
+  const double half_lc = in.half_lc;
+  const double pa = -1.0 / (2 * half_lc), pb = 1.0 + ((delta - half_lc) / (2 * half_lc));
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+      if (b.is_broken(q)) continue;
+      const auto j = static_cast<std::size_t>(b.partner[q]);
+      double d[3], z[3];
+      for (std::size_t c = 0; c < 3; ++c) { d[c] = in.x[3 * i + c] - in.x[3 * j + c]; z[c] = in.x0[3 * j + c] - in.x0[3 * i + c]; }
+      if (in.per.any) in.per.apply(d[0], d[1], d[2]);
+      if (ref.any) ref.apply(z[0], z[1], z[2]);
+      const double r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      const double r0 = b.length(q);
+      double dr = r - r0;
+      dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
+      const double beta = std::fabs(r0 - delta) <= half_lc ? pa * r0 + pb : 1.0;
+      const kernels::BondState st{q, i, j, dr / r0, dr, r0, 1.0 / r0, beta};
+      const kernels::BondPair c = law.force(st);
+      const double cm = 0.5 * (c.i + c.j) / r;
+      const double g[3] = {-cm * d[0], -cm * d[1], -cm * d[2]};
+      out.add(i, j, g, z);
+    }
+}
+
 class BondBasedModel : public Model {
  public:
   BondBasedModel(std::string name, double delta, Failure f, double c_equiv)
@@ -63,6 +93,9 @@ class Pmb final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_); }
+  void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+    law_pair_forces(kernels::PmbBond{c_}, b, in, delta_, ref, out);
+  }
   bool bond_loop_contact() const override { return true; }
   std::optional<LammpsPeri> lammps_peri() const override { return LammpsPeri{"peri/pmb", {c_, delta_, fail_.s00, fail_.alpha}}; }
 
@@ -95,6 +128,9 @@ class PmbPerBond final : public BondBasedModel {
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     // An infinite horizon turns LAMMPS' partial-volume factor off (beta = 1 for every bond).
     kernels::best().pmb_per_bond(cdir_.data(), std::numeric_limits<double>::infinity(), fail_, b, in, out, sc_);
+  }
+  void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+    law_pair_forces(kernels::PerBondPmb{cdir_.data()}, b, in, std::numeric_limits<double>::infinity(), ref, out);
   }
   bool bond_loop_contact() const override { return true; }
   std::size_t bytes() const override { return cdir_.size() * sizeof(double); }
@@ -170,6 +206,10 @@ class TableModel final : public BondBasedModel {
     kernels::TableData t{&s_, &f_, &w_, family_.empty() ? nullptr : family_.data()};
     kernels::best().table(t, kernel_delta_, fail_, b, in, out, sc_);
   }
+  void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+    const kernels::TableData t{&s_, &f_, &w_, family_.empty() ? nullptr : family_.data()};
+    law_pair_forces(kernels::TableBond(t), b, in, kernel_delta_, ref, out);
+  }
   bool bond_loop_contact() const override { return true; }
   std::size_t bytes() const override { return family_.size() * sizeof(std::int32_t); }
 
@@ -220,6 +260,7 @@ class LinearTensor final : public Model {
     if (out.broken != broken) f0_node_.clear();
   }
   bool bond_loop_contact() const override { return true; }
+  void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override;
   std::size_t bytes() const override { return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double); }
   std::size_t classes() const { return table_.size() / kernels::kTensorStride; }
   // Bonds whose xi, f0 and C agree to this fraction of the largest magnitude of each share a class.
@@ -311,6 +352,29 @@ void LinearTensor::reference_forces(const Bonds& b, const ForceInput& in) {
     }
 }
 
+// Bond I -> J: g = f0 + C eta on I, eta = d - xi, d = y_J - y_I with the image nearest to xi
+// (bond_kernels.inc, tensor_row).
+void LinearTensor::pair_forces(const Bonds& b, const ForceInput& in, const Periodicity&, PairForces& out) const {
+  const std::size_t nc = classes();
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+      if (b.is_broken(q)) continue;
+      const auto j = static_cast<std::size_t>(b.partner[q]);
+      const auto c = static_cast<std::size_t>(cls_[q]);
+      auto t = [&](std::size_t col) { return table_[col * nc + c]; };
+      double z[3], e[3];
+      for (std::size_t k = 0; k < 3; ++k) {
+        z[k] = t(k);
+        double dk = in.x[3 * j + k] - in.x[3 * i + k];
+        if (in.per.p[k]) dk -= in.per.len[k] * std::nearbyint((dk - z[k]) / in.per.len[k]);
+        e[k] = dk - z[k];
+      }
+      const double g[3] = {t(3) + t(6) * e[0] + t(9) * e[1] + t(10) * e[2], t(4) + t(9) * e[0] + t(7) * e[1] + t(11) * e[2],
+                           t(5) + t(10) * e[0] + t(11) * e[1] + t(8) * e[2]};
+      out.add(i, j, g, z);
+    }
+}
+
 void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {
   const std::size_t nc = classes();
   std::vector<double> norm(nc);
@@ -366,6 +430,23 @@ class LinearPmb final : public BondBasedModel {
     }
     for (std::size_t i = 0; i < in.n; ++i) out.s0_new[i] = DBL_MAX;
   }
+  // The same bond terms: on i, (c s beta / r0) xi per unit V_i V_j, xi = x0_j - x0_i.
+  void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+    for (std::size_t i = 0; i < in.n; ++i)
+      for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+        if (bonds.is_broken(k)) continue;
+        const auto j = static_cast<std::size_t>(bonds.partner[k]);
+        double z[3], du = 0;
+        for (std::size_t c = 0; c < 3; ++c) z[c] = in.x0[3 * j + c] - in.x0[3 * i + c];
+        if (ref.any) ref.apply(z[0], z[1], z[2]);
+        for (std::size_t c = 0; c < 3; ++c) du += ((in.x[3 * j + c] - in.x0[3 * j + c]) - (in.x[3 * i + c] - in.x0[3 * i + c])) * z[c];
+        const double r0 = bonds.length(k);
+        const double s = du / (r0 * r0);
+        const double w = c_ * s * partial_volume_scale(r0, delta_, in.half_lc) / r0;
+        const double g[3] = {w * z[0], w * z[1], w * z[2]};
+        out.add(i, j, g, z);
+      }
+  }
 };
 
 class Lps final : public Model {
@@ -414,6 +495,32 @@ class Lps final : public Model {
   }
   bool bond_loop_contact() const override { return true; }
   const std::vector<double>& theta() const { return theta_; }
+  // The dilatations at in.x (as lps_theta_row), then the bond law of the force pass.
+  void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+    std::vector<double> th(in.n, 0.0), tm(in.n), im(in.n);
+    for (std::size_t i = 0; i < in.n; ++i)
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+        if (b.is_broken(k)) continue;
+        const auto j = static_cast<std::size_t>(b.partner[k]);
+        double d[3];
+        for (std::size_t c = 0; c < 3; ++c) d[c] = in.x[3 * i + c] - in.x[3 * j + c];
+        if (in.per.any) in.per.apply(d[0], d[1], d[2]);
+        const double r0 = b.length(k);
+        double dr = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - r0;
+        dr = std::fabs(dr) < kNearZero ? 0.0 : dr;
+        const double t = (inverse_ ? 1.0 : r0) * dr * partial_volume_scale(r0, delta_, in.half_lc);
+        th[i] += t * in.vol[j];
+        th[j] += t * in.vol[i];
+      }
+    for (std::size_t i = 0; i < in.n; ++i) {
+      th[i] = m_[i] != 0.0 ? (3.0 / m_[i]) * th[i] : 0.0;
+      im[i] = m_[i] != 0.0 ? 1.0 / m_[i] : 0.0;
+      tm[i] = th[i] * im[i];
+    }
+    const double a1 = 3.0 * K_ - 5.0 * G_, g15 = 15.0 * G_;
+    if (inverse_) law_pair_forces(kernels::LpsBond<true>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
+    else law_pair_forces(kernels::LpsBond<false>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
+  }
 
  private:
   double K_, G_, delta_;

@@ -15,6 +15,8 @@
 #include "cg/io/atomic_file.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
+#include "cg/io/provenance.hpp"
 
 namespace cg::pd {
 namespace {
@@ -29,6 +31,68 @@ std::string fmt(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
   return b;
+}
+
+// output.stress, output.stress_field and [stress_field] (docs/tools/cg-pd.md).
+void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
+  plan.node_stress = cfg.get_bool("output.stress", false);
+  plan.stress_field_path = cfg.get_string("output.stress_field", "");
+  if (plan.stress_field_path.empty()) {
+    if (cfg.has("stress_field")) cfg.fail("stress_field", "needs output.stress_field (the file to write)");
+    return;
+  }
+  if (body.dimension != 3) cfg.fail("output.stress_field", "the stress field needs a 3D body (this one is " + std::to_string(body.dimension) + "D)");
+  if (body.box.triclinic()) cfg.fail("output.stress_field", "the stress field needs an orthogonal box");
+  StressGrid& g = plan.stress_grid;
+  g.box = body.box;
+  const double lc = body.lattice_spacing;
+  if (cfg.has("stress_field.grid")) {
+    const auto v = cfg.get_ints("stress_field.grid", Range::at_least(1));
+    if (v.size() != 3) cfg.fail("stress_field.grid", "expected [nx, ny, nz]");
+    for (std::size_t d = 0; d < 3; ++d) g.shape[d] = static_cast<int>(v[d]);
+  } else {
+    for (std::size_t d = 0; d < 3; ++d) g.shape[d] = std::max(1, static_cast<int>(std::lround(g.box.len[d] / lc)));
+  }
+  plan.stress_grid_normalize = cfg.get_choice("stress_field.normalize", {"grid", "analytic"}, "grid") == "grid";
+  plan.stress_kernel = std::make_unique<density::Kernel>(density::Kernel::from_config(cfg, "stress_field.kernel.", g.box.len, lc));
+  plan.stress_kernel->check_fits(g.box.h(), g.box.periodic, "stress_field.kernel");
+}
+
+void read_static(const Config& cfg, RunPlan& plan) {
+  if (!cfg.has("static")) return;
+  plan.static_solve = true;
+  StaticOptions& o = plan.static_options;
+  const std::string solver = cfg.get_choice("static.solver", {"fire"}, "fire");
+  (void)solver;
+  o.force_tolerance = cfg.get_double("static.force_tolerance", 0.0, Range::nonnegative());
+  o.relative_tolerance = cfg.get_double("static.relative_tolerance", 1e-10, Range::positive());
+  o.max_iterations = cfg.get_int("static.max_iterations", 200000, Range::at_least(1));
+  o.dt_max_factor = cfg.get_double("static.dt_max_factor", 1.0, Range::positive());
+}
+
+// [initial_displacement]: x = x0 + amplitude sin(wavevector . x0 + phase) on every node.
+struct Wave {
+  bool on = false;
+  std::array<double, 3> a{}, k{};
+  double phase = 0;
+};
+Wave read_wave(const Config& cfg) {
+  Wave w;
+  if (!cfg.has("initial_displacement")) return w;
+  w.on = true;
+  w.a = vec3(cfg, "initial_displacement.amplitude");
+  w.k = vec3(cfg, "initial_displacement.wavevector");
+  w.phase = cfg.get_double("initial_displacement.phase", 0.0);
+  return w;
+}
+void apply_wave(const Wave& w, Simulation& sim) {
+  const auto& x0 = sim.body().x;
+  auto& x = sim.x();
+  for (std::size_t i = 0; i < sim.size(); ++i) {
+    if (sim.node_groups()[i] != 0) continue;  // boundary groups keep their prescribed positions
+    const double arg = w.k[0] * x0[3 * i] + w.k[1] * x0[3 * i + 1] + w.k[2] * x0[3 * i + 2] + w.phase;
+    for (std::size_t d = 0; d < 3; ++d) x[3 * i + d] = x0[3 * i + d] + w.a[d] * std::sin(arg);
+  }
 }
 
 }  // namespace
@@ -140,8 +204,13 @@ RunPlan plan_from_config(const Config& cfg) {
     const std::string t = "precrack." + name;
     cracks.push_back({vec3(cfg, t + ".origin"), vec3(cfg, t + ".u"), vec3(cfg, t + ".w")});
   }
+  read_stress_output(cfg, body, plan);
+  read_static(cfg, plan);
+  const Wave wave = read_wave(cfg);
   cfg.reject_unknown();
   plan.sim = std::make_unique<Simulation>(std::move(body), std::move(model), o);
+  if (plan.static_solve) check_static(*plan.sim);
+  if (wave.on) apply_wave(wave, *plan.sim);
   for (const auto& c : cracks) precrack(plan.sim->bonds(), plan.sim->body(), c[0].data(), c[1].data(), c[2].data());
   if (!plan.restart_path.empty()) {
     plan.inputs.push_back(plan.restart_path);
@@ -157,6 +226,119 @@ RunPlan plan_from_config(const Config& cfg) {
   }
   return plan;
 }
+
+namespace {
+
+// The PD stress field frames of a run, written in the layout of density.h5 (docs/schemas/pd.md).
+struct StressFieldFrames {
+  std::vector<std::int64_t> step;
+  std::vector<double> time;
+  std::vector<std::vector<double>> piola;  // per frame: 9 per point, pressure units
+  void add(const RunPlan& plan) {
+    const Simulation& sim = *plan.sim;
+    const PairForces pf = sim.pair_forces();
+    std::vector<double> f = stress_field_grid(pf, sim.body().x.data(), sim.body().volume.data(), plan.stress_grid,
+                                              *plan.stress_kernel, plan.stress_grid_normalize);
+    for (double& v : f) v *= sim.units().nktv2p;
+    step.push_back(sim.step_count());
+    time.push_back(sim.time());
+    piola.push_back(std::move(f));
+  }
+};
+
+std::vector<double> sym_fields(const std::vector<double>& p9) {
+  const std::size_t P = p9.size() / 9;
+  std::vector<double> s(6 * P);
+  for (std::size_t q = 0; q < P; ++q) {
+    const auto a = sym6(&p9[9 * q]);
+    std::copy(a.begin(), a.end(), s.begin() + static_cast<std::ptrdiff_t>(6 * q));
+  }
+  return s;
+}
+
+void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const std::filesystem::path& path, const io::Provenance& prov) {
+  const Simulation& sim = *plan.sim;
+  const UnitSystem& u = sim.units();
+  const StressGrid& g = plan.stress_grid;
+  const auto f = h5::File::create(path);
+  const h5::Group& root = f.root();
+  root.set_attr("schema_version", static_cast<std::int64_t>(1));
+  root.set_attr("creator", std::string("cg-pd"));
+  root.set_attr("units", sim.body().units);
+  const auto par = root.create("parameters");
+  par.write_string("units", sim.body().units);
+  par.write_string("kernel", plan.stress_kernel->describe());
+  par.write_string("normalization", plan.stress_grid_normalize ? "grid" : "analytic");
+  par.write_string("potential", sim.model().describe());
+  par.write_string("field", "peridynamic stress nu (Lehoucq-Silling force flux) of the model's bond forces, reference configuration");
+  par.write_scalar<std::int64_t>("dimension", sim.body().dimension);
+  const auto bx = root.create("box");
+  bx.write("edges", std::vector<double>{g.box.len[0], 0, 0, 0, g.box.len[1], 0, 0, 0, g.box.len[2]}, {3, 3}, u.unit(Dim::length));
+  bx.write("offset", std::vector<double>(g.box.lo.begin(), g.box.lo.end()), {3}, u.unit(Dim::length));
+  bx.write("periodic", std::vector<std::uint8_t>{g.box.periodic[0], g.box.periodic[1], g.box.periodic[2]}, {3});
+  const auto gr = root.create("grid");
+  gr.write("shape", std::vector<std::int32_t>{g.shape[0], g.shape[1], g.shape[2]}, {3});
+  gr.set_attr("layout", std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
+  std::vector<double> pts(3 * g.size());
+  for (std::size_t q = 0; q < g.size(); ++q) {
+    const auto x = g.point(q);
+    std::copy(x.begin(), x.end(), pts.begin() + static_cast<std::ptrdiff_t>(3 * q));
+  }
+  const std::vector<hsize_t> lead{static_cast<hsize_t>(g.shape[0]), static_cast<hsize_t>(g.shape[1]), static_cast<hsize_t>(g.shape[2])};
+  auto dims = [&](hsize_t c, bool frames) {
+    std::vector<hsize_t> d = lead;
+    if (frames) d.insert(d.begin(), static_cast<hsize_t>(fr.piola.size()));
+    d.push_back(c);
+    return d;
+  };
+  gr.write("points", pts, dims(3, false), u.unit(Dim::length));
+  const auto fl = root.create("fields");
+  fl.write("stress", sym_fields(fr.piola.back()), dims(6, false), u.unit(Dim::pressure));
+  fl.write("stress_piola", fr.piola.back(), dims(9, false), u.unit(Dim::pressure));
+  const auto fg = root.create("frames/fields");
+  std::vector<double> all6, all9;
+  for (const auto& p : fr.piola) {
+    const auto s6 = sym_fields(p);
+    all6.insert(all6.end(), s6.begin(), s6.end());
+    all9.insert(all9.end(), p.begin(), p.end());
+  }
+  fg.write("stress", all6, dims(6, true), u.unit(Dim::pressure));
+  fg.write("stress_piola", all9, dims(9, true), u.unit(Dim::pressure));
+  const auto fo = root.open("frames");
+  fo.write("step", fr.step);
+  fo.write("time", fr.time, {static_cast<hsize_t>(fr.time.size())}, u.unit(Dim::time));
+  io::write_provenance(root, prov);
+}
+
+// [static]: FIRE to equilibrium, then the final thermo row and frame.
+template <class Row, class FrameFn>
+void solve_static(RunPlan& plan, const Row& row, const FrameFn& frame) {
+  Simulation& sim = *plan.sim;
+  const StaticResult r = minimize_fire(sim, plan.static_options);
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << "cg-pd: static (FIRE): " << r.iterations << " iterations, largest free-node force density " << r.max_force
+      << " (tolerance " << r.tolerance << ")";
+  if (!r.converged)
+    throw Error(msg.str() + ": not converged within static.max_iterations = " + std::to_string(plan.static_options.max_iterations));
+  info(msg.str());
+  const ThermoRow t = sim.thermo();
+  if (!std::isfinite(t.total)) throw Error("static: the energy at the minimum is not finite");
+  row(t);
+  frame(t);
+}
+
+// Node stress in output order (9 per node).
+std::vector<double> ordered_node_stress(const Simulation& sim, const std::vector<std::size_t>& order) {
+  const std::vector<double> s = sim.node_stress();
+  std::vector<double> o(9 * order.size());
+  for (std::size_t k = 0; k < order.size(); ++k)
+    std::copy(s.begin() + static_cast<std::ptrdiff_t>(9 * order[k]), s.begin() + static_cast<std::ptrdiff_t>(9 * order[k] + 9),
+              o.begin() + static_cast<std::ptrdiff_t>(9 * k));
+  return o;
+}
+
+}  // namespace
 
 void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
   Simulation& sim = *plan.sim;
@@ -194,6 +376,10 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
   ho.creator = "cg-pd";
   ho.extra_observables = {"broken_bonds"};
   ho.extra_particle["damage"] = {1, Dim::none};
+  if (plan.node_stress) ho.extra_particle["stress"] = {9, Dim::pressure};
+  StressFieldFrames field_frames;
+  std::unique_ptr<io::AtomicOutput> field_out;
+  if (!plan.stress_field_path.empty()) field_out = std::make_unique<io::AtomicOutput>(plan.stress_field_path);
   {
     io::H5mdWriter w(out.temp_path(), meta, ho);
     auto frame = [&](const ThermoRow& t) {
@@ -237,7 +423,10 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       f.thermo.potential_energy = t.potential;
       f.thermo.pressure = t.pressure;
       for (std::size_t c = 0; c < 6; ++c) f.thermo.pressure_tensor[c] = -t.stress[c];
-      w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, {{"damage", d}});
+      std::map<std::string, std::vector<double>> per_node{{"damage", d}};
+      if (plan.node_stress) per_node["stress"] = ordered_node_stress(sim, order);
+      w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, per_node);
+      if (field_out) field_frames.add(plan);
     };
     auto row = [&](const ThermoRow& t) {
       if (!csv.is_open()) return;
@@ -252,6 +441,10 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     ThermoRow t0 = sim.thermo();
     row(t0);
     frame(t0);
+    if (plan.static_solve) {
+      solve_static(plan, row, frame);
+      w.finish(prov);
+    } else {
     Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
     double seconds = 0, cpu_seconds = 0;
     const std::int64_t start = sim.step_count();
@@ -294,6 +487,10 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       info(msg.str());
     }
     w.finish(prov);
+    }
+  }
+  if (field_out) {
+    write_stress_field(plan, field_frames, field_out->temp_path(), prov);
   }
   if (!plan.checkpoint_path.empty()) {
     ckpt_out = std::make_unique<io::AtomicOutput>(plan.checkpoint_path);
@@ -309,6 +506,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
   }
   out.commit();
   if (thermo_out) thermo_out->commit();
+  if (field_out) field_out->commit();
   if (ckpt_out) ckpt_out->commit();
 }
 

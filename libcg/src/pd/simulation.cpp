@@ -404,6 +404,22 @@ void Simulation::run(std::int64_t steps) {
   for (std::int64_t s = 0; s < steps; ++s) step();
 }
 
+PairForces Simulation::pair_forces() const {
+  ForceInput in;
+  in.n = body_.nodes(); in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data();
+  in.no_fail = body_.no_fail.data(); in.per = periodicity(box_); in.half_lc = 0.5 * body_.lattice_spacing;
+  in.s0 = s0_.data();
+  PairForces p;
+  model_->pair_forces(bonds_, in, periodicity(body_.box), p);
+  return p;
+}
+
+std::vector<double> Simulation::node_stress() const {
+  std::vector<double> s = pd::node_stress(pair_forces(), body_.volume.data(), body_.nodes());
+  for (double& v : s) v *= u_->nktv2p;
+  return s;
+}
+
 void Simulation::compute_forces_only() { forces(false, false); }
 
 void Simulation::set_time_step(double dt) {

@@ -27,6 +27,17 @@ struct Stencil {
   Eigen::Vector3d zeta = Eigen::Vector3d::Zero();
 };
 
+// Current vector from node I to stencil node st.node, image nearest to st.zeta.
+Eigen::Vector3d current(const ForceInput& in, std::size_t I, const Stencil& st) {
+  Eigen::Vector3d d;
+  for (std::size_t c = 0; c < 3; ++c) {
+    double dc = in.x[3 * st.node + c] - in.x[3 * I + c];
+    if (in.per.p[c]) dc -= in.per.len[c] * std::nearbyint((dc - st.zeta[static_cast<long>(c)]) / in.per.len[c]);
+    d[static_cast<long>(c)] = dc;
+  }
+  return d;
+}
+
 class Statistical final : public Model {
  public:
   Statistical(const Body& body, int quadrature) : ev_(body.potential, quadrature), quadrature_(quadrature) {
@@ -60,6 +71,7 @@ class Statistical final : public Model {
   void setup(const Bonds& bonds, const ForceInput& in, const Body& body) override;
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override;
   void node_stiffness(const Bonds&, const ForceInput&, std::vector<double>& k) const override { k = stiffness_; }
+  void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& ref, PairForces& out) const override;
 
  private:
   void stencils_atomistic(const Body& body);
@@ -210,6 +222,25 @@ void Statistical::compute(Bonds&, const ForceInput& in, ForceOutput& out) {
   }
   for (std::size_t u = 0; u < static_cast<std::size_t>(T); ++u)
     for (std::size_t c = 0; c < 6; ++c) out.virial[c] += thread_v_[6 * u + c];
+}
+
+// Term (I, b) exerts 1/2 V_I c_b N_m g on I and the opposite on J_m for every stencil node
+// (compute above): pair (I, J_m) with g_pair = 1/2 c_b N_m g / V_Jm and xi = zeta_m.
+void Statistical::pair_forces(const Bonds&, const ForceInput& in, const Periodicity&, PairForces& out) const {
+  for (const Term& tm : terms_) {
+    const std::size_t I = tm.node;
+    Eigen::Vector3d Y = Eigen::Vector3d::Zero();
+    for (std::size_t s = tm.first; s < tm.first + tm.count; ++s) Y += stencil_[s].weight * current(in, I, stencil_[s]);
+    const body::FamilyBond& fb = family_[tm.family];
+    Eigen::Vector3d g;
+    ev_.energy(fb, axes_[tm.family], Y, &g);
+    for (std::size_t s = tm.first; s < tm.first + tm.count; ++s) {
+      const Stencil& st = stencil_[s];
+      if (st.node == I) continue;  // a stencil point on I itself: no pair, no force
+      const Eigen::Vector3d gp = (0.5 * fb.weight * st.weight / in.vol[st.node]) * g;
+      out.add(I, st.node, gp.data(), st.zeta.data());
+    }
+  }
 }
 
 }  // namespace

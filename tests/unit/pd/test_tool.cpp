@@ -239,3 +239,58 @@ TEST(pdTool, RestartContinuesBitwise) {
   const auto broken = full.observable("broken_bonds");
   EXPECT_GT(broken.back(), 0.0);
 }
+
+namespace {
+
+// A 12 x 4 x 4 PMB lattice bar, periodic in y and z, clamped at x = 0 and pulled at the far end.
+std::string static_config(const std::string& extra) {
+  return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [11, 4, 4]\n"
+         "periodic = \"yz\"\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.01\n[run]\ncontact = false\n"
+         "[boundary.clamp]\nkind = \"fixed\"\nlo = [-1, -1, -1]\nhi = [0.5, 9, 9]\n"
+         "[boundary.pull]\nkind = \"displacement\"\nvalue = [0.01, 0, 0]\nlo = [10.5, -1, -1]\nhi = [12, 9, 9]\n" + extra;
+}
+
+}  // namespace
+
+// [static] with output.stress and output.stress_field: the files carry the node stress per
+// frame and the field on the grid (density.h5 layout); in equilibrium the clamp and the grip
+// pull with opposite reactions (1e-8 of their size: the solver's tolerance is far below it).
+TEST(pdTool, StaticSolveWritesStressAndField) {
+  t::TempDir dir;
+  dir.write("run.toml", static_config("[static]\nrelative_tolerance = 1e-12\n[output]\nstress = true\nstress_field = \"stress.h5\"\n"
+                                      "thermo = \"thermo.csv\"\n[stress_field]\ngrid = [11, 4, 4]\nkernel.radius = 0.9\n"));
+  const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  cg::io::H5mdReader h(dir / "pd.h5");
+  EXPECT_EQ(h.frames(), 2u);
+  std::vector<hsize_t> dims;
+  const auto s = h.root().read<double>("particles/all/stress/value", &dims);
+  ASSERT_EQ(dims.size(), 3u);
+  EXPECT_EQ(dims[0], 2u);
+  EXPECT_EQ(dims[2], 9u);
+  const auto f = cg::h5::File::open_read(dir / "stress.h5");
+  f.root().read<double>("fields/stress", &dims);
+  EXPECT_EQ(dims, (std::vector<hsize_t>{11, 4, 4, 6}));
+  f.root().read<double>("frames/fields/stress_piola", &dims);
+  EXPECT_EQ(dims, (std::vector<hsize_t>{2, 11, 4, 4, 9}));
+  EXPECT_EQ(f.root().attr_string("creator"), "cg-pd");
+  std::ifstream csv(dir / "thermo.csv");
+  std::string line, last;
+  while (std::getline(csv, line)) last = line;
+  std::vector<double> v;
+  std::stringstream ss(last);
+  for (std::string c; std::getline(ss, c, ',');) v.push_back(std::stod(c));
+  const double clamp = v[v.size() - 6], pull = v[v.size() - 3];
+  EXPECT_GT(std::abs(pull), 0.0);
+  EXPECT_NEAR(clamp, -pull, 1e-8 * std::abs(pull));
+}
+
+TEST(pdTool, StaticRefusesLangevinAndBadTolerance) {
+  t::TempDir dir;
+  std::string c = static_config("[static]\n");
+  c.replace(c.find("contact = false"), 15, "contact = false\nensemble = \"langevin\"\ntemperature = 0.0\ndt = 0.01");
+  dir.write("run.toml", c);
+  expect_failure(dir, "nve");
+  dir.write("run.toml", static_config("[static]\nrelative_tolerance = nan\n"));
+  expect_failure(dir, "relative_tolerance");
+}

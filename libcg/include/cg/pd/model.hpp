@@ -36,6 +36,7 @@
 #include "cg/core/config.hpp"
 #include "cg/pd/bonds.hpp"
 #include "cg/pd/contact.hpp"
+#include "cg/pd/stress.hpp"
 
 namespace cg::pd {
 
@@ -113,6 +114,11 @@ class Model {
   virtual bool bond_loop_contact() const { return false; }
   // k_i = sum_j C_ij V_j beta (C = c/|xi|: the stiffness of node i per unit volume), all nodes, for dt.
   virtual void node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const;
+  // The bond forces at in.x as pairwise forces (cg/pd/stress.hpp: g_IJ on I per unit V_I V_J,
+  // reference vector xi_IJ), for the stress tensor: sum over the pairs of V_J g (node I) and
+  // -V_I g (node J) is the force density compute() gives without contact. Broken bonds are left
+  // out. `reference` is the periodicity of the reference configuration (the body's box).
+  virtual void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& reference, PairForces& out) const = 0;
   // Parameters as "key=value" text for provenance and LAMMPS export.
   virtual std::string describe() const = 0;
 };

@@ -10,6 +10,8 @@
 #include "cg/core/config.hpp"
 #include "cg/io/provenance.hpp"
 #include "cg/pd/simulation.hpp"
+#include "cg/pd/static.hpp"
+#include "cg/pd/stress.hpp"
 
 namespace cg::pd {
 
@@ -23,6 +25,13 @@ struct RunPlan {
   std::string checkpoint_path;        // or empty
   std::string restart_path;           // continue from this checkpoint
   std::vector<std::string> inputs;    // files read (for provenance)
+  bool node_stress = false;           // output.stress: nu_I per frame in pd.h5 (/particles/all/stress)
+  std::string stress_field_path;      // output.stress_field: nu_psi on a grid per frame (density.h5 layout)
+  StressGrid stress_grid;             // its grid over the body's reference box
+  std::unique_ptr<density::Kernel> stress_kernel;
+  bool stress_grid_normalize = true;
+  bool static_solve = false;          // [static]: FIRE to equilibrium instead of run.steps of dynamics
+  StaticOptions static_options;
 };
 
 // Reads everything, validates, and calls cfg.reject_unknown().

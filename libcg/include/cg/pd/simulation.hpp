@@ -120,6 +120,12 @@ class Simulation {
   const UnitSystem& units() const { return *u_; }
   std::vector<double> damage() const { return pd::damage(bonds_, body_); }
   double stable_dt() const;
+  // The model's bond forces at the current positions as pairwise forces (cg/pd/stress.hpp).
+  PairForces pair_forces() const;
+  // Node form of the PD stress nu_I (9 per node, row-major, pressure units: E/L^d x nktv2p).
+  std::vector<double> node_stress() const;
+  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement (per node).
+  const std::vector<std::uint8_t>& node_groups() const { return group_; }
   // Recomputes f (force density) without advancing (no bond breaking), for tests.
   void compute_forces_only();
   // Changes the time step (before the run: cg-pd's default step comes from stable_dt()); a
