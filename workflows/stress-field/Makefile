@@ -10,10 +10,15 @@
 # is tabulated against k delta (out/deviation.csv, out/summary.txt) and drawn
 # (out/stress_field_deviation.png, out/stress_field_profile.png).
 #   make                   all modes        make MODES="1 2"   some
-include ../common.mk
 MODES ?= 1 2 3 4 8 16
 BODIES = body homogenized rescaled
 STRAIN ?= 1e-4
+WAVES = 0 $(MODES)
+FIELDS = $(foreach m,$(WAVES),$(OUT)/wave$(m)/density.h5 $(foreach b,$(BODIES),$(OUT)/wave$(m)/pd_$(b).stress.h5))
+# common.mk's summary rule runs compare.py on the fields instead of summary.py.
+SUMMARY_DEPS = $(FIELDS) compare.py
+SUMMARY_COMMAND = $(PYTHON) compare.py $(OUT) "$(MODES)"
+include ../common.mk
 
 all: $(OUT)/summary.txt
 .PHONY: all
@@ -42,10 +47,4 @@ $(OUT)/wave%/pd_rescaled.stress.h5: $(OUT)/rescaled.h5 wave.py
 	mkdir -p $(@D) && $(PYTHON) wave.py pd $* $(STRAIN) $(abspath $<) > $(@D)/pd_rescaled.toml
 	cd $(@D) && $(BIN)/cg-pd $(Q) -c pd_rescaled.toml -o pd_rescaled.h5
 
-WAVES = 0 $(MODES)
-FIELDS = $(foreach m,$(WAVES),$(OUT)/wave$(m)/density.h5 $(foreach b,$(BODIES),$(OUT)/wave$(m)/pd_$(b).stress.h5))
 .SECONDARY: $(FIELDS) $(WAVES:%=$(OUT)/wave%/traj.h5)
-
-$(OUT)/summary.txt: $(FIELDS) compare.py
-	$(PYTHON) compare.py $(OUT) "$(MODES)" > $@.tmp && mv $@.tmp $@
-	@cat $@

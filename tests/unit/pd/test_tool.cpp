@@ -242,9 +242,9 @@ TEST(pdTool, RestartContinuesBitwise) {
 
 namespace {
 
-// A 12 x 4 x 4 PMB lattice bar, periodic in y and z, clamped at x = 0 and pulled at the far end.
+// A 12 x 5 x 5 PMB lattice bar, periodic in y and z, clamped at x = 0 and pulled at the far end.
 std::string static_config(const std::string& extra) {
-  return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [11, 4, 4]\n"
+  return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [11, 5, 5]\n"
          "periodic = \"yz\"\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.01\n[run]\ncontact = false\n"
          "[boundary.clamp]\nkind = \"fixed\"\nlo = [-1, -1, -1]\nhi = [0.5, 9, 9]\n"
          "[boundary.pull]\nkind = \"displacement\"\nvalue = [0.01, 0, 0]\nlo = [10.5, -1, -1]\nhi = [12, 9, 9]\n" + extra;
@@ -253,12 +253,15 @@ std::string static_config(const std::string& extra) {
 }  // namespace
 
 // [static] with output.stress and output.stress_field: the files carry the node stress per
-// frame and the field on the grid (density.h5 layout); in equilibrium the clamp and the grip
-// pull with opposite reactions (1e-8 of their size: the solver's tolerance is far below it).
+// frame and the field on the grid (density.h5 layout). In equilibrium the clamp and the grip
+// pull with opposite reactions (1e-7 of their size: the residual force summed over the ~250 free
+// nodes is at most ~250 x 2e-11), and the stress field's xx component on the middle cross
+// section (uniform strain there, 5.5 spacings from the ends, beyond the horizon 2) times the
+// section area 25 is the force the bar transmits (1e-6).
 TEST(pdTool, StaticSolveWritesStressAndField) {
   t::TempDir dir;
   dir.write("run.toml", static_config("[static]\nrelative_tolerance = 1e-12\n[output]\nstress = true\nstress_field = \"stress.h5\"\n"
-                                      "thermo = \"thermo.csv\"\n[stress_field]\ngrid = [11, 4, 4]\nkernel.radius = 0.9\n"));
+                                      "thermo = \"thermo.csv\"\n[stress_field]\ngrid = [11, 5, 5]\nkernel.radius = 0.9\n"));
   const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   cg::io::H5mdReader h(dir / "pd.h5");
@@ -270,9 +273,9 @@ TEST(pdTool, StaticSolveWritesStressAndField) {
   EXPECT_EQ(dims[2], 9u);
   const auto f = cg::h5::File::open_read(dir / "stress.h5");
   f.root().read<double>("fields/stress", &dims);
-  EXPECT_EQ(dims, (std::vector<hsize_t>{11, 4, 4, 6}));
+  EXPECT_EQ(dims, (std::vector<hsize_t>{11, 5, 5, 6}));
   f.root().read<double>("frames/fields/stress_piola", &dims);
-  EXPECT_EQ(dims, (std::vector<hsize_t>{2, 11, 4, 4, 9}));
+  EXPECT_EQ(dims, (std::vector<hsize_t>{2, 11, 5, 5, 9}));
   EXPECT_EQ(f.root().attr_string("creator"), "cg-pd");
   std::ifstream csv(dir / "thermo.csv");
   std::string line, last;
@@ -282,7 +285,11 @@ TEST(pdTool, StaticSolveWritesStressAndField) {
   for (std::string c; std::getline(ss, c, ',');) v.push_back(std::stod(c));
   const double clamp = v[v.size() - 6], pull = v[v.size() - 3];
   EXPECT_GT(std::abs(pull), 0.0);
-  EXPECT_NEAR(clamp, -pull, 1e-8 * std::abs(pull));
+  EXPECT_NEAR(clamp, -pull, 1e-7 * std::abs(pull));
+  const auto sig = f.root().read<double>("fields/stress");
+  double mid = 0;
+  for (std::size_t q = 0; q < 25; ++q) mid += sig[6 * (5 * 25 + q)] / 25;
+  EXPECT_NEAR(mid * 25, -pull, 1e-6 * std::abs(pull));
 }
 
 TEST(pdTool, StaticRefusesLangevinAndBadTolerance) {
