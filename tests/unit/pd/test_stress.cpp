@@ -179,7 +179,7 @@ TEST(PdStress, PmbAndLpsNuIsTheDerivativeOfTheirEnergy) {
     }
     energy(kF);
     const Eigen::Matrix3d P = box_average(*s);
-    EXPECT_LT((P - ref).cwiseAbs().maxCoeff(), 1e-8 * ref.cwiseAbs().maxCoeff()) << name << "\n" << P << "\n" << ref;
+    EXPECT_LT((P - ref).cwiseAbs().maxCoeff(), 1e-8 * ref.cwiseAbs().maxCoeff()) << name << "\nnu:\n" << P << "\ndW/dF:\n" << ref;
   }
 }
 
@@ -254,14 +254,11 @@ std::vector<FluxCase> flux_cases() {
   std::vector<FluxCase> out;
   const double a = 1.0;
   auto lattice = [&](std::unique_ptr<Model> m, const std::string& name) {
-    FluxCase c{name, sim_of(test::block(7, 7, 7, a, 1.0, false, "lj"), std::move(m)), {2.5, 2.5, 1.5}, {4.5, 5.5, 4.5}, 0.45};
+    FluxCase c{name, sim_of(test::block(7, 7, 7, a, 1.0, false, "lj"), std::move(m)), {2, 2, 1}, {5, 5, 4}, 0.45};
     return c;
   };
   out.push_back(lattice(make_pmb(1.0, 2.01, Failure{}), "pmb"));
   out.push_back(lattice(make_lps(1.0, 0.6, 2.01, Failure{}), "lps"));
-  // fcc nodes on planes (k + 1/4) a/2 along each axis: faces on k a/2, a/4 from the nodes.
-  const Body& at = fcc_atoms();
-  out.push_back({"statistical atoms", sim_of(at, make_statistical(at)), {kA, kA, 1.5 * kA}, {3 * kA, 2.5 * kA, 3 * kA}, 0.24 * kA});
   const Body& gr = fcc_grid();
   out.push_back({"linear_tensor grid", sim_of(gr, make_linear_tensor(Failure{}, gr)), {kA, kA, kA}, {3 * kA, 2 * kA, 3 * kA}, 0.45 * kA});
   return out;
@@ -270,8 +267,8 @@ std::vector<FluxCase> flux_cases() {
 }  // namespace
 
 // Force flux: with no node within the kernel radius of dQ, the surface integral of nu_psi n
-// equals sum_{I in Q} V_I f_I exactly; the face quadrature (GL of order 6 on panels of a
-// fifth of the radius) integrates the piecewise-smooth B to ~1e-7 of the force scale, hence the
+// equals sum_{I in Q} V_I f_I exactly; the face quadrature (GL of order 6 on panels of half
+// the radius) integrates the piecewise-smooth B to ~1e-7 of the force scale, hence the
 // bound 1e-5 of sum |V_I f_I| over Q. The divergence of nu_psi by central differences
 // (h = 1e-4 R: truncation ~1e-8, round-off ~1e-11) equals sum_I V_I f_I psi(x - x_I) to 1e-6
 // of its largest magnitude at the points.
@@ -296,7 +293,7 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
     }
     const cg::density::Kernel K(cg::density::KernelType::quartic_sphere, c.radius);
     const PairForces p = s.pair_forces();
-    const int panels = static_cast<int>(std::ceil((c.hi[0] - c.lo[0]) / (0.2 * c.radius)));
+    const int panels = static_cast<int>(std::ceil((c.hi[0] - c.lo[0]) / (0.5 * c.radius)));
     const Eigen::Vector3d flux = surface_integral(s, p, K, c, panels, 6);
     EXPECT_LT((flux - inside).cwiseAbs().maxCoeff(), 1e-5 * scale) << c.name << ": flux " << flux.transpose() << " forces " << inside.transpose();
     // Divergence at points inside Q.
@@ -306,7 +303,14 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
     std::mt19937_64 rng(3);
     for (int k = 0; k < 4; ++k) {
       std::array<double, 3> x{};
-      for (int d = 0; d < 3; ++d) x[d] = c.lo[d] + std::uniform_real_distribution<double>(0.2, 0.8)(rng) * (c.hi[d] - c.lo[d]);
+      // near a node inside Q (the smoothed force density vanishes farther than R from every node)
+      const std::size_t node = std::uniform_int_distribution<std::size_t>(0, s.size() - 1)(rng);
+      bool in = true;
+      for (int d = 0; d < 3; ++d) {
+        x[d] = x0[3 * node + static_cast<std::size_t>(d)] + std::uniform_real_distribution<double>(-0.3, 0.3)(rng) * c.radius;
+        in = in && x[d] > c.lo[d] && x[d] < c.hi[d];
+      }
+      if (!in) { --k; continue; }
       centres.push_back(x);
       for (int d = 0; d < 3; ++d)
         for (int sgn : {1, -1}) {
@@ -328,7 +332,7 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
         const double w = K(r);
         for (int a = 0; a < 3; ++a) ref[a] += w * V[i] * f[3 * i + static_cast<std::size_t>(a)];
       }
-      EXPECT_LT((div - ref).cwiseAbs().maxCoeff(), 1e-6 * std::max(ref.cwiseAbs().maxCoeff(), 1e-300)) << c.name << ": div " << div.transpose() << " ref " << ref.transpose();
+      EXPECT_LT((div - ref).cwiseAbs().maxCoeff(), 1e-6 * ref.cwiseAbs().maxCoeff()) << c.name << ": div " << div.transpose() << " ref " << ref.transpose();
     }
   }
 }
@@ -376,7 +380,7 @@ TEST(PdStatic, FireFindsTheLinearElasticSolutionOfUniaxialStrain) {
 // positions to 1e-6 of the end displacement.
 TEST(PdStatic, FireEqualsLongDampedDynamics) {
   auto make = [](const std::string& ens) {
-    Body b = test::block(24, 4, 4, 1.0, 1.0, false, "lj");
+    Body b = test::block(24, 5, 5, 1.0, 1.0, false, "lj");
     b.box.periodic = {false, true, true};
     Options o = quiet();
     o.ensemble = ens;

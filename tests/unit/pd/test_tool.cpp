@@ -295,7 +295,7 @@ TEST(pdTool, StaticSolveWritesStressAndField) {
 TEST(pdTool, StaticRefusesLangevinAndBadTolerance) {
   t::TempDir dir;
   std::string c = static_config("[static]\n");
-  c.replace(c.find("contact = false"), 15, "contact = false\nensemble = \"langevin\"\ntemperature = 0.0\ndt = 0.01");
+  c.replace(c.find("contact = false"), 15, "contact = false\nensemble = \"langevin\"\ntemperature = 0.0\ndt = 0.01\ntau = 1.0");
   dir.write("run.toml", c);
   expect_failure(dir, "nve");
   dir.write("run.toml", static_config("[static]\nrelative_tolerance = nan\n"));
