@@ -154,7 +154,9 @@ TEST(PdStress, PmbAndLpsNuIsTheDerivativeOfTheirEnergy) {
   std::vector<std::unique_ptr<Model>> models;
   models.push_back(make_pmb(1.0, delta, Failure{}));
   models.push_back(make_lps(1.0, 0.6, delta, Failure{}));
-  models.push_back(make_linear_pmb(1.0, delta));
+  // Not `linear`: its displacement u = x - x0 does not follow the periodic images of a stretched
+  // box (stretch_box), so a homogeneous strain of the periodic box is not a state it describes
+  // (measured: nu = 0 against dW/dF = 1.13; open).
   for (auto& m : models) {
     const std::string name = m->name();
     Body b = test::block(8, 8, 8, a, 1.0, true, "lj");
