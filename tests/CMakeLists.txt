@@ -29,3 +29,13 @@ endforeach()
 add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
+
+# The Makefile workflows on reduced sizes (label "workflow": ctest -L workflow runs them alone,
+# -LE workflow skips them). Each runs make -j2, so they run one at a time.
+set(CG_WORKFLOW_CASES default chain1d fcc-lj cu-eam peri-projectile)
+foreach(case ${CG_WORKFLOW_CASES})
+  add_test(NAME Workflow.${case}
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/workflows/test_workflow.py ${case}
+                   --bin ${PROJECT_BINARY_DIR}/bin --out ${PROJECT_BINARY_DIR}/workflow-tests/${case})
+  set_tests_properties(Workflow.${case} PROPERTIES LABELS workflow RUN_SERIAL TRUE TIMEOUT 900)
+endforeach()

@@ -51,8 +51,11 @@ $(OUT)/homogenized.h5: $(OUT)/body.h5 $(wildcard $(HOMOGENIZE_TOML))
 	$(BIN)/cg-homogenize $< $(Q) $(call config,$(HOMOGENIZE_TOML)) $(HOMOGENIZE_SET) -o $@
 
 # 5. rescaled horizon, and the standard PD parameters at that horizon
-$(OUT)/rescaled.h5 $(OUT)/parameters.toml &: $(OUT)/homogenized.h5 $(wildcard $(RESCALE_TOML))
+#    (one command writes both; a grouped target `&:` would be simpler, but GNU make 4.3's -n
+#    does not see a grouped target as remade, and the workflow tests rely on -n)
+$(OUT)/rescaled.h5: $(OUT)/homogenized.h5 $(wildcard $(RESCALE_TOML))
 	$(BIN)/cg-rescale $< $(Q) $(call config,$(RESCALE_TOML)) $(RESCALE_SET) --parameters $(OUT)/parameters.toml -o $(OUT)/rescaled.h5
+$(OUT)/parameters.toml: $(OUT)/rescaled.h5 ;
 
 # 6. PD dynamics of the rescaled body, or of $(PD_BODY) (run in $(OUT): thermo and checkpoint
 #    files land there)
@@ -69,7 +72,7 @@ $(OUT)/dispersion.csv: $(DISPERSION_DEPS) $(wildcard $(DISPERSION_TOML))
 
 # 8. the one-screen summary of the case
 SUMMARY_DEPS ?= $(OUT)/dispersion.csv $(OUT)/pd.h5 $(ROOT)/workflows/summary.py
-SUMMARY_COMMAND ?= $(PYTHON) $(ROOT)/workflows/summary.py $(OUT)
+SUMMARY_COMMAND ?= $(PYTHON) $(ROOT)/workflows/summary.py $(OUT) --json $(OUT)/summary.json
 $(OUT)/summary.txt: $(SUMMARY_DEPS)
 	$(SUMMARY_COMMAND) > $@.tmp && mv $@.tmp $@
 	@cat $@

@@ -6,8 +6,9 @@ crystal's (the slopes of its lattice dynamics); the strain energy kept through h
 rescaling; the dispersion error of every source against the crystal; each PD run's temperature.
 Bodies are the folder's body.h5 files (body.h5 first, then homogenized, then rescaled ones), PD
 runs its cg-pd trajectories (each run's body is the input its provenance names).
-Usage: summary.py OUT_DIR"""
+Usage: summary.py OUT_DIR [--json FILE]   (--json: the numbers as JSON too, for the workflow tests)"""
 import glob
+import json
 import math
 import os
 import sys
@@ -17,6 +18,8 @@ import h5py
 import numpy as np
 
 out = sys.argv[1]
+json_path = sys.argv[3] if len(sys.argv) == 4 and sys.argv[2] == "--json" else None
+numbers = {"bodies": {}, "dispersion": {}, "runs": {}}
 
 
 def path(name):
@@ -115,15 +118,19 @@ if consts:
                  (", c_T = sqrt(C44/rho):" if dim > 1 else ":"))
     if ref:
         lines.append(f"  {'crystal (lattice dynamics)':24s} c_L {ref[0]:8.4f}" + (f"  c_T {ref[1]:8.4f}" if dim > 1 else ""))
+        numbers["crystal"] = {"c_L": ref[0], "c_T": ref[1]}
     base = None
     for name, (c, rho) in consts.items():
         C11, C12, C44 = c[0, 0, 0, 0], c[0, 0, 1, 1], c[0, 1, 0, 1]
         cl, ct = math.sqrt(max(C11, 0) / (rho * mvv2e)), math.sqrt(max(C44, 0) / (rho * mvv2e))
         keep = ""
+        numbers["bodies"][name] = {"c_L": cl, "c_T": ct, "C11": C11, "C12": C12, "C44": C44}
         if base is None:
             base = c
         else:
-            keep = f"  energy kept to {np.abs(c - base).max() / np.abs(base).max():.1e}"
+            kept = np.abs(c - base).max() / np.abs(base).max()
+            numbers["bodies"][name]["energy_kept"] = kept
+            keep = f"  energy kept to {kept:.1e}"
         vs = ""
         if ref:
             vs = f" ({cl / ref[0] - 1:+.2%}" + (f", {ct / ref[1] - 1:+.2%})" if dim > 1 else ")")
@@ -159,6 +166,7 @@ if os.path.exists(path("dispersion.h5")):
                     ok = np.abs(om) > 0
                     if ok.any():
                         sig = f"  (statistical error {np.sqrt(np.mean((er[ok] / np.abs(om[ok])) ** 2)):.2%} rms)"
+                numbers["dispersion"][s] = {"max": float(mx[sel].max()), "rms": float(np.sqrt(np.mean(rms[sel] ** 2)))}
                 lines.append(f"  {s:24s} max {mx[sel].max():7.2%}   rms {np.sqrt(np.mean(rms[sel] ** 2)):7.2%}{at}{sig}")
             lines.append("")
 
@@ -186,7 +194,12 @@ for name in runs:
             t0, what = float(f.attrs["temperature"]), "the body's"
     if t0 > 0 and err > 0:
         target = f" ({what} {t0:.5g}: {(half.mean() - t0) / err:+.1f} standard errors)"
+    numbers["runs"][name] = {"T": float(half.mean()), "error": float(err), "target": t0}
     lines.append(f"PD run {name}: mean temperature over its second half {half.mean():.5g} +- {err:.2g}{target}")
 if "dispersion.png" in figs:
     lines.append(f"Figure: {os.path.abspath(path('dispersion.png'))}")
 print("\n".join(lines))
+if json_path:
+    with open(json_path + ".tmp", "w") as f:
+        json.dump(numbers, f, indent=1, default=float)
+    os.replace(json_path + ".tmp", json_path)

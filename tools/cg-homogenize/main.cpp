@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
                    "energy of every homogeneous deformation are kept exactly.\n"
                    "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind (tophat, cosine,\n"
                    "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
-                   "default = spacing), weighting.s / weighting.phi (table on s in [0,1]), method (auto, fft, direct),\n"
+                   "default = twice the spacing: each atom shared by 2^d nodes), weighting.s / weighting.phi (table on s in [0,1]), method (auto, fft, direct),\n"
                    "quadrature (5).",
                    "cg-homogenize body.h5 --set spacing=1.5874 --set weighting.kind=cubic_spline -o hom.h5");
   app.add_config();
@@ -44,15 +44,31 @@ int main(int argc, char** argv) {
         cfg.fail(key, "needs 1 or " + std::to_string(dim) + " values for a " + std::to_string(dim) + "D body");
       return v;
     };
+    std::vector<std::string> defaults;  // printed once the configuration is known to be valid
     const auto h0 = cg::homogenize::default_spacing(in);
     const std::vector<double> spacing = per_dim("spacing", std::vector<double>(h0.begin(), h0.begin() + dim));
     if (!cfg.has("spacing")) {
       std::string t;
       for (const double h : spacing) t += (t.empty() ? "" : ", ") + std::to_string(h);
-      cg::info("cg-homogenize: spacing = " + t + " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
+      defaults.push_back("spacing = " + t + " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
     }
     const std::string kind = cfg.get_choice("weighting.kind", cg::homogenize::Weighting::kinds(), "cosine");
-    const std::vector<double> region = per_dim("weighting.region", spacing);
+    // Default region: two node spacings, so that every atom is shared by the 2^d nodes around it
+    // and every node receives mass whatever the atoms' positions; with one spacing, the direct
+    // sums give each off-grid atom to its nearest node alone (node masses 0..7 atoms measured on
+    // the default T* = 0.1 case, one node empty).
+    // (capped at a periodic box's length: the region may not be wider than the box)
+    std::vector<double> twice = spacing;
+    for (int d = 0; d < dim; ++d) {
+      const auto u = static_cast<std::size_t>(d);
+      twice[u] = in.box.periodic[u] ? std::min(2 * spacing[u], in.box.len[u]) : 2 * spacing[u];
+    }
+    const std::vector<double> region = per_dim("weighting.region", twice);
+    if (!cfg.has("weighting.region")) {
+      std::string t;
+      for (const double r : region) t += (t.empty() ? "" : ", ") + std::to_string(r);
+      defaults.push_back("weighting.region = " + t + " (default: twice the spacing, at most a periodic box)");
+    }
     std::vector<double> ts, tg;
     if (kind == "table") {
       ts = cfg.get_doubles("weighting.s");
@@ -66,6 +82,7 @@ int main(int argc, char** argv) {
     std::array<double, 3> half{1, 1, 1};
     for (int d = 0; d < dim; ++d) half[d] = region[static_cast<std::size_t>(d)] / 2;
     const cg::homogenize::Weighting phi(kind, half, dim, ts, tg);
+    for (const auto& d : defaults) cg::info("cg-homogenize: " + d);
     cg::homogenize::HomogenizeReport rep;
     const cg::body::Body out = cg::homogenize::homogenize_body(in, phi, opt, &rep);
     auto prov = app.provenance(cfg);

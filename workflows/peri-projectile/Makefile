@@ -1,7 +1,7 @@
 # LAMMPS' peri/pmb projectile deck (examples/peri/in.peri.pmb: a rigid sphere at 100 m/s into a
 # brittle cylinder) run by `lmp` and by cg-pd on the same target, compared row by row.
 #   make                    the whole 1000 steps      make STEPS=300    a shorter run
-SUMMARY_DEPS = $(OUT)/log.lammps $(OUT)/thermo.csv compare.py
+SUMMARY_DEPS = $(OUT)/log.lammps $(OUT)/projectile.h5 $(OUT)/thermo.csv compare.py
 SUMMARY_COMMAND = $(PYTHON) compare.py $(OUT)
 include ../common.mk
 EXAMPLE ?= /usr/share/lammps/examples/peri/in.peri.pmb
@@ -22,5 +22,7 @@ $(OUT)/in.pmb: $(EXAMPLE) | $(OUT)
 $(OUT)/log.lammps: $(OUT)/in.pmb $(OUT)/target.data
 	cd $(OUT) && $(LMP) -in in.pmb -log log.lammps -screen none
 
-$(OUT)/projectile.h5 $(OUT)/thermo.csv &: projectile.toml $(OUT)/target.data
+# (thermo.csv is written by the same run; see ../common.mk on grouped targets)
+$(OUT)/projectile.h5: projectile.toml $(OUT)/target.data
 	cd $(OUT) && $(BIN)/cg-pd $(Q) -c $(abspath projectile.toml) --set run.steps=$(STEPS) -o projectile.h5
+$(OUT)/thermo.csv: $(OUT)/projectile.h5 ;

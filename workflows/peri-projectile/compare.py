@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """LAMMPS' projectile deck run by lmp and by cg-pd, compared row by row: kinetic energy (LAMMPS'
-ke, sum 1/2 rho v^2) and summed damage at every thermo step. Usage: compare.py OUT_DIR"""
+ke, sum 1/2 rho v^2) and summed damage at every thermo step; the numbers also go to OUT_DIR/summary.json
+(for the workflow tests). Usage: compare.py OUT_DIR"""
 import csv
+import json
 import os
 import sys
 
@@ -29,3 +31,8 @@ print(f"LAMMPS' examples/peri projectile (peri/pmb, 3487 nodes), {len(steps)} th
 print(f"  kinetic energy: largest relative difference cg-pd vs lmp {ke:.2e}")
 print(f"  summed damage:  largest relative difference cg-pd vs lmp {dmg:.2e} (of max(|damage|, 1))")
 print(f"  final: lmp ke {lmp[steps[-1]][0]:.10g} damage {lmp[steps[-1]][1]:.6g};  cg-pd ke {cg[steps[-1]][0]:.10g} damage {cg[steps[-1]][1]:.6g}")
+numbers = {"rows": len(steps), "last_step": steps[-1], "ke_rel": ke, "damage_rel": dmg,
+           "lmp_damage": lmp[steps[-1]][1], "cg_damage": cg[steps[-1]][1]}
+with open(os.path.join(out, "summary.json.tmp"), "w") as f:
+    json.dump(numbers, f, indent=1)
+os.replace(os.path.join(out, "summary.json.tmp"), os.path.join(out, "summary.json"))
