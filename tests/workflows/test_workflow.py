@@ -127,6 +127,28 @@ def case_peri_projectile(out, s):
     check(s["lmp_damage"] > 1.0, f"bonds break in the run (LAMMPS' summed damage {s['lmp_damage']:.4g})")
 
 
+def case_stress_fields(out, s):
+    # issue 18: the bodies' PD stress field within 2 % of the atoms' Hardy stress amplitude for
+    # k delta <= 0.2 (every body). The atomistic body, whose bonds are the atoms' pair forces,
+    # closer: 2e-3 (measured 7.0e-4; what is left is the atoms' Hardy stress on the current bonds
+    # with grid-normalized weights, 2.5e-4 high on this grid of a/2, 0.9e-4 on a/4, while nu on
+    # the reference segments does not depend on the grid). Every source's cos(kx) amplitude at
+    # m = 1 (k delta = 0.08) against the independent k -> 0 limit, the homogeneous uniaxial
+    # response of the crystal by a lattice sum: within 1e-3 (the long-wave and kernel
+    # corrections are ~(k R)^2/10 ~ 3e-4; measured 1e-4 to 4e-4).
+    rows = [r for r in s["rows"] if r["k_delta"] <= 0.2 + 1e-12]
+    check(len(rows) > 0, "waves with k delta <= 0.2")
+    for r in rows:
+        for b, name in s["bodies"].items():
+            below(r[b], 0.02, f"m = {r['m']}: {name}'s nu_xx vs the atoms', max deviation / amplitude")
+        below(r["body"], 2e-3, f"m = {r['m']}: atomistic body's nu_xx vs the atoms', max deviation / amplitude")
+    first = s["rows"][0]
+    h = s["homogeneous_amplitude"]
+    close(first["atoms_cos_amplitude"], h, 1e-3, f"m = {first['m']}: atoms' stress amplitude vs the homogeneous lattice sum")
+    for b, name in s["bodies"].items():
+        close(first[b + "_cos_amplitude"], h, 1e-3, f"m = {first['m']}: {name}'s stress amplitude vs the homogeneous lattice sum")
+
+
 # folder, make variables (reduced sizes), summary folder below OUT, the check, a configuration
 # file to edit with the stages it must rerun and those it must not
 CASES = {
@@ -154,6 +176,10 @@ CASES = {
     "peri-projectile": dict(
         vars={"STEPS": "200"}, check=case_peri_projectile,
         edit=("projectile.toml", ["cg-pd", "compare.py"], ["target.in"])),
+    # the full crystal (the longest wave needs its length), two of the six waves
+    "stress-fields": dict(
+        vars={"MODES": "1 2"}, check=case_stress_fields,
+        edit=("wave.py", ["cg-md", "cg-density", "cg-pd", "compare.py"], ["cg-body", "cg-homogenize", "cg-rescale"])),
 }
 
 

@@ -1,13 +1,14 @@
 # Field-by-field validation of the PD stress against the atoms (issue 18, item 4): the same
 # long-wave sinusoidal displacement u_x = A sin(k x) imposed at T = 0, without relaxation, on
 #   - the atoms (embedded LAMMPS, `displace_atoms` with an atom-style variable; cg-density's Hardy
-#     stress with a quartic kernel of radius h = a, the body's node spacing), and
+#     stress with a quartic kernel of radius R = a, the body's node spacing, on a grid of two points per
+#     cell and axis: density.toml says why), and
 #   - the coarse-grained bodies of the same crystal (the atomistic body, its homogenization on one
 #     node per cubic cell, that body rescaled to twice the horizon; cg-pd's stress field nu with
 #     the same kernel on the same grid),
 # for k = 2 pi m / L, m in MODES. Stresses are taken relative to the undisplaced state of each
 # source; the deviation max |nu - sigma| over the grid, relative to the atoms' stress amplitude,
-# is tabulated against k delta (out/deviation.csv, out/summary.txt) and drawn
+# is tabulated against k delta (out/deviation.csv, out/summary.txt, out/summary.json) and drawn
 # (out/stress_field_deviation.png, out/stress_field_profile.png).
 #   make                   all modes        make MODES="1 2"   some
 MODES ?= 1 2 3 4 8 16
@@ -17,7 +18,7 @@ WAVES = 0 $(MODES)
 FIELDS = $(foreach m,$(WAVES),$(OUT)/wave$(m)/density.h5 $(foreach b,$(BODIES),$(OUT)/wave$(m)/pd_$(b).stress.h5))
 # common.mk's summary rule runs compare.py on the fields instead of summary.py.
 SUMMARY_DEPS = $(FIELDS) compare.py
-SUMMARY_COMMAND = $(PYTHON) compare.py $(OUT) "$(MODES)"
+SUMMARY_COMMAND = $(PYTHON) compare.py $(OUT) "$(MODES)" $(STRAIN)
 include ../common.mk
 
 all: $(OUT)/summary.txt
