@@ -397,21 +397,37 @@ void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vec
 class LinearPmb final : public BondBasedModel {
  public:
   LinearPmb(double c, double delta) : BondBasedModel("linear", delta, Failure{}, c) {}
+  // The reference bond vectors x0_i - x0_j, nearest image of the reference box (the box the
+  // bonds are built in: setup runs before any stretch_box), 3 per bond.
+  void setup(const Bonds& b, const ForceInput& in, const Body&) override {
+    xi_.resize(3 * b.size());
+    for (std::size_t i = 0; i < in.n; ++i)
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+        const auto j = static_cast<std::size_t>(b.partner[k]);
+        double* d = &xi_[3 * k];
+        for (std::size_t c = 0; c < 3; ++c) d[c] = in.x0[3 * i + c] - in.x0[3 * j + c];
+        if (in.per.any) in.per.apply(d[0], d[1], d[2]);
+      }
+  }
+  std::size_t bytes() const override { return xi_.size() * sizeof(double); }
   // Serial loop over the bonds (each once, both ends): a reference model for small-displacement tests.
+  // The relative displacement of a bond is its current minus its reference vector (both the
+  // nearest image), so periodic images and a stretched box are seen as the other models see them.
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
     const double* x = in.x;
-    const double* x0 = in.x0;
     for (std::size_t i = 0; i < in.n; ++i) {
-      const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
-        double dx = x0[3 * i] - x0[3 * j], dy = x0[3 * i + 1] - x0[3 * j + 1], dz = x0[3 * i + 2] - x0[3 * j + 2];
-        if (in.per.any) in.per.apply(dx, dy, dz);
+        const double dx = xi_[3 * k], dy = xi_[3 * k + 1], dz = xi_[3 * k + 2];
+        double cx = x[3 * i] - x[3 * j], cy = x[3 * i + 1] - x[3 * j + 1], cz = x[3 * i + 2] - x[3 * j + 2];
+        if (in.per.any) in.per.apply(cx, cy, cz);
         const double r0 = bonds.length(k);
-        const double du = (ux - (x[3 * j] - x0[3 * j])) * dx + (uy - (x[3 * j + 1] - x0[3 * j + 1])) * dy +
-                          (uz - (x[3 * j + 2] - x0[3 * j + 2])) * dz;  // xi_hat.(u_i-u_j) * r0
+        // u_i - u_j as the bond's image sees it (current minus reference bond vector): equal to
+        // the difference of the nodes' displacements without periodic images, and the affine
+        // (F - 1) xi in a stretched periodic box (stretch_box), where x - x0 jumps at the faces.
+        const double du = (cx - dx) * dx + (cy - dy) * dy + (cz - dz) * dz;  // xi_hat.(u_i-u_j) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);
         const double s = du / (r0 * r0);  // linearized stretch
         const double g = -(c_ * s * beta) / r0;
@@ -436,10 +452,11 @@ class LinearPmb final : public BondBasedModel {
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
-        double z[3], du = 0;
-        for (std::size_t c = 0; c < 3; ++c) z[c] = in.x0[3 * j + c] - in.x0[3 * i + c];
+        double z[3], y[3], du = 0;
+        for (std::size_t c = 0; c < 3; ++c) { z[c] = in.x0[3 * j + c] - in.x0[3 * i + c]; y[c] = in.x[3 * j + c] - in.x[3 * i + c]; }
         if (ref.any) ref.apply(z[0], z[1], z[2]);
-        for (std::size_t c = 0; c < 3; ++c) du += ((in.x[3 * j + c] - in.x0[3 * j + c]) - (in.x[3 * i + c] - in.x0[3 * i + c])) * z[c];
+        if (in.per.any) in.per.apply(y[0], y[1], y[2]);
+        for (std::size_t c = 0; c < 3; ++c) du += (y[c] - z[c]) * z[c];  // (u_j - u_i).xi, as compute()
         const double r0 = bonds.length(k);
         const double s = du / (r0 * r0);
         const double w = c_ * s * partial_volume_scale(r0, delta_, in.half_lc) / r0;
@@ -447,6 +464,9 @@ class LinearPmb final : public BondBasedModel {
         out.add(i, j, g, z);
       }
   }
+
+ private:
+  std::vector<double> xi_;
 };
 
 class Lps final : public Model {

@@ -147,16 +147,17 @@ TEST(PdStress, LinearTensorNuAndItsFieldAreTheDerivativeOfTheLinearizedEnergy) {
   EXPECT_LT((avg - ref).cwiseAbs().maxCoeff(), tol) << avg << "\n" << ref;
 }
 
-// PMB and LPS (state-based) on a periodic cubic lattice: nu = d(E/Vol)/dF with E the engine's
+// PMB, LPS (state-based) and linear on a periodic cubic lattice: nu = d(E/Vol)/dF with E the engine's
 // energy sum (the laws' energy members, not their forces). Same tolerance and reasons.
-TEST(PdStress, PmbAndLpsNuIsTheDerivativeOfTheirEnergy) {
+TEST(PdStress, PmbLpsAndLinearNuIsTheDerivativeOfTheirEnergy) {
   const double a = 1.0, delta = 3.01 * a;
   std::vector<std::unique_ptr<Model>> models;
   models.push_back(make_pmb(1.0, delta, Failure{}));
   models.push_back(make_lps(1.0, 0.6, delta, Failure{}));
-  // Not `linear`: its displacement u = x - x0 does not follow the periodic images of a stretched
-  // box (stretch_box), so a homogeneous strain of the periodic box is not a state it describes
-  // (measured: nu = 0 against dW/dF = 1.13; open).
+  // linear: its bond's relative displacement is the current minus the reference bond vector, so
+  // the stretched periodic box is the affine state it describes (with u = x - x0, as it was, the
+  // bonds across the faces saw a jump of (F - 1) L: nu summed to 0 against dW/dF = 1.13).
+  models.push_back(make_linear_pmb(1.0, delta));
   for (auto& m : models) {
     const std::string name = m->name();
     Body b = test::block(8, 8, 8, a, 1.0, true, "lj");
