@@ -340,15 +340,18 @@ std::vector<double> ordered_node_stress(const Simulation& sim, const std::vector
 
 }  // namespace
 
-void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
-  Simulation& sim = *plan.sim;
-  const Body& b = sim.body();
-  const std::size_t n = b.nodes();
-  for (const auto& f : plan.inputs) prov.add_input(f);
-  // Output order: ascending node id.
-  std::vector<std::size_t> order(n);
+namespace {
+
+// Output order: ascending node id.
+std::vector<std::size_t> output_order(const Body& b) {
+  std::vector<std::size_t> order(b.nodes());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
+  return order;
+}
+
+TrajectoryMeta trajectory_meta(const Simulation& sim, const io::Provenance& prov, const std::vector<std::size_t>& order) {
+  const Body& b = sim.body();
   TrajectoryMeta meta;
   meta.units = b.units;
   meta.dimension = b.dimension;
@@ -360,152 +363,209 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     meta.species.push_back(b.type(i));
     meta.mass.push_back(b.mass[i]);
   }
-  io::AtomicOutput out(trajectory);
-  std::unique_ptr<io::AtomicOutput> thermo_out, ckpt_out;
-  std::ofstream csv;
-  if (!plan.thermo_path.empty()) {
-    thermo_out = std::make_unique<io::AtomicOutput>(plan.thermo_path);
-    csv.open(thermo_out->temp_path());
-    csv << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke";
-    for (const auto& bc : sim.options().boundaries) csv << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
-    csv << '\n';
-    csv.precision(17);
-  }
+  return meta;
+}
+
+io::H5mdOptions trajectory_options(const RunPlan& plan) {
   io::H5mdOptions ho;
   ho.creator = "cg-pd";
   ho.extra_observables = {"broken_bonds"};
   ho.extra_particle["damage"] = {1, Dim::none};
   if (plan.node_stress) ho.extra_particle["stress"] = {9, Dim::pressure};
+  return ho;
+}
+
+// The thermo CSV (output.thermo), written to its atomic file's temporary path.
+class ThermoCsv {
+ public:
+  ThermoCsv(const std::string& path, const Options& opt) {
+    if (path.empty()) return;
+    path_ = path;
+    out_ = std::make_unique<io::AtomicOutput>(path);
+    csv_.open(out_->temp_path());
+    csv_ << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
+            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke";
+    for (const auto& bc : opt.boundaries) csv_ << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
+    csv_ << '\n';
+    csv_.precision(17);
+  }
+  void row(const ThermoRow& t) {
+    if (!csv_.is_open()) return;
+    csv_ << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature << ','
+         << t.pressure;
+    for (double s : t.stress) csv_ << ',' << s;
+    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke;
+    for (const auto& g : t.group_force) csv_ << ',' << g[0] << ',' << g[1] << ',' << g[2];
+    csv_ << '\n';
+  }
+  void close() {
+    if (!csv_.is_open()) return;
+    csv_.close();
+    if (!csv_) throw Error(path_ + ": write failed");
+  }
+  void commit() {
+    if (out_) out_->commit();
+  }
+
+ private:
+  std::string path_;
+  std::unique_ptr<io::AtomicOutput> out_;
+  std::ofstream csv_;
+};
+
+// Positions wrapped into the periodic box (with image counts), velocities, in output order;
+// non-periodic directions get the bounding box of the current positions.
+Frame node_frame(const Simulation& sim, const std::vector<std::size_t>& order) {
+  const std::size_t n = order.size();
+  Frame f;
+  f.step = sim.step_count();
+  f.time = sim.time();
+  f.box = sim.box();
+  f.x.assign(3 * n, {});
+  f.v.assign(3 * n, {});
+  f.image.assign(3 * n, {});
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::size_t i = order[k];
+      double x = sim.x()[3 * i + c];
+      int img = 0;
+      if (f.box.periodic[c]) {
+        img = static_cast<int>(std::floor((x - f.box.lo[c]) / f.box.len[c]));
+        x -= img * f.box.len[c];
+      }
+      f.x[3 * k + c] = x;
+      f.v[3 * k + c] = sim.v()[3 * i + c];
+      f.image[3 * k + c] = img;
+    }
+  for (std::size_t c = 0; c < 3; ++c) {
+    if (f.box.periodic[c]) continue;
+    double lo = 1e300, hi = -1e300;
+    for (std::size_t k = 0; k < n; ++k) { lo = std::min(lo, f.x[3 * k + c]); hi = std::max(hi, f.x[3 * k + c]); }
+    f.box.lo[c] = lo;
+    f.box.len[c] = std::max(hi - lo, sim.body().lattice_spacing);
+  }
+  return f;
+}
+
+void frame_thermo(Frame& f, const ThermoRow& t) {
+  f.has_thermo = true;
+  f.thermo.temperature = t.temperature;
+  f.thermo.kinetic_energy = t.kinetic;
+  f.thermo.potential_energy = t.potential;
+  f.thermo.pressure = t.pressure;
+  for (std::size_t c = 0; c < 6; ++c) f.thermo.pressure_tensor[c] = -t.stress[c];
+}
+
+// One trajectory frame (and stress field frame) of the current state.
+struct FrameWriter {
+  const RunPlan& plan;
+  const std::vector<std::size_t>& order;
+  io::H5mdWriter& w;
+  StressFieldFrames* fields;  // null: no output.stress_field
+  void operator()(const ThermoRow& t) const {
+    const Simulation& sim = *plan.sim;
+    Frame f = node_frame(sim, order);
+    frame_thermo(f, t);
+    const auto dmg = sim.damage();
+    std::vector<double> d(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) d[k] = dmg[order[k]];
+    std::map<std::string, std::vector<double>> per_node{{"damage", d}};
+    if (plan.node_stress) per_node["stress"] = ordered_node_stress(sim, order);
+    w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, per_node);
+    if (fields) fields->add(plan);
+  }
+};
+
+void report_performance(const RunPlan& plan, double seconds, double cpu_seconds) {
+  const Simulation& sim = *plan.sim;
+  const std::size_t n = sim.size();
+  // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
+  const double nnz = static_cast<double>(sim.bonds().directed());
+  const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, "
+      << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+      << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
+      << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size()
+      << " bonds stored once, " << bond_bytes / static_cast<double>(sim.bonds().size())
+      << " bytes per bond (model data included); contact list built " << sim.contacts().builds() << " times";
+  info(msg.str());
+}
+
+void write_checkpoint_now(const RunPlan& plan) {
+  io::AtomicOutput c(plan.checkpoint_path);
+  plan.sim->write_checkpoint(c.temp_path());
+  c.commit();
+}
+
+// run.steps of dynamics: thermo rows every thermo_every steps, frames every dump_every, periodic
+// checkpoints, and the final row and frame.
+void run_dynamics(const RunPlan& plan, ThermoCsv& csv, const FrameWriter& frame) {
+  Simulation& sim = *plan.sim;
+  Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
+  double seconds = 0;
+  // CPU time over the whole loop (std::clock is a system call, ~1.4 us: not per step).
+  const std::clock_t c_loop = std::clock();
+  for (std::int64_t s = 1; s <= plan.steps; ++s) {
+    const auto t_a = std::chrono::steady_clock::now();
+    sim.step();
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
+    bar.tick();
+    const bool last = s == plan.steps;
+    const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
+    const bool dump = last || (plan.dump_every > 0 && sim.step_count() % plan.dump_every == 0);
+    if (th || dump) {
+      const ThermoRow t = sim.thermo();
+      if (!std::isfinite(t.total)) throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
+      if (th) csv.row(t);
+      if (dump) frame(t);
+    }
+    if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 && !last)
+      write_checkpoint_now(plan);
+  }
+  const double cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
+  bar.done();
+  report_performance(plan, seconds, cpu_seconds);
+}
+
+// The final checkpoint (output.checkpoint) with the run's provenance, to its temporary path.
+std::unique_ptr<io::AtomicOutput> final_checkpoint(const RunPlan& plan, const io::Provenance& prov) {
+  if (plan.checkpoint_path.empty()) return nullptr;
+  auto out = std::make_unique<io::AtomicOutput>(plan.checkpoint_path);
+  plan.sim->write_checkpoint(out->temp_path());
+  const h5::File f = h5::File::open_rw(out->temp_path());
+  io::write_provenance(f.root(), prov);
+  return out;
+}
+
+}  // namespace
+
+void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
+  Simulation& sim = *plan.sim;
+  for (const auto& f : plan.inputs) prov.add_input(f);
+  const std::vector<std::size_t> order = output_order(sim.body());
+  io::AtomicOutput out(trajectory);
+  ThermoCsv csv(plan.thermo_path, sim.options());
   StressFieldFrames field_frames;
   std::unique_ptr<io::AtomicOutput> field_out;
   if (!plan.stress_field_path.empty()) field_out = std::make_unique<io::AtomicOutput>(plan.stress_field_path);
   {
-    io::H5mdWriter w(out.temp_path(), meta, ho);
-    auto frame = [&](const ThermoRow& t) {
-      Frame f;
-      f.step = sim.step_count();
-      f.time = sim.time();
-      f.box = sim.box();
-      f.x.assign(3 * n, {});
-      f.v.assign(3 * n, {});
-      f.image.assign(3 * n, {});
-      const auto dmg = sim.damage();
-      std::vector<double> d(n);
-      for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t i = order[k];
-        d[k] = dmg[i];
-        for (std::size_t c = 0; c < 3; ++c) {
-          double x = sim.x()[3 * i + c];
-          int img = 0;
-          if (f.box.periodic[c]) {
-            img = static_cast<int>(std::floor((x - f.box.lo[c]) / f.box.len[c]));
-            x -= img * f.box.len[c];
-          }
-          f.x[3 * k + c] = x;
-          f.v[3 * k + c] = sim.v()[3 * i + c];
-          f.image[3 * k + c] = img;
-        }
-      }
-      if (!f.box.periodic[0] || !f.box.periodic[1] || !f.box.periodic[2]) {
-        // non-periodic directions: bounding box of the current positions
-        for (std::size_t c = 0; c < 3; ++c) {
-          if (f.box.periodic[c]) continue;
-          double lo = 1e300, hi = -1e300;
-          for (std::size_t k = 0; k < n; ++k) { lo = std::min(lo, f.x[3 * k + c]); hi = std::max(hi, f.x[3 * k + c]); }
-          f.box.lo[c] = lo;
-          f.box.len[c] = std::max(hi - lo, b.lattice_spacing);
-        }
-      }
-      f.has_thermo = true;
-      f.thermo.temperature = t.temperature;
-      f.thermo.kinetic_energy = t.kinetic;
-      f.thermo.potential_energy = t.potential;
-      f.thermo.pressure = t.pressure;
-      for (std::size_t c = 0; c < 6; ++c) f.thermo.pressure_tensor[c] = -t.stress[c];
-      std::map<std::string, std::vector<double>> per_node{{"damage", d}};
-      if (plan.node_stress) per_node["stress"] = ordered_node_stress(sim, order);
-      w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, per_node);
-      if (field_out) field_frames.add(plan);
-    };
-    auto row = [&](const ThermoRow& t) {
-      if (!csv.is_open()) return;
-      csv << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
-          << ',' << t.pressure;
-      for (double s : t.stress) csv << ',' << s;
-      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke;
-      for (const auto& g : t.group_force) csv << ',' << g[0] << ',' << g[1] << ',' << g[2];
-      csv << '\n';
-    };
+    io::H5mdWriter w(out.temp_path(), trajectory_meta(sim, prov, order), trajectory_options(plan));
+    const FrameWriter frame{plan, order, w, field_out ? &field_frames : nullptr};
     if (plan.restart_path.empty()) sim.setup();
-    ThermoRow t0 = sim.thermo();
-    row(t0);
+    const ThermoRow t0 = sim.thermo();
+    csv.row(t0);
     frame(t0);
-    if (plan.static_solve) {
-      solve_static(plan, row, frame);
-      w.finish(prov);
-    } else {
-    Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
-    double seconds = 0, cpu_seconds = 0;
-    const std::int64_t start = sim.step_count();
-    // CPU time over the whole loop (std::clock is a system call, ~1.4 us: not per step).
-    const std::clock_t c_loop = std::clock();
-    for (std::int64_t s = 1; s <= plan.steps; ++s) {
-      const auto t_a = std::chrono::steady_clock::now();
-      sim.step();
-      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
-      bar.tick();
-      const bool last = s == plan.steps;
-      const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
-      const bool dump = last || (plan.dump_every > 0 && sim.step_count() % plan.dump_every == 0);
-      if (th || dump) {
-        const ThermoRow t = sim.thermo();
-        if (!std::isfinite(t.total)) throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
-        if (th) row(t);
-        if (dump) frame(t);
-      }
-      if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 && !last) {
-        io::AtomicOutput c(plan.checkpoint_path);
-        sim.write_checkpoint(c.temp_path());
-        c.commit();
-      }
-    }
-    (void)start;
-    cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
-    bar.done();
-    {
-      // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
-      const double nnz = static_cast<double>(sim.bonds().directed());
-      const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
-      std::ostringstream msg;
-      msg.precision(4);
-      msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
-          << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
-          << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
-          << bond_bytes / static_cast<double>(sim.bonds().size()) << " bytes per bond (model data included); contact list built "
-          << sim.contacts().builds() << " times";
-      info(msg.str());
-    }
+    if (plan.static_solve) solve_static(plan, [&](const ThermoRow& t) { csv.row(t); }, frame);
+    else run_dynamics(plan, csv, frame);
     w.finish(prov);
-    }
   }
-  if (field_out) {
-    write_stress_field(plan, field_frames, field_out->temp_path(), prov);
-  }
-  if (!plan.checkpoint_path.empty()) {
-    ckpt_out = std::make_unique<io::AtomicOutput>(plan.checkpoint_path);
-    sim.write_checkpoint(ckpt_out->temp_path());
-    {
-      const h5::File f = h5::File::open_rw(ckpt_out->temp_path());
-      io::write_provenance(f.root(), prov);
-    }
-  }
-  if (csv.is_open()) {
-    csv.close();
-    if (!csv) throw Error(plan.thermo_path + ": write failed");
-  }
+  if (field_out) write_stress_field(plan, field_frames, field_out->temp_path(), prov);
+  const auto ckpt_out = final_checkpoint(plan, prov);
+  csv.close();
   out.commit();
-  if (thermo_out) thermo_out->commit();
+  csv.commit();
   if (field_out) field_out->commit();
   if (ckpt_out) ckpt_out->commit();
 }
