@@ -397,37 +397,39 @@ void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vec
 class LinearPmb final : public BondBasedModel {
  public:
   LinearPmb(double c, double delta) : BondBasedModel("linear", delta, Failure{}, c) {}
-  // The reference bond vectors x0_i - x0_j, nearest image of the reference box (the box the
-  // bonds are built in: setup runs before any stretch_box), 3 per bond.
+  // Per bond the periodic image n (integer per axis) that makes x0_i - x0_j + n L0 the nearest
+  // reference vector (the box the bonds are built in: setup runs before any stretch_box), and
+  // that vector. The bond's current vector is x_i - x_j + n L with the current box length L: its
+  // relative displacement (u_i - u_j) + n (L - L0) is exactly u_i - u_j at a fixed box (the model
+  // stays harmonic for any displacement) and the affine (F - 1) xi in a stretched one.
   void setup(const Bonds& b, const ForceInput& in, const Body&) override {
     xi_.resize(3 * b.size());
+    image_.assign(3 * b.size(), 0);
     for (std::size_t i = 0; i < in.n; ++i)
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
         const auto j = static_cast<std::size_t>(b.partner[k]);
-        double* d = &xi_[3 * k];
-        for (std::size_t c = 0; c < 3; ++c) d[c] = in.x0[3 * i + c] - in.x0[3 * j + c];
-        if (in.per.any) in.per.apply(d[0], d[1], d[2]);
+        for (std::size_t c = 0; c < 3; ++c) {
+          const double d = in.x0[3 * i + c] - in.x0[3 * j + c];
+          if (in.per.p[c]) image_[3 * k + c] = -std::round(d / in.per.len[c]);
+          xi_[3 * k + c] = d + image_[3 * k + c] * in.per.len[c];
+        }
       }
   }
-  std::size_t bytes() const override { return xi_.size() * sizeof(double); }
+  std::size_t bytes() const override { return (xi_.size() + image_.size()) * sizeof(double); }
   // Serial loop over the bonds (each once, both ends): a reference model for small-displacement tests.
-  // The relative displacement of a bond is its current minus its reference vector (both the
-  // nearest image), so periodic images and a stretched box are seen as the other models see them.
+  // The relative displacement of a bond is its current minus its reference vector (setup).
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
-    const double* x = in.x;
     for (std::size_t i = 0; i < in.n; ++i) {
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         const double dx = xi_[3 * k], dy = xi_[3 * k + 1], dz = xi_[3 * k + 2];
-        double cx = x[3 * i] - x[3 * j], cy = x[3 * i + 1] - x[3 * j + 1], cz = x[3 * i + 2] - x[3 * j + 2];
-        if (in.per.any) in.per.apply(cx, cy, cz);
+        double cur[3];
+        current(in, i, j, k, cur);
         const double r0 = bonds.length(k);
-        // u_i - u_j as the bond's image sees it (current minus reference bond vector): equal to
-        // the difference of the nodes' displacements without periodic images, and the affine
-        // (F - 1) xi in a stretched periodic box (stretch_box), where x - x0 jumps at the faces.
-        const double du = (cx - dx) * dx + (cy - dy) * dy + (cz - dz) * dz;  // xi_hat.(u_i-u_j) * r0
+        // current minus reference bond vector (see setup)
+        const double du = (cur[0] - dx) * dx + (cur[1] - dy) * dy + (cur[2] - dz) * dz;  // xi_hat.(u_i-u_j) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);
         const double s = du / (r0 * r0);  // linearized stretch
         const double g = -(c_ * s * beta) / r0;
@@ -447,15 +449,14 @@ class LinearPmb final : public BondBasedModel {
     for (std::size_t i = 0; i < in.n; ++i) out.s0_new[i] = DBL_MAX;
   }
   // The same bond terms: on i, (c s beta / r0) xi per unit V_i V_j, xi = x0_j - x0_i.
-  void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
+  void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity&, PairForces& out) const override {
     for (std::size_t i = 0; i < in.n; ++i)
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         double z[3], y[3], du = 0;
-        for (std::size_t c = 0; c < 3; ++c) { z[c] = in.x0[3 * j + c] - in.x0[3 * i + c]; y[c] = in.x[3 * j + c] - in.x[3 * i + c]; }
-        if (ref.any) ref.apply(z[0], z[1], z[2]);
-        if (in.per.any) in.per.apply(y[0], y[1], y[2]);
+        current(in, i, j, k, y);
+        for (std::size_t c = 0; c < 3; ++c) { z[c] = -xi_[3 * k + c]; y[c] = -y[c]; }
         for (std::size_t c = 0; c < 3; ++c) du += (y[c] - z[c]) * z[c];  // (u_j - u_i).xi, as compute()
         const double r0 = bonds.length(k);
         const double s = du / (r0 * r0);
@@ -466,7 +467,12 @@ class LinearPmb final : public BondBasedModel {
   }
 
  private:
-  std::vector<double> xi_;
+  // x_i - x_j + n L, the current vector of bond k (i -> j reversed: from j to i).
+  void current(const ForceInput& in, std::size_t i, std::size_t j, std::size_t k, double* cur) const {
+    for (std::size_t c = 0; c < 3; ++c) cur[c] = in.x[3 * i + c] - in.x[3 * j + c] + (in.per.p[c] ? image_[3 * k + c] * in.per.len[c] : 0.0);
+  }
+  std::vector<double> xi_;     // 3 per bond: x0_i - x0_j + n L0
+  std::vector<double> image_;  // 3 per bond: n
 };
 
 class Lps final : public Model {

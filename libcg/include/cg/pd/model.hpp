@@ -7,7 +7,8 @@
 //   stretch s = (r - r0)/r0, micropotential w = r0 int_0^s f ds', W_i = 1/2 sum_j w V_j beta.
 //   PMB: f = c s (c force/length^6, c = 18K/(pi delta^4)); table: f(s) tabulated per bond family;
 //   linear: f_i = -sum_j c (xi_hat . (u_i - u_j))/r0 xi_hat V_j beta  (linearized PMB, xi_hat reference).
-//     u_i - u_j = (y_i - y_j) - (x0_i - x0_j), both bond vectors the nearest periodic image.
+//     u_i - u_j = (y_i - y_j + n L) - (x0_i - x0_j + n L0), n the bond's reference image, L the
+//     current box (L0 at setup): harmonic for any displacement, affine under stretch_box.
 //   pmb_bond: f = c_ij s with c_ij = xi.C xi/|xi| from the body's micromodulus tensor (the central
 //     projection of a body's bonds: drops their transverse stiffness and reference force).
 // Tensor bonds of a body (linear_tensor, the body's own linearized bonds, body.h5 /bonds):
