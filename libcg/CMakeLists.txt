@@ -9,8 +9,12 @@ target_include_directories(cg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(cg SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+# LAMMPS: its headers only; md/lammps_session.cpp loads liblammps with dlopen when a session
+# starts (the tools do not load it at start-up).
+target_include_directories(cg SYSTEM PUBLIC $<TARGET_PROPERTY:LAMMPS::lammps,INTERFACE_INCLUDE_DIRECTORIES>)
+target_compile_definitions(cg PUBLIC $<TARGET_PROPERTY:LAMMPS::lammps,INTERFACE_COMPILE_DEFINITIONS>)
 target_link_libraries(cg
-  PUBLIC Eigen3::Eigen LAMMPS::lammps MPI::MPI_CXX ${CG_HDF5_LIBRARIES} GSL::gsl PkgConfig::FFTW3
+  PUBLIC Eigen3::Eigen MPI::MPI_CXX ${CMAKE_DL_LIBS} ${CG_HDF5_LIBRARIES} GSL::gsl PkgConfig::FFTW3
          OpenMP::OpenMP_CXX Threads::Threads
   PRIVATE toml11::toml11 OpenSSL::Crypto ZLIB::ZLIB)
 target_compile_options(cg PRIVATE ${CG_WARNINGS})

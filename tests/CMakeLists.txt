@@ -5,7 +5,7 @@ include(GoogleTest)
 # Open MPI variables that let mpirun run as root in CI containers.
 add_library(cg_testing STATIC support/testing.cpp)
 target_include_directories(cg_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cg_testing PUBLIC cg::cg GTest::gtest)
+target_link_libraries(cg_testing PUBLIC cg::cg LAMMPS::lammps GTest::gtest)  # the tests call LAMMPS directly too
 target_compile_definitions(cg_testing PRIVATE
   CG_TEST_BIN_DIR="${PROJECT_BINARY_DIR}/bin" CG_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "cg/core/error.hpp"
+#include "cg/core/launcher.hpp"
 #include "cg/core/memory.hpp"
 #include "cg/core/progress.hpp"
 
@@ -40,13 +41,23 @@ io::Provenance App::provenance(const Config& cfg) const {
   return p;
 }
 
+bool App::start_mpi() {
+  if (mpi_started_) return true;
+  if (mpi_ == nullptr || !launched_by_mpi()) return false;
+  mpi_->init(&argc_, &argv_raw_, &rank);
+  mpi_started_ = true;
+  set_quiet(quiet || rank != 0);
+  return true;
+}
+
 int App::run(int argc, char** argv, const std::function<int()>& body, const MpiHooks* mpi) {
   argv_.assign(argv, argv + argc);
-  // Tools without MPI: pre-populate the heap (cg/core/memory.hpp); MPI tools leave malloc to
-  // the MPI library's own memory hooks.
-  if (mpi == nullptr) prefault_heap(std::size_t{8} << 20);
-  if (mpi) mpi->init(&argc, &argv, &rank);
-  auto finish = [&](int code) { return mpi ? mpi->finish(code) : code; };
+  argc_ = argc;
+  argv_raw_ = argv;
+  mpi_ = mpi;
+  const bool launched = mpi != nullptr && launched_by_mpi();
+  rank = launched ? launcher_rank() : 0;
+  auto finish = [&](int code) { return mpi_started_ ? mpi->finish(code) : code; };
   auto say = [&](const std::string& msg) {
     if (rank == 0) std::fprintf(stderr, "%s: %s\n", name_.c_str(), msg.c_str());
   };
@@ -67,6 +78,9 @@ int App::run(int argc, char** argv, const std::function<int()>& body, const MpiH
       return finish(2);
     }
     set_quiet(quiet || rank != 0);
+    // Runs that will not start MPI: pre-populate the heap (cg/core/memory.hpp; not for --help
+    // and usage errors, ~5 ms); under a launcher malloc is left to the MPI library's memory hooks.
+    if (!launched) prefault_heap(std::size_t{8} << 20);
     return finish(body());
   } catch (const UsageError& e) {
     say(e.what());

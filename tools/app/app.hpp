@@ -13,7 +13,7 @@
 
 namespace cg::app {
 
-// MPI start and end for App::run (defined in app_mpi.cpp, linked only by the tools that use it).
+// MPI start and end for App (defined in app_mpi.cpp, linked only by the tools that use it).
 struct MpiHooks {
   void (*init)(int* argc, char*** argv, int* rank);
   int (*finish)(int code);  // worst exit code over the ranks; finalises MPI
@@ -30,10 +30,15 @@ class App {
   // Adds -c/--config and --set.
   void add_config(const std::string& help = "configuration file (TOML)");
 
-  // Parses argv and calls body; maps exceptions to exit codes. With mpi (mpi_hooks() of
-  // app_mpi.hpp), MPI is initialised before parsing and finalised after; only rank 0 prints
-  // errors. Tools without MPI do not link it (one fewer set of libraries to load at start-up).
+  // Parses argv and calls body; maps exceptions to exit codes. MPI never starts here: --help,
+  // --version and usage errors exit without it. With mpi (mpi_hooks() of app_mpi.hpp) the body
+  // calls start_mpi() when it needs MPI; App::run then finalises it (the worst exit code over the
+  // ranks). Only rank 0 prints (the launcher's rank before MPI starts). Tools without MPI do not
+  // link it (one fewer set of libraries to load at start-up).
   int run(int argc, char** argv, const std::function<int()>& body, const MpiHooks* mpi = nullptr);
+  // Starts MPI if this process was started by an MPI launcher (cg/core/launcher.hpp) and the
+  // tool has MPI hooks; serial runs never start it. Sets rank. Returns whether MPI runs.
+  bool start_mpi();
 
   // The configuration: the file given with -c (or `defaults` text when none), plus --set.
   Config load_config(const std::string& defaults = "") const;
@@ -48,6 +53,10 @@ class App {
  private:
   std::string name_;
   CLI::App cli_;
+  const MpiHooks* mpi_ = nullptr;
+  bool mpi_started_ = false;
+  int argc_ = 0;
+  char** argv_raw_ = nullptr;
   std::vector<std::string> argv_;
 };
 

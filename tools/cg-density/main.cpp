@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
         if (input.empty()) throw cg::UsageError("missing the input trajectory (see --help)");
         cg::Config cfg = app.load_config();
         if (!reference.empty()) cfg.apply_override("conformance.reference=\"" + fs::absolute(reference).string() + "\"");
+        app.start_mpi();  // only under an MPI launcher: a serial run never starts MPI
         const auto s = cg::density::run_density(fs::absolute(input), cfg, fs::absolute(app.output), app.provenance(cfg));
         if (app.rank == 0)
           std::cout << "cg-density: " << s.frames << " frames of " << s.natoms << " atoms, " << s.points << " points, "

@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
           if (!potential_file.empty()) imp.potential = cg::md::potential_of_file(potential_file);
           if (!pair.empty()) imp.potential = cg::potential::toml_from_lammps(pair, "--pair");
           imp.output = output;
+          app.start_mpi();  // only under an MPI launcher
           auto prov = app.provenance(cfg);
           const auto n = cg::md::import_trajectory(imp, prov);
           cg::info("cg-md: imported " + std::to_string(n) + " frames into " + output.string());
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
           }
           return 0;
         }
+        app.start_mpi();  // under an MPI launcher; a serial run starts MPI for LAMMPS only in run_md
         cg::md::RunOptions opt;
         opt.output = output;
         opt.log = log;

@@ -1,6 +1,10 @@
 #include "cg/core/mpi.hpp"
 
+#include <cstdlib>
+#include <vector>
+
 #include "cg/core/error.hpp"
+#include "cg/core/launcher.hpp"
 
 namespace cg {
 
@@ -32,6 +36,37 @@ void rank0_do(MPI_Comm comm, const std::function<void()>& fn) {
   bcast_string(comm, message);
   if (status == 2) throw UsageError(message);
   throw Error(message);
+}
+
+}  // namespace cg
+
+namespace cg {
+namespace {
+
+// Open MPI / hwloc settings for a one-process MPI that never talks to another process.
+constexpr const char* kSingleton[][2] = {{"OMPI_MCA_ess_singleton_isolated", "1"},
+                                         {"OMPI_MCA_pml", "ob1"},
+                                         {"OMPI_MCA_btl", "self"},
+                                         {"HWLOC_COMPONENTS", "-pci"}};
+
+}  // namespace
+
+void ensure_mpi() {
+  int on = 0;
+  MPI_Initialized(&on);
+  if (on) return;
+  std::vector<const char*> set;
+  if (!launched_by_mpi())
+    for (const auto& kv : kSingleton)
+      if (std::getenv(kv[0]) == nullptr && setenv(kv[0], kv[1], 0) == 0) set.push_back(kv[0]);
+  int provided = 0;
+  MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
+  for (const char* k : set) unsetenv(k);
+  std::atexit([] {
+    int done = 0;
+    MPI_Finalized(&done);
+    if (!done) MPI_Finalize();
+  });
 }
 
 }  // namespace cg

@@ -13,6 +13,7 @@
 
 #include "cg/core/config.hpp"
 #include "cg/core/error.hpp"
+#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
@@ -44,19 +45,6 @@ std::vector<int> cluster_classes(const std::vector<std::vector<double>>& inv, st
   std::vector<int> out(N);
   for (std::size_t i = 0; i < N; ++i) out[i] = cls.emplace(ids[i], static_cast<int>(cls.size())).first->second;
   return out;
-}
-
-void ensure_mpi() {
-  int on = 0;
-  MPI_Initialized(&on);
-  if (on) return;
-  int provided = 0;
-  MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
-  std::atexit([] {
-    int done = 0;
-    MPI_Finalized(&done);
-    if (!done) MPI_Finalize();
-  });
 }
 
 std::string brief(double v) {

@@ -3,6 +3,8 @@
 #define LAMMPS_LIB_MPI 1  // exposes lammps_open(..., MPI_Comm, ...)
 #include <library.h>
 
+#include <dlfcn.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -13,6 +15,38 @@
 
 namespace cg::md {
 namespace {
+
+// LAMMPS' C interface, loaded with dlopen on the first session: the tools that embed LAMMPS do
+// not load liblammps and its ~40 libraries (~45 ms of CPU) at start-up, so --help, --version and
+// validation errors stay fast. Same functions and signatures as library.h.
+#define CG_LAMMPS_FUNCTIONS(X)                                                                                     \
+  X(lammps_open) X(lammps_close) X(lammps_command) X(lammps_file) X(lammps_get_natoms) X(lammps_extract_global) \
+  X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) X(lammps_gather_atoms)                   \
+  X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version)
+
+struct Api {
+#define CG_LAMMPS_MEMBER(f) decltype(&::f) f = nullptr;
+  CG_LAMMPS_FUNCTIONS(CG_LAMMPS_MEMBER)
+#undef CG_LAMMPS_MEMBER
+};
+
+Api load_api() {
+  void* h = dlopen("liblammps.so.0", RTLD_NOW | RTLD_GLOBAL);
+  if (h == nullptr) h = dlopen("liblammps.so", RTLD_NOW | RTLD_GLOBAL);
+  if (h == nullptr) throw Error(std::string("cannot load LAMMPS (liblammps.so.0): ") + dlerror());
+  Api a;
+#define CG_LAMMPS_LOAD(f)                                                               \
+  a.f = reinterpret_cast<decltype(&::f)>(dlsym(h, #f));                                 \
+  if (a.f == nullptr) throw Error("LAMMPS library without " #f " (liblammps.so.0)");
+  CG_LAMMPS_FUNCTIONS(CG_LAMMPS_LOAD)
+#undef CG_LAMMPS_LOAD
+  return a;
+}
+
+const Api& api() {
+  static const Api a = load_api();
+  return a;
+}
 
 // Called at exit(): LAMMPS died. Repeat its ERROR lines from the log so they are not lost.
 std::string g_log;
@@ -47,14 +81,14 @@ LammpsSession::LammpsSession(MPI_Comm comm, const std::string& log_path, bool sc
   }
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
-  lmp_ = lammps_open(static_cast<int>(argv.size()), argv.data(), comm, nullptr);
+  lmp_ = api().lammps_open(static_cast<int>(argv.size()), argv.data(), comm, nullptr);
   if (!lmp_) throw Error("cannot start LAMMPS");
   g_log = log_path;
   io::set_abnormal_exit_hook(print_lammps_failure);
 }
 
 LammpsSession::~LammpsSession() {
-  if (lmp_) lammps_close(lmp_);
+  if (lmp_) api().lammps_close(lmp_);
   g_cmd.clear();
   io::set_abnormal_exit_hook(nullptr);
 }
@@ -62,7 +96,7 @@ LammpsSession::~LammpsSession() {
 void LammpsSession::command(const std::string& cmd) {
   transcript_.push_back(cmd);
   g_cmd = cmd;
-  lammps_command(lmp_, cmd.c_str());
+  api().lammps_command(lmp_, cmd.c_str());
   g_cmd.clear();
 }
 
@@ -73,28 +107,28 @@ void LammpsSession::commands(const std::vector<std::string>& cmds) {
 void LammpsSession::file(const std::string& path) {
   transcript_.push_back("include " + path);
   g_cmd = "include " + path;
-  lammps_file(lmp_, path.c_str());
+  api().lammps_file(lmp_, path.c_str());
   g_cmd.clear();
 }
 
-std::int64_t LammpsSession::natoms() const { return static_cast<std::int64_t>(lammps_get_natoms(lmp_)); }
+std::int64_t LammpsSession::natoms() const { return static_cast<std::int64_t>(api().lammps_get_natoms(lmp_)); }
 
 std::int64_t LammpsSession::step() const {
-  return *static_cast<std::int64_t*>(lammps_extract_global(lmp_, "ntimestep"));
+  return *static_cast<std::int64_t*>(api().lammps_extract_global(lmp_, "ntimestep"));
 }
 
-double LammpsSession::timestep() const { return *static_cast<double*>(lammps_extract_global(lmp_, "dt")); }
+double LammpsSession::timestep() const { return *static_cast<double*>(api().lammps_extract_global(lmp_, "dt")); }
 
-std::string LammpsSession::units() const { return static_cast<const char*>(lammps_extract_global(lmp_, "units")); }
+std::string LammpsSession::units() const { return static_cast<const char*>(api().lammps_extract_global(lmp_, "units")); }
 
-int LammpsSession::dimension() const { return lammps_extract_setting(lmp_, "dimension"); }
+int LammpsSession::dimension() const { return api().lammps_extract_setting(lmp_, "dimension"); }
 
-double LammpsSession::thermo(const std::string& keyword) const { return lammps_get_thermo(lmp_, keyword.c_str()); }
+double LammpsSession::thermo(const std::string& keyword) const { return api().lammps_get_thermo(lmp_, keyword.c_str()); }
 
 Box LammpsSession::box() const {
   double lo[3], hi[3], xy = 0, yz = 0, xz = 0;
   int periodic[3], changed = 0;
-  lammps_extract_box(lmp_, lo, hi, &xy, &yz, &xz, periodic, &changed);
+  api().lammps_extract_box(lmp_, lo, hi, &xy, &yz, &xz, periodic, &changed);
   Box b;
   b.lo = {lo[0], lo[1], lo[2]};
   b.len = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
@@ -108,14 +142,14 @@ Box LammpsSession::box() const {
 std::vector<double> LammpsSession::gather_double(const std::string& name, int count) const {
   std::vector<double> out(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;
-  lammps_gather_atoms(lmp_, n.data(), 1, count, out.data());
+  api().lammps_gather_atoms(lmp_, n.data(), 1, count, out.data());
   return out;
 }
 
 std::vector<int> LammpsSession::gather_int(const std::string& name, int count) const {
   std::vector<int> out(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;
-  lammps_gather_atoms(lmp_, n.data(), 0, count, out.data());
+  api().lammps_gather_atoms(lmp_, n.data(), 0, count, out.data());
   return out;
 }
 
@@ -124,7 +158,7 @@ std::vector<std::int32_t> LammpsSession::gather_images() const {
   std::vector<std::int32_t> out(3 * packed.size());
   int flags[3];
   for (std::size_t i = 0; i < packed.size(); ++i) {
-    lammps_decode_image_flags(packed[i], flags);
+    api().lammps_decode_image_flags(packed[i], flags);
     out[3 * i] = flags[0];
     out[3 * i + 1] = flags[1];
     out[3 * i + 2] = flags[2];
@@ -132,16 +166,16 @@ std::vector<std::int32_t> LammpsSession::gather_images() const {
   return out;
 }
 
-int LammpsSession::ntypes() const { return lammps_extract_setting(lmp_, "ntypes"); }
+int LammpsSession::ntypes() const { return api().lammps_extract_setting(lmp_, "ntypes"); }
 
-bool LammpsSession::has_per_atom_mass() const { return lammps_extract_atom(lmp_, "rmass") != nullptr; }
+bool LammpsSession::has_per_atom_mass() const { return api().lammps_extract_atom(lmp_, "rmass") != nullptr; }
 
 std::vector<double> LammpsSession::type_masses() const {
-  const auto* m = static_cast<const double*>(lammps_extract_atom(lmp_, "mass"));
+  const auto* m = static_cast<const double*>(api().lammps_extract_atom(lmp_, "mass"));
   if (!m) return {};
   return std::vector<double>(m, m + ntypes() + 1);
 }
 
-std::string LammpsSession::version() const { return "LAMMPS " + std::to_string(lammps_version(lmp_)); }
+std::string LammpsSession::version() const { return "LAMMPS " + std::to_string(api().lammps_version(lmp_)); }
 
 }  // namespace cg::md

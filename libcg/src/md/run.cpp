@@ -178,6 +178,7 @@ std::string plain_lammps_input(const MdSpec& s, const std::string& data_file) {
 }
 
 RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
+  ensure_mpi();  // LAMMPS needs MPI even on one process; a serial run starts it only here
   RunSummary sum;
   sum.log = opt.log.empty() ? opt.output.parent_path() / (opt.output.stem().string() + ".lammps.log") : opt.log;
 

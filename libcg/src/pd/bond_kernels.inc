@@ -20,6 +20,21 @@ inline double* row_scratch(std::size_t len) {
   return reinterpret_cast<double*>((p + 63) & ~std::uintptr_t{63});
 }
 
+// How a periodic bond finds its current vector d = x_i - x_j: kNone (not periodic, or a row
+// whose bonds all have image 0), kRound (minimum image per bond, d -= L round(d / L)), kShift
+// (the bond's image from the reference, d -= n L: Bonds::image; the same bits as kRound while
+// the images hold, with no division or rounding).
+enum Img : int { kNone = 0, kRound = 1, kShift = 2 };
+
+// d -= n L for the packed image code c (Bonds::image); n L is exact (n in {-1, 0, 1}).
+__attribute__((always_inline)) inline void shift_by_image(std::uint8_t c, const Periodicity& per, double& dx, double& dy,
+                                                          double& dz) {
+  const int ci = c;
+  dx -= per.len[0] * static_cast<double>((ci & 3) - 1);
+  dy -= per.len[1] * static_cast<double>(((ci >> 2) & 3) - 1);
+  dz -= per.len[2] * static_cast<double>(((ci >> 4) & 3) - 1);
+}
+
 struct RowArgs {
   const double* x;
   const double* vol;
@@ -31,6 +46,8 @@ struct RowArgs {
   bool can_break;
   double delta, half_lc, pa, pb;
   Periodicity per;
+  const std::uint8_t* image;        // per bond (Bonds::image), null: minimum image per bond
+  const std::uint8_t* row_shifted;  // per row: has a bond with a nonzero image
   // Contact screen (cg/pd/contact.hpp): a bond may be in contact when r < min(c09 r0, cdmax)
   // (0.9 and 1.35 lc with a relative margin of 1e-9; the hits are then evaluated exactly).
   // cdmax < 0 when contact is off.
@@ -41,7 +58,8 @@ struct RowArgs {
 inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
   RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
             std::isfinite(fail.s00) && in.allow_break, delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
-            in.per, 0.9 * (1.0 + 1e-9), in.contact ? 1.35 * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
+            in.per, bonds.image.empty() ? nullptr : bonds.image.data(),
+            bonds.row_shifted.empty() ? nullptr : bonds.row_shifted.data(), 0.9 * (1.0 + 1e-9), in.contact ? 1.35 * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
   return a;
 }
 
@@ -162,7 +180,7 @@ __attribute__((always_inline)) inline RowSums row_tail(const RowArgs& a, std::si
 // may be in contact, the contact forces of the row's pairs (contact.cpp, exact, in bond order).
 // noinline: OpenMP outlines the parallel region into a function without this file's
 // target/optimize flags; this one keeps them.
-template <class F, bool Energy, bool Periodic, bool Uniform>
+template <class F, bool Energy, int Periodic, bool Uniform>
 __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                            const Window& win, double* __restrict gx, double* __restrict gy,
                                            double* __restrict gz, double* __restrict sv, double* __restrict ev) {
@@ -178,6 +196,8 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
   const double* r0v = a.r0v + k0;  // not restrict: (C) writes the broken flags (sign bits)
+  const std::uint8_t* __restrict img = Periodic == kShift ? a.image + k0 : nullptr;
+  const Periodicity per = a.per;
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double vi = vol[i];
@@ -193,7 +213,8 @@ __attribute__((noinline)) RowSums pair_row(const F& fn, const RowArgs& a, std::s
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-    if constexpr (Periodic) a.per.apply(dx, dy, dz);
+    if constexpr (Periodic == kRound) a.per.apply(dx, dy, dz);
+    if constexpr (Periodic == kShift) shift_by_image(img[q], per, dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double r0s = r0v[q];
     const double r0 = std::fabs(r0s);
@@ -326,13 +347,24 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
   out.accel_done = out.accel != nullptr;
 }
 
+// Periodic: the bonds' images when the bonds have them (rows without a shifted bond then run the
+// non-periodic row), else the minimum image per bond.
 template <class F, bool Energy, bool Periodic, bool Uniform>
 void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
                Scratch& sc) {
-  row_loop<Energy>(
-      [&fn](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
-            double* gz, double* sv, double* ev) { return pair_row<F, Energy, Periodic, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev); },
-      delta, fail, bonds, in, out, sc);
+  auto run = [&](auto mode) {
+    constexpr int P = decltype(mode)::value;
+    row_loop<Energy>(
+        [&fn](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
+              double* gz, double* sv, double* ev) {
+          if (P == kShift && a.row_shifted[i] == 0) return pair_row<F, Energy, kNone, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
+          return pair_row<F, Energy, P, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
+        },
+        delta, fail, bonds, in, out, sc);
+  };
+  if constexpr (!Periodic) run(std::integral_constant<int, kNone>{});
+  else if (!bonds.image.empty()) run(std::integral_constant<int, kShift>{});
+  else run(std::integral_constant<int, kRound>{});
 }
 
 // ---- linearized tensor bonds (TensorBond in kernels.hpp) ----
@@ -451,7 +483,7 @@ void dispatch(const F& fn, double delta, const Failure& fail, Bonds& b, const Fo
 }
 
 // LPS dilatation sums of one row: theta_i += w r0 e V_j beta, theta_j += w r0 e V_i beta.
-template <bool Periodic, bool Inverse>
+template <int Periodic, bool Inverse>
 __attribute__((noinline)) void lps_theta_row(const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1,
                                              double* __restrict TH, std::size_t lo, double* __restrict tv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
@@ -459,13 +491,16 @@ __attribute__((noinline)) void lps_theta_row(const RowArgs& a, std::size_t i, st
   const double* __restrict vol = a.vol;
   const std::int32_t* __restrict partner = a.partner + k0;
   const double* __restrict r0v = a.r0v + k0;  // sign bit = broken
+  const std::uint8_t* __restrict img = Periodic == kShift ? a.image + k0 : nullptr;
+  const Periodicity per = a.per;
   const double delta = a.delta, half_lc = a.half_lc, pa = a.pa, pb = a.pb;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], vi = vol[i];
   double th = 0;
   for (std::size_t q = 0; q < L; ++q) {
     const std::int64_t j = partner[q];  // signed: GCC vectorizes the gathers with a signed index
     double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
-    if constexpr (Periodic) a.per.apply(dx, dy, dz);
+    if constexpr (Periodic == kRound) a.per.apply(dx, dy, dz);
+    if constexpr (Periodic == kShift) shift_by_image(img[q], per, dx, dy, dz);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const double r0s = r0v[q];
     const double r0 = std::fabs(r0s);
@@ -502,8 +537,13 @@ void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, co
     if (T > 1) std::fill(TH, TH + (hi - lo), 0.0);
     else std::fill(theta, theta + n, 0.0);
     double* scr = row_scratch(sc.max_row);
-    for (std::size_t i = lo; i < mid; ++i)
-      if (off[i + 1] > off[i]) lps_theta_row<Periodic, Inverse>(a, i, off[i], off[i + 1], TH, lo, scr);
+    const bool shift = Periodic && a.image != nullptr;
+    for (std::size_t i = lo; i < mid; ++i) {
+      if (off[i + 1] == off[i]) continue;
+      if (!Periodic || (shift && a.row_shifted[i] == 0)) lps_theta_row<kNone, Inverse>(a, i, off[i], off[i + 1], TH, lo, scr);
+      else if (shift) lps_theta_row<kShift, Inverse>(a, i, off[i], off[i + 1], TH, lo, scr);
+      else lps_theta_row<kRound, Inverse>(a, i, off[i], off[i + 1], TH, lo, scr);
+    }
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (std::size_t j = 0; j < n; ++j) {

@@ -32,7 +32,49 @@ void Bonds::set_broken_flags(const std::vector<std::uint8_t>& flags) {
 
 std::size_t Bonds::bytes() const {
   return offsets.size() * sizeof(std::int64_t) + partner.size() * sizeof(std::int32_t) + r0.size() * sizeof(double) +
-         origin.size() * sizeof(std::int64_t);
+         origin.size() * sizeof(std::int64_t) + image.size() + row_shifted.size();
+}
+
+namespace {
+bool g_use_images = true;
+}  // namespace
+
+void use_bond_images(bool on) { g_use_images = on; }
+
+int image_code(double dx, double dy, double dz, const Periodicity& per) {
+  const double d[3] = {dx, dy, dz};
+  int code = 0;
+  for (int c = 0; c < 3; ++c) {
+    const double m = per.p[c] ? round_small(d[c] / per.len[c]) : 0.0;  // as Periodicity::apply
+    if (std::abs(m) > 1.0) return -1;
+    code |= (static_cast<int>(m) + 1) << (2 * c);
+  }
+  return code;
+}
+
+bool set_images(Bonds& bonds, const double* x0, const Periodicity& per) {
+  bonds.image.clear();
+  bonds.row_shifted.clear();
+  if (!per.any || !g_use_images) return false;
+  const std::size_t n = bonds.nodes();
+  std::vector<std::uint8_t> img(bonds.size()), rows(n, 0);
+  int bad = 0;
+#pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint8_t shifted = 0;
+    for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bonds.partner[k]);
+      const int c = image_code(x0[3 * i] - x0[3 * j], x0[3 * i + 1] - x0[3 * j + 1], x0[3 * i + 2] - x0[3 * j + 2], per);
+      bad |= c < 0 ? 1 : 0;
+      img[k] = static_cast<std::uint8_t>(c < 0 ? kNoShift : c);
+      shifted |= img[k] != kNoShift ? 1 : 0;
+    }
+    rows[i] = shifted;
+  }
+  if (bad != 0) return false;
+  bonds.image = std::move(img);
+  bonds.row_shifted = std::move(rows);
+  return true;
 }
 
 Periodicity periodicity(const Box& box) {

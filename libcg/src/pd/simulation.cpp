@@ -127,6 +127,7 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   ForceInput in;
   in.n = n; in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
   in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  set_images(bonds_, body_.x.data(), per_);  // periodic: each bond's image, no rounding per bond in the loops
   model_->setup(bonds_, in, body_);
   bonds_.origin.clear();  // the models have taken their per-bond data
   bonds_.origin.shrink_to_fit();

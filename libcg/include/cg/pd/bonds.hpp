@@ -41,6 +41,13 @@ struct Bonds {
   // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C; -1: the body has no such
   // entry). Empty otherwise.
   std::vector<std::int64_t> origin;
+  // Periodic bodies (set_images): each bond's image of its partner, fixed at the reference
+  // positions (positions are never wrapped): image[k] = (n_x + 1) | (n_y + 1) << 2 | (n_z + 1) << 4
+  // with n = round((x0_i - x0_j) / L) on periodic axes (0 on the others), so the bond vector is
+  // x_i - x_j - n L at any time and box length: the bond loops' shifted form, no rounding per
+  // bond. row_shifted[i] = 1 when row i has a bond with n != 0 (the other rows run the
+  // non-periodic loop). 1 B per bond + 1 B per node. Empty: the minimum image per bond.
+  std::vector<std::uint8_t> image, row_shifted;
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
   std::size_t size() const { return partner.size(); }       // bonds (each pair once)
   std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
@@ -69,18 +76,40 @@ inline double partial_volume_scale(double r0, double delta, double half_lc) {
   return 1.0;
 }
 
-// Minimum-image helper for bodies periodic along some axes (box lengths fixed or scaled).
+// std::round(t) (halves away from zero) for |t| < 2^31 without a libm call, so loops calling it
+// vectorize on every x86-64 (truncation through int32, then the exact remainder t - trunc(t)).
+inline double round_small(double t) {
+  const double r = static_cast<double>(static_cast<std::int32_t>(t));
+  const double f = t - r;  // exact
+  return r + (f >= 0.5 ? 1.0 : 0.0) - (f <= -0.5 ? 1.0 : 0.0);
+}
+
+// Minimum-image helper for bodies periodic along some axes (box lengths fixed or scaled):
+// d -= L round(d / L) on the periodic axes (|d| < 2^31 L).
 struct Periodicity {
   bool any = false;
   bool p[3] = {false, false, false};
   double len[3] = {0, 0, 0};
   void apply(double& dx, double& dy, double& dz) const {
-    if (p[0]) dx -= len[0] * std::round(dx / len[0]);
-    if (p[1]) dy -= len[1] * std::round(dy / len[1]);
-    if (p[2]) dz -= len[2] * std::round(dz / len[2]);
+    if (p[0]) dx -= len[0] * round_small(dx / len[0]);
+    if (p[1]) dy -= len[1] * round_small(dy / len[1]);
+    if (p[2]) dz -= len[2] * round_small(dz / len[2]);
   }
 };
 Periodicity periodicity(const Box& box);
+
+// The image code of a bond i -> j (Bonds::image) from the reference vector x0_i - x0_j, or -1
+// when an |n| exceeds 1 (positions farther than a box length apart).
+int image_code(double dx, double dy, double dz, const Periodicity& per);
+inline constexpr std::uint8_t kNoShift = 1 | 1 << 2 | 1 << 4;  // n = (0, 0, 0)
+// Fills bonds.image and bonds.row_shifted from the reference positions x0 (3 per node) on a
+// periodic body; clears them (minimum image per bond) when the body is not periodic or some bond
+// has no code. The shifted form equals the minimum image while every bond's current vector stays
+// within half a box length of its reference image (any bond shorter than half the box).
+// Returns whether the images are set.
+bool set_images(Bonds& bonds, const double* x0, const Periodicity& per);
+// Process-wide switch (tests): false makes set_images clear the images (minimum image per bond).
+void use_bond_images(bool on);
 
 // Builds the bond list with a cell list over x0. Throws cg::Error when delta is below the
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
