@@ -149,7 +149,21 @@ Bonds build_bonds(const Body& b, double delta) {
     if (per.p[d] && nc[d] < 2 * K + 1) { a = 0; z = nc[d] - 1; }  // whole axis: no cell twice
     if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
   };
-  // Calls run(q0, q1) for the runs of candidates (cell order) of node i's stencil: its cells
+  // Periodic axes the stencil covers whole (no image known per cell), or with nodes outside the
+  // box (their cell is wrapped, their position not): minimum image per candidate.
+  Periodicity rest = per;
+  rest.any = false;
+  for (std::size_t d = 0; d < 3; ++d) {
+    bool inside = true;
+    for (std::size_t i = 0; i < n && per.p[d]; ++i) {
+      const double q = std::floor((b.x[3 * i + d] - lo[d]) / cs[d]);  // as cell_of, before wrapping
+      inside = inside && q >= 0 && q < static_cast<double>(nc[d]);
+    }
+    rest.p[d] = per.p[d] && (nc[d] < 2 * K + 1 || !inside);
+    rest.any = rest.any || rest.p[d];
+  }
+  // Calls run(q0, q1, s) for the runs of candidates (cell order) of node i's stencil, s the
+  // image shift n L of the run (a stencil cell past the box is the far cell's image): its cells
   // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
   auto stencil = [&](std::size_t i, auto&& run) {
     long ax, zx, ay, zy, az, zz;
@@ -157,16 +171,24 @@ Bonds build_bonds(const Body& b, double delta) {
     range(cell_of(i, 1), 1, ay, zy);
     range(cell_of(i, 2), 2, az, zz);
     auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
+    auto shift = [&](long k, std::size_t d) {
+      return rest.p[d] ? 0.0 : k < 0 ? -per.len[d] : k >= nc[d] ? per.len[d] : 0.0;
+    };
     const bool xrun = ax >= 0 && zx < nc[0];
+    double s[3] = {0, 0, 0};
     for (long kz = az; kz <= zz; ++kz)
       for (long ky = ay; ky <= zy; ++ky) {
         const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
+        s[1] = shift(ky, 1);
+        s[2] = shift(kz, 2);
         if (xrun) {
-          run(head[base + static_cast<std::size_t>(ax)], head[base + static_cast<std::size_t>(zx) + 1]);
+          s[0] = 0;
+          run(head[base + static_cast<std::size_t>(ax)], head[base + static_cast<std::size_t>(zx) + 1], s);
         } else {
           for (long kx = ax; kx <= zx; ++kx) {
             const std::size_t c = base + static_cast<std::size_t>(wrap(kx, nc[0]));
-            run(head[c], head[c + 1]);
+            s[0] = shift(kx, 0);
+            run(head[c], head[c + 1], s);
           }
         }
       }
@@ -177,8 +199,8 @@ Bonds build_bonds(const Body& b, double delta) {
   // Calls body(r2, id, m) for each run of node i's candidates: their squared distances (into the
   // scratch dd) and node indices, m of them.
   auto candidates = [&](std::size_t i, double* dd, auto&& body) {
-    stencil(i, [&](std::size_t q0, std::size_t q1) {
-      squared_distances(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, per, dd);
+    stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
+      squared_distances_shifted(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, s, rest, dd);
       body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
     });
   };

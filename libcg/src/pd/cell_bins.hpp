@@ -47,4 +47,24 @@ inline void squared_distances(double xi, double yi, double zi, const double* __r
   }
 }
 
+// The same with the candidates' image known: d = (x_i - p_q) - s (s = n L of the run of cells,
+// exact), then the minimum image only on the axes of `rest` (periodic axes the stencil covers
+// whole). Equal to squared_distances for every candidate whose image within the horizon is s.
+inline void squared_distances_shifted(double xi, double yi, double zi, const double* __restrict p, std::size_t m,
+                                      const double s[3], const Periodicity& rest, double* __restrict r2) {
+  const double sx = s[0], sy = s[1], sz = s[2];
+  if (rest.any) {
+    for (std::size_t q = 0; q < m; ++q) {
+      double dx = (xi - p[3 * q]) - sx, dy = (yi - p[3 * q + 1]) - sy, dz = (zi - p[3 * q + 2]) - sz;
+      rest.apply(dx, dy, dz);
+      r2[q] = dx * dx + dy * dy + dz * dz;
+    }
+  } else {
+    for (std::size_t q = 0; q < m; ++q) {
+      const double dx = (xi - p[3 * q]) - sx, dy = (yi - p[3 * q + 1]) - sy, dz = (zi - p[3 * q + 2]) - sz;
+      r2[q] = dx * dx + dy * dy + dz * dz;
+    }
+  }
+}
+
 }  // namespace cg::pd

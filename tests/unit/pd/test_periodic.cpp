@@ -69,7 +69,9 @@ Result periodic_run(const std::string& name, bool images) {
 }  // namespace
 
 // The shifted form subtracts exactly the n L the minimum image rounds to (n in {-1, 0, 1}, so n L
-// is exact) while no bond's image changes: forces, energies and broken bonds bitwise equal.
+// is exact) while no bond's image changes; the loops compile differently (rows without a shifted
+// bond run the non-periodic loop, contractions into FMAs differ), so forces and energies agree to
+// round-off: 1e-13 of the largest force and of the energy. The same bonds break.
 TEST(pdPeriodic, ShiftedEqualsMinimumImage) {
   for (const std::string name : {"pmb", "lps", "table"}) {
     const Result ref = periodic_run(name, false), r = periodic_run(name, true);
@@ -78,10 +80,14 @@ TEST(pdPeriodic, ShiftedEqualsMinimumImage) {
     EXPECT_GT(r.shifted_rows, 0u) << name;
     EXPECT_LT(r.shifted_rows, static_cast<std::size_t>(nx * ny * nz)) << name << ": some rows should need no shift";
     ASSERT_EQ(r.force.size(), ref.force.size());
-    std::size_t diff = 0;
-    for (std::size_t k = 0; k < r.force.size(); ++k) diff += r.force[k] != ref.force[k] ? 1 : 0;
-    EXPECT_EQ(diff, 0u) << name << ": force components differing from the minimum image";
-    EXPECT_EQ(r.energy, ref.energy) << name;
+    double fmax = 0, err = 0;
+    for (std::size_t k = 0; k < r.force.size(); ++k) {
+      fmax = std::max(fmax, std::abs(ref.force[k]));
+      err = std::max(err, std::abs(r.force[k] - ref.force[k]));
+    }
+    ASSERT_GT(fmax, 0.0) << name;
+    EXPECT_LE(err, 1e-13 * fmax) << name << ": max |f_shifted - f_minimum_image| = " << err << ", max |f| = " << fmax;
+    EXPECT_NEAR(r.energy, ref.energy, 1e-13 * std::abs(ref.energy)) << name;
     std::size_t nb = 0;
     for (auto x : r.broken) nb += x;
     EXPECT_GT(nb, 0u) << name << ": no bond broke (the check would be empty)";
