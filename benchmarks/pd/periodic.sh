@@ -48,7 +48,7 @@ fix 1 all nve
 timestep 0.01
 compute ke all ke
 thermo_style custom step c_ke
-thermo_modify format float %.17g
+thermo_modify format float %.17g norm no
 thermo $STEPS
 run $STEPS
 LMP
