@@ -57,6 +57,7 @@ endif()
 
 add_subdirectory(libcg)
 add_subdirectory(tools)
+add_subdirectory(benchmarks)  # programs built on demand (EXCLUDE_FROM_ALL)
 
 if(CG_BUILD_TESTS)
   enable_testing()

@@ -2,11 +2,9 @@
 // atom-kernel stamps/s (density only, and all channels) and bond-point evaluations/s (Hardy
 // stress), best of 5 repetitions after a warm-up (the first call pays the page faults of the
 // grid buffers). Each repetition clears the point-major accumulators and calls
-// FieldComputer::accumulate (binning, neighbour list and forces included), as cg-density does per frame. Build (after building libcg in build/):
-//   g++ -O3 -std=c++20 -fopenmp -Ilibcg/include -Ibuild/libcg/include -I/usr/include/eigen3 \
-//     -I/usr/include/hdf5/serial benchmarks/density/stamp_rate.cpp -o build/stamp_rate \
-//     build/libcg/libcg.a -L/usr/lib/x86_64-linux-gnu/hdf5/serial -lhdf5 -lssl -lcrypto -lz
-// Run: OMP_NUM_THREADS=2 build/stamp_rate traj.h5 [R_density=1.0] [R_stress=2.0]
+// FieldComputer::accumulate (binning, neighbour list and forces included), as cg-density does per frame.
+// Build: cmake --build build/release --target stamp_rate
+// Run: OMP_NUM_THREADS=2 build/release/benchmarks/stamp_rate traj.h5 [R_density=1.0] [R_stress=2.0]
 #include <algorithm>
 #include <cstring>
 #include <chrono>

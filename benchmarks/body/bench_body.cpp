@@ -1,7 +1,11 @@
-// Benchmarks (disabled tests; run with benchmarks/body/run.sh): body construction cost versus
-// atoms x partners, FFT homogenization of a 256^3 grid, memory per bond. Results are printed as
-// CSV-like lines "bench,<name>,<key>=<value>,...".
-#include <gtest/gtest.h>
+// Benchmarks of cg-body and cg-homogenize (run with benchmarks/body/run.sh): body construction
+// cost versus atoms x partners, FFT homogenization of a 256^3 grid, memory per bond, and a thermal
+// body against its MD trajectory (CG_BENCH_TRAJ). Results are printed as CSV-like lines
+// "bench,<name>,<key>=<value>,...". Usage: bench_body [name...] (default: all).
+#include <cstring>
+#include <functional>
+#include <string>
+#include <utility>
 
 #include <chrono>
 #include <cmath>
@@ -48,7 +52,7 @@ std::size_t bond_bytes(const Body& b) {
 }
 }  // namespace
 
-TEST(body_Bench, DISABLED_ConstructionScalesWithAtomsTimesPartners) {
+static void ConstructionScalesWithAtomsTimesPartners() {
   std::printf("bench,sizes,sizeof(FamilyBond)=%zu,bond_arrays_per_bond=%zu\n", sizeof(FamilyBond),
               sizeof(std::int32_t) + 3 * sizeof(double) + 3 * sizeof(double) + 9 * sizeof(double) + sizeof(std::int64_t));
   for (double rc : {1.7, 2.5}) {
@@ -79,7 +83,7 @@ TEST(body_Bench, DISABLED_ConstructionScalesWithAtomsTimesPartners) {
   }
 }
 
-TEST(body_Bench, DISABLED_FftConvolution256) {
+static void FftConvolution256() {
   for (int n : {64, 128, 256}) {
     const std::array<int, 3> shape{n, n, n};
     body::Grid g;
@@ -106,7 +110,7 @@ TEST(body_Bench, DISABLED_FftConvolution256) {
   }
 }
 
-TEST(body_Bench, DISABLED_HomogenizeFftVsDirect) {
+static void HomogenizeFftVsDirect() {
   const Body atoms = build_body(fcc(8, 2.0));
   for (const char* method : {"fft", "direct"}) {
     homogenize::Weighting phi("cosine", {kA / 2, kA / 2, kA / 2}, 3);
@@ -125,9 +129,12 @@ TEST(body_Bench, DISABLED_HomogenizeFftVsDirect) {
 // Gaussian statistics over its frames (drift removed), the body's expected energy for
 // independent Gaussian atoms vs the MD mean potential energy. They differ because thermal
 // motion of neighbours is correlated (the product form ignores it); printed for the docs.
-TEST(body_Bench, DISABLED_ThermalBodyVsMdTrajectory) {
+static void ThermalBodyVsMdTrajectory() {
   const char* path = std::getenv("CG_BENCH_TRAJ");
-  if (!path) GTEST_SKIP() << "set CG_BENCH_TRAJ to a traj.h5";
+  if (!path) {
+    std::printf("bench,thermal,skipped: set CG_BENCH_TRAJ to a traj.h5\n");
+    return;
+  }
   io::H5mdReader rd(path);
   const auto& m = rd.meta();
   const std::size_t N = m.natoms(), F = rd.frames(), first = F / 4;
@@ -179,4 +186,18 @@ TEST(body_Bench, DISABLED_ThermalBodyVsMdTrajectory) {
               "MD_mean_PE=%.6f\n",
               F - first, N, msd, homogeneous_energy(b, Eigen::Matrix3d::Identity()),
               homogeneous_energy(b0, Eigen::Matrix3d::Identity()), pe / n);
+}
+
+int main(int argc, char** argv) {
+  const std::pair<const char*, std::function<void()>> all[] = {
+      {"ConstructionScalesWithAtomsTimesPartners", ConstructionScalesWithAtomsTimesPartners},
+      {"FftConvolution256", FftConvolution256},
+      {"HomogenizeFftVsDirect", HomogenizeFftVsDirect},
+      {"ThermalBodyVsMdTrajectory", ThermalBodyVsMdTrajectory}};
+  for (const auto& [name, run] : all) {
+    bool wanted = argc == 1;
+    for (int i = 1; i < argc; ++i) wanted = wanted || std::strcmp(argv[i], name) == 0;
+    if (wanted) run();
+  }
+  return 0;
 }
