@@ -307,6 +307,8 @@ TEST(CgMd, LammpsErrorsStayVisibleAndLeaveNoOutput) {
   EXPECT_NE(r.err.find("ERROR"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("no_such_fix_style"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("out.lammps.log"), std::string::npos) << r.err;
+  // the note names the running tool (the same hook serves every tool that embeds LAMMPS)
+  EXPECT_NE(r.err.find("cg-md: LAMMPS stopped the run"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(d / "out.h5"));
   for (const auto& f : cg::testing::list_dir(d.path())) EXPECT_EQ(f.find(".tmp-"), std::string::npos) << f;
 }

@@ -3,6 +3,7 @@
 #define LAMMPS_LIB_MPI 1  // exposes lammps_open(..., MPI_Comm, ...)
 #include <library.h>
 
+#include <cerrno>  // program_invocation_short_name (glibc)
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -17,8 +18,10 @@ namespace {
 // Called at exit(): LAMMPS died. Repeat its ERROR lines from the log so they are not lost.
 std::string g_log;
 std::string g_cmd;
+// Messages start with the running tool's name (cg-md, cg-dispersion, cg-export, ... all embed LAMMPS).
 void print_lammps_failure() {
-  std::string note = "cg-md: LAMMPS stopped the run";
+  const std::string tool = std::string(program_invocation_short_name) + ": ";
+  std::string note = tool + "LAMMPS stopped the run";
   if (!g_cmd.empty()) note += " at the command '" + g_cmd + "'";
   if (!g_log.empty() && g_log != "none") {
     std::ifstream in(g_log);
@@ -26,9 +29,9 @@ void print_lammps_failure() {
     while (std::getline(in, line))
       if (line.rfind("ERROR", 0) == 0) errors += "  " + line + "\n";
     if (!errors.empty()) note += ":\n" + errors.substr(0, errors.size() - 1);
-    note += "\ncg-md: LAMMPS' full log: " + g_log;
+    note += "\n" + tool + "LAMMPS' full log: " + g_log;
   }
-  note += "\ncg-md: no output was written";
+  note += "\n" + tool + "no output was written";
   std::fprintf(stderr, "%s\n", note.c_str());
 }
 
