@@ -12,6 +12,7 @@ endif()
 
 option(CG_BUILD_TESTS "Build the test suite" ON)
 option(CG_WERROR "Treat warnings in our code as errors" OFF)
+option(CG_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; preset fuzz) instead of the suite" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
@@ -58,7 +59,9 @@ endif()
 add_subdirectory(libcg)
 add_subdirectory(tools)
 
-if(CG_BUILD_TESTS)
+if(CG_FUZZ)
+  add_subdirectory(tests/fuzz)
+elseif(CG_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)

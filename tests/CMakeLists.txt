@@ -29,3 +29,6 @@ endforeach()
 add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
+
+# Fuzz targets: replayed over their corpus here (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)

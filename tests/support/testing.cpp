@@ -1,7 +1,13 @@
 #include "support/testing.hpp"
 
+#include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <thread>
 
 #include <algorithm>
 #include <cstdlib>
@@ -68,6 +74,46 @@ RunResult run(const std::string& command_line) {
   RunResult r;
   if (WIFEXITED(rc)) r.status = WEXITSTATUS(rc);
   else if (WIFSIGNALED(rc)) r.status = 128 + WTERMSIG(rc);
+  r.out = read_text(out);
+  r.err = read_text(err);
+  return r;
+}
+
+MeasuredRun run_measured(const std::vector<std::string>& argv, const std::filesystem::path& cwd, double timeout_s) {
+  TempDir io;
+  const auto out = io / "stdout", err = io / "stderr";
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (o < 0 || e < 0 || in < 0 || ::chdir(cwd.c_str()) != 0) ::_exit(127);
+    ::dup2(o, 1);
+    ::dup2(e, 2);
+    ::dup2(in, 0);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  MeasuredRun r;
+  int st = 0;
+  struct rusage ru {};
+  while (true) {
+    const pid_t w = ::wait4(pid, &st, WNOHANG, &ru);
+    if (w == pid) break;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (t > timeout_s && !r.timed_out) {
+      ::kill(pid, SIGKILL);
+      r.timed_out = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.max_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  if (WIFEXITED(st)) r.status = WEXITSTATUS(st);
+  else if (WIFSIGNALED(st)) r.status = 128 + WTERMSIG(st);
   r.out = read_text(out);
   r.err = read_text(err);
   return r;

@@ -31,6 +31,15 @@ std::filesystem::path source_dir();  // $CG_SOURCE_DIR, else the source tree
 std::filesystem::path tool(const std::string& name);
 // Runs a shell command line (sh -c), capturing stdout and stderr.
 RunResult run(const std::string& command_line);
+
+// A program run directly (no shell) in `cwd`, with its time and peak memory: killed (SIGKILL,
+// status 128 + 9, timed_out set) after `timeout_s` seconds.
+struct MeasuredRun : RunResult {
+  double seconds = 0;
+  double max_rss_mb = 0;  // peak resident set of the process (wait4)
+  bool timed_out = false;
+};
+MeasuredRun run_measured(const std::vector<std::string>& argv, const std::filesystem::path& cwd, double timeout_s);
 std::string read_text(const std::filesystem::path& p);
 // Number of lines (newlines) in a tool's output: error messages must be exactly one line.
 int count_lines(const std::string& s);

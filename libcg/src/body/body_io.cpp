@@ -41,6 +41,7 @@ Box read_body_box(const h5::Group& g) {
   b.xz = t[1];
   b.yz = t[2];
   b.periodic = {p[0] != 0, p[1] != 0, p[2] != 0};
+  b.check(g.where());
   return b;
 }
 
@@ -323,6 +324,25 @@ Box bounding_box(const Body& b) {
   }
   return box;
 }
+// Root attributes as they enter: finite, in range, and a grid that matches the nodes.
+void check_attributes(const Body& b, const std::string& p) {
+  auto nonneg = [&](const char* name, double v) {
+    if (!(v >= 0) || !std::isfinite(v)) throw Error(p + ":/@" + name + ": must be finite and >= 0 (got " + format_value(v) + ")");
+  };
+  nonneg("horizon", b.horizon);
+  nonneg("temperature", b.temperature);
+  nonneg("node_spacing", b.node_spacing);
+  nonneg("lattice_spacing", b.lattice_spacing);
+  std::size_t cells = 1;
+  for (std::size_t d = 0; d < 3; ++d) {
+    nonneg("grid_spacing", b.grid_spacing[d]);
+    if (b.grid_shape[d] < 0) throw Error(p + ":/@grid_shape: negative (" + std::to_string(b.grid_shape[d]) + ")");
+    cells *= static_cast<std::size_t>(std::min(b.grid_shape[d], 1 << 30));
+  }
+  if (b.grid_shape[0] > 0 && cells != b.nodes())
+    throw Error(p + ":/@grid_shape: " + std::to_string(b.grid_shape[0]) + " x " + std::to_string(b.grid_shape[1]) + " x " +
+                std::to_string(b.grid_shape[2]) + " = " + std::to_string(cells) + " grid points for " + std::to_string(b.nodes()) + " nodes");
+}
 }  // namespace
 
 Body read_body(const std::filesystem::path& path) {
@@ -344,8 +364,9 @@ Body read_body(const std::filesystem::path& path) {
   b.units = r.attr_string("units");
   if (!is_unit_style(b.units)) throw Error(p + ":/@units: unknown unit style '" + b.units + "'");
   b.kind = attr_or(r, "kind", [&] { return r.attr_string("kind"); }, std::string("atomistic"));
-  b.dimension = static_cast<int>(attr_or(r, "dimension", [&] { return r.attr_int("dimension"); }, std::int64_t{3}));
-  if (b.dimension < 1 || b.dimension > 3) throw Error(p + ":/@dimension: must be 1, 2 or 3 (got " + std::to_string(b.dimension) + ")");
+  const auto dim = attr_or(r, "dimension", [&] { return r.attr_int("dimension"); }, std::int64_t{3});
+  if (dim < 1 || dim > 3) throw Error(p + ":/@dimension: must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
+  b.dimension = static_cast<int>(dim);
   b.temperature = attr_or(r, "temperature", [&] { return r.attr_double("temperature"); }, 0.0);
   b.embedded = attr_or(r, "embedded", [&] { return r.attr_int("embedded"); }, std::int64_t{0}) != 0;
   b.node_spacing = attr_or(r, "node_spacing", [&] { return r.attr_double("node_spacing"); }, 0.0);
@@ -354,6 +375,7 @@ Body read_body(const std::filesystem::path& path) {
     const auto gh = r.attr_doubles("grid_spacing");
     if (gs.size() != 3 || gh.size() != 3) throw Error(p + ":/@grid_shape, grid_spacing: need 3 values each");
     for (std::size_t d = 0; d < 3; ++d) {
+      if (gs[d] < 0 || gs[d] > (1 << 30)) throw Error(p + ":/@grid_shape: " + std::to_string(gs[d]) + " is outside 0..2^30");
       b.grid_shape[d] = static_cast<int>(gs[d]);
       b.grid_spacing[d] = gh[d];
     }
@@ -369,6 +391,7 @@ Body read_body(const std::filesystem::path& path) {
   if (!r.has_attr("horizon"))
     for (std::size_t k = 0; k < b.nbonds(); ++k)
       b.horizon = std::max(b.horizon, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
+  check_attributes(b, p);
   validate(b, p);
   return b;
 }

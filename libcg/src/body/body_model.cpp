@@ -117,6 +117,9 @@ void validate(const Body& b, const std::string& where) {
       if (!ok) throw Error(where + ": family bond " + std::to_string(k) + ": vector, covariance, weight or scale is not finite");
       if (f.partner < -1 || f.partner >= static_cast<std::int32_t>(n))
         throw Error(where + ": family bond " + std::to_string(k) + ": partner " + std::to_string(f.partner) + " out of range");
+      if (f.ti < 1 || f.tj < 1)
+        throw Error(where + ": family bond " + std::to_string(k) + ": species " + std::to_string(f.ti) + ", " + std::to_string(f.tj) +
+                    " are not LAMMPS types (>= 1)");
     }
   }
 }

@@ -188,6 +188,7 @@ double Config::get_double(std::string_view key, Range r) const {
   if (v.is_floating()) x = v.as_floating();
   else if (v.is_integer()) x = static_cast<double>(v.as_integer());
   else fail(key, "expected a number, got " + type_name(v));
+  if (!std::isfinite(x)) fail(key, "must be a finite number (got " + fmt_num(x) + ")");
   if (!in_range(x, r)) fail(key, range_text(r) + " (got " + fmt_num(x) + ")");
   return x;
 }
@@ -218,6 +219,7 @@ std::vector<double> Config::get_doubles(std::string_view key, Range r) const {
     if (e.is_floating()) x = e.as_floating();
     else if (e.is_integer()) x = static_cast<double>(e.as_integer());
     else fail(key, "expected an array of numbers, found " + type_name(e));
+    if (!std::isfinite(x)) fail(key, "element " + std::to_string(out.size()) + " must be a finite number (got " + fmt_num(x) + ")");
     if (!in_range(x, r)) fail(key, "every element " + range_text(r) + " (got " + fmt_num(x) + ")");
     out.push_back(x);
   }

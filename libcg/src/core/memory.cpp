@@ -1,7 +1,10 @@
 #include "cg/core/memory.hpp"
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+
+#include "cg/core/error.hpp"
 
 #include <malloc.h>
 #include <sys/mman.h>
@@ -17,6 +20,19 @@ void populate(void* p, std::size_t bytes) {
 #ifdef MADV_POPULATE_WRITE
   if (z > a) madvise(reinterpret_cast<void*>(a), z - a, MADV_POPULATE_WRITE);
 #endif
+}
+
+double physical_memory() {
+  static const double bytes = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGESIZE));
+  return bytes;
+}
+
+void check_fits_in_memory(double bytes, const std::string& where, const std::string& what) {
+  if (bytes <= physical_memory()) return;
+  char b[96];
+  std::snprintf(b, sizeof b, " needs %.3g GiB, more than this machine's memory (%.3g GiB)", bytes / 1073741824.0,
+                physical_memory() / 1073741824.0);
+  throw Error(where + ": " + what + b);
 }
 
 void prefault_heap(std::size_t bytes) {

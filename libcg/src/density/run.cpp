@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "cg/core/error.hpp"
+#include "cg/core/memory.hpp"
 #include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/core/units.hpp"
@@ -171,6 +172,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     const double h = K.type() == KernelType::cell ? std::min({K.lengths()[0], K.lengths()[1], K.lengths()[2]}) : K.radius() / 2;
     for (int k = 0; k < 3; ++k) S.shape[k] = std::max(1, static_cast<int>(std::ceil(b0.len[k] / h)));
   }
+  // ~40 doubles per grid point (the fields and their accumulators).
+  check_fits_in_memory(static_cast<double>(S.size()) * 40 * 8, cfg.where(cfg.has("grid.shape") ? "grid.shape" : "kernel.radius"), "the field grid");
 
   // The potential the trajectory used.
   std::unique_ptr<potential::Potential> pot;

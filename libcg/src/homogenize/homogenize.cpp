@@ -46,6 +46,9 @@ Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
     if (!(h > 0) || !std::isfinite(h)) throw UsageError("spacing: node spacing must be positive");
     const double L = in.box.len[d];
     const double r = L / h;
+    if (!(r < 2147483647.0))  // node indices are 32-bit
+      throw UsageError("spacing: " + format_value(h) + " gives " + format_value(r) + " nodes along dimension " + std::to_string(d) +
+                       " (more than 2^31 - 1)");
     const long n = std::max(1L, std::lround(r));
     if (in.box.periodic[d] && std::abs(r - static_cast<double>(n)) > 1e-4 * r)
       throw UsageError("spacing: " + std::to_string(h) + " does not divide the periodic box length " + std::to_string(L) +
@@ -53,6 +56,9 @@ Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
     g.n[d] = static_cast<int>(n);
     g.h[d] = L / static_cast<double>(n);
   }
+  const double nodes = static_cast<double>(g.n[0]) * g.n[1] * g.n[2];
+  if (!(nodes < 2147483647.0))
+    throw UsageError("spacing: the grid would have " + format_value(nodes) + " nodes (more than 2^31 - 1)");
   return g;
 }
 

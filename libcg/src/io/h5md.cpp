@@ -260,6 +260,8 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   }
   if (N == 0) bad(P.where("position"), "zero atoms");
   if (m.n == 0) bad(P.where("position"), "no frames");
+  // Frames are read one at a time later: the file must hold the bytes the shape claims.
+  P.check_stored(m.fixed_position ? "position" : "position/value");
   auto check_frames = [&](const std::string& el) {
     const auto inf = P.info(el + "/value");
     if (inf.dims.empty() || inf.dims[0] != m.n)
@@ -267,6 +269,8 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
                            std::to_string(m.n));
     if (inf.dims.size() >= 2 && inf.dims[1] != N && el != "box/edges" && el != "box/offset")
       bad(P.where(el), "atom count changes between elements");
+    if ((el == "image" || el == "velocity") && (inf.dims.size() != 3 || inf.dims[2] != 3))
+      bad(P.where(el + "/value"), "expected shape [frames, atoms, 3]");
   };
   m.has_img = P.is_group("image");
   m.has_v = P.is_group("velocity");
@@ -278,6 +282,11 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   if (P.has_attr("boundary", "box")) {
     const auto b = P.attr_strings("boundary", "box");
     for (std::size_t d = 0; d < 3 && d < b.size(); ++d) m.periodic[d] = b[d] == "periodic";
+  }
+  if (P.is_group("box/offset")) {
+    check_frames("box/offset");
+    const auto od = P.info("box/offset/value").dims;
+    if (od.size() != 2 || od[1] != 3) bad(P.where("box/offset/value"), "expected shape [frames, 3]");
   }
   if (P.is_group("box/edges")) {
     check_frames("box/edges");
@@ -295,7 +304,11 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
     const h5::Group par = root.open("parameters");
     if (par.has_attr("units")) t.units = par.attr_string("units");
     if (par.has_attr("timestep")) t.timestep = par.attr_double("timestep");
-    if (par.has_attr("dimension")) t.dimension = static_cast<int>(par.attr_int("dimension"));
+    if (par.has_attr("dimension")) {
+      const auto dim = par.attr_int("dimension");
+      if (dim < 1 || dim > 3) bad(m.path, "/parameters@dimension must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
+      t.dimension = static_cast<int>(dim);
+    }
     if (par.has_attr("lammps_version")) t.lammps_version = par.attr_string("lammps_version");
     if (par.exists("spec")) t.spec = par.read_string("spec");
     if (par.exists("potential")) t.potential = par.read_string("potential");
@@ -319,8 +332,12 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   if (version.empty() || version[0] != 1)
     bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
   if (root.is_group("observables") && root.is_group("observables/temperature")) {
-    m.has_thermo = root.info("observables/temperature/value").dims[0] == m.n;
+    const auto dims = root.info("observables/temperature/value").dims;
+    m.has_thermo = !dims.empty() && dims[0] == m.n;
   }
+  check_meta(t, m.path);
+  if (m.has_img) P.check_stored("image/value");
+  if (m.has_v) P.check_stored("velocity/value");
 }
 
 H5mdReader::~H5mdReader() = default;
@@ -376,6 +393,7 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
   }
   f.box = box_from_edges(P, e.data(), e.size(), m.edges_matrix, lo);
   f.box.periodic = m.periodic;
+  check_frame(f, m.meta, i, m.path);
   if (m.has_thermo && m.read_thermo) {
     const h5::Group& R = m.file.root();
     auto scalar = [&](const std::string& k) {
@@ -431,6 +449,7 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
     f.box.periodic = m.periodic;
     f.has_thermo = false;
     f.thermo = Thermo{};
+    check_frame(f, m.meta, first + k, m.path);
   }
 }
 

@@ -1,9 +1,11 @@
 #include "cg/io/hdf5.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <numeric>
 
 #include "cg/core/error.hpp"
+#include "cg/core/memory.hpp"
 
 namespace cg::h5 {
 namespace {
@@ -31,6 +33,27 @@ Id string_xfer(hsize_t n) {
   Id p(H5Pcreate(H5P_DATASET_XFER));
   H5Pset_buffer(p.get(), std::max<hsize_t>(n, 1) * 32 + 64, nullptr, nullptr);
   return p;
+}
+
+// A dataset's claimed size is not trusted for allocation: a file (hand-made, corrupt or hostile)
+// can declare 1e11 atoms in a few hundred bytes. Reads larger than this machine's memory are
+// refused; whole-dataset reads of unfiltered data also need the bytes to be stored (an
+// unwritten chunked dataset reads back as fill values without costing the file any space).
+void check_claim(hid_t ds, const std::vector<hsize_t>& dims, hsize_t wanted, std::size_t elem, const std::string& where,
+                 bool whole) {
+  std::string shape;
+  for (auto d : dims) shape += (shape.empty() ? "" : ",") + std::to_string(d);
+  check_fits_in_memory(static_cast<double>(wanted) * static_cast<double>(elem), where,
+                       "the dataset's claimed shape [" + shape + "]");
+  if (!whole || wanted == 0) return;
+  Id dcpl(H5Dget_create_plist(ds));
+  if (H5Pget_nfilters(dcpl.get()) != 0) return;  // compressed: stored bytes say nothing
+  Id type(H5Dget_type(ds));
+  const double stored = static_cast<double>(H5Dget_storage_size(ds));
+  const double claimed = static_cast<double>(wanted) * static_cast<double>(H5Tget_size(type.get()));
+  if (H5Pget_layout(dcpl.get()) != H5D_COMPACT && stored < claimed)
+    fail(where, "claims [" + shape + "] values but the file stores " + std::to_string(static_cast<long long>(stored)) + " of their " +
+                    std::to_string(static_cast<long long>(claimed)) + " bytes (unwritten or truncated data)");
 }
 
 std::string join(const std::string& a, const std::string& b) {
@@ -263,11 +286,18 @@ std::vector<T> Group::read(const std::string& name, std::vector<hsize_t>* dims) 
   if (inf.type_class != H5T_INTEGER && inf.type_class != H5T_FLOAT)
     fail(where(name), "expected numeric data");
   Id ds(H5Dopen2(id_.get(), name.c_str(), H5P_DEFAULT));
+  check_claim(ds.get(), inf.dims, product(inf.dims), sizeof(T), where(name), true);
   std::vector<T> out(product(inf.dims));
   if (!out.empty() && H5Dread(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
     fail(where(name), "cannot read dataset (truncated or corrupt file?)");
   if (dims) *dims = inf.dims;
   return out;
+}
+
+void Group::check_stored(const std::string& name) const {
+  const DataInfo inf = info(name);
+  Id ds(H5Dopen2(id_.get(), name.c_str(), H5P_DEFAULT));
+  check_claim(ds.get(), inf.dims, product(inf.dims), std::max<std::size_t>(inf.type_size, 1), where(name), true);
 }
 
 template <class T>
@@ -293,6 +323,7 @@ void Group::read_rows_into(const std::string& name, hsize_t first, hsize_t count
   std::vector<hsize_t> start(inf.dims.size(), 0), cnt = inf.dims;
   start[0] = first;
   cnt[0] = count;
+  check_claim(ds.get(), inf.dims, product(cnt), sizeof(T), where(name), false);
   H5Sselect_hyperslab(fspace.get(), H5S_SELECT_SET, start.data(), nullptr, cnt.data(), nullptr);
   Id mspace(H5Screate_simple(static_cast<int>(cnt.size()), cnt.data(), nullptr));
   out.resize(product(cnt));

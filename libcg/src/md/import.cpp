@@ -22,10 +22,13 @@ std::map<int, double> mass_table(const ImportOptions& opt) {
   if (!opt.data_file.empty()) m = io::read_data_masses(opt.data_file).masses;
   for (const auto& s : opt.masses) {
     const auto eq = s.find('=');
-    char* end = nullptr;
-    const long t = eq == std::string::npos ? 0 : std::strtol(s.substr(0, eq).c_str(), &end, 10);
-    const double v = eq == std::string::npos ? 0 : std::strtod(s.substr(eq + 1).c_str(), nullptr);
-    if (t < 1 || !(v > 0)) throw UsageError("--mass '" + s + "': expected TYPE=MASS with TYPE >= 1 and MASS > 0");
+    const std::string ts = eq == std::string::npos ? "" : s.substr(0, eq), ms = eq == std::string::npos ? "" : s.substr(eq + 1);
+    char* tend = nullptr;
+    char* mend = nullptr;
+    const long t = std::strtol(ts.c_str(), &tend, 10);
+    const double v = std::strtod(ms.c_str(), &mend);
+    if (ts.empty() || ms.empty() || *tend != '\0' || *mend != '\0' || t < 1 || !(v > 0) || !std::isfinite(v))
+      throw UsageError("--mass '" + s + "': expected TYPE=MASS with TYPE >= 1 and a finite MASS > 0");
     m[static_cast<int>(t)] = v;
   }
   return m;
@@ -89,7 +92,8 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
   if (opt.dumps.empty()) throw UsageError("import: no dump files given");
   (void)units(opt.units);  // validates
   if (!opt.potential.empty()) potential::make_potential_from_toml(opt.potential, "import: potential");
-  if (!(opt.timestep >= 0)) throw UsageError("--timestep must be >= 0");
+  if (!(opt.timestep >= 0) || !std::isfinite(opt.timestep))
+    throw UsageError("--timestep must be finite and >= 0 (got " + format_value(opt.timestep) + ")");
   const auto table = mass_table(opt);
   io::AtomicOutput out(opt.output);
   std::unique_ptr<io::H5mdWriter> writer;

@@ -121,7 +121,13 @@ MdSpec parse_md_spec(const Config& c) {
     const auto rep = c.get_ints("lattice.replicate", Range::at_least(0));
     if (rep.size() != (s.is_chain() ? 1u : 3u))
       c.fail("lattice.replicate", s.is_chain() ? "a chain takes one count: [N]" : "expected three counts [nx, ny, nz]");
-    for (std::size_t i = 0; i < rep.size(); ++i) s.replicate[i] = rep[i];
+    double atoms = s.basis_size();
+    for (std::size_t i = 0; i < rep.size(); ++i) {
+      s.replicate[i] = rep[i];
+      atoms *= static_cast<double>(rep[i]);
+    }
+    if (atoms > 2147483647.0)  // LAMMPS' atom ids (tagint) are 32-bit in the OS build
+      c.fail("lattice.replicate", "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
     if (s.natoms() == 0) c.fail("lattice.replicate", "the system has zero atoms");
     if (s.is_chain() && s.replicate[0] < 3) c.fail("lattice.replicate", "a periodic chain needs at least 3 atoms");
     if (c.has("lattice.basis_types")) {

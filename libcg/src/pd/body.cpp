@@ -84,18 +84,24 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       std::istringstream ss(t);
       if (t.find("atom types") != std::string::npos) continue;
       if (t.find("atoms") != std::string::npos) {
-        ss >> natoms;
-        if (!ss || natoms <= 0) fail("bad atom count");
+        Tokens tk(t);
+        std::string rest;
+        if (!tk.next(natoms) || !(ss >> rest >> rest) || rest != "atoms" || natoms <= 0)
+          fail("bad atom count (expected 'N atoms' with an integer N >= 1)");
         continue;
       }
       double a = 0, z = 0;
       std::string k1, k2;
       ss >> a >> z >> k1 >> k2;
-      if (!ss) continue;  // other header lines (bonds etc.) are ignored
-      int d = k1 == "xlo" ? 0 : k1 == "ylo" ? 1 : k1 == "zlo" ? 2 : -1;
-      if (d >= 0) {
+      const int d = k1 == "xlo" ? 0 : k1 == "ylo" ? 1 : k1 == "zlo" ? 2 : -1;
+      if (d >= 0 && ss) {
+        Tokens tk(t);  // istream reads "nan" as a failure, from_chars as the value: name it
+        if (!tk.next(a) || !tk.next(z) || !std::isfinite(a) || !std::isfinite(z) || !(z > a))
+          fail(k1 + " " + k2 + ": bounds must be finite with hi > lo");
         b.box.lo[static_cast<std::size_t>(d)] = a;
         b.box.len[static_cast<std::size_t>(d)] = z - a;
+      } else if (t.find("xlo") != std::string::npos || t.find("ylo") != std::string::npos || t.find("zlo") != std::string::npos) {
+        fail("bad box bounds line '" + t.substr(0, 80) + "' (expected 'lo hi xlo xhi' with finite numbers)");
       }
       continue;
     }
@@ -107,9 +113,15 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       Tokens tk(t);
       if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
         fail("expected 'id type volume density x y z' (atom_style peri)");
-      if (!(vol > 0) || !std::isfinite(vol)) fail("atom " + std::to_string(id) + ": volume must be positive and finite");
-      if (!(rho > 0) || !std::isfinite(rho)) fail("atom " + std::to_string(id) + ": density must be positive and finite");
-      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(zz)) fail("atom " + std::to_string(id) + ": position is not finite");
+      const std::string atom = "atom " + std::to_string(id);
+      if (id < 1) fail(atom + ": ids must be >= 1");
+      if (type < 1) fail(atom + ": type " + std::to_string(type) + " must be >= 1");
+      if (!(vol > 0) || !std::isfinite(vol)) fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
+      if (!(rho > 0) || !std::isfinite(rho)) fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
+      for (const double c : {x, y, zz})
+        if (!std::isfinite(c)) fail(atom + ": position is not finite (" + format_value(c) + ")");
+      if (static_cast<std::int64_t>(b.id.size()) >= natoms && natoms > 0)
+        fail("more atoms than the header's " + std::to_string(natoms));
       b.id.push_back(id);
       b.species.push_back(type);
       b.volume.push_back(vol);
@@ -120,6 +132,8 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       double vx = 0, vy = 0, vz = 0;
       Tokens tk(t);
       if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
+      for (const double c : {vx, vy, vz})
+        if (!std::isfinite(c)) fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
       vel_id.push_back(id);
       vel.insert(vel.end(), {vx, vy, vz});
     }
@@ -224,9 +238,15 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
     return r2 <= radius * radius * (1 + 1e-12);
   };
   std::array<long, 3> i0{}, i1{};
+  double sites = 1;
   for (std::size_t d = 0; d < 3; ++d) {
-    i0[d] = static_cast<long>(std::floor((lo[d] - origin[d]) / a)) - 1;
-    i1[d] = static_cast<long>(std::ceil((hi[d] - origin[d]) / a)) + 1;
+    const double f0 = std::floor((lo[d] - origin[d]) / a) - 1, f1 = std::ceil((hi[d] - origin[d]) / a) + 1;
+    sites *= f1 - f0 + 1;
+    if (!(sites < 2147483647.0) || !(std::abs(f0) < 1e15) || !(std::abs(f1) < 1e15))  // node indices are 32-bit
+      cfg.fail(t + ".spacing", "the region spans " + format_value(sites) + " lattice sites along the first " + std::to_string(d + 1) +
+                                   " axes (more than 2^31 - 1 nodes): spacing too small or region too large");
+    i0[d] = static_cast<long>(f0);
+    i1[d] = static_cast<long>(f1);
   }
   std::int64_t id = 1;
   for (long k = i0[2]; k <= i1[2]; ++k)

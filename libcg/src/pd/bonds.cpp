@@ -160,6 +160,9 @@ Bonds build_bonds(const Body& b, double delta) {
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
   const auto nb = static_cast<std::size_t>(bo.offsets[n]);
+  // 12 bytes stored per bond, and the model's data (up to ~100 bytes for linear_tensor).
+  check_fits_in_memory(static_cast<double>(nb) * 112, b.source + ": horizon " + format_value(delta),
+                       "the " + std::to_string(nb) + " bonds it makes");
   bo.partner.reserve(nb);
   bo.r0.reserve(nb);
   populate(bo.partner.data(), nb * sizeof(std::int32_t));

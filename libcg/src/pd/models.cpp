@@ -319,39 +319,48 @@ void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vec
 class LinearPmb final : public BondBasedModel {
  public:
   LinearPmb(double c, double delta) : BondBasedModel("linear", delta, Failure{}, c) {}
-  // Serial loop over the bonds (each once, both ends): a reference model for small-displacement tests.
+  // The reference bond vectors use the box of the setup; the current ones the current box, so
+  // the model stays right when a barostat scales the box (nph, npt).
+  void setup(const Bonds&, const ForceInput& in, const Body&) override { ref_per_ = in.per; }
+  // Serial loop over the bonds (each once, both ends): a reference model for small-displacement
+  // tests. f along the reference bond xi, linearized stretch s = xi.(y - xi) / |xi|^2 with y the
+  // current bond vector (minimum image); virial sum F_i (x) y (the strain derivative of the energy).
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
     const double* x = in.x;
     const double* x0 = in.x0;
     for (std::size_t i = 0; i < in.n; ++i) {
-      const double ux = x[3 * i] - x0[3 * i], uy = x[3 * i + 1] - x0[3 * i + 1], uz = x[3 * i + 2] - x0[3 * i + 2];
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         double dx = x0[3 * i] - x0[3 * j], dy = x0[3 * i + 1] - x0[3 * j + 1], dz = x0[3 * i + 2] - x0[3 * j + 2];
-        if (in.per.any) in.per.apply(dx, dy, dz);
+        if (ref_per_.any) ref_per_.apply(dx, dy, dz);
+        double yx = x[3 * i] - x[3 * j], yy = x[3 * i + 1] - x[3 * j + 1], yz = x[3 * i + 2] - x[3 * j + 2];
+        if (in.per.any) in.per.apply(yx, yy, yz);
         const double r0 = bonds.length(k);
-        const double du = (ux - (x[3 * j] - x0[3 * j])) * dx + (uy - (x[3 * j + 1] - x0[3 * j + 1])) * dy +
-                          (uz - (x[3 * j + 2] - x0[3 * j + 2])) * dz;  // xi_hat.(u_i-u_j) * r0
+        const double du = (yx - dx) * dx + (yy - dy) * dy + (yz - dz) * dz;  // xi_hat.(y - xi) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);
         const double s = du / (r0 * r0);  // linearized stretch
         const double g = -(c_ * s * beta) / r0;
         const double fi = g * in.vol[j], fj = g * in.vol[i];
         out.f[3 * i] += dx * fi; out.f[3 * i + 1] += dy * fi; out.f[3 * i + 2] += dz * fi;
         out.f[3 * j] -= dx * fj; out.f[3 * j + 1] -= dy * fj; out.f[3 * j + 2] -= dz * fj;
+        const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
+        out.virial[0] += vv * dx * yx; out.virial[1] += vv * dy * yy; out.virial[2] += vv * dz * yz;
+        out.virial[3] += 0.5 * vv * (dx * yy + dy * yx); out.virial[4] += 0.5 * vv * (dx * yz + dz * yx);
+        out.virial[5] += 0.5 * vv * (dy * yz + dz * yy);
         if (en) {
           const double w = 0.5 * 0.5 * c_ * s * s * r0 * beta;
           out.energy[i] += w * in.vol[j];
           out.energy[j] += w * in.vol[i];
-          const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
-          out.virial[0] += vv * dx * dx; out.virial[1] += vv * dy * dy; out.virial[2] += vv * dz * dz;
-          out.virial[3] += vv * dx * dy; out.virial[4] += vv * dx * dz; out.virial[5] += vv * dy * dz;
         }
       }
     }
     for (std::size_t i = 0; i < in.n; ++i) out.s0_new[i] = DBL_MAX;
   }
+
+ private:
+  Periodicity ref_per_;
 };
 
 class Lps final : public Model {

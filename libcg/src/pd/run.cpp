@@ -78,12 +78,12 @@ RunPlan plan_from_config(const Config& cfg) {
   plan.thermo_every = cfg.get_int("run.thermo_every", 100, Range::at_least(1));
   plan.dump_every = cfg.get_int("run.dump_every", 0, Range::nonnegative());
   plan.checkpoint_every = cfg.get_int("run.checkpoint_every", 0, Range::nonnegative());
-  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph"}, "nve");
-  if (o.ensemble == "langevin") {
+  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph", "npt"}, "nve");
+  if (o.langevin()) {
     o.temperature = cfg.get_double("run.temperature", Range::nonnegative());
     o.tau = cfg.get_double("run.tau", Range::positive());
   }
-  if (o.ensemble == "nph") {
+  if (o.barostat()) {
     o.pressure = cfg.get_double("run.pressure");
     o.piston_mass = cfg.get_double("run.piston_mass", Range::positive());
   }
@@ -171,7 +171,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     thermo_out = std::make_unique<io::AtomicOutput>(plan.thermo_path);
     csv.open(thermo_out->temp_path());
     csv << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke";
+           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke,barostat_energy";
     for (const auto& bc : sim.options().boundaries) csv << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
     csv << '\n';
     csv.precision(17);
@@ -230,7 +230,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
       csv << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
           << ',' << t.pressure;
       for (double s : t.stress) csv << ',' << s;
-      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke;
+      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ',' << t.barostat_energy;
       for (const auto& g : t.group_force) csv << ',' << g[0] << ',' << g[1] << ',' << g[2];
       csv << '\n';
     };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "cg/core/error.hpp"
@@ -45,14 +46,14 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   const std::size_t n = body_.nodes();
   box_ = body_.box;
   per_ = periodicity(box_);
-  if (opt_.ensemble == "nph" && !(per_.p[0] && per_.p[1] && per_.p[2]))
-    throw UsageError("ensemble 'nph' needs a body periodic in x, y and z");
+  if (opt_.barostat() && !(per_.p[0] && per_.p[1] && per_.p[2]))
+    throw UsageError("ensemble '" + opt_.ensemble + "' needs a body periodic in x, y and z");
   if (bonds_.offsets.empty()) {
     if (!body_.has_bonds()) {
       bonds_ = build_bonds(body_, model_->horizon());
       // Every pair within the horizon is bonded: the others start farther apart (contact.hpp).
       // Not under NPH: the periodic images move with the box, which u = x - x0 does not see.
-      if (opt_.ensemble != "nph") min_unbonded_r0_ = model_->horizon();
+      if (!opt_.barostat()) min_unbonded_r0_ = model_->horizon();
     } else {
       std::size_t self = 0;
       bonds_ = bonds_from_body(body_, &self);
@@ -70,9 +71,9 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
                                " along " + "xyz"[d] + ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) +
                                "); model '" + model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
         }
-      if (self > 0 && opt_.ensemble == "nph")
-        throw UsageError(body_.source + ": " + std::to_string(self) +
-                         " bond entries join a node to its own periodic image; ensemble 'nph' needs a body without them (a larger cell)");
+      if (self > 0 && opt_.barostat())
+        throw UsageError(body_.source + ": " + std::to_string(self) + " bond entries join a node to its own periodic image; ensemble '" +
+                         opt_.ensemble + "' needs a body without them (a larger cell)");
     }
   }
   dim_ = body_.dimension;
@@ -200,6 +201,7 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
+  virial_valid_ = energy;  // the kernels sum the virial in energy mode only
   if (allow_break) {
     s0_.swap(s0_new_);
     s0_min_ = out.s0_new_min_done ? out.s0_new_min : *std::min_element(s0_.begin(), s0_.end());
@@ -277,7 +279,7 @@ void Simulation::set_external(bool energy, double t) {
 }
 
 void Simulation::thermostat() {
-  if (opt_.ensemble != "langevin") return;
+  if (!opt_.langevin()) return;
   const std::size_t n = body_.nodes();
   const double kT = u_->boltz * opt_.temperature / u_->mvv2e;
   const double tau = opt_.tau, dt = opt_.dt;
@@ -303,7 +305,7 @@ void Simulation::step() {
   if (!setup_done_) setup();
   const std::size_t n = body_.nodes();
   const double dt = opt_.dt, h = 0.5 * dt;
-  const bool nph = opt_.ensemble == "nph";
+  const bool nph = opt_.barostat();
   if (!nph) {
     // One pass over the nodes: half kick, drift, prescribed displacements, the external forces
     // at the new positions and time (f starts from them), and the contact list's skin test.
@@ -359,45 +361,61 @@ void Simulation::step() {
     }
     return;
   }
+  barostat_kick(h);
   {
-    // half kick of the barostat
-    ThermoRow t = thermo();
-    eps_rate_ += h * dim_ * measure() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
-  }
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (group_[i] == 1) continue;
-    for (std::size_t d = 0; d < 3; ++d) {
-      const std::size_t k = 3 * i + d;
-      if (group_[i] == 0) v_[k] += h * a_[k];
-      x_[k] += dt * v_[k];
-    }
-  }
-  {
-    const double g = std::exp(eps_rate_ * dt);
-    const double c = std::exp(-eps_rate_ * dt);
+    // Kick, then drift with the box's strain rate e held for the step: the exact flow of
+    // x' = v + e (x - lo), v' = -e v, x(dt) = lo + g (x - lo) + v sinh(e dt) / e, v(dt) = v / g,
+    // g = exp(e dt). Between the barostat's half kicks the step is symmetric (second order).
+    const double e = eps_rate_, g = std::exp(e * dt), c = 1.0 / g;
+    const double sh = std::abs(e * dt) > 1e-6 ? std::sinh(e * dt) / e : dt * (1 + (e * dt) * (e * dt) / 6);
     const auto D = static_cast<std::size_t>(dim_);
-    for (std::size_t k = 0; k < 3 * n; ++k) {
-      const std::size_t d = k % 3;
-      if (d >= D) continue;
-      x_[k] = box_.lo[d] + (x_[k] - box_.lo[d]) * g;
-      v_[k] *= c;
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool moves = group_[i] != 1;
+      for (std::size_t d = 0; d < 3; ++d) {
+        const std::size_t k = 3 * i + d;
+        if (group_[i] == 0) v_[k] += h * a_[k];
+        if (d >= D) {
+          if (moves) x_[k] += dt * v_[k];
+          continue;
+        }
+        x_[k] = box_.lo[d] + (x_[k] - box_.lo[d]) * g + (moves ? sh * v_[k] : 0.0);
+        v_[k] *= c;
+      }
     }
     for (std::size_t d = 0; d < D; ++d) box_.len[d] *= g;
   }
   ++step_;
   apply_displacement_bcs(time());
-  forces(false, true);
+  forces(true, true);  // energy mode: the kernels accumulate the virial the barostat needs
   thermostat();
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
     if (group_[i] != 0) continue;
     for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
   }
-  if (nph) {
-    ThermoRow t = thermo();
-    eps_rate_ += h * dim_ * measure() * (t.pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
+  barostat_kick(h);
+}
+
+// W eps'' = d Vol (P - P0) / nktv2p, P from the current velocities and the virial of the last
+// energy-mode force evaluation at the current positions (made here when there is none).
+void Simulation::barostat_kick(double h) {
+  if (!virial_valid_) {
+    f_save_ = f_;
+    a_save_ = a_;
+    forces(true, false);
+    f_.swap(f_save_);
+    a_.swap(a_save_);
   }
+  const std::size_t n = body_.nodes();
+  double mv2 = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t d = 0; d < static_cast<std::size_t>(dim_); ++d) mv2 += body_.mass[i] * v_[3 * i + d] * v_[3 * i + d];
+  double w = 0;
+  for (std::size_t d = 0; d < static_cast<std::size_t>(dim_); ++d) w += virial_[d];
+  const double vol = measure();
+  const double pressure = (mv2 * u_->mvv2e + w) / (dim_ * vol) * u_->nktv2p;
+  eps_rate_ += h * dim_ * vol * (pressure - opt_.pressure) / (u_->nktv2p * opt_.piston_mass);
 }
 
 void Simulation::run(std::int64_t steps) {
@@ -415,6 +433,7 @@ void Simulation::stretch_box(const std::array<double, 3>& s) {
   }
   for (std::size_t d = 0; d < 3; ++d) box_.len[d] *= s[d];
   contact_stale_ = true;
+  virial_valid_ = false;
 }
 
 ThermoRow Simulation::thermo() {
@@ -456,6 +475,7 @@ ThermoRow Simulation::thermo() {
   double tr = 0;
   for (std::size_t c = 0; c < static_cast<std::size_t>(dim_); ++c) tr += t.stress[c];
   t.pressure = -tr / dim_;
+  if (opt_.barostat()) t.barostat_energy = 0.5 * opt_.piston_mass * eps_rate_ * eps_rate_ + opt_.pressure * vol / u_->nktv2p;
   t.broken_bonds = bonds_.broken_count();
   t.group_force.assign(bc_nodes_.size(), {0, 0, 0});
   for (std::size_t q = 0; q < bc_nodes_.size(); ++q)
@@ -494,31 +514,57 @@ void Simulation::write_checkpoint(const std::filesystem::path& path) const {
   g.write("broken", bonds_.broken_flags(), {static_cast<hsize_t>(bonds_.size())});
 }
 
+namespace {
+// A checkpoint dataset of shape [n] or [n, 3] whose values are finite (s0: not NaN; +inf is
+// "no failure"), named "file:/checkpoint/name: node id I: ..." when not.
+std::vector<double> checkpoint_array(const h5::Group& g, const std::string& where, const std::string& name,
+                                     const std::vector<std::int64_t>& id, std::size_t per) {
+  std::vector<hsize_t> dims;
+  auto v = g.read<double>(name, &dims);
+  const std::vector<hsize_t> want = per == 1 ? std::vector<hsize_t>{id.size()} : std::vector<hsize_t>{id.size(), per};
+  if (dims != want) throw Error(where + "/" + name + ": shape does not match the body's " + std::to_string(id.size()) + " nodes");
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    const bool ok = name == "s0" ? !std::isnan(v[k]) && v[k] > -std::numeric_limits<double>::infinity() : std::isfinite(v[k]);
+    if (!ok) throw Error(where + "/" + name + ": node id " + std::to_string(id[k / per]) + ": not finite (" + format_value(v[k]) + ")");
+  }
+  return v;
+}
+}  // namespace
+
 void Simulation::read_checkpoint(const std::filesystem::path& path) {
   const h5::File f = h5::File::open_read(path);
   const std::string where = path.string() + ":/checkpoint";
   if (!f.root().exists("checkpoint")) throw Error(where + ": missing (not a cg-pd checkpoint)");
   const h5::Group g = f.root().open("checkpoint");
-  if (g.attr_int("schema_version") != 2)
-    throw Error(where + ": schema version " + std::to_string(g.attr_int("schema_version")) + " (this cg-pd reads version 2)");
+  const auto version = g.attr_int("schema_version");
+  if (version != 2) throw Error(where + ": schema version " + std::to_string(version) + " (this cg-pd reads version 2)");
   if (g.attr_string("model") != model_->describe())
     throw Error(where + ": written for '" + g.attr_string("model") + "', this run uses '" + model_->describe() + "'");
   const auto id = g.read<std::int64_t>("id");
   if (id != body_.id) throw Error(where + "/id: the checkpoint's nodes differ from this body's");
-  auto rd = [&](const std::string& name, std::vector<double>& v) {
-    auto r = g.read<double>(name);
-    if (r.size() != v.size()) throw Error(where + "/" + name + ": wrong size");
-    v = std::move(r);
-  };
-  rd("x", x_); rd("v", v_); rd("a", a_); rd("f", f_); rd("s0", s0_);
-  s0_min_ = *std::min_element(s0_.begin(), s0_.end());
-  auto br = g.read<std::uint8_t>("broken");
+  auto x = checkpoint_array(g, where, "x", id, 3), v = checkpoint_array(g, where, "v", id, 3);
+  auto a = checkpoint_array(g, where, "a", id, 3), fo = checkpoint_array(g, where, "f", id, 3);
+  auto s0 = checkpoint_array(g, where, "s0", id, 1);
+  const auto br = g.read<std::uint8_t>("broken");
   if (br.size() != bonds_.size()) throw Error(where + "/broken: the bond count differs from this body's");
-  bonds_.set_broken_flags(br);
-  step_ = g.attr_int("step");
-  eps_rate_ = g.attr_double("eps_rate");
+  for (std::size_t k = 0; k < br.size(); ++k)
+    if (br[k] > 1) throw Error(where + "/broken: bond " + std::to_string(k) + ": flag " + std::to_string(br[k]) + " is not 0 or 1");
+  const auto step = g.attr_int("step");
+  if (step < 0) throw Error(where + "@step: negative (" + std::to_string(step) + ")");
+  const double eps_rate = g.attr_double("eps_rate");
+  if (!std::isfinite(eps_rate)) throw Error(where + "@eps_rate: not finite (" + format_value(eps_rate) + ")");
   const auto L = g.attr_doubles("box_len");
+  if (L.size() != 3) throw Error(where + "@box_len: expected 3 values");
+  for (const double l : L)
+    if (!(l > 0) || !std::isfinite(l)) throw Error(where + "@box_len: must be positive and finite (got " + format_value(l) + ")");
+  // Everything is checked: only now does the state change.
+  x_ = std::move(x); v_ = std::move(v); a_ = std::move(a); f_ = std::move(fo); s0_ = std::move(s0);
+  s0_min_ = *std::min_element(s0_.begin(), s0_.end());
+  bonds_.set_broken_flags(br);
+  step_ = step;
+  eps_rate_ = eps_rate;
   for (std::size_t d = 0; d < 3; ++d) box_.len[d] = L[d];
+  virial_valid_ = false;
   setup_done_ = true;
 }
 

@@ -1,12 +1,71 @@
-// cg/core/memory.hpp: populating pages is a pure performance measure; it must never change what
-// the memory holds, and the heap stays usable after prefault_heap.
+// cg/core/memory.hpp: populating pages is a pure performance measure. It must map the pages it
+// is given (checked with mincore on fresh anonymous mappings, which start unmapped), only whole
+// pages inside the range, never change what the memory holds; prefault_heap must leave
+// populated memory in malloc's heap for the next allocations below the raised mmap threshold.
 #include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdint>
+#include <cstdlib>
 #include <numeric>
 #include <vector>
 
 #include "cg/core/memory.hpp"
+
+#if defined(__has_feature)
+#define CG_CLANG_SANITIZER (__has_feature(address_sanitizer) || __has_feature(thread_sanitizer))
+#else
+#define CG_CLANG_SANITIZER 0
+#endif
+
+namespace {
+
+const std::size_t kPage = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+
+// Resident flags of the pages of [p, p + bytes) (p page-aligned).
+std::vector<bool> resident(const void* p, std::size_t bytes) {
+  std::vector<unsigned char> v((bytes + kPage - 1) / kPage);
+  EXPECT_EQ(mincore(const_cast<void*>(p), bytes, v.data()), 0);
+  std::vector<bool> r(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) r[i] = (v[i] & 1) != 0;
+  return r;
+}
+
+// Whether this kernel has MADV_POPULATE_WRITE (Linux >= 5.14); populate() is a no-op without it.
+bool kernel_populates() {
+#ifdef MADV_POPULATE_WRITE
+  void* p = mmap(nullptr, kPage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  const bool ok = madvise(p, kPage, MADV_POPULATE_WRITE) == 0;
+  munmap(p, kPage);
+  return ok;
+#else
+  return false;
+#endif
+}
+
+struct Mapping {
+  std::size_t bytes;
+  char* p;
+  explicit Mapping(std::size_t pages)
+      : bytes(pages * kPage),
+        p(static_cast<char*>(mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0))) {}
+  ~Mapping() { munmap(p, bytes); }
+};
+
+}  // namespace
+
+TEST(coreMemory, PopulateMapsExactlyTheWholePagesOfItsRange) {
+  if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE: populate() is documented as a no-op";
+  Mapping m(64);
+  for (bool r : resident(m.p, m.bytes)) ASSERT_FALSE(r) << "a fresh anonymous mapping starts unmapped";
+  // From 100 bytes into page 3 to 200 bytes into page 40: whole pages 4..39 are populated, the
+  // partial pages 3 and 40 and everything outside are not.
+  cg::populate(m.p + 3 * kPage + 100, 37 * kPage + 100);
+  const auto r = resident(m.p, m.bytes);
+  for (std::size_t i = 0; i < r.size(); ++i) EXPECT_EQ(r[i], i >= 4 && i <= 39) << "page " << i;
+}
 
 TEST(coreMemory, PopulateKeepsContentsAndFreshPagesReadZero) {
   // Written data (a range not aligned to pages at either end) is unchanged.
@@ -14,22 +73,35 @@ TEST(coreMemory, PopulateKeepsContentsAndFreshPagesReadZero) {
   std::iota(v.begin(), v.end(), 7u);
   cg::populate(reinterpret_cast<char*>(v.data()) + 123, v.size() * sizeof(std::uint32_t) - 500);
   for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], static_cast<std::uint32_t>(i + 7)) << i;
-  // Reserved, populated, then value-initialized memory reads zero.
-  std::vector<double> w;
-  w.reserve(1 << 19);
-  cg::populate(w.data(), w.capacity() * sizeof(double));
-  w.resize(1 << 19);
-  for (double x : w) ASSERT_EQ(x, 0.0);
+  // Populated fresh pages read zero.
+  Mapping m(16);
+  cg::populate(m.p, m.bytes);
+  for (std::size_t i = 0; i < m.bytes; ++i) ASSERT_EQ(m.p[i], 0) << i;
   cg::populate(nullptr, 4096);  // no-op
   cg::populate(v.data(), 0);    // no-op
 }
 
-TEST(coreMemory, HeapUsableAfterPrefault) {
-  cg::prefault_heap(std::size_t{4} << 20);
+// After prefault_heap(8 MiB), a 4 MiB allocation comes from the main heap (below the raised
+// mmap threshold of 32 MiB; malloc's default of 128 KiB would mmap it fresh, unmapped) and its
+// pages are already mapped before anything writes them.
+TEST(coreMemory, PrefaultHeapLeavesPopulatedMemoryForTheNextAllocations) {
+  if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
+  GTEST_SKIP() << "a sanitizer's allocator replaces malloc (mallopt has no effect)";
+#endif
+  cg::prefault_heap(std::size_t{8} << 20);
+  const std::size_t bytes = std::size_t{4} << 20;
+  char* p = static_cast<char*>(std::malloc(bytes));
+  ASSERT_NE(p, nullptr);
+  char* a = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(p) + kPage - 1) & ~(kPage - 1));
+  const auto r = resident(a, bytes - 2 * kPage);
+  std::size_t mapped = 0;
+  for (bool x : r) mapped += x ? 1 : 0;
+  EXPECT_EQ(mapped, r.size()) << mapped << " of " << r.size() << " pages mapped before the first write";
+  std::free(p);
+  // And the heap stays usable.
   std::vector<std::vector<double>> blocks;
   for (int k = 0; k < 64; ++k) blocks.emplace_back(std::size_t{1} << (10 + k % 12), static_cast<double>(k));
-  for (int k = 0; k < 64; ++k) {
-    ASSERT_EQ(blocks[static_cast<std::size_t>(k)].size(), std::size_t{1} << (10 + k % 12));
+  for (int k = 0; k < 64; ++k)
     for (double x : blocks[static_cast<std::size_t>(k)]) ASSERT_EQ(x, static_cast<double>(k));
-  }
 }

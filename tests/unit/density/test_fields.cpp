@@ -46,6 +46,27 @@ double integrate(G g, double a, double b) {
   return s * h / 3;
 }
 
+// ∫ psi dV of the cell kernel from its point values: a midpoint sum over [-1.5 h, 1.5 h) per axis
+// on cells of h/40 (their faces fall on the support's faces at ±h, so the sum of the piecewise
+// constant kernel is exact up to round-off; a support or value off by one cell would change it
+// by >= 1/80 per face).
+double cell_integral(const Kernel& K) {
+  const auto h = K.lengths();
+  const int n = 120;
+  double sum = 0;  // summed by rows and planes (round-off ~1e-14)
+  for (int i = 0; i < n; ++i) {
+    double plane = 0;
+    for (int j = 0; j < n; ++j) {
+      double row = 0;
+      for (int k = 0; k < n; ++k)
+        row += K(Eigen::Vector3d((-1.5 + (i + 0.5) / 40.0) * h[0], (-1.5 + (j + 0.5) / 40.0) * h[1], (-1.5 + (k + 0.5) / 40.0) * h[2]));
+      plane += row;
+    }
+    sum += plane;
+  }
+  return sum * (h[0] / 40) * (h[1] / 40) * (h[2] / 40);
+}
+
 Box make_box(double lx, double ly, double lz, double xy, double xz, double yz) {
   Box b;
   b.len = {lx, ly, lz};
@@ -62,7 +83,7 @@ TEST(density_kernel, EachIntegratesToOne) {
   for (const auto& K : all_kernels(R, {4, 5, 6})) {
     double I = 0;
     switch (K.type()) {
-      case KernelType::cell: I = 1.0 / K.volume() * K.volume(); break;
+      case KernelType::cell: I = cell_integral(K); break;
       case KernelType::cubic_cylinder:
       case KernelType::quartic_cylinder:
         I = 2 * std::numbers::pi * K.lengths()[0] * integrate([&](double r) { return K.profile(r / R) * r; }, 0, R);

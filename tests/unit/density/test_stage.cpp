@@ -461,12 +461,27 @@ TEST(density_stage, ConformanceThroughTheTool) {
   const auto Fg = f.root().read<double>("conformance/deformation_gradient");
   for (std::size_t p = 0; p < 27; ++p)
     for (int k = 0; k < 9; ++k) EXPECT_NEAR(Fg[9 * p + k], Fu(k / 3, k % 3), 1e-9);
-  // Fu = Q^T F is not symmetric in general; the OT map is the symmetric polar factor of Fu^T Fu.
+  // The Gaussian OT map is characterized without its formula: the unique symmetric positive
+  // definite A with A S_P A = S_p. Every deformed frame is Fu times the reference frame, so the
+  // deformed covariance is S_p = Fu S_P Fu^T exactly (Fu is not symmetric: A is not Fu). Each
+  // atom's A from the tool must be symmetric, positive definite and push S_P (the reference
+  // covariance the tool stored) onto Fu S_P Fu^T to 1e-8 relative (round-off of the sample
+  // covariances and square roots; a map that were Fu, its symmetric part, or a square root off by
+  // 1e-4 would fail).
   const auto A = f.root().read<double>("conformance/gaussian_map");
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Fu.transpose() * Fu);
-  (void)es;
+  const auto SP = f.root().read<double>("conformance/reference_covariance");
   ASSERT_EQ(A.size(), 9 * N);
-  for (double v : A) EXPECT_TRUE(std::isfinite(v));
+  ASSERT_EQ(SP.size(), 9 * N);
+  double worst = 0;
+  for (std::size_t i = 0; i < N; ++i) {
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Ai(&A[9 * i]), Si(&SP[9 * i]);
+    const Eigen::Matrix3d target = Fu * Si * Fu.transpose();
+    EXPECT_LT((Ai - Ai.transpose()).norm(), 1e-10 * Ai.norm()) << "atom " << i << ": not symmetric";
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Ai).eigenvalues().minCoeff(), 0.0) << "atom " << i;
+    worst = std::max(worst, (Ai * Si * Ai - target).norm() / target.norm());
+  }
+  EXPECT_LT(worst, 1e-8) << "largest relative error of A S_P A = Fu S_P Fu^T";
+  EXPECT_GT((Fu - Fu.transpose()).norm(), 1e-3) << "the test needs a non-symmetric map";
 }
 
 TEST(density_stage, CgMdEamTrajectoryCellStressEqualsLammpsPressureTensor) {

@@ -306,27 +306,157 @@ TEST(pdBar, PmbLongWaveSpeedIsSqrtEOverRho) {
   }
 }
 
-// NPH: the barostat drives a periodic PMB body (T = 0) to the target pressure; the box
-// oscillates about the equilibrium volume, so the time average of the pressure over whole
-// oscillations equals the target up to the (small) nonlinearity: tolerance 5% of the target.
-TEST(pdNph, HoldsTargetPressure) {
+namespace {
+
+// The bulk modulus of a periodic body from its elastic constants, independently of the barostat:
+// T = 0 potential energies of homogeneous strains applied to box and nodes (Simulation::
+// stretch_box), central differences C11 = (E(+e) + E(-e) - 2 E(0)) / (V e^2) and
+// C12 = (E(++) - E(+-) - E(-+) + E(--)) / (4 V e^2), K = (C11 + 2 C12) / 3 (cubic symmetry).
+// For the linear model the energy is exactly quadratic in the strain: exact to round-off.
+template <class Make>
+double bulk_modulus(Make make, double e = 1e-3) {
+  auto energy = [&](double ex, double ey) {
+    auto sim = make();
+    sim->stretch_box({1 + ex, 1 + ey, 1.0});
+    sim->setup();
+    return sim->thermo().potential;
+  };
+  const double V = make()->box().volume();
+  const double c11 = (energy(e, 0) + energy(-e, 0) - 2 * energy(0, 0)) / (V * e * e);
+  const double c12 = (energy(e, e) - energy(e, -e) - energy(-e, e) + energy(-e, -e)) / (4 * V * e * e);
+  return (c11 + 2 * c12) / 3;
+}
+
+// A 6x6x6 periodic simple-cubic body of the linear (harmonic) bond model, c = 1, horizon 1.5.
+std::unique_ptr<Simulation> linear_body(Options o) { return simulate(lj_block(6, 6, 6), make_linear_pmb(1.0, 1.5), std::move(o)); }
+
+}  // namespace
+
+// NPH at T = 0 from rest: a homogeneous dilation keeps the nodes on the scaled lattice, so the
+// box oscillates about the volume where the body's static pressure equals the target. For the
+// linear model U = (9/2) K V0 eps^2 (V = V0 e^(3 eps)) gives P(eps) = -3 K eps e^(-3 eps) = P0;
+// K from the elastic constants (bulk_modulus, not the barostat). The time average of V over ~40
+// oscillations equals V0 e^(3 eps_eq) up to the unfinished last period and O(eps^2) anharmonicity:
+// tolerance 1% of the compression V0 - V_eq (a pressure off by 1% of P0 would miss it).
+TEST(pdNph, OscillatesAboutTheVolumeOfTheTargetPressure) {
   Options o;
   o.dt = 0.02;
   o.ensemble = "nph";
-  o.pressure = 0.01;
-  o.piston_mass = 5e4;
+  o.pressure = 0.005;
+  o.piston_mass = 200.0;
   o.contact = false;
-  auto sim = simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
+  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q); });
+  auto sim = linear_body(o);
   sim->setup();
-  std::vector<double> p;
-  double vol0 = sim->box().volume();
+  const double V0 = sim->box().volume();
+  double eps = 0;  // Newton on -3 K eps e^(-3 eps) = P0
+  for (int k = 0; k < 50; ++k) eps -= (-3 * K * eps * std::exp(-3 * eps) - o.pressure) / (-3 * K * std::exp(-3 * eps) * (1 - 3 * eps));
+  const double Veq = V0 * std::exp(3 * eps);
+  // Oscillation period 2 pi sqrt(W / (9 V K)).
+  const double period = 2 * kPi * std::sqrt(o.piston_mass / (9 * V0 * K));
+  const int steps = static_cast<int>(40 * period / o.dt);
+  double vsum = 0, vmin = V0;
+  for (int s = 1; s <= steps; ++s) {
+    sim->step();
+    vsum += sim->box().volume();
+    vmin = std::min(vmin, sim->box().volume());
+  }
+  const double Vmean = vsum / steps;
+  EXPECT_LT(vmin, Veq - 0.5 * (V0 - Veq)) << "the box did not oscillate";
+  EXPECT_NEAR(Vmean, Veq, 0.01 * (V0 - Veq)) << "K = " << K << ", V0 = " << V0 << ", compression " << V0 - Veq;
+  std::printf("NPH T=0: K = %.6f, V_eq = %.6f (V0 %.1f), mean V = %.6f (%+.2e of the compression)\n", K, Veq, V0, Vmean,
+              (Vmean - Veq) / (V0 - Veq));
+}
+
+// NPH at T > 0 (Maxwell velocities at kT = 0.02, a nonlinear PMB body): the extended system's
+// energy KE + PE + 1/2 W eps'^2 + P0 V (ThermoRow::total + barostat_energy) is conserved. At
+// dt = 0.005 of the stable step velocity Verlet's bounded error is ~(omega dt)^2/24 ~ 4e-6 of
+// the vibrational energy; tolerance 1e-5 of the conserved quantity over 20000 steps, with the
+// box moving (the piston exchanges > 1e-3 of it with the nodes, so a piston term or a pressure
+// left out of the bookkeeping would show).
+TEST(pdNph, ConservedQuantityAtFiniteTemperature) {
+  Options o;
+  o.ensemble = "nph";
+  o.pressure = 0.002;
+  o.piston_mass = 50.0;
+  o.contact = false;
+  o.dt = 1.0;
+  const double dtc = simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o)->stable_dt();
+  o.dt = 0.005 * dtc;
+  auto sim = simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
+  std::mt19937_64 rng(17);
+  for (std::size_t i = 0; i < sim->size(); ++i)
+    for (int d = 0; d < 3; ++d) sim->v()[3 * i + d] = std::normal_distribution<double>(0, std::sqrt(0.02 / sim->body().mass[i]))(rng);
+  sim->setup();
+  const auto t0 = sim->thermo();
+  const double H0 = t0.total + t0.barostat_energy;
+  double dev = 0, exchanged = 0, vmin = t0.volume, vmax = t0.volume;
   for (int s = 1; s <= 20000; ++s) {
     sim->step();
-    if (s > 2000 && s % 5 == 0) p.push_back(sim->thermo().pressure);
+    if (s % 10) continue;
+    const auto t = sim->thermo();
+    dev = std::max(dev, std::abs(t.total + t.barostat_energy - H0));
+    exchanged = std::max(exchanged, std::abs(t.barostat_energy - t0.barostat_energy));
+    vmin = std::min(vmin, t.volume);
+    vmax = std::max(vmax, t.volume);
   }
-  const double mean = std::accumulate(p.begin(), p.end(), 0.0) / static_cast<double>(p.size());
-  EXPECT_NEAR(mean, o.pressure, 0.05 * o.pressure);
-  EXPECT_LT(sim->box().volume(), vol0);  // compressed by the positive pressure
+  EXPECT_LT(dev, 1e-5 * std::abs(H0)) << "H0 = " << H0;
+  EXPECT_GT(exchanged, 1e-3 * std::abs(H0)) << "the barostat exchanged too little energy for the test to see a bookkeeping error";
+  RecordProperty("nph_conservation", std::to_string(dev / std::abs(H0)));
+  std::printf("NPH kT=0.02: max |H - H0| / H0 = %.2e over 20000 steps (dt = %.4g, volume %.4f..%.4f)\n", dev / std::abs(H0), o.dt, vmin, vmax);
+}
+
+// NPT = NPH + Langevin on a linear (harmonic) body at kT = 0.01, P0 = 0.01: the time average of
+// the instantaneous pressure equals P0, and the volume fluctuation <dV^2> equals k_B T <V> / K
+// with K from the elastic constants (bulk_modulus, computed without the barostat). The harmonic
+// body's frequencies do not depend on the volume, so its isothermal K equals the static one.
+// Each within 4 block standard errors (seeded), the error bars themselves bounded: the mean
+// pressure's below 2% of P0, the variance's below 4% (so a barostat or thermostat off by 15%
+// in the volume fluctuation, or 8% of P0 in the pressure, fails).
+TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
+  Options o;
+  o.dt = 0.02;
+  o.ensemble = "npt";
+  o.temperature = 0.01;
+  o.tau = 1.0;
+  o.seed = 2024;
+  o.pressure = 0.01;
+  o.piston_mass = 20.0;
+  o.contact = false;
+  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q); });
+  auto sim = linear_body(o);
+  ASSERT_LT(o.dt, 0.2 * sim->stable_dt());
+  sim->setup();
+  sim->run(5000);  // equilibrate (100 tau)
+  std::vector<double> P, V;
+  const int steps = 400000;
+  for (int s = 1; s <= steps; ++s) {
+    sim->step();
+    if (s % 10 == 0) {
+      const auto t = sim->thermo();
+      P.push_back(t.pressure);
+      V.push_back(t.volume);
+    }
+  }
+  const Stats p = block_stats(P), vm = block_stats(V);
+  const int nb = 20;
+  const std::size_t len = V.size() / nb;
+  std::vector<double> var;
+  for (int b = 0; b < nb; ++b) {
+    const auto first = V.begin() + static_cast<long>(b * len), last = first + static_cast<long>(len);
+    const double m = std::accumulate(first, last, 0.0) / static_cast<double>(len);
+    double q = 0;
+    for (auto it = first; it != last; ++it) q += (*it - m) * (*it - m);
+    var.push_back(q / static_cast<double>(len - 1));
+  }
+  const Stats dv2 = block_stats(var, nb);
+  const double expected = o.temperature * vm.mean / K;
+  EXPECT_LT(std::abs(p.mean - o.pressure), 4 * p.err) << "mean P " << p.mean << " +- " << p.err;
+  EXPECT_LT(p.err, 0.02 * o.pressure);
+  EXPECT_LT(std::abs(dv2.mean - expected), 4 * dv2.err) << "<dV^2> " << dv2.mean << " +- " << dv2.err << ", kT<V>/K " << expected;
+  EXPECT_LT(dv2.err, 0.04 * expected);
+  std::printf("NPT: K = %.5f, <P> = %.6f +- %.6f (P0 %.3f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n", K, p.mean, p.err,
+              o.pressure, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
 }
 
 // Checkpoint / restart: a run of 2n steps and a run of n steps + checkpoint + fresh simulation

@@ -22,4 +22,8 @@ class UsageError : public Error {
 // "where: what" with where empty allowed.
 std::string located(const std::string& where, const std::string& what);
 
+// A number as error messages print it: %.17g (nan, inf, -inf spelt so), so a message names the
+// exact value that was refused.
+std::string format_value(double v);
+
 }  // namespace cg

@@ -3,6 +3,7 @@
 // Origin lo [L]; edge vectors a = (lx,0,0), b = (xy,ly,0), c = (xz,yz,lz) [L]; the box matrix
 // h has them as columns, so a point with fractional coordinates s is x = lo + h s.
 #include <array>
+#include <string>
 
 #include <Eigen/Dense>
 
@@ -24,6 +25,9 @@ struct Box {
   // Minimum-image displacement along periodic directions.
   Eigen::Vector3d minimum_image(Eigen::Vector3d d) const;
   static Box from_h(const Eigen::Matrix3d& h, const std::array<double, 3>& lo = {0, 0, 0});
+  // Throws cg::Error "where: box ...: what (value)" unless lo and the tilts are finite and every
+  // length is positive and finite (the check every reader applies to a box it reads).
+  void check(const std::string& where) const;
 };
 
 }  // namespace cg

@@ -10,6 +10,7 @@
 // already mapped. Larger allocations still come from fresh mappings. Best effort: on a kernel
 // without MADV_POPULATE_WRITE (Linux < 5.14) it only sets the malloc thresholds.
 #include <cstddef>
+#include <string>
 
 namespace cg {
 
@@ -17,5 +18,11 @@ void prefault_heap(std::size_t bytes);
 // Maps the whole pages inside [p, p + bytes) in one call (MADV_POPULATE_WRITE), for a large
 // buffer about to be written once (e.g. after std::vector::reserve). Best effort, as above.
 void populate(void* p, std::size_t bytes);
+
+// This machine's physical memory [bytes] (sysconf).
+double physical_memory();
+// The check before allocating what a file or a key claims: throws cg::Error
+// "where: what needs X GiB, more than this machine's memory (Y GiB)" when bytes > physical_memory().
+void check_fits_in_memory(double bytes, const std::string& where, const std::string& what);
 
 }  // namespace cg

@@ -2,7 +2,9 @@
 // A small RAII layer over the HDF5 C API: files, groups, typed datasets and attributes,
 // and datasets that grow one frame at a time (chunked, unlimited first dimension), so
 // trajectories stream to disk with memory independent of the number of frames.
-// Failures throw cg::Error naming the file and the object.
+// Failures throw cg::Error naming the file and the object. Reads never trust a dataset's
+// claimed shape for allocation: more than the machine's memory, or (whole unfiltered datasets)
+// more bytes than the file stores, is refused before allocating.
 #include <hdf5.h>
 
 #include <cstdint>
@@ -84,6 +86,10 @@ class Group {
   template <class T> std::vector<T> read_rows(const std::string& name, hsize_t first, hsize_t count) const;
   // The same into `out` (resized; its memory is reused, so streaming frames does not allocate).
   template <class T> void read_rows_into(const std::string& name, hsize_t first, hsize_t count, std::vector<T>& out) const;
+  // Throws unless the file stores the bytes the dataset's shape claims (unfiltered data; read()
+  // checks this itself, read_rows* only that the rows fit in memory: readers that stream call
+  // this once per dataset at open).
+  void check_stored(const std::string& name) const;
 
   // Attributes on this group (obj = "") or on a child object.
   void set_attr(const std::string& name, const std::string& value, const std::string& obj = "") const;

@@ -4,7 +4,12 @@
 // id and type, and one of x y z | xu yu zu | xs ys zs | xsu ysu zsu; optional vx vy vz and
 // ix iy iz. Orthogonal and triclinic boxes ("ITEM: BOX BOUNDS xy xz yz ..."). Frames come out
 // sorted by id with positions wrapped into the box and image flags set.
-// read_data_masses: the Masses section (and atom type count) of a LAMMPS data file.
+// Every value is checked where it is read: non-finite numbers, atom ids < 1, types outside
+// 1..2^31-1, image flags beyond +-2^30, non-positive box lengths and atoms counts that the
+// frame does not hold are refused naming file:line, the step and the atom id. The claimed atom
+// count is never used to allocate (a header claiming 1e11 atoms fails at the end of the file).
+// read_data_masses: the Masses section (and atom type count) of a LAMMPS data file; masses
+// must be positive and finite, types in 1..(atom types), each given once.
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -30,8 +35,9 @@ class DumpReader {
   // Next frame, or nullopt at the end of the file. Throws cg::Error naming file:line.
   std::optional<DumpFrame> next();
 
+  struct Impl;  // opaque (the parser's state)
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

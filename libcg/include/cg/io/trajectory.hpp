@@ -51,4 +51,13 @@ struct TrajectoryMeta {
   std::size_t natoms() const { return id.size(); }
 };
 
+// The checks every trajectory reader applies where the data enters (throw cg::Error naming
+// `where`, the frame, step and atom id, and the value):
+// check_meta: ids ascending and unique, types >= 1, masses positive and finite (when given),
+// timestep finite and >= 0, dimension 1..3.
+void check_meta(const TrajectoryMeta& m, const std::string& where);
+// check_frame: the box (Box::check), time finite, positions and velocities finite, image flags
+// within +-2^30; `index` is the frame's position in its file.
+void check_frame(const Frame& f, const TrajectoryMeta& m, std::size_t index, const std::string& where);
+
 }  // namespace cg

@@ -63,7 +63,7 @@ struct BoundaryCondition {
 
 struct Options {
   double dt = 0;
-  std::string ensemble = "nve";  // nve | langevin | nph
+  std::string ensemble = "nve";  // nve | langevin | nph | npt (= nph + langevin)
   double temperature = 0;        // Langevin target (temperature units)
   double tau = 0;                // Langevin damping time (time)
   std::uint64_t seed = 1;
@@ -75,6 +75,8 @@ struct Options {
   std::vector<Wall> walls;
   std::vector<BoundaryCondition> boundaries;
   int extra_dof = 0;             // subtracted from 3 N_free in the temperature
+  bool barostat() const { return ensemble == "nph" || ensemble == "npt"; }
+  bool langevin() const { return ensemble == "langevin" || ensemble == "npt"; }
 };
 
 struct ThermoRow {
@@ -88,6 +90,9 @@ struct ThermoRow {
   double damage_sum = 0;           // sum over nodes of the damage (LAMMPS compute damage/atom)
   double lammps_ke = 0;            // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
   double volume = 0;
+  // Barostat (nph, npt): piston kinetic energy 1/2 W eps'^2 plus P0 Vol / nktv2p [energy]. Under
+  // NPH, total + barostat_energy is conserved (the enthalpy of the extended system); 0 otherwise.
+  double barostat_energy = 0;
   std::vector<std::array<double, 3>> group_force;  // per Options::boundaries entry (force)
 };
 
@@ -110,7 +115,10 @@ class Simulation {
   std::size_t size() const { return body_.nodes(); }
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * opt_.dt; }
-  std::vector<double>& x() { return x_; }
+  std::vector<double>& x() {
+    virial_valid_ = false;  // the caller may move nodes
+    return x_;
+  }
   std::vector<double>& v() { return v_; }
   const std::vector<double>& x() const { return x_; }
   const std::vector<double>& v() const { return v_; }
@@ -177,6 +185,7 @@ class Simulation {
   };
   External external(double t);
   void thermostat();
+  void barostat_kick(double h);  // half kick of the barostat's strain rate (nph, npt)
   // The body's measure [L^d]: the periodic box's (along all dim_ axes), else the sum of volumes.
   double measure() const;
   void apply_velocity_bcs();
@@ -210,6 +219,7 @@ class Simulation {
   double indenter_energy_ = 0, wall_energy_ = 0;
   double virial_[6] = {0, 0, 0, 0, 0, 0};
   double eps_rate_ = 0;  // NPH box strain rate
+  bool virial_valid_ = false;  // virial_ is that of the current positions (an energy-mode force call)
   int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
