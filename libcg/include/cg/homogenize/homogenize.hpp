@@ -1,5 +1,5 @@
 #pragma once
-// Homogenization of a PD body (THEORY.md §3, slides 28-31):
+// Homogenization of a PD body (docs/theory.md §4):
 //   rho_bar(x) = int_A phi(q) rho(x + q) dV_q          [M/L^d]
 //   W_bar(x, Y) = int_A phi(q) W(x + q, Y) dV_q         [E/L^d]   (Y held fixed while q moves)
 // evaluated at the nodes x_I of a regular grid of spacing h (may exceed the lattice constant).
@@ -37,6 +37,11 @@ struct HomogenizeReport {
   std::size_t classes = 0;     // distinct family bond classes
   body::Grid grid;
 };
+
+// The node spacing cg-homogenize takes when none is given: per used dimension d, the box
+// length divided into the whole number of cells nearest to L_d / (n V/N)^(1/dim), n = 4 atoms
+// per node in 3D (one node per cubic cell of an fcc crystal), 2 in 1D and 2D [L].
+std::array<double, 3> default_spacing(const body::Body& in);
 
 body::Body homogenize_body(const body::Body& in, const Weighting& phi, const HomogenizeOptions& opt,
                       HomogenizeReport* report = nullptr);
