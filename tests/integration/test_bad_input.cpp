@@ -293,6 +293,28 @@ std::vector<Case> corpus() {
        {"cg-dispersion", "-c", "disp.toml", "-o", "out.csv", "--no-figure"}, 1, {"traj.h5: frame 3", "atom id 2", "nan"}},
       {"dispersion: unknown key", {}, text("disp.toml", "[source.x]\nkind = \"closed_form\"\nmodle = \"pmb\"\n"),
        {"cg-dispersion", "-c", "disp.toml", "-o", "out.csv", "--no-figure"}, 2, {"disp.toml:", "source.x"}},
+      // cg-export (body.h5 and its [kind] keys)
+      {"export: NaN micromodulus", {"body.h5"}, [](D d) { edit<double>(d / "body.h5", "bonds/micromodulus_tensor", [](auto& v) { v[77] = kNaN; }); },
+       {"cg-export", "micromodulus", "body.h5", "-q", "-o", "exp"}, 1, {"body.h5", "micromodulus tensor", "not finite", "nan"}},
+      {"export: --set pair.inner=nan", {"body.h5"}, nullptr, {"cg-export", "pair", "body.h5", "-q", "--set", "pair.inner=nan", "-o", "exp"}, 2,
+       {"pair.inner", "finite", "nan"}},
+      {"export: negative peri.horizon", {"hom.h5"}, nullptr, {"cg-export", "peri", "hom.h5", "-q", "--set", "peri.horizon=-1", "-o", "exp"}, 2,
+       {"peri.horizon", ">= 0", "-1"}},
+      {"export: bonds.tolerance out of range", {"hom.h5"}, nullptr,
+       {"cg-export", "bonds", "hom.h5", "-q", "--set", "bonds.tolerance=1", "-o", "exp"}, 2, {"bonds.tolerance", "[0, 0.001]", "1"}},
+      {"export: misspelt key", {"body.h5"}, nullptr,
+       {"cg-export", "micromodulus", "body.h5", "-q", "--set", "micromodulus.tolerence=1", "-o", "exp"}, 2, {"micromodulus.tolerence", "unknown key"}},
+      {"export: not HDF5", {}, text("body.h5", "hello\n"), {"cg-export", "micromodulus", "body.h5", "-q", "-o", "exp"}, 1,
+       {"body.h5", "not an HDF5 file"}},
+      {"export: truncated body", {"body.h5"}, [](D d) { truncate_file(d / "body.h5", 0.3); }, {"cg-export", "pair", "body.h5", "-q", "-o", "exp"}, 1,
+       {"body.h5"}},
+      // cg-dispersion (more)
+      {"dispersion: path.a = inf", {"body.h5"}, text("disp.toml", "[path]\nlattice = \"fcc\"\na = inf\n[source.b]\nkind = \"body\"\nfile = \"body.h5\"\n"),
+       {"cg-dispersion", "-c", "disp.toml", "-o", "out.csv", "--no-figure"}, 2, {"disp.toml:3", "path.a", "finite", "inf"}},
+      {"dispersion: NaN micromodulus in a body source", {"body.h5"},
+       [](D d) { edit<double>(d / "body.h5", "bonds/micromodulus_tensor", [](auto& v) { v[77] = kNaN; });
+                 d.write("disp.toml", "[path]\nlattice = \"fcc\"\na = 1.5496\n[source.b]\nkind = \"body\"\nfile = \"body.h5\"\nclass_tolerance = 0.05\n"); },
+       {"cg-dispersion", "-c", "disp.toml", "-o", "out.csv", "--no-figure"}, 1, {"body.h5", "micromodulus tensor", "nan"}},
   };
   (void)homogenize;
   return c;
@@ -334,6 +356,6 @@ TEST(BadInputCorpus, HasAtLeastFortyCasesOverEveryTool) {
   std::set<std::string> tools;
   for (const auto& c : corpus()) tools.insert(c.argv[0] + (c.argv.size() > 1 && c.argv[1] == "import" ? " import" : ""));
   EXPECT_GE(corpus().size(), 40u);
-  for (const char* tool : {"cg-md", "cg-md import", "cg-density", "cg-body", "cg-homogenize", "cg-rescale", "cg-pd", "cg-dispersion"})
+  for (const char* tool : {"cg-md", "cg-md import", "cg-density", "cg-body", "cg-homogenize", "cg-rescale", "cg-pd", "cg-dispersion", "cg-export"})
     EXPECT_TRUE(tools.count(tool)) << tool << " has no case";
 }

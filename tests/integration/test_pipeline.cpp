@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
 
 #include "cg/core/config.hpp"
 #include "cg/io/hdf5.hpp"
@@ -28,6 +31,51 @@ double total_mass(const std::filesystem::path& body) {
 void must(const std::string& cmd) {
   const auto r = run(cmd);
   ASSERT_EQ(r.status, 0) << cmd << "\n" << r.err;
+}
+
+// T = 0 elastic constants of the perfect fcc LJ crystal (epsilon = sigma = 1, lj/cut at rc,
+// lattice constant a), independent of cg-body and cg-rescale: the energy per atom
+// e(F) = 1/2 sum_R phi(|F R|) over the lattice vectors R, C = (1/v) d^2 e / d eps^2 with
+// F = I + eps (v = a^3/4 per atom) by central differences (step 1e-4: truncation ~1e-8, round-off
+// ~1e-8 relative), the bulk modulus from a uniform dilation F = (1 + eps) I: K = e'' / (9 v).
+struct LatticeConstants {
+  double C11, C12, C44, K;
+};
+LatticeConstants fcc_lj_lattice_sum(double a, double rc) {
+  std::vector<Eigen::Vector3d> R;
+  const int n = static_cast<int>(std::ceil(rc / a)) + 2;
+  const Eigen::Vector3d basis[4] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = -n; i <= n; ++i)
+    for (int j = -n; j <= n; ++j)
+      for (int k = -n; k <= n; ++k)
+        for (const auto& b : basis) {
+          const Eigen::Vector3d r = a * (Eigen::Vector3d(i, j, k) + b);
+          if (r.norm() > 1e-9 && r.norm() < rc + 0.2) R.push_back(r);
+        }
+  auto e = [&](const Eigen::Matrix3d& F) {
+    double s = 0;
+    for (const auto& r : R) {
+      const double d = (F * r).norm();
+      if (d < rc) s += 4 * (std::pow(d, -12) - std::pow(d, -6));
+    }
+    return 0.5 * s;
+  };
+  const double h = 1e-4, v = a * a * a / 4;
+  auto F = [](double xx, double yy, double xy) {
+    Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
+    m(0, 0) += xx;
+    m(1, 1) += yy;
+    m(0, 1) = m(1, 0) = xy / 2;
+    return m;
+  };
+  const double e0 = e(F(0, 0, 0));
+  LatticeConstants c{};
+  c.C11 = (e(F(h, 0, 0)) - 2 * e0 + e(F(-h, 0, 0))) / (h * h * v);
+  c.C12 = (e(F(h, h, 0)) - e(F(h, -h, 0)) - e(F(-h, h, 0)) + e(F(-h, -h, 0))) / (4 * h * h * v);
+  c.C44 = (e(F(0, 0, h)) - 2 * e0 + e(F(0, 0, -h))) / (h * h * v);
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  c.K = (e((1 + h) * I) - 2 * e0 + e((1 - h) * I)) / (h * h * 9 * v);
+  return c;
 }
 
 }  // namespace
@@ -95,10 +143,14 @@ TEST(Pipeline, FccLjKeepsElasticConstantsUnderRescalingAndRunsInCgPd) {
   const auto a = cg::Config::from_file(d / "a.toml"), b = cg::Config::from_file(d / "b.toml");
   for (const auto* k : {"C11", "C12", "C44", "K", "G", "sound_speed_longitudinal_x"})
     EXPECT_NEAR(a.get_double(k), b.get_double(k), 1e-10 * std::abs(a.get_double(k))) << k;
-  EXPECT_GT(a.get_double("C11"), a.get_double("C12"));
-  EXPECT_GT(a.get_double("C12"), 0);
-  EXPECT_GT(a.get_double("C44"), 0);
-  EXPECT_NEAR(a.get_double("K"), (a.get_double("C11") + 2 * a.get_double("C12")) / 3, 1e-10 * a.get_double("K"));
+  const double kThermal = 0.05;
+  const auto ref = fcc_lj_lattice_sum(1.5496, 2.5);
+  std::printf("fcc LJ T* = 0.01 body: C11 %.5g C12 %.5g C44 %.5g K %.5g; T = 0 lattice sums: %.5g %.5g %.5g %.5g\n",
+              a.get_double("C11"), a.get_double("C12"), a.get_double("C44"), a.get_double("K"), ref.C11, ref.C12, ref.C44, ref.K);
+  EXPECT_NEAR(a.get_double("C11"), ref.C11, kThermal * ref.C11);
+  EXPECT_NEAR(a.get_double("C12"), ref.C12, kThermal * ref.C12);
+  EXPECT_NEAR(a.get_double("C44"), ref.C44, kThermal * ref.C44);
+  EXPECT_NEAR(a.get_double("K"), ref.K, kThermal * ref.K);
 
   d.write("pd.toml", "units = \"lj\"\n[body]\nsource = \"body_h5\"\nfile = \"" + p +
                          "rb.h5\"\n[model]\nname = \"linear_tensor\"\n[run]\n"

@@ -339,6 +339,17 @@ class LinearPmb final : public BondBasedModel {
   // Serial loop over the bonds (each once, both ends): a reference model for small-displacement
   // tests. f along the reference bond xi, linearized stretch s = xi.(y - xi) / |xi|^2 with y the
   // current bond vector (minimum image); virial sum F_i (x) y (the strain derivative of the energy).
+  // The reference bond xi (minimum image in the setup box) and the current one y: the same
+  // periodic image, shifted by the current box lengths (not a new minimum image, so a bond
+  // stretched past half the box stays the same bond and the energy stays quadratic in u).
+  void bond_vectors(const double* x0, const double* x, std::size_t i, std::size_t j, const Periodicity& now, double* d, double* y) const {
+    for (std::size_t c = 0; c < 3; ++c) {
+      const double raw = x0[3 * i + c] - x0[3 * j + c];
+      const double n = ref_per_.p[c] ? std::round(raw / ref_per_.len[c]) : 0.0;
+      d[c] = raw - n * ref_per_.len[c];
+      y[c] = x[3 * i + c] - x[3 * j + c] - n * (now.p[c] ? now.len[c] : ref_per_.len[c]);
+    }
+  }
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
     const double* x = in.x;
@@ -347,10 +358,9 @@ class LinearPmb final : public BondBasedModel {
       for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
-        double dx = x0[3 * i] - x0[3 * j], dy = x0[3 * i + 1] - x0[3 * j + 1], dz = x0[3 * i + 2] - x0[3 * j + 2];
-        if (ref_per_.any) ref_per_.apply(dx, dy, dz);
-        double yx = x[3 * i] - x[3 * j], yy = x[3 * i + 1] - x[3 * j + 1], yz = x[3 * i + 2] - x[3 * j + 2];
-        if (in.per.any) in.per.apply(yx, yy, yz);
+        double d[3], y[3];
+        bond_vectors(x0, x, i, j, in.per, d, y);
+        const double dx = d[0], dy = d[1], dz = d[2], yx = y[0], yy = y[1], yz = y[2];
         const double r0 = bonds.length(k);
         const double du = (yx - dx) * dx + (yy - dy) * dy + (yz - dz) * dz;  // xi_hat.(y - xi) * r0
         const double beta = partial_volume_scale(r0, delta_, in.half_lc);

@@ -327,8 +327,8 @@ double bulk_modulus(Make make, double e = 1e-3) {
   return (c11 + 2 * c12) / 3;
 }
 
-// A 6x6x6 periodic simple-cubic body of the linear (harmonic) bond model, c = 1, horizon 1.5.
-std::unique_ptr<Simulation> linear_body(Options o) { return simulate(lj_block(6, 6, 6), make_linear_pmb(1.0, 1.5), std::move(o)); }
+// An n x n x n periodic simple-cubic body of the linear (harmonic) bond model, c = 1, horizon 1.5.
+std::unique_ptr<Simulation> linear_body(Options o, int n = 6) { return simulate(lj_block(n, n, n), make_linear_pmb(1.0, 1.5), std::move(o)); }
 
 }  // namespace
 
@@ -406,39 +406,42 @@ TEST(pdNph, ConservedQuantityAtFiniteTemperature) {
   std::printf("NPH kT=0.02: max |H - H0| / H0 = %.2e over 20000 steps (dt = %.4g, volume %.4f..%.4f)\n", dev / std::abs(H0), o.dt, vmin, vmax);
 }
 
-// NPT = NPH + Langevin on a linear (harmonic) body at kT = 0.01, P0 = 0.01: the time average of
-// the instantaneous pressure equals P0, and the volume fluctuation <dV^2> equals k_B T <V> / K
-// with K from the elastic constants (bulk_modulus, computed without the barostat). The harmonic
-// body's frequencies do not depend on the volume, so its isothermal K equals the static one.
-// Each within 4 block standard errors (seeded), the error bars themselves bounded: the mean
-// pressure's below 2% of P0, the variance's below 4% (so a barostat or thermostat off by 15%
-// in the volume fluctuation, or 8% of P0 in the pressure, fails).
+// NPT = NPH + Langevin on a linear (harmonic) 4x4x4 body at kT = 0.01, P0 = 0.01, K from the
+// elastic constants (bulk_modulus, computed without the barostat). The barostat's coordinate is
+// eps (V = V0 e^(3 eps)), sampled with the weight e^(-(E + P0 V)/kT) d eps = ... dV / (3 V), so
+// integrating d/dV of that weight by parts gives <P_inst> = P0 + kT <1/V> exactly (1.6% of P0
+// here), and <dV^2> = kT <V> / K up to O(kT / (K V)) ~ 2e-4. The harmonic body's frequencies do
+// not depend on the volume, so its isothermal K equals the static one. Each within 4 block
+// standard errors (seeded), the errors themselves bounded: the mean pressure's below 0.5% of
+// P0 (a barostat that held P0 itself, or missed the kinetic term, fails), the fluctuation's
+// below 6% (an error of 25% in K, the piston force or the temperature fails).
 TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
   Options o;
   o.dt = 0.02;
   o.ensemble = "npt";
   o.temperature = 0.01;
-  o.tau = 1.0;
+  o.tau = 0.1;
   o.seed = 2024;
   o.pressure = 0.01;
   o.piston_mass = 20.0;
   o.contact = false;
-  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q); });
-  auto sim = linear_body(o);
+  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q, 4); });
+  auto sim = linear_body(o, 4);
   ASSERT_LT(o.dt, 0.2 * sim->stable_dt());
   sim->setup();
-  sim->run(5000);  // equilibrate (100 tau)
-  std::vector<double> P, V;
-  const int steps = 400000;
+  sim->run(5000);  // equilibrate (1000 tau)
+  std::vector<double> P, V, invV;
+  const int steps = 1000000;
   for (int s = 1; s <= steps; ++s) {
     sim->step();
     if (s % 10 == 0) {
       const auto t = sim->thermo();
       P.push_back(t.pressure);
       V.push_back(t.volume);
+      invV.push_back(1 / t.volume);
     }
   }
-  const Stats p = block_stats(P), vm = block_stats(V);
+  const Stats p = block_stats(P), vm = block_stats(V), iv = block_stats(invV);
   const int nb = 20;
   const std::size_t len = V.size() / nb;
   std::vector<double> var;
@@ -450,13 +453,13 @@ TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
     var.push_back(q / static_cast<double>(len - 1));
   }
   const Stats dv2 = block_stats(var, nb);
-  const double expected = o.temperature * vm.mean / K;
-  EXPECT_LT(std::abs(p.mean - o.pressure), 4 * p.err) << "mean P " << p.mean << " +- " << p.err;
-  EXPECT_LT(p.err, 0.02 * o.pressure);
+  const double expected = o.temperature * vm.mean / K, p_expected = o.pressure + o.temperature * iv.mean;
+  EXPECT_LT(std::abs(p.mean - p_expected), 4 * p.err) << "mean P " << p.mean << " +- " << p.err << ", P0 + kT<1/V> " << p_expected;
+  EXPECT_LT(p.err, 0.005 * o.pressure);
   EXPECT_LT(std::abs(dv2.mean - expected), 4 * dv2.err) << "<dV^2> " << dv2.mean << " +- " << dv2.err << ", kT<V>/K " << expected;
-  EXPECT_LT(dv2.err, 0.04 * expected);
-  std::printf("NPT: K = %.5f, <P> = %.6f +- %.6f (P0 %.3f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n", K, p.mean, p.err,
-              o.pressure, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
+  EXPECT_LT(dv2.err, 0.06 * expected);
+  std::printf("NPT: K = %.5f, <P> = %.6f +- %.6f (P0 + kT<1/V> = %.6f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n", K,
+              p.mean, p.err, p_expected, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
 }
 
 // Checkpoint / restart: a run of 2n steps and a run of n steps + checkpoint + fresh simulation

@@ -170,11 +170,19 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
     std::istringstream csv(t::read_text(dir / "thermo.csv"));
     std::string line;
     std::getline(csv, line);
+    std::size_t col = 0;  // the lammps_ke column, found by name
+    {
+      std::stringstream hs(line);
+      std::size_t k = 0;
+      for (std::string c; std::getline(hs, c, ','); ++k)
+        if (c == "lammps_ke") col = k;
+    }
+    ASSERT_GT(col, 0u) << line;
     while (std::getline(csv, line)) {
       std::vector<std::string> f;
       std::stringstream ss(line);
       for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
-      cke[std::stol(f[0])] = std::stod(f.back());
+      cke[std::stol(f[0])] = std::stod(f.at(col));
     }
   }
   for (const auto& [s, ke] : lke) {
