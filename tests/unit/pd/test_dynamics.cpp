@@ -120,7 +120,7 @@ TEST(pdNve, EnergyDrift) {
 //    (frames 5 tau apart, so independent);
 //  - KE = 3N kT/2 and PE = (3N-3) kT/2 within 4 standard errors (block averages) and 1.5%;
 //  - heat capacity <dE^2>/(k_B T^2) = (3N - 3/2) k_B (i.e. 3N k_B less the zero modes' PE)
-//    within 4 standard errors of the block estimates.
+//    within 4 standard errors of the block estimates, that error below 6% of the value.
 TEST(pdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
   Options o;
   o.dt = 0.01;
@@ -172,6 +172,9 @@ TEST(pdLangevin, TemperatureMaxwellBoltzmannHeatCapacity) {
   const Stats C = block_stats(cb, nb);
   const double C_x = 3 * N - 1.5;
   EXPECT_LT(std::abs(C.mean - C_x), 4 * C.err) << "C = " << C.mean << " +- " << C.err << " expected " << C_x;
+  // The error bar itself is bounded (measured 4.0% of C_x): 4 of them stay within 24%, so a heat
+  // capacity off by a quarter (a wrong zero-mode count is 0.2%, a thermostat at the wrong T 2x) fails.
+  EXPECT_LT(C.err, 0.06 * C_x) << "the block error of C is too large for the check to mean anything";
   ::testing::Test::RecordProperty("heat_capacity", std::to_string(C.mean) + " +- " + std::to_string(C.err));
   // Kolmogorov-Smirnov against the standard normal.
   std::sort(z.begin(), z.end());
