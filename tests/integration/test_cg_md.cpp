@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numeric>
 
@@ -375,7 +376,8 @@ TEST(CgMd, WholeLammpsInputFile) {
 }
 
 // NPT (Nose-Hoover barostat) holds the target pressure: block-averaged mean within 4 standard
-// errors of P* = 0.5 after equilibration.
+// errors of P* = 0.5 after equilibration, the error itself below 1% of the target (measured
+// 0.34%), so a barostat missing the target by 4% or more fails.
 TEST(CgMd, NptHoldsTargetPressure) {
   TempDir d;
   d.write("s.toml", R"(units = "lj"
@@ -407,7 +409,8 @@ seed = 99
   for (std::size_t k = 0; k < t.frames(); ++k) p.push_back(t.frame(k).thermo.pressure);
   const auto [m, se] = block_mean(p);
   EXPECT_NEAR(m, 0.5, 4 * se) << m << " +- " << se;
-  EXPECT_LT(se, 0.1);
+  std::printf("cg-md NPT: <P> = %.5f +- %.5f (target 0.5)\n", m, se);
+  EXPECT_LT(se, 0.005);  // measured 0.0017: the window 4 se stays below 4% of the target
 }
 
 // A failure on rank 0 alone (its output folder is missing) ends every rank with the error

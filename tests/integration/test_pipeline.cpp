@@ -123,9 +123,9 @@ seed = 31337
   EXPECT_NEAR(p8.get_double("pmb_c") / p16.get_double("pmb_c"), 4.0, 1e-10);
 }
 
-// fcc LJ at T* = 0.01: C11, C12, C44 of the coarse body are the same at two horizons (1e-10),
-// near the T = 0 values of LJ fcc at this density (C11 > C12 > 0, C44 > 0, K = (C11+2C12)/3), mass
-// is kept, and cg-pd runs the rescaled body.
+// fcc LJ at T* = 0.01: C11, C12, C44, K of the coarse body are the same at two horizons (1e-10),
+// within 2% of the T = 0 values of the perfect crystal computed here by lattice sums (K from a
+// uniform dilation, not from C11 and C12), mass is kept, and cg-pd runs the rescaled body.
 TEST(Pipeline, FccLjKeepsElasticConstantsUnderRescalingAndRunsInCgPd) {
   TempDir d;
   const auto p = d.path().string() + "/";
@@ -143,7 +143,12 @@ TEST(Pipeline, FccLjKeepsElasticConstantsUnderRescalingAndRunsInCgPd) {
   const auto a = cg::Config::from_file(d / "a.toml"), b = cg::Config::from_file(d / "b.toml");
   for (const auto* k : {"C11", "C12", "C44", "K", "G", "sound_speed_longitudinal_x"})
     EXPECT_NEAR(a.get_double(k), b.get_double(k), 1e-10 * std::abs(a.get_double(k))) << k;
-  const double kThermal = 0.05;
+  // Tolerance 2% of the T = 0 lattice sums: the body's constants are thermal averages of the bond
+  // curvatures at T* = 0.01, measured 1.0-1.2% above them (C11 98.88 vs 97.72, C12 56.29 vs 55.63,
+  // C44 56.21 vs 55.63, K 70.48 vs 69.66); a thermal shift twice that, a wrong volume per node or
+  // a missing factor fails. (C12 and C44 obey the Cauchy relation of pair potentials: a swap of
+  // the two cannot be seen here.)
+  const double kThermal = 0.02;
   const auto ref = fcc_lj_lattice_sum(1.5496, 2.5);
   std::printf("fcc LJ T* = 0.01 body: C11 %.5g C12 %.5g C44 %.5g K %.5g; T = 0 lattice sums: %.5g %.5g %.5g %.5g\n",
               a.get_double("C11"), a.get_double("C12"), a.get_double("C44"), a.get_double("K"), ref.C11, ref.C12, ref.C44, ref.K);

@@ -460,7 +460,7 @@ TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
   EXPECT_LT(std::abs(p.mean - p_expected), 4 * p.err) << "mean P " << p.mean << " +- " << p.err << ", P0 + kT<1/V> " << p_expected;
   EXPECT_LT(p.err, 0.005 * o.pressure);
   EXPECT_LT(std::abs(dv2.mean - expected), 4 * dv2.err) << "<dV^2> " << dv2.mean << " +- " << dv2.err << ", kT<V>/K " << expected;
-  EXPECT_LT(dv2.err, 0.06 * expected);
+  EXPECT_LT(dv2.err, 0.06 * expected);  // measured 5.4%
   std::printf("NPT: K = %.5f, <P> = %.6f +- %.6f (P0 + kT<1/V> = %.6f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n", K,
               p.mean, p.err, p_expected, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
 }
