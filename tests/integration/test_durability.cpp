@@ -180,7 +180,8 @@ class Durability : public ::testing::Test {
       if (k < kills) {
         std::this_thread::sleep_for(std::chrono::duration<double>(u(rng) * T));
       } else {  // in the writing phase: after the first output's temporary appears
-        while (!temp_of(d.path(), fs::path(job.outputs[0]).filename().string()) && !ended(pid) &&
+        // (the temporary, or the final name itself if a writer were not atomic)
+        while (!temp_of(d.path(), fs::path(job.outputs[0]).filename().string()) && !fs::exists(d / job.outputs[0]) && !ended(pid) &&
                std::chrono::duration<double>(Clock::now() - start).count() < 2 * T + 5)
           std::this_thread::sleep_for(std::chrono::microseconds(200));
         const double left = std::max(0.0, T - std::chrono::duration<double>(Clock::now() - start).count());
