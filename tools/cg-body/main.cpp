@@ -6,6 +6,9 @@
 #include "app/app.hpp"
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
+#include "cg/body/tdep.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
@@ -24,6 +27,29 @@ void check_same_atoms(const cg::body::AtomSet& a, const cg::body::AtomSet& t) {
       throw cg::UsageError("atom sets differ: atom " + std::to_string(k) + " has another species or mass in " + t.source +
                            " than in " + a.source);
 }
+
+bool is_h5md(const std::string& path) {
+  if (!std::filesystem::exists(path) || !cg::h5::is_hdf5(path)) return false;
+  return cg::h5::File::open_read(path).root().exists("h5md");
+}
+
+// model = "auto": tdep when a 3D trajectory of T > 0 with at least `min_frames` frames is at hand.
+std::string resolve_model(const std::string& model, const std::string& traj, long first) {
+  if (model != "auto") return model;
+  if (traj.empty()) return "statistical";
+  cg::io::H5mdReader r(traj);
+  const long n = static_cast<long>(r.frames());
+  const long used = first < 0 ? -first : n - first;
+  if (r.meta().dimension != 3 || used < 10) return "statistical";
+  return cg::body::trajectory_temperature(traj, first) > 0 ? "tdep" : "statistical";
+}
+
+cg::body::Body tdep_body(const std::string& traj, const cg::body::TdepOptions& topt, long first,
+                         cg::body::ForceSamples& s, cg::body::TdepFit& fit) {
+  s = cg::body::read_force_samples(traj, first);
+  fit = cg::body::fit_force_constants(s, topt);
+  return cg::body::build_tdep_body(s.atoms, fit, s.atoms.temperature);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -34,7 +60,10 @@ int main(int argc, char** argv) {
                    "carrying the thermally averaged pair micropotential and its linearization (micromodulus tensor).\n"
                    "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0).\n"
                    "Keys (-c TOML or --set): horizon [L] (default: cutoff + thermal margin; 2 cutoff for EAM),\n"
-                   "quadrature (Gauss-Hermite points per dimension, 5), thermal_margin (6 std devs), frame (-1 = last).",
+                   "quadrature (Gauss-Hermite points per dimension, 5), thermal_margin (6 std devs), frame (-1 = last),\n"
+                   "model (auto | statistical | tdep: effective force constants fitted to the trajectory's forces;\n"
+                   "auto = tdep for a 3D trajectory at T > 0 with >= 10 frames), tdep.cutoff [L], tdep.tolerance,\n"
+                   "tdep.first_frame (0).",
                    "cg-body density.h5 --trajectory traj.h5 --set horizon=2.8 -o body.h5");
   app.add_config();
   app.add_output("body.h5", "output body file");
@@ -48,7 +77,31 @@ int main(int argc, char** argv) {
     opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
     opt.thermal_margin = cfg.get_double("thermal_margin", 6.0, cg::Range::nonnegative());
     const long frame = static_cast<long>(cfg.get_int("frame", -1));
+    const std::string model = cfg.get_string("model", "auto");
+    if (model != "auto" && model != "statistical" && model != "tdep")
+      cfg.fail("model", "must be auto, statistical or tdep, not '" + model + "'");
+    cg::body::TdepOptions topt;
+    topt.cutoff = cfg.get_double("tdep.cutoff", 0.0, cg::Range::nonnegative());
+    topt.tolerance = cfg.get_double("tdep.tolerance", 0.1, cg::Range::between(1e-6, 0.45));
+    const long first = static_cast<long>(cfg.get_int("tdep.first_frame", 0));
     cfg.reject_unknown();
+    const std::string traj_of = is_h5md(input) ? input : traj;
+    const std::string used = resolve_model(model, traj_of, first);
+    if (used == "tdep" && traj_of.empty())
+      throw cg::UsageError("model tdep: needs the trajectory (an H5MD input or --trajectory traj.h5)");
+    if (used == "tdep") {
+      auto prov = app.provenance(cfg);
+      prov.add_input(traj_of);
+      cg::body::ForceSamples s;
+      cg::body::TdepFit fit;
+      const cg::body::Body b = tdep_body(traj_of, topt, first, s, fit);
+      cg::io::AtomicOutput out(fs::absolute(app.output));
+      cg::body::write_body(out.temp_path(), b, prov);
+      cg::body::write_force_constants(out.temp_path(), fit, s);
+      out.commit();
+      cg::info(b.history.back() + " -> " + app.output);
+      return 0;
+    }
 
     cg::body::AtomSet atoms = cg::body::read_atom_set(input, frame);
     auto prov = app.provenance(cfg);

@@ -46,7 +46,7 @@ struct H5mdWriter::Impl {
   TrajectoryMeta meta;
   H5mdOptions opt;
   UnitSystem u;
-  Element edges, offset, position, image, velocity;
+  Element edges, offset, position, image, velocity, force;
   std::map<std::string, Element> obs;
   std::map<std::string, Element> extra;
   std::size_t n = 0;
@@ -83,6 +83,7 @@ H5mdWriter::H5mdWriter(const std::filesystem::path& path, const TrajectoryMeta& 
   m.position = Element(m.particles, "position", {n, 3}, L, T);
   if (m.opt.images) m.image = Element(m.particles, "image", {n, 3}, "", T, true);
   if (m.opt.velocities) m.velocity = Element(m.particles, "velocity", {n, 3}, m.u.unit(Dim::velocity), T);
+  if (m.opt.forces) m.force = Element(m.particles, "force", {n, 3}, m.u.unit(Dim::force), T);
   for (const auto& [name, spec] : m.opt.extra_particle) {
     std::vector<hsize_t> shape{n};
     if (spec.first > 1) shape.push_back(static_cast<hsize_t>(spec.first));
@@ -142,6 +143,10 @@ void H5mdWriter::append(const Frame& f, const std::map<std::string, double>& ext
     if (f.v.size() != 3 * N) throw Error(where + ": frame lacks velocities");
     m.velocity.append(f.step, f.time, f.v.data());
   }
+  if (m.opt.forces) {
+    if (f.f.size() != 3 * N) throw Error(where + ": frame lacks forces");
+    m.force.append(f.step, f.time, f.f.data());
+  }
   for (auto& [name, el] : m.extra) {
     auto it = extra_particle.find(name);
     if (it == extra_particle.end()) throw Error(where + ": frame lacks per-particle '" + name + "'");
@@ -187,7 +192,7 @@ struct H5mdReader::Impl {
   TrajectoryMeta meta;
   std::size_t n = 0;
   bool lammps = false;
-  bool has_v = false, has_img = false, has_thermo = false;
+  bool has_v = false, has_f = false, has_img = false, has_thermo = false;
   bool read_v = true, read_thermo = true;
   bool fixed_position = false;
   bool edges_matrix = true;
@@ -270,8 +275,10 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   };
   m.has_img = P.is_group("image");
   m.has_v = P.is_group("velocity");
+  m.has_f = P.is_group("force");
   if (m.has_img) check_frames("image");
   if (m.has_v) check_frames("velocity");
+  if (m.has_f) check_frames("force");
 
   // Box.
   if (!P.is_group("box")) bad(P.where(), "no box group");
@@ -329,6 +336,7 @@ H5mdReader::H5mdReader(H5mdReader&&) noexcept = default;
 const TrajectoryMeta& H5mdReader::meta() const { return impl_->meta; }
 std::size_t H5mdReader::frames() const { return impl_->n; }
 bool H5mdReader::has_velocity() const { return impl_->has_v; }
+bool H5mdReader::has_force() const { return impl_->has_f; }
 void H5mdReader::set_read_parts(bool velocities, bool thermo) {
   impl_->read_v = velocities;
   impl_->read_thermo = thermo;
@@ -365,6 +373,8 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
   else f.image.clear();
   if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", i, 1, f.v);
   else f.v.clear();
+  if (m.has_f) P.read_rows_into<double>("force/value", i, 1, f.f);
+  else f.f.clear();
   f.has_thermo = false;
   f.thermo = Thermo{};
   if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
@@ -405,12 +415,13 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
   }
   const h5::Group& P = m.particles;
   const std::size_t N = m.meta.natoms();
-  std::vector<double> x, v, e, o;
+  std::vector<double> x, v, fo, e, o;
   std::vector<std::int32_t> img;
   P.read_rows_into<double>("position/value", first, count, x);
   if (x.size() != 3 * N * count) bad(P.where("position"), "frames have the wrong atom count");
   if (m.has_img) P.read_rows_into<std::int32_t>("image/value", first, count, img);
   if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", first, count, v);
+  if (m.has_f) P.read_rows_into<double>("force/value", first, count, fo);
   e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", first, count);
   const bool has_offset = P.is_group("box/offset");
   if (has_offset) o = P.read_rows<double>("box/offset/value", first, count);
@@ -425,6 +436,8 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
     else f.image.clear();
     if (!v.empty()) f.v.assign(v.begin() + static_cast<std::ptrdiff_t>(3 * N * k), v.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
     else f.v.clear();
+    if (!fo.empty()) f.f.assign(fo.begin() + static_cast<std::ptrdiff_t>(3 * N * k), fo.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else f.f.clear();
     std::array<double, 3> lo{0, 0, 0};
     if (has_offset) lo = {o[3 * k], o[3 * k + 1], o[3 * k + 2]};
     f.box = box_from_edges(P, e.data() + (m.edges_fixed ? 0 : ne * k), ne, m.edges_matrix, lo);

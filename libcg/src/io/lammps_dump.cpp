@@ -146,12 +146,14 @@ std::optional<DumpFrame> DumpReader::next() {
   if (mode < 0) m.fail("dump has no complete position columns (x y z, xu yu zu, xs ys zs or xsu ysu zsu)");
   const int cv[3] = {col("vx"), col("vy"), col("vz")};
   const bool has_v = cv[0] >= 0 && cv[1] >= 0 && cv[2] >= 0;
+  const int cf[3] = {col("fx"), col("fy"), col("fz")};
+  const bool has_f = cf[0] >= 0 && cf[1] >= 0 && cf[2] >= 0;
   const int ci[3] = {col("ix"), col("iy"), col("iz")};
   const bool has_i = ci[0] >= 0 && ci[1] >= 0 && ci[2] >= 0;
 
   std::vector<std::int64_t> ids(n);
   std::vector<std::int32_t> types(n);
-  std::vector<double> x(3 * n), v(has_v ? 3 * n : 0);
+  std::vector<double> x(3 * n), v(has_v ? 3 * n : 0), fo(has_f ? 3 * n : 0);
   std::vector<std::int32_t> img(3 * n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!m.getline(line)) m.fail("the frame ends after " + std::to_string(i) + " of " + std::to_string(n) + " atoms");
@@ -163,6 +165,7 @@ std::optional<DumpFrame> DumpReader::next() {
     for (int d = 0; d < 3; ++d) {
       x[3 * i + d] = m.to_double(w[cx[d]]);
       if (has_v) v[3 * i + d] = m.to_double(w[cv[d]]);
+      if (has_f) fo[3 * i + d] = m.to_double(w[cf[d]]);
       if (has_i) img[3 * i + d] = static_cast<std::int32_t>(m.to_int(w[ci[d]]));
     }
   }
@@ -177,6 +180,8 @@ std::optional<DumpFrame> DumpReader::next() {
   f.x.resize(3 * n);
   f.image.resize(3 * n);
   if (has_v) f.v.resize(3 * n);
+  if (has_f) f.f.resize(3 * n);
+  else f.f.clear();
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = order[k];
     df.id[k] = ids[i];
@@ -201,6 +206,7 @@ std::optional<DumpFrame> DumpReader::next() {
       f.x[3 * k + d] = p[d];
       f.image[3 * k + d] = im[d];
       if (has_v) f.v[3 * k + d] = v[3 * i + d];
+      if (has_f) f.f[3 * k + d] = fo[3 * i + d];
     }
   }
   return df;

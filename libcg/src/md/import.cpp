@@ -98,7 +98,7 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
   std::int64_t last_step = -1;
 
   auto start = [&](const std::vector<std::int64_t>& id, const std::vector<std::int32_t>& species, bool has_v,
-                   const std::string& where) {
+                   bool has_f, const std::string& where) {
     meta.units = opt.units;
     meta.timestep = opt.timestep;
     meta.id = id;
@@ -110,6 +110,7 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
     io::H5mdOptions ho;
     ho.creator = "cg-md import";
     ho.velocities = has_v;
+    ho.forces = has_f;  // fx fy fz in the dump (or /force in an H5MD input): stored for cg-body's tdep model
     ho.thermo = false;
     writer = std::make_unique<io::H5mdWriter>(out.temp_path(), meta, ho);
   };
@@ -129,7 +130,7 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
       io::H5mdReader r(path);
       for (std::size_t i = 0; i < r.frames(); ++i) {
         Frame f = r.frame(i);
-        if (!writer) start(r.meta().id, r.meta().species, r.has_velocity(), path);
+        if (!writer) start(r.meta().id, r.meta().species, r.has_velocity(), r.has_force(), path);
         if (f.image.empty()) f.image.assign(f.x.size(), 0);
         if (writer && f.v.empty() && r.has_velocity()) throw Error(path + ": frame without velocities");
         put(f, r.meta().id, path);
@@ -137,7 +138,7 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
     } else {
       io::DumpReader r(path);
       while (auto df = r.next()) {
-        if (!writer) start(df->id, df->species, !df->frame.v.empty(), path);
+        if (!writer) start(df->id, df->species, !df->frame.v.empty(), !df->frame.f.empty(), path);
         put(df->frame, df->id, path);
       }
     }

@@ -112,6 +112,13 @@ std::vector<double> LammpsSession::gather_double(const std::string& name, int co
   return out;
 }
 
+std::vector<double> LammpsSession::gather_fix(const std::string& name, int count) const {
+  std::vector<double> out(static_cast<std::size_t>(natoms()) * count);
+  std::string n = name;
+  lammps_gather(lmp_, n.data(), 1, count, out.data());
+  return out;
+}
+
 std::vector<int> LammpsSession::gather_int(const std::string& name, int count) const {
   std::vector<int> out(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;

@@ -143,6 +143,8 @@ std::vector<std::string> setup_commands(const MdSpec& s, const std::string& data
     }
   }
   c.push_back("timestep " + num(s.timestep));
+  // Interatomic forces only: stored before the thermostat's (Langevin) forces are added.
+  if (s.forces) c.push_back("fix cg_force all store/force");
   const std::string T = num(s.temperature), tdamp = num(s.damping);
   if (s.ensemble == "nve") {
     c.push_back("fix cg_int all nve");
@@ -239,6 +241,7 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
   rank0_do(opt.comm, [&] {
     io::H5mdOptions ho;
     ho.creator = "cg-md";
+    ho.forces = s.forces;
     writer = std::make_unique<io::H5mdWriter>(out->temp_path(), meta, ho);
   });
   double tsum = 0;
@@ -251,6 +254,7 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     f.box = lmp.box();
     f.x = lmp.gather_double("x", 3);
     f.v = lmp.gather_double("v", 3);
+    if (s.forces) f.f = lmp.gather_fix("f_cg_force", 3);
     f.image = lmp.gather_images();
     f.has_thermo = true;
     f.thermo.temperature = lmp.thermo("temp");

@@ -189,6 +189,7 @@ MdSpec parse_md_spec(const Config& c) {
   if (s.production_steps % s.sample_every != 0)
     c.fail("run.sample_every", "must divide run.production_steps (" + std::to_string(s.production_steps) + ")");
   s.seed = c.get_int("run.seed", 12345, Range::between(1, 900000000));
+  s.forces = c.get_bool("run.forces", false);
   const char* names[6] = {"xx", "yy", "zz", "xy", "xz", "yz"};
   for (int i = 0; i < 6; ++i) {
     s.strain[i] = c.get_double(std::string("strain.") + names[i], 0.0, Range::between(-0.5, 0.5));

@@ -11,13 +11,31 @@ namespace cg::rescale {
 
 using body::Body;
 
+namespace {
+// Linear force-constant bonds (EAM, tdep): bond I -> J at zeta with f0, C is the term
+// xi = zeta, g = V_J f0, K = V_J C; E_eps maps it to xi' = zeta/eps, g' = eps g, K' = eps^2 K,
+// re-split onto the grid (moments 0-2 kept: the linearized energy of every homogeneous
+// deformation is unchanged).
+void rescale_linear_bonds(const Body& in, double eps, Body& out) {
+  body::grid_bonds_from_terms(out, body::grid_of(in), [&](std::size_t I, std::vector<body::LinearTerm>& list) {
+    for (auto e = static_cast<std::size_t>(in.offsets[I]); e < static_cast<std::size_t>(in.offsets[I + 1]); ++e) {
+      const double VJ = in.volume[static_cast<std::size_t>(in.partner[e])];
+      body::LinearTerm t;
+      t.xi = Eigen::Vector3d(in.zeta[3 * e], in.zeta[3 * e + 1], in.zeta[3 * e + 2]) / eps;
+      t.g = eps * VJ * Eigen::Vector3d(in.f0[3 * e], in.f0[3 * e + 1], in.f0[3 * e + 2]);
+      t.K = eps * eps * VJ * Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(&in.C[9 * e]);
+      list.push_back(t);
+    }
+  });
+}
+}  // namespace
+
 body::Body rescale_body(const Body& in, const RescaleOptions& opt) {
   const double dp = opt.horizon;
   if (!(dp > 0) || !std::isfinite(dp)) throw UsageError("horizon: the new horizon must be positive");
   if (in.grid_shape[0] <= 0)
     throw UsageError("cg-rescale: the body is " + in.kind +
                      " (nodes at atoms); rescaling moves bonds off the nodes, so run cg-homogenize first to put it on a grid");
-  if (in.embedded) throw UsageError("cg-rescale: EAM bodies have no pair family to rescale");
   for (int d = 0; d < in.dimension; ++d)
     if (dp < in.grid_spacing[d] * (1 - 1e-12))
       throw UsageError("horizon: new horizon " + std::to_string(dp) + " is smaller than the node spacing " +
@@ -28,7 +46,8 @@ body::Body rescale_body(const Body& in, const RescaleOptions& opt) {
     f.xi /= eps;
     f.scale *= eps;
   }
-  body::grid_bonds_from_family(out, body::grid_of(in), opt.quadrature);
+  if (in.embedded) rescale_linear_bonds(in, eps, out);
+  else body::grid_bonds_from_family(out, body::grid_of(in), opt.quadrature);
   out.horizon = dp;
   out.kind = "rescaled";
   std::ostringstream h;

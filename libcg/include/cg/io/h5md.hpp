@@ -8,6 +8,7 @@
 //   /particles/<group>/position/{step,time,value[n,N,3]}   wrapped into the box
 //   /particles/<group>/image/{step,time,value[n,N,3]}      int32 image flags
 //   /particles/<group>/velocity/{step,time,value[n,N,3]}   (optional)
+//   /particles/<group>/force/{step,time,value[n,N,3]}      (optional; per-atom forces [E/L])
 //   /particles/<group>/{id[N] int64, species[N] int32, mass[N]}   time-independent
 //   /particles/<group>/<extra>/{step,time,value[n,N,...]} per-particle extras (e.g. damage)
 //   /observables/<name>/{step,time,value[n,...]}  temperature, potential_energy, kinetic_energy,
@@ -35,6 +36,7 @@ struct H5mdOptions {
   std::string group = "all";
   std::string creator = "cg";
   bool velocities = true;
+  bool forces = false;  // write /particles/<group>/force (every frame must carry f)
   bool images = true;
   bool thermo = true;
   std::vector<std::string> extra_observables;               // scalar series appended per frame
@@ -78,6 +80,7 @@ class H5mdReader {
   // Skip datasets a caller does not use in frame(): velocities, thermo observables (default: read).
   void set_read_parts(bool velocities, bool thermo);
   bool has_velocity() const;
+  bool has_force() const;  // frames then carry Frame::f
   bool has_image() const;
   bool has_thermo() const;
   bool is_lammps_dump() const;  // written by LAMMPS' dump h5md

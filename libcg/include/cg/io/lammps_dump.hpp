@@ -1,7 +1,7 @@
 #pragma once
 // Readers for LAMMPS text files.
 // DumpReader: `dump custom` text files (optionally gzip-compressed), any column order; needs
-// id and type, and one of x y z | xu yu zu | xs ys zs | xsu ysu zsu; optional vx vy vz and
+// id and type, and one of x y z | xu yu zu | xs ys zs | xsu ysu zsu; optional vx vy vz, fx fy fz (forces) and
 // ix iy iz. Orthogonal and triclinic boxes ("ITEM: BOX BOUNDS xy xz yz ..."). Frames come out
 // sorted by id with positions wrapped into the box and image flags set.
 // read_data_masses: the Masses section (and atom type count) of a LAMMPS data file.

@@ -29,6 +29,7 @@ struct Frame {
   Box box;
   std::vector<double> x;            // 3N, in id order
   std::vector<double> v;            // 3N or empty
+  std::vector<double> f;            // 3N per-atom forces [E/L] or empty (H5MD /particles/<g>/force)
   std::vector<std::int32_t> image;  // 3N or empty
   bool has_thermo = false;
   Thermo thermo;

@@ -36,6 +36,8 @@ class LammpsSession {
   Box box() const;
   // Per-atom data gathered on every rank, ordered by atom id (ids must be 1..N).
   std::vector<double> gather_double(const std::string& name, int count) const;
+  // A fix's or compute's per-atom array (e.g. "f_ID"), by atom id (lammps_gather).
+  std::vector<double> gather_fix(const std::string& name, int count) const;
   std::vector<int> gather_int(const std::string& name, int count) const;
   std::vector<std::int32_t> gather_images() const;  // 3 per atom
   // Per-type masses (index 1..ntypes), empty when the atom style has per-atom masses.

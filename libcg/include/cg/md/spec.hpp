@@ -14,6 +14,7 @@
 //              (chain only: nearest-neighbour bonds)
 //   [run]      temperature ensemble (nve nvt langevin npt) timestep damping pressure
 //              pressure_damping equilibration_steps production_steps sample_every seed
+//              forces = false         # store per-atom forces [E/L] per frame (/particles/all/force)
 //   [strain]   xx yy zz xy xz yz      # homogeneous strain of the box (and atoms) before the run
 //   [lammps]   commands = [...]       # expert: extra LAMMPS commands before the runs
 //              input = "in.file"      # expert: a whole LAMMPS input that sets up the system
@@ -55,6 +56,7 @@ struct MdSpec {
   std::int64_t production_steps = 0;
   std::int64_t sample_every = 1;
   std::int64_t seed = 12345;
+  bool forces = false;  // store per-atom forces in the trajectory (cg-body model = "tdep")
   std::array<double, 6> strain{};  // xx yy zz xy xz yz
   std::vector<std::string> extra_commands;
   std::string input_file;  // when set, the lattice/potential keys are not used
