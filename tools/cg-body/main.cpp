@@ -86,7 +86,8 @@ int main(int argc, char** argv) {
     const long first = static_cast<long>(cfg.get_int("tdep.first_frame", 0));
     cfg.reject_unknown();
     const std::string traj_of = is_h5md(input) ? input : traj;
-    const std::string used = resolve_model(model, traj_of, first);
+    // An explicit `frame` asks for that frame's exact positions: auto keeps the statistical model.
+    const std::string used = cfg.has("frame") && model == "auto" ? "statistical" : resolve_model(model, traj_of, first);
     if (used == "tdep" && traj_of.empty())
       throw cg::UsageError("model tdep: needs the trajectory (an H5MD input or --trajectory traj.h5)");
     if (used == "tdep") {
