@@ -133,3 +133,64 @@ TEST(Import, PotentialFromConfigOrInputFileAndBadInput) {
   bad("--pair 'pair_style eam' --pair 'pair_coeff * * NoSuch.eam'", "NoSuch.eam");
   bad("--set no_such_key=1", "no_such_key");
 }
+
+// Forces travel with the import: a plain LAMMPS run (EAM Cu, 108 atoms, Nose-Hoover at 300 K,
+// which leaves the force array alone) dumping fx fy fz -> cg-md import stores them in
+// /particles/all/force, equal to the dump's values (17 digits: 1e-12 relative), and cg-body's
+// tdep model fits them ("trajectory" forces), reporting the run's temperature.
+TEST(Import, DumpForcesAreStoredAndFitByTdep) {
+  t::TempDir d;
+  d.write("in.cu", R"(units metal
+atom_style atomic
+boundary p p p
+lattice fcc 3.615
+region box block 0 3 0 3 0 3
+create_box 1 box
+create_atoms 1 box
+mass 1 63.55
+pair_style eam
+pair_coeff * * Cu_u3.eam
+velocity all create 600 4928 mom yes rot yes dist gaussian
+fix 1 all nvt temp 300 300 0.1
+timestep 0.002
+thermo 10
+run 500
+dump 1 all custom 20 dump.cu id type x y z vx vy vz fx fy fz ix iy iz
+dump_modify 1 format float %.17g sort id
+write_data system.data
+run 2000
+)");
+  auto r = t::run("cd '" + d.path().string() + "' && lmp -in in.cu -log log.cu -screen none");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string p = d.path().string() + "/";
+  r = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal --timestep 0.002 " +
+             "--pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam' -q -o " + p + "traj.h5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  // First frame of the dump: forces of atoms 1..108 (columns 8-10).
+  std::ifstream in(d / "dump.cu");
+  std::vector<double> fd;
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("ITEM: ATOMS", 0) == 0) {
+      for (int k = 0; k < 108 && std::getline(in, line); ++k) {
+        std::istringstream s(line);
+        double v[13];
+        for (double& x : v) s >> x;
+        fd.insert(fd.end(), {v[8], v[9], v[10]});
+      }
+      break;
+    }
+  {
+    cg::io::H5mdReader rd(d / "traj.h5");
+    ASSERT_TRUE(rd.has_force());
+    const cg::Frame f = rd.frame(0);
+    ASSERT_EQ(f.f.size(), fd.size());
+    for (std::size_t k = 0; k < fd.size(); ++k) EXPECT_NEAR(f.f[k], fd[k], 1e-12 * (1 + std::abs(fd[k])));
+  }
+  r = t::run(bin("cg-body") + " " + p + "traj.h5 -q --set model=tdep -o " + p + "body.h5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto b = cg::h5::File::open_read(d / "body.h5");
+  EXPECT_EQ(b.root().attr_string("model", "force_constants"), "tdep");
+  EXPECT_EQ(b.root().attr_string("forces", "force_constants"), "trajectory");
+  // Mean temperature of 101 frames of 108 atoms (from the velocities: the import has no thermo).
+  EXPECT_NEAR(b.root().attr_double("temperature"), 300, 30);
+}
