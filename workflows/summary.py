@@ -92,9 +92,11 @@ if bodies:
     with h5py.File(path(bodies[0]), "r") as f:
         dim = int(f.attrs.get("dimension", dim))
 consts = {}
+models = {}
 for name in bodies:
     with h5py.File(path(name), "r") as f:
         consts[name] = elastic(f)
+        models[name] = "tdep" if "force_constants" in f else "statistical"  # a tdep body's stages keep its bonds
         lines.append(f"  {name:16s} {text(f.attrs['kind'])} body: {len(f['nodes/volume'])} nodes, {len(f['bonds/partners'])} bonds, "
                      f"horizon {f.attrs['horizon']:.4g}, T {f.attrs['temperature']:.4g}")
 for name in runs:
@@ -124,7 +126,7 @@ if consts:
         C11, C12, C44 = c[0, 0, 0, 0], c[0, 0, 1, 1], c[0, 1, 0, 1]
         cl, ct = math.sqrt(max(C11, 0) / (rho * mvv2e)), math.sqrt(max(C44, 0) / (rho * mvv2e))
         keep = ""
-        numbers["bodies"][name] = {"c_L": cl, "c_T": ct, "C11": C11, "C12": C12, "C44": C44}
+        numbers["bodies"][name] = {"c_L": cl, "c_T": ct, "C11": C11, "C12": C12, "C44": C44, "model": models[name]}
         if base is None:
             base = c
         else:
@@ -172,7 +174,12 @@ if os.path.exists(path("dispersion.h5")):
 
 if bodies:
     with h5py.File(path(bodies[0]), "r") as f:
-        if f.attrs["temperature"] > 0 and dim > 1:
+        tdep = "force_constants" in f
+        if f.attrs["temperature"] > 0 and dim > 1 and tdep:
+            lines.append("At T > 0 the tdep body (effective force constants fitted to the MD's forces) softens with the")
+            lines.append("crystal, as the MD does (C11, C12, C44 within 1% of MD's at T* = 0.1): docs/theory.md §9.1.")
+            lines.append("")
+        elif f.attrs["temperature"] > 0 and dim > 1:
             lines.append("At T > 0 the statistical body (thermal Gaussian averages of the pair potential over independent atoms)")
             lines.append("is stiffer than the crystal, while the MD softens: docs/theory.md, 'Finite temperature'.")
             lines.append("")

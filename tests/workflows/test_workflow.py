@@ -79,11 +79,18 @@ def case_default(out, s):
     # the crystal's T = 0 lattice dynamics, a documented approximation (docs/theory.md §9,
     # measured +9.5% on c_L, +7.9% on c_T): checked as stiffer, by less than 15%. Exact:
     # homogenization and rescaling keep c_ijkl (1e-10, round-off measured 1e-14).
+    # The default body at T > 0 is the tdep body (cg-body model auto, docs/theory.md §9.1): it
+    # softens as the MD crystal does (C11 49 against the T = 0 crystal's 57.9; measured c_L -7.9%,
+    # c_T -1.0%): checked as softer, by less than 15% (its agreement with MD, 1%, is the unit test
+    # body_Tdep.FccLjAtTemperatureMatchesTheMd). A statistical body keeps the check above.
     crystal = s["crystal"]
     for name, b in s["bodies"].items():
         for c in ("c_L", "c_T"):
             excess = b[c] / crystal[c] - 1
-            check(0 < excess < 0.15, f"{name}: {c} {b[c]:.5g} stiffer than the crystal's {crystal[c]:.5g} by {excess:+.2%} (0 to 15%)")
+            if b.get("model") == "tdep":
+                check(-0.15 < excess < 0, f"{name}: {c} {b[c]:.5g} softer than the T = 0 crystal's {crystal[c]:.5g} by {excess:+.2%} (-15% to 0, as the MD)")
+            else:
+                check(0 < excess < 0.15, f"{name}: {c} {b[c]:.5g} stiffer than the crystal's {crystal[c]:.5g} by {excess:+.2%} (0 to 15%)")
         if "energy_kept" in b:
             below(b["energy_kept"], 1e-10, f"{name}: strain energy kept (largest relative change of c_ijkl)")
     for src in ("atomistic", "homogenized", "rescaled"):

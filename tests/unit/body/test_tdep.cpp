@@ -14,6 +14,8 @@
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/path.hpp"
 #include "cg/dispersion/trajectory_modes.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
 #include "support/testing.hpp"
 #include "unit/potential/lammps_ref.hpp"
 
@@ -356,4 +358,80 @@ forces = true
   std::printf("dispersion: tdep body vs MD fluctuation (modal), %zu points: max relative deviation %.4f\n", md_curve.points.size(),
               worst);
   EXPECT_LT(worst, 0.03);
+}
+
+namespace {
+// A small H5MD trajectory of fcc LJ (3x3x3 cells) with random displacements of 0.02, no forces
+// (cg-body evaluates them from the recorded potential), `frames` frames.
+void write_displaced(const std::filesystem::path& p, int frames, bool nan_force = false) {
+  TrajectoryMeta m;
+  m.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.0\n";
+  const int n = 3;
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  std::vector<double> x0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis) {
+          x0.insert(x0.end(), {(i + b[0]) * kA, (j + b[1]) * kA, (k + b[2]) * kA});
+          m.id.push_back(static_cast<std::int64_t>(m.id.size()) + 1);
+          m.species.push_back(1);
+          m.mass.push_back(1.0);
+        }
+  io::H5mdOptions opt;
+  opt.velocities = false;
+  opt.thermo = true;
+  opt.forces = nan_force;
+  io::H5mdWriter w(p, m, opt);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> U(-0.02, 0.02);
+  for (int t = 0; t < frames; ++t) {
+    Frame f;
+    f.step = t;
+    f.box.len = {n * kA, n * kA, n * kA};
+    for (double v : x0) f.x.push_back(v + U(rng));
+    f.image.assign(f.x.size(), 0);
+    if (nan_force) {
+      f.f.assign(f.x.size(), 0.0);
+      f.f[7] = std::nan("");
+    }
+    f.has_thermo = true;
+    f.thermo.temperature = 0.01;
+    w.append(f);
+  }
+  w.finish(io::Provenance{});
+}
+}  // namespace
+
+// cg-body's tdep path as a tool: forces evaluated from the recorded potential when the trajectory
+// has none (/force_constants@forces = "potential"), the temperature from the frames; bad input is
+// one error line with no output: an unknown model (exit 2), a cutoff reaching half the box width
+// (exit 2), a NaN cutoff (exit 2), a non-finite force (exit 1), a single frame (exit 1).
+TEST(body_Tdep, ToolEvaluatesMissingForcesAndRefusesBadInput) {
+  cg::testing::TempDir d;
+  write_displaced(d / "traj.h5", 12);
+  write_displaced(d / "nan.h5", 3, true);
+  write_displaced(d / "one.h5", 1);
+  const std::string tool = cg::testing::tool("cg-body").string() + " -q ";
+  auto r = cg::testing::run(tool + (d / "traj.h5").string() + " -o " + (d / "body.h5").string());  // auto -> tdep
+  ASSERT_EQ(r.status, 0) << r.err;
+  {
+    auto f = h5::File::open_read(d / "body.h5");
+    EXPECT_EQ(f.root().attr_string("forces", "force_constants"), "potential");
+    EXPECT_NEAR(f.root().attr_double("temperature"), 0.01, 1e-12);
+  }
+  auto bad = [&](const std::string& args, int status, const std::string& needle) {
+    const auto out = d / "bad.h5";
+    const auto res = cg::testing::run(tool + args + " -o " + out.string());
+    EXPECT_EQ(res.status, status) << args << "\n" << res.err;
+    EXPECT_EQ(cg::testing::count_lines(res.err), 1) << res.err;
+    EXPECT_NE(res.err.find(needle), std::string::npos) << res.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << args;
+  };
+  const std::string traj = (d / "traj.h5").string();
+  bad(traj + " --set model=tdpe", 2, "model");
+  bad(traj + " --set model=tdep --set tdep.cutoff=2.5", 2, "half the box width");
+  bad(traj + " --set model=tdep --set tdep.cutoff=nan", 2, "tdep.cutoff");
+  bad((d / "nan.h5").string() + " --set model=tdep --set tdep.cutoff=2.0", 1, "non-finite");
+  bad((d / "one.h5").string() + " --set model=tdep", 1, "at least 2 frames");
 }
