@@ -77,9 +77,7 @@ int main(int argc, char** argv) {
     opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
     opt.thermal_margin = cfg.get_double("thermal_margin", 6.0, cg::Range::nonnegative());
     const long frame = static_cast<long>(cfg.get_int("frame", -1));
-    const std::string model = cfg.get_string("model", "auto");
-    if (model != "auto" && model != "statistical" && model != "tdep")
-      cfg.fail("model", "must be auto, statistical or tdep, not '" + model + "'");
+    const std::string model = cfg.get_choice("model", {"auto", "statistical", "tdep"}, "auto");
     cg::body::TdepOptions topt;
     topt.cutoff = cfg.get_double("tdep.cutoff", 0.0, cg::Range::nonnegative());
     topt.tolerance = cfg.get_double("tdep.tolerance", 0.1, cg::Range::between(1e-6, 0.45));
