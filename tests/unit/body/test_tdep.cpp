@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <lammps/library.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -288,9 +289,19 @@ TEST(body_Tdep, MdElasticEstimatorAtZeroTemperatureIsTheBodys) {
 // fluctuation spectrum (modal estimator, same trajectory) at the 25 commensurate points of the
 // fcc path of the 4x4x4 supercell: within 3 % (measured 2.7 %; the issue asks 2 %: the fit's
 // finite range and the MD spectrum's own jackknife errors, ~1 %, both enter).
-TEST(body_Tdep, FccLjAtTemperatureMatchesTheMd) {
+namespace {
+struct TdepVsMd {
+  Elastic body;
+  MdElastic md;
+  double temperature = 0, dispersion = 0;
+};
+// cg-md (fcc LJ 4x4x4, density 1.0, Langevin damping 1 at T, run.forces, 1001 frames) ->
+// cg-body model = tdep; the MD's elastic constants at T (md_elastic); the largest relative
+// deviation of the body's Bloch frequencies from the MD's fluctuation spectrum (modal).
+TdepVsMd tdep_vs_md(double T) {
   cg::testing::TempDir d;
-  d.write("md.toml", R"(units = "lj"
+  char spec[1024];
+  std::snprintf(spec, sizeof spec, R"(units = "lj"
 masses = [1.0]
 [lattice]
 style = "fcc"
@@ -302,7 +313,7 @@ epsilon = 1.0
 sigma = 1.0
 cutoff = 2.5
 [run]
-temperature = 0.1
+temperature = %.17g
 ensemble = "langevin"
 damping = 1.0
 timestep = 0.005
@@ -311,26 +322,19 @@ production_steps = 20000
 sample_every = 20
 seed = 777
 forces = true
-)");
+)", T);
+  d.write("md.toml", spec);
+  TdepVsMd out;
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
   auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
-  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.status, 0) << r.err;
   r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " --set model=tdep -o " + body);
-  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.status, 0) << r.err;
+  if (r.status != 0) return out;
   const Body b = read_body(body);
-  EXPECT_NEAR(b.temperature, 0.1, 0.005);  // mean of 1001 frames' temperature (256 atoms: ~1 %)
-  const Elastic c = body_constants(b);
-  const MdElastic md = md_elastic(0.1, 0.01, 20, 2000);
-  std::printf("tdep body C11 %.3f C12 %.3f C44 %.3f | MD %.3f +- %.3f, %.3f +- %.3f, %.3f +- %.3f (S %.3f)\n", c.C11, c.C12,
-              c.C44, md.c.C11, md.err.C11, md.c.C12, md.err.C12, md.c.C44, md.err.C44, md.S);
-  EXPECT_LT(md.err.C11, 0.01 * md.c.C11);
-  EXPECT_LT(md.err.C12, 0.01 * md.c.C12);
-  EXPECT_LT(md.err.C44, 0.01 * md.c.C44);
-  EXPECT_NEAR(c.C11, md.c.C11, 0.03 * md.c.C11);
-  EXPECT_NEAR(c.C12, md.c.C12, 0.03 * md.c.C12);
-  EXPECT_NEAR(c.C44, md.c.C44, 0.03 * md.c.C44);
-
-  // Dispersion: body Bloch analysis vs the trajectory's fluctuation spectrum.
+  out.temperature = b.temperature;
+  out.body = body_constants(b);
+  out.md = md_elastic(T, 0.01, 20, 2000);
   dispersion::PathSpec ps;
   ps.lattice = "fcc";
   ps.a = kA;
@@ -339,13 +343,9 @@ forces = true
   to.blocks = 8;
   const auto modes = dispersion::trajectory_modes(traj, path, to, true);
   const dispersion::Curve md_curve = dispersion::fluctuation_curve(modes, "modal");
-  const dispersion::ForceConstants fc = dispersion::body_force_constants(b, [] {
-    dispersion::BodyLatticeOptions o;
-    o.class_tolerance = 0.3;  // nodes at sampled mean positions, as cg-dispersion matches T > 0 bodies
-    return o;
-  }());
-  const dispersion::Curve bc = dispersion::solve_bands(fc, md_curve.points, false);
-  double worst = 0;
+  dispersion::BodyLatticeOptions bo;
+  bo.class_tolerance = 0.3;  // nodes at sampled mean positions, as cg-dispersion matches T > 0 bodies
+  const dispersion::Curve bc = dispersion::solve_bands(dispersion::body_force_constants(b, bo), md_curve.points, false);
   for (std::size_t p = 0; p < md_curve.points.size(); ++p) {
     std::vector<double> wm, wb;
     for (std::size_t k = 0; k < md_curve.nbranch; ++k) wm.push_back(md_curve.w(p, k));
@@ -353,11 +353,33 @@ forces = true
     std::sort(wm.begin(), wm.end());
     std::sort(wb.begin(), wb.end());
     for (std::size_t k = 0; k < wm.size(); ++k)
-      if (wm[k] > 1e-6) worst = std::max(worst, std::abs(wb[k] - wm[k]) / wm[k]);
+      if (wm[k] > 1e-6) out.dispersion = std::max(out.dispersion, std::abs(wb[k] - wm[k]) / wm[k]);
   }
-  std::printf("dispersion: tdep body vs MD fluctuation (modal), %zu points: max relative deviation %.4f\n", md_curve.points.size(),
-              worst);
-  EXPECT_LT(worst, 0.03);
+  std::printf("T %.3f: tdep body C11 %.3f C12 %.3f C44 %.3f | MD %.3f +- %.3f, %.3f +- %.3f, %.3f +- %.3f (S %.3f) | "
+              "dispersion vs MD fluctuation: max relative deviation %.4f\n",
+              T, out.body.C11, out.body.C12, out.body.C44, out.md.c.C11, out.md.err.C11, out.md.c.C12, out.md.err.C12, out.md.c.C44,
+              out.md.err.C44, out.md.S, out.dispersion);
+  return out;
+}
+}  // namespace
+
+TEST(body_Tdep, FccLjAtTemperatureMatchesTheMd) {
+  const TdepVsMd t = tdep_vs_md(0.1);
+  EXPECT_NEAR(t.temperature, 0.1, 0.005);  // mean of 1001 frames' temperature (256 atoms: ~1 %)
+  const MdElastic& md = t.md;
+  EXPECT_LT(md.err.C11, 0.01 * md.c.C11);
+  EXPECT_LT(md.err.C12, 0.01 * md.c.C12);
+  EXPECT_LT(md.err.C44, 0.01 * md.c.C44);
+  EXPECT_NEAR(t.body.C11, md.c.C11, 0.03 * md.c.C11);
+  EXPECT_NEAR(t.body.C12, md.c.C12, 0.03 * md.c.C12);
+  EXPECT_NEAR(t.body.C44, md.c.C44, 0.03 * md.c.C44);
+  EXPECT_LT(t.dispersion, 0.03);
+}
+
+// Characterization (not run by ctest): the same comparison at T* = 0.05 and 0.2, printed for
+// docs/theory.md §9.1 (`--gtest_also_run_disabled_tests --gtest_filter='*TdepAtOtherTemperatures'`).
+TEST(body_Tdep, DISABLED_TdepAtOtherTemperatures) {
+  for (double T : {0.05, 0.2}) tdep_vs_md(T);
 }
 
 namespace {
