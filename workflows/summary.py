@@ -96,7 +96,9 @@ models = {}
 for name in bodies:
     with h5py.File(path(name), "r") as f:
         consts[name] = elastic(f)
-        models[name] = "tdep" if "force_constants" in f else "statistical"  # a tdep body's stages keep its bonds
+        # a tdep body's later stages keep its bonds and its history line
+        hist = [text(h) for h in f["history"][...]] if "history" in f else []
+        models[name] = "tdep" if any("tdep body" in h for h in hist) else "statistical"
         lines.append(f"  {name:16s} {text(f.attrs['kind'])} body: {len(f['nodes/volume'])} nodes, {len(f['bonds/partners'])} bonds, "
                      f"horizon {f.attrs['horizon']:.4g}, T {f.attrs['temperature']:.4g}")
 for name in runs:
@@ -174,7 +176,7 @@ if os.path.exists(path("dispersion.h5")):
 
 if bodies:
     with h5py.File(path(bodies[0]), "r") as f:
-        tdep = "force_constants" in f
+        tdep = models.get(bodies[0]) == "tdep"
         if f.attrs["temperature"] > 0 and dim > 1 and tdep:
             lines.append("At T > 0 the tdep body (effective force constants fitted to the MD's forces) softens with the")
             lines.append("crystal, as the MD does (C11, C12, C44 within 1% of MD's at T* = 0.1): docs/theory.md §9.1.")
