@@ -90,6 +90,7 @@ int main(int argc, char** argv) {
       throw cg::UsageError("model tdep: needs the trajectory (an H5MD input or --trajectory traj.h5)");
     if (used == "tdep") {
       auto prov = app.provenance(cfg);
+      if (input != traj_of) prov.add_input(input);  // statistics given with --trajectory: recorded, not used
       prov.add_input(traj_of);
       cg::body::ForceSamples s;
       cg::body::TdepFit fit;

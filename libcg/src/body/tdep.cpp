@@ -95,9 +95,16 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
       com0 = com;
       s.atoms.box = fr.box;
     }
+    const double jump = 0.25 * std::min({fr.box.len[0], fr.box.len[1], fr.box.len[2]});
     for (std::size_t i = 0; i < N; ++i) {
       const Eigen::Vector3d x = fr.unwrapped(i) - (com - com0);
-      for (int c = 0; c < 3; ++c) s.u[t * 3 * N + 3 * i + c] = x[c];
+      for (int c = 0; c < 3; ++c) {
+        double& slot = s.u[t * 3 * N + 3 * i + c];
+        slot = x[c];
+        if (t > 0 && std::abs(slot - s.u[(t - 1) * 3 * N + 3 * i + c]) > jump)
+          throw Error(where + ": frame " + std::to_string(f0 + t) + ": atom " + std::to_string(i) +
+                      " jumps by more than a quarter of the box since the previous frame (image flags missing?)");
+      }
     }
     frame_forces(fr, pot.get(), meta, force);
     if (force.size() != 3 * N) throw Error(where + ": frame " + std::to_string(f0 + t) + " has the wrong number of forces");
