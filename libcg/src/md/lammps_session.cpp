@@ -23,7 +23,7 @@ namespace {
 #define CG_LAMMPS_FUNCTIONS(X)                                                                                     \
   X(lammps_open) X(lammps_close) X(lammps_command) X(lammps_file) X(lammps_get_natoms) X(lammps_extract_global) \
   X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) X(lammps_gather_atoms)                   \
-  X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version)
+  X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version) X(lammps_gather)
 
 struct Api {
 #define CG_LAMMPS_MEMBER(f) decltype(&::f) f = nullptr;
@@ -152,7 +152,7 @@ std::vector<double> LammpsSession::gather_double(const std::string& name, int co
 std::vector<double> LammpsSession::gather_fix(const std::string& name, int count) const {
   std::vector<double> out(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;
-  lammps_gather(lmp_, n.data(), 1, count, out.data());
+  api().lammps_gather(lmp_, n.data(), 1, count, out.data());
   return out;
 }
 
