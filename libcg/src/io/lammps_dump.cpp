@@ -103,8 +103,9 @@ struct Columns {
   int x[3] = {-1, -1, -1};
   int mode = -1;  // 0 wrapped, 1 unwrapped, 2 scaled, 3 scaled unwrapped
   int v[3] = {-1, -1, -1};
+  int f[3] = {-1, -1, -1};  // forces fx fy fz
   int img[3] = {-1, -1, -1};
-  bool has_v = false, has_img = false;
+  bool has_v = false, has_f = false, has_img = false;
 };
 
 Columns parse_columns(const std::string& header, const DumpReader::Impl& m) {
@@ -130,6 +131,9 @@ Columns parse_columns(const std::string& header, const DumpReader::Impl& m) {
   if (c.mode < 0) m.fail("dump has no complete position columns (x y z, xu yu zu, xs ys zs or xsu ysu zsu)");
   const int v[3] = {col("vx"), col("vy"), col("vz")}, im[3] = {col("ix"), col("iy"), col("iz")};
   c.has_v = v[0] >= 0 && v[1] >= 0 && v[2] >= 0;
+  const int fc[3] = {col("fx"), col("fy"), col("fz")};
+  c.has_f = fc[0] >= 0 && fc[1] >= 0 && fc[2] >= 0;
+  std::copy(fc, fc + 3, c.f);
   c.has_img = im[0] >= 0 && im[1] >= 0 && im[2] >= 0;
   std::copy(v, v + 3, c.v);
   std::copy(im, im + 3, c.img);
@@ -175,7 +179,7 @@ void parse_box(const std::string& item, DumpReader::Impl& m, Frame& f) {
 struct Rows {
   std::vector<std::int64_t> id;
   std::vector<std::int32_t> type;
-  std::vector<double> x, v;
+  std::vector<double> x, v, f;
   std::vector<std::int32_t> img;
 };
 
@@ -197,6 +201,11 @@ void read_row(const std::string& line, const Columns& c, DumpReader::Impl& m, Ro
       const double v = m.to_double(w[static_cast<std::size_t>(c.v[d])]);
       if (!std::isfinite(v)) m.fail_atom(id, "velocity v" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(v) + ")");
       r.v.push_back(v);
+    }
+    if (c.has_f) {
+      const double fv = m.to_double(w[static_cast<std::size_t>(c.f[d])]);
+      if (!std::isfinite(fv)) m.fail_atom(id, "force f" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(fv) + ")");
+      r.f.push_back(fv);
     }
     if (c.has_img) {
       const long long i = m.to_int(w[static_cast<std::size_t>(c.img[d])]);
@@ -221,6 +230,8 @@ void assemble(const Rows& r, const Columns& c, DumpReader::Impl& m, DumpFrame& d
   f.x.resize(3 * n);
   f.image.resize(3 * n);
   if (c.has_v) f.v.resize(3 * n);
+  if (c.has_f) f.f.resize(3 * n);
+  else f.f.clear();
   const bool scaled = c.mode >= 2, unwrapped = c.mode == 1 || c.mode == 3, keep_flags = c.has_img && !unwrapped;
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = order[k];
@@ -248,6 +259,7 @@ void assemble(const Rows& r, const Columns& c, DumpReader::Impl& m, DumpFrame& d
       f.x[3 * k + d] = p[d];
       f.image[3 * k + d] = im[d];
       if (c.has_v) f.v[3 * k + d] = r.v[3 * i + d];
+      if (c.has_f) f.f[3 * k + d] = r.f[3 * i + d];
     }
   }
 }
