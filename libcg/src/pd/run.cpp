@@ -15,6 +15,8 @@
 #include "cg/io/atomic_file.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
+#include "cg/io/provenance.hpp"
 
 namespace cg::pd {
 namespace {
@@ -29,6 +31,68 @@ std::string fmt(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
   return b;
+}
+
+// output.stress, output.stress_field and [stress_field] (docs/tools/cg-pd.md).
+void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
+  plan.node_stress = cfg.get_bool("output.stress", false);
+  plan.stress_field_path = cfg.get_string("output.stress_field", "");
+  if (plan.stress_field_path.empty()) {
+    if (cfg.has("stress_field")) cfg.fail("stress_field", "needs output.stress_field (the file to write)");
+    return;
+  }
+  if (body.dimension != 3) cfg.fail("output.stress_field", "the stress field needs a 3D body (this one is " + std::to_string(body.dimension) + "D)");
+  if (body.box.triclinic()) cfg.fail("output.stress_field", "the stress field needs an orthogonal box");
+  StressGrid& g = plan.stress_grid;
+  g.box = body.box;
+  const double lc = body.lattice_spacing;
+  if (cfg.has("stress_field.grid")) {
+    const auto v = cfg.get_ints("stress_field.grid", Range::at_least(1));
+    if (v.size() != 3) cfg.fail("stress_field.grid", "expected [nx, ny, nz]");
+    for (std::size_t d = 0; d < 3; ++d) g.shape[d] = static_cast<int>(v[d]);
+  } else {
+    for (std::size_t d = 0; d < 3; ++d) g.shape[d] = std::max(1, static_cast<int>(std::lround(g.box.len[d] / lc)));
+  }
+  plan.stress_grid_normalize = cfg.get_choice("stress_field.normalize", {"grid", "analytic"}, "grid") == "grid";
+  plan.stress_kernel = std::make_unique<density::Kernel>(density::Kernel::from_config(cfg, "stress_field.kernel.", g.box.len, lc));
+  plan.stress_kernel->check_fits(g.box.h(), g.box.periodic, "stress_field.kernel");
+}
+
+void read_static(const Config& cfg, RunPlan& plan) {
+  if (!cfg.has("static")) return;
+  plan.static_solve = true;
+  StaticOptions& o = plan.static_options;
+  const std::string solver = cfg.get_choice("static.solver", {"fire"}, "fire");
+  (void)solver;
+  o.force_tolerance = cfg.get_double("static.force_tolerance", 0.0, Range::nonnegative());
+  o.relative_tolerance = cfg.get_double("static.relative_tolerance", 1e-10, Range::positive());
+  o.max_iterations = cfg.get_int("static.max_iterations", 200000, Range::at_least(1));
+  o.dt_max_factor = cfg.get_double("static.dt_max_factor", 1.0, Range::positive());
+}
+
+// [initial_displacement]: x = x0 + amplitude sin(wavevector . x0 + phase) on every node.
+struct Wave {
+  bool on = false;
+  std::array<double, 3> a{}, k{};
+  double phase = 0;
+};
+Wave read_wave(const Config& cfg) {
+  Wave w;
+  if (!cfg.has("initial_displacement")) return w;
+  w.on = true;
+  w.a = vec3(cfg, "initial_displacement.amplitude");
+  w.k = vec3(cfg, "initial_displacement.wavevector");
+  w.phase = cfg.get_double("initial_displacement.phase", 0.0);
+  return w;
+}
+void apply_wave(const Wave& w, Simulation& sim) {
+  const auto& x0 = sim.body().x;
+  auto& x = sim.x();
+  for (std::size_t i = 0; i < sim.size(); ++i) {
+    if (sim.node_groups()[i] != 0) continue;  // boundary groups keep their prescribed positions
+    const double arg = w.k[0] * x0[3 * i] + w.k[1] * x0[3 * i + 1] + w.k[2] * x0[3 * i + 2] + w.phase;
+    for (std::size_t d = 0; d < 3; ++d) x[3 * i + d] = x0[3 * i + d] + w.a[d] * std::sin(arg);
+  }
 }
 
 }  // namespace
@@ -140,8 +204,13 @@ RunPlan plan_from_config(const Config& cfg) {
     const std::string t = "precrack." + name;
     cracks.push_back({vec3(cfg, t + ".origin"), vec3(cfg, t + ".u"), vec3(cfg, t + ".w")});
   }
+  read_stress_output(cfg, body, plan);
+  read_static(cfg, plan);
+  const Wave wave = read_wave(cfg);
   cfg.reject_unknown();
   plan.sim = std::make_unique<Simulation>(std::move(body), std::move(model), o);
+  if (plan.static_solve) check_static(*plan.sim);
+  if (wave.on) apply_wave(wave, *plan.sim);
   for (const auto& c : cracks) precrack(plan.sim->bonds(), plan.sim->body(), c[0].data(), c[1].data(), c[2].data());
   if (!plan.restart_path.empty()) {
     plan.inputs.push_back(plan.restart_path);
@@ -158,15 +227,131 @@ RunPlan plan_from_config(const Config& cfg) {
   return plan;
 }
 
-void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
+namespace {
+
+// The PD stress field frames of a run, written in the layout of density.h5 (docs/schemas/pd.md).
+struct StressFieldFrames {
+  std::vector<std::int64_t> step;
+  std::vector<double> time;
+  std::vector<std::vector<double>> piola;  // per frame: 9 per point, pressure units
+  void add(const RunPlan& plan) {
+    const Simulation& sim = *plan.sim;
+    const PairForces pf = sim.pair_forces();
+    std::vector<double> f = stress_field_grid(pf, sim.body().x.data(), sim.body().volume.data(), plan.stress_grid,
+                                              *plan.stress_kernel, plan.stress_grid_normalize);
+    for (double& v : f) v *= sim.units().nktv2p;
+    step.push_back(sim.step_count());
+    time.push_back(sim.time());
+    piola.push_back(std::move(f));
+  }
+};
+
+std::vector<double> sym_fields(const std::vector<double>& p9) {
+  const std::size_t P = p9.size() / 9;
+  std::vector<double> s(6 * P);
+  for (std::size_t q = 0; q < P; ++q) {
+    const auto a = sym6(&p9[9 * q]);
+    std::copy(a.begin(), a.end(), s.begin() + static_cast<std::ptrdiff_t>(6 * q));
+  }
+  return s;
+}
+
+void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const std::filesystem::path& path, const io::Provenance& prov) {
+  const Simulation& sim = *plan.sim;
+  const UnitSystem& u = sim.units();
+  const StressGrid& g = plan.stress_grid;
+  const auto f = h5::File::create(path);
+  const h5::Group& root = f.root();
+  root.set_attr("schema_version", static_cast<std::int64_t>(1));
+  root.set_attr("creator", std::string("cg-pd"));
+  root.set_attr("units", sim.body().units);
+  const auto par = root.create("parameters");
+  par.write_string("units", sim.body().units);
+  par.write_string("kernel", plan.stress_kernel->describe());
+  par.write_string("normalization", plan.stress_grid_normalize ? "grid" : "analytic");
+  par.write_string("potential", sim.model().describe());
+  par.write_string("field", "peridynamic stress nu (Lehoucq-Silling force flux) of the model's bond forces, reference configuration");
+  par.write_scalar<std::int64_t>("dimension", sim.body().dimension);
+  const auto bx = root.create("box");
+  bx.write("edges", std::vector<double>{g.box.len[0], 0, 0, 0, g.box.len[1], 0, 0, 0, g.box.len[2]}, {3, 3}, u.unit(Dim::length));
+  bx.write("offset", std::vector<double>(g.box.lo.begin(), g.box.lo.end()), {3}, u.unit(Dim::length));
+  bx.write("periodic", std::vector<std::uint8_t>{g.box.periodic[0], g.box.periodic[1], g.box.periodic[2]}, {3});
+  const auto gr = root.create("grid");
+  gr.write("shape", std::vector<std::int32_t>{g.shape[0], g.shape[1], g.shape[2]}, {3});
+  gr.set_attr("layout", std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
+  std::vector<double> pts(3 * g.size());
+  for (std::size_t q = 0; q < g.size(); ++q) {
+    const auto x = g.point(q);
+    std::copy(x.begin(), x.end(), pts.begin() + static_cast<std::ptrdiff_t>(3 * q));
+  }
+  const std::vector<hsize_t> lead{static_cast<hsize_t>(g.shape[0]), static_cast<hsize_t>(g.shape[1]), static_cast<hsize_t>(g.shape[2])};
+  auto dims = [&](hsize_t c, bool frames) {
+    std::vector<hsize_t> d = lead;
+    if (frames) d.insert(d.begin(), static_cast<hsize_t>(fr.piola.size()));
+    d.push_back(c);
+    return d;
+  };
+  gr.write("points", pts, dims(3, false), u.unit(Dim::length));
+  const auto fl = root.create("fields");
+  fl.write("stress", sym_fields(fr.piola.back()), dims(6, false), u.unit(Dim::pressure));
+  fl.write("stress_piola", fr.piola.back(), dims(9, false), u.unit(Dim::pressure));
+  const auto fg = root.create("frames/fields");
+  std::vector<double> all6, all9;
+  for (const auto& p : fr.piola) {
+    const auto s6 = sym_fields(p);
+    all6.insert(all6.end(), s6.begin(), s6.end());
+    all9.insert(all9.end(), p.begin(), p.end());
+  }
+  fg.write("stress", all6, dims(6, true), u.unit(Dim::pressure));
+  fg.write("stress_piola", all9, dims(9, true), u.unit(Dim::pressure));
+  const auto fo = root.open("frames");
+  fo.write("step", fr.step);
+  fo.write("time", fr.time, {static_cast<hsize_t>(fr.time.size())}, u.unit(Dim::time));
+  io::write_provenance(root, prov);
+}
+
+// [static]: FIRE to equilibrium, then the final thermo row and frame.
+template <class Row, class FrameFn>
+void solve_static(RunPlan& plan, const Row& row, const FrameFn& frame) {
   Simulation& sim = *plan.sim;
-  const Body& b = sim.body();
-  const std::size_t n = b.nodes();
-  for (const auto& f : plan.inputs) prov.add_input(f);
-  // Output order: ascending node id.
-  std::vector<std::size_t> order(n);
+  const StaticResult r = minimize_fire(sim, plan.static_options);
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << "cg-pd: static (FIRE): " << r.iterations << " iterations, largest free-node force density " << r.max_force
+      << " (tolerance " << r.tolerance << ")";
+  if (!r.converged)
+    throw Error(msg.str() + ": not converged within static.max_iterations = " + std::to_string(plan.static_options.max_iterations));
+  info(msg.str());
+  const ThermoRow t = sim.thermo();
+  if (!std::isfinite(t.total)) throw Error("static: the energy at the minimum is not finite");
+  row(t);
+  frame(t);
+}
+
+// Node stress in output order (9 per node).
+std::vector<double> ordered_node_stress(const Simulation& sim, const std::vector<std::size_t>& order) {
+  const std::vector<double> s = sim.node_stress();
+  std::vector<double> o(9 * order.size());
+  for (std::size_t k = 0; k < order.size(); ++k)
+    std::copy(s.begin() + static_cast<std::ptrdiff_t>(9 * order[k]), s.begin() + static_cast<std::ptrdiff_t>(9 * order[k] + 9),
+              o.begin() + static_cast<std::ptrdiff_t>(9 * k));
+  return o;
+}
+
+}  // namespace
+
+namespace {
+
+// Output order: ascending node id.
+std::vector<std::size_t> output_order(const Body& b) {
+  std::vector<std::size_t> order(b.nodes());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
+  return order;
+}
+
+TrajectoryMeta trajectory_meta(const Simulation& sim, const io::Provenance& prov, const std::vector<std::size_t>& order) {
+  const Body& b = sim.body();
   TrajectoryMeta meta;
   meta.units = b.units;
   meta.dimension = b.dimension;
@@ -178,137 +363,210 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     meta.species.push_back(b.type(i));
     meta.mass.push_back(b.mass[i]);
   }
-  io::AtomicOutput out(trajectory);
-  std::unique_ptr<io::AtomicOutput> thermo_out, ckpt_out;
-  std::ofstream csv;
-  if (!plan.thermo_path.empty()) {
-    thermo_out = std::make_unique<io::AtomicOutput>(plan.thermo_path);
-    csv.open(thermo_out->temp_path());
-    csv << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-           "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke,barostat_energy";
-    for (const auto& bc : sim.options().boundaries) csv << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
-    csv << '\n';
-    csv.precision(17);
-  }
+  return meta;
+}
+
+io::H5mdOptions trajectory_options(const RunPlan& plan) {
   io::H5mdOptions ho;
   ho.creator = "cg-pd";
   ho.extra_observables = {"broken_bonds"};
   ho.extra_particle["damage"] = {1, Dim::none};
+  if (plan.node_stress) ho.extra_particle["stress"] = {9, Dim::pressure};
+  return ho;
+}
+
+// The thermo CSV (output.thermo), written to its atomic file's temporary path.
+class ThermoCsv {
+ public:
+  ThermoCsv(const std::string& path, const Options& opt) {
+    if (path.empty()) return;
+    path_ = path;
+    out_ = std::make_unique<io::AtomicOutput>(path);
+    csv_.open(out_->temp_path());
+    csv_ << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
+            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke,barostat_energy";
+    for (const auto& bc : opt.boundaries) csv_ << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
+    csv_ << '\n';
+    csv_.precision(17);
+  }
+  void row(const ThermoRow& t) {
+    if (!csv_.is_open()) return;
+    csv_ << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature << ','
+         << t.pressure;
+    for (double s : t.stress) csv_ << ',' << s;
+    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ',' << t.barostat_energy;
+    for (const auto& g : t.group_force) csv_ << ',' << g[0] << ',' << g[1] << ',' << g[2];
+    csv_ << '\n';
+  }
+  void close() {
+    if (!csv_.is_open()) return;
+    csv_.close();
+    if (!csv_) throw Error(path_ + ": write failed");
+  }
+  void commit() {
+    if (out_) out_->commit();
+  }
+
+ private:
+  std::string path_;
+  std::unique_ptr<io::AtomicOutput> out_;
+  std::ofstream csv_;
+};
+
+// Positions wrapped into the periodic box (with image counts), velocities, in output order;
+// non-periodic directions get the bounding box of the current positions.
+Frame node_frame(const Simulation& sim, const std::vector<std::size_t>& order) {
+  const std::size_t n = order.size();
+  Frame f;
+  f.step = sim.step_count();
+  f.time = sim.time();
+  f.box = sim.box();
+  f.x.assign(3 * n, {});
+  f.v.assign(3 * n, {});
+  f.image.assign(3 * n, {});
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::size_t i = order[k];
+      double x = sim.x()[3 * i + c];
+      int img = 0;
+      if (f.box.periodic[c]) {
+        img = static_cast<int>(std::floor((x - f.box.lo[c]) / f.box.len[c]));
+        x -= img * f.box.len[c];
+      }
+      f.x[3 * k + c] = x;
+      f.v[3 * k + c] = sim.v()[3 * i + c];
+      f.image[3 * k + c] = img;
+    }
+  for (std::size_t c = 0; c < 3; ++c) {
+    if (f.box.periodic[c]) continue;
+    double lo = 1e300, hi = -1e300;
+    for (std::size_t k = 0; k < n; ++k) { lo = std::min(lo, f.x[3 * k + c]); hi = std::max(hi, f.x[3 * k + c]); }
+    f.box.lo[c] = lo;
+    f.box.len[c] = std::max(hi - lo, sim.body().lattice_spacing);
+  }
+  return f;
+}
+
+void frame_thermo(Frame& f, const ThermoRow& t) {
+  f.has_thermo = true;
+  f.thermo.temperature = t.temperature;
+  f.thermo.kinetic_energy = t.kinetic;
+  f.thermo.potential_energy = t.potential;
+  f.thermo.pressure = t.pressure;
+  for (std::size_t c = 0; c < 6; ++c) f.thermo.pressure_tensor[c] = -t.stress[c];
+}
+
+// One trajectory frame (and stress field frame) of the current state.
+struct FrameWriter {
+  const RunPlan& plan;
+  const std::vector<std::size_t>& order;
+  io::H5mdWriter& w;
+  StressFieldFrames* fields;  // null: no output.stress_field
+  void operator()(const ThermoRow& t) const {
+    const Simulation& sim = *plan.sim;
+    Frame f = node_frame(sim, order);
+    frame_thermo(f, t);
+    const auto dmg = sim.damage();
+    std::vector<double> d(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) d[k] = dmg[order[k]];
+    std::map<std::string, std::vector<double>> per_node{{"damage", d}};
+    if (plan.node_stress) per_node["stress"] = ordered_node_stress(sim, order);
+    w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, per_node);
+    if (fields) fields->add(plan);
+  }
+};
+
+void report_performance(const RunPlan& plan, double seconds, double cpu_seconds) {
+  const Simulation& sim = *plan.sim;
+  const std::size_t n = sim.size();
+  // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
+  const double nnz = static_cast<double>(sim.bonds().directed());
+  const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, "
+      << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+      << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
+      << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size()
+      << " bonds stored once, " << bond_bytes / static_cast<double>(sim.bonds().size())
+      << " bytes per bond (model data included); contact list built " << sim.contacts().builds() << " times";
+  info(msg.str());
+}
+
+void write_checkpoint_now(const RunPlan& plan) {
+  io::AtomicOutput c(plan.checkpoint_path);
+  plan.sim->write_checkpoint(c.temp_path());
+  c.commit();
+}
+
+// run.steps of dynamics: thermo rows every thermo_every steps, frames every dump_every, periodic
+// checkpoints, and the final row and frame.
+void run_dynamics(const RunPlan& plan, ThermoCsv& csv, const FrameWriter& frame) {
+  Simulation& sim = *plan.sim;
+  Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
+  double seconds = 0;
+  // CPU time over the whole loop (std::clock is a system call, ~1.4 us: not per step).
+  const std::clock_t c_loop = std::clock();
+  for (std::int64_t s = 1; s <= plan.steps; ++s) {
+    const auto t_a = std::chrono::steady_clock::now();
+    sim.step();
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
+    bar.tick();
+    const bool last = s == plan.steps;
+    const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
+    const bool dump = last || (plan.dump_every > 0 && sim.step_count() % plan.dump_every == 0);
+    if (th || dump) {
+      const ThermoRow t = sim.thermo();
+      if (!std::isfinite(t.total)) throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
+      if (th) csv.row(t);
+      if (dump) frame(t);
+    }
+    if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 && !last)
+      write_checkpoint_now(plan);
+  }
+  const double cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
+  bar.done();
+  report_performance(plan, seconds, cpu_seconds);
+}
+
+// The final checkpoint (output.checkpoint) with the run's provenance, to its temporary path.
+std::unique_ptr<io::AtomicOutput> final_checkpoint(const RunPlan& plan, const io::Provenance& prov) {
+  if (plan.checkpoint_path.empty()) return nullptr;
+  auto out = std::make_unique<io::AtomicOutput>(plan.checkpoint_path);
+  plan.sim->write_checkpoint(out->temp_path());
+  const h5::File f = h5::File::open_rw(out->temp_path());
+  io::write_provenance(f.root(), prov);
+  return out;
+}
+
+}  // namespace
+
+void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provenance prov) {
+  Simulation& sim = *plan.sim;
+  for (const auto& f : plan.inputs) prov.add_input(f);
+  const std::vector<std::size_t> order = output_order(sim.body());
+  io::AtomicOutput out(trajectory);
+  ThermoCsv csv(plan.thermo_path, sim.options());
+  StressFieldFrames field_frames;
+  std::unique_ptr<io::AtomicOutput> field_out;
+  if (!plan.stress_field_path.empty()) field_out = std::make_unique<io::AtomicOutput>(plan.stress_field_path);
   {
-    io::H5mdWriter w(out.temp_path(), meta, ho);
-    auto frame = [&](const ThermoRow& t) {
-      Frame f;
-      f.step = sim.step_count();
-      f.time = sim.time();
-      f.box = sim.box();
-      f.x.assign(3 * n, {});
-      f.v.assign(3 * n, {});
-      f.image.assign(3 * n, {});
-      const auto dmg = sim.damage();
-      std::vector<double> d(n);
-      for (std::size_t k = 0; k < n; ++k) {
-        const std::size_t i = order[k];
-        d[k] = dmg[i];
-        for (std::size_t c = 0; c < 3; ++c) {
-          double x = sim.x()[3 * i + c];
-          int img = 0;
-          if (f.box.periodic[c]) {
-            img = static_cast<int>(std::floor((x - f.box.lo[c]) / f.box.len[c]));
-            x -= img * f.box.len[c];
-          }
-          f.x[3 * k + c] = x;
-          f.v[3 * k + c] = sim.v()[3 * i + c];
-          f.image[3 * k + c] = img;
-        }
-      }
-      if (!f.box.periodic[0] || !f.box.periodic[1] || !f.box.periodic[2]) {
-        // non-periodic directions: bounding box of the current positions
-        for (std::size_t c = 0; c < 3; ++c) {
-          if (f.box.periodic[c]) continue;
-          double lo = 1e300, hi = -1e300;
-          for (std::size_t k = 0; k < n; ++k) { lo = std::min(lo, f.x[3 * k + c]); hi = std::max(hi, f.x[3 * k + c]); }
-          f.box.lo[c] = lo;
-          f.box.len[c] = std::max(hi - lo, b.lattice_spacing);
-        }
-      }
-      f.has_thermo = true;
-      f.thermo.temperature = t.temperature;
-      f.thermo.kinetic_energy = t.kinetic;
-      f.thermo.potential_energy = t.potential;
-      f.thermo.pressure = t.pressure;
-      for (std::size_t c = 0; c < 6; ++c) f.thermo.pressure_tensor[c] = -t.stress[c];
-      w.append(f, {{"broken_bonds", static_cast<double>(t.broken_bonds)}}, {{"damage", d}});
-    };
-    auto row = [&](const ThermoRow& t) {
-      if (!csv.is_open()) return;
-      csv << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
-          << ',' << t.pressure;
-      for (double s : t.stress) csv << ',' << s;
-      csv << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ',' << t.barostat_energy;
-      for (const auto& g : t.group_force) csv << ',' << g[0] << ',' << g[1] << ',' << g[2];
-      csv << '\n';
-    };
+    io::H5mdWriter w(out.temp_path(), trajectory_meta(sim, prov, order), trajectory_options(plan));
+    const FrameWriter frame{plan, order, w, field_out ? &field_frames : nullptr};
     if (plan.restart_path.empty()) sim.setup();
-    ThermoRow t0 = sim.thermo();
-    row(t0);
+    const ThermoRow t0 = sim.thermo();
+    csv.row(t0);
     frame(t0);
-    Progress bar("cg-pd", static_cast<std::size_t>(plan.steps));
-    double seconds = 0, cpu_seconds = 0;
-    const std::int64_t start = sim.step_count();
-    // CPU time over the whole loop (std::clock is a system call, ~1.4 us: not per step).
-    const std::clock_t c_loop = std::clock();
-    for (std::int64_t s = 1; s <= plan.steps; ++s) {
-      const auto t_a = std::chrono::steady_clock::now();
-      sim.step();
-      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_a).count();
-      bar.tick();
-      const bool last = s == plan.steps;
-      const bool th = (sim.step_count() % plan.thermo_every == 0) || last;
-      const bool dump = last || (plan.dump_every > 0 && sim.step_count() % plan.dump_every == 0);
-      if (th || dump) {
-        const ThermoRow t = sim.thermo();
-        if (!std::isfinite(t.total)) throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
-        if (th) row(t);
-        if (dump) frame(t);
-      }
-      if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 && !last) {
-        io::AtomicOutput c(plan.checkpoint_path);
-        sim.write_checkpoint(c.temp_path());
-        c.commit();
-      }
-    }
-    (void)start;
-    cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
-    bar.done();
-    {
-      // LAMMPS counts directed bonds (i->j and j->i); cg-pd stores and evaluates each bond once.
-      const double nnz = static_cast<double>(sim.bonds().directed());
-      const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
-      std::ostringstream msg;
-      msg.precision(4);
-      msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, " << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
-          << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
-          << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
-          << bond_bytes / static_cast<double>(sim.bonds().size()) << " bytes per bond (model data included); contact list built "
-          << sim.contacts().builds() << " times";
-      info(msg.str());
-    }
+    if (plan.static_solve) solve_static(plan, [&](const ThermoRow& t) { csv.row(t); }, frame);
+    else run_dynamics(plan, csv, frame);
     w.finish(prov);
   }
-  if (!plan.checkpoint_path.empty()) {
-    ckpt_out = std::make_unique<io::AtomicOutput>(plan.checkpoint_path);
-    sim.write_checkpoint(ckpt_out->temp_path());
-    {
-      const h5::File f = h5::File::open_rw(ckpt_out->temp_path());
-      io::write_provenance(f.root(), prov);
-    }
-  }
-  if (csv.is_open()) {
-    csv.close();
-    if (!csv) throw Error(plan.thermo_path + ": write failed");
-  }
+  if (field_out) write_stress_field(plan, field_frames, field_out->temp_path(), prov);
+  const auto ckpt_out = final_checkpoint(plan, prov);
+  csv.close();
   out.commit();
-  if (thermo_out) thermo_out->commit();
+  csv.commit();
+  if (field_out) field_out->commit();
   if (ckpt_out) ckpt_out->commit();
 }
 

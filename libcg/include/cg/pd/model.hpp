@@ -7,6 +7,8 @@
 //   stretch s = (r - r0)/r0, micropotential w = r0 int_0^s f ds', W_i = 1/2 sum_j w V_j beta.
 //   PMB: f = c s (c force/length^6, c = 18K/(pi delta^4)); table: f(s) tabulated per bond family;
 //   linear: f_i = -sum_j c (xi_hat . (u_i - u_j))/r0 xi_hat V_j beta  (linearized PMB, xi_hat reference).
+//     u_i - u_j = (y_i - y_j + n L) - (x0_i - x0_j + n L0), n the bond's reference image, L the
+//     current box (L0 at setup): harmonic for any displacement, affine under stretch_box.
 //   pmb_bond: f = c_ij s with c_ij = xi.C xi/|xi| from the body's micromodulus tensor (the central
 //     projection of a body's bonds: drops their transverse stiffness and reference force).
 // Tensor bonds of a body (linear_tensor, the body's own linearized bonds, body.h5 /bonds):
@@ -36,6 +38,7 @@
 #include "cg/core/config.hpp"
 #include "cg/pd/bonds.hpp"
 #include "cg/pd/contact.hpp"
+#include "cg/pd/stress.hpp"
 
 namespace cg::pd {
 
@@ -113,6 +116,11 @@ class Model {
   virtual bool bond_loop_contact() const { return false; }
   // k_i = sum_j C_ij V_j beta (C = c/|xi|: the stiffness of node i per unit volume), all nodes, for dt.
   virtual void node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const;
+  // The bond forces at in.x as pairwise forces (cg/pd/stress.hpp: g_IJ on I per unit V_I V_J,
+  // reference vector xi_IJ), for the stress tensor: sum over the pairs of V_J g (node I) and
+  // -V_I g (node J) is the force density compute() gives without contact. Broken bonds are left
+  // out. `reference` is the periodicity of the reference configuration (the body's box).
+  virtual void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& reference, PairForces& out) const = 0;
   // Parameters as "key=value" text for provenance and LAMMPS export.
   virtual std::string describe() const = 0;
 };
