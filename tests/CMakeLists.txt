@@ -30,6 +30,9 @@ add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
 
+# Fuzz targets: replayed over their corpus here (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)
+
 # The Makefile workflows on reduced sizes (label "workflow": ctest -L workflow runs them alone,
 # -LE workflow skips them). Each runs make -j2, so they run one at a time.
 set(CG_WORKFLOW_CASES default chain1d fcc-lj cu-eam peri-projectile stress-fields)

@@ -121,7 +121,13 @@ MdSpec parse_md_spec(const Config& c) {
     const auto rep = c.get_ints("lattice.replicate", Range::at_least(0));
     if (rep.size() != (s.is_chain() ? 1u : 3u))
       c.fail("lattice.replicate", s.is_chain() ? "a chain takes one count: [N]" : "expected three counts [nx, ny, nz]");
-    for (std::size_t i = 0; i < rep.size(); ++i) s.replicate[i] = rep[i];
+    double atoms = s.basis_size();
+    for (std::size_t i = 0; i < rep.size(); ++i) {
+      s.replicate[i] = rep[i];
+      atoms *= static_cast<double>(rep[i]);
+    }
+    if (atoms > 2147483647.0)  // LAMMPS' atom ids (tagint) are 32-bit in the OS build
+      c.fail("lattice.replicate", "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
     if (s.natoms() == 0) c.fail("lattice.replicate", "the system has zero atoms");
     if (s.is_chain() && s.replicate[0] < 3) c.fail("lattice.replicate", "a periodic chain needs at least 3 atoms");
     if (c.has("lattice.basis_types")) {
@@ -189,6 +195,7 @@ MdSpec parse_md_spec(const Config& c) {
   if (s.production_steps % s.sample_every != 0)
     c.fail("run.sample_every", "must divide run.production_steps (" + std::to_string(s.production_steps) + ")");
   s.seed = c.get_int("run.seed", 12345, Range::between(1, 900000000));
+  s.forces = c.get_bool("run.forces", false);
   const char* names[6] = {"xx", "yy", "zz", "xy", "xz", "yz"};
   for (int i = 0; i < 6; ++i) {
     s.strain[i] = c.get_double(std::string("strain.") + names[i], 0.0, Range::between(-0.5, 0.5));

@@ -436,13 +436,14 @@ class LinearPmb final : public BondBasedModel {
         const double fi = g * in.vol[j], fj = g * in.vol[i];
         out.f[3 * i] += dx * fi; out.f[3 * i + 1] += dy * fi; out.f[3 * i + 2] += dz * fi;
         out.f[3 * j] -= dx * fj; out.f[3 * j + 1] -= dy * fj; out.f[3 * j + 2] -= dz * fj;
+        const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
+        out.virial[0] += vv * dx * yx; out.virial[1] += vv * dy * yy; out.virial[2] += vv * dz * yz;
+        out.virial[3] += 0.5 * vv * (dx * yy + dy * yx); out.virial[4] += 0.5 * vv * (dx * yz + dz * yx);
+        out.virial[5] += 0.5 * vv * (dy * yz + dz * yy);
         if (en) {
           const double w = 0.5 * 0.5 * c_ * s * s * r0 * beta;
           out.energy[i] += w * in.vol[j];
           out.energy[j] += w * in.vol[i];
-          const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
-          out.virial[0] += vv * dx * dx; out.virial[1] += vv * dy * dy; out.virial[2] += vv * dz * dz;
-          out.virial[3] += vv * dx * dy; out.virial[4] += vv * dx * dz; out.virial[5] += vv * dy * dz;
         }
       }
     }

@@ -150,13 +150,13 @@ RunPlan plan_from_config(const Config& cfg) {
   plan.checkpoint_every = cfg.get_int("run.checkpoint_every", 0, Range::nonnegative());
   // A body of a temperature is run at it (Langevin) unless an ensemble is named.
   const double body_T = body.temperature;
-  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph"}, body_T > 0 ? "langevin" : "nve");
-  if (o.ensemble == "langevin") {
+  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph", "npt"}, body_T > 0 ? "langevin" : "nve");
+  if (o.langevin()) {
     o.temperature = body_T > 0 ? cfg.get_double("run.temperature", body_T, Range::nonnegative())
                                : cfg.get_double("run.temperature", Range::nonnegative());
     o.tau = cfg.has("run.tau") || !auto_dt ? cfg.get_double("run.tau", Range::positive()) : 0.0;  // auto: 100 dt
   }
-  if (o.ensemble == "nph") {
+  if (o.barostat()) {
     o.pressure = cfg.get_double("run.pressure");
     o.piston_mass = cfg.get_double("run.piston_mass", Range::positive());
   }
@@ -220,7 +220,7 @@ RunPlan plan_from_config(const Config& cfg) {
   if (auto_dt) {
     plan.sim->set_time_step(0.2 * dtc);
     info("cg-pd: run.dt = " + fmt(0.2 * dtc) + " (default: 0.2 x the stable step estimate)" +
-         (o.ensemble == "langevin" && !cfg.has("run.tau") ? ", run.tau = 100 dt" : ""));
+         (o.langevin() && !cfg.has("run.tau") ? ", run.tau = 100 dt" : ""));
   } else if (o.dt > dtc) {
     warn("run.dt = " + fmt(o.dt) + " exceeds the stable step estimate " + fmt(dtc) + " (Silling-Askari)");
   }
@@ -384,7 +384,7 @@ class ThermoCsv {
     out_ = std::make_unique<io::AtomicOutput>(path);
     csv_.open(out_->temp_path());
     csv_ << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke";
+            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke,barostat_energy";
     for (const auto& bc : opt.boundaries) csv_ << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
     csv_ << '\n';
     csv_.precision(17);
@@ -394,7 +394,7 @@ class ThermoCsv {
     csv_ << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature << ','
          << t.pressure;
     for (double s : t.stress) csv_ << ',' << s;
-    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke;
+    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ',' << t.barostat_energy;
     for (const auto& g : t.group_force) csv_ << ',' << g[0] << ',' << g[1] << ',' << g[2];
     csv_ << '\n';
   }

@@ -29,6 +29,7 @@ struct Frame {
   Box box;
   std::vector<double> x;            // 3N, in id order
   std::vector<double> v;            // 3N or empty
+  std::vector<double> f;            // 3N per-atom forces [E/L] or empty (H5MD /particles/<g>/force)
   std::vector<std::int32_t> image;  // 3N or empty
   bool has_thermo = false;
   Thermo thermo;
@@ -50,5 +51,14 @@ struct TrajectoryMeta {
   std::string potential;              // the potential as a TOML table (used by later stages)
   std::size_t natoms() const { return id.size(); }
 };
+
+// The checks every trajectory reader applies where the data enters (throw cg::Error naming
+// `where`, the frame, step and atom id, and the value):
+// check_meta: ids ascending and unique, types >= 1, masses positive and finite (when given),
+// timestep finite and >= 0, dimension 1..3.
+void check_meta(const TrajectoryMeta& m, const std::string& where);
+// check_frame: the box (Box::check), time finite, positions and velocities finite, image flags
+// within +-2^30; `index` is the frame's position in its file.
+void check_frame(const Frame& f, const TrajectoryMeta& m, std::size_t index, const std::string& where);
 
 }  // namespace cg
