@@ -437,6 +437,8 @@ class LinearPmb final : public BondBasedModel {
         out.f[3 * i] += dx * fi; out.f[3 * i + 1] += dy * fi; out.f[3 * i + 2] += dz * fi;
         out.f[3 * j] -= dx * fj; out.f[3 * j + 1] -= dy * fj; out.f[3 * j + 2] -= dz * fj;
         const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
+        // virial sum F_i (x) y with y the current bond vector: the strain derivative of the energy
+        const double yx = cur[0], yy = cur[1], yz = cur[2];
         out.virial[0] += vv * dx * yx; out.virial[1] += vv * dy * yy; out.virial[2] += vv * dz * yz;
         out.virial[3] += 0.5 * vv * (dx * yy + dy * yx); out.virial[4] += 0.5 * vv * (dx * yz + dz * yx);
         out.virial[5] += 0.5 * vv * (dy * yz + dz * yy);
