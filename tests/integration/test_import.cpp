@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <string>
 
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
@@ -18,10 +19,8 @@ namespace {
 
 std::string bin(const std::string& tool) { return t::tool(tool).string(); }
 
-// The plain LAMMPS run: 108 Cu atoms (Cu_u3, the file's mass), Nose-Hoover at 300 K with zero
-// total momentum, a frame and a thermo row every 25 steps, full precision.
-void lammps_run(const t::TempDir& d) {
-  d.write("in.cu", R"(units metal
+// The system both plain LAMMPS runs start from: 108 Cu atoms (Cu_u3), Nose-Hoover at 300 K.
+const std::string kCuSystem = R"(units metal
 atom_style atomic
 boundary p p p
 lattice fcc 3.615
@@ -34,7 +33,12 @@ pair_coeff * * Cu_u3.eam
 velocity all create 600 4928 mom yes rot yes dist gaussian
 fix 1 all nvt temp 300 300 0.1
 timestep 0.002
-thermo_style custom step pxx pyy pzz pxy pxz pyz
+)";
+
+// The plain LAMMPS run: 108 Cu atoms (Cu_u3, the file's mass), Nose-Hoover at 300 K with zero
+// total momentum, a frame and a thermo row every 25 steps, full precision.
+void lammps_run(const t::TempDir& d) {
+  d.write("in.cu", kCuSystem + R"(thermo_style custom step pxx pyy pzz pxy pxz pyz
 thermo_modify format float %.17g
 thermo 25
 dump 1 all custom 25 dump.cu id type x y z vx vy vz ix iy iz
@@ -140,20 +144,7 @@ TEST(Import, PotentialFromConfigOrInputFileAndBadInput) {
 // tdep model fits them ("trajectory" forces), reporting the run's temperature.
 TEST(Import, DumpForcesAreStoredAndFitByTdep) {
   t::TempDir d;
-  d.write("in.cu", R"(units metal
-atom_style atomic
-boundary p p p
-lattice fcc 3.615
-region box block 0 3 0 3 0 3
-create_box 1 box
-create_atoms 1 box
-mass 1 63.55
-pair_style eam
-pair_coeff * * Cu_u3.eam
-velocity all create 600 4928 mom yes rot yes dist gaussian
-fix 1 all nvt temp 300 300 0.1
-timestep 0.002
-thermo 10
+  d.write("in.cu", kCuSystem + R"(thermo 10
 run 500
 dump 1 all custom 20 dump.cu id type x y z vx vy vz fx fy fz ix iy iz
 dump_modify 1 format float %.17g sort id
