@@ -53,8 +53,9 @@ std::size_t bond_bytes(const Body& b) {
 }  // namespace
 
 static void ConstructionScalesWithAtomsTimesPartners() {
-  std::printf("bench,sizes,sizeof(FamilyBond)=%zu,bond_arrays_per_bond=%zu\n", sizeof(FamilyBond),
-              sizeof(std::int32_t) + 3 * sizeof(double) + 3 * sizeof(double) + 9 * sizeof(double) + sizeof(std::int64_t));
+  std::printf(
+      "bench,sizes,sizeof(FamilyBond)=%zu,bond_arrays_per_bond=%zu\n", sizeof(FamilyBond),
+      sizeof(std::int32_t) + 3 * sizeof(double) + 3 * sizeof(double) + 9 * sizeof(double) + sizeof(std::int64_t));
   for (double rc : {1.7, 2.5}) {
     for (int n : {4, 6, 8, 10, 12}) {
       const AtomSet a = fcc(n, rc);
@@ -62,11 +63,12 @@ static void ConstructionScalesWithAtomsTimesPartners() {
       const Body b = build_body(a);
       const double t = seconds_since(t0);
       const double bonds = static_cast<double>(b.nbonds());
-      std::printf("bench,build,T=0,rc=%.1f,atoms=%zu,partners=%.1f,bonds=%zu,seconds=%.4f,ns_per_bond=%.1f,"
-                  "bytes_per_bond_bonds=%.1f,bytes_per_bond_family=%.1f\n",
-                  rc, a.natoms(), bonds / static_cast<double>(a.natoms()), b.nbonds(), t, 1e9 * t / bonds,
-                  static_cast<double>(bond_bytes(b)) / bonds,
-                  static_cast<double>(b.family.capacity() * sizeof(FamilyBond)) / bonds);
+      std::printf(
+          "bench,build,T=0,rc=%.1f,atoms=%zu,partners=%.1f,bonds=%zu,seconds=%.4f,ns_per_bond=%.1f,"
+          "bytes_per_bond_bonds=%.1f,bytes_per_bond_family=%.1f\n",
+          rc, a.natoms(), bonds / static_cast<double>(a.natoms()), b.nbonds(), t, 1e9 * t / bonds,
+          static_cast<double>(bond_bytes(b)) / bonds,
+          static_cast<double>(b.family.capacity() * sizeof(FamilyBond)) / bonds);
     }
   }
   // Thermal bodies: Gauss-Hermite quadrature (5^3 points per bond).
@@ -105,8 +107,9 @@ static void FftConvolution256() {
     const double tc = seconds_since(t0);
     double s1 = 0;
     for (double v : f) s1 += v;
-    std::printf("bench,fft,grid=%d^3,points=%zu,kernel_seconds=%.3f,convolution_seconds=%.3f,relative_sum_change=%.2e\n", n,
-                N, tk, tc, std::abs(s1 - s0) / s0);
+    std::printf(
+        "bench,fft,grid=%d^3,points=%zu,kernel_seconds=%.3f,convolution_seconds=%.3f,relative_sum_change=%.2e\n", n, N,
+        tk, tc, std::abs(s1 - s0) / s0);
   }
 }
 
@@ -175,17 +178,19 @@ static void ThermalBodyVsMdTrajectory() {
         a.covariance[9 * k + 3 * r + c] = s2[9 * k + 3 * r + c] / n - a.mean[3 * k + r] * a.mean[3 * k + c];
   }
   double msd = 0;
-  for (std::size_t k = 0; k < N; ++k) msd += (a.covariance[9 * k] + a.covariance[9 * k + 4] + a.covariance[9 * k + 8]) / N;
+  for (std::size_t k = 0; k < N; ++k)
+    msd += (a.covariance[9 * k] + a.covariance[9 * k + 4] + a.covariance[9 * k + 8]) / N;
   const Body b = build_body(a);
   AtomSet a0 = a;
   std::fill(a0.covariance.begin(), a0.covariance.end(), 0.0);
   BodyOptions o0;
   o0.horizon = b.horizon;
   const Body b0 = build_body(a0, o0);
-  std::printf("bench,thermal_vs_md,frames=%zu,atoms=%zu,mean_square_displacement=%.4g,U_body=%.6f,U_means_T0=%.6f,"
-              "MD_mean_PE=%.6f\n",
-              F - first, N, msd, homogeneous_energy(b, Eigen::Matrix3d::Identity()),
-              homogeneous_energy(b0, Eigen::Matrix3d::Identity()), pe / n);
+  std::printf(
+      "bench,thermal_vs_md,frames=%zu,atoms=%zu,mean_square_displacement=%.4g,U_body=%.6f,U_means_T0=%.6f,"
+      "MD_mean_PE=%.6f\n",
+      F - first, N, msd, homogeneous_energy(b, Eigen::Matrix3d::Identity()),
+      homogeneous_energy(b0, Eigen::Matrix3d::Identity()), pe / n);
 }
 
 int main(int argc, char** argv) {

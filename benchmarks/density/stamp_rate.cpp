@@ -6,10 +6,10 @@
 // Build: cmake --build build/release --target stamp_rate
 // Run: OMP_NUM_THREADS=2 build/release/benchmarks/stamp_rate traj.h5 [R_density=1.0] [R_stress=2.0]
 #include <algorithm>
-#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 
 #include "cg/density/fields.hpp"
 #include "cg/density/statistics.hpp"
@@ -44,14 +44,16 @@ int main(int argc, char** argv) {
   density::FieldComputer dens(density::Kernel(density::KernelType::quartic_sphere, Rd), g63, nullptr, u);
   density::FrameInput none{&f.box, &x, nullptr, &rd.meta().mass, &rd.meta().species};
   density::FrameInput withv{&f.box, &x, &f.v, &rd.meta().mass, &rd.meta().species};
-  std::printf("atoms %zu, threads %s\n", rd.meta().natoms(), std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default");
+  std::printf("atoms %zu, threads %s\n", rd.meta().natoms(),
+              std::getenv("OMP_NUM_THREADS") ? std::getenv("OMP_NUM_THREADS") : "default");
   std::printf("atom stamps/s, quartic R=%g, 63^3 grid, mass+number     : %.3g\n", Rd, best(dens, none, false));
   std::printf("atom stamps/s, quartic R=%g, 63^3 grid, all 12 channels : %.3g\n", Rd, best(dens, withv, false));
   {
     const double h = f.box.len[0] / 63 / 2;
-    density::FieldComputer hist(density::Kernel(density::KernelType::cell, 0, {h, f.box.len[1] / 126, f.box.len[2] / 126}), g63,
-                                nullptr, u);
-    std::printf("atom stamps/s, histogram (cell kernel = grid cell), 63^3, mass+number: %.3g\n", best(hist, none, false));
+    density::FieldComputer hist(
+        density::Kernel(density::KernelType::cell, 0, {h, f.box.len[1] / 126, f.box.len[2] / 126}), g63, nullptr, u);
+    std::printf("atom stamps/s, histogram (cell kernel = grid cell), 63^3, mass+number: %.3g\n",
+                best(hist, none, false));
   }
   auto pot = potential::make_potential_from_toml(rd.meta().potential, "traj");
   density::Sampling g32;

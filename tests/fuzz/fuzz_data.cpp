@@ -17,7 +17,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   cg::fuzz::guarded([&] {
     const auto info = cg::io::read_data_masses(file.path());
     for (const auto& [t, m] : info.masses)
-      if (t < 1 || !(m > 0) || !std::isfinite(m)) finding("accepted a mass that is not positive and finite, or a type < 1");
+      if (t < 1 || !(m > 0) || !std::isfinite(m))
+        finding("accepted a mass that is not positive and finite, or a type < 1");
   });
   cg::fuzz::guarded([&] {
     cg::body::Body b = cg::pd::read_lammps_peri_data(file.path(), "si");

@@ -13,7 +13,8 @@ namespace {
 void check(const cg::io::DumpFrame& df) {
   const auto& f = df.frame;
   const std::size_t n = df.id.size();
-  if (n == 0 || df.species.size() != n || f.x.size() != 3 * n || f.image.size() != 3 * n || (!f.v.empty() && f.v.size() != 3 * n))
+  if (n == 0 || df.species.size() != n || f.x.size() != 3 * n || f.image.size() != 3 * n ||
+      (!f.v.empty() && f.v.size() != 3 * n))
     finding("accepted frame with inconsistent array sizes");
   for (std::size_t k = 0; k < n; ++k) {
     if (k > 0 && df.id[k] <= df.id[k - 1]) finding("accepted frame with unsorted or repeated ids");
@@ -24,7 +25,8 @@ void check(const cg::io::DumpFrame& df) {
   for (double v : f.v)
     if (!std::isfinite(v)) finding("accepted frame with a non-finite velocity");
   for (int d = 0; d < 3; ++d)
-    if (!(f.box.len[d] > 0) || !std::isfinite(f.box.len[d]) || !std::isfinite(f.box.lo[d])) finding("accepted frame with a bad box");
+    if (!(f.box.len[d] > 0) || !std::isfinite(f.box.len[d]) || !std::isfinite(f.box.lo[d]))
+      finding("accepted frame with a bad box");
 }
 }  // namespace
 

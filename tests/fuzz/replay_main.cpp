@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) {
     std::vector<std::filesystem::path> files;
     std::error_code ec;
-    for (auto it = std::filesystem::recursive_directory_iterator(argv[a], ec); !ec && it != std::filesystem::recursive_directory_iterator(); ++it)
+    for (auto it = std::filesystem::recursive_directory_iterator(argv[a], ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); ++it)
       if (it->is_regular_file()) files.push_back(it->path());
     if (ec) {
       std::fprintf(stderr, "%s: %s\n", argv[a], ec.message().c_str());

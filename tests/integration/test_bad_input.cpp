@@ -28,9 +28,10 @@ const double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct Inputs {
   t::TempDir dir;
   Inputs() {
-    dir.write("md.toml", "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\nconstant = 1.5496\nreplicate = [4, 4, 4]\n"
-                         "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.01\n"
-                         "ensemble = \"langevin\"\nproduction_steps = 40\nsample_every = 10\n");
+    dir.write("md.toml",
+              "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\nconstant = 1.5496\nreplicate = [4, 4, 4]\n"
+              "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.01\n"
+              "ensemble = \"langevin\"\nproduction_steps = 40\nsample_every = 10\n");
     must({"cg-md", "-q", "-c", "md.toml", "-o", "traj.h5"});
     must({"cg-density", "traj.h5", "-q", "--set", "kernel.radius=2.0", "-o", "density.h5"});
     must({"cg-body", "density.h5", "-q", "-o", "body.h5"});
@@ -40,8 +41,10 @@ struct Inputs {
   }
   // `run_extra`: more [run] keys (e.g. restart = "ck.h5").
   static std::string pd_toml(const std::string& run_extra) {
-    return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [6, 6, 6]\n"
-           "periodic = \"xyz\"\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 1.5\n[run]\ndt = 0.01\nsteps = 20\n" +
+    return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [6, "
+           "6, 6]\n"
+           "periodic = \"xyz\"\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 1.5\n[run]\ndt = "
+           "0.01\nsteps = 20\n" +
            run_extra + "[output]\ncheckpoint = \"ck.h5\"\n";
   }
   void must(std::vector<std::string> argv) {
@@ -59,7 +62,8 @@ const Inputs& inputs() {
 
 // --- editing HDF5 files the way a corrupt or foreign writer would -----------------------------
 template <class T>
-void replace(const fs::path& file, const std::string& path, const std::vector<T>& data, const std::vector<hsize_t>& dims) {
+void replace(const fs::path& file, const std::string& path, const std::vector<T>& data,
+             const std::vector<hsize_t>& dims) {
   const auto f = cg::h5::File::open_rw(file);
   H5Ldelete(f.root().id(), path.c_str(), H5P_DEFAULT);
   f.root().write(path, data, dims);
@@ -92,7 +96,8 @@ void claim(const fs::path& file, const std::string& path, const std::vector<hsiz
   std::vector<hsize_t> chunk(dims.size(), 1);
   chunk.back() = dims.back();
   H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data());
-  const cg::h5::Id ds(H5Dcreate2(f.root().id(), path.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
+  const cg::h5::Id ds(
+      H5Dcreate2(f.root().id(), path.c_str(), H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
   ASSERT_TRUE(ds.valid());
 }
 
@@ -107,8 +112,10 @@ void truncate_file(const fs::path& file, double fraction) {
 }
 
 // --- text inputs ----------------------------------------------------------------------------------
-std::string dump_frame(long step, const std::string& atoms_header, const std::vector<std::string>& rows, const std::string& n = "") {
-  std::string s = "ITEM: TIMESTEP\n" + std::to_string(step) + "\nITEM: NUMBER OF ATOMS\n" + (n.empty() ? std::to_string(rows.size()) : n) +
+std::string dump_frame(long step, const std::string& atoms_header, const std::vector<std::string>& rows,
+                       const std::string& n = "") {
+  std::string s = "ITEM: TIMESTEP\n" + std::to_string(step) + "\nITEM: NUMBER OF ATOMS\n" +
+                  (n.empty() ? std::to_string(rows.size()) : n) +
                   "\nITEM: BOX BOUNDS pp pp pp\n0 4\n0 4\n0 4\nITEM: ATOMS " + atoms_header + "\n";
   for (const auto& r : rows) s += r + "\n";
   return s;
@@ -120,10 +127,12 @@ std::vector<std::string> rows_with(std::size_t k, const std::string& row) {
   return r;
 }
 const char* kData = "data\n\n4 atoms\n1 atom types\n\n0 4 xlo xhi\n0 4 ylo yhi\n0 4 zlo zhi\n\nMasses\n\n1 1.0\n\n";
-const char* kPeri = "peri\n\n4 atoms\n1 atom types\n\n0 4 xlo xhi\n0 4 ylo yhi\n0 4 zlo zhi\n\nAtoms # peri\n\n"
-                    "1 1 1.0 1.0 0.5 0.5 0.5\n2 1 1.0 1.0 1.5 0.5 0.5\n3 1 1.0 1.0 0.5 1.5 0.5\n4 1 1.0 1.0 0.5 0.5 1.5\n";
+const char* kPeri =
+    "peri\n\n4 atoms\n1 atom types\n\n0 4 xlo xhi\n0 4 ylo yhi\n0 4 zlo zhi\n\nAtoms # peri\n\n"
+    "1 1 1.0 1.0 0.5 0.5 0.5\n2 1 1.0 1.0 1.5 0.5 0.5\n3 1 1.0 1.0 0.5 1.5 0.5\n4 1 1.0 1.0 0.5 0.5 1.5\n";
 std::string peri_toml(const std::string& model = "c = 1.0\nhorizon = 1.5") {
-  return "units = \"lj\"\n[body]\nsource = \"lammps_data\"\nfile = \"body.data\"\nlattice_spacing = 1.0\n[model]\nname = \"pmb\"\n" +
+  return "units = \"lj\"\n[body]\nsource = \"lammps_data\"\nfile = \"body.data\"\nlattice_spacing = 1.0\n[model]\nname "
+         "= \"pmb\"\n" +
          model + "\n[run]\ndt = 0.01\nsteps = 5\n";
 }
 std::string replace_text(std::string s, const std::string& from, const std::string& to) {
@@ -134,26 +143,30 @@ std::string replace_text(std::string s, const std::string& from, const std::stri
 
 struct Case {
   std::string name;
-  std::vector<std::string> copy;                  // good inputs copied into the run's folder
-  std::function<void(const t::TempDir&)> make;    // the damage
-  std::vector<std::string> argv;                  // tool and arguments (run in that folder)
-  int status;                                     // 1 or 2
-  std::vector<std::string> needles;               // all in the error line
+  std::vector<std::string> copy;                // good inputs copied into the run's folder
+  std::function<void(const t::TempDir&)> make;  // the damage
+  std::vector<std::string> argv;                // tool and arguments (run in that folder)
+  int status;                                   // 1 or 2
+  std::vector<std::string> needles;             // all in the error line
 };
 
 std::vector<Case> corpus() {
   using D = const t::TempDir&;
   auto text = [](const std::string& file, const std::string& s) { return [=](D d) { d.write(file, s); }; };
   const std::vector<std::string> import = {"cg-md", "import", "in.dump", "--mass", "1=1.0", "-o", "out.h5"};
-  const std::vector<std::string> density = {"cg-density", "traj.h5", "-q", "--set", "kernel.radius=2.0", "-o", "out.h5"};
+  const std::vector<std::string> density = {"cg-density",        "traj.h5", "-q",    "--set",
+                                            "kernel.radius=2.0", "-o",      "out.h5"};
   const std::vector<std::string> body = {"cg-body", "density.h5", "-q", "-o", "out.h5"};
-  const std::vector<std::string> homogenize = {"cg-homogenize", "body.h5", "-q", "--set", "spacing=1.5496", "-o", "out.h5"};
+  const std::vector<std::string> homogenize = {"cg-homogenize",  "body.h5", "-q",    "--set",
+                                               "spacing=1.5496", "-o",      "out.h5"};
   const std::vector<std::string> rescale = {"cg-rescale", "hom.h5", "-q", "--set", "horizon=3.0", "-o", "out.h5"};
   const std::vector<std::string> pd = {"cg-pd", "-q", "-c", "run.toml", "-o", "out.h5"};
   const std::vector<std::string> md = {"cg-md", "-q", "-c", "spec.toml", "-o", "out.h5"};
-  const std::string md_spec = "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\ndensity = 1.0\nreplicate = [2, 2, 2]\n"
-                              "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.1\n";
-  const std::string pd_body = "units = \"lj\"\n[body]\nsource = \"body_h5\"\nfile = \"body.h5\"\n[run]\ndt = 0.001\nsteps = 5\n";
+  const std::string md_spec =
+      "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\ndensity = 1.0\nreplicate = [2, 2, 2]\n"
+      "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.1\n";
+  const std::string pd_body =
+      "units = \"lj\"\n[body]\nsource = \"body_h5\"\nfile = \"body.h5\"\n[run]\ndt = 0.001\nsteps = 5\n";
   std::vector<Case> c = {
       // LAMMPS dump text (cg-md import)
       {"dump: NaN position", {}, text("in.dump", dump_frame(0, "id type x y z", rows_with(1, "2 1 nan 0.5 0.5"))), import, 1,
@@ -354,8 +367,10 @@ TEST(BadInput, EveryCaseOneLineExitStatusNoOutputBoundedTimeAndMemory) {
 
 TEST(BadInputCorpus, HasAtLeastFortyCasesOverEveryTool) {
   std::set<std::string> tools;
-  for (const auto& c : corpus()) tools.insert(c.argv[0] + (c.argv.size() > 1 && c.argv[1] == "import" ? " import" : ""));
+  for (const auto& c : corpus())
+    tools.insert(c.argv[0] + (c.argv.size() > 1 && c.argv[1] == "import" ? " import" : ""));
   EXPECT_GE(corpus().size(), 40u);
-  for (const char* tool : {"cg-md", "cg-md import", "cg-density", "cg-body", "cg-homogenize", "cg-rescale", "cg-pd", "cg-dispersion", "cg-export"})
+  for (const char* tool : {"cg-md", "cg-md import", "cg-density", "cg-body", "cg-homogenize", "cg-rescale", "cg-pd",
+                           "cg-dispersion", "cg-export"})
     EXPECT_TRUE(tools.count(tool)) << tool << " has no case";
 }

@@ -41,8 +41,8 @@ struct Case {
     const std::string p = d.path().string() + "/";
     ok(run(bin("cg-md") + " -q -c " + p + "chain.toml -o " + p + "traj.h5"));
     ok(run(bin("cg-body") + " " + p + "traj.h5 -q --set frame=0 -o " + p + "body.h5"));
-    ok(run(bin("cg-homogenize") + " " + p + "body.h5 -q --set spacing=0.25 --set weighting.kind=cosine --set weighting.region=1.3 -o " + p +
-           "hom.h5"));
+    ok(run(bin("cg-homogenize") + " " + p +
+           "body.h5 -q --set spacing=0.25 --set weighting.kind=cosine --set weighting.region=1.3 -o " + p + "hom.h5"));
     ok(run(bin("cg-rescale") + " " + p + "hom.h5 -q --set horizon=2.0 -o " + p + "res.h5"));
     d.write("disp.toml", R"([path]
 lattice = "chain"
@@ -72,7 +72,8 @@ k_max = 1.0
     std::filesystem::create_directories(d / "out");
   }
   std::string cmd(const std::string& extra = "") const {
-    return bin("cg-dispersion") + " -c " + (d / "disp.toml").string() + " -o " + (d / "out/disp.csv").string() + " " + extra;
+    return bin("cg-dispersion") + " -c " + (d / "disp.toml").string() + " -o " + (d / "out/disp.csv").string() + " " +
+           extra;
   }
 };
 
@@ -149,12 +150,15 @@ TEST(CgDispersion, ComparesAtomsBodiesAndClosedFormInOneCall) {
   for (const std::string s : {"atoms", "body", "homogenized", "rescaled", "pmb"}) {
     const auto y = c.d / ("out/disp." + s + ".band.yaml");
     ASSERT_TRUE(std::filesystem::exists(y)) << y;
-    const auto py = run("/usr/bin/python3 -c \"import yaml,sys; d=yaml.safe_load(open(sys.argv[1])); "
-                        "assert d['nqpoint']==len(d['phonon'])==101; assert sum(d['segment_nqpoint'])==101\" " + y.string());
+    const auto py =
+        run("/usr/bin/python3 -c \"import yaml,sys; d=yaml.safe_load(open(sys.argv[1])); "
+            "assert d['nqpoint']==len(d['phonon'])==101; assert sum(d['segment_nqpoint'])==101\" " +
+            y.string());
     EXPECT_EQ(py.status, 0) << py.err;
     if (s == "homogenized" && std::filesystem::exists("/usr/bin/phonopy-bandplot")) {  // phonopy's reader, 4 branches
       const auto pdf = c.d / ("bandplot." + s + ".pdf");
-      const auto bp = run("cd " + c.d.path().string() + " && /usr/bin/phonopy-bandplot -o " + pdf.string() + " " + y.string());
+      const auto bp =
+          run("cd " + c.d.path().string() + " && /usr/bin/phonopy-bandplot -o " + pdf.string() + " " + y.string());
       EXPECT_EQ(bp.status, 0) << bp.err;
       EXPECT_TRUE(std::filesystem::exists(pdf));
     }
@@ -176,10 +180,10 @@ TEST(CgDispersion, BadInputOneLineExitStatusNoOutput) {
     std::string says;
   };
   const std::vector<Bad> bad = {
-      {"--set source.pmb.densty=1", 2, "source.pmb.densty"},                       // misspelt key
-      {"--set source.pmb.density=nan", 2, "source.pmb.density"},                   // NaN is bad input
-      {"--set source.pmb.units=metal", 2, "units"},                                // mixed units
-      {"--set source.body.file=nowhere.h5", 2, "nowhere.h5"},                     // missing file
+      {"--set source.pmb.densty=1", 2, "source.pmb.densty"},                         // misspelt key
+      {"--set source.pmb.density=nan", 2, "source.pmb.density"},                     // NaN is bad input
+      {"--set source.pmb.units=metal", 2, "units"},                                  // mixed units
+      {"--set source.body.file=nowhere.h5", 2, "nowhere.h5"},                        // missing file
       {"--set source.body.file=" + (c.d / "chain.toml").string(), 1, "chain.toml"},  // not a body.h5
       {"--set path.lattice=hcp", 2, "path.lattice"},
       {"--set compare.reference=nobody", 2, "compare.reference"},

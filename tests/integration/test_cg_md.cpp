@@ -31,7 +31,6 @@ std::pair<double, double> block_mean(const std::vector<double>& x, int nblocks =
   return {m, std::sqrt(v / (nblocks - 1) / nblocks)};
 }
 
-
 const std::string kFcc = R"(units = "lj"
 masses = [1.0]
 [lattice]
@@ -201,8 +200,8 @@ seed = 5551
 }
 
 // Under mpirun -np 2, LAMMPS decomposes the domain; the initial frame is identical to the
-// serial run (atoms come from one data file; velocity create loops over all atoms) and NVE thermo agrees to 1e-7 relative
-// over a short run (only the order of floating-point sums differs).
+// serial run (atoms come from one data file; velocity create loops over all atoms) and NVE thermo agrees to 1e-7
+// relative over a short run (only the order of floating-point sums differs).
 TEST(CgMd, MpiRunMatchesSerial) {
   TempDir d;
   d.write("s.toml", kFcc);
@@ -363,9 +362,10 @@ TEST(CgMd, ImportRefusesBrokenDumpsWithoutOutput) {
 // The expert escape hatch: a whole LAMMPS input sets up the system; cg-md samples it.
 TEST(CgMd, WholeLammpsInputFile) {
   TempDir d;
-  d.write("in.lj", "units lj\natom_style atomic\nlattice fcc 0.8442\nregion b block 0 3 0 3 0 3\n"
-                   "create_box 1 b\ncreate_atoms 1 box\nmass 1 1.0\npair_style lj/cut 2.5\npair_coeff 1 1 1.0 1.0\n"
-                   "velocity all create 1.0 4711\nfix 1 all nve\n");
+  d.write("in.lj",
+          "units lj\natom_style atomic\nlattice fcc 0.8442\nregion b block 0 3 0 3 0 3\n"
+          "create_box 1 b\ncreate_atoms 1 box\nmass 1 1.0\npair_style lj/cut 2.5\npair_coeff 1 1 1.0 1.0\n"
+          "velocity all create 1.0 4711\nfix 1 all nve\n");
   d.write("s.toml", "[lammps]\ninput = \"" + (d / "in.lj").string() +
                         "\"\n[run]\ntimestep = 0.005\nproduction_steps = 100\nsample_every = 20\n");
   const auto r = run(cg_md() + " -q -c " + (d / "s.toml").string() + " -o " + (d / "t.h5").string());

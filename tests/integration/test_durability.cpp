@@ -60,7 +60,8 @@ bool ended(pid_t pid) {
 // Whether the output's temporary exists anywhere under dir (cg-export writes into a folder).
 bool temp_of(const fs::path& dir, const std::string& output) {
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec))
     if (it->path().filename().string().rfind("." + output + ".tmp-", 0) == 0) return true;
   return false;
 }
@@ -118,7 +119,8 @@ void check_output(const fs::path& out, const fs::path& full) {
   if (f.root().exists("atoms")) {
     const auto d = cg::density::read_density_atoms(out), ref = cg::density::read_density_atoms(full);
     EXPECT_EQ(d.mean, ref.mean);
-    EXPECT_EQ(f.root().read<double>("fields/mass_density"), cg::h5::File::open_read(full).root().read<double>("fields/mass_density"));
+    EXPECT_EQ(f.root().read<double>("fields/mass_density"),
+              cg::h5::File::open_read(full).root().read<double>("fields/mass_density"));
     return;
   }
   EXPECT_TRUE(f.root().exists("sources")) << out << ": unknown output";  // dispersion.h5
@@ -132,9 +134,11 @@ class Durability : public ::testing::Test {
   }
   static void SetUpTestSuite() {
     const fs::path s = shared().path();
-    write(s / "md.toml", "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\nconstant = 1.5496\nreplicate = [4, 4, 4]\n"
-                         "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.01\nensemble = \"langevin\"\n"
-                         "production_steps = 4000\nsample_every = 100\nseed = 5\n");
+    write(s / "md.toml",
+          "units = \"lj\"\nmasses = [1.0]\n[lattice]\nstyle = \"fcc\"\nconstant = 1.5496\nreplicate = [4, 4, 4]\n"
+          "[potential]\nstyle = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\n[run]\ntemperature = 0.01\nensemble = "
+          "\"langevin\"\n"
+          "production_steps = 4000\nsample_every = 100\nseed = 5\n");
     must({t::tool("cg-md").string(), "-q", "-c", "md.toml", "-o", "traj.h5"}, s);
     must({t::tool("cg-density").string(), "traj.h5", "-q", "--set", "kernel.radius=2.0", "-o", "density.h5"}, s);
     must({t::tool("cg-body").string(), "density.h5", "-q", "-o", "body.h5"}, s);
@@ -143,7 +147,10 @@ class Durability : public ::testing::Test {
     std::mt19937 rng(1);
     std::uniform_real_distribution<double> u(0, 10);
     for (int f = 0; f < 100; ++f) {
-      dump << "ITEM: TIMESTEP\n" << 10 * f << "\nITEM: NUMBER OF ATOMS\n500\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id type x y z vx vy vz\n";
+      dump << "ITEM: TIMESTEP\n"
+           << 10 * f
+           << "\nITEM: NUMBER OF ATOMS\n500\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id type x y z vx "
+              "vy vz\n";
       for (int i = 1; i <= 500; ++i) dump << i << " 1 " << u(rng) << ' ' << u(rng) << ' ' << u(rng) << " 0.1 0.2 0.3\n";
     }
   }
@@ -181,8 +188,8 @@ class Durability : public ::testing::Test {
         std::this_thread::sleep_for(std::chrono::duration<double>(u(rng) * T));
       } else {  // in the writing phase: after the first output's temporary appears
         // (the temporary, or the final name itself if a writer were not atomic)
-        while (!temp_of(d.path(), fs::path(job.outputs[0]).filename().string()) && !fs::exists(d / job.outputs[0]) && !ended(pid) &&
-               std::chrono::duration<double>(Clock::now() - start).count() < 2 * T + 5)
+        while (!temp_of(d.path(), fs::path(job.outputs[0]).filename().string()) && !fs::exists(d / job.outputs[0]) &&
+               !ended(pid) && std::chrono::duration<double>(Clock::now() - start).count() < 2 * T + 5)
           std::this_thread::sleep_for(std::chrono::microseconds(200));
         const double left = std::max(0.0, T - std::chrono::duration<double>(Clock::now() - start).count());
         std::this_thread::sleep_for(std::chrono::duration<double>(u(rng) * left));
@@ -207,63 +214,99 @@ class Durability : public ::testing::Test {
 }  // namespace
 
 TEST_F(Durability, CgMd) {
-  kill_at_random_moments({"cg-md", copy({"md.toml"}), {"cg-md", "-q", "-c", "md.toml", "-o", "traj.h5"}, {"traj.h5"}, nullptr}, 3, 11);
+  kill_at_random_moments(
+      {"cg-md", copy({"md.toml"}), {"cg-md", "-q", "-c", "md.toml", "-o", "traj.h5"}, {"traj.h5"}, nullptr}, 3, 11);
 }
 
 TEST_F(Durability, CgMdImport) {
-  kill_at_random_moments({"cg-md import", copy({"in.dump"}), {"cg-md", "import", "in.dump", "--mass", "1=1.0", "-o", "traj.h5"}, {"traj.h5"}, nullptr},
+  kill_at_random_moments({"cg-md import",
+                          copy({"in.dump"}),
+                          {"cg-md", "import", "in.dump", "--mass", "1=1.0", "-o", "traj.h5"},
+                          {"traj.h5"},
+                          nullptr},
                          3, 12);
 }
 
 TEST_F(Durability, CgDensity) {
-  kill_at_random_moments({"cg-density", copy({"traj.h5"}),
-                          {"cg-density", "traj.h5", "-q", "--set", "kernel.radius=2.0", "--set", "fields.per_frame=true", "-o", "density.h5"},
-                          {"density.h5"}, nullptr},
+  kill_at_random_moments({"cg-density",
+                          copy({"traj.h5"}),
+                          {"cg-density", "traj.h5", "-q", "--set", "kernel.radius=2.0", "--set",
+                           "fields.per_frame=true", "-o", "density.h5"},
+                          {"density.h5"},
+                          nullptr},
                          3, 13);
 }
 
 TEST_F(Durability, CgBodyHomogenizeRescale) {
-  kill_at_random_moments({"cg-body", copy({"density.h5"}), {"cg-body", "density.h5", "-q", "-o", "body.h5"}, {"body.h5"}, nullptr}, 3, 14);
-  kill_at_random_moments({"cg-homogenize", copy({"body.h5"}), {"cg-homogenize", "body.h5", "-q", "--set", "spacing=1.5496", "-o", "hom.h5"},
-                          {"hom.h5"}, nullptr},
+  kill_at_random_moments(
+      {"cg-body", copy({"density.h5"}), {"cg-body", "density.h5", "-q", "-o", "body.h5"}, {"body.h5"}, nullptr}, 3, 14);
+  kill_at_random_moments({"cg-homogenize",
+                          copy({"body.h5"}),
+                          {"cg-homogenize", "body.h5", "-q", "--set", "spacing=1.5496", "-o", "hom.h5"},
+                          {"hom.h5"},
+                          nullptr},
                          3, 15);
-  kill_at_random_moments({"cg-rescale", copy({"hom.h5"}), {"cg-rescale", "hom.h5", "-q", "--set", "horizon=3.0", "-o", "res.h5"}, {"res.h5"}, nullptr},
+  kill_at_random_moments({"cg-rescale",
+                          copy({"hom.h5"}),
+                          {"cg-rescale", "hom.h5", "-q", "--set", "horizon=3.0", "-o", "res.h5"},
+                          {"res.h5"},
+                          nullptr},
                          3, 16);
 }
 
 TEST_F(Durability, CgDispersion) {
   auto prep = [](const fs::path& d) {
     fs::copy_file(shared() / "body.h5", d / "body.h5");
-    std::ofstream(d / "disp.toml") << "[path]\nlattice = \"fcc\"\na = 1.5496\npoints = 400\n[source.body]\nkind = \"body\"\nfile = \"body.h5\"\nclass_tolerance = 0.05\n";
+    std::ofstream(d / "disp.toml") << "[path]\nlattice = \"fcc\"\na = 1.5496\npoints = 400\n[source.body]\nkind = "
+                                      "\"body\"\nfile = \"body.h5\"\nclass_tolerance = 0.05\n";
   };
-  kill_at_random_moments({"cg-dispersion", prep, {"cg-dispersion", "-c", "disp.toml", "-o", "d.csv", "--no-figure"},
-                          {"d.csv", "d.h5", "d.body.band.yaml"}, nullptr},
+  kill_at_random_moments({"cg-dispersion",
+                          prep,
+                          {"cg-dispersion", "-c", "disp.toml", "-o", "d.csv", "--no-figure"},
+                          {"d.csv", "d.h5", "d.body.band.yaml"},
+                          nullptr},
                          3, 17);
 }
 
 TEST_F(Durability, CgExport) {
-  kill_at_random_moments({"cg-export micromodulus", copy({"body.h5"}), {"cg-export", "micromodulus", "body.h5", "-q", "-o", "exp"},
-                          {"exp/micromodulus.csv"}, nullptr},
+  kill_at_random_moments({"cg-export micromodulus",
+                          copy({"body.h5"}),
+                          {"cg-export", "micromodulus", "body.h5", "-q", "-o", "exp"},
+                          {"exp/micromodulus.csv"},
+                          nullptr},
                          3, 20);
-  kill_at_random_moments({"cg-export pair", copy({"body.h5"}),
-                          {"cg-export", "pair", "body.h5", "-q", "--set", "pair.covariance=isotropic_mean", "-o", "exp"},
-                          {"exp/pair.table", "exp/pair.in"}, nullptr},
-                         3, 21);
-  kill_at_random_moments({"cg-export peri", copy({"hom.h5"}), {"cg-export", "peri", "hom.h5", "-q", "--set", "peri.model=pmb", "-o", "exp"},
-                          {"exp/body.data", "exp/in.pd"}, nullptr},
+  kill_at_random_moments(
+      {"cg-export pair",
+       copy({"body.h5"}),
+       {"cg-export", "pair", "body.h5", "-q", "--set", "pair.covariance=isotropic_mean", "-o", "exp"},
+       {"exp/pair.table", "exp/pair.in"},
+       nullptr},
+      3, 21);
+  kill_at_random_moments({"cg-export peri",
+                          copy({"hom.h5"}),
+                          {"cg-export", "peri", "hom.h5", "-q", "--set", "peri.model=pmb", "-o", "exp"},
+                          {"exp/body.data", "exp/in.pd"},
+                          nullptr},
                          3, 22);
 }
 
 namespace {
 const char* kPdRun =
-    "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [8, 8, 8]\nperiodic = \"xyz\"\n"
-    "density = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 1.5\n[run]\ndt = 0.02\nensemble = \"langevin\"\ntemperature = 0.01\n"
+    "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [8, 8, "
+    "8]\nperiodic = \"xyz\"\n"
+    "density = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 1.5\n[run]\ndt = 0.02\nensemble = "
+    "\"langevin\"\ntemperature = 0.01\n"
     "tau = 1.0\nseed = 9\nthermo_every = 50\ndump_every = 200\ncheckpoint_every = 100\n";
 }
 
 TEST_F(Durability, CgPd) {
-  auto prep = [](const fs::path& d) { std::ofstream(d / "run.toml") << kPdRun << "steps = 2000\n[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"; };
-  kill_at_random_moments({"cg-pd", prep, {"cg-pd", "-q", "-c", "run.toml", "-o", "pd.h5"}, {"pd.h5", "thermo.csv", "ck.h5"}, nullptr}, 3, 18);
+  auto prep = [](const fs::path& d) {
+    std::ofstream(d / "run.toml") << kPdRun
+                                  << "steps = 2000\n[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n";
+  };
+  kill_at_random_moments(
+      {"cg-pd", prep, {"cg-pd", "-q", "-c", "run.toml", "-o", "pd.h5"}, {"pd.h5", "thermo.csv", "ck.h5"}, nullptr}, 3,
+      18);
 }
 
 // Killed at a random moment after its first checkpoint, a run restarted from the checkpoint it
@@ -293,7 +336,8 @@ TEST_F(Durability, CgPdRestartAfterKillContinuesBitwise) {
     ASSERT_GT(done, 0);
     ASSERT_LE(done, steps);
     std::ofstream(d / "restart.toml") << kPdRun << "steps = " << steps - done << "\nrestart = \"ck.h5\"\n";
-    ASSERT_EQ(wait_status(spawn({t::tool("cg-pd").string(), "-q", "-c", "restart.toml", "-o", "rest.h5"}, d.path())), 0);
+    ASSERT_EQ(wait_status(spawn({t::tool("cg-pd").string(), "-q", "-c", "restart.toml", "-o", "rest.h5"}, d.path())),
+              0);
     cg::io::H5mdReader r(d / "rest.h5");
     const cg::Frame got = r.frame(r.frames() - 1);
     EXPECT_EQ(got.step, steps);

@@ -80,16 +80,19 @@ TEST(Import, PlainLammpsEamRunGivesLammpsStressAndABody) {
   t::TempDir d;
   lammps_run(d);
   const std::string p = d.path().string() + "/";
-  auto r = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal --timestep 0.002 " +
-                  "--pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam' -q -o " + p + "traj.h5");
+  auto r =
+      t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal --timestep 0.002 " +
+             "--pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam' -q -o " + p + "traj.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   {
     cg::io::H5mdReader rd(d / "traj.h5");
     EXPECT_NE(rd.meta().potential.find("eam"), std::string::npos) << rd.meta().potential;
     EXPECT_EQ(rd.frames(), 5u);
   }
-  r = t::run(bin("cg-density") + " " + p + "traj.h5 -q --set kernel.type=cell --set grid.points=[1.0,1.0,1.0] "
-             "--set fields.per_frame=true -o " + p + "cell.h5");
+  r = t::run(bin("cg-density") + " " + p +
+             "traj.h5 -q --set kernel.type=cell --set grid.points=[1.0,1.0,1.0] "
+             "--set fields.per_frame=true -o " +
+             p + "cell.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto P = thermo_pressure(d / "log.cu");
   ASSERT_EQ(P.size(), 5u);
@@ -99,7 +102,8 @@ TEST(Import, PlainLammpsEamRunGivesLammpsStressAndABody) {
   std::size_t f = 0;
   for (const auto& [step, v] : P) {
     const double scale = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]);
-    for (std::size_t k = 0; k < 6; ++k) EXPECT_NEAR(S[6 * f + k], -v[k], 1e-9 * scale) << "step " << step << " component " << k;
+    for (std::size_t k = 0; k < 6; ++k)
+      EXPECT_NEAR(S[6 * f + k], -v[k], 1e-9 * scale) << "step " << step << " component " << k;
     ++f;
   }
   r = t::run(bin("cg-body") + " " + p + "traj.h5 -q -o " + p + "body.h5");
@@ -112,11 +116,12 @@ TEST(Import, PotentialFromConfigOrInputFileAndBadInput) {
   t::TempDir d;
   lammps_run(d);
   const std::string p = d.path().string() + "/";
-  d.write("import.toml", "units = \"metal\"\ntimestep = 0.002\ndata = \"" + p + "system.data\"\n[potential]\nstyle = \"eam\"\nfile = \"Cu_u3.eam\"\n");
+  d.write("import.toml", "units = \"metal\"\ntimestep = 0.002\ndata = \"" + p +
+                             "system.data\"\n[potential]\nstyle = \"eam\"\nfile = \"Cu_u3.eam\"\n");
   auto r = t::run(bin("cg-md") + " import " + p + "dump.cu -c " + p + "import.toml -q -o " + p + "a.h5");
   ASSERT_EQ(r.status, 0) << r.err;
-  r = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal --potential " + p + "in.cu -q -o " +
-             p + "b.h5");
+  r = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal --potential " + p +
+             "in.cu -q -o " + p + "b.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* f : {"a.h5", "b.h5"}) {
     cg::io::H5mdReader rd(d / f);
@@ -125,8 +130,8 @@ TEST(Import, PotentialFromConfigOrInputFileAndBadInput) {
   }
   auto bad = [&](const std::string& args, const std::string& needle) {
     const auto out = d / "bad.h5";
-    const auto res = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal " + args + " -o " +
-                            out.string());
+    const auto res = t::run(bin("cg-md") + " import " + p + "dump.cu --data " + p + "system.data --units metal " +
+                            args + " -o " + out.string());
     EXPECT_EQ(res.status, 2) << args << "\n" << res.err;
     EXPECT_EQ(t::count_lines(res.err), 1) << res.err;
     EXPECT_NE(res.err.find(needle), std::string::npos) << res.err;

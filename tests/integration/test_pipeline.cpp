@@ -10,8 +10,8 @@
 #include <Eigen/Dense>
 
 #include "cg/core/config.hpp"
-#include "cg/io/hdf5.hpp"
 #include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
 #include "support/testing.hpp"
 
 using cg::testing::run;
@@ -151,7 +151,8 @@ TEST(Pipeline, FccLjKeepsElasticConstantsUnderRescalingAndRunsInCgPd) {
   const double kThermal = 0.02;
   const auto ref = fcc_lj_lattice_sum(1.5496, 2.5);
   std::printf("fcc LJ T* = 0.01 body: C11 %.5g C12 %.5g C44 %.5g K %.5g; T = 0 lattice sums: %.5g %.5g %.5g %.5g\n",
-              a.get_double("C11"), a.get_double("C12"), a.get_double("C44"), a.get_double("K"), ref.C11, ref.C12, ref.C44, ref.K);
+              a.get_double("C11"), a.get_double("C12"), a.get_double("C44"), a.get_double("K"), ref.C11, ref.C12,
+              ref.C44, ref.K);
   EXPECT_NEAR(a.get_double("C11"), ref.C11, kThermal * ref.C11);
   EXPECT_NEAR(a.get_double("C12"), ref.C12, kThermal * ref.C12);
   EXPECT_NEAR(a.get_double("C44"), ref.C44, kThermal * ref.C44);

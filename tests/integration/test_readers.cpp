@@ -35,16 +35,18 @@ std::vector<double> json_numbers(const std::string& json, const std::string& key
 
 TEST(Readers, H5pyAndMdanalysisSeeTheSameTrajectory) {
   TempDir d;
-  const std::string spec = "units=\"metal\"\nmasses=[63.546]\n[lattice]\nstyle=\"fcc\"\nconstant=3.615\n"
-                           "replicate=[3,3,3]\n[potential]\nstyle=\"eam\"\nfile=\"Cu_u3.eam\"\n[strain]\nxy=0.05\n"
-                           "[run]\ntemperature=100.0\nensemble=\"nve\"\nproduction_steps=20\nsample_every=10\n";
+  const std::string spec =
+      "units=\"metal\"\nmasses=[63.546]\n[lattice]\nstyle=\"fcc\"\nconstant=3.615\n"
+      "replicate=[3,3,3]\n[potential]\nstyle=\"eam\"\nfile=\"Cu_u3.eam\"\n[strain]\nxy=0.05\n"
+      "[run]\ntemperature=100.0\nensemble=\"nve\"\nproduction_steps=20\nsample_every=10\n";
   d.write("s.toml", spec);
-  ASSERT_EQ(run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "s.toml").string() + " -o " +
-                (d / "t.h5").string())
-                .status,
-            0);
-  const auto r = run("/usr/bin/python3 " + (cg::testing::source_dir() / "tests/integration/python/check_traj.py").string() +
-                     " " + (d / "t.h5").string());
+  ASSERT_EQ(
+      run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "s.toml").string() + " -o " + (d / "t.h5").string())
+          .status,
+      0);
+  const auto r =
+      run("/usr/bin/python3 " + (cg::testing::source_dir() / "tests/integration/python/check_traj.py").string() + " " +
+          (d / "t.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   cg::io::H5mdReader t(d / "t.h5");
   const auto last = t.frame(t.frames() - 1);
@@ -71,15 +73,17 @@ TEST(Readers, H5pyAndMdanalysisSeeTheSameTrajectory) {
 TEST(Readers, CgMdMemoryDoesNotGrowWithFrames) {
   TempDir d;
   auto peak_rss_mb = [&](int frames) {
-    const std::string spec = "units=\"lj\"\nmasses=[1.0]\n[lattice]\nstyle=\"fcc\"\ndensity=1.0\nreplicate=[8,8,8]\n"
-                             "[potential]\nstyle=\"lj/cut\"\nepsilon=1.0\nsigma=1.0\n[run]\ntemperature=0.1\n"
-                             "production_steps=" + std::to_string(frames) + "\nsample_every=1\n";
+    const std::string spec =
+        "units=\"lj\"\nmasses=[1.0]\n[lattice]\nstyle=\"fcc\"\ndensity=1.0\nreplicate=[8,8,8]\n"
+        "[potential]\nstyle=\"lj/cut\"\nepsilon=1.0\nsigma=1.0\n[run]\ntemperature=0.1\n"
+        "production_steps=" +
+        std::to_string(frames) + "\nsample_every=1\n";
     d.write("s.toml", spec);
     // Each measurement in a fresh child shell: ru_maxrss of the largest child of that shell.
-    const auto r = run("python3 -c \"import resource,subprocess,sys; subprocess.run(sys.argv[1:], check=True); "
-                       "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\" " +
-                       cg::testing::tool("cg-md").string() + " -q -c " + (d / "s.toml").string() + " -o " +
-                       (d / "t.h5").string());
+    const auto r =
+        run("python3 -c \"import resource,subprocess,sys; subprocess.run(sys.argv[1:], check=True); "
+            "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\" " +
+            cg::testing::tool("cg-md").string() + " -q -c " + (d / "s.toml").string() + " -o " + (d / "t.h5").string());
     EXPECT_EQ(r.status, 0) << r.err;
     return std::atof(r.out.c_str()) / 1024.0;
   };

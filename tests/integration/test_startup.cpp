@@ -15,7 +15,8 @@ std::string bin(const std::string& t) { return cg::testing::tool(t).string(); }
 // The command with an Open MPI that cannot start and without any launcher's variables.
 std::string no_mpi(const std::string& cmd) {
   return "env -u OMPI_COMM_WORLD_SIZE -u OMPI_COMM_WORLD_RANK -u PMIX_RANK -u PMI_RANK -u PMI_SIZE "
-         "OMPI_MCA_pml=none_such " + cmd;
+         "OMPI_MCA_pml=none_such " +
+         cmd;
 }
 
 }  // namespace
@@ -55,8 +56,8 @@ TEST(Startup, SerialDensityRunNeverStartsMpi) {
   const auto md = cg::testing::run(bin("cg-md") + " -q --set run.production_steps=20 --set run.sample_every=10 -o " +
                                    (dir / "traj.h5").string());
   ASSERT_EQ(md.status, 0) << md.err;
-  const auto d = cg::testing::run(no_mpi(bin("cg-density") + " -q " + (dir / "traj.h5").string() + " -o " +
-                                         (dir / "density.h5").string()));
+  const auto d = cg::testing::run(
+      no_mpi(bin("cg-density") + " -q " + (dir / "traj.h5").string() + " -o " + (dir / "density.h5").string()));
   EXPECT_EQ(d.status, 0) << d.err;
   EXPECT_TRUE(std::filesystem::exists(dir / "density.h5"));
 }
@@ -65,7 +66,8 @@ TEST(Startup, SerialDensityRunNeverStartsMpi) {
 // LD_DEBUG=files lists every library the process loads.
 TEST(Startup, HelpDoesNotLoadLammps) {
   for (const std::string t : {"cg-md", "cg-dispersion"}) {
-    const auto r = cg::testing::run("LD_DEBUG=files " + bin(t) + " --help 2>&1 >/dev/null | grep -c 'file=liblammps' || true");
+    const auto r =
+        cg::testing::run("LD_DEBUG=files " + bin(t) + " --help 2>&1 >/dev/null | grep -c 'file=liblammps' || true");
     EXPECT_EQ(r.out, "0\n") << t << " loads liblammps at start-up";
   }
 }

@@ -41,9 +41,7 @@ TempDir::~TempDir() {
   if (!std::getenv("CG_KEEP_TEST_FILES")) std::filesystem::remove_all(path_, ec);
 }
 
-void TempDir::write(const std::string& name, const std::string& text) const {
-  std::ofstream(path_ / name) << text;
-}
+void TempDir::write(const std::string& name, const std::string& text) const { std::ofstream(path_ / name) << text; }
 
 std::filesystem::path bin_dir() {
   const char* b = std::getenv("CG_BIN_DIR");
@@ -72,8 +70,10 @@ RunResult run(const std::string& command_line) {
   const std::string cmd = "(" + command_line + ") >'" + out.string() + "' 2>'" + err.string() + "' </dev/null";
   const int rc = std::system(cmd.c_str());
   RunResult r;
-  if (WIFEXITED(rc)) r.status = WEXITSTATUS(rc);
-  else if (WIFSIGNALED(rc)) r.status = 128 + WTERMSIG(rc);
+  if (WIFEXITED(rc))
+    r.status = WEXITSTATUS(rc);
+  else if (WIFSIGNALED(rc))
+    r.status = 128 + WTERMSIG(rc);
   r.out = read_text(out);
   r.err = read_text(err);
   return r;
@@ -88,7 +88,8 @@ MeasuredRun run_measured(const std::vector<std::string>& argv, const std::filesy
   const auto t0 = std::chrono::steady_clock::now();
   const pid_t pid = ::fork();
   if (pid == 0) {
-    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644), e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644),
+              e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int in = ::open("/dev/null", O_RDONLY);
     if (o < 0 || e < 0 || in < 0 || ::chdir(cwd.c_str()) != 0) ::_exit(127);
     ::dup2(o, 1);
@@ -112,8 +113,10 @@ MeasuredRun run_measured(const std::vector<std::string>& argv, const std::filesy
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.max_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
-  if (WIFEXITED(st)) r.status = WEXITSTATUS(st);
-  else if (WIFSIGNALED(st)) r.status = 128 + WTERMSIG(st);
+  if (WIFEXITED(st))
+    r.status = WEXITSTATUS(st);
+  else if (WIFSIGNALED(st))
+    r.status = 128 + WTERMSIG(st);
   r.out = read_text(out);
   r.err = read_text(err);
   return r;

@@ -18,8 +18,10 @@ App::App(std::string name, std::string description, std::string example)
 
 void App::add_output(const std::string& default_path, const std::string& help) {
   auto* o = cli_.add_option("-o,--output", output, help);
-  if (default_path.empty()) o->required();
-  else output = default_path;
+  if (default_path.empty())
+    o->required();
+  else
+    output = default_path;
 }
 
 void App::add_config(const std::string& help) {

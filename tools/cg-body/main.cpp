@@ -7,11 +7,11 @@
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/body/tdep.hpp"
-#include "cg/io/h5md.hpp"
-#include "cg/io/hdf5.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
+#include "cg/io/h5md.hpp"
+#include "cg/io/hdf5.hpp"
 
 namespace {
 // The potential (and its units) may come from the trajectory the statistics were made from.
@@ -20,12 +20,12 @@ void check_same_atoms(const cg::body::AtomSet& a, const cg::body::AtomSet& t) {
     throw cg::UsageError("units mismatch: " + a.source + " is in '" + a.units + "' units but " + t.source + " in '" +
                          t.units + "'");
   if (a.natoms() != t.natoms())
-    throw cg::UsageError("atom sets differ: " + a.source + " has " + std::to_string(a.natoms()) + " atoms, " + t.source +
-                         " " + std::to_string(t.natoms()));
+    throw cg::UsageError("atom sets differ: " + a.source + " has " + std::to_string(a.natoms()) + " atoms, " +
+                         t.source + " " + std::to_string(t.natoms()));
   for (std::size_t k = 0; k < a.natoms(); ++k)
     if (a.species[k] != t.species[k] || a.mass[k] != t.mass[k])
-      throw cg::UsageError("atom sets differ: atom " + std::to_string(k) + " has another species or mass in " + t.source +
-                           " than in " + a.source);
+      throw cg::UsageError("atom sets differ: atom " + std::to_string(k) + " has another species or mass in " +
+                           t.source + " than in " + a.source);
 }
 
 bool is_h5md(const std::string& path) {
@@ -54,22 +54,24 @@ cg::body::Body tdep_body(const std::string& traj, const cg::body::TdepOptions& t
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
-  cg::app::App app("cg-body",
-                   "Build the statistically defined peridynamic body of docs/theory.md section 3: nodes at the mean atomic\n"
-                   "positions with volumes and masses, a bond to every partner within the horizon (CSR), each bond\n"
-                   "carrying the thermally averaged pair micropotential and its linearization (micromodulus tensor).\n"
-                   "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0).\n"
-                   "Keys (-c TOML or --set): horizon [L] (default: cutoff + thermal margin; 2 cutoff for EAM),\n"
-                   "quadrature (Gauss-Hermite points per dimension, 5), thermal_margin (6 std devs), frame (-1 = last),\n"
-                   "model (auto | statistical | tdep: effective force constants fitted to the trajectory's forces;\n"
-                   "auto = tdep for a 3D trajectory at T > 0 with >= 10 frames), tdep.cutoff [L], tdep.tolerance,\n"
-                   "tdep.first_frame (0).",
-                   "cg-body density.h5 --trajectory traj.h5 --set horizon=2.8 -o body.h5");
+  cg::app::App app(
+      "cg-body",
+      "Build the statistically defined peridynamic body of docs/theory.md section 3: nodes at the mean atomic\n"
+      "positions with volumes and masses, a bond to every partner within the horizon (CSR), each bond\n"
+      "carrying the thermally averaged pair micropotential and its linearization (micromodulus tensor).\n"
+      "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0).\n"
+      "Keys (-c TOML or --set): horizon [L] (default: cutoff + thermal margin; 2 cutoff for EAM),\n"
+      "quadrature (Gauss-Hermite points per dimension, 5), thermal_margin (6 std devs), frame (-1 = last),\n"
+      "model (auto | statistical | tdep: effective force constants fitted to the trajectory's forces;\n"
+      "auto = tdep for a 3D trajectory at T > 0 with >= 10 frames), tdep.cutoff [L], tdep.tolerance,\n"
+      "tdep.first_frame (0).",
+      "cg-body density.h5 --trajectory traj.h5 --set horizon=2.8 -o body.h5");
   app.add_config();
   app.add_output("body.h5", "output body file");
   std::string input, traj;
   app.cli().add_option("input", input, "density.h5 or traj.h5 (H5MD)")->required();
-  app.cli().add_option("--trajectory", traj, "trajectory the statistics came from (potential, units and atoms are checked)");
+  app.cli().add_option("--trajectory", traj,
+                       "trajectory the statistics came from (potential, units and atoms are checked)");
   return app.run(argc, argv, [&]() -> int {
     const cg::Config cfg = app.load_config();
     cg::body::BodyOptions opt;

@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
   std::string input, reference;
   bool list_kernels = false, list_potentials = false, print_config = false;
   app.cli().add_option("trajectory", input, "input H5MD trajectory (traj.h5)")->check(CLI::ExistingFile);
-  app.cli().add_option("--reference", reference, "reference trajectory of the same atoms (conformance)")
+  app.cli()
+      .add_option("--reference", reference, "reference trajectory of the same atoms (conformance)")
       ->check(CLI::ExistingFile);
   app.cli().add_flag("--list-kernels", list_kernels, "list the localization kernels and exit");
   app.cli().add_flag("--list-potentials", list_potentials, "list the supported potential styles and exit");
@@ -39,9 +40,11 @@ int main(int argc, char** argv) {
         }
         if (input.empty()) throw cg::UsageError("missing the input trajectory (see --help)");
         cg::Config cfg = app.load_config();
-        if (!reference.empty()) cfg.apply_override("conformance.reference=\"" + fs::absolute(reference).string() + "\"");
+        if (!reference.empty())
+          cfg.apply_override("conformance.reference=\"" + fs::absolute(reference).string() + "\"");
         app.start_mpi();  // only under an MPI launcher: a serial run never starts MPI
-        const auto s = cg::density::run_density(fs::absolute(input), cfg, fs::absolute(app.output), app.provenance(cfg));
+        const auto s =
+            cg::density::run_density(fs::absolute(input), cfg, fs::absolute(app.output), app.provenance(cfg));
         if (app.rank == 0)
           std::cout << "cg-density: " << s.frames << " frames of " << s.natoms << " atoms, " << s.points << " points, "
                     << s.atom_stamps << " atom stamps, " << s.bond_points << " bond-point evaluations in " << s.seconds

@@ -52,12 +52,15 @@ std::string pair(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& ou
   }
   const auto& p = out.add("pair.in");
   auto f = open(p);
-  f << header << "# include in a LAMMPS input after the atoms exist (units " << t.units << ")\n" << t.commands("pair.table");
+  f << header << "# include in a LAMMPS input after the atoms exist (units " << t.units << ")\n"
+    << t.commands("pair.table");
   ex::check_written(f, p);
   std::ostringstream s;
-  s << t.tables.size() << " tables of " << t.points << " points, r from " << t.inner << " to " << t.cutoff << "\n" << t.commands("pair.table");
+  s << t.tables.size() << " tables of " << t.points << " points, r from " << t.inner << " to " << t.cutoff << "\n"
+    << t.commands("pair.table");
   for (const auto& q : t.tables)
-    if (q.covariance_deviation > 0) s << q.keyword << ": isotropic mean covariance, max |S_b - s^2 I| / s^2 = " << q.covariance_deviation << "\n";
+    if (q.covariance_deviation > 0)
+      s << q.keyword << ": isotropic mean covariance, max |S_b - s^2 I| / s^2 = " << q.covariance_deviation << "\n";
   return s.str();
 }
 
@@ -78,7 +81,8 @@ std::string micromodulus(const cg::body::Body& b, const cg::Config& c, ex::Outpu
     rows = r.size();
   }
   ex::check_written(f, p);
-  return std::to_string(rows) + (by == "vector" ? " bond classes" : " shells") + " of " + std::to_string(b.nbonds()) + " bond entries\n";
+  return std::to_string(rows) + (by == "vector" ? " bond classes" : " shells") + " of " + std::to_string(b.nbonds()) +
+         " bond entries\n";
 }
 
 std::string peri(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
@@ -124,7 +128,8 @@ std::string bonds(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& o
   ex::check_written(f, p);
   std::ostringstream s;
   s << b.nodes() << " atoms (" << n.mass.size() << " atom types), " << n.bi.size() << " bonds (" << n.K.size()
-    << " bond types; merging changed K or masses by at most " << n.type_change << " and r0 by " << n.length_change << ", relative)";
+    << " bond types; merging changed K or masses by at most " << n.type_change << " and r0 by " << n.length_change
+    << ", relative)";
   if (n.self_image > 0) s << ", " << n.self_image << " self-image entries skipped";
   if (n.unmirrored > 0) s << ", " << n.unmirrored << " bonds with one entry";
   s << "\nstable time step estimate " << n.stable_dt << "\n" << cp.text();
@@ -135,24 +140,32 @@ std::string bonds(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& o
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
-  cg::app::App app("cg-export",
-                   "Coarse-grained potentials and models of a PD body (body.h5) for other programs, into the folder -o:\n"
-                   "  pair          LAMMPS pair_style table file (pair.table, pair.in) of the bond micropotentials\n"
-                   "                (atomistic pair bodies; keys [pair] points, inner, interpolation, covariance, tolerance, quadrature)\n"
-                   "  micromodulus  PD micromodulus table micromodulus.csv ([micromodulus] by = vector | length, tolerance)\n"
-                   "  peri          LAMMPS PERI deck body.data, in.pd with peri/lps or peri/pmb fitted to the bonds' K, G\n"
-                   "                ([peri] model, fit, horizon, lattice_spacing, s00, alpha, dt, steps, thermo_every)\n"
-                   "  bonds         LAMMPS bonded network bonds.data, in.bonds (bond_style harmonic; cg-pd's pmb_bond) for\n"
-                   "                mpirun -np N lmp ([bonds] tolerance, length_tolerance, dt, steps, thermo_every, dump_every)\n"
-                   "Keys of the other kinds' tables are left to their runs. See docs/tools/cg-export.md.",
-                   "cg-export bonds body.h5 --set bonds.steps=1000 -o lmp && cd lmp && mpirun -np 4 lmp -in in.bonds\n"
-                   "  cg-export pair body.h5                  (writes ./pair/pair.table and ./pair/pair.in)\n"
-                   "  cg-export peri body.h5 --set peri.model=pmb -o peri");
+  cg::app::App app(
+      "cg-export",
+      "Coarse-grained potentials and models of a PD body (body.h5) for other programs, into the folder -o:\n"
+      "  pair          LAMMPS pair_style table file (pair.table, pair.in) of the bond micropotentials\n"
+      "                (atomistic pair bodies; keys [pair] points, inner, interpolation, covariance, tolerance, "
+      "quadrature)\n"
+      "  micromodulus  PD micromodulus table micromodulus.csv ([micromodulus] by = vector | length, tolerance)\n"
+      "  peri          LAMMPS PERI deck body.data, in.pd with peri/lps or peri/pmb fitted to the bonds' K, G\n"
+      "                ([peri] model, fit, horizon, lattice_spacing, s00, alpha, dt, steps, thermo_every)\n"
+      "  bonds         LAMMPS bonded network bonds.data, in.bonds (bond_style harmonic; cg-pd's pmb_bond) for\n"
+      "                mpirun -np N lmp ([bonds] tolerance, length_tolerance, dt, steps, thermo_every, dump_every)\n"
+      "Keys of the other kinds' tables are left to their runs. See docs/tools/cg-export.md.",
+      "cg-export bonds body.h5 --set bonds.steps=1000 -o lmp && cd lmp && mpirun -np 4 lmp -in in.bonds\n"
+      "  cg-export pair body.h5                  (writes ./pair/pair.table and ./pair/pair.in)\n"
+      "  cg-export peri body.h5 --set peri.model=pmb -o peri");
   app.add_config();
   app.cli().add_option("-o,--output", app.output, "output folder, created if missing (default: ./<kind>)");
   std::string kind, input;
-  app.cli().add_option("kind", kind, "what to export: pair | micromodulus | peri | bonds")->required()->check(CLI::IsMember(kKinds));
-  app.cli().add_option("input", input, "body.h5 (cg-body, cg-homogenize, cg-rescale or hand-made)")->required()->check(CLI::ExistingFile);
+  app.cli()
+      .add_option("kind", kind, "what to export: pair | micromodulus | peri | bonds")
+      ->required()
+      ->check(CLI::IsMember(kKinds));
+  app.cli()
+      .add_option("input", input, "body.h5 (cg-body, cg-homogenize, cg-rescale or hand-made)")
+      ->required()
+      ->check(CLI::ExistingFile);
   return app.run(argc, argv, [&]() -> int {
     if (app.output.empty()) app.output = kind;
     const cg::Config cfg = app.load_config();
@@ -164,10 +177,14 @@ int main(int argc, char** argv) {
     const std::string header = ex::text_header(prov);
     ex::OutputSet out(app.output);
     std::string summary;
-    if (kind == "pair") summary = pair(b, cfg, out, header);
-    else if (kind == "micromodulus") summary = micromodulus(b, cfg, out, header);
-    else if (kind == "peri") summary = peri(b, cfg, out, header);
-    else summary = bonds(b, cfg, out, header);
+    if (kind == "pair")
+      summary = pair(b, cfg, out, header);
+    else if (kind == "micromodulus")
+      summary = micromodulus(b, cfg, out, header);
+    else if (kind == "peri")
+      summary = peri(b, cfg, out, header);
+    else
+      summary = bonds(b, cfg, out, header);
     out.commit();
     if (!cg::quiet()) std::cout << summary;
     std::string files;

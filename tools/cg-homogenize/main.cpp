@@ -11,15 +11,18 @@
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
-  cg::app::App app("cg-homogenize",
-                   "Homogenize a PD body (docs/theory.md section 4): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
-                   "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
-                   "energy of every homogeneous deformation are kept exactly.\n"
-                   "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind (tophat, cosine,\n"
-                   "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
-                   "default = twice the spacing: each atom shared by 2^d nodes), weighting.s / weighting.phi (table on s in [0,1]), method (auto, fft, direct),\n"
-                   "quadrature (5).",
-                   "cg-homogenize body.h5 --set spacing=1.5874 --set weighting.kind=cubic_spline -o hom.h5");
+  cg::app::App app(
+      "cg-homogenize",
+      "Homogenize a PD body (docs/theory.md section 4): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
+      "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
+      "energy of every homogeneous deformation are kept exactly.\n"
+      "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind "
+      "(tophat, cosine,\n"
+      "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
+      "default = twice the spacing: each atom shared by 2^d nodes), weighting.s / weighting.phi (table on s in [0,1]), "
+      "method (auto, fft, direct),\n"
+      "quadrature (5).",
+      "cg-homogenize body.h5 --set spacing=1.5874 --set weighting.kind=cubic_spline -o hom.h5");
   app.add_config();
   app.add_output("", "output body file");
   std::string input;
@@ -50,7 +53,8 @@ int main(int argc, char** argv) {
     if (!cfg.has("spacing")) {
       std::string t;
       for (const double h : spacing) t += (t.empty() ? "" : ", ") + std::to_string(h);
-      defaults.push_back("spacing = " + t + " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
+      defaults.push_back("spacing = " + t +
+                         " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
     }
     const std::string kind = cfg.get_choice("weighting.kind", cg::homogenize::Weighting::kinds(), "cosine");
     // Default region: two node spacings, so that every atom is shared by the 2^d nodes around it

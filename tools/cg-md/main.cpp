@@ -12,8 +12,9 @@
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
-  cg::app::App app("cg-md", "Run LAMMPS (embedded, MPI-capable) from a spec and store the trajectory as H5MD 1.1.\n"
-                            "Without -c a built-in default runs: 256-atom fcc Lennard-Jones crystal at T* = 0.1.",
+  cg::app::App app("cg-md",
+                   "Run LAMMPS (embedded, MPI-capable) from a spec and store the trajectory as H5MD 1.1.\n"
+                   "Without -c a built-in default runs: 256-atom fcc Lennard-Jones crystal at T* = 0.1.",
                    "cg-md -c spec.toml --set run.temperature=0.2 -o traj.h5\n"
                    "  mpirun -np 2 cg-md -c spec.toml -o traj.h5\n"
                    "  cg-md import dump.lammpstrj.gz --data system.data --units metal --pair 'pair_style eam' \\\n"
@@ -25,7 +26,8 @@ int main(int argc, char** argv) {
   app.cli().add_option("--log", log, "LAMMPS log file (default: <output stem>.lammps.log beside the output)");
   app.cli().add_flag("--screen", screen, "show LAMMPS' screen output");
   app.cli().add_flag("--print-input", print_input,
-                     "write the system as a LAMMPS data file <output stem>.data, print the equivalent plain LAMMPS input (no trajectory) and exit");
+                     "write the system as a LAMMPS data file <output stem>.data, print the equivalent plain LAMMPS "
+                     "input (no trajectory) and exit");
 
   cg::md::ImportOptions imp;
   auto* import = app.cli().add_subcommand("import", "convert LAMMPS text dumps (or LAMMPS dump h5md files) to H5MD");
@@ -43,12 +45,15 @@ int main(int argc, char** argv) {
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   import->add_option("-o,--output", app.output, "output H5MD trajectory");
   import->add_option("--timestep", timestep, "MD time step, to convert steps to time (default 0)");
-  import->add_option("--potential", potential_file,
-                     "the potential the dump was made with: a cg::potential TOML table, or a LAMMPS input whose "
-                     "pair_style/pair_coeff lines are taken")
+  import
+      ->add_option("--potential", potential_file,
+                   "the potential the dump was made with: a cg::potential TOML table, or a LAMMPS input whose "
+                   "pair_style/pair_coeff lines are taken")
       ->check(CLI::ExistingFile);
-  import->add_option("--pair", pair,
-                     "a LAMMPS pair command of the run (repeatable): --pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam'")
+  import
+      ->add_option(
+          "--pair", pair,
+          "a LAMMPS pair command of the run (repeatable): --pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam'")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   import->fallthrough();  // -q, -c, --set given after "import" are the main options
@@ -67,7 +72,8 @@ int main(int argc, char** argv) {
           }
           if (import->count("--units")) imp.units = units;
           if (import->count("--timestep")) imp.timestep = timestep;
-          if (!potential_file.empty() && !pair.empty()) throw cg::UsageError("import: give --potential or --pair, not both");
+          if (!potential_file.empty() && !pair.empty())
+            throw cg::UsageError("import: give --potential or --pair, not both");
           if (!potential_file.empty()) imp.potential = cg::md::potential_of_file(potential_file);
           if (!pair.empty()) imp.potential = cg::potential::toml_from_lammps(pair, "--pair");
           imp.output = output;
@@ -76,8 +82,9 @@ int main(int argc, char** argv) {
           const auto n = cg::md::import_trajectory(imp, prov);
           cg::info("cg-md: imported " + std::to_string(n) + " frames into " + output.string());
           if (imp.potential.empty())
-            cg::warn("cg-md import: no potential recorded (--potential or --pair): cg-density will compute no Hardy stress "
-                     "and cg-body cannot build a body from this trajectory");
+            cg::warn(
+                "cg-md import: no potential recorded (--potential or --pair): cg-density will compute no Hardy stress "
+                "and cg-body cannot build a body from this trajectory");
           return 0;
         }
         const cg::Config cfg = app.load_config(cg::md::default_md_spec());

@@ -22,8 +22,9 @@ int main(int argc, char** argv) {
                        "a body.h5 to run (body.source = body_h5, body.file = BODY): with no -c, the defaults run it "
                        "(its own bonds, a fifth of the stable step, 1000 steps, Langevin at the body's temperature)");
   app.cli().add_flag("--list-models", list_models, "list the registered PD models and exit");
-  app.cli().add_option("--export-lammps", export_dir,
-                       "write DIR/body.data and DIR/in.pd for the same problem under LAMMPS (mpirun lmp -in in.pd) and exit");
+  app.cli().add_option(
+      "--export-lammps", export_dir,
+      "write DIR/body.data and DIR/in.pd for the same problem under LAMMPS (mpirun lmp -in in.pd) and exit");
   return app.run(argc, argv, [&] {
     if (list_models) {
       for (const auto& m : cg::pd::model_registry()) std::printf("%-10s %s\n", m.name.c_str(), m.summary.c_str());

@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
                    "Rescale the horizon of a homogenized PD body (docs/theory.md section 5): eps = delta/delta',\n"
                    "W'(Y) = W(E_eps Y), bond-based C'(xi') = eps^(d+2) C(eps xi'). Prints (and with --parameters\n"
                    "writes) the PMB constant c, LPS K and G and, with fracture_energy G0, the critical stretch s0.\n"
-                   "Keys: horizon (new delta', default twice the body's) [L], fracture_energy (G0) [E/L^2], area (1D cross-section,\n"
+                   "Keys: horizon (new delta', default twice the body's) [L], fracture_energy (G0) [E/L^2], area (1D "
+                   "cross-section,\n"
                    "1) [L^2], quadrature (5).",
                    "cg-rescale hom.h5 --set horizon=4.8 --set fracture_energy=0.5 -o body3.h5");
   app.add_config();
@@ -30,7 +31,8 @@ int main(int argc, char** argv) {
     const cg::body::Body in = cg::body::read_body(input);
     opt.horizon = cfg.get_double("horizon", 2 * in.horizon, cg::Range::positive());
     if (!cfg.has("horizon"))
-      cg::info("cg-rescale: horizon = " + std::to_string(opt.horizon) + " (default: twice the body's, " + std::to_string(in.horizon) + ")");
+      cg::info("cg-rescale: horizon = " + std::to_string(opt.horizon) + " (default: twice the body's, " +
+               std::to_string(in.horizon) + ")");
     opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
     const double G0 = cfg.get_double("fracture_energy", 0.0, cg::Range::nonnegative());
     const double area = cfg.get_double("area", 1.0, cg::Range::positive());

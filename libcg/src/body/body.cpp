@@ -30,9 +30,12 @@ void AtomSet::validate() const {
   const std::size_t n = mass.size();
   auto bad = [&](const std::string& what) { throw Error(source + ": " + what); };
   if (n == 0) bad("no atoms");
-  if (mean.size() != 3 * n) bad("mean positions have " + std::to_string(mean.size() / 3) + " rows for " + std::to_string(n) + " atoms");
-  if (covariance.size() != 9 * n) bad("covariances have " + std::to_string(covariance.size() / 9) + " rows for " + std::to_string(n) + " atoms");
-  if (species.size() != n) bad("species has " + std::to_string(species.size()) + " entries for " + std::to_string(n) + " atoms");
+  if (mean.size() != 3 * n)
+    bad("mean positions have " + std::to_string(mean.size() / 3) + " rows for " + std::to_string(n) + " atoms");
+  if (covariance.size() != 9 * n)
+    bad("covariances have " + std::to_string(covariance.size() / 9) + " rows for " + std::to_string(n) + " atoms");
+  if (species.size() != n)
+    bad("species has " + std::to_string(species.size()) + " entries for " + std::to_string(n) + " atoms");
   if (dimension < 1 || dimension > 3) bad("dimension must be 1, 2 or 3");
   if (!is_unit_style(units)) bad("unknown unit style '" + units + "'");
   if (potential.empty()) bad("no potential recorded");
@@ -211,14 +214,16 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
   }
   auto nearest = [&](const potential::NeighbourList& l) {
     double d = std::numeric_limits<double>::infinity();
-    for (std::size_t e = 0; e < l.size(); ++e) d = std::min(d, Eigen::Vector3d(l.d[3 * e], l.d[3 * e + 1], l.d[3 * e + 2]).norm());
+    for (std::size_t e = 0; e < l.size(); ++e)
+      d = std::min(d, Eigen::Vector3d(l.d[3 * e], l.d[3 * e + 1], l.d[3 * e + 2]).norm());
     return d;
   };
   if (nl.size() == 0) {
     // Report the node spacing (nearest-neighbour distance) the horizon must reach.
     const double probe = std::isfinite(rc) ? std::max(rc, 2 * horizon) : 2 * horizon;
     const double dmin = nearest(potential::build_neighbours(atoms.box, atoms.mean, probe, potential::Topology::cutoff));
-    throw UsageError("horizon: " + std::to_string(horizon) + " is smaller than the node spacing (nearest-neighbour distance " +
+    throw UsageError("horizon: " + std::to_string(horizon) +
+                     " is smaller than the node spacing (nearest-neighbour distance " +
                      (std::isfinite(dmin) ? std::to_string(dmin) : "> " + std::to_string(probe)) + "): no bonds");
   }
   if (!chain && horizon < rc && !b.embedded)
@@ -321,7 +326,8 @@ double homogeneous_energy(const Body& b, const Eigen::Matrix3d& F, int quadratur
 #pragma omp parallel for schedule(dynamic, 16)
   for (std::size_t i = 0; i < N; ++i) {
     double s = 0;
-    for (auto f = static_cast<std::size_t>(b.family_offsets[i]); f < static_cast<std::size_t>(b.family_offsets[i + 1]); ++f) {
+    for (auto f = static_cast<std::size_t>(b.family_offsets[i]); f < static_cast<std::size_t>(b.family_offsets[i + 1]);
+         ++f) {
       const FamilyBond& fb = b.family[f];
       s += fb.weight * ev.energy(fb, F * fb.xi);
     }
@@ -368,7 +374,8 @@ NodalEvaluation nodal_energy_forces(const Body& b, const std::vector<double>& y,
   const std::size_t N = b.nodes();
   if (y.size() != 3 * N) throw Error("nodal_energy_forces: positions have the wrong size");
   for (const auto f : b.family_of_bond)
-    if (f < 0) throw Error("nodal_energy_forces: the body's bonds do not carry full micropotentials (" + b.kind + " body)");
+    if (f < 0)
+      throw Error("nodal_energy_forces: the body's bonds do not carry full micropotentials (" + b.kind + " body)");
   if (b.embedded) throw Error("nodal_energy_forces: EAM bodies carry linearized bonds only");
   BondEvaluator ev(b.potential, quadrature);
   NodalEvaluation out;
@@ -379,7 +386,8 @@ NodalEvaluation nodal_energy_forces(const Body& b, const std::vector<double>& y,
       const std::size_t j = static_cast<std::size_t>(b.partner[k]);
       const FamilyBond& fb = b.family[static_cast<std::size_t>(b.family_of_bond[k])];
       const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]);
-      const Eigen::Vector3d dx(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]);
+      const Eigen::Vector3d dx(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1],
+                               b.x[3 * j + 2] - b.x[3 * i + 2]);
       const Eigen::Vector3d dy(y[3 * j] - y[3 * i], y[3 * j + 1] - y[3 * i + 1], y[3 * j + 2] - y[3 * i + 2]);
       const Eigen::Vector3d def = dy + Fbox * (z - dx);
       Eigen::Vector3d g;
@@ -406,7 +414,8 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
   const std::size_t N = atoms.natoms();
   for (std::size_t k = 0; k < 9 * N; ++k)
     if (atoms.covariance[k] != 0)
-      throw UsageError(atoms.source + ": EAM bodies are built from exact positions only (T = 0 statistics); "
+      throw UsageError(atoms.source +
+                       ": EAM bodies are built from exact positions only (T = 0 statistics); "
                        "thermal averaging of the multibody embedding term is not implemented");
   const double rc = pot.cutoff();
   const auto half = potential::build_neighbours(atoms.box, atoms.mean, rc);
@@ -441,8 +450,8 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
     if (it != index[i].end())
       for (const std::size_t k : it->second)
         if ((b.family[k].xi - d).norm() < tol) return k;
-    throw UsageError("horizon: " + std::to_string(b.horizon) + " is shorter than the EAM force-constant range (2 x cutoff = " +
-                     std::to_string(2 * rc) + ")");
+    throw UsageError("horizon: " + std::to_string(b.horizon) +
+                     " is shorter than the EAM force-constant range (2 x cutoff = " + std::to_string(2 * rc) + ")");
   };
   // Phi_IJ accumulated per bond (3x3, d^2E/dy_I dy_J), and g (dE/dr along the bond).
   std::vector<Eigen::Matrix3d> Phi(nnz, Eigen::Matrix3d::Zero());
@@ -474,10 +483,11 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
       const Eigen::Matrix3d Hd = hess_radial(pot.pair(ti, tj, ea.d.norm()), ea.d);
       const Eigen::Matrix3d Hr = hess_radial(pot.density(ti, tj, ea.d.norm()), ea.d);
       // pair: each ordered entry gets half of -H_phi (the pair is listed at both ends)
-      add(i, ea.j, ea.d, -0.5 * Hd - Fp * Hr);                                 // i -> j
-      add(static_cast<std::size_t>(ea.j), static_cast<std::int32_t>(i), -ea.d, (-0.5 * Hd - Fp * Hr).transpose());  // j -> i
+      add(i, ea.j, ea.d, -0.5 * Hd - Fp * Hr);  // i -> j
+      add(static_cast<std::size_t>(ea.j), static_cast<std::int32_t>(i), -ea.d,
+          (-0.5 * Hd - Fp * Hr).transpose());  // j -> i
       // F'' terms with i as the embedded atom: i-j cross term (i = a, j = b and reverse)
-      const Eigen::Matrix3d cross = Fpp * (-G) * gk[a].transpose();           // d rho_i/dy_i ⊗ d rho_i/dy_j
+      const Eigen::Matrix3d cross = Fpp * (-G) * gk[a].transpose();  // d rho_i/dy_i ⊗ d rho_i/dy_j
       add(i, ea.j, ea.d, cross);
       add(static_cast<std::size_t>(ea.j), static_cast<std::int32_t>(i), -ea.d, cross.transpose());
       // common-neighbour terms: j, k both neighbours of i

@@ -80,7 +80,8 @@ BondTables bond_force_tables(const Body& b) {
     for (double c : fb.cov)
       if (c != 0) return out;
     const double len = fb.xi.norm(), w = fb.weight / b.volume[static_cast<std::size_t>(b.partner[k])];
-    const auto key = std::make_tuple(fb.ti, fb.tj, fb.scale, std::llround(len * 1e9 / b.horizon), std::llround(std::log(w) * 1e9));
+    const auto key =
+        std::make_tuple(fb.ti, fb.tj, fb.scale, std::llround(len * 1e9 / b.horizon), std::llround(std::log(w) * 1e9));
     auto it = tid.find(key);
     if (it == tid.end()) {
       it = tid.emplace(key, static_cast<int>(keys.size())).first;
@@ -101,7 +102,8 @@ BondTables bond_force_tables(const Body& b) {
     for (int i = 0; i < np; ++i) {
       const double sv = -0.3 + (smax + 0.3) * i / (np - 1);
       out.stretch[t * np + static_cast<std::size_t>(i)] = sv;
-      out.force[t * np + static_cast<std::size_t>(i)] = kk.weight * kk.scale * pot->pair(kk.ti, kk.tj, kk.scale * kk.length * (1 + sv)).d1;
+      out.force[t * np + static_cast<std::size_t>(i)] =
+          kk.weight * kk.scale * pot->pair(kk.ti, kk.tj, kk.scale * kk.length * (1 + sv)).d1;
     }
   }
   out.family = std::move(family);
@@ -142,8 +144,10 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   for (std::size_t i = 0; i < N; ++i) rho[i] = b.mass[i] / b.volume[i];
   g.write("density", rho, {n}, power(u, u.unit(Dim::mass), -d));
   g.write("type", b.species.empty() ? std::vector<std::int32_t>(N, 1) : b.species, {n});
-  if (b.lattice_spacing > 0) g.set_attr("lattice_spacing", b.lattice_spacing);
-  else if (b.node_spacing > 0) g.set_attr("lattice_spacing", b.node_spacing);
+  if (b.lattice_spacing > 0)
+    g.set_attr("lattice_spacing", b.lattice_spacing);
+  else if (b.node_spacing > 0)
+    g.set_attr("lattice_spacing", b.node_spacing);
   if (!b.embedding.empty()) g.write("embedding_energy", b.embedding, {n}, E);
   if (!b.id.empty()) g.write("id", b.id, {n});
   if (!b.velocity.empty()) g.write("velocity", b.velocity, {n, 3}, u.unit(Dim::velocity));
@@ -249,9 +253,11 @@ void read_bonds(const h5::Group& g, Body& b) {
   b.partner = need<std::int32_t>(g, "partners", nnz, "offsets[N]");
   for (const auto j : b.partner)
     if (j < 0 || static_cast<std::size_t>(j) >= N)
-      throw Error(g.where("partners") + ": partner " + std::to_string(j) + " is not a node (0.." + std::to_string(N - 1) + ")");
+      throw Error(g.where("partners") + ": partner " + std::to_string(j) + " is not a node (0.." +
+                  std::to_string(N - 1) + ")");
   for (std::size_t i = 0; i < N; ++i)
-    if (b.offsets[i + 1] < b.offsets[i] || b.offsets[i] < 0) throw Error(g.where("offsets") + ": not monotone at node " + std::to_string(i));
+    if (b.offsets[i + 1] < b.offsets[i] || b.offsets[i] < 0)
+      throw Error(g.where("offsets") + ": not monotone at node " + std::to_string(i));
   if (g.exists("xi")) {
     b.zeta = need<double>(g, "xi", 3 * nnz, "3 per bond");
   } else {
@@ -259,8 +265,8 @@ void read_bonds(const h5::Group& g, Body& b) {
     for (std::size_t i = 0; i < N; ++i)
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
         const auto j = static_cast<std::size_t>(b.partner[k]);
-        const Eigen::Vector3d d = b.box.minimum_image(Eigen::Vector3d(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1],
-                                                                      b.x[3 * j + 2] - b.x[3 * i + 2]));
+        const Eigen::Vector3d d = b.box.minimum_image(
+            Eigen::Vector3d(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]));
         for (int c = 0; c < 3; ++c) b.zeta[3 * k + static_cast<std::size_t>(c)] = d[c];
       }
   }
@@ -327,7 +333,8 @@ Box bounding_box(const Body& b) {
 // Root attributes as they enter: finite, in range, and a grid that matches the nodes.
 void check_attributes(const Body& b, const std::string& p) {
   auto nonneg = [&](const char* name, double v) {
-    if (!(v >= 0) || !std::isfinite(v)) throw Error(p + ":/@" + name + ": must be finite and >= 0 (got " + format_value(v) + ")");
+    if (!(v >= 0) || !std::isfinite(v))
+      throw Error(p + ":/@" + name + ": must be finite and >= 0 (got " + format_value(v) + ")");
   };
   nonneg("horizon", b.horizon);
   nonneg("temperature", b.temperature);
@@ -340,8 +347,9 @@ void check_attributes(const Body& b, const std::string& p) {
     cells *= static_cast<std::size_t>(std::min(b.grid_shape[d], 1 << 30));
   }
   if (b.grid_shape[0] > 0 && cells != b.nodes())
-    throw Error(p + ":/@grid_shape: " + std::to_string(b.grid_shape[0]) + " x " + std::to_string(b.grid_shape[1]) + " x " +
-                std::to_string(b.grid_shape[2]) + " = " + std::to_string(cells) + " grid points for " + std::to_string(b.nodes()) + " nodes");
+    throw Error(p + ":/@grid_shape: " + std::to_string(b.grid_shape[0]) + " x " + std::to_string(b.grid_shape[1]) +
+                " x " + std::to_string(b.grid_shape[2]) + " = " + std::to_string(cells) + " grid points for " +
+                std::to_string(b.nodes()) + " nodes");
 }
 }  // namespace
 
@@ -370,19 +378,25 @@ Body read_body(const std::filesystem::path& path) {
   if (!r.has_attr("units")) throw Error(p + ":/@units: missing (lj, metal, real or si)");
   b.units = r.attr_string("units");
   if (!is_unit_style(b.units)) throw Error(p + ":/@units: unknown unit style '" + b.units + "'");
-  b.kind = attr_or(r, "kind", [&] { return r.attr_string("kind"); }, std::string("atomistic"));
-  const auto dim = attr_or(r, "dimension", [&] { return r.attr_int("dimension"); }, std::int64_t{3});
+  b.kind = attr_or(
+      r, "kind", [&] { return r.attr_string("kind"); }, std::string("atomistic"));
+  const auto dim = attr_or(
+      r, "dimension", [&] { return r.attr_int("dimension"); }, std::int64_t{3});
   if (dim < 1 || dim > 3) throw Error(p + ":/@dimension: must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
   b.dimension = static_cast<int>(dim);
-  b.temperature = attr_or(r, "temperature", [&] { return r.attr_double("temperature"); }, 0.0);
-  b.embedded = attr_or(r, "embedded", [&] { return r.attr_int("embedded"); }, std::int64_t{0}) != 0;
-  b.node_spacing = attr_or(r, "node_spacing", [&] { return r.attr_double("node_spacing"); }, 0.0);
+  b.temperature = attr_or(
+      r, "temperature", [&] { return r.attr_double("temperature"); }, 0.0);
+  b.embedded = attr_or(
+                   r, "embedded", [&] { return r.attr_int("embedded"); }, std::int64_t{0}) != 0;
+  b.node_spacing = attr_or(
+      r, "node_spacing", [&] { return r.attr_double("node_spacing"); }, 0.0);
   if (r.has_attr("grid_shape") || r.has_attr("grid_spacing")) {
     const auto gs = r.attr_ints("grid_shape");
     const auto gh = r.attr_doubles("grid_spacing");
     if (gs.size() != 3 || gh.size() != 3) throw Error(p + ":/@grid_shape, grid_spacing: need 3 values each");
     for (std::size_t d = 0; d < 3; ++d) {
-      if (gs[d] < 0 || gs[d] > (1 << 30)) throw Error(p + ":/@grid_shape: " + std::to_string(gs[d]) + " is outside 0..2^30");
+      if (gs[d] < 0 || gs[d] > (1 << 30))
+        throw Error(p + ":/@grid_shape: " + std::to_string(gs[d]) + " is outside 0..2^30");
       b.grid_shape[d] = static_cast<int>(gs[d]);
       b.grid_spacing[d] = gh[d];
     }
@@ -394,7 +408,8 @@ Body read_body(const std::filesystem::path& path) {
   b.box = r.exists("box") ? read_body_box(r.open("box")) : bounding_box(b);
   if (r.exists("bonds")) read_bonds(r.open("bonds"), b);
   if (r.exists("family")) read_family(r.open("family"), b);
-  b.horizon = attr_or(r, "horizon", [&] { return r.attr_double("horizon"); }, 0.0);
+  b.horizon = attr_or(
+      r, "horizon", [&] { return r.attr_double("horizon"); }, 0.0);
   if (!r.has_attr("horizon"))
     for (std::size_t k = 0; k < b.nbonds(); ++k)
       b.horizon = std::max(b.horizon, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
@@ -426,7 +441,8 @@ AtomSet read_atom_set_trajectory(const std::filesystem::path& path, long frame) 
   const long nf = static_cast<long>(rd.frames());
   const long i = frame < 0 ? nf + frame : frame;
   if (i < 0 || i >= nf)
-    throw UsageError("frame: " + std::to_string(frame) + " is outside the trajectory's " + std::to_string(nf) + " frames");
+    throw UsageError("frame: " + std::to_string(frame) + " is outside the trajectory's " + std::to_string(nf) +
+                     " frames");
   const Frame fr = rd.frame(static_cast<std::size_t>(i));
   AtomSet a;
   a.source = path.string();

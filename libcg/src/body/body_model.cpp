@@ -30,7 +30,8 @@ std::string num(double v) {
 void check_csr(const std::string& where, const std::string& what, const std::vector<std::int64_t>& off, std::size_t n,
                std::size_t entries) {
   if (off.size() != n + 1)
-    throw Error(where + ": " + what + " offsets have " + std::to_string(off.size()) + " values, expected " + std::to_string(n + 1));
+    throw Error(where + ": " + what + " offsets have " + std::to_string(off.size()) + " values, expected " +
+                std::to_string(n + 1));
   if (off.front() != 0 || off.back() != static_cast<std::int64_t>(entries))
     throw Error(where + ": " + what + " offsets must start at 0 and end at " + std::to_string(entries));
   for (std::size_t i = 0; i < n; ++i)
@@ -65,7 +66,8 @@ void validate_nodes(const Body& b, const std::string& where) {
       const double x = b.x[3 * i + static_cast<std::size_t>(d)];
       if (!std::isfinite(x)) throw Error(where + ": " + node + ": position is not finite (" + num(x) + ")");
       if (!b.velocity.empty() && !std::isfinite(b.velocity[3 * i + static_cast<std::size_t>(d)]))
-        throw Error(where + ": " + node + ": velocity is not finite (" + num(b.velocity[3 * i + static_cast<std::size_t>(d)]) + ")");
+        throw Error(where + ": " + node + ": velocity is not finite (" +
+                    num(b.velocity[3 * i + static_cast<std::size_t>(d)]) + ")");
     }
     if (!(b.volume[i] > 0) || !std::isfinite(b.volume[i]))
       throw Error(where + ": " + node + ": volume must be positive and finite (got " + num(b.volume[i]) + ")");
@@ -80,7 +82,8 @@ void validate_nodes(const Body& b, const std::string& where) {
 }  // namespace
 
 void validate(const Body& b, const std::string& where) {
-  if (b.dimension < 1 || b.dimension > 3) throw Error(where + ": dimension must be 1, 2 or 3 (got " + std::to_string(b.dimension) + ")");
+  if (b.dimension < 1 || b.dimension > 3)
+    throw Error(where + ": dimension must be 1, 2 or 3 (got " + std::to_string(b.dimension) + ")");
   if (!is_unit_style(b.units)) throw Error(where + ": unknown unit style '" + b.units + "'");
   validate_nodes(b, where);
   const std::size_t n = b.nodes();
@@ -88,25 +91,25 @@ void validate(const Body& b, const std::string& where) {
     throw Error(where + ": lattice spacing must be finite and >= 0 (got " + num(b.lattice_spacing) + ")");
   for (std::size_t d = 0; d < 3; ++d)
     if (!std::isfinite(b.box.lo[d]) || !(b.box.len[d] > 0) || !std::isfinite(b.box.len[d]))
-      throw Error(where + ": box " + "xyz"[d] + " extent must be positive and finite (lo " + num(b.box.lo[d]) + ", length " +
-                  num(b.box.len[d]) + ")");
+      throw Error(where + ": box " + "xyz"[d] + " extent must be positive and finite (lo " + num(b.box.lo[d]) +
+                  ", length " + num(b.box.len[d]) + ")");
   if (b.has_bonds()) {
     check_csr(where, "bond", b.offsets, n, b.partner.size());
     const std::size_t nnz = b.nbonds();
     for (std::size_t k = 0; k < nnz; ++k)
       if (b.partner[k] < 0 || static_cast<std::size_t>(b.partner[k]) >= n)
-        throw Error(where + ": bond " + std::to_string(k) + ": partner " + std::to_string(b.partner[k]) + " is not a node (0.." +
-                    std::to_string(n - 1) + ")");
+        throw Error(where + ": bond " + std::to_string(k) + ": partner " + std::to_string(b.partner[k]) +
+                    " is not a node (0.." + std::to_string(n - 1) + ")");
     if (b.zeta.size() != 3 * nnz || b.f0.size() != 3 * nnz || b.C.size() != 9 * nnz || b.family_of_bond.size() != nnz)
-      throw Error(where + ": bond arrays (xi, force0, micromodulus_tensor, family_bond) do not have " + std::to_string(nnz) +
-                  " entries");
+      throw Error(where + ": bond arrays (xi, force0, micromodulus_tensor, family_bond) do not have " +
+                  std::to_string(nnz) + " entries");
     check_finite(where, "bond vector xi", b.zeta, 3);
     check_finite(where, "bond force0", b.f0, 3);
     check_finite(where, "bond micromodulus tensor", b.C, 9);
     for (std::size_t k = 0; k < nnz; ++k)
       if (b.family_of_bond[k] < -1 || b.family_of_bond[k] >= static_cast<std::int64_t>(b.family.size()))
-        throw Error(where + ": bond " + std::to_string(k) + ": family bond index " + std::to_string(b.family_of_bond[k]) +
-                    " out of range");
+        throw Error(where + ": bond " + std::to_string(k) + ": family bond index " +
+                    std::to_string(b.family_of_bond[k]) + " out of range");
   }
   if (!b.family_offsets.empty() || !b.family.empty()) {
     check_csr(where, "family", b.family_offsets, n, b.family.size());
@@ -114,12 +117,15 @@ void validate(const Body& b, const std::string& where) {
       const FamilyBond& f = b.family[k];
       bool ok = f.xi.allFinite() && std::isfinite(f.weight) && std::isfinite(f.scale) && f.scale > 0;
       for (double c : f.cov) ok = ok && std::isfinite(c);
-      if (!ok) throw Error(where + ": family bond " + std::to_string(k) + ": vector, covariance, weight or scale is not finite");
+      if (!ok)
+        throw Error(where + ": family bond " + std::to_string(k) +
+                    ": vector, covariance, weight or scale is not finite");
       if (f.partner < -1 || f.partner >= static_cast<std::int32_t>(n))
-        throw Error(where + ": family bond " + std::to_string(k) + ": partner " + std::to_string(f.partner) + " out of range");
+        throw Error(where + ": family bond " + std::to_string(k) + ": partner " + std::to_string(f.partner) +
+                    " out of range");
       if (f.ti < 1 || f.tj < 1)
-        throw Error(where + ": family bond " + std::to_string(k) + ": species " + std::to_string(f.ti) + ", " + std::to_string(f.tj) +
-                    " are not LAMMPS types (>= 1)");
+        throw Error(where + ": family bond " + std::to_string(k) + ": species " + std::to_string(f.ti) + ", " +
+                    std::to_string(f.tj) + " are not LAMMPS types (>= 1)");
     }
   }
 }
@@ -128,7 +134,8 @@ namespace {
 // Rows of a CSR structure in the new node order; `row(k_new, k_old_entry, k_new_entry)` moves
 // one entry.
 template <class Move>
-std::vector<std::int64_t> permute_csr(const std::vector<std::int64_t>& off, const std::vector<std::size_t>& perm, Move&& move) {
+std::vector<std::int64_t> permute_csr(const std::vector<std::int64_t>& off, const std::vector<std::size_t>& perm,
+                                      Move&& move) {
   const std::size_t n = perm.size();
   std::vector<std::int64_t> o(n + 1, 0);
   for (std::size_t k = 0; k < n; ++k) o[k + 1] = o[k] + (off[perm[k] + 1] - off[perm[k]]);
@@ -151,7 +158,8 @@ void gather(std::vector<T>& v, const std::vector<std::size_t>& perm, std::size_t
 
 void permute_nodes(Body& b, const std::vector<std::size_t>& perm) {
   const std::size_t n = b.nodes();
-  if (perm.size() != n) throw Error("permute_nodes: " + std::to_string(perm.size()) + " indices for " + std::to_string(n) + " nodes");
+  if (perm.size() != n)
+    throw Error("permute_nodes: " + std::to_string(perm.size()) + " indices for " + std::to_string(n) + " nodes");
   std::vector<std::size_t> inv(n, n);
   for (std::size_t k = 0; k < n; ++k) {
     if (perm[k] >= n || inv[perm[k]] != n) throw Error("permute_nodes: not a permutation");
@@ -165,7 +173,9 @@ void permute_nodes(Body& b, const std::vector<std::size_t>& perm) {
   gather(b.id, perm, 1);
   gather(b.velocity, perm, 3);
   gather(b.no_fail, perm, 1);
-  const auto renum = [&](std::int32_t j) { return j < 0 ? j : static_cast<std::int32_t>(inv[static_cast<std::size_t>(j)]); };
+  const auto renum = [&](std::int32_t j) {
+    return j < 0 ? j : static_cast<std::int32_t>(inv[static_cast<std::size_t>(j)]);
+  };
   // Family first: bonds refer to family entries by index.
   std::vector<std::int64_t> fam_new(b.family.size(), -1);
   if (!b.family_offsets.empty()) {

@@ -15,7 +15,8 @@ Eigen::Vector3d Grid::position(std::size_t I) const {
 std::array<int, 3> Grid::index(std::size_t I) const {
   const auto i = static_cast<int>(I % static_cast<std::size_t>(n[0]));
   const auto r = I / static_cast<std::size_t>(n[0]);
-  return {i, static_cast<int>(r % static_cast<std::size_t>(n[1])), static_cast<int>(r / static_cast<std::size_t>(n[1]))};
+  return {i, static_cast<int>(r % static_cast<std::size_t>(n[1])),
+          static_cast<int>(r / static_cast<std::size_t>(n[1]))};
 }
 long Grid::offset(std::size_t I, const std::array<int, 3>& m) const {
   auto c = index(I);
@@ -43,7 +44,8 @@ std::vector<GridSplit> split_on_grid(const Grid& g, std::size_t I, const Eigen::
   std::array<int, 3> base{0, 0, 0};
   for (int d = 0; d < 3; ++d) {
     if (d >= g.dimension) {
-      if (std::abs(xi[d]) > 1e-12 * (1 + xi.norm())) throw Error("grid bonds: a bond has a component along an unused dimension");
+      if (std::abs(xi[d]) > 1e-12 * (1 + xi.norm()))
+        throw Error("grid bonds: a bond has a component along an unused dimension");
       w[d] = {0, 1, 0};
       continue;
     }
@@ -89,7 +91,8 @@ Grid grid_of(const Body& b) {
   return g;
 }
 
-void grid_bonds_from_terms(Body& b, const Grid& g, const std::function<void(std::size_t, std::vector<LinearTerm>&)>& terms) {
+void grid_bonds_from_terms(Body& b, const Grid& g,
+                           const std::function<void(std::size_t, std::vector<LinearTerm>&)>& terms) {
   if (g.size() != b.nodes()) throw Error("grid bonds: grid and body sizes differ");
   const std::size_t N = b.nodes();
   struct Acc {
@@ -158,7 +161,8 @@ namespace cg::body {
 void grid_bonds_from_family(Body& b, const Grid& g, int quadrature) {
   BondEvaluator ev(b.potential, quadrature);
   grid_bonds_from_terms(b, g, [&](std::size_t I, std::vector<LinearTerm>& out) {
-    for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]); ++f) {
+    for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]);
+         ++f) {
       const FamilyBond& fb = b.family[f];
       LinearTerm t;
       t.xi = fb.xi;

@@ -22,12 +22,14 @@ namespace {
 std::size_t first_index(long first, std::size_t n, const std::string& where) {
   const long f = first < 0 ? static_cast<long>(n) + first : first;
   if (f < 0 || f >= static_cast<long>(n))
-    throw UsageError(where + ": first frame " + std::to_string(first) + " is outside the " + std::to_string(n) + " frames");
+    throw UsageError(where + ": first frame " + std::to_string(first) + " is outside the " + std::to_string(n) +
+                     " frames");
   return static_cast<std::size_t>(f);
 }
 
 // Forces of one frame: the stored ones, or the potential's.
-void frame_forces(const Frame& fr, const potential::Potential* pot, const TrajectoryMeta& meta, std::vector<double>& out) {
+void frame_forces(const Frame& fr, const potential::Potential* pot, const TrajectoryMeta& meta,
+                  std::vector<double>& out) {
   if (!fr.f.empty()) {
     out = fr.f;
     return;
@@ -67,12 +69,14 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
   io::H5mdReader r(traj);
   const TrajectoryMeta& meta = r.meta();
   const std::size_t f0 = first_index(first, r.frames(), where), F = r.frames() - f0, N = meta.natoms();
-  if (F < 2) throw Error(where + ": tdep needs at least 2 frames, " + std::to_string(F) + " from frame " + std::to_string(f0));
+  if (F < 2)
+    throw Error(where + ": tdep needs at least 2 frames, " + std::to_string(F) + " from frame " + std::to_string(f0));
   if (meta.dimension != 3) throw UsageError(where + ": tdep force constants are implemented for 3D crystals only");
   std::unique_ptr<potential::Potential> pot;
   if (!r.has_force()) {
     if (meta.potential.empty())
-      throw UsageError(where + ": the trajectory has no forces (cg-md run.forces = true) and no potential to evaluate them");
+      throw UsageError(where +
+                       ": the trajectory has no forces (cg-md run.forces = true) and no potential to evaluate them");
     pot = potential::make_potential_from_toml(meta.potential, where + ": potential");
   }
   r.set_read_parts(false, false);
@@ -107,10 +111,12 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
       }
     }
     frame_forces(fr, pot.get(), meta, force);
-    if (force.size() != 3 * N) throw Error(where + ": frame " + std::to_string(f0 + t) + " has the wrong number of forces");
+    if (force.size() != 3 * N)
+      throw Error(where + ": frame " + std::to_string(f0 + t) + " has the wrong number of forces");
     for (std::size_t k = 0; k < 3 * N; ++k) {
       if (!std::isfinite(force[k]) || !std::isfinite(s.u[t * 3 * N + k]))
-        throw Error(where + ": frame " + std::to_string(f0 + t) + ": non-finite position or force of atom " + std::to_string(k / 3));
+        throw Error(where + ": frame " + std::to_string(f0 + t) + ": non-finite position or force of atom " +
+                    std::to_string(k / 3));
       s.f[t * 3 * N + k] = force[k];
     }
   }
@@ -122,7 +128,8 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
   s.has_potential = !meta.potential.empty();
   // Without a recorded potential the atom set carries an inert placeholder (zero energy): the
   // body's bonds come from the forces, and tdep.cutoff must be given.
-  a.potential = s.has_potential ? meta.potential : std::string("style = \"lj/cut\"\nepsilon = 0.0\nsigma = 1.0\ncutoff = 1.0\n");
+  a.potential =
+      s.has_potential ? meta.potential : std::string("style = \"lj/cut\"\nepsilon = 0.0\nsigma = 1.0\ncutoff = 1.0\n");
   a.source = where;
   a.mean.assign(3 * N, 0.0);
   for (std::size_t t = 0; t < F; ++t)
@@ -199,7 +206,8 @@ Lattice find_lattice(const AtomSet& a, double cutoff, double tol_frac) {
   auto nl0 = potential::build_neighbours(a.box, a.mean, std::min(cutoff, hw * (1 - 1e-9)));
   Lattice L;
   L.dnn = std::numeric_limits<double>::infinity();
-  for (std::size_t e = 0; e < nl0.size(); ++e) L.dnn = std::min(L.dnn, Eigen::Vector3d(nl0.d[3 * e], nl0.d[3 * e + 1], nl0.d[3 * e + 2]).norm());
+  for (std::size_t e = 0; e < nl0.size(); ++e)
+    L.dnn = std::min(L.dnn, Eigen::Vector3d(nl0.d[3 * e], nl0.d[3 * e + 1], nl0.d[3 * e + 2]).norm());
   if (!std::isfinite(L.dnn)) throw UsageError("tdep: cutoff " + std::to_string(cutoff) + " holds no neighbours");
   const double tol = tol_frac * L.dnn;
   const auto nl = potential::build_neighbours(a.box, a.mean, std::min(cutoff + tol, hw * (1 - 1e-9)));
@@ -228,7 +236,9 @@ Lattice find_lattice(const AtomSet& a, double cutoff, double tol_frac) {
   std::vector<std::size_t> order;
   for (std::size_t k = 0; k < seed.size(); ++k)
     if ((sum[k] / static_cast<double>(members[k].size())).norm() <= cutoff) order.push_back(k);
-  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return sum[x].norm() / members[x].size() < sum[y].norm() / members[y].size(); });
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return sum[x].norm() / members[x].size() < sum[y].norm() / members[y].size();
+  });
   for (const std::size_t k : order) {
     const Eigen::Vector3d R = sum[k] / static_cast<double>(members[k].size());
     std::vector<std::int32_t> part(N, -1);
@@ -236,15 +246,17 @@ Lattice find_lattice(const AtomSet& a, double cutoff, double tol_frac) {
     for (std::size_t m = 0; m < members[k].size(); ++m) {
       const auto [i, j] = members[k][m];
       if (part[static_cast<std::size_t>(i)] >= 0)
-        throw Error(a.source + ": tdep: atom " + std::to_string(i) + " has two neighbours at lattice vector (" + std::to_string(R[0]) + ", " +
-                    std::to_string(R[1]) + ", " + std::to_string(R[2]) + "): not a monatomic Bravais lattice within the tolerance");
+        throw Error(a.source + ": tdep: atom " + std::to_string(i) + " has two neighbours at lattice vector (" +
+                    std::to_string(R[0]) + ", " + std::to_string(R[1]) + ", " + std::to_string(R[2]) +
+                    "): not a monatomic Bravais lattice within the tolerance");
       part[static_cast<std::size_t>(i)] = j;
       v[static_cast<std::size_t>(i)] = mv[k][m];
     }
     for (std::size_t i = 0; i < N; ++i)
       if (part[i] < 0)
-        throw Error(a.source + ": tdep: atom " + std::to_string(i) + " has no neighbour at lattice vector (" + std::to_string(R[0]) + ", " +
-                    std::to_string(R[1]) + ", " + std::to_string(R[2]) + "): the mean positions are not a monatomic Bravais lattice");
+        throw Error(a.source + ": tdep: atom " + std::to_string(i) + " has no neighbour at lattice vector (" +
+                    std::to_string(R[0]) + ", " + std::to_string(R[1]) + ", " + std::to_string(R[2]) +
+                    "): the mean positions are not a monatomic Bravais lattice");
     L.R.push_back(R);
     L.partner.push_back(std::move(part));
     L.vec.push_back(std::move(v));
@@ -289,8 +301,8 @@ Symmetry find_symmetry(const Lattice& L, double tol) {
 // One orbit: members with their map Phi(r) = T^t(G Phi0 G^T), and the parameter basis of Phi0.
 struct Orbit {
   std::vector<std::size_t> members;
-  std::vector<Mat9> map;                 // per member
-  std::vector<Vec9> basis;               // orthonormal basis of the allowed Phi0
+  std::vector<Mat9> map;    // per member
+  std::vector<Vec9> basis;  // orthonormal basis of the allowed Phi0
 };
 
 Orbit build_orbit(std::size_t r0, const Symmetry& s, std::vector<int>& seen) {
@@ -353,7 +365,8 @@ Normal accumulate(const ForceSamples& s, const Lattice& L, const std::vector<std
         A.setZero();
         const Eigen::Map<const Eigen::Vector3d> ui(u + 3 * i);
         for (std::size_t r = 0; r < L.R.size(); ++r) {
-          const Eigen::Vector3d du = Eigen::Map<const Eigen::Vector3d>(u + 3 * static_cast<std::size_t>(L.partner[r][i])) - ui;
+          const Eigen::Vector3d du =
+              Eigen::Map<const Eigen::Vector3d>(u + 3 * static_cast<std::size_t>(L.partner[r][i])) - ui;
           for (const Term& tm : terms[r]) A.col(static_cast<Eigen::Index>(tm.p)) -= tm.M * du;
         }
         const Eigen::Map<const Eigen::Vector3d> fi(f + 3 * i);
@@ -416,15 +429,16 @@ TdepFit fit_force_constants(const ForceSamples& s, const TdepOptions& opt) {
     orbits.push_back(build_orbit(r, sym, seen));
     const Orbit& o = orbits.back();
     for (std::size_t m = 0; m < o.members.size(); ++m)
-      for (std::size_t p = 0; p < o.basis.size(); ++p) terms[o.members[m]].push_back({P + p, unvec(o.map[m] * o.basis[p])});
+      for (std::size_t p = 0; p < o.basis.size(); ++p)
+        terms[o.members[m]].push_back({P + p, unvec(o.map[m] * o.basis[p])});
     P += o.basis.size();
   }
   const Normal n = accumulate(s, L, terms, P);
   Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(n.G);
   cod.setThreshold(1e-12);
   if (cod.rank() < static_cast<Eigen::Index>(P))
-    throw Error(a.source + ": tdep: the samples determine only " + std::to_string(cod.rank()) + " of the " + std::to_string(P) +
-                " force-constant parameters (more frames, or a shorter tdep.cutoff)");
+    throw Error(a.source + ": tdep: the samples determine only " + std::to_string(cod.rank()) + " of the " +
+                std::to_string(P) + " force-constant parameters (more frames, or a shorter tdep.cutoff)");
   const Eigen::VectorXd theta = cod.solve(n.h);
 
   TdepFit fit;
@@ -437,7 +451,8 @@ TdepFit fit_force_constants(const ForceSamples& s, const TdepOptions& opt) {
   for (std::size_t r = 0; r < L.R.size(); ++r)
     for (const Term& tm : terms[r]) fit.Phi[r] += theta[static_cast<Eigen::Index>(tm.p)] * tm.M;
   for (const Orbit& o : orbits)
-    fit.orbits.push_back({L.R[o.members[0]], fit.Phi[o.members[0]], static_cast<int>(o.members.size()), static_cast<int>(o.basis.size())});
+    fit.orbits.push_back({L.R[o.members[0]], fit.Phi[o.members[0]], static_cast<int>(o.members.size()),
+                          static_cast<int>(o.basis.size())});
   const double res2 = n.ff - 2 * theta.dot(n.h) + theta.dot(n.G * theta);
   fit.relative_residual = n.ff > 0 ? std::sqrt(std::max(0.0, res2) / n.ff) : 0;
   fit.rows = 3 * a.natoms() * s.frames;
@@ -478,7 +493,8 @@ Body build_tdep_body(const AtomSet& atoms, const TdepFit& fit, double temperatur
       const auto j = static_cast<std::size_t>(fit.partner[r][i]);
       Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> Sj(&atoms.covariance[9 * j]);
       const Eigen::Vector3d& d = fit.vec[r][i];
-      b.family[k] = FamilyBond{d, atoms.species[i], atoms.species[j], sym_to6(Si + Sj), 1.0 / V, 1.0, static_cast<std::int32_t>(j)};
+      b.family[k] = FamilyBond{
+          d, atoms.species[i], atoms.species[j], sym_to6(Si + Sj), 1.0 / V, 1.0, static_cast<std::int32_t>(j)};
       b.partner[k] = static_cast<std::int32_t>(j);
       const Eigen::Matrix3d Cs = -0.5 * (fit.Phi[r] + fit.Phi[r].transpose()) / (V * V);
       for (int p = 0; p < 3; ++p) {
@@ -488,9 +504,9 @@ Body build_tdep_body(const AtomSet& atoms, const TdepFit& fit, double temperatur
     }
   }
   std::ostringstream h;
-  h << "cg-body: tdep body of " << N << " atoms, " << b.nbonds() << " bonds, effective force constants within " << fit.cutoff
-    << " (" << fit.orbits.size() << " orbits, " << fit.symmetry_operations << " point operations, relative force residual "
-    << fit.relative_residual << "), T = " << temperature;
+  h << "cg-body: tdep body of " << N << " atoms, " << b.nbonds() << " bonds, effective force constants within "
+    << fit.cutoff << " (" << fit.orbits.size() << " orbits, " << fit.symmetry_operations
+    << " point operations, relative force residual " << fit.relative_residual << "), T = " << temperature;
   b.history.push_back(h.str());
   return b;
 }

@@ -49,13 +49,20 @@ const toml::value* find(const toml::value& root, std::string_view key) {
 
 std::string type_name(const toml::value& v) {
   switch (v.type()) {
-    case toml::value_t::boolean: return "a boolean";
-    case toml::value_t::integer: return "an integer";
-    case toml::value_t::floating: return "a number";
-    case toml::value_t::string: return "a string";
-    case toml::value_t::array: return "an array";
-    case toml::value_t::table: return "a table";
-    default: return "a date/time";
+    case toml::value_t::boolean:
+      return "a boolean";
+    case toml::value_t::integer:
+      return "an integer";
+    case toml::value_t::floating:
+      return "a number";
+    case toml::value_t::string:
+      return "a string";
+    case toml::value_t::array:
+      return "an array";
+    case toml::value_t::table:
+      return "a table";
+    default:
+      return "a date/time";
   }
 }
 
@@ -83,8 +90,7 @@ bool in_range(double x, const Range& r) {
 void collect_leaves(const toml::value& v, const std::string& prefix,
                     std::vector<std::pair<std::string, const toml::value*>>& out) {
   if (v.is_table()) {
-    for (const auto& [k, child] : v.as_table())
-      collect_leaves(child, prefix.empty() ? k : prefix + "." + k, out);
+    for (const auto& [k, child] : v.as_table()) collect_leaves(child, prefix.empty() ? k : prefix + "." + k, out);
   } else {
     out.emplace_back(prefix, &v);
   }
@@ -98,8 +104,7 @@ toml::value parse_text(const std::string& text, const std::string& name) {
     // toml11's message spans several lines; keep the first located line plus the reason.
     std::string msg = e.what();
     std::replace(msg.begin(), msg.end(), '\n', ' ');
-    throw UsageError(name + ":" + std::to_string(e.location().line()) +
-                     ": TOML syntax error: " + msg);
+    throw UsageError(name + ":" + std::to_string(e.location().line()) + ": TOML syntax error: " + msg);
   }
 }
 
@@ -124,8 +129,7 @@ Config Config::from_file(const std::filesystem::path& path) {
 
 void Config::apply_override(const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0)
-    throw UsageError("--set '" + assignment + "': expected key=value");
+  if (eq == std::string::npos || eq == 0) throw UsageError("--set '" + assignment + "': expected key=value");
   std::string key = assignment.substr(0, eq);
   std::string value = assignment.substr(eq + 1);
   key.erase(0, key.find_first_not_of(" \t"));
@@ -185,9 +189,12 @@ double Config::get_double(std::string_view key, Range r) const {
   const auto& v = require(*this, impl_->root, key);
   impl_->used.insert(std::string(key));
   double x = 0;
-  if (v.is_floating()) x = v.as_floating();
-  else if (v.is_integer()) x = static_cast<double>(v.as_integer());
-  else fail(key, "expected a number, got " + type_name(v));
+  if (v.is_floating())
+    x = v.as_floating();
+  else if (v.is_integer())
+    x = static_cast<double>(v.as_integer());
+  else
+    fail(key, "expected a number, got " + type_name(v));
   if (!std::isfinite(x)) fail(key, "must be a finite number (got " + fmt_num(x) + ")");
   if (!in_range(x, r)) fail(key, range_text(r) + " (got " + fmt_num(x) + ")");
   return x;
@@ -216,10 +223,14 @@ std::vector<double> Config::get_doubles(std::string_view key, Range r) const {
   std::vector<double> out;
   for (const auto& e : v.as_array()) {
     double x = 0;
-    if (e.is_floating()) x = e.as_floating();
-    else if (e.is_integer()) x = static_cast<double>(e.as_integer());
-    else fail(key, "expected an array of numbers, found " + type_name(e));
-    if (!std::isfinite(x)) fail(key, "element " + std::to_string(out.size()) + " must be a finite number (got " + fmt_num(x) + ")");
+    if (e.is_floating())
+      x = e.as_floating();
+    else if (e.is_integer())
+      x = static_cast<double>(e.as_integer());
+    else
+      fail(key, "expected an array of numbers, found " + type_name(e));
+    if (!std::isfinite(x))
+      fail(key, "element " + std::to_string(out.size()) + " must be a finite number (got " + fmt_num(x) + ")");
     if (!in_range(x, r)) fail(key, "every element " + range_text(r) + " (got " + fmt_num(x) + ")");
     out.push_back(x);
   }
@@ -262,9 +273,7 @@ double Config::get_double(std::string_view key, double fallback, Range r) const 
 std::int64_t Config::get_int(std::string_view key, std::int64_t fallback, Range r) const {
   return has(key) ? get_int(key, r) : fallback;
 }
-bool Config::get_bool(std::string_view key, bool fallback) const {
-  return has(key) ? get_bool(key) : fallback;
-}
+bool Config::get_bool(std::string_view key, bool fallback) const { return has(key) ? get_bool(key) : fallback; }
 
 std::string Config::get_choice(std::string_view key, const std::vector<std::string>& choices,
                                const std::string& fallback) const {

@@ -10,7 +10,6 @@ std::string format_value(double v) {
   return b;
 }
 
-
 std::string located(const std::string& where, const std::string& what) {
   return where.empty() ? what : where + ": " + what;
 }

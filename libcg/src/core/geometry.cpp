@@ -28,14 +28,16 @@ void Box::check(const std::string& where) const {
   for (int d = 0; d < 3; ++d) {
     const auto u = static_cast<std::size_t>(d);
     const std::string ax(1, "xyz"[d]);
-    if (!std::isfinite(lo[u])) throw Error(where + ": box origin " + ax + "lo is not finite (" + format_value(lo[u]) + ")");
+    if (!std::isfinite(lo[u]))
+      throw Error(where + ": box origin " + ax + "lo is not finite (" + format_value(lo[u]) + ")");
     if (!(len[u] > 0) || !std::isfinite(len[u]))
       throw Error(where + ": box length l" + ax + " must be positive and finite (got " + format_value(len[u]) + ")");
   }
   const double tilt[3] = {xy, xz, yz};
   const char* name[3] = {"xy", "xz", "yz"};
   for (int k = 0; k < 3; ++k)
-    if (!std::isfinite(tilt[k])) throw Error(where + ": box tilt " + name[k] + " is not finite (" + format_value(tilt[k]) + ")");
+    if (!std::isfinite(tilt[k]))
+      throw Error(where + ": box tilt " + name[k] + " is not finite (" + format_value(tilt[k]) + ")");
 }
 
 Eigen::Vector3d Box::to_fractional(const Eigen::Vector3d& x) const {

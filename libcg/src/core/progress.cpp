@@ -18,8 +18,11 @@ void info(const std::string& msg) {
 void warn(const std::string& msg) { std::fprintf(stderr, "warning: %s\n", msg.c_str()); }
 
 Progress::Progress(std::string label, std::size_t total)
-    : label_(std::move(label)), total_(total), enabled_(!g_quiet && ::isatty(2) && total > 0),
-      start_(std::chrono::steady_clock::now()), last_(start_) {}
+    : label_(std::move(label)),
+      total_(total),
+      enabled_(!g_quiet && ::isatty(2) && total > 0),
+      start_(std::chrono::steady_clock::now()),
+      last_(start_) {}
 
 Progress::~Progress() { done(); }
 
@@ -45,8 +48,8 @@ void Progress::draw(bool final) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::string bar(static_cast<std::size_t>(filled), '#');
   bar.resize(width, '.');
-  std::fprintf(stderr, "\r%s [%s] %3.0f%% %zu/%zu %.1fs%s", label_.c_str(), bar.c_str(), 100 * frac, count_,
-               total_, secs, final ? "\n" : "");
+  std::fprintf(stderr, "\r%s [%s] %3.0f%% %zu/%zu %.1fs%s", label_.c_str(), bar.c_str(), 100 * frac, count_, total_,
+               secs, final ? "\n" : "");
   std::fflush(stderr);
 }
 

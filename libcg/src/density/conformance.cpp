@@ -35,8 +35,10 @@ MonotoneMap1D::MonotoneMap1D(std::vector<double> ref, std::vector<double> def) {
   ys_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double q = (i + 0.5) / n * m - 0.5;  // position in the deformed sample order
-    if (q <= 0) ys_[i] = def.front();
-    else if (q >= m - 1) ys_[i] = def.back();
+    if (q <= 0)
+      ys_[i] = def.front();
+    else if (q >= m - 1)
+      ys_[i] = def.back();
     else {
       const std::size_t k = static_cast<std::size_t>(q);
       const double t = q - k;

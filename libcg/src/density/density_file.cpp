@@ -24,15 +24,19 @@ void check_atoms(const h5::Group& r, const DensityAtoms& d) {
   };
   for (std::size_t k = 0; k < d.natoms(); ++k) {
     if (k > 0 && d.id[k] <= d.id[k - 1]) bad("id", k, "ids are not ascending and unique");
-    if (!(d.mass[k] > 0) || !std::isfinite(d.mass[k])) bad("mass", k, "mass must be positive and finite (got " + format_value(d.mass[k]) + ")");
+    if (!(d.mass[k] > 0) || !std::isfinite(d.mass[k]))
+      bad("mass", k, "mass must be positive and finite (got " + format_value(d.mass[k]) + ")");
     if (d.species[k] < 1) bad("species", k, "type " + std::to_string(d.species[k]) + " is not a LAMMPS type (>= 1)");
     for (std::size_t c = 0; c < 3; ++c)
-      if (!std::isfinite(d.mean[3 * k + c])) bad("mean_position", k, "not finite (" + format_value(d.mean[3 * k + c]) + ")");
+      if (!std::isfinite(d.mean[3 * k + c]))
+        bad("mean_position", k, "not finite (" + format_value(d.mean[3 * k + c]) + ")");
     for (std::size_t c = 0; c < 9; ++c)
-      if (!std::isfinite(d.covariance[9 * k + c])) bad("covariance", k, "not finite (" + format_value(d.covariance[9 * k + c]) + ")");
+      if (!std::isfinite(d.covariance[9 * k + c]))
+        bad("covariance", k, "not finite (" + format_value(d.covariance[9 * k + c]) + ")");
     for (std::size_t c = 0; c < 3 && !d.stderr_mean.empty(); ++c) {
       const double e = d.stderr_mean[3 * k + c];  // NaN: fewer than 2 blocks (documented)
-      if (std::isinf(e) || e < 0) bad("stderr_position", k, "must be >= 0, or NaN with fewer than 2 blocks (got " + format_value(e) + ")");
+      if (std::isinf(e) || e < 0)
+        bad("stderr_position", k, "must be >= 0, or NaN with fewer than 2 blocks (got " + format_value(e) + ")");
     }
   }
 }
@@ -51,19 +55,23 @@ DensityAtoms read_density_atoms(const std::filesystem::path& path) {
   const h5::Group at = r.open("atoms");
   if (!at.exists("mean_position") && at.has_attr("statistics") && at.attr_string("statistics") == "none")
     throw Error(path.string() +
-                ": written by cg-density with statistics.per_atom = false (fields only, no per-atom statistics to build a body from)");
+                ": written by cg-density with statistics.per_atom = false (fields only, no per-atom statistics to "
+                "build a body from)");
   d.units = r.read_string("parameters/units");
   if (r.exists("parameters/potential")) d.potential = r.read_string("parameters/potential");
   if (r.exists("parameters/dimension")) {
     const auto dim = r.read_scalar<std::int64_t>("parameters/dimension");
-    if (dim < 1 || dim > 3) throw Error(r.where("parameters/dimension") + ": must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
+    if (dim < 1 || dim > 3)
+      throw Error(r.where("parameters/dimension") + ": must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
     d.dimension = static_cast<int>(dim);
   }
   if (r.exists("parameters/temperature")) d.temperature = r.read_scalar<double>("parameters/temperature");
   if (!(d.temperature >= 0) || !std::isfinite(d.temperature))
-    throw Error(r.where("parameters/temperature") + ": must be finite and >= 0 (got " + format_value(d.temperature) + ")");
+    throw Error(r.where("parameters/temperature") + ": must be finite and >= 0 (got " + format_value(d.temperature) +
+                ")");
   if (r.exists("parameters/frames_used")) d.frames_used = r.read_scalar<std::int64_t>("parameters/frames_used");
-  if (d.frames_used < 0) throw Error(r.where("parameters/frames_used") + ": negative (" + std::to_string(d.frames_used) + ")");
+  if (d.frames_used < 0)
+    throw Error(r.where("parameters/frames_used") + ": negative (" + std::to_string(d.frames_used) + ")");
   const auto e = r.read<double>("box/edges");
   const auto o = r.read<double>("box/offset");
   const auto p = r.read<std::uint8_t>("box/periodic");
@@ -88,7 +96,8 @@ DensityAtoms read_density_atoms(const std::filesystem::path& path) {
   if (r.exists("atoms/stderr_position")) d.stderr_mean = r.read<double>("atoms/stderr_position");
   if (d.id.size() != N || d.species.size() != N || d.mean.size() != 3 * N || d.covariance.size() != 9 * N ||
       (!d.stderr_mean.empty() && d.stderr_mean.size() != 3 * N))
-    throw Error(r.where("atoms") + ": per-atom datasets do not match the atom count (" + std::to_string(N) + " masses)");
+    throw Error(r.where("atoms") + ": per-atom datasets do not match the atom count (" + std::to_string(N) +
+                " masses)");
   check_atoms(r, d);
   return d;
 }

@@ -45,7 +45,11 @@ Eigen::Vector3d Sampling::position(std::size_t g, const Box& b) const {
 
 FieldComputer::FieldComputer(Kernel kernel, Sampling sampling, const potential::Potential* pot, const UnitSystem& units,
                              Normalization norm, int threads)
-    : kernel_(std::move(kernel)), sampling_(std::move(sampling)), pot_(pot), units_(units), norm_(norm),
+    : kernel_(std::move(kernel)),
+      sampling_(std::move(sampling)),
+      pot_(pot),
+      units_(units),
+      norm_(norm),
       threads_(threads > 0 ? threads : omp_get_max_threads()) {
   if (sampling_.size() == 0) throw UsageError("density: no sampling points (grid shape or points)");
   if (total_components() != 29) throw Error("density: internal error: field table and derive() disagree");
@@ -109,8 +113,8 @@ template <class F>
 static void for_range(const Range3& r, const std::array<int, 3>& n, const std::array<bool, 3>& per,
                       const Eigen::Matrix3d& H, const Eigen::Vector3d& s0, F&& f) {
   const Eigen::Vector3d c0 = H.col(0) / n[0], c1 = H.col(1) / n[1], c2 = H.col(2) / n[2];
-  const Eigen::Vector3d base =
-      H * Eigen::Vector3d((r.lo[0] + 0.5) / n[0] - s0[0], (r.lo[1] + 0.5) / n[1] - s0[1], (r.lo[2] + 0.5) / n[2] - s0[2]);
+  const Eigen::Vector3d base = H * Eigen::Vector3d((r.lo[0] + 0.5) / n[0] - s0[0], (r.lo[1] + 0.5) / n[1] - s0[1],
+                                                   (r.lo[2] + 0.5) / n[2] - s0[2]);
   for (long i = r.lo[0]; i <= r.hi[0]; ++i) {
     const bool oi = per[0] || (i >= 0 && i < n[0]);
     const long gi = per[0] ? imod(i, n[0]) : i;
@@ -134,7 +138,8 @@ static void for_range(const Range3& r, const std::array<int, 3>& n, const std::a
 static std::pair<long, long> slab_of(int t, int T, int n0) {
   return {static_cast<long>(n0) * t / T, static_cast<long>(n0) * (t + 1) / T};
 }
-static bool range_touches(const std::array<long, 3>& lo, const std::array<long, 3>& hi, bool per, int n0, long s0, long s1) {
+static bool range_touches(const std::array<long, 3>& lo, const std::array<long, 3>& hi, bool per, int n0, long s0,
+                          long s1) {
   if (hi[0] < lo[0]) return false;
   if (per && hi[0] - lo[0] + 1 >= n0) return true;
   for (long i = lo[0]; i <= hi[0]; ++i) {
@@ -170,7 +175,8 @@ static void with_psi(const Kernel& K, F&& f) {
       });
       break;
     }
-    default: f([&K](const Eigen::Vector3d& y) { return K(y); });
+    default:
+      f([&K](const Eigen::Vector3d& y) { return K(y); });
   }
 }
 
@@ -216,7 +222,8 @@ static void with_bond(const Kernel& K, F&& f) {
         return ball(y, d, d.squaredNorm(), l0, l1) ? (l1 - l0) * iV : 0.0;
       });
       break;
-    default: f([&K](const Eigen::Vector3d& y, const Eigen::Vector3d& d) { return K.bond(y, d); });
+    default:
+      f([&K](const Eigen::Vector3d& y, const Eigen::Vector3d& d) { return K.bond(y, d); });
   }
 }
 
@@ -225,7 +232,8 @@ static void with_bond(const Kernel& K, F&& f) {
 // stamps touch neighbouring memory and a thread can skip the rows that cannot reach its slab.
 template <class AtomBins>
 static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, const Eigen::Vector3d& lo,
-                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b, bool sort = true) {
+                      const std::array<bool, 3>& per, const std::array<int, 3>& n, int T, AtomBins& b,
+                      bool sort = true) {
   auto& sf = sort ? b.sf : b.s;  // unsorted: positions straight into the entries, in atom order
   auto& key = b.key;
   const std::size_t N = x.size() / 3;
@@ -239,8 +247,9 @@ static void bin_atoms(const std::vector<double>& x, const Eigen::Matrix3d& Hi, c
   const double d0 = Hi(0, 0), d1 = Hi(1, 1), d2 = Hi(2, 2);
 #pragma omp parallel for num_threads(T) schedule(static)
   for (std::size_t a = 0; a < N; ++a) {
-    Eigen::Vector3d s = diag ? Eigen::Vector3d(d0 * (x[3 * a] - lo[0]), d1 * (x[3 * a + 1] - lo[1]), d2 * (x[3 * a + 2] - lo[2]))
-                             : Eigen::Vector3d(Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo));
+    Eigen::Vector3d s =
+        diag ? Eigen::Vector3d(d0 * (x[3 * a] - lo[0]), d1 * (x[3 * a + 1] - lo[1]), d2 * (x[3 * a + 2] - lo[2]))
+             : Eigen::Vector3d(Hi * (Eigen::Vector3d(x[3 * a], x[3 * a + 1], x[3 * a + 2]) - lo));
     long c[3];
     for (int k = 0; k < 3; ++k) {
       if (per[k]) s[k] -= static_cast<double>(ifloor(s[k]));
@@ -280,8 +289,10 @@ static void rows_near_slab(long s0, long s1, long margin, bool per, int n0, std:
     return;
   }
   for (long i = s0 - margin; i < s1 + margin; ++i) {
-    if (per) near[static_cast<std::size_t>(imod(i, n0))] = 1;
-    else if (i >= 0 && i < n0) near[static_cast<std::size_t>(i)] = 1;
+    if (per)
+      near[static_cast<std::size_t>(imod(i, n0))] = 1;
+    else if (i >= 0 && i < n0)
+      near[static_cast<std::size_t>(i)] = 1;
   }
 }
 
@@ -317,7 +328,8 @@ static bool stamp_scale(bool grid_norm, double sum, double dV, double& scale) {
 
 // The 12 per-atom quantities an atom stamps (channel order of the raw accumulators): m, 1,
 // m v (3), m v_i v_j (xx yy zz xy xz yz), potential energy.
-static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12], int nc = 12) {
+static void atom_channels(const FrameInput& in, const std::vector<double>& epot, std::size_t a, double q[12],
+                          int nc = 12) {
   const double m = (*in.mass)[a];
   if (nc == 2) {
     q[0] = m, q[1] = 1;
@@ -326,7 +338,8 @@ static void atom_channels(const FrameInput& in, const std::vector<double>& epot,
   double vx = 0, vy = 0, vz = 0;
   if (in.v) vx = (*in.v)[3 * a], vy = (*in.v)[3 * a + 1], vz = (*in.v)[3 * a + 2];
   q[0] = m, q[1] = 1, q[2] = m * vx, q[3] = m * vy, q[4] = m * vz;
-  q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz, q[10] = m * vy * vz;
+  q[5] = m * vx * vx, q[6] = m * vy * vy, q[7] = m * vz * vz, q[8] = m * vx * vy, q[9] = m * vx * vz,
+  q[10] = m * vy * vz;
   q[11] = epot.empty() ? 0.0 : epot[a];
 }
 
@@ -363,7 +376,8 @@ __attribute__((always_inline)) static inline void add_row_fast(double* o, const 
 }
 
 // o[u * nch + ch] += w[u] * scale * q[ch] for u < len, ch < nc; returns the nonzero weights.
-static inline std::uint64_t add_row(double* o, const double* w, long len, double scale, const double* q, int nc, int nch) {
+static inline std::uint64_t add_row(double* o, const double* w, long len, double scale, const double* q, int nc,
+                                    int nch) {
   std::uint64_t nz = 0;
   if (nc == 2 && nch == 2) {  // (m, n) pairs: one 16-byte update per stamp
     typedef double v2d __attribute__((vector_size(16)));
@@ -391,372 +405,379 @@ static inline std::uint64_t add_row(double* o, const double* w, long len, double
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
                                      int nch, Counters* c) const {
   with_psi(kernel_, [&](auto psi) {
-  const Box& b = *in.box;
-  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
-  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
-  const std::array<int, 3> n = sampling_.shape;
-  const std::size_t G = sampling_.size();
-  const double dV = std::abs(H.determinant()) / static_cast<double>(G);
-  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
-  const bool grid_norm = norm_ == Normalization::grid;
-  const long plane = static_cast<long>(n[1]) * n[2];
-  // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
-  // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
-  double box = 1;
-  for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
-  const double work = static_cast<double>(in.x->size() / 3) * box;
-  const int T = std::max(1, std::min({threads_, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
-  std::atomic<bool> empty{false};
-  std::atomic<std::uint64_t> stamps{0};
-  const bool full = in.v != nullptr || !epot.empty();
-  const int nc = full ? 12 : 2;  // atom channels written
-  const KernelType kt = kernel_.type();
-  const bool radial = kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
-                      kt == KernelType::gaussian;
-  const bool ortho = !b.triclinic() && (radial || kt == KernelType::cell);
-  const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
-  const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
-  const double cq = 35.0 / 8.0 * (1.0 / kernel_.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
-  const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
-  const double h3[3] = {hx, hy, hz}, iVc = 1.0 / kernel_.volume();
-  const auto& Lh = kernel_.lengths();
-  const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
-                    Lh[2] <= 0.5 * hz * (1 + 1e-9);
-  // The end of every path: an atom without a grid point in its support is an error; count stamps.
-  auto finish = [&](std::uint64_t added) {
-    if (empty)
-      throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-    if (c) c->atom_stamps += added;
-  };
-  // Histogram stamp of atom a at fractional position s (slab [s0, s1) of grid rows): a cell
-  // kernel no wider than the grid spacing catches the lattice index nearest to the atom along
-  // each axis (its neighbours checked for rounding); the same predicate as the cell path below.
-  // |d0| below far[k]: the neighbouring lattice indices are farther than the half width L from
-  // the atom (h - |d0| > L by 1e-9 h, far above the round-off of d), so only the nearest one is in.
-  const double far[3] = {h3[0] - Lh[0] - 1e-9 * h3[0], h3[1] - Lh[1] - 1e-9 * h3[1], h3[2] - Lh[2] - 1e-9 * h3[2]};
-  auto hist_atom = [&](std::size_t a, const Eigen::Vector3d& s, long s0, long s1, std::uint64_t& my) {
-    long c3[3], cn[3];
-    std::size_t cnt = 1;
-    for (int k = 0; k < 3; ++k) {
-      const double o = s[k] * n[k] - 0.5;
-      const long ci = ifloor(o + 0.5);
-      cn[k] = 0;
-      c3[k] = ci;
-      const double d0 = (static_cast<double>(ci) - o) * h3[k];
-      if (std::abs(d0) <= far[k]) {  // well inside: the neighbours are >= h - |d0| > L away
-        cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
-        cnt *= static_cast<std::size_t>(cn[k]);
-        continue;
-      }
-      for (long i = ci - 1; i <= ci + 1; ++i) {
-        const double d = (static_cast<double>(i) - o) * h3[k];
-        if (d >= -Lh[k] && d < Lh[k]) {
-          if (cn[k] == 0) c3[k] = i;
-          ++cn[k];
-        }
-      }
-      cnt *= static_cast<std::size_t>(cn[k]);
-    }
-    double sum = cnt == 1 ? iVc : 0.0;
-    if (cnt > 1)
-      for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
-    double scale = 1;
-    if (!stamp_scale(grid_norm, sum, dV, scale)) {
-      empty = true;
-      return;
-    }
-    const double ws = iVc * scale, m = (*in.mass)[a];
-    if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
-      const long gi = axis_index(c3[0], n[0], b.periodic[0]);
-      if (gi < s0 || gi >= s1) return;
-      const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
-      if (gj < 0 || gk < 0) return;
-      double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-      o[0] += ws * m;
-      o[1] += ws;
-      ++my;
-      return;
-    }
-    double q[12];
-    if (nc > 2) atom_channels(in, epot, a, q, nc);
-    for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
-      const long gi = axis_index(i, n[0], b.periodic[0]);
-      if (gi < s0 || gi >= s1) continue;
-      for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
-        const long gj = axis_index(j, n[1], b.periodic[1]);
-        if (gj < 0) continue;
-        for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
-          const long gk = axis_index(k, n[2], b.periodic[2]);
-          if (gk < 0) continue;
-          double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-          if (nc == 2) {
-            o[0] += ws * m;
-            o[1] += ws;
-          } else {
-            for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-          }
-          ++my;
-        }
-      }
-    }
-  };
-  const bool hi_diag = Hi(0, 1) == 0 && Hi(0, 2) == 0 && Hi(1, 0) == 0 && Hi(1, 2) == 0 && Hi(2, 0) == 0 && Hi(2, 1) == 0;
-  if (hist && T == 1 && nc == 2 && hi_diag) {
-    // One thread, mass and number only: the histogram straight from the positions in input order
-    // (no binning). The common case -- along every axis the nearest lattice index is well inside
-    // the atom's cell -- is a few operations; every other atom takes hist_atom. Fractional
-    // positions, predicate and weights are the binned path's expressions (same numbers).
-    const double d[3] = {Hi(0, 0), Hi(1, 1), Hi(2, 2)}, lo3[3] = {lo[0], lo[1], lo[2]};
-    const double nd[3] = {static_cast<double>(n[0]), static_cast<double>(n[1]), static_cast<double>(n[2])};
-    const bool per3[3] = {b.periodic[0], b.periodic[1], b.periodic[2]};
-    const double L3[3] = {Lh[0], Lh[1], Lh[2]};
-    double scale1 = 1;
-    const bool ok1 = stamp_scale(grid_norm, iVc, dV, scale1);
-    const double ws1 = iVc * scale1;
-    const double* __restrict x = in.x->data();
-    const double* __restrict mass = in.mass->data();
-    double* __restrict accp = acc.data();
-    const std::size_t N = in.x->size() / 3;
-    std::uint64_t my = 0;
-    // In cell units, how far from its cell's centre an atom may be for the fast path: inside its
-    // own cell and outside the neighbours' (L and h - L), by 1e-9 cells -- far above the
-    // round-off between this t = v n and the general path's (v - floor v) n for |v| < 5 boxes.
-    double lim[3];
-    for (int k = 0; k < 3; ++k) lim[k] = (std::min(L3[k], h3[k] - L3[k]) - 1e-9 * h3[k]) / h3[k];
-    for (std::size_t a = 0; a < N; ++a) {
-      long g[3];
-      bool fast = ok1;
+    const Box& b = *in.box;
+    const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+    const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
+    const std::array<int, 3> n = sampling_.shape;
+    const std::size_t G = sampling_.size();
+    const double dV = std::abs(H.determinant()) / static_cast<double>(G);
+    const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+    const bool grid_norm = norm_ == Normalization::grid;
+    const long plane = static_cast<long>(n[1]) * n[2];
+    // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
+    // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
+    double box = 1;
+    for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
+    const double work = static_cast<double>(in.x->size() / 3) * box;
+    const int T = std::max(1, std::min({threads_, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
+    std::atomic<bool> empty{false};
+    std::atomic<std::uint64_t> stamps{0};
+    const bool full = in.v != nullptr || !epot.empty();
+    const int nc = full ? 12 : 2;  // atom channels written
+    const KernelType kt = kernel_.type();
+    const bool radial = kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
+                        kt == KernelType::gaussian;
+    const bool ortho = !b.triclinic() && (radial || kt == KernelType::cell);
+    const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
+    const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
+    const double cq = 35.0 / 8.0 * (1.0 / kernel_.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
+    const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
+    const double h3[3] = {hx, hy, hz}, iVc = 1.0 / kernel_.volume();
+    const auto& Lh = kernel_.lengths();
+    const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) &&
+                      Lh[1] <= 0.5 * hy * (1 + 1e-9) && Lh[2] <= 0.5 * hz * (1 + 1e-9);
+    // The end of every path: an atom without a grid point in its support is an error; count stamps.
+    auto finish = [&](std::uint64_t added) {
+      if (empty)
+        throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
+      if (c) c->atom_stamps += added;
+    };
+    // Histogram stamp of atom a at fractional position s (slab [s0, s1) of grid rows): a cell
+    // kernel no wider than the grid spacing catches the lattice index nearest to the atom along
+    // each axis (its neighbours checked for rounding); the same predicate as the cell path below.
+    // |d0| below far[k]: the neighbouring lattice indices are farther than the half width L from
+    // the atom (h - |d0| > L by 1e-9 h, far above the round-off of d), so only the nearest one is in.
+    const double far[3] = {h3[0] - Lh[0] - 1e-9 * h3[0], h3[1] - Lh[1] - 1e-9 * h3[1], h3[2] - Lh[2] - 1e-9 * h3[2]};
+    auto hist_atom = [&](std::size_t a, const Eigen::Vector3d& s, long s0, long s1, std::uint64_t& my) {
+      long c3[3], cn[3];
+      std::size_t cnt = 1;
       for (int k = 0; k < 3; ++k) {
-        const double v = d[k] * (x[3 * a + k] - lo3[k]);  // fractional coordinate (unwrapped)
-        const double t = v * nd[k];
-        long ci = ifloor(t);                               // the cell (i/n, (i+1)/n] of point i, away from its faces
-        const double f = t - static_cast<double>(ci);
-        fast &= (std::abs(0.5 - f) < lim[k]) & (v > -4.0) & (v < 5.0);
-        if (per3[k]) {
-          if (ci < 0 || ci >= n[k]) ci = imod(ci, n[k]);
-        } else {
-          fast &= (ci >= 0) & (ci < n[k]);
-        }
-        g[k] = ci;
-      }
-      if (!fast) [[unlikely]] {
-        Eigen::Vector3d sk;
-        for (int k = 0; k < 3; ++k) {
-          double v = d[k] * (x[3 * a + k] - lo3[k]);
-          if (per3[k]) v -= static_cast<double>(ifloor(v));
-          sk[k] = v;
-        }
-        hist_atom(a, sk, 0, n[0], my);
-        continue;
-      }
-      double* o = accp + static_cast<std::size_t>((g[0] * n[1] + g[1]) * n[2] + g[2]) * nch;
-      o[0] += ws1 * mass[a];
-      o[1] += ws1;
-      ++my;
-    }
-    finish(my);
-    return;
-  }
-  // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
-  // nearly ascending address order whatever the atom order of the input (tried: unsorted atom
-  // order was no faster on the lattice-ordered benchmark trajectory and cannot be on shuffled ones).
-  bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
-#pragma omp parallel num_threads(T)
-  {
-    const int t = omp_get_thread_num();
-    const auto [s0, s1] = slab_of(t, T, n[0]);
-    std::vector<char> near;
-    rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
-    struct Row { long ii, jj, k0, len, nz; std::size_t off; };
-    std::vector<Row> rows;
-    std::vector<double> wbuf, w, kidx;
-    std::vector<long> idx, ax[3];
-    w.reserve(4096);
-    idx.reserve(4096);
-    std::uint64_t my = 0;
-    for (int rb = 0; rb < n[0]; ++rb) {
-      if (!near[static_cast<std::size_t>(rb)]) continue;
-      for (std::size_t oa = bins_.row[rb]; oa < bins_.row[rb + 1]; ++oa) {
-      const std::size_t a = bins_.atom[oa];
-      const Eigen::Vector3d& s = bins_.s[oa];
-      if (hist) {
-        hist_atom(a, s, s0, s1, my);
-        continue;
-      }
-      const Range3 r = index_range(s - reach, s + reach, n);
-      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
-      if (ortho && radial) {
-        // Orthogonal box, radial kernel: for each (i, j) row the z range of the sphere (widened by
-        // one point; psi decides exactly), weights to a dense buffer (pass 1, in the lattice order
-        // of the general path), then added row by row to contiguous accumulators (pass 2).
-        const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
-        if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
-        if (rows.size() < static_cast<std::size_t>(L0 * L1)) rows.resize(static_cast<std::size_t>(L0 * L1));
-        std::size_t nrows = 0;
-        const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
-        if (wbuf.size() < need) wbuf.resize(need);
-        if (kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
-          kidx.resize(static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1));
-          for (std::size_t u = 0; u < kidx.size(); ++u) kidx[u] = static_cast<double>(u);
-        }
-        std::size_t used = 0;
-        double sum = 0;
-        const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
-        for (long ii = 0; ii < L0; ++ii) {
-          const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
-          for (long jj = 0; jj < L1; ++jj) {
-            const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
-            const double dxy2 = dx * dx + dy * dy, rem = R2m - dxy2;
-            if (rem < 0) continue;
-            // |k - oz| hz < sqrt(R^2 - dx^2 - dy^2); the 1e-12 margin of R2m covers the rounding
-            const double hw = std::sqrt(rem) / hz;
-            const long k0 = std::max(r.lo[2], iceil(oz - hw));
-            const long k1 = std::min(r.hi[2], ifloor(oz + hw));
-            if (k1 < k0) continue;
-            const long len = k1 - k0 + 1;
-            double* wr = &wbuf[used];
-            const double kd0 = static_cast<double>(k0);
-            double rs = 0;  // row sum in lattice order (as the general path)
-            long nz = 0;
-            if (kt == KernelType::quartic_sphere) {
-              for (long u = 0; u < len; ++u) {  // psi of with_psi, polynomial in r^2 (no sqrt)
-                const double dz = (kd0 + kidx[u] - oz) * hz;
-                const double q = 1.0 - (dxy2 + dz * dz) * iR2;
-                const double v = q > 0 ? cq * q * q : 0.0;
-                wr[u] = v;
-                rs += v;
-                nz += v != 0;
-              }
-            } else {
-              for (long u = 0; u < len; ++u) {
-                const double v = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
-                wr[u] = v;
-                rs += v;
-                nz += v != 0;
-              }
-            }
-            sum += rs;
-            rows[nrows++] = {ii, jj, k0, len, nz, used};
-            used += static_cast<std::size_t>(len);
-          }
-        }
-        double scale = 1;
-        if (!stamp_scale(grid_norm, sum, dV, scale)) {
-          empty = true;
+        const double o = s[k] * n[k] - 0.5;
+        const long ci = ifloor(o + 0.5);
+        cn[k] = 0;
+        c3[k] = ci;
+        const double d0 = (static_cast<double>(ci) - o) * h3[k];
+        if (std::abs(d0) <= far[k]) {  // well inside: the neighbours are >= h - |d0| > L away
+          cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
+          cnt *= static_cast<std::size_t>(cn[k]);
           continue;
         }
-        double q[12];
-        atom_channels(in, epot, a, q, nc);
-        if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
-          for (std::size_t ri = 0; ri < nrows; ++ri) {
-            const Row& row = rows[ri];
-            const long gi = r.lo[0] + row.ii;
-            if (gi < s0 || gi >= s1) continue;
-            const std::size_t off = static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
-            add_row_fast(&acc[off], &wbuf[row.off], row.len, scale, q, nc, nch);
-            my += static_cast<std::uint64_t>(row.nz);
-          }
-          continue;
-        }
-        for (std::size_t ri = 0; ri < nrows; ++ri) {
-          const Row& row = rows[ri];
-          const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
-          if (gi < s0 || gi >= s1) continue;
-          const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
-          if (gj < 0) continue;
-          const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-          const double* wr = &wbuf[row.off];
-          if (b.periodic[2]) {
-            long gk = imod(row.k0, n[2]), u = 0;
-            while (u < row.len) {  // contiguous segments between wraps
-              const long seg = std::min(row.len - u, static_cast<long>(n[2]) - gk);
-              my += add_row(&acc[(base + static_cast<std::size_t>(gk)) * nch], wr + u, seg, scale, q, nc, nch);
-              u += seg;
-              gk = 0;
-            }
-          } else {
-            const long u0 = std::max(0L, -row.k0), u1 = std::min(row.len, static_cast<long>(n[2]) - row.k0);
-            if (u1 > u0)
-              my += add_row(&acc[(base + static_cast<std::size_t>(row.k0 + u0)) * nch], wr + u0, u1 - u0, scale, q, nc, nch);
+        for (long i = ci - 1; i <= ci + 1; ++i) {
+          const double d = (static_cast<double>(i) - o) * h3[k];
+          if (d >= -Lh[k] && d < Lh[k]) {
+            if (cn[k] == 0) c3[k] = i;
+            ++cn[k];
           }
         }
-        continue;
+        cnt *= static_cast<std::size_t>(cn[k]);
       }
-      if (ortho) {
-        // Orthogonal box, cell kernel (separable): along each axis the lattice indices inside the
-        // half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of the
-        // grid spacing is a histogram (one point per atom).
-        const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5};
-        long ia[3], ib[3];
-        std::size_t cnt = 1;
-        for (int k = 0; k < 3; ++k) {
-          auto in_cell = [&](long i) {
-            const double d = (static_cast<double>(i) - o3[k]) * h3[k];
-            return d >= -Lh[k] && d < Lh[k];
-          };
-          ia[k] = r.lo[k];
-          ib[k] = r.hi[k];
-          while (ia[k] <= ib[k] && !in_cell(ia[k])) ++ia[k];
-          while (ib[k] >= ia[k] && !in_cell(ib[k])) --ib[k];
-          cnt *= ib[k] >= ia[k] ? static_cast<std::size_t>(ib[k] - ia[k] + 1) : 0;
-        }
-        const double iV = 1.0 / kernel_.volume();
-        double sum = 0;
-        for (std::size_t p = 0; p < cnt; ++p) sum += iV;
-        double scale = 1;
-        if (!stamp_scale(grid_norm, sum, dV, scale)) {
-          empty = true;
-          continue;
-        }
-        double q[12];
-        atom_channels(in, epot, a, q, nc);
-        const double ws = iV * scale;
-        const bool direct = ia[0] >= 0 && ia[1] >= 0 && ia[2] >= 0 && ib[0] < n[0] && ib[1] < n[1] && ib[2] < n[2];
-        for (long i = ia[0]; i <= ib[0]; ++i) {
-          const long gi = direct ? i : axis_index(i, n[0], b.periodic[0]);
-          if (gi < s0 || gi >= s1) continue;
-          for (long j = ia[1]; j <= ib[1]; ++j) {
-            const long gj = direct ? j : axis_index(j, n[1], b.periodic[1]);
-            if (gj < 0) continue;
-            const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-            for (long k = ia[2]; k <= ib[2]; ++k) {
-              const long gk = direct ? k : axis_index(k, n[2], b.periodic[2]);
-              if (gk < 0) continue;
-              double* o = &acc[(base + static_cast<std::size_t>(gk)) * nch];
-              if (nc == 2) {
-                o[0] += ws * q[0];
-                o[1] += ws;
-              } else {
-                for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-              }
-              ++my;
-            }
-          }
-        }
-        continue;
-      }
-      const double sum = gather_stamp(r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return psi(y); }, w, idx);
+      double sum = cnt == 1 ? iVc : 0.0;
+      if (cnt > 1)
+        for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
       double scale = 1;
       if (!stamp_scale(grid_norm, sum, dV, scale)) {
         empty = true;
-        continue;
+        return;
+      }
+      const double ws = iVc * scale, m = (*in.mass)[a];
+      if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
+        const long gi = axis_index(c3[0], n[0], b.periodic[0]);
+        if (gi < s0 || gi >= s1) return;
+        const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
+        if (gj < 0 || gk < 0) return;
+        double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+        o[0] += ws * m;
+        o[1] += ws;
+        ++my;
+        return;
       }
       double q[12];
-      atom_channels(in, epot, a, q, nc);
-      for (std::size_t p = 0; p < w.size(); ++p) {
-        if (idx[p] < 0) continue;
-        const long gi = idx[p] / plane;
+      if (nc > 2) atom_channels(in, epot, a, q, nc);
+      for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
+        const long gi = axis_index(i, n[0], b.periodic[0]);
         if (gi < s0 || gi >= s1) continue;
+        for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
+          const long gj = axis_index(j, n[1], b.periodic[1]);
+          if (gj < 0) continue;
+          for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
+            const long gk = axis_index(k, n[2], b.periodic[2]);
+            if (gk < 0) continue;
+            double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+            if (nc == 2) {
+              o[0] += ws * m;
+              o[1] += ws;
+            } else {
+              for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+            }
+            ++my;
+          }
+        }
+      }
+    };
+    const bool hi_diag =
+        Hi(0, 1) == 0 && Hi(0, 2) == 0 && Hi(1, 0) == 0 && Hi(1, 2) == 0 && Hi(2, 0) == 0 && Hi(2, 1) == 0;
+    if (hist && T == 1 && nc == 2 && hi_diag) {
+      // One thread, mass and number only: the histogram straight from the positions in input order
+      // (no binning). The common case -- along every axis the nearest lattice index is well inside
+      // the atom's cell -- is a few operations; every other atom takes hist_atom. Fractional
+      // positions, predicate and weights are the binned path's expressions (same numbers).
+      const double d[3] = {Hi(0, 0), Hi(1, 1), Hi(2, 2)}, lo3[3] = {lo[0], lo[1], lo[2]};
+      const double nd[3] = {static_cast<double>(n[0]), static_cast<double>(n[1]), static_cast<double>(n[2])};
+      const bool per3[3] = {b.periodic[0], b.periodic[1], b.periodic[2]};
+      const double L3[3] = {Lh[0], Lh[1], Lh[2]};
+      double scale1 = 1;
+      const bool ok1 = stamp_scale(grid_norm, iVc, dV, scale1);
+      const double ws1 = iVc * scale1;
+      const double* __restrict x = in.x->data();
+      const double* __restrict mass = in.mass->data();
+      double* __restrict accp = acc.data();
+      const std::size_t N = in.x->size() / 3;
+      std::uint64_t my = 0;
+      // In cell units, how far from its cell's centre an atom may be for the fast path: inside its
+      // own cell and outside the neighbours' (L and h - L), by 1e-9 cells -- far above the
+      // round-off between this t = v n and the general path's (v - floor v) n for |v| < 5 boxes.
+      double lim[3];
+      for (int k = 0; k < 3; ++k) lim[k] = (std::min(L3[k], h3[k] - L3[k]) - 1e-9 * h3[k]) / h3[k];
+      for (std::size_t a = 0; a < N; ++a) {
+        long g[3];
+        bool fast = ok1;
+        for (int k = 0; k < 3; ++k) {
+          const double v = d[k] * (x[3 * a + k] - lo3[k]);  // fractional coordinate (unwrapped)
+          const double t = v * nd[k];
+          long ci = ifloor(t);  // the cell (i/n, (i+1)/n] of point i, away from its faces
+          const double f = t - static_cast<double>(ci);
+          fast &= (std::abs(0.5 - f) < lim[k]) & (v > -4.0) & (v < 5.0);
+          if (per3[k]) {
+            if (ci < 0 || ci >= n[k]) ci = imod(ci, n[k]);
+          } else {
+            fast &= (ci >= 0) & (ci < n[k]);
+          }
+          g[k] = ci;
+        }
+        if (!fast) [[unlikely]] {
+          Eigen::Vector3d sk;
+          for (int k = 0; k < 3; ++k) {
+            double v = d[k] * (x[3 * a + k] - lo3[k]);
+            if (per3[k]) v -= static_cast<double>(ifloor(v));
+            sk[k] = v;
+          }
+          hist_atom(a, sk, 0, n[0], my);
+          continue;
+        }
+        double* o = accp + static_cast<std::size_t>((g[0] * n[1] + g[1]) * n[2] + g[2]) * nch;
+        o[0] += ws1 * mass[a];
+        o[1] += ws1;
         ++my;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * nch];
-        const double ws = w[p] * scale;
-        for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
       }
-      }
+      finish(my);
+      return;
     }
-    stamps += my;
-  }
-  finish(stamps);
+    // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
+    // nearly ascending address order whatever the atom order of the input (tried: unsorted atom
+    // order was no faster on the lattice-ordered benchmark trajectory and cannot be on shuffled ones).
+    bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
+#pragma omp parallel num_threads(T)
+    {
+      const int t = omp_get_thread_num();
+      const auto [s0, s1] = slab_of(t, T, n[0]);
+      std::vector<char> near;
+      rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
+      struct Row {
+        long ii, jj, k0, len, nz;
+        std::size_t off;
+      };
+      std::vector<Row> rows;
+      std::vector<double> wbuf, w, kidx;
+      std::vector<long> idx, ax[3];
+      w.reserve(4096);
+      idx.reserve(4096);
+      std::uint64_t my = 0;
+      for (int rb = 0; rb < n[0]; ++rb) {
+        if (!near[static_cast<std::size_t>(rb)]) continue;
+        for (std::size_t oa = bins_.row[rb]; oa < bins_.row[rb + 1]; ++oa) {
+          const std::size_t a = bins_.atom[oa];
+          const Eigen::Vector3d& s = bins_.s[oa];
+          if (hist) {
+            hist_atom(a, s, s0, s1, my);
+            continue;
+          }
+          const Range3 r = index_range(s - reach, s + reach, n);
+          if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
+          if (ortho && radial) {
+            // Orthogonal box, radial kernel: for each (i, j) row the z range of the sphere (widened by
+            // one point; psi decides exactly), weights to a dense buffer (pass 1, in the lattice order
+            // of the general path), then added row by row to contiguous accumulators (pass 2).
+            const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
+            if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
+            if (rows.size() < static_cast<std::size_t>(L0 * L1)) rows.resize(static_cast<std::size_t>(L0 * L1));
+            std::size_t nrows = 0;
+            const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
+            if (wbuf.size() < need) wbuf.resize(need);
+            if (kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
+              kidx.resize(static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1));
+              for (std::size_t u = 0; u < kidx.size(); ++u) kidx[u] = static_cast<double>(u);
+            }
+            std::size_t used = 0;
+            double sum = 0;
+            const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
+            for (long ii = 0; ii < L0; ++ii) {
+              const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
+              for (long jj = 0; jj < L1; ++jj) {
+                const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
+                const double dxy2 = dx * dx + dy * dy, rem = R2m - dxy2;
+                if (rem < 0) continue;
+                // |k - oz| hz < sqrt(R^2 - dx^2 - dy^2); the 1e-12 margin of R2m covers the rounding
+                const double hw = std::sqrt(rem) / hz;
+                const long k0 = std::max(r.lo[2], iceil(oz - hw));
+                const long k1 = std::min(r.hi[2], ifloor(oz + hw));
+                if (k1 < k0) continue;
+                const long len = k1 - k0 + 1;
+                double* wr = &wbuf[used];
+                const double kd0 = static_cast<double>(k0);
+                double rs = 0;  // row sum in lattice order (as the general path)
+                long nz = 0;
+                if (kt == KernelType::quartic_sphere) {
+                  for (long u = 0; u < len; ++u) {  // psi of with_psi, polynomial in r^2 (no sqrt)
+                    const double dz = (kd0 + kidx[u] - oz) * hz;
+                    const double q = 1.0 - (dxy2 + dz * dz) * iR2;
+                    const double v = q > 0 ? cq * q * q : 0.0;
+                    wr[u] = v;
+                    rs += v;
+                    nz += v != 0;
+                  }
+                } else {
+                  for (long u = 0; u < len; ++u) {
+                    const double v = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
+                    wr[u] = v;
+                    rs += v;
+                    nz += v != 0;
+                  }
+                }
+                sum += rs;
+                rows[nrows++] = {ii, jj, k0, len, nz, used};
+                used += static_cast<std::size_t>(len);
+              }
+            }
+            double scale = 1;
+            if (!stamp_scale(grid_norm, sum, dV, scale)) {
+              empty = true;
+              continue;
+            }
+            double q[12];
+            atom_channels(in, epot, a, q, nc);
+            if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
+              for (std::size_t ri = 0; ri < nrows; ++ri) {
+                const Row& row = rows[ri];
+                const long gi = r.lo[0] + row.ii;
+                if (gi < s0 || gi >= s1) continue;
+                const std::size_t off =
+                    static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
+                add_row_fast(&acc[off], &wbuf[row.off], row.len, scale, q, nc, nch);
+                my += static_cast<std::uint64_t>(row.nz);
+              }
+              continue;
+            }
+            for (std::size_t ri = 0; ri < nrows; ++ri) {
+              const Row& row = rows[ri];
+              const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
+              if (gi < s0 || gi >= s1) continue;
+              const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
+              if (gj < 0) continue;
+              const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+              const double* wr = &wbuf[row.off];
+              if (b.periodic[2]) {
+                long gk = imod(row.k0, n[2]), u = 0;
+                while (u < row.len) {  // contiguous segments between wraps
+                  const long seg = std::min(row.len - u, static_cast<long>(n[2]) - gk);
+                  my += add_row(&acc[(base + static_cast<std::size_t>(gk)) * nch], wr + u, seg, scale, q, nc, nch);
+                  u += seg;
+                  gk = 0;
+                }
+              } else {
+                const long u0 = std::max(0L, -row.k0), u1 = std::min(row.len, static_cast<long>(n[2]) - row.k0);
+                if (u1 > u0)
+                  my += add_row(&acc[(base + static_cast<std::size_t>(row.k0 + u0)) * nch], wr + u0, u1 - u0, scale, q,
+                                nc, nch);
+              }
+            }
+            continue;
+          }
+          if (ortho) {
+            // Orthogonal box, cell kernel (separable): along each axis the lattice indices inside the
+            // half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of the
+            // grid spacing is a histogram (one point per atom).
+            const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5};
+            long ia[3], ib[3];
+            std::size_t cnt = 1;
+            for (int k = 0; k < 3; ++k) {
+              auto in_cell = [&](long i) {
+                const double d = (static_cast<double>(i) - o3[k]) * h3[k];
+                return d >= -Lh[k] && d < Lh[k];
+              };
+              ia[k] = r.lo[k];
+              ib[k] = r.hi[k];
+              while (ia[k] <= ib[k] && !in_cell(ia[k])) ++ia[k];
+              while (ib[k] >= ia[k] && !in_cell(ib[k])) --ib[k];
+              cnt *= ib[k] >= ia[k] ? static_cast<std::size_t>(ib[k] - ia[k] + 1) : 0;
+            }
+            const double iV = 1.0 / kernel_.volume();
+            double sum = 0;
+            for (std::size_t p = 0; p < cnt; ++p) sum += iV;
+            double scale = 1;
+            if (!stamp_scale(grid_norm, sum, dV, scale)) {
+              empty = true;
+              continue;
+            }
+            double q[12];
+            atom_channels(in, epot, a, q, nc);
+            const double ws = iV * scale;
+            const bool direct = ia[0] >= 0 && ia[1] >= 0 && ia[2] >= 0 && ib[0] < n[0] && ib[1] < n[1] && ib[2] < n[2];
+            for (long i = ia[0]; i <= ib[0]; ++i) {
+              const long gi = direct ? i : axis_index(i, n[0], b.periodic[0]);
+              if (gi < s0 || gi >= s1) continue;
+              for (long j = ia[1]; j <= ib[1]; ++j) {
+                const long gj = direct ? j : axis_index(j, n[1], b.periodic[1]);
+                if (gj < 0) continue;
+                const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+                for (long k = ia[2]; k <= ib[2]; ++k) {
+                  const long gk = direct ? k : axis_index(k, n[2], b.periodic[2]);
+                  if (gk < 0) continue;
+                  double* o = &acc[(base + static_cast<std::size_t>(gk)) * nch];
+                  if (nc == 2) {
+                    o[0] += ws * q[0];
+                    o[1] += ws;
+                  } else {
+                    for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+                  }
+                  ++my;
+                }
+              }
+            }
+            continue;
+          }
+          const double sum = gather_stamp(
+              r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return psi(y); }, w, idx);
+          double scale = 1;
+          if (!stamp_scale(grid_norm, sum, dV, scale)) {
+            empty = true;
+            continue;
+          }
+          double q[12];
+          atom_channels(in, epot, a, q, nc);
+          for (std::size_t p = 0; p < w.size(); ++p) {
+            if (idx[p] < 0) continue;
+            const long gi = idx[p] / plane;
+            if (gi < s0 || gi >= s1) continue;
+            ++my;
+            double* o = &acc[static_cast<std::size_t>(idx[p]) * nch];
+            const double ws = w[p] * scale;
+            for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+          }
+        }
+      }
+      stamps += my;
+    }
+    finish(stamps);
   });
 }
 
@@ -764,57 +785,58 @@ void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<dou
                                      const std::vector<std::size_t>& owner, const std::vector<double>& coef,
                                      std::vector<double>& acc, int nch, Counters* c) const {
   with_bond(kernel_, [&](auto bondf) {
-  const Box& b = *in.box;
-  const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
-  const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
-  const std::array<int, 3> n = sampling_.shape;
-  const std::size_t G = sampling_.size();
-  const double dV = std::abs(H.determinant()) / static_cast<double>(G);
-  const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
-  const std::size_t M = owner.size();
-  const bool grid_norm = norm_ == Normalization::grid;
-  const long plane = static_cast<long>(n[1]) * n[2];
-  const int T = std::max(1, std::min(threads_, n[0]));
-  std::atomic<bool> empty{false};
-  std::atomic<std::uint64_t> evals{0};
+    const Box& b = *in.box;
+    const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
+    const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
+    const std::array<int, 3> n = sampling_.shape;
+    const std::size_t G = sampling_.size();
+    const double dV = std::abs(H.determinant()) / static_cast<double>(G);
+    const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
+    const std::size_t M = owner.size();
+    const bool grid_norm = norm_ == Normalization::grid;
+    const long plane = static_cast<long>(n[1]) * n[2];
+    const int T = std::max(1, std::min(threads_, n[0]));
+    std::atomic<bool> empty{false};
+    std::atomic<std::uint64_t> evals{0};
 #pragma omp parallel num_threads(T)
-  {
-    const int t = omp_get_thread_num();
-    const auto [s0, s1] = slab_of(t, T, n[0]);
-    std::vector<double> w;
-    std::vector<long> idx;
-    std::uint64_t my = 0;
-    for (std::size_t e = 0; e < M; ++e) {
-      const std::size_t a = owner[e];
-      const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
-      Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
-      for (int k = 0; k < 3; ++k)
-        if (b.periodic[k]) s[k] -= std::floor(s[k]);
-      const Eigen::Vector3d s2 = s + Hi * dd;
-      const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
-      if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
-      const double sum = gather_stamp(r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return bondf(y, dd); }, w, idx);
-      double scale = 1;
-      if (!stamp_scale(grid_norm, sum, dV, scale)) {
-        empty = true;
-        continue;
+    {
+      const int t = omp_get_thread_num();
+      const auto [s0, s1] = slab_of(t, T, n[0]);
+      std::vector<double> w;
+      std::vector<long> idx;
+      std::uint64_t my = 0;
+      for (std::size_t e = 0; e < M; ++e) {
+        const std::size_t a = owner[e];
+        const Eigen::Vector3d dd(d[3 * e], d[3 * e + 1], d[3 * e + 2]);
+        Eigen::Vector3d s = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+        for (int k = 0; k < 3; ++k)
+          if (b.periodic[k]) s[k] -= std::floor(s[k]);
+        const Eigen::Vector3d s2 = s + Hi * dd;
+        const Range3 r = index_range(s.cwiseMin(s2) - reach, s.cwiseMax(s2) + reach, n);
+        if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
+        const double sum = gather_stamp(
+            r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return bondf(y, dd); }, w, idx);
+        double scale = 1;
+        if (!stamp_scale(grid_norm, sum, dV, scale)) {
+          empty = true;
+          continue;
+        }
+        const double* q = &coef[6 * e];
+        for (std::size_t p = 0; p < w.size(); ++p) {
+          if (idx[p] < 0) continue;
+          const long gi = idx[p] / plane;
+          if (gi < s0 || gi >= s1) continue;
+          ++my;
+          double* o = &acc[static_cast<std::size_t>(idx[p]) * nch + 12];
+          const double ws = w[p] * scale;
+          for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
+        }
       }
-      const double* q = &coef[6 * e];
-      for (std::size_t p = 0; p < w.size(); ++p) {
-        if (idx[p] < 0) continue;
-        const long gi = idx[p] / plane;
-        if (gi < s0 || gi >= s1) continue;
-        ++my;
-        double* o = &acc[static_cast<std::size_t>(idx[p]) * nch + 12];
-        const double ws = w[p] * scale;
-        for (int ch = 0; ch < 6; ++ch) o[ch] += ws * q[ch];
-      }
+      evals += my;
     }
-    evals += my;
-  }
-  if (empty)
-    throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
-  if (c) c->bond_points += evals;
+    if (empty)
+      throw Error("density: a bond's kernel support contains no grid point; refine the grid or enlarge the kernel");
+    if (c) c->bond_points += evals;
   });
 }
 
@@ -827,7 +849,8 @@ class CellList {
  public:
   CellList(const std::vector<Eigen::Vector3d>& anchor, const Eigen::Vector3d& reach, const std::array<bool, 3>& per)
       : reach_(reach), per_(per) {
-    for (int k = 0; k < 3; ++k) nb_[k] = std::clamp(static_cast<int>(std::floor(1.0 / std::max(reach[k], 1e-300))), 1, 64);
+    for (int k = 0; k < 3; ++k)
+      nb_[k] = std::clamp(static_cast<int>(std::floor(1.0 / std::max(reach[k], 1e-300))), 1, 64);
     const std::size_t NB = static_cast<std::size_t>(nb_[0]) * nb_[1] * nb_[2];
     start_.assign(NB + 1, 0);
     std::vector<std::size_t> key(anchor.size());
@@ -854,7 +877,8 @@ class CellList {
         for (long i = b0; i <= b1; ++i) ax[k].push_back(imod(i, nb_[k]));
       } else {
         // anchors beyond a non-periodic edge sit in the edge bin: clamp the query likewise
-        const long lo = std::clamp(b0, 0L, static_cast<long>(nb_[k] - 1)), hi = std::clamp(b1, 0L, static_cast<long>(nb_[k] - 1));
+        const long lo = std::clamp(b0, 0L, static_cast<long>(nb_[k] - 1)),
+                   hi = std::clamp(b1, 0L, static_cast<long>(nb_[k] - 1));
         for (long i = lo; i <= hi; ++i) ax[k].push_back(static_cast<int>(i));
       }
     }
@@ -862,7 +886,8 @@ class CellList {
       for (int j : ax[1])
         for (int k : ax[2]) {
           const std::size_t g = (static_cast<std::size_t>(i) * nb_[1] + j) * nb_[2] + k;
-          out.insert(out.end(), items_.begin() + static_cast<long>(start_[g]), items_.begin() + static_cast<long>(start_[g + 1]));
+          out.insert(out.end(), items_.begin() + static_cast<long>(start_[g]),
+                     items_.begin() + static_cast<long>(start_[g + 1]));
         }
     std::sort(out.begin(), out.end());
   }
@@ -894,7 +919,8 @@ void FieldComputer::points_atoms(const FrameInput& in, const std::vector<double>
   const bool full = in.v != nullptr || !epot.empty();
   const int nc = full ? 12 : 2;
   std::vector<Eigen::Vector3d> sa(N);
-  for (std::size_t a = 0; a < N; ++a) sa[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
+  for (std::size_t a = 0; a < N; ++a)
+    sa[a] = Hi * (Eigen::Vector3d((*in.x)[3 * a], (*in.x)[3 * a + 1], (*in.x)[3 * a + 2]) - lo);
   const CellList cl(sa, reach, b.periodic);
   std::uint64_t cnt = 0;
 #pragma omp parallel num_threads(threads_) reduction(+ : cnt)

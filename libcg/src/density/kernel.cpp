@@ -14,7 +14,8 @@ const std::vector<KernelInfo>& registered_kernels() {
       {"step", "radius", "uniform sphere, 1/V for r < R"},
       {"cubic_sphere", "radius", "5(1-3s^2+2s^3)/V, s = |x|/R"},
       {"quartic_sphere", "radius", "35/8 (1-s^2)^2/V"},
-      {"cubic_cylinder", "radius, length (Lz, default box lz)", "10/3 (1-3s^2+2s^3)/V, s = sqrt(x^2+y^2)/R, |z| < Lz/2"},
+      {"cubic_cylinder", "radius, length (Lz, default box lz)",
+       "10/3 (1-3s^2+2s^3)/V, s = sqrt(x^2+y^2)/R, |z| < Lz/2"},
       {"quartic_cylinder", "radius, length", "3(1-s^2)^2/V"},
       {"cubic_bar", "radius, lengths = [Ly, Lz] (default box)", "2(1-3s^2+2s^3)/V, s = |x|/R, |y|<Ly/2, |z|<Lz/2"},
       {"quartic_bar", "radius, lengths", "15/8 (1-s^2)^2/V"},
@@ -31,11 +32,15 @@ std::string list_kernels_text() {
 }
 
 KernelType kernel_type(const std::string& n) {
-  static const std::pair<const char*, KernelType> names[] = {
-      {"step", KernelType::step}, {"cubic_sphere", KernelType::cubic_sphere},
-      {"quartic_sphere", KernelType::quartic_sphere}, {"cubic_cylinder", KernelType::cubic_cylinder},
-      {"quartic_cylinder", KernelType::quartic_cylinder}, {"cubic_bar", KernelType::cubic_bar},
-      {"quartic_bar", KernelType::quartic_bar}, {"cell", KernelType::cell}, {"gaussian", KernelType::gaussian}};
+  static const std::pair<const char*, KernelType> names[] = {{"step", KernelType::step},
+                                                             {"cubic_sphere", KernelType::cubic_sphere},
+                                                             {"quartic_sphere", KernelType::quartic_sphere},
+                                                             {"cubic_cylinder", KernelType::cubic_cylinder},
+                                                             {"quartic_cylinder", KernelType::quartic_cylinder},
+                                                             {"cubic_bar", KernelType::cubic_bar},
+                                                             {"quartic_bar", KernelType::quartic_bar},
+                                                             {"cell", KernelType::cell},
+                                                             {"gaussian", KernelType::gaussian}};
   for (const auto& [s, t] : names)
     if (n == s) return t;
   std::string known;
@@ -105,7 +110,9 @@ Kernel::Kernel(KernelType t, double radius, std::array<double, 3> lengths, doubl
   switch (t) {
     case KernelType::step:
     case KernelType::cubic_sphere:
-    case KernelType::quartic_sphere: V_ = 4.0 / 3.0 * pi * R * R * R; break;
+    case KernelType::quartic_sphere:
+      V_ = 4.0 / 3.0 * pi * R * R * R;
+      break;
     case KernelType::cubic_cylinder:
     case KernelType::quartic_cylinder:
       if (!(L_[0] > 0)) throw UsageError("kernel: cylinder length must be > 0");
@@ -131,11 +138,13 @@ Kernel::Kernel(KernelType t, double radius, std::array<double, 3> lengths, doubl
   }
   if (quadrature < 1 || quadrature > 64) throw UsageError("kernel: quadrature must be in [1, 64]");
   // Quartic profiles are degree-4 polynomials in λ along a bond: 3 Gauss–Legendre points are exact.
-  if (t == KernelType::quartic_sphere || t == KernelType::quartic_cylinder || t == KernelType::quartic_bar) quadrature = 3;
+  if (t == KernelType::quartic_sphere || t == KernelType::quartic_cylinder || t == KernelType::quartic_bar)
+    quadrature = 3;
   gauss_legendre(quadrature, gl_x_, gl_w_);
 }
 
-double Kernel::default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms, int dimension) {
+double Kernel::default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms,
+                              int dimension) {
   const int d = std::clamp(dimension, 1, 3);
   double measure = 1;
   for (int k = 0; k < d; ++k) measure *= h(k, k);  // upper-triangular box: the diagonal's product
@@ -151,7 +160,8 @@ double Kernel::default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3
   return R;
 }
 
-Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::array<double, 3>& box, double default_radius) {
+Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::array<double, 3>& box,
+                           double default_radius) {
   const std::string tname = cfg.get_string(p + "type", "quartic_sphere");
   KernelType t;
   try {
@@ -162,11 +172,14 @@ Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::a
   double R = 0, sigma = 0;
   std::array<double, 3> L{0, 0, 0};
   if (t != KernelType::cell)
-    R = default_radius > 0 ? cfg.get_double(p + "radius", default_radius, Range::positive()) : cfg.get_double(p + "radius", Range::positive());
+    R = default_radius > 0 ? cfg.get_double(p + "radius", default_radius, Range::positive())
+                           : cfg.get_double(p + "radius", Range::positive());
   const int q = static_cast<int>(cfg.get_int(p + "quadrature", 8, Range::between(1, 64)));
   switch (t) {
     case KernelType::cubic_cylinder:
-    case KernelType::quartic_cylinder: L[0] = cfg.get_double(p + "length", box[2], Range::positive()); break;
+    case KernelType::quartic_cylinder:
+      L[0] = cfg.get_double(p + "length", box[2], Range::positive());
+      break;
     case KernelType::cubic_bar:
     case KernelType::quartic_bar: {
       if (cfg.has(p + "lengths")) {
@@ -188,8 +201,11 @@ Kernel Kernel::from_config(const Config& cfg, const std::string& p, const std::a
       }
       break;
     }
-    case KernelType::gaussian: sigma = cfg.get_double(p + "sigma", R / 3, Range::positive()); break;
-    default: break;
+    case KernelType::gaussian:
+      sigma = cfg.get_double(p + "sigma", R / 3, Range::positive());
+      break;
+    default:
+      break;
   }
   return Kernel(t, R, L, sigma, q);
 }
@@ -200,14 +216,22 @@ double Kernel::profile(double s) const {
   if (!(s < 1.0)) return 0.0;
   const double s2 = s * s;
   switch (type_) {
-    case KernelType::step: return 1.0 / V_;
-    case KernelType::cubic_sphere: return 5 * (1 - 3 * s2 + 2 * s2 * s) / V_;
-    case KernelType::quartic_sphere: return 35.0 / 8.0 * (1 - s2) * (1 - s2) / V_;
-    case KernelType::cubic_cylinder: return 10.0 / 3.0 * (1 - 3 * s2 + 2 * s2 * s) / V_;
-    case KernelType::quartic_cylinder: return 3 * (1 - s2) * (1 - s2) / V_;
-    case KernelType::cubic_bar: return 2 * (1 - 3 * s2 + 2 * s2 * s) / V_;
-    case KernelType::quartic_bar: return 15.0 / 8.0 * (1 - s2) * (1 - s2) / V_;
-    case KernelType::cell: return 1.0 / V_;
+    case KernelType::step:
+      return 1.0 / V_;
+    case KernelType::cubic_sphere:
+      return 5 * (1 - 3 * s2 + 2 * s2 * s) / V_;
+    case KernelType::quartic_sphere:
+      return 35.0 / 8.0 * (1 - s2) * (1 - s2) / V_;
+    case KernelType::cubic_cylinder:
+      return 10.0 / 3.0 * (1 - 3 * s2 + 2 * s2 * s) / V_;
+    case KernelType::quartic_cylinder:
+      return 3 * (1 - s2) * (1 - s2) / V_;
+    case KernelType::cubic_bar:
+      return 2 * (1 - 3 * s2 + 2 * s2 * s) / V_;
+    case KernelType::quartic_bar:
+      return 15.0 / 8.0 * (1 - s2) * (1 - s2) / V_;
+    case KernelType::cell:
+      return 1.0 / V_;
     case KernelType::gaussian: {
       const double r = s * R_;
       return std::exp(-r * r / (2 * sigma_ * sigma_)) / V_;
@@ -221,7 +245,8 @@ double Kernel::operator()(const Eigen::Vector3d& x) const {
     case KernelType::step:
     case KernelType::cubic_sphere:
     case KernelType::quartic_sphere:
-    case KernelType::gaussian: return profile(x.norm() / R_);
+    case KernelType::gaussian:
+      return profile(x.norm() / R_);
     case KernelType::cubic_cylinder:
     case KernelType::quartic_cylinder:
       if (!(x[2] >= -L_[0] / 2 && x[2] < L_[0] / 2)) return 0;
@@ -241,11 +266,15 @@ double Kernel::operator()(const Eigen::Vector3d& x) const {
 Eigen::Vector3d Kernel::half_extent() const {
   switch (type_) {
     case KernelType::cubic_cylinder:
-    case KernelType::quartic_cylinder: return {R_, R_, L_[0] / 2};
+    case KernelType::quartic_cylinder:
+      return {R_, R_, L_[0] / 2};
     case KernelType::cubic_bar:
-    case KernelType::quartic_bar: return {R_, L_[0] / 2, L_[1] / 2};
-    case KernelType::cell: return {L_[0], L_[1], L_[2]};
-    default: return {R_, R_, R_};
+    case KernelType::quartic_bar:
+      return {R_, L_[0] / 2, L_[1] / 2};
+    case KernelType::cell:
+      return {L_[0], L_[1], L_[2]};
+    default:
+      return {R_, R_, R_};
   }
 }
 
@@ -256,7 +285,9 @@ bool Kernel::lambda_interval(const Eigen::Vector3d& y, const Eigen::Vector3d& d,
     case KernelType::step:
     case KernelType::cubic_sphere:
     case KernelType::quartic_sphere:
-    case KernelType::gaussian: ball(y.squaredNorm(), y.dot(d), d.squaredNorm(), R_ * R_, l0, l1); break;
+    case KernelType::gaussian:
+      ball(y.squaredNorm(), y.dot(d), d.squaredNorm(), R_ * R_, l0, l1);
+      break;
     case KernelType::cubic_cylinder:
     case KernelType::quartic_cylinder:
       ball(y[0] * y[0] + y[1] * y[1], y[0] * d[0] + y[1] * d[1], d[0] * d[0] + d[1] * d[1], R_ * R_, l0, l1);
@@ -329,7 +360,8 @@ std::string Kernel::describe() const {
   o << "type = \"" << name() << "\"\n";
   if (type_ != KernelType::cell) o << "radius = " << R_ << "\n";
   if (type_ == KernelType::cubic_cylinder || type_ == KernelType::quartic_cylinder) o << "length = " << L_[0] << "\n";
-  if (type_ == KernelType::cubic_bar || type_ == KernelType::quartic_bar) o << "lengths = [" << L_[0] << ", " << L_[1] << "]\n";
+  if (type_ == KernelType::cubic_bar || type_ == KernelType::quartic_bar)
+    o << "lengths = [" << L_[0] << ", " << L_[1] << "]\n";
   if (type_ == KernelType::cell) o << "half_widths = [" << L_[0] << ", " << L_[1] << ", " << L_[2] << "]\n";
   if (type_ == KernelType::gaussian) o << "sigma = " << sigma_ << "\n";
   o << "quadrature = " << gl_x_.size() << "\n";

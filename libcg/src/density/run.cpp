@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <future>
 #include <limits>
 #include <memory>
@@ -123,7 +123,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   sp.stride = static_cast<std::size_t>(cfg.get_int("frames.stride", 1, Range::at_least(1)));
   if (sp.first >= NF) cfg.fail("frames.first", "is beyond the last frame (" + std::to_string(NF) + " frames)");
   const std::size_t avail = (NF - sp.first + sp.stride - 1) / sp.stride;
-  sp.count = static_cast<std::size_t>(cfg.get_int("frames.count", static_cast<std::int64_t>(avail), Range::at_least(1)));
+  sp.count =
+      static_cast<std::size_t>(cfg.get_int("frames.count", static_cast<std::int64_t>(avail), Range::at_least(1)));
   if (sp.count > avail) cfg.fail("frames.count", "only " + std::to_string(avail) + " frames available");
   sp.per_frame = cfg.get_bool("fields.per_frame", false);
   sp.stress = cfg.get_bool("fields.stress", true);
@@ -141,30 +142,34 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   }
   sp.threads = static_cast<int>(cfg.get_int("run.threads", 0, Range::between(0, 1024)));
   sp.norm = cfg.get_choice("grid.normalize", {"grid", "analytic"}, "grid") == "grid" ? Normalization::grid
-                                                                                      : Normalization::analytic;
+                                                                                     : Normalization::analytic;
   sp.reference = cfg.get_string("conformance.reference", "");
   const std::string mono = cfg.get_choice("conformance.monotone_axis", {"none", "x", "y", "z"}, "none");
   const int mono_axis = mono == "none" ? -1 : mono[0] - 'x';
   const int mono_q = static_cast<int>(cfg.get_int("conformance.quantiles", 19, Range::between(1, 1000)));
   if (mono_axis >= 0 && sp.reference.empty())
     cfg.fail("conformance.monotone_axis", "needs a reference trajectory (conformance.reference or --reference)");
-  if (!sp.per_atom && kde_n > 0) cfg.fail("statistics.kde_points", "needs the per-atom statistics (statistics.per_atom = false)");
+  if (!sp.per_atom && kde_n > 0)
+    cfg.fail("statistics.kde_points", "needs the per-atom statistics (statistics.per_atom = false)");
   if (!sp.per_atom && !sp.reference.empty())
-    cfg.fail("statistics.per_atom", "conformance needs the per-atom statistics; remove the reference or set per_atom = true");
+    cfg.fail("statistics.per_atom",
+             "conformance needs the per-atom statistics; remove the reference or set per_atom = true");
 
   const Frame f0 = rd.frame(sp.first);
   const Box& b0 = f0.box;
   const double R0 = Kernel::default_radius(b0.h(), b0.periodic, N, meta.dimension);
   Kernel K = Kernel::from_config(cfg, "kernel.", b0.len, R0);
   if (!cfg.has("kernel.radius") && K.type() != KernelType::cell && rank == 0)
-    info("cg-density: kernel.radius = " + std::to_string(K.radius()) + " (default: 1.5 x the mean atomic spacing (V/N)^(1/d))");
+    info("cg-density: kernel.radius = " + std::to_string(K.radius()) +
+         " (default: 1.5 x the mean atomic spacing (V/N)^(1/d))");
   K.check_fits(b0.h(), b0.periodic, cfg.where(K.type() == KernelType::cell ? "kernel.half_widths" : "kernel.radius"));
 
   Sampling S;
   if (cfg.has("grid.points")) {
     if (cfg.has("grid.shape")) cfg.fail("grid.points", "give either grid.shape or grid.points, not both");
     const auto flat = cfg.get_doubles("grid.points");
-    if (flat.empty() || flat.size() % 3 != 0) cfg.fail("grid.points", "expected a flat list x1, y1, z1, x2, ... [length]");
+    if (flat.empty() || flat.size() % 3 != 0)
+      cfg.fail("grid.points", "expected a flat list x1, y1, z1, x2, ... [length]");
     for (std::size_t i = 0; i < flat.size(); i += 3) S.points.emplace_back(flat[i], flat[i + 1], flat[i + 2]);
   }
   if (cfg.has("grid.shape")) {
@@ -172,11 +177,13 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     if (v.size() != 3) cfg.fail("grid.shape", "expected [nx, ny, nz]");
     S.shape = {static_cast<int>(v[0]), static_cast<int>(v[1]), static_cast<int>(v[2])};
   } else if (S.points.empty()) {
-    const double h = K.type() == KernelType::cell ? std::min({K.lengths()[0], K.lengths()[1], K.lengths()[2]}) : K.radius() / 2;
+    const double h =
+        K.type() == KernelType::cell ? std::min({K.lengths()[0], K.lengths()[1], K.lengths()[2]}) : K.radius() / 2;
     for (int k = 0; k < 3; ++k) S.shape[k] = std::max(1, static_cast<int>(std::ceil(b0.len[k] / h)));
   }
   // ~40 doubles per grid point (the fields and their accumulators).
-  check_fits_in_memory(static_cast<double>(S.size()) * 40 * 8, cfg.where(cfg.has("grid.shape") ? "grid.shape" : "kernel.radius"), "the field grid");
+  check_fits_in_memory(static_cast<double>(S.size()) * 40 * 8,
+                       cfg.where(cfg.has("grid.shape") ? "grid.shape" : "kernel.radius"), "the field grid");
 
   // The potential the trajectory used.
   std::unique_ptr<potential::Potential> pot;
@@ -204,13 +211,15 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   }
   cfg.reject_unknown();
   if (no_potential && rank == 0)
-    warn(input.string() + ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
+    warn(input.string() +
+         ": no potential recorded in /parameters/potential; stress and potential energy fields skipped");
 
   // The content hashes for /provenance, in the background while the frames are processed.
   std::future<std::string> hash_input, hash_ref;
   if (rank == 0) {
     hash_input = std::async(std::launch::async, [p = input] { return io::sha256_file(p); });
-    if (!sp.reference.empty()) hash_ref = std::async(std::launch::async, [p = fs::path(sp.reference)] { return io::sha256_file(p); });
+    if (!sp.reference.empty())
+      hash_ref = std::async(std::launch::async, [p = fs::path(sp.reference)] { return io::sha256_file(p); });
   }
   rd.set_read_parts(have_v, false);  // positions, images and box only (plus velocities when used)
 
@@ -220,8 +229,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   for (const auto& d : field_defs()) {
     const std::string n = d.name;
     bool k = true;
-    if (!have_v && (n == "momentum_density" || n == "velocity" || n == "kinetic_energy_density" || n == "stress_kinetic" ||
-                    n == "temperature"))
+    if (!have_v && (n == "momentum_density" || n == "velocity" || n == "kinetic_energy_density" ||
+                    n == "stress_kinetic" || n == "temperature"))
       k = false;
     if (!sp.stress && (n == "stress_potential" || n == "potential_energy_density" || n == "stress")) k = false;
     keep.push_back(k);
@@ -231,9 +240,10 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   // Output file (rank 0), created only after validation.
   std::unique_ptr<io::AtomicOutput> out;
   std::unique_ptr<h5::File> file;
-  std::vector<hsize_t> lead = S.is_grid() ? std::vector<hsize_t>{static_cast<hsize_t>(S.shape[0]), static_cast<hsize_t>(S.shape[1]),
-                                                                 static_cast<hsize_t>(S.shape[2])}
-                                          : std::vector<hsize_t>{static_cast<hsize_t>(P)};
+  std::vector<hsize_t> lead =
+      S.is_grid() ? std::vector<hsize_t>{static_cast<hsize_t>(S.shape[0]), static_cast<hsize_t>(S.shape[1]),
+                                         static_cast<hsize_t>(S.shape[2])}
+                  : std::vector<hsize_t>{static_cast<hsize_t>(P)};
   std::vector<std::unique_ptr<h5::Appendable<double>>> per_frame;
   auto create_output = [&] {
     out = std::make_unique<io::AtomicOutput>(output);
@@ -245,13 +255,16 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
         const auto& def = field_defs()[d];
         std::vector<hsize_t> shape = lead;
         if (def.components > 1) shape.push_back(static_cast<hsize_t>(def.components));
-        per_frame.push_back(keep[d] ? std::make_unique<h5::Appendable<double>>(fr, def.name, shape, u.unit(def.dim)) : nullptr);
+        per_frame.push_back(keep[d] ? std::make_unique<h5::Appendable<double>>(fr, def.name, shape, u.unit(def.dim))
+                                    : nullptr);
         off += def.components;
       }
     }
-    };
-  if (mpi_on && size > 1) rank0_do(comm, [&] { create_output(); });  // a failure here stops every rank
-  else create_output();
+  };
+  if (mpi_on && size > 1)
+    rank0_do(comm, [&] { create_output(); });  // a failure here stops every rank
+  else
+    create_output();
 
   AtomStatistics stats(meta.mass, sp.count, sp.blocks, sp.drift);
   std::vector<std::vector<double>> mono_def(mono_axis >= 0 ? N : 0), mono_ref(mono_axis >= 0 ? N : 0);
@@ -271,67 +284,75 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
   // (equal to the serial result to round-off; the per-frame path below is bitwise rank-independent).
   const bool linear = !have_v && !sp.stress && !sp.per_frame;
   const bool direct = size == 1 && !sp.per_frame;
-  double field_seconds = 0;            // time in FieldComputer::raw (stamping) on this rank
-  Frame fr;               // reused: streaming the frames does not allocate
-  std::vector<double> x;  // unwrapped positions (owner and rank 0); as stored without statistics
+  double field_seconds = 0;  // time in FieldComputer::raw (stamping) on this rank
+  Frame fr;                  // reused: streaming the frames does not allocate
+  std::vector<double> x;     // unwrapped positions (owner and rank 0); as stored without statistics
   try {
-  for (std::size_t q = 0; q < sp.count; ++q) {
-    const std::size_t fi = sp.first + q * sp.stride;
-    const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
-    const bool need_frame = rank == owner || rank == 0;
-    if (need_frame) {
-      rd.frame_into(fi, fr);
-      if (fr.x.size() != 3 * N) throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
-      if (sp.per_atom) x = unwrapped_positions(fr);
-      else x.swap(fr.x);  // the fields see periodic images either way (swapped back below)
-    }
-    if (rank == owner) {
-      K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
-      FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
-      const auto c0 = std::chrono::steady_clock::now();
-      if (!linear) std::fill(acc.begin(), acc.end(), 0.0);
-      fc.accumulate(in, acc, &cnt);
-      const auto c1 = std::chrono::steady_clock::now();
-      field_seconds += std::chrono::duration<double>(c1 - c0).count();
-      if (!linear) {
-        if (direct) fc.derive_selected(acc, fc.raw_channels(in), keep, sum, true);  // serial time average
-        else fc.derive_selected(acc, fc.raw_channels(in), keep, fields, false);
-        if (rank != 0) MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
+    for (std::size_t q = 0; q < sp.count; ++q) {
+      const std::size_t fi = sp.first + q * sp.stride;
+      const int owner = static_cast<int>(q % static_cast<std::size_t>(size));
+      const bool need_frame = rank == owner || rank == 0;
+      if (need_frame) {
+        rd.frame_into(fi, fr);
+        if (fr.x.size() != 3 * N)
+          throw Error(input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
+        if (sp.per_atom)
+          x = unwrapped_positions(fr);
+        else
+          x.swap(fr.x);  // the fields see periodic images either way (swapped back below)
       }
-    }
-    if (rank == 0) {
-      if (owner != 0 && !linear) {
-        fields.resize(P * C);
-        MPI_Recv(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, owner, static_cast<int>(q % 30000), comm,
-                 MPI_STATUS_IGNORE);
-      }
-      if (!direct && !linear)
-        for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
-      if (sp.per_atom) stats.add(fr, std::move(x));
-      else x.swap(fr.x);
-      if (mono_axis >= 0)
-        for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
-      hsum += fr.box.h();
-
-      losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);
-      steps.push_back(fr.step);
-      times.push_back(fr.time);
-      if (sp.per_frame) {
-        int off = 0;
-        for (std::size_t d = 0; d < field_defs().size(); ++d) {
-          const int nc = field_defs()[d].components;
-          if (per_frame[d]) {
-            std::vector<double> v(P * nc);
-            for (std::size_t p = 0; p < P; ++p)
-              for (int c = 0; c < nc; ++c) v[p * nc + c] = fields[p * C + off + c];
-            per_frame[d]->append(v);
-            off += nc;  // compact layout: kept fields only
-          }
+      if (rank == owner) {
+        K.check_fits(fr.box.h(), fr.box.periodic, input.string() + ": frame " + std::to_string(fi));
+        FrameInput in{&fr.box, &x, have_v ? &fr.v : nullptr, &meta.mass, &meta.species};
+        const auto c0 = std::chrono::steady_clock::now();
+        if (!linear) std::fill(acc.begin(), acc.end(), 0.0);
+        fc.accumulate(in, acc, &cnt);
+        const auto c1 = std::chrono::steady_clock::now();
+        field_seconds += std::chrono::duration<double>(c1 - c0).count();
+        if (!linear) {
+          if (direct)
+            fc.derive_selected(acc, fc.raw_channels(in), keep, sum, true);  // serial time average
+          else
+            fc.derive_selected(acc, fc.raw_channels(in), keep, fields, false);
+          if (rank != 0)
+            MPI_Send(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, 0, static_cast<int>(q % 30000), comm);
         }
       }
-      prog.tick();
+      if (rank == 0) {
+        if (owner != 0 && !linear) {
+          fields.resize(P * C);
+          MPI_Recv(fields.data(), static_cast<int>(fields.size()), MPI_DOUBLE, owner, static_cast<int>(q % 30000), comm,
+                   MPI_STATUS_IGNORE);
+        }
+        if (!direct && !linear)
+          for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += fields[i];
+        if (sp.per_atom)
+          stats.add(fr, std::move(x));
+        else
+          x.swap(fr.x);
+        if (mono_axis >= 0)
+          for (std::size_t k = 0; k < N; ++k) mono_def[k].push_back(stats.last_positions()[3 * k + mono_axis]);
+        hsum += fr.box.h();
+
+        losum += Eigen::Vector3d(fr.box.lo[0], fr.box.lo[1], fr.box.lo[2]);
+        steps.push_back(fr.step);
+        times.push_back(fr.time);
+        if (sp.per_frame) {
+          int off = 0;
+          for (std::size_t d = 0; d < field_defs().size(); ++d) {
+            const int nc = field_defs()[d].components;
+            if (per_frame[d]) {
+              std::vector<double> v(P * nc);
+              for (std::size_t p = 0; p < P; ++p)
+                for (int c = 0; c < nc; ++c) v[p * nc + c] = fields[p * C + off + c];
+              per_frame[d]->append(v);
+              off += nc;  // compact layout: kept fields only
+            }
+          }
+        }
+        prog.tick();
+      }
     }
-  }
   } catch (const std::exception& e) {
     // Ranks exchange frames point to point: a failure on one rank cannot be reported through a
     // collective, so end the whole job (temporary outputs are removed on the signal).
@@ -348,7 +369,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     const int nch = fc.raw_channels(kind);
     acc.resize(P * static_cast<std::size_t>(nch), 0.0);
     if (mpi_on && size > 1)
-      MPI_Reduce(rank == 0 ? MPI_IN_PLACE : acc.data(), acc.data(), static_cast<int>(acc.size()), MPI_DOUBLE, MPI_SUM, 0, comm);
+      MPI_Reduce(rank == 0 ? MPI_IN_PLACE : acc.data(), acc.data(), static_cast<int>(acc.size()), MPI_DOUBLE, MPI_SUM,
+                 0, comm);
     if (rank == 0) fc.derive_selected(acc, nch, keep, sum, false);
   }
   if (rank == 0 && stats.kde_enabled())  // second pass: KDE around the now known means
@@ -432,7 +454,8 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
     const auto gr = root.create("grid");
     if (S.is_grid()) {
       gr.write("shape", std::vector<std::int32_t>{S.shape[0], S.shape[1], S.shape[2]}, {3});
-      gr.set_attr("layout", std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
+      gr.set_attr("layout",
+                  std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
     }
     std::vector<double> pts(3 * P);
     for (std::size_t p = 0; p < P; ++p) {

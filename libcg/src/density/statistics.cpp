@@ -90,39 +90,39 @@ void AtomStatistics::add_kde(const Frame& f) {
       for (int k = 0; k < 3; ++k) x[3 * i + k] -= shift[k];
   }
   ++kde_frames_;
-    const int n = kde_n_;
-    const double h = 2 * kde_hw_ / n, R = kde_b_, iR2 = 1.0 / (R * R), dV = h * h * h;
-    const std::size_t n3 = static_cast<std::size_t>(n) * n * n;
+  const int n = kde_n_;
+  const double h = 2 * kde_hw_ / n, R = kde_b_, iR2 = 1.0 / (R * R), dV = h * h * h;
+  const std::size_t n3 = static_cast<std::size_t>(n) * n * n;
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < N; ++i) {
-      // grid point (a,b,c) at ref + (-hw + (a + 1/2) h, ...); stamp over the unclipped lattice
-      double u[3];
-      long lo[3], hi[3];
-      for (int k = 0; k < 3; ++k) {
-        u[k] = x[3 * i + k] - kde_centre_[3 * i + k] + kde_hw_;  // position in grid coordinates [0, 2hw)
-        lo[k] = static_cast<long>(std::ceil((u[k] - R) / h - 0.5));
-        hi[k] = static_cast<long>(std::floor((u[k] + R) / h - 0.5));
-      }
-      double sum = 0;
-      for (long a = lo[0]; a <= hi[0]; ++a)
-        for (long b2 = lo[1]; b2 <= hi[1]; ++b2)
-          for (long c = lo[2]; c <= hi[2]; ++c) {
-            const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
-            const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
-            if (q > 0) sum += q * q;
-          }
-      if (!(sum > 0)) continue;
-      const double scale = 1.0 / (sum * dV);
-      double* out = &kde_[i * n3];
-      for (long a = std::max(0L, lo[0]); a <= std::min<long>(n - 1, hi[0]); ++a)
-        for (long b2 = std::max(0L, lo[1]); b2 <= std::min<long>(n - 1, hi[1]); ++b2)
-          for (long c = std::max(0L, lo[2]); c <= std::min<long>(n - 1, hi[2]); ++c) {
-            const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
-            const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
-            if (q > 0) out[(a * n + b2) * n + c] += q * q * scale;
-          }
+  for (std::size_t i = 0; i < N; ++i) {
+    // grid point (a,b,c) at ref + (-hw + (a + 1/2) h, ...); stamp over the unclipped lattice
+    double u[3];
+    long lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) {
+      u[k] = x[3 * i + k] - kde_centre_[3 * i + k] + kde_hw_;  // position in grid coordinates [0, 2hw)
+      lo[k] = static_cast<long>(std::ceil((u[k] - R) / h - 0.5));
+      hi[k] = static_cast<long>(std::floor((u[k] + R) / h - 0.5));
     }
+    double sum = 0;
+    for (long a = lo[0]; a <= hi[0]; ++a)
+      for (long b2 = lo[1]; b2 <= hi[1]; ++b2)
+        for (long c = lo[2]; c <= hi[2]; ++c) {
+          const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
+          const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
+          if (q > 0) sum += q * q;
+        }
+    if (!(sum > 0)) continue;
+    const double scale = 1.0 / (sum * dV);
+    double* out = &kde_[i * n3];
+    for (long a = std::max(0L, lo[0]); a <= std::min<long>(n - 1, hi[0]); ++a)
+      for (long b2 = std::max(0L, lo[1]); b2 <= std::min<long>(n - 1, hi[1]); ++b2)
+        for (long c = std::max(0L, lo[2]); c <= std::min<long>(n - 1, hi[2]); ++c) {
+          const double dx = (a + 0.5) * h - u[0], dy = (b2 + 0.5) * h - u[1], dz = (c + 0.5) * h - u[2];
+          const double q = 1 - (dx * dx + dy * dy + dz * dz) * iR2;
+          if (q > 0) out[(a * n + b2) * n + c] += q * q * scale;
+        }
   }
+}
 
 void AtomStatistics::enable_kde(int n, double half_width, double bandwidth) {
   if (n_ > 0) throw Error("statistics: enable_kde after frames were added");

@@ -64,7 +64,8 @@ std::vector<int> connect_modes(const Eigen::MatrixXcd& prev, const Eigen::Matrix
   pairs.reserve(static_cast<std::size_t>(n) * static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) pairs.emplace_back(O(i, j), i, j);
-  std::stable_sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::get<0>(x) > std::get<0>(y); });
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const auto& x, const auto& y) { return std::get<0>(x) > std::get<0>(y); });
   std::vector<int> perm(static_cast<std::size_t>(n), -1);
   std::vector<char> used(static_cast<std::size_t>(n), 0);
   int left = n;
@@ -92,8 +93,8 @@ Curve solve_bands(const ForceConstants& fc, const std::vector<KPoint>& points, b
     std::vector<int> perm(c.nbranch);
     for (std::size_t j = 0; j < c.nbranch; ++j) perm[j] = static_cast<int>(j);
     // A new line of the path: a segment starting where the previous point is not (a '|' break).
-    const bool line_start = p == 0 || (points[p].segment != points[p - 1].segment && points[p].t == 0 &&
-                                       points[p].q != points[p - 1].q);
+    const bool line_start =
+        p == 0 || (points[p].segment != points[p - 1].segment && points[p].t == 0 && points[p].q != points[p - 1].q);
     if (connect && !line_start) perm = connect_modes(prev, e);
     Eigen::MatrixXcd ordered(e.rows(), e.cols());
     for (std::size_t j = 0; j < c.nbranch; ++j) {

@@ -137,7 +137,8 @@ std::vector<V3> translation_basis(const LatticeInput& in, const SpatialHash& has
           if (t.norm() > in.tol) cand.push_back(t);
         }
   }
-  std::stable_sort(cand.begin(), cand.end(), [](const V3& a, const V3& b) { return a.squaredNorm() < b.squaredNorm(); });
+  std::stable_sort(cand.begin(), cand.end(),
+                   [](const V3& a, const V3& b) { return a.squaredNorm() < b.squaredNorm(); });
   std::vector<V3> basis, ortho;
   for (const V3& t : cand) {
     // Independent of those found: its part orthogonal to their span exceeds the noise (2 tol).
@@ -209,7 +210,8 @@ std::size_t LatticeMap::ncells() const {
 }
 
 double default_tolerance(const Box& box, int dimension, std::size_t npoints) {
-  return 0.15 * std::pow(measure(box.h(), dimension) / static_cast<double>(std::max<std::size_t>(npoints, 1)), 1.0 / dimension);
+  return 0.15 * std::pow(measure(box.h(), dimension) / static_cast<double>(std::max<std::size_t>(npoints, 1)),
+                         1.0 / dimension);
 }
 
 LatticeMap find_lattice(const LatticeInput& in) {
@@ -243,8 +245,9 @@ LatticeMap find_lattice(const LatticeInput& in) {
   const std::size_t nc = map.ncells();
   for (std::size_t b = 0; b < nsite.size(); ++b) {
     if (nsite[b] != nc)
-      throw Error(in.where + ": basis site " + std::to_string(b) + " is occupied " + std::to_string(nsite[b]) + " times in " +
-                  std::to_string(nc) + " cells (vacancies, interstitials or atoms that left their sites?)");
+      throw Error(in.where + ": basis site " + std::to_string(b) + " is occupied " + std::to_string(nsite[b]) +
+                  " times in " + std::to_string(nc) +
+                  " cells (vacancies, interstitials or atoms that left their sites?)");
     cr.tau.push_back(tau_sum[b]);
     cr.mass.push_back(in.mass[map.representative[b]]);
     cr.species.push_back(in.species.empty() ? 0 : in.species[map.representative[b]]);

@@ -111,7 +111,8 @@ std::vector<double> eam_file_masses(const md::MdSpec& s) {
   for (std::size_t e = 0; e < nel; ++e) {
     double z = 0, a = 0, skip = 0;
     std::string lat;
-    if (!(in >> z >> mass[e] >> a >> lat)) throw Error(s.potential.file + ": malformed element block " + std::to_string(e + 1));
+    if (!(in >> z >> mass[e] >> a >> lat))
+      throw Error(s.potential.file + ": malformed element block " + std::to_string(e + 1));
     for (std::size_t k = 0; k < per; ++k) in >> skip;
   }
   std::vector<double> out;
@@ -129,8 +130,8 @@ std::vector<double> lammps_masses(const md::MdSpec& s) {
   const auto m = eam_file_masses(s);
   for (std::size_t t = 0; t < m.size() && t < s.masses.size(); ++t)
     if (std::abs(m[t] - s.masses[t]) > 1e-12 * m[t])
-      warn("spec: LAMMPS takes the mass of type " + std::to_string(t + 1) + " from " + s.potential.file + " (" + brief(m[t]) +
-           "), not masses = " + brief(s.masses[t]) + " (so does cg-md's run); using the file's");
+      warn("spec: LAMMPS takes the mass of type " + std::to_string(t + 1) + " from " + s.potential.file + " (" +
+           brief(m[t]) + "), not masses = " + brief(s.masses[t]) + " (so does cg-md's run); using the file's");
   return m;
 }
 
@@ -160,7 +161,8 @@ LatticeMap body_lattice(const body::Body& b, const BodyLatticeOptions& opt) {
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&b.C[9 * e]);
       const Eigen::Map<const V3> z(&b.zeta[3 * e]);
       const double VJ = b.volume[static_cast<std::size_t>(b.partner[e])];
-      if (!C.allFinite() || !z.allFinite()) throw Error(opt.where + ": bond " + std::to_string(e) + " has non-finite data");
+      if (!C.allFinite() || !z.allFinite())
+        throw Error(opt.where + ": bond " + std::to_string(e) + " has non-finite data");
       // only the components that take part in the dynamics (the first d)
       const int d = b.dimension;
       inv[4][I] += VJ * C.topLeftCorner(d, d).trace();
@@ -174,8 +176,9 @@ LatticeMap body_lattice(const body::Body& b, const BodyLatticeOptions& opt) {
   try {
     return find_lattice(in);
   } catch (const Error& e) {
-    throw Error(std::string(e.what()) + "; nodes alike up to noise (a body from finite-temperature statistics) need a larger "
-                                        "class_tolerance, e.g. 0.05, or cell = \"box\"");
+    throw Error(std::string(e.what()) +
+                "; nodes alike up to noise (a body from finite-temperature statistics) need a larger "
+                "class_tolerance, e.g. 0.05, or cell = \"box\"");
   }
 }
 
@@ -205,7 +208,8 @@ ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOption
       const V3 R = Rf.array().round().matrix();
       if ((cr.cell * (Rf - R)).norm() > 2 * tol)
         throw Error(opt.where + ": bond " + std::to_string(e) + " of node " + std::to_string(I) +
-                    " does not join two lattice sites (zeta off the lattice by " + std::to_string((cr.cell * (Rf - R)).norm()) + ")");
+                    " does not join two lattice sites (zeta off the lattice by " +
+                    std::to_string((cr.cell * (Rf - R)).norm()) + ")");
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&b.C[9 * e]);
       const Eigen::Matrix3d phi = -b.volume[I] * b.volume[J] * Eigen::Matrix3d(C);
       auto& t = acc[{a, bb, std::lround(R[0]), std::lround(R[1]), std::lround(R[2])}];
@@ -222,7 +226,9 @@ ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOption
   for (const auto& [k, t] : acc) {
     const std::size_t a = static_cast<std::size_t>(k[0]), bb = static_cast<std::size_t>(k[1]);
     const Eigen::Matrix3d mean = t.sum / nc;
-    const V3 d = cr.tau[bb] + cr.cell * V3(static_cast<double>(k[2]), static_cast<double>(k[3]), static_cast<double>(k[4])) - cr.tau[a];
+    const V3 d = cr.tau[bb] +
+                 cr.cell * V3(static_cast<double>(k[2]), static_cast<double>(k[3]), static_cast<double>(k[4])) -
+                 cr.tau[a];
     fc.terms.push_back({static_cast<int>(a), static_cast<int>(bb), d, mean});
     const int dm = b.dimension;  // the components that take part in the dynamics
     biggest = std::max(biggest, mean.topLeftCorner(dm, dm).cwiseAbs().maxCoeff());
@@ -257,7 +263,8 @@ body::AtomSet spec_atoms(const md::MdSpec& s, const std::array<std::int64_t, 3>&
     lo = {0, -s.a, -s.a};
     a.box.periodic = {true, false, false};
   } else {
-    H0.diagonal() << s.a * static_cast<double>(cells[0]), s.a * static_cast<double>(cells[1]), s.a * static_cast<double>(cells[2]);
+    H0.diagonal() << s.a * static_cast<double>(cells[0]), s.a * static_cast<double>(cells[1]),
+        s.a * static_cast<double>(cells[2]);
   }
   // cg-md's strain: scale the box lengths, then tilts xy = e_xy ly', xz = e_xz lz', yz = e_yz lz'.
   const auto& e = s.strain;
@@ -295,16 +302,18 @@ body::AtomSet spec_atoms(const md::MdSpec& s, const std::array<std::int64_t, 3>&
 
 ForceConstants analytic_force_constants(const md::MdSpec& s) {
   if (!s.extra_commands.empty())
-    warn("analytic force constants: the spec's lammps.commands are not part of the analytic model (use method = "
-         "\"finite_displacement\" if they change the system)");
-  const body::AtomSet atoms = spec_atoms(s, s.is_chain() ? std::array<std::int64_t, 3>{3, 1, 1} : std::array<std::int64_t, 3>{1, 1, 1});
+    warn(
+        "analytic force constants: the spec's lammps.commands are not part of the analytic model (use method = "
+        "\"finite_displacement\" if they change the system)");
+  const body::AtomSet atoms =
+      spec_atoms(s, s.is_chain() ? std::array<std::int64_t, 3>{3, 1, 1} : std::array<std::int64_t, 3>{1, 1, 1});
   const body::Body b = body::build_body(atoms);
   BodyLatticeOptions opt;
   opt.tolerance = 1e-6 * s.a;
   opt.where = "spec";
   ForceConstants fc = body_force_constants(b, opt);
-  fc.description = "analytic force constants of " + s.potential.style + " (cg-body's linearization at T = 0), " + s.lattice +
-                   " a = " + num(s.a);
+  fc.description = "analytic force constants of " + s.potential.style + " (cg-body's linearization at T = 0), " +
+                   s.lattice + " a = " + num(s.a);
   return fc;
 }
 
@@ -315,7 +324,8 @@ md::MdSpec spec_from_trajectory(const std::string& path) {
   try {
     return md::parse_md_spec(Config::from_string(text, path + ":/parameters/spec"));
   } catch (const UsageError& e) {
-    throw UsageError(path + ": the recorded /parameters/spec is not a usable cg-md spec (an imported trajectory?): " + e.what());
+    throw UsageError(
+        path + ": the recorded /parameters/spec is not a usable cg-md spec (an imported trajectory?): " + e.what());
   }
 }
 
@@ -354,7 +364,8 @@ void add_site_terms(ForceConstants& fc, std::size_t a, std::size_t i, const std:
   auto block = [&](std::size_t j) {
     Eigen::Matrix3d phi = Eigen::Matrix3d::Zero();
     for (int al = 0; al < d; ++al)
-      for (int be = 0; be < 3; ++be) phi(al, be) = dF[static_cast<std::size_t>(al)][3 * j + static_cast<std::size_t>(be)];
+      for (int be = 0; be < 3; ++be)
+        phi(al, be) = dF[static_cast<std::size_t>(al)][3 * j + static_cast<std::size_t>(be)];
     return phi;
   };
   fc.onsite_raw.resize(map.representative.size(), Eigen::Matrix3d::Zero());
@@ -367,14 +378,16 @@ void add_site_terms(ForceConstants& fc, std::size_t a, std::size_t i, const std:
     const Eigen::Matrix3d phi = block(j);
     if (phi.norm() <= floor) continue;
     const auto imgs = shortest_images(box, d, V3(x[3 * j], x[3 * j + 1], x[3 * j + 2]) - xa);
-    for (const auto& dv : imgs) fc.terms.push_back({static_cast<int>(a), map.basis[j], dv, phi / static_cast<double>(imgs.size())});
+    for (const auto& dv : imgs)
+      fc.terms.push_back({static_cast<int>(a), map.basis[j], dv, phi / static_cast<double>(imgs.size())});
   }
 }
 }  // namespace
 
 ForceConstants finite_displacement_force_constants(const md::MdSpec& spec, const FdOptions& opt) {
   if (!spec.input_file.empty())
-    throw UsageError(opt.where + ": lammps.input specs set up their own system; finite displacements need the [lattice] keys");
+    throw UsageError(opt.where +
+                     ": lammps.input specs set up their own system; finite displacements need the [lattice] keys");
   md::MdSpec s = spec;  // the crystal at rest: no thermostat, no velocities
   s.ensemble = "nve";
   s.temperature = 0;
@@ -417,8 +430,8 @@ ForceConstants finite_displacement_force_constants(const md::MdSpec& spec, const
     }
     bar.done();
     std::ostringstream o;
-    o << "central finite displacements h = " << num(h) << " through LAMMPS " << lmp.version() << " on " << N << " atoms ("
-      << s.replicate[0];
+    o << "central finite displacements h = " << num(h) << " through LAMMPS " << lmp.version() << " on " << N
+      << " atoms (" << s.replicate[0];
     if (!s.is_chain()) o << "x" << s.replicate[1] << "x" << s.replicate[2];
     o << " cells), " << s.potential.style << ", " << s.lattice << " a = " << num(s.a);
     fc.description = o.str();

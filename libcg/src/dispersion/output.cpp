@@ -1,10 +1,10 @@
 #include "cg/dispersion/output.hpp"
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -54,9 +54,9 @@ std::string yaml_label(const std::string& l) { return l == "G" ? "$\\Gamma$" : l
 }  // namespace
 
 double thz_per_inverse_time(const std::string& units) {
-  if (units == "metal") return 1.0;     // 1/ps
-  if (units == "real") return 1e3;      // 1/fs
-  if (units == "si") return 1e-12;      // 1/s
+  if (units == "metal") return 1.0;  // 1/ps
+  if (units == "real") return 1e3;   // 1/fs
+  if (units == "si") return 1e-12;   // 1/s
   return 0;
 }
 
@@ -71,7 +71,8 @@ Comparison compare(const std::vector<Curve>& curves, const std::string& referenc
   for (double w : ref.omega) wmax = std::max(wmax, std::abs(w));
   for (const auto& c : curves) {
     if (&c == &ref) continue;
-    if (c.units != ref.units) throw UsageError("compare: source '" + c.name + "' is in " + c.units + " units, the reference in " + ref.units);
+    if (c.units != ref.units)
+      throw UsageError("compare: source '" + c.name + "' is in " + c.units + " units, the reference in " + ref.units);
     const std::size_t nb = std::min(c.nbranch, ref.nbranch);
     std::vector<ComparisonRow> rows(nb);
     std::vector<double> sum2(nb, 0.0);
@@ -111,12 +112,13 @@ std::string Comparison::table() const {
   o << "relative frequency errors against '" << reference << "'"
     << (k_max > 0 ? " for |q| <= " + g(k_max, 6) : std::string(" on the whole path")) << " (band i = i-th lowest):\n";
   char line[256];
-  std::snprintf(line, sizeof line, "%-20s %5s %8s %12s %12s %12s %12s\n", "source", "band", "points", "max_rel", "rms_rel", "k_at_max",
-                "up_to_|q|");
+  std::snprintf(line, sizeof line, "%-20s %5s %8s %12s %12s %12s %12s\n", "source", "band", "points", "max_rel",
+                "rms_rel", "k_at_max", "up_to_|q|");
   o << line;
   for (const auto& r : rows) {
-    std::snprintf(line, sizeof line, "%-20s %5zu %8zu %12.4e %12.4e %12.5g %12.5g%s\n", r.source.c_str(), r.band, r.npoints, r.max_rel,
-                  r.rms_rel, r.k_at_max, r.k_limit, r.k_limit != k_max ? " (its longest waves)" : "");
+    std::snprintf(line, sizeof line, "%-20s %5zu %8zu %12.4e %12.4e %12.5g %12.5g%s\n", r.source.c_str(), r.band,
+                  r.npoints, r.max_rel, r.rms_rel, r.k_at_max, r.k_limit,
+                  r.k_limit != k_max ? " (its longest waves)" : "");
     o << line;
   }
   return o.str();
@@ -127,7 +129,8 @@ void write_csv(const std::filesystem::path& file, const std::vector<Curve>& curv
   if (!out) throw Error(file.string() + ": cannot write");
   const std::string units = curves.empty() ? "lj" : curves.front().units;
   const double thz = thz_per_inverse_time(units);
-  out << "source,path,k,branch,omega" << (thz > 0 ? ",frequency_THz" : "") << ",label,kr1,kr2,kr3,qx,qy,qz,omega_error,linewidth\n";
+  out << "source,path,k,branch,omega" << (thz > 0 ? ",frequency_THz" : "")
+      << ",label,kr1,kr2,kr3,qx,qy,qz,omega_error,linewidth\n";
   for (const auto& c : curves)
     for (std::size_t p = 0; p < c.points.size(); ++p) {
       const auto& kp = c.points[p];
@@ -137,8 +140,8 @@ void write_csv(const std::filesystem::path& file, const std::vector<Curve>& curv
         const double w = c.w(p, b);
         out << c.name << "," << seg << "," << g(kp.k) << "," << b << "," << g(w);
         if (thz > 0) out << "," << g(w / kTwoPi * thz);
-        out << "," << kp.label << "," << g(kr[0]) << "," << g(kr[1]) << "," << g(kr[2]) << "," << g(kp.q[0]) << "," << g(kp.q[1])
-            << "," << g(kp.q[2]) << ",";
+        out << "," << kp.label << "," << g(kr[0]) << "," << g(kr[1]) << "," << g(kr[2]) << "," << g(kp.q[0]) << ","
+            << g(kp.q[1]) << "," << g(kp.q[2]) << ",";
         if (!c.omega_error.empty()) out << g(c.omega_error[p * c.nbranch + b]);
         out << ",";
         if (!c.linewidth.empty()) out << g(c.linewidth[p * c.nbranch + b]);
@@ -212,7 +215,8 @@ void write_h5(const std::filesystem::path& file, const std::vector<Curve>& curve
     std::vector<std::int64_t> band, n;
     std::vector<double> mx, rms, kat, lim;
     for (const auto& r : cmp->rows) {
-      src.push_back(r.source), band.push_back(static_cast<std::int64_t>(r.band)), n.push_back(static_cast<std::int64_t>(r.npoints));
+      src.push_back(r.source), band.push_back(static_cast<std::int64_t>(r.band)),
+          n.push_back(static_cast<std::int64_t>(r.npoints));
       mx.push_back(r.max_rel), rms.push_back(r.rms_rel), kat.push_back(r.k_at_max), lim.push_back(r.k_limit);
     }
     cg.write_strings("source", src);
@@ -240,7 +244,8 @@ void write_band_yaml(const std::filesystem::path& file, const Curve& c, const Br
     ++nq.back();
   }
   out << "# cg-dispersion: source '" << c.name << "' (" << c.kind << ", " << c.method << "), units " << c.units << "\n";
-  out << "# frequency = omega / 2 pi in " << (thz > 0 ? "THz" : "1/time (" + c.units + " units)") << "; distance = k / 2 pi\n";
+  out << "# frequency = omega / 2 pi in " << (thz > 0 ? "THz" : "1/time (" + c.units + " units)")
+      << "; distance = k / 2 pi\n";
   out << "nqpoint: " << c.points.size() << "\nnpath: " << segs.size() << "\nsegment_nqpoint:\n";
   for (int n : nq) out << "- " << n << "\n";
   out << "labels:\n";
@@ -250,15 +255,16 @@ void write_band_yaml(const std::filesystem::path& file, const Curve& c, const Br
   }
   const Eigen::Matrix3d A = path.cell(), Binv = A.inverse();  // rows of A^-1 = reciprocal vectors / 2 pi
   out << "reciprocal_lattice:\n";
-  for (int j = 0; j < 3; ++j) out << "- [ " << g(Binv(j, 0)) << ", " << g(Binv(j, 1)) << ", " << g(Binv(j, 2)) << " ] # a*" << j + 1 << "\n";
+  for (int j = 0; j < 3; ++j)
+    out << "- [ " << g(Binv(j, 0)) << ", " << g(Binv(j, 1)) << ", " << g(Binv(j, 2)) << " ] # a*" << j + 1 << "\n";
   out << "natom: " << c.crystal.nbasis() << "\nlattice:\n";
   for (int j = 0; j < 3; ++j) out << "- [ " << g(A(0, j)) << ", " << g(A(1, j)) << ", " << g(A(2, j)) << " ]\n";
   out << "points:\n";
   const Eigen::Matrix3d Pinv = c.crystal.cell.inverse();
   for (std::size_t b = 0; b < c.crystal.nbasis(); ++b) {
     const Eigen::Vector3d s = Pinv * c.crystal.tau[b];
-    out << "- symbol: X" << (c.crystal.species.empty() ? 0 : c.crystal.species[b]) << "\n  coordinates: [ " << g(s[0]) << ", "
-        << g(s[1]) << ", " << g(s[2]) << " ]\n  mass: " << g(c.crystal.mass[b]) << "\n";
+    out << "- symbol: X" << (c.crystal.species.empty() ? 0 : c.crystal.species[b]) << "\n  coordinates: [ " << g(s[0])
+        << ", " << g(s[1]) << ", " << g(s[2]) << " ]\n  mass: " << g(c.crystal.mass[b]) << "\n";
   }
   out << "\nphonon:\n";
   for (std::size_t p = 0; p < c.points.size(); ++p) {
@@ -268,7 +274,8 @@ void write_band_yaml(const std::filesystem::path& file, const Curve& c, const Br
     out << "  distance: " << g(kp.k / kTwoPi, 12) << "\n";
     if (!kp.label.empty()) out << "  label: '" << yaml_label(kp.label) << "'\n";
     out << "  band:\n";
-    for (std::size_t b = 0; b < c.nbranch; ++b) out << "  - # " << b + 1 << "\n    frequency: " << g(c.w(p, b) * fscale, 12) << "\n";
+    for (std::size_t b = 0; b < c.nbranch; ++b)
+      out << "  - # " << b + 1 << "\n    frequency: " << g(c.w(p, b) * fscale, 12) << "\n";
     out << "\n";
   }
   out.flush();

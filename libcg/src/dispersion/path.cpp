@@ -33,8 +33,12 @@ const std::vector<SymmetryPoint>& named_points(const std::string& lattice) {
       {"sc", {{"G", V(0, 0, 0)}, {"X", V(0.5, 0, 0)}, {"M", V(0.5, 0.5, 0)}, {"R", V(0.5, 0.5, 0.5)}}},
       {"bcc", {{"G", V(0, 0, 0)}, {"H", V(1, 0, 0)}, {"N", V(0.5, 0.5, 0)}, {"P", V(0.5, 0.5, 0.5)}}},
       {"fcc",
-       {{"G", V(0, 0, 0)}, {"X", V(1, 0, 0)}, {"W", V(1, 0.5, 0)}, {"K", V(0.75, 0.75, 0)},
-        {"L", V(0.5, 0.5, 0.5)}, {"U", V(1, 0.25, 0.25)}}},
+       {{"G", V(0, 0, 0)},
+        {"X", V(1, 0, 0)},
+        {"W", V(1, 0.5, 0)},
+        {"K", V(0.75, 0.75, 0)},
+        {"L", V(0.5, 0.5, 0.5)},
+        {"U", V(1, 0.25, 0.25)}}},
       {"chain", {{"G", V(0, 0, 0)}, {"X", V(0.5, 0, 0)}}},
   };
   const auto it = table.find(lattice);
@@ -78,7 +82,8 @@ BrillouinPath::BrillouinPath(const PathSpec& s) : lattice_(s.lattice), a_(s.a) {
     const auto labels = split(line, '-');
     if (labels.size() < 2) throw UsageError(s.where + ".path: '" + line + "' needs at least two points joined by '-'");
     for (const auto& l : labels)
-      if (!pts.count(l)) throw UsageError(s.where + ".path: unknown point '" + l + "'" + (named ? " for " + s.lattice : ""));
+      if (!pts.count(l))
+        throw UsageError(s.where + ".path: unknown point '" + l + "'" + (named ? " for " + s.lattice : ""));
     for (std::size_t i = 0; i + 1 < labels.size(); ++i) {
       PathSegment g{labels[i], labels[i + 1], pts[labels[i]], pts[labels[i + 1]], k, i == 0};
       if (g.length() <= 0) throw UsageError(s.where + ".path: segment " + g.name() + " has zero length");
@@ -108,13 +113,15 @@ KPoint BrillouinPath::at(int s, double t) const {
 
 std::vector<KPoint> BrillouinPath::sample(int n) const {
   const int ns = static_cast<int>(segments_.size());
-  if (n < 2 * ns) throw UsageError("path.points: " + std::to_string(n) + " points are fewer than 2 per segment (" +
-                                   std::to_string(ns) + " segments)");
+  if (n < 2 * ns)
+    throw UsageError("path.points: " + std::to_string(n) + " points are fewer than 2 per segment (" +
+                     std::to_string(ns) + " segments)");
   // Largest remainder share of the n points by length, at least 2 per segment.
   std::vector<int> cnt(static_cast<std::size_t>(ns), 2);
   int left = n - 2 * ns;
   std::vector<double> want(static_cast<std::size_t>(ns));
-  for (int s = 0; s < ns; ++s) want[static_cast<std::size_t>(s)] = left * segments_[static_cast<std::size_t>(s)].length() / length();
+  for (int s = 0; s < ns; ++s)
+    want[static_cast<std::size_t>(s)] = left * segments_[static_cast<std::size_t>(s)].length() / length();
   for (int s = 0; s < ns; ++s) {
     const int w = static_cast<int>(std::floor(want[static_cast<std::size_t>(s)]));
     cnt[static_cast<std::size_t>(s)] += w;
@@ -123,7 +130,8 @@ std::vector<KPoint> BrillouinPath::sample(int n) const {
   }
   std::vector<int> order(static_cast<std::size_t>(ns));
   for (int s = 0; s < ns; ++s) order[static_cast<std::size_t>(s)] = s;
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return want[static_cast<std::size_t>(x)] > want[static_cast<std::size_t>(y)]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int x, int y) { return want[static_cast<std::size_t>(x)] > want[static_cast<std::size_t>(y)]; });
   for (int i = 0; i < left; ++i) ++cnt[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])];
   std::vector<KPoint> out;
   out.reserve(static_cast<std::size_t>(n));
@@ -170,8 +178,10 @@ std::vector<std::pair<std::string, double>> BrillouinPath::ticks() const {
   for (std::size_t s = 0; s < segments_.size(); ++s) {
     const auto& g = segments_[s];
     if (g.new_line) {
-      if (!out.empty()) out.back().first += "|" + g.from;
-      else out.emplace_back(g.from, g.k0);
+      if (!out.empty())
+        out.back().first += "|" + g.from;
+      else
+        out.emplace_back(g.from, g.k0);
     }
     out.emplace_back(g.to, g.k0 + g.length());
   }

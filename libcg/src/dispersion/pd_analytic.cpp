@@ -32,14 +32,17 @@ double pmb3d_bracket(double x, bool longitudinal) {
   if (x < 1.0) {
     double s = 0, term = 1;  // term = x^(2n-4) / (2n+1)!, n = 2, 3, ...
     for (int n = 2; n < 14; ++n) {
-      if (n == 2) term = 1.0 / 120.0;
-      else term *= -x * x / ((2.0 * n) * (2.0 * n + 1));
+      if (n == 2)
+        term = 1.0 / 120.0;
+      else
+        term *= -x * x / ((2.0 * n) * (2.0 * n + 1));
       s += (longitudinal ? 12.0 * n - 6 : 6.0) * term;
     }
     return s;
   }
   const double x5 = std::pow(x, 5);
-  return longitudinal ? (x * x * x + 6 * x * (1 + std::cos(x)) - 12 * std::sin(x)) / x5 : (x * x * x - 6 * x + 6 * std::sin(x)) / x5;
+  return longitudinal ? (x * x * x + 6 * x * (1 + std::cos(x)) - 12 * std::sin(x)) / x5
+                      : (x * x * x - 6 * x + 6 * std::sin(x)) / x5;
 }
 }  // namespace
 
@@ -62,16 +65,21 @@ double cin(double x) {
 void validate(const ClosedForm& cf) {
   positive(cf.density, cf.where, "density");
   if (cf.dimension == 3) {
-    if (cf.micromodulus != "pmb") throw UsageError(cf.where + ".micromodulus: the 3D closed form exists for \"pmb\" only");
+    if (cf.micromodulus != "pmb")
+      throw UsageError(cf.where + ".micromodulus: the 3D closed form exists for \"pmb\" only");
     positive(cf.c, cf.where, "c");
     positive(cf.horizon, cf.where, "horizon");
     return;
   }
-  if (cf.dimension != 1) throw UsageError(cf.where + ".dimension: closed forms are 1D (constant, pmb, gaussian) or 3D (pmb)");
+  if (cf.dimension != 1)
+    throw UsageError(cf.where + ".dimension: closed forms are 1D (constant, pmb, gaussian) or 3D (pmb)");
   positive(cf.modulus, cf.where, "modulus");
-  if (cf.micromodulus == "gaussian") positive(cf.length, cf.where, "length");
-  else if (cf.micromodulus == "constant" || cf.micromodulus == "pmb") positive(cf.horizon, cf.where, "horizon");
-  else throw UsageError(cf.where + ".micromodulus: expected constant, pmb or gaussian, got '" + cf.micromodulus + "'");
+  if (cf.micromodulus == "gaussian")
+    positive(cf.length, cf.where, "length");
+  else if (cf.micromodulus == "constant" || cf.micromodulus == "pmb")
+    positive(cf.horizon, cf.where, "horizon");
+  else
+    throw UsageError(cf.where + ".micromodulus: expected constant, pmb or gaussian, got '" + cf.micromodulus + "'");
 }
 
 std::vector<double> closed_form_omega2(const ClosedForm& cf, double kappa) {
@@ -79,7 +87,8 @@ std::vector<double> closed_form_omega2(const ClosedForm& cf, double kappa) {
   kappa = std::abs(kappa);
   if (cf.dimension == 3) {
     // (2 pi c / (3 delta kappa^3)) x^5 b(x) = (2 pi c delta^4 kappa^2 / 3) b(x)
-    const double x = kappa * cf.horizon, pre = 2 * kPi * cf.c * std::pow(cf.horizon, 4) * kappa * kappa / 3 / cf.density * ftm2v;
+    const double x = kappa * cf.horizon,
+                 pre = 2 * kPi * cf.c * std::pow(cf.horizon, 4) * kappa * kappa / 3 / cf.density * ftm2v;
     const double T = pre * pmb3d_bracket(x, false), L = pre * pmb3d_bracket(x, true);
     return {T, T, L};
   }
@@ -101,7 +110,8 @@ Curve closed_form_curve(const ClosedForm& cf, const std::vector<KPoint>& points)
   c.points = points;
   c.crystal.units = cf.units;
   c.crystal.dimension = cf.dimension;
-  c.crystal.tau = std::vector<Eigen::Vector3d>(c.nbranch / static_cast<std::size_t>(cf.dimension), Eigen::Vector3d::Zero());
+  c.crystal.tau =
+      std::vector<Eigen::Vector3d>(c.nbranch / static_cast<std::size_t>(cf.dimension), Eigen::Vector3d::Zero());
   c.crystal.mass.assign(c.crystal.tau.size(), cf.density);
   c.crystal.species.assign(c.crystal.tau.size(), 0);
   for (const auto& p : points) {
@@ -110,9 +120,12 @@ Curve closed_form_curve(const ClosedForm& cf, const std::vector<KPoint>& points)
   }
   std::ostringstream o;
   o << "closed form, " << c.method << " micromodulus, density " << cf.density;
-  if (cf.dimension == 1) o << ", E = m_2 = " << cf.modulus;
-  else o << ", c = " << cf.c;
-  o << (cf.micromodulus == "gaussian" ? ", l = " + std::to_string(cf.length) : ", horizon " + std::to_string(cf.horizon));
+  if (cf.dimension == 1)
+    o << ", E = m_2 = " << cf.modulus;
+  else
+    o << ", c = " << cf.c;
+  o << (cf.micromodulus == "gaussian" ? ", l = " + std::to_string(cf.length)
+                                      : ", horizon " + std::to_string(cf.horizon));
   c.notes.push_back(o.str());
   return c;
 }
@@ -123,7 +136,8 @@ ForceConstants pd_lattice_force_constants(const PdLattice& pl) {
   positive(pl.spacing, pl.where, "spacing");
   positive(pl.density, pl.where, "density");
   if (pl.model != "linear" && pl.model != "pmb")
-    throw UsageError(pl.where + ".model: expected \"linear\" or \"pmb\" (bond-based, small amplitudes), got '" + pl.model + "'");
+    throw UsageError(pl.where + ".model: expected \"linear\" or \"pmb\" (bond-based, small amplitudes), got '" +
+                     pl.model + "'");
   if (pl.dimension < 1 || pl.dimension > 3) throw UsageError(pl.where + ".dimension: must be 1, 2 or 3");
   if (pl.horizon < pl.spacing) throw UsageError(pl.where + ".horizon: smaller than the lattice spacing (no bonds)");
   const double lc = pl.spacing, delta = pl.horizon;

@@ -1,6 +1,5 @@
 #include "cg/dispersion/run.hpp"
 
-
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -34,13 +33,13 @@ struct Context {
 
 struct Source {
   std::string name, kind;
-  double a = 0;              // conventional lattice constant the source knows (0: none)
-  std::string units;         // known before computing ("" when only the data will tell)
-  std::string lattice;       // its lattice style, when known
+  double a = 0;         // conventional lattice constant the source knows (0: none)
+  std::string units;    // known before computing ("" when only the data will tell)
+  std::string lattice;  // its lattice style, when known
   std::vector<std::string> inputs;
-  std::string modes_key;     // trajectory + frame selection (shared by fluctuation and sed sources)
-  bool needs_series = false; // sed: keep the velocity series
-  bool dense = true;         // evaluated at the path's sample points (false: its own points)
+  std::string modes_key;      // trajectory + frame selection (shared by fluctuation and sed sources)
+  bool needs_series = false;  // sed: keep the velocity series
+  bool dense = true;          // evaluated at the path's sample points (false: its own points)
   // The curve at the given points (dense sources; trajectory sources choose their points).
   std::function<Curve(Context&, const std::vector<KPoint>&)> compute;
 };
@@ -62,7 +61,8 @@ std::array<std::int64_t, 3> supercell(const Config& c, const std::string& key) {
 
 Source lattice_dynamics(const Config& c, const std::string& p, Source s) {
   const bool has_spec = c.has(p + "spec"), has_traj = c.has(p + "trajectory");
-  if (has_spec == has_traj) c.fail(p + "spec", "give exactly one of 'spec' (cg-md spec) or 'trajectory' (its recorded spec)");
+  if (has_spec == has_traj)
+    c.fail(p + "spec", "give exactly one of 'spec' (cg-md spec) or 'trajectory' (its recorded spec)");
   const std::string file = existing_file(c, p + (has_spec ? "spec" : "trajectory"));
   const md::MdSpec spec = has_spec ? md::parse_md_spec(Config::from_file(file)) : spec_from_trajectory(file);
   const std::string method = c.get_choice(p + "method", {"analytic", "finite_displacement"}, "analytic");
@@ -78,7 +78,8 @@ Source lattice_dynamics(const Config& c, const std::string& p, Source s) {
   s.inputs.push_back(file);
   auto cache = std::make_shared<std::optional<ForceConstants>>();
   s.compute = [spec, method, fd, cache](Context&, const std::vector<KPoint>& pts) {
-    if (!*cache) *cache = method == "analytic" ? analytic_force_constants(spec) : finite_displacement_force_constants(spec, fd);
+    if (!*cache)
+      *cache = method == "analytic" ? analytic_force_constants(spec) : finite_displacement_force_constants(spec, fd);
     const ForceConstants& fc = **cache;
     Curve cv = solve_bands(fc, pts);
     cv.kind = "lattice_dynamics";
@@ -86,7 +87,8 @@ Source lattice_dynamics(const Config& c, const std::string& p, Source s) {
     cv.notes.push_back(fc.description);
     if (!fc.onsite_raw.empty()) {
       std::ostringstream o;
-      o << "acoustic sum rule: measured on-site constants differed from -sum(off-site) by " << fc.asr_violation() << " (relative), imposed";
+      o << "acoustic sum rule: measured on-site constants differed from -sum(off-site) by " << fc.asr_violation()
+        << " (relative), imposed";
       cv.notes.push_back(o.str());
     }
     return cv;
@@ -121,7 +123,8 @@ Source trajectory_source(const Config& c, const std::string& p, Source s) {
   }
   s.inputs.push_back(file);
   std::ostringstream key;
-  key << file << "|" << to.first << "|" << to.stride << "|" << to.count << "|" << to.tolerance << "|" << to.blocks << "|" << to.sites;
+  key << file << "|" << to.first << "|" << to.stride << "|" << to.count << "|" << to.tolerance << "|" << to.blocks
+      << "|" << to.sites;
   const std::string k = key.str();
   const bool sed = s.kind == "sed";
   s.modes_key = k;
@@ -168,8 +171,10 @@ Source closed_form_source(const Config& c, const std::string& p, Source s, const
     cf.horizon = c.get_double(p + "horizon", Range::positive());
   } else {
     cf.modulus = c.get_double(p + "modulus", Range::positive());
-    if (cf.micromodulus == "gaussian") cf.length = c.get_double(p + "length", Range::positive());
-    else cf.horizon = c.get_double(p + "horizon", Range::positive());
+    if (cf.micromodulus == "gaussian")
+      cf.length = c.get_double(p + "length", Range::positive());
+    else
+      cf.horizon = c.get_double(p + "horizon", Range::positive());
   }
   try {
     validate(cf);
@@ -215,11 +220,16 @@ std::vector<Source> parse_sources(const Config& c, const std::string& units) {
     Source s;
     s.name = name;
     s.kind = c.get_choice(p + "kind", {"lattice_dynamics", "fluctuation", "sed", "body", "closed_form", "pd_lattice"});
-    if (s.kind == "lattice_dynamics") out.push_back(lattice_dynamics(c, p, s));
-    else if (s.kind == "fluctuation" || s.kind == "sed") out.push_back(trajectory_source(c, p, s));
-    else if (s.kind == "body") out.push_back(body_source(c, p, s));
-    else if (s.kind == "closed_form") out.push_back(closed_form_source(c, p, s, units));
-    else out.push_back(pd_lattice_source(c, p, s, units));
+    if (s.kind == "lattice_dynamics")
+      out.push_back(lattice_dynamics(c, p, s));
+    else if (s.kind == "fluctuation" || s.kind == "sed")
+      out.push_back(trajectory_source(c, p, s));
+    else if (s.kind == "body")
+      out.push_back(body_source(c, p, s));
+    else if (s.kind == "closed_form")
+      out.push_back(closed_form_source(c, p, s, units));
+    else
+      out.push_back(pd_lattice_source(c, p, s, units));
   }
   return out;
 }
@@ -233,9 +243,11 @@ PathSpec parse_path(const Config& c, const std::vector<Source>& sources) {
     if (s.a > 0 && a == 0) a = s.a, lat = s.lattice;
   ps.lattice = c.get_choice("path.lattice", {"sc", "bcc", "fcc", "chain", "custom"},
                             is_named_lattice(lat) ? lat : (lat == "diamond" ? "fcc" : ""));
-  if (ps.lattice.empty()) c.fail("path.lattice", "required: no source names its lattice (sc, bcc, fcc, chain or custom)");
+  if (ps.lattice.empty())
+    c.fail("path.lattice", "required: no source names its lattice (sc, bcc, fcc, chain or custom)");
   ps.a = c.get_double("path.a", a, Range::positive());
-  if (!(ps.a > 0) && ps.lattice != "custom") c.fail("path.a", "required: the conventional lattice constant (no source carries one)");
+  if (!(ps.a > 0) && ps.lattice != "custom")
+    c.fail("path.a", "required: the conventional lattice constant (no source carries one)");
   ps.path = c.get_string("path.path", "");
   ps.npoints = static_cast<int>(c.get_int("path.points", 200, Range::between(2, 1000000)));
   ps.coordinates = c.get_choice("path.coordinates", {"reduced", "cartesian"}, "reduced");
@@ -268,7 +280,8 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
   };
   auto add = [&](std::string name, const std::string& file, const std::vector<std::string>& kv) {
     if (taken.count(name)) name = std::filesystem::path(file).stem().string();
-    for (int k = 2; taken.count(name); ++k) name = std::filesystem::path(file).stem().string() + "_" + std::to_string(k);
+    for (int k = 2; taken.count(name); ++k)
+      name = std::filesystem::path(file).stem().string() + "_" + std::to_string(k);
     taken.insert(name);
     for (const auto& s : kv) keys.push_back("source." + name + "." + s);
     return name;
@@ -281,14 +294,16 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
     const h5::File file = h5::File::open_read(f);
     const h5::Group& r = file.root();
     if (r.exists("h5md")) {
-      const std::string creator = r.exists("h5md/creator") && r.has_attr("name", "h5md/creator") ? r.attr_string("name", "h5md/creator") : "";
+      const std::string creator =
+          r.exists("h5md/creator") && r.has_attr("name", "h5md/creator") ? r.attr_string("name", "h5md/creator") : "";
       if (creator == "cg-pd") {
         // Nodes of a PD body at a temperature wander with its long waves (1D bodies most): the
         // lattice is that of the run's first frame, the body's reference positions.
         add("pd_run", f, {"kind=\"fluctuation\"", "trajectory=" + q(f), "sites=\"first_frame\""});
       } else {
         if (!atoms && r.exists("parameters/spec")) {
-          atoms = add("atoms", f, {"kind=\"lattice_dynamics\"", "trajectory=" + q(f), "method=\"analytic\""}) == "atoms";
+          atoms =
+              add("atoms", f, {"kind=\"lattice_dynamics\"", "trajectory=" + q(f), "method=\"analytic\""}) == "atoms";
         }
         add("md", f, {"kind=\"fluctuation\"", "trajectory=" + q(f)});
       }
@@ -300,8 +315,10 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
       // they differ).
       std::vector<std::string> kv{"kind=\"body\"", "file=" + q(f)};
       const double h = r.has_attr("node_spacing") ? r.attr_double("node_spacing") : 0.0;
-      if (h > 0) kv.push_back("class_tolerance=1.0");
-      else if (r.has_attr("temperature") && r.attr_double("temperature") > 0) kv.push_back("class_tolerance=0.3");
+      if (h > 0)
+        kv.push_back("class_tolerance=1.0");
+      else if (r.has_attr("temperature") && r.attr_double("temperature") > 0)
+        kv.push_back("class_tolerance=0.3");
       h_max = std::max(h_max, h);
       const std::string stem = std::filesystem::path(f).stem().string();
       add(stem == "body" && r.has_attr("kind") ? r.attr_string("kind") : stem, f, kv);
@@ -324,10 +341,12 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
 
 std::string sources_help() {
   return "  lattice_dynamics  spec | trajectory, method = analytic | finite_displacement, supercell, displacement\n"
-         "  fluctuation       trajectory, estimator = modal | fix_phonon, first_frame, stride, frames, tolerance, sites = mean | first_frame, blocks\n"
+         "  fluctuation       trajectory, estimator = modal | fix_phonon, first_frame, stride, frames, tolerance, "
+         "sites = mean | first_frame, blocks\n"
          "  sed               trajectory, segments, padding, first_frame, stride, frames, tolerance, blocks\n"
          "  body              file (body.h5), cell = auto | box, tolerance, class_tolerance\n"
-         "  closed_form       micromodulus = constant | pmb | gaussian, dimension (1 | 3), modulus | c, density, horizon | length, units\n"
+         "  closed_form       micromodulus = constant | pmb | gaussian, dimension (1 | 3), modulus | c, density, "
+         "horizon | length, units\n"
          "  pd_lattice        model = linear | pmb, c, horizon, spacing, density, volume, dimension, units\n";
 }
 
@@ -370,15 +389,16 @@ DispersionResult run_dispersion(const Config& c) {
     cv.name = s.name;
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!units.empty() && cv.units != units)
-      throw UsageError("source." + s.name + ": its data are in " + cv.units + " units, the configuration says units = \"" + units + "\"");
+      throw UsageError("source." + s.name + ": its data are in " + cv.units +
+                       " units, the configuration says units = \"" + units + "\"");
     if (!r.curves.empty() && cv.units != r.curves.front().units)
-      throw UsageError("source." + s.name + ": " + cv.units + " units differ from source '" + r.curves.front().name + "' (" +
-                       r.curves.front().units + "); every source of one table must use one unit style");
+      throw UsageError("source." + s.name + ": " + cv.units + " units differ from source '" + r.curves.front().name +
+                       "' (" + r.curves.front().units + "); every source of one table must use one unit style");
     for (double w : cv.omega)
       if (std::isnan(w)) throw Error("source." + s.name + ": a frequency is NaN");
     std::ostringstream o;
-    o << "source " << s.name << " (" << cv.kind << ", " << cv.method << "): " << cv.points.size() << " points x " << cv.nbranch
-      << " branches in " << sec << " s";
+    o << "source " << s.name << " (" << cv.kind << ", " << cv.method << "): " << cv.points.size() << " points x "
+      << cv.nbranch << " branches in " << sec << " s";
     info(o.str());
     r.curves.push_back(std::move(cv));
     r.inputs.insert(r.inputs.end(), s.inputs.begin(), s.inputs.end());

@@ -101,7 +101,8 @@ bool fit_lorentzian(const std::vector<double>& x, const std::vector<double>& y, 
 Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator) {
   if (estimator != "modal" && estimator != "fix_phonon")
     throw UsageError("estimator: expected \"modal\" or \"fix_phonon\", got '" + estimator + "'");
-  if (m.kT <= 0) throw UsageError("fluctuation: no velocities in the trajectory (needed for k_B T and the modal estimator)");
+  if (m.kT <= 0)
+    throw UsageError("fluctuation: no velocities in the trajectory (needed for k_B T and the modal estimator)");
   Curve c = base_curve(m, "fluctuation", estimator);
   const double ftm2v = cg::units(m.units).ftm2v;
   const std::size_t B = m.G.size(), F = m.frames;
@@ -121,11 +122,15 @@ Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator) 
     }
     for (std::size_t j = 0; j < c.nbranch; ++j) {
       c.omega[p * c.nbranch + j] = w[static_cast<Eigen::Index>(j)];
-      c.omega_error[p * c.nbranch + j] = B > 1 ? std::sqrt(s2[static_cast<Eigen::Index>(j)] * static_cast<double>(B - 1) / static_cast<double>(B)) : 0.0;
+      c.omega_error[p * c.nbranch + j] =
+          B > 1 ? std::sqrt(s2[static_cast<Eigen::Index>(j)] * static_cast<double>(B - 1) / static_cast<double>(B))
+                : 0.0;
     }
   }
-  c.notes.push_back(estimator == "modal" ? "modal estimator: <w' w'^H> e = omega^2 <w w^H> e, jackknife errors over " + std::to_string(B) + " blocks"
-                                         : "fix_phonon estimator: Phi(q) = k_B T G^-1(q), jackknife errors over " + std::to_string(B) + " blocks");
+  c.notes.push_back(
+      estimator == "modal"
+          ? "modal estimator: <w' w'^H> e = omega^2 <w w^H> e, jackknife errors over " + std::to_string(B) + " blocks"
+          : "fix_phonon estimator: Phi(q) = k_B T G^-1(q), jackknife errors over " + std::to_string(B) + " blocks");
   return c;
 }
 
@@ -134,7 +139,8 @@ namespace {
 // each zero-padded to Mp, |FFT|^2 folded onto k = 0 .. Mp/2 (omega >= 0).
 class ModeSpectrum {
  public:
-  ModeSpectrum(std::size_t M, std::size_t Mp, std::size_t nseg) : M_(M), Mp_(Mp), nseg_(nseg), buf_(fftw_alloc_complex(Mp)) {
+  ModeSpectrum(std::size_t M, std::size_t Mp, std::size_t nseg)
+      : M_(M), Mp_(Mp), nseg_(nseg), buf_(fftw_alloc_complex(Mp)) {
     plan_ = fftw_plan_dft_1d(static_cast<int>(Mp), buf_, buf_, FFTW_FORWARD, FFTW_ESTIMATE);
   }
   ~ModeSpectrum() {
@@ -200,10 +206,13 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
   if (m.wdot.empty()) throw Error("sed: internal error: no velocity series");
   const std::size_t F = m.frames, nseg = static_cast<std::size_t>(std::max(1, opt.segments));
   const std::size_t M = F / nseg, pad = static_cast<std::size_t>(std::max(1, opt.padding)), Mp = M * pad;
-  if (M < 16) throw UsageError("sed.segments: " + std::to_string(nseg) + " segments of " + std::to_string(F) + " frames are too short (< 16 frames)");
+  if (M < 16)
+    throw UsageError("sed.segments: " + std::to_string(nseg) + " segments of " + std::to_string(F) +
+                     " frames are too short (< 16 frames)");
   Curve c = base_curve(m, "sed", "spectral energy density");
   c.linewidth.assign(c.omega.size(), 0.0);
-  const double dw = 2 * kPi / (static_cast<double>(Mp) * m.sample_dt), res = 2 * kPi / (static_cast<double>(M) * m.sample_dt);
+  const double dw = 2 * kPi / (static_cast<double>(Mp) * m.sample_dt),
+               res = 2 * kPi / (static_cast<double>(M) * m.sample_dt);
   const double nyquist = kPi / m.sample_dt;
   ModeSpectrum spectrum(M, Mp, nseg);
   const std::size_t nd = c.nbranch;
@@ -220,12 +229,16 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
     if (es.info() != Eigen::Success) throw Error("sed: the displacement covariance is not positive definite");
     std::vector<Peak> peaks;
     for (std::size_t s = 0; s < nd; ++s) {
-      peaks.push_back(fit_peak(spectrum(m.wdot[p], es.eigenvectors().col(static_cast<Eigen::Index>(s)).normalized()), dw, res, pad));
-      if (!peaks.back().fitted) ++failed;
-      else if (peaks.back().width < 2 * res) ++at_resolution;
+      peaks.push_back(fit_peak(spectrum(m.wdot[p], es.eigenvectors().col(static_cast<Eigen::Index>(s)).normalized()),
+                               dw, res, pad));
+      if (!peaks.back().fitted)
+        ++failed;
+      else if (peaks.back().width < 2 * res)
+        ++at_resolution;
       wmax = std::max(wmax, peaks.back().omega);
     }
-    std::sort(peaks.begin(), peaks.end(), [](const Peak& a, const Peak& b) { return a.omega < b.omega; });  // ascending bands
+    std::sort(peaks.begin(), peaks.end(),
+              [](const Peak& a, const Peak& b) { return a.omega < b.omega; });  // ascending bands
     for (std::size_t s = 0; s < nd; ++s) {
       c.omega[p * nd + s] = peaks[s].omega;
       c.linewidth[p * nd + s] = peaks[s].width;
@@ -233,8 +246,9 @@ Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt) {
     }
   }
   std::ostringstream o;
-  o << "SED: " << nseg << " Hann segment(s) of " << M << " frames (resolution 2 pi/T = " << res << ", Nyquist " << nyquist
-    << "), Lorentzian fits; " << at_resolution << " of " << c.omega.size() << " linewidths below 2 resolution bins (resolution-limited)";
+  o << "SED: " << nseg << " Hann segment(s) of " << M << " frames (resolution 2 pi/T = " << res << ", Nyquist "
+    << nyquist << "), Lorentzian fits; " << at_resolution << " of " << c.omega.size()
+    << " linewidths below 2 resolution bins (resolution-limited)";
   if (failed) o << "; " << failed << " fit(s) failed (peak position reported, linewidth NaN)";
   c.notes.push_back(o.str());
   if (wmax > 0.8 * nyquist)

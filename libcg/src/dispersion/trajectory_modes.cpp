@@ -111,8 +111,8 @@ namespace {
 struct MeanPass {
   std::vector<double> mean;  // 3N unwrapped mean positions, centre-of-mass drift removed [L]
   Box box;
-  V3 com0 = V3::Zero();      // centre of mass of the first frame
-  double dt = 0;             // time between the frames used
+  V3 com0 = V3::Zero();  // centre of mass of the first frame
+  double dt = 0;         // time between the frames used
 };
 
 // Pass 1: mean positions; the box must stay fixed and the frames equally spaced in time.
@@ -126,8 +126,10 @@ MeanPass mean_positions(const io::H5mdReader& rd, const Selection& sel, const st
   for (std::size_t k = 0; k < sel.frames.size(); ++k) {
     const Frame& f = stream.get(k);
     for (double v : f.x)
-      if (!std::isfinite(v)) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
-    if (k == 0) mp.box = f.box, mp.com0 = centre_of_mass(f, m);
+      if (!std::isfinite(v))
+        throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite positions");
+    if (k == 0)
+      mp.box = f.box, mp.com0 = centre_of_mass(f, m);
     else if (!same_box(f.box, mp.box))
       throw UsageError(file + ": the box changes at frame " + std::to_string(sel.frames[k]) +
                        "; phonons from a trajectory need a fixed box (NVE, NVT or Langevin, not NPT/NPH)");
@@ -163,14 +165,16 @@ void commensurate_points(const BrillouinPath& path, const Box& box, const Crysta
     gidx.push_back(idx);
   }
   if (pts.empty())
-    throw UsageError(file + ": no wave vector of the path (other than q = 0) is commensurate with the box; use a larger box");
+    throw UsageError(file +
+                     ": no wave vector of the path (other than q = 0) is commensurate with the box; use a larger box");
 }
 
 // A per-atom field (3N, mass-weighted) to its normal coordinates at the chosen points:
 // out[p][b d + alpha] = Nc^-1/2 sum_R f_{R b alpha} e^{-i q_p.(R + tau_b)}, one FFT per (b, alpha).
 class ModeTransform {
  public:
-  ModeTransform(const LatticeMap& map, const CellGrid& grid, const std::vector<KPoint>& pts, std::vector<std::size_t> gidx)
+  ModeTransform(const LatticeMap& map, const CellGrid& grid, const std::vector<KPoint>& pts,
+                std::vector<std::size_t> gidx)
       : map_(map), fft_(grid.shape()), gidx_(std::move(gidx)), cell_(map.cell.size()) {
     const Crystal& cr = map.crystal;
     const double norm = 1.0 / std::sqrt(static_cast<double>(grid.size()));
@@ -184,7 +188,8 @@ class ModeTransform {
     for (std::size_t b = 0; b < map_.crystal.nbasis(); ++b)
       for (int a = 0; a < d; ++a) {
         for (std::size_t i = 0; i < cell_.size(); ++i)
-          if (static_cast<std::size_t>(map_.basis[i]) == b) fft_.set(cell_[i], field[3 * i + static_cast<std::size_t>(a)]);
+          if (static_cast<std::size_t>(map_.basis[i]) == b)
+            fft_.set(cell_[i], field[3 * i + static_cast<std::size_t>(a)]);
         fft_.run();
         for (std::size_t p = 0; p < gidx_.size(); ++p)
           out[p][static_cast<Eigen::Index>(b * static_cast<std::size_t>(d)) + a] = fft_.out(gidx_[p]) * phase_[p][b];
@@ -221,8 +226,10 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   tm.sample_dt = mp.dt;
   // Fluctuations are averages over frames: fewer than 4 per jackknife block are noise, not a curve.
   if (F < 4 * static_cast<std::size_t>(std::max(1, opt.blocks)))
-    throw UsageError(file + ": " + std::to_string(F) + " frames selected; the fluctuation and SED estimates need at least " +
-                     std::to_string(4 * std::max(1, opt.blocks)) + " (4 per jackknife block, blocks = " + std::to_string(opt.blocks) +
+    throw UsageError(file + ": " + std::to_string(F) +
+                     " frames selected; the fluctuation and SED estimates need at least " +
+                     std::to_string(4 * std::max(1, opt.blocks)) +
+                     " (4 per jackknife block, blocks = " + std::to_string(opt.blocks) +
                      "): write frames more often (cg-md run.sample_every, cg-pd run.dump_every)");
 
   LatticeInput in;
@@ -276,7 +283,8 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     transform(field, w);
     if (vel) {
       for (std::size_t i = 0; i < 3 * N; ++i) {
-        if (!std::isfinite(f.v[i])) throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite velocities");
+        if (!std::isfinite(f.v[i]))
+          throw Error(file + ": frame " + std::to_string(sel.frames[k]) + " has non-finite velocities");
         field[i] = std::sqrt(meta.mass[i / 3]) * f.v[i];
         if (static_cast<int>(i % 3) < d) kinetic += field[i] * field[i];
       }
@@ -285,7 +293,8 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     for (std::size_t p = 0; p < P; ++p) {
       tm.G[blk][p] += w[p] * w[p].adjoint();
       if (vel) tm.K[blk][p] += wd[p] * wd[p].adjoint();
-      if (keep_series) std::copy(wd[p].data(), wd[p].data() + nd, tm.wdot[p].begin() + static_cast<std::ptrdiff_t>(k * nd));
+      if (keep_series)
+        std::copy(wd[p].data(), wd[p].data() + nd, tm.wdot[p].begin() + static_cast<std::ptrdiff_t>(k * nd));
     }
     ++tm.block_frames[blk];
     bar.tick();
@@ -294,7 +303,8 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   if (vel) tm.kT = kinetic * cg::units(meta.units).mvv2e / (static_cast<double>(F) * d * static_cast<double>(N - 1));
   std::ostringstream o;
   o << file << ": " << F << " frames every " << tm.sample_dt << " time units, " << N << " particles on " << grid.size()
-    << " cells x " << tm.map.crystal.nbasis() << " sites (lattice found from " << (opt.sites == "first_frame" ? "the first frame" : "mean positions") << "), " << P << " commensurate path points";
+    << " cells x " << tm.map.crystal.nbasis() << " sites (lattice found from "
+    << (opt.sites == "first_frame" ? "the first frame" : "mean positions") << "), " << P << " commensurate path points";
   if (vel) o << ", kinetic k_B T = " << tm.kT;
   tm.notes.push_back(o.str());
   return tm;

@@ -39,8 +39,9 @@ double max_abs(const std::vector<double>& v) {
 
 std::string units_line(const Body& b) {
   const int d = b.dimension;
-  return "# units " + b.units + " (dimension " + std::to_string(d) + "): volume L^" + std::to_string(d) + ", xi L, c E/L^" +
-         std::to_string(2 * d + 1) + ", C E/L^" + std::to_string(2 * d + 2) + ", f0 E/L^" + std::to_string(2 * d + 1) + "\n";
+  return "# units " + b.units + " (dimension " + std::to_string(d) + "): volume L^" + std::to_string(d) +
+         ", xi L, c E/L^" + std::to_string(2 * d + 1) + ", C E/L^" + std::to_string(2 * d + 2) + ", f0 E/L^" +
+         std::to_string(2 * d + 1) + "\n";
 }
 
 }  // namespace
@@ -72,7 +73,8 @@ std::vector<MicromodulusClass> micromodulus_classes(const Body& b, double tol) {
       for (std::size_t c = 0; c < 9; ++c) q.key[5 + c] = quantum(b.C[9 * k + c], sc, tol);
       for (std::size_t c = 0; c < 3; ++c) q.key[14 + c] = quantum(b.f0[3 * k + c], sf, tol);
     }
-  std::sort(e.begin(), e.end(), [](const Entry& a, const Entry& z) { return a.key != z.key ? a.key < z.key : a.k < z.k; });
+  std::sort(e.begin(), e.end(),
+            [](const Entry& a, const Entry& z) { return a.key != z.key ? a.key < z.key : a.k < z.k; });
   std::vector<MicromodulusClass> rows;
   static constexpr std::size_t kSym[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
   for (std::size_t a = 0; a < e.size();) {
@@ -83,7 +85,8 @@ std::vector<MicromodulusClass> micromodulus_classes(const Body& b, double tol) {
       r.vi += b.volume[i];
       r.vj += b.volume[static_cast<std::size_t>(b.partner[k])];
       for (std::size_t c = 0; c < 3; ++c) r.xi[c] += b.zeta[3 * k + c];
-      for (std::size_t c = 0; c < 6; ++c) r.C[c] += 0.5 * (b.C[9 * k + 3 * kSym[c][0] + kSym[c][1]] + b.C[9 * k + 3 * kSym[c][1] + kSym[c][0]]);
+      for (std::size_t c = 0; c < 6; ++c)
+        r.C[c] += 0.5 * (b.C[9 * k + 3 * kSym[c][0] + kSym[c][1]] + b.C[9 * k + 3 * kSym[c][1] + kSym[c][0]]);
       for (std::size_t c = 0; c < 3; ++c) r.f0[c] += b.f0[3 * k + c];
       ++z;
     }
@@ -108,15 +111,18 @@ std::vector<MicromodulusShell> micromodulus_shells(const Body& b, double tol) {
   check(b, tol);
   const std::size_t nnz = b.nbonds();
   std::vector<double> len(nnz);
-  for (std::size_t k = 0; k < nnz; ++k) len[k] = Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm();
+  for (std::size_t k = 0; k < nnz; ++k)
+    len[k] = Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm();
   const double lmax = max_abs(len);
   std::vector<std::size_t> node(nnz);
   for (std::size_t i = 0; i < b.nodes(); ++i)
-    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) node[k] = i;
+    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k)
+      node[k] = i;
   std::vector<std::size_t> order(nnz);
   std::iota(order.begin(), order.end(), 0);
   auto key = [&](std::size_t k) { return quantum(len[k], lmax, tol); };
-  std::sort(order.begin(), order.end(), [&](std::size_t p, std::size_t q) { return key(p) != key(q) ? key(p) < key(q) : p < q; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t p, std::size_t q) { return key(p) != key(q) ? key(p) < key(q) : p < q; });
   std::vector<MicromodulusShell> rows;
   for (std::size_t a = 0; a < nnz;) {
     MicromodulusShell s;
@@ -143,9 +149,11 @@ std::vector<MicromodulusShell> micromodulus_shells(const Body& b, double tol) {
   return rows;
 }
 
-void write_micromodulus_classes(std::ostream& o, const Body& b, const std::vector<MicromodulusClass>& rows, const std::string& header) {
+void write_micromodulus_classes(std::ostream& o, const Body& b, const std::vector<MicromodulusClass>& rows,
+                                const std::string& header) {
   o << header << "# micromodulus classes of " << b.source << " (" << b.kind << ", " << b.nbonds() << " bond entries, "
-    << rows.size() << " classes)\n" << units_line(b);
+    << rows.size() << " classes)\n"
+    << units_line(b);
   o << "class,count,volume_i,volume_j,xi_x,xi_y,xi_z,length,c,C_xx,C_yy,C_zz,C_xy,C_xz,C_yz,f0_x,f0_y,f0_z\n";
   for (std::size_t q = 0; q < rows.size(); ++q) {
     const auto& r = rows[q];
@@ -158,14 +166,16 @@ void write_micromodulus_classes(std::ostream& o, const Body& b, const std::vecto
   }
 }
 
-void write_micromodulus_shells(std::ostream& o, const Body& b, const std::vector<MicromodulusShell>& rows, const std::string& header) {
-  o << header << "# radial micromodulus shells of " << b.source << " (" << b.kind << ", " << b.nbonds() << " bond entries, "
-    << rows.size() << " shells; c averaged with weights V_I V_J)\n" << units_line(b);
+void write_micromodulus_shells(std::ostream& o, const Body& b, const std::vector<MicromodulusShell>& rows,
+                               const std::string& header) {
+  o << header << "# radial micromodulus shells of " << b.source << " (" << b.kind << ", " << b.nbonds()
+    << " bond entries, " << rows.size() << " shells; c averaged with weights V_I V_J)\n"
+    << units_line(b);
   o << "shell,length,count,vv,c_mean,c_min,c_max\n";
   for (std::size_t q = 0; q < rows.size(); ++q) {
     const auto& r = rows[q];
-    o << q + 1 << ',' << num(r.length) << ',' << r.count << ',' << num(r.vv) << ',' << num(r.c_mean) << ',' << num(r.c_min) << ','
-      << num(r.c_max) << '\n';
+    o << q + 1 << ',' << num(r.length) << ',' << r.count << ',' << num(r.vv) << ',' << num(r.c_mean) << ','
+      << num(r.c_min) << ',' << num(r.c_max) << '\n';
   }
 }
 

@@ -25,7 +25,8 @@ OutputSet::~OutputSet() {
 }
 
 const std::filesystem::path& OutputSet::add(const std::string& name) {
-  if (name.empty() || name.find('/') != std::string::npos) throw Error("OutputSet: '" + name + "' is not a plain file name");
+  if (name.empty() || name.find('/') != std::string::npos)
+    throw Error("OutputSet: '" + name + "' is not a plain file name");
   outs_.push_back(std::make_unique<io::AtomicOutput>(dir_ / name));
   return outs_.back()->temp_path();
 }

@@ -17,7 +17,8 @@ using body::Body;
 using body::FamilyBond;
 
 std::string bond_name(const Body& b, std::size_t i, std::size_t k) {
-  return "bond " + std::to_string(b.node_id(i)) + "-" + std::to_string(b.node_id(static_cast<std::size_t>(b.partner[k])));
+  return "bond " + std::to_string(b.node_id(i)) + "-" +
+         std::to_string(b.node_id(static_cast<std::size_t>(b.partner[k])));
 }
 
 // What the bonds of one type pair share, and where they differ most.
@@ -25,10 +26,10 @@ struct ClassStats {
   std::size_t entries = 0;
   double wmin = INFINITY, wmax = -INFINITY, smin = INFINITY, smax = -INFINITY;
   double vmin = INFINITY, vmax = -INFINITY, vsum = 0;  // tr(S_b)/3
-  double aniso = 0;                                     // max |S_b - tr/3 I|_max
-  std::string first;                                    // a bond of the class (messages)
-  std::string worst;                                    // the most anisotropic bond
-  std::vector<std::array<double, 6>> cov;               // for the isotropic_mean deviation
+  double aniso = 0;                                    // max |S_b - tr/3 I|_max
+  std::string first;                                   // a bond of the class (messages)
+  std::string worst;                                   // the most anisotropic bond
+  std::vector<std::array<double, 6>> cov;              // for the isotropic_mean deviation
 };
 
 double iso_part(const std::array<double, 6>& c) { return (c[0] + c[1] + c[2]) / 3; }
@@ -46,11 +47,17 @@ std::map<std::pair<int, int>, ClassStats> classify(const Body& b) {
       ClassStats& c = cls[{std::min(fb.ti, fb.tj), std::max(fb.ti, fb.tj)}];
       const double w = b.volume[i] * fb.weight, v = iso_part(fb.cov), a = deviation(fb.cov, v);
       if (c.entries++ == 0) c.first = bond_name(b, i, k);
-      c.wmin = std::min(c.wmin, w); c.wmax = std::max(c.wmax, w);
-      c.smin = std::min(c.smin, fb.scale); c.smax = std::max(c.smax, fb.scale);
-      c.vmin = std::min(c.vmin, v); c.vmax = std::max(c.vmax, v);
+      c.wmin = std::min(c.wmin, w);
+      c.wmax = std::max(c.wmax, w);
+      c.smin = std::min(c.smin, fb.scale);
+      c.smax = std::max(c.smax, fb.scale);
+      c.vmin = std::min(c.vmin, v);
+      c.vmax = std::max(c.vmax, v);
       c.vsum += v;
-      if (a > c.aniso || c.worst.empty()) { c.aniso = std::max(c.aniso, a); c.worst = bond_name(b, i, k); }
+      if (a > c.aniso || c.worst.empty()) {
+        c.aniso = std::max(c.aniso, a);
+        c.worst = bond_name(b, i, k);
+      }
       c.cov.push_back(fb.cov);
     }
   return cls;
@@ -58,40 +65,51 @@ std::map<std::pair<int, int>, ClassStats> classify(const Body& b) {
 
 void check_body(const Body& b) {
   const std::string src = b.source + ": pair table: ";
-  if (b.embedded) throw Error(src + "an EAM body's bonds are linearized multibody force constants, not pair potentials (export 'micromodulus' or 'bonds')");
+  if (b.embedded)
+    throw Error(src +
+                "an EAM body's bonds are linearized multibody force constants, not pair potentials (export "
+                "'micromodulus' or 'bonds')");
   if (!b.has_bonds() || b.nbonds() == 0) throw Error(src + "the body has no bonds");
   if (b.potential.empty()) throw Error(src + "the body has no /potential");
   for (const auto f : b.family_of_bond)
     if (f < 0)
       throw Error(src + "the bonds of a " + b.kind + " body are linear sub-bonds, not pair micropotentials " +
-                  "(only atomistic pair bodies, whose bonds carry their family bond, have them; export 'micromodulus' or 'bonds')");
+                  "(only atomistic pair bodies, whose bonds carry their family bond, have them; export 'micromodulus' "
+                  "or 'bonds')");
 }
 
 void check_options(const PairTableOptions& o) {
-  if (o.points < 2 || o.points > 10000000) throw UsageError("points: must be in [2, 1e7] (got " + std::to_string(o.points) + ")");
+  if (o.points < 2 || o.points > 10000000)
+    throw UsageError("points: must be in [2, 1e7] (got " + std::to_string(o.points) + ")");
   if (!(std::isfinite(o.inner) && o.inner >= 0)) throw UsageError("inner: must be a finite length >= 0");
-  if (o.interpolation != "spline" && o.interpolation != "linear") throw UsageError("interpolation: must be 'spline' or 'linear'");
-  if (o.covariance != "exact" && o.covariance != "isotropic_mean") throw UsageError("covariance: must be 'exact' or 'isotropic_mean'");
+  if (o.interpolation != "spline" && o.interpolation != "linear")
+    throw UsageError("interpolation: must be 'spline' or 'linear'");
+  if (o.covariance != "exact" && o.covariance != "isotropic_mean")
+    throw UsageError("covariance: must be 'exact' or 'isotropic_mean'");
   if (!(o.tolerance >= 0 && o.tolerance < 0.1)) throw UsageError("tolerance: must be in [0, 0.1)");
   if (o.quadrature < 1 || o.quadrature > 40) throw UsageError("quadrature: must be in [1, 40]");
 }
 
 // The class's shared weight, scale and variance, or a one-line refusal.
 void resolve(const Body& b, const PairTableOptions& o, const ClassStats& c, PairTable& t) {
-  const std::string src = b.source + ": pair table of types " + std::to_string(t.ti) + "-" + std::to_string(t.tj) + ": ";
+  const std::string src =
+      b.source + ": pair table of types " + std::to_string(t.ti) + "-" + std::to_string(t.tj) + ": ";
   const double tol = o.tolerance;
   if (c.wmax - c.wmin > tol * std::abs(c.wmax))
-    throw Error(src + "the bonds' weights V_I c_b differ (" + num(c.wmin) + " to " + num(c.wmax) + "): no single pair function");
+    throw Error(src + "the bonds' weights V_I c_b differ (" + num(c.wmin) + " to " + num(c.wmax) +
+                "): no single pair function");
   if (c.smax - c.smin > tol * std::abs(c.smax))
-    throw Error(src + "the bonds' scales s_b differ (" + num(c.smin) + " to " + num(c.smax) + "): no single pair function");
+    throw Error(src + "the bonds' scales s_b differ (" + num(c.smin) + " to " + num(c.smax) +
+                "): no single pair function");
   t.weight = c.wmax;
   t.scale = c.smax;
   t.entries = c.entries;
   if (c.vmax <= 0) return;  // T = 0
   if (o.covariance == "exact") {
     if (c.aniso > tol * c.vmax)
-      throw Error(src + c.worst + ": covariance S_b is not isotropic (max |S_b - s^2 I| = " + num(c.aniso) + " for s^2 = " +
-                  num(c.vmax) + "): Phi_b is not a function of distance alone; covariance = \"isotropic_mean\" projects it");
+      throw Error(src + c.worst + ": covariance S_b is not isotropic (max |S_b - s^2 I| = " + num(c.aniso) +
+                  " for s^2 = " + num(c.vmax) +
+                  "): Phi_b is not a function of distance alone; covariance = \"isotropic_mean\" projects it");
     if (c.vmax - c.vmin > tol * c.vmax)
       throw Error(src + "the bonds' variances s^2 differ (" + num(c.vmin) + " to " + num(c.vmax) +
                   "): no single pair function; covariance = \"isotropic_mean\" takes their mean");
@@ -99,7 +117,8 @@ void resolve(const Body& b, const PairTableOptions& o, const ClassStats& c, Pair
     return;
   }
   t.variance = c.vsum / static_cast<double>(c.entries);
-  for (const auto& cov : c.cov) t.covariance_deviation = std::max(t.covariance_deviation, deviation(cov, t.variance) / t.variance);
+  for (const auto& cov : c.cov)
+    t.covariance_deviation = std::max(t.covariance_deviation, deviation(cov, t.variance) / t.variance);
 }
 
 // Rows of one table: r uniform in r^2 as LAMMPS computes them from (lo, hi), E and -dE/dr from
@@ -158,8 +177,9 @@ void check_pairs(const Body& b, const PairTables& t) {
       if (r < hi(b.type(i), b.type(static_cast<std::size_t>(b.partner[k])))) ++entries;
     }
   if (entries != 2 * pairs)
-    throw Error(b.source + ": pair table: the body's bonds are not every pair within the table's cutoff (" + std::to_string(pairs) +
-                " pairs, " + std::to_string(entries) + " bond entries; a pair style would act on every pair)");
+    throw Error(b.source + ": pair table: the body's bonds are not every pair within the table's cutoff (" +
+                std::to_string(pairs) + " pairs, " + std::to_string(entries) +
+                " bond entries; a pair style would act on every pair)");
 }
 
 }  // namespace
@@ -170,8 +190,10 @@ PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
   const auto pot = potential::make_potential_from_toml(b.potential, b.source + ": /potential");
   if (pot->topology() == potential::Topology::chain)
     throw Error(b.source + ": pair table: the potential '" + pot->style() +
-                "' bonds chain neighbours only, which a pair style (every pair within the cutoff) cannot express; export 'bonds'");
-  if (!(std::isfinite(b.horizon) && b.horizon > 0)) throw Error(b.source + ": pair table: the body's horizon " + num(b.horizon) + " is not a positive length");
+                "' bonds chain neighbours only, which a pair style (every pair within the cutoff) cannot express; "
+                "export 'bonds'");
+  if (!(std::isfinite(b.horizon) && b.horizon > 0))
+    throw Error(b.source + ": pair table: the body's horizon " + num(b.horizon) + " is not a positive length");
   const body::BondEvaluator ev(b.potential, opt.quadrature);
   double shortest = INFINITY;
   for (std::size_t k = 0; k < b.nbonds(); ++k)
@@ -195,8 +217,8 @@ PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
       double hi = b.horizon;
       if (t.variance == 0 && std::isfinite(pot->cutoff())) hi = std::min(hi, pot->cutoff() / t.scale);
       if (!(out.inner < hi))
-        throw UsageError("inner: " + num(out.inner) + " must be below the table's end " + num(hi) + " (types " + std::to_string(ti) + "-" +
-                         std::to_string(tj) + ")");
+        throw UsageError("inner: " + num(out.inner) + " must be below the table's end " + num(hi) + " (types " +
+                         std::to_string(ti) + "-" + std::to_string(tj) + ")");
       tabulate(ev, opt, out.inner, hi, t);
       out.cutoff = std::max(out.cutoff, hi);
       out.tables.push_back(std::move(t));
@@ -208,7 +230,8 @@ PairTables pair_tables(const Body& b, const PairTableOptions& opt) {
 std::string PairTables::commands(const std::string& file) const {
   std::ostringstream o;
   o << "pair_style table " << interpolation << ' ' << points << '\n';
-  for (const auto& t : tables) o << "pair_coeff " << t.ti << ' ' << t.tj << ' ' << file << ' ' << t.keyword << ' ' << num(t.hi) << '\n';
+  for (const auto& t : tables)
+    o << "pair_coeff " << t.ti << ' ' << t.tj << ' ' << file << ' ' << t.keyword << ' ' << num(t.hi) << '\n';
   return o.str();
 }
 
@@ -219,15 +242,17 @@ void write_pair_tables(std::ostream& o, const PairTables& t, const std::string& 
   std::istringstream cmds(t.commands("<this file>"));
   for (std::string line; std::getline(cmds, line);) o << "#   " << line << '\n';
   for (const auto& p : t.tables) {
-    o << "# " << p.keyword << ": " << p.entries << " bond entries, weight V_I c_b " << num(p.weight) << ", scale " << num(p.scale)
-      << ", relative-position variance s^2 " << num(p.variance);
-    if (p.covariance_deviation > 0) o << " (isotropic mean; max |S_b - s^2 I| / s^2 = " << num(p.covariance_deviation) << ")";
+    o << "# " << p.keyword << ": " << p.entries << " bond entries, weight V_I c_b " << num(p.weight) << ", scale "
+      << num(p.scale) << ", relative-position variance s^2 " << num(p.variance);
+    if (p.covariance_deviation > 0)
+      o << " (isotropic mean; max |S_b - s^2 I| / s^2 = " << num(p.covariance_deviation) << ")";
     if (p.entries == 0) o << " (no bonds of this type pair in the body: the pair potential itself)";
     o << '\n';
   }
   for (const auto& p : t.tables) {
     o << '\n' << p.keyword << "\nN " << p.r.size() << " RSQ " << num(p.lo) << ' ' << num(p.hi) << "\n\n";
-    for (std::size_t i = 0; i < p.r.size(); ++i) o << i + 1 << ' ' << num(p.r[i]) << ' ' << num(p.e[i]) << ' ' << num(p.f[i]) << '\n';
+    for (std::size_t i = 0; i < p.r.size(); ++i)
+      o << i + 1 << ' ' << num(p.r[i]) << ' ' << num(p.e[i]) << ' ' << num(p.f[i]) << '\n';
   }
 }
 

@@ -1,10 +1,10 @@
 #include "cg/export/peri.hpp"
 
+#include <unistd.h>
 #include <cmath>
 #include <fstream>
 #include <numbers>
 #include <sstream>
-#include <unistd.h>
 
 #include "cg/core/error.hpp"
 #include "cg/pd/bonds.hpp"
@@ -22,16 +22,24 @@ void check(const Body& b, const PeriOptions& o) {
   if (o.model != "lps" && o.model != "pmb") throw UsageError("model: must be 'lps' or 'pmb'");
   if (o.fit != "discrete" && o.fit != "continuum") throw UsageError("fit: must be 'discrete' or 'continuum'");
   if (!(std::isfinite(o.horizon) && o.horizon >= 0)) throw UsageError("horizon: must be a finite length >= 0");
-  if (!(std::isfinite(o.lattice_spacing) && o.lattice_spacing >= 0)) throw UsageError("lattice_spacing: must be a finite length >= 0");
-  if (!(o.s00 > 0) || !(std::isfinite(o.alpha) && o.alpha >= 0)) throw UsageError("s00 must be > 0 and alpha finite and >= 0");
-  if (!(std::isfinite(o.dt) && o.dt >= 0) || o.steps < 0 || o.thermo_every < 0) throw UsageError("dt, steps and thermo_every must be finite and >= 0");
-  if (b.dimension != 3) throw Error(b.source + ": PERI export: LAMMPS PERI is 3D, the body is " + std::to_string(b.dimension) + "D");
-  if (!b.has_bonds() || b.nbonds() == 0) throw Error(b.source + ": PERI export: the body has no bonds to fit the moduli to");
+  if (!(std::isfinite(o.lattice_spacing) && o.lattice_spacing >= 0))
+    throw UsageError("lattice_spacing: must be a finite length >= 0");
+  if (!(o.s00 > 0) || !(std::isfinite(o.alpha) && o.alpha >= 0))
+    throw UsageError("s00 must be > 0 and alpha finite and >= 0");
+  if (!(std::isfinite(o.dt) && o.dt >= 0) || o.steps < 0 || o.thermo_every < 0)
+    throw UsageError("dt, steps and thermo_every must be finite and >= 0");
+  if (b.dimension != 3)
+    throw Error(b.source + ": PERI export: LAMMPS PERI is 3D, the body is " + std::to_string(b.dimension) + "D");
+  if (!b.has_bonds() || b.nbonds() == 0)
+    throw Error(b.source + ": PERI export: the body has no bonds to fit the moduli to");
   if (b.box.triclinic()) throw Error(b.source + ": PERI export: triclinic boxes are not exported");
   if (o.model == "lps" && (b.box.periodic[0] || b.box.periodic[1] || b.box.periodic[2]))
-    throw Error(b.source + ": PERI export: peri/lps in a periodic box is wrong in LAMMPS (29 Sep 2021, the OS package: fix PERI_NEIGH "
-                "sums the weighted volume m without the minimum image, so every bond across the boundary counts with the box length; "
-                "measured bulk modulus 0.49 of the fitted); use model = \"pmb\" or a non-periodic body");
+    throw Error(
+        b.source +
+        ": PERI export: peri/lps in a periodic box is wrong in LAMMPS (29 Sep 2021, the OS package: fix PERI_NEIGH "
+        "sums the weighted volume m without the minimum image, so every bond across the boundary counts with the box "
+        "length; "
+        "measured bulk modulus 0.49 of the fitted); use model = \"pmb\" or a non-periodic body");
 }
 
 // The body's nodes with lc set, no bonds (the PD engine builds LAMMPS' family from the horizon).
@@ -60,7 +68,8 @@ Family family_of(const Body& n, double delta) {
   const pd::Periodicity per = pd::periodicity(n.box);
   const double half_lc = 0.5 * n.lattice_spacing;
   for (std::size_t i = 0; i < n.nodes(); ++i)
-    for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]); ++q) {
+    for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]);
+         ++q) {
       const auto j = static_cast<std::size_t>(f.bonds.partner[q]);
       double d[3] = {n.x[3 * j] - n.x[3 * i], n.x[3 * j + 1] - n.x[3 * i + 1], n.x[3 * j + 2] - n.x[3 * i + 2]};
       per.apply(d[0], d[1], d[2]);
@@ -88,7 +97,8 @@ Eigen::Matrix<double, 9, 1> flat(const Eigen::Matrix3d& m) {
 Tensor pmb_tensor(const Body& n, const Family& f) {
   Tensor t = Tensor::Zero();
   for (std::size_t i = 0; i < n.nodes(); ++i)
-    for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]); ++q) {
+    for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]);
+         ++q) {
       const auto j = static_cast<std::size_t>(f.bonds.partner[q]);
       add_pp(t, f.e[q], f.bonds.length(q) * f.beta[q] * n.volume[i] * n.volume[j]);
     }
@@ -102,7 +112,8 @@ std::pair<Tensor, Tensor> lps_tensors(const Body& n, const Family& f) {
   std::vector<Eigen::Matrix3d> M(N, Eigen::Matrix3d::Zero());
   auto ends = [&](auto&& fn) {
     for (std::size_t i = 0; i < N; ++i)
-      for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]); ++q) {
+      for (auto q = static_cast<std::size_t>(f.bonds.offsets[i]); q < static_cast<std::size_t>(f.bonds.offsets[i + 1]);
+           ++q) {
         const auto j = static_cast<std::size_t>(f.bonds.partner[q]);
         const double r0 = f.bonds.length(q), w = 1.0 / r0;  // LAMMPS' influence function 1/|xi|
         fn(i, q, w * r0 * r0 * n.volume[j] * f.beta[q]);
@@ -117,10 +128,13 @@ std::pair<Tensor, Tensor> lps_tensors(const Body& n, const Family& f) {
   const double V = n.total_volume();
   ends([&](std::size_t i, std::size_t q, double a) { add_pp(B, f.e[q], 15 * a * n.volume[i] / (m[i] * V)); });
   for (std::size_t i = 0; i < N; ++i) {
-    if (!(m[i] > 0)) throw Error(n.source + ": PERI export: node " + std::to_string(n.node_id(i)) + " has no bonds within the horizon");
+    if (!(m[i] > 0))
+      throw Error(n.source + ": PERI export: node " + std::to_string(n.node_id(i)) +
+                  " has no bonds within the horizon");
     const auto p = flat(M[i]);
     A.noalias() += (9 * n.volume[i] / (m[i] * m[i] * V)) * p * p.transpose();
-    B.noalias() -= (15 * n.volume[i] / (m[i] * m[i] * V)) * p * p.transpose();  // sum a (P - N)(P - N) = sum a P P - M M / m
+    B.noalias() -=
+        (15 * n.volume[i] / (m[i] * m[i] * V)) * p * p.transpose();  // sum a (P - N)(P - N) = sum a P P - M M / m
   }
   return {A, B};
 }
@@ -133,9 +147,11 @@ std::unique_ptr<pd::Model> model_of(const PeriFit& f, const PeriOptions& o) {
 
 std::array<double, 3> cubic(const Tensor& c) {
   auto cs = [&](int i, int j, int k, int l) {
-    return 0.25 * (c(3 * i + j, 3 * k + l) + c(3 * j + i, 3 * k + l) + c(3 * i + j, 3 * l + k) + c(3 * j + i, 3 * l + k));
+    return 0.25 *
+           (c(3 * i + j, 3 * k + l) + c(3 * j + i, 3 * k + l) + c(3 * i + j, 3 * l + k) + c(3 * j + i, 3 * l + k));
   };
-  return {(cs(0, 0, 0, 0) + cs(1, 1, 1, 1) + cs(2, 2, 2, 2)) / 3, (cs(0, 0, 1, 1) + cs(0, 0, 2, 2) + cs(1, 1, 2, 2)) / 3,
+  return {(cs(0, 0, 0, 0) + cs(1, 1, 1, 1) + cs(2, 2, 2, 2)) / 3,
+          (cs(0, 0, 1, 1) + cs(0, 0, 2, 2) + cs(1, 1, 2, 2)) / 3,
           (cs(1, 2, 1, 2) + cs(0, 2, 0, 2) + cs(0, 1, 0, 1)) / 3};
 }
 
@@ -144,7 +160,8 @@ struct ScratchDir {
   std::filesystem::path path;
   ScratchDir() {
     static int count = 0;
-    path = std::filesystem::temp_directory_path() / ("cg-export-" + std::to_string(::getpid()) + "-" + std::to_string(count++));
+    path = std::filesystem::temp_directory_path() /
+           ("cg-export-" + std::to_string(::getpid()) + "-" + std::to_string(count++));
     std::filesystem::create_directories(path);
   }
   ~ScratchDir() {
@@ -154,7 +171,8 @@ struct ScratchDir {
 };
 
 // Copies `from` to `to`, inserting `header` after the first `after` lines.
-void copy_with_header(const std::filesystem::path& from, const std::filesystem::path& to, const std::string& header, int after) {
+void copy_with_header(const std::filesystem::path& from, const std::filesystem::path& to, const std::string& header,
+                      int after) {
   std::ifstream in(from);
   std::ofstream out(to);
   if (!in || !out) throw Error(to.string() + ": cannot write");
@@ -186,7 +204,8 @@ PeriFit fit_peri(const Body& b, const PeriOptions& o) {
   f.fit = o.fit;
   f.style = o.model == "pmb" ? "peri/pmb" : "peri/lps";
   f.horizon = o.horizon > 0 ? o.horizon : b.horizon;
-  if (!(std::isfinite(f.horizon) && f.horizon > 0)) throw Error(b.source + ": PERI export: the body's horizon " + num(f.horizon) + " is not a positive length");
+  if (!(std::isfinite(f.horizon) && f.horizon > 0))
+    throw Error(b.source + ": PERI export: the body's horizon " + num(f.horizon) + " is not a positive length");
   f.lattice_spacing = o.lattice_spacing > 0 ? o.lattice_spacing : b.spacing();
   if (!(f.horizon > f.lattice_spacing))
     throw UsageError("horizon: " + num(f.horizon) + " must exceed the lattice spacing " + num(f.lattice_spacing));
@@ -195,7 +214,8 @@ PeriFit fit_peri(const Body& b, const PeriOptions& o) {
   f.G = p.G;
   f.body_tensor = body::elastic_tensor(b);
   if (!(f.K > 0) || !(f.G > 0) || !std::isfinite(f.K + f.G))
-    throw Error(b.source + ": PERI export: the bonds' Voigt moduli K = " + num(f.K) + ", G = " + num(f.G) + " are not positive");
+    throw Error(b.source + ": PERI export: the bonds' Voigt moduli K = " + num(f.K) + ", G = " + num(f.G) +
+                " are not positive");
   const Body n = nodes_only(b, f.lattice_spacing);
   const Family fam = family_of(n, f.horizon);
   f.bonds = fam.bonds.size();
@@ -244,13 +264,16 @@ std::string PeriFit::text() const {
   std::ostringstream o;
   o.precision(8);
   const auto cb = cubic(body_tensor), cm = cubic(model_tensor);
-  o << "fitted " << style << " (fit " << fit << ") at horizon " << horizon << ", lattice spacing " << lattice_spacing << " (delta/lc "
-    << horizon / lattice_spacing << "), " << bonds << " bonds\n";
-  if (style == "peri/pmb") o << "coefficient c = " << c << "\n";
-  else o << "coefficients K = " << lps_K << ", G = " << lps_G << "\n";
-  o << "body's bonds: K = " << K << ", G = " << G << ", C11 C12 C44 = " << cb[0] << ' ' << cb[1] << ' ' << cb[2] << "\n";
-  o << "exported model on these nodes: K = " << model_K << " (" << (model_K - K) / K << "), G = " << model_G << " (" << (model_G - G) / G
-    << "), C11 C12 C44 = " << cm[0] << ' ' << cm[1] << ' ' << cm[2] << "\n";
+  o << "fitted " << style << " (fit " << fit << ") at horizon " << horizon << ", lattice spacing " << lattice_spacing
+    << " (delta/lc " << horizon / lattice_spacing << "), " << bonds << " bonds\n";
+  if (style == "peri/pmb")
+    o << "coefficient c = " << c << "\n";
+  else
+    o << "coefficients K = " << lps_K << ", G = " << lps_G << "\n";
+  o << "body's bonds: K = " << K << ", G = " << G << ", C11 C12 C44 = " << cb[0] << ' ' << cb[1] << ' ' << cb[2]
+    << "\n";
+  o << "exported model on these nodes: K = " << model_K << " (" << (model_K - K) / K << "), G = " << model_G << " ("
+    << (model_G - G) / G << "), C11 C12 C44 = " << cm[0] << ' ' << cm[1] << ' ' << cm[2] << "\n";
   o << "stable time step estimate " << stable_dt << "\n";
   return o.str();
 }

@@ -65,12 +65,12 @@ Grid make_grid(const Body& in, const HomogenizeOptions& opt) {
     const double L = in.box.len[d];
     const double r = L / h;
     if (!(r < 2147483647.0))  // node indices are 32-bit
-      throw UsageError("spacing: " + format_value(h) + " gives " + format_value(r) + " nodes along dimension " + std::to_string(d) +
-                       " (more than 2^31 - 1)");
+      throw UsageError("spacing: " + format_value(h) + " gives " + format_value(r) + " nodes along dimension " +
+                       std::to_string(d) + " (more than 2^31 - 1)");
     const long n = std::max(1L, std::lround(r));
     if (in.box.periodic[d] && std::abs(r - static_cast<double>(n)) > 1e-4 * r)
-      throw UsageError("spacing: " + std::to_string(h) + " does not divide the periodic box length " + std::to_string(L) +
-                       " along dimension " + std::to_string(d) + " (use L/n)");
+      throw UsageError("spacing: " + std::to_string(h) + " does not divide the periodic box length " +
+                       std::to_string(L) + " along dimension " + std::to_string(d) + " (use L/n)");
     g.n[d] = static_cast<int>(n);
     g.h[d] = L / static_cast<double>(n);
   }
@@ -97,7 +97,9 @@ std::vector<double> kernel_on_grid(const Weighting& phi, const Grid& g) {
     k[I] = phi.value(q);
     s += k[I];
   }
-  if (!(s > 0)) throw UsageError("weighting.region: no grid offset inside the averaging region (region smaller than the node spacing)");
+  if (!(s > 0))
+    throw UsageError(
+        "weighting.region: no grid offset inside the averaging region (region smaller than the node spacing)");
   for (auto& v : k) v /= s;
   return k;
 }
@@ -171,7 +173,8 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
   bool all_periodic = true;
   for (int d = 0; d < in.dimension; ++d) all_periodic = all_periodic && g.periodic[d];
   std::string method = opt.method;
-  if (method == "auto") method = (!in.embedded && all_periodic && cls.size() + 1 <= opt.max_fft_fields) ? "fft" : "direct";
+  if (method == "auto")
+    method = (!in.embedded && all_periodic && cls.size() + 1 <= opt.max_fft_fields) ? "fft" : "direct";
   if (in.embedded && method != "direct")
     throw UsageError("method: EAM bodies (linearized bonds) are homogenized with direct sums only");
   if (method == "fft" && !all_periodic) throw UsageError("method: fft needs a periodic box (use direct)");
@@ -190,8 +193,7 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
 #pragma omp parallel for schedule(dynamic, 16)
     for (std::size_t k = 0; k < Nk; ++k) {
       std::array<int, 3> c{0, 0, 0};
-      for (int d = 0; d < in.dimension; ++d)
-        c[d] = static_cast<int>(std::floor((in.x[3 * k + d] - g.lo[d]) / g.h[d]));
+      for (int d = 0; d < in.dimension; ++d) c[d] = static_cast<int>(std::floor((in.x[3 * k + d] - g.lo[d]) / g.h[d]));
       double s = 0;
       std::map<std::size_t, double> acc;
       for (int i = -reach[0]; i <= reach[0]; ++i)
@@ -217,8 +219,10 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
             if (!inside) continue;
             const double v = phi.value(dq);
             if (v <= 0) continue;
-            const std::size_t I = static_cast<std::size_t>(m[0]) + static_cast<std::size_t>(g.n[0]) *
-                                  (static_cast<std::size_t>(m[1]) + static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2]));
+            const std::size_t I =
+                static_cast<std::size_t>(m[0]) +
+                static_cast<std::size_t>(g.n[0]) * (static_cast<std::size_t>(m[1]) +
+                                                    static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2]));
             acc[I] = v * VI;  // each node once (offsets beyond the box wrap onto the same node)
           }
       for (const auto& [I, v] : acc) s += v;
@@ -236,7 +240,8 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
       for (const auto& [I, w] : a[k]) {
         mass[I] += w * in.mass[k];
         if (in.embedded) continue;  // EAM: the linear bonds are spread below, not the pair family
-        for (auto f = static_cast<std::size_t>(in.family_offsets[k]); f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
+        for (auto f = static_cast<std::size_t>(in.family_offsets[k]);
+             f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
           fam[I][fam_cls[f]] += w * in.family[f].weight * in.volume[k] / VI;
       }
     a_direct = std::move(a);
@@ -269,8 +274,10 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
               m[d] = ((c[d] + o[d]) % g.n[d] + g.n[d]) % g.n[d];
             }
             if (wt == 0) continue;
-            w[k].push_back({static_cast<std::size_t>(m[0]) + static_cast<std::size_t>(g.n[0]) *
-                                (static_cast<std::size_t>(m[1]) + static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2])),
+            w[k].push_back({static_cast<std::size_t>(m[0]) +
+                                static_cast<std::size_t>(g.n[0]) *
+                                    (static_cast<std::size_t>(m[1]) +
+                                     static_cast<std::size_t>(g.n[1]) * static_cast<std::size_t>(m[2])),
                             wt});
           }
     }
@@ -282,7 +289,8 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
     // Class fields, deposited together, convolved in parallel.
     std::vector<std::vector<double>> F(cls.size(), std::vector<double>(NI, 0.0));
     for (std::size_t k = 0; k < Nk; ++k)
-      for (auto f = static_cast<std::size_t>(in.family_offsets[k]); f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
+      for (auto f = static_cast<std::size_t>(in.family_offsets[k]);
+           f < static_cast<std::size_t>(in.family_offsets[k + 1]); ++f)
         for (const auto& [I, wt] : w[k]) F[fam_cls[f]][I] += wt * in.family[f].weight * in.volume[k] / VI;
 #pragma omp parallel for schedule(dynamic, 1)
     for (std::size_t c = 0; c < cls.size(); ++c) convolve_periodic(F[c], g.n, kern);
@@ -356,8 +364,10 @@ Body homogenize_body(const Body& in, const Weighting& phi, const HomogenizeOptio
     });
   }
   if (out.nbonds() == 0)
-    throw UsageError("spacing: the node grid leaves the homogenized body without bonds (spacing too coarse for the "
-                     "horizon " + std::to_string(in.horizon) + ")");
+    throw UsageError(
+        "spacing: the node grid leaves the homogenized body without bonds (spacing too coarse for the "
+        "horizon " +
+        std::to_string(in.horizon) + ")");
   double hmax = 0;
   for (std::size_t e = 0; e < out.nbonds(); ++e)
     hmax = std::max(hmax, Eigen::Vector3d(out.zeta[3 * e], out.zeta[3 * e + 1], out.zeta[3 * e + 2]).norm());

@@ -29,7 +29,8 @@ Weighting::Weighting(const std::string& kind, std::array<double, 3> R, int dim, 
       throw UsageError("weighting.table: s must run from 0 to 1 (the profile is mirrored to [-1, 0])");
     double integral = 0;
     for (std::size_t i = 0; i < ts_.size(); ++i) {
-      if (tg_[i] < 0 || !std::isfinite(tg_[i])) throw UsageError("weighting.table: phi must be non-negative and finite");
+      if (tg_[i] < 0 || !std::isfinite(tg_[i]))
+        throw UsageError("weighting.table: phi must be non-negative and finite");
       if (i > 0) {
         if (!(ts_[i] > ts_[i - 1])) throw UsageError("weighting.table: s must increase");
         integral += 0.5 * (tg_[i] + tg_[i - 1]) * (ts_[i] - ts_[i - 1]);
@@ -39,7 +40,8 @@ Weighting::Weighting(const std::string& kind, std::array<double, 3> R, int dim, 
     if (std::abs(integral - 1) > 1e-6) {
       std::ostringstream o;
       o.precision(10);
-      o << "weighting.table: the profile integrates to " << integral << " over [-1, 1], not 1 (a weighting function must "
+      o << "weighting.table: the profile integrates to " << integral
+        << " over [-1, 1], not 1 (a weighting function must "
         << "have unit integral)";
       throw UsageError(o.str());
     }

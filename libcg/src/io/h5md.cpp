@@ -17,14 +17,16 @@ struct Element {
   bool integer = false;
 
   Element() = default;
-  Element(const h5::Group& parent, const std::string& name, std::vector<hsize_t> shape,
-          const std::string& unit, const std::string& time_unit, bool is_int = false)
+  Element(const h5::Group& parent, const std::string& name, std::vector<hsize_t> shape, const std::string& unit,
+          const std::string& time_unit, bool is_int = false)
       : integer(is_int) {
     const h5::Group g = parent.create(name);
     step = h5::Appendable<std::int64_t>(g, "step", {});
     time = h5::Appendable<double>(g, "time", {}, time_unit);
-    if (integer) ivalue = h5::Appendable<std::int32_t>(g, "value", shape, unit);
-    else value = h5::Appendable<double>(g, "value", shape, unit);
+    if (integer)
+      ivalue = h5::Appendable<std::int32_t>(g, "value", shape, unit);
+    else
+      value = h5::Appendable<double>(g, "value", shape, unit);
   }
   void append(std::int64_t s, double t, const double* v) {
     step.append(&s);
@@ -222,21 +224,21 @@ Box box_from_edges(const h5::Group& P, const double* e, std::size_t n, bool matr
 }
 }  // namespace
 
-H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group)
-    : impl_(std::make_unique<Impl>()) {
+H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group) : impl_(std::make_unique<Impl>()) {
   auto& m = *impl_;
   m.path = path.string();
   m.file = h5::File::open_read(path);
   const h5::Group& root = m.file.root();
   if (!root.exists("h5md") || !root.is_group("particles"))
     bad(m.path, "not an H5MD file (no /h5md or /particles group)");
-  const auto version = root.has_attr("version", "h5md") ? root.attr_ints("version", "h5md")
-                                                         : std::vector<std::int64_t>{1, 0};
+  const auto version =
+      root.has_attr("version", "h5md") ? root.attr_ints("version", "h5md") : std::vector<std::int64_t>{1, 0};
   if (root.exists("h5md/creator") && root.has_attr("name", "h5md/creator"))
     m.lammps = root.attr_string("name", "h5md/creator") == "lammps";
   const auto groups = root.open("particles").children();
   if (groups.empty()) bad(m.path, "no particle group under /particles");
-  m.group = group.empty() ? (std::find(groups.begin(), groups.end(), "all") != groups.end() ? "all" : groups[0]) : group;
+  m.group =
+      group.empty() ? (std::find(groups.begin(), groups.end(), "all") != groups.end() ? "all" : groups[0]) : group;
   if (!root.is_group("particles/" + m.group)) bad(m.path, "no particle group /particles/" + m.group);
   m.particles = root.open("particles/" + m.group);
   const h5::Group& P = m.particles;
@@ -270,8 +272,8 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
   auto check_frames = [&](const std::string& el) {
     const auto inf = P.info(el + "/value");
     if (inf.dims.empty() || inf.dims[0] != m.n)
-      bad(P.where(el), "has " + std::to_string(inf.dims.empty() ? 0 : inf.dims[0]) + " frames, position has " +
-                           std::to_string(m.n));
+      bad(P.where(el),
+          "has " + std::to_string(inf.dims.empty() ? 0 : inf.dims[0]) + " frames, position has " + std::to_string(m.n));
     if (inf.dims.size() >= 2 && inf.dims[1] != N && el != "box/edges" && el != "box/offset")
       bad(P.where(el), "atom count changes between elements");
     if ((el == "image" || el == "velocity") && (inf.dims.size() != 3 || inf.dims[2] != 3))
@@ -329,15 +331,19 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
     t.id.resize(N);
     for (std::size_t i = 0; i < N; ++i) t.id[i] = static_cast<std::int64_t>(i + 1);
   }
-  if (P.is_group("species")) t.species = P.read_rows<std::int32_t>("species/value", 0, 1);
-  else if (P.exists("species")) t.species = P.read<std::int32_t>("species");
-  else t.species.assign(N, 1);
-  if (P.is_group("mass")) t.mass = P.read_rows<double>("mass/value", 0, 1);
-  else if (P.exists("mass")) t.mass = P.read<double>("mass");
+  if (P.is_group("species"))
+    t.species = P.read_rows<std::int32_t>("species/value", 0, 1);
+  else if (P.exists("species"))
+    t.species = P.read<std::int32_t>("species");
+  else
+    t.species.assign(N, 1);
+  if (P.is_group("mass"))
+    t.mass = P.read_rows<double>("mass/value", 0, 1);
+  else if (P.exists("mass"))
+    t.mass = P.read<double>("mass");
   if (t.id.size() != N || t.species.size() != N || (!t.mass.empty() && t.mass.size() != N))
     bad(P.where(), "id/species/mass do not match the atom count " + std::to_string(N));
-  if (version.empty() || version[0] != 1)
-    bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
+  if (version.empty() || version[0] != 1) bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
   if (root.is_group("observables") && root.is_group("observables/temperature")) {
     const auto dims = root.info("observables/temperature/value").dims;
     m.has_thermo = !dims.empty() && dims[0] == m.n;
@@ -384,14 +390,22 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
   const std::size_t N = m.meta.natoms();
   f.step = m.steps[i];
   f.time = m.times[i];
-  if (m.fixed_position) f.x = P.read<double>("position");
-  else P.read_rows_into<double>("position/value", i, 1, f.x);
-  if (m.has_img) P.read_rows_into<std::int32_t>("image/value", i, 1, f.image);
-  else f.image.clear();
-  if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", i, 1, f.v);
-  else f.v.clear();
-  if (m.has_f) P.read_rows_into<double>("force/value", i, 1, f.f);
-  else f.f.clear();
+  if (m.fixed_position)
+    f.x = P.read<double>("position");
+  else
+    P.read_rows_into<double>("position/value", i, 1, f.x);
+  if (m.has_img)
+    P.read_rows_into<std::int32_t>("image/value", i, 1, f.image);
+  else
+    f.image.clear();
+  if (m.has_v && m.read_v)
+    P.read_rows_into<double>("velocity/value", i, 1, f.v);
+  else
+    f.v.clear();
+  if (m.has_f)
+    P.read_rows_into<double>("force/value", i, 1, f.f);
+  else
+    f.f.clear();
   f.has_thermo = false;
   f.thermo = Thermo{};
   if (f.x.size() != 3 * N) bad(P.where("position"), "frame " + std::to_string(i) + " has the wrong atom count");
@@ -425,7 +439,8 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
 void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<Frame>& out) const {
   const auto& m = *impl_;
   if (first + count > m.n || count == 0)
-    bad(m.path, "frames " + std::to_string(first) + "+" + std::to_string(count) + " out of range (" + std::to_string(m.n) + " frames)");
+    bad(m.path, "frames " + std::to_string(first) + "+" + std::to_string(count) + " out of range (" +
+                    std::to_string(m.n) + " frames)");
   if (m.fixed_position || (m.has_thermo && m.read_thermo)) {  // rare layouts: frame by frame
     out.resize(count);
     for (std::size_t k = 0; k < count; ++k) frame_into(first + k, out[k]);
@@ -449,13 +464,23 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
     Frame& f = out[k];
     f.step = m.steps[first + k];
     f.time = m.times[first + k];
-    f.x.assign(x.begin() + static_cast<std::ptrdiff_t>(3 * N * k), x.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
-    if (m.has_img) f.image.assign(img.begin() + static_cast<std::ptrdiff_t>(3 * N * k), img.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
-    else f.image.clear();
-    if (!v.empty()) f.v.assign(v.begin() + static_cast<std::ptrdiff_t>(3 * N * k), v.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
-    else f.v.clear();
-    if (!fo.empty()) f.f.assign(fo.begin() + static_cast<std::ptrdiff_t>(3 * N * k), fo.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
-    else f.f.clear();
+    f.x.assign(x.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
+               x.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    if (m.has_img)
+      f.image.assign(img.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
+                     img.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else
+      f.image.clear();
+    if (!v.empty())
+      f.v.assign(v.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
+                 v.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else
+      f.v.clear();
+    if (!fo.empty())
+      f.f.assign(fo.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
+                 fo.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
+    else
+      f.f.clear();
     std::array<double, 3> lo{0, 0, 0};
     if (has_offset) lo = {o[3 * k], o[3 * k + 1], o[3 * k + 2]};
     f.box = box_from_edges(P, e.data() + (m.edges_fixed ? 0 : ne * k), ne, m.edges_matrix, lo);

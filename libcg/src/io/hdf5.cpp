@@ -10,9 +10,7 @@
 namespace cg::h5 {
 namespace {
 
-[[noreturn]] void fail(const std::string& where, const std::string& what) {
-  throw Error(where + ": " + what);
-}
+[[noreturn]] void fail(const std::string& where, const std::string& what) { throw Error(where + ": " + what); }
 
 hsize_t product(const std::vector<hsize_t>& d) {
   return std::accumulate(d.begin(), d.end(), hsize_t{1}, std::multiplies<>());
@@ -52,8 +50,9 @@ void check_claim(hid_t ds, const std::vector<hsize_t>& dims, hsize_t wanted, std
   const double stored = static_cast<double>(H5Dget_storage_size(ds));
   const double claimed = static_cast<double>(wanted) * static_cast<double>(H5Tget_size(type.get()));
   if (H5Pget_layout(dcpl.get()) != H5D_COMPACT && stored < claimed)
-    fail(where, "claims [" + shape + "] values but the file stores " + std::to_string(static_cast<long long>(stored)) + " of their " +
-                    std::to_string(static_cast<long long>(claimed)) + " bytes (unwritten or truncated data)");
+    fail(where, "claims [" + shape + "] values but the file stores " + std::to_string(static_cast<long long>(stored)) +
+                    " of their " + std::to_string(static_cast<long long>(claimed)) +
+                    " bytes (unwritten or truncated data)");
 }
 
 std::string join(const std::string& a, const std::string& b) {
@@ -151,14 +150,30 @@ bool is_hdf5(const std::filesystem::path& path) {
 void Id::reset() {
   if (id_ < 0) return;
   switch (H5Iget_type(id_)) {
-    case H5I_FILE: H5Fclose(id_); break;
-    case H5I_GROUP: H5Gclose(id_); break;
-    case H5I_DATASET: H5Dclose(id_); break;
-    case H5I_DATASPACE: H5Sclose(id_); break;
-    case H5I_DATATYPE: H5Tclose(id_); break;
-    case H5I_ATTR: H5Aclose(id_); break;
-    case H5I_GENPROP_LST: H5Pclose(id_); break;
-    default: H5Oclose(id_); break;
+    case H5I_FILE:
+      H5Fclose(id_);
+      break;
+    case H5I_GROUP:
+      H5Gclose(id_);
+      break;
+    case H5I_DATASET:
+      H5Dclose(id_);
+      break;
+    case H5I_DATASPACE:
+      H5Sclose(id_);
+      break;
+    case H5I_DATATYPE:
+      H5Tclose(id_);
+      break;
+    case H5I_ATTR:
+      H5Aclose(id_);
+      break;
+    case H5I_GENPROP_LST:
+      H5Pclose(id_);
+      break;
+    default:
+      H5Oclose(id_);
+      break;
   }
   id_ = H5I_INVALID_HID;
 }
@@ -204,18 +219,19 @@ Group Group::require(const std::string& name) const { return exists(name) ? open
 
 std::vector<std::string> Group::children() const {
   std::vector<std::string> out;
-  H5Literate(id_.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr,
-             [](hid_t, const char* n, const H5L_info_t*, void* data) -> herr_t {
-               static_cast<std::vector<std::string>*>(data)->emplace_back(n);
-               return 0;
-             },
-             &out);
+  H5Literate(
+      id_.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr,
+      [](hid_t, const char* n, const H5L_info_t*, void* data) -> herr_t {
+        static_cast<std::vector<std::string>*>(data)->emplace_back(n);
+        return 0;
+      },
+      &out);
   return out;
 }
 
 template <class T>
-void Group::write(const std::string& name, const std::vector<T>& data,
-                  const std::vector<hsize_t>& dims, const std::string& unit) const {
+void Group::write(const std::string& name, const std::vector<T>& data, const std::vector<hsize_t>& dims,
+                  const std::string& unit) const {
   if (product(dims) != data.size()) fail(where(name), "internal error: data size does not match shape");
   Id space(dims.empty() ? H5Screate(H5S_SCALAR)
                         : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
@@ -262,7 +278,8 @@ void Group::write_strings(const std::string& name, const std::vector<std::string
   if (!ds.valid()) fail(where(name), "cannot create dataset");
   std::vector<const char*> p;
   for (const auto& s : values) p.push_back(s.c_str());
-  if (n && H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, string_xfer(n).get(), p.data()) < 0) fail(where(name), "cannot write");
+  if (n && H5Dwrite(ds.get(), t.get(), H5S_ALL, H5S_ALL, string_xfer(n).get(), p.data()) < 0)
+    fail(where(name), "cannot write");
 }
 
 DataInfo Group::info(const std::string& name) const {
@@ -283,8 +300,7 @@ DataInfo Group::info(const std::string& name) const {
 template <class T>
 std::vector<T> Group::read(const std::string& name, std::vector<hsize_t>* dims) const {
   const DataInfo inf = info(name);
-  if (inf.type_class != H5T_INTEGER && inf.type_class != H5T_FLOAT)
-    fail(where(name), "expected numeric data");
+  if (inf.type_class != H5T_INTEGER && inf.type_class != H5T_FLOAT) fail(where(name), "expected numeric data");
   Id ds(H5Dopen2(id_.get(), name.c_str(), H5P_DEFAULT));
   check_claim(ds.get(), inf.dims, product(inf.dims), sizeof(T), where(name), true);
   std::vector<T> out(product(inf.dims));
@@ -497,14 +513,14 @@ void Appendable<T>::append(const std::vector<T>& frame) {
   append(frame.data());
 }
 
-#define CG_H5_INSTANTIATE(T)                                                                        \
+#define CG_H5_INSTANTIATE(T)                                                                            \
   template void Group::write<T>(const std::string&, const std::vector<T>&, const std::vector<hsize_t>&, \
-                                const std::string&) const;                                          \
-  template void Group::write_scalar<T>(const std::string&, T, const std::string&) const;            \
-  template std::vector<T> Group::read<T>(const std::string&, std::vector<hsize_t>*) const;          \
-  template T Group::read_scalar<T>(const std::string&) const;                                      \
-  template std::vector<T> Group::read_rows<T>(const std::string&, hsize_t, hsize_t) const;          \
-  template void Group::read_rows_into<T>(const std::string&, hsize_t, hsize_t, std::vector<T>&) const; \
+                                const std::string&) const;                                              \
+  template void Group::write_scalar<T>(const std::string&, T, const std::string&) const;                \
+  template std::vector<T> Group::read<T>(const std::string&, std::vector<hsize_t>*) const;              \
+  template T Group::read_scalar<T>(const std::string&) const;                                           \
+  template std::vector<T> Group::read_rows<T>(const std::string&, hsize_t, hsize_t) const;              \
+  template void Group::read_rows_into<T>(const std::string&, hsize_t, hsize_t, std::vector<T>&) const;  \
   template class Appendable<T>;
 CG_H5_INSTANTIATE(double)
 CG_H5_INSTANTIATE(float)

@@ -154,7 +154,8 @@ void parse_box(const std::string& item, DumpReader::Impl& m, Frame& f) {
     hi[d] = m.to_double(w[1]);
     if (tri) tilt[d] = m.to_double(w[2]);
     for (double b : {lo[d], hi[d], tilt[d]})
-      if (!std::isfinite(b)) m.fail("step " + std::to_string(m.step) + ": box bound is not finite (" + format_value(b) + ")");
+      if (!std::isfinite(b))
+        m.fail("step " + std::to_string(m.step) + ": box bound is not finite (" + format_value(b) + ")");
   }
   if (tri) {  // bounding box -> box (LAMMPS Howto triclinic)
     const double xy = tilt[0], xz = tilt[1], yz = tilt[2];
@@ -170,8 +171,8 @@ void parse_box(const std::string& item, DumpReader::Impl& m, Frame& f) {
     f.box.lo[d] = lo[d];
     f.box.len[d] = hi[d] - lo[d];
     if (!(f.box.len[d] > 0) || !std::isfinite(f.box.len[d]))
-      m.fail("step " + std::to_string(m.step) + ": box length along " + std::string(1, "xyz"[d]) + " is not positive and finite (" +
-             format_value(f.box.len[d]) + ")");
+      m.fail("step " + std::to_string(m.step) + ": box length along " + std::string(1, "xyz"[d]) +
+             " is not positive and finite (" + format_value(f.box.len[d]) + ")");
   }
 }
 
@@ -185,32 +186,40 @@ struct Rows {
 
 void read_row(const std::string& line, const Columns& c, DumpReader::Impl& m, Rows& r) {
   const auto w = words(line);
-  if (w.size() != c.count) m.fail("expected " + std::to_string(c.count) + " columns, found " + std::to_string(w.size()));
+  if (w.size() != c.count)
+    m.fail("expected " + std::to_string(c.count) + " columns, found " + std::to_string(w.size()));
   const long long id = m.to_int(w[static_cast<std::size_t>(c.id)]);
-  if (id < 1) m.fail("step " + std::to_string(m.step) + ": atom id " + std::to_string(id) + " is not positive (LAMMPS ids start at 1)");
+  if (id < 1)
+    m.fail("step " + std::to_string(m.step) + ": atom id " + std::to_string(id) +
+           " is not positive (LAMMPS ids start at 1)");
   const long long t = m.to_int(w[static_cast<std::size_t>(c.type)]);
   if (t < 1 || t > std::numeric_limits<std::int32_t>::max())
-    m.fail_atom(id, "atom type " + std::to_string(t) + " is not a LAMMPS type (1.." + std::to_string(std::numeric_limits<std::int32_t>::max()) + ")");
+    m.fail_atom(id, "atom type " + std::to_string(t) + " is not a LAMMPS type (1.." +
+                        std::to_string(std::numeric_limits<std::int32_t>::max()) + ")");
   r.id.push_back(id);
   r.type.push_back(static_cast<std::int32_t>(t));
   for (int d = 0; d < 3; ++d) {
     const double x = m.to_double(w[static_cast<std::size_t>(c.x[d])]);
-    if (!std::isfinite(x)) m.fail_atom(id, "position " + std::string(1, "xyz"[d]) + " is not finite (" + format_value(x) + ")");
+    if (!std::isfinite(x))
+      m.fail_atom(id, "position " + std::string(1, "xyz"[d]) + " is not finite (" + format_value(x) + ")");
     r.x.push_back(x);
     if (c.has_v) {
       const double v = m.to_double(w[static_cast<std::size_t>(c.v[d])]);
-      if (!std::isfinite(v)) m.fail_atom(id, "velocity v" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(v) + ")");
+      if (!std::isfinite(v))
+        m.fail_atom(id, "velocity v" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(v) + ")");
       r.v.push_back(v);
     }
     if (c.has_f) {
       const double fv = m.to_double(w[static_cast<std::size_t>(c.f[d])]);
-      if (!std::isfinite(fv)) m.fail_atom(id, "force f" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(fv) + ")");
+      if (!std::isfinite(fv))
+        m.fail_atom(id, "force f" + std::string(1, "xyz"[d]) + " is not finite (" + format_value(fv) + ")");
       r.f.push_back(fv);
     }
     if (c.has_img) {
       const long long i = m.to_int(w[static_cast<std::size_t>(c.img[d])]);
       if (std::llabs(i) > kMaxImage)
-        m.fail_atom(id, "image flag i" + std::string(1, "xyz"[d]) + " = " + std::to_string(i) + " is beyond +-" + std::to_string(kMaxImage));
+        m.fail_atom(id, "image flag i" + std::string(1, "xyz"[d]) + " = " + std::to_string(i) + " is beyond +-" +
+                            std::to_string(kMaxImage));
       r.img.push_back(static_cast<std::int32_t>(i));
     }
   }
@@ -224,14 +233,17 @@ void assemble(const Rows& r, const Columns& c, DumpReader::Impl& m, DumpFrame& d
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return r.id[a] < r.id[b]; });
   for (std::size_t k = 1; k < n; ++k)
-    if (r.id[order[k]] == r.id[order[k - 1]]) m.fail("step " + std::to_string(m.step) + ": atom id " + std::to_string(r.id[order[k]]) + " appears twice");
+    if (r.id[order[k]] == r.id[order[k - 1]])
+      m.fail("step " + std::to_string(m.step) + ": atom id " + std::to_string(r.id[order[k]]) + " appears twice");
   df.id.resize(n);
   df.species.resize(n);
   f.x.resize(3 * n);
   f.image.resize(3 * n);
   if (c.has_v) f.v.resize(3 * n);
-  if (c.has_f) f.f.resize(3 * n);
-  else f.f.clear();
+  if (c.has_f)
+    f.f.resize(3 * n);
+  else
+    f.f.clear();
   const bool scaled = c.mode >= 2, unwrapped = c.mode == 1 || c.mode == 3, keep_flags = c.has_img && !unwrapped;
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = order[k];
@@ -248,14 +260,17 @@ void assemble(const Rows& r, const Columns& c, DumpReader::Impl& m, DumpFrame& d
         if (!f.box.periodic[d]) continue;
         const double fl = std::floor(s[d]);
         if (!(std::abs(fl) <= kMaxImage))
-          m.fail_atom(r.id[i], "position is " + format_value(fl) + " box lengths outside the box along " + std::string(1, "xyz"[d]));
+          m.fail_atom(r.id[i], "position is " + format_value(fl) + " box lengths outside the box along " +
+                                   std::string(1, "xyz"[d]));
         s[d] -= fl;
         im[d] = static_cast<int>(fl);
       }
     }
     if (scaled || !keep_flags) p = f.box.from_fractional(s);
     for (int d = 0; d < 3; ++d) {
-      if (!std::isfinite(p[d])) m.fail_atom(r.id[i], "position " + std::string(1, "xyz"[d]) + " is not finite in the box (" + format_value(p[d]) + ")");
+      if (!std::isfinite(p[d]))
+        m.fail_atom(r.id[i],
+                    "position " + std::string(1, "xyz"[d]) + " is not finite in the box (" + format_value(p[d]) + ")");
       f.x[3 * k + d] = p[d];
       f.image[3 * k + d] = im[d];
       if (c.has_v) f.v[3 * k + d] = r.v[3 * i + d];
@@ -330,7 +345,9 @@ DataFileInfo read_data_masses(const std::filesystem::path& path) {
   std::vector<char> buf(1 << 16);
   std::size_t line_no = 0;
   bool in_masses = false;
-  auto fail = [&](const std::string& what) { throw Error(path.string() + ":" + std::to_string(line_no) + ": " + what); };
+  auto fail = [&](const std::string& what) {
+    throw Error(path.string() + ":" + std::to_string(line_no) + ": " + what);
+  };
   while (gzgets(in.gz, buf.data(), static_cast<int>(buf.size()))) {
     ++line_no;
     std::string line(buf.data());
@@ -351,8 +368,11 @@ DataFileInfo read_data_masses(const std::filesystem::path& path) {
       if (*end != '\0' || end == w[1].c_str()) fail("bad Masses line: mass " + shown(w[1]) + " is not a number");
       if (t < 1 || (info.ntypes > 0 && t > info.ntypes))
         fail("Masses: type " + std::to_string(t) + " is outside 1.." + std::to_string(info.ntypes) + " (atom types)");
-      if (!(mass > 0) || !std::isfinite(mass)) fail("Masses: type " + std::to_string(t) + ": mass must be positive and finite (got " + format_value(mass) + ")");
-      if (!info.masses.emplace(static_cast<int>(t), mass).second) fail("Masses: type " + std::to_string(t) + " is given twice");
+      if (!(mass > 0) || !std::isfinite(mass))
+        fail("Masses: type " + std::to_string(t) + ": mass must be positive and finite (got " + format_value(mass) +
+             ")");
+      if (!info.masses.emplace(static_cast<int>(t), mass).second)
+        fail("Masses: type " + std::to_string(t) + " is given twice");
       continue;
     }
     if (w.size() >= 3 && w[1] == "atom" && w[2] == "types") {

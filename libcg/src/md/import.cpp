@@ -22,7 +22,8 @@ std::map<int, double> mass_table(const ImportOptions& opt) {
   if (!opt.data_file.empty()) m = io::read_data_masses(opt.data_file).masses;
   for (const auto& s : opt.masses) {
     const auto eq = s.find('=');
-    const std::string ts = eq == std::string::npos ? "" : s.substr(0, eq), ms = eq == std::string::npos ? "" : s.substr(eq + 1);
+    const std::string ts = eq == std::string::npos ? "" : s.substr(0, eq),
+                      ms = eq == std::string::npos ? "" : s.substr(eq + 1);
     char* tend = nullptr;
     char* mend = nullptr;
     const long t = std::strtol(ts.c_str(), &tend, 10);
@@ -119,7 +120,8 @@ std::size_t import_trajectory(const ImportOptions& opt, io::Provenance prov) {
     writer = std::make_unique<io::H5mdWriter>(out.temp_path(), meta, ho);
   };
   auto put = [&](Frame& f, const std::vector<std::int64_t>& id, const std::string& where) {
-    if (id != meta.id) throw Error(where + ": step " + std::to_string(f.step) + ": the set of atom ids differs from the first frame");
+    if (id != meta.id)
+      throw Error(where + ": step " + std::to_string(f.step) + ": the set of atom ids differs from the first frame");
     if (f.step <= last_step && frames > 0)
       throw Error(where + ": step " + std::to_string(f.step) + " does not follow step " + std::to_string(last_step));
     last_step = f.step;

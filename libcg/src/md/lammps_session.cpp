@@ -20,10 +20,11 @@ namespace {
 // LAMMPS' C interface, loaded with dlopen on the first session: the tools that embed LAMMPS do
 // not load liblammps and its ~40 libraries (~45 ms of CPU) at start-up, so --help, --version and
 // validation errors stay fast. Same functions and signatures as library.h.
-#define CG_LAMMPS_FUNCTIONS(X)                                                                                     \
-  X(lammps_open) X(lammps_close) X(lammps_command) X(lammps_file) X(lammps_get_natoms) X(lammps_extract_global) \
-  X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) X(lammps_gather_atoms)                   \
-  X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version) X(lammps_gather)
+#define CG_LAMMPS_FUNCTIONS(X)                                                                    \
+  X(lammps_open)                                                                                  \
+  X(lammps_close) X(lammps_command) X(lammps_file) X(lammps_get_natoms) X(lammps_extract_global)  \
+      X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) X(lammps_gather_atoms) \
+          X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version) X(lammps_gather)
 
 struct Api {
 #define CG_LAMMPS_MEMBER(f) decltype(&::f) f = nullptr;
@@ -36,8 +37,8 @@ Api load_api() {
   if (h == nullptr) h = dlopen("liblammps.so", RTLD_NOW | RTLD_GLOBAL);
   if (h == nullptr) throw Error(std::string("cannot load LAMMPS (liblammps.so.0): ") + dlerror());
   Api a;
-#define CG_LAMMPS_LOAD(f)                                                               \
-  a.f = reinterpret_cast<decltype(&::f)>(dlsym(h, #f));                                 \
+#define CG_LAMMPS_LOAD(f)                               \
+  a.f = reinterpret_cast<decltype(&::f)>(dlsym(h, #f)); \
   if (a.f == nullptr) throw Error("LAMMPS library without " #f " (liblammps.so.0)");
   CG_LAMMPS_FUNCTIONS(CG_LAMMPS_LOAD)
 #undef CG_LAMMPS_LOAD
@@ -122,11 +123,15 @@ std::int64_t LammpsSession::step() const {
 
 double LammpsSession::timestep() const { return *static_cast<double*>(api().lammps_extract_global(lmp_, "dt")); }
 
-std::string LammpsSession::units() const { return static_cast<const char*>(api().lammps_extract_global(lmp_, "units")); }
+std::string LammpsSession::units() const {
+  return static_cast<const char*>(api().lammps_extract_global(lmp_, "units"));
+}
 
 int LammpsSession::dimension() const { return api().lammps_extract_setting(lmp_, "dimension"); }
 
-double LammpsSession::thermo(const std::string& keyword) const { return api().lammps_get_thermo(lmp_, keyword.c_str()); }
+double LammpsSession::thermo(const std::string& keyword) const {
+  return api().lammps_get_thermo(lmp_, keyword.c_str());
+}
 
 Box LammpsSession::box() const {
   double lo[3], hi[3], xy = 0, yz = 0, xz = 0;

@@ -52,14 +52,17 @@ void write_system_data(const MdSpec& s, const fs::path& path) {
   const auto basis = lattice_basis(s.lattice);
   int ntypes = 1;
   for (int t : s.basis_types) ntypes = std::max(ntypes, t);
-  out << "# cg-md: " << s.lattice << " lattice, a = " << s.a << "\n\n" << s.natoms() << " atoms\n" << ntypes << " atom types\n";
+  out << "# cg-md: " << s.lattice << " lattice, a = " << s.a << "\n\n"
+      << s.natoms() << " atoms\n"
+      << ntypes << " atom types\n";
   if (bonds) out << s.natoms() << " bonds\n1 bond types\n";
   if (s.is_chain()) {
     const double L = s.a * static_cast<double>(s.replicate[0]);
     out << "\n0 " << L << " xlo xhi\n" << -s.a << " " << s.a << " ylo yhi\n" << -s.a << " " << s.a << " zlo zhi\n";
   } else {
-    out << "\n0 " << s.a * static_cast<double>(s.replicate[0]) << " xlo xhi\n0 " << s.a * static_cast<double>(s.replicate[1])
-        << " ylo yhi\n0 " << s.a * static_cast<double>(s.replicate[2]) << " zlo zhi\n";
+    out << "\n0 " << s.a * static_cast<double>(s.replicate[0]) << " xlo xhi\n0 "
+        << s.a * static_cast<double>(s.replicate[1]) << " ylo yhi\n0 " << s.a * static_cast<double>(s.replicate[2])
+        << " zlo zhi\n";
   }
   out << "\nMasses\n\n";
   for (std::size_t t = 0; t < s.masses.size(); ++t) out << t + 1 << " " << s.masses[t] << "\n";
@@ -76,8 +79,9 @@ void write_system_data(const MdSpec& s, const fs::path& path) {
       for (std::int64_t iy = 0; iy < s.replicate[1]; ++iy)
         for (std::int64_t ix = 0; ix < s.replicate[0]; ++ix)
           for (std::size_t b = 0; b < basis.size(); ++b) {
-            const Eigen::Vector3d x = s.a * (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy),
-                                                             static_cast<double>(iz)) + basis[b]);
+            const Eigen::Vector3d x =
+                s.a *
+                (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy), static_cast<double>(iz)) + basis[b]);
             const int type = s.basis_types.empty() ? 1 : s.basis_types[b];
             out << ++id << " " << type << " " << x[0] << " " << x[1] << " " << x[2] << "\n";
           }
@@ -153,7 +157,8 @@ std::vector<std::string> setup_commands(const MdSpec& s, const std::string& data
     if (s.is_chain()) c.push_back("fix_modify cg_int temp tpartial");
   } else if (s.ensemble == "langevin") {
     c.push_back("fix cg_int all nve");
-    c.push_back("fix cg_bath all langevin " + T + " " + T + " " + tdamp + " " + std::to_string(s.seed + 1) + " zero yes");
+    c.push_back("fix cg_bath all langevin " + T + " " + T + " " + tdamp + " " + std::to_string(s.seed + 1) +
+                " zero yes");
   } else {  // npt
     const bool tri = e[3] != 0 || e[4] != 0 || e[5] != 0;
     c.push_back("fix cg_int all npt temp " + T + " " + T + " " + tdamp + (tri ? " tri " : " aniso ") + num(s.pressure) +
@@ -169,7 +174,8 @@ std::vector<std::string> setup_commands(const MdSpec& s, const std::string& data
 std::string plain_lammps_input(const MdSpec& s, const std::string& data_file) {
   std::ostringstream o;
   o << "# LAMMPS input equivalent to this cg-md spec, without trajectory output.\n";
-  if (!s.input_file.empty()) o << "include " << s.input_file << "\n";
+  if (!s.input_file.empty())
+    o << "include " << s.input_file << "\n";
   else
     for (const auto& c : setup_commands(s, data_file)) o << c << "\n";
   for (const auto& c : s.extra_commands) o << c << "\n";
@@ -235,8 +241,10 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     for (int t : types) meta.mass.push_back(tm.at(static_cast<std::size_t>(t)));
   }
 
-  if (s.equilibration_steps > 0) lmp.command("run " + std::to_string(s.equilibration_steps));
-  else lmp.command("run 0");
+  if (s.equilibration_steps > 0)
+    lmp.command("run " + std::to_string(s.equilibration_steps));
+  else
+    lmp.command("run 0");
 
   std::unique_ptr<io::H5mdWriter> writer;
   rank0_do(opt.comm, [&] {

@@ -47,8 +47,11 @@ std::vector<std::string> setfl_elements(const std::string& path) {
 std::string PotentialSpec::to_toml() const {
   std::ostringstream o;
   o << "style = " << quote(style) << "\n";
-  if (style == "lj/cut") o << "epsilon = " << num(epsilon) << "\nsigma = " << num(sigma) << "\ncutoff = " << num(cutoff) << "\n";
-  if (style == "morse") o << "d0 = " << num(d0) << "\nalpha = " << num(alpha) << "\nr0 = " << num(r0) << "\ncutoff = " << num(cutoff) << "\n";
+  if (style == "lj/cut")
+    o << "epsilon = " << num(epsilon) << "\nsigma = " << num(sigma) << "\ncutoff = " << num(cutoff) << "\n";
+  if (style == "morse")
+    o << "d0 = " << num(d0) << "\nalpha = " << num(alpha) << "\nr0 = " << num(r0) << "\ncutoff = " << num(cutoff)
+      << "\n";
   if (style == "harmonic") o << "spring = " << num(spring) << "\nr0 = " << num(r0) << "\n";
   if (style.rfind("eam", 0) == 0) {
     o << "file = " << quote(file) << "\n";
@@ -74,7 +77,8 @@ std::int64_t MdSpec::natoms() const {
 }
 
 const std::string& default_md_spec() {
-  static const std::string s = R"(# cg-md built-in default: fcc Lennard-Jones crystal, 4x4x4 cells (256 atoms), T* = 0.1.
+  static const std::string s =
+      R"(# cg-md built-in default: fcc Lennard-Jones crystal, 4x4x4 cells (256 atoms), T* = 0.1.
 units = "lj"
 masses = [1.0]
 
@@ -114,9 +118,12 @@ MdSpec parse_md_spec(const Config& c) {
   } else {
     s.lattice = c.get_choice("lattice.style", {"sc", "bcc", "fcc", "diamond", "chain"});
     const bool has_a = c.has("lattice.constant"), has_rho = c.has("lattice.density");
-    if (has_a == has_rho) c.fail("lattice", "give exactly one of 'constant' (lattice constant) or 'density' (atoms per volume)");
-    if (has_a) s.a = c.get_double("lattice.constant", Range::positive());
-    else s.a = std::cbrt(s.basis_size() / c.get_double("lattice.density", Range::positive()));
+    if (has_a == has_rho)
+      c.fail("lattice", "give exactly one of 'constant' (lattice constant) or 'density' (atoms per volume)");
+    if (has_a)
+      s.a = c.get_double("lattice.constant", Range::positive());
+    else
+      s.a = std::cbrt(s.basis_size() / c.get_double("lattice.density", Range::positive()));
     if (s.is_chain() && has_rho) s.a = 1.0 / c.get_double("lattice.density", Range::positive());
     const auto rep = c.get_ints("lattice.replicate", Range::at_least(0));
     if (rep.size() != (s.is_chain() ? 1u : 3u))
@@ -127,19 +134,22 @@ MdSpec parse_md_spec(const Config& c) {
       atoms *= static_cast<double>(rep[i]);
     }
     if (atoms > 2147483647.0)  // LAMMPS' atom ids (tagint) are 32-bit in the OS build
-      c.fail("lattice.replicate", "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
+      c.fail("lattice.replicate",
+             "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
     if (s.natoms() == 0) c.fail("lattice.replicate", "the system has zero atoms");
     if (s.is_chain() && s.replicate[0] < 3) c.fail("lattice.replicate", "a periodic chain needs at least 3 atoms");
     if (c.has("lattice.basis_types")) {
       for (auto t : c.get_ints("lattice.basis_types", Range::at_least(1))) s.basis_types.push_back(static_cast<int>(t));
       if (static_cast<int>(s.basis_types.size()) != s.basis_size())
-        c.fail("lattice.basis_types", "the " + s.lattice + " lattice has " + std::to_string(s.basis_size()) + " basis atoms");
+        c.fail("lattice.basis_types",
+               "the " + s.lattice + " lattice has " + std::to_string(s.basis_size()) + " basis atoms");
     }
     int ntypes = 1;
     for (int t : s.basis_types) ntypes = std::max(ntypes, t);
     s.masses = c.get_doubles("masses", Range::positive());
     if (static_cast<int>(s.masses.size()) != ntypes)
-      c.fail("masses", "expected " + std::to_string(ntypes) + " mass(es), one per atom type, got " + std::to_string(s.masses.size()));
+      c.fail("masses", "expected " + std::to_string(ntypes) + " mass(es), one per atom type, got " +
+                           std::to_string(s.masses.size()));
 
     auto& p = s.potential;
     p.style = c.get_choice("potential.style", {"lj/cut", "morse", "eam", "eam/alloy", "eam/fs", "harmonic"});
@@ -157,12 +167,16 @@ MdSpec parse_md_spec(const Config& c) {
       p.spring = c.get_double("potential.spring", Range::positive());
       p.r0 = c.get_double("potential.r0", s.a, Range::positive());
     } else {
-      if (s.units != "metal") c.fail("potential.style", "EAM potential files are in metal units; set units = \"metal\"");
+      if (s.units != "metal")
+        c.fail("potential.style", "EAM potential files are in metal units; set units = \"metal\"");
       std::string f = c.get_string("potential.file");
       if (!fs::is_regular_file(f)) {
         const fs::path alt = fs::path(lammps_potentials_dir()) / f;
-        if (fs::path(f).is_relative() && fs::is_regular_file(alt)) f = alt.string();
-        else c.fail("potential.file", "no such potential file '" + f + "' (also looked in " + lammps_potentials_dir() + ")");
+        if (fs::path(f).is_relative() && fs::is_regular_file(alt))
+          f = alt.string();
+        else
+          c.fail("potential.file",
+                 "no such potential file '" + f + "' (also looked in " + lammps_potentials_dir() + ")");
       }
       p.file = fs::absolute(f).string();
       if (p.style != "eam") {
@@ -170,7 +184,8 @@ MdSpec parse_md_spec(const Config& c) {
         if (static_cast<int>(p.elements.size()) != ntypes)
           c.fail("potential.elements", "expected one element per atom type (" + std::to_string(ntypes) + ")");
         const auto in_file = setfl_elements(p.file);
-        if (in_file.empty()) c.fail("potential.file", "'" + p.file + "' is not a setfl file (no element list on line 4)");
+        if (in_file.empty())
+          c.fail("potential.file", "'" + p.file + "' is not a setfl file (no element list on line 4)");
         for (const auto& e : p.elements)
           if (std::find(in_file.begin(), in_file.end(), e) == in_file.end())
             c.fail("potential.elements", "element '" + e + "' is not in " + p.file);
@@ -191,7 +206,8 @@ MdSpec parse_md_spec(const Config& c) {
     c.fail("run.temperature", "a thermostat needs a temperature > 0");
   s.equilibration_steps = c.get_int("run.equilibration_steps", 0, Range::nonnegative());
   s.production_steps = c.get_int("run.production_steps", 0, Range::nonnegative());
-  s.sample_every = c.get_int("run.sample_every", std::max<std::int64_t>(1, s.production_steps / 10), Range::at_least(1));
+  s.sample_every =
+      c.get_int("run.sample_every", std::max<std::int64_t>(1, s.production_steps / 10), Range::at_least(1));
   if (s.production_steps % s.sample_every != 0)
     c.fail("run.sample_every", "must divide run.production_steps (" + std::to_string(s.production_steps) + ")");
   s.seed = c.get_int("run.seed", 12345, Range::between(1, 900000000));

@@ -100,7 +100,8 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
           fail(k1 + " " + k2 + ": bounds must be finite with hi > lo");
         b.box.lo[static_cast<std::size_t>(d)] = a;
         b.box.len[static_cast<std::size_t>(d)] = z - a;
-      } else if (t.find("xlo") != std::string::npos || t.find("ylo") != std::string::npos || t.find("zlo") != std::string::npos) {
+      } else if (t.find("xlo") != std::string::npos || t.find("ylo") != std::string::npos ||
+                 t.find("zlo") != std::string::npos) {
         fail("bad box bounds line '" + t.substr(0, 80) + "' (expected 'lo hi xlo xhi' with finite numbers)");
       }
       continue;
@@ -116,8 +117,10 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       const std::string atom = "atom " + std::to_string(id);
       if (id < 1) fail(atom + ": ids must be >= 1");
       if (type < 1) fail(atom + ": type " + std::to_string(type) + " must be >= 1");
-      if (!(vol > 0) || !std::isfinite(vol)) fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
-      if (!(rho > 0) || !std::isfinite(rho)) fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
+      if (!(vol > 0) || !std::isfinite(vol))
+        fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
+      if (!(rho > 0) || !std::isfinite(rho))
+        fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
       for (const double c : {x, y, zz})
         if (!std::isfinite(c)) fail(atom + ": position is not finite (" + format_value(c) + ")");
       if (static_cast<std::int64_t>(b.id.size()) >= natoms && natoms > 0)
@@ -133,14 +136,16 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
       Tokens tk(t);
       if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
       for (const double c : {vx, vy, vz})
-        if (!std::isfinite(c)) fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
+        if (!std::isfinite(c))
+          fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
       vel_id.push_back(id);
       vel.insert(vel.end(), {vx, vy, vz});
     }
   }
   if (natoms < 0) throw Error(file + ": no 'atoms' count in the header");
   if (static_cast<std::int64_t>(b.id.size()) != natoms)
-    throw Error(file + ": header says " + std::to_string(natoms) + " atoms, Atoms section has " + std::to_string(b.id.size()));
+    throw Error(file + ": header says " + std::to_string(natoms) + " atoms, Atoms section has " +
+                std::to_string(b.id.size()));
   b.velocity.assign(3 * b.id.size(), 0.0);
   b.no_fail.assign(b.id.size(), 0);
   if (!vel_id.empty()) {
@@ -148,8 +153,10 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
     for (std::size_t k = 0; k < vel_id.size(); ++k) {
-      auto it = std::lower_bound(order.begin(), order.end(), vel_id[k], [&](std::size_t p, std::int64_t v) { return b.id[p] < v; });
-      if (it == order.end() || b.id[*it] != vel_id[k]) throw Error(file + ": Velocities: unknown atom id " + std::to_string(vel_id[k]));
+      auto it = std::lower_bound(order.begin(), order.end(), vel_id[k],
+                                 [&](std::size_t p, std::int64_t v) { return b.id[p] < v; });
+      if (it == order.end() || b.id[*it] != vel_id[k])
+        throw Error(file + ": Velocities: unknown atom id " + std::to_string(vel_id[k]));
       for (int d = 0; d < 3; ++d) b.velocity[3 * *it + d] = vel[3 * k + d];
     }
   }
@@ -205,14 +212,23 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
     int k = 0;
     for (int d = 0; d < 3; ++d) {
       const auto du = static_cast<std::size_t>(d);
-      if (d == axis) { lo[du] = alo; hi[du] = ahi; }
-      else { lo[du] = c2[static_cast<std::size_t>(k)] - radius; hi[du] = c2[static_cast<std::size_t>(k)] + radius; ++k; }
+      if (d == axis) {
+        lo[du] = alo;
+        hi[du] = ahi;
+      } else {
+        lo[du] = c2[static_cast<std::size_t>(k)] - radius;
+        hi[du] = c2[static_cast<std::size_t>(k)] + radius;
+        ++k;
+      }
     }
   } else {
     c3 = cfg.get_doubles(t + ".center");
     if (c3.size() != 3) cfg.fail(t + ".center", "expected 3 numbers");
     radius = cfg.get_double(t + ".radius", Range::positive());
-    for (std::size_t d = 0; d < 3; ++d) { lo[d] = c3[d] - radius; hi[d] = c3[d] + radius; }
+    for (std::size_t d = 0; d < 3; ++d) {
+      lo[d] = c3[d] - radius;
+      hi[d] = c3[d] + radius;
+    }
   }
   b.box.periodic = per;
   const double eps = 1e-9 * a;
@@ -230,11 +246,17 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
       double r2 = 0;
       int k = 0;
       for (std::size_t d = 0; d < 3; ++d)
-        if (d != ax) { const double q = x[d] - c2[static_cast<std::size_t>(k++)]; r2 += q * q; }
+        if (d != ax) {
+          const double q = x[d] - c2[static_cast<std::size_t>(k++)];
+          r2 += q * q;
+        }
       return r2 <= radius * radius * (1 + 1e-12);
     }
     double r2 = 0;
-    for (std::size_t d = 0; d < 3; ++d) { const double q = x[d] - c3[d]; r2 += q * q; }
+    for (std::size_t d = 0; d < 3; ++d) {
+      const double q = x[d] - c3[d];
+      r2 += q * q;
+    }
     return r2 <= radius * radius * (1 + 1e-12);
   };
   std::array<long, 3> i0{}, i1{};
@@ -243,7 +265,8 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
     const double f0 = std::floor((lo[d] - origin[d]) / a) - 1, f1 = std::ceil((hi[d] - origin[d]) / a) + 1;
     sites *= f1 - f0 + 1;
     if (!(sites < 2147483647.0) || !(std::abs(f0) < 1e15) || !(std::abs(f1) < 1e15))  // node indices are 32-bit
-      cfg.fail(t + ".spacing", "the region spans " + format_value(sites) + " lattice sites along the first " + std::to_string(d + 1) +
+      cfg.fail(t + ".spacing", "the region spans " + format_value(sites) + " lattice sites along the first " +
+                                   std::to_string(d + 1) +
                                    " axes (more than 2^31 - 1 nodes): spacing too small or region too large");
     i0[d] = static_cast<long>(f0);
     i1[d] = static_cast<long>(f1);
@@ -263,7 +286,10 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
         b.mass.push_back(rho * vol);
       }
   b.no_fail.assign(b.id.size(), 0);
-  for (std::size_t d = 0; d < 3; ++d) { b.box.lo[d] = lo[d]; b.box.len[d] = hi[d] - lo[d]; }
+  for (std::size_t d = 0; d < 3; ++d) {
+    b.box.lo[d] = lo[d];
+    b.box.len[d] = hi[d] - lo[d];
+  }
   body::validate(b, cfg.where(t + ".region"));
   return b;
 }

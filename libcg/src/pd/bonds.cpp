@@ -6,9 +6,9 @@
 
 #include <Eigen/Dense>
 
+#include "cell_bins.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/memory.hpp"
-#include "cell_bins.hpp"
 
 namespace cg::pd {
 
@@ -26,7 +26,8 @@ std::vector<std::uint8_t> Bonds::broken_flags() const {
 
 void Bonds::set_broken_flags(const std::vector<std::uint8_t>& flags) {
   if (flags.size() != r0.size())
-    throw Error("broken flags: " + std::to_string(flags.size()) + " values for " + std::to_string(r0.size()) + " bonds");
+    throw Error("broken flags: " + std::to_string(flags.size()) + " values for " + std::to_string(r0.size()) +
+                " bonds");
   for (std::size_t k = 0; k < r0.size(); ++k) r0[k] = flags[k] ? -std::fabs(r0[k]) : std::fabs(r0[k]);
 }
 
@@ -64,7 +65,8 @@ bool set_images(Bonds& bonds, const double* x0, const Periodicity& per) {
     std::uint8_t shifted = 0;
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
       const auto j = static_cast<std::size_t>(bonds.partner[k]);
-      const int c = image_code(x0[3 * i] - x0[3 * j], x0[3 * i + 1] - x0[3 * j + 1], x0[3 * i + 2] - x0[3 * j + 2], per);
+      const int c =
+          image_code(x0[3 * i] - x0[3 * j], x0[3 * i + 1] - x0[3 * j + 1], x0[3 * i + 2] - x0[3 * j + 2], per);
       bad |= c < 0 ? 1 : 0;
       img[k] = static_cast<std::uint8_t>(c < 0 ? kNoShift : c);
       shifted |= img[k] != kNoShift ? 1 : 0;
@@ -101,8 +103,14 @@ Bonds build_bonds(const Body& b, double delta) {
   for (std::size_t d = 0; d < 3; ++d) {
     lo[d] = 1e300;
     hi[d] = -1e300;
-    for (std::size_t i = 0; i < n; ++i) { lo[d] = std::min(lo[d], b.x[3 * i + d]); hi[d] = std::max(hi[d], b.x[3 * i + d]); }
-    if (per.p[d]) { lo[d] = b.box.lo[d]; hi[d] = b.box.lo[d] + b.box.len[d]; }
+    for (std::size_t i = 0; i < n; ++i) {
+      lo[d] = std::min(lo[d], b.x[3 * i + d]);
+      hi[d] = std::max(hi[d], b.x[3 * i + d]);
+    }
+    if (per.p[d]) {
+      lo[d] = b.box.lo[d];
+      hi[d] = b.box.lo[d] + b.box.len[d];
+    }
   }
   std::array<long, 3> nc{};
   std::array<double, 3> cs{};
@@ -146,8 +154,14 @@ Bonds build_bonds(const Body& b, double delta) {
   auto range = [&](long c, std::size_t d, long& a, long& z) {
     a = c - K;
     z = c + K;
-    if (per.p[d] && nc[d] < 2 * K + 1) { a = 0; z = nc[d] - 1; }  // whole axis: no cell twice
-    if (!per.p[d]) { a = std::max(a, 0L); z = std::min(z, nc[d] - 1); }
+    if (per.p[d] && nc[d] < 2 * K + 1) {
+      a = 0;
+      z = nc[d] - 1;
+    }  // whole axis: no cell twice
+    if (!per.p[d]) {
+      a = std::max(a, 0L);
+      z = std::min(z, nc[d] - 1);
+    }
   };
   // Periodic axes the stencil covers whole (no image known per cell), or with nodes outside the
   // box (their cell is wrapped, their position not): minimum image per candidate.
@@ -288,14 +302,16 @@ Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
       const auto ii = static_cast<std::int32_t>(i);
       const double* z = &b.zeta[3 * ku];
       if (!(z[0] * z[0] + z[1] * z[1] + z[2] * z[2] > 0))
-        throw Error(b.source + ": bond " + std::to_string(b.node_id(i)) + "-" + std::to_string(b.node_id(static_cast<std::size_t>(j))) +
-                    " has zero length");
+        throw Error(b.source + ": bond " + std::to_string(b.node_id(i)) + "-" +
+                    std::to_string(b.node_id(static_cast<std::size_t>(j))) + " has zero length");
       if (j == ii) {
         ++self;
         continue;
       }
-      if (j > ii) e.push_back(Entry{ii, j, 0, {z[0], z[1], z[2]}, k});
-      else e.push_back(Entry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
+      if (j > ii)
+        e.push_back(Entry{ii, j, 0, {z[0], z[1], z[2]}, k});
+      else
+        e.push_back(Entry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
     }
   if (self_image) *self_image = self;
   std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
@@ -303,7 +319,9 @@ Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
   });
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-  auto length = [](const Entry& x) { return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]); };
+  auto length = [](const Entry& x) {
+    return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]);
+  };
   // A group of equal (lo, hi) holds the entries of one pair's few periodic images: each forward
   // entry (rev 0) takes the reverse entry of the nearest vector when it is its mirror (within
   // 1e-9 |xi|); entries without a mirror are bonds of their own. Bonds of a pair shortest first
@@ -326,7 +344,10 @@ Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
       for (std::size_t r = q + nf; r < z; ++r) {
         double d = 0;
         for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(e[a].key[c] - e[r].key[c]));
-        if (!used[r - q - nf] && d <= dev) { dev = d; best = r; }
+        if (!used[r - q - nf] && d <= dev) {
+          dev = d;
+          best = r;
+        }
       }
       if (best < z) used[best - q - nf] = 1;
       pairs.push_back({len, e[a].k, best < z ? e[best].k : -1});

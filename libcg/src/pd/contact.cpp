@@ -19,8 +19,8 @@ bool bonded_pair(const Bonds& b, std::size_t i, std::size_t j) {
 }
 }  // namespace
 
-void ContactList::build(const double* x, const double* x0, std::size_t n, const Periodicity& per, double cutoff, double skin,
-                        const Bonds* bonded, double min_unbonded_r0) {
+void ContactList::build(const double* x, const double* x0, std::size_t n, const Periodicity& per, double cutoff,
+                        double skin, const Bonds* bonded, double min_unbonded_r0) {
   skin_ = skin;
   ++builds_;
   xbuild_.assign(x, x + 3 * n);
@@ -40,7 +40,10 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       mobile_[i] = ux * ux + uy * uy + uz * uz >= lim2 ? 1 : 0;
       searched += mobile_[i];
       if (mobile_[i])
-        for (std::size_t d = 0; d < 3; ++d) { mlo[d] = std::min(mlo[d], x[3 * i + d]); mhi[d] = std::max(mhi[d], x[3 * i + d]); }
+        for (std::size_t d = 0; d < 3; ++d) {
+          mlo[d] = std::min(mlo[d], x[3 * i + d]);
+          mhi[d] = std::max(mhi[d], x[3 * i + d]);
+        }
     }
   }
   if (searched == 0) return;
@@ -81,7 +84,8 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       hi[d] = -1e300;
       for (const std::int32_t c : cand_) {
         const double v = w[3 * static_cast<std::size_t>(c) + d];
-        lo[d] = std::min(lo[d], v); hi[d] = std::max(hi[d], v);
+        lo[d] = std::min(lo[d], v);
+        hi[d] = std::max(hi[d], v);
       }
     }
   }
@@ -127,7 +131,9 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       const auto i = static_cast<std::size_t>(cand_[k]);
       const auto q = static_cast<std::size_t>(head_[static_cast<std::size_t>(cell_[k])]++);
       items_[q] = cand_[k];
-      xs_[3 * q] = w[3 * i]; xs_[3 * q + 1] = w[3 * i + 1]; xs_[3 * q + 2] = w[3 * i + 2];
+      xs_[3 * q] = w[3 * i];
+      xs_[3 * q + 1] = w[3 * i + 1];
+      xs_[3 * q + 2] = w[3 * i + 2];
     }
     for (std::size_t c = ncell; c > 0; --c) head_[c] = head_[c - 1];
     head_[0] = 0;
@@ -144,8 +150,12 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
     for (std::size_t d = 0; d < 3; ++d) {
       ca[d] = c[d] - 1;
       cz[d] = c[d] + 1;
-      if (nc[d] == 1) ca[d] = cz[d] = 0;
-      else if (!per.p[d]) { ca[d] = std::max(ca[d], 0L); cz[d] = std::min(cz[d], nc[d] - 1); }
+      if (nc[d] == 1)
+        ca[d] = cz[d] = 0;
+      else if (!per.p[d]) {
+        ca[d] = std::max(ca[d], 0L);
+        cz[d] = std::min(cz[d], nc[d] - 1);
+      }
     }
     std::size_t cnt = 0;
     // Candidates of the items q0 .. q1-1 (cell order).
@@ -183,7 +193,7 @@ void ContactList::build(const double* x, const double* x0, std::size_t n, const 
       }
     for (std::size_t q = 0; q < cnt; ++q) {
       const auto j = static_cast<std::size_t>(row_[q]);
-      if (mobile_[j] && j < i) continue;                     // found from j
+      if (mobile_[j] && j < i) continue;                              // found from j
       if (bonded != nullptr && bonded_pair(*bonded, i, j)) continue;  // the bond loop's
       pairs_.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
     }
@@ -211,15 +221,17 @@ bool ContactList::stale(const double* x, std::size_t n) const {
   int bad = 0;
 #pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
   for (std::size_t i = 0; i < n; ++i) {
-    const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1], dz = x[3 * i + 2] - xbuild_[3 * i + 2];
+    const double dx = x[3 * i] - xbuild_[3 * i], dy = x[3 * i + 1] - xbuild_[3 * i + 1],
+                 dz = x[3 * i + 2] - xbuild_[3 * i + 2];
     bad |= dx * dx + dy * dy + dz * dz > lim ? 1 : 0;
   }
   return bad != 0;
 }
 
 namespace kernels {
-std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
-                     const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy) {
+std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag,
+                            const ContactParams& p, const double* x, const double* x0, const double* vol,
+                            const Periodicity& per, double* f, double* energy) {
   const double dmax = 1.35 * p.lc;
   double fx = 0, fy = 0, fz = 0, e = 0;
   std::size_t hits = 0;
@@ -239,16 +251,21 @@ std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t 
     const double dr = r - d;
     const double rk = (15.0 * p.c * vol[j]) * (dr / p.delta);
     const double fp = -(rk / r);
-    fx += dx * fp; fy += dy * fp; fz += dz * fp;
+    fx += dx * fp;
+    fy += dy * fp;
+    fz += dz * fp;
     e += 0.5 * 0.5 * rk * dr;
   }
-  f[3 * i] += fx; f[3 * i + 1] += fy; f[3 * i + 2] += fz;
+  f[3 * i] += fx;
+  f[3 * i + 1] += fy;
+  f[3 * i + 2] += fz;
   if (energy) energy[i] += e;
   return hits;
 }
 
-std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L, const ContactParams& p,
-                             const double* x, const double* vol, const Periodicity& per, double* F, double* E, std::size_t lo) {
+std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L,
+                             const ContactParams& p, const double* x, const double* vol, const Periodicity& per,
+                             double* F, double* E, std::size_t lo) {
   const double dmax = 1.35 * p.lc;
   const std::size_t ii = i - lo;
   std::size_t hits = 0;
@@ -265,15 +282,21 @@ std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const doubl
     const double dr = r - d;
     const double rki = (15.0 * p.c * vol[j]) * (dr / p.delta), rkj = (15.0 * p.c * vol[i]) * (dr / p.delta);
     const double fpi = -(rki / r), fpj = -(rkj / r);
-    fx += dx * fpi; fy += dy * fpi; fz += dz * fpi;
+    fx += dx * fpi;
+    fy += dy * fpi;
+    fz += dz * fpi;
     const std::size_t jj = j - lo;
-    F[4 * jj] -= dx * fpj; F[4 * jj + 1] -= dy * fpj; F[4 * jj + 2] -= dz * fpj;
+    F[4 * jj] -= dx * fpj;
+    F[4 * jj + 1] -= dy * fpj;
+    F[4 * jj + 2] -= dz * fpj;
     if (E) {
       e += 0.5 * 0.5 * rki * dr;
       E[jj] += 0.5 * 0.5 * rkj * dr;
     }
   }
-  F[4 * ii] += fx; F[4 * ii + 1] += fy; F[4 * ii + 2] += fz;
+  F[4 * ii] += fx;
+  F[4 * ii + 1] += fy;
+  F[4 * ii + 2] += fz;
   if (E) E[ii] += e;
   return hits;
 }

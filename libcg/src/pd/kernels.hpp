@@ -29,7 +29,7 @@ namespace cg::pd::kernels {
 struct Scratch {
   int threads = 0;
   std::size_t n = 0, nb = 0, max_row = 0;
-  std::vector<std::size_t> lo, hi;          // T+1 row starts; T window ends
+  std::vector<std::size_t> lo, hi;           // T+1 row starts; T window ends
   std::vector<std::vector<double>> F, S, E;  // per thread: 4 w (force, stretch minimum), w (LPS), w (w = hi - lo)
   std::vector<double> node_a, node_b;        // per node (LPS: theta/m and 1/m)
   std::vector<double> tmin;                  // per thread: minimum of s0_new over its nodes
@@ -43,9 +43,12 @@ struct Scratch {
   // (Re)plans the row split for T threads when the bonds or the thread count changed.
   void plan(const Bonds& b, std::size_t nodes, int T) {
     if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;
-    threads = T; n = nodes; nb = b.size();
+    threads = T;
+    n = nodes;
+    nb = b.size();
     max_row = 0;
-    for (std::size_t i = 0; i < nodes; ++i) max_row = std::max(max_row, static_cast<std::size_t>(b.offsets[i + 1] - b.offsets[i]));
+    for (std::size_t i = 0; i < nodes; ++i)
+      max_row = std::max(max_row, static_cast<std::size_t>(b.offsets[i + 1] - b.offsets[i]));
     lo.assign(static_cast<std::size_t>(T) + 1, nodes);
     hi.assign(static_cast<std::size_t>(T), 0);
     lo[0] = 0;
@@ -65,7 +68,8 @@ struct Scratch {
       const auto a = lo[static_cast<std::size_t>(t)], z = lo[static_cast<std::size_t>(t) + 1];
       std::size_t h = z;
       for (std::size_t i = a; i < z; ++i)
-        if (b.offsets[i + 1] > b.offsets[i]) h = std::max(h, static_cast<std::size_t>(b.partner[static_cast<std::size_t>(b.offsets[i + 1] - 1)]) + 1);
+        if (b.offsets[i + 1] > b.offsets[i])
+          h = std::max(h, static_cast<std::size_t>(b.partner[static_cast<std::size_t>(b.offsets[i + 1] - 1)]) + 1);
       hi[static_cast<std::size_t>(t)] = std::max(h, a);
     }
     F.resize(static_cast<std::size_t>(T));
@@ -85,28 +89,32 @@ struct Scratch {
 
 struct Table {
   void (*pmb)(double c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
-  void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
+  void (*pmb_per_bond)(const double* c, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&,
+                       Scratch&);
   void (*table)(const TableData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*lps)(const LpsData&, double delta, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   void (*tensor)(const TensorData&, const Failure&, Bonds&, const ForceInput&, ForceOutput&, Scratch&);
   // Contact forces (cg/pd/contact.hpp) over a full candidate list (each node gathers its row).
-  std::size_t (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x, const double* x0,
-                  const double* vol, std::size_t n, const Periodicity&, double* f, double* energy);
+  std::size_t (*contact)(const std::int64_t* off, const std::int32_t* partner, const ContactParams&, const double* x,
+                         const double* x0, const double* vol, std::size_t n, const Periodicity&, double* f,
+                         double* energy);
   const char* isa;
 };
 
 // Contact force (and energy when non-null) on node i from the candidates with flag[q] != 0,
 // evaluated and summed in candidate order (contact.cpp, no reassociation); returns how many
 // candidates are in contact.
-std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag, const ContactParams& p,
-                     const double* x, const double* x0, const double* vol, const Periodicity& per, double* f, double* energy);
+std::size_t contact_row_sum(std::size_t i, const std::int32_t* row, std::size_t L, const double* flag,
+                            const ContactParams& p, const double* x, const double* x0, const double* vol,
+                            const Periodicity& per, double* f, double* energy);
 
 // Contact forces of the pairs of one bond row (node i, partners row[0..L), reference lengths
 // |r0v[q]|): for each pair in contact (r < min(0.9 r0, 1.35 lc)) adds its force and energy
 // densities to both ends in window coordinates (F[4 (k - lo) + 0..2], E[k - lo]; E may be null);
 // a pair listed twice (several bonds) counts once. Returns the number of pairs in contact.
-std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L, const ContactParams& p,
-                             const double* x, const double* vol, const Periodicity& per, double* F, double* E, std::size_t lo);
+std::size_t contact_bond_row(std::size_t i, const std::int32_t* row, const double* r0v, std::size_t L,
+                             const ContactParams& p, const double* x, const double* vol, const Periodicity& per,
+                             double* F, double* E, std::size_t lo);
 
 const Table& generic();
 const Table& avx2();    // only call when the CPU has AVX2 and FMA

@@ -1,12 +1,12 @@
 // The bond loops compiled for avx2 x86-64 (see kernels.hpp).
 #pragma GCC optimize("no-math-errno", "no-trapping-math")
 #pragma GCC target("avx2,fma")
+#include <immintrin.h>
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <immintrin.h>
 #include <limits>
 
 #include <omp.h>
@@ -21,7 +21,13 @@ namespace avx2_isa {
 }  // namespace avx2_isa
 
 const Table& avx2() {
-  static const Table t{&avx2_isa::pmb_entry, &avx2_isa::pmb_per_bond_entry, &avx2_isa::table_entry, &avx2_isa::lps_entry, &avx2_isa::tensor_entry, &avx2_isa::contact_entry, "avx2"};
+  static const Table t{&avx2_isa::pmb_entry,
+                       &avx2_isa::pmb_per_bond_entry,
+                       &avx2_isa::table_entry,
+                       &avx2_isa::lps_entry,
+                       &avx2_isa::tensor_entry,
+                       &avx2_isa::contact_entry,
+                       "avx2"};
   return t;
 }
 

@@ -1,12 +1,12 @@
 // The bond loops compiled for AVX-512 (F, DQ, VL; 512-bit vectors) x86-64 (see kernels.hpp).
 #pragma GCC optimize("no-math-errno", "no-trapping-math")
 #pragma GCC target("avx2,fma,avx512f,avx512dq,avx512vl,avx512cd,avx512bw")
+#include <immintrin.h>
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <immintrin.h>
 #include <limits>
 
 #include <omp.h>
@@ -21,7 +21,13 @@ namespace avx512_isa {
 }  // namespace avx512_isa
 
 const Table& avx512() {
-  static const Table t{&avx512_isa::pmb_entry, &avx512_isa::pmb_per_bond_entry, &avx512_isa::table_entry, &avx512_isa::lps_entry, &avx512_isa::tensor_entry, &avx512_isa::contact_entry, "avx512"};
+  static const Table t{&avx512_isa::pmb_entry,
+                       &avx512_isa::pmb_per_bond_entry,
+                       &avx512_isa::table_entry,
+                       &avx512_isa::lps_entry,
+                       &avx512_isa::tensor_entry,
+                       &avx512_isa::contact_entry,
+                       "avx512"};
   return t;
 }
 

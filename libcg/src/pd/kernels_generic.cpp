@@ -1,11 +1,11 @@
 // The bond loops compiled for generic x86-64 (see kernels.hpp).
 #pragma GCC optimize("no-math-errno", "no-trapping-math")
+#include <immintrin.h>
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <immintrin.h>
 #include <limits>
 
 #include <omp.h>
@@ -19,7 +19,13 @@ namespace generic_isa {
 }  // namespace generic_isa
 
 const Table& generic() {
-  static const Table t{&generic_isa::pmb_entry, &generic_isa::pmb_per_bond_entry, &generic_isa::table_entry, &generic_isa::lps_entry, &generic_isa::tensor_entry, &generic_isa::contact_entry, "generic"};
+  static const Table t{&generic_isa::pmb_entry,
+                       &generic_isa::pmb_per_bond_entry,
+                       &generic_isa::table_entry,
+                       &generic_isa::lps_entry,
+                       &generic_isa::tensor_entry,
+                       &generic_isa::contact_entry,
+                       "generic"};
   return t;
 }
 
@@ -61,7 +67,8 @@ std::vector<std::string> kernel_isas() {
 
 void use_kernel_isa(const std::string& name) {
   const auto v = kernel_isas();
-  if (std::find(v.begin(), v.end(), name) == v.end()) throw UsageError("kernel instruction set '" + name + "' is not available on this CPU");
+  if (std::find(v.begin(), v.end(), name) == v.end())
+    throw UsageError("kernel instruction set '" + name + "' is not available on this CPU");
   kernels::g_table = name == "generic" ? &kernels::generic() : name == "avx2" ? &kernels::avx2() : &kernels::avx512();
 }
 

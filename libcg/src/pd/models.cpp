@@ -1,9 +1,9 @@
 // sqrt without errno so that the bond loops vectorize (std::sqrt of a negative never occurs here).
 #pragma GCC optimize("no-math-errno", "no-trapping-math")
 #include <algorithm>
+#include <array>
 #include <cfloat>
 #include <cmath>
-#include <array>
 #include <cstring>
 #include <sstream>
 #include <unordered_map>
@@ -12,8 +12,8 @@
 
 #include <omp.h>
 
-#include "cg/core/error.hpp"
 #include "cg/body/body_io.hpp"
+#include "cg/core/error.hpp"
 #include "cg/pd/model.hpp"
 #include "kernels.hpp"
 
@@ -24,8 +24,8 @@ constexpr double kPi = 3.141592653589793;
 constexpr double kNearZero = 2.2204e-16;
 
 // k_i = sum over the bonds of i of c_dir / r0 V_j beta (c_dir(k, d): d = 0 for i->j, 1 for j->i).
-void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta, const std::function<double(std::size_t, int)>& c,
-                          std::vector<double>& k) {
+void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta,
+                          const std::function<double(std::size_t, int)>& c, std::vector<double>& k) {
   k.assign(in.n, 0.0);
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(bonds.offsets[i]); q < static_cast<std::size_t>(bonds.offsets[i + 1]); ++q) {
@@ -51,7 +51,10 @@ void law_pair_forces(const Law& law, const Bonds& b, const ForceInput& in, doubl
       if (b.is_broken(q)) continue;
       const auto j = static_cast<std::size_t>(b.partner[q]);
       double d[3], z[3];
-      for (std::size_t c = 0; c < 3; ++c) { d[c] = in.x[3 * i + c] - in.x[3 * j + c]; z[c] = in.x0[3 * j + c] - in.x0[3 * i + c]; }
+      for (std::size_t c = 0; c < 3; ++c) {
+        d[c] = in.x[3 * i + c] - in.x[3 * j + c];
+        z[c] = in.x0[3 * j + c] - in.x0[3 * i + c];
+      }
       if (in.per.any) in.per.apply(d[0], d[1], d[2]);
       if (ref.any) ref.apply(z[0], z[1], z[2]);
       const double r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -92,12 +95,16 @@ class BondBasedModel : public Model {
 class Pmb final : public BondBasedModel {
  public:
   using BondBasedModel::BondBasedModel;
-  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override { kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_); }
+  void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
+    kernels::best().pmb(c_, delta_, fail_, b, in, out, sc_);
+  }
   void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override {
     law_pair_forces(kernels::PmbBond{c_}, b, in, delta_, ref, out);
   }
   bool bond_loop_contact() const override { return true; }
-  std::optional<LammpsPeri> lammps_peri() const override { return LammpsPeri{"peri/pmb", {c_, delta_, fail_.s00, fail_.alpha}}; }
+  std::optional<LammpsPeri> lammps_peri() const override {
+    return LammpsPeri{"peri/pmb", {c_, delta_, fail_.s00, fail_.alpha}};
+  }
 
  private:
   kernels::Scratch sc_;
@@ -108,7 +115,8 @@ class Pmb final : public BondBasedModel {
 class PmbPerBond final : public BondBasedModel {
  public:
   PmbPerBond(double delta, Failure f, const Body& body) : BondBasedModel("pmb_bond", delta, f, 0) {
-    if (!body.has_bonds()) throw UsageError("model pmb_bond: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
+    if (!body.has_bonds())
+      throw UsageError("model pmb_bond: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
     for (std::size_t k = 0; k < body.nbonds(); ++k) c_ = std::max(c_, central(body, k));
   }
   void setup(const Bonds& b, const ForceInput&, const Body& body) override {
@@ -137,8 +145,9 @@ class PmbPerBond final : public BondBasedModel {
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
     ForceInput full = in;
     full.half_lc = 0;
-    stiffness_bond_based(b, full, std::numeric_limits<double>::infinity(),
-                         [&](std::size_t q, int d) { return cdir_[2 * q + static_cast<std::size_t>(d)]; }, k);
+    stiffness_bond_based(
+        b, full, std::numeric_limits<double>::infinity(),
+        [&](std::size_t q, int d) { return cdir_[2 * q + static_cast<std::size_t>(d)]; }, k);
   }
   static double central(const Body& body, std::size_t k) {
     const Eigen::Vector3d z(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]);
@@ -157,9 +166,11 @@ class TableModel final : public BondBasedModel {
       : BondBasedModel("table", delta, fail, 0), s_(std::move(s)), f_(std::move(f)) {
     if (s_.empty() || s_.size() != f_.size()) throw Error("model table: needs at least one (stretch, force) table");
     for (std::size_t q = 0; q < s_.size(); ++q) {
-      if (s_[q].size() < 2 || s_[q].size() != f_[q].size()) throw Error("model table: family " + std::to_string(q) + ": needs >= 2 samples of stretch and force");
+      if (s_[q].size() < 2 || s_[q].size() != f_[q].size())
+        throw Error("model table: family " + std::to_string(q) + ": needs >= 2 samples of stretch and force");
       for (std::size_t k = 1; k < s_[q].size(); ++k)
-        if (!(s_[q][k] > s_[q][k - 1])) throw Error("model table: family " + std::to_string(q) + ": stretch must increase");
+        if (!(s_[q][k] > s_[q][k - 1]))
+          throw Error("model table: family " + std::to_string(q) + ": stretch must increase");
       // cumulative integral from s = 0 (w(0) = 0): integrate the piecewise-linear f.
       std::vector<double> w(s_[q].size(), 0.0);
       auto F = [&](double x) {  // integral from s[0] to x
@@ -173,9 +184,11 @@ class TableModel final : public BondBasedModel {
         return acc;
       };
       // energy(x) = ww[q] + ... with ww at sample points measured from s = 0
-      const std::size_t q0 = std::clamp<std::size_t>(
-                                 static_cast<std::size_t>(std::upper_bound(s_[q].begin(), s_[q].end(), 0.0) - s_[q].begin()), 1,
-                                 s_[q].size() - 1) - 1;
+      const std::size_t q0 =
+          std::clamp<std::size_t>(
+              static_cast<std::size_t>(std::upper_bound(s_[q].begin(), s_[q].end(), 0.0) - s_[q].begin()), 1,
+              s_[q].size() - 1) -
+          1;
       const double h0 = 0.0 - s_[q][q0];
       const double sl0 = (f_[q][q0 + 1] - f_[q][q0]) / (s_[q][q0 + 1] - s_[q][q0]);
       const double at0 = F(s_[q][q0]) + f_[q][q0] * h0 + 0.5 * sl0 * h0 * h0;
@@ -196,7 +209,8 @@ class TableModel final : public BondBasedModel {
     if (b.origin.size() != 2 * b.size()) throw Error("model table: the bonds were not taken from the body");
     family_.resize(2 * b.size());
     for (std::size_t q = 0; q < 2 * b.size(); ++q) {
-      if (b.origin[q] < 0) throw Error("model table: the body's bond lists are not symmetric (a bond entry has no mirror)");
+      if (b.origin[q] < 0)
+        throw Error("model table: the body's bond lists are not symmetric (a bond entry has no mirror)");
       family_[q] = entry_family_[static_cast<std::size_t>(b.origin[q])];
     }
     entry_family_.clear();
@@ -226,7 +240,8 @@ class LinearTensor final : public Model {
  public:
   LinearTensor(Failure f, const Body& body) : fail_(f) {
     if (!body.has_bonds() || body.nbonds() == 0)
-      throw UsageError("model linear_tensor: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
+      throw UsageError(
+          "model linear_tensor: the body has no bonds (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
     for (std::size_t k = 0; k < body.nbonds(); ++k) {
       const Eigen::Vector3d z(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]);
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&body.C[9 * k]);
@@ -298,15 +313,23 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
         for (int col = 0; col < 3; ++col) C[r][col] += 0.25 * (Ce[3 * r + col] + Ce[3 * col + r]);
     }
     for (std::size_t d = 0; d < 3; ++d) {
-      t[d] = fw >= 0 ? body.zeta[3 * static_cast<std::size_t>(fw) + d] : -body.zeta[3 * static_cast<std::size_t>(rv) + d];
+      t[d] =
+          fw >= 0 ? body.zeta[3 * static_cast<std::size_t>(fw) + d] : -body.zeta[3 * static_cast<std::size_t>(rv) + d];
       t[3 + d] = 0.5 * ((fw >= 0 ? body.f0[3 * static_cast<std::size_t>(fw) + d] : 0.0) -
                         (rv >= 0 ? body.f0[3 * static_cast<std::size_t>(rv) + d] : 0.0));
     }
-    t[6] = C[0][0]; t[7] = C[1][1]; t[8] = C[2][2]; t[9] = C[0][1]; t[10] = C[0][2]; t[11] = C[1][2];
+    t[6] = C[0][0];
+    t[7] = C[1][1];
+    t[8] = C[2][2];
+    t[9] = C[0][1];
+    t[10] = C[0][2];
+    t[11] = C[1][2];
   }
   // Quanta: kClassTolerance of the largest |xi|, |f0| and |C| component.
   double scale[3] = {0, 0, 0};
-  for (std::size_t k = 0; k < data.size(); ++k) scale[std::min<std::size_t>(k % S / 3, 2)] = std::max(scale[std::min<std::size_t>(k % S / 3, 2)], std::abs(data[k]));
+  for (std::size_t k = 0; k < data.size(); ++k)
+    scale[std::min<std::size_t>(k % S / 3, 2)] =
+        std::max(scale[std::min<std::size_t>(k % S / 3, 2)], std::abs(data[k]));
   double quantum[S];
   for (std::size_t k = 0; k < S; ++k) {
     const double sc = scale[std::min<std::size_t>(k / 3, 2)];
@@ -326,7 +349,9 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
     std::array<std::int64_t, S> key{};
     for (std::size_t k = 0; k < S; ++k) key[k] = std::llround(data[S * q + k] / quantum[k]);
     const auto [it, fresh] = index.try_emplace(key, static_cast<std::int32_t>(index.size()));
-    if (fresh) rows.insert(rows.end(), data.begin() + static_cast<std::ptrdiff_t>(S * q), data.begin() + static_cast<std::ptrdiff_t>(S * (q + 1)));
+    if (fresh)
+      rows.insert(rows.end(), data.begin() + static_cast<std::ptrdiff_t>(S * q),
+                  data.begin() + static_cast<std::ptrdiff_t>(S * (q + 1)));
     cls_[q] = it->second;
   }
   // Column-major for the kernels (laws/tensor.hpp).
@@ -369,7 +394,8 @@ void LinearTensor::pair_forces(const Bonds& b, const ForceInput& in, const Perio
         if (in.per.p[k]) dk -= in.per.len[k] * std::nearbyint((dk - z[k]) / in.per.len[k]);
         e[k] = dk - z[k];
       }
-      const double g[3] = {t(3) + t(6) * e[0] + t(9) * e[1] + t(10) * e[2], t(4) + t(9) * e[0] + t(7) * e[1] + t(11) * e[2],
+      const double g[3] = {t(3) + t(6) * e[0] + t(9) * e[1] + t(10) * e[2],
+                           t(4) + t(9) * e[0] + t(7) * e[1] + t(11) * e[2],
                            t(5) + t(10) * e[0] + t(11) * e[1] + t(8) * e[2]};
       out.add(i, j, g, z);
     }
@@ -421,7 +447,8 @@ class LinearPmb final : public BondBasedModel {
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
     const bool en = out.energy != nullptr;
     for (std::size_t i = 0; i < in.n; ++i) {
-      for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+      for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]);
+           ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         const double dx = xi_[3 * k], dy = xi_[3 * k + 1], dz = xi_[3 * k + 2];
@@ -434,13 +461,20 @@ class LinearPmb final : public BondBasedModel {
         const double s = du / (r0 * r0);  // linearized stretch
         const double g = -(c_ * s * beta) / r0;
         const double fi = g * in.vol[j], fj = g * in.vol[i];
-        out.f[3 * i] += dx * fi; out.f[3 * i + 1] += dy * fi; out.f[3 * i + 2] += dz * fi;
-        out.f[3 * j] -= dx * fj; out.f[3 * j + 1] -= dy * fj; out.f[3 * j + 2] -= dz * fj;
+        out.f[3 * i] += dx * fi;
+        out.f[3 * i + 1] += dy * fi;
+        out.f[3 * i + 2] += dz * fi;
+        out.f[3 * j] -= dx * fj;
+        out.f[3 * j + 1] -= dy * fj;
+        out.f[3 * j + 2] -= dz * fj;
         const double vv = in.vol[i] * fi;  // = 0.5 (V_i fi + V_j fj), the two directed terms
         // virial sum F_i (x) y with y the current bond vector: the strain derivative of the energy
         const double yx = cur[0], yy = cur[1], yz = cur[2];
-        out.virial[0] += vv * dx * yx; out.virial[1] += vv * dy * yy; out.virial[2] += vv * dz * yz;
-        out.virial[3] += 0.5 * vv * (dx * yy + dy * yx); out.virial[4] += 0.5 * vv * (dx * yz + dz * yx);
+        out.virial[0] += vv * dx * yx;
+        out.virial[1] += vv * dy * yy;
+        out.virial[2] += vv * dz * yz;
+        out.virial[3] += 0.5 * vv * (dx * yy + dy * yx);
+        out.virial[4] += 0.5 * vv * (dx * yz + dz * yx);
         out.virial[5] += 0.5 * vv * (dy * yz + dz * yy);
         if (en) {
           const double w = 0.5 * 0.5 * c_ * s * s * r0 * beta;
@@ -454,12 +488,16 @@ class LinearPmb final : public BondBasedModel {
   // The same bond terms: on i, (c s beta / r0) xi per unit V_i V_j, xi = x0_j - x0_i.
   void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity&, PairForces& out) const override {
     for (std::size_t i = 0; i < in.n; ++i)
-      for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
+      for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]);
+           ++k) {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         double z[3], y[3], du = 0;
         current(in, i, j, k, y);
-        for (std::size_t c = 0; c < 3; ++c) { z[c] = -xi_[3 * k + c]; y[c] = -y[c]; }
+        for (std::size_t c = 0; c < 3; ++c) {
+          z[c] = -xi_[3 * k + c];
+          y[c] = -y[c];
+        }
         for (std::size_t c = 0; c < 3; ++c) du += (y[c] - z[c]) * z[c];  // (u_j - u_i).xi, as compute()
         const double r0 = bonds.length(k);
         const double s = du / (r0 * r0);
@@ -472,7 +510,8 @@ class LinearPmb final : public BondBasedModel {
  private:
   // x_i - x_j + n L, the current vector of bond k (i -> j reversed: from j to i).
   void current(const ForceInput& in, std::size_t i, std::size_t j, std::size_t k, double* cur) const {
-    for (std::size_t c = 0; c < 3; ++c) cur[c] = in.x[3 * i + c] - in.x[3 * j + c] + (in.per.p[c] ? image_[3 * k + c] * in.per.len[c] : 0.0);
+    for (std::size_t c = 0; c < 3; ++c)
+      cur[c] = in.x[3 * i + c] - in.x[3 * j + c] + (in.per.p[c] ? image_[3 * k + c] * in.per.len[c] : 0.0);
   }
   std::vector<double> xi_;     // 3 per bond: x0_i - x0_j + n L0
   std::vector<double> image_;  // 3 per bond: n
@@ -484,13 +523,15 @@ class Lps final : public Model {
       : K_(K), G_(G), delta_(delta), fail_(f), inverse_(inverse) {}
   std::string name() const override { return "lps"; }
   double horizon() const override { return delta_; }
-  double contact_micromodulus() const override { return (18.0 * K_) / (3.141592653589793 * (delta_ * delta_) * (delta_ * delta_)); }
+  double contact_micromodulus() const override {
+    return (18.0 * K_) / (3.141592653589793 * (delta_ * delta_) * (delta_ * delta_));
+  }
   const Failure& failure() const override { return fail_; }
   std::string describe() const override {
     std::ostringstream s;
     s.precision(17);
-    s << "model=lps K=" << K_ << " G=" << G_ << " horizon=" << delta_ << " s00=" << fail_.s00 << " alpha=" << fail_.alpha
-      << " influence=" << (inverse_ ? "inverse" : "one");
+    s << "model=lps K=" << K_ << " G=" << G_ << " horizon=" << delta_ << " s00=" << fail_.s00
+      << " alpha=" << fail_.alpha << " influence=" << (inverse_ ? "inverse" : "one");
     return s.str();
   }
   double influence(double r0) const { return inverse_ ? 1.0 / r0 : 1.0; }
@@ -515,7 +556,8 @@ class Lps final : public Model {
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
     // Equivalent bond stiffness of LPS: C ~ (18 K_eff / (pi delta^4)) / |xi| with K_eff = K + 4G/3.
     const double c = 18.0 * (K_ + 4.0 * G_ / 3.0) / (kPi * std::pow(delta_, 4));
-    stiffness_bond_based(b, in, delta_, [&](std::size_t, int) { return c; }, k);
+    stiffness_bond_based(
+        b, in, delta_, [&](std::size_t, int) { return c; }, k);
   }
   void compute(Bonds& b, const ForceInput& in, ForceOutput& out) override {
     if (m_.size() != in.n) weighted_volumes(b, in);
@@ -547,8 +589,10 @@ class Lps final : public Model {
       tm[i] = th[i] * im[i];
     }
     const double a1 = 3.0 * K_ - 5.0 * G_, g15 = 15.0 * G_;
-    if (inverse_) law_pair_forces(kernels::LpsBond<true>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
-    else law_pair_forces(kernels::LpsBond<false>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
+    if (inverse_)
+      law_pair_forces(kernels::LpsBond<true>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
+    else
+      law_pair_forces(kernels::LpsBond<false>{a1, g15, tm.data(), im.data(), th.data()}, b, in, delta_, ref, out);
   }
 
  private:
@@ -582,7 +626,8 @@ Failure read_bond_failure(const Config& cfg, const std::string& t) {
 double read_horizon(const Config& cfg, const std::string& t, const Body& b) {
   const double delta = cfg.get_double(t + ".horizon", Range::positive());
   if (delta < b.spacing() * (1 - 1e-12))
-    cfg.fail(t + ".horizon", "horizon " + std::to_string(delta) + " is below the lattice spacing " + std::to_string(b.spacing()));
+    cfg.fail(t + ".horizon",
+             "horizon " + std::to_string(delta) + " is below the lattice spacing " + std::to_string(b.spacing()));
   return delta;
 }
 
@@ -590,7 +635,8 @@ double read_horizon(const Config& cfg, const std::string& t, const Body& b) {
 
 void Model::node_stiffness(const Bonds& bonds, const ForceInput& in, std::vector<double>& k) const {
   const double c = contact_micromodulus();
-  stiffness_bond_based(bonds, in, horizon(), [&](std::size_t, int) { return c; }, k);
+  stiffness_bond_based(
+      bonds, in, horizon(), [&](std::size_t, int) { return c; }, k);
 }
 
 double critical_stretch_from_fracture_energy(double G0, double K, double delta) {
@@ -604,13 +650,16 @@ std::unique_ptr<Model> make_linear_pmb(double c, double delta) { return std::mak
 std::unique_ptr<Model> make_lps(double K, double G, double delta, Failure fail, bool inverse) {
   return std::make_unique<Lps>(K, G, delta, fail, inverse);
 }
-std::unique_ptr<Model> make_table(std::vector<std::vector<double>> s, std::vector<std::vector<double>> f, double delta, Failure fail) {
+std::unique_ptr<Model> make_table(std::vector<std::vector<double>> s, std::vector<std::vector<double>> f, double delta,
+                                  Failure fail) {
   return std::make_unique<TableModel>(std::move(s), std::move(f), delta, fail);
 }
 std::unique_ptr<Model> make_pmb_per_bond(double delta, Failure fail, const Body& body) {
   return std::make_unique<PmbPerBond>(delta, fail, body);
 }
-std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body) { return std::make_unique<LinearTensor>(fail, body); }
+std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body) {
+  return std::make_unique<LinearTensor>(fail, body);
+}
 
 const std::vector<ModelInfo>& model_registry() {
   static const std::vector<ModelInfo> reg = {
@@ -625,7 +674,9 @@ const std::vector<ModelInfo>& model_registry() {
          const double delta = read_horizon(c, t, b);
          return make_linear_pmb(c.get_double(t + ".c", Range::positive()), delta);
        }},
-      {"table", "bond-based with tabulated force vs stretch (inline table or per-family tables of body.h5): horizon, stretch, force",
+      {"table",
+       "bond-based with tabulated force vs stretch (inline table or per-family tables of body.h5): horizon, stretch, "
+       "force",
        [](const Config& c, const std::string& t, const Body& b) {
          const double delta = read_horizon(c, t, b);
          std::vector<std::vector<double>> s, f;
@@ -637,9 +688,12 @@ const std::vector<ModelInfo>& model_registry() {
          }
          const body::BondTables tab = b.has_bonds() ? body::bond_force_tables(b) : body::BondTables{};
          if (tab.family.empty())
-           c.fail(t + ".stretch", "missing (and the body has no force tables: only T = 0 pair bodies whose bonds carry their family bond have them)");
+           c.fail(t + ".stretch",
+                  "missing (and the body has no force tables: only T = 0 pair bodies whose bonds carry their family "
+                  "bond have them)");
          for (std::size_t k = 0; k < tab.tables; ++k) {
-           const auto a = static_cast<std::ptrdiff_t>(k * tab.samples), z = static_cast<std::ptrdiff_t>((k + 1) * tab.samples);
+           const auto a = static_cast<std::ptrdiff_t>(k * tab.samples),
+                      z = static_cast<std::ptrdiff_t>((k + 1) * tab.samples);
            s.emplace_back(tab.stretch.begin() + a, tab.stretch.begin() + z);
            f.emplace_back(tab.force.begin() + a, tab.force.begin() + z);
          }
@@ -647,18 +701,21 @@ const std::vector<ModelInfo>& model_registry() {
          m->use_body_tables(tab.family);
          return std::unique_ptr<Model>(std::move(m));
        }},
-      {"linear_tensor", "the body's linearized bonds (body.h5 micromodulus tensor C and reference force f0, "
-                        "f = f0 + C eta), the default for a body with bonds: s00, alpha",
+      {"linear_tensor",
+       "the body's linearized bonds (body.h5 micromodulus tensor C and reference force f0, "
+       "f = f0 + C eta), the default for a body with bonds: s00, alpha",
        [](const Config& c, const std::string& t, const Body& b) {
          return make_linear_tensor(read_bond_failure(c, t), b);
        }},
-      {"statistical", "the body's nonlinear family bonds (thermally averaged pair micropotentials Phi_b, W = sum P psi; "
-                      "pair bodies at any T): quadrature (Gauss-Hermite points per direction, 5 as cg-body)",
+      {"statistical",
+       "the body's nonlinear family bonds (thermally averaged pair micropotentials Phi_b, W = sum P psi; "
+       "pair bodies at any T): quadrature (Gauss-Hermite points per direction, 5 as cg-body)",
        [](const Config& c, const std::string& t, const Body& b) {
          return make_statistical(b, static_cast<int>(c.get_int(t + ".quadrature", 5, Range::between(1, 40))));
        }},
-      {"pmb_bond", "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
-                   "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
+      {"pmb_bond",
+       "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
+       "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
        [](const Config& c, const std::string& t, const Body& b) {
          double delta = 0;
          for (std::size_t k = 0; k < b.nbonds(); ++k)
@@ -682,7 +739,8 @@ std::unique_ptr<Model> make_model(const Config& cfg, const std::string& t, const
   std::vector<std::string> names;
   for (const auto& m : model_registry()) names.push_back(m.name);
   // A body with its own bonds runs them as they are (linear_tensor) unless a model is named.
-  const std::string name = body.has_bonds() ? cfg.get_choice(t + ".name", names, "linear_tensor") : cfg.get_choice(t + ".name", names);
+  const std::string name =
+      body.has_bonds() ? cfg.get_choice(t + ".name", names, "linear_tensor") : cfg.get_choice(t + ".name", names);
   for (const auto& m : model_registry())
     if (m.name == name) return m.make(cfg, t, body);
   cfg.fail(t + ".name", "unknown model");

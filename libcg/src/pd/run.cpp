@@ -2,18 +2,18 @@
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <map>
 #include <numeric>
 #include <sstream>
 
+#include "cg/body/body_io.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
-#include "cg/body/body_io.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
 #include "cg/io/provenance.hpp"
@@ -41,7 +41,9 @@ void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
     if (cfg.has("stress_field")) cfg.fail("stress_field", "needs output.stress_field (the file to write)");
     return;
   }
-  if (body.dimension != 3) cfg.fail("output.stress_field", "the stress field needs a 3D body (this one is " + std::to_string(body.dimension) + "D)");
+  if (body.dimension != 3)
+    cfg.fail("output.stress_field",
+             "the stress field needs a 3D body (this one is " + std::to_string(body.dimension) + "D)");
   if (body.box.triclinic()) cfg.fail("output.stress_field", "the stress field needs an orthogonal box");
   StressGrid& g = plan.stress_grid;
   g.box = body.box;
@@ -54,7 +56,8 @@ void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
     for (std::size_t d = 0; d < 3; ++d) g.shape[d] = std::max(1, static_cast<int>(std::lround(g.box.len[d] / lc)));
   }
   plan.stress_grid_normalize = cfg.get_choice("stress_field.normalize", {"grid", "analytic"}, "grid") == "grid";
-  plan.stress_kernel = std::make_unique<density::Kernel>(density::Kernel::from_config(cfg, "stress_field.kernel.", g.box.len, lc));
+  plan.stress_kernel =
+      std::make_unique<density::Kernel>(density::Kernel::from_config(cfg, "stress_field.kernel.", g.box.len, lc));
   plan.stress_kernel->check_fits(g.box.h(), g.box.periodic, "stress_field.kernel");
 }
 
@@ -124,8 +127,10 @@ RunPlan plan_from_config(const Config& cfg) {
       body::validate(body, file);
     } else {
       body = body::read_body(file);
-      if (cfg.has("body.lattice_spacing")) body.lattice_spacing = cfg.get_double("body.lattice_spacing", Range::positive());
-      if (body.units != units) cfg.fail("units", "the body is in '" + body.units + "' units, the run in '" + units + "'");
+      if (cfg.has("body.lattice_spacing"))
+        body.lattice_spacing = cfg.get_double("body.lattice_spacing", Range::positive());
+      if (body.units != units)
+        cfg.fail("units", "the body is in '" + body.units + "' units, the run in '" + units + "'");
     }
   }
   complete_for_engine(body);
@@ -167,7 +172,8 @@ RunPlan plan_from_config(const Config& cfg) {
   if (cfg.has("indenter")) {
     o.indenter.enabled = true;
     o.indenter.center = vec3(cfg, "indenter.center");
-    o.indenter.velocity = cfg.has("indenter.velocity") ? vec3(cfg, "indenter.velocity") : std::array<double, 3>{0, 0, 0};
+    o.indenter.velocity =
+        cfg.has("indenter.velocity") ? vec3(cfg, "indenter.velocity") : std::array<double, 3>{0, 0, 0};
     o.indenter.radius = cfg.get_double("indenter.radius", Range::positive());
     o.indenter.k = cfg.get_double("indenter.k", Range::positive());
   }
@@ -193,7 +199,8 @@ RunPlan plan_from_config(const Config& cfg) {
     bc.lo = vec3(cfg, t + ".lo");
     bc.hi = vec3(cfg, t + ".hi");
     if (bc.kind != BoundaryCondition::Kind::fixed) bc.value = vec3(cfg, t + ".value");
-    if (bc.kind == BoundaryCondition::Kind::displacement) bc.ramp = cfg.get_double(t + ".ramp", 0.0, Range::at_least(0.0));
+    if (bc.kind == BoundaryCondition::Kind::displacement)
+      bc.ramp = cfg.get_double(t + ".ramp", 0.0, Range::at_least(0.0));
     o.boundaries.push_back(bc);
   }
   plan.thermo_path = cfg.get_string("output.thermo", "");
@@ -256,7 +263,8 @@ std::vector<double> sym_fields(const std::vector<double>& p9) {
   return s;
 }
 
-void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const std::filesystem::path& path, const io::Provenance& prov) {
+void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const std::filesystem::path& path,
+                        const io::Provenance& prov) {
   const Simulation& sim = *plan.sim;
   const UnitSystem& u = sim.units();
   const StressGrid& g = plan.stress_grid;
@@ -270,21 +278,26 @@ void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const 
   par.write_string("kernel", plan.stress_kernel->describe());
   par.write_string("normalization", plan.stress_grid_normalize ? "grid" : "analytic");
   par.write_string("potential", sim.model().describe());
-  par.write_string("field", "peridynamic stress nu (Lehoucq-Silling force flux) of the model's bond forces, reference configuration");
+  par.write_string(
+      "field",
+      "peridynamic stress nu (Lehoucq-Silling force flux) of the model's bond forces, reference configuration");
   par.write_scalar<std::int64_t>("dimension", sim.body().dimension);
   const auto bx = root.create("box");
-  bx.write("edges", std::vector<double>{g.box.len[0], 0, 0, 0, g.box.len[1], 0, 0, 0, g.box.len[2]}, {3, 3}, u.unit(Dim::length));
+  bx.write("edges", std::vector<double>{g.box.len[0], 0, 0, 0, g.box.len[1], 0, 0, 0, g.box.len[2]}, {3, 3},
+           u.unit(Dim::length));
   bx.write("offset", std::vector<double>(g.box.lo.begin(), g.box.lo.end()), {3}, u.unit(Dim::length));
   bx.write("periodic", std::vector<std::uint8_t>{g.box.periodic[0], g.box.periodic[1], g.box.periodic[2]}, {3});
   const auto gr = root.create("grid");
   gr.write("shape", std::vector<std::int32_t>{g.shape[0], g.shape[1], g.shape[2]}, {3});
-  gr.set_attr("layout", std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
+  gr.set_attr("layout",
+              std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
   std::vector<double> pts(3 * g.size());
   for (std::size_t q = 0; q < g.size(); ++q) {
     const auto x = g.point(q);
     std::copy(x.begin(), x.end(), pts.begin() + static_cast<std::ptrdiff_t>(3 * q));
   }
-  const std::vector<hsize_t> lead{static_cast<hsize_t>(g.shape[0]), static_cast<hsize_t>(g.shape[1]), static_cast<hsize_t>(g.shape[2])};
+  const std::vector<hsize_t> lead{static_cast<hsize_t>(g.shape[0]), static_cast<hsize_t>(g.shape[1]),
+                                  static_cast<hsize_t>(g.shape[2])};
   auto dims = [&](hsize_t c, bool frames) {
     std::vector<hsize_t> d = lead;
     if (frames) d.insert(d.begin(), static_cast<hsize_t>(fr.piola.size()));
@@ -320,7 +333,8 @@ void solve_static(RunPlan& plan, const Row& row, const FrameFn& frame) {
   msg << "cg-pd: static (FIRE): " << r.iterations << " iterations, largest free-node force density " << r.max_force
       << " (tolerance " << r.tolerance << ")";
   if (!r.converged)
-    throw Error(msg.str() + ": not converged within static.max_iterations = " + std::to_string(plan.static_options.max_iterations));
+    throw Error(msg.str() +
+                ": not converged within static.max_iterations = " + std::to_string(plan.static_options.max_iterations));
   info(msg.str());
   const ThermoRow t = sim.thermo();
   if (!std::isfinite(t.total)) throw Error("static: the energy at the minimum is not finite");
@@ -333,7 +347,8 @@ std::vector<double> ordered_node_stress(const Simulation& sim, const std::vector
   const std::vector<double> s = sim.node_stress();
   std::vector<double> o(9 * order.size());
   for (std::size_t k = 0; k < order.size(); ++k)
-    std::copy(s.begin() + static_cast<std::ptrdiff_t>(9 * order[k]), s.begin() + static_cast<std::ptrdiff_t>(9 * order[k] + 9),
+    std::copy(s.begin() + static_cast<std::ptrdiff_t>(9 * order[k]),
+              s.begin() + static_cast<std::ptrdiff_t>(9 * order[k] + 9),
               o.begin() + static_cast<std::ptrdiff_t>(9 * k));
   return o;
 }
@@ -350,7 +365,8 @@ std::vector<std::size_t> output_order(const Body& b) {
   return order;
 }
 
-TrajectoryMeta trajectory_meta(const Simulation& sim, const io::Provenance& prov, const std::vector<std::size_t>& order) {
+TrajectoryMeta trajectory_meta(const Simulation& sim, const io::Provenance& prov,
+                               const std::vector<std::size_t>& order) {
   const Body& b = sim.body();
   TrajectoryMeta meta;
   meta.units = b.units;
@@ -384,17 +400,19 @@ class ThermoCsv {
     out_ = std::make_unique<io::AtomicOutput>(path);
     csv_.open(out_->temp_path());
     csv_ << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
-            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,lammps_ke,barostat_energy";
+            "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,"
+            "lammps_ke,barostat_energy";
     for (const auto& bc : opt.boundaries) csv_ << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
     csv_ << '\n';
     csv_.precision(17);
   }
   void row(const ThermoRow& t) {
     if (!csv_.is_open()) return;
-    csv_ << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature << ','
-         << t.pressure;
+    csv_ << t.step << ',' << t.time << ',' << t.kinetic << ',' << t.potential << ',' << t.total << ',' << t.temperature
+         << ',' << t.pressure;
     for (double s : t.stress) csv_ << ',' << s;
-    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ',' << t.barostat_energy;
+    csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ','
+         << t.barostat_energy;
     for (const auto& g : t.group_force) csv_ << ',' << g[0] << ',' << g[1] << ',' << g[2];
     csv_ << '\n';
   }
@@ -440,7 +458,10 @@ Frame node_frame(const Simulation& sim, const std::vector<std::size_t>& order) {
   for (std::size_t c = 0; c < 3; ++c) {
     if (f.box.periodic[c]) continue;
     double lo = 1e300, hi = -1e300;
-    for (std::size_t k = 0; k < n; ++k) { lo = std::min(lo, f.x[3 * k + c]); hi = std::max(hi, f.x[3 * k + c]); }
+    for (std::size_t k = 0; k < n; ++k) {
+      lo = std::min(lo, f.x[3 * k + c]);
+      hi = std::max(hi, f.x[3 * k + c]);
+    }
     f.box.lo[c] = lo;
     f.box.len[c] = std::max(hi - lo, sim.body().lattice_spacing);
   }
@@ -484,11 +505,13 @@ void report_performance(const RunPlan& plan, double seconds, double cpu_seconds)
   const double bond_bytes = static_cast<double>(sim.bonds().bytes() + sim.model().bytes());
   std::ostringstream msg;
   msg.precision(4);
-  msg << plan.steps << " steps in " << seconds << " s (time stepping only; CPU time of all threads over the loop, output included, "
-      << cpu_seconds << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
+  msg << plan.steps << " steps in " << seconds
+      << " s (time stepping only; CPU time of all threads over the loop, output included, " << cpu_seconds
+      << " s): " << (seconds > 0 ? nnz * static_cast<double>(plan.steps) / seconds : 0.0)
       << " directed-bond updates/s; " << n << " nodes, " << nnz << " directed bonds, " << bond_bytes / nnz
-      << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n) << " bytes per node; " << sim.bonds().size()
-      << " bonds stored once, " << bond_bytes / static_cast<double>(sim.bonds().size())
+      << " bytes per directed bond, " << static_cast<double>(sim.node_bytes()) / static_cast<double>(n)
+      << " bytes per node; " << sim.bonds().size() << " bonds stored once, "
+      << bond_bytes / static_cast<double>(sim.bonds().size())
       << " bytes per bond (model data included); contact list built " << sim.contacts().builds() << " times";
   info(msg.str());
 }
@@ -517,11 +540,13 @@ void run_dynamics(const RunPlan& plan, ThermoCsv& csv, const FrameWriter& frame)
     const bool dump = last || (plan.dump_every > 0 && sim.step_count() % plan.dump_every == 0);
     if (th || dump) {
       const ThermoRow t = sim.thermo();
-      if (!std::isfinite(t.total)) throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
+      if (!std::isfinite(t.total))
+        throw Error("step " + std::to_string(sim.step_count()) + ": the energy is not finite (time step too large?)");
       if (th) csv.row(t);
       if (dump) frame(t);
     }
-    if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 && !last)
+    if (!plan.checkpoint_path.empty() && plan.checkpoint_every > 0 && sim.step_count() % plan.checkpoint_every == 0 &&
+        !last)
       write_checkpoint_now(plan);
   }
   const double cpu_seconds = static_cast<double>(std::clock() - c_loop) / CLOCKS_PER_SEC;
@@ -557,8 +582,11 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
     const ThermoRow t0 = sim.thermo();
     csv.row(t0);
     frame(t0);
-    if (plan.static_solve) solve_static(plan, [&](const ThermoRow& t) { csv.row(t); }, frame);
-    else run_dynamics(plan, csv, frame);
+    if (plan.static_solve)
+      solve_static(
+          plan, [&](const ThermoRow& t) { csv.row(t); }, frame);
+    else
+      run_dynamics(plan, csv, frame);
     w.finish(prov);
   }
   if (field_out) write_stress_field(plan, field_frames, field_out->temp_path(), prov);
@@ -585,23 +613,31 @@ void write_lammps_data(const Simulation& sim, const std::filesystem::path& path)
   for (std::size_t d = 0; d < 3; ++d) {
     double lo = bx.lo[d], hi = bx.lo[d] + bx.len[d];
     if (!bx.periodic[d]) {
-      lo = 1e300; hi = -1e300;
-      for (std::size_t i = 0; i < n; ++i) { lo = std::min(lo, b.x[3 * i + d]); hi = std::max(hi, b.x[3 * i + d]); }
-      lo -= b.lattice_spacing; hi += b.lattice_spacing;
+      lo = 1e300;
+      hi = -1e300;
+      for (std::size_t i = 0; i < n; ++i) {
+        lo = std::min(lo, b.x[3 * i + d]);
+        hi = std::max(hi, b.x[3 * i + d]);
+      }
+      lo -= b.lattice_spacing;
+      hi += b.lattice_spacing;
     }
-    o << fmt(lo) << ' ' << fmt(hi) << ' ' << "xyz"[d] << "lo " << "xyz"[d] << "hi\n";
+    o << fmt(lo) << ' ' << fmt(hi) << ' ' << "xyz"[d] << "lo "
+      << "xyz"[d] << "hi\n";
   }
   o << "\nAtoms # peri\n\n";
   for (auto i : order)
-    o << b.id[i] << ' ' << b.type(i) << ' ' << fmt(b.volume[i]) << ' ' << fmt(b.density(i)) << ' ' << fmt(b.x[3 * i]) << ' '
-      << fmt(b.x[3 * i + 1]) << ' ' << fmt(b.x[3 * i + 2]) << '\n';
+    o << b.id[i] << ' ' << b.type(i) << ' ' << fmt(b.volume[i]) << ' ' << fmt(b.density(i)) << ' ' << fmt(b.x[3 * i])
+      << ' ' << fmt(b.x[3 * i + 1]) << ' ' << fmt(b.x[3 * i + 2]) << '\n';
   o << "\nVelocities\n\n";
   for (auto i : order)
-    o << b.id[i] << ' ' << fmt(sim.v()[3 * i]) << ' ' << fmt(sim.v()[3 * i + 1]) << ' ' << fmt(sim.v()[3 * i + 2]) << '\n';
+    o << b.id[i] << ' ' << fmt(sim.v()[3 * i]) << ' ' << fmt(sim.v()[3 * i + 1]) << ' ' << fmt(sim.v()[3 * i + 2])
+      << '\n';
   if (!o) throw Error(path.string() + ": write failed");
 }
 
-void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t thermo_every, const std::filesystem::path& dir) {
+void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t thermo_every,
+                   const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
   const auto peri = sim.model().lammps_peri();
   if (!peri)
@@ -634,11 +670,14 @@ void export_lammps(const Simulation& sim, std::int64_t steps, std::int64_t therm
     for (int d = 0; d < 3; ++d) {
       const auto du = static_cast<std::size_t>(d);
       if (id.velocity[du] != 0) {
-        in << "variable c" << "xyz"[d] << " equal \"" << fmt(id.center[du]) << " + step*dt*(" << fmt(id.velocity[du]) << ")\"\n";
+        in << "variable c"
+           << "xyz"[d] << " equal \"" << fmt(id.center[du]) << " + step*dt*(" << fmt(id.velocity[du]) << ")\"\n";
         ce[d] = std::string("v_c") + "xyz"[d];
-      } else ce[d] = fmt(id.center[du]);
+      } else
+        ce[d] = fmt(id.center[du]);
     }
-    in << "fix 2 all indent " << fmt(id.k) << " sphere " << ce[0] << ' ' << ce[1] << ' ' << ce[2] << ' ' << fmt(id.radius) << " units box\n";
+    in << "fix 2 all indent " << fmt(id.k) << " sphere " << ce[0] << ' ' << ce[1] << ' ' << ce[2] << ' '
+       << fmt(id.radius) << " units box\n";
   }
   in << "compute dmg all damage/atom\ncompute ke all ke\n";
   in << "timestep " << fmt(o.dt) << "\n";

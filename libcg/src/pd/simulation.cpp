@@ -22,8 +22,9 @@ inline std::uint64_t splitmix(std::uint64_t z) {
 
 // Standard normal deviate keyed on (seed, step, id, component).
 inline double gauss(std::uint64_t seed, std::int64_t step, std::int64_t id, int d) {
-  const std::uint64_t base = splitmix(seed ^ splitmix(static_cast<std::uint64_t>(step) * 0x100000001b3ULL ^
-                                                      splitmix(static_cast<std::uint64_t>(id) * 4 + static_cast<std::uint64_t>(d))));
+  const std::uint64_t base =
+      splitmix(seed ^ splitmix(static_cast<std::uint64_t>(step) * 0x100000001b3ULL ^
+                               splitmix(static_cast<std::uint64_t>(id) * 4 + static_cast<std::uint64_t>(d))));
   const std::uint64_t h1 = splitmix(base), h2 = splitmix(base ^ 0xdeadbeefcafef00dULL);
   const double u1 = (static_cast<double>(h1 >> 11) + 0.5) * 0x1.0p-53;
   const double u2 = static_cast<double>(h2 >> 11) * 0x1.0p-53;
@@ -67,19 +68,22 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
           if (e < 0) continue;
           for (std::size_t d = 0; d < 3; ++d)
             if (per_.p[d] && std::abs(body_.zeta[3 * static_cast<std::size_t>(e) + d]) > 0.45 * per_.len[d])
-              throw UsageError(body_.source + ": a bond spans " + std::to_string(body_.zeta[3 * static_cast<std::size_t>(e) + d]) +
-                               " along " + "xyz"[d] + ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) +
-                               "); model '" + model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
+              throw UsageError(body_.source + ": a bond spans " +
+                               std::to_string(body_.zeta[3 * static_cast<std::size_t>(e) + d]) + " along " + "xyz"[d] +
+                               ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) + "); model '" +
+                               model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
         }
       if (self > 0 && opt_.barostat())
-        throw UsageError(body_.source + ": " + std::to_string(self) + " bond entries join a node to its own periodic image; ensemble '" +
-                         opt_.ensemble + "' needs a body without them (a larger cell)");
+        throw UsageError(body_.source + ": " + std::to_string(self) +
+                         " bond entries join a node to its own periodic image; ensemble '" + opt_.ensemble +
+                         "' needs a body without them (a larger cell)");
     }
   }
   dim_ = body_.dimension;
   for (const auto& w : opt_.walls)
     if (w.axis >= dim_)
-      throw UsageError("wall along " + std::string(1, "xyz"[w.axis]) + ": the body is " + std::to_string(dim_) + "-dimensional");
+      throw UsageError("wall along " + std::string(1, "xyz"[w.axis]) + ": the body is " + std::to_string(dim_) +
+                       "-dimensional");
   x_ = body_.x;
   v_ = body_.velocity.empty() ? std::vector<double>(3 * n, 0.0) : body_.velocity;
   // A d-dimensional body moves in its first d coordinates only.
@@ -110,8 +114,13 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
           group_[i] = 1;
           for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
           break;
-        case BoundaryCondition::Kind::velocity: group_[i] = 2; group_velocity_[i] = bc.value; break;
-        case BoundaryCondition::Kind::displacement: group_[i] = 3; break;
+        case BoundaryCondition::Kind::velocity:
+          group_[i] = 2;
+          group_velocity_[i] = bc.value;
+          break;
+        case BoundaryCondition::Kind::displacement:
+          group_[i] = 3;
+          break;
         case BoundaryCondition::Kind::body_force:
           if (body_force_.empty()) body_force_.assign(3 * n, 0.0);
           for (std::size_t d = 0; d < 3; ++d) body_force_[3 * i + d] += bc.value[d];
@@ -124,10 +133,17 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   has_displacement_ = std::find(group_.begin(), group_.end(), std::uint8_t{3}) != group_.end();
   apply_displacement_bcs(0.0);
   apply_velocity_bcs();
-  uniform_volume_ = std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
+  uniform_volume_ =
+      std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
   ForceInput in;
-  in.n = n; in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
-  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  in.n = n;
+  in.x = x_.data();
+  in.x0 = body_.x.data();
+  in.vol = body_.volume.data();
+  in.no_fail = body_.no_fail.data();
+  in.per = per_;
+  in.half_lc = 0.5 * body_.lattice_spacing;
+  in.s0 = s0_.data();
   set_images(bonds_, body_.x.data(), per_);  // periodic: each bond's image, no rounding per bond in the loops
   model_->setup(bonds_, in, body_);
   bonds_.origin.clear();  // the models have taken their per-bond data
@@ -140,8 +156,10 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
 
 void Simulation::apply_velocity_bcs() {
   for (std::size_t i = 0; i < body_.nodes(); ++i) {
-    if (group_[i] == 1) for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
-    else if (group_[i] == 2) for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] = group_velocity_[i][d];
+    if (group_[i] == 1)
+      for (int d = 0; d < 3; ++d) v_[3 * i + d] = 0;
+    else if (group_[i] == 2)
+      for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] = group_velocity_[i][d];
   }
 }
 
@@ -163,7 +181,9 @@ void Simulation::apply_displacement_bcs(double t) {
 
 double Simulation::stable_dt() const {
   ForceInput in;
-  in.n = body_.nodes(); in.vol = body_.volume.data(); in.half_lc = 0.5 * body_.lattice_spacing;
+  in.n = body_.nodes();
+  in.vol = body_.volume.data();
+  in.half_lc = 0.5 * body_.lattice_spacing;
   double dt = DBL_MAX;
   std::vector<double> stiff;
   model_->node_stiffness(bonds_, in, stiff);
@@ -178,7 +198,9 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   const std::size_t n = body_.nodes();
   if (!external_set) set_external(energy, time());
   if (energy) std::fill(energy_.begin(), energy_.end(), 0.0);
-  per_.len[0] = box_.len[0]; per_.len[1] = box_.len[1]; per_.len[2] = box_.len[2];
+  per_.len[0] = box_.len[0];
+  per_.len[1] = box_.len[1];
+  per_.len[2] = box_.len[2];
   // Contact: the bond loop takes the bonded pairs when the model can, the list the others.
   const bool in_loop = opt_.contact && model_->bond_loop_contact();
   contact_pairs_ = 0;
@@ -186,18 +208,27 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
     if (external_set ? contact_stale_ : contacts_.stale(x_.data(), n))
       contacts_.build(x_.data(), body_.x.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
                       in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
-    contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x.data(), body_.volume.data(), n, per_, f_.data(),
-                                    energy ? energy_.data() : nullptr);
+    contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x.data(), body_.volume.data(), n, per_,
+                                    f_.data(), energy ? energy_.data() : nullptr);
   }
   ForceInput in;
-  in.n = n; in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data(); in.no_fail = body_.no_fail.data();
-  in.per = per_; in.half_lc = 0.5 * body_.lattice_spacing; in.s0 = s0_.data();
+  in.n = n;
+  in.x = x_.data();
+  in.x0 = body_.x.data();
+  in.vol = body_.volume.data();
+  in.no_fail = body_.no_fail.data();
+  in.per = per_;
+  in.half_lc = 0.5 * body_.lattice_spacing;
+  in.s0 = s0_.data();
   in.uniform_volume = uniform_volume_;
   in.s0_min = s0_min_;
   in.contact = in_loop ? &cparams_ : nullptr;
   ForceOutput out;
-  out.f = f_.data(); out.s0_new = s0_new_.data(); out.energy = energy ? energy_.data() : nullptr;
-  out.accel = a_.data(); out.accel_scale = accel_scale_.data();
+  out.f = f_.data();
+  out.s0_new = s0_new_.data();
+  out.energy = energy ? energy_.data() : nullptr;
+  out.accel = a_.data();
+  out.accel_scale = accel_scale_.data();
   in.allow_break = allow_break;
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
@@ -211,7 +242,9 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
 #pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
     for (std::size_t i = 0; i < n; ++i) {
       const double sc = accel_scale_[i];
-      a_[3 * i] = f_[3 * i] * sc; a_[3 * i + 1] = f_[3 * i + 1] * sc; a_[3 * i + 2] = f_[3 * i + 2] * sc;
+      a_[3 * i] = f_[3 * i] * sc;
+      a_[3 * i + 1] = f_[3 * i + 1] * sc;
+      a_[3 * i + 2] = f_[3 * i + 2] * sc;
     }
   }
   if (dim_ < 3)
@@ -263,7 +296,8 @@ void Simulation::set_external(bool energy, double t) {
   wall_energy_ = 0;
   if (opt_.indenter.enabled) {
     const auto& id = opt_.indenter;
-    const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1], cz = id.center[2] + t * id.velocity[2];
+    const double cx = id.center[0] + t * id.velocity[0], cy = id.center[1] + t * id.velocity[1],
+                 cz = id.center[2] + t * id.velocity[2];
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
       const double dr = std::sqrt(dx * dx + dy * dy + dz * dz) - id.radius;
@@ -292,7 +326,8 @@ void Simulation::thermostat() {
     const double m = body_.mass[i];
     const double sig = std::sqrt(2.0 * kT / (m * tau * dt));
     for (int d = 0; d < dim_; ++d)
-      a_[3 * i + static_cast<std::size_t>(d)] += -v_[3 * i + static_cast<std::size_t>(d)] / tau + sig * gauss(seed, st, body_.id[i], d);
+      a_[3 * i + static_cast<std::size_t>(d)] +=
+          -v_[3 * i + static_cast<std::size_t>(d)] / tau + sig * gauss(seed, st, body_.id[i], d);
   }
 }
 
@@ -346,7 +381,8 @@ void Simulation::step() {
         const double* __restrict xx = x_.data();
 #pragma omp for schedule(static) reduction(| : stale) nowait
         for (std::size_t i = 0; i < n; ++i) {
-          const double dx = xx[3 * i] - xb[3 * i], dy = xx[3 * i + 1] - xb[3 * i + 1], dz = xx[3 * i + 2] - xb[3 * i + 2];
+          const double dx = xx[3 * i] - xb[3 * i], dy = xx[3 * i + 1] - xb[3 * i + 1],
+                       dz = xx[3 * i + 2] - xb[3 * i + 2];
           stale |= dx * dx + dy * dy + dz * dz > lim2 ? 1 : 0;
         }
       }
@@ -411,7 +447,8 @@ void Simulation::barostat_kick(double h) {
   const std::size_t n = body_.nodes();
   double mv2 = 0;
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t d = 0; d < static_cast<std::size_t>(dim_); ++d) mv2 += body_.mass[i] * v_[3 * i + d] * v_[3 * i + d];
+    for (std::size_t d = 0; d < static_cast<std::size_t>(dim_); ++d)
+      mv2 += body_.mass[i] * v_[3 * i + d] * v_[3 * i + d];
   double w = 0;
   for (std::size_t d = 0; d < static_cast<std::size_t>(dim_); ++d) w += virial_[d];
   const double vol = measure();
@@ -425,8 +462,13 @@ void Simulation::run(std::int64_t steps) {
 
 PairForces Simulation::pair_forces() const {
   ForceInput in;
-  in.n = body_.nodes(); in.x = x_.data(); in.x0 = body_.x.data(); in.vol = body_.volume.data();
-  in.no_fail = body_.no_fail.data(); in.per = periodicity(box_); in.half_lc = 0.5 * body_.lattice_spacing;
+  in.n = body_.nodes();
+  in.x = x_.data();
+  in.x0 = body_.x.data();
+  in.vol = body_.volume.data();
+  in.no_fail = body_.no_fail.data();
+  in.per = periodicity(box_);
+  in.half_lc = 0.5 * body_.lattice_spacing;
   in.s0 = s0_.data();
   PairForces p;
   model_->pair_forces(bonds_, in, periodicity(body_.box), p);
@@ -481,8 +523,12 @@ ThermoRow Simulation::thermo() {
     ke += 0.5 * m * v2;
     lke += 0.5 * body_.density(i) * v2;
     pe += body_.volume[i] * energy_[i];
-    kt[0] += m * v[0] * v[0]; kt[1] += m * v[1] * v[1]; kt[2] += m * v[2] * v[2];
-    kt[3] += m * v[0] * v[1]; kt[4] += m * v[0] * v[2]; kt[5] += m * v[1] * v[2];
+    kt[0] += m * v[0] * v[0];
+    kt[1] += m * v[1] * v[1];
+    kt[2] += m * v[2] * v[2];
+    kt[3] += m * v[0] * v[1];
+    kt[4] += m * v[0] * v[2];
+    kt[5] += m * v[1] * v[2];
     if (group_[i] == 0) ++nfree;
   }
   t.kinetic = ke * u_->mvv2e;
@@ -494,11 +540,13 @@ ThermoRow Simulation::thermo() {
   t.temperature = dof > 0 ? 2.0 * t.kinetic / (dof * u_->boltz) : 0.0;
   const double vol = measure();
   t.volume = vol;
-  for (int c = 0; c < 6; ++c) t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
+  for (int c = 0; c < 6; ++c)
+    t.stress[static_cast<std::size_t>(c)] = -(kt[c] * u_->mvv2e + virial_[c]) / vol * u_->nktv2p;
   double tr = 0;
   for (std::size_t c = 0; c < static_cast<std::size_t>(dim_); ++c) tr += t.stress[c];
   t.pressure = -tr / dim_;
-  if (opt_.barostat()) t.barostat_energy = 0.5 * opt_.piston_mass * eps_rate_ * eps_rate_ + opt_.pressure * vol / u_->nktv2p;
+  if (opt_.barostat())
+    t.barostat_energy = 0.5 * opt_.piston_mass * eps_rate_ * eps_rate_ + opt_.pressure * vol / u_->nktv2p;
   t.broken_bonds = bonds_.broken_count();
   t.group_force.assign(bc_nodes_.size(), {0, 0, 0});
   for (std::size_t q = 0; q < bc_nodes_.size(); ++q)
@@ -510,8 +558,10 @@ ThermoRow Simulation::thermo() {
 
 std::size_t Simulation::node_bytes() const {
   const std::size_t n = body_.nodes();
-  std::size_t b = n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
-  b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 + energy_.size() * 8;
+  std::size_t b =
+      n * (sizeof(std::int64_t) + sizeof(std::int32_t) + 3 * sizeof(double) * 2 + 2 * sizeof(double) + 1);  // body
+  b += x_.size() * 8 + v_.size() * 8 + f_.size() * 8 + a_.size() * 8 + s0_.size() * 8 + s0_new_.size() * 8 +
+       energy_.size() * 8;
   b += f_save_.size() * 8 + a_save_.size() * 8;
   b += group_.size() + group_velocity_.size() * 24 + group_bc_.size() * 4 + body_force_.size() * 8;
   for (const auto& g : bc_nodes_) b += g.size() * 4;
@@ -545,10 +595,14 @@ std::vector<double> checkpoint_array(const h5::Group& g, const std::string& wher
   std::vector<hsize_t> dims;
   auto v = g.read<double>(name, &dims);
   const std::vector<hsize_t> want = per == 1 ? std::vector<hsize_t>{id.size()} : std::vector<hsize_t>{id.size(), per};
-  if (dims != want) throw Error(where + "/" + name + ": shape does not match the body's " + std::to_string(id.size()) + " nodes");
+  if (dims != want)
+    throw Error(where + "/" + name + ": shape does not match the body's " + std::to_string(id.size()) + " nodes");
   for (std::size_t k = 0; k < v.size(); ++k) {
-    const bool ok = name == "s0" ? !std::isnan(v[k]) && v[k] > -std::numeric_limits<double>::infinity() : std::isfinite(v[k]);
-    if (!ok) throw Error(where + "/" + name + ": node id " + std::to_string(id[k / per]) + ": not finite (" + format_value(v[k]) + ")");
+    const bool ok =
+        name == "s0" ? !std::isnan(v[k]) && v[k] > -std::numeric_limits<double>::infinity() : std::isfinite(v[k]);
+    if (!ok)
+      throw Error(where + "/" + name + ": node id " + std::to_string(id[k / per]) + ": not finite (" +
+                  format_value(v[k]) + ")");
   }
   return v;
 }
@@ -560,7 +614,8 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   if (!f.root().exists("checkpoint")) throw Error(where + ": missing (not a cg-pd checkpoint)");
   const h5::Group g = f.root().open("checkpoint");
   const auto version = g.attr_int("schema_version");
-  if (version != 2) throw Error(where + ": schema version " + std::to_string(version) + " (this cg-pd reads version 2)");
+  if (version != 2)
+    throw Error(where + ": schema version " + std::to_string(version) + " (this cg-pd reads version 2)");
   if (g.attr_string("model") != model_->describe())
     throw Error(where + ": written for '" + g.attr_string("model") + "', this run uses '" + model_->describe() + "'");
   const auto id = g.read<std::int64_t>("id");
@@ -571,7 +626,8 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   const auto br = g.read<std::uint8_t>("broken");
   if (br.size() != bonds_.size()) throw Error(where + "/broken: the bond count differs from this body's");
   for (std::size_t k = 0; k < br.size(); ++k)
-    if (br[k] > 1) throw Error(where + "/broken: bond " + std::to_string(k) + ": flag " + std::to_string(br[k]) + " is not 0 or 1");
+    if (br[k] > 1)
+      throw Error(where + "/broken: bond " + std::to_string(k) + ": flag " + std::to_string(br[k]) + " is not 0 or 1");
   const auto step = g.attr_int("step");
   if (step < 0) throw Error(where + "@step: negative (" + std::to_string(step) + ")");
   const double eps_rate = g.attr_double("eps_rate");
@@ -579,9 +635,14 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   const auto L = g.attr_doubles("box_len");
   if (L.size() != 3) throw Error(where + "@box_len: expected 3 values");
   for (const double l : L)
-    if (!(l > 0) || !std::isfinite(l)) throw Error(where + "@box_len: must be positive and finite (got " + format_value(l) + ")");
+    if (!(l > 0) || !std::isfinite(l))
+      throw Error(where + "@box_len: must be positive and finite (got " + format_value(l) + ")");
   // Everything is checked: only now does the state change.
-  x_ = std::move(x); v_ = std::move(v); a_ = std::move(a); f_ = std::move(fo); s0_ = std::move(s0);
+  x_ = std::move(x);
+  v_ = std::move(v);
+  a_ = std::move(a);
+  f_ = std::move(fo);
+  s0_ = std::move(s0);
   s0_min_ = *std::min_element(s0_.begin(), s0_.end());
   bonds_.set_broken_flags(br);
   step_ = step;

@@ -66,7 +66,9 @@ void fire_update(Simulation& sim, Fire& s) {
 
 double default_tolerance(const Simulation& sim, double rel) {
   ForceInput in;
-  in.n = sim.size(); in.vol = sim.body().volume.data(); in.half_lc = 0.5 * sim.body().lattice_spacing;
+  in.n = sim.size();
+  in.vol = sim.body().volume.data();
+  in.half_lc = 0.5 * sim.body().lattice_spacing;
   std::vector<double> k;
   sim.model().node_stiffness(sim.bonds(), in, k);
   const double kmax = k.empty() ? 0.0 : *std::max_element(k.begin(), k.end());
@@ -80,12 +82,15 @@ void check_static(const Simulation& sim) {
   if (o.ensemble != "nve") throw UsageError("static: needs run.ensemble = \"nve\" (got '" + o.ensemble + "')");
   for (const auto& bc : o.boundaries) {
     if (bc.kind == BoundaryCondition::Kind::velocity)
-      throw UsageError("static: boundary '" + bc.name + "' prescribes a velocity; a static problem takes fixed or displacement groups");
+      throw UsageError("static: boundary '" + bc.name +
+                       "' prescribes a velocity; a static problem takes fixed or displacement groups");
     if (bc.kind == BoundaryCondition::Kind::displacement && bc.ramp > 0)
-      throw UsageError("static: boundary '" + bc.name + "' has a ramp; a static problem applies the displacement at once");
+      throw UsageError("static: boundary '" + bc.name +
+                       "' has a ramp; a static problem applies the displacement at once");
   }
   for (double vi : o.indenter.velocity)
-    if (o.indenter.enabled && vi != 0) throw UsageError("static: the indenter must rest (indenter.velocity = [0, 0, 0])");
+    if (o.indenter.enabled && vi != 0)
+      throw UsageError("static: the indenter must rest (indenter.velocity = [0, 0, 0])");
 }
 
 double max_free_force(const Simulation& sim) {
@@ -93,7 +98,8 @@ double max_free_force(const Simulation& sim) {
   const auto& f = sim.force_density();
   double m = 0;
   for (std::size_t i = 0; i < g.size(); ++i)
-    if (g[i] == 0) m = std::max(m, std::sqrt(f[3 * i] * f[3 * i] + f[3 * i + 1] * f[3 * i + 1] + f[3 * i + 2] * f[3 * i + 2]));
+    if (g[i] == 0)
+      m = std::max(m, std::sqrt(f[3 * i] * f[3 * i] + f[3 * i + 1] * f[3 * i + 1] + f[3 * i + 2] * f[3 * i + 2]));
   return m;
 }
 
@@ -114,7 +120,8 @@ StaticResult minimize_fire(Simulation& sim, const StaticOptions& opt) {
     sim.step();
     ++r.iterations;
     r.max_force = max_free_force(sim);
-    if (!std::isfinite(r.max_force)) throw Error("static: the force is not finite after " + std::to_string(r.iterations) + " iterations");
+    if (!std::isfinite(r.max_force))
+      throw Error("static: the force is not finite after " + std::to_string(r.iterations) + " iterations");
     fire_update(sim, s);
   }
   r.converged = r.max_force <= r.tolerance;

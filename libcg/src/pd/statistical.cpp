@@ -42,10 +42,13 @@ class Statistical final : public Model {
  public:
   Statistical(const Body& body, int quadrature) : ev_(body.potential, quadrature), quadrature_(quadrature) {
     if (body.embedded)
-      throw UsageError("model statistical: an EAM body carries linearized bonds only (its embedding energy is not pairwise); "
-                       "use linear_tensor");
+      throw UsageError(
+          "model statistical: an EAM body carries linearized bonds only (its embedding energy is not pairwise); "
+          "use linear_tensor");
     if (body.family.empty() || body.potential.empty())
-      throw UsageError("model statistical: the body has no family bonds and potential (a body.h5 from cg-body, cg-homogenize or cg-rescale)");
+      throw UsageError(
+          "model statistical: the body has no family bonds and potential (a body.h5 from cg-body, cg-homogenize or "
+          "cg-rescale)");
     for (std::size_t k = 0; k < body.nbonds(); ++k) {
       const Eigen::Vector3d z(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]);
       const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> C(&body.C[9 * k]);
@@ -87,7 +90,7 @@ class Statistical final : public Model {
   std::vector<Stencil> stencil_;
   std::vector<double> stiffness_;
   std::vector<std::vector<double>> thread_f_, thread_e_;  // per thread: node forces [E/L], energy densities
-  std::vector<double> thread_v_;                         // per thread: 6 virial components
+  std::vector<double> thread_v_;                          // per thread: 6 virial components
 };
 
 // Atomistic bodies: family bond f of node I is carried in full by the body bond k with
@@ -95,12 +98,15 @@ class Statistical final : public Model {
 void Statistical::stencils_atomistic(const Body& body) {
   std::vector<std::int64_t> bond_of(body.family.size(), -1);
   for (std::size_t k = 0; k < body.nbonds(); ++k)
-    if (body.family_of_bond[k] >= 0) bond_of[static_cast<std::size_t>(body.family_of_bond[k])] = static_cast<std::int64_t>(k);
+    if (body.family_of_bond[k] >= 0)
+      bond_of[static_cast<std::size_t>(body.family_of_bond[k])] = static_cast<std::int64_t>(k);
   for (std::size_t I = 0; I < body.nodes(); ++I)
-    for (auto f = static_cast<std::size_t>(body.family_offsets[I]); f < static_cast<std::size_t>(body.family_offsets[I + 1]); ++f) {
+    for (auto f = static_cast<std::size_t>(body.family_offsets[I]);
+         f < static_cast<std::size_t>(body.family_offsets[I + 1]); ++f) {
       const std::int64_t k = bond_of[f];
-      if (k < 0) throw Error(body.source + ": family bond " + std::to_string(f) + " of node " + std::to_string(body.node_id(I)) +
-                             " is carried by no bond");
+      if (k < 0)
+        throw Error(body.source + ": family bond " + std::to_string(f) + " of node " + std::to_string(body.node_id(I)) +
+                    " is carried by no bond");
       const auto ku = static_cast<std::size_t>(k);
       const auto J = static_cast<std::size_t>(body.partner[ku]);
       terms_.push_back({I, f, stencil_.size(), 1});
@@ -121,7 +127,8 @@ void Statistical::stencils_grid(const Body& body) {
     std::size_t lin = 0, stride = 1;
     for (std::size_t d = 0; d < 3; ++d) {
       const long c = std::lround((body.x[3 * I + d] - g.lo[d]) / g.h[d] - 0.5);
-      if (c < 0 || c >= g.n[d]) throw Error(body.source + ": node " + std::to_string(body.node_id(I)) + " is off its grid");
+      if (c < 0 || c >= g.n[d])
+        throw Error(body.source + ": node " + std::to_string(body.node_id(I)) + " is off its grid");
       lin += static_cast<std::size_t>(c) * stride;
       stride *= static_cast<std::size_t>(g.n[d]);
     }
@@ -130,11 +137,13 @@ void Statistical::stencils_grid(const Body& body) {
     index[I] = lin;
   }
   for (std::size_t I = 0; I < body.nodes(); ++I)
-    for (auto f = static_cast<std::size_t>(body.family_offsets[I]); f < static_cast<std::size_t>(body.family_offsets[I + 1]); ++f) {
+    for (auto f = static_cast<std::size_t>(body.family_offsets[I]);
+         f < static_cast<std::size_t>(body.family_offsets[I + 1]); ++f) {
       const auto split = body::split_on_grid(g, index[I], body.family[f].xi);
       terms_.push_back({I, f, stencil_.size(), split.size()});
       for (const auto& sp : split)
-        stencil_.push_back({node_at[sp.node], sp.weight, Eigen::Vector3d(sp.m[0] * g.h[0], sp.m[1] * g.h[1], sp.m[2] * g.h[2])});
+        stencil_.push_back(
+            {node_at[sp.node], sp.weight, Eigen::Vector3d(sp.m[0] * g.h[0], sp.m[1] * g.h[1], sp.m[2] * g.h[2])});
     }
 }
 
@@ -144,9 +153,12 @@ void Statistical::setup(const Bonds&, const ForceInput& in, const Body& body) {
   for (std::size_t f = 0; f < family_.size(); ++f) axes_[f] = body::BondEvaluator::axes(family_[f]);
   terms_.clear();
   stencil_.clear();
-  const bool carried = std::all_of(body.family_of_bond.begin(), body.family_of_bond.end(), [](std::int64_t f) { return f >= 0; });
-  if (carried && body.has_bonds()) stencils_atomistic(body);
-  else stencils_grid(body);
+  const bool carried =
+      std::all_of(body.family_of_bond.begin(), body.family_of_bond.end(), [](std::int64_t f) { return f >= 0; });
+  if (carried && body.has_bonds())
+    stencils_atomistic(body);
+  else
+    stencils_grid(body);
   // Stable step: the body's linear bonds, k_I = sum_J V_J |C_IJ|_2.
   stiffness_.assign(in.n, 0.0);
   for (std::size_t I = 0; I < body.nodes(); ++I)
@@ -200,11 +212,15 @@ void Statistical::compute(Bonds&, const ForceInput& in, ForceOutput& out) {
       const double w = 0.5 * in.vol[I] * fb.weight;  // V_I c_b / 2
       for (int c = 0; c < 3; ++c) F[3 * I + static_cast<std::size_t>(c)] += w * g[c];
       for (std::size_t s = tm.first; s < tm.first + tm.count; ++s)
-        for (int c = 0; c < 3; ++c) F[3 * stencil_[s].node + static_cast<std::size_t>(c)] -= w * stencil_[s].weight * g[c];
+        for (int c = 0; c < 3; ++c)
+          F[3 * stencil_[s].node + static_cast<std::size_t>(c)] -= w * stencil_[s].weight * g[c];
       if (energy) {
         E[I] += 0.5 * fb.weight * phi;
-        v[0] -= w * Y[0] * g[0]; v[1] -= w * Y[1] * g[1]; v[2] -= w * Y[2] * g[2];
-        v[3] -= w * 0.5 * (Y[0] * g[1] + Y[1] * g[0]); v[4] -= w * 0.5 * (Y[0] * g[2] + Y[2] * g[0]);
+        v[0] -= w * Y[0] * g[0];
+        v[1] -= w * Y[1] * g[1];
+        v[2] -= w * Y[2] * g[2];
+        v[3] -= w * 0.5 * (Y[0] * g[1] + Y[1] * g[0]);
+        v[4] -= w * 0.5 * (Y[0] * g[2] + Y[2] * g[0]);
         v[5] -= w * 0.5 * (Y[1] * g[2] + Y[2] * g[1]);
       }
     }
@@ -245,6 +261,8 @@ void Statistical::pair_forces(const Bonds&, const ForceInput& in, const Periodic
 
 }  // namespace
 
-std::unique_ptr<Model> make_statistical(const Body& body, int quadrature) { return std::make_unique<Statistical>(body, quadrature); }
+std::unique_ptr<Model> make_statistical(const Body& body, int quadrature) {
+  return std::make_unique<Statistical>(body, quadrature);
+}
 
 }  // namespace cg::pd

@@ -46,13 +46,15 @@ void pair_hits(const StressGrid& gr, const density::Kernel& K, const Eigen::Vect
   for (long a = lo[0]; a <= hi[0]; ++a)
     for (long b = lo[1]; b <= hi[1]; ++b)
       for (long c = lo[2]; c <= hi[2]; ++c) {
-        const Eigen::Vector3d x(gr.box.lo[0] + (a + 0.5) * h[0], gr.box.lo[1] + (b + 0.5) * h[1], gr.box.lo[2] + (c + 0.5) * h[2]);
+        const Eigen::Vector3d x(gr.box.lo[0] + (a + 0.5) * h[0], gr.box.lo[1] + (b + 0.5) * h[1],
+                                gr.box.lo[2] + (c + 0.5) * h[2]);
         // B = ∫ psi(x - p0 - λ xi) dλ = Kernel::bond(y, d) with y = x - p0, d = xi.
         const double B = K.bond(x - p0, xi);
         if (B == 0.0) continue;
         auto wrap = [&](long i, int n) { return static_cast<std::size_t>(((i % n) + n) % n); };
         const std::size_t lin = (wrap(a, gr.shape[0]) * static_cast<std::size_t>(gr.shape[1]) + wrap(b, gr.shape[1])) *
-                                    static_cast<std::size_t>(gr.shape[2]) + wrap(c, gr.shape[2]);
+                                    static_cast<std::size_t>(gr.shape[2]) +
+                                wrap(c, gr.shape[2]);
         hits.emplace_back(lin, B);
       }
 }
@@ -121,7 +123,8 @@ std::vector<double> stress_field_points(const PairForces& p, const double* x0, c
     for (std::size_t k = 0; k < points.size(); ++k) {
       Eigen::Vector3d y(points[k][0] - mid[0], points[k][1] - mid[1], points[k][2] - mid[2]);
       for (long d = 0; d < 3; ++d)
-        if (box.periodic[static_cast<std::size_t>(d)]) y[d] -= box.len[static_cast<std::size_t>(d)] * std::round(y[d] / box.len[static_cast<std::size_t>(d)]);
+        if (box.periodic[static_cast<std::size_t>(d)])
+          y[d] -= box.len[static_cast<std::size_t>(d)] * std::round(y[d] / box.len[static_cast<std::size_t>(d)]);
       if ((y.cwiseAbs() - reach).maxCoeff() > 0) continue;
       const double B = kernel.bond(y + 0.5 * xi, xi);
       if (B != 0.0) add_outer(&out[9 * k], p, q, w * B);

@@ -127,8 +127,10 @@ std::vector<double> one_based(const std::vector<double>& v) {
 class Eam final : public Potential {
  public:
   Eam(const std::string& kind, const std::string& file, const std::vector<std::string>& elements) : kind_(kind) {
-    if (kind == "eam") read_funcfl(file);
-    else read_setfl(file, elements, kind == "eam/fs");
+    if (kind == "eam")
+      read_funcfl(file);
+    else
+      read_setfl(file, elements, kind == "eam/fs");
     rdr_ = 1.0 / dr_;
     rdrho_ = 1.0 / drho_;
   }
@@ -208,10 +210,10 @@ class Eam final : public Potential {
 
   void read_funcfl(const std::string& file) {
     Reader rd(file);
-    rd.line();                      // comment
-    auto h = rd.line_tokens();      // ielem mass ...
+    rd.line();                  // comment
+    auto h = rd.line_tokens();  // ielem mass ...
     if (h.size() < 2) rd.fail("expected 'element-number mass' on line 2");
-    auto g = rd.line_tokens();      // nrho drho nr dr cut
+    auto g = rd.line_tokens();  // nrho drho nr dr cut
     if (g.size() < 5) rd.fail("expected 'nrho drho nr dr cutoff' on line 3");
     const int nrho_f = static_cast<int>(rd.num(g[0]));
     const double drho_f = rd.num(g[1]);
@@ -272,8 +274,11 @@ class Eam final : public Potential {
     for (int i = 0; i < nel_; i++)
       for (int j = 0; j <= i; j++) z2r_.push_back(interpolate(nr_, dr_, one_based(rd.doubles(nr_))));
     if (elements.empty())
-      throw UsageError(file + ": potential key 'elements' is required for " + kind_ + " (file has " +
-                       [&] { std::string s; for (auto& n : names) s += " " + n; return s; }() + ")");
+      throw UsageError(file + ": potential key 'elements' is required for " + kind_ + " (file has " + [&] {
+        std::string s;
+        for (auto& n : names) s += " " + n;
+        return s;
+      }() + ")");
     for (const auto& el : elements) {
       auto it = std::find(names.begin(), names.end(), el);
       if (it == names.end()) throw UsageError(file + ": element '" + el + "' is not in the file");

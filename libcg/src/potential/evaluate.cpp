@@ -41,7 +41,8 @@ Evaluation evaluate(const Potential& pot, const NeighbourList& nl, const std::ve
       const Radial ph = pot.pair(species[i], species[j], r);
       double g = ph.d1;
       if (emb)
-        g += ev.fp[i] * pot.density(species[i], species[j], r).d1 + ev.fp[j] * pot.density(species[j], species[i], r).d1;
+        g +=
+            ev.fp[i] * pot.density(species[i], species[j], r).d1 + ev.fp[j] * pot.density(species[j], species[i], r).d1;
       ev.dedr[e] = g;
       ev.energy += ph.v;
       ev.energy_atom[i] += 0.5 * ph.v;

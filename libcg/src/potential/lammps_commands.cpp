@@ -61,7 +61,8 @@ std::string toml_from_lammps(const std::vector<std::string>& lines, const std::s
   }
   if (style.size() < 2) throw UsageError(source + ": no 'pair_style' command");
   if (coeffs.empty()) throw UsageError(where_style + ": no 'pair_coeff' command after 'pair_style " + style[1] + "'");
-  if (coeffs.size() > 1) throw UsageError(where_coeff + ": several pair_coeff commands (one for every type pair is supported)");
+  if (coeffs.size() > 1)
+    throw UsageError(where_coeff + ": several pair_coeff commands (one for every type pair is supported)");
   const auto& c = coeffs.front();
   all_types(c, where_coeff);
   bool shift = false;
@@ -78,10 +79,12 @@ std::string toml_from_lammps(const std::vector<std::string>& lines, const std::s
     if (style.size() < 3) throw UsageError(where_style + ": pair_style " + s + " needs a global cutoff");
     const double global = number(style[2], where_style);
     if (s == "lj/cut") {
-      t << "epsilon = " << num(number(arg(3, "epsilon sigma"), where_coeff)) << "\nsigma = " << num(number(arg(4, "epsilon sigma"), where_coeff))
+      t << "epsilon = " << num(number(arg(3, "epsilon sigma"), where_coeff))
+        << "\nsigma = " << num(number(arg(4, "epsilon sigma"), where_coeff))
         << "\ncutoff = " << num(c.size() > 5 ? number(c[5], where_coeff) : global) << "\n";
     } else {
-      t << "d0 = " << num(number(arg(3, "d0 alpha r0"), where_coeff)) << "\nalpha = " << num(number(arg(4, "d0 alpha r0"), where_coeff))
+      t << "d0 = " << num(number(arg(3, "d0 alpha r0"), where_coeff))
+        << "\nalpha = " << num(number(arg(4, "d0 alpha r0"), where_coeff))
         << "\nr0 = " << num(number(arg(5, "d0 alpha r0"), where_coeff))
         << "\ncutoff = " << num(c.size() > 6 ? number(c[6], where_coeff) : global) << "\n";
     }
@@ -95,8 +98,10 @@ std::string toml_from_lammps(const std::vector<std::string>& lines, const std::s
     t << "]\n";
   } else if (s == "table") {
     if (style.size() < 4 || style[2] != "linear")
-      throw UsageError(where_style + ": 'pair_style table linear N' is supported (the table is read with cubic splines)");
-    t << "file = " << quoted(arg(3, "a file and a keyword")) << "\nkeyword = " << quoted(arg(4, "a file and a keyword")) << "\n";
+      throw UsageError(where_style +
+                       ": 'pair_style table linear N' is supported (the table is read with cubic splines)");
+    t << "file = " << quoted(arg(3, "a file and a keyword")) << "\nkeyword = " << quoted(arg(4, "a file and a keyword"))
+      << "\n";
     if (c.size() > 5) t << "cutoff = " << num(number(c[5], where_coeff)) << "\n";
   } else {
     t.str("");

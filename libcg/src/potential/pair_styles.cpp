@@ -57,8 +57,7 @@ class Morse final : public Potential {
  private:
   Radial raw(double r) const {
     const double e = std::exp(-a_ * (r - r0_));
-    return {d0_ * (e * e - 2 * e), d0_ * (-2 * a_ * e * e + 2 * a_ * e),
-            d0_ * (4 * a_ * a_ * e * e - 2 * a_ * a_ * e)};
+    return {d0_ * (e * e - 2 * e), d0_ * (-2 * a_ * e * e + 2 * a_ * e), d0_ * (4 * a_ * a_ * e * e - 2 * a_ * a_ * e)};
   }
   double d0_, a_, r0_, rc_, off_ = 0;
 };
@@ -111,8 +110,10 @@ struct Spline {
     std::size_t lo = 0, hi = x.size() - 1;
     while (hi - lo > 1) {
       const std::size_t k = (hi + lo) / 2;
-      if (x[k] > xv) hi = k;
-      else lo = k;
+      if (x[k] > xv)
+        hi = k;
+      else
+        lo = k;
     }
     const double h = x[hi] - x[lo], a = (x[hi] - xv) / h, b = (xv - x[lo]) / h;
     Radial r;
@@ -147,10 +148,14 @@ class Table final : public Potential {
       std::istringstream ps(line);
       std::string tok;
       while (ps >> tok) {
-        if (tok == "N") ps >> n;
-        else if (tok == "FPRIME") ps >> fplo >> fphi;
-        else if (tok == "R" || tok == "RSQ") { double a, b; ps >> a >> b; }
-        else if (tok == "BITMAP")
+        if (tok == "N")
+          ps >> n;
+        else if (tok == "FPRIME")
+          ps >> fplo >> fphi;
+        else if (tok == "R" || tok == "RSQ") {
+          double a, b;
+          ps >> a >> b;
+        } else if (tok == "BITMAP")
           throw Error(file + ":" + std::to_string(lineno) + ": BITMAP pair tables are not supported");
       }
       if (n < 2) throw Error(file + ":" + std::to_string(lineno) + ": table '" + keyword + "' needs N >= 2");
@@ -161,8 +166,7 @@ class Table final : public Potential {
         int idx;
         double rv, ev, fv;
         if (!(ds >> idx)) continue;
-        if (!(ds >> rv >> ev >> fv))
-          throw Error(file + ":" + std::to_string(lineno) + ": expected 'index r e f'");
+        if (!(ds >> rv >> ev >> fv)) throw Error(file + ":" + std::to_string(lineno) + ": expected 'index r e f'");
         r.push_back(rv);
         e.push_back(ev);
         f.push_back(fv);

@@ -37,9 +37,10 @@ std::string resolve_file(const std::string& f) {
   return fs::exists(alt) ? alt.string() : f;
 }
 const std::set<std::string>& non_central() {
-  static const std::set<std::string> s = {"tersoff", "sw", "airebo", "rebo", "meam", "meam/c", "bop", "comb",
-                                          "comb3", "vashishta", "reaxff", "reax/c", "snap", "gw", "polymorphic",
-                                          "adp", "edip", "lcbop", "nb3b/harmonic", "kim", "pace", "bop"};
+  static const std::set<std::string> s = {"tersoff",       "sw",   "airebo",      "rebo",      "meam",   "meam/c",
+                                          "bop",           "comb", "comb3",       "vashishta", "reaxff", "reax/c",
+                                          "snap",          "gw",   "polymorphic", "adp",       "edip",   "lcbop",
+                                          "nb3b/harmonic", "kim",  "pace",        "bop"};
   return s;
 }
 }  // namespace
@@ -53,14 +54,16 @@ std::unique_ptr<Potential> make_potential(const Config& cfg, const std::string& 
   auto k = [&](const char* name) { return prefix + name; };
   std::unique_ptr<Potential> p;
   if (style == "lj/cut") {
-    p = detail::make_lj_cut(cfg.get_double(k("epsilon"), Range::positive()), cfg.get_double(k("sigma"), Range::positive()),
+    p = detail::make_lj_cut(cfg.get_double(k("epsilon"), Range::positive()),
+                            cfg.get_double(k("sigma"), Range::positive()),
                             cfg.get_double(k("cutoff"), Range::positive()), cfg.get_bool(k("shift"), false));
   } else if (style == "morse") {
     p = detail::make_morse(cfg.get_double(k("d0"), Range::positive()), cfg.get_double(k("alpha"), Range::positive()),
                            cfg.get_double(k("r0"), Range::positive()), cfg.get_double(k("cutoff"), Range::positive()),
                            cfg.get_bool(k("shift"), false));
   } else if (style == "harmonic") {
-    p = detail::make_harmonic(cfg.get_double(k("spring"), Range::positive()), cfg.get_double(k("r0"), Range::nonnegative()));
+    p = detail::make_harmonic(cfg.get_double(k("spring"), Range::positive()),
+                              cfg.get_double(k("r0"), Range::nonnegative()));
   } else if (style == "table") {
     p = detail::make_table(resolve_file(cfg.get_string(k("file"))), cfg.get_string(k("keyword")),
                            cfg.get_double(k("cutoff"), 0.0, Range::nonnegative()));
@@ -68,7 +71,8 @@ std::unique_ptr<Potential> make_potential(const Config& cfg, const std::string& 
     const std::string file = resolve_file(cfg.get_string(k("file")));
     std::vector<std::string> el;
     if (style != "eam") {
-      if (!cfg.has(k("elements"))) cfg.fail(k("elements"), "required for " + style + " (one element name per atom type)");
+      if (!cfg.has(k("elements")))
+        cfg.fail(k("elements"), "required for " + style + " (one element name per atom type)");
       el = cfg.get_strings(k("elements"));
     } else if (cfg.has(k("elements"))) {
       cfg.get_strings(k("elements"));  // accepted and ignored: funcfl files hold one element
@@ -79,9 +83,11 @@ std::unique_ptr<Potential> make_potential(const Config& cfg, const std::string& 
       cfg.fail(k("file"), e.what());
     }
   } else if (non_central().count(style)) {
-    cfg.fail(skey, "'" + style + "' is a many-body potential with non-central forces; the Hardy stress and the "
-                   "statistical bond model need central pair forces (supported: lj/cut, morse, harmonic, table, eam, "
-                   "eam/alloy, eam/fs)");
+    cfg.fail(skey,
+             "'" + style +
+                 "' is a many-body potential with non-central forces; the Hardy stress and the "
+                 "statistical bond model need central pair forces (supported: lj/cut, morse, harmonic, table, eam, "
+                 "eam/alloy, eam/fs)");
   } else {
     std::string known;
     for (const auto& s : registered_styles()) known += (known.empty() ? "" : ", ") + s.style;

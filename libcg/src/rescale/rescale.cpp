@@ -34,8 +34,9 @@ body::Body rescale_body(const Body& in, const RescaleOptions& opt) {
   const double dp = opt.horizon;
   if (!(dp > 0) || !std::isfinite(dp)) throw UsageError("horizon: the new horizon must be positive");
   if (in.grid_shape[0] <= 0)
-    throw UsageError("cg-rescale: the body is " + in.kind +
-                     " (nodes at atoms); rescaling moves bonds off the nodes, so run cg-homogenize first to put it on a grid");
+    throw UsageError(
+        "cg-rescale: the body is " + in.kind +
+        " (nodes at atoms); rescaling moves bonds off the nodes, so run cg-homogenize first to put it on a grid");
   for (int d = 0; d < in.dimension; ++d)
     if (dp < in.grid_spacing[d] * (1 - 1e-12))
       throw UsageError("horizon: new horizon " + std::to_string(dp) + " is smaller than the node spacing " +
@@ -46,8 +47,10 @@ body::Body rescale_body(const Body& in, const RescaleOptions& opt) {
     f.xi /= eps;
     f.scale *= eps;
   }
-  if (in.embedded) rescale_linear_bonds(in, eps, out);
-  else body::grid_bonds_from_family(out, body::grid_of(in), opt.quadrature);
+  if (in.embedded)
+    rescale_linear_bonds(in, eps, out);
+  else
+    body::grid_bonds_from_family(out, body::grid_of(in), opt.quadrature);
   out.horizon = dp;
   out.kind = "rescaled";
   std::ostringstream h;
@@ -64,7 +67,8 @@ PdParameters pd_parameters(const Body& b, double G0, double area) {
   p.density = b.total_mass() / b.total_volume();
   const Eigen::Matrix<double, 9, 9> c = body::elastic_tensor(b);
   auto cs = [&](int i, int j, int k, int l) {
-    return 0.25 * (c(3 * i + j, 3 * k + l) + c(3 * j + i, 3 * k + l) + c(3 * i + j, 3 * l + k) + c(3 * j + i, 3 * l + k));
+    return 0.25 *
+           (c(3 * i + j, 3 * k + l) + c(3 * j + i, 3 * k + l) + c(3 * i + j, 3 * l + k) + c(3 * j + i, 3 * l + k));
   };
   const double d = b.horizon;
   const double mvv2e = units(b.units).mvv2e;
@@ -106,7 +110,8 @@ std::string PdParameters::text() const {
 double family_omega2_1d(const Body& b, std::size_t I, double kappa, int quadrature) {
   body::BondEvaluator ev(b.potential, quadrature);
   double s = 0;
-  for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]); ++f) {
+  for (auto f = static_cast<std::size_t>(b.family_offsets[I]); f < static_cast<std::size_t>(b.family_offsets[I + 1]);
+       ++f) {
     const auto& fb = b.family[f];
     Eigen::Vector3d g;
     Eigen::Matrix3d K;

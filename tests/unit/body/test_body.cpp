@@ -117,8 +117,8 @@ TEST(body_Linear, BondTensorsAreTheSecondOrderExpansion) {
   const double U0 = homogeneous_energy(b, Eigen::Matrix3d::Identity());
   double prev = 0;
   for (double t : {1e-3, 5e-4}) {
-    const double err = std::abs(homogeneous_energy(b, Eigen::Matrix3d::Identity() + t * H) - U0 -
-                                linear_homogeneous_energy(b, t * H));
+    const double err =
+        std::abs(homogeneous_energy(b, Eigen::Matrix3d::Identity() + t * H) - U0 - linear_homogeneous_energy(b, t * H));
     if (prev > 0) {
       EXPECT_NEAR(prev / err, 8.0, 0.5);  // third order: halving t divides by 8
     }
@@ -193,7 +193,8 @@ TEST(body_Io, RoundTripAndSchema) {
   EXPECT_EQ(c.C, b.C);
   EXPECT_EQ(c.partner, b.partner);
   EXPECT_EQ(c.history, b.history);
-  EXPECT_DOUBLE_EQ(homogeneous_energy(c, Eigen::Matrix3d::Identity()), homogeneous_energy(b, Eigen::Matrix3d::Identity()));
+  EXPECT_DOUBLE_EQ(homogeneous_energy(c, Eigen::Matrix3d::Identity()),
+                   homogeneous_energy(b, Eigen::Matrix3d::Identity()));
   h5::File f = h5::File::open_read(p);
   EXPECT_EQ(f.root().attr_int("schema_version"), kBodySchemaVersion);
   // T = 0 pair body: every bond has a force table f(s) = dphi/dr (|xi|(1+s)) / (V_I V_J), and a
@@ -211,7 +212,8 @@ TEST(body_Io, RoundTripAndSchema) {
     const Eigen::Vector3d z(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]);
     const std::size_t t = static_cast<std::size_t>(fam[k]), i = 100;
     const double sv = st[t * td[1] + i];
-    EXPECT_NEAR(fo[t * td[1] + i], P->pair(1, 1, z.norm() * (1 + sv)).d1 / vv, 1e-12 * std::abs(fo[t * td[1] + i]) + 1e-300);
+    EXPECT_NEAR(fo[t * td[1] + i], P->pair(1, 1, z.norm() * (1 + sv)).d1 / vv,
+                1e-12 * std::abs(fo[t * td[1] + i]) + 1e-300);
     EXPECT_NEAR(cs[k], z.norm() * P->pair(1, 1, z.norm()).d2 / vv, 1e-10 * std::abs(cs[k]));
   }
   EXPECT_TRUE(f.root().exists("provenance"));
@@ -268,8 +270,8 @@ void expect_same_body(const Body& a, const Body& b) {
   ASSERT_EQ(a.family.size(), b.family.size());
   for (std::size_t k = 0; k < a.family.size(); ++k) {
     const FamilyBond &p = a.family[k], &q = b.family[k];
-    EXPECT_TRUE(p.xi == q.xi && p.ti == q.ti && p.tj == q.tj && p.cov == q.cov && p.weight == q.weight && p.scale == q.scale &&
-                p.partner == q.partner)
+    EXPECT_TRUE(p.xi == q.xi && p.ti == q.ti && p.tj == q.tj && p.cov == q.cov && p.weight == q.weight &&
+                p.scale == q.scale && p.partner == q.partner)
         << "family bond " << k;
   }
   EXPECT_EQ(a.offsets, b.offsets);
@@ -287,7 +289,8 @@ TEST(body_Io, EveryFieldRoundTrips) {
   auto lat = cg::testing::fcc_commands("metal", 3.615, 2, 0.2, 0.1, 0, 0.02, 2);
   lat.push_back("pair_style morse 6.0");
   lat.push_back("pair_coeff * * 0.3429 1.3588 2.866");
-  AtomSet a = atoms_from(cg::testing::run_lammps(lat), "metal", "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n");
+  AtomSet a = atoms_from(cg::testing::run_lammps(lat), "metal",
+                         "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n");
   for (std::size_t k = 0; k < a.natoms(); ++k) {
     a.covariance[9 * k] = 1e-3 * (1 + 0.01 * static_cast<double>(k));
     a.covariance[9 * k + 4] = a.covariance[9 * k + 8] = 2e-3;

@@ -98,7 +98,8 @@ TEST(body_Eam, AcousticTensorEqualsAtomistic) {
       if (R(i, i) < 0) R.row(i) *= -1;
     std::vector<double> x(f.atoms.mean.size());
     for (std::size_t i = 0; i < x.size() / 3; ++i) {
-      const Eigen::Vector3d y = R * Eigen::Vector3d(f.atoms.mean[3 * i], f.atoms.mean[3 * i + 1], f.atoms.mean[3 * i + 2]);
+      const Eigen::Vector3d y =
+          R * Eigen::Vector3d(f.atoms.mean[3 * i], f.atoms.mean[3 * i + 1], f.atoms.mean[3 * i + 2]);
       for (int c = 0; c < 3; ++c) x[3 * i + c] = y[c];
     }
     Box box = Box::from_h(R * f.atoms.box.h(), f.atoms.box.lo);
@@ -119,8 +120,9 @@ TEST(body_Eam, AcousticTensorEqualsAtomistic) {
   };
   for (int p = 0; p < 9; ++p)
     for (int q = p; q < 9; ++q) ca(p, q) = ca(q, p) = d2(p, q);
-  for (const Eigen::Vector3d& n : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 1, 0).normalized(),
-                                  Eigen::Vector3d(1, 1, 1).normalized(), Eigen::Vector3d(0.3, -0.5, 0.8).normalized()}) {
+  for (const Eigen::Vector3d& n :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 1, 0).normalized(), Eigen::Vector3d(1, 1, 1).normalized(),
+        Eigen::Vector3d(0.3, -0.5, 0.8).normalized()}) {
     Eigen::Matrix3d Gb = Eigen::Matrix3d::Zero(), Ga = Eigen::Matrix3d::Zero();
     for (int i = 0; i < 3; ++i)
       for (int k = 0; k < 3; ++k)
@@ -130,11 +132,10 @@ TEST(body_Eam, AcousticTensorEqualsAtomistic) {
             Ga(i, k) += ca(3 * i + j, 3 * k + l) * n[j] * n[l];
           }
     EXPECT_LT((Gb - Ga).cwiseAbs().maxCoeff(), 1e-6 * Ga.cwiseAbs().maxCoeff()) << "n = " << n.transpose() << "\n"
-                                                                                  << Gb << "\nvs\n"
-                                                                                  << Ga;
+                                                                                << Gb << "\nvs\n"
+                                                                                << Ga;
   }
   // Record how far the full tensor is from the bond model's (for the documentation).
   std::printf("EAM: max |c_bond - c_atomistic| / max |c| = %.3e\n",
               (cb - ca).cwiseAbs().maxCoeff() / ca.cwiseAbs().maxCoeff());
 }
-

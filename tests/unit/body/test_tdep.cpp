@@ -44,10 +44,15 @@ struct Lmp {
 
 std::vector<std::string> fcc(int n, const std::string& style) {
   const std::string m = std::to_string(n);
-  return {"units lj", "atom_style " + style, "atom_modify map array", "boundary p p p", "lattice fcc 1.0",
+  return {"units lj",
+          "atom_style " + style,
+          "atom_modify map array",
+          "boundary p p p",
+          "lattice fcc 1.0",
           "region box prism 0 " + m + " 0 " + m + " 0 " + m + " 0 0 0",
           style == "bond" ? "create_box 1 box bond/types 2 extra/bond/per/atom 20" : "create_box 1 box",
-          "create_atoms 1 box", "mass 1 1.0"};
+          "create_atoms 1 box",
+          "mass 1 1.0"};
 }
 
 // Samples of forces at displacements from the lattice, computed by LAMMPS: frames of random
@@ -106,9 +111,9 @@ Elastic body_constants(const Body& b) {
 TEST(body_Tdep, FitRecoversLammpsHarmonicSpringsExactly) {
   Lmp l;
   for (const auto& c : fcc(3, "bond")) l.cmd(c);
-  for (const auto& c : {"pair_style zero 1.7", "pair_coeff * *", "bond_style harmonic", "bond_coeff 1 3.0 0.0",
-                        "bond_coeff 2 1.25 0.0", "special_bonds lj/coul 0 1 1", "create_bonds many all all 1 1.0 1.2",
-                        "create_bonds many all all 2 1.5 1.65"})
+  for (const auto& c :
+       {"pair_style zero 1.7", "pair_coeff * *", "bond_style harmonic", "bond_coeff 1 3.0 0.0", "bond_coeff 2 1.25 0.0",
+        "special_bonds lj/coul 0 1 1", "create_bonds many all all 1 1.0 1.2", "create_bonds many all all 2 1.5 1.65"})
     l.cmd(c);
   ForceSamples s = lammps_samples(l, 6, 0.1, false, 7);
   TdepOptions o;
@@ -166,8 +171,8 @@ TEST(body_Tdep, SmallDisplacementLimitIsTheZeroTemperatureBody) {
   }
   EXPECT_LT(worst, 1e-6 * scale);
   const Elastic a = body_constants(t0), b = body_constants(td);
-  std::printf("T=0 body C11 %.8f C12 %.8f C44 %.8f | tdep %.8f %.8f %.8f | block error %.2e\n", a.C11, a.C12, a.C44, b.C11,
-              b.C12, b.C44, worst / scale);
+  std::printf("T=0 body C11 %.8f C12 %.8f C44 %.8f | tdep %.8f %.8f %.8f | block error %.2e\n", a.C11, a.C12, a.C44,
+              b.C11, b.C12, b.C44, worst / scale);
   EXPECT_NEAR(b.C11, a.C11, 1e-6 * a.C11);
   EXPECT_NEAR(b.C12, a.C12, 1e-6 * a.C11);
   EXPECT_NEAR(b.C44, a.C44, 1e-6 * a.C11);
@@ -204,7 +209,8 @@ Stress md_stress(double exx, double gxy, double T, int blocks, int steps, int se
   l.cmd(buf);
   l.cmd("timestep 0.005");
   l.cmd("run 2000");
-  std::snprintf(buf, sizeof buf, "fix av all ave/time 10 %d %d c_thermo_press[1] c_thermo_press[2] c_thermo_press[3] c_thermo_press[4]",
+  std::snprintf(buf, sizeof buf,
+                "fix av all ave/time 10 %d %d c_thermo_press[1] c_thermo_press[2] c_thermo_press[3] c_thermo_press[4]",
                 steps / 10, steps);
   l.cmd(buf);
   std::vector<Eigen::Vector4d> m;
@@ -273,8 +279,8 @@ TEST(body_Tdep, MdElasticEstimatorAtZeroTemperatureIsTheBodys) {
   a.species = ref.type;
   a.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
   const Elastic b = body_constants(build_body(a));
-  std::printf("T=0 MD estimator C11 %.6f C12 %.6f C44 %.6f (S %.4f) | body %.6f %.6f %.6f\n", md.c.C11, md.c.C12, md.c.C44, md.S,
-              b.C11, b.C12, b.C44);
+  std::printf("T=0 MD estimator C11 %.6f C12 %.6f C44 %.6f (S %.4f) | body %.6f %.6f %.6f\n", md.c.C11, md.c.C12,
+              md.c.C44, md.S, b.C11, b.C12, b.C44);
   EXPECT_NEAR(md.c.C11, b.C11, 1e-6 * b.C11);
   EXPECT_NEAR(md.c.C12, b.C12, 1e-6 * b.C11);
   EXPECT_NEAR(md.c.C44, b.C44, 1e-6 * b.C11);
@@ -322,7 +328,8 @@ production_steps = 20000
 sample_every = 20
 seed = 777
 forces = true
-)", T);
+)",
+                T);
   d.write("md.toml", spec);
   TdepVsMd out;
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
@@ -355,10 +362,11 @@ forces = true
     for (std::size_t k = 0; k < wm.size(); ++k)
       if (wm[k] > 1e-6) out.dispersion = std::max(out.dispersion, std::abs(wb[k] - wm[k]) / wm[k]);
   }
-  std::printf("T %.3f: tdep body C11 %.3f C12 %.3f C44 %.3f | MD %.3f +- %.3f, %.3f +- %.3f, %.3f +- %.3f (S %.3f) | "
-              "dispersion vs MD fluctuation: max relative deviation %.4f\n",
-              T, out.body.C11, out.body.C12, out.body.C44, out.md.c.C11, out.md.err.C11, out.md.c.C12, out.md.err.C12, out.md.c.C44,
-              out.md.err.C44, out.md.S, out.dispersion);
+  std::printf(
+      "T %.3f: tdep body C11 %.3f C12 %.3f C44 %.3f | MD %.3f +- %.3f, %.3f +- %.3f, %.3f +- %.3f (S %.3f) | "
+      "dispersion vs MD fluctuation: max relative deviation %.4f\n",
+      T, out.body.C11, out.body.C12, out.body.C44, out.md.c.C11, out.md.err.C11, out.md.c.C12, out.md.err.C12,
+      out.md.c.C44, out.md.err.C44, out.md.S, out.dispersion);
   return out;
 }
 }  // namespace

@@ -77,7 +77,6 @@ void write_density(const fs::path& p, int n) {
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
-
 // A failed run: exit status 2, exactly one line on stderr naming the problem, no output.
 void expect_usage_failure(const cg::testing::RunResult& r, const fs::path& out, const std::string& needle) {
   EXPECT_EQ(r.status, 2) << r.err;
@@ -98,12 +97,14 @@ TEST(body_Tools, PipelineKeepsEnergyAndRecordsHistory) {
                        " --set weighting.kind=cubic_spline --set weighting.region=" + std::to_string(kA) + " -o " +
                        q(d / "hom.h5"));
   ASSERT_EQ(r.status, 0) << r.err;
-  r = cg::testing::run(res.string() + " " + q(d / "hom.h5") + " --set horizon=4.0 --set fracture_energy=0.5 --parameters " +
-                       q(d / "pd.toml") + " -o " + q(d / "res.h5"));
+  r = cg::testing::run(res.string() + " " + q(d / "hom.h5") +
+                       " --set horizon=4.0 --set fracture_energy=0.5 --parameters " + q(d / "pd.toml") + " -o " +
+                       q(d / "res.h5"));
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("pmb_c = "), std::string::npos) << r.out;
   EXPECT_NE(cg::testing::read_text(d / "pd.toml").find("s0 = "), std::string::npos);
-  const body::Body a = body::read_body(d / "body.h5"), h = body::read_body(d / "hom.h5"), s = body::read_body(d / "res.h5");
+  const body::Body a = body::read_body(d / "body.h5"), h = body::read_body(d / "hom.h5"),
+                   s = body::read_body(d / "res.h5");
   EXPECT_EQ(a.history.size(), 1u);
   EXPECT_EQ(h.history.size(), 2u);
   EXPECT_EQ(s.history.size(), 3u);
@@ -129,7 +130,7 @@ TEST(body_Tools, DensityInputWithTrajectoryPotential) {
   const body::Body b = body::read_body(d / "body.h5");
   EXPECT_EQ(b.nodes(), 32u);
   EXPECT_NEAR(b.family[0].cov[0], 8e-4, 1e-15);  // S_i + S_j
-  EXPECT_GT(b.horizon, 2.0);                        // cutoff + thermal margin
+  EXPECT_GT(b.horizon, 2.0);                     // cutoff + thermal margin
   h5::File f = h5::File::open_read(d / "body.h5");
   EXPECT_EQ(io::read_provenance(f.root()).inputs.size(), 2u);
 }
@@ -142,8 +143,9 @@ TEST(body_Tools, BadInputGivesOneLineExitTwoAndNoOutput) {
   const auto body = cg::testing::tool("cg-body"), hom = cg::testing::tool("cg-homogenize"),
              res = cg::testing::tool("cg-rescale");
   // horizon below the node spacing (nearest neighbours at 1.12)
-  expect_usage_failure(cg::testing::run(body.string() + " " + q(d / "traj.h5") + " --set horizon=0.9 -o " + q(d / "b.h5")),
-                       d / "b.h5", "node spacing");
+  expect_usage_failure(
+      cg::testing::run(body.string() + " " + q(d / "traj.h5") + " --set horizon=0.9 -o " + q(d / "b.h5")), d / "b.h5",
+      "node spacing");
   // mismatched units and atom sets between the statistics and the trajectory
   expect_usage_failure(cg::testing::run(body.string() + " " + q(d / "traj.h5") + " --trajectory " + q(d / "metal.h5") +
                                         " -o " + q(d / "b.h5")),
@@ -162,11 +164,13 @@ TEST(body_Tools, BadInputGivesOneLineExitTwoAndNoOutput) {
                                         q(d / "h.h5")),
                        d / "h.h5", "integrates to");
   ASSERT_EQ(cg::testing::run(hom.string() + " " + q(d / "body.h5") + " -q --set spacing=0.7937005259840997 -o " +
-                             q(d / "hom.h5")).status,
+                             q(d / "hom.h5"))
+                .status,
             0);
   // new horizon below the node spacing
-  expect_usage_failure(cg::testing::run(res.string() + " " + q(d / "hom.h5") + " --set horizon=0.5 -o " + q(d / "r.h5")),
-                       d / "r.h5", "node spacing");
+  expect_usage_failure(
+      cg::testing::run(res.string() + " " + q(d / "hom.h5") + " --set horizon=0.5 -o " + q(d / "r.h5")), d / "r.h5",
+      "node spacing");
   // rescaling an atomistic body is refused
   expect_usage_failure(cg::testing::run(res.string() + " " + q(d / "body.h5") + " --set horizon=3 -o " + q(d / "r.h5")),
                        d / "r.h5", "cg-homogenize first");

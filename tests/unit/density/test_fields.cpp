@@ -59,7 +59,8 @@ double cell_integral(const Kernel& K) {
     for (int j = 0; j < n; ++j) {
       double row = 0;
       for (int k = 0; k < n; ++k)
-        row += K(Eigen::Vector3d((-1.5 + (i + 0.5) / 40.0) * h[0], (-1.5 + (j + 0.5) / 40.0) * h[1], (-1.5 + (k + 0.5) / 40.0) * h[2]));
+        row += K(Eigen::Vector3d((-1.5 + (i + 0.5) / 40.0) * h[0], (-1.5 + (j + 0.5) / 40.0) * h[1],
+                                 (-1.5 + (k + 0.5) / 40.0) * h[2]));
       plane += row;
     }
     sum += plane;
@@ -83,7 +84,9 @@ TEST(density_kernel, EachIntegratesToOne) {
   for (const auto& K : all_kernels(R, {4, 5, 6})) {
     double I = 0;
     switch (K.type()) {
-      case KernelType::cell: I = cell_integral(K); break;
+      case KernelType::cell:
+        I = cell_integral(K);
+        break;
       case KernelType::cubic_cylinder:
       case KernelType::quartic_cylinder:
         I = 2 * std::numbers::pi * K.lengths()[0] * integrate([&](double r) { return K.profile(r / R) * r; }, 0, R);
@@ -92,7 +95,8 @@ TEST(density_kernel, EachIntegratesToOne) {
       case KernelType::quartic_bar:
         I = 2 * K.lengths()[0] * K.lengths()[1] * integrate([&](double x) { return K.profile(x / R); }, 0, R);
         break;
-      default: I = 4 * std::numbers::pi * integrate([&](double r) { return K.profile(r / R) * r * r; }, 0, R);
+      default:
+        I = 4 * std::numbers::pi * integrate([&](double r) { return K.profile(r / R) * r * r; }, 0, R);
     }
     EXPECT_NEAR(I, 1.0, 1e-12) << K.name();
     EXPECT_GE(K(Eigen::Vector3d(0.1, 0.2, 0.3)), 0.0);
@@ -138,7 +142,8 @@ TEST(density_fields, TotalMassIsExactOnGridForEveryKernel) {
     std::uniform_real_distribution<double> u(0, 1);
     std::vector<double> x, m;
     for (int i = 0; i < 200; ++i) {
-      const Eigen::Vector3d p = b.from_fractional(Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1.3 - Eigen::Vector3d::Constant(0.15));
+      const Eigen::Vector3d p =
+          b.from_fractional(Eigen::Vector3d(u(rng), u(rng), u(rng)) * 1.3 - Eigen::Vector3d::Constant(0.15));
       x.insert(x.end(), {p[0], p[1], p[2]});
       m.push_back(1 + u(rng));
     }
@@ -208,15 +213,29 @@ Strained strained(bool eam, bool tri) {
   std::vector<std::string> c;
   if (eam) {
     s.units = "metal";
-    c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
-         "region box prism 0 4 0 4 0 4 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box", "mass 1 63.55",
-         "pair_style eam", "pair_coeff * * " + kPot + "Cu_u3.eam"};
+    c = {"units metal",
+         "atom_style atomic",
+         "boundary p p p",
+         "lattice fcc 3.615",
+         "region box prism 0 4 0 4 0 4 0 0 0 units lattice",
+         "create_box 1 box",
+         "create_atoms 1 box",
+         "mass 1 63.55",
+         "pair_style eam",
+         "pair_coeff * * " + kPot + "Cu_u3.eam"};
     s.toml = "style='eam'\nfile='" + kPot + "Cu_u3.eam'\n";
   } else {
     s.units = "lj";
-    c = {"units lj", "atom_style atomic", "boundary p p p", "lattice fcc 1.0",
-         "region box prism 0 4 0 4 0 4 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box", "mass 1 1.0",
-         "pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"};
+    c = {"units lj",
+         "atom_style atomic",
+         "boundary p p p",
+         "lattice fcc 1.0",
+         "region box prism 0 4 0 4 0 4 0 0 0 units lattice",
+         "create_box 1 box",
+         "create_atoms 1 box",
+         "mass 1 1.0",
+         "pair_style lj/cut 2.5",
+         "pair_coeff * * 1.0 1.0"};
     s.toml = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
   }
   c.push_back("change_box all x scale 1.02 y scale 0.985 z scale 1.01 remap units box");
@@ -274,9 +293,16 @@ INSTANTIATE_TEST_SUITE_P(LjEam, density_virial,
 TEST(density_fields, SpherePointValuesApproachVirialAsRGrows) {
   // Lattice a = 3.615, 6x6x6 cells: the interior Hardy stress of a sphere kernel at a point
   // converges to the virial stress as R/a grows (surface error ~ a/R).
-  std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
-                                "region box block 0 6 0 6 0 6 units lattice", "create_box 1 box", "create_atoms 1 box",
-                                "mass 1 63.55", "pair_style eam", "pair_coeff * * " + kPot + "Cu_u3.eam",
+  std::vector<std::string> c = {"units metal",
+                                "atom_style atomic",
+                                "boundary p p p",
+                                "lattice fcc 3.615",
+                                "region box block 0 6 0 6 0 6 units lattice",
+                                "create_box 1 box",
+                                "create_atoms 1 box",
+                                "mass 1 63.55",
+                                "pair_style eam",
+                                "pair_coeff * * " + kPot + "Cu_u3.eam",
                                 "change_box all x scale 1.02 y scale 0.99 remap units box"};
   const auto ref = cg::testing::run_lammps(c);
   auto pot = potential::make_potential_from_toml("style='eam'\nfile='" + kPot + "Cu_u3.eam'\n", "t");
@@ -368,7 +394,8 @@ TEST(density_fields, StretchedHarmonicChainStressIsAnalytic) {
     EXPECT_NEAR(avg / static_cast<double>(s.size()), expect, 1e-12 * expect) << K.name();
     EXPECT_LT(off, 1e-14);
     // uniform chain: the bar-kernel stress is the same at every grid point (interior = everywhere)
-    for (std::size_t g = 0; g < s.size(); ++g) EXPECT_NEAR(f[g * C + 10], expect, 1e-9 * expect) << K.name() << " " << g;
+    for (std::size_t g = 0; g < s.size(); ++g)
+      EXPECT_NEAR(f[g * C + 10], expect, 1e-9 * expect) << K.name() << " " << g;
   }
 }
 
@@ -585,8 +612,10 @@ TEST(density_fields, PointMajorAccumulatorsHoldTheRawChannels) {
     for (std::size_t p = 0; p < G; ++p)
       for (int ch = 0; ch < kRaw; ++ch) {
         const double want = ch < nch ? 2 * raw[ch * G + p] : 0.0;
-        if (ch < nch) ASSERT_NEAR(acc[p * nch + ch], want, 1e-13 * (1 + std::abs(want))) << p << " " << ch;
-        else ASSERT_EQ(raw[ch * G + p], 0.0);
+        if (ch < nch)
+          ASSERT_NEAR(acc[p * nch + ch], want, 1e-13 * (1 + std::abs(want))) << p << " " << ch;
+        else
+          ASSERT_EQ(raw[ch * G + p], 0.0);
       }
   }
 }

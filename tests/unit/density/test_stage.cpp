@@ -90,15 +90,26 @@ NoisyCrystal noisy_fcc(int cells, double a, int nframes, double sigma, unsigned 
 std::string tool_cmd() { return cg::testing::tool("cg-density").string() + " -q "; }
 // This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
 // variables must not leak into mpirun.
-const std::string clean = "unset $(env | sed -n 's/^\\(PMIX_[^=]*\\|OMPI_COMM_[^=]*\\|OMPI_MCA_ess[^=]*\\|OMPI_MCA_orte[^=]*\\|OMPI_MCA_pmix[^=]*\\|OMPI_FIRST_RANKS\\|OMPI_APP_CTX[^=]*\\|OMPI_MCA_initial_wdir\\|OMPI_UNIVERSE_SIZE\\|OMPI_NUM_APP_CTX\\|OMPI_FILE_LOCATION\\|OMPI_MCA_mpi_oversubscribe\\|OMPI_MCA_shmem_RUNTIME_QUERY_hint\\)=.*/\\1/p'); ";
+const std::string clean =
+    "unset $(env | sed -n "
+    "'s/"
+    "^\\(PMIX_[^=]*\\|OMPI_COMM_[^=]*\\|OMPI_MCA_ess[^=]*\\|OMPI_MCA_orte[^=]*\\|OMPI_MCA_pmix[^=]*\\|OMPI_FIRST_"
+    "RANKS\\|OMPI_APP_CTX[^=]*\\|OMPI_MCA_initial_wdir\\|OMPI_UNIVERSE_SIZE\\|OMPI_NUM_APP_CTX\\|OMPI_FILE_LOCATION\\|"
+    "OMPI_MCA_mpi_oversubscribe\\|OMPI_MCA_shmem_RUNTIME_QUERY_hint\\)=.*/\\1/p'); ";
 }  // namespace
 
 TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
   // T = 0 strained triclinic Cu (EAM), 2 identical frames; the cell kernel spanning the box at one
   // point and the grid's box average both equal LAMMPS' virial stress (1e-8 relative).
-  std::vector<std::string> c = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
-                                "region box prism 0 3 0 3 0 3 0 0 0 units lattice", "create_box 1 box",
-                                "create_atoms 1 box", "mass 1 63.55", "pair_style eam",
+  std::vector<std::string> c = {"units metal",
+                                "atom_style atomic",
+                                "boundary p p p",
+                                "lattice fcc 3.615",
+                                "region box prism 0 3 0 3 0 3 0 0 0 units lattice",
+                                "create_box 1 box",
+                                "create_atoms 1 box",
+                                "mass 1 63.55",
+                                "pair_style eam",
                                 "pair_coeff * * " + kPot + "Cu_u3.eam",
                                 "change_box all x scale 1.01 y scale 0.99 xy final 0.2 remap units lattice"};
   const auto ref = cg::testing::run_lammps(c);
@@ -108,8 +119,9 @@ TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
   std::vector<double> xu = ref.x;
   for (std::size_t i = 0; i < xu.size(); i += 3) xu[i] += 2 * ref.box.len[0];  // far images: flags = 2
   write_traj(d / "t.h5", meta, {frame_from(ref.box, xu, 0), frame_from(ref.box, xu, 10)});
-  const auto r = cg::testing::run(tool_cmd() + (d / "t.h5").string() + " --set kernel.type=quartic_sphere --set kernel.radius=4.0" +
-                                  " --set grid.shape=[8,8,8] --set fields.per_frame=true -o " + (d / "dens.h5").string());
+  const auto r = cg::testing::run(
+      tool_cmd() + (d / "t.h5").string() + " --set kernel.type=quartic_sphere --set kernel.radius=4.0" +
+      " --set grid.shape=[8,8,8] --set fields.per_frame=true -o " + (d / "dens.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   auto f = h5::File::open_read(d / "dens.h5");
   const auto& root = f.root();
@@ -146,8 +158,9 @@ TEST(density_stage, StrainedEamCrystalStressAndMassThroughTheTool) {
   EXPECT_EQ(pd[0], 2u);
   EXPECT_TRUE(root.exists("provenance"));
   // Cell kernel spanning the box, one point.
-  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + " --set kernel.type=cell --set grid.points=[1.0,2.0,3.0] -o " +
-                                   (d / "cell.h5").string());
+  const auto r2 =
+      cg::testing::run(tool_cmd() + (d / "t.h5").string() +
+                       " --set kernel.type=cell --set grid.points=[1.0,2.0,3.0] -o " + (d / "cell.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
   auto f2 = h5::File::open_read(d / "cell.h5");
   const auto s2 = f2.root().read<double>("fields/stress_potential");
@@ -178,17 +191,18 @@ TEST(density_stage, MpiRanksGiveTheSameFile) {
     frames.push_back(f);
   }
   cg::testing::TempDir d;
-  write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "style = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = 2.5\n", 1.0),
+  write_traj(d / "t.h5",
+             make_meta(x0.size() / 3, "lj", "style = \"lj/cut\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = 2.5\n", 1.0),
              frames);
   const std::string opts = " --set kernel.radius=2.0 --set grid.shape=[6,6,6] --set fields.per_frame=true ";
   auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
   ASSERT_EQ(r1.status, 0) << r1.err;
-  auto r2 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
-                             (d / "m.h5").string());
+  auto r2 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts +
+                             "-o " + (d / "m.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
   // An output failure on rank 0 ends every rank with one clear line (no hang).
-  auto bad = cg::testing::run(clean + "timeout 60 mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts +
-                              "-o " + (d / "missing" / "m.h5").string());
+  auto bad = cg::testing::run(clean + "timeout 60 mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() +
+                              opts + "-o " + (d / "missing" / "m.h5").string());
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.status, 124) << "timed out";
   EXPECT_NE(bad.err.find("does not exist"), std::string::npos) << bad.err;
@@ -211,10 +225,11 @@ TEST(density_stage, DensityOnlyFramesSummedDirectlyEqualThePerFramePath) {
   const std::string opts = " --set kernel.radius=1.5 --set grid.shape=[9,9,9] --set fields.stress=false ";
   const auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
   ASSERT_EQ(r1.status, 0) << r1.err;
-  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set fields.per_frame=true -o " + (d / "p.h5").string());
+  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set fields.per_frame=true -o " +
+                                   (d / "p.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
-  const auto r3 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
-                                   (d / "m.h5").string());
+  const auto r3 = cg::testing::run(clean + "mpirun -np 2 --oversubscribe " + tool_cmd() + (d / "t.h5").string() + opts +
+                                   "-o " + (d / "m.h5").string());
   ASSERT_EQ(r3.status, 0) << r3.err;
   auto fs1 = h5::File::open_read(d / "s.h5");
   for (const char* other : {"p.h5", "m.h5"}) {
@@ -225,7 +240,8 @@ TEST(density_stage, DensityOnlyFramesSummedDirectlyEqualThePerFramePath) {
       double scale = 0;
       for (double v : A) scale = std::max(scale, std::abs(v));
       ASSERT_GT(scale, 0);
-      for (std::size_t i = 0; i < A.size(); ++i) ASSERT_NEAR(A[i], B[i], 1e-13 * scale) << other << " " << name << " " << i;
+      for (std::size_t i = 0; i < A.size(); ++i)
+        ASSERT_NEAR(A[i], B[i], 1e-13 * scale) << other << " " << name << " " << i;
     }
     for (const char* name : {"atoms/mean_position", "atoms/covariance"}) {
       const auto A = fs1.root().read<double>(name), B = fs2.root().read<double>(name);
@@ -247,11 +263,14 @@ TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
   write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
   const double hw = 3 * a / 9 / 2;
   char buf[200];
-  std::snprintf(buf, sizeof buf, " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw, hw, hw);
+  std::snprintf(buf, sizeof buf,
+                " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw,
+                hw, hw);
   const std::string opts = std::string(buf) + "--set fields.stress=false ";
   const auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
   ASSERT_EQ(r1.status, 0) << r1.err;
-  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set statistics.per_atom=false -o " + (d / "f.h5").string());
+  const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set statistics.per_atom=false -o " +
+                                   (d / "f.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
   auto A = h5::File::open_read(d / "s.h5"), B = h5::File::open_read(d / "f.h5");
   for (const char* name : {"fields/mass_density", "fields/number_density"})
@@ -261,14 +280,16 @@ TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
   EXPECT_FALSE(B.root().exists("atoms/covariance"));
   EXPECT_EQ(B.root().read<double>("atoms/mass"), A.root().read<double>("atoms/mass"));
   EXPECT_EQ(B.root().open("atoms").attr_string("statistics"), "none");
-  const auto body = cg::testing::run(cg::testing::tool("cg-body").string() + " " + (d / "f.h5").string() + " -o " + (d / "b.h5").string());
+  const auto body = cg::testing::run(cg::testing::tool("cg-body").string() + " " + (d / "f.h5").string() + " -o " +
+                                     (d / "b.h5").string());
   EXPECT_NE(body.status, 0);
   EXPECT_NE(body.err.find("per_atom = false"), std::string::npos) << body.err;
   EXPECT_EQ(cg::testing::count_lines(body.err), 1) << body.err;
   EXPECT_FALSE(fs::exists(d / "b.h5"));
-  const auto kde = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts +
-                                    "--set statistics.per_atom=false --set statistics.kde_points=4 --set statistics.kde_half_width=0.5 -o " +
-                                    (d / "k.h5").string());
+  const auto kde = cg::testing::run(
+      tool_cmd() + (d / "t.h5").string() + opts +
+      "--set statistics.per_atom=false --set statistics.kde_points=4 --set statistics.kde_half_width=0.5 -o " +
+      (d / "k.h5").string());
   EXPECT_EQ(kde.status, 2) << kde.err;
   EXPECT_NE(kde.err.find("statistics.kde_points"), std::string::npos) << kde.err;
   EXPECT_FALSE(fs::exists(d / "k.h5"));
@@ -291,7 +312,8 @@ TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
   const std::vector<Case> cases = {
       {(d / "t.h5").string() + " --set kernel.radius=5.5", 2, "half the periodic box"},
       {(d / "empty.h5").string() + " --set kernel.radius=2", 1, "no frames"},
-      {(d / "t.h5").string() + " --set kernel.radius=2 --reference " + (d / "three.h5").string(), 2, "different atom set"},
+      {(d / "t.h5").string() + " --set kernel.radius=2 --reference " + (d / "three.h5").string(), 2,
+       "different atom set"},
       {(d / "t.h5").string() + " --set kernel.radius=2 --set kernel.colour=1", 2, "colour"},
       {(d / "t.h5").string() + " --set kernel.type=sinc --set kernel.radius=2", 2, "unknown kernel"},
   };
@@ -363,7 +385,8 @@ TEST(density_statistics, MeanCovarianceAndDriftWithImageFlags) {
   for (std::size_t i = 0; i < N; ++i)
     for (int k = 0; k < 3; ++k)
       for (int l = 0; l < 3; ++l) {
-        const double s = Sigma(k, l) * shrink, e = std::sqrt((Sigma(k, k) * Sigma(l, l) + Sigma(k, l) * Sigma(k, l)) / F);
+        const double s = Sigma(k, l) * shrink,
+                     e = std::sqrt((Sigma(k, k) * Sigma(l, l) + Sigma(k, l) * Sigma(k, l)) / F);
         EXPECT_NEAR(cov[9 * i + 3 * k + l], s, 5 * e) << i << " " << k << l;
       }
 }
@@ -399,7 +422,8 @@ TEST(density_conformance, GaussianMapAndDeformationGradientRecoverAffineMaps) {
   Box db = rb;
   density::Sampling s;
   s.shape = {3, 3, 3};
-  const auto Ff = density::deformation_gradient_field(density::Kernel(density::KernelType::quartic_sphere, 3.5), s, rb, db, X, y);
+  const auto Ff =
+      density::deformation_gradient_field(density::Kernel(density::KernelType::quartic_sphere, 3.5), s, rb, db, X, y);
   for (std::size_t p = 0; p < s.size(); ++p)
     for (int k = 0; k < 9; ++k) EXPECT_NEAR(Ff[9 * p + k], F(k / 3, k % 3), 1e-10) << p;
   // 1D monotone rearrangement: exact on a monotone map of the samples.
@@ -426,7 +450,8 @@ TEST(density_stage, ConformanceThroughTheTool) {
   std::vector<double> site;
   for (std::size_t i = 0; i < 3 * N; ++i) site.push_back(u(rng));
   Eigen::Matrix3d F;
-  F << 1.03, 0.01, 0.0, 0.01, 0.97, 0.0, 0.0, 0.0, 1.0;  // keeps the LAMMPS upper-triangular box form? no: use h' = F h below
+  F << 1.03, 0.01, 0.0, 0.01, 0.97, 0.0, 0.0, 0.0,
+      1.0;  // keeps the LAMMPS upper-triangular box form? no: use h' = F h below
   std::vector<Frame> fr, fd;
   const Eigen::Matrix3d hd = F * rb.h();
   // LAMMPS boxes are upper triangular: rotate F h into that form by QR (F = R_rot * U); use U.
@@ -453,9 +478,10 @@ TEST(density_stage, ConformanceThroughTheTool) {
   cg::testing::TempDir d;
   write_traj(d / "ref.h5", make_meta(N, "lj", "", 1.0), fr);
   write_traj(d / "def.h5", make_meta(N, "lj", "", 1.0), fd);
-  const auto r = cg::testing::run(tool_cmd() + (d / "def.h5").string() + " --reference " + (d / "ref.h5").string() +
-                                  " --set kernel.radius=3.0 --set grid.shape=[3,3,3] --set statistics.remove_drift=false -o " +
-                                  (d / "c.h5").string());
+  const auto r =
+      cg::testing::run(tool_cmd() + (d / "def.h5").string() + " --reference " + (d / "ref.h5").string() +
+                       " --set kernel.radius=3.0 --set grid.shape=[3,3,3] --set statistics.remove_drift=false -o " +
+                       (d / "c.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   auto f = h5::File::open_read(d / "c.h5");
   const auto Fg = f.root().read<double>("conformance/deformation_gradient");
@@ -513,9 +539,10 @@ seed = 1234
   const auto md = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " +
                                    (d / "traj.h5").string());
   ASSERT_EQ(md.status, 0) << md.err;
-  const auto r = cg::testing::run(tool_cmd() + (d / "traj.h5").string() +
-                                  " --set kernel.type=cell --set grid.points=[1.0,1.0,1.0] --set fields.per_frame=true -o " +
-                                  (d / "c.h5").string());
+  const auto r =
+      cg::testing::run(tool_cmd() + (d / "traj.h5").string() +
+                       " --set kernel.type=cell --set grid.points=[1.0,1.0,1.0] --set fields.per_frame=true -o " +
+                       (d / "c.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   auto t = h5::File::open_read(d / "traj.h5");
   auto c = h5::File::open_read(d / "c.h5");
@@ -526,7 +553,8 @@ seed = 1234
   const int ij[6] = {0, 4, 8, 1, 2, 5};
   for (std::size_t f = 0; f < F; ++f) {
     const double scale = std::abs(P[9 * f]) + std::abs(P[9 * f + 4]) + std::abs(P[9 * f + 8]);
-    for (int k = 0; k < 6; ++k) EXPECT_NEAR(S[6 * f + k], -P[9 * f + ij[k]], 1e-6 * scale) << "frame " << f << " comp " << k;
+    for (int k = 0; k < 6; ++k)
+      EXPECT_NEAR(S[6 * f + k], -P[9 * f + ij[k]], 1e-6 * scale) << "frame " << f << " comp " << k;
   }
 }
 
@@ -597,12 +625,13 @@ production_steps = 200
 sample_every = 50
 seed = 99
 )");
-  const auto md = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "chain.toml").string() + " -o " +
-                                   (d / "chain.h5").string());
+  const auto md = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "chain.toml").string() +
+                                   " -o " + (d / "chain.h5").string());
   ASSERT_EQ(md.status, 0) << md.err;
-  const auto r = cg::testing::run(tool_cmd() + (d / "chain.h5").string() +
-                                  " --set kernel.type=cell --set grid.points=[1.0,0.0,0.0] --set fields.per_frame=true -o " +
-                                  (d / "c.h5").string());
+  const auto r =
+      cg::testing::run(tool_cmd() + (d / "chain.h5").string() +
+                       " --set kernel.type=cell --set grid.points=[1.0,0.0,0.0] --set fields.per_frame=true -o " +
+                       (d / "c.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   auto t = h5::File::open_read(d / "chain.h5");
   auto c = h5::File::open_read(d / "c.h5");
@@ -645,7 +674,8 @@ TEST(density_stage, MonotoneMapAlongXThroughTheTool) {
   write_traj(d / "def.h5", make_meta(N, "lj", "", 1.0), fd);
   const auto r = cg::testing::run(tool_cmd() + (d / "def.h5").string() + " --reference " + (d / "ref.h5").string() +
                                   " --set kernel.radius=2.5 --set grid.shape=[12,3,3] --set conformance.monotone_axis=x"
-                                  " --set statistics.remove_drift=false -o " + (d / "m.h5").string());
+                                  " --set statistics.remove_drift=false -o " +
+                                  (d / "m.h5").string());
   ASSERT_EQ(r.status, 0) << r.err;
   auto f = h5::File::open_read(d / "m.h5");
   const auto qr = f.root().read<double>("conformance/monotone_reference_quantiles");
@@ -653,8 +683,9 @@ TEST(density_stage, MonotoneMapAlongXThroughTheTool) {
   ASSERT_EQ(qr.size(), N * 19);
   for (std::size_t i = 0; i < qr.size(); ++i) EXPECT_NEAR(qd[i], 1.2 * qr[i] + 0.3, 1e-10) << i;
   // monotone_axis without a reference is refused
-  const auto bad = cg::testing::run(tool_cmd() + (d / "def.h5").string() +
-                                    " --set kernel.radius=2.5 --set conformance.monotone_axis=x -o " + (d / "n.h5").string());
+  const auto bad =
+      cg::testing::run(tool_cmd() + (d / "def.h5").string() +
+                       " --set kernel.radius=2.5 --set conformance.monotone_axis=x -o " + (d / "n.h5").string());
   EXPECT_EQ(bad.status, 2);
   EXPECT_FALSE(fs::exists(d / "n.h5"));
 }

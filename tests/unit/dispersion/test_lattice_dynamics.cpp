@@ -67,13 +67,18 @@ md::MdSpec fcc_spec(const std::string& units, double a, int cells, const std::st
 
 // LAMMPS on one conventional cell (periodic images): pressure tensor under a homogeneous strain.
 std::array<double, 6> lammps_pressure(const md::MdSpec& s, double a, double exx, double gxy) {
-  std::vector<std::string> c = {"units " + s.units, "atom_style atomic", "boundary p p p",
+  std::vector<std::string> c = {"units " + s.units,
+                                "atom_style atomic",
+                                "boundary p p p",
                                 "lattice fcc 1.0",
-                                "region box prism 0 1 0 1 0 1 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box",
+                                "region box prism 0 1 0 1 0 1 0 0 0 units lattice",
+                                "create_box 1 box",
+                                "create_atoms 1 box",
                                 "mass 1 " + std::to_string(s.masses[0])};
   char buf[256];
   // exact lattice constant in box units (lattice fcc 1.0 is a density in lj units)
-  std::snprintf(buf, sizeof buf, "change_box all x final 0 %.17g y final 0 %.17g z final 0 %.17g remap units box", a, a, a);
+  std::snprintf(buf, sizeof buf, "change_box all x final 0 %.17g y final 0 %.17g z final 0 %.17g remap units box", a, a,
+                a);
   c.push_back(buf);
   std::snprintf(buf, sizeof buf, "change_box all x scale %.17g xy final %.17g remap units box", 1 + exx, gxy * a);
   c.push_back(buf);
@@ -208,8 +213,8 @@ TEST(dispersion_Fcc, LennardJonesSlopesElasticConstantsAndFiniteDisplacements) {
   Eigen::MatrixXcd e;
   eigen_modes(dynamical_matrix(an, V3(kap, 0, 0)), w, e);
   const double vT = std::sqrt(el.C44 / el.rho), vL = std::sqrt(el.C11 / el.rho);
-  std::printf("a0 = %.12f  C11 = %.8f  C44 = %.8f  slopes %.8f %.8f %.8f  vT %.8f vL %.8f\n", s.a, el.C11, el.C44, w[0] / kap,
-              w[1] / kap, w[2] / kap, vT, vL);
+  std::printf("a0 = %.12f  C11 = %.8f  C44 = %.8f  slopes %.8f %.8f %.8f  vT %.8f vL %.8f\n", s.a, el.C11, el.C44,
+              w[0] / kap, w[1] / kap, w[2] / kap, vT, vL);
   EXPECT_NEAR(w[0] / kap, vT, 1e-3 * vT);
   EXPECT_NEAR(w[1] / kap, vT, 1e-3 * vT);
   EXPECT_NEAR(w[2] / kap, vL, 1e-3 * vL);

@@ -54,10 +54,10 @@ TEST(dispersion_Path, FccPointsLengthsAndSampling) {
   const BrillouinPath p(s);
   ASSERT_EQ(p.segments().size(), 10u);
   const double u = kTwoPi / 2.0;
-  EXPECT_NEAR((p.segments()[0].qb - V3(u, 0, 0)).norm(), 0, 1e-15);         // X
-  EXPECT_NEAR(p.segments()[1].length(), 0.5 * u, 1e-15);                    // X-W
+  EXPECT_NEAR((p.segments()[0].qb - V3(u, 0, 0)).norm(), 0, 1e-15);              // X
+  EXPECT_NEAR(p.segments()[1].length(), 0.5 * u, 1e-15);                         // X-W
   EXPECT_NEAR(p.segments()[3].length(), std::sqrt(2 * 0.75 * 0.75) * u, 1e-14);  // K-G
-  EXPECT_TRUE(p.segments()[9].new_line);                                    // |U-X
+  EXPECT_TRUE(p.segments()[9].new_line);                                         // |U-X
   EXPECT_NEAR(p.segments()[9].k0, p.segments()[8].k0 + p.segments()[8].length(), 1e-14);
   const auto pts = p.sample(200);
   ASSERT_EQ(pts.size(), 200u);
@@ -239,5 +239,6 @@ TEST(dispersion_Path, UserPointsReducedAndCartesian) {
   EXPECT_NEAR((pr.segments()[0].qb - q).norm(), 0, 1e-14);
   EXPECT_NEAR((pc.segments()[0].qb - q).norm(), 0, 1e-14);
   EXPECT_NEAR((pr.reduced(q) - r.points["A"]).norm(), 0, 1e-14);
-  for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.cell.col(j).dot(q), kTwoPi * r.points["A"][j], 1e-13);  // a_j . q = 2 pi kr_j
+  for (int j = 0; j < 3; ++j)
+    EXPECT_NEAR(r.cell.col(j).dot(q), kTwoPi * r.points["A"][j], 1e-13);  // a_j . q = 2 pi kr_j
 }

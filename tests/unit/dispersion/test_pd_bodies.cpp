@@ -117,8 +117,12 @@ TEST(dispersion_ClosedForm, OneDimensionalAgainstFineBodies) {
       double em = 0;  // (h^2/6)(g'(cut) - g'(0))
       if (kind != "gaussian") {
         const double c0 = C(delta) * delta;  // pmb: c; constant: C0 delta
-        if (kind == "constant") em = h * h / 6 * (C(delta) * kap * std::sin(kap * delta)) / rho;
-        else em = h * h / 6 * c0 * ((kap * std::sin(kap * delta) / delta - (1 - std::cos(kap * delta)) / (delta * delta)) - kap * kap / 2) / rho;
+        if (kind == "constant")
+          em = h * h / 6 * (C(delta) * kap * std::sin(kap * delta)) / rho;
+        else
+          em = h * h / 6 * c0 *
+               ((kap * std::sin(kap * delta) / delta - (1 - std::cos(kap * delta)) / (delta * delta)) - kap * kap / 2) /
+               rho;
       }
       worst_direct = std::max(worst_direct, std::abs(body_w2 - exact) / exact);
       worst_corrected = std::max(worst_corrected, std::abs(body_w2 - em - exact) / exact);
@@ -126,8 +130,8 @@ TEST(dispersion_ClosedForm, OneDimensionalAgainstFineBodies) {
       EXPECT_LE(std::abs(body_w2 - exact), 1.01 * std::abs(em) + 3e-11 * exact) << kind << " kappa " << kap;
       EXPECT_NEAR(std::sqrt(body_w2), std::sqrt(exact), 1e-8 * std::sqrt(exact)) << kind << " kappa " << kap;
     }
-    std::printf("%-8s |body - closed| / closed <= %.2e (Euler-Maclaurin bound %.2e), corrected %.2e\n", kind.c_str(), worst_direct,
-                worst_bound, worst_corrected);
+    std::printf("%-8s |body - closed| / closed <= %.2e (Euler-Maclaurin bound %.2e), corrected %.2e\n", kind.c_str(),
+                worst_direct, worst_bound, worst_corrected);
     EXPECT_LT(worst_corrected, 3e-11) << kind;
     EXPECT_LT(worst_bound, 1e-8) << kind;
   }
@@ -163,7 +167,8 @@ TEST(dispersion_ClosedForm, MatchedParametersValues) {
 // series / Ci switch at x = 2.
 TEST(dispersion_ClosedForm, CinAgainstQuadrature) {
   for (double x : {1e-6, 1e-3, 0.5, 1.999, 2.001, 7.0, 40.0}) {
-    const double q = integrate([](double t) { return 2 * std::pow(std::sin(t / 2), 2) / t; }, 0, x);  // 1 - cos = 2 sin^2
+    const double q =
+        integrate([](double t) { return 2 * std::pow(std::sin(t / 2), 2) / t; }, 0, x);  // 1 - cos = 2 sin^2
     EXPECT_NEAR(cin(x), q, 1e-13 * q) << "x = " << x;
   }
 }
@@ -182,9 +187,11 @@ TEST(dispersion_ClosedForm, ThreeDimensionalPmb) {
   cf.c = 18 * K / (kPi * std::pow(cf.horizon, 4));
   for (double kap : {0.2, 0.75, 0.8, 3.0, 9.0}) {
     auto inner = [&](double r, bool L) {
-      return integrate([&](double mu) { return 2 * std::pow(std::sin(kap * r * mu / 2), 2) * (L ? mu * mu : 1 - mu * mu); }, -1, 1);
+      return integrate(
+          [&](double mu) { return 2 * std::pow(std::sin(kap * r * mu / 2), 2) * (L ? mu * mu : 1 - mu * mu); }, -1, 1);
     };
-    const double IL = 2 * kPi * cf.c * integrate([&](double r) { return r * inner(r, true); }, 0, cf.horizon) / cf.density;
+    const double IL =
+        2 * kPi * cf.c * integrate([&](double r) { return r * inner(r, true); }, 0, cf.horizon) / cf.density;
     const double IT = kPi * cf.c * integrate([&](double r) { return r * inner(r, false); }, 0, cf.horizon) / cf.density;
     const auto w2 = closed_form_omega2(cf, kap);
     EXPECT_NEAR(w2[2], IL, 1e-12 * IL) << kap;
@@ -222,14 +229,16 @@ TEST(dispersion_Bodies, HomogenizedChainKeepsItsCurveAndRescalingScalesIt) {
   const body::Body atoms = body::build_body(chain_atoms(32, h, M, mu));
   auto chain_w = [&](double k) { return 2 * std::sqrt(mu / M) * std::abs(std::sin(k * h / 2)); };
   const auto pts = chain_points(h, 41);
-  for (const auto& [kind, width] : std::vector<std::pair<std::string, double>>{{"cosine", 1.3}, {"gaussian", 1.2}, {"tophat", 0.5}}) {
+  for (const auto& [kind, width] :
+       std::vector<std::pair<std::string, double>>{{"cosine", 1.3}, {"gaussian", 1.2}, {"tophat", 0.5}}) {
     homogenize::Weighting phi(kind, {width, 1, 1}, 1);
     homogenize::HomogenizeOptions opt;
     opt.spacing = {h / 4, 0, 0};
     const body::Body hom = homogenize::homogenize_body(atoms, phi, opt);
     const Curve c = solve_bands(body_force_constants(hom, BodyLatticeOptions{}), pts);
     for (std::size_t p = 0; p < pts.size(); ++p)
-      for (std::size_t b = 0; b < c.nbranch; ++b) EXPECT_NEAR(c.w(p, b), chain_w(pts[p].q[0]), 1e-10 * 2 * std::sqrt(mu / M)) << kind;
+      for (std::size_t b = 0; b < c.nbranch; ++b)
+        EXPECT_NEAR(c.w(p, b), chain_w(pts[p].q[0]), 1e-10 * 2 * std::sqrt(mu / M)) << kind;
     std::printf("%s: %zu nodes per period, %zu branches\n", kind.c_str(), c.crystal.nbasis(), c.nbranch);
     for (double factor : {2.0, 3.0}) {
       rescale::RescaleOptions ro;
@@ -239,7 +248,8 @@ TEST(dispersion_Bodies, HomogenizedChainKeepsItsCurveAndRescalingScalesIt) {
       const Curve cr = solve_bands(body_force_constants(r, BodyLatticeOptions{}), pts);
       for (std::size_t p = 0; p < pts.size(); ++p) {
         const double w = eps * chain_w(pts[p].q[0] / eps);
-        for (std::size_t b = 0; b < cr.nbranch; ++b) EXPECT_NEAR(cr.w(p, b), w, 1e-10 * 2 * std::sqrt(mu / M)) << kind << " x" << factor;
+        for (std::size_t b = 0; b < cr.nbranch; ++b)
+          EXPECT_NEAR(cr.w(p, b), w, 1e-10 * 2 * std::sqrt(mu / M)) << kind << " x" << factor;
       }
     }
   }
@@ -247,10 +257,12 @@ TEST(dispersion_Bodies, HomogenizedChainKeepsItsCurveAndRescalingScalesIt) {
 
 // Bad input: a body with a non-finite micromodulus, or not periodic along its dimension.
 TEST(dispersion_Bodies, BadBodiesAreRefused) {
-  body::Body b = line_body(0.1, 5, 1.0, [](double) { return 1.0; }, true);
+  body::Body b = line_body(
+      0.1, 5, 1.0, [](double) { return 1.0; }, true);
   b.C[0] = std::nan("");
   EXPECT_THROW(body_force_constants(b, BodyLatticeOptions{}), Error);
-  b = line_body(0.1, 5, 1.0, [](double) { return 1.0; }, true);
+  b = line_body(
+      0.1, 5, 1.0, [](double) { return 1.0; }, true);
   b.box.periodic[0] = false;
   EXPECT_THROW(body_force_constants(b, BodyLatticeOptions{}), Error);
   b.box.periodic[0] = true;

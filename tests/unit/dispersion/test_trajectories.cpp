@@ -56,7 +56,8 @@ BrillouinPath path(const std::string& lattice, double a) {
 }
 
 std::string run_tool(const std::string& tool, const TempDir& d, const std::string& cfg, const std::string& out) {
-  const auto r = cg::testing::run(cg::testing::tool(tool).string() + " -q -c " + (d / cfg).string() + " -o " + (d / out).string());
+  const auto r =
+      cg::testing::run(cg::testing::tool(tool).string() + " -q -c " + (d / cfg).string() + " -o " + (d / out).string());
   EXPECT_EQ(r.status, 0) << r.err;
   return (d / out).string();
 }
@@ -107,8 +108,8 @@ seed = 4242
   so.segments = 8;
   const Curve sed = sed_curve(m, so);
   const Deviation sd = deviation(sed, ld);
-  std::printf("modal: max rel %.4f (max sigma %.4f)   SED: max rel %.4f (max sigma %.4f)\n", fl.max_rel, fl.max_sigma_rel, sd.max_rel,
-              sd.max_sigma_rel);
+  std::printf("modal: max rel %.4f (max sigma %.4f)   SED: max rel %.4f (max sigma %.4f)\n", fl.max_rel,
+              fl.max_sigma_rel, sd.max_rel, sd.max_sigma_rel);
   EXPECT_LT(fl.max_rel, 0.02);
   EXPECT_LT(sd.max_rel, 0.02);
   EXPECT_LT(fl.max_sigma_rel, 0.01);
@@ -153,8 +154,8 @@ seed = 777
   EXPECT_NEAR(m.kT, 0.01, 0.001);  // kinetic temperature of the frames (statistical, ~2%)
   const Deviation fp = deviation(fluctuation_curve(m, "fix_phonon"), ld);
   const Deviation mo = deviation(fluctuation_curve(m, "modal"), ld);
-  std::printf("fix_phonon: max rel %.4f, max z %.2f, max sigma %.4f;  modal: max rel %.4f, max z %.2f\n", fp.max_rel, fp.max_z,
-              fp.max_sigma_rel, mo.max_rel, mo.max_z);
+  std::printf("fix_phonon: max rel %.4f, max z %.2f, max sigma %.4f;  modal: max rel %.4f, max z %.2f\n", fp.max_rel,
+              fp.max_z, fp.max_sigma_rel, mo.max_rel, mo.max_z);
   EXPECT_LT(fp.max_z, 4.0);
   EXPECT_LT(fp.max_sigma_rel, 0.015);
   EXPECT_LT(mo.max_rel, 0.02);
@@ -274,9 +275,9 @@ TEST(dispersion_Pd, BodyRunWithItsOwnBondsMatchesItsBlochCurve) {
   const double a = 1.5496;
   char lat[64];
   std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (a * a * a));
-  const auto ref = cg::testing::run_lammps({"units lj", "atom_style atomic", "boundary p p p", lat, "region box block 0 4 0 4 0 4",
-                                            "create_box 1 box", "create_atoms 1 box", "mass 1 1.0", "pair_style lj/cut 2.5",
-                                            "pair_coeff * * 1.0 1.0"});
+  const auto ref = cg::testing::run_lammps({"units lj", "atom_style atomic", "boundary p p p", lat,
+                                            "region box block 0 4 0 4 0 4", "create_box 1 box", "create_atoms 1 box",
+                                            "mass 1 1.0", "pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"});
   body::AtomSet atoms;
   atoms.units = "lj";
   atoms.box = ref.box;
@@ -309,7 +310,8 @@ contact = false
   SedOptions so;
   so.segments = 8;
   const Deviation sd = deviation(sed_curve(m, so), fc), fl = deviation(fluctuation_curve(m, "modal"), fc);
-  std::printf("linear_tensor body run: %zu points, SED max rel %.4f, modal max rel %.4f\n", m.points.size(), sd.max_rel, fl.max_rel);
+  std::printf("linear_tensor body run: %zu points, SED max rel %.4f, modal max rel %.4f\n", m.points.size(), sd.max_rel,
+              fl.max_rel);
   EXPECT_LT(sd.max_rel, 0.02);
   EXPECT_LT(fl.max_rel, 0.02);
 }

@@ -24,9 +24,13 @@ inline std::vector<std::string> fcc(int n, double jitter, int ntypes = 1, bool p
   char lat[64];
   std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (kA * kA * kA));
   const std::string N = std::to_string(n);
-  std::vector<std::string> c = {"units lj", "atom_style atomic", periodic ? "boundary p p p" : "boundary s s s", lat,
+  std::vector<std::string> c = {"units lj",
+                                "atom_style atomic",
+                                periodic ? "boundary p p p" : "boundary s s s",
+                                lat,
                                 "region box block 0 " + N + " 0 " + N + " 0 " + N + " units lattice",
-                                "create_box " + std::to_string(ntypes) + " box", "create_atoms 1 box"};
+                                "create_box " + std::to_string(ntypes) + " box",
+                                "create_atoms 1 box"};
   for (int t = 1; t <= ntypes; ++t) c.push_back("mass " + std::to_string(t) + " 1.0");
   if (ntypes > 1) c.push_back("set type 1 type/fraction 2 0.5 4321");
   if (jitter > 0) {
@@ -44,7 +48,8 @@ inline body::AtomSet atoms_of(const cg::testing::LammpsRef& ref, const std::stri
   a.box = ref.box;
   a.mean = ref.x;
   a.covariance.assign(9 * ref.natoms(), 0.0);
-  for (std::size_t k = 0; k < ref.natoms(); ++k) a.covariance[9 * k] = a.covariance[9 * k + 4] = a.covariance[9 * k + 8] = var;
+  for (std::size_t k = 0; k < ref.natoms(); ++k)
+    a.covariance[9 * k] = a.covariance[9 * k + 4] = a.covariance[9 * k + 8] = var;
   a.mass.assign(ref.natoms(), 1.0);
   a.species = ref.type;
   a.potential = potential;
@@ -80,8 +85,14 @@ inline std::map<long, std::vector<std::vector<double>>> read_dump(const std::str
       atoms = false;
       continue;
     }
-    if (line.rfind("ITEM: ATOMS", 0) == 0) { atoms = true; continue; }
-    if (line.rfind("ITEM:", 0) == 0) { atoms = false; continue; }
+    if (line.rfind("ITEM: ATOMS", 0) == 0) {
+      atoms = true;
+      continue;
+    }
+    if (line.rfind("ITEM:", 0) == 0) {
+      atoms = false;
+      continue;
+    }
     if (!atoms) continue;
     std::istringstream ls(line);
     std::vector<double> v;

@@ -23,13 +23,15 @@ namespace {
 
 double longest_bond(const cg::body::Body& b) {
   double l = 0;
-  for (std::size_t k = 0; k < b.nbonds(); ++k) l = std::max(l, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
+  for (std::size_t k = 0; k < b.nbonds(); ++k)
+    l = std::max(l, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
   return l;
 }
 
 // Writes the network, runs it on two ranks, returns the dump frames (id xu yu zu vx vy vz fx fy fz).
 std::map<long, std::vector<std::vector<double>>> run_lammps_network(const cg::body::Body& b, const ex::BondedOptions& o,
-                                                                    const t::TempDir& dir, ex::BondedNetwork* net = nullptr) {
+                                                                    const t::TempDir& dir,
+                                                                    ex::BondedNetwork* net = nullptr) {
   const ex::BondedNetwork n = ex::bonded_network(b, o);
   if (net) *net = n;
   {
@@ -188,9 +190,9 @@ TEST(exportBonded, BondTypesMergeWithinTheTolerance) {
   EXPECT_EQ(n.mass.size(), 1u);
   for (std::size_t q = 0; q < n.bi.size(); ++q) {
     const auto t = static_cast<std::size_t>(n.btype[q] - 1);
-    const Eigen::Vector3d d = body.box.minimum_image(Eigen::Vector3d(body.x[3 * n.bj[q]] - body.x[3 * n.bi[q]],
-                                                                     body.x[3 * n.bj[q] + 1] - body.x[3 * n.bi[q] + 1],
-                                                                     body.x[3 * n.bj[q] + 2] - body.x[3 * n.bi[q] + 2]));
+    const Eigen::Vector3d d = body.box.minimum_image(
+        Eigen::Vector3d(body.x[3 * n.bj[q]] - body.x[3 * n.bi[q]], body.x[3 * n.bj[q] + 1] - body.x[3 * n.bi[q] + 1],
+                        body.x[3 * n.bj[q] + 2] - body.x[3 * n.bi[q] + 2]));
     EXPECT_NEAR(n.r0[t], d.norm(), 1e-13);
   }
   // K = V^2 c / (2 r0) with c = r phi''(r) / V^2 for a T = 0 pair body: K = phi''(r0) / 2.
@@ -272,7 +274,8 @@ TEST(exportBonded, CentralProjectionOfAGridBody) {
   Eigen::Matrix<double, 9, 9> c = Eigen::Matrix<double, 9, 9>::Zero();
   for (std::size_t q = 0; q < net.bi.size(); ++q) {
     const auto t = static_cast<std::size_t>(net.btype[q] - 1);
-    Eigen::Vector3d d(grid.x[3 * net.bj[q]] - grid.x[3 * net.bi[q]], grid.x[3 * net.bj[q] + 1] - grid.x[3 * net.bi[q] + 1],
+    Eigen::Vector3d d(grid.x[3 * net.bj[q]] - grid.x[3 * net.bi[q]],
+                      grid.x[3 * net.bj[q] + 1] - grid.x[3 * net.bi[q] + 1],
                       grid.x[3 * net.bj[q] + 2] - grid.x[3 * net.bi[q] + 2]);
     d = grid.box.minimum_image(d);
     Eigen::Matrix<double, 9, 1> p;

@@ -38,7 +38,10 @@ Csv read_csv(const std::string& text) {
     std::vector<std::string> f;
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    if (c.columns.empty()) { c.columns = f; continue; }
+    if (c.columns.empty()) {
+      c.columns = f;
+      continue;
+    }
     std::vector<double> v;
     for (const auto& x : f) v.push_back(std::stod(x));
     c.rows.push_back(v);
@@ -58,7 +61,8 @@ double csv_energy(const Csv& c, const Eigen::Matrix3d& H) {
   for (std::size_t r = 0; r < c.rows.size(); ++r) {
     const Eigen::Vector3d xi(c.at(r, "xi_x"), c.at(r, "xi_y"), c.at(r, "xi_z"));
     const Eigen::Vector3d f0(c.at(r, "f0_x"), c.at(r, "f0_y"), c.at(r, "f0_z"));
-    const Eigen::Matrix3d C = cg::body::sym_from6({c.at(r, "C_xx"), c.at(r, "C_yy"), c.at(r, "C_zz"), c.at(r, "C_xy"), c.at(r, "C_xz"), c.at(r, "C_yz")});
+    const Eigen::Matrix3d C = cg::body::sym_from6(
+        {c.at(r, "C_xx"), c.at(r, "C_yy"), c.at(r, "C_zz"), c.at(r, "C_xy"), c.at(r, "C_xz"), c.at(r, "C_yz")});
     const Eigen::Vector3d eta = H * xi;
     U += 0.5 * c.at(r, "count") * c.at(r, "volume_i") * c.at(r, "volume_j") * (f0.dot(eta) + 0.5 * eta.dot(C * eta));
   }
@@ -102,7 +106,8 @@ TEST(exportMicromodulus, PerfectCrystalClassesAreTheAnalyticBonds) {
     const double d1 = 4 * (-12 * s6 * s6 + 6 * s6) / l, d2 = 4 * (156 * s6 * s6 - 42 * s6) / (l * l);
     EXPECT_NEAR(c.at(r, "c"), l * d2 / (V * V), 1e-12 * std::abs(l * d2 / (V * V)));
     const Eigen::Vector3d e = Eigen::Vector3d(c.at(r, "xi_x"), c.at(r, "xi_y"), c.at(r, "xi_z")) / l;
-    const Eigen::Matrix3d C = (d2 * e * e.transpose() + d1 / l * (Eigen::Matrix3d::Identity() - e * e.transpose())) / (V * V);
+    const Eigen::Matrix3d C =
+        (d2 * e * e.transpose() + d1 / l * (Eigen::Matrix3d::Identity() - e * e.transpose())) / (V * V);
     EXPECT_NEAR(c.at(r, "C_xy"), C(0, 1), 1e-12 * C.norm());
     EXPECT_NEAR(c.at(r, "C_zz"), C(2, 2), 1e-12 * C.norm());
     EXPECT_NEAR(c.at(r, "f0_x"), d1 * e[0] / (V * V), 1e-12 * std::abs(d1) / (V * V));

@@ -114,10 +114,12 @@ namespace {
 // the density rho / (r s sqrt(2 pi)) [exp(-(rho - r)^2 / 2s^2) - exp(-(rho + r)^2 / 2s^2)].
 double gauss_exp(double k, double r, double s) {
   auto I = [s](double mu) {  // int_0^inf rho exp(-(rho - mu)^2 / 2 s^2) d rho
-    return s * s * std::exp(-mu * mu / (2 * s * s)) + mu * s * std::sqrt(M_PI / 2) * std::erfc(-mu / (s * std::sqrt(2.0)));
+    return s * s * std::exp(-mu * mu / (2 * s * s)) +
+           mu * s * std::sqrt(M_PI / 2) * std::erfc(-mu / (s * std::sqrt(2.0)));
   };
   const double g = k * k * s * s / 2;
-  return (std::exp(g - k * r) * I(r - k * s * s) - std::exp(g + k * r) * I(-r - k * s * s)) / (r * s * std::sqrt(2 * M_PI));
+  return (std::exp(g - k * r) * I(r - k * s * s) - std::exp(g + k * r) * I(-r - k * s * s)) /
+         (r * s * std::sqrt(2 * M_PI));
 }
 
 }  // namespace
@@ -133,8 +135,9 @@ TEST(exportPairTable, ThermalMorseMatchesTheClosedFormGaussianAverage) {
   // An fcc crystal of nearest-neighbour distance ~ r0 (lattice constant sqrt 2), 4 x 4 x 4 cells.
   char lat[64];
   std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / std::pow(std::sqrt(2.0), 3));
-  const auto ref = t::run_lammps({"units lj", "atom_style atomic", "boundary p p p", lat, "region box block 0 4 0 4 0 4",
-                                  "create_box 1 box", "create_atoms 1 box", "mass 1 1.0", "pair_style zero 1.0", "pair_coeff * *"});
+  const auto ref =
+      t::run_lammps({"units lj", "atom_style atomic", "boundary p p p", lat, "region box block 0 4 0 4 0 4",
+                     "create_box 1 box", "create_atoms 1 box", "mass 1 1.0", "pair_style zero 1.0", "pair_coeff * *"});
   cg::body::BodyOptions bo;
   bo.horizon = 2.4;  // shells to 2.24 r0
   const auto body = cg::body::build_body(et::atoms_of(ref, pot, v), bo);
@@ -148,7 +151,8 @@ TEST(exportPairTable, ThermalMorseMatchesTheClosedFormGaussianAverage) {
   for (std::size_t i = 0; i < p.r.size(); i += 97) {
     const double r = p.r[i];
     if (r < 0.7) continue;
-    const double exact = d0 * (std::exp(2 * a * r0) * gauss_exp(2 * a, r, s) - 2 * std::exp(a * r0) * gauss_exp(a, r, s));
+    const double exact =
+        d0 * (std::exp(2 * a * r0) * gauss_exp(2 * a, r, s) - 2 * std::exp(a * r0) * gauss_exp(a, r, s));
     worst = std::max(worst, std::abs(p.e[i] - exact) / d0);
   }
   std::printf("thermal Morse: max |E_table - E_exact| / d0 = %.3g\n", worst);
@@ -233,7 +237,9 @@ TEST(exportPairTable, RefusesBodiesWithoutPairBonds) {
     ex::pair_tables(grid);
     ADD_FAILURE();
   } catch (const cg::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("lj.h5: pair table: the bonds of a homogenized body are linear sub-bonds"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("lj.h5: pair table: the bonds of a homogenized body are linear sub-bonds"),
+              std::string::npos)
+        << e.what();
   }
   auto eam = body;
   eam.embedded = true;
@@ -250,7 +256,11 @@ TEST(exportPairTable, RefusesBodiesMissingPairs) {
   auto body = cg::body::build_body(et::atoms_of(ref, et::kLj));
   cg::body::Body cut = body;
   cut.offsets.assign(1, 0);
-  cut.partner.clear(); cut.zeta.clear(); cut.f0.clear(); cut.C.clear(); cut.family_of_bond.clear();
+  cut.partner.clear();
+  cut.zeta.clear();
+  cut.f0.clear();
+  cut.C.clear();
+  cut.family_of_bond.clear();
   for (std::size_t i = 0; i < body.nodes(); ++i) {
     for (auto k = static_cast<std::size_t>(body.offsets[i]); k < static_cast<std::size_t>(body.offsets[i + 1]); ++k) {
       if (Eigen::Vector3d(body.zeta[3 * k], body.zeta[3 * k + 1], body.zeta[3 * k + 2]).norm() > 2.0) continue;

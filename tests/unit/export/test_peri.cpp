@@ -38,12 +38,14 @@ t::LammpsRef peri_run(const t::TempDir& dir, const std::vector<std::string>& str
 std::vector<std::string> deform(const Eigen::Matrix3d& H, bool periodic) {
   char b[256];
   if (periodic) {
-    std::snprintf(b, sizeof b, "change_box all x scale %.17g y scale %.17g z scale %.17g remap", 1 + H(0, 0), 1 + H(1, 1), 1 + H(2, 2));
+    std::snprintf(b, sizeof b, "change_box all x scale %.17g y scale %.17g z scale %.17g remap", 1 + H(0, 0),
+                  1 + H(1, 1), 1 + H(2, 2));
     return {b};
   }
   std::vector<std::string> c;
   for (int r = 0; r < 3; ++r) {
-    std::snprintf(b, sizeof b, "variable d%c atom %c+(%.17g)*x+(%.17g)*y+(%.17g)*z", "xyz"[r], "xyz"[r], H(r, 0), H(r, 1), H(r, 2));
+    std::snprintf(b, sizeof b, "variable d%c atom %c+(%.17g)*x+(%.17g)*y+(%.17g)*z", "xyz"[r], "xyz"[r], H(r, 0),
+                  H(r, 1), H(r, 2));
     c.push_back(b);
   }
   c.push_back("set group all x v_dx y v_dy z v_dz");
@@ -76,7 +78,8 @@ double quad(const Eigen::Matrix<double, 9, 9>& c, const Eigen::Matrix3d& H) {
 // of a static body, box volume V_box), the model's prediction V_body (c : H)_ab. Returns the
 // largest difference of the six components (odd part of +H and -H, which removes O(e^2)) relative
 // to the largest predicted component.
-double stress_deviation(const cg::body::Body& b, const ex::PeriFit& fit, const t::TempDir& dir, const Eigen::Matrix3d& H) {
+double stress_deviation(const cg::body::Body& b, const ex::PeriFit& fit, const t::TempDir& dir,
+                        const Eigen::Matrix3d& H) {
   const bool per = b.box.periodic[0];
   const auto lp = peri_run(dir, deform(H, per)), lm = peri_run(dir, deform(-H, per));
   Eigen::Matrix<double, 9, 1> h;
@@ -88,7 +91,8 @@ double stress_deviation(const cg::body::Body& b, const ex::PeriFit& fit, const t
   for (int k = 0; k < 6; ++k) {
     const int a = kIdx[k][0], c = kIdx[k][1];
     const double pred = 0.5 * (T(3 * a + c) + T(3 * c + a));
-    const double lmp = 0.5 * (-lp.p[static_cast<std::size_t>(k)] * lp.box.volume() + lm.p[static_cast<std::size_t>(k)] * lm.box.volume());
+    const double lmp = 0.5 * (-lp.p[static_cast<std::size_t>(k)] * lp.box.volume() +
+                              lm.p[static_cast<std::size_t>(k)] * lm.box.volume());
     dev = std::max(dev, std::abs(lmp - pred));
     scale = std::max(scale, std::abs(pred));
   }
@@ -107,8 +111,11 @@ double energy_ratio(const cg::body::Body& b, const ex::PeriFit& fit, const t::Te
 Eigen::Matrix3d strain(int kind, double e) {
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   if (kind == 0) H = e * Eigen::Matrix3d::Identity();  // dilatation: K
-  if (kind == 1) { H(0, 0) = e; H(1, 1) = -e; }        // C11 - C12
-  if (kind == 2) H(0, 1) = e;                          // C44 (simple shear)
+  if (kind == 1) {
+    H(0, 0) = e;
+    H(1, 1) = -e;
+  }                            // C11 - C12
+  if (kind == 2) H(0, 1) = e;  // C44 (simple shear)
   return H;
 }
 
@@ -131,7 +138,8 @@ TEST(exportPeri, PmbDiscreteFitGivesTheBodysBulkModulusInLammps) {
   EXPECT_EQ(fit.style, "peri/pmb");
   EXPECT_NEAR(fit.model_K / fit.K, 1.0, 1e-12);
   for (int k = 0; k < 2; ++k) {
-    const double r = energy_ratio(body, fit, dir, strain(k, 1e-4)), d = stress_deviation(body, fit, dir, strain(k, 1e-4));
+    const double r = energy_ratio(body, fit, dir, strain(k, 1e-4)),
+                 d = stress_deviation(body, fit, dir, strain(k, 1e-4));
     std::printf("PMB strain %d: energy LAMMPS / model %.15g, stress deviation %.3g\n", k, r, d);
     EXPECT_NEAR(r, 1.0, 1e-7) << "strain " << k;
     EXPECT_LT(d, 1e-7) << "strain " << k;
@@ -184,7 +192,8 @@ TEST(exportPeri, Refusals) {
     ex::fit_peri(body);
     ADD_FAILURE();
   } catch (const cg::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("per.h5: PERI export: peri/lps in a periodic box"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("per.h5: PERI export: peri/lps in a periodic box"), std::string::npos)
+        << e.what();
   }
   ex::PeriOptions pmb;
   pmb.model = "pmb";

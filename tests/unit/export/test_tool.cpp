@@ -49,7 +49,8 @@ std::string body(const std::string& name) { return (bodies().dir / name).string(
 
 // Runs cg-export in dir and checks the failure contract: status, one line containing `needle`,
 // nothing written into dir beyond `keep`.
-void expect_failure(const std::string& args, int status, const std::string& needle, const std::vector<std::string>& keep = {}) {
+void expect_failure(const std::string& args, int status, const std::string& needle,
+                    const std::vector<std::string>& keep = {}) {
   t::TempDir dir;
   for (const auto& k : keep) dir.write(k, "keep\n");
   const auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " " + args);
@@ -108,16 +109,20 @@ TEST(exportTool, MicromodulusTables) {
   t::TempDir dir;
   auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5"));
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(t::read_text(dir / "micromodulus/micromodulus.csv").find("\nclass,count,volume_i,volume_j,xi_x"), std::string::npos);
-  r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5") + " --set micromodulus.by=length -o mm2");
+  EXPECT_NE(t::read_text(dir / "micromodulus/micromodulus.csv").find("\nclass,count,volume_i,volume_j,xi_x"),
+            std::string::npos);
+  r = t::run("cd '" + dir.path().string() + "' && " + exe() + " micromodulus " + body("body.h5") +
+             " --set micromodulus.by=length -o mm2");
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(t::read_text(dir / "mm2/micromodulus.csv").find("\nshell,length,count,vv,c_mean,c_min,c_max\n"), std::string::npos);
+  EXPECT_NE(t::read_text(dir / "mm2/micromodulus.csv").find("\nshell,length,count,vv,c_mean,c_min,c_max\n"),
+            std::string::npos);
 }
 
 // peri: the deck runs under plain lmp (free body, peri/lps) and reports the fit.
 TEST(exportTool, PeriDeckRunsInLmp) {
   t::TempDir dir;
-  const auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " peri " + body("free.h5") + " --set peri.steps=20 -o peri");
+  const auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " peri " + body("free.h5") +
+                        " --set peri.steps=20 -o peri");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("fitted peri/lps (fit discrete)"), std::string::npos) << r.out;
   EXPECT_NE(t::read_text(dir / "peri/in.pd").find("# fitted peri/lps"), std::string::npos);
@@ -131,7 +136,8 @@ TEST(exportTool, PeriDeckRunsInLmp) {
 // projection's elastic constants.
 TEST(exportTool, BondedNetworkRunsOnTwoRanks) {
   t::TempDir dir;
-  const auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " bonds " + body("body.h5") + " --set bonds.steps=20 -o net");
+  const auto r = t::run("cd '" + dir.path().string() + "' && " + exe() + " bonds " + body("body.h5") +
+                        " --set bonds.steps=20 -o net");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("central projection"), std::string::npos) << r.out;
   const auto l = t::run(et::mpirun_lmp(dir / "net", 2, "in.bonds"));

@@ -16,8 +16,14 @@ namespace {
 const int kCells = 3;
 
 std::vector<std::string> lattice() {
-  return {"units lj", "atom_style atomic", "boundary p p p", "lattice fcc 1.0",
-          "region box prism 0 3 0 3 0 3 0 0 0 units lattice", "create_box 1 box", "create_atoms 1 box", "mass 1 1.0"};
+  return {"units lj",
+          "atom_style atomic",
+          "boundary p p p",
+          "lattice fcc 1.0",
+          "region box prism 0 3 0 3 0 3 0 0 0 units lattice",
+          "create_box 1 box",
+          "create_atoms 1 box",
+          "mass 1 1.0"};
 }
 const std::vector<std::string> kPair = {"pair_style lj/cut 2.0", "pair_coeff * * 1.0 1.0"};
 

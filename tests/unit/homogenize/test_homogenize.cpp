@@ -106,11 +106,13 @@ TEST_P(homogenize_Kinds, MassAndHomogeneousEnergyAreKept) {
   check_invariance(atoms, hom);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Phi, homogenize_Kinds,
-    ::testing::Values(std::make_tuple("tophat", "fft", 0.5), std::make_tuple("cosine", "fft", 0.5),
-                      std::make_tuple("gaussian", "direct", 0.5), std::make_tuple("cubic_spline", "direct", 1.0),
-                      std::make_tuple("tophat", "fft", 1.0), std::make_tuple("cosine", "direct", 1.0), std::make_tuple("gaussian", "fft", 1.0)));
+INSTANTIATE_TEST_SUITE_P(Phi, homogenize_Kinds,
+                         ::testing::Values(std::make_tuple("tophat", "fft", 0.5), std::make_tuple("cosine", "fft", 0.5),
+                                           std::make_tuple("gaussian", "direct", 0.5),
+                                           std::make_tuple("cubic_spline", "direct", 1.0),
+                                           std::make_tuple("tophat", "fft", 1.0),
+                                           std::make_tuple("cosine", "direct", 1.0),
+                                           std::make_tuple("gaussian", "fft", 1.0)));
 
 TEST(homogenize_Invariance, ThermalBodyKeepsEnergy) {
   AtomSet a = fcc(kA, 2, "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.0\nshift=true\n");
@@ -127,7 +129,8 @@ TEST(homogenize_Invariance, ThermalBodyKeepsEnergy) {
   opt.quadrature = 3;
   const Body hom = homogenize_body(atoms, phi, opt);
   for (const auto& F : deformations())
-    EXPECT_NEAR(homogeneous_energy(hom, F, 3), homogeneous_energy(atoms, F, 3), 1e-10 * std::abs(homogeneous_energy(atoms, F, 3)));
+    EXPECT_NEAR(homogeneous_energy(hom, F, 3), homogeneous_energy(atoms, F, 3),
+                1e-10 * std::abs(homogeneous_energy(atoms, F, 3)));
 }
 
 // With atoms on grid nodes the cloud-in-cell deposit is exact and FFT = direct sums (1e-12:
@@ -169,7 +172,8 @@ TEST(homogenize_Invariance, ChainDispersionForFourWeightings) {
       for (std::size_t I = 0; I < hom.nodes(); ++I) {
         double s = 0;
         for (auto e = static_cast<std::size_t>(hom.offsets[I]); e < static_cast<std::size_t>(hom.offsets[I + 1]); ++e)
-          s += hom.volume[static_cast<std::size_t>(hom.partner[e])] * hom.C[9 * e] * (1 - std::cos(kh * hom.zeta[3 * e] / h));
+          s += hom.volume[static_cast<std::size_t>(hom.partner[e])] * hom.C[9 * e] *
+               (1 - std::cos(kh * hom.zeta[3 * e] / h));
         const double w2 = s / (hom.mass[I] / hom.volume[I]);
         EXPECT_NEAR(w2, exact, 1e-10 * exact) << kind << " node " << I << " kappa h " << kh;
       }
@@ -202,8 +206,8 @@ TEST(homogenize_Invariance, ChainCoarserThanLatticeKeepsLongWaves) {
 }
 
 TEST(homogenize_BadInput, WeightingNotNormalizedRegionWithoutNodesBadSpacing) {
-  EXPECT_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {1, 1, 1}), UsageError);     // integrates to 2
-  EXPECT_NO_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {0.5, 0.5, 0.5}));      // integrates to 1
+  EXPECT_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {1, 1, 1}), UsageError);  // integrates to 2
+  EXPECT_NO_THROW(Weighting("table", {1, 1, 1}, 3, {0, 0.5, 1}, {0.5, 0.5, 0.5}));     // integrates to 1
   EXPECT_THROW(Weighting("parabola", {1, 1, 1}, 3), UsageError);
   const Body atoms = build_body(chain(16, 1.0, 1.0, 1.0));
   Weighting narrow("tophat", {0.1, 1, 1}, 1);  // no node within 0.1 of an atom
@@ -231,7 +235,9 @@ TEST(homogenize_Fft, ConvolutionMatchesDirectSum) {
   for (auto& v : f) v = u(rng);
   for (auto& v : k) v = u(rng);
   std::vector<double> ref(N, 0.0);
-  auto idx = [&](int i, int j, int l) { return static_cast<std::size_t>(((i % 6 + 6) % 6) + 6 * (((j % 5 + 5) % 5) + 5 * ((l % 4 + 4) % 4))); };
+  auto idx = [&](int i, int j, int l) {
+    return static_cast<std::size_t>(((i % 6 + 6) % 6) + 6 * (((j % 5 + 5) % 5) + 5 * ((l % 4 + 4) % 4)));
+  };
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 5; ++j)
       for (int l = 0; l < 4; ++l)

@@ -39,7 +39,7 @@ TEST(LammpsDump, AnyColumnOrderSortedById) {
   EXPECT_EQ(f->id, (std::vector<std::int64_t>{1, 2, 3}));
   EXPECT_EQ(f->species, (std::vector<std::int32_t>{2, 1, 1}));
   EXPECT_EQ(f->frame.x[0], 4.5);
-  EXPECT_EQ(f->frame.v[8], 0.3);                          // atom 3 vz
+  EXPECT_EQ(f->frame.v[8], 0.3);  // atom 3 vz
   EXPECT_EQ(f->frame.image, (std::vector<std::int32_t>{1, 0, 0, 0, 0, 2, 0, 1, -1}));
   EXPECT_FALSE(r.next());
 }
@@ -85,8 +85,9 @@ TEST(LammpsDump, MissingColumnAndChangingAtomCountAreLocated) {
   EXPECT_NE(m1.find("nox.dump:9"), std::string::npos) << m1;
   EXPECT_NE(m1.find("position columns"), std::string::npos) << m1;
   std::string two = kOrtho;
-  two += "ITEM: TIMESTEP\n200\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
-         "ITEM: ATOMS id type x y z\n1 1 1 1 1\n2 1 2 2 2\n";
+  two +=
+      "ITEM: TIMESTEP\n200\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\n"
+      "ITEM: ATOMS id type x y z\n1 1 1 1 1\n2 1 2 2 2\n";
   d.write("grow.dump", two);
   cg::io::DumpReader r(d / "grow.dump");
   ASSERT_TRUE(r.next());
@@ -97,8 +98,9 @@ TEST(LammpsDump, MissingColumnAndChangingAtomCountAreLocated) {
 
 TEST(LammpsData, ReadsMasses) {
   TempDir d;
-  d.write("s.data", "LAMMPS data\n\n4 atoms\n2 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\n"
-                    "Masses\n\n1 26.98 # Al\n2 63.546\n\nAtoms # atomic\n\n1 1 0 0 0\n");
+  d.write("s.data",
+          "LAMMPS data\n\n4 atoms\n2 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\n"
+          "Masses\n\n1 26.98 # Al\n2 63.546\n\nAtoms # atomic\n\n1 1 0 0 0\n");
   const auto info = cg::io::read_data_masses(d / "s.data");
   EXPECT_EQ(info.ntypes, 2);
   EXPECT_EQ(info.masses.at(1), 26.98);

@@ -33,7 +33,8 @@ inline Body block(int nx, int ny, int nz, double a, double rho, bool periodic, s
 }
 
 // Gives a body directed CSR bonds (offsets, partners, vectors xi), f0 = 0 and C = I.
-inline void set_bonds(Body& b, std::vector<std::int64_t> offsets, std::vector<std::int32_t> partners, std::vector<double> xi) {
+inline void set_bonds(Body& b, std::vector<std::int64_t> offsets, std::vector<std::int32_t> partners,
+                      std::vector<double> xi) {
   const std::size_t nnz = partners.size();
   b.offsets = std::move(offsets);
   b.partner = std::move(partners);

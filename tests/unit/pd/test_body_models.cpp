@@ -26,9 +26,15 @@ const std::vector<std::string> kPair = {"pair_style lj/cut 2.5", "pair_coeff * *
 std::vector<std::string> fcc_setup(int nx, int ny, int nz) {
   char lat[64];
   std::snprintf(lat, sizeof lat, "lattice fcc %.17g", 4.0 / (kA * kA * kA));  // lj: reduced density
-  return {"units lj", "atom_style atomic", "boundary p p p", lat,
-          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) + " 0 " + std::to_string(nz) + " 0 0 0 units lattice",
-          "create_box 1 box", "create_atoms 1 box", "mass 1 1.0"};
+  return {"units lj",
+          "atom_style atomic",
+          "boundary p p p",
+          lat,
+          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) + " 0 " + std::to_string(nz) +
+              " 0 0 0 units lattice",
+          "create_box 1 box",
+          "create_atoms 1 box",
+          "mass 1 1.0"};
 }
 
 cg::body::AtomSet atoms_of(const cg::testing::LammpsRef& ref, const std::string& potential) {
@@ -68,7 +74,8 @@ const Crystal& crystal() {
       return [&, r, col](double e) {
         Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
         F(r, col) += e;
-        return cg::testing::deformed_energy(fcc_setup(nx, ny, nz), kPair, F, ref.box.len[0], ref.box.len[1], ref.box.len[2]);
+        return cg::testing::deformed_energy(fcc_setup(nx, ny, nz), kPair, F, ref.box.len[0], ref.box.len[1],
+                                            ref.box.len[2]);
       };
     };
     out.cL = std::sqrt(cg::testing::second_derivative(E(0, 0), 2e-3) / V / out.rho);
@@ -237,7 +244,8 @@ TEST(pdBodyModels, LinearTensorForcesAreTheGradientOfTheBodysEnergy) {
     for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] += (k % 3 == 0 ? 0.3 : k % 3 == 1 ? -0.2 : 0.1);
     sim->compute_forces_only();
     double dmax = 0;
-    for (std::size_t k = 0; k < 3 * n; ++k) dmax = std::max(dmax, std::abs(sim->force_density()[k] * body.volume[k / 3] - F[k]));
+    for (std::size_t k = 0; k < 3 * n; ++k)
+      dmax = std::max(dmax, std::abs(sim->force_density()[k] * body.volume[k / 3] - F[k]));
     EXPECT_LT(dmax, 1e-12 * fmax) << body.kind;
   }
 }
@@ -278,7 +286,8 @@ TEST(pdBodyModels, ReferenceForcesBalanceInAPeriodicCrystal) {
     for (std::size_t i = 0; i < b.nodes(); ++i) {
       double sum = 0;
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k)
-        sum += b.volume[static_cast<std::size_t>(b.partner[k])] * std::hypot(b.f0[3 * k], b.f0[3 * k + 1], b.f0[3 * k + 2]);
+        sum += b.volume[static_cast<std::size_t>(b.partner[k])] *
+               std::hypot(b.f0[3 * k], b.f0[3 * k + 1], b.f0[3 * k + 2]);
       scale = std::max(scale, sum);
     }
     Options o;
@@ -385,10 +394,15 @@ TEST(pdBodyModels, ChainStandingWaveIn1D) {
 TEST(pdBodyModels, EamCopperWaveSpeedsEqualTheAtoms) {
   constexpr int nx = 32, ny = 2, nz = 2;
   const std::string file = "/usr/share/lammps/potentials/Cu_u3.eam";
-  const std::vector<std::string> setup = {"units metal", "atom_style atomic", "boundary p p p", "lattice fcc 3.615",
-                                          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) + " 0 " +
-                                              std::to_string(nz) + " 0 0 0 units lattice",
-                                          "create_box 1 box", "create_atoms 1 box", "mass 1 63.55"};
+  const std::vector<std::string> setup = {"units metal",
+                                          "atom_style atomic",
+                                          "boundary p p p",
+                                          "lattice fcc 3.615",
+                                          "region box prism 0 " + std::to_string(nx) + " 0 " + std::to_string(ny) +
+                                              " 0 " + std::to_string(nz) + " 0 0 0 units lattice",
+                                          "create_box 1 box",
+                                          "create_atoms 1 box",
+                                          "mass 1 63.55"};
   const std::vector<std::string> pair = {"pair_style eam", "pair_coeff * * " + file};
   auto all = setup;
   all.insert(all.end(), pair.begin(), pair.end());
@@ -410,8 +424,8 @@ TEST(pdBodyModels, EamCopperWaveSpeedsEqualTheAtoms) {
   const double cL = std::sqrt(cg::testing::second_derivative(E(0, 0), 2e-3) / (V * rho * mvv2e));
   const double cT = std::sqrt(cg::testing::second_derivative(E(1, 0), 2e-3) / (V * rho * mvv2e));
   const Speeds s = standing_waves(b, make_linear_tensor(Failure{}, b));
-  std::printf("Cu_u3: atoms c_L %.6f c_T %.6f A/ps; body c_L %.6f (%+.2e) c_T %.6f (%+.2e)\n", cL, cT, s.cL, s.cL / cL - 1, s.cT,
-              s.cT / cT - 1);
+  std::printf("Cu_u3: atoms c_L %.6f c_T %.6f A/ps; body c_L %.6f (%+.2e) c_T %.6f (%+.2e)\n", cL, cT, s.cL,
+              s.cL / cL - 1, s.cT, s.cT / cT - 1);
   EXPECT_NEAR(s.cL, cL, 1e-3 * cL);
   EXPECT_NEAR(s.cT, cT, 1e-3 * cT);
 }
@@ -482,8 +496,8 @@ Body thermal_body(double sigma2 = 0.002, const char* potential = kLj) {
 
 // A T > 0 statistical body under NVE (sigma^2 = 5e-4, velocities of T* ~ 0.01, 1000 steps of
 // dt = 0.001, 3-point rule): total energy constant within 1e-6 relative (measured 1.2e-7;
-// velocity Verlet's error is O(dt^2): 4.8e-7 at dt = 0.002). The cutoff 2.05 lies between the third and fourth neighbour shells (1.90,
-// 2.19), farther than the quadrature points and thermal motion reach: lj/cut's energy jump at
+// velocity Verlet's error is O(dt^2): 4.8e-7 at dt = 0.002). The cutoff 2.05 lies between the third and fourth
+// neighbour shells (1.90, 2.19), farther than the quadrature points and thermal motion reach: lj/cut's energy jump at
 // its cutoff would otherwise break the conservation (the body's family is fixed).
 TEST(pdBodyModels, StatisticalThermalBodyConservesEnergy) {
   const Body b = thermal_body(5e-4, "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.05\n");

@@ -9,9 +9,9 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
-#include <utility>
 #include <numeric>
 #include <random>
+#include <utility>
 
 #include "pd_util.hpp"
 #include "support/testing.hpp"
@@ -35,7 +35,9 @@ Stats block_stats(const std::vector<double>& x, int nb = 20) {
   const std::size_t len = x.size() / static_cast<std::size_t>(nb);
   std::vector<double> m(static_cast<std::size_t>(nb));
   for (int b = 0; b < nb; ++b)
-    m[static_cast<std::size_t>(b)] = std::accumulate(x.begin() + static_cast<long>(b * len), x.begin() + static_cast<long>((b + 1) * len), 0.0) / static_cast<double>(len);
+    m[static_cast<std::size_t>(b)] =
+        std::accumulate(x.begin() + static_cast<long>(b * len), x.begin() + static_cast<long>((b + 1) * len), 0.0) /
+        static_cast<double>(len);
   s.mean = std::accumulate(m.begin(), m.end(), 0.0) / nb;
   double v = 0;
   for (double q : m) v += (q - s.mean) * (q - s.mean);
@@ -81,7 +83,8 @@ TEST(pdNve, EnergyDrift) {
     auto m = name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{});
     Options o;
     o.dt = 1.0;
-    auto probe = simulate(lj_block(6, 6, 6), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{}), o);
+    auto probe = simulate(lj_block(6, 6, 6),
+                          name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_lps(0.2, 0.1, 1.5, Failure{}), o);
     o.dt = 0.005 * probe->stable_dt();
     auto sim = simulate(lj_block(6, 6, 6), std::move(m), o);
     std::mt19937_64 rng(3);
@@ -199,7 +202,8 @@ TEST(pdDispersion, StandingWaveFrequency) {
       o.dt = 0.02;
       o.contact = false;
       const int nx = 24;
-      auto sim = simulate(lj_block(nx, 4, 4), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_linear_pmb(1.0, 1.5), o);
+      auto sim =
+          simulate(lj_block(nx, 4, 4), name == "pmb" ? make_pmb(1.0, 1.5, Failure{}) : make_linear_pmb(1.0, 1.5), o);
       const double k = 2 * kPi * mode / nx, A = name == "pmb" ? 1e-6 : 1e-2;
       const auto& x0 = sim->body().x;
       double w2 = 0;
@@ -279,7 +283,10 @@ TEST(pdBar, PmbLongWaveSpeedIsSqrtEOverRho) {
       for (std::size_t k = static_cast<std::size_t>(xc) + 1; k + 1 < static_cast<std::size_t>(nx); ++k) {
         const std::size_t i = at[k];
         const double u = sim->x()[3 * i] - sim->body().x[3 * i];
-        if (u > ub) { ub = u; best = k; }
+        if (u > ub) {
+          ub = u;
+          best = k;
+        }
       }
       auto u = [&](std::size_t k) { return sim->x()[3 * at[k]] - sim->body().x[3 * at[k]]; };
       const double um = u(best - 1), u0 = u(best), up = u(best + 1);
@@ -299,13 +306,19 @@ TEST(pdBar, PmbLongWaveSpeedIsSqrtEOverRho) {
     const double tm = std::accumulate(tt.begin(), tt.end(), 0.0) / static_cast<double>(tt.size());
     const double xm = std::accumulate(xx.begin(), xx.end(), 0.0) / static_cast<double>(xx.size());
     double sxy = 0, sxx = 0;
-    for (std::size_t k = 0; k < tt.size(); ++k) { sxy += (tt[k] - tm) * (xx[k] - xm); sxx += (tt[k] - tm) * (tt[k] - tm); }
+    for (std::size_t k = 0; k < tt.size(); ++k) {
+      sxy += (tt[k] - tm) * (xx[k] - xm);
+      sxx += (tt[k] - tm) * (tt[k] - tm);
+    }
     const double speed = sxy / sxx;
     const double dispersed = expected * (1 - delta * delta / (16 * w * w));
-    EXPECT_NEAR(speed / expected, 1.0, 0.01) << "delta " << delta << ": measured " << speed << ", sqrt(E/rho) " << expected;
-    EXPECT_NEAR(speed / dispersed, 1.0, 5e-4) << "delta " << delta << ": measured " << speed << ", with dispersion " << dispersed;
-    std::printf("bar delta = %.4f: pulse speed %.6f, sqrt(E/rho) %.6f (%+.2e), with the pulse's dispersion %.6f (%+.2e)\n", delta,
-                speed, expected, speed / expected - 1, dispersed, speed / dispersed - 1);
+    EXPECT_NEAR(speed / expected, 1.0, 0.01)
+        << "delta " << delta << ": measured " << speed << ", sqrt(E/rho) " << expected;
+    EXPECT_NEAR(speed / dispersed, 1.0, 5e-4)
+        << "delta " << delta << ": measured " << speed << ", with dispersion " << dispersed;
+    std::printf(
+        "bar delta = %.4f: pulse speed %.6f, sqrt(E/rho) %.6f (%+.2e), with the pulse's dispersion %.6f (%+.2e)\n",
+        delta, speed, expected, speed / expected - 1, dispersed, speed / dispersed - 1);
   }
 }
 
@@ -331,7 +344,9 @@ double bulk_modulus(Make make, double e = 1e-3) {
 }
 
 // An n x n x n periodic simple-cubic body of the linear (harmonic) bond model, c = 1, horizon 1.5.
-std::unique_ptr<Simulation> linear_body(Options o, int n = 6) { return simulate(lj_block(n, n, n), make_linear_pmb(1.0, 1.5), std::move(o)); }
+std::unique_ptr<Simulation> linear_body(Options o, int n = 6) {
+  return simulate(lj_block(n, n, n), make_linear_pmb(1.0, 1.5), std::move(o));
+}
 
 }  // namespace
 
@@ -348,12 +363,18 @@ TEST(pdNph, OscillatesAboutTheVolumeOfTheTargetPressure) {
   o.pressure = 0.005;
   o.piston_mass = 200.0;
   o.contact = false;
-  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q); });
+  const double K = bulk_modulus([] {
+    Options q;
+    q.dt = 0.02;
+    q.contact = false;
+    return linear_body(q);
+  });
   auto sim = linear_body(o);
   sim->setup();
   const double V0 = sim->box().volume();
   double eps = 0;  // Newton on -3 K eps e^(-3 eps) = P0
-  for (int k = 0; k < 50; ++k) eps -= (-3 * K * eps * std::exp(-3 * eps) - o.pressure) / (-3 * K * std::exp(-3 * eps) * (1 - 3 * eps));
+  for (int k = 0; k < 50; ++k)
+    eps -= (-3 * K * eps * std::exp(-3 * eps) - o.pressure) / (-3 * K * std::exp(-3 * eps) * (1 - 3 * eps));
   const double Veq = V0 * std::exp(3 * eps);
   // Oscillation period 2 pi sqrt(W / (9 V K)).
   const double period = 2 * kPi * std::sqrt(o.piston_mass / (9 * V0 * K));
@@ -389,7 +410,8 @@ TEST(pdNph, ConservedQuantityAtFiniteTemperature) {
   auto sim = simulate(lj_block(6, 6, 6), make_pmb(1.0, 1.5, Failure{}), o);
   std::mt19937_64 rng(17);
   for (std::size_t i = 0; i < sim->size(); ++i)
-    for (int d = 0; d < 3; ++d) sim->v()[3 * i + d] = std::normal_distribution<double>(0, std::sqrt(0.02 / sim->body().mass[i]))(rng);
+    for (int d = 0; d < 3; ++d)
+      sim->v()[3 * i + d] = std::normal_distribution<double>(0, std::sqrt(0.02 / sim->body().mass[i]))(rng);
   sim->setup();
   const auto t0 = sim->thermo();
   const double H0 = t0.total + t0.barostat_energy;
@@ -404,9 +426,11 @@ TEST(pdNph, ConservedQuantityAtFiniteTemperature) {
     vmax = std::max(vmax, t.volume);
   }
   EXPECT_LT(dev, 1e-5 * std::abs(H0)) << "H0 = " << H0;
-  EXPECT_GT(exchanged, 1e-3 * std::abs(H0)) << "the barostat exchanged too little energy for the test to see a bookkeeping error";
+  EXPECT_GT(exchanged, 1e-3 * std::abs(H0))
+      << "the barostat exchanged too little energy for the test to see a bookkeeping error";
   RecordProperty("nph_conservation", std::to_string(dev / std::abs(H0)));
-  std::printf("NPH kT=0.02: max |H - H0| / H0 = %.2e over 20000 steps (dt = %.4g, volume %.4f..%.4f)\n", dev / std::abs(H0), o.dt, vmin, vmax);
+  std::printf("NPH kT=0.02: max |H - H0| / H0 = %.2e over 20000 steps (dt = %.4g, volume %.4f..%.4f)\n",
+              dev / std::abs(H0), o.dt, vmin, vmax);
 }
 
 // NPT = NPH + Langevin on a linear (harmonic) 4x4x4 body at kT = 0.01, P0 = 0.01, K from the
@@ -428,7 +452,12 @@ TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
   o.pressure = 0.01;
   o.piston_mass = 20.0;
   o.contact = false;
-  const double K = bulk_modulus([] { Options q; q.dt = 0.02; q.contact = false; return linear_body(q, 4); });
+  const double K = bulk_modulus([] {
+    Options q;
+    q.dt = 0.02;
+    q.contact = false;
+    return linear_body(q, 4);
+  });
   auto sim = linear_body(o, 4);
   ASSERT_LT(o.dt, 0.2 * sim->stable_dt());
   sim->setup();
@@ -457,12 +486,15 @@ TEST(pdNpt, MeanPressureAndVolumeFluctuation) {
   }
   const Stats dv2 = block_stats(var, nb);
   const double expected = o.temperature * vm.mean / K, p_expected = o.pressure + o.temperature * iv.mean;
-  EXPECT_LT(std::abs(p.mean - p_expected), 4 * p.err) << "mean P " << p.mean << " +- " << p.err << ", P0 + kT<1/V> " << p_expected;
+  EXPECT_LT(std::abs(p.mean - p_expected), 4 * p.err)
+      << "mean P " << p.mean << " +- " << p.err << ", P0 + kT<1/V> " << p_expected;
   EXPECT_LT(p.err, 0.005 * o.pressure);
-  EXPECT_LT(std::abs(dv2.mean - expected), 4 * dv2.err) << "<dV^2> " << dv2.mean << " +- " << dv2.err << ", kT<V>/K " << expected;
+  EXPECT_LT(std::abs(dv2.mean - expected), 4 * dv2.err)
+      << "<dV^2> " << dv2.mean << " +- " << dv2.err << ", kT<V>/K " << expected;
   EXPECT_LT(dv2.err, 0.06 * expected);  // measured 5.4%
-  std::printf("NPT: K = %.5f, <P> = %.6f +- %.6f (P0 + kT<1/V> = %.6f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n", K,
-              p.mean, p.err, p_expected, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
+  std::printf(
+      "NPT: K = %.5f, <P> = %.6f +- %.6f (P0 + kT<1/V> = %.6f), <dV^2> = %.5f +- %.5f, kT <V>/K = %.5f (%+.2f sigma)\n",
+      K, p.mean, p.err, p_expected, dv2.mean, dv2.err, expected, (dv2.mean - expected) / dv2.err);
 }
 
 // Checkpoint / restart: a run of 2n steps and a run of n steps + checkpoint + fresh simulation

@@ -15,8 +15,8 @@
 
 using namespace cg::pd;
 using cg::pd::test::block;
-using cg::pd::test::simulate;
 using cg::pd::test::set_bonds;
+using cg::pd::test::simulate;
 
 namespace {
 
@@ -90,9 +90,13 @@ TEST_P(pdRigidMotion, LinearFieldInterior) {
   for (std::size_t i = 0; i < sim->size(); ++i) {
     bool in = true;
     for (int d = 0; d < 3; ++d) in = in && x0[3 * i + d] > m && x0[3 * i + d] < L - m;
-    const double f = std::hypot(sim->force_density()[3 * i], sim->force_density()[3 * i + 1], sim->force_density()[3 * i + 2]);
-    if (in) { ++interior; worst = std::max(worst, f); }
-    else surface = std::max(surface, f);
+    const double f =
+        std::hypot(sim->force_density()[3 * i], sim->force_density()[3 * i + 1], sim->force_density()[3 * i + 2]);
+    if (in) {
+      ++interior;
+      worst = std::max(worst, f);
+    } else
+      surface = std::max(surface, f);
   }
   EXPECT_EQ(interior, 216u);
   EXPECT_GT(surface, 1e-3 * force_scale());  // the surface does feel the field: the test can fail
@@ -117,7 +121,10 @@ TEST(pdDynamics, MomentumConservation) {
       *scale = 0;
       for (std::size_t i = 0; i < sim->size(); ++i) {
         const double mi = sim->body().mass[i];
-        for (int d = 0; d < 3; ++d) { p[d] += mi * sim->v()[3 * i + d]; *scale += mi * std::abs(sim->v()[3 * i + d]); }
+        for (int d = 0; d < 3; ++d) {
+          p[d] += mi * sim->v()[3 * i + d];
+          *scale += mi * std::abs(sim->v()[3 * i + d]);
+        }
       }
       return p;
     };
@@ -148,9 +155,12 @@ std::pair<double, double> lammps_force_error(Simulation& sim, const std::string&
   dir.write("displace.in", set.str());
   std::ostringstream in;
   in.precision(17);
-  in << "units si\nboundary s s s\natom_style peri\natom_modify map array\nlattice sc " << a << "\nread_data body.data\n";
-  if (name == "pmb") in << "pair_style peri/pmb\npair_coeff * * " << cPMB << " " << delta << " 1e300 0\n";
-  else in << "pair_style peri/lps\npair_coeff * * " << K << " " << G << " " << delta << " 1e300 0\n";
+  in << "units si\nboundary s s s\natom_style peri\natom_modify map array\nlattice sc " << a
+     << "\nread_data body.data\n";
+  if (name == "pmb")
+    in << "pair_style peri/pmb\npair_coeff * * " << cPMB << " " << delta << " 1e300 0\n";
+  else
+    in << "pair_style peri/lps\npair_coeff * * " << K << " " << G << " " << delta << " 1e300 0\n";
   in << "neighbor 0.0005 bin\nrun 0\ninclude displace.in\n"
      << "dump 1 all custom 1 forces.dump id fx fy fz\ndump_modify 1 format float %.17g sort id\nrun 0\n";
   dir.write("in.test", in.str());
@@ -207,7 +217,10 @@ TEST_P(pdLammpsForces, UnbondedContact) {
   const double gap = 3 * a;
   std::vector<char> upper(b.nodes(), 0);
   for (std::size_t i = 0; i < b.nodes(); ++i)
-    if (b.x[3 * i + 2] > 4 * a) { b.x[3 * i + 2] += gap; upper[i] = 1; }
+    if (b.x[3 * i + 2] > 4 * a) {
+      b.x[3 * i + 2] += gap;
+      upper[i] = 1;
+    }
   b.box.len[2] += gap;
   // Upper-block membership by id (simulate() reorders the nodes).
   std::map<std::int64_t, char> up;
@@ -217,7 +230,8 @@ TEST_P(pdLammpsForces, UnbondedContact) {
   std::uniform_real_distribution<double> u(-0.06 * a, 0.06 * a);
   for (std::size_t i = 0; i < sim->size(); ++i)
     for (int d = 0; d < 3; ++d)
-      sim->x()[3 * i + d] = sim->body().x[3 * i + d] + u(rng) - (d == 2 && up.at(sim->body().id[i]) ? gap + 0.2 * a : 0.0);
+      sim->x()[3 * i + d] =
+          sim->body().x[3 * i + d] + u(rng) - (d == 2 && up.at(sim->body().id[i]) ? gap + 0.2 * a : 0.0);
   const auto [err, fmax] = lammps_force_error(*sim, name);
   EXPECT_GT(sim->contacts().pairs(), 0u);  // the unbonded pairs are in the list
   EXPECT_GT(fmax, 1.0 * force_scale());
@@ -360,7 +374,8 @@ TEST(pdStorage, ThreadCountIndependentAndDeterministic) {
     std::vector<double> again;
     for (int T : {1, 2, 3, 2}) {
       omp_set_num_threads(T);
-      auto s = simulate(block(14, 13, 12, a, rho, false), name == "pmb" ? make_pmb(cPMB, delta, f) : make_lps(K, G, delta, f), opts());
+      auto s = simulate(block(14, 13, 12, a, rho, false),
+                        name == "pmb" ? make_pmb(cPMB, delta, f) : make_lps(K, G, delta, f), opts());
       ASSERT_GE(s->size(), kOmpMinNodes);
       std::mt19937_64 rng(11);
       std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);

@@ -34,7 +34,10 @@ void displace(Simulation& s, unsigned seed) {
 double max_diff(const std::vector<double>& p, const std::vector<double>& q, double* scale) {
   double m = 0;
   *scale = 0;
-  for (std::size_t k = 0; k < p.size(); ++k) { m = std::max(m, std::abs(p[k] - q[k])); *scale = std::max(*scale, std::abs(q[k])); }
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    m = std::max(m, std::abs(p[k] - q[k]));
+    *scale = std::max(*scale, std::abs(q[k]));
+  }
   return m;
 }
 }  // namespace
@@ -68,7 +71,8 @@ TEST(pdInputs, HandMadeBodyH5ReproducesPmbAndLinearPmb) {
     for (std::size_t i = 0; i < b.nodes(); ++i)
       for (auto k = bo.offsets[i]; k < bo.offsets[i + 1]; ++k) {
         const auto j = static_cast<std::size_t>(bo.partner[static_cast<std::size_t>(k)]);
-        const double r = std::hypot(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]);
+        const double r =
+            std::hypot(b.x[3 * j] - b.x[3 * i], b.x[3 * j + 1] - b.x[3 * i + 1], b.x[3 * j + 2] - b.x[3 * i + 2]);
         c.push_back(partial_volume_scale(r, delta, 0.5 * a));
       }
     const auto bg = f.root().create("bonds");
@@ -262,9 +266,12 @@ TEST(pdInputs, StableStep) {
   const double big = energy_after(2.5);
   EXPECT_TRUE(!std::isfinite(big) || big > 1e3) << big;
   cg::testing::TempDir dir;
-  dir.write("run.toml", "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0,0,0]\n"
-                        "hi = [5,5,5]\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\n[run]\ndt = 5.0\nsteps = 0\n");
-  const auto r = cg::testing::run("cd '" + dir.path().string() + "' && " + cg::testing::tool("cg-pd").string() + " -q -c run.toml -o pd.h5");
+  dir.write(
+      "run.toml",
+      "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0,0,0]\n"
+      "hi = [5,5,5]\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\n[run]\ndt = 5.0\nsteps = 0\n");
+  const auto r = cg::testing::run("cd '" + dir.path().string() + "' && " + cg::testing::tool("cg-pd").string() +
+                                  " -q -c run.toml -o pd.h5");
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("exceeds the stable step"), std::string::npos) << r.err;
 }
@@ -274,9 +281,11 @@ TEST(pdInputs, StableStep) {
 // the file and line.
 TEST(pdInputs, LammpsPeriDataParsing) {
   cg::testing::TempDir dir;
-  const std::string head = "title\n\n2 atoms\n1 atom types\n-1 1 xlo xhi\n-1 1 ylo yhi\n-1 1 zlo zhi\n\nAtoms # peri\n\n";
-  dir.write("ok.data", head + "1 1 1.25e-10 2200 +0.5e-3 -0.0 0 0 0 0\n2 1 1.25E-10 2.2e3 0.0005 0.0005 0 1 0 0\n\n"
-                                  "Velocities\n\n2 1.5 -2 0\n1 0 0 +3\n");
+  const std::string head =
+      "title\n\n2 atoms\n1 atom types\n-1 1 xlo xhi\n-1 1 ylo yhi\n-1 1 zlo zhi\n\nAtoms # peri\n\n";
+  dir.write("ok.data", head +
+                           "1 1 1.25e-10 2200 +0.5e-3 -0.0 0 0 0 0\n2 1 1.25E-10 2.2e3 0.0005 0.0005 0 1 0 0\n\n"
+                           "Velocities\n\n2 1.5 -2 0\n1 0 0 +3\n");
   const Body b = read_lammps_peri_data(dir / "ok.data", "si");
   ASSERT_EQ(b.nodes(), 2u);
   EXPECT_EQ(b.id[1], 2);
@@ -291,6 +300,7 @@ TEST(pdInputs, LammpsPeriDataParsing) {
     (void)read_lammps_peri_data(dir / "bad.data", "si");
     FAIL() << "no error for a malformed number";
   } catch (const cg::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.data:12: expected 'id type volume density x y z'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bad.data:12: expected 'id type volume density x y z'"), std::string::npos)
+        << e.what();
   }
 }

@@ -38,7 +38,8 @@ const cg::body::Body& fcc_atoms() {
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j)
         for (int k = 0; k < n; ++k)
-          for (const auto& s : basis) a.mean.insert(a.mean.end(), {(i + s[0] + 0.25) * kA, (j + s[1] + 0.25) * kA, (k + s[2] + 0.25) * kA});
+          for (const auto& s : basis)
+            a.mean.insert(a.mean.end(), {(i + s[0] + 0.25) * kA, (j + s[1] + 0.25) * kA, (k + s[2] + 0.25) * kA});
     a.covariance.assign(3 * a.mean.size(), 0.0);
     a.mass.assign(a.mean.size() / 3, 1.0);
     a.species.assign(a.mass.size(), 1);
@@ -117,7 +118,8 @@ TEST(PdStress, StatisticalNuIsTheFirstPiolaStressOfTheHomogeneousEnergy) {
     deform(*s, kF);
     const Eigen::Matrix3d P = box_average(*s);
     const double V0 = b->box.volume();
-    const Eigen::Matrix3d ref = piola_fd([&](const Eigen::Matrix3d& F) { return cg::body::homogeneous_energy(*b, F); }, kF, 2e-3) / V0;
+    const Eigen::Matrix3d ref =
+        piola_fd([&](const Eigen::Matrix3d& F) { return cg::body::homogeneous_energy(*b, F); }, kF, 2e-3) / V0;
     EXPECT_LT((P - ref).cwiseAbs().maxCoeff(), 1e-8 * ref.cwiseAbs().maxCoeff()) << b->kind << "\n" << P << "\n" << ref;
   }
 }
@@ -143,7 +145,8 @@ TEST(PdStress, LinearTensorNuAndItsFieldAreTheDerivativeOfTheLinearizedEnergy) {
   const auto field = stress_field_grid(s->pair_forces(), s->body().x.data(), s->body().volume.data(), g, K, true);
   Eigen::Matrix3d avg = Eigen::Matrix3d::Zero();
   for (std::size_t q = 0; q < g.size(); ++q)
-    for (int a = 0; a < 9; ++a) avg(a / 3, a % 3) += field[9 * q + static_cast<std::size_t>(a)] / static_cast<double>(g.size());
+    for (int a = 0; a < 9; ++a)
+      avg(a / 3, a % 3) += field[9 * q + static_cast<std::size_t>(a)] / static_cast<double>(g.size());
   EXPECT_LT((avg - ref).cwiseAbs().maxCoeff(), tol) << avg << "\n" << ref;
 }
 
@@ -166,7 +169,8 @@ TEST(PdStress, PmbLpsAndLinearNuIsTheDerivativeOfTheirEnergy) {
     auto energy = [&](const Eigen::Matrix3d& F) {
       // Only diagonal F can be imposed on the periodic box; off-diagonal derivatives vanish by
       // the lattice's symmetry and are checked against zero below.
-      const std::array<double, 3> st{F(0, 0) * L0[0] / s->box().len[0], F(1, 1) * L0[1] / s->box().len[1], F(2, 2) * L0[2] / s->box().len[2]};
+      const std::array<double, 3> st{F(0, 0) * L0[0] / s->box().len[0], F(1, 1) * L0[1] / s->box().len[1],
+                                     F(2, 2) * L0[2] / s->box().len[2]};
       s->stretch_box(st);
       return s->thermo().potential;
     };
@@ -182,7 +186,9 @@ TEST(PdStress, PmbLpsAndLinearNuIsTheDerivativeOfTheirEnergy) {
     }
     energy(kF);
     const Eigen::Matrix3d P = box_average(*s);
-    EXPECT_LT((P - ref).cwiseAbs().maxCoeff(), 1e-8 * ref.cwiseAbs().maxCoeff()) << name << "\nnu:\n" << P << "\ndW/dF:\n" << ref;
+    EXPECT_LT((P - ref).cwiseAbs().maxCoeff(), 1e-8 * ref.cwiseAbs().maxCoeff()) << name << "\nnu:\n"
+                                                                                 << P << "\ndW/dF:\n"
+                                                                                 << ref;
   }
 }
 
@@ -196,7 +202,11 @@ void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {
     double z = std::cos(3.141592653589793 * (i + 0.75) / (n + 0.5)), dp = 0;
     for (int it = 0; it < 100; ++it) {
       double p0 = 1, p1 = z;
-      for (int k = 2; k <= n; ++k) { const double p2 = ((2 * k - 1) * z * p1 - (k - 1) * p0) / k; p0 = p1; p1 = p2; }
+      for (int k = 2; k <= n; ++k) {
+        const double p2 = ((2 * k - 1) * z * p1 - (k - 1) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+      }
       dp = n * (z * p1 - p0) / (z * z - 1);
       const double dz = p1 / dp;
       z -= dz;
@@ -222,8 +232,8 @@ struct FluxCase {
 };
 
 // The surface integral of nu_psi n over the faces of Q: panels x GL points per panel per axis.
-Eigen::Vector3d surface_integral(const Simulation& s, const PairForces& p, const cg::density::Kernel& K, const FluxCase& c,
-                                 int panels, int order) {
+Eigen::Vector3d surface_integral(const Simulation& s, const PairForces& p, const cg::density::Kernel& K,
+                                 const FluxCase& c, int panels, int order) {
   std::vector<double> gx, gw;
   gauss_legendre(order, gx, gw);
   std::vector<std::array<double, 3>> pts;
@@ -263,7 +273,11 @@ std::vector<FluxCase> flux_cases() {
   out.push_back(lattice(make_pmb(1.0, 2.01, Failure{}), "pmb"));
   out.push_back(lattice(make_lps(1.0, 0.6, 2.01, Failure{}), "lps"));
   const Body& gr = fcc_grid();
-  out.push_back({"linear_tensor grid", sim_of(gr, make_linear_tensor(Failure{}, gr)), {kA, kA, kA}, {3 * kA, 2 * kA, 3 * kA}, 0.45 * kA});
+  out.push_back({"linear_tensor grid",
+                 sim_of(gr, make_linear_tensor(Failure{}, gr)),
+                 {kA, kA, kA},
+                 {3 * kA, 2 * kA, 3 * kA},
+                 0.45 * kA});
   return out;
 }
 
@@ -287,7 +301,9 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
     double scale = 0;
     for (std::size_t i = 0; i < s.size(); ++i) {
       bool in = true;
-      for (int d = 0; d < 3; ++d) in = in && x0[3 * i + static_cast<std::size_t>(d)] > c.lo[d] && x0[3 * i + static_cast<std::size_t>(d)] < c.hi[d];
+      for (int d = 0; d < 3; ++d)
+        in = in && x0[3 * i + static_cast<std::size_t>(d)] > c.lo[d] &&
+             x0[3 * i + static_cast<std::size_t>(d)] < c.hi[d];
       if (!in) continue;
       for (int d = 0; d < 3; ++d) {
         inside[d] += V[i] * f[3 * i + static_cast<std::size_t>(d)];
@@ -298,7 +314,8 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
     const PairForces p = s.pair_forces();
     const int panels = static_cast<int>(std::ceil((c.hi[0] - c.lo[0]) / (0.5 * c.radius)));
     const Eigen::Vector3d flux = surface_integral(s, p, K, c, panels, 6);
-    EXPECT_LT((flux - inside).cwiseAbs().maxCoeff(), 1e-5 * scale) << c.name << ": flux " << flux.transpose() << " forces " << inside.transpose();
+    EXPECT_LT((flux - inside).cwiseAbs().maxCoeff(), 1e-5 * scale)
+        << c.name << ": flux " << flux.transpose() << " forces " << inside.transpose();
     // Divergence at points inside Q.
     const double h = 1e-4 * c.radius;
     std::vector<std::array<double, 3>> pts;
@@ -310,10 +327,14 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
       const std::size_t node = std::uniform_int_distribution<std::size_t>(0, s.size() - 1)(rng);
       bool in = true;
       for (int d = 0; d < 3; ++d) {
-        x[d] = x0[3 * node + static_cast<std::size_t>(d)] + std::uniform_real_distribution<double>(-0.3, 0.3)(rng) * c.radius;
+        x[d] = x0[3 * node + static_cast<std::size_t>(d)] +
+               std::uniform_real_distribution<double>(-0.3, 0.3)(rng) * c.radius;
         in = in && x[d] > c.lo[d] && x[d] < c.hi[d];
       }
-      if (!in) { --k; continue; }
+      if (!in) {
+        --k;
+        continue;
+      }
       centres.push_back(x);
       for (int d = 0; d < 3; ++d)
         for (int sgn : {1, -1}) {
@@ -327,7 +348,10 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
       Eigen::Vector3d div = Eigen::Vector3d::Zero(), ref = Eigen::Vector3d::Zero();
       for (int d = 0; d < 3; ++d) {
         const std::size_t pp = 6 * k + 2 * static_cast<std::size_t>(d);
-        for (int a = 0; a < 3; ++a) div[a] += (nu[9 * pp + static_cast<std::size_t>(3 * a + d)] - nu[9 * (pp + 1) + static_cast<std::size_t>(3 * a + d)]) / (2 * h);
+        for (int a = 0; a < 3; ++a)
+          div[a] += (nu[9 * pp + static_cast<std::size_t>(3 * a + d)] -
+                     nu[9 * (pp + 1) + static_cast<std::size_t>(3 * a + d)]) /
+                    (2 * h);
       }
       for (std::size_t i = 0; i < s.size(); ++i) {
         Eigen::Vector3d r(centres[k][0] - x0[3 * i], centres[k][1] - x0[3 * i + 1], centres[k][2] - x0[3 * i + 2]);
@@ -335,7 +359,8 @@ TEST(PdStress, SurfaceIntegralAndDivergenceEqualTheInternalForces) {
         const double w = K(r);
         for (int a = 0; a < 3; ++a) ref[a] += w * V[i] * f[3 * i + static_cast<std::size_t>(a)];
       }
-      EXPECT_LT((div - ref).cwiseAbs().maxCoeff(), 1e-6 * ref.cwiseAbs().maxCoeff()) << c.name << ": div " << div.transpose() << " ref " << ref.transpose();
+      EXPECT_LT((div - ref).cwiseAbs().maxCoeff(), 1e-6 * ref.cwiseAbs().maxCoeff())
+          << c.name << ": div " << div.transpose() << " ref " << ref.transpose();
     }
   }
 }
@@ -359,26 +384,33 @@ TEST(PdStatic, FireFindsTheLinearElasticSolutionOfUniaxialStrain) {
   const auto& x0 = s->body().x;
   const std::size_t n = s->size();
   for (std::size_t i = 0; i < n; ++i)
-    for (int d = 0; d < 3; ++d) mean[d] += (s->x()[3 * i + static_cast<std::size_t>(d)] - x0[3 * i + static_cast<std::size_t>(d)] * (d == 0 ? 1 + eps : 1.0)) / static_cast<double>(n);
+    for (int d = 0; d < 3; ++d)
+      mean[d] += (s->x()[3 * i + static_cast<std::size_t>(d)] -
+                  x0[3 * i + static_cast<std::size_t>(d)] * (d == 0 ? 1 + eps : 1.0)) /
+                 static_cast<double>(n);
   double err = 0;
   for (std::size_t i = 0; i < n; ++i)
     for (int d = 0; d < 3; ++d)
-      err = std::max(err, std::abs(s->x()[3 * i + static_cast<std::size_t>(d)] - x0[3 * i + static_cast<std::size_t>(d)] * (d == 0 ? 1 + eps : 1.0) - mean[d]));
+      err = std::max(err, std::abs(s->x()[3 * i + static_cast<std::size_t>(d)] -
+                                   x0[3 * i + static_cast<std::size_t>(d)] * (d == 0 ? 1 + eps : 1.0) - mean[d]));
   EXPECT_LT(err, 1e-6 * eps * kA) << r.iterations << " iterations";
   const Eigen::Matrix<double, 9, 9> c = cg::body::elastic_tensor(b);
   Eigen::Matrix<double, 9, 1> H = Eigen::Matrix<double, 9, 1>::Zero();
   H[0] = eps;
   const Eigen::Matrix<double, 9, 1> cH = c * H;
-  const Eigen::Matrix3d nu0 =
-      piola_fd([&](const Eigen::Matrix3d& F) { return cg::body::linear_homogeneous_energy(b, F - Eigen::Matrix3d::Identity()); },
-               Eigen::Matrix3d::Identity(), 1e-3) / b.box.volume();
+  const Eigen::Matrix3d nu0 = piola_fd(
+                                  [&](const Eigen::Matrix3d& F) {
+                                    return cg::body::linear_homogeneous_energy(b, F - Eigen::Matrix3d::Identity());
+                                  },
+                                  Eigen::Matrix3d::Identity(), 1e-3) /
+                              b.box.volume();
   const Eigen::Matrix3d P = box_average(*s);
   for (int a = 0; a < 9; ++a)
     EXPECT_NEAR(P(a / 3, a % 3), nu0(a / 3, a % 3) + cH[a], 1e-6 * cH.cwiseAbs().maxCoeff()) << "component " << a;
 }
 
 // A PMB bar clamped at x = 0 and pulled by a prescribed displacement at the far end (periodic
-// in y, z): FIRE and a long damped run (Langevin at T = 0, tau = 
+// in y, z): FIRE and a long damped run (Langevin at T = 0, tau =
 // 100 dt: under-damped modes decay as exp(-t/(2 tau)), e^-100 over 20000 steps) reach the same
 // positions to 1e-6 of the end displacement.
 TEST(PdStatic, FireEqualsLongDampedDynamics) {
@@ -390,9 +422,11 @@ TEST(PdStatic, FireEqualsLongDampedDynamics) {
     o.tau = 0;
     BoundaryCondition clamp, pull;
     clamp.kind = BoundaryCondition::Kind::fixed;
-    clamp.lo = {-1, -1, -1}; clamp.hi = {1.6, 10, 10};
+    clamp.lo = {-1, -1, -1};
+    clamp.hi = {1.6, 10, 10};
     pull.kind = BoundaryCondition::Kind::displacement;
-    pull.lo = {22.4, -1, -1}; pull.hi = {30, 10, 10};
+    pull.lo = {22.4, -1, -1};
+    pull.hi = {30, 10, 10};
     pull.value = {0.02, 0.005, 0};
     o.boundaries = {clamp, pull};
     sort_morton(b);
@@ -413,7 +447,9 @@ TEST(PdStatic, FireEqualsLongDampedDynamics) {
   double err = 0;
   for (std::size_t i = 0; i < fire->size(); ++i) {
     // nodes are in the same (Morton) order in both
-    for (int d = 0; d < 3; ++d) err = std::max(err, std::abs(fire->x()[3 * i + static_cast<std::size_t>(d)] - damped->x()[3 * i + static_cast<std::size_t>(d)]));
+    for (int d = 0; d < 3; ++d)
+      err = std::max(err, std::abs(fire->x()[3 * i + static_cast<std::size_t>(d)] -
+                                   damped->x()[3 * i + static_cast<std::size_t>(d)]));
   }
   EXPECT_LT(err, 1e-6 * 0.02) << "FIRE " << r.iterations << " iterations";
 }

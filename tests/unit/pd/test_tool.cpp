@@ -18,7 +18,6 @@ namespace {
 
 std::string cgpd() { return t::tool("cg-pd").string(); }
 
-
 const char* kData =
     "test\n\n4 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # peri\n\n"
     "1 1 1e-3 2 0.1 0.1 0.1\n2 1 1e-3 2 0.2 0.1 0.1\n3 1 1e-3 2 0.1 0.2 0.1\n4 1 1e-3 2 0.1 0.1 0.2\n";
@@ -26,7 +25,8 @@ const char* kData =
 std::string config(const std::string& data_file, double horizon, const std::string& extra = "") {
   std::ostringstream c;
   c << "units = \"si\"\n[body]\nsource = \"lammps_data\"\nfile = \"" << data_file << "\"\nlattice_spacing = 0.1\n"
-    << "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = " << horizon << "\n[run]\ndt = 1e-6\nsteps = 5\n" << extra;
+    << "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = " << horizon << "\n[run]\ndt = 1e-6\nsteps = 5\n"
+    << extra;
   return c.str();
 }
 
@@ -36,7 +36,8 @@ std::string expect_failure(const t::TempDir& dir, const std::string& needle) {
   EXPECT_TRUE(r.status == 1 || r.status == 2) << "status " << r.status << ": " << r.err;
   EXPECT_EQ(cg::testing::count_lines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
-  for (const auto& f : t::list_dir(dir.path())) EXPECT_TRUE(f == "run.toml" || f == "body.data" || f == "body.h5") << "left behind: " << f;
+  for (const auto& f : t::list_dir(dir.path()))
+    EXPECT_TRUE(f == "run.toml" || f == "body.data" || f == "body.h5") << "left behind: " << f;
   return r.err;
 }
 
@@ -52,9 +53,10 @@ TEST(pdTool, RunsAndWritesH5md) {
   t::TempDir dir;
   dir.write("body.data", kData);
   // Node 2 (x0 = 0.2, 0.1, 0.1) is gripped and displaced by 1e-4 along x at t = 0.
-  dir.write("run.toml", config("body.data", 0.15, "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"
-                                                   "[boundary.grip]\nkind = \"displacement\"\nvalue = [1e-4, 0, 0]\n"
-                                                   "lo = [0.15, 0, 0]\nhi = [0.25, 0.15, 0.15]\n"));
+  dir.write("run.toml", config("body.data", 0.15,
+                               "[output]\nthermo = \"thermo.csv\"\ncheckpoint = \"ck.h5\"\n"
+                               "[boundary.grip]\nkind = \"displacement\"\nvalue = [1e-4, 0, 0]\n"
+                               "lo = [0.15, 0, 0]\nhi = [0.25, 0.15, 0.15]\n"));
   const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   cg::io::H5mdReader h(dir / "pd.h5");
@@ -62,7 +64,9 @@ TEST(pdTool, RunsAndWritesH5md) {
   EXPECT_EQ(h.frames(), 2u);
   const cg::Frame last = h.frame(1);
   for (std::size_t k = 0; k < 4; ++k) {
-    if (h.meta().id[k] == 2) { EXPECT_DOUBLE_EQ(last.x[3 * k], 0.2 + 1e-4); }
+    if (h.meta().id[k] == 2) {
+      EXPECT_DOUBLE_EQ(last.x[3 * k], 0.2 + 1e-4);
+    }
   }
   std::ifstream csv(dir / "thermo.csv");
   std::string header;
@@ -117,8 +121,9 @@ TEST(pdTool, NanInBodyH5) {
     g.write<double>("volume", {1e-3, 1e-3, 1e-3});
     g.write<double>("density", {2, 2, 2});
   }
-  dir.write("run.toml", "units = \"si\"\n[body]\nsource = \"body_h5\"\nfile = \"body.h5\"\nlattice_spacing = 0.1\n"
-                        "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = 0.15\n[run]\ndt = 1e-6\nsteps = 5\n");
+  dir.write("run.toml",
+            "units = \"si\"\n[body]\nsource = \"body_h5\"\nfile = \"body.h5\"\nlattice_spacing = 0.1\n"
+            "[model]\nname = \"pmb\"\nc = 1e10\nhorizon = 0.15\n[run]\ndt = 1e-6\nsteps = 5\n");
   expect_failure(dir, "not finite");
 }
 
@@ -146,7 +151,9 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
   ASSERT_EQ(r.status, 0) << r.err;
   r = t::run("cd '" + d + "' && " + cgpd() + " -q -c run.toml --export-lammps lmp");
   ASSERT_EQ(r.status, 0) << r.err;
-  r = t::run("cd '" + d + "/lmp' && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -np 2 --oversubscribe lmp -in in.pd -log log.lammps -screen none");
+  r = t::run("cd '" + d +
+             "/lmp' && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -np 2 --oversubscribe lmp -in "
+             "in.pd -log log.lammps -screen none");
   ASSERT_EQ(r.status, 0) << r.err << t::read_text(dir / "lmp/log.lammps");
   // LAMMPS thermo: "Step c_ke PotEng TotEng"
   std::map<long, double> lke;
@@ -155,7 +162,10 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
     std::string line;
     bool on = false;
     while (std::getline(log, line)) {
-      if (line.rfind("Step c_ke", 0) == 0 || line.find("   Step ") != std::string::npos) { on = true; continue; }
+      if (line.rfind("Step c_ke", 0) == 0 || line.find("   Step ") != std::string::npos) {
+        on = true;
+        continue;
+      }
       if (line.rfind("Loop time", 0) == 0) on = false;
       if (!on) continue;
       std::istringstream ls(line);
@@ -202,7 +212,10 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
     }
     bool atoms = false;
     for (const auto& l : block) {
-      if (l.rfind("ITEM: ATOMS", 0) == 0) { atoms = true; continue; }
+      if (l.rfind("ITEM: ATOMS", 0) == 0) {
+        atoms = true;
+        continue;
+      }
       if (!atoms) continue;
       std::istringstream ls(l);
       std::vector<double> v;
@@ -225,15 +238,18 @@ TEST(pdTool, ProjectileMatchesLammpsOnTwoRanks) {
 TEST(pdTool, RestartContinuesBitwise) {
   t::TempDir dir;
   const std::string base =
-      "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"sphere\"\ncenter = [0,0,0]\nradius = 4.0\n"
-      "density = 1.0\nvelocity = [0.0, 0.0, -0.5]\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\ns00 = 0.01\nalpha = 0.25\n"
+      "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"sphere\"\ncenter = [0,0,0]\nradius = "
+      "4.0\n"
+      "density = 1.0\nvelocity = [0.0, 0.0, -0.5]\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.0001\ns00 = "
+      "0.01\nalpha = 0.25\n"
       "[wall.floor]\naxis = \"z\"\nposition = -4.2\nside = \"above\"\nk = 100.0\n"
       "[run]\ndt = 0.02\nensemble = \"langevin\"\ntemperature = 0.01\ntau = 1.0\nseed = 3\n";
   dir.write("full.toml", base + "steps = 40\n");
   dir.write("first.toml", base + "steps = 20\n[output]\ncheckpoint = \"ck.h5\"\n");
   dir.write("second.toml", base + "steps = 20\nrestart = \"ck.h5\"\n");
   const std::string cd = "cd '" + dir.path().string() + "' && ";
-  for (const auto& [cfg, out] : {std::pair{"full.toml", "full.h5"}, {"first.toml", "first.h5"}, {"second.toml", "second.h5"}}) {
+  for (const auto& [cfg, out] :
+       {std::pair{"full.toml", "full.h5"}, {"first.toml", "first.h5"}, {"second.toml", "second.h5"}}) {
     const auto r = t::run(cd + cgpd() + " -q -c " + cfg + " -o " + out);
     ASSERT_EQ(r.status, 0) << cfg << ": " << r.err;
   }
@@ -252,10 +268,12 @@ namespace {
 
 // A 12 x 5 x 5 PMB lattice bar, periodic in y and z, clamped at x = 0 and pulled at the far end.
 std::string static_config(const std::string& extra) {
-  return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [11, 5, 5]\n"
+  return "units = \"lj\"\n[body]\nsource = \"lattice\"\nspacing = 1.0\nregion = \"block\"\nlo = [0, 0, 0]\nhi = [11, "
+         "5, 5]\n"
          "periodic = \"yz\"\ndensity = 1.0\n[model]\nname = \"pmb\"\nc = 1.0\nhorizon = 2.01\n[run]\ncontact = false\n"
          "[boundary.clamp]\nkind = \"fixed\"\nlo = [-1, -1, -1]\nhi = [0.5, 9, 9]\n"
-         "[boundary.pull]\nkind = \"displacement\"\nvalue = [0.01, 0, 0]\nlo = [10.5, -1, -1]\nhi = [12, 9, 9]\n" + extra;
+         "[boundary.pull]\nkind = \"displacement\"\nvalue = [0.01, 0, 0]\nlo = [10.5, -1, -1]\nhi = [12, 9, 9]\n" +
+         extra;
 }
 
 }  // namespace
@@ -268,8 +286,10 @@ std::string static_config(const std::string& extra) {
 // section area 25 is the force the bar transmits (1e-6).
 TEST(pdTool, StaticSolveWritesStressAndField) {
   t::TempDir dir;
-  dir.write("run.toml", static_config("[static]\nrelative_tolerance = 1e-12\n[output]\nstress = true\nstress_field = \"stress.h5\"\n"
-                                      "thermo = \"thermo.csv\"\n[stress_field]\ngrid = [11, 5, 5]\nkernel.radius = 0.9\n"));
+  dir.write(
+      "run.toml",
+      static_config("[static]\nrelative_tolerance = 1e-12\n[output]\nstress = true\nstress_field = \"stress.h5\"\n"
+                    "thermo = \"thermo.csv\"\n[stress_field]\ngrid = [11, 5, 5]\nkernel.radius = 0.9\n"));
   const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
   ASSERT_EQ(r.status, 0) << r.err;
   cg::io::H5mdReader h(dir / "pd.h5");
@@ -303,7 +323,8 @@ TEST(pdTool, StaticSolveWritesStressAndField) {
 TEST(pdTool, StaticRefusesLangevinAndBadTolerance) {
   t::TempDir dir;
   std::string c = static_config("[static]\n");
-  c.replace(c.find("contact = false"), 15, "contact = false\nensemble = \"langevin\"\ntemperature = 0.0\ndt = 0.01\ntau = 1.0");
+  c.replace(c.find("contact = false"), 15,
+            "contact = false\nensemble = \"langevin\"\ntemperature = 0.0\ndt = 0.01\ntau = 1.0");
   dir.write("run.toml", c);
   expect_failure(dir, "nve");
   dir.write("run.toml", static_config("[static]\nrelative_tolerance = nan\n"));

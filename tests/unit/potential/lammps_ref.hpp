@@ -16,10 +16,10 @@ namespace cg::testing {
 
 struct LammpsRef {
   cg::Box box;
-  std::vector<double> x, f;      // 3N, by id
+  std::vector<double> x, f;  // 3N, by id
   std::vector<std::int32_t> type;
   double pe = 0;
-  std::array<double, 6> p{};     // pxx pyy pzz pxy pxz pyz (pressure units)
+  std::array<double, 6> p{};  // pxx pyy pzz pxy pxz pyz (pressure units)
   std::size_t natoms() const { return type.size(); }
 };
 
@@ -60,8 +60,8 @@ inline LammpsRef run_lammps(const std::vector<std::string>& commands) {
 // lx, ly, lz, tilts zero) after the homogeneous deformation F (atoms remapped affinely), then
 // `pair`. Energies are rotation invariant, so F is replaced by R of F = QR (upper triangular,
 // LAMMPS' box matrix): box edges R diag(lx, ly, lz).
-inline double deformed_energy(std::vector<std::string> setup, const std::vector<std::string>& pair, const Eigen::Matrix3d& F,
-                              double lx, double ly, double lz) {
+inline double deformed_energy(std::vector<std::string> setup, const std::vector<std::string>& pair,
+                              const Eigen::Matrix3d& F, double lx, double ly, double lz) {
   Eigen::HouseholderQR<Eigen::Matrix3d> qr(F);
   Eigen::Matrix3d R = qr.matrixQR().triangularView<Eigen::Upper>();
   for (int i = 0; i < 3; ++i)
@@ -86,8 +86,8 @@ double second_derivative(Fn E, double e) {
 }
 
 // A perturbed fcc crystal (seeded displacements) in a possibly triclinic periodic box.
-inline std::vector<std::string> fcc_commands(const std::string& units, double a, int n, double tilt_xy,
-                                             double tilt_xz, double tilt_yz, double jitter, int ntypes = 1) {
+inline std::vector<std::string> fcc_commands(const std::string& units, double a, int n, double tilt_xy, double tilt_xz,
+                                             double tilt_yz, double jitter, int ntypes = 1) {
   std::vector<std::string> c = {"units " + units, "atom_style atomic", "boundary p p p",
                                 "lattice fcc " + std::to_string(a)};
   const std::string N = std::to_string(n);
@@ -100,8 +100,9 @@ inline std::vector<std::string> fcc_commands(const std::string& units, double a,
   c.push_back("create_atoms 1 box");
   for (int t = 1; t <= ntypes; ++t) c.push_back("mass " + std::to_string(t) + " 1.0");
   if (ntypes > 1) c.push_back("set type 1 type/fraction 2 0.5 4321");
-  if (jitter > 0) c.push_back("displace_atoms all random " + std::to_string(jitter) + " " + std::to_string(jitter) +
-                              " " + std::to_string(jitter) + " 12345 units box");
+  if (jitter > 0)
+    c.push_back("displace_atoms all random " + std::to_string(jitter) + " " + std::to_string(jitter) + " " +
+                std::to_string(jitter) + " 12345 units box");
   return c;
 }
 

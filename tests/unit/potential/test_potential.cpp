@@ -120,10 +120,13 @@ TEST(potential, BadInputsAreRefusedClearly) {
   }
   EXPECT_THROW(make_potential_from_toml("style='foo'\n", "t"), UsageError);
   EXPECT_THROW(make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\n", "t"), UsageError);  // no cutoff
-  EXPECT_THROW(make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\ncolor=1\n", "t"), UsageError);
-  EXPECT_THROW(make_potential_from_toml("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\n", "t"), UsageError);
-  EXPECT_THROW(make_potential_from_toml("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\nelements=['Xx']\n", "t"),
+  EXPECT_THROW(make_potential_from_toml("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\ncolor=1\n", "t"),
                UsageError);
+  EXPECT_THROW(make_potential_from_toml("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\n", "t"),
+               UsageError);
+  EXPECT_THROW(
+      make_potential_from_toml("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\nelements=['Xx']\n", "t"),
+      UsageError);
   EXPECT_THROW(make_potential_from_toml("style='eam'\nfile='/nonexistent.eam'\n", "t"), Error);
   EXPECT_THROW(make_potential_from_toml("", "t"), UsageError);
   EXPECT_FALSE(list_styles_text().empty());
@@ -135,81 +138,88 @@ TEST(potential, WrappedTableIsAccepted) {
 }
 
 TEST(potential_lammps, LjCutOrthogonal) {
-  compare_with_lammps("style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0, 0, 0, 0.05);
-                        c.push_back("pair_style lj/cut 2.5");
-                        c.push_back("pair_coeff * * 1.0 1.0");
-                        return c;
-                      }(),
-                      "lj");
+  compare_with_lammps(
+      "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n",
+      [] {
+        auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0, 0, 0, 0.05);
+        c.push_back("pair_style lj/cut 2.5");
+        c.push_back("pair_coeff * * 1.0 1.0");
+        return c;
+      }(),
+      "lj");
 }
 
 TEST(potential_lammps, LjCutShiftedTriclinic) {
-  compare_with_lammps("style='lj/cut'\nepsilon=0.7\nsigma=1.1\ncutoff=2.2\nshift=true\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0.5, -0.3, 0.2, 0.05);
-                        c.push_back("pair_style lj/cut 2.2");
-                        c.push_back("pair_coeff * * 0.7 1.1");
-                        c.push_back("pair_modify shift yes");
-                        return c;
-                      }(),
-                      "lj");
+  compare_with_lammps(
+      "style='lj/cut'\nepsilon=0.7\nsigma=1.1\ncutoff=2.2\nshift=true\n",
+      [] {
+        auto c = cg::testing::fcc_commands("lj", 1.0, 4, 0.5, -0.3, 0.2, 0.05);
+        c.push_back("pair_style lj/cut 2.2");
+        c.push_back("pair_coeff * * 0.7 1.1");
+        c.push_back("pair_modify shift yes");
+        return c;
+      }(),
+      "lj");
 }
 
 TEST(potential_lammps, Morse) {
-  compare_with_lammps("style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.3, 0, 0, 0.1);
-                        c.push_back("pair_style morse 6.0");
-                        c.push_back("pair_coeff * * 0.3429 1.3588 2.866");
-                        return c;
-                      }(),
-                      "metal");
+  compare_with_lammps(
+      "style='morse'\nd0=0.3429\nalpha=1.3588\nr0=2.866\ncutoff=6.0\n",
+      [] {
+        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.3, 0, 0, 0.1);
+        c.push_back("pair_style morse 6.0");
+        c.push_back("pair_coeff * * 0.3429 1.3588 2.866");
+        return c;
+      }(),
+      "metal");
 }
 
 TEST(potential_lammps, EamFuncflTriclinic) {
-  compare_with_lammps("style='eam'\nfile='" + kPot + "Cu_u3.eam'\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.4, 0.2, -0.3, 0.1);
-                        c.push_back("pair_style eam");
-                        c.push_back("pair_coeff * * " + kPot + "Cu_u3.eam");
-                        return c;
-                      }(),
-                      "metal");
+  compare_with_lammps(
+      "style='eam'\nfile='" + kPot + "Cu_u3.eam'\n",
+      [] {
+        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0.4, 0.2, -0.3, 0.1);
+        c.push_back("pair_style eam");
+        c.push_back("pair_coeff * * " + kPot + "Cu_u3.eam");
+        return c;
+      }(),
+      "metal");
 }
 
 TEST(potential_lammps, EamAlloy) {
-  compare_with_lammps("style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\nelements=['Cu']\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0, 0, 0, 0.1);
-                        c.push_back("pair_style eam/alloy");
-                        c.push_back("pair_coeff * * " + kPot + "Cu_mishin1.eam.alloy Cu");
-                        return c;
-                      }(),
-                      "metal");
+  compare_with_lammps(
+      "style='eam/alloy'\nfile='" + kPot + "Cu_mishin1.eam.alloy'\nelements=['Cu']\n",
+      [] {
+        auto c = cg::testing::fcc_commands("metal", 3.615, 3, 0, 0, 0, 0.1);
+        c.push_back("pair_style eam/alloy");
+        c.push_back("pair_coeff * * " + kPot + "Cu_mishin1.eam.alloy Cu");
+        return c;
+      }(),
+      "metal");
 }
 
 TEST(potential_lammps, EamFsTwoElements) {
-  compare_with_lammps("style='eam/fs'\nfile='" + kPot + "AlFe_mm.eam.fs'\nelements=['Al','Fe']\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("metal", 4.05, 3, 0, 0, 0, 0.1, 2);
-                        c.push_back("pair_style eam/fs");
-                        c.push_back("pair_coeff * * " + kPot + "AlFe_mm.eam.fs Al Fe");
-                        return c;
-                      }(),
-                      "metal");
+  compare_with_lammps(
+      "style='eam/fs'\nfile='" + kPot + "AlFe_mm.eam.fs'\nelements=['Al','Fe']\n",
+      [] {
+        auto c = cg::testing::fcc_commands("metal", 4.05, 3, 0, 0, 0, 0.1, 2);
+        c.push_back("pair_style eam/fs");
+        c.push_back("pair_coeff * * " + kPot + "AlFe_mm.eam.fs Al Fe");
+        return c;
+      }(),
+      "metal");
 }
 
 TEST(potential_lammps, EamAlloyTwoElements) {
-  compare_with_lammps("style='eam/alloy'\nfile='" + kPot + "CuNi.eam.alloy'\nelements=['Ni','Cu']\n",
-                      [] {
-                        auto c = cg::testing::fcc_commands("metal", 3.6, 3, 0.2, 0, 0, 0.1, 2);
-                        c.push_back("pair_style eam/alloy");
-                        c.push_back("pair_coeff * * " + kPot + "CuNi.eam.alloy Ni Cu");
-                        return c;
-                      }(),
-                      "metal");
+  compare_with_lammps(
+      "style='eam/alloy'\nfile='" + kPot + "CuNi.eam.alloy'\nelements=['Ni','Cu']\n",
+      [] {
+        auto c = cg::testing::fcc_commands("metal", 3.6, 3, 0.2, 0, 0, 0.1, 2);
+        c.push_back("pair_style eam/alloy");
+        c.push_back("pair_coeff * * " + kPot + "CuNi.eam.alloy Ni Cu");
+        return c;
+      }(),
+      "metal");
 }
 
 TEST(potential_neighbours, SmallBoxManyImagesMatchesBruteForce) {
@@ -230,8 +240,9 @@ TEST(potential_neighbours, SmallBoxManyImagesMatchesBruteForce) {
       for (int a = -8; a <= 8; ++a)
         for (int c = -8; c <= 8; ++c)
           for (int d = -8; d <= 8; ++d) {
-            Eigen::Vector3d r = Eigen::Vector3d(x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]) +
-                                H * Eigen::Vector3d(a, c, d);
+            Eigen::Vector3d r =
+                Eigen::Vector3d(x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]) +
+                H * Eigen::Vector3d(a, c, d);
             if (r.norm() < rc && r.norm() > 0) ++count;
           }
   EXPECT_EQ(2 * nl.size(), count);

@@ -42,22 +42,22 @@ struct AtomSet {
   std::string units = "lj";
   int dimension = 3;
   Box box;
-  std::vector<double> mean;        // 3N [L]
-  std::vector<double> covariance;  // 9N [L^2] row-major 3x3 per atom (zero: exact positions)
-  std::vector<double> mass;        // N [M]
+  std::vector<double> mean;           // 3N [L]
+  std::vector<double> covariance;     // 9N [L^2] row-major 3x3 per atom (zero: exact positions)
+  std::vector<double> mass;           // N [M]
   std::vector<std::int32_t> species;  // N, LAMMPS types (1-based)
-  std::string potential;           // TOML table of the potential (cg::potential)
-  std::string source = "<atoms>";  // names the input in messages
-  double temperature = 0;          // informational [temperature units]
+  std::string potential;              // TOML table of the potential (cg::potential)
+  std::string source = "<atoms>";     // names the input in messages
+  double temperature = 0;             // informational [temperature units]
   std::size_t natoms() const { return mass.size(); }
   // Throws cg::Error naming `source` for inconsistent sizes, bad masses, non-PSD covariances.
   void validate() const;
 };
 
 struct BodyOptions {
-  double horizon = 0;          // [L]; 0: potential cutoff (+ thermal margin), 2 cutoff for EAM
-  int quadrature = 5;          // Gauss-Hermite points per dimension for thermal averages
-  double thermal_margin = 6;   // default horizon adds this many relative-position std devs
+  double horizon = 0;         // [L]; 0: potential cutoff (+ thermal margin), 2 cutoff for EAM
+  int quadrature = 5;         // Gauss-Hermite points per dimension for thermal averages
+  double thermal_margin = 6;  // default horizon adds this many relative-position std devs
 };
 
 // One term of a node's strain energy density (see the header comment).
@@ -78,15 +78,15 @@ struct Body {
   std::string units = "lj";
   int dimension = 3;
   Box box;
-  double horizon = 0;                 // [L]
-  std::string kind = "atomistic";     // atomistic | homogenized | rescaled
-  std::string potential;              // TOML table
-  std::vector<std::string> history;   // one line per stage that made or changed it
-  bool embedded = false;              // EAM: W has embedding terms, bonds are linear
+  double horizon = 0;                // [L]
+  std::string kind = "atomistic";    // atomistic | homogenized | rescaled
+  std::string potential;             // TOML table
+  std::vector<std::string> history;  // one line per stage that made or changed it
+  bool embedded = false;             // EAM: W has embedding terms, bonds are linear
   double temperature = 0;
-  double node_spacing = 0;            // [L] of a grid body (0: atomistic)
-  std::array<int, 3> grid_shape{0, 0, 0};        // nodes per dimension of a grid body (0: none)
-  std::array<double, 3> grid_spacing{0, 0, 0};   // [L]
+  double node_spacing = 0;                      // [L] of a grid body (0: atomistic)
+  std::array<int, 3> grid_shape{0, 0, 0};       // nodes per dimension of a grid body (0: none)
+  std::array<double, 3> grid_spacing{0, 0, 0};  // [L]
 
   // nodes
   std::vector<double> x;              // 3N [L]
@@ -107,11 +107,11 @@ struct Body {
   std::vector<FamilyBond> family;
 
   // node-pair bonds, CSR over nodes
-  std::vector<std::int64_t> offsets;   // N+1
-  std::vector<std::int32_t> partner;   // nnz
-  std::vector<double> zeta;            // 3 nnz [L]
-  std::vector<double> f0;              // 3 nnz [E/L^(2d+1)]
-  std::vector<double> C;               // 9 nnz [E/L^(2d+2)] row-major, symmetric
+  std::vector<std::int64_t> offsets;         // N+1
+  std::vector<std::int32_t> partner;         // nnz
+  std::vector<double> zeta;                  // 3 nnz [L]
+  std::vector<double> f0;                    // 3 nnz [E/L^(2d+1)]
+  std::vector<double> C;                     // 9 nnz [E/L^(2d+2)] row-major, symmetric
   std::vector<std::int64_t> family_of_bond;  // nnz: the family bond it carries in full, or -1
 
   std::size_t nodes() const { return volume.size(); }
@@ -185,8 +185,7 @@ struct NodalEvaluation {
   std::vector<double> force;  // 3N
 };
 NodalEvaluation nodal_energy_forces(const Body& b, const std::vector<double>& y,
-                                    const Eigen::Matrix3d& Fbox = Eigen::Matrix3d::Identity(),
-                                    int quadrature = 5);
+                                    const Eigen::Matrix3d& Fbox = Eigen::Matrix3d::Identity(), int quadrature = 5);
 
 // Symmetric 3x3 <-> 6 (xx yy zz xy xz yz).
 Eigen::Matrix3d sym_from6(const std::array<double, 6>& s);

@@ -34,10 +34,10 @@
 namespace cg::body {
 
 struct ForceSamples {
-  AtomSet atoms;          // mean positions, masses, species, box, potential; covariance = <u u^T>
+  AtomSet atoms;  // mean positions, masses, species, box, potential; covariance = <u u^T>
   std::size_t frames = 0;
-  std::vector<double> u;  // frames x 3N displacements from the mean [L]
-  std::vector<double> f;  // frames x 3N forces [E/L]
+  std::vector<double> u;                // frames x 3N displacements from the mean [L]
+  std::vector<double> f;                // frames x 3N forces [E/L]
   bool forces_from_trajectory = false;  // false: evaluated from the potential
   bool has_potential = false;           // the trajectory records a potential
 };
@@ -54,22 +54,22 @@ struct TdepOptions {
 };
 
 struct ForceConstantOrbit {
-  Eigen::Vector3d R = Eigen::Vector3d::Zero();  // representative lattice vector [L]
+  Eigen::Vector3d R = Eigen::Vector3d::Zero();    // representative lattice vector [L]
   Eigen::Matrix3d Phi = Eigen::Matrix3d::Zero();  // its block d^2E/du_i du_j [E/L^2]
-  int size = 0;        // lattice vectors in the orbit (R and -R both counted)
-  int parameters = 0;  // free parameters of the block
+  int size = 0;                                   // lattice vectors in the orbit (R and -R both counted)
+  int parameters = 0;                             // free parameters of the block
 };
 
 struct TdepFit {
   double cutoff = 0;
-  int symmetry_operations = 0;  // point operations kept
-  std::vector<ForceConstantOrbit> orbits;  // by increasing |R|
-  std::vector<Eigen::Vector3d> R;           // every lattice vector in the cutoff [L]
-  std::vector<Eigen::Matrix3d> Phi;         // its block [E/L^2]
+  int symmetry_operations = 0;                     // point operations kept
+  std::vector<ForceConstantOrbit> orbits;          // by increasing |R|
+  std::vector<Eigen::Vector3d> R;                  // every lattice vector in the cutoff [L]
+  std::vector<Eigen::Matrix3d> Phi;                // its block [E/L^2]
   std::vector<std::vector<std::int32_t>> partner;  // partner[r][i]: atom at mu_i + R[r]
   std::vector<std::vector<Eigen::Vector3d>> vec;   // vec[r][i]: mu_j - mu_i with its image [L]
-  double relative_residual = 0;  // sqrt(sum |f - f_model|^2 / sum |f|^2)
-  std::size_t rows = 0;          // force components fitted
+  double relative_residual = 0;                    // sqrt(sum |f - f_model|^2 / sum |f|^2)
+  std::size_t rows = 0;                            // force components fitted
 };
 
 // Throws cg::Error when the means are not a monatomic Bravais lattice within the tolerance,

@@ -12,9 +12,23 @@
 namespace cg {
 
 enum class Dim {
-  none, length, time, energy, mass, velocity, force, pressure, temperature,
-  mass_density, number_density, momentum_density, energy_density, inverse_length,
-  angular_frequency, volume, area
+  none,
+  length,
+  time,
+  energy,
+  mass,
+  velocity,
+  force,
+  pressure,
+  temperature,
+  mass_density,
+  number_density,
+  momentum_density,
+  energy_density,
+  inverse_length,
+  angular_frequency,
+  volume,
+  area
 };
 
 struct UnitSystem {

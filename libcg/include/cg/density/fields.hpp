@@ -68,15 +68,15 @@ const std::vector<FieldDef>& field_defs();
 
 struct FrameInput {
   const Box* box = nullptr;
-  const std::vector<double>* x = nullptr;      // 3N positions [L] (any images)
-  const std::vector<double>* v = nullptr;      // 3N velocities or null
-  const std::vector<double>* mass = nullptr;   // N
+  const std::vector<double>* x = nullptr;     // 3N positions [L] (any images)
+  const std::vector<double>* v = nullptr;     // 3N velocities or null
+  const std::vector<double>* mass = nullptr;  // N
   const std::vector<std::int32_t>* species = nullptr;
 };
 
 struct Counters {
-  std::uint64_t atom_stamps = 0;   // atom-point kernel evaluations
-  std::uint64_t bond_points = 0;   // bond-point B evaluations (each = quadrature points of psi)
+  std::uint64_t atom_stamps = 0;  // atom-point kernel evaluations
+  std::uint64_t bond_points = 0;  // bond-point B evaluations (each = quadrature points of psi)
 };
 
 class FieldComputer {

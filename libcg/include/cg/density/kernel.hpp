@@ -24,7 +24,15 @@
 namespace cg::density {
 
 enum class KernelType {
-  step, cubic_sphere, quartic_sphere, cubic_cylinder, quartic_cylinder, cubic_bar, quartic_bar, cell, gaussian
+  step,
+  cubic_sphere,
+  quartic_sphere,
+  cubic_cylinder,
+  quartic_cylinder,
+  cubic_bar,
+  quartic_bar,
+  cell,
+  gaussian
 };
 
 struct KernelInfo {
@@ -47,7 +55,8 @@ class Kernel {
   // The radius cg-density takes when none is given: 1.5 (V/N)^(1/d), the atoms' mean spacing
   // times 1.5 (a few neighbours inside the kernel), capped below half the narrowest periodic
   // width of the box h [L] so that the kernel fits.
-  static double default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms, int dimension);
+  static double default_radius(const Eigen::Matrix3d& h, const std::array<bool, 3>& periodic, std::size_t atoms,
+                               int dimension);
 
   KernelType type() const { return type_; }
   std::string name() const;

@@ -33,9 +33,9 @@ struct FcTerm {
 
 struct ForceConstants {
   Crystal crystal;
-  std::vector<FcTerm> terms;               // off-site terms ((b,R) != (a,0)); on-site from the sum rule
-  std::vector<Eigen::Matrix3d> onsite_raw; // measured on-site blocks per basis site (empty if none)
-  std::string description;                 // how they were obtained
+  std::vector<FcTerm> terms;                // off-site terms ((b,R) != (a,0)); on-site from the sum rule
+  std::vector<Eigen::Matrix3d> onsite_raw;  // measured on-site blocks per basis site (empty if none)
+  std::string description;                  // how they were obtained
   // max_a |Phi_raw_aa + sum_{off-site} Phi_ab| / |Phi_raw_aa| (Frobenius), 0 when not measured:
   // how far the measured constants were from translation invariance before it was imposed.
   double asr_violation() const;
@@ -46,9 +46,9 @@ Eigen::MatrixXcd dynamical_matrix(const ForceConstants& fc, const Eigen::Vector3
 
 // One source's dispersion along a path (the data every output writes).
 struct Curve {
-  std::string name;     // source name (configuration table)
-  std::string kind;     // lattice_dynamics | fluctuation | sed | body | closed_form | pd_lattice
-  std::string method;   // finite_displacement | analytic | fix_phonon | modal | bloch | ... (free text)
+  std::string name;    // source name (configuration table)
+  std::string kind;    // lattice_dynamics | fluctuation | sed | body | closed_form | pd_lattice
+  std::string method;  // finite_displacement | analytic | fix_phonon | modal | bloch | ... (free text)
   std::string units = "lj";
   std::size_t nbranch = 0;
   std::vector<KPoint> points;

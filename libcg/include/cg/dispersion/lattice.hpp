@@ -43,22 +43,22 @@ struct Crystal {
 
 struct LatticeMap {
   Crystal crystal;
-  std::vector<int> basis;                 // per point
-  std::vector<Eigen::Vector3i> cell;      // per point: r
-  std::vector<std::size_t> representative;  // per basis site: the point with r = 0
+  std::vector<int> basis;                                   // per point
+  std::vector<Eigen::Vector3i> cell;                        // per point: r
+  std::vector<std::size_t> representative;                  // per basis site: the point with r = 0
   Eigen::Matrix3i supercell = Eigen::Matrix3i::Identity();  // M (H = P M)
-  std::size_t ncells() const;             // |det M|
+  std::size_t ncells() const;                               // |det M|
 };
 
 struct LatticeInput {
   Box box;
   int dimension = 3;
-  const std::vector<double>* x = nullptr;   // 3N [L]
-  std::vector<int> cls;                      // N class labels (points of one class are alike)
-  std::vector<double> mass;                  // N [M]
-  std::vector<int> species;                  // N (or empty)
-  double tol = 0;                            // [L]
-  std::string where;                         // names the input in messages
+  const std::vector<double>* x = nullptr;  // 3N [L]
+  std::vector<int> cls;                    // N class labels (points of one class are alike)
+  std::vector<double> mass;                // N [M]
+  std::vector<int> species;                // N (or empty)
+  double tol = 0;                          // [L]
+  std::string where;                       // names the input in messages
 };
 
 // Throws cg::Error (naming `where`) when the points are not periodic or do not fill the sites

@@ -34,8 +34,8 @@
 namespace cg::dispersion {
 
 struct BodyLatticeOptions {
-  std::string cell = "auto";   // auto: the body's own period | box: the whole body is one cell
-  double tolerance = 0;        // position tolerance [L]; 0: default_tolerance
+  std::string cell = "auto";      // auto: the body's own period | box: the whole body is one cell
+  double tolerance = 0;           // position tolerance [L]; 0: default_tolerance
   double class_tolerance = 1e-6;  // relative tolerance of per-node invariants (mass, volume, bonds)
   std::string where = "body";
 };
@@ -47,13 +47,13 @@ ForceConstants body_force_constants(const body::Body& b, const BodyLatticeOption
 // The masses LAMMPS runs the spec with: pair_style eam* takes them from the potential file
 // (a warning says so when they differ from the spec's `masses`); otherwise `masses`.
 std::vector<double> lammps_masses(const md::MdSpec& spec);
-// T = 0 atoms of the spec's crystal (masses as LAMMPS uses them): `cells` conventional cells per axis (strain applied as
-// cg-md does), the potential as a TOML table. Throws UsageError for lammps.input specs.
+// T = 0 atoms of the spec's crystal (masses as LAMMPS uses them): `cells` conventional cells per axis (strain applied
+// as cg-md does), the potential as a TOML table. Throws UsageError for lammps.input specs.
 body::AtomSet spec_atoms(const md::MdSpec& spec, const std::array<std::int64_t, 3>& cells);
 ForceConstants analytic_force_constants(const md::MdSpec& spec);
 
 struct FdOptions {
-  double displacement = 0;                  // h [L]; 0: 1e-3 x nearest-neighbour distance
+  double displacement = 0;                         // h [L]; 0: 1e-3 x nearest-neighbour distance
   std::array<std::int64_t, 3> supercell{0, 0, 0};  // 0: the spec's replicate
   std::string where = "source";
 };

@@ -30,13 +30,13 @@ struct ComparisonRow {
   std::size_t band = 0;
   std::size_t npoints = 0;
   double max_rel = 0, rms_rel = 0;
-  double k_at_max = 0;   // [1/L]
-  double k_limit = 0;    // [1/L] the |q| up to which this source was compared (0: every point)
+  double k_at_max = 0;  // [1/L]
+  double k_limit = 0;   // [1/L] the |q| up to which this source was compared (0: every point)
 };
 
 struct Comparison {
   std::string reference;
-  double k_max = 0;      // [1/L], 0: every point
+  double k_max = 0;  // [1/L], 0: every point
   std::vector<ComparisonRow> rows;
   std::string table() const;  // aligned text table with a header line
 };

@@ -42,21 +42,21 @@ struct KPoint {
 struct PathSegment {
   std::string from, to;
   Eigen::Vector3d qa = Eigen::Vector3d::Zero(), qb = Eigen::Vector3d::Zero();  // [1/L]
-  double k0 = 0;           // k at qa [1/L]
-  bool new_line = false;   // first segment after a '|' (or the first segment)
+  double k0 = 0;                                                               // k at qa [1/L]
+  bool new_line = false;  // first segment after a '|' (or the first segment)
   double length() const { return (qb - qa).norm(); }
   std::string name() const { return from + "-" + to; }
 };
 
 struct PathSpec {
-  std::string lattice = "fcc";  // sc | bcc | fcc | chain | custom
-  double a = 0;                 // conventional lattice constant [L] (named lattices)
-  std::string path;             // "" -> default_path(lattice)
-  std::map<std::string, Eigen::Vector3d> points;  // user points (add to / replace named ones)
-  std::string coordinates = "reduced";            // of the user points: reduced | cartesian
-  Eigen::Matrix3d cell = Eigen::Matrix3d::Zero(); // reduced-coordinate cell (columns); 0 -> a I
+  std::string lattice = "fcc";                     // sc | bcc | fcc | chain | custom
+  double a = 0;                                    // conventional lattice constant [L] (named lattices)
+  std::string path;                                // "" -> default_path(lattice)
+  std::map<std::string, Eigen::Vector3d> points;   // user points (add to / replace named ones)
+  std::string coordinates = "reduced";             // of the user points: reduced | cartesian
+  Eigen::Matrix3d cell = Eigen::Matrix3d::Zero();  // reduced-coordinate cell (columns); 0 -> a I
   int npoints = 200;
-  std::string where = "path";   // names the configuration in messages
+  std::string where = "path";  // names the configuration in messages
 };
 
 class BrillouinPath {

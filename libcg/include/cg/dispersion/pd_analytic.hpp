@@ -29,11 +29,11 @@ namespace cg::dispersion {
 struct ClosedForm {
   std::string micromodulus = "constant";  // constant | pmb | gaussian (1D) ; pmb (3D)
   int dimension = 1;
-  double modulus = 0;   // 1D: E = m_2 = int_0^delta C xi^2 dxi [E/L]: long waves rho omega^2 = E kappa^2
-  double c = 0;         // 3D PMB micromodulus [E/L^7] (force density per unit volume per unit stretch)
-  double density = 0;   // rho [M/L^d]
-  double horizon = 0;   // delta [L] (constant, pmb)
-  double length = 0;    // l [L] (gaussian)
+  double modulus = 0;  // 1D: E = m_2 = int_0^delta C xi^2 dxi [E/L]: long waves rho omega^2 = E kappa^2
+  double c = 0;        // 3D PMB micromodulus [E/L^7] (force density per unit volume per unit stretch)
+  double density = 0;  // rho [M/L^d]
+  double horizon = 0;  // delta [L] (constant, pmb)
+  double length = 0;   // l [L] (gaussian)
   std::string units = "lj";
   std::string where = "source";
 };

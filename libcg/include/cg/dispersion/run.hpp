@@ -19,9 +19,9 @@ namespace cg::dispersion {
 
 struct DispersionResult {
   BrillouinPath path;
-  std::vector<Curve> curves;           // in source-name order
+  std::vector<Curve> curves;  // in source-name order
   std::optional<Comparison> comparison;
-  std::vector<std::string> inputs;     // files read (for provenance)
+  std::vector<std::string> inputs;  // files read (for provenance)
 };
 
 DispersionResult run_dispersion(const Config& cfg);
@@ -32,7 +32,8 @@ DispersionResult run_dispersion(const Config& cfg);
 // a cg-pd trajectory `pd_run` (modal); a body.h5 a `body` source named by its file's stem (by
 // its kind, e.g. atomistic, for body.h5; class_tolerance 1 for a grid body, whose grid is its
 // lattice, 0.3 for an atomistic body of a temperature > 0: both periodic up to noise). With `atoms`, the comparison
-// takes it as the reference, over |k| <= pi/(8h) when a grid body of node spacing h is among them. Names a configuration already uses are kept out.
+// takes it as the reference, over |k| <= pi/(8h) when a grid body of node spacing h is among them. Names a
+// configuration already uses are kept out.
 std::vector<std::string> sources_for_files(const std::vector<std::string>& files, const Config& existing);
 
 // The kinds of source and the keys each takes (for --help and docs).

@@ -38,16 +38,16 @@
 namespace cg::dispersion {
 
 struct TrajectoryOptions {
-  std::size_t first = 0;       // first frame used
-  std::size_t stride = 1;      // every stride-th frame
-  std::size_t count = 0;       // frames used (0: all from first)
-  double tolerance = 0;        // lattice position tolerance [L] (0: default_tolerance)
+  std::size_t first = 0;   // first frame used
+  std::size_t stride = 1;  // every stride-th frame
+  std::size_t count = 0;   // frames used (0: all from first)
+  double tolerance = 0;    // lattice position tolerance [L] (0: default_tolerance)
   // Where the lattice is found: "mean" (the frames' mean positions) or "first_frame" (the file's
   // first frame: a cg-pd run starting from its body's reference positions, whose nodes may wander
   // far with the long waves of a 1D body at a temperature). Displacements are from the means.
   std::string sites = "mean";
-  int blocks = 8;              // jackknife blocks
-  bool velocities = true;      // read velocities (modal estimator, SED, temperature)
+  int blocks = 8;          // jackknife blocks
+  bool velocities = true;  // read velocities (modal estimator, SED, temperature)
   std::string where = "trajectory";
 };
 
@@ -55,11 +55,11 @@ struct TrajectoryOptions {
 struct TrajectoryModes {
   std::string units = "lj";
   LatticeMap map;
-  std::vector<KPoint> points;               // analysed path points
+  std::vector<KPoint> points;  // analysed path points
   std::size_t frames = 0;
-  double sample_dt = 0;                     // time between the frames used [T]
-  double kT = 0;                            // from the kinetic energy [E] (0 without velocities)
-  std::vector<std::size_t> block_frames;    // frames per block
+  double sample_dt = 0;                   // time between the frames used [T]
+  double kT = 0;                          // from the kinetic energy [E] (0 without velocities)
+  std::vector<std::size_t> block_frames;  // frames per block
   // per block, per point: sums of w w^H and w' w'^H over the block's frames
   std::vector<std::vector<Eigen::MatrixXcd>> G, K;
   // SED: per point, frames x (n d) mode-space velocities (row-major), empty unless requested
@@ -74,13 +74,14 @@ TrajectoryModes trajectory_modes(const std::string& path_h5, const BrillouinPath
 Curve fluctuation_curve(const TrajectoryModes& m, const std::string& estimator);
 
 struct SedOptions {
-  int segments = 4;     // Welch segments (non-overlapping)
-  int padding = 4;      // zero-padding factor of each segment's FFT
+  int segments = 4;  // Welch segments (non-overlapping)
+  int padding = 4;   // zero-padding factor of each segment's FFT
 };
 Curve sed_curve(const TrajectoryModes& m, const SedOptions& opt);
 
 // Least-squares Lorentzian A (G/2)^2/((x - x0)^2 + (G/2)^2) + B to (x, y) [p = A, x0, G, B],
 // starting from p; returns false when the fit does not converge. sigma_x0: standard error.
-bool fit_lorentzian(const std::vector<double>& x, const std::vector<double>& y, Eigen::Vector4d& p, double* sigma_x0 = nullptr);
+bool fit_lorentzian(const std::vector<double>& x, const std::vector<double>& y, Eigen::Vector4d& p,
+                    double* sigma_x0 = nullptr);
 
 }  // namespace cg::dispersion

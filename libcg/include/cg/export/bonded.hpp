@@ -46,18 +46,18 @@ struct BondedOptions {
 };
 
 struct BondedNetwork {
-  std::vector<std::size_t> bi, bj;   // per LAMMPS bond: its two nodes (body indices)
-  std::vector<std::int32_t> btype;   // per bond, 1-based
-  std::vector<double> K, r0;         // per bond type [E/L^2], [L]
-  std::vector<std::int32_t> atype;   // per node, 1-based
-  std::vector<double> mass;          // per atom type [M]
-  std::vector<std::int32_t> species; // per atom type
-  double type_change = 0;            // largest relative change of a K or mass by the merging
-  double length_change = 0;          // largest relative change of an r0 by the merging
-  std::size_t self_image = 0;        // skipped entries joining a node to its own image
-  std::size_t unmirrored = 0;        // bonds with one entry only
-  double max_r0 = 0;                 // [L]
-  double stable_dt = 0;              // min_i sqrt(2 rho_i / (ftm2v sum_j c_q V_j / r0)) [T]
+  std::vector<std::size_t> bi, bj;    // per LAMMPS bond: its two nodes (body indices)
+  std::vector<std::int32_t> btype;    // per bond, 1-based
+  std::vector<double> K, r0;          // per bond type [E/L^2], [L]
+  std::vector<std::int32_t> atype;    // per node, 1-based
+  std::vector<double> mass;           // per atom type [M]
+  std::vector<std::int32_t> species;  // per atom type
+  double type_change = 0;             // largest relative change of a K or mass by the merging
+  double length_change = 0;           // largest relative change of an r0 by the merging
+  std::size_t self_image = 0;         // skipped entries joining a node to its own image
+  std::size_t unmirrored = 0;         // bonds with one entry only
+  double max_r0 = 0;                  // [L]
+  double stable_dt = 0;               // min_i sqrt(2 rho_i / (ftm2v sum_j c_q V_j / r0)) [T]
 };
 
 BondedNetwork bonded_network(const body::Body& b, const BondedOptions& opt = {});
@@ -74,8 +74,8 @@ void write_bonded_input(std::ostream& o, const body::Body& b, const BondedNetwor
 struct CentralProjection {
   Eigen::Matrix<double, 9, 9> full, central;
   Eigen::Matrix3d prestress = Eigen::Matrix3d::Zero();
-  double max_residual_force = 0;     // max_K |dU/dy_K| of U's f0 term at the reference [E/L], dropped with f0
-  std::string text() const;          // cubic averages C11 C12 C44 of both, and the pre-stress
+  double max_residual_force = 0;  // max_K |dU/dy_K| of U's f0 term at the reference [E/L], dropped with f0
+  std::string text() const;       // cubic averages C11 C12 C44 of both, and the pre-stress
 };
 CentralProjection central_projection(const body::Body& b);
 

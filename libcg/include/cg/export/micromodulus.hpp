@@ -23,19 +23,19 @@
 namespace cg::exporter {
 
 struct MicromodulusClass {
-  std::size_t count = 0;          // directed entries
-  double vi = 0, vj = 0;          // V_I, V_J [L^d]
-  std::array<double, 3> xi{};     // [L]
-  double length = 0;              // |xi| [L]
-  double c = 0;                   // |xi| e^T C e [E/L^(2d+1)]
-  std::array<double, 6> C{};      // xx yy zz xy xz yz [E/L^(2d+2)]
-  std::array<double, 3> f0{};     // [E/L^(2d+1)]
+  std::size_t count = 0;       // directed entries
+  double vi = 0, vj = 0;       // V_I, V_J [L^d]
+  std::array<double, 3> xi{};  // [L]
+  double length = 0;           // |xi| [L]
+  double c = 0;                // |xi| e^T C e [E/L^(2d+1)]
+  std::array<double, 6> C{};   // xx yy zz xy xz yz [E/L^(2d+2)]
+  std::array<double, 3> f0{};  // [E/L^(2d+1)]
 };
 
 struct MicromodulusShell {
-  double length = 0;              // |xi| [L]
-  std::size_t count = 0;          // directed entries
-  double vv = 0;                  // sum of V_I V_J [L^(2d)]
+  double length = 0;                        // |xi| [L]
+  std::size_t count = 0;                    // directed entries
+  double vv = 0;                            // sum of V_I V_J [L^(2d)]
   double c_mean = 0, c_min = 0, c_max = 0;  // [E/L^(2d+1)]
 };
 

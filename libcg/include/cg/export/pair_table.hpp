@@ -42,24 +42,24 @@ struct PairTableOptions {
 };
 
 struct PairTable {
-  std::int32_t ti = 1, tj = 1;       // LAMMPS types, ti <= tj
-  std::string keyword;               // section name, "PAIR_<ti>_<tj>"
-  std::size_t entries = 0;           // directed bond entries of the class
-  double weight = 1;                 // V_I c_b
-  double scale = 1;                  // s_b
-  double variance = 0;               // s^2 [L^2] (0: T = 0)
-  double covariance_deviation = 0;   // max |S_b - s^2 I|_max / s^2 over the class
-  double lo = 0, hi = 0;             // r_lo, r_hi [L] (the file's RSQ range and the pair cutoff)
-  std::vector<double> r, e, f;       // rows: r [L], E [E], -dE/dr [E/L]
+  std::int32_t ti = 1, tj = 1;      // LAMMPS types, ti <= tj
+  std::string keyword;              // section name, "PAIR_<ti>_<tj>"
+  std::size_t entries = 0;          // directed bond entries of the class
+  double weight = 1;                // V_I c_b
+  double scale = 1;                 // s_b
+  double variance = 0;              // s^2 [L^2] (0: T = 0)
+  double covariance_deviation = 0;  // max |S_b - s^2 I|_max / s^2 over the class
+  double lo = 0, hi = 0;            // r_lo, r_hi [L] (the file's RSQ range and the pair cutoff)
+  std::vector<double> r, e, f;      // rows: r [L], E [E], -dE/dr [E/L]
 };
 
 struct PairTables {
   std::string units;
   int ntypes = 1;
   int points = 0;
-  double inner = 0, cutoff = 0;      // r_lo, r_hi [L]
+  double inner = 0, cutoff = 0;  // r_lo, r_hi [L]
   std::string interpolation;
-  std::vector<PairTable> tables;     // every type pair (ti <= tj) present in the body's bonds
+  std::vector<PairTable> tables;  // every type pair (ti <= tj) present in the body's bonds
   // LAMMPS input lines: "pair_style table <style> N" and one "pair_coeff ti tj <file> <kw> <rc>".
   std::string commands(const std::string& table_file) const;
 };

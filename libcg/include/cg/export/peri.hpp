@@ -30,24 +30,24 @@
 namespace cg::exporter {
 
 struct PeriOptions {
-  std::string model = "lps";        // lps | pmb
-  std::string fit = "discrete";     // discrete | continuum
-  double horizon = 0;               // delta [L]; 0: the body's horizon
-  double lattice_spacing = 0;       // lc [L]; 0: the body's spacing (Body::spacing)
+  std::string model = "lps";                             // lps | pmb
+  std::string fit = "discrete";                          // discrete | continuum
+  double horizon = 0;                                    // delta [L]; 0: the body's horizon
+  double lattice_spacing = 0;                            // lc [L]; 0: the body's spacing (Body::spacing)
   double s00 = std::numeric_limits<double>::infinity();  // critical stretch (infinite: no failure)
   double alpha = 0;
-  double dt = 0;                    // 0: half the stable time step estimate
+  double dt = 0;  // 0: half the stable time step estimate
   std::int64_t steps = 100;
-  std::int64_t thermo_every = 0;    // 0: steps / 10
+  std::int64_t thermo_every = 0;  // 0: steps / 10
 };
 
 struct PeriFit {
-  std::string style;                // peri/pmb | peri/lps
+  std::string style;  // peri/pmb | peri/lps
   std::string fit;
   double horizon = 0, lattice_spacing = 0;
-  double K = 0, G = 0;              // the body's Voigt moduli [E/L^3]
-  double c = 0;                     // peri/pmb micromodulus [E/L^7]
-  double lps_K = 0, lps_G = 0;      // peri/lps coefficients [E/L^3]
+  double K = 0, G = 0;          // the body's Voigt moduli [E/L^3]
+  double c = 0;                 // peri/pmb micromodulus [E/L^7]
+  double lps_K = 0, lps_G = 0;  // peri/lps coefficients [E/L^3]
   Eigen::Matrix<double, 9, 9> body_tensor = Eigen::Matrix<double, 9, 9>::Zero();
   Eigen::Matrix<double, 9, 9> model_tensor = Eigen::Matrix<double, 9, 9>::Zero();
   double model_K = 0, model_G = 0;  // Voigt moduli of model_tensor
@@ -62,6 +62,7 @@ double voigt_shear(const Eigen::Matrix<double, 9, 9>& c);
 
 PeriFit fit_peri(const body::Body& b, const PeriOptions& opt = {});
 // body.data and in.pd into `out` (committed by the caller).
-void write_peri(const body::Body& b, const PeriOptions& opt, const PeriFit& fit, OutputSet& out, const std::string& header);
+void write_peri(const body::Body& b, const PeriOptions& opt, const PeriFit& fit, OutputSet& out,
+                const std::string& header);
 
 }  // namespace cg::exporter

@@ -33,8 +33,8 @@ struct HomogenizeOptions {
 };
 
 struct HomogenizeReport {
-  std::string method;          // fft or direct
-  std::size_t classes = 0;     // distinct family bond classes
+  std::string method;       // fft or direct
+  std::size_t classes = 0;  // distinct family bond classes
   body::Grid grid;
 };
 
@@ -44,7 +44,7 @@ struct HomogenizeReport {
 std::array<double, 3> default_spacing(const body::Body& in);
 
 body::Body homogenize_body(const body::Body& in, const Weighting& phi, const HomogenizeOptions& opt,
-                      HomogenizeReport* report = nullptr);
+                           HomogenizeReport* report = nullptr);
 
 // Periodic convolution of a real grid field with a kernel on the same grid (kernel index 0 is
 // offset zero, wrapped), via FFTW r2c/c2r: out_I = sum_J kernel_{I-J} f_J.

@@ -18,9 +18,9 @@ namespace cg::homogenize {
 class Weighting {
  public:
   // kind: tophat | cosine | cubic_spline | gaussian | table; table_s, table_g for "table".
-  Weighting(const std::string& kind, std::array<double, 3> half_width, int dimension,
-            std::vector<double> table_s = {}, std::vector<double> table_g = {});
-  double profile(double s) const;  // g(s), 0 outside [-1, 1]
+  Weighting(const std::string& kind, std::array<double, 3> half_width, int dimension, std::vector<double> table_s = {},
+            std::vector<double> table_g = {});
+  double profile(double s) const;                      // g(s), 0 outside [-1, 1]
   double value(const std::array<double, 3>& q) const;  // phi(q) [1/L^dim]
   const std::string& kind() const { return kind_; }
   const std::array<double, 3>& half_width() const { return R_; }

@@ -39,7 +39,7 @@ struct H5mdOptions {
   bool forces = false;  // write /particles/<group>/force (every frame must carry f)
   bool images = true;
   bool thermo = true;
-  std::vector<std::string> extra_observables;               // scalar series appended per frame
+  std::vector<std::string> extra_observables;                 // scalar series appended per frame
   std::map<std::string, std::pair<int, Dim>> extra_particle;  // name -> (components, dim)
 };
 

@@ -14,12 +14,28 @@
 
 namespace cg::h5 {
 
-template <class T> hid_t native_type();
-template <> inline hid_t native_type<double>() { return H5T_NATIVE_DOUBLE; }
-template <> inline hid_t native_type<float>() { return H5T_NATIVE_FLOAT; }
-template <> inline hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
-template <> inline hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
-template <> inline hid_t native_type<std::uint8_t>() { return H5T_NATIVE_UINT8; }
+template <class T>
+hid_t native_type();
+template <>
+inline hid_t native_type<double>() {
+  return H5T_NATIVE_DOUBLE;
+}
+template <>
+inline hid_t native_type<float>() {
+  return H5T_NATIVE_FLOAT;
+}
+template <>
+inline hid_t native_type<std::int32_t>() {
+  return H5T_NATIVE_INT32;
+}
+template <>
+inline hid_t native_type<std::int64_t>() {
+  return H5T_NATIVE_INT64;
+}
+template <>
+inline hid_t native_type<std::uint8_t>() {
+  return H5T_NATIVE_UINT8;
+}
 
 // Owns one hid_t and closes it with the right H5*close.
 class Id {
@@ -61,31 +77,36 @@ class Group {
 
   bool exists(const std::string& name) const;
   Group open(const std::string& name) const;
-  Group create(const std::string& name) const;     // creates intermediate groups
-  Group require(const std::string& name) const;    // open or create
+  Group create(const std::string& name) const;   // creates intermediate groups
+  Group require(const std::string& name) const;  // open or create
   bool is_group(const std::string& name) const;
   std::vector<std::string> children() const;
 
   template <class T>
-  void write(const std::string& name, const std::vector<T>& data,
-             const std::vector<hsize_t>& dims, const std::string& unit = "") const;
+  void write(const std::string& name, const std::vector<T>& data, const std::vector<hsize_t>& dims,
+             const std::string& unit = "") const;
   template <class T>
   void write(const std::string& name, const std::vector<T>& data) const {
     write(name, data, {static_cast<hsize_t>(data.size())});
   }
-  template <class T> void write_scalar(const std::string& name, T value, const std::string& unit = "") const;
+  template <class T>
+  void write_scalar(const std::string& name, T value, const std::string& unit = "") const;
   void write_string(const std::string& name, const std::string& value) const;
   void write_strings(const std::string& name, const std::vector<std::string>& values) const;
 
   DataInfo info(const std::string& name) const;
-  template <class T> std::vector<T> read(const std::string& name, std::vector<hsize_t>* dims = nullptr) const;
-  template <class T> T read_scalar(const std::string& name) const;
+  template <class T>
+  std::vector<T> read(const std::string& name, std::vector<hsize_t>* dims = nullptr) const;
+  template <class T>
+  T read_scalar(const std::string& name) const;
   std::string read_string(const std::string& name) const;
   std::vector<std::string> read_strings(const std::string& name) const;
   // Read rows [first, first+count) along dimension 0 of an N-d dataset.
-  template <class T> std::vector<T> read_rows(const std::string& name, hsize_t first, hsize_t count) const;
+  template <class T>
+  std::vector<T> read_rows(const std::string& name, hsize_t first, hsize_t count) const;
   // The same into `out` (resized; its memory is reused, so streaming frames does not allocate).
-  template <class T> void read_rows_into(const std::string& name, hsize_t first, hsize_t count, std::vector<T>& out) const;
+  template <class T>
+  void read_rows_into(const std::string& name, hsize_t first, hsize_t count, std::vector<T>& out) const;
   // Throws unless the file stores the bytes the dataset's shape claims (unfiltered data; read()
   // checks this itself, read_rows* only that the rows fit in memory: readers that stream call
   // this once per dataset at open).
@@ -139,8 +160,8 @@ template <class T>
 class Appendable {
  public:
   Appendable() = default;
-  Appendable(const Group& g, const std::string& name, std::vector<hsize_t> frame_shape,
-             const std::string& unit = "", hsize_t chunk_frames = 0);
+  Appendable(const Group& g, const std::string& name, std::vector<hsize_t> frame_shape, const std::string& unit = "",
+             hsize_t chunk_frames = 0);
   void append(const T* frame);  // writes one frame of prod(frame_shape) values
   void append(const std::vector<T>& frame);
   hsize_t size() const { return n_; }

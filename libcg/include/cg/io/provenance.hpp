@@ -14,8 +14,8 @@ struct Provenance {
   std::string tool;
   std::string version;
   std::string command_line;
-  std::string parameters;  // resolved configuration as TOML text
-  std::string utc_time;    // ISO 8601, set by make_provenance
+  std::string parameters;                                   // resolved configuration as TOML text
+  std::string utc_time;                                     // ISO 8601, set by make_provenance
   std::vector<std::pair<std::string, std::string>> inputs;  // path, sha256 hex
 
   void add_input(const std::filesystem::path& p);

@@ -46,9 +46,9 @@ struct TrajectoryMeta {
   std::vector<double> mass;           // per atom
   double timestep = 0;                // time units
   int dimension = 3;
-  std::string lammps_version;         // empty when not produced by LAMMPS here
-  std::string spec;                   // the run's spec (TOML) or import description
-  std::string potential;              // the potential as a TOML table (used by later stages)
+  std::string lammps_version;  // empty when not produced by LAMMPS here
+  std::string spec;            // the run's spec (TOML) or import description
+  std::string potential;       // the potential as a TOML table (used by later stages)
   std::size_t natoms() const { return id.size(); }
 };
 

@@ -20,7 +20,7 @@ struct ImportOptions {
   std::string units = "lj";
   std::vector<std::string> masses;  // "TYPE=MASS"
   double timestep = 0;
-  std::string potential;              // TOML table (cg::potential), or empty: none recorded
+  std::string potential;  // TOML table (cg::potential), or empty: none recorded
   std::filesystem::path output;
 };
 

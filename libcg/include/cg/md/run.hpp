@@ -18,9 +18,9 @@
 namespace cg::md {
 
 struct RunOptions {
-  std::filesystem::path output;     // final H5MD path (written atomically)
-  std::filesystem::path log;        // LAMMPS log ("" -> next to output, <stem>.lammps.log)
-  bool screen = false;              // echo LAMMPS' screen output
+  std::filesystem::path output;  // final H5MD path (written atomically)
+  std::filesystem::path log;     // LAMMPS log ("" -> next to output, <stem>.lammps.log)
+  bool screen = false;           // echo LAMMPS' screen output
   MPI_Comm comm = MPI_COMM_WORLD;
 };
 

@@ -56,7 +56,7 @@ struct MdSpec {
   std::int64_t production_steps = 0;
   std::int64_t sample_every = 1;
   std::int64_t seed = 12345;
-  bool forces = false;  // store per-atom forces in the trajectory (cg-body model = "tdep")
+  bool forces = false;             // store per-atom forces in the trajectory (cg-body model = "tdep")
   std::array<double, 6> strain{};  // xx yy zz xy xz yz
   std::vector<std::string> extra_commands;
   std::string input_file;  // when set, the lattice/potential keys are not used

@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "cg/pd/body.hpp"
 #include "cg/core/geometry.hpp"
+#include "cg/pd/body.hpp"
 
 namespace cg::pd {
 
@@ -34,9 +34,9 @@ namespace cg::pd {
 inline constexpr std::size_t kOmpMinNodes = 2048;
 
 struct Bonds {
-  std::vector<std::int64_t> offsets;   // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
-  std::vector<std::int32_t> partner;   // nb, j > i, ascending within a row (repeated for a pair with several bonds)
-  std::vector<double> r0;              // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
+  std::vector<std::int64_t> offsets;  // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
+  std::vector<std::int32_t> partner;  // nb, j > i, ascending within a row (repeated for a pair with several bonds)
+  std::vector<double> r0;             // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
   // Bonds from a body (bonds_from_body): [2b] = the body's bond entry i -> j of stored bond b,
   // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C; -1: the body has no such
   // entry). Empty otherwise.
@@ -49,14 +49,14 @@ struct Bonds {
   // non-periodic loop). 1 B per bond + 1 B per node. Empty: the minimum image per bond.
   std::vector<std::uint8_t> image, row_shifted;
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
-  std::size_t size() const { return partner.size(); }       // bonds (each pair once)
-  std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
-  double length(std::size_t k) const { return std::fabs(r0[k]); }   // |xi| (length)
+  std::size_t size() const { return partner.size(); }              // bonds (each pair once)
+  std::size_t directed() const { return 2 * partner.size(); }      // LAMMPS' count (i->j and j->i)
+  double length(std::size_t k) const { return std::fabs(r0[k]); }  // |xi| (length)
   bool is_broken(std::size_t k) const { return std::signbit(r0[k]); }
   void set_broken(std::size_t k) { r0[k] = -std::fabs(r0[k]); }
   std::vector<std::uint8_t> broken_flags() const;                 // nb, 1 = broken
   void set_broken_flags(const std::vector<std::uint8_t>& flags);  // nb values (throws cg::Error otherwise)
-  std::size_t broken_count() const;    // broken bonds (each pair once)
+  std::size_t broken_count() const;                               // broken bonds (each pair once)
   std::size_t bytes() const;
 };
 
@@ -71,8 +71,7 @@ DirectedRows directed_rows(const Bonds& bonds);
 
 inline double partial_volume_scale(double r0, double delta, double half_lc) {
   // Same expression as LAMMPS PERI (so results agree to round-off).
-  if (std::abs(r0 - delta) <= half_lc)
-    return (-1.0 / (2 * half_lc)) * r0 + (1.0 + ((delta - half_lc) / (2 * half_lc)));
+  if (std::abs(r0 - delta) <= half_lc) return (-1.0 / (2 * half_lc)) * r0 + (1.0 + ((delta - half_lc) / (2 * half_lc)));
   return 1.0;
 }
 

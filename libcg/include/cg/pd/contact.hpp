@@ -49,16 +49,16 @@ class ContactList {
   std::vector<std::int32_t> partner_;
   std::vector<double> xbuild_;
   // Scratch reused between builds (no allocation once sized).
-  std::vector<double> w_;                  // 3N wrapped positions
-  std::vector<double> xs_;                 // 3N wrapped positions in cell order
-  std::vector<std::int32_t> cand_;          // the nodes binned (all, or those near searched ones)
-  std::vector<std::int32_t> cell_, items_;  // cell of each binned node; binned nodes in cell order
-  std::vector<std::int64_t> head_;         // ncell + 1
-  std::vector<std::uint8_t> mobile_;        // N: searched at this build
-  std::vector<std::int32_t> row_;          // candidates of one node
-  std::vector<double> d2_;                 // squared distances of one cell range
+  std::vector<double> w_;                                     // 3N wrapped positions
+  std::vector<double> xs_;                                    // 3N wrapped positions in cell order
+  std::vector<std::int32_t> cand_;                            // the nodes binned (all, or those near searched ones)
+  std::vector<std::int32_t> cell_, items_;                    // cell of each binned node; binned nodes in cell order
+  std::vector<std::int64_t> head_;                            // ncell + 1
+  std::vector<std::uint8_t> mobile_;                          // N: searched at this build
+  std::vector<std::int32_t> row_;                             // candidates of one node
+  std::vector<double> d2_;                                    // squared distances of one cell range
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;  // (i, j) found, each pair once
-  std::vector<std::int64_t> fill_;         // N row fill pointers
+  std::vector<std::int64_t> fill_;                            // N row fill pointers
   double skin_ = 0;
   std::size_t builds_ = 0;
 };

@@ -56,22 +56,22 @@ struct ForceInput {
   bool uniform_volume = false;  // all volumes equal (the loops then skip gathering V_j)
   const std::uint8_t* no_fail = nullptr;
   Periodicity per;
-  double half_lc = 0;           // half the lattice spacing (partial volumes)
-  const double* s0 = nullptr;   // critical stretch per node (previous step)
+  double half_lc = 0;                                        // half the lattice spacing (partial volumes)
+  const double* s0 = nullptr;                                // critical stretch per node (previous step)
   double s0_min = -std::numeric_limits<double>::infinity();  // min of s0 (fast path; -inf: unknown)
   // Short-range contact of the bonded pairs (cg/pd/contact.hpp), added by models whose
   // bond_loop_contact() is true; null: none.
   const ContactParams* contact = nullptr;
-  bool allow_break = true;      // false: evaluate only (energies for thermo output), break no bond
+  bool allow_break = true;  // false: evaluate only (energies for thermo output), break no bond
 };
 
 struct ForceOutput {
-  double* f = nullptr;          // force density, accumulated (3N)
-  double* s0_new = nullptr;     // per node
-  double* energy = nullptr;     // per-node energy density W_i, or null when not wanted
+  double* f = nullptr;                    // force density, accumulated (3N)
+  double* s0_new = nullptr;               // per node
+  double* energy = nullptr;               // per-node energy density W_i, or null when not wanted
   double virial[6] = {0, 0, 0, 0, 0, 0};  // sum over bonds of F ⊗ r (xx yy zz xy xz yz), energy
-  std::size_t contacts = 0;     // bonded pairs in contact (in.contact), accumulated
-  std::size_t broken = 0;       // bonds broken by this evaluation, accumulated
+  std::size_t contacts = 0;               // bonded pairs in contact (in.contact), accumulated
+  std::size_t broken = 0;                 // bonds broken by this evaluation, accumulated
   // Optional, for the integrator: a model may, in the same pass as its last write of f, set
   // accel[3j+d] = f[3j+d] * accel_scale[j] (scale = ftm2v / rho) and the minimum of s0_new; it
   // then sets accel_done / s0_new_min_done. Models that do not leave them false.
@@ -83,8 +83,8 @@ struct ForceOutput {
 };
 
 struct LammpsPeri {
-  std::string style;            // peri/pmb or peri/lps
-  std::vector<double> coeffs;   // pair_coeff * * ... (s00 infinite: no failure)
+  std::string style;           // peri/pmb or peri/lps
+  std::vector<double> coeffs;  // pair_coeff * * ... (s00 infinite: no failure)
 };
 
 class Model {
@@ -98,7 +98,9 @@ class Model {
   // One-time setup after the bonds are built (LPS weighted volumes, per-bond data taken from the
   // body through bonds.origin). Throws cg::Error when the body lacks what the model needs.
   virtual void setup(const Bonds& bonds, const ForceInput& in, const Body& body) {
-    (void)bonds; (void)in; (void)body;
+    (void)bonds;
+    (void)in;
+    (void)body;
   }
   // Bytes of per-bond data the model holds (beyond Bonds::bytes()).
   virtual std::size_t bytes() const { return 0; }
@@ -120,7 +122,8 @@ class Model {
   // reference vector xi_IJ), for the stress tensor: sum over the pairs of V_J g (node I) and
   // -V_I g (node J) is the force density compute() gives without contact. Broken bonds are left
   // out. `reference` is the periodicity of the reference configuration (the body's box).
-  virtual void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& reference, PairForces& out) const = 0;
+  virtual void pair_forces(const Bonds& bonds, const ForceInput& in, const Periodicity& reference,
+                           PairForces& out) const = 0;
   // Parameters as "key=value" text for provenance and LAMMPS export.
   virtual std::string describe() const = 0;
 };

@@ -30,7 +30,7 @@ struct RunPlan {
   StressGrid stress_grid;             // its grid over the body's reference box
   std::unique_ptr<density::Kernel> stress_kernel;
   bool stress_grid_normalize = true;
-  bool static_solve = false;          // [static]: FIRE to equilibrium instead of run.steps of dynamics
+  bool static_solve = false;  // [static]: FIRE to equilibrium instead of run.steps of dynamics
   StaticOptions static_options;
 };
 

@@ -38,10 +38,10 @@ struct Indenter {
 };
 
 struct Wall {
-  int axis = 0;          // 0,1,2
-  double position = 0;   // plane x_axis = position
-  int side = 1;          // +1: nodes are kept at x_axis >= position; -1: at <= position
-  double k = 0;          // force density / length^2
+  int axis = 0;         // 0,1,2
+  double position = 0;  // plane x_axis = position
+  int side = 1;         // +1: nodes are kept at x_axis >= position; -1: at <= position
+  double k = 0;         // force density / length^2
 };
 
 // A node group with a prescribed motion or load (selected by a box of reference positions x0).
@@ -67,14 +67,14 @@ struct Options {
   double temperature = 0;        // Langevin target (temperature units)
   double tau = 0;                // Langevin damping time (time)
   std::uint64_t seed = 1;
-  double pressure = 0;           // NPH target (pressure units)
-  double piston_mass = 0;        // NPH: W (mass / length^4 ... chosen so that W eps'' is energy)
+  double pressure = 0;     // NPH target (pressure units)
+  double piston_mass = 0;  // NPH: W (mass / length^4 ... chosen so that W eps'' is energy)
   bool contact = true;
-  double contact_skin = 0;       // default 0.5 lc
+  double contact_skin = 0;  // default 0.5 lc
   Indenter indenter;
   std::vector<Wall> walls;
   std::vector<BoundaryCondition> boundaries;
-  int extra_dof = 0;             // subtracted from 3 N_free in the temperature
+  int extra_dof = 0;  // subtracted from 3 N_free in the temperature
   bool barostat() const { return ensemble == "nph" || ensemble == "npt"; }
   bool langevin() const { return ensemble == "langevin" || ensemble == "npt"; }
 };
@@ -87,8 +87,8 @@ struct ThermoRow {
   std::array<double, 6> stress{};  // tension positive (xx yy zz xy xz yz), pressure units
   std::size_t broken_bonds = 0;    // undirected
   double indenter_energy = 0;
-  double damage_sum = 0;           // sum over nodes of the damage (LAMMPS compute damage/atom)
-  double lammps_ke = 0;            // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
+  double damage_sum = 0;  // sum over nodes of the damage (LAMMPS compute damage/atom)
+  double lammps_ke = 0;   // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
   double volume = 0;
   // Barostat (nph, npt): piston kinetic energy 1/2 W eps'^2 plus P0 Vol / nktv2p [energy]. Under
   // NPH, total + barostat_energy is conserved (the enthalpy of the extended system); 0 otherwise.
@@ -170,7 +170,11 @@ class Simulation {
     const std::vector<Wall>* walls = nullptr;
     void apply(std::size_t i) const {
       double fx = 0, fy = 0, fz = 0;
-      if (body_force != nullptr) { fx = body_force[3 * i]; fy = body_force[3 * i + 1]; fz = body_force[3 * i + 2]; }
+      if (body_force != nullptr) {
+        fx = body_force[3 * i];
+        fy = body_force[3 * i + 1];
+        fz = body_force[3 * i + 2];
+      }
       if (indenter) {
         const double dx = x[3 * i] - c[0], dy = x[3 * i + 1] - c[1], dz = x[3 * i + 2] - c[2];
         const double rsq = dx * dx + dy * dy + dz * dz;
@@ -179,7 +183,9 @@ class Simulation {
           const double dr = r - radius;
           if (dr < 0.0) {
             const double fmag = k * dr * dr;
-            fx += dx * fmag / r; fy += dy * fmag / r; fz += dz * fmag / r;
+            fx += dx * fmag / r;
+            fy += dy * fmag / r;
+            fz += dz * fmag / r;
           }
         }
       }
@@ -189,7 +195,9 @@ class Simulation {
           const double d = (x[3 * i + ax] - w.position) * w.side;  // >= 0 on the allowed side
           if (d < 0) (ax == 0 ? fx : ax == 1 ? fy : fz) += w.side * w.k * d * d;
         }
-      f[3 * i] = fx; f[3 * i + 1] = fy; f[3 * i + 2] = fz;
+      f[3 * i] = fx;
+      f[3 * i + 1] = fy;
+      f[3 * i + 2] = fz;
     }
   };
   External external(double t);
@@ -209,16 +217,16 @@ class Simulation {
   Box box_;
   Periodicity per_;
   std::vector<double> x_, v_, f_, a_, s0_, s0_new_, energy_;
-  std::vector<double> accel_scale_;  // ftm2v / rho per node
-  double s0_min_ = 0;                // min of s0_ (breaking fast path of the bond loops)
-  bool contact_stale_ = true;        // set by the fused drift loop of step()
-  bool has_displacement_ = false;    // some node has a prescribed displacement (group 3)
+  std::vector<double> accel_scale_;      // ftm2v / rho per node
+  double s0_min_ = 0;                    // min of s0_ (breaking fast path of the bond loops)
+  bool contact_stale_ = true;            // set by the fused drift loop of step()
+  bool has_displacement_ = false;        // some node has a prescribed displacement (group 3)
   std::vector<double> f_save_, a_save_;  // thermo(): f and a around its energy evaluation
-  std::vector<std::uint8_t> group_;  // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
+  std::vector<std::uint8_t> group_;      // 0 free, 1 fixed, 2 prescribed velocity, 3 prescribed displacement
   std::vector<std::array<double, 3>> group_velocity_;
-  std::vector<std::int32_t> group_bc_;                 // node -> index of its kinematic boundary (or -1)
-  std::vector<std::vector<std::uint32_t>> bc_nodes_;   // boundary -> its nodes
-  std::vector<double> body_force_;   // 3N or empty
+  std::vector<std::int32_t> group_bc_;                // node -> index of its kinematic boundary (or -1)
+  std::vector<std::vector<std::uint32_t>> bc_nodes_;  // boundary -> its nodes
+  std::vector<double> body_force_;                    // 3N or empty
   std::vector<std::uint8_t> keep_bonds_;
   ContactList contacts_;
   ContactParams cparams_;
@@ -227,9 +235,9 @@ class Simulation {
   std::int64_t step_ = 0;
   double indenter_energy_ = 0, wall_energy_ = 0;
   double virial_[6] = {0, 0, 0, 0, 0, 0};
-  double eps_rate_ = 0;  // NPH box strain rate
+  double eps_rate_ = 0;        // NPH box strain rate
   bool virial_valid_ = false;  // virial_ is that of the current positions (an energy-mode force call)
-  int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
+  int dim_ = 3;                // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
 };

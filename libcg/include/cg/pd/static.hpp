@@ -20,17 +20,17 @@
 namespace cg::pd {
 
 struct StaticOptions {
-  double force_tolerance = 0;       // absolute [F/L^3]; 0: relative_tolerance x k_max lc
+  double force_tolerance = 0;  // absolute [F/L^3]; 0: relative_tolerance x k_max lc
   double relative_tolerance = 1e-10;
   std::int64_t max_iterations = 200000;
-  double dt_max_factor = 1.0;       // dt_max = factor x the stable step estimate (dt starts at 0.2 of it)
+  double dt_max_factor = 1.0;  // dt_max = factor x the stable step estimate (dt starts at 0.2 of it)
 };
 
 struct StaticResult {
   bool converged = false;
   std::int64_t iterations = 0;
-  double max_force = 0;   // largest force density on a free node at the end [F/L^3]
-  double tolerance = 0;   // the absolute tolerance used [F/L^3]
+  double max_force = 0;  // largest force density on a free node at the end [F/L^3]
+  double tolerance = 0;  // the absolute tolerance used [F/L^3]
 };
 
 // Refuses (cg::UsageError) the options a static problem cannot have (see above).

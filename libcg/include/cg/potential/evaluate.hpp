@@ -15,12 +15,12 @@
 namespace cg::potential {
 
 struct Evaluation {
-  double energy = 0;                 // total potential energy [E]
-  std::vector<double> energy_atom;   // per-atom share [E]
-  std::vector<double> force;         // 3N [E/L]
+  double energy = 0;                                 // total potential energy [E]
+  std::vector<double> energy_atom;                   // per-atom share [E]
+  std::vector<double> force;                         // 3N [E/L]
   Eigen::Matrix3d virial = Eigen::Matrix3d::Zero();  // [E]
-  std::vector<double> rho, fp;       // EAM density and F'(rho) per atom (empty otherwise)
-  std::vector<double> dedr;          // g_ab per neighbour-list entry [E/L]
+  std::vector<double> rho, fp;                       // EAM density and F'(rho) per atom (empty otherwise)
+  std::vector<double> dedr;                          // g_ab per neighbour-list entry [E/L]
 };
 
 // species: LAMMPS types (1-based) per atom.

@@ -29,16 +29,16 @@ body::Body rescale_body(const body::Body& in, const RescaleOptions& opt);
 
 struct PdParameters {
   int dimension = 3;
-  double horizon = 0;       // delta' [L]
-  double density = 0;       // mean mass density [M/L^d]
+  double horizon = 0;                // delta' [L]
+  double density = 0;                // mean mass density [M/L^d]
   double C11 = 0, C12 = 0, C44 = 0;  // cubic-symmetrized Voigt constants [E/L^d] (3D)
-  double K = 0, G = 0;      // 3D Voigt bulk and shear moduli [E/L^3]
-  double E = 0;             // 1D Young's modulus E = EA/A [E/L^3]
-  double EA = 0;            // 1D axial stiffness [E/L]
-  double pmb_c = 0;         // PMB micromodulus c [E/L^7]: bond force per volume^2 per unit stretch
-  double G0 = 0, s0 = 0;    // fracture energy [E/L^2] and critical stretch (0 when G0 not given)
-  double sound_longitudinal = 0;  // long-wave speeds along x [L/T in the run's mvv2e]
-  std::string text() const;  // "key = value" lines (TOML)
+  double K = 0, G = 0;               // 3D Voigt bulk and shear moduli [E/L^3]
+  double E = 0;                      // 1D Young's modulus E = EA/A [E/L^3]
+  double EA = 0;                     // 1D axial stiffness [E/L]
+  double pmb_c = 0;                  // PMB micromodulus c [E/L^7]: bond force per volume^2 per unit stretch
+  double G0 = 0, s0 = 0;             // fracture energy [E/L^2] and critical stretch (0 when G0 not given)
+  double sound_longitudinal = 0;     // long-wave speeds along x [L/T in the run's mvv2e]
+  std::string text() const;          // "key = value" lines (TOML)
 };
 
 // area: the 1D cross-section A [L^2] (ignored in 3D). Sound speeds use the body units' mvv2e.

@@ -17,14 +17,14 @@
 namespace cg::pd::kernels {
 
 struct BondState {
-  std::size_t k = 0;     // index of the stored bond
-  std::size_t i = 0;     // its lower node
-  std::size_t j = 0;     // its upper node
-  double s = 0;          // stretch (r - r0) / r0
-  double dr = 0;         // extension r - r0 [L]
-  double r0 = 0;         // reference length |xi| [L]
-  double ir0 = 0;        // 1 / r0 [1/L]
-  double beta = 1;       // LAMMPS' partial-volume factor of the bond
+  std::size_t k = 0;  // index of the stored bond
+  std::size_t i = 0;  // its lower node
+  std::size_t j = 0;  // its upper node
+  double s = 0;       // stretch (r - r0) / r0
+  double dr = 0;      // extension r - r0 [L]
+  double r0 = 0;      // reference length |xi| [L]
+  double ir0 = 0;     // 1 / r0 [1/L]
+  double beta = 1;    // LAMMPS' partial-volume factor of the bond
 };
 
 struct BondPair {

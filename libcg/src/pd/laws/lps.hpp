@@ -18,9 +18,9 @@ struct LpsData {
 
 template <bool Inverse>
 struct LpsBond {
-  double a1, g15;       // 3K - 5G, 15 G
-  const double* tm;     // theta / m per node
-  const double* im;     // 1 / m per node (0 without bonds)
+  double a1, g15;    // 3K - 5G, 15 G
+  const double* tm;  // theta / m per node
+  const double* im;  // 1 / m per node (0 without bonds)
   const double* theta;
   CG_PD_LAW BondPair force(BondState b) const {
     const double om = Inverse ? b.ir0 : 1.0;

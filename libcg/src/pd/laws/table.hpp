@@ -43,7 +43,9 @@ struct TableBond {
     const double slope = (ff[q + 1] - ff[q]) / (ss[q + 1] - ss[q]);
     return r0 * (ww[q] + ff[q] * h + 0.5 * slope * h * h);
   }
-  std::size_t fam(std::size_t k, int d) const { return family ? static_cast<std::size_t>(family[2 * k + static_cast<std::size_t>(d)]) : 0; }
+  std::size_t fam(std::size_t k, int d) const {
+    return family ? static_cast<std::size_t>(family[2 * k + static_cast<std::size_t>(d)]) : 0;
+  }
   CG_PD_LAW BondPair force(BondState b) const {
     const std::size_t fi = fam(b.k, 0), fj = fam(b.k, 1);
     const double ci = f_of(fi, b.s) * b.beta;
