@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every OS package the toolchain needs on Debian 12 (bookworm), idempotently:
 # compiler, CMake, LAMMPS (library, headers, potentials, examples), Open MPI, Eigen, HDF5, FFTW,
-# GSL, GoogleTest, CLI11, toml11, OpenSSL, zlib, clang with its sanitizer and OpenMP runtimes (fuzz, tsan presets), and Python's h5py/matplotlib/MDAnalysis for
+# GSL, GoogleTest, CLI11, toml11, OpenSSL, zlib, clang with its sanitizer and OpenMP runtimes (fuzz, tsan presets), clang-format and clang-tidy (tools/format.sh, tools/tidy.sh), and Python's h5py/matplotlib/MDAnalysis for
 # figures, benchmarks and the reader checks, phonopy (and its YAML) for the dispersion benchmark
 # and the band.yaml check. Uses sudo when not run as root.
 set -euo pipefail
@@ -16,7 +16,7 @@ packages=(
   python3 python3-numpy python3-scipy python3-h5py python3-matplotlib python3-mdanalysis
   python3-phonopy python3-yaml
   hyperfine bc
-  clang libomp-14-dev libclang-rt-14-dev
+  clang libomp-14-dev libclang-rt-14-dev clang-format-14 clang-tidy-14
 )
 
 missing=()

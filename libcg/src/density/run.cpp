@@ -11,7 +11,6 @@
 
 #include "cg/core/error.hpp"
 #include "cg/core/memory.hpp"
-#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/core/units.hpp"
 #include "cg/density/conformance.hpp"
@@ -21,6 +20,7 @@
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
+#include "cg/parallel/mpi.hpp"
 #include "cg/potential/potential.hpp"
 
 namespace cg::density {

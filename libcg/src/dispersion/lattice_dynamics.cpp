@@ -13,12 +13,12 @@
 
 #include "cg/core/config.hpp"
 #include "cg/core/error.hpp"
-#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/md/lammps_session.hpp"
 #include "cg/md/run.hpp"
+#include "cg/parallel/mpi.hpp"
 
 namespace cg::dispersion {
 namespace fs = std::filesystem;

@@ -5,11 +5,11 @@
 #include <sstream>
 
 #include "cg/core/error.hpp"
-#include "cg/core/mpi.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/md/lammps_session.hpp"
+#include "cg/parallel/mpi.hpp"
 
 namespace cg::md {
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "cg/core/mpi.hpp"
+#include "cg/parallel/mpi.hpp"
 
 #include <cstdlib>
 #include <vector>
