@@ -29,10 +29,30 @@ void App::add_config(const std::string& help) {
   cli_.add_option("--set", sets, "override a configuration key: --set run.temperature=0.5 (repeatable)");
 }
 
-Config App::load_config(const std::string& defaults) const {
+void App::add_keys(const KeyTable& keys) {
+  keys_ = &keys;
+  cli_.footer(keys.help() + "\n" + cli_.get_footer());
+  add_early("--print-config", "print every configuration key with its default (TOML) and exit",
+            [this] { return keys_->print_config(); });
+  add_early("--print-keys", "print the configuration keys as a Markdown table and exit",
+            [this] { return keys_->markdown(); });
+}
+
+void App::add_list(const std::string& what, const std::string& help, std::function<std::string()> text) {
+  add_early("--list-" + what, help, std::move(text));
+}
+
+void App::add_early(const std::string& flag, const std::string& help, std::function<std::string()> text) {
+  cli_.add_flag(flag, help);
+  early_.emplace_back(flag, std::move(text));
+}
+
+Config App::load_config(const std::string& defaults, const KeyTable* keys) const {
   Config c = config_path.empty() ? (defaults.empty() ? Config() : Config::from_string(defaults, "<built-in defaults>"))
                                  : Config::from_file(config_path);
   for (const auto& s : sets) c.apply_override(s);
+  if (keys == nullptr) keys = keys_;
+  if (keys != nullptr) c.bind(*keys);
   return c;
 }
 
@@ -64,6 +84,16 @@ int App::run(int argc, char** argv, const std::function<int()>& body, const MpiH
     if (rank == 0) std::fprintf(stderr, "%s: %s\n", name_.c_str(), msg.c_str());
   };
   try {
+    // --print-config, --print-keys, --list-*: print and exit before the other options are
+    // checked (a tool's required input is not needed to list its keys).
+    std::string early;
+    for (int i = 1; i < argc; ++i)
+      for (const auto& [flag, text] : early_)
+        if (flag == argv[i]) early += text();
+    if (!early.empty()) {
+      if (rank == 0) std::printf("%s", early.c_str());
+      return finish(0);
+    }
     try {
       cli_.parse(argc, argv);
     } catch (const CLI::CallForHelp&) {

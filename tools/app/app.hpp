@@ -6,9 +6,11 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cg/core/config.hpp"
+#include "cg/core/config_keys.hpp"
 #include "cg/io/provenance.hpp"
 
 namespace cg::app {
@@ -29,6 +31,11 @@ class App {
   void add_output(const std::string& default_path = "", const std::string& help = "output file");
   // Adds -c/--config and --set.
   void add_config(const std::string& help = "configuration file (TOML)");
+  // The tool's key table (cg/core/config_keys.hpp): its keys in --help, --print-config (TOML of
+  // the defaults) and --print-keys (Markdown table), and the checks load_config() makes.
+  void add_keys(const KeyTable& keys);
+  // --list-<what>: prints text() and exits 0 (e.g. --list-kernels).
+  void add_list(const std::string& what, const std::string& help, std::function<std::string()> text);
 
   // Parses argv and calls body; maps exceptions to exit codes. MPI never starts here: --help,
   // --version and usage errors exit without it. With mpi (mpi_hooks() of app_mpi.hpp) the body
@@ -40,8 +47,10 @@ class App {
   // tool has MPI hooks; serial runs never start it. Sets rank. Returns whether MPI runs.
   bool start_mpi();
 
-  // The configuration: the file given with -c (or `defaults` text when none), plus --set.
-  Config load_config(const std::string& defaults = "") const;
+  // The configuration: the file given with -c (or `defaults` text when none), plus --set, bound
+  // to the key table (checked before any work starts).
+  // `keys` replaces the tool's table (a subcommand's own keys).
+  Config load_config(const std::string& defaults = "", const KeyTable* keys = nullptr) const;
   io::Provenance provenance(const Config& cfg) const;
 
   std::string output;
@@ -54,6 +63,10 @@ class App {
   std::string name_;
   CLI::App cli_;
   const MpiHooks* mpi_ = nullptr;
+  const KeyTable* keys_ = nullptr;
+  // Flags that print a text and exit (--print-config, --print-keys, --list-*), in order.
+  std::vector<std::pair<std::string, std::function<std::string()>>> early_;
+  void add_early(const std::string& flag, const std::string& help, std::function<std::string()> text);
   bool mpi_started_ = false;
   int argc_ = 0;
   char** argv_raw_ = nullptr;

@@ -6,6 +6,7 @@
 #include "app/app.hpp"
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
+#include "cg/body/keys.hpp"
 #include "cg/body/tdep.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
@@ -59,14 +60,11 @@ int main(int argc, char** argv) {
       "Build the statistically defined peridynamic body of docs/theory.md section 3: nodes at the mean atomic\n"
       "positions with volumes and masses, a bond to every partner within the horizon (CSR), each bond\n"
       "carrying the thermally averaged pair micropotential and its linearization (micromodulus tensor).\n"
-      "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0).\n"
-      "Keys (-c TOML or --set): horizon [L] (default: cutoff + thermal margin; 2 cutoff for EAM),\n"
-      "quadrature (Gauss-Hermite points per dimension, 5), thermal_margin (6 std devs), frame (-1 = last),\n"
-      "model (auto | statistical | tdep: effective force constants fitted to the trajectory's forces;\n"
-      "auto = tdep for a 3D trajectory at T > 0 with >= 10 frames), tdep.cutoff [L], tdep.tolerance,\n"
-      "tdep.first_frame (0).",
+      "Input: density.h5 (per-atom mean and covariance) or an H5MD trajectory (one frame, T = 0; or, with\n"
+      "model tdep, the force constants fitted to its frames).",
       "cg-body density.h5 --trajectory traj.h5 --set horizon=2.8 -o body.h5");
   app.add_config();
+  app.add_keys(cg::body::config_keys());
   app.add_output("body.h5", "output body file");
   std::string input, traj;
   app.cli().add_option("input", input, "density.h5 or traj.h5 (H5MD)")->required();
@@ -75,15 +73,15 @@ int main(int argc, char** argv) {
   return app.run(argc, argv, [&]() -> int {
     const cg::Config cfg = app.load_config();
     cg::body::BodyOptions opt;
-    opt.horizon = cfg.get_double("horizon", 0.0, cg::Range::nonnegative());
-    opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
-    opt.thermal_margin = cfg.get_double("thermal_margin", 6.0, cg::Range::nonnegative());
-    const long frame = static_cast<long>(cfg.get_int("frame", -1));
-    const std::string model = cfg.get_choice("model", {"auto", "statistical", "tdep"}, "auto");
+    opt.horizon = cfg.get_double("horizon");
+    opt.quadrature = static_cast<int>(cfg.get_int("quadrature"));
+    opt.thermal_margin = cfg.get_double("thermal_margin");
+    const long frame = static_cast<long>(cfg.get_int("frame"));
+    const std::string model = cfg.get_choice("model");
     cg::body::TdepOptions topt;
-    topt.cutoff = cfg.get_double("tdep.cutoff", 0.0, cg::Range::nonnegative());
-    topt.tolerance = cfg.get_double("tdep.tolerance", 0.1, cg::Range::between(1e-6, 0.45));
-    const long first = static_cast<long>(cfg.get_int("tdep.first_frame", 0));
+    topt.cutoff = cfg.get_double("tdep.cutoff");
+    topt.tolerance = cfg.get_double("tdep.tolerance");
+    const long first = static_cast<long>(cfg.get_int("tdep.first_frame"));
     cfg.reject_unknown();
     const std::string traj_of = is_h5md(input) ? input : traj;
     // An explicit `frame` asks for that frame's exact positions: auto keeps the statistical model.

@@ -6,6 +6,7 @@
 #include "app/app_mpi.hpp"
 #include "cg/core/error.hpp"
 #include "cg/density/kernel.hpp"
+#include "cg/density/keys.hpp"
 #include "cg/density/run.hpp"
 #include "cg/potential/potential.hpp"
 
@@ -13,31 +14,22 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   cg::app::App app("cg-density",
                    "Per-atom position statistics and Hardy localization fields of an H5MD trajectory -> density.h5.\n"
-                   "Keys and defaults: --print-config; layout: docs/schemas/density.md.",
+                   "Layout of the output: docs/schemas/density.md.",
                    "cg-density traj.h5 --set kernel.type=quartic_sphere --set kernel.radius=6.0 -o density.h5\n"
                    "  mpirun -np 2 cg-density traj.h5 -c density.toml -o density.h5");
   app.add_config("density configuration (TOML); see docs/tools/cg-density.md");
   app.add_output("density.h5", "output density.h5");
   std::string input, reference;
-  bool list_kernels = false, list_potentials = false, print_config = false;
   app.cli().add_option("trajectory", input, "input H5MD trajectory (traj.h5)")->check(CLI::ExistingFile);
   app.cli()
       .add_option("--reference", reference, "reference trajectory of the same atoms (conformance)")
       ->check(CLI::ExistingFile);
-  app.cli().add_flag("--list-kernels", list_kernels, "list the localization kernels and exit");
-  app.cli().add_flag("--list-potentials", list_potentials, "list the supported potential styles and exit");
-  app.cli().add_flag("--print-config", print_config, "print the configuration keys with defaults and exit");
+  app.add_keys(cg::density::config_keys());
+  app.add_list("kernels", "list the localization kernels and exit", cg::density::list_kernels_text);
+  app.add_list("potentials", "list the supported potential styles and exit", cg::potential::list_styles_text);
   return app.run(
       argc, argv,
       [&]() -> int {
-        if (list_kernels || list_potentials || print_config) {
-          if (app.rank == 0) {
-            if (list_kernels) std::cout << cg::density::list_kernels_text();
-            if (list_potentials) std::cout << cg::potential::list_styles_text();
-            if (print_config) std::cout << cg::density::default_density_config();
-          }
-          return 0;
-        }
         if (input.empty()) throw cg::UsageError("missing the input trajectory (see --help)");
         cg::Config cfg = app.load_config();
         if (!reference.empty())

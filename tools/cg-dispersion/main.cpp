@@ -14,6 +14,7 @@
 #include "cg-dispersion/plot_script.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
+#include "cg/dispersion/keys.hpp"
 #include "cg/dispersion/output.hpp"
 #include "cg/dispersion/run.hpp"
 #include "cg/io/atomic_file.hpp"
@@ -69,12 +70,12 @@ int main(int argc, char** argv) {
       "period), the closed forms of 1D (constant, PMB, Gaussian) and 3D PMB micromoduli, and a PD lattice as\n"
       "cg-pd builds it. Writes the CSV table (-o), the same in HDF5, phonopy's band.yaml per source and a PNG\n"
       "figure; with [compare] a table of relative errors per band is printed and stored.\n"
-      "Sources ([source.NAME] kind = ...):\n" +
-          cg::dispersion::sources_help() +
-          "Path: [path] lattice (sc bcc fcc chain custom), a, path (\"G-X-W-K-G-L\"), points (200).",
+      "Sources: one [source.NAME] table each, with kind = lattice_dynamics | fluctuation | sed | body |\n"
+      "closed_form | pd_lattice and the keys of that kind (below).",
       "cg-dispersion traj.h5 body.h5 homogenized.h5 rescaled.h5 pd.h5 -o dispersion.csv\n"
       "  cg-dispersion -c dispersion.toml -o out/dispersion.csv   # + out/dispersion.h5, .<source>.band.yaml, .png");
   app.add_config();
+  app.add_keys(cg::dispersion::config_keys());
   app.add_output("dispersion.csv", "CSV table (source,path,k,branch,omega,...)");
   std::string h5, figure, yaml_prefix;
   bool no_figure = false, no_yaml = false, print_script = false;

@@ -12,6 +12,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/export/bonded.hpp"
+#include "cg/export/keys.hpp"
 #include "cg/export/micromodulus.hpp"
 #include "cg/export/output.hpp"
 #include "cg/export/pair_table.hpp"
@@ -22,12 +23,6 @@ namespace {
 namespace ex = cg::exporter;
 const std::vector<std::string> kKinds = {"pair", "micromodulus", "peri", "bonds"};
 
-double finite(const cg::Config& c, const std::string& key, double fallback, cg::Range r) {
-  const double v = c.get_double(key, fallback, r);
-  if (!std::isfinite(v)) c.fail(key, "must be finite");
-  return v;
-}
-
 std::ofstream open(const std::filesystem::path& p) {
   std::ofstream o(p);
   if (!o) throw cg::Error(p.string() + ": cannot write");
@@ -36,12 +31,12 @@ std::ofstream open(const std::filesystem::path& p) {
 
 std::string pair(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
   ex::PairTableOptions o;
-  o.points = static_cast<int>(c.get_int("pair.points", o.points, cg::Range::between(2, 1e7)));
-  o.inner = finite(c, "pair.inner", 0.0, cg::Range::nonnegative());
-  o.interpolation = c.get_choice("pair.interpolation", {"spline", "linear"}, o.interpolation);
-  o.covariance = c.get_choice("pair.covariance", {"exact", "isotropic_mean"}, o.covariance);
-  o.tolerance = finite(c, "pair.tolerance", o.tolerance, cg::Range::between(0, 0.1));
-  o.quadrature = static_cast<int>(c.get_int("pair.quadrature", o.quadrature, cg::Range::between(1, 40)));
+  o.points = static_cast<int>(c.get_int("pair.points", o.points));
+  o.inner = c.get_double("pair.inner");
+  o.interpolation = c.get_choice("pair.interpolation", {}, o.interpolation);
+  o.covariance = c.get_choice("pair.covariance", {}, o.covariance);
+  o.tolerance = c.get_double("pair.tolerance", o.tolerance);
+  o.quadrature = static_cast<int>(c.get_int("pair.quadrature", o.quadrature));
   c.reject_unknown();
   const ex::PairTables t = ex::pair_tables(b, o);
   {
@@ -65,8 +60,8 @@ std::string pair(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& ou
 }
 
 std::string micromodulus(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
-  const std::string by = c.get_choice("micromodulus.by", {"vector", "length"}, "vector");
-  const double tol = finite(c, "micromodulus.tolerance", 1e-9, cg::Range::between(0, 0.1));
+  const std::string by = c.get_choice("micromodulus.by");
+  const double tol = c.get_double("micromodulus.tolerance");
   c.reject_unknown();
   const auto& p = out.add("micromodulus.csv");
   auto f = open(p);
@@ -87,15 +82,15 @@ std::string micromodulus(const cg::body::Body& b, const cg::Config& c, ex::Outpu
 
 std::string peri(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
   ex::PeriOptions o;
-  o.model = c.get_choice("peri.model", {"lps", "pmb"}, o.model);
-  o.fit = c.get_choice("peri.fit", {"discrete", "continuum"}, o.fit);
-  o.horizon = finite(c, "peri.horizon", 0.0, cg::Range::nonnegative());
-  o.lattice_spacing = finite(c, "peri.lattice_spacing", 0.0, cg::Range::nonnegative());
-  if (c.has("peri.s00")) o.s00 = finite(c, "peri.s00", 0.0, cg::Range::positive());
-  o.alpha = finite(c, "peri.alpha", 0.0, cg::Range::nonnegative());
-  o.dt = finite(c, "peri.dt", 0.0, cg::Range::nonnegative());
-  o.steps = c.get_int("peri.steps", o.steps, cg::Range::nonnegative());
-  o.thermo_every = c.get_int("peri.thermo_every", 0, cg::Range::nonnegative());
+  o.model = c.get_choice("peri.model", {}, o.model);
+  o.fit = c.get_choice("peri.fit", {}, o.fit);
+  o.horizon = c.get_double("peri.horizon");
+  o.lattice_spacing = c.get_double("peri.lattice_spacing");
+  if (c.has("peri.s00")) o.s00 = c.get_double("peri.s00");
+  o.alpha = c.get_double("peri.alpha");
+  o.dt = c.get_double("peri.dt");
+  o.steps = c.get_int("peri.steps", o.steps);
+  o.thermo_every = c.get_int("peri.thermo_every");
   c.reject_unknown();
   const ex::PeriFit fit = ex::fit_peri(b, o);
   ex::write_peri(b, o, fit, out, header);
@@ -104,12 +99,12 @@ std::string peri(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& ou
 
 std::string bonds(const cg::body::Body& b, const cg::Config& c, ex::OutputSet& out, const std::string& header) {
   ex::BondedOptions o;
-  o.tolerance = finite(c, "bonds.tolerance", o.tolerance, cg::Range::between(0, 1e-3));
-  o.length_tolerance = finite(c, "bonds.length_tolerance", o.length_tolerance, cg::Range::between(0, 1e-3));
-  o.dt = finite(c, "bonds.dt", 0.0, cg::Range::nonnegative());
-  o.steps = c.get_int("bonds.steps", o.steps, cg::Range::nonnegative());
-  o.thermo_every = c.get_int("bonds.thermo_every", 0, cg::Range::nonnegative());
-  o.dump_every = c.get_int("bonds.dump_every", 0, cg::Range::nonnegative());
+  o.tolerance = c.get_double("bonds.tolerance", o.tolerance);
+  o.length_tolerance = c.get_double("bonds.length_tolerance", o.length_tolerance);
+  o.dt = c.get_double("bonds.dt");
+  o.steps = c.get_int("bonds.steps", o.steps);
+  o.thermo_every = c.get_int("bonds.thermo_every");
+  o.dump_every = c.get_int("bonds.dump_every");
   c.reject_unknown();
   const ex::BondedNetwork n = ex::bonded_network(b, o);
   const ex::CentralProjection cp = ex::central_projection(b);
@@ -151,11 +146,13 @@ int main(int argc, char** argv) {
       "                ([peri] model, fit, horizon, lattice_spacing, s00, alpha, dt, steps, thermo_every)\n"
       "  bonds         LAMMPS bonded network bonds.data, in.bonds (bond_style harmonic; cg-pd's pmb_bond) for\n"
       "                mpirun -np N lmp ([bonds] tolerance, length_tolerance, dt, steps, thermo_every, dump_every)\n"
-      "Keys of the other kinds' tables are left to their runs. See docs/tools/cg-export.md.",
+      "Only the table of the chosen kind is read (the others' keys are accepted and ignored).\n"
+      "See docs/tools/cg-export.md.",
       "cg-export bonds body.h5 --set bonds.steps=1000 -o lmp && cd lmp && mpirun -np 4 lmp -in in.bonds\n"
       "  cg-export pair body.h5                  (writes ./pair/pair.table and ./pair/pair.in)\n"
       "  cg-export peri body.h5 --set peri.model=pmb -o peri");
   app.add_config();
+  app.add_keys(cg::exporter::config_keys());
   app.cli().add_option("-o,--output", app.output, "output folder, created if missing (default: ./<kind>)");
   std::string kind, input;
   app.cli()

@@ -7,6 +7,8 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/homogenize/homogenize.hpp"
+#include "cg/homogenize/keys.hpp"
+#include "cg/homogenize/weighting.hpp"
 #include "cg/io/atomic_file.hpp"
 
 int main(int argc, char** argv) {
@@ -15,15 +17,12 @@ int main(int argc, char** argv) {
       "cg-homogenize",
       "Homogenize a PD body (docs/theory.md section 4): rho_bar = phi * rho, W_bar = phi * W over an averaging\n"
       "region, on a node grid of spacing h (may exceed the lattice constant). Total mass and the strain\n"
-      "energy of every homogeneous deformation are kept exactly.\n"
-      "Keys: spacing (one value or one per dimension; default: about 4 atoms per node in 3D) [L], weighting.kind "
-      "(tophat, cosine,\n"
-      "cubic_spline, gaussian, table; default cosine), weighting.region (full widths of the averaging box,\n"
-      "default = twice the spacing: each atom shared by 2^d nodes), weighting.s / weighting.phi (table on s in [0,1]), "
-      "method (auto, fft, direct),\n"
-      "quadrature (5).",
+      "energy of every homogeneous deformation are kept exactly.",
       "cg-homogenize body.h5 --set spacing=1.5874 --set weighting.kind=cubic_spline -o hom.h5");
   app.add_config();
+  app.add_keys(cg::homogenize::config_keys());
+  app.add_list("weightings", "list the weighting functions and exit",
+               [] { return cg::homogenize::Weighting::registry().list(); });
   app.add_output("", "output body file");
   std::string input;
   app.cli().add_option("input", input, "body.h5 from cg-body")->required();
@@ -33,15 +32,7 @@ int main(int argc, char** argv) {
     const int dim = in.dimension;
     // A number or a list of `dim` numbers.
     auto per_dim = [&](const std::string& key, const std::vector<double>& fallback) {
-      std::vector<double> v = fallback;
-      if (cfg.has(key)) {
-        try {
-          v = {cfg.get_double(key, cg::Range::positive())};
-        } catch (const cg::UsageError& e) {
-          if (std::string(e.what()).find("expected a number") == std::string::npos) throw;
-          v = cfg.get_doubles(key, cg::Range::positive());
-        }
-      }
+      std::vector<double> v = cfg.has(key) ? cfg.get_double_or_doubles(key) : fallback;
       if (v.size() == 1) v.assign(static_cast<std::size_t>(dim), v[0]);
       if (static_cast<int>(v.size()) != dim)
         cfg.fail(key, "needs 1 or " + std::to_string(dim) + " values for a " + std::to_string(dim) + "D body");
@@ -56,7 +47,7 @@ int main(int argc, char** argv) {
       defaults.push_back("spacing = " + t +
                          " (default: the box in whole cells of about 4 atoms per node in 3D, 2 in 1D/2D)");
     }
-    const std::string kind = cfg.get_choice("weighting.kind", cg::homogenize::Weighting::kinds(), "cosine");
+    const std::string kind = cfg.get_choice("weighting.kind");
     // Default region: two node spacings, so that every atom is shared by the 2^d nodes around it
     // and every node receives mass whatever the atoms' positions; with one spacing, the direct
     // sums give each off-grid atom to its nearest node alone (node masses 0..7 atoms measured on
@@ -80,8 +71,8 @@ int main(int argc, char** argv) {
     }
     cg::homogenize::HomogenizeOptions opt;
     for (int d = 0; d < dim; ++d) opt.spacing[d] = spacing[static_cast<std::size_t>(d)];
-    opt.method = cfg.get_choice("method", {"auto", "fft", "direct"}, "auto");
-    opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
+    opt.method = cfg.get_choice("method");
+    opt.quadrature = static_cast<int>(cfg.get_int("quadrature"));
     cfg.reject_unknown();
     std::array<double, 3> half{1, 1, 1};
     for (int d = 0; d < dim; ++d) half[d] = region[static_cast<std::size_t>(d)] / 2;

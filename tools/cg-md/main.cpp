@@ -7,6 +7,7 @@
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/md/import.hpp"
+#include "cg/md/keys.hpp"
 #include "cg/md/run.hpp"
 #include "cg/potential/potential.hpp"
 
@@ -20,6 +21,10 @@ int main(int argc, char** argv) {
                    "  cg-md import dump.lammpstrj.gz --data system.data --units metal --pair 'pair_style eam' \\\n"
                    "      --pair 'pair_coeff * * Cu_u3.eam' -o traj.h5");
   app.add_config("run specification (TOML); see docs/tools/cg-md.md");
+  app.add_keys(cg::md::spec_keys());
+  app.add_list("potentials", "list the supported potential styles and exit", cg::potential::list_styles_text);
+  app.add_list("import-keys", "print the configuration keys of `cg-md import` as a Markdown table and exit",
+               [] { return cg::md::import_keys().markdown(); });
   app.add_output("traj.h5", "output H5MD trajectory");
   std::string log;
   bool screen = false, print_input = false;
@@ -56,6 +61,7 @@ int main(int argc, char** argv) {
           "a LAMMPS pair command of the run (repeatable): --pair 'pair_style eam' --pair 'pair_coeff * * Cu_u3.eam'")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  import->footer(cg::md::import_keys().help());
   import->fallthrough();  // -q, -c, --set given after "import" are the main options
 
   return app.run(
@@ -67,7 +73,7 @@ int main(int argc, char** argv) {
           // the options given on the command line.
           cg::Config cfg;
           if (!app.config_path.empty() || !app.sets.empty()) {
-            cfg = app.load_config();
+            cfg = app.load_config("", &cg::md::import_keys());
             cg::md::apply_import_config(cfg, imp);
           }
           if (import->count("--units")) imp.units = units;

@@ -7,6 +7,8 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
+#include "cg/pd/keys.hpp"
+#include "cg/pd/model.hpp"
 #include "cg/pd/run.hpp"
 
 int main(int argc, char** argv) {
@@ -15,21 +17,17 @@ int main(int argc, char** argv) {
                    "  cg-pd rescaled.h5 --set run.steps=5000 --set run.dump_every=10 -o pd.h5\n"
                    "  cg-pd -c run.toml -o pd.h5                       (see docs/tools/cg-pd.md)");
   app.add_config();
+  app.add_keys(cg::pd::config_keys());
   app.add_output("pd.h5", "H5MD trajectory of the nodes");
-  bool list_models = false;
   std::string export_dir, body;
   app.cli().add_option("body", body,
                        "a body.h5 to run (body.source = body_h5, body.file = BODY): with no -c, the defaults run it "
                        "(its own bonds, a fifth of the stable step, 1000 steps, Langevin at the body's temperature)");
-  app.cli().add_flag("--list-models", list_models, "list the registered PD models and exit");
+  app.add_list("models", "list the registered PD models and exit", [] { return cg::pd::model_registry().list(); });
   app.cli().add_option(
       "--export-lammps", export_dir,
       "write DIR/body.data and DIR/in.pd for the same problem under LAMMPS (mpirun lmp -in in.pd) and exit");
   return app.run(argc, argv, [&] {
-    if (list_models) {
-      for (const auto& m : cg::pd::model_registry()) std::printf("%-10s %s\n", m.name.c_str(), m.summary.c_str());
-      return 0;
-    }
     if (app.config_path.empty() && body.empty())
       throw cg::UsageError("give a body.h5 to run, or -c/--config: a run configuration (see --help)");
     cg::Config cfg = app.load_config();

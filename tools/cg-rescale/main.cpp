@@ -8,6 +8,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/atomic_file.hpp"
+#include "cg/rescale/keys.hpp"
 #include "cg/rescale/rescale.hpp"
 
 int main(int argc, char** argv) {
@@ -15,12 +16,10 @@ int main(int argc, char** argv) {
   cg::app::App app("cg-rescale",
                    "Rescale the horizon of a homogenized PD body (docs/theory.md section 5): eps = delta/delta',\n"
                    "W'(Y) = W(E_eps Y), bond-based C'(xi') = eps^(d+2) C(eps xi'). Prints (and with --parameters\n"
-                   "writes) the PMB constant c, LPS K and G and, with fracture_energy G0, the critical stretch s0.\n"
-                   "Keys: horizon (new delta', default twice the body's) [L], fracture_energy (G0) [E/L^2], area (1D "
-                   "cross-section,\n"
-                   "1) [L^2], quadrature (5).",
+                   "writes) the PMB constant c, LPS K and G and, with fracture_energy G0, the critical stretch s0.",
                    "cg-rescale hom.h5 --set horizon=4.8 --set fracture_energy=0.5 -o body3.h5");
   app.add_config();
+  app.add_keys(cg::rescale::config_keys());
   app.add_output("", "output body file");
   std::string input, params;
   app.cli().add_option("input", input, "grid body.h5 from cg-homogenize")->required();
@@ -29,13 +28,13 @@ int main(int argc, char** argv) {
     const cg::Config cfg = app.load_config();
     cg::rescale::RescaleOptions opt;
     const cg::body::Body in = cg::body::read_body(input);
-    opt.horizon = cfg.get_double("horizon", 2 * in.horizon, cg::Range::positive());
+    opt.horizon = cfg.has("horizon") ? cfg.get_double("horizon") : 2 * in.horizon;
     if (!cfg.has("horizon"))
       cg::info("cg-rescale: horizon = " + std::to_string(opt.horizon) + " (default: twice the body's, " +
                std::to_string(in.horizon) + ")");
-    opt.quadrature = static_cast<int>(cfg.get_int("quadrature", 5, cg::Range::between(1, 40)));
-    const double G0 = cfg.get_double("fracture_energy", 0.0, cg::Range::nonnegative());
-    const double area = cfg.get_double("area", 1.0, cg::Range::positive());
+    opt.quadrature = static_cast<int>(cfg.get_int("quadrature"));
+    const double G0 = cfg.get_double("fracture_energy");
+    const double area = cfg.get_double("area");
     cfg.reject_unknown();
     const cg::body::Body out = cg::rescale::rescale_body(in, opt);
     const auto p = cg::rescale::pd_parameters(out, G0, area);

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <sstream>
+#include <stdexcept>
 #include <toml.hpp>
 
+#include "cg/core/config_keys.hpp"
 #include "cg/core/error.hpp"
 
 namespace cg {
@@ -15,6 +18,10 @@ struct Config::Impl {
   toml::value root = toml::table{};
   std::string source = "<defaults>";
   std::set<std::string> used;
+  const KeyTable* table = nullptr;
+  std::map<std::string, toml::value> defaults;  // declared defaults, parsed when first read
+  // The value of a key, or its declared default; marks it used; UsageError when missing.
+  const toml::value& value(std::string_view key);
 };
 
 namespace {
@@ -153,6 +160,64 @@ void Config::apply_override(const std::string& assignment) {
   v->as_table()[parts.back()] = parsed;
 }
 
+void Config::check_declared_value(const std::string& key, const Key& k) const {
+  switch (k.type) {
+    case KeyType::string:
+      (void)get_string(key);
+      break;
+    case KeyType::choice:
+      (void)get_choice(key);
+      break;
+    case KeyType::real:
+      (void)get_double(key);
+      break;
+    case KeyType::integer:
+      (void)get_int(key);
+      break;
+    case KeyType::boolean:
+      (void)get_bool(key);
+      break;
+    case KeyType::reals:
+      (void)get_doubles(key);
+      break;
+    case KeyType::integers:
+      (void)get_ints(key);
+      break;
+    case KeyType::strings:
+      (void)get_strings(key);
+      break;
+    case KeyType::real_or_reals:
+      (void)get_double_or_doubles(key);
+      break;
+    case KeyType::table:
+      break;
+  }
+}
+
+void Config::bind(const KeyTable& table) const {
+  impl_->table = &table;
+  std::vector<std::pair<std::string, const toml::value*>> leaves;
+  collect_leaves(impl_->root, "", leaves);
+  std::sort(leaves.begin(), leaves.end(),
+            [](const auto& a, const auto& b) { return a.second->location().line() < b.second->location().line(); });
+  const std::set<std::string> used = impl_->used;  // the checks below read keys without using them
+  for (const auto& [key, v] : leaves) {
+    const Key* k = table.find(key);
+    if (k == nullptr) fail(key, "unknown key (misspelt, or not a key of " + table.tool() + ": see --print-config)");
+    check_declared_value(key, *k);
+  }
+  impl_->used = used;
+}
+
+void Config::ensure_bound(const KeyTable& table) const {
+  if (impl_->table == &table) return;
+  if (impl_->table != nullptr)
+    throw std::logic_error("configuration bound to the keys of " + impl_->table->tool() + " used by " + table.tool());
+  bind(table);
+}
+
+const KeyTable* Config::key_table() const { return impl_->table; }
+
 bool Config::has(std::string_view key) const { return find(impl_->root, key) != nullptr; }
 
 std::string Config::where(std::string_view key) const {
@@ -171,23 +236,65 @@ void Config::fail(std::string_view key, const std::string& what) const {
 }
 
 namespace {
-const toml::value& require(const Config& c, const toml::value& root, std::string_view key) {
-  const toml::value* v = find(root, key);
-  if (!v) throw UsageError(c.source_name() + ": missing key '" + std::string(key) + "'");
-  return *v;
+toml::value parse_value(const std::string& text, const std::string& what) {
+  std::istringstream in("v = " + text);
+  try {
+    return toml::find(toml::parse(in, what), "v");
+  } catch (const std::exception& e) {
+    throw std::logic_error(what + ": default '" + text + "' is not a TOML value");
+  }
 }
 }  // namespace
 
+// The declaration of a key read while a key table is bound (nullptr when none is bound).
+static const Key* declared(const KeyTable* t, std::string_view key) {
+  if (t == nullptr) return nullptr;
+  const Key* k = t->find(key);
+  if (k == nullptr)
+    throw std::logic_error(t->tool() + " reads the key '" + std::string(key) + "' that its key table does not declare");
+  return k;
+}
+
+const toml::value& Config::Impl::value(std::string_view key) {
+  used.insert(std::string(key));
+  if (const toml::value* v = find(root, key)) return *v;
+  const Key* k = declared(table, key);
+  if (k != nullptr && !k->fallback.empty() && k->name.find('*') == std::string::npos) {
+    auto it = defaults.find(k->name);
+    if (it == defaults.end())
+      it = defaults.emplace(k->name, parse_value(k->fallback, table->tool() + " key " + k->name)).first;
+    return it->second;
+  }
+  throw UsageError(source + ": missing key '" + std::string(key) + "'");
+}
+
+Range Config::range_of(std::string_view key, const Range& r) const {
+  if (r.bounded()) return r;
+  const Key* k = declared(impl_->table, key);
+  return k != nullptr ? k->range : r;
+}
+
+// A call-site fallback must equal the declared default (one default, one place).
+void Config::check_fallback(std::string_view key, const std::string& fallback_toml) const {
+  const Key* k = declared(impl_->table, key);
+  if (k == nullptr || k->fallback.empty()) return;
+  const toml::value a = parse_value(k->fallback, "key " + k->name), b = parse_value(fallback_toml, "key " + k->name);
+  const bool numbers = (a.is_floating() || a.is_integer()) && (b.is_floating() || b.is_integer());
+  const bool same = numbers ? toml::get<double>(a) == toml::get<double>(b) : a == b;
+  if (!same)
+    throw std::logic_error(impl_->table->tool() + ": the code's default of '" + std::string(key) + "' (" +
+                           fallback_toml + ") differs from its key table's (" + k->fallback + ")");
+}
+
 std::string Config::get_string(std::string_view key) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  const auto& v = impl_->value(key);
   if (!v.is_string()) fail(key, "expected a string, got " + type_name(v));
   return v.as_string().str;
 }
 
 double Config::get_double(std::string_view key, Range r) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  r = range_of(key, r);
+  const auto& v = impl_->value(key);
   double x = 0;
   if (v.is_floating())
     x = v.as_floating();
@@ -201,8 +308,8 @@ double Config::get_double(std::string_view key, Range r) const {
 }
 
 std::int64_t Config::get_int(std::string_view key, Range r) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  r = range_of(key, r);
+  const auto& v = impl_->value(key);
   if (!v.is_integer()) fail(key, "expected an integer, got " + type_name(v));
   const auto x = v.as_integer();
   if (!in_range(static_cast<double>(x), r)) fail(key, range_text(r) + " (got " + std::to_string(x) + ")");
@@ -210,15 +317,14 @@ std::int64_t Config::get_int(std::string_view key, Range r) const {
 }
 
 bool Config::get_bool(std::string_view key) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  const auto& v = impl_->value(key);
   if (!v.is_boolean()) fail(key, "expected true or false, got " + type_name(v));
   return v.as_boolean();
 }
 
 std::vector<double> Config::get_doubles(std::string_view key, Range r) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  r = range_of(key, r);
+  const auto& v = impl_->value(key);
   if (!v.is_array()) fail(key, "expected an array of numbers, got " + type_name(v));
   std::vector<double> out;
   for (const auto& e : v.as_array()) {
@@ -238,8 +344,8 @@ std::vector<double> Config::get_doubles(std::string_view key, Range r) const {
 }
 
 std::vector<std::int64_t> Config::get_ints(std::string_view key, Range r) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  r = range_of(key, r);
+  const auto& v = impl_->value(key);
   if (!v.is_array()) fail(key, "expected an array of integers, got " + type_name(v));
   std::vector<std::int64_t> out;
   for (const auto& e : v.as_array()) {
@@ -252,8 +358,7 @@ std::vector<std::int64_t> Config::get_ints(std::string_view key, Range r) const 
 }
 
 std::vector<std::string> Config::get_strings(std::string_view key) const {
-  const auto& v = require(*this, impl_->root, key);
-  impl_->used.insert(std::string(key));
+  const auto& v = impl_->value(key);
   if (v.is_string()) return {v.as_string().str};
   if (!v.is_array()) fail(key, "expected an array of strings, got " + type_name(v));
   std::vector<std::string> out;
@@ -264,19 +369,48 @@ std::vector<std::string> Config::get_strings(std::string_view key) const {
   return out;
 }
 
+namespace {
+std::string toml_text(const toml::value& v) {
+  std::ostringstream s;
+  s << std::setprecision(17) << v;
+  return s.str();
+}
+}  // namespace
+
 std::string Config::get_string(std::string_view key, const std::string& fallback) const {
+  check_fallback(key, toml_text(toml::value(fallback)));
   return has(key) ? get_string(key) : fallback;
 }
 double Config::get_double(std::string_view key, double fallback, Range r) const {
+  check_fallback(key, toml_text(toml::value(fallback)));
   return has(key) ? get_double(key, r) : fallback;
 }
 std::int64_t Config::get_int(std::string_view key, std::int64_t fallback, Range r) const {
+  check_fallback(key, toml_text(toml::value(fallback)));
   return has(key) ? get_int(key, r) : fallback;
 }
-bool Config::get_bool(std::string_view key, bool fallback) const { return has(key) ? get_bool(key) : fallback; }
+bool Config::get_bool(std::string_view key, bool fallback) const {
+  check_fallback(key, fallback ? "true" : "false");
+  return has(key) ? get_bool(key) : fallback;
+}
 
-std::string Config::get_choice(std::string_view key, const std::vector<std::string>& choices,
+std::vector<double> Config::get_double_or_doubles(std::string_view key, Range r) const {
+  const auto& v = impl_->value(key);
+  if (v.is_array()) return get_doubles(key, r);
+  return {get_double(key, r)};
+}
+
+std::string Config::get_choice(std::string_view key, const std::vector<std::string>& choices_in,
                                const std::string& fallback) const {
+  std::vector<std::string> choices = choices_in;
+  if (const Key* k = declared(impl_->table, key)) {
+    if (choices.empty()) choices = k->choices;
+    if (!k->choices.empty() && choices != k->choices)
+      throw std::logic_error(impl_->table->tool() + ": the code's choices of '" + std::string(key) +
+                             "' differ from its key table's");
+    if (!fallback.empty()) check_fallback(key, toml_text(toml::value(fallback)));
+    if (!has(key) && !k->fallback.empty()) return get_string(key);  // the declared default
+  }
   if (!has(key)) {
     if (fallback.empty()) (void)get_string(key);  // throws "missing key"
     return fallback;

@@ -9,46 +9,37 @@
 
 namespace cg::density {
 
-const std::vector<KernelInfo>& registered_kernels() {
-  static const std::vector<KernelInfo> k = {
-      {"step", "radius", "uniform sphere, 1/V for r < R"},
-      {"cubic_sphere", "radius", "5(1-3s^2+2s^3)/V, s = |x|/R"},
-      {"quartic_sphere", "radius", "35/8 (1-s^2)^2/V"},
-      {"cubic_cylinder", "radius, length (Lz, default box lz)",
-       "10/3 (1-3s^2+2s^3)/V, s = sqrt(x^2+y^2)/R, |z| < Lz/2"},
-      {"quartic_cylinder", "radius, length", "3(1-s^2)^2/V"},
-      {"cubic_bar", "radius, lengths = [Ly, Lz] (default box)", "2(1-3s^2+2s^3)/V, s = |x|/R, |y|<Ly/2, |z|<Lz/2"},
-      {"quartic_bar", "radius, lengths", "15/8 (1-s^2)^2/V"},
-      {"cell", "half_widths = [hx, hy, hz] (default half the box)", "1/V on [-h, h) in each direction"},
-      {"gaussian", "radius (truncation), sigma (default radius/3)", "exp(-r^2/2 sigma^2)/Z on r < R, renormalized"},
-  };
+const Registry<KernelType>& registered_kernels() {
+  using T = KernelType;
+  static const Registry<KernelType> k(
+      "kernel",
+      {
+          {"step", "[radius] uniform sphere, 1/V for r < R", T::step},
+          {"cubic_sphere", "[radius] 5(1-3s^2+2s^3)/V, s = |x|/R", T::cubic_sphere},
+          {"quartic_sphere", "[radius] 35/8 (1-s^2)^2/V", T::quartic_sphere},
+          {"cubic_cylinder",
+           "[radius, length (Lz, default box lz)] 10/3 (1-3s^2+2s^3)/V, s = sqrt(x^2+y^2)/R, |z| < Lz/2",
+           T::cubic_cylinder},
+          {"quartic_cylinder", "[radius, length] 3(1-s^2)^2/V", T::quartic_cylinder},
+          {"cubic_bar", "[radius, lengths = [Ly, Lz] (default box)] 2(1-3s^2+2s^3)/V, s = |x|/R, |y|<Ly/2, |z|<Lz/2",
+           T::cubic_bar},
+          {"quartic_bar", "[radius, lengths] 15/8 (1-s^2)^2/V", T::quartic_bar},
+          {"cell", "[half_widths = [hx, hy, hz] (default half the box)] 1/V on [-h, h) in each direction", T::cell},
+          {"gaussian", "[radius (truncation), sigma (default radius/3)] exp(-r^2/2 sigma^2)/Z on r < R, renormalized",
+           T::gaussian},
+      });
   return k;
 }
 
-std::string list_kernels_text() {
-  std::ostringstream o;
-  for (const auto& k : registered_kernels()) o << k.name << "\t[" << k.keys << "]\t" << k.description << "\n";
-  return o.str();
-}
+std::string list_kernels_text() { return registered_kernels().list(); }
 
-KernelType kernel_type(const std::string& n) {
-  static const std::pair<const char*, KernelType> names[] = {{"step", KernelType::step},
-                                                             {"cubic_sphere", KernelType::cubic_sphere},
-                                                             {"quartic_sphere", KernelType::quartic_sphere},
-                                                             {"cubic_cylinder", KernelType::cubic_cylinder},
-                                                             {"quartic_cylinder", KernelType::quartic_cylinder},
-                                                             {"cubic_bar", KernelType::cubic_bar},
-                                                             {"quartic_bar", KernelType::quartic_bar},
-                                                             {"cell", KernelType::cell},
-                                                             {"gaussian", KernelType::gaussian}};
-  for (const auto& [s, t] : names)
-    if (n == s) return t;
-  std::string known;
-  for (const auto& k : registered_kernels()) known += (known.empty() ? "" : ", ") + k.name;
-  throw UsageError("unknown kernel '" + n + "' (known: " + known + ")");
-}
+KernelType kernel_type(const std::string& n) { return registered_kernels().at(n).make; }
 
-std::string kernel_name(KernelType t) { return registered_kernels()[static_cast<int>(t)].name; }
+std::string kernel_name(KernelType t) {
+  for (const auto& k : registered_kernels())
+    if (k.make == t) return k.name;
+  return "?";
+}
 
 namespace {
 void gauss_legendre(int n, std::vector<double>& x, std::vector<double>& w) {

@@ -16,6 +16,7 @@
 #include "cg/density/conformance.hpp"
 #include "cg/density/fields.hpp"
 #include "cg/density/kernel.hpp"
+#include "cg/density/keys.hpp"
 #include "cg/density/statistics.hpp"
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
@@ -26,40 +27,6 @@
 namespace cg::density {
 
 namespace fs = std::filesystem;
-
-std::string default_density_config() {
-  return R"(# cg-density defaults
-[kernel]
-type = "quartic_sphere"   # see --list-kernels
-# radius = 5.0            # [length] default 1.5 (V/N)^(1/d), capped to fit the box
-quadrature = 8            # Gauss–Legendre points of the bond function
-[grid]
-# shape = [nx, ny, nz]    # regular grid over the box (default: spacing ~ radius/2)
-# points = [x1, y1, z1, x2, y2, z2]   # or explicit points [length]
-normalize = "grid"        # grid | analytic
-[fields]
-stress = true             # Hardy stress (needs the trajectory's potential)
-kinetic = true            # velocity fields, kinetic stress, temperature (needs velocities)
-per_frame = false         # also store every frame's fields
-[frames]
-first = 0
-stride = 1
-# count = 100             # default: all from first
-[statistics]
-per_atom = true           # false: fields only (no /atoms statistics; cg-body cannot use the file)
-blocks = 5
-remove_drift = true
-kde_points = 0            # > 0: kernel density estimate of each P_k on a kde_points^3 local grid
-# kde_half_width = 0.5    # half width of the local grid around the mean position [length] (2nd pass)
-# kde_bandwidth = 0.25    # quartic-sphere radius (default 4 kde_half_width / kde_points)
-[conformance]
-# reference = "ref.h5"    # reference trajectory of the same atoms
-monotone_axis = "none"    # x | y | z: per-atom 1D monotone rearrangement along that axis
-quantiles = 19            # levels (j + 1/2)/quantiles at which the 1D maps are stored
-[run]
-threads = 0               # OpenMP threads per rank (0: OMP_NUM_THREADS)
-)";
-}
 
 namespace {
 
@@ -103,6 +70,7 @@ void write_fields(const h5::Group& g, const std::vector<double>& f, const std::v
 
 DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::path& output, io::Provenance prov,
                            MPI_Comm comm) {
+  cfg.ensure_bound(config_keys());
   const auto t0 = std::chrono::steady_clock::now();
   int rank = 0, size = 1, mpi_on = 0;
   MPI_Initialized(&mpi_on);

@@ -13,6 +13,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/core/units.hpp"
+#include "cg/dispersion/keys.hpp"
 #include "cg/dispersion/lattice.hpp"
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/pd_analytic.hpp"
@@ -339,18 +340,8 @@ std::vector<std::string> sources_for_files(const std::vector<std::string>& files
   return keys;
 }
 
-std::string sources_help() {
-  return "  lattice_dynamics  spec | trajectory, method = analytic | finite_displacement, supercell, displacement\n"
-         "  fluctuation       trajectory, estimator = modal | fix_phonon, first_frame, stride, frames, tolerance, "
-         "sites = mean | first_frame, blocks\n"
-         "  sed               trajectory, segments, padding, first_frame, stride, frames, tolerance, blocks\n"
-         "  body              file (body.h5), cell = auto | box, tolerance, class_tolerance\n"
-         "  closed_form       micromodulus = constant | pmb | gaussian, dimension (1 | 3), modulus | c, density, "
-         "horizon | length, units\n"
-         "  pd_lattice        model = linear | pmb, c, horizon, spacing, density, volume, dimension, units\n";
-}
-
 DispersionResult run_dispersion(const Config& c) {
+  c.ensure_bound(config_keys());
   const std::string units = c.has("units") ? c.get_choice("units", {"lj", "metal", "real", "si"}) : "";
   std::vector<Source> sources = parse_sources(c, units);
   // Units known from the configuration itself are checked before anything is computed.

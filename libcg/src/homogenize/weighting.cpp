@@ -9,17 +9,48 @@
 
 namespace cg::homogenize {
 
+namespace {
+// The 1D profiles g(a), a = |s| in [0, 1], each of unit integral over [-1, 1].
+double tophat(double) { return 0.5; }
+double cosine(double a) { return 0.5 * (1 + std::cos(std::numbers::pi * a)); }
+double cubic_spline(double a) {
+  const double t = 2 * a;
+  const double m = t < 1 ? 2.0 / 3 - t * t + 0.5 * t * t * t : (2 - t) * (2 - t) * (2 - t) / 6;
+  return 2 * m;
+}
+double gaussian(double a) {
+  const double w = 1.0 / 3;
+  const double Z = w * std::sqrt(2 * std::numbers::pi) * std::erf(1 / (w * std::sqrt(2.0)));
+  return std::exp(-a * a / (2 * w * w)) / Z;
+}
+}  // namespace
+
+const Registry<Weighting::Profile>& Weighting::registry() {
+  static const Registry<Profile> r(
+      "weighting function",
+      {
+          {"tophat", "g = 1/2: the average over the region", tophat},
+          {"cosine", "g = (1 + cos(pi s))/2", cosine},
+          {"cubic_spline", "g = 2 M4(2s), the cubic B-spline", cubic_spline},
+          {"gaussian", "g = exp(-s^2 / (2/9)) / Z, truncated at |s| = 1 and renormalized", gaussian},
+          {"table", "g tabulated on s in [0, 1] (weighting.s, weighting.phi), linear, mirrored", nullptr},
+      });
+  return r;
+}
+
 const std::vector<std::string>& Weighting::kinds() {
-  static const std::vector<std::string> k = {"tophat", "cosine", "cubic_spline", "gaussian", "table"};
+  static const std::vector<std::string> k = registry().names();
   return k;
 }
 
 Weighting::Weighting(const std::string& kind, std::array<double, 3> R, int dim, std::vector<double> ts,
                      std::vector<double> tg)
     : kind_(kind), R_(R), dim_(dim), ts_(std::move(ts)), tg_(std::move(tg)) {
-  if (std::find(kinds().begin(), kinds().end(), kind) == kinds().end())
-    throw UsageError("weighting.kind: unknown weighting function '" + kind +
-                     "' (known: tophat, cosine, cubic_spline, gaussian, table)");
+  try {
+    g_ = registry().at(kind).make;
+  } catch (const UsageError& e) {
+    throw UsageError(std::string("weighting.kind: ") + e.what());
+  }
   for (int d = 0; d < dim; ++d)
     if (!(R_[d] > 0) || !std::isfinite(R_[d])) throw UsageError("weighting.region: sizes must be positive");
   if (kind == "table") {
@@ -51,18 +82,7 @@ Weighting::Weighting(const std::string& kind, std::array<double, 3> R, int dim, 
 double Weighting::profile(double s) const {
   const double a = std::abs(s);
   if (a > 1) return 0;
-  if (kind_ == "tophat") return 0.5;
-  if (kind_ == "cosine") return 0.5 * (1 + std::cos(std::numbers::pi * a));
-  if (kind_ == "cubic_spline") {
-    const double t = 2 * a;
-    const double m = t < 1 ? 2.0 / 3 - t * t + 0.5 * t * t * t : (2 - t) * (2 - t) * (2 - t) / 6;
-    return 2 * m;
-  }
-  if (kind_ == "gaussian") {
-    const double w = 1.0 / 3;
-    const double Z = w * std::sqrt(2 * std::numbers::pi) * std::erf(1 / (w * std::sqrt(2.0)));
-    return std::exp(-a * a / (2 * w * w)) / Z;
-  }
+  if (g_ != nullptr) return g_(a);
   // table
   const auto it = std::upper_bound(ts_.begin(), ts_.end(), a);
   if (it == ts_.end()) return tg_.back();

@@ -11,6 +11,7 @@
 #include "cg/io/atomic_file.hpp"
 #include "cg/io/h5md.hpp"
 #include "cg/io/lammps_dump.hpp"
+#include "cg/md/keys.hpp"
 #include "cg/potential/potential.hpp"
 
 namespace cg::md {
@@ -65,8 +66,9 @@ std::string potential_of_file(const std::string& path) {
 }
 
 void apply_import_config(const Config& cfg, ImportOptions& opt) {
-  opt.units = cfg.get_choice("units", {"lj", "metal", "real", "si"}, opt.units);
-  opt.timestep = cfg.get_double("timestep", opt.timestep, Range::nonnegative());
+  cfg.ensure_bound(import_keys());
+  opt.units = cfg.get_choice("units", {}, opt.units);
+  opt.timestep = cfg.get_double("timestep", opt.timestep);
   if (cfg.has("data")) opt.data_file = cfg.get_string("data");
   if (cfg.has("masses")) {
     const auto m = cfg.get_doubles("masses");

@@ -7,6 +7,7 @@
 
 #include "cg/core/error.hpp"
 #include "cg/core/units.hpp"
+#include "cg/md/keys.hpp"
 #include "cg/md/lammps_session.hpp"
 
 namespace cg::md {
@@ -107,8 +108,9 @@ seed = 4928459
 }
 
 MdSpec parse_md_spec(const Config& c) {
+  c.ensure_bound(spec_keys());
   MdSpec s;
-  s.units = c.get_choice("units", {"lj", "metal", "real", "si"}, "lj");
+  s.units = c.get_choice("units");
   const UnitSystem& u = units(s.units);
 
   if (c.has("lammps.input")) {
@@ -195,26 +197,26 @@ MdSpec parse_md_spec(const Config& c) {
       c.fail("potential.style", "a chain takes harmonic, lj/cut or morse");
   }
 
-  s.temperature = c.get_double("run.temperature", 0.0, Range::nonnegative());
-  s.ensemble = c.get_choice("run.ensemble", {"nve", "nvt", "langevin", "npt"}, "nve");
+  s.temperature = c.get_double("run.temperature");
+  s.ensemble = c.get_choice("run.ensemble");
   s.timestep = c.get_double("run.timestep", u.default_dt, Range::positive());
   s.damping = c.get_double("run.damping", 100 * s.timestep, Range::positive());
-  s.pressure = c.get_double("run.pressure", 0.0);
+  s.pressure = c.get_double("run.pressure");
   s.pressure_damping = c.get_double("run.pressure_damping", 1000 * s.timestep, Range::positive());
   if (s.ensemble == "npt" && s.is_chain()) c.fail("run.ensemble", "npt is not available for a 1D chain");
   if ((s.ensemble == "nvt" || s.ensemble == "npt") && s.temperature <= 0)
     c.fail("run.temperature", "a thermostat needs a temperature > 0");
-  s.equilibration_steps = c.get_int("run.equilibration_steps", 0, Range::nonnegative());
-  s.production_steps = c.get_int("run.production_steps", 0, Range::nonnegative());
+  s.equilibration_steps = c.get_int("run.equilibration_steps");
+  s.production_steps = c.get_int("run.production_steps");
   s.sample_every =
       c.get_int("run.sample_every", std::max<std::int64_t>(1, s.production_steps / 10), Range::at_least(1));
   if (s.production_steps % s.sample_every != 0)
     c.fail("run.sample_every", "must divide run.production_steps (" + std::to_string(s.production_steps) + ")");
-  s.seed = c.get_int("run.seed", 12345, Range::between(1, 900000000));
-  s.forces = c.get_bool("run.forces", false);
+  s.seed = c.get_int("run.seed");
+  s.forces = c.get_bool("run.forces");
   const char* names[6] = {"xx", "yy", "zz", "xy", "xz", "yz"};
   for (int i = 0; i < 6; ++i) {
-    s.strain[i] = c.get_double(std::string("strain.") + names[i], 0.0, Range::between(-0.5, 0.5));
+    s.strain[i] = c.get_double(std::string("strain.") + names[i]);
   }
   if (s.is_chain() && (s.strain[1] || s.strain[2] || s.strain[3] || s.strain[4] || s.strain[5]))
     c.fail("strain", "a chain can only be strained along x (strain.xx)");

@@ -661,89 +661,91 @@ std::unique_ptr<Model> make_linear_tensor(Failure fail, const Body& body) {
   return std::make_unique<LinearTensor>(fail, body);
 }
 
-const std::vector<ModelInfo>& model_registry() {
-  static const std::vector<ModelInfo> reg = {
-      {"pmb", "prototype microelastic brittle bond-based (LAMMPS peri/pmb): c, horizon, s00, alpha",
-       [](const Config& c, const std::string& t, const Body& b) {
-         const double delta = read_horizon(c, t, b);
-         const double mm = c.get_double(t + ".c", Range::positive());
-         return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta));
-       }},
-      {"linear", "linearized PMB bond-based (small displacements): c, horizon",
-       [](const Config& c, const std::string& t, const Body& b) {
-         const double delta = read_horizon(c, t, b);
-         return make_linear_pmb(c.get_double(t + ".c", Range::positive()), delta);
-       }},
-      {"table",
-       "bond-based with tabulated force vs stretch (inline table or per-family tables of body.h5): horizon, stretch, "
-       "force",
-       [](const Config& c, const std::string& t, const Body& b) {
-         const double delta = read_horizon(c, t, b);
-         std::vector<std::vector<double>> s, f;
-         if (c.has(t + ".stretch")) {
-           s.push_back(c.get_doubles(t + ".stretch"));
-           f.push_back(c.get_doubles(t + ".force"));
-           if (s[0].size() != f[0].size()) c.fail(t + ".force", "needs as many values as stretch");
-           return make_table(std::move(s), std::move(f), delta, read_bond_failure(c, t));
-         }
-         const body::BondTables tab = b.has_bonds() ? body::bond_force_tables(b) : body::BondTables{};
-         if (tab.family.empty())
-           c.fail(t + ".stretch",
-                  "missing (and the body has no force tables: only T = 0 pair bodies whose bonds carry their family "
-                  "bond have them)");
-         for (std::size_t k = 0; k < tab.tables; ++k) {
-           const auto a = static_cast<std::ptrdiff_t>(k * tab.samples),
-                      z = static_cast<std::ptrdiff_t>((k + 1) * tab.samples);
-           s.emplace_back(tab.stretch.begin() + a, tab.stretch.begin() + z);
-           f.emplace_back(tab.force.begin() + a, tab.force.begin() + z);
-         }
-         auto m = std::make_unique<TableModel>(std::move(s), std::move(f), delta, read_bond_failure(c, t));
-         m->use_body_tables(tab.family);
-         return std::unique_ptr<Model>(std::move(m));
-       }},
-      {"linear_tensor",
-       "the body's linearized bonds (body.h5 micromodulus tensor C and reference force f0, "
-       "f = f0 + C eta), the default for a body with bonds: s00, alpha",
-       [](const Config& c, const std::string& t, const Body& b) {
-         return make_linear_tensor(read_bond_failure(c, t), b);
-       }},
-      {"statistical",
-       "the body's nonlinear family bonds (thermally averaged pair micropotentials Phi_b, W = sum P psi; "
-       "pair bodies at any T): quadrature (Gauss-Hermite points per direction, 5 as cg-body)",
-       [](const Config& c, const std::string& t, const Body& b) {
-         return make_statistical(b, static_cast<int>(c.get_int(t + ".quadrature", 5, Range::between(1, 40))));
-       }},
-      {"pmb_bond",
-       "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
-       "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
-       [](const Config& c, const std::string& t, const Body& b) {
-         double delta = 0;
-         for (std::size_t k = 0; k < b.nbonds(); ++k)
-           delta = std::max(delta, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
-         if (c.has(t + ".horizon")) delta = read_horizon(c, t, b);
-         return make_pmb_per_bond(delta, read_bond_failure(c, t), b);
-       }},
-      {"lps", "linear peridynamic solid, ordinary state-based (LAMMPS peri/lps): K, G, horizon, s00, alpha, influence",
-       [](const Config& c, const std::string& t, const Body& b) {
-         const double delta = read_horizon(c, t, b);
-         const double K = c.get_double(t + ".K", Range::positive());
-         const double G = c.get_double(t + ".G", Range::positive());
-         const std::string inf = c.get_choice(t + ".influence", {"inverse", "one"}, "inverse");
-         return make_lps(K, G, delta, read_failure(c, t, K, delta), inf == "inverse");
-       }},
-  };
+const Registry<ModelFactory>& model_registry() {
+  static const Registry<ModelFactory> reg(
+      "PD model",
+      {
+          {"pmb", "prototype microelastic brittle bond-based (LAMMPS peri/pmb): c, horizon, s00, alpha",
+           [](const Config& c, const std::string& t, const Body& b) {
+             const double delta = read_horizon(c, t, b);
+             const double mm = c.get_double(t + ".c", Range::positive());
+             return make_pmb(mm, delta, read_failure(c, t, mm * kPi * std::pow(delta, 4) / 18.0, delta));
+           }},
+          {"linear", "linearized PMB bond-based (small displacements): c, horizon",
+           [](const Config& c, const std::string& t, const Body& b) {
+             const double delta = read_horizon(c, t, b);
+             return make_linear_pmb(c.get_double(t + ".c", Range::positive()), delta);
+           }},
+          {"table",
+           "bond-based with tabulated force vs stretch (inline table or per-family tables of body.h5): horizon, "
+           "stretch, "
+           "force",
+           [](const Config& c, const std::string& t, const Body& b) {
+             const double delta = read_horizon(c, t, b);
+             std::vector<std::vector<double>> s, f;
+             if (c.has(t + ".stretch")) {
+               s.push_back(c.get_doubles(t + ".stretch"));
+               f.push_back(c.get_doubles(t + ".force"));
+               if (s[0].size() != f[0].size()) c.fail(t + ".force", "needs as many values as stretch");
+               return make_table(std::move(s), std::move(f), delta, read_bond_failure(c, t));
+             }
+             const body::BondTables tab = b.has_bonds() ? body::bond_force_tables(b) : body::BondTables{};
+             if (tab.family.empty())
+               c.fail(
+                   t + ".stretch",
+                   "missing (and the body has no force tables: only T = 0 pair bodies whose bonds carry their family "
+                   "bond have them)");
+             for (std::size_t k = 0; k < tab.tables; ++k) {
+               const auto a = static_cast<std::ptrdiff_t>(k * tab.samples),
+                          z = static_cast<std::ptrdiff_t>((k + 1) * tab.samples);
+               s.emplace_back(tab.stretch.begin() + a, tab.stretch.begin() + z);
+               f.emplace_back(tab.force.begin() + a, tab.force.begin() + z);
+             }
+             auto m = std::make_unique<TableModel>(std::move(s), std::move(f), delta, read_bond_failure(c, t));
+             m->use_body_tables(tab.family);
+             return std::unique_ptr<Model>(std::move(m));
+           }},
+          {"linear_tensor",
+           "the body's linearized bonds (body.h5 micromodulus tensor C and reference force f0, "
+           "f = f0 + C eta), the default for a body with bonds: s00, alpha",
+           [](const Config& c, const std::string& t, const Body& b) {
+             return make_linear_tensor(read_bond_failure(c, t), b);
+           }},
+          {"statistical",
+           "the body's nonlinear family bonds (thermally averaged pair micropotentials Phi_b, W = sum P psi; "
+           "pair bodies at any T): quadrature (Gauss-Hermite points per direction, 5 as cg-body)",
+           [](const Config& c, const std::string& t, const Body& b) {
+             return make_statistical(b, static_cast<int>(c.get_int(t + ".quadrature", 5, Range::between(1, 40))));
+           }},
+          {"pmb_bond",
+           "central projection of the body's bonds (PMB with c = xi.C xi/|xi| per bond; drops the "
+           "transverse stiffness and f0): horizon (default: longest bond), s00, alpha",
+           [](const Config& c, const std::string& t, const Body& b) {
+             double delta = 0;
+             for (std::size_t k = 0; k < b.nbonds(); ++k)
+               delta = std::max(delta, Eigen::Vector3d(b.zeta[3 * k], b.zeta[3 * k + 1], b.zeta[3 * k + 2]).norm());
+             if (c.has(t + ".horizon")) delta = read_horizon(c, t, b);
+             return make_pmb_per_bond(delta, read_bond_failure(c, t), b);
+           }},
+          {"lps",
+           "linear peridynamic solid, ordinary state-based (LAMMPS peri/lps): K, G, horizon, s00, alpha, influence",
+           [](const Config& c, const std::string& t, const Body& b) {
+             const double delta = read_horizon(c, t, b);
+             const double K = c.get_double(t + ".K", Range::positive());
+             const double G = c.get_double(t + ".G", Range::positive());
+             const std::string inf = c.get_choice(t + ".influence", {"inverse", "one"}, "inverse");
+             return make_lps(K, G, delta, read_failure(c, t, K, delta), inf == "inverse");
+           }},
+      });
   return reg;
 }
 
 std::unique_ptr<Model> make_model(const Config& cfg, const std::string& t, const Body& body) {
-  std::vector<std::string> names;
-  for (const auto& m : model_registry()) names.push_back(m.name);
+  const std::vector<std::string> names = model_registry().names();
   // A body with its own bonds runs them as they are (linear_tensor) unless a model is named.
   const std::string name =
       body.has_bonds() ? cfg.get_choice(t + ".name", names, "linear_tensor") : cfg.get_choice(t + ".name", names);
-  for (const auto& m : model_registry())
-    if (m.name == name) return m.make(cfg, t, body);
-  cfg.fail(t + ".name", "unknown model");
+  return model_registry().at(name).make(cfg, t, body);
 }
 
 }  // namespace cg::pd

@@ -101,6 +101,7 @@ void apply_wave(const Wave& w, Simulation& sim) {
 }  // namespace
 
 RunPlan plan_from_config(const Config& cfg) {
+  cfg.ensure_bound(config_keys());
   RunPlan plan;
   const std::string src = cfg.get_choice("body.source", {"lammps_data", "body_h5", "lattice"});
   // A body.h5 carries its units (the run's by default); the others are in `units` (default si).

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "cg/core/config.hpp"
+#include "cg/core/registry.hpp"
 
 namespace cg::density {
 
@@ -35,12 +36,10 @@ enum class KernelType {
   gaussian
 };
 
-struct KernelInfo {
-  std::string name;
-  std::string keys;
-  std::string description;
-};
-const std::vector<KernelInfo>& registered_kernels();
+// The kernels by name (cg/core/registry.hpp; --list-kernels), in KernelType order: each entry
+// makes its KernelType. A new kernel is an entry here plus its profile in Kernel's evaluations
+// (value, bond function, support: switches on the type, kept so the stamping loops stay inlined).
+const Registry<KernelType>& registered_kernels();
 std::string list_kernels_text();
 
 class Kernel {

@@ -24,8 +24,7 @@ namespace cg::density {
 
 constexpr int kSchemaVersion = 1;
 
-// The configuration keys with their defaults (TOML text, documented in docs/tools/cg-density.md).
-std::string default_density_config();
+// The configuration keys with their defaults: config_keys() (cg/density/keys.hpp).
 
 struct DensitySummary {
   std::size_t natoms = 0, frames = 0, points = 0;

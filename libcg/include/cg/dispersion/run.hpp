@@ -36,7 +36,4 @@ DispersionResult run_dispersion(const Config& cfg);
 // configuration already uses are kept out.
 std::vector<std::string> sources_for_files(const std::vector<std::string>& files, const Config& existing);
 
-// The kinds of source and the keys each takes (for --help and docs).
-std::string sources_help();
-
 }  // namespace cg::dispersion

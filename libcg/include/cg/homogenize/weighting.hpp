@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "cg/core/registry.hpp"
+
 namespace cg::homogenize {
 
 class Weighting {
@@ -25,11 +27,16 @@ class Weighting {
   const std::string& kind() const { return kind_; }
   const std::array<double, 3>& half_width() const { return R_; }
   int dimension() const { return dim_; }
+  // The profiles by name (cg/core/registry.hpp): g(a) for a = |s| in [0, 1]; "table" has none
+  // (its g comes from the table). Adding one is adding an entry in weighting.cpp.
+  using Profile = double (*)(double);
+  static const Registry<Profile>& registry();
   static const std::vector<std::string>& kinds();
   std::string describe() const;
 
  private:
   std::string kind_;
+  Profile g_ = nullptr;  // null: the table
   std::array<double, 3> R_;
   int dim_;
   std::vector<double> ts_, tg_;

@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "cg/core/config.hpp"
+#include "cg/core/registry.hpp"
 #include "cg/pd/bonds.hpp"
 #include "cg/pd/contact.hpp"
 #include "cg/pd/stress.hpp"
@@ -128,13 +129,10 @@ class Model {
   virtual std::string describe() const = 0;
 };
 
-struct ModelInfo {
-  std::string name;
-  std::string summary;
-  // Builds the model from the [model] table (keys under `table`).
-  std::function<std::unique_ptr<Model>(const Config&, const std::string& table, const Body&)> make;
-};
-const std::vector<ModelInfo>& model_registry();
+// The PD models (cg/core/registry.hpp): each builds its model from the [model] table (keys under
+// `table`) for a body. Adding a model is adding an entry in models.cpp (and its keys in keys.cpp).
+using ModelFactory = std::function<std::unique_ptr<Model>(const Config&, const std::string& table, const Body&)>;
+const Registry<ModelFactory>& model_registry();
 std::unique_ptr<Model> make_model(const Config& cfg, const std::string& table, const Body& body);
 
 // Direct constructors (tests, benchmarks).

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "cg/core/config.hpp"
+#include "cg/core/registry.hpp"
 
 namespace cg::potential {
 
@@ -63,14 +64,10 @@ class Potential {
   std::string toml_;
 };
 
-struct StyleInfo {
-  std::string style;
-  std::string keys;
-  std::string description;
-};
-
-// The registry of styles (for --list-potentials).
-const std::vector<StyleInfo>& registered_styles();
+// The registry of styles (cg/core/registry.hpp; --list-potentials): each builds its potential from
+// the keys below a prefix ("" or "potential."). Adding a style is adding an entry in potential.cpp.
+using PotentialFactory = std::unique_ptr<Potential> (*)(const Config& cfg, const std::string& prefix);
+const Registry<PotentialFactory>& potential_styles();
 std::string list_styles_text();
 
 // Build from a configuration; keys are read from `prefix` ("" or "potential.").

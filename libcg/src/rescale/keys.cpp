@@ -1,0 +1,25 @@
+#include "cg/rescale/keys.hpp"
+
+namespace cg::rescale {
+
+const KeyTable& config_keys() {
+  using K = KeyType;
+  static const KeyTable t(
+      "cg-rescale",
+      {
+          {"horizon", K::real, "", "twice the body's horizon", "L", Range::positive(), {}, "the new horizon delta'"},
+          {"fracture_energy",
+           K::real,
+           "0.0",
+           "0: no critical stretch",
+           "E/L^2",
+           Range::nonnegative(),
+           {},
+           "fracture energy G0 for the critical stretch s0"},
+          {"area", K::real, "1.0", "", "L^2", Range::positive(), {}, "cross-section of a 1D body"},
+          {"quadrature", K::integer, "5", "", "", Range::between(1, 40), {}, "quadrature points of the bond sums"},
+      });
+  return t;
+}
+
+}  // namespace cg::rescale
