@@ -168,34 +168,31 @@ Eigen::Matrix3d atom_cov(const AtomSet& a, std::size_t k) {
 void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body& b);
 }  // namespace
 
-Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
-  atoms.validate();
-  auto pot = potential::make_potential_from_toml(atoms.potential, atoms.source + ": potential");
-  const std::size_t N = atoms.natoms();
-  if (pot->ntypes() > 0)
-    for (std::size_t k = 0; k < N; ++k)
-      if (atoms.species[k] > pot->ntypes())
-        throw Error(atoms.source + ": atom " + std::to_string(k) + " has species " + std::to_string(atoms.species[k]) +
-                    " but the potential covers " + std::to_string(pot->ntypes()) + " types");
-  Body b;
-  b.units = atoms.units;
-  b.dimension = atoms.dimension;
-  b.box = atoms.box;
-  b.potential = atoms.potential;
-  b.embedded = pot->embedded();
-  b.temperature = atoms.temperature;
-  b.kind = "atomistic";
+namespace {
 
-  // Largest standard deviation of a relative position (sets the default thermal margin).
-  double smax2 = 0;
-  for (std::size_t k = 0; k < N; ++k) smax2 = std::max(smax2, atom_cov(atoms, k).eigenvalues().real().maxCoeff());
-  const double rel_sd = std::sqrt(2 * smax2);
+void check_species(const AtomSet& atoms, const potential::Potential& pot) {
+  if (pot.ntypes() <= 0) return;
+  for (std::size_t k = 0; k < atoms.natoms(); ++k)
+    if (atoms.species[k] > pot.ntypes())
+      throw Error(atoms.source + ": atom " + std::to_string(k) + " has species " + std::to_string(atoms.species[k]) +
+                  " but the potential covers " + std::to_string(pot.ntypes()) + " types");
+}
 
-  const bool chain = pot->topology() == potential::Topology::chain;
-  double horizon = opt.horizon;
+double nearest(const potential::NeighbourList& l) {
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t e = 0; e < l.size(); ++e)
+    d = std::min(d, Eigen::Vector3d(l.d[3 * e], l.d[3 * e + 1], l.d[3 * e + 2]).norm());
+  return d;
+}
+
+// The half list of node pairs within the horizon (a chain: its springs); sets the horizon when
+// it is 0 (chain: the longest spring; else cutoff (2 cutoff for EAM) + thermal margin x rel_sd).
+potential::NeighbourList bond_pairs(const AtomSet& atoms, const potential::Potential& pot, double rel_sd,
+                                    double thermal_margin, double& horizon) {
+  const bool chain = pot.topology() == potential::Topology::chain;
   if (horizon < 0 || !std::isfinite(horizon)) throw UsageError("horizon: must be positive and finite");
-  const double rc = pot->cutoff();
-  if (!chain && horizon == 0) horizon = (b.embedded ? 2 * rc : rc) + opt.thermal_margin * rel_sd;
+  const double rc = pot.cutoff();
+  if (!chain && horizon == 0) horizon = (pot.embedded() ? 2 * rc : rc) + thermal_margin * rel_sd;
   potential::NeighbourList nl;
   if (chain) {
     nl = potential::build_neighbours(atoms.box, atoms.mean, 0, potential::Topology::chain);
@@ -212,12 +209,6 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
     for (int d = atoms.dimension; d < 3; ++d) nb.periodic[d] = false;
     nl = potential::build_neighbours(nb, atoms.mean, horizon, potential::Topology::cutoff);
   }
-  auto nearest = [&](const potential::NeighbourList& l) {
-    double d = std::numeric_limits<double>::infinity();
-    for (std::size_t e = 0; e < l.size(); ++e)
-      d = std::min(d, Eigen::Vector3d(l.d[3 * e], l.d[3 * e + 1], l.d[3 * e + 2]).norm());
-    return d;
-  };
   if (nl.size() == 0) {
     // Report the node spacing (nearest-neighbour distance) the horizon must reach.
     const double probe = std::isfinite(rc) ? std::max(rc, 2 * horizon) : 2 * horizon;
@@ -226,17 +217,16 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
                      " is smaller than the node spacing (nearest-neighbour distance " +
                      (std::isfinite(dmin) ? std::to_string(dmin) : "> " + std::to_string(probe)) + "): no bonds");
   }
-  if (!chain && horizon < rc && !b.embedded)
+  if (!chain && horizon < rc && !pot.embedded())
     warn("cg-body: horizon " + std::to_string(horizon) + " is shorter than the potential cutoff " + std::to_string(rc) +
          ": the body drops part of the potential energy");
-  b.horizon = horizon;
+  return nl;
+}
 
-  b.x = atoms.mean;
-  b.mass = atoms.mass;
-  b.species = atoms.species;
-  b.volume.assign(N, node_measure(atoms.box, atoms.dimension) / static_cast<double>(N));
-
-  // Full family CSR from the half list: each pair appears at both ends.
+// The full family CSR from the half list: each pair appears at both ends, with the covariance of
+// its relative position.
+void build_family(const AtomSet& atoms, const potential::NeighbourList& nl, Body& b) {
+  const std::size_t N = atoms.natoms();
   std::vector<std::int64_t> count(N + 1, 0);
   for (std::size_t i = 0; i < N; ++i)
     for (std::size_t e = nl.offset[i]; e < nl.offset[i + 1]; ++e) {
@@ -257,23 +247,54 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
       b.family[static_cast<std::size_t>(fill[i]++)] = fi;
       b.family[static_cast<std::size_t>(fill[j]++)] = fj;
     }
+}
 
-  if (b.embedded) {
-    build_eam_bonds(atoms, *pot, b);
-  } else {
-    // Node-pair bonds carry the family bonds one to one.
-    b.offsets = b.family_offsets;
-    const std::size_t nnz = b.family.size();
-    b.partner.resize(nnz);
-    b.zeta.resize(3 * nnz);
-    b.family_of_bond.resize(nnz);
-    for (std::size_t e = 0; e < nnz; ++e) {
-      b.partner[e] = b.family[e].partner;
-      for (int c = 0; c < 3; ++c) b.zeta[3 * e + c] = b.family[e].xi[c];
-      b.family_of_bond[e] = static_cast<std::int64_t>(e);
-    }
-    linearize_carried_bonds(b, opt.quadrature);
+// Pair bodies: the node-pair bonds carry the family bonds one to one, linearized.
+void carry_family_bonds(Body& b, int quadrature) {
+  b.offsets = b.family_offsets;
+  const std::size_t nnz = b.family.size();
+  b.partner.resize(nnz);
+  b.zeta.resize(3 * nnz);
+  b.family_of_bond.resize(nnz);
+  for (std::size_t e = 0; e < nnz; ++e) {
+    b.partner[e] = b.family[e].partner;
+    for (int c = 0; c < 3; ++c) b.zeta[3 * e + c] = b.family[e].xi[c];
+    b.family_of_bond[e] = static_cast<std::int64_t>(e);
   }
+  linearize_carried_bonds(b, quadrature);
+}
+
+}  // namespace
+
+Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
+  atoms.validate();
+  auto pot = potential::make_potential_from_toml(atoms.potential, atoms.source + ": potential");
+  check_species(atoms, *pot);
+  const std::size_t N = atoms.natoms();
+  Body b;
+  b.units = atoms.units;
+  b.dimension = atoms.dimension;
+  b.box = atoms.box;
+  b.potential = atoms.potential;
+  b.embedded = pot->embedded();
+  b.temperature = atoms.temperature;
+  b.kind = "atomistic";
+  // Largest standard deviation of a relative position (sets the default thermal margin).
+  double smax2 = 0;
+  for (std::size_t k = 0; k < N; ++k) smax2 = std::max(smax2, atom_cov(atoms, k).eigenvalues().real().maxCoeff());
+  const double rel_sd = std::sqrt(2 * smax2);
+  double horizon = opt.horizon;
+  const potential::NeighbourList nl = bond_pairs(atoms, *pot, rel_sd, opt.thermal_margin, horizon);
+  b.horizon = horizon;
+  b.x = atoms.mean;
+  b.mass = atoms.mass;
+  b.species = atoms.species;
+  b.volume.assign(N, node_measure(atoms.box, atoms.dimension) / static_cast<double>(N));
+  build_family(atoms, nl, b);
+  if (b.embedded)
+    build_eam_bonds(atoms, *pot, b);
+  else
+    carry_family_bonds(b, opt.quadrature);
   std::ostringstream h;
   h << "cg-body: atomistic statistical body of " << N << " atoms, " << b.nbonds() << " bonds, horizon " << horizon
     << ", potential " << pot->style() << (rel_sd > 0 ? ", Gaussian thermal averaging" : ", exact positions (T = 0)");
@@ -410,17 +431,8 @@ struct Entry {
   Eigen::Vector3d d;  // x_j(image) - x_i
 };
 
-void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body& b) {
-  const std::size_t N = atoms.natoms();
-  for (std::size_t k = 0; k < 9 * N; ++k)
-    if (atoms.covariance[k] != 0)
-      throw UsageError(atoms.source +
-                       ": EAM bodies are built from exact positions only (T = 0 statistics); "
-                       "thermal averaging of the multibody embedding term is not implemented");
-  const double rc = pot.cutoff();
-  const auto half = potential::build_neighbours(atoms.box, atoms.mean, rc);
-  const auto ev = potential::evaluate(pot, half, atoms.species);
-  // Full lists within rc.
+// Full neighbour lists within the cutoff from the half list.
+std::vector<std::vector<Entry>> full_lists(const potential::NeighbourList& half, std::size_t N) {
   std::vector<std::vector<Entry>> nb(N);
   for (std::size_t i = 0; i < N; ++i)
     for (std::size_t e = half.offset[i]; e < half.offset[i + 1]; ++e) {
@@ -428,42 +440,59 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
       nb[i].push_back({half.j[e], d});
       nb[static_cast<std::size_t>(half.j[e])].push_back({static_cast<std::int32_t>(i), -d});
     }
-  // Bonds are the family entries (partners within the horizon, >= 2 rc by default).
-  const std::size_t nnz = b.family.size();
-  b.offsets = b.family_offsets;
-  b.partner.resize(nnz);
-  b.zeta.resize(3 * nnz);
-  b.family_of_bond.assign(nnz, -1);
-  b.f0.assign(3 * nnz, 0.0);
-  b.C.assign(9 * nnz, 0.0);
-  // Locate bond (i -> j with vector d): the bonds of i to partner j, nearest vector.
-  std::vector<std::unordered_map<std::int32_t, std::vector<std::size_t>>> index(N);
-  for (std::size_t i = 0; i < N; ++i)
-    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
-      b.partner[k] = b.family[k].partner;
-      for (int c = 0; c < 3; ++c) b.zeta[3 * k + c] = b.family[k].xi[c];
-      index[i][b.partner[k]].push_back(k);
-    }
-  const double tol = 1e-8 * rc;
-  auto find = [&](std::size_t i, std::int32_t j, const Eigen::Vector3d& d) -> std::size_t {
-    auto it = index[i].find(j);
-    if (it != index[i].end())
+  return nb;
+}
+
+// The bonds are the family entries (partners within the horizon, >= 2 rc by default); finds the
+// bond i -> j of vector d among them.
+class BondLocator {
+ public:
+  BondLocator(Body& b, double rc) : b_(b), rc_(rc), tol_(1e-8 * rc), index_(b.nodes()) {
+    const std::size_t nnz = b.family.size();
+    b.offsets = b.family_offsets;
+    b.partner.resize(nnz);
+    b.zeta.resize(3 * nnz);
+    b.family_of_bond.assign(nnz, -1);
+    b.f0.assign(3 * nnz, 0.0);
+    b.C.assign(9 * nnz, 0.0);
+    for (std::size_t i = 0; i < b.nodes(); ++i)
+      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
+        b.partner[k] = b.family[k].partner;
+        for (int c = 0; c < 3; ++c) b.zeta[3 * k + c] = b.family[k].xi[c];
+        index_[i][b.partner[k]].push_back(k);
+      }
+  }
+  std::size_t find(std::size_t i, std::int32_t j, const Eigen::Vector3d& d) const {
+    auto it = index_[i].find(j);
+    if (it != index_[i].end())
       for (const std::size_t k : it->second)
-        if ((b.family[k].xi - d).norm() < tol) return k;
-    throw UsageError("horizon: " + std::to_string(b.horizon) +
-                     " is shorter than the EAM force-constant range (2 x cutoff = " + std::to_string(2 * rc) + ")");
-  };
-  // Phi_IJ accumulated per bond (3x3, d^2E/dy_I dy_J), and g (dE/dr along the bond).
+        if ((b_.family[k].xi - d).norm() < tol_) return k;
+    throw UsageError("horizon: " + std::to_string(b_.horizon) +
+                     " is shorter than the EAM force-constant range (2 x cutoff = " + std::to_string(2 * rc_) + ")");
+  }
+
+ private:
+  const Body& b_;
+  double rc_, tol_;
+  std::vector<std::unordered_map<std::int32_t, std::vector<std::size_t>>> index_;
+};
+
+Eigen::Matrix3d hess_radial(const potential::Radial& f, const Eigen::Vector3d& d) {
+  const double r = d.norm();
+  const Eigen::Vector3d e = d / r;
+  return Eigen::Matrix3d(f.d2 * e * e.transpose() + (f.d1 / r) * (Eigen::Matrix3d::Identity() - e * e.transpose()));
+}
+
+// Phi_IJ per bond: the 3x3 blocks d^2E/dy_I dy_J of the EAM energy (pair, F' rho'' and F'' terms).
+std::vector<Eigen::Matrix3d> eam_force_constants(const AtomSet& atoms, const potential::Potential& pot,
+                                                 const std::vector<std::vector<Entry>>& nb,
+                                                 const potential::Evaluation& ev, const BondLocator& loc,
+                                                 std::size_t nnz) {
   std::vector<Eigen::Matrix3d> Phi(nnz, Eigen::Matrix3d::Zero());
   auto add = [&](std::size_t i, std::int32_t j, const Eigen::Vector3d& d, const Eigen::Matrix3d& m) {
-    Phi[find(i, j, d)] += m;
+    Phi[loc.find(i, j, d)] += m;
   };
-  auto hess_radial = [](const potential::Radial& f, const Eigen::Vector3d& d) {
-    const double r = d.norm();
-    const Eigen::Vector3d e = d / r;
-    return Eigen::Matrix3d(f.d2 * e * e.transpose() + (f.d1 / r) * (Eigen::Matrix3d::Identity() - e * e.transpose()));
-  };
-  for (std::size_t i = 0; i < N; ++i) {
+  for (std::size_t i = 0; i < atoms.natoms(); ++i) {
     const int ti = atoms.species[i];
     const double Fp = ev.fp[i];
     const double Fpp = pot.embedding(ti, ev.rho[i]).d2;
@@ -498,6 +527,22 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
       }
     }
   }
+  return Phi;
+}
+
+void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body& b) {
+  const std::size_t N = atoms.natoms();
+  for (std::size_t k = 0; k < 9 * N; ++k)
+    if (atoms.covariance[k] != 0)
+      throw UsageError(atoms.source +
+                       ": EAM bodies are built from exact positions only (T = 0 statistics); "
+                       "thermal averaging of the multibody embedding term is not implemented");
+  const double rc = pot.cutoff();
+  const auto half = potential::build_neighbours(atoms.box, atoms.mean, rc);
+  const auto ev = potential::evaluate(pot, half, atoms.species);
+  const BondLocator loc(b, rc);
+  const std::vector<Eigen::Matrix3d> Phi =
+      eam_force_constants(atoms, pot, full_lists(half, N), ev, loc, b.family.size());
   // Bond data per unit volume squared: C = -sym(Phi)/(V_I V_J); f0 from the central decomposition.
   for (std::size_t i = 0; i < N; ++i)
     for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
@@ -511,8 +556,8 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
       const Eigen::Vector3d d(half.d[3 * e], half.d[3 * e + 1], half.d[3 * e + 2]);
       const Eigen::Vector3d g = ev.dedr[e] * d / d.norm();
       const std::int32_t j = half.j[e];
-      const std::size_t kij = find(i, j, d);
-      const std::size_t kji = find(static_cast<std::size_t>(j), static_cast<std::int32_t>(i), -d);
+      const std::size_t kij = loc.find(i, j, d);
+      const std::size_t kji = loc.find(static_cast<std::size_t>(j), static_cast<std::int32_t>(i), -d);
       const double vv = b.volume[i] * b.volume[static_cast<std::size_t>(j)];
       for (int c = 0; c < 3; ++c) {
         b.f0[3 * kij + c] = g[c] / vv;
@@ -522,6 +567,7 @@ void build_eam_bonds(const AtomSet& atoms, const potential::Potential& pot, Body
   b.embedding.resize(N);
   for (std::size_t i = 0; i < N; ++i) b.embedding[i] = pot.embedding(atoms.species[i], ev.rho[i]).v;
 }
+
 }  // namespace
 
 }  // namespace cg::body

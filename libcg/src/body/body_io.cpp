@@ -110,32 +110,12 @@ BondTables bond_force_tables(const Body& b) {
   return out;
 }
 
-void write_body(const std::filesystem::path& path, const Body& b, const io::Provenance& prov) {
-  const UnitSystem& u = units(b.units);
-  const int d = b.dimension;
-  const std::string E = u.unit(Dim::energy);
-  h5::File f = h5::File::create(path);
-  const h5::Group& r = f.root();
-  r.set_attr("schema_version", static_cast<std::int64_t>(kBodySchemaVersion));
-  r.set_attr("format", std::string("cg-body"));
-  r.set_attr("kind", b.kind);
-  r.set_attr("units", b.units);
-  r.set_attr("dimension", static_cast<std::int64_t>(d));
-  r.set_attr("horizon", b.horizon);
-  r.set_attr("horizon_unit", u.unit(Dim::length));
-  r.set_attr("temperature", b.temperature);
-  r.set_attr("embedded", static_cast<std::int64_t>(b.embedded ? 1 : 0));
-  r.set_attr("node_spacing", b.node_spacing);
-  r.set_attr("grid_shape", std::vector<std::int64_t>{b.grid_shape[0], b.grid_shape[1], b.grid_shape[2]});
-  r.set_attr("grid_spacing", std::vector<double>{b.grid_spacing[0], b.grid_spacing[1], b.grid_spacing[2]});
-  r.set_attr("history", b.history.empty() ? std::vector<std::string>{""} : b.history);
-  r.write_string("potential", b.potential);
-  r.write_strings("history", b.history);
-  write_box(r.create("box"), b.box, u);
+namespace {
 
-  const std::size_t N = b.nodes(), nnz = b.nbonds(), nf = b.family.size();
+void write_nodes(const h5::Group& r, const Body& b, const UnitSystem& u) {
+  const int d = b.dimension;
+  const std::size_t N = b.nodes();
   const auto n = static_cast<hsize_t>(N);
-  const auto m = static_cast<hsize_t>(nnz);
   const h5::Group g = r.create("nodes");
   g.write("x", b.x, {n, 3}, u.unit(Dim::length));
   g.write("volume", b.volume, {n}, power(u, "", d));
@@ -148,14 +128,21 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
     g.set_attr("lattice_spacing", b.lattice_spacing);
   else if (b.node_spacing > 0)
     g.set_attr("lattice_spacing", b.node_spacing);
-  if (!b.embedding.empty()) g.write("embedding_energy", b.embedding, {n}, E);
+  if (!b.embedding.empty()) g.write("embedding_energy", b.embedding, {n}, u.unit(Dim::energy));
   if (!b.id.empty()) g.write("id", b.id, {n});
   if (!b.velocity.empty()) g.write("velocity", b.velocity, {n, 3}, u.unit(Dim::velocity));
   if (!b.no_fail.empty()) {
     std::vector<std::int32_t> flags(b.no_fail.begin(), b.no_fail.end());
     g.write("no_fail", flags, {n});
   }
+}
 
+void write_bonds(const h5::Group& r, const Body& b, const UnitSystem& u) {
+  const int d = b.dimension;
+  const std::string E = u.unit(Dim::energy);
+  const std::size_t nnz = b.nbonds();
+  const auto n = static_cast<hsize_t>(b.nodes());
+  const auto m = static_cast<hsize_t>(nnz);
   const h5::Group bo = r.create("bonds");
   bo.write("offsets", b.offsets, {n + 1});
   bo.write("partners", b.partner, {m});
@@ -180,7 +167,12 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
     tg.write("stretch", tab.stretch, {F, M});
     tg.write("force", tab.force, {F, M}, power(u, E, -(2 * d + 1)));
   }
+}
 
+void write_family(const h5::Group& r, const Body& b, const UnitSystem& u) {
+  const int d = b.dimension;
+  const std::size_t nf = b.family.size();
+  const auto n = static_cast<hsize_t>(b.nodes());
   const h5::Group fa = r.create("family");
   std::vector<double> xi(3 * nf), cov(6 * nf), w(nf), s(nf);
   std::vector<std::int32_t> sp(2 * nf), pa(nf);
@@ -202,6 +194,35 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   fa.write("scale", s, {q});
   fa.write("species", sp, {q, 2});
   fa.write("partner", pa, {q});
+}
+
+}  // namespace
+
+void write_body(const std::filesystem::path& path, const Body& b, const io::Provenance& prov) {
+  const UnitSystem& u = units(b.units);
+  const int d = b.dimension;
+  h5::File f = h5::File::create(path);
+  const h5::Group& r = f.root();
+  r.set_attr("schema_version", static_cast<std::int64_t>(kBodySchemaVersion));
+  r.set_attr("format", std::string("cg-body"));
+  r.set_attr("kind", b.kind);
+  r.set_attr("units", b.units);
+  r.set_attr("dimension", static_cast<std::int64_t>(d));
+  r.set_attr("horizon", b.horizon);
+  r.set_attr("horizon_unit", u.unit(Dim::length));
+  r.set_attr("temperature", b.temperature);
+  r.set_attr("embedded", static_cast<std::int64_t>(b.embedded ? 1 : 0));
+  r.set_attr("node_spacing", b.node_spacing);
+  r.set_attr("grid_shape", std::vector<std::int64_t>{b.grid_shape[0], b.grid_shape[1], b.grid_shape[2]});
+  r.set_attr("grid_spacing", std::vector<double>{b.grid_spacing[0], b.grid_spacing[1], b.grid_spacing[2]});
+  r.set_attr("history", b.history.empty() ? std::vector<std::string>{""} : b.history);
+  r.write_string("potential", b.potential);
+  r.write_strings("history", b.history);
+  write_box(r.create("box"), b.box, u);
+
+  write_nodes(r, b, u);
+  write_bonds(r, b, u);
+  write_family(r, b, u);
   io::write_provenance(r, prov);
   f.close();
 }

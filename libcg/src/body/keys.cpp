@@ -2,6 +2,7 @@
 
 namespace cg::body {
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& config_keys() {
   using K = KeyType;
   static const KeyTable t(

@@ -2,6 +2,7 @@
 
 namespace cg::density {
 
+// long-function: a declaration table, one entry per key (data, not logic).
 std::vector<Key> kernel_keys(const std::string& p, const std::string& radius_default) {
   using K = KeyType;
   const Range pos = Range::positive();
@@ -10,7 +11,7 @@ std::vector<Key> kernel_keys(const std::string& p, const std::string& radius_def
       {p + "radius",
        K::real,
        "",
-       "1.5 x the mean atomic spacing (V/N)^(1/d), capped to fit the box",
+       radius_default,
        "L",
        pos,
        {},
@@ -30,10 +31,11 @@ std::vector<Key> kernel_keys(const std::string& p, const std::string& radius_def
   };
 }
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& config_keys() {
   using K = KeyType;
-  const Range any = Range::any();
   static const KeyTable t("cg-density", [] {
+    const Range any = Range::any();
     std::vector<Key> k = kernel_keys("kernel.", "1.5 x the mean atomic spacing (V/N)^(1/d), capped to fit the box");
     const std::vector<Key> rest = {
         {"grid.shape",

@@ -2,6 +2,7 @@
 
 namespace cg::exporter {
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& config_keys() {
   using K = KeyType;
   const Range any = Range::any(), pos = Range::positive(), nonneg = Range::nonnegative();

@@ -4,6 +4,7 @@
 
 namespace cg::homogenize {
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& config_keys() {
   using K = KeyType;
   static const KeyTable t(

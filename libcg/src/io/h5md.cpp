@@ -202,6 +202,14 @@ struct H5mdReader::Impl {
   std::array<bool, 3> periodic{true, true, true};
   std::vector<std::int64_t> steps;
   std::vector<double> times;
+  std::vector<std::int64_t> version;
+
+  // The steps of opening a file, in order (the constructor): each validates what it reads.
+  void open_particles(const std::filesystem::path& p, const std::string& group_name);
+  std::size_t read_frame_layout();  // frames, steps, times; returns the atom count
+  void check_elements(std::size_t N);
+  void read_box_layout(std::size_t N);
+  void read_metadata(std::size_t N);
 };
 
 namespace {
@@ -224,105 +232,116 @@ Box box_from_edges(const h5::Group& P, const double* e, std::size_t n, bool matr
 }
 }  // namespace
 
-H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group) : impl_(std::make_unique<Impl>()) {
-  auto& m = *impl_;
-  m.path = path.string();
-  m.file = h5::File::open_read(path);
-  const h5::Group& root = m.file.root();
-  if (!root.exists("h5md") || !root.is_group("particles"))
-    bad(m.path, "not an H5MD file (no /h5md or /particles group)");
-  const auto version =
-      root.has_attr("version", "h5md") ? root.attr_ints("version", "h5md") : std::vector<std::int64_t>{1, 0};
+void H5mdReader::Impl::open_particles(const std::filesystem::path& p, const std::string& group_name) {
+  path = p.string();
+  file = h5::File::open_read(p);
+  const h5::Group& root = file.root();
+  if (!root.exists("h5md") || !root.is_group("particles")) bad(path, "not an H5MD file (no /h5md or /particles group)");
+  version = root.has_attr("version", "h5md") ? root.attr_ints("version", "h5md") : std::vector<std::int64_t>{1, 0};
   if (root.exists("h5md/creator") && root.has_attr("name", "h5md/creator"))
-    m.lammps = root.attr_string("name", "h5md/creator") == "lammps";
+    lammps = root.attr_string("name", "h5md/creator") == "lammps";
   const auto groups = root.open("particles").children();
-  if (groups.empty()) bad(m.path, "no particle group under /particles");
-  m.group =
-      group.empty() ? (std::find(groups.begin(), groups.end(), "all") != groups.end() ? "all" : groups[0]) : group;
-  if (!root.is_group("particles/" + m.group)) bad(m.path, "no particle group /particles/" + m.group);
-  m.particles = root.open("particles/" + m.group);
-  const h5::Group& P = m.particles;
-  if (!P.exists("position")) bad(P.where(), "no position data");
+  if (groups.empty()) bad(path, "no particle group under /particles");
+  group = group_name.empty() ? (std::find(groups.begin(), groups.end(), "all") != groups.end() ? "all" : groups[0])
+                             : group_name;
+  if (!root.is_group("particles/" + group)) bad(path, "no particle group /particles/" + group);
+  particles = root.open("particles/" + group);
+  if (!particles.exists("position")) bad(particles.where(), "no position data");
+}
 
-  // Frame count and atom count from position.
+std::size_t H5mdReader::Impl::read_frame_layout() {
+  const h5::Group& P = particles;
   std::size_t N = 0;
   if (P.is_group("position")) {
     const auto inf = P.info("position/value");
     if (inf.dims.size() != 3 || inf.dims[2] != 3) bad(P.where("position/value"), "expected shape [frames, atoms, 3]");
-    m.n = inf.dims[0];
+    n = inf.dims[0];
     N = inf.dims[1];
-    m.steps = P.read<std::int64_t>("position/step");
-    m.times = P.is_group("position") && P.exists("position/time") ? P.read<double>("position/time")
-                                                                  : std::vector<double>(m.n, 0.0);
-    if (m.steps.size() != m.n || m.times.size() != m.n)
+    steps = P.read<std::int64_t>("position/step");
+    times = P.exists("position/time") ? P.read<double>("position/time") : std::vector<double>(n, 0.0);
+    if (steps.size() != n || times.size() != n)
       bad(P.where("position"), "step/time length does not match the number of frames (truncated file?)");
   } else {
     const auto inf = P.info("position");
     if (inf.dims.size() != 2 || inf.dims[1] != 3) bad(P.where("position"), "expected shape [atoms, 3]");
-    m.fixed_position = true;
-    m.n = 1;
+    fixed_position = true;
+    n = 1;
     N = inf.dims[0];
-    m.steps = {0};
-    m.times = {0.0};
+    steps = {0};
+    times = {0.0};
   }
   if (N == 0) bad(P.where("position"), "zero atoms");
-  if (m.n == 0) bad(P.where("position"), "no frames");
+  if (n == 0) bad(P.where("position"), "no frames");
   // Frames are read one at a time later: the file must hold the bytes the shape claims.
-  P.check_stored(m.fixed_position ? "position" : "position/value");
-  auto check_frames = [&](const std::string& el) {
-    const auto inf = P.info(el + "/value");
-    if (inf.dims.empty() || inf.dims[0] != m.n)
-      bad(P.where(el),
-          "has " + std::to_string(inf.dims.empty() ? 0 : inf.dims[0]) + " frames, position has " + std::to_string(m.n));
-    if (inf.dims.size() >= 2 && inf.dims[1] != N && el != "box/edges" && el != "box/offset")
-      bad(P.where(el), "atom count changes between elements");
-    if ((el == "image" || el == "velocity") && (inf.dims.size() != 3 || inf.dims[2] != 3))
-      bad(P.where(el + "/value"), "expected shape [frames, atoms, 3]");
-  };
-  m.has_img = P.is_group("image");
-  m.has_v = P.is_group("velocity");
-  m.has_f = P.is_group("force");
-  if (m.has_img) check_frames("image");
-  if (m.has_v) check_frames("velocity");
-  if (m.has_f) check_frames("force");
+  P.check_stored(fixed_position ? "position" : "position/value");
+  return N;
+}
 
-  // Box.
+namespace {
+// A time-dependent element `el` must have one value per frame and (per-atom elements) N atoms.
+void check_frames(const h5::Group& P, const std::string& el, std::size_t frames, std::size_t N) {
+  const auto inf = P.info(el + "/value");
+  if (inf.dims.empty() || inf.dims[0] != frames)
+    bad(P.where(el), "has " + std::to_string(inf.dims.empty() ? 0 : inf.dims[0]) + " frames, position has " +
+                         std::to_string(frames));
+  if (inf.dims.size() >= 2 && inf.dims[1] != N && el != "box/edges" && el != "box/offset")
+    bad(P.where(el), "atom count changes between elements");
+  if ((el == "image" || el == "velocity") && (inf.dims.size() != 3 || inf.dims[2] != 3))
+    bad(P.where(el + "/value"), "expected shape [frames, atoms, 3]");
+}
+}  // namespace
+
+void H5mdReader::Impl::check_elements(std::size_t N) {
+  const h5::Group& P = particles;
+  has_img = P.is_group("image");
+  has_v = P.is_group("velocity");
+  has_f = P.is_group("force");
+  if (has_img) check_frames(P, "image", n, N);
+  if (has_v) check_frames(P, "velocity", n, N);
+  if (has_f) check_frames(P, "force", n, N);
+}
+
+void H5mdReader::Impl::read_box_layout(std::size_t N) {
+  const h5::Group& P = particles;
   if (!P.is_group("box")) bad(P.where(), "no box group");
   if (P.has_attr("boundary", "box")) {
     const auto b = P.attr_strings("boundary", "box");
-    for (std::size_t d = 0; d < 3 && d < b.size(); ++d) m.periodic[d] = b[d] == "periodic";
+    for (std::size_t d = 0; d < 3 && d < b.size(); ++d) periodic[d] = b[d] == "periodic";
   }
   if (P.is_group("box/offset")) {
-    check_frames("box/offset");
+    check_frames(P, "box/offset", n, N);
     const auto od = P.info("box/offset/value").dims;
     if (od.size() != 2 || od[1] != 3) bad(P.where("box/offset/value"), "expected shape [frames, 3]");
   }
   if (P.is_group("box/edges")) {
-    check_frames("box/edges");
-    m.edges_matrix = P.info("box/edges/value").dims.size() == 3;
+    check_frames(P, "box/edges", n, N);
+    edges_matrix = P.info("box/edges/value").dims.size() == 3;
   } else if (P.exists("box/edges")) {
-    m.edges_fixed = true;
-    m.edges_matrix = P.info("box/edges").dims.size() == 2;
+    edges_fixed = true;
+    edges_matrix = P.info("box/edges").dims.size() == 2;
   } else {
     bad(P.where("box"), "no box edges");
   }
+}
 
-  // Metadata.
-  TrajectoryMeta& t = m.meta;
+void H5mdReader::Impl::read_metadata(std::size_t N) {
+  const h5::Group& root = file.root();
+  const h5::Group& P = particles;
+  TrajectoryMeta& t = meta;
   if (root.is_group("parameters")) {
     const h5::Group par = root.open("parameters");
     if (par.has_attr("units")) t.units = par.attr_string("units");
     if (par.has_attr("timestep")) t.timestep = par.attr_double("timestep");
     if (par.has_attr("dimension")) {
       const auto dim = par.attr_int("dimension");
-      if (dim < 1 || dim > 3) bad(m.path, "/parameters@dimension must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
+      if (dim < 1 || dim > 3) bad(path, "/parameters@dimension must be 1, 2 or 3 (got " + std::to_string(dim) + ")");
       t.dimension = static_cast<int>(dim);
     }
     if (par.has_attr("lammps_version")) t.lammps_version = par.attr_string("lammps_version");
     if (par.exists("spec")) t.spec = par.read_string("spec");
     if (par.exists("potential")) t.potential = par.read_string("potential");
   }
-  if (!is_unit_style(t.units)) bad(m.path, "/parameters@units: unknown unit style '" + t.units + "'");
+  if (!is_unit_style(t.units)) bad(path, "/parameters@units: unknown unit style '" + t.units + "'");
   if (P.exists("id") && !P.is_group("id")) {
     t.id = P.read<std::int64_t>("id");
   } else if (P.is_group("id")) {
@@ -343,14 +362,24 @@ H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& gro
     t.mass = P.read<double>("mass");
   if (t.id.size() != N || t.species.size() != N || (!t.mass.empty() && t.mass.size() != N))
     bad(P.where(), "id/species/mass do not match the atom count " + std::to_string(N));
-  if (version.empty() || version[0] != 1) bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
+}
+
+H5mdReader::H5mdReader(const std::filesystem::path& path, const std::string& group) : impl_(std::make_unique<Impl>()) {
+  auto& m = *impl_;
+  m.open_particles(path, group);
+  const std::size_t N = m.read_frame_layout();
+  m.check_elements(N);
+  m.read_box_layout(N);
+  m.read_metadata(N);
+  if (m.version.empty() || m.version[0] != 1) bad(m.path, "unsupported H5MD version (this reader knows 1.0 and 1.1)");
+  const h5::Group& root = m.file.root();
   if (root.is_group("observables") && root.is_group("observables/temperature")) {
     const auto dims = root.info("observables/temperature/value").dims;
     m.has_thermo = !dims.empty() && dims[0] == m.n;
   }
-  check_meta(t, m.path);
-  if (m.has_img) P.check_stored("image/value");
-  if (m.has_v) P.check_stored("velocity/value");
+  check_meta(m.meta, m.path);
+  if (m.has_img) m.particles.check_stored("image/value");
+  if (m.has_v) m.particles.check_stored("velocity/value");
 }
 
 H5mdReader::~H5mdReader() = default;

@@ -2,6 +2,7 @@
 
 namespace cg::md {
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& spec_keys() {
   using K = KeyType;
   const Range any = Range::any(), pos = Range::positive(), nonneg = Range::nonnegative();
@@ -132,6 +133,7 @@ const KeyTable& spec_keys() {
   return t;
 }
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& import_keys() {
   using K = KeyType;
   static const KeyTable t(

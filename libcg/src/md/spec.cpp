@@ -107,96 +107,91 @@ seed = 4928459
   return s;
 }
 
-MdSpec parse_md_spec(const Config& c) {
-  c.ensure_bound(spec_keys());
-  MdSpec s;
-  s.units = c.get_choice("units");
-  const UnitSystem& u = units(s.units);
+namespace {
 
-  if (c.has("lammps.input")) {
-    s.input_file = c.get_string("lammps.input");
-    if (!fs::is_regular_file(s.input_file)) c.fail("lammps.input", "no such file '" + s.input_file + "'");
-    s.input_file = fs::absolute(s.input_file).string();
-  } else {
-    s.lattice = c.get_choice("lattice.style", {"sc", "bcc", "fcc", "diamond", "chain"});
-    const bool has_a = c.has("lattice.constant"), has_rho = c.has("lattice.density");
-    if (has_a == has_rho)
-      c.fail("lattice", "give exactly one of 'constant' (lattice constant) or 'density' (atoms per volume)");
-    if (has_a)
-      s.a = c.get_double("lattice.constant", Range::positive());
-    else
-      s.a = std::cbrt(s.basis_size() / c.get_double("lattice.density", Range::positive()));
-    if (s.is_chain() && has_rho) s.a = 1.0 / c.get_double("lattice.density", Range::positive());
-    const auto rep = c.get_ints("lattice.replicate", Range::at_least(0));
-    if (rep.size() != (s.is_chain() ? 1u : 3u))
-      c.fail("lattice.replicate", s.is_chain() ? "a chain takes one count: [N]" : "expected three counts [nx, ny, nz]");
-    double atoms = s.basis_size();
-    for (std::size_t i = 0; i < rep.size(); ++i) {
-      s.replicate[i] = rep[i];
-      atoms *= static_cast<double>(rep[i]);
-    }
-    if (atoms > 2147483647.0)  // LAMMPS' atom ids (tagint) are 32-bit in the OS build
-      c.fail("lattice.replicate",
-             "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
-    if (s.natoms() == 0) c.fail("lattice.replicate", "the system has zero atoms");
-    if (s.is_chain() && s.replicate[0] < 3) c.fail("lattice.replicate", "a periodic chain needs at least 3 atoms");
-    if (c.has("lattice.basis_types")) {
-      for (auto t : c.get_ints("lattice.basis_types", Range::at_least(1))) s.basis_types.push_back(static_cast<int>(t));
-      if (static_cast<int>(s.basis_types.size()) != s.basis_size())
-        c.fail("lattice.basis_types",
-               "the " + s.lattice + " lattice has " + std::to_string(s.basis_size()) + " basis atoms");
-    }
-    int ntypes = 1;
-    for (int t : s.basis_types) ntypes = std::max(ntypes, t);
-    s.masses = c.get_doubles("masses", Range::positive());
-    if (static_cast<int>(s.masses.size()) != ntypes)
-      c.fail("masses", "expected " + std::to_string(ntypes) + " mass(es), one per atom type, got " +
-                           std::to_string(s.masses.size()));
-
-    auto& p = s.potential;
-    p.style = c.get_choice("potential.style", {"lj/cut", "morse", "eam", "eam/alloy", "eam/fs", "harmonic"});
-    if (p.style == "lj/cut") {
-      p.epsilon = c.get_double("potential.epsilon", Range::positive());
-      p.sigma = c.get_double("potential.sigma", Range::positive());
-      p.cutoff = c.get_double("potential.cutoff", 2.5 * p.sigma, Range::positive());
-    } else if (p.style == "morse") {
-      p.d0 = c.get_double("potential.d0", Range::positive());
-      p.alpha = c.get_double("potential.alpha", Range::positive());
-      p.r0 = c.get_double("potential.r0", Range::positive());
-      p.cutoff = c.get_double("potential.cutoff", Range::positive());
-    } else if (p.style == "harmonic") {
-      if (!s.is_chain()) c.fail("potential.style", "'harmonic' springs need lattice.style = \"chain\"");
-      p.spring = c.get_double("potential.spring", Range::positive());
-      p.r0 = c.get_double("potential.r0", s.a, Range::positive());
-    } else {
-      if (s.units != "metal")
-        c.fail("potential.style", "EAM potential files are in metal units; set units = \"metal\"");
-      std::string f = c.get_string("potential.file");
-      if (!fs::is_regular_file(f)) {
-        const fs::path alt = fs::path(lammps_potentials_dir()) / f;
-        if (fs::path(f).is_relative() && fs::is_regular_file(alt))
-          f = alt.string();
-        else
-          c.fail("potential.file",
-                 "no such potential file '" + f + "' (also looked in " + lammps_potentials_dir() + ")");
-      }
-      p.file = fs::absolute(f).string();
-      if (p.style != "eam") {
-        p.elements = c.get_strings("potential.elements");
-        if (static_cast<int>(p.elements.size()) != ntypes)
-          c.fail("potential.elements", "expected one element per atom type (" + std::to_string(ntypes) + ")");
-        const auto in_file = setfl_elements(p.file);
-        if (in_file.empty())
-          c.fail("potential.file", "'" + p.file + "' is not a setfl file (no element list on line 4)");
-        for (const auto& e : p.elements)
-          if (std::find(in_file.begin(), in_file.end(), e) == in_file.end())
-            c.fail("potential.elements", "element '" + e + "' is not in " + p.file);
-      }
-    }
-    if (s.is_chain() && p.style != "harmonic" && p.style != "lj/cut" && p.style != "morse")
-      c.fail("potential.style", "a chain takes harmonic, lj/cut or morse");
+// [lattice] and masses: the crystal cg-md builds; returns the number of atom types.
+int parse_lattice(const Config& c, MdSpec& s) {
+  s.lattice = c.get_choice("lattice.style", {"sc", "bcc", "fcc", "diamond", "chain"});
+  const bool has_a = c.has("lattice.constant"), has_rho = c.has("lattice.density");
+  if (has_a == has_rho)
+    c.fail("lattice", "give exactly one of 'constant' (lattice constant) or 'density' (atoms per volume)");
+  if (has_a)
+    s.a = c.get_double("lattice.constant", Range::positive());
+  else
+    s.a = std::cbrt(s.basis_size() / c.get_double("lattice.density", Range::positive()));
+  if (s.is_chain() && has_rho) s.a = 1.0 / c.get_double("lattice.density", Range::positive());
+  const auto rep = c.get_ints("lattice.replicate", Range::at_least(0));
+  if (rep.size() != (s.is_chain() ? 1u : 3u))
+    c.fail("lattice.replicate", s.is_chain() ? "a chain takes one count: [N]" : "expected three counts [nx, ny, nz]");
+  double atoms = s.basis_size();
+  for (std::size_t i = 0; i < rep.size(); ++i) {
+    s.replicate[i] = rep[i];
+    atoms *= static_cast<double>(rep[i]);
   }
+  if (atoms > 2147483647.0)  // LAMMPS' atom ids (tagint) are 32-bit in the OS build
+    c.fail("lattice.replicate", "the system would have " + format_value(atoms) + " atoms, more than LAMMPS' 2^31 - 1");
+  if (s.natoms() == 0) c.fail("lattice.replicate", "the system has zero atoms");
+  if (s.is_chain() && s.replicate[0] < 3) c.fail("lattice.replicate", "a periodic chain needs at least 3 atoms");
+  if (c.has("lattice.basis_types")) {
+    for (auto t : c.get_ints("lattice.basis_types", Range::at_least(1))) s.basis_types.push_back(static_cast<int>(t));
+    if (static_cast<int>(s.basis_types.size()) != s.basis_size())
+      c.fail("lattice.basis_types",
+             "the " + s.lattice + " lattice has " + std::to_string(s.basis_size()) + " basis atoms");
+  }
+  int ntypes = 1;
+  for (int t : s.basis_types) ntypes = std::max(ntypes, t);
+  s.masses = c.get_doubles("masses", Range::positive());
+  if (static_cast<int>(s.masses.size()) != ntypes)
+    c.fail("masses", "expected " + std::to_string(ntypes) + " mass(es), one per atom type, got " +
+                         std::to_string(s.masses.size()));
+  return ntypes;
+}
 
+// [potential] of a built crystal with `ntypes` atom types.
+void parse_potential(const Config& c, MdSpec& s, int ntypes) {
+  auto& p = s.potential;
+  p.style = c.get_choice("potential.style", {"lj/cut", "morse", "eam", "eam/alloy", "eam/fs", "harmonic"});
+  if (p.style == "lj/cut") {
+    p.epsilon = c.get_double("potential.epsilon", Range::positive());
+    p.sigma = c.get_double("potential.sigma", Range::positive());
+    p.cutoff = c.get_double("potential.cutoff", 2.5 * p.sigma, Range::positive());
+  } else if (p.style == "morse") {
+    p.d0 = c.get_double("potential.d0", Range::positive());
+    p.alpha = c.get_double("potential.alpha", Range::positive());
+    p.r0 = c.get_double("potential.r0", Range::positive());
+    p.cutoff = c.get_double("potential.cutoff", Range::positive());
+  } else if (p.style == "harmonic") {
+    if (!s.is_chain()) c.fail("potential.style", "'harmonic' springs need lattice.style = \"chain\"");
+    p.spring = c.get_double("potential.spring", Range::positive());
+    p.r0 = c.get_double("potential.r0", s.a, Range::positive());
+  } else {
+    if (s.units != "metal") c.fail("potential.style", "EAM potential files are in metal units; set units = \"metal\"");
+    std::string f = c.get_string("potential.file");
+    if (!fs::is_regular_file(f)) {
+      const fs::path alt = fs::path(lammps_potentials_dir()) / f;
+      if (fs::path(f).is_relative() && fs::is_regular_file(alt))
+        f = alt.string();
+      else
+        c.fail("potential.file", "no such potential file '" + f + "' (also looked in " + lammps_potentials_dir() + ")");
+    }
+    p.file = fs::absolute(f).string();
+    if (p.style != "eam") {
+      p.elements = c.get_strings("potential.elements");
+      if (static_cast<int>(p.elements.size()) != ntypes)
+        c.fail("potential.elements", "expected one element per atom type (" + std::to_string(ntypes) + ")");
+      const auto in_file = setfl_elements(p.file);
+      if (in_file.empty()) c.fail("potential.file", "'" + p.file + "' is not a setfl file (no element list on line 4)");
+      for (const auto& e : p.elements)
+        if (std::find(in_file.begin(), in_file.end(), e) == in_file.end())
+          c.fail("potential.elements", "element '" + e + "' is not in " + p.file);
+    }
+  }
+  if (s.is_chain() && p.style != "harmonic" && p.style != "lj/cut" && p.style != "morse")
+    c.fail("potential.style", "a chain takes harmonic, lj/cut or morse");
+}
+
+// [run] and [strain].
+void parse_run(const Config& c, MdSpec& s, const UnitSystem& u) {
   s.temperature = c.get_double("run.temperature");
   s.ensemble = c.get_choice("run.ensemble");
   s.timestep = c.get_double("run.timestep", u.default_dt, Range::positive());
@@ -220,6 +215,23 @@ MdSpec parse_md_spec(const Config& c) {
   }
   if (s.is_chain() && (s.strain[1] || s.strain[2] || s.strain[3] || s.strain[4] || s.strain[5]))
     c.fail("strain", "a chain can only be strained along x (strain.xx)");
+}
+
+}  // namespace
+
+MdSpec parse_md_spec(const Config& c) {
+  c.ensure_bound(spec_keys());
+  MdSpec s;
+  s.units = c.get_choice("units");
+  const UnitSystem& u = units(s.units);
+  if (c.has("lammps.input")) {
+    s.input_file = c.get_string("lammps.input");
+    if (!fs::is_regular_file(s.input_file)) c.fail("lammps.input", "no such file '" + s.input_file + "'");
+    s.input_file = fs::absolute(s.input_file).string();
+  } else {
+    parse_potential(c, s, parse_lattice(c, s));
+  }
+  parse_run(c, s, u);
   if (c.has("lammps.commands")) s.extra_commands = c.get_strings("lammps.commands");
   c.reject_unknown();
   s.text = c.dump();

@@ -43,6 +43,144 @@ struct Tokens {
 };
 }  // namespace
 
+namespace {
+
+// A LAMMPS data file of atom_style peri, line by line: the header (atom count, box bounds), then
+// the Atoms (id type volume density x y z), Velocities (id vx vy vz) and Masses sections.
+class PeriDataParser {
+ public:
+  PeriDataParser(std::string file, Body& b) : file_(std::move(file)), b_(b) {}
+  void line(const std::string& raw, long lineno) {
+    lineno_ = lineno;
+    const std::string t = trim_comment(raw);
+    if (t.empty()) return;
+    if (std::isalpha(static_cast<unsigned char>(t[0])))
+      section_line(raw, t);
+    else if (section_.empty())
+      header_line(t);
+    else if (section_ == "Atoms")
+      atom_line(t);
+    else if (section_ == "Velocities")
+      velocity_line(t);
+  }
+  void finish();
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw Error(file_ + ":" + std::to_string(lineno_) + ": " + what);
+  }
+  void section_line(const std::string& raw, const std::string& t);
+  void header_line(const std::string& t);
+  void atom_line(const std::string& t);
+  void velocity_line(const std::string& t);
+
+  std::string file_;
+  Body& b_;
+  long lineno_ = 1;
+  std::int64_t natoms_ = -1;
+  std::string section_;
+  std::vector<double> vel_;  // matched to the atoms by id in finish()
+  std::vector<std::int64_t> vel_id_;
+};
+
+void PeriDataParser::section_line(const std::string& raw, const std::string& t) {
+  section_ = t.substr(0, t.find_first_of(" \t"));
+  if (section_ != "Atoms" && section_ != "Velocities" && section_ != "Masses")
+    fail("unsupported section '" + section_ + "' (atom_style peri data files have Atoms and Velocities)");
+  if (section_ != "Atoms") return;
+  const auto h = raw.find('#');
+  if (h != std::string::npos && trim_comment(raw.substr(h + 1) + "").empty()) {
+    std::string style = raw.substr(h + 1);
+    style.erase(0, style.find_first_not_of(" \t"));
+    style = style.substr(0, style.find_first_of(" \t\r"));
+    if (!style.empty() && style != "peri") fail("Atoms section is atom_style '" + style + "', expected 'peri'");
+  }
+}
+
+void PeriDataParser::header_line(const std::string& t) {
+  std::istringstream ss(t);
+  if (t.find("atom types") != std::string::npos) return;
+  if (t.find("atoms") != std::string::npos) {
+    Tokens tk(t);
+    std::string rest;
+    if (!tk.next(natoms_) || !(ss >> rest >> rest) || rest != "atoms" || natoms_ <= 0)
+      fail("bad atom count (expected 'N atoms' with an integer N >= 1)");
+    return;
+  }
+  double a = 0, z = 0;
+  std::string k1, k2;
+  ss >> a >> z >> k1 >> k2;
+  const int d = k1 == "xlo" ? 0 : k1 == "ylo" ? 1 : k1 == "zlo" ? 2 : -1;
+  if (d >= 0 && ss) {
+    Tokens tk(t);  // istream reads "nan" as a failure, from_chars as the value: name it
+    if (!tk.next(a) || !tk.next(z) || !std::isfinite(a) || !std::isfinite(z) || !(z > a))
+      fail(k1 + " " + k2 + ": bounds must be finite with hi > lo");
+    b_.box.lo[static_cast<std::size_t>(d)] = a;
+    b_.box.len[static_cast<std::size_t>(d)] = z - a;
+  } else if (t.find("xlo") != std::string::npos || t.find("ylo") != std::string::npos ||
+             t.find("zlo") != std::string::npos) {
+    fail("bad box bounds line '" + t.substr(0, 80) + "' (expected 'lo hi xlo xhi' with finite numbers)");
+  }
+}
+
+void PeriDataParser::atom_line(const std::string& t) {
+  std::int64_t id = 0;
+  int type = 0;
+  double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
+  Tokens tk(t);
+  if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
+    fail("expected 'id type volume density x y z' (atom_style peri)");
+  const std::string atom = "atom " + std::to_string(id);
+  if (id < 1) fail(atom + ": ids must be >= 1");
+  if (type < 1) fail(atom + ": type " + std::to_string(type) + " must be >= 1");
+  if (!(vol > 0) || !std::isfinite(vol))
+    fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
+  if (!(rho > 0) || !std::isfinite(rho))
+    fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
+  for (const double c : {x, y, zz})
+    if (!std::isfinite(c)) fail(atom + ": position is not finite (" + format_value(c) + ")");
+  if (static_cast<std::int64_t>(b_.id.size()) >= natoms_ && natoms_ > 0)
+    fail("more atoms than the header's " + std::to_string(natoms_));
+  b_.id.push_back(id);
+  b_.species.push_back(type);
+  b_.volume.push_back(vol);
+  b_.mass.push_back(rho * vol);
+  b_.x.insert(b_.x.end(), {x, y, zz});
+}
+
+void PeriDataParser::velocity_line(const std::string& t) {
+  std::int64_t id = 0;
+  double vx = 0, vy = 0, vz = 0;
+  Tokens tk(t);
+  if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
+  for (const double c : {vx, vy, vz})
+    if (!std::isfinite(c)) fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
+  vel_id_.push_back(id);
+  vel_.insert(vel_.end(), {vx, vy, vz});
+}
+
+void PeriDataParser::finish() {
+  if (natoms_ < 0) throw Error(file_ + ": no 'atoms' count in the header");
+  if (static_cast<std::int64_t>(b_.id.size()) != natoms_)
+    throw Error(file_ + ": header says " + std::to_string(natoms_) + " atoms, Atoms section has " +
+                std::to_string(b_.id.size()));
+  b_.velocity.assign(3 * b_.id.size(), 0.0);
+  b_.no_fail.assign(b_.id.size(), 0);
+  if (vel_id_.empty()) return;
+  std::vector<std::size_t> order(b_.id.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b_.id[p] < b_.id[q]; });
+  for (std::size_t k = 0; k < vel_id_.size(); ++k) {
+    auto it = std::lower_bound(order.begin(), order.end(), vel_id_[k],
+                               [&](std::size_t p, std::int64_t v) { return b_.id[p] < v; });
+    if (it == order.end() || b_.id[*it] != vel_id_[k])
+      throw Error(file_ + ": Velocities: unknown atom id " + std::to_string(vel_id_[k]));
+    for (int d = 0; d < 3; ++d) b_.velocity[3 * *it + d] = vel_[3 * k + d];
+  }
+}
+
+}  // namespace
+
 Body read_lammps_peri_data(const std::filesystem::path& path, const std::string& unit_style) {
   std::ifstream in(path);
   if (!in) throw Error(path.string() + ": cannot open the LAMMPS data file");
@@ -51,218 +189,123 @@ Body read_lammps_peri_data(const std::filesystem::path& path, const std::string&
   b.source = "lammps-data:" + path.string();
   b.kind = "lammps_peri";
   b.box.periodic = {false, false, false};
+  PeriDataParser parser(path.string(), b);
   std::string line;
   long lineno = 1;
   std::getline(in, line);  // title line
-  std::int64_t natoms = -1;
-  const std::string file = path.string();
-  auto fail = [&](const std::string& what) -> void { throw Error(file + ":" + std::to_string(lineno) + ": " + what); };
-  std::string section;
-  std::vector<double> vel;  // by id lookup later
-  std::vector<std::int64_t> vel_id;
-  while (std::getline(in, line)) {
-    ++lineno;
-    const std::string t = trim_comment(line);
-    if (t.empty()) continue;
-    if (std::isalpha(static_cast<unsigned char>(t[0]))) {
-      section = t.substr(0, t.find_first_of(" \t"));
-      if (section != "Atoms" && section != "Velocities" && section != "Masses")
-        fail("unsupported section '" + section + "' (atom_style peri data files have Atoms and Velocities)");
-      if (section == "Atoms") {
-        const auto h = line.find('#');
-        if (h != std::string::npos && trim_comment(line.substr(h + 1) + "").empty()) {
-          std::string style = line.substr(h + 1);
-          style.erase(0, style.find_first_not_of(" \t"));
-          style = style.substr(0, style.find_first_of(" \t\r"));
-          if (!style.empty() && style != "peri") fail("Atoms section is atom_style '" + style + "', expected 'peri'");
-        }
-      }
-      continue;
-    }
-    if (section.empty()) {
-      // header
-      std::istringstream ss(t);
-      if (t.find("atom types") != std::string::npos) continue;
-      if (t.find("atoms") != std::string::npos) {
-        Tokens tk(t);
-        std::string rest;
-        if (!tk.next(natoms) || !(ss >> rest >> rest) || rest != "atoms" || natoms <= 0)
-          fail("bad atom count (expected 'N atoms' with an integer N >= 1)");
-        continue;
-      }
-      double a = 0, z = 0;
-      std::string k1, k2;
-      ss >> a >> z >> k1 >> k2;
-      const int d = k1 == "xlo" ? 0 : k1 == "ylo" ? 1 : k1 == "zlo" ? 2 : -1;
-      if (d >= 0 && ss) {
-        Tokens tk(t);  // istream reads "nan" as a failure, from_chars as the value: name it
-        if (!tk.next(a) || !tk.next(z) || !std::isfinite(a) || !std::isfinite(z) || !(z > a))
-          fail(k1 + " " + k2 + ": bounds must be finite with hi > lo");
-        b.box.lo[static_cast<std::size_t>(d)] = a;
-        b.box.len[static_cast<std::size_t>(d)] = z - a;
-      } else if (t.find("xlo") != std::string::npos || t.find("ylo") != std::string::npos ||
-                 t.find("zlo") != std::string::npos) {
-        fail("bad box bounds line '" + t.substr(0, 80) + "' (expected 'lo hi xlo xhi' with finite numbers)");
-      }
-      continue;
-    }
-    if (section == "Masses") continue;
-    if (section == "Atoms") {
-      std::int64_t id = 0;
-      int type = 0;
-      double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
-      Tokens tk(t);
-      if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
-        fail("expected 'id type volume density x y z' (atom_style peri)");
-      const std::string atom = "atom " + std::to_string(id);
-      if (id < 1) fail(atom + ": ids must be >= 1");
-      if (type < 1) fail(atom + ": type " + std::to_string(type) + " must be >= 1");
-      if (!(vol > 0) || !std::isfinite(vol))
-        fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
-      if (!(rho > 0) || !std::isfinite(rho))
-        fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
-      for (const double c : {x, y, zz})
-        if (!std::isfinite(c)) fail(atom + ": position is not finite (" + format_value(c) + ")");
-      if (static_cast<std::int64_t>(b.id.size()) >= natoms && natoms > 0)
-        fail("more atoms than the header's " + std::to_string(natoms));
-      b.id.push_back(id);
-      b.species.push_back(type);
-      b.volume.push_back(vol);
-      b.mass.push_back(rho * vol);
-      b.x.insert(b.x.end(), {x, y, zz});
-    } else if (section == "Velocities") {
-      std::int64_t id = 0;
-      double vx = 0, vy = 0, vz = 0;
-      Tokens tk(t);
-      if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
-      for (const double c : {vx, vy, vz})
-        if (!std::isfinite(c))
-          fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
-      vel_id.push_back(id);
-      vel.insert(vel.end(), {vx, vy, vz});
-    }
-  }
-  if (natoms < 0) throw Error(file + ": no 'atoms' count in the header");
-  if (static_cast<std::int64_t>(b.id.size()) != natoms)
-    throw Error(file + ": header says " + std::to_string(natoms) + " atoms, Atoms section has " +
-                std::to_string(b.id.size()));
-  b.velocity.assign(3 * b.id.size(), 0.0);
-  b.no_fail.assign(b.id.size(), 0);
-  if (!vel_id.empty()) {
-    std::vector<std::size_t> order(b.id.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
-    for (std::size_t k = 0; k < vel_id.size(); ++k) {
-      auto it = std::lower_bound(order.begin(), order.end(), vel_id[k],
-                                 [&](std::size_t p, std::int64_t v) { return b.id[p] < v; });
-      if (it == order.end() || b.id[*it] != vel_id[k])
-        throw Error(file + ": Velocities: unknown atom id " + std::to_string(vel_id[k]));
-      for (int d = 0; d < 3; ++d) b.velocity[3 * *it + d] = vel[3 * k + d];
-    }
-  }
+  while (std::getline(in, line)) parser.line(line, ++lineno);
+  parser.finish();
   return b;
 }
 
-Body lattice_body(const Config& cfg, const std::string& t, const std::string& unit_style) {
-  Body b;
-  b.units = unit_style;
-  const double a = cfg.get_double(t + ".spacing", Range::positive());
-  const std::string region = cfg.get_choice(t + ".region", {"block", "cylinder", "sphere"});
-  const double rho = cfg.get_double(t + ".density", Range::positive());
-  const double vol = cfg.get_double(t + ".volume", a * a * a, Range::positive());
-  std::vector<double> origin = cfg.has(t + ".origin") ? cfg.get_doubles(t + ".origin") : std::vector<double>{0, 0, 0};
-  if (origin.size() != 3) cfg.fail(t + ".origin", "expected 3 numbers");
-  std::vector<double> vel = cfg.has(t + ".velocity") ? cfg.get_doubles(t + ".velocity") : std::vector<double>{0, 0, 0};
-  if (vel.size() != 3) cfg.fail(t + ".velocity", "expected 3 numbers");
-  b.lattice_spacing = a;
-  b.source = "lattice:" + region;
-  b.kind = "lattice";
+namespace {
+
+// The region a lattice body fills: its bounding box [lo, hi] (periodic along `per`) and the test.
+struct LatticeRegion {
+  std::string shape;  // block | cylinder | sphere
   std::array<double, 3> lo{}, hi{};
   std::array<bool, 3> per{false, false, false};
-  // Region test and bounding box.
-  std::vector<double> c3;
+  std::vector<double> c3;  // sphere centre
   double radius = 0, alo = 0, ahi = 0;
   int axis = 0;
-  std::array<double, 2> c2{};
-  if (region == "block") {
-    const auto l = cfg.get_doubles(t + ".lo"), h = cfg.get_doubles(t + ".hi");
-    if (l.size() != 3) cfg.fail(t + ".lo", "expected 3 numbers");
-    if (h.size() != 3) cfg.fail(t + ".hi", "expected 3 numbers");
+  std::array<double, 2> c2{};  // cylinder centre (the two other coordinates)
+
+  bool inside(const std::array<double, 3>& x, double eps) const;
+};
+
+bool LatticeRegion::inside(const std::array<double, 3>& x, double eps) const {
+  if (shape == "block") {
     for (std::size_t d = 0; d < 3; ++d) {
-      lo[d] = l[d];
-      hi[d] = h[d];
-      if (!(hi[d] > lo[d])) cfg.fail(t + ".hi", "must exceed lo in every direction");
+      if (x[d] < lo[d] - eps) return false;
+      if (per[d] ? x[d] >= hi[d] - eps : x[d] > hi[d] + eps) return false;
     }
-    // periodic = "xyz" (any subset): the block is a periodic cell along those directions.
-    const std::string p = cfg.get_string(t + ".periodic", "");
-    for (char ch : p) {
-      if (ch < 'x' || ch > 'z') cfg.fail(t + ".periodic", "expected letters from 'xyz', got '" + p + "'");
-      per[static_cast<std::size_t>(ch - 'x')] = true;
-    }
-  } else if (region == "cylinder") {
-    const std::string ax = cfg.get_choice(t + ".axis", {"x", "y", "z"});
-    axis = ax == "x" ? 0 : ax == "y" ? 1 : 2;
-    const auto c = cfg.get_doubles(t + ".center");
-    if (c.size() != 2) cfg.fail(t + ".center", "expected 2 numbers (the two coordinates other than the axis)");
-    c2 = {c[0], c[1]};
-    radius = cfg.get_double(t + ".radius", Range::positive());
-    alo = cfg.get_double(t + ".lo");
-    ahi = cfg.get_double(t + ".hi");
-    if (!(ahi > alo)) cfg.fail(t + ".hi", "must exceed lo");
+    return true;
+  }
+  double r2 = 0;
+  if (shape == "cylinder") {
+    const auto ax = static_cast<std::size_t>(axis);
+    if (x[ax] < alo - eps || x[ax] > ahi + eps) return false;
     int k = 0;
-    for (int d = 0; d < 3; ++d) {
-      const auto du = static_cast<std::size_t>(d);
-      if (d == axis) {
-        lo[du] = alo;
-        hi[du] = ahi;
-      } else {
-        lo[du] = c2[static_cast<std::size_t>(k)] - radius;
-        hi[du] = c2[static_cast<std::size_t>(k)] + radius;
-        ++k;
+    for (std::size_t d = 0; d < 3; ++d)
+      if (d != ax) {
+        const double q = x[d] - c2[static_cast<std::size_t>(k++)];
+        r2 += q * q;
       }
-    }
-  } else {
-    c3 = cfg.get_doubles(t + ".center");
-    if (c3.size() != 3) cfg.fail(t + ".center", "expected 3 numbers");
-    radius = cfg.get_double(t + ".radius", Range::positive());
-    for (std::size_t d = 0; d < 3; ++d) {
-      lo[d] = c3[d] - radius;
-      hi[d] = c3[d] + radius;
+    return r2 <= radius * radius * (1 + 1e-12);
+  }
+  for (std::size_t d = 0; d < 3; ++d) {
+    const double q = x[d] - c3[d];
+    r2 += q * q;
+  }
+  return r2 <= radius * radius * (1 + 1e-12);
+}
+
+void read_block(const Config& cfg, const std::string& t, LatticeRegion& r) {
+  const auto l = cfg.get_doubles(t + ".lo"), h = cfg.get_doubles(t + ".hi");
+  if (l.size() != 3) cfg.fail(t + ".lo", "expected 3 numbers");
+  if (h.size() != 3) cfg.fail(t + ".hi", "expected 3 numbers");
+  for (std::size_t d = 0; d < 3; ++d) {
+    r.lo[d] = l[d];
+    r.hi[d] = h[d];
+    if (!(r.hi[d] > r.lo[d])) cfg.fail(t + ".hi", "must exceed lo in every direction");
+  }
+  // periodic = "xyz" (any subset): the block is a periodic cell along those directions.
+  const std::string p = cfg.get_string(t + ".periodic", "");
+  for (char ch : p) {
+    if (ch < 'x' || ch > 'z') cfg.fail(t + ".periodic", "expected letters from 'xyz', got '" + p + "'");
+    r.per[static_cast<std::size_t>(ch - 'x')] = true;
+  }
+}
+
+void read_cylinder(const Config& cfg, const std::string& t, LatticeRegion& r) {
+  const std::string ax = cfg.get_choice(t + ".axis", {"x", "y", "z"});
+  r.axis = ax == "x" ? 0 : ax == "y" ? 1 : 2;
+  const auto c = cfg.get_doubles(t + ".center");
+  if (c.size() != 2) cfg.fail(t + ".center", "expected 2 numbers (the two coordinates other than the axis)");
+  r.c2 = {c[0], c[1]};
+  r.radius = cfg.get_double(t + ".radius", Range::positive());
+  r.alo = cfg.get_double(t + ".lo");
+  r.ahi = cfg.get_double(t + ".hi");
+  if (!(r.ahi > r.alo)) cfg.fail(t + ".hi", "must exceed lo");
+  int k = 0;
+  for (int d = 0; d < 3; ++d) {
+    const auto du = static_cast<std::size_t>(d);
+    if (d == r.axis) {
+      r.lo[du] = r.alo;
+      r.hi[du] = r.ahi;
+    } else {
+      r.lo[du] = r.c2[static_cast<std::size_t>(k)] - r.radius;
+      r.hi[du] = r.c2[static_cast<std::size_t>(k)] + r.radius;
+      ++k;
     }
   }
-  b.box.periodic = per;
-  const double eps = 1e-9 * a;
-  auto inside = [&](const std::array<double, 3>& x) {
-    if (region == "block") {
-      for (std::size_t d = 0; d < 3; ++d) {
-        if (x[d] < lo[d] - eps) return false;
-        if (per[d] ? x[d] >= hi[d] - eps : x[d] > hi[d] + eps) return false;
-      }
-      return true;
-    }
-    if (region == "cylinder") {
-      const auto ax = static_cast<std::size_t>(axis);
-      if (x[ax] < alo - eps || x[ax] > ahi + eps) return false;
-      double r2 = 0;
-      int k = 0;
-      for (std::size_t d = 0; d < 3; ++d)
-        if (d != ax) {
-          const double q = x[d] - c2[static_cast<std::size_t>(k++)];
-          r2 += q * q;
-        }
-      return r2 <= radius * radius * (1 + 1e-12);
-    }
-    double r2 = 0;
+}
+
+LatticeRegion read_region(const Config& cfg, const std::string& t) {
+  LatticeRegion r;
+  r.shape = cfg.get_choice(t + ".region", {"block", "cylinder", "sphere"});
+  if (r.shape == "block") {
+    read_block(cfg, t, r);
+  } else if (r.shape == "cylinder") {
+    read_cylinder(cfg, t, r);
+  } else {
+    r.c3 = cfg.get_doubles(t + ".center");
+    if (r.c3.size() != 3) cfg.fail(t + ".center", "expected 3 numbers");
+    r.radius = cfg.get_double(t + ".radius", Range::positive());
     for (std::size_t d = 0; d < 3; ++d) {
-      const double q = x[d] - c3[d];
-      r2 += q * q;
+      r.lo[d] = r.c3[d] - r.radius;
+      r.hi[d] = r.c3[d] + r.radius;
     }
-    return r2 <= radius * radius * (1 + 1e-12);
-  };
-  std::array<long, 3> i0{}, i1{};
+  }
+  return r;
+}
+
+// The lattice indices [i0, i1] per direction that cover the region (one site of margin).
+void site_range(const Config& cfg, const std::string& t, const LatticeRegion& r, const std::vector<double>& origin,
+                double a, std::array<long, 3>& i0, std::array<long, 3>& i1) {
   double sites = 1;
   for (std::size_t d = 0; d < 3; ++d) {
-    const double f0 = std::floor((lo[d] - origin[d]) / a) - 1, f1 = std::ceil((hi[d] - origin[d]) / a) + 1;
+    const double f0 = std::floor((r.lo[d] - origin[d]) / a) - 1, f1 = std::ceil((r.hi[d] - origin[d]) / a) + 1;
     sites *= f1 - f0 + 1;
     if (!(sites < 2147483647.0) || !(std::abs(f0) < 1e15) || !(std::abs(f1) < 1e15))  // node indices are 32-bit
       cfg.fail(t + ".spacing", "the region spans " + format_value(sites) + " lattice sites along the first " +
@@ -271,13 +314,39 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
     i0[d] = static_cast<long>(f0);
     i1[d] = static_cast<long>(f1);
   }
+}
+
+std::vector<double> vec3_or_zero(const Config& cfg, const std::string& key) {
+  std::vector<double> v = cfg.has(key) ? cfg.get_doubles(key) : std::vector<double>{0, 0, 0};
+  if (v.size() != 3) cfg.fail(key, "expected 3 numbers");
+  return v;
+}
+
+}  // namespace
+
+Body lattice_body(const Config& cfg, const std::string& t, const std::string& unit_style) {
+  Body b;
+  b.units = unit_style;
+  const double a = cfg.get_double(t + ".spacing", Range::positive());
+  const LatticeRegion r = read_region(cfg, t);
+  const double rho = cfg.get_double(t + ".density", Range::positive());
+  const double vol = cfg.get_double(t + ".volume", a * a * a, Range::positive());
+  const std::vector<double> origin = vec3_or_zero(cfg, t + ".origin");
+  const std::vector<double> vel = vec3_or_zero(cfg, t + ".velocity");
+  b.lattice_spacing = a;
+  b.source = "lattice:" + r.shape;
+  b.kind = "lattice";
+  b.box.periodic = r.per;
+  std::array<long, 3> i0{}, i1{};
+  site_range(cfg, t, r, origin, a, i0, i1);
+  const double eps = 1e-9 * a;
   std::int64_t id = 1;
   for (long k = i0[2]; k <= i1[2]; ++k)
     for (long j = i0[1]; j <= i1[1]; ++j)
       for (long i = i0[0]; i <= i1[0]; ++i) {
         const std::array<double, 3> x{origin[0] + static_cast<double>(i) * a, origin[1] + static_cast<double>(j) * a,
                                       origin[2] + static_cast<double>(k) * a};
-        if (!inside(x)) continue;
+        if (!r.inside(x, eps)) continue;
         b.id.push_back(id++);
         b.species.push_back(1);
         b.x.insert(b.x.end(), x.begin(), x.end());
@@ -287,8 +356,8 @@ Body lattice_body(const Config& cfg, const std::string& t, const std::string& un
       }
   b.no_fail.assign(b.id.size(), 0);
   for (std::size_t d = 0; d < 3; ++d) {
-    b.box.lo[d] = lo[d];
-    b.box.len[d] = hi[d] - lo[d];
+    b.box.lo[d] = r.lo[d];
+    b.box.len[d] = r.hi[d] - r.lo[d];
   }
   body::validate(b, cfg.where(t + ".region"));
   return b;

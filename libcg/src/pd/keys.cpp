@@ -8,6 +8,7 @@ namespace {
 using K = KeyType;
 const Range any = Range::any(), pos = Range::positive(), nonneg = Range::nonnegative();
 
+// long-function: a declaration table, one entry per key (data, not logic).
 std::vector<Key> body_keys() {
   return {
       {"units", K::string, "", "the body file's units, else si", "", any, {}, "LAMMPS unit style of the run"},
@@ -73,6 +74,7 @@ std::vector<Key> body_keys() {
   };
 }
 
+// long-function: a declaration table, one entry per key (data, not logic).
 std::vector<Key> model_keys() {
   return {
       {"model.name",
@@ -118,6 +120,7 @@ std::vector<Key> model_keys() {
   };
 }
 
+// long-function: a declaration table, one entry per key (data, not logic).
 std::vector<Key> run_keys() {
   return {
       {"run.dt", K::real, "", "a fifth of the stable time step estimate", "T", pos, {}, "time step"},
@@ -189,6 +192,7 @@ std::vector<Key> run_keys() {
   };
 }
 
+// long-function: a declaration table, one entry per key (data, not logic).
 std::vector<Key> output_keys() {
   std::vector<Key> k = {
       {"output.thermo", K::string, "", "none", "", any, {}, "thermo table (CSV)"},
@@ -241,6 +245,7 @@ std::vector<Key> output_keys() {
 
 }  // namespace
 
+// long-function: a declaration table, one entry per key (data, not logic).
 const KeyTable& config_keys() {
   static const KeyTable t("cg-pd", [] {
     std::vector<Key> k = body_keys();
