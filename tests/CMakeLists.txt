@@ -30,6 +30,13 @@ add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
 
+# The layering: a wrong-way include does not compile (tests/layers/check.cmake).
+get_target_property(_cg_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+add_test(NAME Layers.WrongWayIncludeFails
+         COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DVIEWS=${PROJECT_BINARY_DIR}/libcg/views
+                 -DOUT=${CMAKE_CURRENT_BINARY_DIR}/layers -DEIGEN=${_cg_eigen_inc}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check.cmake)
+
 # Fuzz targets: replayed over their corpus here (tests/fuzz/CMakeLists.txt).
 add_subdirectory(fuzz)
 

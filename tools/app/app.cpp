@@ -11,7 +11,7 @@ namespace cg::app {
 
 App::App(std::string name, std::string description, std::string example)
     : name_(std::move(name)), cli_(description, name_) {
-  cli_.footer("Example:\n  " + example + "\n\nExit status: 0 success, 1 runtime error, 2 usage error.");
+  cli_.footer("Example:\n  " + example + "\n\nExit status: 0 success, 1 runtime error, 2 usage error.\n");
   cli_.set_version_flag("--version", name_ + " " + io::cg_version());
   cli_.add_flag("-q,--quiet", quiet, "no progress bars or informational messages");
 }

@@ -198,8 +198,9 @@ void Config::bind(const KeyTable& table) const {
   impl_->table = &table;
   std::vector<std::pair<std::string, const toml::value*>> leaves;
   collect_leaves(impl_->root, "", leaves);
-  std::sort(leaves.begin(), leaves.end(),
-            [](const auto& a, const auto& b) { return a.second->location().line() < b.second->location().line(); });
+  std::stable_sort(leaves.begin(), leaves.end(), [](const auto& a, const auto& b) {
+    return a.second->location().line() < b.second->location().line();
+  });
   const std::set<std::string> used = impl_->used;  // the checks below read keys without using them
   for (const auto& [key, v] : leaves) {
     const Key* k = table.find(key);
@@ -240,7 +241,7 @@ toml::value parse_value(const std::string& text, const std::string& what) {
   std::istringstream in("v = " + text);
   try {
     return toml::find(toml::parse(in, what), "v");
-  } catch (const std::exception& e) {
+  } catch (const std::exception&) {
     throw std::logic_error(what + ": default '" + text + "' is not a TOML value");
   }
 }
@@ -259,7 +260,7 @@ const toml::value& Config::Impl::value(std::string_view key) {
   used.insert(std::string(key));
   if (const toml::value* v = find(root, key)) return *v;
   const Key* k = declared(table, key);
-  if (k != nullptr && !k->fallback.empty() && k->name.find('*') == std::string::npos) {
+  if (k != nullptr && !k->fallback.empty() && k->type != KeyType::table) {  // "*" keys: per instance
     auto it = defaults.find(k->name);
     if (it == defaults.end())
       it = defaults.emplace(k->name, parse_value(k->fallback, table->tool() + " key " + k->name)).first;
@@ -280,7 +281,10 @@ void Config::check_fallback(std::string_view key, const std::string& fallback_to
   if (k == nullptr || k->fallback.empty()) return;
   const toml::value a = parse_value(k->fallback, "key " + k->name), b = parse_value(fallback_toml, "key " + k->name);
   const bool numbers = (a.is_floating() || a.is_integer()) && (b.is_floating() || b.is_integer());
-  const bool same = numbers ? toml::get<double>(a) == toml::get<double>(b) : a == b;
+  auto num = [](const toml::value& v) {
+    return v.is_integer() ? static_cast<double>(v.as_integer()) : v.as_floating();
+  };
+  const bool same = numbers ? num(a) == num(b) : a == b;
   if (!same)
     throw std::logic_error(impl_->table->tool() + ": the code's default of '" + std::string(key) + "' (" +
                            fallback_toml + ") differs from its key table's (" + k->fallback + ")");

@@ -8,14 +8,7 @@ std::vector<Key> kernel_keys(const std::string& p, const std::string& radius_def
   const Range pos = Range::positive();
   return {
       {p + "type", K::string, "\"quartic_sphere\"", "", "", Range::any(), {}, "localization kernel (--list-kernels)"},
-      {p + "radius",
-       K::real,
-       "",
-       radius_default,
-       "L",
-       pos,
-       {},
-       "kernel radius"},
+      {p + "radius", K::real, "", radius_default, "L", pos, {}, "kernel radius"},
       {p + "quadrature",
        K::integer,
        "8",

@@ -204,37 +204,23 @@ class ModeTransform {
 };
 }  // namespace
 
-TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& path, const TrajectoryOptions& opt,
-                                 bool keep_series) {
-  io::H5mdReader rd(file);
-  const auto& meta = rd.meta();
+namespace {
+
+void check_masses(const TrajectoryMeta& meta, const std::string& file) {
   const std::size_t N = meta.natoms();
   if (N == 0) throw Error(file + ": the trajectory has no particles");
   if (meta.mass.size() != N) throw Error(file + ": no per-particle masses");
   for (double m : meta.mass)
     if (!(m > 0) || !std::isfinite(m)) throw Error(file + ": non-positive or non-finite particle mass");
-  const bool vel = opt.velocities && rd.has_velocity();
-  if (keep_series && !vel) throw UsageError(file + ": the spectral energy density needs velocities in the trajectory");
-  const Selection sel = select_frames(opt, rd.frames());
-  const std::size_t F = sel.frames.size();
-  const int d = meta.dimension;
-  TrajectoryModes tm;
-  tm.units = meta.units;
-  tm.frames = F;
-  rd.set_read_parts(false, false);  // pass 1 needs positions only
-  const MeanPass mp = mean_positions(rd, sel, file);
-  tm.sample_dt = mp.dt;
-  // Fluctuations are averages over frames: fewer than 4 per jackknife block are noise, not a curve.
-  if (F < 4 * static_cast<std::size_t>(std::max(1, opt.blocks)))
-    throw UsageError(file + ": " + std::to_string(F) +
-                     " frames selected; the fluctuation and SED estimates need at least " +
-                     std::to_string(4 * std::max(1, opt.blocks)) +
-                     " (4 per jackknife block, blocks = " + std::to_string(opt.blocks) +
-                     "): write frames more often (cg-md run.sample_every, cg-pd run.dump_every)");
+}
 
+// The lattice of the sites: the mean positions, or the first frame's.
+LatticeMap lattice_of(io::H5mdReader& rd, const MeanPass& mp, const TrajectoryOptions& opt, const std::string& file) {
+  const auto& meta = rd.meta();
+  const std::size_t N = meta.natoms();
   LatticeInput in;
   in.box = mp.box;
-  in.dimension = d;
+  in.dimension = meta.dimension;
   std::vector<double> first;
   if (opt.sites == "first_frame") {
     const Frame f0 = rd.frame(0);
@@ -250,22 +236,21 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
   in.cls.assign(meta.species.begin(), meta.species.end());
   in.species = in.cls;
   in.mass = meta.mass;
-  in.tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(mp.box, d, N);
+  in.tol = opt.tolerance > 0 ? opt.tolerance : default_tolerance(mp.box, meta.dimension, N);
   in.where = file;
-  tm.map = find_lattice(in);
-  const CellGrid grid(tm.map);
-  std::vector<std::size_t> gidx;
-  commensurate_points(path, mp.box, tm.map.crystal, grid, tm.points, gidx, file);
-  const std::size_t P = tm.points.size(), nd = tm.map.crystal.nbasis() * static_cast<std::size_t>(d);
-  ModeTransform transform(tm.map, grid, tm.points, gidx);
+  return find_lattice(in);
+}
 
-  // Pass 2: normal coordinates per frame, outer products summed per block of frames.
-  const auto B = static_cast<std::size_t>(std::max(1, std::min<int>(opt.blocks, static_cast<int>(F))));
+// Pass 2: the normal coordinates of every frame, outer products summed per block of frames
+// (tm.G, tm.K), the velocity series when kept; returns sum m v^2 over the used dimensions.
+double accumulate_modes(io::H5mdReader& rd, const Selection& sel, const MeanPass& mp, ModeTransform& transform,
+                        bool vel, bool keep_series, const std::string& file, TrajectoryModes& tm) {
+  const auto& meta = rd.meta();
+  const std::size_t N = meta.natoms(), F = sel.frames.size(), P = tm.points.size();
+  const int d = meta.dimension;
+  const std::size_t nd = tm.map.crystal.nbasis() * static_cast<std::size_t>(d);
+  const auto B = tm.G.size();
   const auto ndi = static_cast<Eigen::Index>(nd);
-  tm.G.assign(B, std::vector<Eigen::MatrixXcd>(P, Eigen::MatrixXcd::Zero(ndi, ndi)));
-  tm.K = tm.G;
-  tm.block_frames.assign(B, 0);
-  if (keep_series) tm.wdot.assign(P, std::vector<cplx>(F * nd));
   std::vector<Eigen::VectorXcd> w(P, Eigen::VectorXcd(ndi)), wd = w;
   std::vector<double> field(3 * N);
   double kinetic = 0;
@@ -300,6 +285,48 @@ TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& p
     bar.tick();
   }
   bar.done();
+  return kinetic;
+}
+
+}  // namespace
+
+TrajectoryModes trajectory_modes(const std::string& file, const BrillouinPath& path, const TrajectoryOptions& opt,
+                                 bool keep_series) {
+  io::H5mdReader rd(file);
+  const auto& meta = rd.meta();
+  check_masses(meta, file);
+  const std::size_t N = meta.natoms();
+  const bool vel = opt.velocities && rd.has_velocity();
+  if (keep_series && !vel) throw UsageError(file + ": the spectral energy density needs velocities in the trajectory");
+  const Selection sel = select_frames(opt, rd.frames());
+  const std::size_t F = sel.frames.size();
+  const int d = meta.dimension;
+  TrajectoryModes tm;
+  tm.units = meta.units;
+  tm.frames = F;
+  rd.set_read_parts(false, false);  // pass 1 needs positions only
+  const MeanPass mp = mean_positions(rd, sel, file);
+  tm.sample_dt = mp.dt;
+  // Fluctuations are averages over frames: fewer than 4 per jackknife block are noise, not a curve.
+  if (F < 4 * static_cast<std::size_t>(std::max(1, opt.blocks)))
+    throw UsageError(file + ": " + std::to_string(F) +
+                     " frames selected; the fluctuation and SED estimates need at least " +
+                     std::to_string(4 * std::max(1, opt.blocks)) +
+                     " (4 per jackknife block, blocks = " + std::to_string(opt.blocks) +
+                     "): write frames more often (cg-md run.sample_every, cg-pd run.dump_every)");
+  tm.map = lattice_of(rd, mp, opt, file);
+  const CellGrid grid(tm.map);
+  std::vector<std::size_t> gidx;
+  commensurate_points(path, mp.box, tm.map.crystal, grid, tm.points, gidx, file);
+  const std::size_t P = tm.points.size(), nd = tm.map.crystal.nbasis() * static_cast<std::size_t>(d);
+  ModeTransform transform(tm.map, grid, tm.points, gidx);
+  const auto B = static_cast<std::size_t>(std::max(1, std::min<int>(opt.blocks, static_cast<int>(F))));
+  const auto ndi = static_cast<Eigen::Index>(nd);
+  tm.G.assign(B, std::vector<Eigen::MatrixXcd>(P, Eigen::MatrixXcd::Zero(ndi, ndi)));
+  tm.K = tm.G;
+  tm.block_frames.assign(B, 0);
+  if (keep_series) tm.wdot.assign(P, std::vector<cplx>(F * nd));
+  const double kinetic = accumulate_modes(rd, sel, mp, transform, vel, keep_series, file, tm);
   if (vel) tm.kT = kinetic * cg::units(meta.units).mvv2e / (static_cast<double>(F) * d * static_cast<double>(N - 1));
   std::ostringstream o;
   o << file << ": " << F << " frames every " << tm.sample_dt << " time units, " << N << " particles on " << grid.size()

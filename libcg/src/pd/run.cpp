@@ -17,6 +17,7 @@
 #include "cg/io/h5md.hpp"
 #include "cg/io/hdf5.hpp"
 #include "cg/io/provenance.hpp"
+#include "cg/pd/keys.hpp"
 
 namespace cg::pd {
 namespace {

@@ -8,7 +8,14 @@ const KeyTable& config_keys() {
   static const KeyTable t(
       "cg-rescale",
       {
-          {"horizon", K::real, "", "twice the body's horizon", "L", Range::positive(), {}, "the new horizon delta'"},
+          {"horizon",
+           K::real,
+           "",
+           "twice the body's horizon",
+           "L",
+           Range::positive(),
+           {},
+           "the new horizon delta' (at least the node spacing)"},
           {"fracture_energy",
            K::real,
            "0.0",
@@ -17,8 +24,8 @@ const KeyTable& config_keys() {
            Range::nonnegative(),
            {},
            "fracture energy G0 for the critical stretch s0"},
-          {"area", K::real, "1.0", "", "L^2", Range::positive(), {}, "cross-section of a 1D body"},
-          {"quadrature", K::integer, "5", "", "", Range::between(1, 40), {}, "quadrature points of the bond sums"},
+          {"area", K::real, "1.0", "", "L^2", Range::positive(), {}, "cross-section A of a 1D body (E = EA / A)"},
+          {"quadrature", K::integer, "5", "", "", Range::between(1, 40), {}, "Gauss-Hermite points of thermal bonds"},
       });
   return t;
 }
