@@ -20,13 +20,13 @@ namespace {
 // LAMMPS' C interface, loaded with dlopen on the first session: the tools that embed LAMMPS do
 // not load liblammps and its ~40 libraries (~45 ms of CPU) at start-up, so --help, --version and
 // validation errors stay fast. Same functions and signatures as library.h.
-#define CG_LAMMPS_FUNCTIONS(X)                                                                                       \
-  X(lammps_open)                                                                                                     \
-  X(lammps_close)                                                                                                    \
-  X(lammps_command)                                                                                                  \
-  X(lammps_file)                                                                                                     \
-  X(lammps_get_natoms) X(lammps_extract_global) X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) \
-      X(lammps_gather_atoms) X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version) X(lammps_gather)
+// (Kept out of clang-format: version 14 does not reach a fixed point on this macro.)
+// clang-format off
+#define CG_LAMMPS_FUNCTIONS(X) \
+  X(lammps_open) X(lammps_close) X(lammps_command) X(lammps_file) X(lammps_get_natoms) \
+  X(lammps_extract_global) X(lammps_extract_setting) X(lammps_get_thermo) X(lammps_extract_box) \
+  X(lammps_gather_atoms) X(lammps_decode_image_flags) X(lammps_extract_atom) X(lammps_version) X(lammps_gather)
+// clang-format on
 
 struct Api {
 #define CG_LAMMPS_MEMBER(f) decltype(&::f) f = nullptr;
