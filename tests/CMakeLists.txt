@@ -35,7 +35,7 @@ add_subdirectory(fuzz)
 
 # The Makefile workflows on reduced sizes (label "workflow": ctest -L workflow runs them alone,
 # -LE workflow skips them). Each runs make -j2, so they run one at a time.
-set(CG_WORKFLOW_CASES default chain1d fcc-lj cu-eam peri-projectile stress-fields)
+set(CG_WORKFLOW_CASES default chain1d fcc-lj cu-eam peri-projectile stress-fields stress-fields-indent)
 foreach(case ${CG_WORKFLOW_CASES})
   add_test(NAME Workflow.${case}
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/workflows/test_workflow.py ${case}

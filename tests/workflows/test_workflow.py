@@ -156,6 +156,21 @@ def case_stress_fields(out, s):
         close(first[b + "_cos_amplitude"], h, 1e-3, f"m = {first['m']}: {name}'s stress amplitude vs the homogeneous lattice sum")
 
 
+def case_stress_fields_indent(out, s):
+    # issue 18: a slab pressed by a spherical indenter, atoms (LAMMPS minimize) and their
+    # homogenized body (cg-pd FIRE): the body's force on the indenter within 5 % of the atoms'
+    # beyond three node spacings of depth. The atoms' force as LAMMPS printed it (f_ID[3]) against
+    # the same force recomputed from their relaxed positions: 1e-9 (the same sum in another order,
+    # the positions stored in double precision).
+    deep = [r for r in s["rows"] if r["depth"] > 3 * s["node_spacing"]]
+    check(len(deep) > 0, "depths beyond three node spacings")
+    for r in deep:
+        below(abs(r["relative_difference"]), 0.05,
+              f"depth {r['depth']:g}: |F_body / F_atoms - 1| (atoms {r['atoms_force']:.5g}, body {r['body_force']:.5g})")
+    below(s["recomputed_force_relative"], 1e-9, "atoms' indenter force recomputed from the positions vs LAMMPS' f_ID[3]")
+    check(math.isfinite(s["field_difference"]), f"stress fields compared (||nu - sigma|| / ||sigma|| = {s['field_difference']:.3g})")
+
+
 # folder, make variables (reduced sizes), summary folder below OUT, the check, a configuration
 # file to edit with the stages it must rerun and those it must not
 CASES = {
@@ -185,8 +200,13 @@ CASES = {
         edit=("projectile.toml", ["cg-pd", "compare.py"], ["target.in"])),
     # the full crystal (the longest wave needs its length), two of the six waves
     "stress-fields": dict(
-        vars={"MODES": "1 2"}, check=case_stress_fields,
+        vars={"MODES": "1 2"}, check=case_stress_fields, goal="summary.txt",
         edit=("wave.py", ["cg-md", "cg-density", "cg-pd", "compare.py"], ["cg-body", "cg-homogenize", "cg-rescale"])),
+    # the indentation of the same workflow on a smaller slab: one depth beyond three node spacings
+    "stress-fields-indent": dict(
+        folder="stress-fields", summary_dir="indent", goal="indent/summary.txt", check=case_stress_fields_indent,
+        vars={"INDENT_CELLS": "10 10 6", "INDENT_R": "5", "INDENT_DEPTHS": "2 4.75"},
+        edit=("homogenize.toml", ["cg-homogenize", "cg-pd", "indent_compare.py"], ["cg-md", "cg-density", "cg-body"])),
 }
 
 
@@ -197,17 +217,17 @@ def main():
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
     c = CASES[a.case]
-    folder = os.path.join(ROOT, "workflows", a.case)
+    folder = os.path.join(ROOT, "workflows", c.get("folder", a.case))
     out = os.path.abspath(a.out)
     shutil.rmtree(out, ignore_errors=True)
     variables = dict(c["vars"], BIN=os.path.abspath(a.bin), OUT=out)
     t0 = time.time()
-    r = make(folder, variables, "-j2")
+    r = make(folder, variables, "-j2", *([os.path.join(out, c["goal"])] if "goal" in c else []))
     print(f"make -j2 of workflows/{a.case}: exit {r.returncode} in {time.time() - t0:.1f} s")
     if r.returncode != 0:
         print(r.stdout[-4000:], r.stderr[-4000:])
         sys.exit(1)
-    sub = os.path.join(out, c.get("sub", ""))
+    sub = os.path.join(out, c.get("sub", c.get("summary_dir", "")))
     with open(os.path.join(sub, "summary.json")) as f:
         s = json.load(f)
     print(open(os.path.join(sub, "summary.txt")).read())
@@ -218,7 +238,7 @@ def main():
     if "sub" in c:
         mvars["OUT"] = sub
     extra = ["-f", c["makefile"]] if "makefile" in c else []
-    goal = [os.path.join(sub, "summary.txt")]
+    goal = [os.path.join(out, c["goal"]) if "goal" in c else os.path.join(sub, "summary.txt")]
     q = make(folder, mvars, "-q", *extra, *goal)
     check(q.returncode == 0, "a rerun with nothing changed has nothing to do (make -q)")
     if c["edit"]:

@@ -10,7 +10,16 @@
 # source; the deviation max |nu - sigma| over the grid, relative to the atoms' stress amplitude,
 # is tabulated against k delta (out/deviation.csv, out/summary.txt, out/summary.json) and drawn
 # (out/stress_field_deviation.png, out/stress_field_profile.png).
-#   make                   all modes        make MODES="1 2"   some
+# and (issue 18, the second comparison) a slab of the same crystal pressed by a spherical indenter
+# (LAMMPS fix indent sphere, K (R - r)^2), both relaxed at each depth: the atoms by LAMMPS'
+# `minimize` (FIRE, along the loading path of INDENT_DEPTHS), their homogenized body (one node per
+# cubic cell) by cg-pd's FIRE static solver with the same indenter; the force-depth curves, the
+# atoms' Hardy stress beside the body's nu at the deepest depth, and the norm of their difference
+# (out/indent/summary.txt, summary.json, indent_force_depth.png, indent_stress_fields.png; indent.py
+# says how the two are set up alike).
+#   make                   both comparisons      make MODES="1 2"   some waves
+#   make waves             the waves only        make indent        the indentation only
+#   make indent INDENT_CELLS="10 10 6" INDENT_R=5 INDENT_DEPTHS="2 4.75"   a smaller slab
 MODES ?= 1 2 3 4 8 16
 BODIES = body homogenized rescaled
 STRAIN ?= 1e-4
@@ -21,8 +30,10 @@ SUMMARY_DEPS = $(FIELDS) compare.py
 SUMMARY_COMMAND = $(PYTHON) compare.py $(OUT) "$(MODES)" $(STRAIN)
 include ../common.mk
 
-all: $(OUT)/summary.txt
-.PHONY: all
+all: $(OUT)/summary.txt $(OUT)/indent/summary.txt
+waves: $(OUT)/summary.txt
+indent: $(OUT)/indent/summary.txt
+.PHONY: all waves indent
 
 # The undisplaced fields of every source (m = 0).
 $(OUT)/wave0/traj.h5: $(OUT)/traj.h5
@@ -49,3 +60,39 @@ $(OUT)/wave%/pd_rescaled.stress.h5: $(OUT)/rescaled.h5 wave.py
 	cd $(@D) && $(BIN)/cg-pd $(Q) -c pd_rescaled.toml -o pd_rescaled.h5
 
 .SECONDARY: $(FIELDS) $(WAVES:%=$(OUT)/wave%/traj.h5)
+
+# Spherical indentation. IND/atomsD: the atoms relaxed at depth D (LAMMPS prints the indenter's
+# force to force.txt); IND/bodyD: the homogenized body relaxed at D (thermo.csv: the indenter's
+# force; stress.h5: nu on the body's grid).
+INDENT_CELLS ?= 12 12 8
+INDENT_R ?= 6
+INDENT_K ?= 1
+INDENT_DEPTHS ?= 1 2 3 4 5 5.5
+IND = $(OUT)/indent
+INDENT_FIELDS = $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/density.h5 $(IND)/body$(d)/stress.h5)
+
+$(IND)/traj.h5: indent.py | $(OUT)
+	mkdir -p $(@D) && $(PYTHON) indent.py md0 "$(INDENT_CELLS)" > $(@D)/md.toml
+	$(BIN)/cg-md $(Q) -c $(@D)/md.toml -o $@
+$(IND)/density.h5: $(IND)/traj.h5
+	$(BIN)/cg-density $< $(Q) --set fields.stress=false --set fields.kinetic=false -o $@
+$(IND)/body.h5: $(IND)/density.h5 $(IND)/traj.h5
+	$(BIN)/cg-body $< --trajectory $(IND)/traj.h5 $(Q) -o $@
+$(IND)/homogenized.h5: $(IND)/body.h5 homogenize.toml
+	$(BIN)/cg-homogenize $< $(Q) -c $(abspath homogenize.toml) -o $@
+
+$(IND)/atoms%/traj.h5: indent.py | $(OUT)
+	mkdir -p $(@D) && $(PYTHON) indent.py md "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) "$(INDENT_DEPTHS)" $* $(abspath $(@D))/force.txt > $(@D)/md.toml
+	$(BIN)/cg-md $(Q) -c $(@D)/md.toml -o $@
+$(IND)/atoms%/density.h5: $(IND)/atoms%/traj.h5 indent.py
+	$(PYTHON) indent.py density "$(INDENT_CELLS)" > $(@D)/density.toml
+	$(BIN)/cg-density $< $(Q) -c $(abspath $(@D))/density.toml -o $@
+$(IND)/body%/stress.h5: $(IND)/homogenized.h5 indent.py
+	mkdir -p $(@D) && $(PYTHON) indent.py pd "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) $* $(abspath $<) > $(@D)/pd.toml
+	cd $(@D) && $(BIN)/cg-pd $(Q) -c pd.toml -o pd.h5
+
+$(IND)/summary.txt: $(INDENT_FIELDS) indent_compare.py
+	$(PYTHON) indent_compare.py $(IND) "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) "$(INDENT_DEPTHS)" > $@.tmp && mv $@.tmp $@
+	@cat $@
+
+.SECONDARY: $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/traj.h5) $(INDENT_FIELDS)

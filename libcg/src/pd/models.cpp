@@ -427,21 +427,27 @@ class LinearPmb final : public BondBasedModel {
   // reference vector (the box the bonds are built in: setup runs before any stretch_box), and
   // that vector. The bond's current vector is x_i - x_j + n L with the current box length L: its
   // relative displacement (u_i - u_j) + n (L - L0) is exactly u_i - u_j at a fixed box (the model
-  // stays harmonic for any displacement) and the affine (F - 1) xi in a stretched one.
+  // stays harmonic for any displacement) and the affine (F - 1) xi in a stretched one. n is the
+  // engine's per-bond image (Bonds::image, n = -code's shift); the model keeps its own copy only
+  // when the engine has none on a periodic body (use_bond_images(false), or a bond spanning more
+  // than a box length).
   void setup(const Bonds& b, const ForceInput& in, const Body&) override {
     xi_.resize(3 * b.size());
-    image_.assign(3 * b.size(), 0);
+    own_image_.clear();
+    const bool own = in.per.any && b.image.empty();
+    if (own) own_image_.assign(3 * b.size(), 0);
     for (std::size_t i = 0; i < in.n; ++i)
       for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
         const auto j = static_cast<std::size_t>(b.partner[k]);
         for (std::size_t c = 0; c < 3; ++c) {
           const double d = in.x0[3 * i + c] - in.x0[3 * j + c];
-          if (in.per.p[c]) image_[3 * k + c] = -std::round(d / in.per.len[c]);
-          xi_[3 * k + c] = d + image_[3 * k + c] * in.per.len[c];
+          const double n = in.per.p[c] ? -std::round(d / in.per.len[c]) : 0.0;
+          if (own) own_image_[3 * k + c] = n;
+          xi_[3 * k + c] = d + n * in.per.len[c];
         }
       }
   }
-  std::size_t bytes() const override { return (xi_.size() + image_.size()) * sizeof(double); }
+  std::size_t bytes() const override { return (xi_.size() + own_image_.size()) * sizeof(double); }
   // Serial loop over the bonds (each once, both ends): a reference model for small-displacement tests.
   // The relative displacement of a bond is its current minus its reference vector (setup).
   void compute(Bonds& bonds, const ForceInput& in, ForceOutput& out) override {
@@ -453,7 +459,7 @@ class LinearPmb final : public BondBasedModel {
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         const double dx = xi_[3 * k], dy = xi_[3 * k + 1], dz = xi_[3 * k + 2];
         double cur[3];
-        current(in, i, j, k, cur);
+        current(bonds, in, i, j, k, cur);
         const double r0 = bonds.length(k);
         // current minus reference bond vector (see setup)
         const double du = (cur[0] - dx) * dx + (cur[1] - dy) * dy + (cur[2] - dz) * dz;  // xi_hat.(u_i-u_j) * r0
@@ -493,7 +499,7 @@ class LinearPmb final : public BondBasedModel {
         if (bonds.is_broken(k)) continue;
         const auto j = static_cast<std::size_t>(bonds.partner[k]);
         double z[3], y[3], du = 0;
-        current(in, i, j, k, y);
+        current(bonds, in, i, j, k, y);
         for (std::size_t c = 0; c < 3; ++c) {
           z[c] = -xi_[3 * k + c];
           y[c] = -y[c];
@@ -508,13 +514,18 @@ class LinearPmb final : public BondBasedModel {
   }
 
  private:
-  // x_i - x_j + n L, the current vector of bond k (i -> j reversed: from j to i).
-  void current(const ForceInput& in, std::size_t i, std::size_t j, std::size_t k, double* cur) const {
-    for (std::size_t c = 0; c < 3; ++c)
-      cur[c] = in.x[3 * i + c] - in.x[3 * j + c] + (in.per.p[c] ? image_[3 * k + c] * in.per.len[c] : 0.0);
+  // x_i - x_j + n L, the current vector of bond k (i -> j reversed: from j to i). Bonds::image
+  // holds (-n_c + 1) << 2c (bonds.hpp: its shift is x_i - x_j - m L, m = -n).
+  void current(const Bonds& b, const ForceInput& in, std::size_t i, std::size_t j, std::size_t k, double* cur) const {
+    for (std::size_t c = 0; c < 3; ++c) {
+      double n = 0.0;
+      if (in.per.p[c])
+        n = own_image_.empty() ? -static_cast<double>(((b.image[k] >> (2 * c)) & 3) - 1) : own_image_[3 * k + c];
+      cur[c] = in.x[3 * i + c] - in.x[3 * j + c] + (in.per.p[c] ? n * in.per.len[c] : 0.0);
+    }
   }
-  std::vector<double> xi_;     // 3 per bond: x0_i - x0_j + n L0
-  std::vector<double> image_;  // 3 per bond: n
+  std::vector<double> xi_;         // 3 per bond: x0_i - x0_j + n L0
+  std::vector<double> own_image_;  // 3 per bond: n, when Bonds::image is empty on a periodic body
 };
 
 class Lps final : public Model {

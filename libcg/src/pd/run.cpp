@@ -296,11 +296,13 @@ void write_stress_field(const RunPlan& plan, const StressFieldFrames& fr, const 
     const auto x = g.point(q);
     std::copy(x.begin(), x.end(), pts.begin() + static_cast<std::ptrdiff_t>(3 * q));
   }
-  const std::vector<hsize_t> lead{static_cast<hsize_t>(g.shape[0]), static_cast<hsize_t>(g.shape[1]),
-                                  static_cast<hsize_t>(g.shape[2])};
+  // [frames,] nx, ny, nz, c (built in order: GCC 12 flags an insert at the front with
+  // -Wnull-dereference)
   auto dims = [&](hsize_t c, bool frames) {
-    std::vector<hsize_t> d = lead;
-    if (frames) d.insert(d.begin(), static_cast<hsize_t>(fr.piola.size()));
+    std::vector<hsize_t> d;
+    d.reserve(5);
+    if (frames) d.push_back(static_cast<hsize_t>(fr.piola.size()));
+    for (int s : g.shape) d.push_back(static_cast<hsize_t>(s));
     d.push_back(c);
     return d;
   };
@@ -401,7 +403,7 @@ class ThermoCsv {
     csv_.open(out_->temp_path());
     csv_ << "step,time,kinetic_energy,potential_energy,total_energy,temperature,pressure,"
             "stress_xx,stress_yy,stress_zz,stress_xy,stress_xz,stress_yz,broken_bonds,indenter_energy,damage_sum,"
-            "lammps_ke,barostat_energy";
+            "lammps_ke,barostat_energy,indenter_fx,indenter_fy,indenter_fz";
     for (const auto& bc : opt.boundaries) csv_ << ',' << bc.name << "_fx," << bc.name << "_fy," << bc.name << "_fz";
     csv_ << '\n';
     csv_.precision(17);
@@ -413,6 +415,7 @@ class ThermoCsv {
     for (double s : t.stress) csv_ << ',' << s;
     csv_ << ',' << t.broken_bonds << ',' << t.indenter_energy << ',' << t.damage_sum << ',' << t.lammps_ke << ','
          << t.barostat_energy;
+    for (double f : t.indenter_force) csv_ << ',' << f;
     for (const auto& g : t.group_force) csv_ << ',' << g[0] << ',' << g[1] << ',' << g[2];
     csv_ << '\n';
   }

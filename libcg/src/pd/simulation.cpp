@@ -293,6 +293,7 @@ void Simulation::set_external(bool energy, double t) {
   if (!energy) return;
   // Energies (thermo rows only): serial sums in node order.
   indenter_energy_ = 0;
+  indenter_force_ = {0, 0, 0};
   wall_energy_ = 0;
   if (opt_.indenter.enabled) {
     const auto& id = opt_.indenter;
@@ -301,7 +302,14 @@ void Simulation::set_external(bool energy, double t) {
     for (std::size_t i = 0; i < n; ++i) {
       const double dx = x_[3 * i] - cx, dy = x_[3 * i + 1] - cy, dz = x_[3 * i + 2] - cz;
       const double dr = std::sqrt(dx * dx + dy * dy + dz * dz) - id.radius;
-      if (dr < 0.0) indenter_energy_ -= body_.volume[i] * id.k / 3.0 * dr * dr * dr;
+      if (dr < 0.0) {
+        indenter_energy_ -= body_.volume[i] * id.k / 3.0 * dr * dr * dr;
+        // on the indenter: minus the node's force V k dr^2 (x - c)/r (LAMMPS' f_ID[1..3])
+        const double g = body_.volume[i] * id.k * dr * dr / (dr + id.radius);
+        indenter_force_[0] -= g * dx;
+        indenter_force_[1] -= g * dy;
+        indenter_force_[2] -= g * dz;
+      }
     }
   }
   for (const auto& w : opt_.walls) {
@@ -536,6 +544,7 @@ ThermoRow Simulation::thermo() {
   t.potential = pe + wall_energy_;
   t.total = t.kinetic + t.potential;
   t.indenter_energy = indenter_energy_;
+  t.indenter_force = indenter_force_;
   const double dof = dim_ * static_cast<double>(nfree) - opt_.extra_dof;
   t.temperature = dof > 0 ? 2.0 * t.kinetic / (dof * u_->boltz) : 0.0;
   const double vol = measure();

@@ -84,11 +84,12 @@ struct ThermoRow {
   double time = 0;
   double kinetic = 0, potential = 0, total = 0, temperature = 0;
   double pressure = 0;
-  std::array<double, 6> stress{};  // tension positive (xx yy zz xy xz yz), pressure units
-  std::size_t broken_bonds = 0;    // undirected
-  double indenter_energy = 0;
-  double damage_sum = 0;  // sum over nodes of the damage (LAMMPS compute damage/atom)
-  double lammps_ke = 0;   // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
+  std::array<double, 6> stress{};          // tension positive (xx yy zz xy xz yz), pressure units
+  std::size_t broken_bonds = 0;            // undirected
+  double indenter_energy = 0;              // sum V k (R - r)^3 / 3 (LAMMPS fix indent's scalar)
+  std::array<double, 3> indenter_force{};  // force on the indenter, -sum V f_indent (f_ID[1..3]) [force]
+  double damage_sum = 0;                   // sum over nodes of the damage (LAMMPS compute damage/atom)
+  double lammps_ke = 0;                    // sum 1/2 rho v^2 (what LAMMPS PERI reports as ke)
   double volume = 0;
   // Barostat (nph, npt): piston kinetic energy 1/2 W eps'^2 plus P0 Vol / nktv2p [energy]. Under
   // NPH, total + barostat_energy is conserved (the enthalpy of the extended system); 0 otherwise.
@@ -234,6 +235,7 @@ class Simulation {
   double min_unbonded_r0_ = 0;  // lower bound of |xi| over the pairs not bonded (0: unknown)
   std::int64_t step_ = 0;
   double indenter_energy_ = 0, wall_energy_ = 0;
+  std::array<double, 3> indenter_force_{};  // on the indenter (thermo)
   double virial_[6] = {0, 0, 0, 0, 0, 0};
   double eps_rate_ = 0;        // NPH box strain rate
   bool virial_valid_ = false;  // virial_ is that of the current positions (an energy-mode force call)
