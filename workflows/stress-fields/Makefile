@@ -69,7 +69,11 @@ INDENT_R ?= 6
 INDENT_K ?= 1
 INDENT_DEPTHS ?= 1 2 3 4 5 5.5
 IND = $(OUT)/indent
-INDENT_FIELDS = $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/density.h5 $(IND)/body$(d)/stress.h5)
+# INDENT_ATOMISTIC = yes: also the atomistic body (cg-body's, one node per atom, the atoms' own
+# bonds; IND/atbodyD), which separates the coarse-graining from the machinery (indenter, FIRE).
+INDENT_ATOMISTIC ?= yes
+INDENT_FIELDS = $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/density.h5 $(IND)/body$(d)/stress.h5 \
+                  $(if $(INDENT_ATOMISTIC),$(IND)/atbody$(d)/stress.h5))
 
 $(IND)/traj.h5: indent.py | $(OUT)
 	mkdir -p $(@D) && $(PYTHON) indent.py md0 "$(INDENT_CELLS)" > $(@D)/md.toml
@@ -88,6 +92,10 @@ $(IND)/atoms%/density.h5: $(IND)/atoms%/traj.h5 indent.py
 	$(PYTHON) indent.py density "$(INDENT_CELLS)" > $(@D)/density.toml
 	$(BIN)/cg-density $< $(Q) -c $(abspath $(@D))/density.toml -o $@
 $(IND)/body%/stress.h5: $(IND)/homogenized.h5 indent.py
+	mkdir -p $(@D) && $(PYTHON) indent.py pd "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) $* $(abspath $<) > $(@D)/pd.toml
+	cd $(@D) && $(BIN)/cg-pd $(Q) -c pd.toml -o pd.h5
+
+$(IND)/atbody%/stress.h5: $(IND)/body.h5 indent.py
 	mkdir -p $(@D) && $(PYTHON) indent.py pd "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) $* $(abspath $<) > $(@D)/pd.toml
 	cd $(@D) && $(BIN)/cg-pd $(Q) -c pd.toml -o pd.h5
 

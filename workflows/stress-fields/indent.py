@@ -60,11 +60,11 @@ def main():
         out = md_base(c, zs + EXTRA_PLANES * A / 2)
         cmds = [f"region cg_bottom block INF INF INF INF INF {0.75 * A:.17g} units box",
                 "group cg_bottom region cg_bottom", "fix cg_hold cg_bottom setforce 0.0 0.0 0.0",
-                "min_style fire", "minimize 0.0 1e-8 100000 1000000"]
+                "min_style fire", "minimize 0.0 1e-6 100000 1000000"]
         for d in [d for d in depths if d < D] + [D]:
             cmds += [f"fix cg_ind all indent {K:.17g} sphere {c[0] * A / 2:.17g} {c[1] * A / 2:.17g} "
                      f"{zs + R - d:.17g} {R:.17g} units box", "fix_modify cg_ind energy yes",
-                     "minimize 0.0 1e-8 100000 1000000"]
+                     "minimize 0.0 1e-6 100000 1000000"]
         cmds.append(f'print "{D:.17g} $(f_cg_ind[1]:%.17g) $(f_cg_ind[2]:%.17g) $(f_cg_ind[3]:%.17g) $(f_cg_ind:%.17g)" '
                     f'file {force} screen no')
         out += "".join(f"  '{x}',\n" for x in cmds)  # TOML literal strings: the print's quotes stay

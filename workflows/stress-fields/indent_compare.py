@@ -52,8 +52,8 @@ def recomputed_force(d):
     return float(-(K * (R - r[inside])**2 * dx[inside, 2] / r[inside]).sum())
 
 
-def body_force(d):
-    with open(f"{IND}/body{NAMES[d]}/thermo.csv") as f:
+def body_force(d, kind="body"):
+    with open(f"{IND}/{kind}{NAMES[d]}/thermo.csv") as f:
         rows = list(csv.DictReader(f))
     return float(rows[-1]["indenter_fz"]), float(rows[-1]["indenter_energy"])
 
@@ -65,12 +65,16 @@ def stress(path, nz):
     return s[:, :, :nz, :], pts[:, :, :nz, :]
 
 
+ATOMISTIC = all(os.path.exists(f"{IND}/atbody{NAMES[d]}/thermo.csv") for d in DEPTHS)
 rows = []
 for d in DEPTHS:
     fa, ea = atoms_force(d)
     fb, eb = body_force(d)
     rows.append({"depth": d, "depth_over_h": d / H, "atoms_force": fa, "atoms_force_recomputed": recomputed_force(d),
                  "body_force": fb, "atoms_energy": ea, "body_energy": eb, "relative_difference": (fb - fa) / fa})
+    if ATOMISTIC:
+        fab, _ = body_force(d, "atbody")
+        rows[-1].update({"atomistic_body_force": fab, "atomistic_relative_difference": (fab - fa) / fa})
 deep = [r for r in rows if r["depth"] > 3 * H + 1e-12]
 worst = max((abs(r["relative_difference"]) for r in deep), default=float("nan"))
 recheck = max(abs(r["atoms_force_recomputed"] - r["atoms_force"]) / abs(r["atoms_force"]) for r in rows)
@@ -87,12 +91,17 @@ diff_zz = float(np.linalg.norm(sb[..., 2] - sa[..., 2]) / np.linalg.norm(sa[...,
 print(f"Spherical indentation of an fcc LJ slab ({CELLS[0]} x {CELLS[1]} x {CELLS[2]} cells, {4 * np.prod(CELLS)} atoms), "
       f"R = {R:g}, K = {K:g}; body: homogenized, node spacing h = a = {H}")
 print("force on the indenter F_z (atoms: LAMMPS minimize; body: cg-pd FIRE)")
-print(f"{'depth':>7} {'d/h':>6} {'atoms':>12} {'body':>12} {'body/atoms-1':>13}")
+print(f"{'depth':>7} {'d/h':>6} {'atoms':>12} {'body':>12} {'body/atoms-1':>13}" +
+      (f" {'atomistic body':>15} {'its /atoms-1':>13}" if ATOMISTIC else ""))
 for r in rows:
     print(f"{r['depth']:>7.3f} {r['depth_over_h']:>6.2f} {r['atoms_force']:>12.6g} {r['body_force']:>12.6g} "
-          f"{r['relative_difference']:>+13.4f}")
+          f"{r['relative_difference']:>+13.4f}" +
+          (f" {r['atomistic_body_force']:>15.6g} {r['atomistic_relative_difference']:>+13.2e}" if ATOMISTIC else ""))
 print(f"largest |body/atoms - 1| beyond three node spacings (d > {3 * H:.3f}): {worst:.4f} "
       f"({'within' if worst <= 0.05 else 'OUTSIDE'} 5 %)")
+if ATOMISTIC:
+    print(f"atomistic body (the atoms' own bonds): largest |body/atoms - 1| over all depths "
+          f"{max(abs(r['atomistic_relative_difference']) for r in rows):.2e}")
 print(f"atoms' force recomputed from their positions vs LAMMPS' f_ID[3]: largest relative difference {recheck:.2e}")
 print(f"stress at depth {d_field:g}: ||nu - sigma_Hardy|| / ||sigma_Hardy|| = {diff_all:.4f} (all components), "
       f"{diff_zz:.4f} (zz)")
@@ -102,6 +111,8 @@ print(f"stress at depth {d_field:g}: ||nu - sigma_Hardy|| / ||sigma_Hardy|| = {d
 fig, ax = plt.subplots(figsize=(5.5, 4))
 ax.plot([r["depth"] for r in rows], [r["atoms_force"] for r in rows], "ko-", label="atoms (LAMMPS minimize)")
 ax.plot([r["depth"] for r in rows], [r["body_force"] for r in rows], "s--", label="homogenized body (cg-pd FIRE)")
+if ATOMISTIC:
+    ax.plot([r["depth"] for r in rows], [r["atomistic_body_force"] for r in rows], "x:", label="atomistic body (cg-pd FIRE)")
 ax.axvline(3 * H, color="grey", ls=":", lw=1, label="3 node spacings")
 ax.set_xlabel("indenter depth d")
 ax.set_ylabel("force on the indenter $F_z$")

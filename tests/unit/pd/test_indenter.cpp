@@ -49,8 +49,7 @@ LammpsIndent lammps_indent(const std::vector<double>& x, double k, const Indente
                 id.center[1], id.center[2], id.radius);
   cmd(b);
   cmd("run 0");
-  LammpsIndent r;
-  r.f.resize(3 * n);
+  LammpsIndent r{std::vector<double>(x.size(), 0.0)};
   lammps_gather_atoms(lmp, const_cast<char*>("f"), 1, 3, r.f.data());
   auto* e = static_cast<double*>(lammps_extract_fix(lmp, "ind", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR, 0, 0));
   r.energy = *e;

@@ -412,7 +412,10 @@ TEST(PdStatic, FireFindsTheLinearElasticSolutionOfUniaxialStrain) {
 // A PMB bar clamped at x = 0 and pulled by a prescribed displacement at the far end (periodic
 // in y, z): FIRE and a long damped run (Langevin at T = 0, tau =
 // 100 dt: under-damped modes decay as exp(-t/(2 tau)), e^-100 over 20000 steps) reach the same
-// positions to 1e-6 of the end displacement.
+// positions to 5e-10 of the end displacement (1e-11). Measured: 3.2e-12 at FIRE's relative
+// tolerance 1e-14 (the test's); 1.2e-11 at 1e-13, 1.3e-11 at 1e-12, 1.5e-8 at 1e-10, so any
+// looser tolerance fails; the damped run itself is exact to < 4e-14 (FIRE at 1e-15 lands
+// there), so the bound measures FIRE's stopping point, not the reference.
 TEST(PdStatic, FireEqualsLongDampedDynamics) {
   auto make = [](const std::string& ens) {
     Body b = test::block(24, 5, 5, 1.0, 1.0, false, "lj");
@@ -451,5 +454,5 @@ TEST(PdStatic, FireEqualsLongDampedDynamics) {
       err = std::max(err, std::abs(fire->x()[3 * i + static_cast<std::size_t>(d)] -
                                    damped->x()[3 * i + static_cast<std::size_t>(d)]));
   }
-  EXPECT_LT(err, 1e-6 * 0.02) << "FIRE " << r.iterations << " iterations";
+  EXPECT_LT(err, 5e-10 * 0.02) << "FIRE " << r.iterations << " iterations";
 }
