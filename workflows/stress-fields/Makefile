@@ -72,7 +72,9 @@ IND = $(OUT)/indent
 # INDENT_ATOMISTIC = yes: also the atomistic body (cg-body's, one node per atom, the atoms' own
 # bonds; IND/atbodyD), which separates the coarse-graining from the machinery (indenter, FIRE).
 INDENT_ATOMISTIC ?= yes
-INDENT_FIELDS = $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/density.h5 $(IND)/body$(d)/stress.h5 \
+# Depth 0 (the indenter just above the surface): each source's relaxed slab, whose stress (the
+# surface stress) is subtracted from the fields compared.
+INDENT_FIELDS = $(foreach d,0 $(INDENT_DEPTHS),$(IND)/atoms$(d)/density.h5 $(IND)/body$(d)/stress.h5 \
                   $(if $(INDENT_ATOMISTIC),$(IND)/atbody$(d)/stress.h5))
 
 $(IND)/traj.h5: indent.py | $(OUT)
@@ -103,4 +105,4 @@ $(IND)/summary.txt: $(INDENT_FIELDS) indent_compare.py
 	$(PYTHON) indent_compare.py $(IND) "$(INDENT_CELLS)" $(INDENT_R) $(INDENT_K) "$(INDENT_DEPTHS)" > $@.tmp && mv $@.tmp $@
 	@cat $@
 
-.SECONDARY: $(foreach d,$(INDENT_DEPTHS),$(IND)/atoms$(d)/traj.h5) $(INDENT_FIELDS)
+.SECONDARY: $(foreach d,0 $(INDENT_DEPTHS),$(IND)/atoms$(d)/traj.h5) $(INDENT_FIELDS)

@@ -79,14 +79,36 @@ deep = [r for r in rows if r["depth"] > 3 * H + 1e-12]
 worst = max((abs(r["relative_difference"]) for r in deep), default=float("nan"))
 recheck = max(abs(r["atoms_force_recomputed"] - r["atoms_force"]) / abs(r["atoms_force"]) for r in rows)
 
-d_field = DEPTHS[-1]
 nz = 2 * CELLS[2]
-sa, pts = stress(f"{IND}/atoms{NAMES[d_field]}/density.h5", nz)
-sb, ptsb = stress(f"{IND}/body{NAMES[d_field]}/stress.h5", nz)
-if sa.shape != sb.shape or np.abs(pts - ptsb).max() > 1e-9:
+NAMES[0.0] = "0"
+rel = lambda u, v: float(np.linalg.norm(u - v) / np.linalg.norm(v))
+atoms0, pts = stress(f"{IND}/atoms0/density.h5", nz)
+body0, pts0 = stress(f"{IND}/body0/stress.h5", nz)
+if atoms0.shape != body0.shape or np.abs(pts - pts0).max() > 1e-9:
     raise SystemExit("indent_compare.py: the atoms' and the body's stress grids differ")
-diff_all = float(np.linalg.norm(sb - sa) / np.linalg.norm(sa))
-diff_zz = float(np.linalg.norm(sb[..., 2] - sa[..., 2]) / np.linalg.norm(sa[..., 2]))
+
+
+def fields(d):
+    """The indentation's stress (the depth's minus the relaxed slab's) of atoms, body, atomistic body."""
+    sa = stress(f"{IND}/atoms{NAMES[d]}/density.h5", nz)[0] - atoms0
+    sb = stress(f"{IND}/body{NAMES[d]}/stress.h5", nz)[0] - body0
+    sab = stress(f"{IND}/atbody{NAMES[d]}/stress.h5", nz)[0] - stress(f"{IND}/atbody0/stress.h5", nz)[0] \
+        if ATOMISTIC else None
+    return sa, sb, sab
+
+
+# the relaxed slabs' own stress (surface stress) against each other
+surface_difference = rel(body0, atoms0)
+for r in rows:
+    sa, sb, sab = fields(r["depth"])
+    r["field_difference"], r["field_difference_zz"] = rel(sb, sa), rel(sb[..., 2], sa[..., 2])
+    if ATOMISTIC:
+        r["atomistic_field_difference"] = rel(sab, sa)  # the atoms' own bonds' nu against their Hardy stress
+        r["body_vs_atomistic_field_difference"] = rel(sb, sab)  # the coarse-graining alone (both nu)
+# the fields drawn: the first depth beyond three node spacings (else the deepest)
+d_field = deep[0]["depth"] if deep else DEPTHS[-1]
+sa, sb, _ = fields(d_field)
+diff_all, diff_zz = rel(sb, sa), rel(sb[..., 2], sa[..., 2])
 
 print(f"Spherical indentation of an fcc LJ slab ({CELLS[0]} x {CELLS[1]} x {CELLS[2]} cells, {4 * np.prod(CELLS)} atoms), "
       f"R = {R:g}, K = {K:g}; body: homogenized, node spacing h = a = {H}")
@@ -103,7 +125,14 @@ if ATOMISTIC:
     print(f"atomistic body (the atoms' own bonds): largest |body/atoms - 1| over all depths "
           f"{max(abs(r['atomistic_relative_difference']) for r in rows):.2e}")
 print(f"atoms' force recomputed from their positions vs LAMMPS' f_ID[3]: largest relative difference {recheck:.2e}")
-print(f"stress at depth {d_field:g}: ||nu - sigma_Hardy|| / ||sigma_Hardy|| = {diff_all:.4f} (all components), "
+print(f"relaxed slabs (depth 0, the surface stress): ||nu - sigma_Hardy|| / ||sigma_Hardy|| = {surface_difference:.4f}")
+print("indentation stress (depth minus depth 0), ||a - b||_2 / ||b||_2 over the grid (all six components): the body's "
+      "nu vs the atoms' Hardy stress" +
+      (", the atomistic body's nu vs the atoms', the body's nu vs the atomistic body's" if ATOMISTIC else ""))
+for r in rows:
+    print(f"{r['depth']:>7.3f} {r['field_difference']:>10.4f} (zz {r['field_difference_zz']:.4f})" +
+          (f" {r['atomistic_field_difference']:>10.4f} {r['body_vs_atomistic_field_difference']:>10.4f}" if ATOMISTIC else ""))
+print(f"drawn: depth {d_field:g}, ||nu - sigma_Hardy|| / ||sigma_Hardy|| = {diff_all:.4f} (all components), "
       f"{diff_zz:.4f} (zz)")
 
 # figures: force-depth; sigma_zz on the x-z plane through the indenter axis (mean of the two grid
@@ -124,21 +153,22 @@ fig.savefig(f"{IND}/indent_force_depth.png", dpi=120)
 jy = CELLS[1] - 1  # grid planes j = ny-1, ny (of 2 ny) sit at y = Ly/2 -+ a/4
 cut = lambda s: 0.5 * (s[:, jy, :, 2] + s[:, jy + 1, :, 2]).T
 x, z = pts[:, 0, 0, 0], pts[0, 0, :, 2]
-fields = [(cut(sa), "atoms: Hardy $\\sigma_{zz}$"), (cut(sb), "body: $\\nu_{zz}$"), (cut(sb) - cut(sa), "body - atoms")]
+panels = [(cut(sa), "atoms: Hardy $\\sigma_{zz}$"), (cut(sb), "body: $\\nu_{zz}$"), (cut(sb) - cut(sa), "body - atoms")]
 lim = max(abs(cut(sa)).max(), abs(cut(sb)).max())
 fig, axs = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
-for a_, (f, t) in zip(axs, fields):
+for a_, (f, t) in zip(axs, panels):
     im = a_.pcolormesh(x, z, f, cmap="RdBu_r", vmin=-lim, vmax=lim, shading="nearest")
     a_.set_title(t)
     a_.set_xlabel("x")
     a_.set_aspect("equal")
 axs[0].set_ylabel("z")
 fig.colorbar(im, ax=axs, shrink=0.85, label="stress (tension positive)")
-fig.suptitle(f"depth {d_field:g}: ||nu - sigma|| / ||sigma|| = {diff_all:.3f} (zz: {diff_zz:.3f})", fontsize=10)
+fig.suptitle(f"indentation stress (minus the relaxed slab's), depth {d_field:g}: "
+             f"||nu - sigma|| / ||sigma|| = {diff_all:.3f} (zz: {diff_zz:.3f})", fontsize=10)
 fig.savefig(f"{IND}/indent_stress_fields.png", dpi=120)
 
 json.dump({"rows": rows, "node_spacing": H, "worst_beyond_3h": worst, "recomputed_force_relative": recheck,
-           "field_depth": d_field, "field_difference": diff_all, "field_difference_zz": diff_zz,
+           "field_depth": d_field, "field_difference": diff_all, "surface_stress_difference": surface_difference, "field_difference_zz": diff_zz,
            "cells": CELLS, "radius": R, "k": K}, open(f"{IND}/summary.json", "w"), indent=1)
 here = os.path.dirname(os.path.abspath(__file__))
 figs = os.path.join(here, "..", "..", "docs", "figures")
