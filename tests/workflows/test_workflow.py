@@ -159,14 +159,19 @@ def case_stress_fields(out, s):
 def case_stress_fields_indent(out, s):
     # issue 18: a slab pressed by a spherical indenter, atoms (LAMMPS minimize) and their
     # homogenized body (cg-pd FIRE): the body's force on the indenter within 5 % of the atoms'
-    # beyond three node spacings of depth. The atoms' force as LAMMPS printed it (f_ID[3]) against
-    # the same force recomputed from their relaxed positions: 1e-9 (the same sum in another order,
-    # the positions stored in double precision).
+    # beyond three node spacings of depth (the issue's bound; measured +3.2 % on this slab at
+    # d = 5, -1.9 % and +2.3 % at d = 5, 5.5 on the workflow's thicker one). The atomistic body
+    # (the atoms' own bonds, fixed in the reference): within 2 % (measured -0.11 %; up to 1.3 %
+    # on the full slab before its atoms slip; the body's family does not gain the pairs the
+    # compression brings inside the cutoff). The atoms' force as LAMMPS printed it (f_ID[3])
+    # against the same force recomputed from their relaxed positions: 1e-9 (the same sum in
+    # another order, the positions stored in double precision).
     deep = [r for r in s["rows"] if r["depth"] > 3 * s["node_spacing"]]
     check(len(deep) > 0, "depths beyond three node spacings")
     for r in deep:
         below(abs(r["relative_difference"]), 0.05,
               f"depth {r['depth']:g}: |F_body / F_atoms - 1| (atoms {r['atoms_force']:.5g}, body {r['body_force']:.5g})")
+        below(abs(r["atomistic_relative_difference"]), 0.02, f"depth {r['depth']:g}: |F_atomistic body / F_atoms - 1|")
     below(s["recomputed_force_relative"], 1e-9, "atoms' indenter force recomputed from the positions vs LAMMPS' f_ID[3]")
     check(math.isfinite(s["field_difference"]), f"stress fields compared (||nu - sigma|| / ||sigma|| = {s['field_difference']:.3g})")
 
@@ -202,10 +207,11 @@ CASES = {
     "stress-fields": dict(
         vars={"MODES": "1 2"}, check=case_stress_fields, goal="summary.txt",
         edit=("wave.py", ["cg-md", "cg-density", "cg-pd", "compare.py"], ["cg-body", "cg-homogenize", "cg-rescale"])),
-    # the indentation of the same workflow on a smaller slab: one depth beyond three node spacings
+    # the indentation of the same workflow on a thinner slab (6 cells instead of 8), one depth
+    # beyond three node spacings, reached in one step from the relaxed slab
     "stress-fields-indent": dict(
         folder="stress-fields", summary_dir="indent", goal="indent/summary.txt", check=case_stress_fields_indent,
-        vars={"INDENT_CELLS": "10 10 6", "INDENT_R": "5", "INDENT_DEPTHS": "2 4.75"},
+        vars={"INDENT_CELLS": "12 12 6", "INDENT_DEPTHS": "5"},
         edit=("homogenize.toml", ["cg-homogenize", "cg-pd", "indent_compare.py"], ["cg-md", "cg-density", "cg-body"])),
 }
 
