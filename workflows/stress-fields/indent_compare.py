@@ -1,15 +1,20 @@
 """Compares the homogenized body's spherical indentation with the atoms' (indent.py sets both up).
 indent_compare.py IND "CELLS" R K "DEPTHS": reads IND/atomsD/{force.txt, traj.h5, density.h5} and
-IND/bodyD/{thermo.csv, stress.h5} for every depth D; prints the summary, writes IND/summary.json and
+IND/bodyD/{thermo.csv, stress.h5} (and IND/atbodyD/, the atomistic body, when there) for every depth D
+and D = 0; prints the summary, writes IND/summary.json and
 the figures IND/indent_force_depth.png and IND/indent_stress_fields.png (also copied to docs/figures/
 when IND is this folder's own out/indent: a reduced test run leaves the documented figures alone).
   force: the z force on the indenter (LAMMPS f_ID[3]; cg-pd's indenter_fz), at each depth; the atoms'
     also recomputed here from their relaxed positions, K sum (R - r)^2 (z - c_z)/r, as a check of
     what LAMMPS printed;
-  fields: the symmetric stress at the deepest depth, the atoms' Hardy stress (cg-density, quartic
-    kernel R = a on the body's grid of a/2, analytic kernel values) and the body's nu on the same
-    points, and the norm of their difference over the material's grid points relative to the atoms'
-    norm, ||nu - sigma||_2 / ||sigma||_2 (all six components, and zz alone)."""
+  fields: the symmetric stress of the indentation (each depth's minus the same source's relaxed
+    slab, depth 0, whose surface stress differs between the sources), the atoms' Hardy stress
+    (cg-density, quartic kernel R = a on the body's grid of a/2, analytic kernel values) and the
+    body's nu on the same points, and the norm of their difference over the material's grid points
+    relative to the atoms' norm, ||nu - sigma||_2 / ||sigma||_2 (all six components, and zz alone),
+    at every depth; with the atomistic body (IND/atbodyD) also its nu against the atoms' (the
+    reference vs current frame, nothing coarse-grained) and against the body's (the coarse-graining
+    alone). Drawn: the first depth beyond three node spacings."""
 import csv
 import json
 import os
