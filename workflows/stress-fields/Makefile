@@ -13,13 +13,14 @@
 # and (issue 18, the second comparison) a slab of the same crystal pressed by a spherical indenter
 # (LAMMPS fix indent sphere, K (R - r)^2), both relaxed at each depth: the atoms by LAMMPS'
 # `minimize` (FIRE, along the loading path of INDENT_DEPTHS), their homogenized body (one node per
-# cubic cell) by cg-pd's FIRE static solver with the same indenter; the force-depth curves, the
-# atoms' Hardy stress beside the body's nu at the deepest depth, and the norm of their difference
+# cubic cell) and its atomistic body by cg-pd's FIRE static solver with the same indenter; the
+# force-depth curves, the atoms' Hardy stress beside the body's nu (each minus its relaxed slab's)
+# at the first depth beyond three node spacings, and the norms of their differences at every depth
 # (out/indent/summary.txt, summary.json, indent_force_depth.png, indent_stress_fields.png; indent.py
-# says how the two are set up alike).
+# says how the two are set up alike). INDENT_DEPTHS is the loading path: changing it needs a clean.
 #   make                   both comparisons      make MODES="1 2"   some waves
 #   make waves             the waves only        make indent        the indentation only
-#   make indent INDENT_CELLS="10 10 6" INDENT_R=5 INDENT_DEPTHS="2 4.75"   a smaller slab
+#   make indent INDENT_CELLS="12 12 6" INDENT_DEPTHS=5 OUT=small   a thinner slab, one depth (the test's)
 MODES ?= 1 2 3 4 8 16
 BODIES = body homogenized rescaled
 STRAIN ?= 1e-4
