@@ -6,12 +6,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <random>
 
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/body/tdep.hpp"
+#include "cg/core/error.hpp"
+#include "cg/core/units.hpp"
 #include "cg/dispersion/lattice_dynamics.hpp"
 #include "cg/dispersion/path.hpp"
 #include "cg/dispersion/trajectory_modes.hpp"
@@ -179,35 +182,53 @@ TEST(body_Tdep, SmallDisplacementLimitIsTheZeroTemperatureBody) {
 }
 
 namespace {
-// Mean pressure tensor (pxx pyy pzz pxy, LAMMPS' sign: compression positive) of fcc LJ
-// (4x4x4 cells, density 1.0, lj/cut 2.5) after the box deformation x -> (1 + exx) x + gxy y,
-// with its standard error from `blocks` block means. T = 0: one static evaluation (error 0);
-// T > 0: Langevin (damping 1) NVT run, 2000 steps of equilibration, blocks of `steps` steps.
+// The crystal of an MD elastic-constant run: 4x4x4 fcc cells of conventional side a in a
+// LAMMPS unit style, its pair commands and the Langevin run's timestep and damping.
+struct MdSystem {
+  std::string units = "lj";
+  double a = kA;  // [L]
+  std::vector<std::string> pair = {"pair_style lj/cut 2.5", "pair_coeff * * 1.0 1.0"};
+  double mass = 1.0, timestep = 0.005, damping = 1.0;
+  double nktv2p = 1.0;  // LAMMPS pressure = nktv2p x energy / volume
+};
+
+// Mean pressure tensor (pxx pyy pzz pxy, LAMMPS' sign: compression positive, in energy per
+// volume) of the system after the box deformation x -> (1 + exx) x + gxy y, with its standard
+// error from `blocks` block means. T = 0: one static evaluation (error 0); T > 0: Langevin NVT
+// run, 2000 steps of equilibration, blocks of `steps` steps.
 struct Stress {
   Eigen::Vector4d p = Eigen::Vector4d::Zero(), err = Eigen::Vector4d::Zero();
 };
-Stress md_stress(double exx, double gxy, double T, int blocks, int steps, int seed) {
+Stress md_stress(const MdSystem& sys, double exx, double gxy, double T, int blocks, int steps, int seed) {
   Lmp l;
-  for (const auto& c : fcc(4, "atomic")) l.cmd(c);
-  l.cmd("pair_style lj/cut 2.5");
-  l.cmd("pair_coeff * * 1.0 1.0");
   char buf[256];
-  std::snprintf(buf, sizeof buf, "change_box all x scale %.17g xy final %.17g remap units box", 1 + exx, gxy * 4 * kA);
+  for (const std::string& c :
+       {"units " + sys.units, std::string("atom_style atomic"), std::string("atom_modify map array"),
+        std::string("boundary p p p"), "lattice fcc " + std::to_string(sys.units == "lj" ? 1.0 : sys.a),
+        std::string("region box prism 0 4 0 4 0 4 0 0 0"), std::string("create_box 1 box"),
+        std::string("create_atoms 1 box")})
+    l.cmd(c);
+  std::snprintf(buf, sizeof buf, "mass 1 %.17g", sys.mass);
+  l.cmd(buf);
+  for (const auto& c : sys.pair) l.cmd(c);
+  std::snprintf(buf, sizeof buf, "change_box all x scale %.17g xy final %.17g remap units box", 1 + exx,
+                gxy * 4 * sys.a);
   l.cmd(buf);
   Stress s;
   const char* keys[4] = {"pxx", "pyy", "pzz", "pxy"};
   if (T == 0) {
     l.cmd("thermo_style custom step pxx pyy pzz pxy");
     l.cmd("run 0");
-    for (int k = 0; k < 4; ++k) s.p[k] = lammps_get_thermo(l.h, keys[k]);
+    for (int k = 0; k < 4; ++k) s.p[k] = lammps_get_thermo(l.h, keys[k]) / sys.nktv2p;
     return s;
   }
   std::snprintf(buf, sizeof buf, "velocity all create %.17g %d dist gaussian mom yes rot no", T, seed);
   l.cmd(buf);
   l.cmd("fix 1 all nve");
-  std::snprintf(buf, sizeof buf, "fix 2 all langevin %.17g %.17g 1.0 %d zero yes", T, T, seed + 1);
+  std::snprintf(buf, sizeof buf, "fix 2 all langevin %.17g %.17g %.17g %d zero yes", T, T, sys.damping, seed + 1);
   l.cmd(buf);
-  l.cmd("timestep 0.005");
+  std::snprintf(buf, sizeof buf, "timestep %.17g", sys.timestep);
+  l.cmd(buf);
   l.cmd("run 2000");
   std::snprintf(buf, sizeof buf,
                 "fix av all ave/time 10 %d %d c_thermo_press[1] c_thermo_press[2] c_thermo_press[3] c_thermo_press[4]",
@@ -219,7 +240,7 @@ Stress md_stress(double exx, double gxy, double T, int blocks, int steps, int se
     Eigen::Vector4d v;
     for (int k = 0; k < 4; ++k) {
       auto* x = static_cast<double*>(lammps_extract_fix(l.h, "av", 0, 1, k, 0));
-      v[k] = *x;
+      v[k] = *x / sys.nktv2p;
       lammps_free(x);
     }
     m.push_back(v);
@@ -240,12 +261,11 @@ struct MdElastic {
   Elastic c, err;
   double S = 0;
 };
-MdElastic md_elastic(double T, double e, int blocks, int steps) {
-  const Stress xp = md_stress(e, 0, T, blocks, steps, 101), xm = md_stress(-e, 0, T, blocks, steps, 202);
-  const Stress sp = md_stress(0, e, T, blocks, steps, 303), sm = md_stress(0, -e, T, blocks, steps, 404);
+MdElastic md_elastic(const MdSystem& sys, double T, double e, int blocks, int steps) {
+  const Stress xp = md_stress(sys, e, 0, T, blocks, steps, 101), xm = md_stress(sys, -e, 0, T, blocks, steps, 202);
+  const Stress sp = md_stress(sys, 0, e, T, blocks, steps, 303), sm = md_stress(sys, 0, -e, T, blocks, steps, 404);
   MdElastic r;
-  // p0 from the four runs: the mean pressure is even in the strain to first order for shear and
-  // the xx runs bracket it; use the shear runs' trace (first-order unchanged by a shear).
+  // p0 from the shear runs' trace (first-order unchanged by a shear).
   const double p0 = (sp.p[0] + sp.p[1] + sp.p[2] + sm.p[0] + sm.p[1] + sm.p[2]) / 6;
   r.S = -p0;
   r.c.C11 = -(xp.p[0] - xm.p[0]) / (2 * e);
@@ -264,7 +284,7 @@ MdElastic md_elastic(double T, double e, int blocks, int steps) {
 // from stress derivatives to the body's energy convention, stress terms included (the crystal
 // at density 1.0 is under tension S = 3.39). Central differences: O(e^2) ~ 1e-8 relative.
 TEST(body_Tdep, MdElasticEstimatorAtZeroTemperatureIsTheBodys) {
-  const MdElastic md = md_elastic(0.0, 1e-4, 0, 0);
+  const MdElastic md = md_elastic(MdSystem{}, 0.0, 1e-4, 0, 0);
   const auto ref = cg::testing::run_lammps([] {
     auto c = fcc(4, "atomic");
     c.push_back("pair_style lj/cut 2.5");
@@ -292,14 +312,127 @@ TEST(body_Tdep, MdElasticEstimatorAtZeroTemperatureIsTheBodys) {
 // 20 blocks of 2000 steps each; block errors asserted below 1 %): within 3 % (the issue's bound;
 // measured -0.9 %, +0.5 %, -0.8 %, against MD errors of 0.5 %, 0.9 %, 0.2 %). The body reports
 // the trajectory's temperature. Dispersion: the tdep body's Bloch frequencies against the MD's own
-// fluctuation spectrum (modal estimator, same trajectory) at the 25 commensurate points of the
-// fcc path of the 4x4x4 supercell: within 3 % (measured 2.7 %; the issue asks 2 %: the fit's
-// finite range and the MD spectrum's own jackknife errors, ~1 %, both enter).
+// fluctuation spectrum (cg-dispersion's modal estimator, same trajectory) at the 25 commensurate
+// points of the fcc path of the 4x4x4 supercell, every branch: within 2 % (the issue's bound).
+// The reference is averaged over the star of each wave vector (star_averaged_spectrum): at a
+// single q the MD's modal frequencies scatter by ~1 % (jackknife), and the largest of 75 such
+// deviations was 2.7 % (the two degenerate [100] TA modes at q = X/4 came out 3.3 % apart); the
+// star average uses the 6..48 equivalent waves the same run holds and leaves a max of 1.3 %
+// (a 4x longer run: 0.46 %, so the fit's range and symmetry cost less than 0.5 %). The
+// reference's own jackknife errors are asserted below 0.6 % so that 2 % is a real test.
+namespace {
+// The 48 operations of the cubic point group m3m (signed permutation matrices).
+std::vector<Eigen::Matrix3d> cubic_operations() {
+  std::vector<Eigen::Matrix3d> ops;
+  int p[3] = {0, 1, 2};
+  do {
+    for (int s = 0; s < 8; ++s) {
+      Eigen::Matrix3d g = Eigen::Matrix3d::Zero();
+      for (int r = 0; r < 3; ++r) g(r, p[r]) = (s >> r & 1) ? -1 : 1;
+      ops.push_back(g);
+    }
+  } while (std::next_permutation(p, p + 3));
+  return ops;
+}
+
+// cg-dispersion's fluctuation spectrum (modal estimator) of an fcc trajectory at the
+// commensurate points of the default fcc path, averaged over the star of each wave vector: a
+// point operation g of the crystal maps an equilibrium configuration u(R) to the equally likely
+// g u(g^-1 R), so <w(gq) w(gq)^H> = g <w(q) w(q)^H> g^T (monatomic lattice, w the mass-weighted
+// normal coordinates), and the same for the velocities' K. The 48 images of the path are
+// analysed in one pass (trajectory_modes on the path "image 0 | image 1 | ..."), and per point
+// and jackknife block G(q) = (1/48) sum_g g^T G(gq) g, K likewise, enter the modal estimator.
+// `raw` (if given) receives the spectrum of image 0 alone (the unaveraged estimate).
+dispersion::Curve star_averaged_spectrum(const std::string& traj, double a, int blocks,
+                                         dispersion::Curve* raw = nullptr) {
+  const auto ops = cubic_operations();
+  const std::string base = dispersion::default_path("fcc");
+  dispersion::PathSpec ps;
+  ps.lattice = "fcc";
+  ps.a = a;
+  std::string text;
+  for (std::size_t o = 0; o < ops.size(); ++o) {
+    auto name = [&](const std::string& l) { return o == 0 || l == "G" ? l : l + "_" + std::to_string(o); };
+    if (o > 0) {
+      text += '|';
+      for (const auto& pt : dispersion::named_points("fcc")) ps.points[name(pt.label)] = ops[o] * pt.reduced;
+    }
+    std::string label;
+    for (const char c : base + '|') {
+      if (c != '-' && c != '|') {
+        label += c;
+        continue;
+      }
+      text += name(label);
+      if (c == '-') text += c;
+      label.clear();
+    }
+  }
+  ps.path = text;
+  const dispersion::BrillouinPath path(ps);
+  dispersion::TrajectoryOptions to;
+  to.blocks = blocks;
+  const dispersion::TrajectoryModes all = dispersion::trajectory_modes(traj, path, to, false);
+  dispersion::PathSpec ps0;
+  ps0.lattice = "fcc";
+  ps0.a = a;
+  const int seg0 = static_cast<int>(dispersion::BrillouinPath(ps0).segments().size());
+  dispersion::TrajectoryModes star = all;
+  star.points.clear();
+  for (const auto& p : all.points)
+    if (p.segment < seg0) star.points.push_back(p);
+  const std::size_t n0 = star.points.size();
+  for (std::size_t b = 0; b < all.G.size(); ++b) {
+    star.G[b].resize(n0);
+    star.K[b].resize(n0);
+  }
+  if (raw) *raw = dispersion::fluctuation_curve(star, "modal");
+  for (std::size_t p = 0; p < n0; ++p) {
+    for (std::size_t b = 0; b < all.G.size(); ++b) star.G[b][p].setZero(), star.K[b][p].setZero();
+    for (const auto& g : ops) {
+      const Eigen::Vector3d gq = g * star.points[p].q;
+      std::size_t j = 0;
+      while (j < all.points.size() && (all.points[j].q - gq).norm() > 1e-9 * gq.norm()) ++j;
+      if (j == all.points.size()) throw Error("star_averaged_spectrum: image of a path point not found");
+      const Eigen::Matrix3cd gc = g.cast<std::complex<double>>();
+      for (std::size_t b = 0; b < all.G.size(); ++b) {
+        star.G[b][p] += gc.transpose() * all.G[b][j] * gc / static_cast<double>(ops.size());
+        star.K[b][p] += gc.transpose() * all.K[b][j] * gc / static_cast<double>(ops.size());
+      }
+    }
+  }
+  return dispersion::fluctuation_curve(star, "modal");
+}
+
+// The largest relative deviation of the body's Bloch frequencies from a spectrum's, sorted per
+// point, over every point and branch; `error`: the spectrum's largest relative jackknife error.
+double max_deviation(const Body& b, const dispersion::Curve& md, double* error = nullptr) {
+  dispersion::BodyLatticeOptions bo;
+  bo.class_tolerance = 0.3;  // nodes at sampled mean positions, as cg-dispersion matches T > 0 bodies
+  const dispersion::Curve bc = dispersion::solve_bands(dispersion::body_force_constants(b, bo), md.points, false);
+  double worst = 0;
+  if (error) *error = 0;
+  for (std::size_t p = 0; p < md.points.size(); ++p) {
+    std::vector<std::pair<double, double>> wm;
+    std::vector<double> wb;
+    for (std::size_t k = 0; k < md.nbranch; ++k) wm.push_back({md.w(p, k), md.omega_error[p * md.nbranch + k]});
+    for (std::size_t k = 0; k < bc.nbranch; ++k) wb.push_back(bc.w(p, k));
+    std::sort(wm.begin(), wm.end());
+    std::sort(wb.begin(), wb.end());
+    for (std::size_t k = 0; k < wm.size(); ++k) {
+      if (wm[k].first <= 1e-6) continue;
+      worst = std::max(worst, std::abs(wb[k] - wm[k].first) / wm[k].first);
+      if (error) *error = std::max(*error, wm[k].second / wm[k].first);
+    }
+  }
+  return worst;
+}
+
 namespace {
 struct TdepVsMd {
   Elastic body;
   MdElastic md;
-  double temperature = 0, dispersion = 0;
+  double temperature = 0, dispersion = 0, dispersion_error = 0, dispersion_raw = 0;
 };
 // cg-md (fcc LJ 4x4x4, density 1.0, Langevin damping 1 at T, run.forces, 1001 frames) ->
 // cg-body model = tdep; the MD's elastic constants at T (md_elastic); the largest relative
@@ -341,32 +474,17 @@ forces = true
   const Body b = read_body(body);
   out.temperature = b.temperature;
   out.body = body_constants(b);
-  out.md = md_elastic(T, 0.01, 20, 2000);
-  dispersion::PathSpec ps;
-  ps.lattice = "fcc";
-  ps.a = kA;
-  const dispersion::BrillouinPath path(ps);
-  dispersion::TrajectoryOptions to;
-  to.blocks = 8;
-  const auto modes = dispersion::trajectory_modes(traj, path, to, true);
-  const dispersion::Curve md_curve = dispersion::fluctuation_curve(modes, "modal");
-  dispersion::BodyLatticeOptions bo;
-  bo.class_tolerance = 0.3;  // nodes at sampled mean positions, as cg-dispersion matches T > 0 bodies
-  const dispersion::Curve bc = dispersion::solve_bands(dispersion::body_force_constants(b, bo), md_curve.points, false);
-  for (std::size_t p = 0; p < md_curve.points.size(); ++p) {
-    std::vector<double> wm, wb;
-    for (std::size_t k = 0; k < md_curve.nbranch; ++k) wm.push_back(md_curve.w(p, k));
-    for (std::size_t k = 0; k < bc.nbranch; ++k) wb.push_back(bc.w(p, k));
-    std::sort(wm.begin(), wm.end());
-    std::sort(wb.begin(), wb.end());
-    for (std::size_t k = 0; k < wm.size(); ++k)
-      if (wm[k] > 1e-6) out.dispersion = std::max(out.dispersion, std::abs(wb[k] - wm[k]) / wm[k]);
-  }
+  out.md = md_elastic(MdSystem{}, T, 0.01, 20, 2000);
+  dispersion::Curve raw;
+  const dispersion::Curve md_curve = star_averaged_spectrum(traj, kA, 8, &raw);
+  out.dispersion = max_deviation(b, md_curve, &out.dispersion_error);
+  out.dispersion_raw = max_deviation(b, raw);
   std::printf(
       "T %.3f: tdep body C11 %.3f C12 %.3f C44 %.3f | MD %.3f +- %.3f, %.3f +- %.3f, %.3f +- %.3f (S %.3f) | "
-      "dispersion vs MD fluctuation: max relative deviation %.4f\n",
+      "dispersion vs MD fluctuation (star-averaged): max relative deviation %.4f (MD error <= %.4f; "
+      "single-q MD: %.4f)\n",
       T, out.body.C11, out.body.C12, out.body.C44, out.md.c.C11, out.md.err.C11, out.md.c.C12, out.md.err.C12,
-      out.md.c.C44, out.md.err.C44, out.md.S, out.dispersion);
+      out.md.c.C44, out.md.err.C44, out.md.S, out.dispersion, out.dispersion_error, out.dispersion_raw);
   return out;
 }
 }  // namespace
@@ -381,13 +499,101 @@ TEST(body_Tdep, FccLjAtTemperatureMatchesTheMd) {
   EXPECT_NEAR(t.body.C11, md.c.C11, 0.03 * md.c.C11);
   EXPECT_NEAR(t.body.C12, md.c.C12, 0.03 * md.c.C12);
   EXPECT_NEAR(t.body.C44, md.c.C44, 0.03 * md.c.C44);
-  EXPECT_LT(t.dispersion, 0.03);
+  EXPECT_LT(t.dispersion_error, 0.006);
+  EXPECT_LT(t.dispersion, 0.02);
 }
 
 // Characterization (not run by ctest): the same comparison at T* = 0.05 and 0.2, printed for
 // docs/theory.md §9.1 (`--gtest_also_run_disabled_tests --gtest_filter='*TdepAtOtherTemperatures'`).
 TEST(body_Tdep, DISABLED_TdepAtOtherTemperatures) {
   for (double T : {0.05, 0.2}) tdep_vs_md(T);
+}
+
+namespace {
+// The cubic long-wave moduli a linear-bond body carries: with A_ijkl = d^2W/dF_ij dF_kl (per
+// reference volume), the acoustic tensor rho v^2 = A_ijkl n_j n_l sees A_xxxx ([100] L), A_xyxy
+// ([100] T) and A_xxyy + A_xyyx ([110]). A linear-bond body has A_xxyy = A_xyyx (its bonds enter
+// as C_ik R_j R_l), so its C12 (= A_xxyy) and symmetric C44 (= (A_xyxy + A_xyyx)/2) obey a
+// Cauchy-like relation that an EAM crystal does not; the three wave moduli it can match.
+struct WaveModuli {
+  double L100, T100, X110;  // A_xxxx, A_xyxy, A_xxyy + A_xyyx
+};
+WaveModuli body_waves(const Body& b) {
+  const auto c = elastic_tensor(b);
+  return {c(0, 0), c(1, 1), c(0, 4) + c(1, 3)};
+}
+// The MD's, from its C11, C12, C44 (md_elastic's convention) and mean stress S (hydrostatic,
+// rotation invariance: A_xyxy = C44 + S/2, A_xyyx = C44 - S/2, A_xxyy = C12); errors combined.
+WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
+  *err = {m.err.C11, m.err.C44, std::hypot(m.err.C12, m.err.C44)};
+  return {m.c.C11, m.c.C44 + m.S / 2, m.c.C12 + m.c.C44 - m.S / 2};
+}
+}  // namespace
+
+// Cu (EAM, Cu_u3) at 300 K, 256 atoms at the T = 0 lattice constant 3.615 A: cg-md (Langevin,
+// damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep) against the
+// MD crystal's isothermal moduli at the same T and volume (four Langevin NVT runs at +-1 %
+// strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below 1 %). Compared: the
+// three cubic wave moduli (WaveModuli), within 3 % (the issue's bound; measured in a longer run
+// -1.3 %, 0.0 %, -0.8 %, MD errors 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
+// body's A_xxyy = A_xyyx puts its C12 at (C12 + C44 - S/2)/2 of the crystal (measured 97.8
+// against 122.2 GPa, -20 %) and C44 correspondingly high (+15 %), the Cauchy violation of EAM
+// copper that no linear bond model carries (docs/theory.md §9.1): the X110 check is that the
+// body's C12 is the crystal's (C12 + C44 - S/2)/2.
+TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
+  cg::testing::TempDir d;
+  d.write("md.toml", R"(units = "metal"
+masses = [63.55]
+[lattice]
+style = "fcc"
+constant = 3.615
+replicate = [4, 4, 4]
+[potential]
+style = "eam"
+file = "Cu_u3.eam"
+[run]
+temperature = 300.0
+ensemble = "langevin"
+timestep = 0.002
+damping = 1.0
+equilibration_steps = 2000
+production_steps = 10000
+sample_every = 10
+seed = 2718
+forces = true
+)");
+  const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
+  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Body b = read_body(body);
+  EXPECT_NEAR(b.temperature, 300, 15);  // mean of 1001 frames (256 atoms: ~1 %)
+  MdSystem cu;
+  cu.units = "metal";
+  cu.a = 3.615;
+  cu.pair = {"pair_style eam", "pair_coeff * * /usr/share/lammps/potentials/Cu_u3.eam"};
+  cu.mass = 63.55;
+  cu.timestep = 0.002;
+  cu.damping = 0.1;
+  cu.nktv2p = units("metal").nktv2p;
+  const MdElastic md = md_elastic(cu, 300, 0.01, 10, 1000);
+  WaveModuli e;
+  const WaveModuli w = md_waves(md, &e), bw = body_waves(b);
+  const Elastic bc = body_constants(b);
+  const double gpa = 160.21766208;  // eV/A^3
+  std::printf(
+      "Cu 300 K [GPa]: tdep body C11 %.1f C12 %.1f C44 %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f (S %.2f)\n"
+      "  waves A_xxxx A_xyxy A_xxyy+A_xyyx: body %.1f %.1f %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f\n",
+      gpa * bc.C11, gpa * bc.C12, gpa * bc.C44, gpa * md.c.C11, gpa * md.err.C11, gpa * md.c.C12, gpa * md.err.C12,
+      gpa * md.c.C44, gpa * md.err.C44, gpa * md.S, gpa * bw.L100, gpa * bw.T100, gpa * bw.X110, gpa * w.L100,
+      gpa * e.L100, gpa * w.T100, gpa * e.T100, gpa * w.X110, gpa * e.X110);
+  EXPECT_LT(e.L100, 0.01 * w.L100);
+  EXPECT_LT(e.T100, 0.01 * w.T100);
+  EXPECT_LT(e.X110, 0.01 * w.X110);
+  EXPECT_NEAR(bw.L100, w.L100, 0.03 * w.L100);
+  EXPECT_NEAR(bw.T100, w.T100, 0.03 * w.T100);
+  EXPECT_NEAR(bw.X110, w.X110, 0.03 * w.X110);
 }
 
 namespace {
@@ -464,4 +670,154 @@ TEST(body_Tdep, ToolEvaluatesMissingForcesAndRefusesBadInput) {
   bad(traj + " --set model=tdep --set tdep.cutoff=nan", 2, "tdep.cutoff");
   bad((d / "nan.h5").string() + " --set model=tdep --set tdep.cutoff=2.0", 1, "non-finite");
   bad((d / "one.h5").string() + " --set model=tdep", 1, "at least 2 frames");
+}
+
+// A harmonic chain is exact at every temperature: 16 atoms 1 apart along x (box 16 x 4 x 4)
+// joined by zero-rest-length springs (LAMMPS bond_style harmonic, K = 25, r0 = 0: E = K r^2, so
+// the force is exactly linear in all three displacement components; a finite rest length would
+// make the transverse forces nonlinear), Langevin MD at T = 1e-3, 0.1 and 10 (rms displacements
+// 0.01 to 0.3 of the spacing), 400 frames each. The forces are exactly -sum_R Phi(R) (u_j - u_i)
+// with Phi(+-a x) = -2K I; displacements taken from the sampled mean positions differ from those
+// from the lattice by a constant per atom, which is orthogonal to the fit's regressors (they sum
+// to zero over the frames), so the fit returns -2K I at every T to round-off (bound 1e-9 of 2K:
+// LAMMPS' forces carry ~1e-16 relative round-off, the normal equations square the condition
+// number of the displacement samples, ~1e3 here), and the tdep body's bond tensor is 2K I/V^2.
+TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
+  const double K = 25;
+  for (const double T : {1e-3, 0.1, 10.0}) {
+    Lmp l;
+    for (const char* c :
+         {"units lj", "atom_style bond", "atom_modify map array sort 0 0", "boundary p p p",
+          "region box block 0 16 0 4 0 4", "create_box 1 box bond/types 1 extra/bond/per/atom 2", "mass 1 1.0"})
+      l.cmd(c);
+    for (int i = 0; i < 16; ++i) l.cmd("create_atoms 1 single " + std::to_string(i + 0.5) + " 2 2");
+    l.cmd("pair_style zero 1.5");
+    l.cmd("pair_coeff * *");
+    l.cmd("bond_style harmonic");
+    l.cmd("bond_coeff 1 " + std::to_string(K) + " 0.0");
+    l.cmd("special_bonds lj/coul 0 1 1");
+    l.cmd("create_bonds many all all 1 0.9 1.1");
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "velocity all create %.17g 5 dist gaussian mom yes rot no", T);
+    l.cmd(buf);
+    l.cmd("fix 1 all nve");
+    std::snprintf(buf, sizeof buf, "fix 2 all langevin %.17g %.17g 1.0 9 zero yes", T, T);
+    l.cmd(buf);
+    l.cmd("timestep 0.01");
+    l.cmd("run 1000");
+    const std::vector<double> x0 = [] {
+      std::vector<double> v;
+      for (int i = 0; i < 16; ++i) v.insert(v.end(), {i + 0.5, 2.0, 2.0});
+      return v;
+    }();
+    ForceSamples s;
+    const double len[3] = {16, 4, 4};
+    for (int t = 0; t < 400; ++t) {
+      l.cmd("run 20");
+      const std::vector<double> x = l.gather("x"), f = l.gather("f");
+      for (std::size_t k = 0; k < x.size(); ++k) {
+        const double L = len[k % 3], d = x[k] - x0[k];
+        s.u.push_back(d - L * std::round(d / L));  // displacement from the site (|u| << L / 2)
+      }
+      s.f.insert(s.f.end(), f.begin(), f.end());
+      ++s.frames;
+    }
+    // Displacements from the sampled means, as read_force_samples takes them.
+    const std::size_t n3 = x0.size();
+    AtomSet& a = s.atoms;
+    a.box.len = {16, 4, 4};
+    a.mean = x0;
+    for (std::size_t t = 0; t < s.frames; ++t)
+      for (std::size_t k = 0; k < n3; ++k) a.mean[k] += s.u[t * n3 + k] / static_cast<double>(s.frames);
+    a.covariance.assign(3 * n3, 0.0);
+    for (std::size_t t = 0; t < s.frames; ++t)
+      for (std::size_t k = 0; k < n3; ++k) {
+        s.u[t * n3 + k] -= a.mean[k] - x0[k];
+        a.covariance[9 * (k / 3) + 4 * (k % 3)] += s.u[t * n3 + k] * s.u[t * n3 + k] / static_cast<double>(s.frames);
+      }
+    a.mass.assign(16, 1.0);
+    a.species.assign(16, 1);
+    a.potential = "style='lj/cut'\nepsilon=0.0\nsigma=1.0\ncutoff=1.0\n";  // inert: the bonds come from the forces
+    TdepOptions o;
+    o.cutoff = 1.5;  // the nearest neighbours +-a x only (half box width 2)
+    const TdepFit fit = fit_force_constants(s, o);
+    ASSERT_EQ(fit.R.size(), 2u);
+    double worst = 0;
+    for (const auto& P : fit.Phi)
+      worst = std::max(worst, (P + 2 * K * Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff());
+    const Body b = build_tdep_body(s.atoms, fit, T);
+    const double V = b.volume[0];
+    double worst_c = 0;
+    for (std::size_t k = 0; k < b.nbonds(); ++k)
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q < 3; ++q)
+          worst_c = std::max(worst_c, std::abs(b.C[9 * k + 3 * p + q] - (p == q ? 2 * K / (V * V) : 0.0)));
+    std::printf("chain T %g: rms u_x %.4f, max |Phi + 2K I| / 2K = %.2e, bond tensor %.2e\n", T,
+                std::sqrt(a.covariance[0]), worst / (2 * K), worst_c * V * V / (2 * K));
+    EXPECT_LT(worst, 1e-9 * 2 * K) << "T = " << T;
+    EXPECT_LT(worst_c, 1e-9 * 2 * K / (V * V)) << "T = " << T;
+  }
+}
+
+// T -> 0 through the tools: cg-md (fcc LJ 4x4x4, density 1.0, lj/cut 2.5, Langevin at
+// T* = 1e-14, run.forces = true, 101 frames) -> cg-body with the default model (auto: tdep at
+// T > 0) equals cg-body's T = 0 body of the perfect lattice: C11, C12, C44 to 1e-6 of C11. The
+// rms displacement is ~1e-8: the cubic force terms enter the fit through sampled third moments,
+// ~ (Psi u / Phi) / sqrt(frames) ~ 1e-8 relative, the quartic ones as u^2; positions and forces
+// are stored in double (force round-off ~1e-16 against forces ~1e-6). The MD's fifth shell at
+// 2.510 stays outside lj/cut's 2.5 at these amplitudes, as in the T = 0 body.
+TEST(body_Tdep, ZeroTemperatureLimitOfTheToolsIsTheZeroTemperatureBody) {
+  cg::testing::TempDir d;
+  d.write("md.toml", R"(units = "lj"
+masses = [1.0]
+[lattice]
+style = "fcc"
+density = 1.0
+replicate = [4, 4, 4]
+[potential]
+style = "lj/cut"
+epsilon = 1.0
+sigma = 1.0
+cutoff = 2.5
+[run]
+temperature = 1e-14
+ensemble = "langevin"
+damping = 1.0
+timestep = 0.005
+equilibration_steps = 1000
+production_steps = 2000
+sample_every = 20
+seed = 31
+forces = true
+)");
+  const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
+  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
+  ASSERT_EQ(r.status, 0) << r.err;
+  {
+    auto f = h5::File::open_read(body);
+    EXPECT_EQ(f.root().attr_string("model", "force_constants"), "tdep");
+  }
+  const Body td = read_body(body);
+  const auto ref = cg::testing::run_lammps([] {
+    auto c = fcc(4, "atomic");
+    c.push_back("pair_style lj/cut 2.5");
+    c.push_back("pair_coeff * * 1.0 1.0");
+    return c;
+  }());
+  AtomSet a;
+  a.box = ref.box;
+  a.mean = ref.x;
+  a.covariance.assign(9 * ref.natoms(), 0.0);
+  a.mass.assign(ref.natoms(), 1.0);
+  a.species = ref.type;
+  a.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+  const Elastic t0 = body_constants(build_body(a)), t = body_constants(td);
+  std::printf("T -> 0 tools: tdep body C11 %.9f C12 %.9f C44 %.9f | T = 0 body %.9f %.9f %.9f | T %.3g\n", t.C11, t.C12,
+              t.C44, t0.C11, t0.C12, t0.C44, td.temperature);
+  EXPECT_GT(td.temperature, 0);
+  EXPECT_NEAR(t.C11, t0.C11, 1e-6 * t0.C11);
+  EXPECT_NEAR(t.C12, t0.C12, 1e-6 * t0.C11);
+  EXPECT_NEAR(t.C44, t0.C44, 1e-6 * t0.C11);
 }
