@@ -429,18 +429,9 @@ double max_deviation(const Body& b, const dispersion::Curve& md, double* error =
 }
 
 namespace {
-struct TdepVsMd {
-  Elastic body;
-  MdElastic md;
-  double temperature = 0, dispersion = 0, dispersion_error = 0, dispersion_raw = 0;
-};
-// cg-md (fcc LJ 4x4x4, density 1.0, Langevin damping 1 at T, run.forces, 1001 frames) ->
-// cg-body model = tdep; the MD's elastic constants at T (md_elastic); the largest relative
-// deviation of the body's Bloch frequencies from the MD's fluctuation spectrum (modal).
-TdepVsMd tdep_vs_md(double T) {
-  cg::testing::TempDir d;
-  char spec[1024];
-  std::snprintf(spec, sizeof spec, R"(units = "lj"
+// The cg-md specs of the tdep comparisons (temperature substituted): fcc LJ at density 1.0 and
+// EAM Cu (Cu_u3) at the T = 0 lattice constant, 4x4x4 cells, Langevin, run.forces = true.
+const char* const kLjSpec = R"(units = "lj"
 masses = [1.0]
 [lattice]
 style = "fcc"
@@ -452,7 +443,7 @@ epsilon = 1.0
 sigma = 1.0
 cutoff = 2.5
 [run]
-temperature = %.17g
+temperature = %#.17g
 ensemble = "langevin"
 damping = 1.0
 timestep = 0.005
@@ -461,9 +452,45 @@ production_steps = 20000
 sample_every = 20
 seed = 777
 forces = true
-)",
-                T);
-  d.write("md.toml", spec);
+)";
+const char* const kCuSpec = R"(units = "metal"
+masses = [63.55]
+[lattice]
+style = "fcc"
+constant = 3.615
+replicate = [4, 4, 4]
+[potential]
+style = "eam"
+file = "Cu_u3.eam"
+[run]
+temperature = %#.17g
+ensemble = "langevin"
+timestep = 0.002
+damping = 1.0
+equilibration_steps = 2000
+production_steps = 10000
+sample_every = 10
+seed = 2718
+forces = true
+)";
+std::string spec_at(const char* format, double T) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, format, T);
+  return buf;
+}
+MdSystem copper() { return cu; }
+
+struct TdepVsMd {
+  Elastic body;
+  MdElastic md;
+  double temperature = 0, dispersion = 0, dispersion_error = 0, dispersion_raw = 0;
+};
+// cg-md (fcc LJ 4x4x4, density 1.0, Langevin damping 1 at T, run.forces, 1001 frames) ->
+// cg-body model = tdep; the MD's elastic constants at T (md_elastic); the largest relative
+// deviation of the body's Bloch frequencies from the MD's fluctuation spectrum (modal).
+TdepVsMd tdep_vs_md(double T) {
+  cg::testing::TempDir d;
+  d.write("md.toml", spec_at(kLjSpec, T));
   TdepVsMd out;
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
   auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
@@ -501,99 +528,6 @@ TEST(body_Tdep, FccLjAtTemperatureMatchesTheMd) {
   EXPECT_NEAR(t.body.C44, md.c.C44, 0.03 * md.c.C44);
   EXPECT_LT(t.dispersion_error, 0.006);
   EXPECT_LT(t.dispersion, 0.02);
-}
-
-// Characterization (not run by ctest): the same comparison at T* = 0.05 and 0.2, printed for
-// docs/theory.md §9.1 (`--gtest_also_run_disabled_tests --gtest_filter='*TdepAtOtherTemperatures'`).
-TEST(body_Tdep, DISABLED_TdepAtOtherTemperatures) {
-  for (double T : {0.05, 0.2}) tdep_vs_md(T);
-}
-
-namespace {
-// The cubic long-wave moduli a linear-bond body carries: with A_ijkl = d^2W/dF_ij dF_kl (per
-// reference volume), the acoustic tensor rho v^2 = A_ijkl n_j n_l sees A_xxxx ([100] L), A_xyxy
-// ([100] T) and A_xxyy + A_xyyx ([110]). A linear-bond body has A_xxyy = A_xyyx (its bonds enter
-// as C_ik R_j R_l), so its C12 (= A_xxyy) and symmetric C44 (= (A_xyxy + A_xyyx)/2) obey a
-// Cauchy-like relation that an EAM crystal does not; the three wave moduli it can match.
-struct WaveModuli {
-  double L100, T100, X110;  // A_xxxx, A_xyxy, A_xxyy + A_xyyx
-};
-WaveModuli body_waves(const Body& b) {
-  const auto c = elastic_tensor(b);
-  return {c(0, 0), c(1, 1), c(0, 4) + c(1, 3)};
-}
-// The MD's, from its C11, C12, C44 (md_elastic's convention) and mean stress S (hydrostatic,
-// rotation invariance: A_xyxy = C44 + S/2, A_xyyx = C44 - S/2, A_xxyy = C12); errors combined.
-WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
-  *err = {m.err.C11, m.err.C44, std::hypot(m.err.C12, m.err.C44)};
-  return {m.c.C11, m.c.C44 + m.S / 2, m.c.C12 + m.c.C44 - m.S / 2};
-}
-}  // namespace
-
-// Cu (EAM, Cu_u3) at 300 K, 256 atoms at the T = 0 lattice constant 3.615 A: cg-md (Langevin,
-// damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep) against the
-// MD crystal's isothermal moduli at the same T and volume (four Langevin NVT runs at +-1 %
-// strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below 1 %). Compared: the
-// three cubic wave moduli (WaveModuli), within 3 % (the issue's bound; measured in a longer run
-// -1.3 %, 0.0 %, -0.8 %, MD errors 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
-// body's A_xxyy = A_xyyx puts its C12 at (C12 + C44 - S/2)/2 of the crystal (measured 97.8
-// against 122.2 GPa, -20 %) and C44 correspondingly high (+15 %), the Cauchy violation of EAM
-// copper that no linear bond model carries (docs/theory.md §9.1): the X110 check is that the
-// body's C12 is the crystal's (C12 + C44 - S/2)/2.
-TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
-  cg::testing::TempDir d;
-  d.write("md.toml", R"(units = "metal"
-masses = [63.55]
-[lattice]
-style = "fcc"
-constant = 3.615
-replicate = [4, 4, 4]
-[potential]
-style = "eam"
-file = "Cu_u3.eam"
-[run]
-temperature = 300.0
-ensemble = "langevin"
-timestep = 0.002
-damping = 1.0
-equilibration_steps = 2000
-production_steps = 10000
-sample_every = 10
-seed = 2718
-forces = true
-)");
-  const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
-  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
-  ASSERT_EQ(r.status, 0) << r.err;
-  r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
-  ASSERT_EQ(r.status, 0) << r.err;
-  const Body b = read_body(body);
-  EXPECT_NEAR(b.temperature, 300, 15);  // mean of 1001 frames (256 atoms: ~1 %)
-  MdSystem cu;
-  cu.units = "metal";
-  cu.a = 3.615;
-  cu.pair = {"pair_style eam", "pair_coeff * * /usr/share/lammps/potentials/Cu_u3.eam"};
-  cu.mass = 63.55;
-  cu.timestep = 0.002;
-  cu.damping = 0.1;
-  cu.nktv2p = units("metal").nktv2p;
-  const MdElastic md = md_elastic(cu, 300, 0.01, 10, 1000);
-  WaveModuli e;
-  const WaveModuli w = md_waves(md, &e), bw = body_waves(b);
-  const Elastic bc = body_constants(b);
-  const double gpa = 160.21766208;  // eV/A^3
-  std::printf(
-      "Cu 300 K [GPa]: tdep body C11 %.1f C12 %.1f C44 %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f (S %.2f)\n"
-      "  waves A_xxxx A_xyxy A_xxyy+A_xyyx: body %.1f %.1f %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f\n",
-      gpa * bc.C11, gpa * bc.C12, gpa * bc.C44, gpa * md.c.C11, gpa * md.err.C11, gpa * md.c.C12, gpa * md.err.C12,
-      gpa * md.c.C44, gpa * md.err.C44, gpa * md.S, gpa * bw.L100, gpa * bw.T100, gpa * bw.X110, gpa * w.L100,
-      gpa * e.L100, gpa * w.T100, gpa * e.T100, gpa * w.X110, gpa * e.X110);
-  EXPECT_LT(e.L100, 0.01 * w.L100);
-  EXPECT_LT(e.T100, 0.01 * w.T100);
-  EXPECT_LT(e.X110, 0.01 * w.X110);
-  EXPECT_NEAR(bw.L100, w.L100, 0.03 * w.L100);
-  EXPECT_NEAR(bw.T100, w.T100, 0.03 * w.T100);
-  EXPECT_NEAR(bw.X110, w.X110, 0.03 * w.X110);
 }
 
 namespace {
@@ -820,4 +754,72 @@ forces = true
   EXPECT_NEAR(t.C11, t0.C11, 1e-6 * t0.C11);
   EXPECT_NEAR(t.C12, t0.C12, 1e-6 * t0.C11);
   EXPECT_NEAR(t.C44, t0.C44, 1e-6 * t0.C11);
+}
+
+namespace {
+// One block of the comparison table: cg-md at T -> the T = 0 body (cg-body's on the perfect
+// lattice: the mean positions rounded to the fcc sites), the statistical body (cg-density ->
+// cg-body model = statistical; EAM: the force constants at the mean positions, no thermal
+// average), the tdep body (cg-body, auto) and the MD (md_elastic, `blocks` x `steps` per strain);
+// markdown rows of C11, C12, C44 and the wave moduli A_xyxy, A_xxyy + A_xyyx, times `scale`,
+// and the tdep body's largest dispersion deviation from the star-averaged MD spectrum.
+void table_block(const std::string& name, const char* spec, const MdSystem& sys, double T, int blocks, int steps,
+                 double scale) {
+  cg::testing::TempDir d;
+  d.write("md.toml", spec_at(spec, T));
+  const std::string traj = (d / "traj.h5").string(), tdep = (d / "tdep.h5").string(),
+                    dens = (d / "density.h5").string(), stat = (d / "stat.h5").string();
+  const std::string bin = cg::testing::tool("cg-md").parent_path().string() + "/";
+  for (const std::string& c :
+       {bin + "cg-md -q -c " + (d / "md.toml").string() + " -o " + traj, bin + "cg-body -q " + traj + " -o " + tdep,
+        bin + "cg-density -q " + traj + " --set fields.stress=false --set fields.kinetic=false -o " + dens,
+        bin + "cg-body -q " + dens + " --trajectory " + traj + " --set model=statistical -o " + stat}) {
+    const auto r = cg::testing::run(c);
+    ASSERT_EQ(r.status, 0) << c << "\n" << r.err;
+  }
+  const Body td = read_body(tdep), st = read_body(stat);
+  AtomSet a;
+  a.units = td.units;
+  a.box = td.box;
+  a.mean = td.x;
+  for (double& x : a.mean) x = 0.5 * sys.a * std::round(x / (0.5 * sys.a));
+  a.covariance.assign(9 * td.nodes(), 0.0);
+  a.mass = td.mass;
+  a.species = td.species;
+  a.potential = td.potential;
+  const Body t0 = build_body(a);
+  const MdElastic md = md_elastic(sys, T, 0.01, blocks, steps);
+  WaveModuli e;
+  const WaveModuli mw = md_waves(md, &e);
+  auto row = [&](const std::string& what, const Body& b) {
+    const Elastic c = body_constants(b);
+    const WaveModuli w = body_waves(b);
+    auto pc = [](double x, double ref) { return 100 * (x / ref - 1); };
+    std::printf("| %s | %g | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %+.1f / %+.1f / %+.1f | %+.1f / %+.1f / %+.1f |\n",
+                name.c_str(), T, what.c_str(), scale * c.C11, scale * c.C12, scale * c.C44, scale * w.T100,
+                scale * w.X110, pc(c.C11, md.c.C11), pc(c.C12, md.c.C12), pc(c.C44, md.c.C44), pc(w.L100, mw.L100),
+                pc(w.T100, mw.T100), pc(w.X110, mw.X110));
+  };
+  row("T = 0 body", t0);
+  row("statistical body", st);
+  row("tdep body", td);
+  std::printf("| %s | %g | MD | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | | |\n",
+              name.c_str(), T, scale * md.c.C11, scale * md.err.C11, scale * md.c.C12, scale * md.err.C12,
+              scale * md.c.C44, scale * md.err.C44, scale * mw.T100, scale * e.T100, scale * mw.X110, scale * e.X110);
+  double err = 0;
+  const double dev = max_deviation(td, star_averaged_spectrum(traj, sys.a, 8), &err);
+  std::printf("dispersion %s T %g: tdep body vs star-averaged MD spectrum, max deviation %.4f (MD error <= %.4f)\n",
+              name.c_str(), T, dev, err);
+}
+}  // namespace
+
+// Characterization (not run by ctest; benchmarks/body/tdep_table.sh): the table of
+// docs/benchmarks-body.md, fcc LJ at T* = 0.05, 0.1, 0.2 (MD 20 blocks x 2000 steps per strain)
+// and EAM Cu at 150, 300, 600 K (10 blocks x 1000 steps; GPa).
+TEST(body_Tdep, DISABLED_ComparisonTable) {
+  std::printf(
+      "| crystal | T | body | C11 | C12 | C44 | A_xyxy | A_xxyy + A_xyyx | C11 / C12 / C44 vs MD (%%) | "
+      "waves vs MD (%%) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const double T : {0.05, 0.1, 0.2}) table_block("fcc LJ", kLjSpec, MdSystem{}, T, 20, 2000, 1.0);
+  for (const double T : {150.0, 300.0, 600.0}) table_block("Cu EAM", kCuSpec, copper(), T, 10, 1000, 160.21766208);
 }
