@@ -428,6 +428,8 @@ double max_deviation(const Body& b, const dispersion::Curve& md, double* error =
   return worst;
 }
 
+}  // namespace
+
 namespace {
 // The cg-md specs of the tdep comparisons (temperature substituted): fcc LJ at density 1.0 and
 // EAM Cu (Cu_u3) at the T = 0 lattice constant, 4x4x4 cells, Langevin, run.forces = true.
@@ -478,7 +480,17 @@ std::string spec_at(const char* format, double T) {
   std::snprintf(buf, sizeof buf, format, T);
   return buf;
 }
-MdSystem copper() { return cu; }
+MdSystem copper() {
+  MdSystem cu;
+  cu.units = "metal";
+  cu.a = 3.615;
+  cu.pair = {"pair_style eam", "pair_coeff * * /usr/share/lammps/potentials/Cu_u3.eam"};
+  cu.mass = 63.55;
+  cu.timestep = 0.002;
+  cu.damping = 0.1;
+  cu.nktv2p = units("metal").nktv2p;
+  return cu;
+}
 
 struct TdepVsMd {
   Elastic body;
@@ -528,6 +540,66 @@ TEST(body_Tdep, FccLjAtTemperatureMatchesTheMd) {
   EXPECT_NEAR(t.body.C44, md.c.C44, 0.03 * md.c.C44);
   EXPECT_LT(t.dispersion_error, 0.006);
   EXPECT_LT(t.dispersion, 0.02);
+}
+
+namespace {
+// The cubic long-wave moduli a linear-bond body carries: with A_ijkl = d^2W/dF_ij dF_kl (per
+// reference volume), the acoustic tensor rho v^2 = A_ijkl n_j n_l sees A_xxxx ([100] L), A_xyxy
+// ([100] T) and A_xxyy + A_xyyx ([110]). A linear-bond body has A_xxyy = A_xyyx (its bonds enter
+// as C_ik R_j R_l), so its C12 (= A_xxyy) and symmetric C44 (= (A_xyxy + A_xyyx)/2) obey a
+// Cauchy-like relation that an EAM crystal does not; the three wave moduli it can match.
+struct WaveModuli {
+  double L100, T100, X110;  // A_xxxx, A_xyxy, A_xxyy + A_xyyx
+};
+WaveModuli body_waves(const Body& b) {
+  const auto c = elastic_tensor(b);
+  return {c(0, 0), c(1, 1), c(0, 4) + c(1, 3)};
+}
+// The MD's, from its C11, C12, C44 (md_elastic's convention) and mean stress S (hydrostatic,
+// rotation invariance: A_xyxy = C44 + S/2, A_xyyx = C44 - S/2, A_xxyy = C12); errors combined.
+WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
+  *err = {m.err.C11, m.err.C44, std::hypot(m.err.C12, m.err.C44)};
+  return {m.c.C11, m.c.C44 + m.S / 2, m.c.C12 + m.c.C44 - m.S / 2};
+}
+}  // namespace
+
+// Cu (EAM, Cu_u3) at 300 K, 256 atoms at the T = 0 lattice constant 3.615 A: cg-md (Langevin,
+// damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep) against the
+// MD crystal's isothermal moduli at the same T and volume (four Langevin NVT runs at +-1 %
+// strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below 1 %). Compared: the
+// three cubic wave moduli (WaveModuli), within 3 % (the bound; measured in a longer run
+// -1.3 %, 0.0 %, -0.8 %, MD errors 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
+// body's A_xxyy = A_xyyx puts its C12 at (C12 + C44 - S/2)/2 of the crystal (measured 97.8
+// against 122.2 GPa, -20 %) and C44 correspondingly high (+15 %), the Cauchy violation of EAM
+// copper that no linear bond model carries (docs/theory.md §9.1): the X110 check is that the
+// body's C12 is the crystal's (C12 + C44 - S/2)/2.
+TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
+  cg::testing::TempDir d;
+  d.write("md.toml", spec_at(kCuSpec, 300));
+  const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
+  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  ASSERT_EQ(r.status, 0) << r.err;
+  r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Body b = read_body(body);
+  EXPECT_NEAR(b.temperature, 300, 15);  // mean of 1001 frames (256 atoms: ~1 %)
+  const MdElastic md = md_elastic(copper(), 300, 0.01, 10, 1000);
+  WaveModuli e;
+  const WaveModuli w = md_waves(md, &e), bw = body_waves(b);
+  const Elastic bc = body_constants(b);
+  const double gpa = 160.21766208;  // eV/A^3
+  std::printf(
+      "Cu 300 K [GPa]: tdep body C11 %.1f C12 %.1f C44 %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f (S %.2f)\n"
+      "  waves A_xxxx A_xyxy A_xxyy+A_xyyx: body %.1f %.1f %.1f | MD %.1f +- %.1f, %.1f +- %.1f, %.1f +- %.1f\n",
+      gpa * bc.C11, gpa * bc.C12, gpa * bc.C44, gpa * md.c.C11, gpa * md.err.C11, gpa * md.c.C12, gpa * md.err.C12,
+      gpa * md.c.C44, gpa * md.err.C44, gpa * md.S, gpa * bw.L100, gpa * bw.T100, gpa * bw.X110, gpa * w.L100,
+      gpa * e.L100, gpa * w.T100, gpa * e.T100, gpa * w.X110, gpa * e.X110);
+  EXPECT_LT(e.L100, 0.01 * w.L100);
+  EXPECT_LT(e.T100, 0.01 * w.T100);
+  EXPECT_LT(e.X110, 0.01 * w.X110);
+  EXPECT_NEAR(bw.L100, w.L100, 0.03 * w.L100);
+  EXPECT_NEAR(bw.T100, w.T100, 0.03 * w.T100);
+  EXPECT_NEAR(bw.X110, w.X110, 0.03 * w.X110);
 }
 
 namespace {
