@@ -358,15 +358,15 @@ dispersion::Curve star_averaged_spectrum(const std::string& traj, double a, int 
       for (const auto& pt : dispersion::named_points("fcc")) ps.points[name(pt.label)] = ops[o] * pt.reduced;
     }
     std::string label;
-    for (const char c : base + '|') {
+    for (const char c : base) {
       if (c != '-' && c != '|') {
         label += c;
         continue;
       }
-      text += name(label);
-      if (c == '-') text += c;
+      text += name(label) + c;
       label.clear();
     }
+    text += name(label);
   }
   ps.path = text;
   const dispersion::BrillouinPath path(ps);
@@ -681,16 +681,18 @@ TEST(body_Tdep, ToolEvaluatesMissingForcesAndRefusesBadInput) {
 // A harmonic chain is exact at every temperature: 16 atoms 1 apart along x (box 16 x 4 x 4)
 // joined by zero-rest-length springs (LAMMPS bond_style harmonic, K = 25, r0 = 0: E = K r^2, so
 // the force is exactly linear in all three displacement components; a finite rest length would
-// make the transverse forces nonlinear), Langevin MD at T = 1e-3, 0.1 and 10 (rms displacements
-// 0.01 to 0.3 of the spacing), 400 frames each. The forces are exactly -sum_R Phi(R) (u_j - u_i)
-// with Phi(+-a x) = -2K I; displacements taken from the sampled mean positions differ from those
-// from the lattice by a constant per atom, which is orthogonal to the fit's regressors (they sum
-// to zero over the frames), so the fit returns -2K I at every T to round-off (bound 1e-9 of 2K:
-// LAMMPS' forces carry ~1e-16 relative round-off, the normal equations square the condition
-// number of the displacement samples, ~1e3 here), and the tdep body's bond tensor is 2K I/V^2.
+// make the transverse forces nonlinear), Langevin MD at T = 1e-3, 0.1, 1 and 3 (rms
+// displacements 0.005 to 0.25 of the spacing), 400 frames each, forces from fix store/force
+// (without the thermostat's). The forces are exactly -sum_R Phi(R) (u_j - u_i) with
+// Phi(+-a x) = -2K I; displacements from the sampled mean positions differ from those from the
+// lattice by a constant per atom, which is orthogonal to the fit's regressors (they sum to zero
+// over the frames), so the fit returns -2K I at every T to round-off: bound 1e-12 of 2K
+// (measured <= 8e-15), and the tdep body's bond tensor is 2K I/V^2. (At T = 10, rms 0.5, the
+// sampled means of 400 frames no longer form a lattice within tdep.tolerance: a limit of the
+// mean-position lattice, which the fit refuses with an error, not of the fit.)
 TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
   const double K = 25;
-  for (const double T : {1e-3, 0.1, 10.0}) {
+  for (const double T : {1e-3, 0.1, 1.0, 3.0}) {
     Lmp l;
     for (const char* c :
          {"units lj", "atom_style bond", "atom_modify map array sort 0 0", "boundary p p p",
@@ -706,6 +708,7 @@ TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
     char buf[256];
     std::snprintf(buf, sizeof buf, "velocity all create %.17g 5 dist gaussian mom yes rot no", T);
     l.cmd(buf);
+    l.cmd("fix 0 all store/force");  // the springs' forces, before Langevin adds its own
     l.cmd("fix 1 all nve");
     std::snprintf(buf, sizeof buf, "fix 2 all langevin %.17g %.17g 1.0 9 zero yes", T, T);
     l.cmd(buf);
@@ -720,7 +723,9 @@ TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
     const double len[3] = {16, 4, 4};
     for (int t = 0; t < 400; ++t) {
       l.cmd("run 20");
-      const std::vector<double> x = l.gather("x"), f = l.gather("f");
+      const std::vector<double> x = l.gather("x");
+      std::vector<double> f(x.size());
+      lammps_gather(l.h, const_cast<char*>("f_0"), 1, 3, f.data());
       for (std::size_t k = 0; k < x.size(); ++k) {
         const double L = len[k % 3], d = x[k] - x0[k];
         s.u.push_back(d - L * std::round(d / L));  // displacement from the site (|u| << L / 2)
@@ -760,8 +765,8 @@ TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
           worst_c = std::max(worst_c, std::abs(b.C[9 * k + 3 * p + q] - (p == q ? 2 * K / (V * V) : 0.0)));
     std::printf("chain T %g: rms u_x %.4f, max |Phi + 2K I| / 2K = %.2e, bond tensor %.2e\n", T,
                 std::sqrt(a.covariance[0]), worst / (2 * K), worst_c * V * V / (2 * K));
-    EXPECT_LT(worst, 1e-9 * 2 * K) << "T = " << T;
-    EXPECT_LT(worst_c, 1e-9 * 2 * K / (V * V)) << "T = " << T;
+    EXPECT_LT(worst, 1e-12 * 2 * K) << "T = " << T;
+    EXPECT_LT(worst_c, 1e-12 * 2 * K / (V * V)) << "T = " << T;
   }
 }
 
