@@ -414,9 +414,6 @@ double max_deviation(const Body& b, const dispersion::Curve& md, double* error =
   return worst;
 }
 
-}  // namespace
-
-namespace {
 // The cg-md specs of the tdep comparisons (temperature substituted): fcc LJ at density 1.0 and
 // EAM Cu (Cu_u3) at the T = 0 lattice constant, 4x4x4 cells, Langevin, run.forces = true.
 const char* const kLjSpec = R"(units = "lj"
@@ -568,10 +565,10 @@ WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
 // damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep) against the
 // MD crystal's isothermal moduli at the same T and volume (four Langevin NVT runs at +-1 %
 // strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below 1 %). Compared: the
-// three cubic wave moduli (WaveModuli), within 3 % (the issue's bound; measured in a longer run
-// -1.3 %, 0.0 %, -0.8 %, MD errors 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
+// three cubic wave moduli (WaveModuli), within 3 % (the issue's bound; measured -0.7 %, +0.2 %,
+// -0.2 %, MD errors 0.4 %, 0.3 %, 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
 // body's A_xxyy = A_xyyx puts its C12 at (C12 + C44 - S/2)/2 of the crystal (measured 97.8
-// against 122.2 GPa, -20 %) and C44 correspondingly high (+15 %), the Cauchy violation of EAM
+// against 121.4 GPa, -19 %) and C44 correspondingly high (+16 %), the Cauchy violation of EAM
 // copper that no linear bond model carries (docs/theory.md §9.1): the X110 check is that the
 // body's C12 is the crystal's (C12 + C44 - S/2)/2.
 TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
@@ -837,25 +834,29 @@ forces = true
 namespace {
 // One block of the comparison table: cg-md at T -> the T = 0 body (cg-body's on the perfect
 // lattice: the mean positions rounded to the fcc sites), the statistical body (cg-density ->
-// cg-body model = statistical; EAM: the force constants at the mean positions, no thermal
-// average), the tdep body (cg-body, auto) and the MD (md_elastic, `blocks` x `steps` per strain);
-// markdown rows of C11, C12, C44 and the wave moduli A_xyxy, A_xxyy + A_xyyx, times `scale`,
-// and the tdep body's largest dispersion deviation from the star-averaged MD spectrum.
+// cg-body model = statistical; pair potentials only: cg-body refuses EAM at T > 0, it has no
+// thermal average of the embedding term), the tdep body (cg-body, auto) and the MD (md_elastic,
+// `blocks` x `steps` per strain); markdown rows of C11, C12, C44 and the wave moduli A_xyxy,
+// A_xxyy + A_xyyx, times `scale`, and the tdep body's largest dispersion deviation from the
+// star-averaged MD spectrum.
 void table_block(const std::string& name, const char* spec, const MdSystem& sys, double T, int blocks, int steps,
-                 double scale) {
+                 double scale, bool statistical) {
   cg::testing::TempDir d;
   d.write("md.toml", spec_at(spec, T));
   const std::string traj = (d / "traj.h5").string(), tdep = (d / "tdep.h5").string(),
                     dens = (d / "density.h5").string(), stat = (d / "stat.h5").string();
   const std::string bin = cg::testing::tool("cg-md").parent_path().string() + "/";
-  for (const std::string& c :
-       {bin + "cg-md -q -c " + (d / "md.toml").string() + " -o " + traj, bin + "cg-body -q " + traj + " -o " + tdep,
-        bin + "cg-density -q " + traj + " --set fields.stress=false --set fields.kinetic=false -o " + dens,
-        bin + "cg-body -q " + dens + " --trajectory " + traj + " --set model=statistical -o " + stat}) {
+  std::vector<std::string> cmds = {bin + "cg-md -q -c " + (d / "md.toml").string() + " -o " + traj,
+                                   bin + "cg-body -q " + traj + " -o " + tdep};
+  if (statistical) {
+    cmds.push_back(bin + "cg-density -q " + traj + " --set fields.stress=false --set fields.kinetic=false -o " + dens);
+    cmds.push_back(bin + "cg-body -q " + dens + " --trajectory " + traj + " --set model=statistical -o " + stat);
+  }
+  for (const std::string& c : cmds) {
     const auto r = cg::testing::run(c);
     ASSERT_EQ(r.status, 0) << c << "\n" << r.err;
   }
-  const Body td = read_body(tdep), st = read_body(stat);
+  const Body td = read_body(tdep);
   AtomSet a;
   a.units = td.units;
   a.box = td.box;
@@ -879,7 +880,10 @@ void table_block(const std::string& name, const char* spec, const MdSystem& sys,
                 pc(w.T100, mw.T100), pc(w.X110, mw.X110));
   };
   row("T = 0 body", t0);
-  row("statistical body", st);
+  if (statistical)
+    row("statistical body", read_body(stat));
+  else
+    std::printf("| %s | %g | statistical body | (cg-body: no thermal average of EAM) | | | | | | |\n", name.c_str(), T);
   row("tdep body", td);
   std::printf("| %s | %g | MD | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | %.2f ± %.2f | | |\n",
               name.c_str(), T, scale * md.c.C11, scale * md.err.C11, scale * md.c.C12, scale * md.err.C12,
@@ -891,13 +895,13 @@ void table_block(const std::string& name, const char* spec, const MdSystem& sys,
 }
 }  // namespace
 
-// Characterization (not run by ctest; benchmarks/body/tdep_table.sh): the table of
-// docs/benchmarks-body.md, fcc LJ at T* = 0.05, 0.1, 0.2 (MD 20 blocks x 2000 steps per strain)
-// and EAM Cu at 150, 300, 600 K (10 blocks x 1000 steps; GPa).
-TEST(body_Tdep, DISABLED_ComparisonTable) {
-  std::printf(
-      "| crystal | T | body | C11 | C12 | C44 | A_xyxy | A_xxyy + A_xyyx | C11 / C12 / C44 vs MD (%%) | "
-      "waves vs MD (%%) |\n|---|---|---|---|---|---|---|---|---|---|\n");
-  for (const double T : {0.05, 0.1, 0.2}) table_block("fcc LJ", kLjSpec, MdSystem{}, T, 20, 2000, 1.0);
-  for (const double T : {150.0, 300.0, 600.0}) table_block("Cu EAM", kCuSpec, copper(), T, 10, 1000, 160.21766208);
+// Characterization (not run by ctest; benchmarks/body/tdep_table.sh, which prints the header):
+// the table of docs/benchmarks-body.md, fcc LJ at T* = 0.05, 0.1, 0.2 (MD 20 blocks x 2000
+// steps per strain) and EAM Cu at 150, 300, 600 K (10 blocks x 1000 steps; GPa).
+TEST(body_Tdep, DISABLED_ComparisonTableLj) {
+  for (const double T : {0.05, 0.1, 0.2}) table_block("fcc LJ", kLjSpec, MdSystem{}, T, 20, 2000, 1.0, true);
+}
+TEST(body_Tdep, DISABLED_ComparisonTableCu) {
+  for (const double T : {150.0, 300.0, 600.0})
+    table_block("Cu EAM", kCuSpec, copper(), T, 10, 1000, 160.21766208, false);
 }
