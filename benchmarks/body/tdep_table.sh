@@ -5,7 +5,8 @@
 # EAM Cu (Cu_u3, a = 3.615 A, GPa) at 150, 300, 600 K, 256 atoms each, plus the tdep body's
 # largest dispersion deviation from the MD's star-averaged fluctuation spectrum. The work is
 # tests/unit/body/test_tdep.cpp DISABLED_ComparisonTableLj and ...Cu (cg-md, cg-density, cg-body
-# as subprocesses; the MD elastic runs in the embedded LAMMPS); about 3 CPU minutes.
+# as subprocesses; the MD elastic runs in the embedded LAMMPS); about 8 minutes on the shared
+# 2-core machine.
 # Usage: benchmarks/body/tdep_table.sh [build-dir] [Lj|Cu]   (default: build/release, both);
 # prints markdown; exits non-zero (with the test's output on stderr) when a step fails.
 set -eu
