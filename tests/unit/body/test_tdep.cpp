@@ -554,7 +554,8 @@ WaveModuli body_waves(const Body& b) {
   return {c(0, 0), c(1, 1), c(0, 4) + c(1, 3)};
 }
 // The MD's, from its C11, C12, C44 (md_elastic's convention) and mean stress S (hydrostatic,
-// rotation invariance: A_xyxy = C44 + S/2, A_xyyx = C44 - S/2, A_xxyy = C12); errors combined.
+// rotation invariance: A_xyxy = C44 + S/2, A_xyyx = C44 - S/2, A_xxyy = C12); errors combined
+// in quadrature, S's own (the mean of six stress components over two runs) neglected.
 WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
   *err = {m.err.C11, m.err.C44, std::hypot(m.err.C12, m.err.C44)};
   return {m.c.C11, m.c.C44 + m.S / 2, m.c.C12 + m.c.C44 - m.S / 2};
