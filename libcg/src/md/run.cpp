@@ -185,15 +185,70 @@ std::string plain_lammps_input(const MdSpec& s, const std::string& data_file) {
   return o.str();
 }
 
+namespace {
+
+// The trajectory's metadata from the running LAMMPS system.
+TrajectoryMeta trajectory_meta(const MdSpec& s, LammpsSession& lmp, std::int64_t natoms) {
+  TrajectoryMeta meta;
+  meta.units = lmp.units();
+  meta.timestep = lmp.timestep();
+  meta.dimension = s.is_chain() ? 1 : lmp.dimension();
+  meta.lammps_version = lmp.version();
+  meta.spec = s.text;
+  meta.potential = s.input_file.empty() ? s.potential.to_toml() : "";
+  meta.id.resize(static_cast<std::size_t>(natoms));
+  for (std::size_t i = 0; i < meta.id.size(); ++i) meta.id[i] = static_cast<std::int64_t>(i + 1);
+  const auto types = lmp.gather_int("type", 1);
+  meta.species.assign(types.begin(), types.end());
+  if (lmp.has_per_atom_mass()) {
+    meta.mass = lmp.gather_double("rmass", 1);
+  } else {
+    const auto tm = lmp.type_masses();
+    for (int t : types) meta.mass.push_back(tm.at(static_cast<std::size_t>(t)));
+  }
+  return meta;
+}
+
+// The current state as a frame (gathered on every rank).
+Frame current_frame(const MdSpec& s, LammpsSession& lmp, double timestep) {
+  Frame f;
+  f.step = lmp.step();
+  f.time = static_cast<double>(f.step) * timestep;
+  f.box = lmp.box();
+  f.x = lmp.gather_double("x", 3);
+  f.v = lmp.gather_double("v", 3);
+  if (s.forces) f.f = lmp.gather_fix("f_cg_force", 3);
+  f.image = lmp.gather_images();
+  f.has_thermo = true;
+  f.thermo.temperature = lmp.thermo("temp");
+  f.thermo.potential_energy = lmp.thermo("pe");
+  f.thermo.kinetic_energy = lmp.thermo("ke");
+  f.thermo.pressure = lmp.thermo("press");
+  const char* comps[6] = {"pxx", "pyy", "pzz", "pxy", "pxz", "pyz"};
+  for (int i = 0; i < 6; ++i) f.thermo.pressure_tensor[i] = lmp.thermo(comps[i]);
+  return f;
+}
+
+// The system in LAMMPS: the spec's input file, or the data file cg-md wrote and its commands.
+void set_up_system(const MdSpec& s, LammpsSession& lmp, const std::string& data_file) {
+  if (!s.input_file.empty()) {
+    lmp.file(s.input_file);
+    lmp.command("thermo_style custom step temp pe ke press pxx pyy pzz pxy pxz pyz");
+    lmp.command("thermo_modify norm no flush yes");
+  } else {
+    lmp.commands(setup_commands(s, data_file));
+  }
+}
+
+}  // namespace
+
 RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
   ensure_mpi();  // LAMMPS needs MPI even on one process; a serial run starts it only here
   RunSummary sum;
   sum.log = opt.log.empty() ? opt.output.parent_path() / (opt.output.stem().string() + ".lammps.log") : opt.log;
-
   // Only rank 0 writes files; rank0_do makes a failure there an error on every rank.
-  std::unique_ptr<io::AtomicOutput> out;
+  std::unique_ptr<io::AtomicOutput> out, data_guard;
   std::string data_file;
-  std::unique_ptr<io::AtomicOutput> data_guard;
   rank0_do(opt.comm, [&] {
     out = std::make_unique<io::AtomicOutput>(opt.output);
     if (s.input_file.empty()) {
@@ -205,47 +260,17 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     }
   });
   bcast_string(opt.comm, data_file);
-
   LammpsSession lmp(opt.comm, sum.log.string(), opt.screen);
-  if (!s.input_file.empty()) {
-    lmp.file(s.input_file);
-    lmp.command("thermo_style custom step temp pe ke press pxx pyy pzz pxy pxz pyz");
-    lmp.command("thermo_modify norm no flush yes");
-  } else {
-    lmp.commands(setup_commands(s, data_file));
-  }
+  set_up_system(s, lmp, data_file);
   data_guard.reset();  // the data file is no longer needed
   lmp.commands(s.extra_commands);
   lmp.command("thermo " + std::to_string(s.sample_every));
-
   sum.natoms = lmp.natoms();
   if (sum.natoms <= 0) throw Error("the LAMMPS system has zero atoms");
   if (lmp.units() != s.units && s.input_file.empty())
     throw Error("internal error: LAMMPS runs in units '" + lmp.units() + "'");
-
-  TrajectoryMeta meta;
-  meta.units = lmp.units();
-  meta.timestep = lmp.timestep();
-  meta.dimension = s.is_chain() ? 1 : lmp.dimension();
-  meta.lammps_version = lmp.version();
-  meta.spec = s.text;
-  meta.potential = s.input_file.empty() ? s.potential.to_toml() : "";
-  meta.id.resize(static_cast<std::size_t>(sum.natoms));
-  for (std::size_t i = 0; i < meta.id.size(); ++i) meta.id[i] = static_cast<std::int64_t>(i + 1);
-  const auto types = lmp.gather_int("type", 1);
-  meta.species.assign(types.begin(), types.end());
-  if (lmp.has_per_atom_mass()) {
-    meta.mass = lmp.gather_double("rmass", 1);
-  } else {
-    const auto tm = lmp.type_masses();
-    for (int t : types) meta.mass.push_back(tm.at(static_cast<std::size_t>(t)));
-  }
-
-  if (s.equilibration_steps > 0)
-    lmp.command("run " + std::to_string(s.equilibration_steps));
-  else
-    lmp.command("run 0");
-
+  const TrajectoryMeta meta = trajectory_meta(s, lmp, sum.natoms);
+  lmp.command(s.equilibration_steps > 0 ? "run " + std::to_string(s.equilibration_steps) : std::string("run 0"));
   std::unique_ptr<io::H5mdWriter> writer;
   rank0_do(opt.comm, [&] {
     io::H5mdOptions ho;
@@ -257,21 +282,7 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
   Progress bar("cg-md", static_cast<std::size_t>(s.frames()));
   for (std::int64_t k = 0; k < s.frames(); ++k) {
     if (k > 0) lmp.command("run " + std::to_string(s.sample_every) + " pre no post no");
-    Frame f;
-    f.step = lmp.step();
-    f.time = static_cast<double>(f.step) * meta.timestep;
-    f.box = lmp.box();
-    f.x = lmp.gather_double("x", 3);
-    f.v = lmp.gather_double("v", 3);
-    if (s.forces) f.f = lmp.gather_fix("f_cg_force", 3);
-    f.image = lmp.gather_images();
-    f.has_thermo = true;
-    f.thermo.temperature = lmp.thermo("temp");
-    f.thermo.potential_energy = lmp.thermo("pe");
-    f.thermo.kinetic_energy = lmp.thermo("ke");
-    f.thermo.pressure = lmp.thermo("press");
-    const char* comps[6] = {"pxx", "pyy", "pzz", "pxy", "pxz", "pyz"};
-    for (int i = 0; i < 6; ++i) f.thermo.pressure_tensor[i] = lmp.thermo(comps[i]);
+    const Frame f = current_frame(s, lmp, meta.timestep);
     tsum += f.thermo.temperature;
     rank0_do(opt.comm, [&] { writer->append(f); });
     bar.tick();

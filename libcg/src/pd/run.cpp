@@ -36,7 +36,7 @@ std::string fmt(double v) {
 
 // output.stress, output.stress_field and [stress_field] (docs/tools/cg-pd.md).
 void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
-  plan.node_stress = cfg.get_bool("output.stress", false);
+  plan.node_stress = cfg.get_bool("output.stress");
   plan.stress_field_path = cfg.get_string("output.stress_field", "");
   if (plan.stress_field_path.empty()) {
     if (cfg.has("stress_field")) cfg.fail("stress_field", "needs output.stress_field (the file to write)");
@@ -50,13 +50,13 @@ void read_stress_output(const Config& cfg, const Body& body, RunPlan& plan) {
   g.box = body.box;
   const double lc = body.lattice_spacing;
   if (cfg.has("stress_field.grid")) {
-    const auto v = cfg.get_ints("stress_field.grid", Range::at_least(1));
+    const auto v = cfg.get_ints("stress_field.grid");
     if (v.size() != 3) cfg.fail("stress_field.grid", "expected [nx, ny, nz]");
     for (std::size_t d = 0; d < 3; ++d) g.shape[d] = static_cast<int>(v[d]);
   } else {
     for (std::size_t d = 0; d < 3; ++d) g.shape[d] = std::max(1, static_cast<int>(std::lround(g.box.len[d] / lc)));
   }
-  plan.stress_grid_normalize = cfg.get_choice("stress_field.normalize", {"grid", "analytic"}, "grid") == "grid";
+  plan.stress_grid_normalize = cfg.get_choice("stress_field.normalize") == "grid";
   plan.stress_kernel =
       std::make_unique<density::Kernel>(density::Kernel::from_config(cfg, "stress_field.kernel.", g.box.len, lc));
   plan.stress_kernel->check_fits(g.box.h(), g.box.periodic, "stress_field.kernel");
@@ -66,12 +66,12 @@ void read_static(const Config& cfg, RunPlan& plan) {
   if (!cfg.has("static")) return;
   plan.static_solve = true;
   StaticOptions& o = plan.static_options;
-  const std::string solver = cfg.get_choice("static.solver", {"fire"}, "fire");
+  const std::string solver = cfg.get_choice("static.solver");
   (void)solver;
-  o.force_tolerance = cfg.get_double("static.force_tolerance", 0.0, Range::nonnegative());
-  o.relative_tolerance = cfg.get_double("static.relative_tolerance", 1e-10, Range::positive());
-  o.max_iterations = cfg.get_int("static.max_iterations", 200000, Range::at_least(1));
-  o.dt_max_factor = cfg.get_double("static.dt_max_factor", 1.0, Range::positive());
+  o.force_tolerance = cfg.get_double("static.force_tolerance");
+  o.relative_tolerance = cfg.get_double("static.relative_tolerance");
+  o.max_iterations = cfg.get_int("static.max_iterations");
+  o.dt_max_factor = cfg.get_double("static.dt_max_factor");
 }
 
 // [initial_displacement]: x = x0 + amplitude sin(wavevector . x0 + phase) on every node.
@@ -86,7 +86,7 @@ Wave read_wave(const Config& cfg) {
   w.on = true;
   w.a = vec3(cfg, "initial_displacement.amplitude");
   w.k = vec3(cfg, "initial_displacement.wavevector");
-  w.phase = cfg.get_double("initial_displacement.phase", 0.0);
+  w.phase = cfg.get_double("initial_displacement.phase");
   return w;
 }
 void apply_wave(const Wave& w, Simulation& sim) {
@@ -101,10 +101,12 @@ void apply_wave(const Wave& w, Simulation& sim) {
 
 }  // namespace
 
-RunPlan plan_from_config(const Config& cfg) {
-  cfg.ensure_bound(config_keys());
-  RunPlan plan;
-  const std::string src = cfg.get_choice("body.source", {"lammps_data", "body_h5", "lattice"});
+namespace {
+
+// [body]: the body from a LAMMPS PERI data file, a body.h5 or a lattice, with [nofail] boxes,
+// completed for the engine and in Morton order.
+Body read_run_body(const Config& cfg, RunPlan& plan) {
+  const std::string src = cfg.get_choice("body.source");
   // A body.h5 carries its units (the run's by default); the others are in `units` (default si).
   std::string body_units;
   if (src == "body_h5" && cfg.has("body.file") && std::filesystem::exists(cfg.get_string("body.file")))
@@ -120,7 +122,7 @@ RunPlan plan_from_config(const Config& cfg) {
     plan.inputs.push_back(file);
     if (src == "lammps_data") {
       body = read_lammps_peri_data(file, units);
-      body.lattice_spacing = cfg.get_double("body.lattice_spacing", Range::positive());
+      body.lattice_spacing = cfg.get_double("body.lattice_spacing");
       const std::string p = cfg.get_string("body.periodic", "");
       for (char ch : p) {
         if (ch < 'x' || ch > 'z') cfg.fail("body.periodic", "expected letters from 'xyz'");
@@ -129,8 +131,7 @@ RunPlan plan_from_config(const Config& cfg) {
       body::validate(body, file);
     } else {
       body = body::read_body(file);
-      if (cfg.has("body.lattice_spacing"))
-        body.lattice_spacing = cfg.get_double("body.lattice_spacing", Range::positive());
+      if (cfg.has("body.lattice_spacing")) body.lattice_spacing = cfg.get_double("body.lattice_spacing");
       if (body.units != units)
         cfg.fail("units", "the body is in '" + body.units + "' units, the run in '" + units + "'");
     }
@@ -146,54 +147,63 @@ RunPlan plan_from_config(const Config& cfg) {
     }
   }
   sort_morton(body);
-  auto model = make_model(cfg, "model", body);
+  return body;
+}
+
+// [run] (without run.dt's default, set once the bonds exist) and the steps of the plan.
+Options read_run(const Config& cfg, const Body& body, RunPlan& plan) {
   Options o;
-  // Without run.dt the step is a fifth of the stable estimate (set below, once the bonds exist).
   const bool auto_dt = !cfg.has("run.dt");
-  o.dt = auto_dt ? 1.0 : cfg.get_double("run.dt", Range::positive());
-  plan.steps = cfg.get_int("run.steps", 1000, Range::nonnegative());
-  plan.thermo_every = cfg.get_int("run.thermo_every", 100, Range::at_least(1));
-  plan.dump_every = cfg.get_int("run.dump_every", 0, Range::nonnegative());
-  plan.checkpoint_every = cfg.get_int("run.checkpoint_every", 0, Range::nonnegative());
+  o.dt = auto_dt ? 1.0 : cfg.get_double("run.dt");
+  plan.steps = cfg.get_int("run.steps");
+  plan.thermo_every = cfg.get_int("run.thermo_every");
+  plan.dump_every = cfg.get_int("run.dump_every");
+  plan.checkpoint_every = cfg.get_int("run.checkpoint_every");
   // A body of a temperature is run at it (Langevin) unless an ensemble is named.
   const double body_T = body.temperature;
-  o.ensemble = cfg.get_choice("run.ensemble", {"nve", "langevin", "nph", "npt"}, body_T > 0 ? "langevin" : "nve");
+  o.ensemble = cfg.get_choice("run.ensemble", {}, body_T > 0 ? "langevin" : "nve");
   if (o.langevin()) {
-    o.temperature = body_T > 0 ? cfg.get_double("run.temperature", body_T, Range::nonnegative())
-                               : cfg.get_double("run.temperature", Range::nonnegative());
-    o.tau = cfg.has("run.tau") || !auto_dt ? cfg.get_double("run.tau", Range::positive()) : 0.0;  // auto: 100 dt
+    o.temperature = body_T > 0 ? cfg.get_double("run.temperature", body_T) : cfg.get_double("run.temperature");
+    o.tau = cfg.has("run.tau") || !auto_dt ? cfg.get_double("run.tau") : 0.0;  // auto: 100 dt
   }
   if (o.barostat()) {
     o.pressure = cfg.get_double("run.pressure");
-    o.piston_mass = cfg.get_double("run.piston_mass", Range::positive());
+    o.piston_mass = cfg.get_double("run.piston_mass");
   }
-  o.seed = static_cast<std::uint64_t>(cfg.get_int("run.seed", 1, Range::at_least(0)));
-  o.contact = cfg.get_bool("run.contact", true);
-  o.contact_skin = cfg.get_double("run.contact_skin", 0.5 * body.lattice_spacing, Range::positive());
-  o.extra_dof = static_cast<int>(cfg.get_int("run.extra_dof", 0, Range::nonnegative()));
+  o.seed = static_cast<std::uint64_t>(cfg.get_int("run.seed"));
+  o.contact = cfg.get_bool("run.contact");
+  o.contact_skin = cfg.get_double("run.contact_skin", 0.5 * body.lattice_spacing);
+  o.extra_dof = static_cast<int>(cfg.get_int("run.extra_dof"));
+  plan.thermo_path = cfg.get_string("output.thermo", "");
+  plan.checkpoint_path = cfg.get_string("output.checkpoint", "");
+  plan.restart_path = cfg.get_string("run.restart", "");
+  return o;
+}
+
+// [indenter], [wall.*], [boundary.*].
+void read_loads(const Config& cfg, Options& o) {
   if (cfg.has("indenter")) {
     o.indenter.enabled = true;
     o.indenter.center = vec3(cfg, "indenter.center");
     o.indenter.velocity =
         cfg.has("indenter.velocity") ? vec3(cfg, "indenter.velocity") : std::array<double, 3>{0, 0, 0};
-    o.indenter.radius = cfg.get_double("indenter.radius", Range::positive());
-    o.indenter.k = cfg.get_double("indenter.k", Range::positive());
+    o.indenter.radius = cfg.get_double("indenter.radius");
+    o.indenter.k = cfg.get_double("indenter.k");
   }
   for (const auto& name : cfg.keys("wall")) {
     const std::string t = "wall." + name;
     Wall w;
-    const std::string ax = cfg.get_choice(t + ".axis", {"x", "y", "z"});
-    w.axis = ax[0] - 'x';
+    w.axis = cfg.get_choice(t + ".axis")[0] - 'x';
     w.position = cfg.get_double(t + ".position");
-    w.side = cfg.get_choice(t + ".side", {"above", "below"}) == "above" ? 1 : -1;
-    w.k = cfg.get_double(t + ".k", Range::positive());
+    w.side = cfg.get_choice(t + ".side") == "above" ? 1 : -1;
+    w.k = cfg.get_double(t + ".k");
     o.walls.push_back(w);
   }
   for (const auto& name : cfg.keys("boundary")) {
     const std::string t = "boundary." + name;
     BoundaryCondition bc;
     bc.name = name;
-    const std::string kind = cfg.get_choice(t + ".kind", {"fixed", "velocity", "displacement", "body_force"});
+    const std::string kind = cfg.get_choice(t + ".kind");
     bc.kind = kind == "fixed"          ? BoundaryCondition::Kind::fixed
               : kind == "velocity"     ? BoundaryCondition::Kind::velocity
               : kind == "displacement" ? BoundaryCondition::Kind::displacement
@@ -201,23 +211,14 @@ RunPlan plan_from_config(const Config& cfg) {
     bc.lo = vec3(cfg, t + ".lo");
     bc.hi = vec3(cfg, t + ".hi");
     if (bc.kind != BoundaryCondition::Kind::fixed) bc.value = vec3(cfg, t + ".value");
-    if (bc.kind == BoundaryCondition::Kind::displacement)
-      bc.ramp = cfg.get_double(t + ".ramp", 0.0, Range::at_least(0.0));
+    if (bc.kind == BoundaryCondition::Kind::displacement) bc.ramp = cfg.get_double(t + ".ramp");
     o.boundaries.push_back(bc);
   }
-  plan.thermo_path = cfg.get_string("output.thermo", "");
-  plan.checkpoint_path = cfg.get_string("output.checkpoint", "");
-  plan.restart_path = cfg.get_string("run.restart", "");
-  std::vector<std::array<std::array<double, 3>, 3>> cracks;
-  for (const auto& name : cfg.keys("precrack")) {
-    const std::string t = "precrack." + name;
-    cracks.push_back({vec3(cfg, t + ".origin"), vec3(cfg, t + ".u"), vec3(cfg, t + ".w")});
-  }
-  read_stress_output(cfg, body, plan);
-  read_static(cfg, plan);
-  const Wave wave = read_wave(cfg);
-  cfg.reject_unknown();
-  plan.sim = std::make_unique<Simulation>(std::move(body), std::move(model), o);
+}
+
+// The simulation's start: precracks, the initial displacement, a restart, the default time step.
+void start(const Config& cfg, RunPlan& plan, const Options& o, bool auto_dt,
+           const std::vector<std::array<std::array<double, 3>, 3>>& cracks, const Wave& wave) {
   if (plan.static_solve) check_static(*plan.sim);
   if (wave.on) apply_wave(wave, *plan.sim);
   for (const auto& c : cracks) precrack(plan.sim->bonds(), plan.sim->body(), c[0].data(), c[1].data(), c[2].data());
@@ -233,6 +234,28 @@ RunPlan plan_from_config(const Config& cfg) {
   } else if (o.dt > dtc) {
     warn("run.dt = " + fmt(o.dt) + " exceeds the stable step estimate " + fmt(dtc) + " (Silling-Askari)");
   }
+}
+
+}  // namespace
+
+RunPlan plan_from_config(const Config& cfg) {
+  cfg.ensure_bound(config_keys());
+  RunPlan plan;
+  Body body = read_run_body(cfg, plan);
+  auto model = make_model(cfg, "model", body);
+  Options o = read_run(cfg, body, plan);
+  read_loads(cfg, o);
+  std::vector<std::array<std::array<double, 3>, 3>> cracks;
+  for (const auto& name : cfg.keys("precrack")) {
+    const std::string t = "precrack." + name;
+    cracks.push_back({vec3(cfg, t + ".origin"), vec3(cfg, t + ".u"), vec3(cfg, t + ".w")});
+  }
+  read_stress_output(cfg, body, plan);
+  read_static(cfg, plan);
+  const Wave wave = read_wave(cfg);
+  cfg.reject_unknown();
+  plan.sim = std::make_unique<Simulation>(std::move(body), std::move(model), o);
+  start(cfg, plan, o, !cfg.has("run.dt"), cracks, wave);
   return plan;
 }
 

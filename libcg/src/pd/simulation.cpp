@@ -44,41 +44,55 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   complete_for_engine(body_);
   u_ = &cg::units(body_.units);
   if (!(opt_.dt > 0)) throw UsageError("time step must be positive");
-  const std::size_t n = body_.nodes();
   box_ = body_.box;
   per_ = periodicity(box_);
   if (opt_.barostat() && !(per_.p[0] && per_.p[1] && per_.p[2]))
     throw UsageError("ensemble '" + opt_.ensemble + "' needs a body periodic in x, y and z");
-  if (bonds_.offsets.empty()) {
-    if (!body_.has_bonds()) {
-      bonds_ = build_bonds(body_, model_->horizon());
-      // Every pair within the horizon is bonded: the others start farther apart (contact.hpp).
-      // Not under NPH: the periodic images move with the box, which u = x - x0 does not see.
-      if (!opt_.barostat()) min_unbonded_r0_ = model_->horizon();
-    } else {
-      std::size_t self = 0;
-      bonds_ = bonds_from_body(body_, &self);
-      // A bond of a node to its own periodic image exerts no force while the box is fixed; under
-      // NPH it would stress the box, which the engine does not model.
-      // The central models find a bond's current vector by the minimum image: right only for bonds
-      // shorter than half the periodic box (body.h5 bonds of a small cell can be longer).
-      if (!model_->image_aware())
-        for (std::size_t q = 0; q < bonds_.origin.size(); ++q) {
-          const std::int64_t e = bonds_.origin[q];
-          if (e < 0) continue;
-          for (std::size_t d = 0; d < 3; ++d)
-            if (per_.p[d] && std::abs(body_.zeta[3 * static_cast<std::size_t>(e) + d]) > 0.45 * per_.len[d])
-              throw UsageError(body_.source + ": a bond spans " +
-                               std::to_string(body_.zeta[3 * static_cast<std::size_t>(e) + d]) + " along " + "xyz"[d] +
-                               ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) + "); model '" +
-                               model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
-        }
-      if (self > 0 && opt_.barostat())
-        throw UsageError(body_.source + ": " + std::to_string(self) +
-                         " bond entries join a node to its own periodic image; ensemble '" + opt_.ensemble +
-                         "' needs a body without them (a larger cell)");
-    }
+  if (bonds_.offsets.empty()) init_bonds();  // else: the bonds given
+  init_state();
+  init_boundaries();
+  has_displacement_ = std::find(group_.begin(), group_.end(), std::uint8_t{3}) != group_.end();
+  apply_displacement_bcs(0.0);
+  apply_velocity_bcs();
+  setup_model();
+}
+
+// The bonds: the body's own (checked against the model and the ensemble) or, for a body without
+// bonds, every pair within the model's horizon.
+void Simulation::init_bonds() {
+  if (!body_.has_bonds()) {
+    bonds_ = build_bonds(body_, model_->horizon());
+    // Every pair within the horizon is bonded: the others start farther apart (contact.hpp).
+    // Not under NPH: the periodic images move with the box, which u = x - x0 does not see.
+    if (!opt_.barostat()) min_unbonded_r0_ = model_->horizon();
+  } else {
+    std::size_t self = 0;
+    bonds_ = bonds_from_body(body_, &self);
+    // A bond of a node to its own periodic image exerts no force while the box is fixed; under
+    // NPH it would stress the box, which the engine does not model.
+    // The central models find a bond's current vector by the minimum image: right only for bonds
+    // shorter than half the periodic box (body.h5 bonds of a small cell can be longer).
+    if (!model_->image_aware())
+      for (std::size_t q = 0; q < bonds_.origin.size(); ++q) {
+        const std::int64_t e = bonds_.origin[q];
+        if (e < 0) continue;
+        for (std::size_t d = 0; d < 3; ++d)
+          if (per_.p[d] && std::abs(body_.zeta[3 * static_cast<std::size_t>(e) + d]) > 0.45 * per_.len[d])
+            throw UsageError(body_.source + ": a bond spans " +
+                             std::to_string(body_.zeta[3 * static_cast<std::size_t>(e) + d]) + " along " + "xyz"[d] +
+                             ", more than 0.45 of the periodic box (" + std::to_string(per_.len[d]) + "); model '" +
+                             model_->name() + "' needs shorter bonds (a larger cell), linear_tensor does not");
+      }
+    if (self > 0 && opt_.barostat())
+      throw UsageError(body_.source + ": " + std::to_string(self) +
+                       " bond entries join a node to its own periodic image; ensemble '" + opt_.ensemble +
+                       "' needs a body without them (a larger cell)");
   }
+}
+
+// Positions, velocities, forces and per-node arrays at the start.
+void Simulation::init_state() {
+  const std::size_t n = body_.nodes();
   dim_ = body_.dimension;
   for (const auto& w : opt_.walls)
     if (w.axis >= dim_)
@@ -98,6 +112,11 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   for (std::size_t i = 0; i < n; ++i) accel_scale_[i] = u_->ftm2v / body_.density(i);
   energy_.assign(n, 0.0);
   if (body_.no_fail.size() != n) body_.no_fail.assign(n, 0);
+}
+
+// Boundary groups: fixed, velocity, displacement (group_ 1, 2, 3) and body forces.
+void Simulation::init_boundaries() {
+  const std::size_t n = body_.nodes();
   group_.assign(n, 0);
   group_velocity_.assign(n, {0, 0, 0});
   group_bc_.assign(n, -1);
@@ -130,9 +149,11 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
     }
     if (bc_nodes_[q].empty()) throw UsageError("boundary '" + bc.name + "': its region contains no node");
   }
-  has_displacement_ = std::find(group_.begin(), group_.end(), std::uint8_t{3}) != group_.end();
-  apply_displacement_bcs(0.0);
-  apply_velocity_bcs();
+}
+
+// The model's per-bond data (set up on the reference positions) and the contact parameters.
+void Simulation::setup_model() {
+  const std::size_t n = body_.nodes();
   uniform_volume_ =
       std::all_of(body_.volume.begin(), body_.volume.end(), [&](double v) { return v == body_.volume[0]; });
   ForceInput in;
@@ -347,65 +368,79 @@ void Simulation::setup() {
 
 void Simulation::step() {
   if (!setup_done_) setup();
+  if (opt_.barostat())
+    step_barostat();
+  else
+    step_fixed_box();
+}
+
+// The second half kick of the free nodes.
+void Simulation::final_kick(double h) {
+  const std::size_t n = body_.nodes();
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (group_[i] != 0) continue;
+    for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
+  }
+}
+
+void Simulation::step_fixed_box() {
   const std::size_t n = body_.nodes();
   const double dt = opt_.dt, h = 0.5 * dt;
-  const bool nph = opt_.barostat();
-  if (!nph) {
-    // One pass over the nodes: half kick, drift, prescribed displacements, the external forces
-    // at the new positions and time (f starts from them), and the contact list's skin test.
-    const double t1 = static_cast<double>(step_ + 1) * dt;
-    const External ext = external(t1);
-    const double* xb = opt_.contact ? contacts_.xbuild(n) : nullptr;
-    const double lim2 = contacts_.stale_distance2();
-    int stale = opt_.contact && xb == nullptr ? 1 : 0;
-    // Two loops in one parallel region; the same static schedule gives each thread the same
-    // nodes in both (nowait: a node's second pass needs only its own first).
+  // One pass over the nodes: half kick, drift, prescribed displacements, the external forces
+  // at the new positions and time (f starts from them), and the contact list's skin test.
+  const double t1 = static_cast<double>(step_ + 1) * dt;
+  const External ext = external(t1);
+  const double* xb = opt_.contact ? contacts_.xbuild(n) : nullptr;
+  const double lim2 = contacts_.stale_distance2();
+  int stale = opt_.contact && xb == nullptr ? 1 : 0;
+  // Two loops in one parallel region; the same static schedule gives each thread the same
+  // nodes in both (nowait: a node's second pass needs only its own first).
 #pragma omp parallel if (n >= kOmpMinNodes)
+  {
     {
-      {
-        // Branch-free (vectorizes): free nodes kick, all but fixed ones drift; adding the
-        // masked (h a) 0 or (dt v) 0 leaves the others bitwise as they were.
-        double* __restrict x = x_.data();
-        double* __restrict v = v_.data();
-        const double* __restrict a = a_.data();
-        const std::uint8_t* __restrict grp = group_.data();
+      // Branch-free (vectorizes): free nodes kick, all but fixed ones drift; adding the
+      // masked (h a) 0 or (dt v) 0 leaves the others bitwise as they were.
+      double* __restrict x = x_.data();
+      double* __restrict v = v_.data();
+      const double* __restrict a = a_.data();
+      const std::uint8_t* __restrict grp = group_.data();
 #pragma omp for schedule(static) nowait
-        for (std::size_t i = 0; i < n; ++i) {
-          const double kick = grp[i] == 0 ? 1.0 : 0.0, drift = grp[i] != 1 ? 1.0 : 0.0;
-          for (std::size_t d = 0; d < 3; ++d) {
-            v[3 * i + d] += (h * a[3 * i + d]) * kick;
-            x[3 * i + d] += (dt * v[3 * i + d]) * drift;
-          }
+      for (std::size_t i = 0; i < n; ++i) {
+        const double kick = grp[i] == 0 ? 1.0 : 0.0, drift = grp[i] != 1 ? 1.0 : 0.0;
+        for (std::size_t d = 0; d < 3; ++d) {
+          v[3 * i + d] += (h * a[3 * i + d]) * kick;
+          x[3 * i + d] += (dt * v[3 * i + d]) * drift;
         }
       }
-      if (has_displacement_) {
+    }
+    if (has_displacement_) {
 #pragma omp for schedule(static) nowait
-        for (std::size_t i = 0; i < n; ++i)
-          if (group_[i] == 3) displace_node(i, t1);
-      }
+      for (std::size_t i = 0; i < n; ++i)
+        if (group_[i] == 3) displace_node(i, t1);
+    }
 #pragma omp for schedule(static) nowait
-      for (std::size_t i = 0; i < n; ++i) ext.apply(i);
-      if (xb != nullptr) {
-        const double* __restrict xx = x_.data();
+    for (std::size_t i = 0; i < n; ++i) ext.apply(i);
+    if (xb != nullptr) {
+      const double* __restrict xx = x_.data();
 #pragma omp for schedule(static) reduction(| : stale) nowait
-        for (std::size_t i = 0; i < n; ++i) {
-          const double dx = xx[3 * i] - xb[3 * i], dy = xx[3 * i + 1] - xb[3 * i + 1],
-                       dz = xx[3 * i + 2] - xb[3 * i + 2];
-          stale |= dx * dx + dy * dy + dz * dz > lim2 ? 1 : 0;
-        }
+      for (std::size_t i = 0; i < n; ++i) {
+        const double dx = xx[3 * i] - xb[3 * i], dy = xx[3 * i + 1] - xb[3 * i + 1], dz = xx[3 * i + 2] - xb[3 * i + 2];
+        stale |= dx * dx + dy * dy + dz * dz > lim2 ? 1 : 0;
       }
     }
-    contact_stale_ = stale != 0;
-    ++step_;
-    forces(false, true, true);
-    thermostat();
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-    for (std::size_t i = 0; i < n; ++i) {
-      if (group_[i] != 0) continue;
-      for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
-    }
-    return;
   }
+  contact_stale_ = stale != 0;
+  ++step_;
+  forces(false, true, true);
+  thermostat();
+  final_kick(h);
+}
+
+// NPH/NPT: the barostat's half kicks around a kick-drift-kick step in the moving box.
+void Simulation::step_barostat() {
+  const std::size_t n = body_.nodes();
+  const double dt = opt_.dt, h = 0.5 * dt;
   barostat_kick(h);
   {
     // Kick, then drift with the box's strain rate e held for the step: the exact flow of
@@ -434,11 +469,7 @@ void Simulation::step() {
   apply_displacement_bcs(time());
   forces(true, true);  // energy mode: the kernels accumulate the virial the barostat needs
   thermostat();
-#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (group_[i] != 0) continue;
-    for (std::size_t d = 0; d < 3; ++d) v_[3 * i + d] += h * a_[3 * i + d];
-  }
+  final_kick(h);
   barostat_kick(h);
 }
 

@@ -206,6 +206,14 @@ class Simulation {
   void barostat_kick(double h);  // half kick of the barostat's strain rate (nph, npt)
   // The body's measure [L^d]: the periodic box's (along all dim_ axes), else the sum of volumes.
   double measure() const;
+  // Steps of the constructor and of step(), in order.
+  void init_bonds();
+  void init_state();
+  void init_boundaries();
+  void setup_model();
+  void step_fixed_box();
+  void step_barostat();
+  void final_kick(double h);
   void apply_velocity_bcs();
   void apply_displacement_bcs(double t);
   void displace_node(std::size_t i, double t);  // prescribed displacement of node i at time t
