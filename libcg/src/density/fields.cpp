@@ -402,383 +402,491 @@ static inline std::uint64_t add_row(double* o, const double* w, long len, double
   return nz;
 }
 
-void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
-                                     int nch, Counters* c) const {
-  with_psi(kernel_, [&](auto psi) {
-    const Box& b = *in.box;
-    const Eigen::Matrix3d H = b.h(), Hi = H.inverse();
-    const Eigen::Vector3d lo(b.lo[0], b.lo[1], b.lo[2]);
-    const std::array<int, 3> n = sampling_.shape;
-    const std::size_t G = sampling_.size();
-    const double dV = std::abs(H.determinant()) / static_cast<double>(G);
-    const Eigen::Vector3d reach = frac_reach(kernel_, Hi);
-    const bool grid_norm = norm_ == Normalization::grid;
-    const long plane = static_cast<long>(n[1]) * n[2];
-    // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
-    // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
-    double box = 1;
-    for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
-    const double work = static_cast<double>(in.x->size() / 3) * box;
-    const int T = std::max(1, std::min({threads_, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
-    std::atomic<bool> empty{false};
-    std::atomic<std::uint64_t> stamps{0};
-    const bool full = in.v != nullptr || !epot.empty();
-    const int nc = full ? 12 : 2;  // atom channels written
-    const KernelType kt = kernel_.type();
-    const bool radial = kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
-                        kt == KernelType::gaussian;
-    const bool ortho = !b.triclinic() && (radial || kt == KernelType::cell);
-    const double hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
-    const double R = kernel_.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
-    const double cq = 35.0 / 8.0 * (1.0 / kernel_.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
-    const long margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
-    const double h3[3] = {hx, hy, hz}, iVc = 1.0 / kernel_.volume();
-    const auto& Lh = kernel_.lengths();
-    const bool hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) &&
-                      Lh[1] <= 0.5 * hy * (1 + 1e-9) && Lh[2] <= 0.5 * hz * (1 + 1e-9);
-    // The end of every path: an atom without a grid point in its support is an error; count stamps.
-    auto finish = [&](std::uint64_t added) {
-      if (empty)
-        throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
-      if (c) c->atom_stamps += added;
-    };
-    // Histogram stamp of atom a at fractional position s (slab [s0, s1) of grid rows): a cell
-    // kernel no wider than the grid spacing catches the lattice index nearest to the atom along
-    // each axis (its neighbours checked for rounding); the same predicate as the cell path below.
-    // |d0| below far[k]: the neighbouring lattice indices are farther than the half width L from
-    // the atom (h - |d0| > L by 1e-9 h, far above the round-off of d), so only the nearest one is in.
-    const double far[3] = {h3[0] - Lh[0] - 1e-9 * h3[0], h3[1] - Lh[1] - 1e-9 * h3[1], h3[2] - Lh[2] - 1e-9 * h3[2]};
-    auto hist_atom = [&](std::size_t a, const Eigen::Vector3d& s, long s0, long s1, std::uint64_t& my) {
-      long c3[3], cn[3];
-      std::size_t cnt = 1;
-      for (int k = 0; k < 3; ++k) {
-        const double o = s[k] * n[k] - 0.5;
-        const long ci = ifloor(o + 0.5);
-        cn[k] = 0;
-        c3[k] = ci;
-        const double d0 = (static_cast<double>(ci) - o) * h3[k];
-        if (std::abs(d0) <= far[k]) {  // well inside: the neighbours are >= h - |d0| > L away
-          cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
-          cnt *= static_cast<std::size_t>(cn[k]);
-          continue;
-        }
-        for (long i = ci - 1; i <= ci + 1; ++i) {
-          const double d = (static_cast<double>(i) - o) * h3[k];
-          if (d >= -Lh[k] && d < Lh[k]) {
-            if (cn[k] == 0) c3[k] = i;
-            ++cn[k];
-          }
-        }
-        cnt *= static_cast<std::size_t>(cn[k]);
-      }
-      double sum = cnt == 1 ? iVc : 0.0;
-      if (cnt > 1)
-        for (std::size_t p = 0; p < cnt; ++p) sum += iVc;
-      double scale = 1;
-      if (!stamp_scale(grid_norm, sum, dV, scale)) {
-        empty = true;
-        return;
-      }
-      const double ws = iVc * scale, m = (*in.mass)[a];
-      if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
-        const long gi = axis_index(c3[0], n[0], b.periodic[0]);
-        if (gi < s0 || gi >= s1) return;
-        const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
-        if (gj < 0 || gk < 0) return;
-        double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-        o[0] += ws * m;
-        o[1] += ws;
-        ++my;
-        return;
-      }
-      double q[12];
-      if (nc > 2) atom_channels(in, epot, a, q, nc);
-      for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
-        const long gi = axis_index(i, n[0], b.periodic[0]);
-        if (gi < s0 || gi >= s1) continue;
-        for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
-          const long gj = axis_index(j, n[1], b.periodic[1]);
-          if (gj < 0) continue;
-          for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
-            const long gk = axis_index(k, n[2], b.periodic[2]);
-            if (gk < 0) continue;
-            double* o = &acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
-            if (nc == 2) {
-              o[0] += ws * m;
-              o[1] += ws;
-            } else {
-              for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-            }
-            ++my;
-          }
-        }
-      }
-    };
+namespace {
+// What every atom-stamping strategy of one frame shares: the grid, the box, the kernel's
+// constants and the output (point-major accumulators acc with stride nch, channels 0..nc-1).
+// Set up once per frame; `empty` records an atom whose normalized stamp caught no grid point.
+struct AtomStampContext {
+  AtomStampContext(const Kernel& K, const Sampling& S, Normalization norm, int threads, const FrameInput& in_,
+                   const std::vector<double>& epot_, std::vector<double>& acc_, int nch_);
+  const FrameInput& in;
+  const std::vector<double>& epot;
+  double* acc;
+  int nch;
+  const Box& b;
+  Eigen::Matrix3d H, Hi;
+  Eigen::Vector3d lo, reach;
+  std::array<int, 3> n;
+  double dV;
+  bool grid_norm;
+  long plane;
+  int T;   // threads
+  int nc;  // atom channels written: 2 (mass, number) or 12
+  KernelType kt;
+  bool radial, ortho, hist;
+  double hx, hy, hz, R, R2m, iR2, cq;
+  long margin;
+  double h3[3], iVc;
+  std::array<double, 3> Lh;
+  // |d0| below far[k]: the neighbouring lattice indices are farther than the half width L from
+  // the atom (h - |d0| > L by 1e-9 h, far above the round-off of d), so only the nearest one is in.
+  double far[3];
+  mutable std::atomic<bool> empty{false};
+  // The serial histogram of stamp_histogram_serial applies (one thread, mass and number only,
+  // orthogonal box).
+  bool serial_histogram() const {
     const bool hi_diag =
         Hi(0, 1) == 0 && Hi(0, 2) == 0 && Hi(1, 0) == 0 && Hi(1, 2) == 0 && Hi(2, 0) == 0 && Hi(2, 1) == 0;
-    if (hist && T == 1 && nc == 2 && hi_diag) {
-      // One thread, mass and number only: the histogram straight from the positions in input order
-      // (no binning). The common case -- along every axis the nearest lattice index is well inside
-      // the atom's cell -- is a few operations; every other atom takes hist_atom. Fractional
-      // positions, predicate and weights are the binned path's expressions (same numbers).
-      const double d[3] = {Hi(0, 0), Hi(1, 1), Hi(2, 2)}, lo3[3] = {lo[0], lo[1], lo[2]};
-      const double nd[3] = {static_cast<double>(n[0]), static_cast<double>(n[1]), static_cast<double>(n[2])};
-      const bool per3[3] = {b.periodic[0], b.periodic[1], b.periodic[2]};
-      const double L3[3] = {Lh[0], Lh[1], Lh[2]};
-      double scale1 = 1;
-      const bool ok1 = stamp_scale(grid_norm, iVc, dV, scale1);
-      const double ws1 = iVc * scale1;
-      const double* __restrict x = in.x->data();
-      const double* __restrict mass = in.mass->data();
-      double* __restrict accp = acc.data();
-      const std::size_t N = in.x->size() / 3;
-      std::uint64_t my = 0;
-      // In cell units, how far from its cell's centre an atom may be for the fast path: inside its
-      // own cell and outside the neighbours' (L and h - L), by 1e-9 cells -- far above the
-      // round-off between this t = v n and the general path's (v - floor v) n for |v| < 5 boxes.
-      double lim[3];
-      for (int k = 0; k < 3; ++k) lim[k] = (std::min(L3[k], h3[k] - L3[k]) - 1e-9 * h3[k]) / h3[k];
-      for (std::size_t a = 0; a < N; ++a) {
-        long g[3];
-        bool fast = ok1;
-        for (int k = 0; k < 3; ++k) {
-          const double v = d[k] * (x[3 * a + k] - lo3[k]);  // fractional coordinate (unwrapped)
-          const double t = v * nd[k];
-          long ci = ifloor(t);  // the cell (i/n, (i+1)/n] of point i, away from its faces
-          const double f = t - static_cast<double>(ci);
-          fast &= (std::abs(0.5 - f) < lim[k]) & (v > -4.0) & (v < 5.0);
-          if (per3[k]) {
-            if (ci < 0 || ci >= n[k]) ci = imod(ci, n[k]);
-          } else {
-            fast &= (ci >= 0) & (ci < n[k]);
-          }
-          g[k] = ci;
+    return hist && T == 1 && nc == 2 && hi_diag;
+  }
+};
+
+AtomStampContext::AtomStampContext(const Kernel& K, const Sampling& S, Normalization norm, int threads,
+                                   const FrameInput& in_, const std::vector<double>& epot_, std::vector<double>& acc_,
+                                   int nch_)
+    : in(in_), epot(epot_), acc(acc_.data()), nch(nch_), b(*in_.box) {
+  H = b.h();
+  Hi = H.inverse();
+  lo = Eigen::Vector3d(b.lo[0], b.lo[1], b.lo[2]);
+  n = S.shape;
+  const std::size_t G = S.size();
+  dV = std::abs(H.determinant()) / static_cast<double>(G);
+  reach = frac_reach(K, Hi);
+  grid_norm = norm == Normalization::grid;
+  plane = static_cast<long>(n[1]) * n[2];
+  // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
+  // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
+  double box = 1;
+  for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
+  const double work = static_cast<double>(in.x->size() / 3) * box;
+  T = std::max(1, std::min({threads, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
+  const bool full = in.v != nullptr || !epot.empty();
+  nc = full ? 12 : 2;
+  kt = K.type();
+  radial = kt == KernelType::step || kt == KernelType::cubic_sphere || kt == KernelType::quartic_sphere ||
+           kt == KernelType::gaussian;
+  ortho = !b.triclinic() && (radial || kt == KernelType::cell);
+  hx = H(0, 0) / n[0], hy = H(1, 1) / n[1], hz = H(2, 2) / n[2];
+  R = K.radius(), R2m = R * R * (1 + 1e-12), iR2 = 1.0 / (R * R);
+  cq = 35.0 / 8.0 * (1.0 / K.volume());  // quartic_sphere: psi = cq (1 - r^2/R^2)^2
+  margin = static_cast<long>(std::ceil(reach[0] * n[0])) + 2;
+  h3[0] = hx, h3[1] = hy, h3[2] = hz;
+  iVc = 1.0 / K.volume();
+  Lh = K.lengths();
+  hist = ortho && kt == KernelType::cell && Lh[0] <= 0.5 * hx * (1 + 1e-9) && Lh[1] <= 0.5 * hy * (1 + 1e-9) &&
+         Lh[2] <= 0.5 * hz * (1 + 1e-9);
+  for (int k = 0; k < 3; ++k) far[k] = h3[k] - Lh[k] - 1e-9 * h3[k];
+}
+
+// Per-thread scratch of the binned strategies, reused between atoms.
+struct StampScratch {
+  struct Row {
+    long ii, jj, k0, len, nz;
+    std::size_t off;
+  };
+  std::vector<Row> rows;
+  std::vector<double> wbuf, w, kidx;
+  std::vector<long> idx;
+};
+
+// Strategy 1, cell kernel no wider than the grid spacing (a histogram): atom a at fractional
+// position s (slab [s0, s1) of grid rows) catches the lattice index nearest to it along each
+// axis (its neighbours checked for rounding); the same predicate as the cell strategy.
+void stamp_histogram_atom(const AtomStampContext& cx, std::size_t a, const Eigen::Vector3d& s, long s0, long s1,
+                          std::uint64_t& my) {
+  const auto& n = cx.n;
+  const auto& b = cx.b;
+  const auto& h3 = cx.h3;
+  const auto& Lh = cx.Lh;
+  long c3[3], cn[3];
+  std::size_t cnt = 1;
+  for (int k = 0; k < 3; ++k) {
+    const double o = s[k] * n[k] - 0.5;
+    const long ci = ifloor(o + 0.5);
+    cn[k] = 0;
+    c3[k] = ci;
+    const double d0 = (static_cast<double>(ci) - o) * h3[k];
+    if (std::abs(d0) <= cx.far[k]) {  // well inside: the neighbours are >= h - |d0| > L away
+      cn[k] = d0 >= -Lh[k] && d0 < Lh[k];
+      cnt *= static_cast<std::size_t>(cn[k]);
+      continue;
+    }
+    for (long i = ci - 1; i <= ci + 1; ++i) {
+      const double d = (static_cast<double>(i) - o) * h3[k];
+      if (d >= -Lh[k] && d < Lh[k]) {
+        if (cn[k] == 0) c3[k] = i;
+        ++cn[k];
+      }
+    }
+    cnt *= static_cast<std::size_t>(cn[k]);
+  }
+  double sum = cnt == 1 ? cx.iVc : 0.0;
+  if (cnt > 1)
+    for (std::size_t p = 0; p < cnt; ++p) sum += cx.iVc;
+  double scale = 1;
+  if (!stamp_scale(cx.grid_norm, sum, cx.dV, scale)) {
+    cx.empty = true;
+    return;
+  }
+  const double ws = cx.iVc * scale, m = (*cx.in.mass)[a];
+  const int nch = cx.nch, nc = cx.nc;
+  if (cnt == 1 && nc == 2) {  // the usual case: one point, mass and number
+    const long gi = axis_index(c3[0], n[0], b.periodic[0]);
+    if (gi < s0 || gi >= s1) return;
+    const long gj = axis_index(c3[1], n[1], b.periodic[1]), gk = axis_index(c3[2], n[2], b.periodic[2]);
+    if (gj < 0 || gk < 0) return;
+    double* o = &cx.acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+    o[0] += ws * m;
+    o[1] += ws;
+    ++my;
+    return;
+  }
+  double q[12];
+  if (nc > 2) atom_channels(cx.in, cx.epot, a, q, nc);
+  for (long i = c3[0]; i < c3[0] + cn[0]; ++i) {
+    const long gi = axis_index(i, n[0], b.periodic[0]);
+    if (gi < s0 || gi >= s1) continue;
+    for (long j = c3[1]; j < c3[1] + cn[1]; ++j) {
+      const long gj = axis_index(j, n[1], b.periodic[1]);
+      if (gj < 0) continue;
+      for (long k = c3[2]; k < c3[2] + cn[2]; ++k) {
+        const long gk = axis_index(k, n[2], b.periodic[2]);
+        if (gk < 0) continue;
+        double* o = &cx.acc[static_cast<std::size_t>((gi * n[1] + gj) * n[2] + gk) * nch];
+        if (nc == 2) {
+          o[0] += ws * m;
+          o[1] += ws;
+        } else {
+          for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
         }
-        if (!fast) [[unlikely]] {
-          Eigen::Vector3d sk;
-          for (int k = 0; k < 3; ++k) {
-            double v = d[k] * (x[3 * a + k] - lo3[k]);
-            if (per3[k]) v -= static_cast<double>(ifloor(v));
-            sk[k] = v;
-          }
-          hist_atom(a, sk, 0, n[0], my);
-          continue;
-        }
-        double* o = accp + static_cast<std::size_t>((g[0] * n[1] + g[1]) * n[2] + g[2]) * nch;
-        o[0] += ws1 * mass[a];
-        o[1] += ws1;
         ++my;
       }
-      finish(my);
-      return;
     }
-    // Binned (sorted) for every kernel, the histogram too: the accumulator is then visited in
-    // nearly ascending address order whatever the atom order of the input (tried: unsorted atom
-    // order was no faster on the lattice-ordered benchmark trajectory and cannot be on shuffled ones).
-    bin_atoms(*in.x, Hi, lo, b.periodic, n, T, bins_);
-#pragma omp parallel num_threads(T)
-    {
-      const int t = omp_get_thread_num();
-      const auto [s0, s1] = slab_of(t, T, n[0]);
-      std::vector<char> near;
-      rows_near_slab(s0, s1, margin, b.periodic[0], n[0], near);
-      struct Row {
-        long ii, jj, k0, len, nz;
-        std::size_t off;
-      };
-      std::vector<Row> rows;
-      std::vector<double> wbuf, w, kidx;
-      std::vector<long> idx, ax[3];
-      w.reserve(4096);
-      idx.reserve(4096);
-      std::uint64_t my = 0;
-      for (int rb = 0; rb < n[0]; ++rb) {
-        if (!near[static_cast<std::size_t>(rb)]) continue;
-        for (std::size_t oa = bins_.row[rb]; oa < bins_.row[rb + 1]; ++oa) {
-          const std::size_t a = bins_.atom[oa];
-          const Eigen::Vector3d& s = bins_.s[oa];
-          if (hist) {
-            hist_atom(a, s, s0, s1, my);
-            continue;
-          }
-          const Range3 r = index_range(s - reach, s + reach, n);
-          if (!range_touches(r.lo, r.hi, b.periodic[0], n[0], s0, s1)) continue;
-          if (ortho && radial) {
-            // Orthogonal box, radial kernel: for each (i, j) row the z range of the sphere (widened by
-            // one point; psi decides exactly), weights to a dense buffer (pass 1, in the lattice order
-            // of the general path), then added row by row to contiguous accumulators (pass 2).
-            const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
-            if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) continue;
-            if (rows.size() < static_cast<std::size_t>(L0 * L1)) rows.resize(static_cast<std::size_t>(L0 * L1));
-            std::size_t nrows = 0;
-            const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
-            if (wbuf.size() < need) wbuf.resize(need);
-            if (kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
-              kidx.resize(static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1));
-              for (std::size_t u = 0; u < kidx.size(); ++u) kidx[u] = static_cast<double>(u);
-            }
-            std::size_t used = 0;
-            double sum = 0;
-            const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
-            for (long ii = 0; ii < L0; ++ii) {
-              const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
-              for (long jj = 0; jj < L1; ++jj) {
-                const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
-                const double dxy2 = dx * dx + dy * dy, rem = R2m - dxy2;
-                if (rem < 0) continue;
-                // |k - oz| hz < sqrt(R^2 - dx^2 - dy^2); the 1e-12 margin of R2m covers the rounding
-                const double hw = std::sqrt(rem) / hz;
-                const long k0 = std::max(r.lo[2], iceil(oz - hw));
-                const long k1 = std::min(r.hi[2], ifloor(oz + hw));
-                if (k1 < k0) continue;
-                const long len = k1 - k0 + 1;
-                double* wr = &wbuf[used];
-                const double kd0 = static_cast<double>(k0);
-                double rs = 0;  // row sum in lattice order (as the general path)
-                long nz = 0;
-                if (kt == KernelType::quartic_sphere) {
-                  for (long u = 0; u < len; ++u) {  // psi of with_psi, polynomial in r^2 (no sqrt)
-                    const double dz = (kd0 + kidx[u] - oz) * hz;
-                    const double q = 1.0 - (dxy2 + dz * dz) * iR2;
-                    const double v = q > 0 ? cq * q * q : 0.0;
-                    wr[u] = v;
-                    rs += v;
-                    nz += v != 0;
-                  }
-                } else {
-                  for (long u = 0; u < len; ++u) {
-                    const double v = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
-                    wr[u] = v;
-                    rs += v;
-                    nz += v != 0;
-                  }
-                }
-                sum += rs;
-                rows[nrows++] = {ii, jj, k0, len, nz, used};
-                used += static_cast<std::size_t>(len);
-              }
-            }
-            double scale = 1;
-            if (!stamp_scale(grid_norm, sum, dV, scale)) {
-              empty = true;
-              continue;
-            }
-            double q[12];
-            atom_channels(in, epot, a, q, nc);
-            if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
-              for (std::size_t ri = 0; ri < nrows; ++ri) {
-                const Row& row = rows[ri];
-                const long gi = r.lo[0] + row.ii;
-                if (gi < s0 || gi >= s1) continue;
-                const std::size_t off =
-                    static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
-                add_row_fast(&acc[off], &wbuf[row.off], row.len, scale, q, nc, nch);
-                my += static_cast<std::uint64_t>(row.nz);
-              }
-              continue;
-            }
-            for (std::size_t ri = 0; ri < nrows; ++ri) {
-              const Row& row = rows[ri];
-              const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
-              if (gi < s0 || gi >= s1) continue;
-              const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
-              if (gj < 0) continue;
-              const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-              const double* wr = &wbuf[row.off];
-              if (b.periodic[2]) {
-                long gk = imod(row.k0, n[2]), u = 0;
-                while (u < row.len) {  // contiguous segments between wraps
-                  const long seg = std::min(row.len - u, static_cast<long>(n[2]) - gk);
-                  my += add_row(&acc[(base + static_cast<std::size_t>(gk)) * nch], wr + u, seg, scale, q, nc, nch);
-                  u += seg;
-                  gk = 0;
-                }
-              } else {
-                const long u0 = std::max(0L, -row.k0), u1 = std::min(row.len, static_cast<long>(n[2]) - row.k0);
-                if (u1 > u0)
-                  my += add_row(&acc[(base + static_cast<std::size_t>(row.k0 + u0)) * nch], wr + u0, u1 - u0, scale, q,
-                                nc, nch);
-              }
-            }
-            continue;
-          }
-          if (ortho) {
-            // Orthogonal box, cell kernel (separable): along each axis the lattice indices inside the
-            // half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of the
-            // grid spacing is a histogram (one point per atom).
-            const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5};
-            long ia[3], ib[3];
-            std::size_t cnt = 1;
-            for (int k = 0; k < 3; ++k) {
-              auto in_cell = [&](long i) {
-                const double d = (static_cast<double>(i) - o3[k]) * h3[k];
-                return d >= -Lh[k] && d < Lh[k];
-              };
-              ia[k] = r.lo[k];
-              ib[k] = r.hi[k];
-              while (ia[k] <= ib[k] && !in_cell(ia[k])) ++ia[k];
-              while (ib[k] >= ia[k] && !in_cell(ib[k])) --ib[k];
-              cnt *= ib[k] >= ia[k] ? static_cast<std::size_t>(ib[k] - ia[k] + 1) : 0;
-            }
-            const double iV = 1.0 / kernel_.volume();
-            double sum = 0;
-            for (std::size_t p = 0; p < cnt; ++p) sum += iV;
-            double scale = 1;
-            if (!stamp_scale(grid_norm, sum, dV, scale)) {
-              empty = true;
-              continue;
-            }
-            double q[12];
-            atom_channels(in, epot, a, q, nc);
-            const double ws = iV * scale;
-            const bool direct = ia[0] >= 0 && ia[1] >= 0 && ia[2] >= 0 && ib[0] < n[0] && ib[1] < n[1] && ib[2] < n[2];
-            for (long i = ia[0]; i <= ib[0]; ++i) {
-              const long gi = direct ? i : axis_index(i, n[0], b.periodic[0]);
-              if (gi < s0 || gi >= s1) continue;
-              for (long j = ia[1]; j <= ib[1]; ++j) {
-                const long gj = direct ? j : axis_index(j, n[1], b.periodic[1]);
-                if (gj < 0) continue;
-                const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
-                for (long k = ia[2]; k <= ib[2]; ++k) {
-                  const long gk = direct ? k : axis_index(k, n[2], b.periodic[2]);
-                  if (gk < 0) continue;
-                  double* o = &acc[(base + static_cast<std::size_t>(gk)) * nch];
-                  if (nc == 2) {
-                    o[0] += ws * q[0];
-                    o[1] += ws;
-                  } else {
-                    for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-                  }
-                  ++my;
-                }
-              }
-            }
-            continue;
-          }
-          const double sum = gather_stamp(
-              r, n, b.periodic, H, s, [&](const Eigen::Vector3d& y) { return psi(y); }, w, idx);
-          double scale = 1;
-          if (!stamp_scale(grid_norm, sum, dV, scale)) {
-            empty = true;
-            continue;
-          }
-          double q[12];
-          atom_channels(in, epot, a, q, nc);
-          for (std::size_t p = 0; p < w.size(); ++p) {
-            if (idx[p] < 0) continue;
-            const long gi = idx[p] / plane;
-            if (gi < s0 || gi >= s1) continue;
-            ++my;
-            double* o = &acc[static_cast<std::size_t>(idx[p]) * nch];
-            const double ws = w[p] * scale;
-            for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
-          }
+  }
+}
+
+// Strategy 2, the histogram on one thread with mass and number only (serial_histogram()):
+// straight from the positions in input order (no binning). The common case -- along every axis
+// the nearest lattice index is well inside the atom's cell -- is a few operations; every other
+// atom takes stamp_histogram_atom. Fractional positions, predicate and weights are the binned
+// path's expressions (same numbers). Returns the stamps.
+std::uint64_t stamp_histogram_serial(const AtomStampContext& cx) {
+  const auto& n = cx.n;
+  const auto& Hi = cx.Hi;
+  const double d[3] = {Hi(0, 0), Hi(1, 1), Hi(2, 2)}, lo3[3] = {cx.lo[0], cx.lo[1], cx.lo[2]};
+  const double nd[3] = {static_cast<double>(n[0]), static_cast<double>(n[1]), static_cast<double>(n[2])};
+  const bool per3[3] = {cx.b.periodic[0], cx.b.periodic[1], cx.b.periodic[2]};
+  const double L3[3] = {cx.Lh[0], cx.Lh[1], cx.Lh[2]};
+  double scale1 = 1;
+  const bool ok1 = stamp_scale(cx.grid_norm, cx.iVc, cx.dV, scale1);
+  const double ws1 = cx.iVc * scale1;
+  const double* __restrict x = cx.in.x->data();
+  const double* __restrict mass = cx.in.mass->data();
+  double* __restrict accp = cx.acc;
+  const std::size_t N = cx.in.x->size() / 3;
+  const int nch = cx.nch;
+  std::uint64_t my = 0;
+  // In cell units, how far from its cell's centre an atom may be for the fast path: inside its
+  // own cell and outside the neighbours' (L and h - L), by 1e-9 cells -- far above the
+  // round-off between this t = v n and the general path's (v - floor v) n for |v| < 5 boxes.
+  double lim[3];
+  for (int k = 0; k < 3; ++k) lim[k] = (std::min(L3[k], cx.h3[k] - L3[k]) - 1e-9 * cx.h3[k]) / cx.h3[k];
+  for (std::size_t a = 0; a < N; ++a) {
+    long g[3];
+    bool fast = ok1;
+    for (int k = 0; k < 3; ++k) {
+      const double v = d[k] * (x[3 * a + k] - lo3[k]);  // fractional coordinate (unwrapped)
+      const double t = v * nd[k];
+      long ci = ifloor(t);  // the cell (i/n, (i+1)/n] of point i, away from its faces
+      const double f = t - static_cast<double>(ci);
+      fast &= (std::abs(0.5 - f) < lim[k]) & (v > -4.0) & (v < 5.0);
+      if (per3[k]) {
+        if (ci < 0 || ci >= n[k]) ci = imod(ci, n[k]);
+      } else {
+        fast &= (ci >= 0) & (ci < n[k]);
+      }
+      g[k] = ci;
+    }
+    if (!fast) [[unlikely]] {
+      Eigen::Vector3d sk;
+      for (int k = 0; k < 3; ++k) {
+        double v = d[k] * (x[3 * a + k] - lo3[k]);
+        if (per3[k]) v -= static_cast<double>(ifloor(v));
+        sk[k] = v;
+      }
+      stamp_histogram_atom(cx, a, sk, 0, n[0], my);
+      continue;
+    }
+    double* o = accp + static_cast<std::size_t>((g[0] * n[1] + g[1]) * n[2] + g[2]) * nch;
+    o[0] += ws1 * mass[a];
+    o[1] += ws1;
+    ++my;
+  }
+  return my;
+}
+
+// Strategy 3, orthogonal box and radial kernel, pass 1: for each (i, j) row of range r the z
+// range of the sphere (widened by one point; psi decides exactly), weights into the dense buffer
+// sc.wbuf in the lattice order of the general path, the rows into sc.rows. Returns the sum of the
+// weights; *nrows_out the rows.
+template <class Psi>
+double radial_rows(const AtomStampContext& cx, const Psi& psi, const Eigen::Vector3d& s, const Range3& r,
+                   StampScratch& sc, std::size_t* nrows_out) {
+  const auto& n = cx.n;
+  const double hx = cx.hx, hy = cx.hy, hz = cx.hz;
+  const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
+  if (sc.rows.size() < static_cast<std::size_t>(L0 * L1)) sc.rows.resize(static_cast<std::size_t>(L0 * L1));
+  std::size_t nrows = 0;
+  const std::size_t need = static_cast<std::size_t>(L0 * L1 * (r.hi[2] - r.lo[2] + 1));
+  if (sc.wbuf.size() < need) sc.wbuf.resize(need);
+  if (sc.kidx.size() < static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1)) {
+    sc.kidx.resize(static_cast<std::size_t>(r.hi[2] - r.lo[2] + 1));
+    for (std::size_t u = 0; u < sc.kidx.size(); ++u) sc.kidx[u] = static_cast<double>(u);
+  }
+  const auto& kidx = sc.kidx;
+  std::size_t used = 0;
+  double sum = 0;
+  const double ox = s[0] * n[0] - 0.5, oy = s[1] * n[1] - 0.5, oz = s[2] * n[2] - 0.5;
+  for (long ii = 0; ii < L0; ++ii) {
+    const double dx = (static_cast<double>(r.lo[0] + ii) - ox) * hx;
+    for (long jj = 0; jj < L1; ++jj) {
+      const double dy = (static_cast<double>(r.lo[1] + jj) - oy) * hy;
+      const double dxy2 = dx * dx + dy * dy, rem = cx.R2m - dxy2;
+      if (rem < 0) continue;
+      // |k - oz| hz < sqrt(R^2 - dx^2 - dy^2); the 1e-12 margin of R2m covers the rounding
+      const double hw = std::sqrt(rem) / hz;
+      const long k0 = std::max(r.lo[2], iceil(oz - hw));
+      const long k1 = std::min(r.hi[2], ifloor(oz + hw));
+      if (k1 < k0) continue;
+      const long len = k1 - k0 + 1;
+      double* wr = &sc.wbuf[used];
+      const double kd0 = static_cast<double>(k0);
+      double rs = 0;  // row sum in lattice order (as the general path)
+      long nz = 0;
+      if (cx.kt == KernelType::quartic_sphere) {
+        for (long u = 0; u < len; ++u) {  // psi of with_psi, polynomial in r^2 (no sqrt)
+          const double dz = (kd0 + kidx[u] - oz) * hz;
+          const double q = 1.0 - (dxy2 + dz * dz) * cx.iR2;
+          const double v = q > 0 ? cx.cq * q * q : 0.0;
+          wr[u] = v;
+          rs += v;
+          nz += v != 0;
+        }
+      } else {
+        for (long u = 0; u < len; ++u) {
+          const double v = psi(Eigen::Vector3d(dx, dy, (kd0 + kidx[u] - oz) * hz));
+          wr[u] = v;
+          rs += v;
+          nz += v != 0;
         }
       }
-      stamps += my;
+      sum += rs;
+      sc.rows[nrows++] = {ii, jj, k0, len, nz, used};
+      used += static_cast<std::size_t>(len);
     }
-    finish(stamps);
-  });
+  }
+  *nrows_out = nrows;
+  return sum;
+}
+
+// Strategy 3, pass 2: the weight rows of radial_rows added row by row to contiguous accumulators
+// (grid rows [s0, s1) only), wrapped or clipped at the grid's faces.
+template <class Psi>
+void stamp_radial(const AtomStampContext& cx, const Psi& psi, std::size_t a, const Eigen::Vector3d& s, const Range3& r,
+                  long s0, long s1, StampScratch& sc, std::uint64_t& my) {
+  const auto& n = cx.n;
+  const auto& b = cx.b;
+  const int nc = cx.nc, nch = cx.nch;
+  const long L0 = r.hi[0] - r.lo[0] + 1, L1 = r.hi[1] - r.lo[1] + 1;
+  if (L0 <= 0 || L1 <= 0 || r.hi[2] < r.lo[2]) return;
+  std::size_t nrows = 0;
+  const double sum = radial_rows(cx, psi, s, r, sc, &nrows);
+  double scale = 1;
+  if (!stamp_scale(cx.grid_norm, sum, cx.dV, scale)) {
+    cx.empty = true;
+    return;
+  }
+  double q[12];
+  atom_channels(cx.in, cx.epot, a, q, nc);
+  if (inside_grid(r, n)) {  // no wrapping or clipping: direct offsets
+    for (std::size_t ri = 0; ri < nrows; ++ri) {
+      const StampScratch::Row& row = sc.rows[ri];
+      const long gi = r.lo[0] + row.ii;
+      if (gi < s0 || gi >= s1) continue;
+      const std::size_t off = static_cast<std::size_t>(((gi * n[1] + r.lo[1] + row.jj) * n[2] + row.k0) * nch);
+      add_row_fast(&cx.acc[off], &sc.wbuf[row.off], row.len, scale, q, nc, nch);
+      my += static_cast<std::uint64_t>(row.nz);
+    }
+    return;
+  }
+  for (std::size_t ri = 0; ri < nrows; ++ri) {
+    const StampScratch::Row& row = sc.rows[ri];
+    const long gi = axis_index(r.lo[0] + row.ii, n[0], b.periodic[0]);
+    if (gi < s0 || gi >= s1) continue;
+    const long gj = axis_index(r.lo[1] + row.jj, n[1], b.periodic[1]);
+    if (gj < 0) continue;
+    const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+    const double* wr = &sc.wbuf[row.off];
+    if (b.periodic[2]) {
+      long gk = imod(row.k0, n[2]), u = 0;
+      while (u < row.len) {  // contiguous segments between wraps
+        const long seg = std::min(row.len - u, static_cast<long>(n[2]) - gk);
+        my += add_row(&cx.acc[(base + static_cast<std::size_t>(gk)) * nch], wr + u, seg, scale, q, nc, nch);
+        u += seg;
+        gk = 0;
+      }
+    } else {
+      const long u0 = std::max(0L, -row.k0), u1 = std::min(row.len, static_cast<long>(n[2]) - row.k0);
+      if (u1 > u0)
+        my +=
+            add_row(&cx.acc[(base + static_cast<std::size_t>(row.k0 + u0)) * nch], wr + u0, u1 - u0, scale, q, nc, nch);
+    }
+  }
+}
+
+// Strategy 4, orthogonal box and cell kernel (separable): along each axis the lattice indices
+// inside the half-open cell form one interval [a_k, b_k]; every stamp has weight 1/V. A cell of
+// the grid spacing is a histogram (one point per atom).
+void stamp_cell(const AtomStampContext& cx, std::size_t a, const Eigen::Vector3d& s, const Range3& r, long s0, long s1,
+                std::uint64_t& my) {
+  const auto& n = cx.n;
+  const auto& b = cx.b;
+  const auto& h3 = cx.h3;
+  const auto& Lh = cx.Lh;
+  const int nc = cx.nc, nch = cx.nch;
+  const double o3[3] = {s[0] * n[0] - 0.5, s[1] * n[1] - 0.5, s[2] * n[2] - 0.5};
+  long ia[3], ib[3];
+  std::size_t cnt = 1;
+  for (int k = 0; k < 3; ++k) {
+    auto in_cell = [&](long i) {
+      const double d = (static_cast<double>(i) - o3[k]) * h3[k];
+      return d >= -Lh[k] && d < Lh[k];
+    };
+    ia[k] = r.lo[k];
+    ib[k] = r.hi[k];
+    while (ia[k] <= ib[k] && !in_cell(ia[k])) ++ia[k];
+    while (ib[k] >= ia[k] && !in_cell(ib[k])) --ib[k];
+    cnt *= ib[k] >= ia[k] ? static_cast<std::size_t>(ib[k] - ia[k] + 1) : 0;
+  }
+  const double iV = cx.iVc;
+  double sum = 0;
+  for (std::size_t p = 0; p < cnt; ++p) sum += iV;
+  double scale = 1;
+  if (!stamp_scale(cx.grid_norm, sum, cx.dV, scale)) {
+    cx.empty = true;
+    return;
+  }
+  double q[12];
+  atom_channels(cx.in, cx.epot, a, q, nc);
+  const double ws = iV * scale;
+  const bool direct = ia[0] >= 0 && ia[1] >= 0 && ia[2] >= 0 && ib[0] < n[0] && ib[1] < n[1] && ib[2] < n[2];
+  for (long i = ia[0]; i <= ib[0]; ++i) {
+    const long gi = direct ? i : axis_index(i, n[0], b.periodic[0]);
+    if (gi < s0 || gi >= s1) continue;
+    for (long j = ia[1]; j <= ib[1]; ++j) {
+      const long gj = direct ? j : axis_index(j, n[1], b.periodic[1]);
+      if (gj < 0) continue;
+      const std::size_t base = static_cast<std::size_t>((gi * n[1] + gj) * n[2]);
+      for (long k = ia[2]; k <= ib[2]; ++k) {
+        const long gk = direct ? k : axis_index(k, n[2], b.periodic[2]);
+        if (gk < 0) continue;
+        double* o = &cx.acc[(base + static_cast<std::size_t>(gk)) * nch];
+        if (nc == 2) {
+          o[0] += ws * q[0];
+          o[1] += ws;
+        } else {
+          for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+        }
+        ++my;
+      }
+    }
+  }
+}
+
+// Strategy 5, any kernel on any box: psi at every grid point of range r (gather_stamp), the
+// nonzero weights added point by point.
+template <class Psi>
+void stamp_general(const AtomStampContext& cx, const Psi& psi, std::size_t a, const Eigen::Vector3d& s, const Range3& r,
+                   long s0, long s1, StampScratch& sc, std::uint64_t& my) {
+  const double sum = gather_stamp(
+      r, cx.n, cx.b.periodic, cx.H, s, [&](const Eigen::Vector3d& y) { return psi(y); }, sc.w, sc.idx);
+  double scale = 1;
+  if (!stamp_scale(cx.grid_norm, sum, cx.dV, scale)) {
+    cx.empty = true;
+    return;
+  }
+  const int nc = cx.nc;
+  double q[12];
+  atom_channels(cx.in, cx.epot, a, q, nc);
+  for (std::size_t p = 0; p < sc.w.size(); ++p) {
+    if (sc.idx[p] < 0) continue;
+    const long gi = sc.idx[p] / cx.plane;
+    if (gi < s0 || gi >= s1) continue;
+    ++my;
+    double* o = &cx.acc[static_cast<std::size_t>(sc.idx[p]) * cx.nch];
+    const double ws = sc.w[p] * scale;
+    for (int ch = 0; ch < nc; ++ch) o[ch] += ws * q[ch];
+  }
+}
+
+// The binned strategies on cx.T threads: atoms binned (sorted) by grid row for every kernel, the
+// histogram too, so the accumulator is visited in nearly ascending address order whatever the
+// atom order of the input (tried: unsorted atom order was no faster on the lattice-ordered
+// benchmark trajectory and cannot be on shuffled ones). Thread t writes the grid rows of its slab
+// only, from the atoms of the rows near it. Returns the stamps.
+template <class Psi, class Bins>
+std::uint64_t stamp_binned(const AtomStampContext& cx, const Psi& psi, const Bins& bins) {
+  const auto& n = cx.n;
+  std::atomic<std::uint64_t> stamps{0};
+#pragma omp parallel num_threads(cx.T)
+  {
+    const int t = omp_get_thread_num();
+    const auto [s0, s1] = slab_of(t, cx.T, n[0]);
+    std::vector<char> near;
+    rows_near_slab(s0, s1, cx.margin, cx.b.periodic[0], n[0], near);
+    StampScratch sc;
+    sc.w.reserve(4096);
+    sc.idx.reserve(4096);
+    std::uint64_t my = 0;
+    for (int rb = 0; rb < n[0]; ++rb) {
+      if (!near[static_cast<std::size_t>(rb)]) continue;
+      for (std::size_t oa = bins.row[rb]; oa < bins.row[rb + 1]; ++oa) {
+        const std::size_t a = bins.atom[oa];
+        const Eigen::Vector3d& s = bins.s[oa];
+        if (cx.hist) {
+          stamp_histogram_atom(cx, a, s, s0, s1, my);
+          continue;
+        }
+        const Range3 r = index_range(s - cx.reach, s + cx.reach, n);
+        if (!range_touches(r.lo, r.hi, cx.b.periodic[0], n[0], s0, s1)) continue;
+        if (cx.ortho && cx.radial)
+          stamp_radial(cx, psi, a, s, r, s0, s1, sc, my);
+        else if (cx.ortho)
+          stamp_cell(cx, a, s, r, s0, s1, my);
+        else
+          stamp_general(cx, psi, a, s, r, s0, s1, sc, my);
+      }
+    }
+    stamps += my;
+  }
+  return stamps;
+}
+}  // namespace
+
+void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
+                                     int nch, Counters* c) const {
+  const AtomStampContext cx(kernel_, sampling_, norm_, threads_, in, epot, acc, nch);
+  std::uint64_t stamps = 0;
+  if (cx.serial_histogram()) {
+    stamps = stamp_histogram_serial(cx);
+  } else {
+    bin_atoms(*in.x, cx.Hi, cx.lo, cx.b.periodic, cx.n, cx.T, bins_);
+    with_psi(kernel_, [&](auto psi) { stamps = stamp_binned(cx, psi, bins_); });
+  }
+  // An atom without a grid point in its support is an error.
+  if (cx.empty)
+    throw Error("density: an atom's kernel support contains no grid point; refine the grid or enlarge the kernel");
+  if (c) c->atom_stamps += stamps;
 }
 
 void FieldComputer::stamp_bonds_grid(const FrameInput& in, const std::vector<double>& d,

@@ -89,17 +89,72 @@ Periodicity periodicity(const Box& box) {
   return p;
 }
 
-Bonds build_bonds(const Body& b, double delta) {
+namespace {
+
+// The cell list of the bond search over x0: cells >= delta / K with a stencil of +-K cells. K = 2
+// tests ~40% fewer candidates than K = 1 (125 cells of delta/2 against 27 of delta); K = 1 when
+// the cells would outnumber the nodes by far (a sparse body in a large bounding box). Positions
+// and indices in cell order: the candidates of a run of cells are contiguous, so the distance
+// loop vectorizes and the horizon test (true for ~1 candidate in 6, unpredictable for a branch)
+// compacts branch-free.
+struct BondSearch {
+  BondSearch(const Body& body, double delta);
+  const Body& b;
+  Periodicity per;
+  // Periodic axes the stencil covers whole (no image known per cell), or with nodes outside the
+  // box (their cell is wrapped, their position not): minimum image per candidate.
+  Periodicity rest;
+  std::array<double, 3> lo{}, hi{}, cs{};
+  std::array<long, 3> nc{};
+  long K = 2;
+  CellBins bins;
+  std::vector<double> xs;         // positions in cell order
+  std::vector<std::int32_t> ids;  // node indices in cell order
+  double d2 = 0;                  // delta^2
+  std::size_t max_cand = 0;       // candidates of one node at most
+
+  long cell_of(std::size_t i, std::size_t d) const {
+    double q = (b.x[3 * i + d] - lo[d]) / cs[d];
+    long c = static_cast<long>(std::floor(q));
+    if (per.p[d]) c = ((c % nc[d]) + nc[d]) % nc[d];
+    return std::clamp(c, 0L, nc[d] - 1);
+  }
+  // The stencil's cells [a, z] along axis d around cell c.
+  void range(long c, std::size_t d, long& a, long& z) const {
+    a = c - K;
+    z = c + K;
+    if (per.p[d] && nc[d] < 2 * K + 1) {
+      a = 0;
+      z = nc[d] - 1;
+    }  // whole axis: no cell twice
+    if (!per.p[d]) {
+      a = std::max(a, 0L);
+      z = std::min(z, nc[d] - 1);
+    }
+  }
+  // Calls run(q0, q1, s) for the runs of candidates (cell order) of node i's stencil, s the
+  // image shift n L of the run (a stencil cell past the box is the far cell's image): its cells
+  // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
+  template <class Run>
+  void stencil(std::size_t i, Run&& run) const;
+  // Calls body(r2, id, m) for each run of node i's candidates: their squared distances (into the
+  // scratch dd) and node indices, m of them.
+  template <class F>
+  void candidates(std::size_t i, double* dd, F&& body) const {
+    stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
+      squared_distances_shifted(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, s, rest, dd);
+      body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
+    });
+  }
+
+ private:
+  void choose_cells(double delta);
+  void bin_in_cell_order();
+  void find_minimum_image_axes();
+};
+
+BondSearch::BondSearch(const Body& body, double delta) : b(body), per(periodicity(body.box)), d2(delta * delta) {
   const std::size_t n = b.nodes();
-  const Periodicity per = periodicity(b.box);
-  for (int d = 0; d < 3; ++d)
-    if (per.p[d] && per.len[d] < 2 * delta)
-      throw Error(b.source + ": periodic box length " + std::to_string(per.len[d]) + " along " + "xyz"[d] +
-                  " is shorter than twice the horizon " + std::to_string(delta));
-  // Cell list over x0: cells >= delta / K with a stencil of +-K cells. K = 2 tests ~40% fewer
-  // candidates than K = 1 (125 cells of delta/2 against 27 of delta); K = 1 when the cells would
-  // outnumber the nodes by far (a sparse body in a large bounding box).
-  std::array<double, 3> lo{}, hi{};
   for (std::size_t d = 0; d < 3; ++d) {
     lo[d] = 1e300;
     hi[d] = -1e300;
@@ -112,9 +167,13 @@ Bonds build_bonds(const Body& b, double delta) {
       hi[d] = b.box.lo[d] + b.box.len[d];
     }
   }
-  std::array<long, 3> nc{};
-  std::array<double, 3> cs{};
-  long K = 2;
+  choose_cells(delta);
+  bin_in_cell_order();
+  find_minimum_image_axes();
+}
+
+void BondSearch::choose_cells(double delta) {
+  const std::size_t n = b.nodes();
   for (;; K = 1) {
     double total = 1;
     const double w = delta / static_cast<double>(K);
@@ -128,44 +187,29 @@ Bonds build_bonds(const Body& b, double delta) {
     }
     if (K == 1 || total <= 8.0 * static_cast<double>(n) + 64) break;
   }
-  auto cell_of = [&](std::size_t i, std::size_t d) {
-    double q = (b.x[3 * i + d] - lo[d]) / cs[d];
-    long c = static_cast<long>(std::floor(q));
-    if (per.p[d]) c = ((c % nc[d]) + nc[d]) % nc[d];
-    return std::clamp(c, 0L, nc[d] - 1);
-  };
+}
+
+void BondSearch::bin_in_cell_order() {
+  const std::size_t n = b.nodes();
   const std::size_t ncell = static_cast<std::size_t>(nc[0] * nc[1] * nc[2]);
-  const CellBins bins = bin_nodes(n, ncell, [&](std::size_t i) {
+  bins = bin_nodes(n, ncell, [&](std::size_t i) {
     return static_cast<std::size_t>((cell_of(i, 2) * nc[1] + cell_of(i, 1)) * nc[0] + cell_of(i, 0));
   });
-  const auto& head = bins.head;
-  const auto& items = bins.items;
-  // Positions and indices in cell order: the candidates of a run of cells are contiguous, so
-  // the distance loop vectorizes and the horizon test (true for ~1 candidate in 6,
-  // unpredictable for a branch) compacts branch-free.
-  std::vector<double> xs(3 * n);
-  std::vector<std::int32_t> ids(n);
+  xs.resize(3 * n);
+  ids.resize(n);
   for (std::size_t q = 0; q < n; ++q) {
-    const std::size_t i = items[q];
+    const std::size_t i = bins.items[q];
     ids[q] = static_cast<std::int32_t>(i);
     for (std::size_t d = 0; d < 3; ++d) xs[3 * q + d] = b.x[3 * i + d];
   }
-  const double d2 = delta * delta;
-  auto range = [&](long c, std::size_t d, long& a, long& z) {
-    a = c - K;
-    z = c + K;
-    if (per.p[d] && nc[d] < 2 * K + 1) {
-      a = 0;
-      z = nc[d] - 1;
-    }  // whole axis: no cell twice
-    if (!per.p[d]) {
-      a = std::max(a, 0L);
-      z = std::min(z, nc[d] - 1);
-    }
-  };
-  // Periodic axes the stencil covers whole (no image known per cell), or with nodes outside the
-  // box (their cell is wrapped, their position not): minimum image per candidate.
-  Periodicity rest = per;
+  std::size_t max_cell = 0;
+  for (std::size_t c = 0; c < ncell; ++c) max_cell = std::max(max_cell, bins.head[c + 1] - bins.head[c]);
+  max_cand = max_cell * static_cast<std::size_t>((2 * K + 1) * (2 * K + 1) * (2 * K + 1));
+}
+
+void BondSearch::find_minimum_image_axes() {
+  const std::size_t n = b.nodes();
+  rest = per;
   rest.any = false;
   for (std::size_t d = 0; d < 3; ++d) {
     bool inside = true;
@@ -176,68 +220,112 @@ Bonds build_bonds(const Body& b, double delta) {
     rest.p[d] = per.p[d] && (nc[d] < 2 * K + 1 || !inside);
     rest.any = rest.any || rest.p[d];
   }
-  // Calls run(q0, q1, s) for the runs of candidates (cell order) of node i's stencil, s the
-  // image shift n L of the run (a stencil cell past the box is the far cell's image): its cells
-  // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
-  auto stencil = [&](std::size_t i, auto&& run) {
-    long ax, zx, ay, zy, az, zz;
-    range(cell_of(i, 0), 0, ax, zx);
-    range(cell_of(i, 1), 1, ay, zy);
-    range(cell_of(i, 2), 2, az, zz);
-    auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
-    auto shift = [&](long k, std::size_t d) {
-      return rest.p[d] ? 0.0 : k < 0 ? -per.len[d] : k >= nc[d] ? per.len[d] : 0.0;
-    };
-    const bool xrun = ax >= 0 && zx < nc[0];
-    double s[3] = {0, 0, 0};
-    for (long kz = az; kz <= zz; ++kz)
-      for (long ky = ay; ky <= zy; ++ky) {
-        const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
-        s[1] = shift(ky, 1);
-        s[2] = shift(kz, 2);
-        if (xrun) {
-          s[0] = 0;
-          run(head[base + static_cast<std::size_t>(ax)], head[base + static_cast<std::size_t>(zx) + 1], s);
-        } else {
-          for (long kx = ax; kx <= zx; ++kx) {
-            const std::size_t c = base + static_cast<std::size_t>(wrap(kx, nc[0]));
-            s[0] = shift(kx, 0);
-            run(head[c], head[c + 1], s);
-          }
+}
+
+template <class Run>
+void BondSearch::stencil(std::size_t i, Run&& run) const {
+  const auto& head = bins.head;
+  long ax, zx, ay, zy, az, zz;
+  range(cell_of(i, 0), 0, ax, zx);
+  range(cell_of(i, 1), 1, ay, zy);
+  range(cell_of(i, 2), 2, az, zz);
+  auto wrap = [](long k, long m) { return k < 0 ? k + m : k >= m ? k - m : k; };
+  auto shift = [&](long k, std::size_t d) {
+    return rest.p[d] ? 0.0 : k < 0 ? -per.len[d] : k >= nc[d] ? per.len[d] : 0.0;
+  };
+  const bool xrun = ax >= 0 && zx < nc[0];
+  double s[3] = {0, 0, 0};
+  for (long kz = az; kz <= zz; ++kz)
+    for (long ky = ay; ky <= zy; ++ky) {
+      const auto base = static_cast<std::size_t>((wrap(kz, nc[2]) * nc[1] + wrap(ky, nc[1])) * nc[0]);
+      s[1] = shift(ky, 1);
+      s[2] = shift(kz, 2);
+      if (xrun) {
+        s[0] = 0;
+        run(head[base + static_cast<std::size_t>(ax)], head[base + static_cast<std::size_t>(zx) + 1], s);
+      } else {
+        for (long kx = ax; kx <= zx; ++kx) {
+          const std::size_t c = base + static_cast<std::size_t>(wrap(kx, nc[0]));
+          s[0] = shift(kx, 0);
+          run(head[c], head[c + 1], s);
         }
       }
-  };
-  std::size_t max_cell = 0;
-  for (std::size_t c = 0; c < ncell; ++c) max_cell = std::max(max_cell, head[c + 1] - head[c]);
-  const std::size_t max_cand = max_cell * static_cast<std::size_t>((2 * K + 1) * (2 * K + 1) * (2 * K + 1));
-  // Calls body(r2, id, m) for each run of node i's candidates: their squared distances (into the
-  // scratch dd) and node indices, m of them.
-  auto candidates = [&](std::size_t i, double* dd, auto&& body) {
-    stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
-      squared_distances_shifted(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, s, rest, dd);
-      body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
-    });
-  };
-  // Two passes, count then fill: the bond arrays are allocated once at their final size and
-  // populated in one call (no growth copies, no page fault per page: cg/core/memory.hpp), and
-  // each row is written in place, so the result does not depend on the thread count.
-  Bonds bo;
+    }
+}
+
+void check_box_fits_horizon(const Body& b, const Periodicity& per, double delta) {
+  for (int d = 0; d < 3; ++d)
+    if (per.p[d] && per.len[d] < 2 * delta)
+      throw Error(b.source + ": periodic box length " + std::to_string(per.len[d]) + " along " + "xyz"[d] +
+                  " is shorter than twice the horizon " + std::to_string(delta));
+}
+
+// Pass 1: bo.offsets from the bonds of each row (partners j > i within the horizon).
+void count_rows(const BondSearch& bs, Bonds& bo) {
+  const std::size_t n = bs.b.nodes();
   bo.offsets.assign(n + 1, 0);
 #pragma omp parallel if (n >= kOmpMinNodes)
   {
-    std::vector<double> dd(max_cand);
+    std::vector<double> dd(bs.max_cand);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       const auto ii = static_cast<std::int32_t>(i);
+      const double d2 = bs.d2;
       std::int64_t c = 0;
-      candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
+      bs.candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
         for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
       });
       bo.offsets[i + 1] = c;
     }
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
-  const auto nb = static_cast<std::size_t>(bo.offsets[n]);
+}
+
+// Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
+// expression r0^2 <= delta^2), so the result does not depend on the thread count.
+void fill_rows(const BondSearch& bs, Bonds& bo) {
+  const Body& b = bs.b;
+  const std::size_t n = b.nodes();
+#pragma omp parallel if (n >= kOmpMinNodes)
+  {
+    std::vector<double> dd(bs.max_cand);
+    std::vector<std::int32_t> row(bs.max_cand);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto ii = static_cast<std::int32_t>(i);
+      const double d2 = bs.d2;
+      std::size_t cnt = 0;
+      bs.candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
+        std::int32_t* __restrict out = row.data();
+        for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
+          out[cnt] = id[q];
+          cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
+        }
+      });
+      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
+      const double xi = b.x[3 * i], yi = b.x[3 * i + 1], zi = b.x[3 * i + 2];
+      const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
+      for (std::size_t k = 0; k < cnt; ++k) {
+        const auto j = static_cast<std::size_t>(row[k]);
+        double dx = xi - b.x[3 * j], dy = yi - b.x[3 * j + 1], dz = zi - b.x[3 * j + 2];
+        if (bs.per.any) bs.per.apply(dx, dy, dz);
+        bo.partner[k0 + k] = row[k];
+        bo.r0[k0 + k] = std::sqrt(dx * dx + dy * dy + dz * dz);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+Bonds build_bonds(const Body& b, double delta) {
+  check_box_fits_horizon(b, periodicity(b.box), delta);
+  const BondSearch bs(b, delta);
+  // Two passes, count then fill: the bond arrays are allocated once at their final size and
+  // populated in one call (no growth copies, no page fault per page: cg/core/memory.hpp).
+  Bonds bo;
+  count_rows(bs, bo);
+  const auto nb = static_cast<std::size_t>(bo.offsets[b.nodes()]);
   // 12 bytes stored per bond, and the model's data (up to ~100 bytes for linear_tensor).
   check_fits_in_memory(static_cast<double>(nb) * 112, b.source + ": horizon " + format_value(delta),
                        "the " + std::to_string(nb) + " bonds it makes");
@@ -247,34 +335,7 @@ Bonds build_bonds(const Body& b, double delta) {
   populate(bo.r0.data(), nb * sizeof(double));
   bo.partner.resize(nb);
   bo.r0.resize(nb);
-#pragma omp parallel if (n >= kOmpMinNodes)
-  {
-    std::vector<double> dd(max_cand);
-    std::vector<std::int32_t> row(max_cand);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto ii = static_cast<std::int32_t>(i);
-      std::size_t cnt = 0;
-      candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
-        std::int32_t* __restrict out = row.data();
-        for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
-          out[cnt] = id[q];
-          cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
-        }
-      });
-      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
-      // r0 in partner order, by the tested expression (r0^2 <= delta^2).
-      const double xi = b.x[3 * i], yi = b.x[3 * i + 1], zi = b.x[3 * i + 2];
-      const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
-      for (std::size_t k = 0; k < cnt; ++k) {
-        const auto j = static_cast<std::size_t>(row[k]);
-        double dx = xi - b.x[3 * j], dy = yi - b.x[3 * j + 1], dz = zi - b.x[3 * j + 2];
-        if (per.any) per.apply(dx, dy, dz);
-        bo.partner[k0 + k] = row[k];
-        bo.r0[k0 + k] = std::sqrt(dx * dx + dy * dy + dz * dz);
-      }
-    }
-  }
+  fill_rows(bs, bo);
   for (double r : bo.r0)
     if (!(r > 0)) throw Error(b.source + ": two nodes share the same reference position");
   if (bo.partner.empty())

@@ -18,6 +18,9 @@
 // bodies from a body.h5, whose bonds need not be all pairs within the horizon, search all nodes).
 // Memory: 4 B per candidate + 8 B per node of offsets + 24 B per node of reference positions
 // for the skin test; the cell-list scratch (reused between builds) adds about 40 B per node.
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -45,6 +48,28 @@ class ContactList {
   std::size_t builds() const { return builds_; }
 
  private:
+  // The cell grid of one build: cells of at least rc over the binned nodes' positions w
+  // (wrapped along periodic axes).
+  struct Grid {
+    std::array<double, 3> lo{}, cs{};
+    std::array<long, 3> nc{};
+    const double* w = nullptr;
+    long cell_of(std::size_t i, std::size_t d) const {
+      const long c = static_cast<long>(std::floor((w[3 * i + d] - lo[d]) / cs[d]));
+      return std::clamp(c, 0L, nc[d] - 1);
+    }
+  };
+  // The steps of build(): the nodes to search from (mobile_; returns their count, their box in
+  // mlo/mhi), the nodes to bin (cand_), the cells, the binned nodes in cell order (head_,
+  // items_, xs_), one searched node's pairs (pairs_), the rows (off_, partner_).
+  std::size_t select_searched(const double* x, const double* x0, std::size_t n, const Bonds* bonded, double lim,
+                              std::array<double, 3>& mlo, std::array<double, 3>& mhi);
+  void select_binned(const double* x, std::size_t n, const Periodicity& per, bool some,
+                     const std::array<double, 3>& mlo, const std::array<double, 3>& mhi, double rc);
+  Grid set_up_cells(const double* x, std::size_t n, const Periodicity& per, double rc);
+  void bin_in_cell_order(const Grid& g);
+  void search_node(const Grid& g, std::size_t i, const Periodicity& per, double rc2, const Bonds* bonded);
+  void assemble_rows(std::size_t n);
   std::vector<std::int64_t> off_;
   std::vector<std::int32_t> partner_;
   std::vector<double> xbuild_;
