@@ -54,10 +54,12 @@ int image_code(double dx, double dy, double dz, const Periodicity& per) {
 }
 
 bool set_images(Bonds& bonds, const double* x0, const Periodicity& per) {
+  const std::size_t n = bonds.nodes();
+  if (per.any && g_use_images && bonds.image.size() == bonds.size() && bonds.row_shifted.size() == n)
+    return true;  // set by build_bonds from the same reference positions
   bonds.image.clear();
   bonds.row_shifted.clear();
   if (!per.any || !g_use_images) return false;
-  const std::size_t n = bonds.nodes();
   std::vector<std::uint8_t> img(bonds.size()), rows(n, 0);
   int bad = 0;
 #pragma omp parallel for schedule(static) reduction(| : bad) if (n >= kOmpMinNodes)
@@ -282,11 +284,20 @@ void count_rows(const BondSearch& bs, Bonds& bo) {
 }
 
 // Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
-// expression r0^2 <= delta^2), so the result does not depend on the thread count.
-void fill_rows(const BondSearch& bs, Bonds& bo) {
+// expression r0^2 <= delta^2), so the result does not depend on the thread count. On periodic
+// bodies also each bond's image code (Bonds::image, set_images' numbers from the same difference
+// of reference positions), so no second pass over the bonds is needed. Returns false when two
+// nodes share a reference position (a zero r0).
+bool fill_rows(const BondSearch& bs, Bonds& bo) {
   const Body& b = bs.b;
   const std::size_t n = b.nodes();
-#pragma omp parallel if (n >= kOmpMinNodes)
+  const bool images = bs.per.any && g_use_images;
+  if (images) {
+    bo.image.resize(bo.partner.size());
+    bo.row_shifted.resize(n);
+  }
+  int zero = 0, bad = 0;
+#pragma omp parallel if (n >= kOmpMinNodes) reduction(| : zero, bad)
   {
     std::vector<double> dd(bs.max_cand);
     std::vector<std::int32_t> row(bs.max_cand);
@@ -305,15 +316,30 @@ void fill_rows(const BondSearch& bs, Bonds& bo) {
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       const double xi = b.x[3 * i], yi = b.x[3 * i + 1], zi = b.x[3 * i + 2];
       const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
+      std::uint8_t shifted = 0;
       for (std::size_t k = 0; k < cnt; ++k) {
         const auto j = static_cast<std::size_t>(row[k]);
         double dx = xi - b.x[3 * j], dy = yi - b.x[3 * j + 1], dz = zi - b.x[3 * j + 2];
+        if (images) {
+          const int c = image_code(dx, dy, dz, bs.per);
+          bad |= c < 0 ? 1 : 0;
+          bo.image[k0 + k] = static_cast<std::uint8_t>(c < 0 ? kNoShift : c);
+          shifted |= bo.image[k0 + k] != kNoShift ? 1 : 0;
+        }
         if (bs.per.any) bs.per.apply(dx, dy, dz);
         bo.partner[k0 + k] = row[k];
-        bo.r0[k0 + k] = std::sqrt(dx * dx + dy * dy + dz * dz);
+        const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+        bo.r0[k0 + k] = r;
+        zero |= r > 0 ? 0 : 1;
       }
+      if (images) bo.row_shifted[i] = shifted;
     }
   }
+  if (bad != 0) {  // some bond has no code: the minimum image per bond (as set_images)
+    bo.image.clear();
+    bo.row_shifted.clear();
+  }
+  return zero == 0;
 }
 
 }  // namespace
@@ -335,9 +361,7 @@ Bonds build_bonds(const Body& b, double delta) {
   populate(bo.r0.data(), nb * sizeof(double));
   bo.partner.resize(nb);
   bo.r0.resize(nb);
-  fill_rows(bs, bo);
-  for (double r : bo.r0)
-    if (!(r > 0)) throw Error(b.source + ": two nodes share the same reference position");
+  if (!fill_rows(bs, bo)) throw Error(b.source + ": two nodes share the same reference position");
   if (bo.partner.empty())
     throw Error(b.source + ": horizon " + std::to_string(delta) + " is below the node spacing: no bonds");
   return bo;
@@ -485,6 +509,9 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 
 std::vector<double> damage(const Bonds& bonds, const Body& b) {
   const std::size_t n = b.nodes();
+  // No broken bond: alive and all are the same sums in the same order, so every damage is
+  // exactly 0 (one read of r0 instead of the gathers and scatters below).
+  if (bonds.broken_count() == 0) return std::vector<double>(n, 0.0);
   std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
   // Branch-free (the broken flags are unpredictable in a fracture zone); the sums of node i's
   // own row in registers, the partners' in the arrays, in the same order as before.

@@ -141,3 +141,59 @@ TEST(pdPeriodic, EqualsReplicatedBlock) {
     EXPECT_LE(err, 1e-12 * fmax) << name << ": max |f_periodic - f_replicated| = " << err << ", max |f| = " << fmax;
   }
 }
+
+// The bond search writes each bond's image code itself (no second pass over the bonds): the codes
+// equal n = round((x0_i - x0_j) / L) per periodic axis, computed here with libm's std::round from
+// the reference positions, on a block periodic along every axis and one periodic along x and z
+// only; row_shifted marks exactly the rows holding a bond with n != 0; a Simulation (which
+// reorders the nodes before building its bonds) has the same codes for its own body.
+namespace {
+struct ImageCheck {
+  std::size_t bonds = 0, shifted = 0, mismatched = 0, rows_wrong = 0;
+};
+ImageCheck check_images(const Bonds& bo, const Body& b) {
+  const Periodicity per = periodicity(b.box);
+  ImageCheck r;
+  if (bo.image.size() != bo.size() || bo.row_shifted.size() != bo.nodes()) return r;
+  r.bonds = bo.size();
+  for (std::size_t i = 0; i < bo.nodes(); ++i) {
+    bool row = false;
+    for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bo.partner[k]);
+      int code = 0;
+      for (std::size_t c = 0; c < 3; ++c) {
+        const double n = per.p[c] ? std::round((b.x[3 * i + c] - b.x[3 * j + c]) / per.len[c]) : 0.0;
+        code |= (static_cast<int>(n) + 1) << (2 * c);
+      }
+      r.mismatched += bo.image[k] != code;
+      row = row || code != kNoShift;
+      r.shifted += code != kNoShift;
+    }
+    r.rows_wrong += (bo.row_shifted[i] != 0) != row;
+  }
+  return r;
+}
+}  // namespace
+
+TEST(pdPeriodic, SearchWritesImageCodes) {
+  for (const bool all_axes : {true, false}) {
+    auto b = block(nx, ny, nz, a, 1.0, true, "lj");
+    if (!all_axes) b.box.periodic = {true, false, true};
+    Options o;
+    o.dt = 0.01;
+    auto s = simulate(b, model("pmb"), o);
+    for (const auto& [bo, body] : {std::pair<Bonds, Body>{build_bonds(b, delta), b}, {s->bonds(), s->body()}}) {
+      const ImageCheck r = check_images(bo, body);
+      ASSERT_EQ(r.bonds, bo.size()) << all_axes << ": no image codes";
+      EXPECT_EQ(r.mismatched, 0u) << all_axes;
+      EXPECT_EQ(r.rows_wrong, 0u) << all_axes;
+      EXPECT_GT(r.shifted, 0u) << all_axes;
+    }
+  }
+  // Without images (the minimum image per bond) the search sets none.
+  use_bond_images(false);
+  const Bonds none = build_bonds(block(nx, ny, nz, a, 1.0, true, "lj"), delta);
+  use_bond_images(true);
+  EXPECT_TRUE(none.image.empty());
+  EXPECT_TRUE(none.row_shifted.empty());
+}
