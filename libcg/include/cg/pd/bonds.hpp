@@ -105,12 +105,14 @@ inline constexpr std::uint8_t kNoShift = 1 | 1 << 2 | 1 << 4;  // n = (0, 0, 0)
 // periodic body; clears them (minimum image per bond) when the body is not periodic or some bond
 // has no code. The shifted form equals the minimum image while every bond's current vector stays
 // within half a box length of its reference image (any bond shorter than half the box).
-// Returns whether the images are set.
+// Returns whether the images are set. Images already set for every bond (build_bonds writes them
+// during its search, from the same reference positions) are kept as they are.
 bool set_images(Bonds& bonds, const double* x0, const Periodicity& per);
 // Process-wide switch (tests): false makes set_images clear the images (minimum image per bond).
 void use_bond_images(bool on);
 
-// Builds the bond list with a cell list over x0. Throws cg::Error when delta is below the
+// Builds the bond list with a cell list over x0; on a periodic body (and use_bond_images on) also
+// Bonds::image and row_shifted, as set_images would. Throws cg::Error when delta is below the
 // nearest-node distance (no bonds) or a periodic box is shorter than 2 delta.
 Bonds build_bonds(const Body& b, double delta);
 // Uses the body's own CSR bonds (directed entries, body.h5 /bonds), r0 = |xi| of the body. The
