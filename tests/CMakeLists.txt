@@ -30,6 +30,11 @@ add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
 
+# House rules: no function of libcg/src over 80 lines without a stated reason (tools/lint).
+add_test(NAME Lint.FunctionLengths
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/lint/function_lengths.py --check
+                 ${PROJECT_SOURCE_DIR}/libcg/src)
+
 # The layering: a wrong-way include does not compile (tests/layers/check.cmake).
 get_target_property(_cg_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 add_test(NAME Layers.WrongWayIncludeFails

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cg/core/error.hpp"
+#include "cg/core/peri.hpp"
 #include "cg/core/units.hpp"
 
 namespace cg::dispersion {
@@ -158,7 +159,7 @@ ForceConstants pd_lattice_force_constants(const PdLattice& pl) {
         const Eigen::Vector3d xi = lc * Eigen::Vector3d(i, j, k);
         const double r = xi.norm();
         if (r == 0 || r > delta) continue;
-        const double beta = r <= delta - lc / 2 ? 1.0 : (delta + lc / 2 - r) / lc;
+        const double beta = peri::partial_volume_scale(r, delta, lc / 2);  // LAMMPS' partial volumes
         const Eigen::Vector3d e = xi / r;
         fc.terms.push_back({0, 0, xi, -V * V * pl.c * beta / r * e * e.transpose()});
       }

@@ -49,17 +49,19 @@ struct RowArgs {
   const std::uint8_t* image;        // per bond (Bonds::image), null: minimum image per bond
   const std::uint8_t* row_shifted;  // per row: has a bond with a nonzero image
   // Contact screen (cg/pd/contact.hpp): a bond may be in contact when r < min(c09 r0, cdmax)
-  // (0.9 and 1.35 lc with a relative margin of 1e-9; the hits are then evaluated exactly).
+  // (cg/core/peri.hpp: 0.9 r0 and 1.35 lc, with a relative margin of 1e-9; the hits are then evaluated exactly).
   // cdmax < 0 when contact is off.
   double c09, cdmax;
   const ContactParams* contact;
 };
 
 inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
+  const peri::PartialVolumeCoefficients pv = peri::partial_volume_coefficients(delta, in.half_lc);
   RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
-            std::isfinite(fail.s00) && in.allow_break, delta, in.half_lc, -1.0 / (2 * in.half_lc), 1.0 + ((delta - in.half_lc) / (2 * in.half_lc)),
+            std::isfinite(fail.s00) && in.allow_break, delta, in.half_lc, pv.pa, pv.pb,
             in.per, bonds.image.empty() ? nullptr : bonds.image.data(),
-            bonds.row_shifted.empty() ? nullptr : bonds.row_shifted.data(), 0.9 * (1.0 + 1e-9), in.contact ? 1.35 * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
+            bonds.row_shifted.empty() ? nullptr : bonds.row_shifted.data(), peri::kContactFraction * (1.0 + 1e-9),
+            in.contact ? peri::kContactReach * in.contact->lc * (1.0 + 1e-9) : -1.0, in.contact};
   return a;
 }
 
@@ -607,7 +609,7 @@ __attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int3
                                                   const double* __restrict x0, const double* __restrict vol,
                                                   const Periodicity& per, double* __restrict f, double* __restrict energy,
                                                   double* __restrict flag) {
-  const double dmax = 1.35 * p.lc;
+  const double dmax = peri::kContactReach * p.lc;
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const double ai = x0[3 * i], bi = x0[3 * i + 1], ci = x0[3 * i + 2];
   const auto L = static_cast<std::size_t>(k1 - k0);
@@ -622,7 +624,7 @@ __attribute__((noinline)) std::size_t contact_row(std::size_t i, const std::int3
       per.apply(ax, ay, az);
     }
     const double rsq = dx * dx + dy * dy + dz * dz;
-    const double d = std::min(0.9 * std::sqrt(ax * ax + ay * ay + az * az), dmax) * (1.0 + 1e-9);
+    const double d = std::min(peri::kContactFraction * std::sqrt(ax * ax + ay * ay + az * az), dmax) * (1.0 + 1e-9);
     const double on = rsq < d * d ? 1.0 : 0.0;
     flag[q] = on;
     any += on;

@@ -45,7 +45,7 @@ template <class Law>
 void law_pair_forces(const Law& law, const Bonds& b, const ForceInput& in, double delta, const Periodicity& ref,
                      PairForces& out) {
   const double half_lc = in.half_lc;
-  const double pa = -1.0 / (2 * half_lc), pb = 1.0 + ((delta - half_lc) / (2 * half_lc));
+  const auto [pa, pb] = peri::partial_volume_coefficients(delta, half_lc);
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
       if (b.is_broken(q)) continue;

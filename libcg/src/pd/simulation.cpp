@@ -227,8 +227,8 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   contact_pairs_ = 0;
   if (opt_.contact) {
     if (external_set ? contact_stale_ : contacts_.stale(x_.data(), n))
-      contacts_.build(x_.data(), body_.x.data(), n, per_, 1.35 * body_.lattice_spacing, opt_.contact_skin,
-                      in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
+      contacts_.build(x_.data(), body_.x.data(), n, per_, peri::kContactReach * body_.lattice_spacing,
+                      opt_.contact_skin, in_loop ? &bonds_ : nullptr, in_loop ? min_unbonded_r0_ : 0.0);
     contact_pairs_ = contact_forces(contacts_, cparams_, x_.data(), body_.x.data(), body_.volume.data(), n, per_,
                                     f_.data(), energy ? energy_.data() : nullptr);
   }
