@@ -367,20 +367,26 @@ Bonds build_bonds(const Body& b, double delta) {
   return bo;
 }
 
-Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
-  const std::size_t n = b.nodes();
-  // Directed entries keyed by (lower node, upper node, direction, vector); entry i -> j (i < j)
-  // pairs with the entry j -> i of the opposite vector.
-  struct Entry {
-    std::int32_t lo, hi;
-    std::uint8_t rev;  // 0: listed in the row of lo (lo -> hi), 1: in the row of hi
-    double key[3];     // the bond vector from lo to hi
-    std::int64_t k;
-  };
-  std::vector<Entry> e;
+namespace {
+
+// A directed entry of a body's bonds keyed by (lower node, upper node, direction, vector); entry
+// i -> j (i < j) pairs with the entry j -> i of the opposite vector.
+struct DirectedEntry {
+  std::int32_t lo, hi;
+  std::uint8_t rev;  // 0: listed in the row of lo (lo -> hi), 1: in the row of hi
+  double key[3];     // the bond vector from lo to hi
+  std::int64_t k;
+};
+double length(const DirectedEntry& x) {
+  return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]);
+}
+
+// The body's entries sorted by (lo, hi, rev, k); entries of a node to its own image are counted.
+std::vector<DirectedEntry> sorted_entries(const Body& b, std::size_t& self) {
+  std::vector<DirectedEntry> e;
   e.reserve(b.nbonds());
-  std::size_t self = 0;
-  for (std::size_t i = 0; i < n; ++i)
+  self = 0;
+  for (std::size_t i = 0; i < b.nodes(); ++i)
     for (auto k = b.offsets[i]; k < b.offsets[i + 1]; ++k) {
       const auto ku = static_cast<std::size_t>(k);
       const auto j = b.partner[ku];
@@ -394,53 +400,63 @@ Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
         continue;
       }
       if (j > ii)
-        e.push_back(Entry{ii, j, 0, {z[0], z[1], z[2]}, k});
+        e.push_back(DirectedEntry{ii, j, 0, {z[0], z[1], z[2]}, k});
       else
-        e.push_back(Entry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
+        e.push_back(DirectedEntry{j, ii, 1, {-z[0], -z[1], -z[2]}, k});
     }
-  if (self_image) *self_image = self;
-  std::sort(e.begin(), e.end(), [](const Entry& p, const Entry& q) {
+  std::sort(e.begin(), e.end(), [](const DirectedEntry& p, const DirectedEntry& q) {
     return p.lo != q.lo ? p.lo < q.lo : p.hi != q.hi ? p.hi < q.hi : p.rev != q.rev ? p.rev < q.rev : p.k < q.k;
   });
+  return e;
+}
+
+struct ImagePair {
+  double len;
+  std::int64_t fw, rv;  // the forward and reverse entries (-1: none)
+};
+
+// The group e[q, z) of equal (lo, hi) holds the entries of one pair's few periodic images, its
+// nf forward entries (rev 0) first: each forward entry takes the reverse entry of the nearest
+// vector when it is its mirror (within 1e-9 |xi|); entries without a mirror are bonds of their
+// own. Returned shortest first (the contact screen takes a pair's first bond as its nearest image).
+std::vector<ImagePair> match_images(const std::vector<DirectedEntry>& e, std::size_t q, std::size_t z, std::size_t nf) {
+  std::vector<char> used(z - q - nf, 0);
+  std::vector<ImagePair> pairs;
+  for (std::size_t a = q; a < q + nf; ++a) {
+    const double len = length(e[a]);
+    std::size_t best = z;
+    double dev = 1e-9 * len;
+    for (std::size_t r = q + nf; r < z; ++r) {
+      double d = 0;
+      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(e[a].key[c] - e[r].key[c]));
+      if (!used[r - q - nf] && d <= dev) {
+        dev = d;
+        best = r;
+      }
+    }
+    if (best < z) used[best - q - nf] = 1;
+    pairs.push_back({len, e[a].k, best < z ? e[best].k : -1});
+  }
+  for (std::size_t r = q + nf; r < z; ++r)
+    if (!used[r - q - nf]) pairs.push_back({length(e[r]), -1, e[r].k});
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const ImagePair& p1, const ImagePair& p2) { return p1.len < p2.len; });
+  return pairs;
+}
+
+}  // namespace
+
+Bonds bonds_from_body(const Body& b, std::size_t* self_image) {
+  const std::size_t n = b.nodes();
+  std::size_t self = 0;
+  const std::vector<DirectedEntry> e = sorted_entries(b, self);
+  if (self_image) *self_image = self;
   Bonds bo;
   bo.offsets.assign(n + 1, 0);
-  auto length = [](const Entry& x) {
-    return std::sqrt(x.key[0] * x.key[0] + x.key[1] * x.key[1] + x.key[2] * x.key[2]);
-  };
-  // A group of equal (lo, hi) holds the entries of one pair's few periodic images: each forward
-  // entry (rev 0) takes the reverse entry of the nearest vector when it is its mirror (within
-  // 1e-9 |xi|); entries without a mirror are bonds of their own. Bonds of a pair shortest first
-  // (the contact screen takes a pair's first bond as its nearest image).
-  struct Pair {
-    double len;
-    std::int64_t fw, rv;
-  };
-  std::vector<Pair> pairs;
-  std::vector<char> used;
   for (std::size_t q = 0; q < e.size();) {
     std::size_t z = q, nf = 0;
     while (z < e.size() && e[z].lo == e[q].lo && e[z].hi == e[q].hi) nf += e[z++].rev == 0 ? 1 : 0;
-    used.assign(z - q - nf, 0);
-    pairs.clear();
-    for (std::size_t a = q; a < q + nf; ++a) {
-      const double len = length(e[a]);
-      std::size_t best = z;
-      double dev = 1e-9 * len;
-      for (std::size_t r = q + nf; r < z; ++r) {
-        double d = 0;
-        for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(e[a].key[c] - e[r].key[c]));
-        if (!used[r - q - nf] && d <= dev) {
-          dev = d;
-          best = r;
-        }
-      }
-      if (best < z) used[best - q - nf] = 1;
-      pairs.push_back({len, e[a].k, best < z ? e[best].k : -1});
-    }
-    for (std::size_t r = q + nf; r < z; ++r)
-      if (!used[r - q - nf]) pairs.push_back({length(e[r]), -1, e[r].k});
-    std::stable_sort(pairs.begin(), pairs.end(), [](const Pair& p1, const Pair& p2) { return p1.len < p2.len; });
-    for (const Pair& p : pairs) {
+    for (const ImagePair& p : match_images(e, q, z, nf)) {
       bo.partner.push_back(e[q].hi);
       bo.offsets[static_cast<std::size_t>(e[q].lo) + 1]++;
       bo.r0.push_back(p.len);
