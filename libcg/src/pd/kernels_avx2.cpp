@@ -16,7 +16,15 @@
 namespace cg::pd::kernels {
 namespace avx2_isa {
 #define CG_PD_VEC256 1  // 256-bit intrinsics in bond_kernels.inc (#pragma GCC target defines no __AVX2__)
+// clang ignores #pragma GCC target: it gives the bond loops (every function from here to the
+// pop; the headers above stay untargeted) the same instruction set by attribute.
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2,fma"))), apply_to = function)
+#endif
 #include "bond_kernels.inc"
+#if defined(__clang__)
+#pragma clang attribute pop
+#endif
 #undef CG_PD_VEC256
 }  // namespace avx2_isa
 
