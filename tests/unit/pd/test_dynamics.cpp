@@ -13,6 +13,7 @@
 #include <random>
 #include <utility>
 
+#include "cg/body/body.hpp"
 #include "pd_util.hpp"
 #include "support/testing.hpp"
 
@@ -431,6 +432,78 @@ TEST(pdNph, ConservedQuantityAtFiniteTemperature) {
   RecordProperty("nph_conservation", std::to_string(dev / std::abs(H0)));
   std::printf("NPH kT=0.02: max |H - H0| / H0 = %.2e over 20000 steps (dt = %.4g, volume %.4f..%.4f)\n",
               dev / std::abs(H0), o.dt, vmin, vmax);
+}
+
+namespace {
+
+// The fcc LJ crystal (lj/cut 2.5, lj units) of n^3 cubic cells at T = 0, lattice constant
+// 1.5496 (near zero pressure), as a statistical body (cg-body's build_body: per directed bond
+// the pair terms' reference force f0 and stiffness C).
+Body fcc_lj_body(int n) {
+  constexpr double a = 1.5496;
+  cg::body::AtomSet s;
+  s.units = "lj";
+  s.box.len = {n * a, n * a, n * a};
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis)
+          s.mean.insert(s.mean.end(), {(i + b[0] + 0.25) * a, (j + b[1] + 0.25) * a, (k + b[2] + 0.25) * a});
+  s.covariance.assign(3 * s.mean.size(), 0.0);
+  s.mass.assign(s.mean.size() / 3, 1.0);
+  s.species.assign(s.mass.size(), 1);
+  s.potential = "style='lj/cut'\nepsilon=1.0\nsigma=1.0\ncutoff=2.5\n";
+  return cg::body::build_body(s);
+}
+
+}  // namespace
+
+// NPH at T > 0 on a linear PD body: model linear_tensor (bond forces f0 + C eta, the body's
+// linearized bonds) on the fcc LJ crystal's statistical body, Maxwell velocities at kT = 0.05.
+// The extended system's energy H = KE + PE + 1/2 W eps'^2 + P0 V is conserved; the PE and the
+// virial are those of the bonds' own f0 and C (the crystal's pre-stress included), so a virial
+// inconsistent with the energy's strain derivative drives H. At dt = 0.005 of the stable step
+// velocity Verlet's bounded error is ~(omega dt)^2/24 ~ 1e-6 of the vibrational energy;
+// tolerance 1e-5 of H0 over 20000 steps. P0 V is kept below the kinetic energy (H0 is not
+// dominated by a constant), and the piston must exchange > 1e-3 of H0 with the nodes.
+TEST(pdNph, LinearTensorBodyConservedQuantityAtFiniteTemperature) {
+  const Body body = fcc_lj_body(3);
+  Options o;
+  o.ensemble = "nph";
+  o.pressure = 0.01;
+  o.piston_mass = 20.0;
+  o.contact = false;
+  o.dt = 1.0;
+  auto sim = simulate(body, make_linear_tensor(Failure{}, body), o);
+  sim->set_time_step(0.005 * sim->stable_dt());
+  const double kT = 0.05;
+  std::mt19937_64 rng(23);
+  for (std::size_t i = 0; i < sim->size(); ++i)
+    for (int d = 0; d < 3; ++d)
+      sim->v()[3 * i + d] = std::normal_distribution<double>(0, std::sqrt(kT / sim->body().mass[i]))(rng);
+  sim->setup();
+  const auto t0 = sim->thermo();
+  const double H0 = t0.total + t0.barostat_energy;
+  ASSERT_LT(o.pressure * t0.volume, t0.kinetic) << "P0 V would dominate H0";
+  double dev = 0, exchanged = 0, vmin = t0.volume, vmax = t0.volume;
+  for (int s = 1; s <= 20000; ++s) {
+    sim->step();
+    if (s % 10) continue;
+    const auto t = sim->thermo();
+    dev = std::max(dev, std::abs(t.total + t.barostat_energy - H0));
+    exchanged = std::max(exchanged, std::abs(t.barostat_energy - t0.barostat_energy));
+    vmin = std::min(vmin, t.volume);
+    vmax = std::max(vmax, t.volume);
+  }
+  EXPECT_LT(dev, 1e-5 * std::abs(H0)) << "H0 = " << H0;
+  EXPECT_GT(exchanged, 1e-3 * std::abs(H0))
+      << "the barostat exchanged too little energy for the test to see a bookkeeping error";
+  RecordProperty("nph_linear_tensor_conservation", std::to_string(dev / std::abs(H0)));
+  std::printf(
+      "NPH linear_tensor fcc kT=%.2f: max |H - H0| / H0 = %.2e over 20000 steps (H0 %.4f, KE0 %.4f, "
+      "exchanged %.2e of H0, volume %.4f..%.4f)\n",
+      kT, dev / std::abs(H0), H0, t0.kinetic, exchanged / std::abs(H0), vmin, vmax);
 }
 
 // NPT = NPH + Langevin on a linear (harmonic) 4x4x4 body at kT = 0.01, P0 = 0.01, K from the
