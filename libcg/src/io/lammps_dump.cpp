@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <limits>
 #include <numeric>
@@ -366,8 +367,11 @@ DataFileInfo read_data_masses(const std::filesystem::path& path) {
         fail("bad Masses line (expected 'type mass')");
       const double mass = std::strtod(w[1].c_str(), &end);
       if (*end != '\0' || end == w[1].c_str()) fail("bad Masses line: mass " + shown(w[1]) + " is not a number");
-      if (t < 1 || (info.ntypes > 0 && t > info.ntypes))
-        fail("Masses: type " + std::to_string(t) + " is outside 1.." + std::to_string(info.ntypes) + " (atom types)");
+      // Without an 'atom types' line the bound is what a type can be (an int: 2^31 - 1).
+      const long long hi = info.ntypes > 0 ? info.ntypes : std::numeric_limits<std::int32_t>::max();
+      if (t < 1 || t > hi)
+        fail("Masses: type " + std::to_string(t) + " is outside 1.." + std::to_string(hi) +
+             (info.ntypes > 0 ? " (atom types)" : ""));
       if (!(mass > 0) || !std::isfinite(mass))
         fail("Masses: type " + std::to_string(t) + ": mass must be positive and finite (got " + format_value(mass) +
              ")");

@@ -108,3 +108,15 @@ TEST(LammpsData, ReadsMasses) {
   d.write("bad.data", "LAMMPS data\n\n2 atom types\n\nMasses\n\n1 1.0\n\n");
   EXPECT_THROW((void)cg::io::read_data_masses(d / "bad.data"), cg::Error);
 }
+
+// Found by fuzz_data: without an 'atom types' line a type beyond an int (6666666666) was
+// accepted and stored as a wrapped, negative int. It is refused, naming the line and the type.
+TEST(LammpsData, RefusesATypeBeyondAnIntWithoutAtomTypes) {
+  TempDir d;
+  d.write("big.data", "LAMMPS data\n\nMasses\n\n6666666666 3.0\n\n");
+  const std::string m = error_of([&] { (void)cg::io::read_data_masses(d / "big.data"); });
+  EXPECT_NE(m.find("big.data:5"), std::string::npos) << m;
+  EXPECT_NE(m.find("type 6666666666 is outside 1..2147483647"), std::string::npos) << m;
+  d.write("max.data", "LAMMPS data\n\nMasses\n\n2147483647 3.0\n\n");
+  EXPECT_EQ(cg::io::read_data_masses(d / "max.data").masses.at(2147483647), 3.0);
+}
