@@ -329,8 +329,11 @@ std::vector<std::size_t> sort_morton(Body& b) {
   for (std::size_t i = 0; i < n; ++i) {
     std::uint64_t c = 0;
     for (std::size_t d = 0; d < 3; ++d) {
+      // Cell index clamped to the code's 21 bits per axis before the conversion (a body
+      // spanning more cells, e.g. one coordinate 1e94, only shares the last code: locality,
+      // not correctness; converting an out-of-range double to an integer is undefined).
       const double q = std::floor((b.x[3 * i + d] - mn[d]) / cell + 0.5);
-      c |= spread3(static_cast<std::uint64_t>(std::max(0.0, q))) << d;
+      c |= spread3(static_cast<std::uint64_t>(std::clamp(q, 0.0, 2097151.0))) << d;
     }
     code[i] = c;
   }
