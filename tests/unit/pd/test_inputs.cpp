@@ -304,3 +304,17 @@ TEST(pdInputs, LammpsPeriDataParsing) {
         << e.what();
   }
 }
+
+// Found by fuzz_data: a node 1e94 cells from the others made sort_morton convert an
+// out-of-range double to an integer (undefined behaviour; on x86-64 the far node got the
+// origin's code and sorted first). The cell index saturates at the code's 21 bits per axis: the
+// far node sorts after the others, which keep their order along x.
+TEST(pdInputs, MortonOrderSaturatesForAFarNode) {
+  Body b = block(3, 1, 1, 1.0, 1.0, false);
+  b.x[0] = 1e94;  // node id 1
+  const auto perm = sort_morton(b);
+  ASSERT_EQ(perm.size(), 3u);
+  EXPECT_EQ(perm, (std::vector<std::size_t>{1, 2, 0}));
+  EXPECT_EQ(b.id[2], 1);
+  EXPECT_EQ(b.x[0], 1.5);
+}
