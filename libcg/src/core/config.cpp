@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -96,7 +98,48 @@ void collect_leaves(const toml::value& v, const std::string& prefix,
   }
 }
 
+// Offset of the first byte that does not begin a valid UTF-8 sequence (RFC 3629: no overlong
+// forms, no surrogates, nothing above U+10FFFF), or npos.
+std::size_t invalid_utf8(const std::string& s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    const std::size_t len = c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+    if (len == 0 || i + len > s.size()) return i;
+    std::uint32_t cp = c & (0x7Fu >> len);
+    for (std::size_t k = 1; k < len; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return i;
+      cp = (cp << 6) | (d & 0x3Fu);
+    }
+    if ((len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) || (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)))
+      return i;
+    i += len;
+  }
+  return std::string::npos;
+}
+
+// TOML is UTF-8 text. Refused before toml11 sees it: its error path for invalid UTF-8 in a
+// string (toml11 3.7.1, parse_literal_string) rewinds a location with an iterator into another
+// buffer and reads out of bounds (found by fuzz_config under ASan).
+void require_utf8(const std::string& text, const std::string& name) {
+  const std::size_t bad = invalid_utf8(text);
+  if (bad == std::string::npos) return;
+  const auto nl = bad == 0 ? std::string::npos : text.rfind('\n', bad - 1);
+  const std::size_t line =
+      1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<long>(bad), '\n'));
+  const std::size_t col = nl == std::string::npos ? bad + 1 : bad - nl;
+  char byte[8];
+  std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[bad]));
+  throw UsageError(name + ":" + std::to_string(line) + ": not valid UTF-8 (byte " + byte + " at column " +
+                   std::to_string(col) + "); a TOML file is UTF-8 text");
+}
+
 toml::value parse_text(const std::string& text, const std::string& name) {
+  require_utf8(text, name);
   std::istringstream in(text);
   try {
     return toml::parse(in, name);
@@ -134,6 +177,7 @@ void Config::apply_override(const std::string& assignment) {
   std::string value = assignment.substr(eq + 1);
   key.erase(0, key.find_first_not_of(" \t"));
   key.erase(key.find_last_not_of(" \t") + 1);
+  require_utf8(assignment, "--set '" + key + "'");
   toml::value parsed;
   try {
     std::istringstream in("v = " + value);

@@ -71,6 +71,22 @@ TEST(Config, SyntaxErrorIsLocated) {
   EXPECT_NE(msg.find("bad.toml:2"), std::string::npos) << msg;
 }
 
+// Found by fuzz_config: invalid UTF-8 in a literal string (' \x84 ') sent toml11 3.7.1 out of
+// bounds (ASan: heap-buffer-overflow in its error path). Such text is refused before parsing,
+// naming the line, column and byte; valid multi-byte UTF-8 still parses.
+TEST(Config, RefusesTextThatIsNotUtf8) {
+  const auto m1 = error_of([] { (void)Config::from_string("a = 1\nb = ' \x84 '\n", "bad.toml"); });
+  EXPECT_NE(m1.find("bad.toml:2: not valid UTF-8 (byte 0x84 at column 7)"), std::string::npos) << m1;
+  for (const char* bad : {"k = '\xC0\xAF'", "k = '\xED\xA0\x80'", "k = '\xF4\x90\x80\x80'", "k = '\xE2\x82'"})
+    EXPECT_NE(error_of([&] { (void)Config::from_string(bad, "b.toml"); }).find("not valid UTF-8"), std::string::npos)
+        << bad;  // overlong, surrogate, above U+10FFFF, truncated
+  EXPECT_EQ(Config::from_string("k = '\xC3\x85 \xE2\x82\xAC \xF0\x9F\x98\x80'\n", "ok.toml").get_string("k"),
+            "\xC3\x85 \xE2\x82\xAC \xF0\x9F\x98\x80");
+  Config c;
+  const auto m2 = error_of([&] { c.apply_override("x.name=\xFF"); });
+  EXPECT_NE(m2.find("--set 'x.name':1: not valid UTF-8 (byte 0xFF at column 8)"), std::string::npos) << m2;
+}
+
 TEST(Config, ChoiceListsAlternatives) {
   const auto c = Config::from_string("e = \"nvx\"\n", "s.toml");
   const auto msg = error_of([&] { (void)c.get_choice("e", {"nve", "nvt"}); });
