@@ -3,10 +3,11 @@
 # libFuzzer binary fuzz_<name> with address and undefined-behaviour sanitizers; in every other
 # build it is a replay binary run by the suite over tests/fuzz/corpus/<name> (seconds).
 file(GLOB CG_FUZZ_TARGETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
-# The fuzz preset compiles libcg at -O1 without instrumentation (all of it instrumented took
-# hours on a shared 2-core machine) except the sources that parse what the targets feed in:
-# those get coverage feedback (fuzzer-no-link) and address + undefined-behaviour checks. The rest
-# still runs under ASan's allocator and interceptors (double frees, leaks, bad memcpy/strlen).
+# The fuzz preset compiles libcg at -O1 without instrumentation (instrumenting all of it was too
+# slow to build on a shared 2-core machine: 7% in 25 min) except the sources that parse what the
+# targets feed in: those get coverage feedback (fuzzer-no-link) and address + undefined-behaviour
+# checks. The rest still runs under ASan's allocator and interceptors (leaks, double frees, bad
+# memcpy/strlen).
 set(CG_FUZZ_INSTRUMENTED
     core/config.cpp core/error.cpp core/geometry.cpp core/units.cpp io/lammps_dump.cpp md/spec.cpp
     potential/potential.cpp potential/pair_styles.cpp potential/eam.cpp potential/lammps_commands.cpp
