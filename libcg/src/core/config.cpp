@@ -28,25 +28,10 @@ struct Config::Impl {
 
 namespace {
 
-std::vector<std::string> split_key(std::string_view key) {
-  std::vector<std::string> parts;
-  std::string cur;
-  for (char c : key) {
-    if (c == '.') {
-      parts.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  parts.push_back(cur);
-  return parts;
-}
-
 const toml::value* find(const toml::value& root, std::string_view key) {
   if (key.empty()) return &root;
   const toml::value* v = &root;
-  for (const auto& p : split_key(key)) {
+  for (const auto& p : key_components(key)) {
     if (!v->is_table()) return nullptr;
     const auto& t = v->as_table();
     auto it = t.find(p);
@@ -192,7 +177,7 @@ void Config::apply_override(const std::string& assignment) {
   } catch (const std::exception&) {
     parsed = toml::value(value);  // a bare word such as lj/cut
   }
-  auto parts = split_key(key);
+  auto parts = key_components(key);
   toml::value* v = &impl_->root;
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
     if (!v->is_table()) throw UsageError("--set " + key + ": '" + parts[i] + "' is not a table");

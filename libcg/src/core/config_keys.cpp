@@ -9,17 +9,6 @@
 namespace cg {
 namespace {
 
-std::vector<std::string> components(std::string_view key) {
-  std::vector<std::string> out(1);
-  for (char c : key) {
-    if (c == '.')
-      out.emplace_back();
-    else
-      out.back() += c;
-  }
-  return out;
-}
-
 bool matches(const std::vector<std::string>& pattern, const std::vector<std::string>& key) {
   if (pattern.size() != key.size()) return false;
   for (std::size_t i = 0; i < key.size(); ++i)
@@ -63,6 +52,18 @@ std::string md_escape(std::string s) {
 }
 
 }  // namespace
+
+// One definition of a dotted key's components, for the key tables and Config's TOML lookups.
+std::vector<std::string> key_components(std::string_view key) {
+  std::vector<std::string> out(1);
+  for (char c : key) {
+    if (c == '.')
+      out.emplace_back();
+    else
+      out.back() += c;
+  }
+  return out;
+}
 
 bool Range::bounded() const { return std::isfinite(lo) || std::isfinite(hi); }
 
@@ -112,14 +113,14 @@ KeyTable::KeyTable(std::string tool, std::vector<Key> keys) : tool_(std::move(to
 }
 
 const Key* KeyTable::find(std::string_view name) const {
-  std::vector<std::string> key = components(name);
+  std::vector<std::string> key = key_components(name);
   for (const Key& k : keys_)
-    if (matches(components(k.name), key)) return &k;
+    if (matches(key_components(k.name), key)) return &k;
   // A key inside a declared table (checked by the code that reads that table).
   while (key.size() > 1) {
     key.pop_back();
     for (const Key& k : keys_)
-      if (k.type == KeyType::table && matches(components(k.name), key)) return &k;
+      if (k.type == KeyType::table && matches(key_components(k.name), key)) return &k;
   }
   return nullptr;
 }

@@ -62,6 +62,8 @@ class KeyTable {
   std::vector<Key> keys_;
 };
 
+// "a.b.c" -> {"a", "b", "c"} (an empty key gives one empty component).
+std::vector<std::string> key_components(std::string_view key);
 // "real", "integer", "string" ... as --help and the docs show a type.
 std::string key_type_name(KeyType t);
 // "> 0", "in [1, 40]", "" (no bound).
