@@ -7,6 +7,7 @@
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/body/keys.hpp"
+#include "cg/body/state.hpp"
 #include "cg/body/tdep.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
@@ -45,11 +46,17 @@ std::string resolve_model(const std::string& model, const std::string& traj, lon
   return cg::body::trajectory_temperature(traj, first) > 0 ? "tdep" : "statistical";
 }
 
-cg::body::Body tdep_body(const std::string& traj, const cg::body::TdepOptions& topt, long first,
+cg::body::Body tdep_body(const std::string& traj, const cg::body::TdepOptions& topt, long first, bool state_term,
                          cg::body::ForceSamples& s, cg::body::TdepFit& fit) {
   s = cg::body::read_force_samples(traj, first);
   fit = cg::body::fit_force_constants(s, topt);
-  return cg::body::build_tdep_body(s.atoms, fit, s.atoms.temperature);
+  cg::body::Body b = cg::body::build_tdep_body(s.atoms, fit, s.atoms.temperature);
+  if (state_term) {
+    if (s.stress_source == "none")
+      cg::warn(traj + ": no pressure tensor and no potential: the state term takes the reference stress as 0");
+    cg::body::add_state_term(b, s.stress);
+  }
+  return b;
 }
 }  // namespace
 
@@ -76,6 +83,7 @@ int main(int argc, char** argv) {
     opt.horizon = cfg.get_double("horizon");
     opt.quadrature = static_cast<int>(cfg.get_int("quadrature"));
     opt.thermal_margin = cfg.get_double("thermal_margin");
+    opt.state_term = cfg.get_bool("state_term");
     const long frame = static_cast<long>(cfg.get_int("frame"));
     const std::string model = cfg.get_choice("model");
     cg::body::TdepOptions topt;
@@ -94,7 +102,7 @@ int main(int argc, char** argv) {
       prov.add_input(traj_of);
       cg::body::ForceSamples s;
       cg::body::TdepFit fit;
-      const cg::body::Body b = tdep_body(traj_of, topt, first, s, fit);
+      const cg::body::Body b = tdep_body(traj_of, topt, first, opt.state_term, s, fit);
       cg::io::AtomicOutput out(fs::absolute(app.output));
       cg::body::write_body(out.temp_path(), b, prov);
       cg::body::write_force_constants(out.temp_path(), fit, s);

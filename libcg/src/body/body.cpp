@@ -7,6 +7,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "cg/body/state.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/potential/evaluate.hpp"
@@ -299,6 +300,8 @@ Body build_body(const AtomSet& atoms, const BodyOptions& opt) {
   h << "cg-body: atomistic statistical body of " << N << " atoms, " << b.nbonds() << " bonds, horizon " << horizon
     << ", potential " << pot->style() << (rel_sd > 0 ? ", Gaussian thermal averaging" : ", exact positions (T = 0)");
   b.history.push_back(h.str());
+  // EAM: the bonds' f0 carry the whole reference stress (the central pair decomposition).
+  if (b.embedded && opt.state_term && b.dimension == 3) add_state_term(b, bond_reference_stress(b));
   return b;
 }
 
@@ -372,22 +375,20 @@ double linear_homogeneous_energy(const Body& b, const Eigen::Matrix3d& H) {
     }
     e[i] = 0.5 * b.volume[i] * s;
   }
-  return std::accumulate(e.begin(), e.end(), 0.0);
+  double u = std::accumulate(e.begin(), e.end(), 0.0);
+  if (b.state) {
+    Eigen::Matrix<double, 9, 1> h;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) h[3 * i + j] = H(i, j);
+    u += b.total_volume() * ((b.state_stress.array() * H.array()).sum() + 0.5 * h.dot(b.state_modulus * h));
+  }
+  return u;
 }
 
 Eigen::Matrix<double, 9, 9> elastic_tensor(const Body& b) {
-  Eigen::Matrix<double, 9, 9> c = Eigen::Matrix<double, 9, 9>::Zero();
-  for (std::size_t i = 0; i < b.nodes(); ++i)
-    for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
-      const double w = 0.5 * b.volume[i] * b.volume[static_cast<std::size_t>(b.partner[k])];
-      const double* z = &b.zeta[3 * k];
-      const double* C = &b.C[9 * k];
-      for (int p = 0; p < 3; ++p)
-        for (int j = 0; j < 3; ++j)
-          for (int q = 0; q < 3; ++q)
-            for (int l = 0; l < 3; ++l) c(3 * p + j, 3 * q + l) += w * C[3 * p + q] * z[j] * z[l];
-    }
-  return c / b.total_volume();
+  Eigen::Matrix<double, 9, 9> c = bond_elastic_tensor(b);
+  if (b.state) c += b.state_modulus;
+  return c;
 }
 
 NodalEvaluation nodal_energy_forces(const Body& b, const std::vector<double>& y, const Eigen::Matrix3d& Fbox,

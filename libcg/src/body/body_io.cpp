@@ -196,6 +196,21 @@ void write_family(const h5::Group& r, const Body& b, const UnitSystem& u) {
   fa.write("partner", pa, {q});
 }
 
+// /state (optional): the many-body state term (cg/body/state.hpp), modulus [9,9] (ij, kl) and
+// stress [3,3], both [E/L^d].
+void write_state(const h5::Group& r, const Body& b, const UnitSystem& u) {
+  if (!b.state) return;
+  const std::string unit = power(u, u.unit(Dim::energy), -b.dimension);
+  const h5::Group g = r.create("state");
+  std::vector<double> N(81), S(9);
+  for (int a = 0; a < 9; ++a)
+    for (int c = 0; c < 9; ++c) N[static_cast<std::size_t>(9 * a + c)] = b.state_modulus(a, c);
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c) S[static_cast<std::size_t>(3 * a + c)] = b.state_stress(a, c);
+  g.write("modulus", N, {9, 9}, unit);
+  g.write("stress", S, {3, 3}, unit);
+}
+
 }  // namespace
 
 void write_body(const std::filesystem::path& path, const Body& b, const io::Provenance& prov) {
@@ -223,6 +238,7 @@ void write_body(const std::filesystem::path& path, const Body& b, const io::Prov
   write_nodes(r, b, u);
   write_bonds(r, b, u);
   write_family(r, b, u);
+  write_state(r, b, u);
   io::write_provenance(r, prov);
   f.close();
 }
@@ -261,6 +277,21 @@ void read_nodes(const h5::Group& g, Body& b) {
   }
   if (g.exists("embedding_energy")) b.embedding = need<double>(g, "embedding_energy", N, "one per node");
   if (g.has_attr("lattice_spacing")) b.lattice_spacing = g.attr_double("lattice_spacing");
+}
+
+void read_state(const h5::Group& g, Body& b) {
+  for (const char* name : {"modulus", "stress"})
+    if (!g.exists(name)) throw Error(g.where(name) + ": missing (the state term needs modulus [9,9] and stress [3,3])");
+  std::vector<hsize_t> dm, ds;
+  const auto N = g.read<double>("modulus", &dm);
+  const auto S = g.read<double>("stress", &ds);
+  if (dm != std::vector<hsize_t>{9, 9}) throw Error(g.where("modulus") + ": expected shape [9,9]");
+  if (ds != std::vector<hsize_t>{3, 3}) throw Error(g.where("stress") + ": expected shape [3,3]");
+  b.state = true;
+  for (int a = 0; a < 9; ++a)
+    for (int c = 0; c < 9; ++c) b.state_modulus(a, c) = N[static_cast<std::size_t>(9 * a + c)];
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c) b.state_stress(a, c) = S[static_cast<std::size_t>(3 * a + c)];
 }
 
 // /bonds: offsets and partners required; xi (default: minimum image of x_J - x_I), force0
@@ -429,6 +460,7 @@ Body read_body(const std::filesystem::path& path) {
   b.box = r.exists("box") ? read_body_box(r.open("box")) : bounding_box(b);
   if (r.exists("bonds")) read_bonds(r.open("bonds"), b);
   if (r.exists("family")) read_family(r.open("family"), b);
+  if (r.exists("state")) read_state(r.open("state"), b);
   b.horizon = attr_or(
       r, "horizon", [&] { return r.attr_double("horizon"); }, 0.0);
   if (!r.has_attr("horizon"))

@@ -81,6 +81,18 @@ void validate_nodes(const Body& b, const std::string& where) {
 
 }  // namespace
 
+namespace {
+// The state term: finite, a 3D body with bonds, N with the major symmetry (to round-off).
+void validate_state(const Body& b, const std::string& where) {
+  if (!b.state_modulus.allFinite() || !b.state_stress.allFinite())
+    throw Error(where + ": /state: modulus or stress is not finite");
+  if (b.dimension != 3 || !b.has_bonds()) throw Error(where + ": /state: a state term needs a 3D body with bonds");
+  const double scale = b.state_modulus.cwiseAbs().maxCoeff();
+  if ((b.state_modulus - b.state_modulus.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale)
+    throw Error(where + ": /state/modulus: not symmetric (N_ijkl must equal N_klij)");
+}
+}  // namespace
+
 void validate(const Body& b, const std::string& where) {
   if (b.dimension < 1 || b.dimension > 3)
     throw Error(where + ": dimension must be 1, 2 or 3 (got " + std::to_string(b.dimension) + ")");
@@ -111,6 +123,7 @@ void validate(const Body& b, const std::string& where) {
         throw Error(where + ": bond " + std::to_string(k) + ": family bond index " +
                     std::to_string(b.family_of_bond[k]) + " out of range");
   }
+  if (b.state) validate_state(b, where);
   if (!b.family_offsets.empty() || !b.family.empty()) {
     check_csr(where, "family", b.family_offsets, n, b.family.size());
     for (std::size_t k = 0; k < b.family.size(); ++k) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "cg/core/error.hpp"
@@ -62,6 +63,54 @@ double trajectory_temperature(const std::filesystem::path& traj, long first) {
   }
   const double dof = 3.0 * static_cast<double>(m.natoms()) - 3;
   return 2 * ke / (static_cast<double>(r.frames() - f0) * dof * u.boltz);
+}
+
+namespace {
+// Mean of the recorded pressure tensors (LAMMPS pressure units) over frames [f0, end), or none.
+std::optional<Eigen::Matrix3d> mean_pressure_tensor(const io::H5mdReader& r, std::size_t f0) {
+  if (!r.root().exists("observables/pressure_tensor/value")) return std::nullopt;
+  const auto P = r.observable("pressure_tensor");
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  std::size_t n = 0;
+  for (std::size_t k = f0; 9 * (k + 1) <= P.size(); ++k) {
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> p(&P[9 * k]);
+    if (!p.allFinite()) continue;
+    s += p;
+    ++n;
+  }
+  if (n == 0) return std::nullopt;
+  return Eigen::Matrix3d(s / static_cast<double>(n));
+}
+}  // namespace
+
+Eigen::Matrix3d trajectory_stress(const std::filesystem::path& traj, long first, const potential::Potential* pot,
+                                  std::string* source) {
+  io::H5mdReader r(traj);
+  const std::size_t f0 = first_index(first, r.frames(), traj.string());
+  const UnitSystem& u = units(r.meta().units);
+  if (const auto P = mean_pressure_tensor(r, f0)) {
+    if (source) *source = "thermo";
+    return -*P / u.nktv2p;
+  }
+  if (!pot) {
+    if (source) *source = "none";
+    return Eigen::Matrix3d::Zero();
+  }
+  // sigma = -(W + N k_B T I) / V per frame, W the potential's virial [E].
+  const double T = trajectory_temperature(traj, first);
+  const auto N = static_cast<double>(r.meta().natoms());
+  r.set_read_parts(false, false);
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  Frame fr;
+  for (std::size_t k = f0; k < r.frames(); ++k) {
+    r.frame_into(k, fr);
+    const auto nl = potential::build_neighbours(fr.box, fr.x, pot->cutoff(), pot->topology());
+    const Eigen::Matrix3d W = potential::evaluate(*pot, nl, r.meta().species).virial;
+    const double V = std::abs(fr.box.h().determinant());
+    s -= (W + N * u.boltz * T * Eigen::Matrix3d::Identity()) / V;
+  }
+  if (source) *source = "potential";
+  return s / static_cast<double>(r.frames() - f0);
 }
 
 ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
@@ -143,6 +192,9 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
         for (int q = 0; q < 3; ++q) a.covariance[9 * i + 3 * p + q] += u[p] * u[q] / static_cast<double>(F);
     }
   a.temperature = trajectory_temperature(traj, first);
+  std::unique_ptr<potential::Potential> spot;
+  if (s.has_potential && !pot) spot = potential::make_potential_from_toml(meta.potential, where + ": potential");
+  s.stress = trajectory_stress(traj, first, pot ? pot.get() : spot.get(), &s.stress_source);
   return s;
 }
 
@@ -526,6 +578,9 @@ void write_force_constants(const std::filesystem::path& body_h5, const TdepFit& 
   g.set_attr("frames", static_cast<std::int64_t>(s.frames));
   g.set_attr("symmetry_operations", static_cast<std::int64_t>(fit.symmetry_operations));
   g.set_attr("forces", std::string(s.forces_from_trajectory ? "trajectory" : "potential"));
+  g.set_attr("stress_source", s.stress_source);
+  g.write("stress", std::vector<double>(s.stress.data(), s.stress.data() + 9), {3, 3},
+          u.unit(Dim::energy).empty() ? "" : u.unit(Dim::energy) + " " + Lu + "-3");
   const auto n = static_cast<hsize_t>(fit.R.size()), no = static_cast<hsize_t>(fit.orbits.size());
   std::vector<double> R, Phi, oR, oPhi;
   std::vector<std::int64_t> size, par;

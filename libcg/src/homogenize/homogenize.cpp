@@ -354,6 +354,9 @@ Body grid_body(const Body& in, const Grid& g, const Deposit& dep, const BondClas
   out.potential = in.potential;
   out.history = in.history;
   out.temperature = in.temperature;
+  out.state = in.state;  // one state term per body: a modulus per volume, the same on any grid
+  out.state_modulus = in.state_modulus;
+  out.state_stress = in.state_stress;
   out.node_spacing = *std::max_element(g.h.begin(), g.h.begin() + in.dimension);
   out.grid_shape = g.n;
   out.grid_spacing = g.h;

@@ -16,6 +16,7 @@
 #include "cg/core/error.hpp"
 #include "cg/pd/model.hpp"
 #include "kernels.hpp"
+#include "state_term.hpp"
 
 namespace cg::pd {
 namespace {
@@ -248,6 +249,7 @@ class LinearTensor final : public Model {
       horizon_ = std::max(horizon_, z.norm());
       c_ = std::max(c_, z.dot(C * z) / z.norm());
     }
+    if (body.state) state_ = std::make_unique<StateTerm>(body);
   }
   std::string name() const override { return "linear_tensor"; }
   bool image_aware() const override { return true; }
@@ -273,10 +275,13 @@ class LinearTensor final : public Model {
     const kernels::TensorData td{cls_.data(), table_.data(), static_cast<std::int64_t>(classes()), horizon_, !energy};
     kernels::best().tensor(td, fail_, b, in, out, sc_);
     if (out.broken != broken) f0_node_.clear();
+    if (state_) state_->add(b, in, out);
   }
   bool bond_loop_contact() const override { return true; }
   void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override;
-  std::size_t bytes() const override { return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double); }
+  std::size_t bytes() const override {
+    return cls_.size() * sizeof(std::int32_t) + table_.size() * sizeof(double) + (state_ ? state_->bytes() : 0);
+  }
   std::size_t classes() const { return table_.size() / kernels::kTensorStride; }
   // Bonds whose xi, f0 and C agree to this fraction of the largest magnitude of each share a class.
   static constexpr double kClassTolerance = 1e-12;
@@ -292,12 +297,13 @@ class LinearTensor final : public Model {
   std::vector<double> table_;      // kTensorStride columns of classes() values (laws/tensor.hpp)
   std::vector<double> f0_node_;    // 3N, empty when stale
   kernels::Scratch sc_;
+  std::unique_ptr<StateTerm> state_;  // the body's many-body state term, if it has one
 };
 
 // The stored bonds' data (symmetrized entries), then classes of bonds whose data agree to
 // kClassTolerance of each quantity's largest magnitude (xi, f0, C: the round-off by which
 // equal bonds of a crystal or a grid body differ); a class takes its first bond's values.
-void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
+void LinearTensor::setup(const Bonds& b, const ForceInput& in, const Body& body) {
   if (b.origin.size() != 2 * b.size()) throw Error("model linear_tensor: the bonds were not taken from the body");
   constexpr std::size_t S = kernels::kTensorStride;
   std::vector<double> data(S * b.size());
@@ -359,6 +365,7 @@ void LinearTensor::setup(const Bonds& b, const ForceInput&, const Body& body) {
   table_.resize(rows.size());
   for (std::size_t c = 0; c < nc; ++c)
     for (std::size_t k = 0; k < S; ++k) table_[k * nc + c] = rows[S * c + k];
+  if (state_) state_->setup(b, in, cls_.data(), table_.data(), nc);
 }
 
 void LinearTensor::reference_forces(const Bonds& b, const ForceInput& in) {
@@ -399,6 +406,7 @@ void LinearTensor::pair_forces(const Bonds& b, const ForceInput& in, const Perio
                            t(5) + t(10) * e[0] + t(11) * e[1] + t(8) * e[2]};
       out.add(i, j, g, z);
     }
+  if (state_) state_->pair_forces(b, in, out);
 }
 
 void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {
@@ -418,6 +426,7 @@ void LinearTensor::node_stiffness(const Bonds& b, const ForceInput& in, std::vec
       k[i] += cq * in.vol[j];
       k[j] += cq * in.vol[i];
     }
+  if (state_ && state_->ready()) state_->add_stiffness(b, in, k);
 }
 
 class LinearPmb final : public BondBasedModel {

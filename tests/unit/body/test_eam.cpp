@@ -7,6 +7,7 @@
 #include <random>
 
 #include "cg/body/body.hpp"
+#include "cg/body/state.hpp"
 #include "cg/potential/evaluate.hpp"
 #include "cg/potential/neighbours.hpp"
 #include "support/testing.hpp"
@@ -84,9 +85,9 @@ TEST(body_Eam, EnergyIsLammpsAndHarmonicEnergyOfDisplacementsIsExact) {
 }
 
 // Long waves: the acoustic tensor Gamma_ik(n) = sum_jl c_ijkl n_j n_l of the bond model equals
-// the atomistic one from finite-strain EAM energies (1e-6), for several directions n. (The full
-// c_ijkl of a linear bond model need not equal the EAM elastic tensor: documented.)
-TEST(body_Eam, AcousticTensorEqualsAtomistic) {
+// the atomistic one from finite-strain EAM energies (1e-6), for several directions n; with the
+// state term (cg/body/state.hpp) so does the whole elastic tensor.
+TEST(body_Eam, AcousticTensorAndElasticTensorEqualAtomistic) {
   const Fixture f = make(3);
   const auto cb = elastic_tensor(f.body);
   const double V = f.atoms.box.volume();
@@ -135,7 +136,15 @@ TEST(body_Eam, AcousticTensorEqualsAtomistic) {
                                                                                 << Gb << "\nvs\n"
                                                                                 << Ga;
   }
-  // Record how far the full tensor is from the bond model's (for the documentation).
-  std::printf("EAM: max |c_bond - c_atomistic| / max |c| = %.3e\n",
-              (cb - ca).cwiseAbs().maxCoeff() / ca.cwiseAbs().maxCoeff());
+  // The whole tensor, not only its acoustic part: bonds plus the state term equal the EAM
+  // crystal's d^2 W / dH dH in all 81 components (1e-6 of the largest: the finite differences'
+  // truncation and round-off, as above). The bonds alone miss it by the Cauchy discrepancy
+  // C12 - C44 of EAM copper (about 20 % of c): the check can fail.
+  const double scale = ca.cwiseAbs().maxCoeff();
+  const auto bonds = bond_elastic_tensor(f.body);
+  std::printf("EAM: max |c - c_atomistic| / max |c| = %.3e (bonds alone %.3e)\n",
+              (cb - ca).cwiseAbs().maxCoeff() / scale, (bonds - ca).cwiseAbs().maxCoeff() / scale);
+  EXPECT_TRUE(f.body.state);
+  EXPECT_LT((cb - ca).cwiseAbs().maxCoeff(), 1e-6 * scale) << cb << "\nvs\n" << ca;
+  EXPECT_GT((bonds - ca).cwiseAbs().maxCoeff(), 0.1 * scale);
 }

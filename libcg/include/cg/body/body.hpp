@@ -58,6 +58,7 @@ struct BodyOptions {
   double horizon = 0;         // [L]; 0: potential cutoff (+ thermal margin), 2 cutoff for EAM
   int quadrature = 5;         // Gauss-Hermite points per dimension for thermal averages
   double thermal_margin = 6;  // default horizon adds this many relative-position std devs
+  bool state_term = true;     // EAM: add the many-body state term (cg/body/state.hpp)
 };
 
 // One term of a node's strain energy density (see the header comment).
@@ -101,6 +102,12 @@ struct Body {
   double lattice_spacing = 0;         // lc [L] of the engine's contact and partial-volume rules
                                       // (0: spacing())
   std::string source = "<body>";      // names the body in messages (file or generator)
+
+  // The many-body (state) term of a linear-bond body (cg/body/state.hpp): one per body (a
+  // uniform crystal), absent (false) for pair bodies, whose bonds carry their whole energy.
+  bool state = false;
+  Eigen::Matrix<double, 9, 9> state_modulus = Eigen::Matrix<double, 9, 9>::Zero();  // N (ij, kl) [E/L^d]
+  Eigen::Matrix3d state_stress = Eigen::Matrix3d::Zero();                           // sigma_s [E/L^d]
 
   // family (continuum energy density), CSR over nodes
   std::vector<std::int64_t> family_offsets;  // N+1
@@ -171,10 +178,13 @@ class BondEvaluator {
 // (U = sum_I V_I W(x_I, F), Y<xi> = F xi), nonlinear, from the family. EAM bodies include
 // the embedding energies, evaluated by the atomistic formula.
 double homogeneous_energy(const Body& b, const Eigen::Matrix3d& F, int quadrature = 5);
-// Linearized total energy from the node-pair bonds for y = x + H x:
-//   U_lin = 1/2 sum_I V_I sum_J V_J [f0 . H zeta + 1/2 (H zeta)^T C (H zeta)]   [E]
+// Linearized total energy for y = x + H x, from the node-pair bonds and the state term:
+//   U_lin = 1/2 sum_I V_I sum_J V_J [f0 . H zeta + 1/2 (H zeta)^T C (H zeta)]
+//           + sum_I V_I [sigma_s : H + 1/2 H : N : H]                                [E]
+// (the state term's nonlocal gradient is H exactly for a homogeneous deformation).
 double linear_homogeneous_energy(const Body& b, const Eigen::Matrix3d& H);
-// Elastic tensor from the bonds, c_ijkl = d^2 (U_lin/V) / dH_ij dH_kl  [E/L^d], as 9x9 (ij, kl).
+// Elastic tensor c_ijkl = d^2 (U_lin/V) / dH_ij dH_kl [E/L^d], as 9x9 (ij, kl): the bonds'
+// (bond_elastic_tensor, cg/body/state.hpp) plus the state modulus N.
 Eigen::Matrix<double, 9, 9> elastic_tensor(const Body& b);
 
 // Atomistic bodies: PD strain energy and internal forces for deformed node positions y (3N):

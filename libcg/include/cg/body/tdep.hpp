@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "cg/body/body.hpp"
+#include "cg/potential/potential.hpp"
 
 namespace cg::body {
 
@@ -40,7 +41,16 @@ struct ForceSamples {
   std::vector<double> f;                // frames x 3N forces [E/L]
   bool forces_from_trajectory = false;  // false: evaluated from the potential
   bool has_potential = false;           // the trajectory records a potential
+  // Mean stress of the frames, sigma = -P [E/L^3]: from the recorded pressure tensor (LAMMPS'
+  // thermo, kinetic part included), else the potential's virial plus N k_B T / V, else zero.
+  Eigen::Matrix3d stress = Eigen::Matrix3d::Zero();
+  std::string stress_source = "none";  // "thermo", "potential" or "none"
 };
+
+// The mean stress of frames [first, end) (ForceSamples::stress and stress_source); `pot` may be
+// null (no recorded potential). Frames with a non-finite pressure tensor are skipped.
+Eigen::Matrix3d trajectory_stress(const std::filesystem::path& traj, long first, const potential::Potential* pot,
+                                  std::string* source);
 
 // Frames [first, end) of an H5MD trajectory (first < 0 counts from the end). Throws cg::Error
 // for fewer than 2 frames, non-finite positions or forces, and cg::UsageError when the file has
