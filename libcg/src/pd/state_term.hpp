@@ -37,7 +37,8 @@ class StateTerm {
 
  private:
   Eigen::Vector3d xi(std::size_t q) const;
-  Eigen::Vector3d eta(const Bonds& b, const ForceInput& in, std::size_t i, std::size_t q, const Eigen::Vector3d& z) const;
+  Eigen::Vector3d eta(const Bonds& b, const ForceInput& in, std::size_t i, std::size_t q,
+                      const Eigen::Vector3d& z) const;
   // q_ = Q_i from the current positions (energy densities into w when non-null).
   void gradients(const Bonds& b, const ForceInput& in, double* w) const;
 
@@ -46,7 +47,7 @@ class StateTerm {
   const std::int32_t* cls_ = nullptr;
   const double* table_ = nullptr;
   std::size_t nc_ = 0;
-  std::vector<double> minv_;  // 9 per node, row-major
+  std::vector<double> minv_;       // 9 per node, row-major
   mutable std::vector<double> q_;  // 9 per node, scratch of gradients(): G_i, then Q_i
 };
 

@@ -515,7 +515,7 @@ TdepVsMd tdep_vs_md(double T) {
 // 1001 frames over 100 time units) -> cg-body model = "tdep" -> body.h5. Its C11, C12, C44 against
 // the MD crystal's isothermal constants at the same T and density (four NVT runs at +-1 % strain,
 // 20 blocks of 2000 steps each; block errors asserted below 1 %): within 3 % (the bound;
-// measured -0.9 %, +0.5 %, -0.8 %, against MD errors of 0.5 %, 0.9 %, 0.2 %). The body reports
+// measured -0.9 %, -0.5 %, -0.3 % with the state term, against MD errors of 0.5 %, 0.9 %, 0.2 %). The body reports
 // the trajectory's temperature. Dispersion: the tdep body's Bloch frequencies against the MD's own
 // fluctuation spectrum (cg-dispersion's modal estimator, same trajectory) at the 25 commensurate
 // points of the fcc path of the 4x4x4 supercell, every branch: within 2 % (the bound).
@@ -563,16 +563,17 @@ WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
 }  // namespace
 
 // Cu (EAM, Cu_u3) at 300 K, 256 atoms at the T = 0 lattice constant 3.615 A: cg-md (Langevin,
-// damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep) against the
-// MD crystal's isothermal moduli at the same T and volume (four Langevin NVT runs at +-1 %
-// strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below 1 %). Compared: the
-// three cubic wave moduli (WaveModuli), within 3 % (the bound; measured -0.7 %, +0.2 %,
-// -0.2 %, MD errors 0.4 %, 0.3 %, 0.3 %). C12 and C44 one by one cannot agree: the linear-bond
-// body's A_xxyy = A_xyyx puts its C12 at (C12 + C44 - S/2)/2 of the crystal (measured 97.8
-// against 121.4 GPa, -19 %) and C44 correspondingly high (+16 %), the Cauchy violation of EAM
-// copper that no linear bond model carries (docs/theory.md §9.1): the X110 check is that the
-// body's C12 is the crystal's (C12 + C44 - S/2)/2.
-TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
+// damping 1 ps, run.forces = true, 1001 frames over 20 ps) -> cg-body (auto: tdep, with the state
+// term) against the MD crystal's isothermal constants at the same T and volume (four Langevin
+// NVT runs at +-1 % strain, 10 blocks of 1000 steps = 20 ps each; block errors asserted below
+// 1 %): C11, C12, C44 one by one and the three cubic wave moduli (WaveModuli), all within 3 % (the
+// issue's bound; measured C11 -0.7 %, C12 -0.5 %, C44 +0.2 %, waves -0.7 %, +0.2 %, -0.2 %, MD
+// errors 0.4 %, 0.5 %, 0.3 %). The bonds alone obey a Cauchy-like A_xxyy = A_xyyx and put C12 at
+// (C12 + C44 - S/2)/2 of the crystal (97.8 against 121.4 GPa, -19 %); the state term
+// (cg/body/state.hpp), fitted from the bonds and the trajectory's mean stress S, restores C12 and
+// C44 without touching the waves (docs/theory.md §3.4, §9.1). Shown to fail without it
+// (state_term = false: C12 -19 %).
+TEST(body_Tdep, CopperEamAt300KMatchesTheMd) {
   cg::testing::TempDir d;
   d.write("md.toml", spec_at(kCuSpec, 300));
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
@@ -599,6 +600,10 @@ TEST(body_Tdep, CopperEamAt300KMatchesTheMdWaveModuli) {
   EXPECT_NEAR(bw.L100, w.L100, 0.03 * w.L100);
   EXPECT_NEAR(bw.T100, w.T100, 0.03 * w.T100);
   EXPECT_NEAR(bw.X110, w.X110, 0.03 * w.X110);
+  EXPECT_TRUE(b.state);
+  EXPECT_NEAR(bc.C11, md.c.C11, 0.03 * md.c.C11);
+  EXPECT_NEAR(bc.C12, md.c.C12, 0.03 * md.c.C12);
+  EXPECT_NEAR(bc.C44, md.c.C44, 0.03 * md.c.C44);
 }
 
 namespace {

@@ -106,11 +106,11 @@ double direct_state_energy(const Body& b, const std::vector<double>& y) {
 }  // namespace
 
 // A free block of crystal with jittered atoms (near the faces and, weakly, everywhere the
-// families are not centrosymmetric, so the state term acts): the engine's energy is the bonds' plus the state term summed from its definition
-// (1e-10), the forces are minus its gradient by central differences (1e-8 of the largest: the
-// energy is quadratic, the differences exact but for round-off), and a rigid translation changes
-// no force (1e-12). The state forces are ~8e-4 of the largest force (the faces' unbalanced
-// reference forces dominate it), 1e5 times the gradient check's bound: it sees their errors.
+// families are not centrosymmetric, so the state term acts): the engine's energy is the bonds' plus the state term
+// summed from its definition (1e-10), the forces are minus its gradient by central differences (1e-8 of the largest:
+// the energy is quadratic, the differences exact but for round-off), and a rigid translation changes no force (1e-12).
+// The state forces are ~8e-4 of the largest force (the faces' unbalanced reference forces dominate it), 1e5 times the
+// gradient check's bound: it sees their errors.
 TEST(pdStateTerm, ForcesAreTheGradientOfTheEnergy) {
   const Body b = free_block(copper_body(3, 0.05));
   ASSERT_TRUE(b.state);

@@ -42,7 +42,7 @@ Eigen::Matrix3d bond_reference_stress(const Body& b);
 struct StateFit {
   Eigen::Matrix<double, 6, 6> voigt = Eigen::Matrix<double, 6, 6>::Zero();    // C [E/L^d]
   Eigen::Matrix<double, 9, 9> modulus = Eigen::Matrix<double, 9, 9>::Zero();  // N [E/L^d]
-  double residual = 0;                                                         // relative
+  double residual = 0;                                                        // relative
 };
 StateFit fit_state(const Eigen::Matrix<double, 9, 9>& A, const Eigen::Matrix3d& sigma);
 
