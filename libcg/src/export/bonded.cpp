@@ -231,6 +231,7 @@ void write_bonded_input(std::ostream& o, const Body& b, const BondedNetwork& n, 
 CentralProjection central_projection(const Body& b) {
   if (!b.has_bonds()) throw Error(b.source + ": central projection: the body has no bonds");
   Body c = b;
+  c.state = false;  // the network has no many-body state term (LAMMPS bonds are pairwise)
   CentralProjection p;
   const double V = b.total_volume();
   // The reference force -dU/dy_K of U's f0 term: each entry I -> J pushes I by 1/2 V_I V_J f0
@@ -271,8 +272,8 @@ std::string CentralProjection::text() const {
   const auto f = cubic(full), c = cubic(central);
   std::ostringstream o;
   o.precision(7);
-  o << "elastic constants of the bonds (cubic averages) C11 C12 C44: full C " << f[0] << ' ' << f[1] << ' ' << f[2]
-    << "; central projection " << c[0] << ' ' << c[1] << ' ' << c[2] << " (relative change " << (c[0] - f[0]) / f[0]
+  o << "elastic constants (cubic averages) C11 C12 C44: the body (full C, f0 and any state term) " << f[0] << ' '
+    << f[1] << ' ' << f[2] << "; the network's central projection " << c[0] << ' ' << c[1] << ' ' << c[2] << " (relative change " << (c[0] - f[0]) / f[0]
     << ' ' << (c[1] - f[1]) / fmax_abs(f[1], 1e-300) << ' ' << (c[2] - f[2]) / fmax_abs(f[2], 1e-300) << ")\n";
   o << "reference stress of f0 (dropped), mean normal " << prestress.trace() / 3 << ", largest node residual force "
     << max_residual_force << "\n";

@@ -68,8 +68,9 @@ void write_bonded_data(std::ostream& o, const body::Body& b, const BondedNetwork
 void write_bonded_input(std::ostream& o, const body::Body& b, const BondedNetwork& n, const BondedOptions& opt,
                         const std::string& data_file, const std::string& header);
 
-// What the central projection changes: the elastic constants of the body's bonds (full C and
-// f0) and of their central projection C_c = (e^T C e) e e^T, f0 = 0 (9x9, c_ijkl [E/L^d]), and
+// What the central projection changes: the elastic constants of the body (full C and f0 and its
+// state term, if any) and of the network's central bonds C_c = (e^T C e) e e^T, f0 = 0, no state
+// term (9x9, c_ijkl [E/L^d]), and
 // the reference stress the bonds' f0 carry, sigma = (1/V) sum 1/2 V_I V_J f0 (x) xi [E/L^d].
 struct CentralProjection {
   Eigen::Matrix<double, 9, 9> full, central;
