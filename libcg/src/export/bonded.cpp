@@ -273,8 +273,9 @@ std::string CentralProjection::text() const {
   std::ostringstream o;
   o.precision(7);
   o << "elastic constants (cubic averages) C11 C12 C44: the body (full C, f0 and any state term) " << f[0] << ' '
-    << f[1] << ' ' << f[2] << "; the network's central projection " << c[0] << ' ' << c[1] << ' ' << c[2] << " (relative change " << (c[0] - f[0]) / f[0]
-    << ' ' << (c[1] - f[1]) / fmax_abs(f[1], 1e-300) << ' ' << (c[2] - f[2]) / fmax_abs(f[2], 1e-300) << ")\n";
+    << f[1] << ' ' << f[2] << "; the network's central projection " << c[0] << ' ' << c[1] << ' ' << c[2]
+    << " (relative change " << (c[0] - f[0]) / f[0] << ' ' << (c[1] - f[1]) / fmax_abs(f[1], 1e-300) << ' '
+    << (c[2] - f[2]) / fmax_abs(f[2], 1e-300) << ")\n";
   o << "reference stress of f0 (dropped), mean normal " << prestress.trace() / 3 << ", largest node residual force "
     << max_residual_force << "\n";
   return o.str();

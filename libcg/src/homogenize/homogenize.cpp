@@ -157,7 +157,7 @@ BondClasses bond_classes(const Body& in) {
   const double q = 1e-9 * std::max(in.horizon, 1e-300);
   BondClasses c;
   std::unordered_map<std::string, std::size_t> index;
-  c.of_family.resize(in.family.size());
+  c.of_family.assign(in.family.size(), 0);
   for (std::size_t f = 0; f < in.family.size(); ++f) {
     auto it = index.find(class_key(in.family[f], q));
     if (it == index.end()) {

@@ -274,8 +274,12 @@ class LinearTensor final : public Model {
     const std::size_t broken = out.broken;
     const kernels::TensorData td{cls_.data(), table_.data(), static_cast<std::int64_t>(classes()), horizon_, !energy};
     kernels::best().tensor(td, fail_, b, in, out, sc_);
-    if (out.broken != broken) f0_node_.clear();
-    if (state_) state_->add(b, in, out);
+    if (out.broken != broken) {
+      f0_node_.clear();
+      if (state_) state_->bonds_broke();
+    }
+    // Balanced families: the state forces vanish (cg/body/state.hpp); energy passes evaluate it.
+    if (state_ && (energy || !state_->balanced())) state_->add(b, in, out);
   }
   bool bond_loop_contact() const override { return true; }
   void pair_forces(const Bonds& b, const ForceInput& in, const Periodicity& ref, PairForces& out) const override;

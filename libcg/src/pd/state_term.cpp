@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -86,6 +87,37 @@ void StateTerm::setup(const Bonds& b, const ForceInput& in, const std::int32_t* 
     Eigen::Map<Mat3> minv(&minv_[9 * i]);
     minv = Mi.inverse();
   }
+  balanced_ = centrosymmetric(b, in);
+}
+
+bool StateTerm::centrosymmetric(const Bonds& b, const ForceInput& in) const {
+  // Per node, the quantized (xi, V_partner) of its bonds, both directions; the family is
+  // centrosymmetric when the sorted list equals the sorted list of (-xi, V).
+  double len = 0, vmax = 0;
+  for (std::size_t q = 0; q < b.size(); ++q) len = std::max(len, xi(q).norm());
+  for (std::size_t i = 0; i < in.n; ++i) vmax = std::max(vmax, in.vol[i]);
+  const double qx = 1e-9 * std::max(len, 1e-300), qv = 1e-9 * std::max(vmax, 1e-300);
+  using Key = std::array<long long, 4>;
+  auto key = [&](const Eigen::Vector3d& v, double V) {
+    return Key{std::llround(v[0] / qx), std::llround(v[1] / qx), std::llround(v[2] / qx), std::llround(V / qv)};
+  };
+  std::vector<std::vector<Key>> fam(in.n);
+  for (std::size_t i = 0; i < in.n; ++i)
+    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
+      if (b.is_broken(q)) return false;
+      const auto j = static_cast<std::size_t>(b.partner[q]);
+      const Eigen::Vector3d z = xi(q);
+      fam[i].push_back(key(z, in.vol[j]));
+      fam[j].push_back(key(-z, in.vol[i]));
+    }
+  for (auto& f : fam) {
+    std::vector<Key> neg = f;
+    for (auto& k : neg) k = {-k[0], -k[1], -k[2], k[3]};
+    std::sort(f.begin(), f.end());
+    std::sort(neg.begin(), neg.end());
+    if (f != neg) return false;
+  }
+  return true;
 }
 
 void StateTerm::gradients(const Bonds& b, const ForceInput& in, double* w) const {

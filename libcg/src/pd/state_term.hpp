@@ -33,6 +33,12 @@ class StateTerm {
   // and their partners. Elsewhere the term has no stiffness (the header comment). After setup.
   void add_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const;
   bool ready() const { return !minv_.empty(); }
+  // True when every node's family is centrosymmetric (each bond xi to a node of volume V has a
+  // bond -xi to a node of the same volume, to 1e-9 of the horizon and of V) and no bond is
+  // broken: the term's forces then vanish identically (the header comment of cg/body/state.hpp),
+  // and force-only passes may skip it; energy passes (energy, virial) evaluate it in full.
+  bool balanced() const { return balanced_; }
+  void bonds_broke() { balanced_ = false; }
   std::size_t bytes() const { return (minv_.size() + q_.size()) * sizeof(double); }
 
  private:
@@ -47,6 +53,10 @@ class StateTerm {
   const std::int32_t* cls_ = nullptr;
   const double* table_ = nullptr;
   std::size_t nc_ = 0;
+  // Whether the node families are centrosymmetric (balanced() above), from the intact bonds.
+  bool centrosymmetric(const Bonds& b, const ForceInput& in) const;
+
+  bool balanced_ = false;
   std::vector<double> minv_;       // 9 per node, row-major
   mutable std::vector<double> q_;  // 9 per node, scratch of gradients(): G_i, then Q_i
 };

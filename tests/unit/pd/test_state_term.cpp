@@ -156,8 +156,10 @@ TEST(pdStateTerm, ForcesAreTheGradientOfTheEnergy) {
 
 // A perfect periodic crystal: every node's family is centrosymmetric, so the state term (a null
 // Lagrangian, antisymmetric in the gradient indices) adds no force for any displacement field:
-// the phonons are the bonds' alone. Random displacements: state forces below 1e-12 of the bond
-// forces (round-off), and zero energy (1e-12 of the bonds').
+// the phonons are the bonds' alone. Random displacements: the state forces evaluated in full
+// (the pair forces of the stress path, which never skip the term) below 1e-12 of the bond
+// forces (round-off), and zero energy (1e-12 of the bonds'). The engine knows the crystal is
+// balanced (and skips the term in force-only passes); the jittered block is not.
 TEST(pdStateTerm, LeavesEveryPhononOfAPeriodicCrystal) {
   const Body b = copper_body(3, 0);
   ASSERT_TRUE(b.state);
@@ -166,15 +168,19 @@ TEST(pdStateTerm, LeavesEveryPhononOfAPeriodicCrystal) {
   std::mt19937_64 rng(6);
   std::uniform_real_distribution<double> u(-0.02, 0.02);
   for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] = bare->x()[k] = sim->body().x[k] + u(rng);
-  sim->compute_forces_only();
-  bare->compute_forces_only();
+  const auto fs = pair_force_density(sim->pair_forces(), sim->body().volume.data(), n);
+  const auto fb = pair_force_density(bare->pair_forces(), bare->body().volume.data(), n);
   double fmax = 0, dmax = 0;
   for (std::size_t k = 0; k < 3 * n; ++k) {
-    fmax = std::max(fmax, std::abs(bare->force_density()[k]));
-    dmax = std::max(dmax, std::abs(sim->force_density()[k] - bare->force_density()[k]));
+    fmax = std::max(fmax, std::abs(fb[k]));
+    dmax = std::max(dmax, std::abs(fs[k] - fb[k]));
   }
   ASSERT_GT(fmax, 0.0);
   EXPECT_LT(dmax, 1e-12 * fmax);
+  // Force-only passes skip the term here: the engine's forces are the bonds' bit for bit.
+  sim->compute_forces_only();
+  bare->compute_forces_only();
+  EXPECT_EQ(sim->force_density(), bare->force_density());
   const double Ub = bare->thermo().potential;
   EXPECT_NEAR(sim->thermo().potential, Ub, 1e-12 * std::abs(Ub));
 }
