@@ -96,22 +96,62 @@ Eigen::Matrix3d trajectory_stress(const std::filesystem::path& traj, long first,
     if (source) *source = "none";
     return Eigen::Matrix3d::Zero();
   }
-  // sigma = -(W + N k_B T I) / V per frame, W the potential's virial [E].
-  const double T = trajectory_temperature(traj, first);
-  const auto N = static_cast<double>(r.meta().natoms());
-  r.set_read_parts(false, false);
+  // sigma = -(W + K) / V per frame: W the potential's virial [E], K = sum m v v^T (velocities
+  // recorded) or N k_B T I.
+  const auto& m = r.meta();
+  const bool vel = r.has_velocity();
+  const Eigen::Matrix3d kT =
+      static_cast<double>(m.natoms()) * u.boltz * trajectory_temperature(traj, first) * Eigen::Matrix3d::Identity();
+  r.set_read_parts(vel, false);
   Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
   Frame fr;
   for (std::size_t k = f0; k < r.frames(); ++k) {
     r.frame_into(k, fr);
     const auto nl = potential::build_neighbours(fr.box, fr.x, pot->cutoff(), pot->topology());
-    const Eigen::Matrix3d W = potential::evaluate(*pot, nl, r.meta().species).virial;
-    const double V = std::abs(fr.box.h().determinant());
-    s -= (W + N * u.boltz * T * Eigen::Matrix3d::Identity()) / V;
+    const Eigen::Matrix3d W = potential::evaluate(*pot, nl, m.species).virial;
+    Eigen::Matrix3d K = kT;
+    if (vel) {
+      K.setZero();
+      for (std::size_t i = 0; i < m.natoms(); ++i) {
+        const Eigen::Map<const Eigen::Vector3d> v(&fr.v[3 * i]);
+        K += u.mvv2e * m.mass[i] * v * v.transpose();
+      }
+    }
+    s -= (W + K) / std::abs(fr.box.h().determinant());
   }
   if (source) *source = "potential";
   return s / static_cast<double>(r.frames() - f0);
 }
+
+namespace {
+// The atom set of the samples: units, masses, species, potential (or an inert placeholder), the
+// mean positions and <u u^T>; turns s.u into displacements from the means.
+void atoms_from_samples(ForceSamples& s, const TrajectoryMeta& meta, const std::string& where) {
+  const std::size_t F = s.frames, N = meta.natoms();
+  AtomSet& a = s.atoms;
+  a.units = meta.units;
+  a.dimension = 3;
+  a.mass = meta.mass;
+  a.species = meta.species;
+  s.has_potential = !meta.potential.empty();
+  // Without a recorded potential the atom set carries an inert placeholder (zero energy): the
+  // body's bonds come from the forces, and tdep.cutoff must be given.
+  a.potential =
+      s.has_potential ? meta.potential : std::string("style = \"lj/cut\"\nepsilon = 0.0\nsigma = 1.0\ncutoff = 1.0\n");
+  a.source = where;
+  a.mean.assign(3 * N, 0.0);
+  for (std::size_t t = 0; t < F; ++t)
+    for (std::size_t k = 0; k < 3 * N; ++k) a.mean[k] += s.u[t * 3 * N + k] / static_cast<double>(F);
+  a.covariance.assign(9 * N, 0.0);
+  for (std::size_t t = 0; t < F; ++t)
+    for (std::size_t i = 0; i < N; ++i) {
+      double* u = &s.u[t * 3 * N + 3 * i];
+      for (int c = 0; c < 3; ++c) u[c] -= a.mean[3 * i + c];
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q < 3; ++q) a.covariance[9 * i + 3 * p + q] += u[p] * u[q] / static_cast<double>(F);
+    }
+}
+}  // namespace
 
 ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
   const std::string where = traj.string();
@@ -169,28 +209,8 @@ ForceSamples read_force_samples(const std::filesystem::path& traj, long first) {
       s.f[t * 3 * N + k] = force[k];
     }
   }
+  atoms_from_samples(s, meta, where);
   AtomSet& a = s.atoms;
-  a.units = meta.units;
-  a.dimension = 3;
-  a.mass = meta.mass;
-  a.species = meta.species;
-  s.has_potential = !meta.potential.empty();
-  // Without a recorded potential the atom set carries an inert placeholder (zero energy): the
-  // body's bonds come from the forces, and tdep.cutoff must be given.
-  a.potential =
-      s.has_potential ? meta.potential : std::string("style = \"lj/cut\"\nepsilon = 0.0\nsigma = 1.0\ncutoff = 1.0\n");
-  a.source = where;
-  a.mean.assign(3 * N, 0.0);
-  for (std::size_t t = 0; t < F; ++t)
-    for (std::size_t k = 0; k < 3 * N; ++k) a.mean[k] += s.u[t * 3 * N + k] / static_cast<double>(F);
-  a.covariance.assign(9 * N, 0.0);
-  for (std::size_t t = 0; t < F; ++t)
-    for (std::size_t i = 0; i < N; ++i) {
-      double* u = &s.u[t * 3 * N + 3 * i];
-      for (int c = 0; c < 3; ++c) u[c] -= a.mean[3 * i + c];
-      for (int p = 0; p < 3; ++p)
-        for (int q = 0; q < 3; ++q) a.covariance[9 * i + 3 * p + q] += u[p] * u[q] / static_cast<double>(F);
-    }
   a.temperature = trajectory_temperature(traj, first);
   std::unique_ptr<potential::Potential> spot;
   if (s.has_potential && !pot) spot = potential::make_potential_from_toml(meta.potential, where + ": potential");

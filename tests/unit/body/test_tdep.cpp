@@ -911,3 +911,64 @@ TEST(body_Tdep, DISABLED_ComparisonTableCu) {
   for (const double T : {150.0, 300.0, 600.0})
     table_block("Cu EAM", kCuSpec, copper(), T, 10, 1000, 160.21766208, false);
 }
+
+// The trajectory's mean stress, the state term's reference stress for tdep bodies: from LAMMPS'
+// recorded pressure tensor ("thermo"), and, for the same frames written without thermo, from
+// the potential's virial plus sum m v v^T / V ("potential"): the same quantity computed two
+// ways, equal to 1e-9 of the mean normal stress (round-off of LAMMPS' thermo output and of the
+// sums). Without the velocities' anisotropic part (N k_B T / V instead) the frames' kinetic
+// fluctuations would leave ~3e-3: the check sees that. fcc LJ 3x3x3 at T* = 0.1, density 1.0
+// (S ~ +2.6, tension).
+TEST(body_Tdep, TrajectoryStressFromThermoEqualsTheVirial) {
+  cg::testing::TempDir d;
+  d.write("md.toml", R"(units = "lj"
+masses = [1.0]
+[lattice]
+style = "fcc"
+density = 1.0
+replicate = [3, 3, 3]
+[potential]
+style = "lj/cut"
+epsilon = 1.0
+sigma = 1.0
+cutoff = 2.5
+[run]
+temperature = 0.1
+ensemble = "langevin"
+damping = 1.0
+timestep = 0.005
+equilibration_steps = 200
+production_steps = 400
+sample_every = 20
+seed = 99
+)");
+  const auto traj = d / "traj.h5", bare = d / "bare.h5";
+  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " +
+                            traj.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::string src;
+  const Eigen::Matrix3d thermo = trajectory_stress(traj, 0, nullptr, &src);
+  EXPECT_EQ(src, "thermo");
+  {
+    io::H5mdReader in(traj);
+    io::H5mdOptions opt;
+    opt.velocities = true;
+    opt.thermo = false;
+    io::H5mdWriter w(bare, in.meta(), opt);
+    for (std::size_t k = 0; k < in.frames(); ++k) {
+      Frame f = in.frame(k);
+      f.has_thermo = false;
+      w.append(f);
+    }
+    w.finish(io::Provenance{});
+  }
+  const auto pot = potential::make_potential_from_toml(io::H5mdReader(traj).meta().potential, "test");
+  const Eigen::Matrix3d virial = trajectory_stress(bare, 0, pot.get(), &src);
+  EXPECT_EQ(src, "potential");
+  const double S = thermo.trace() / 3;
+  std::printf("mean stress: thermo %.6f, virial + kinetic %.6f (S %.4f)\n", thermo(0, 0), virial(0, 0), S);
+  EXPECT_GT(S, 1.0);  // tension at this density
+  EXPECT_LT((thermo - virial).cwiseAbs().maxCoeff(), 1e-9 * std::abs(S)) << thermo << "\nvs\n" << virial;
+  EXPECT_EQ(trajectory_stress(bare, 0, nullptr, &src), Eigen::Matrix3d::Zero());
+  EXPECT_EQ(src, "none");
+}

@@ -42,7 +42,8 @@ struct ForceSamples {
   bool forces_from_trajectory = false;  // false: evaluated from the potential
   bool has_potential = false;           // the trajectory records a potential
   // Mean stress of the frames, sigma = -P [E/L^3]: from the recorded pressure tensor (LAMMPS'
-  // thermo, kinetic part included), else the potential's virial plus N k_B T / V, else zero.
+  // thermo, kinetic part included), else the potential's virial plus the kinetic part
+  // (sum m v v^T / V from the velocities, or N k_B T / V), else zero.
   Eigen::Matrix3d stress = Eigen::Matrix3d::Zero();
   std::string stress_source = "none";  // "thermo", "potential" or "none"
 };
