@@ -26,9 +26,12 @@ foreach(dir ${CG_TEST_MODULES} ${CMAKE_CURRENT_SOURCE_DIR}/integration)
 endforeach()
 
 # cmake --install + find_package(cg) from another project.
+# The consumer is built with this build's compiler and flags (a sanitizer build's libraries need
+# the sanitizer's runtime at link time).
 add_test(NAME Install.FindPackageAndLink
          COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
+                 -DCXX=${CMAKE_CXX_COMPILER} "-DCXX_FLAGS=${CMAKE_CXX_FLAGS}"
+                 "-DLINK_FLAGS=${CMAKE_EXE_LINKER_FLAGS}" -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check.cmake)
 
 # House rules: no function of libcg/src over 80 lines without a stated reason (tools/lint).
 add_test(NAME Lint.FunctionLengths

@@ -3,13 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 
 #include "cg/body/body.hpp"
 #include "cg/body/body_io.hpp"
 #include "cg/core/error.hpp"
 #include "cg/io/atomic_file.hpp"
+#include "cg/io/hdf5.hpp"
 #include "cg/potential/evaluate.hpp"
 #include "cg/potential/neighbours.hpp"
 #include "support/testing.hpp"
@@ -262,6 +265,9 @@ void expect_same_body(const Body& a, const Body& b) {
   EXPECT_EQ(a.mass, b.mass);
   EXPECT_EQ(a.species, b.species);
   EXPECT_EQ(a.embedding, b.embedding);
+  EXPECT_EQ(a.state, b.state);
+  EXPECT_EQ(a.state_modulus, b.state_modulus);
+  EXPECT_EQ(a.state_stress, b.state_stress);
   EXPECT_EQ(a.id, b.id);
   EXPECT_EQ(a.velocity, b.velocity);
   EXPECT_EQ(a.no_fail, b.no_fail);
@@ -305,10 +311,45 @@ TEST(body_Io, EveryFieldRoundTrips) {
   }
   b.lattice_spacing = 2.5;
   b.embedding.assign(b.nodes(), -3.25);
+  b.state = true;
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j <= i; ++j) b.state_modulus(i, j) = b.state_modulus(j, i) = 0.01 * (i + 1) - 0.003 * j;
+  b.state_stress << 1e-3, 2e-4, 0, 2e-4, -5e-4, 0, 0, 0, 7e-4;
   cg::testing::TempDir dir;
   write_body(dir / "body.h5", b, io::make_provenance("test", {"test"}));
   const Body c = read_body(dir / "body.h5");
   expect_same_body(b, c);
+  // A /state that is not finite, not symmetric or of the wrong shape is refused, naming it.
+  Body plain = b;
+  plain.state = false;
+  write_body(dir / "plain.h5", plain, io::make_provenance("test", {"test"}));
+  std::vector<double> N(81), S(9, 0.0);
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 9; ++j) N[static_cast<std::size_t>(9 * i + j)] = b.state_modulus(i, j);
+  auto refused = [&](std::vector<double> modulus, std::vector<double> stress, std::vector<hsize_t> sdims,
+                     const std::string& what) {
+    std::filesystem::copy_file(dir / "plain.h5", dir / "bad.h5", std::filesystem::copy_options::overwrite_existing);
+    {
+      h5::File f = h5::File::open_rw(dir / "bad.h5");
+      const h5::Group g = f.root().create("state");
+      g.write("modulus", modulus, {9, 9});
+      g.write("stress", stress, sdims);
+    }
+    try {
+      (void)read_body(dir / "bad.h5");
+      ADD_FAILURE() << what << ": accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("state"), std::string::npos) << e.what();
+    }
+  };
+  auto nan_modulus = N, asymmetric = N;
+  nan_modulus[10] = std::nan("");
+  asymmetric[1] += 0.5;
+  refused(nan_modulus, S, {3, 3}, "NaN modulus");
+  refused(asymmetric, S, {3, 3}, "asymmetric modulus");
+  refused(N, std::vector<double>(6, 0.0), {6}, "stress of shape [6]");
+  S[4] = std::numeric_limits<double>::infinity();
+  refused(N, S, {3, 3}, "infinite stress");
 }
 
 // permute_nodes reorders every per-node array and both CSR structures with their partner and
