@@ -7,9 +7,12 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${prefix} R
 if(rc)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
+set(flags)
+if(CXX)  # the build's compiler and flags (tests/CMakeLists.txt)
+  set(flags -DCMAKE_CXX_COMPILER=${CXX} "-DCMAKE_CXX_FLAGS=${CXX_FLAGS}" "-DCMAKE_EXE_LINKER_FLAGS=${LINK_FLAGS}")
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SRC}/tests/install/consumer -B ${cbuild} -DCMAKE_PREFIX_PATH=${prefix}
-                        -DCMAKE_CXX_COMPILER=${CXX} "-DCMAKE_CXX_FLAGS=${CXX_FLAGS}"
-                        "-DCMAKE_EXE_LINKER_FLAGS=${LINK_FLAGS}"
+                        ${flags}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc)
   message(FATAL_ERROR "configuring the consumer failed:\n${out}\n${err}")

@@ -80,12 +80,14 @@ void StateTerm::setup(const Bonds& b, const ForceInput& in, const std::int32_t* 
   for (std::size_t i = 0; i < in.n; ++i) {
     const Eigen::Map<const Mat3> Mi(&M[9 * i]);
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Mi);
+    // The pseudo-inverse: a node whose bonds span fewer than 3 directions (a one-layer slab, a
+    // node without bonds) gets the gradient within their span only (none without bonds).
     const double top = es.eigenvalues().maxCoeff();
-    if (!(top > 0) || es.eigenvalues().minCoeff() < 1e-10 * top)
-      throw Error("model linear_tensor: node " + std::to_string(i) +
-                  ": its bonds span fewer than 3 directions (the state term needs an invertible shape tensor)");
+    Eigen::Vector3d inv = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k)
+      if (top > 0 && es.eigenvalues()[k] > 1e-10 * top) inv[k] = 1.0 / es.eigenvalues()[k];
     Eigen::Map<Mat3> minv(&minv_[9 * i]);
-    minv = Mi.inverse();
+    minv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
   }
   balanced_ = centrosymmetric(b, in);
 }

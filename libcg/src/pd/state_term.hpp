@@ -21,8 +21,8 @@ class StateTerm {
   // The body's state term (body.state must be true).
   explicit StateTerm(const Body& body);
   // Reference vectors of stored bond q: xi(q) = column 0..2 of class cls[q] in `table` (nc classes,
-  // laws/tensor.hpp). Computes M_i^-1; throws cg::Error for a node whose bonds span fewer than 3
-  // directions.
+  // laws/tensor.hpp). Computes M_i^-1 (the pseudo-inverse for a node whose bonds span fewer
+  // than 3 directions: its gradient within their span).
   void setup(const Bonds& b, const ForceInput& in, const std::int32_t* cls, const double* table, std::size_t nc);
   // Adds the state forces (and energy densities and virial when out.energy is set).
   void add(const Bonds& b, const ForceInput& in, ForceOutput& out);
