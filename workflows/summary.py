@@ -51,6 +51,8 @@ def elastic(f):
     I = np.repeat(np.arange(len(vol)), np.diff(off))
     w = 0.5 * vol[I] * vol[J]
     c = np.einsum("k,kij,kl,km->iljm", w, C, z, z) / vol.sum()  # c[i,l,j,m] = c_iljm
+    if "state/modulus" in f:  # the many-body state term (docs/schemas/body.md): row 3 i + l, column 3 j + m
+        c = c + f["state/modulus"][...].reshape(3, 3, 3, 3)
     rho = f["nodes/mass"][...].sum() / vol.sum()
     return c, rho
 
@@ -118,7 +120,7 @@ if os.path.exists(path("dispersion.h5")):
 mvv2e = {"lj": 1.0, "metal": 1.0364269e-4, "real": 48.88821291 ** 2, "si": 1.0}[units]
 if consts:
     axes = "axial" if dim == 1 else "[100]"
-    lines.append(f"Elastic constants of the bonds and {axes} long-wave speeds c_L = sqrt(C11/rho)" +
+    lines.append(f"Elastic constants (bonds + state term) and {axes} long-wave speeds c_L = sqrt(C11/rho)" +
                  (", c_T = sqrt(C44/rho):" if dim > 1 else ":"))
     if ref:
         lines.append(f"  {'crystal (lattice dynamics)':24s} c_L {ref[0]:8.4f}" + (f"  c_T {ref[1]:8.4f}" if dim > 1 else ""))
