@@ -49,9 +49,17 @@ find_package(toml11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
-set(CG_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
-    -Woverloaded-virtual -Wnull-dereference
-    -Wno-restrict)  # GCC 12 reports false -Wrestrict positives inside std::string (GCC PR 105329)
+# -Wshadow=local and -Wno-restrict are GCC's (clang, used by the tsan and fuzz presets, does not
+# know them); no -Wrestrict because GCC 12 reports false positives inside std::string (GCC PR
+# 105329). The list keeps one order so that a GCC build's command lines do not change.
+set(CG_GCC_ONLY_SHADOW)
+set(CG_GCC_ONLY_RESTRICT)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(CG_GCC_ONLY_SHADOW -Wshadow=local)
+  set(CG_GCC_ONLY_RESTRICT -Wno-restrict)
+endif()
+set(CG_WARNINGS -Wall -Wextra -Wpedantic ${CG_GCC_ONLY_SHADOW} -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+    -Woverloaded-virtual -Wnull-dereference ${CG_GCC_ONLY_RESTRICT})
 if(CG_WERROR)
   list(APPEND CG_WARNINGS -Werror)
 endif()
