@@ -1,6 +1,7 @@
 // The many-body state term of a linear-bond body in the engine (model linear_tensor,
 // libcg/src/pd/state_term.hpp, cg/body/state.hpp), on EAM copper bodies (Cu_u3).
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
 #include <cstdio>
@@ -220,4 +221,87 @@ TEST(pdStateTerm, BoxStrainStressIsLammps) {
   EXPECT_NEAR(c11, C11, 2e-4 * C11);
   EXPECT_NEAR(c12, C12, 2e-4 * C11);
   EXPECT_GT(std::abs(b12 - C12), 0.1 * C12);
+}
+
+namespace {
+// A free simple-cubic block of n^3 nodes (spacing 1, unit volumes) with bonds to the 18 nearest
+// and next-nearest neighbours (C = isotropic springs), and a state term with an antisymmetric
+// (null Lagrangian) modulus N and a reference stress: large enough (n = 14: 2744 nodes) for the
+// engine's passes to run on several threads.
+Body threaded_block(int n) {
+  Body b = cg::pd::test::block(n, n, n, 1.0, 1.0, false, "lj");
+  std::vector<std::int64_t> off{0};
+  std::vector<std::int32_t> partners;
+  std::vector<double> xi;
+  auto at = [n](int i, int j, int k) { return i + n * (j + n * k); };
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        for (int dk = -1; dk <= 1; ++dk)
+          for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) {
+              const int m = std::abs(di) + std::abs(dj) + std::abs(dk);
+              if (m == 0 || m == 3) continue;
+              if (i + di < 0 || i + di >= n || j + dj < 0 || j + dj >= n || k + dk < 0 || k + dk >= n) continue;
+              partners.push_back(at(i + di, j + dj, k + dk));
+              xi.insert(xi.end(), {double(di), double(dj), double(dk)});
+            }
+        off.push_back(static_cast<std::int64_t>(partners.size()));
+      }
+  cg::pd::test::set_bonds(b, off, partners, xi);
+  b.state = true;
+  for (int i = 0; i < 3; ++i)  // kappa/2 (delta_ij delta_kl - delta_il delta_kj), kappa = 0.8
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k)
+        for (int l = 0; l < 3; ++l)
+          b.state_modulus(3 * i + j, 3 * k + l) = 0.4 * ((i == j && k == l) - (i == l && k == j));
+  b.state_stress << 0.01, 0.002, 0, 0.002, -0.005, 0, 0, 0, 0.003;
+  return b;
+}
+}  // namespace
+
+// The state term's passes on several threads (per-thread accumulators, bodies above
+// kOmpMinNodes): a free 14^3 block with random displacements gives the same forces and energy on
+// 2 threads as on 1 (1e-12 of the largest: only the order of the sums differs), and its forces
+// are minus the energy's gradient there too (1e-8, as above). Under the tsan preset this is the
+// test that runs those passes threaded.
+TEST(pdStateTerm, ThreadedPassesEqualOneThread) {
+  const Body b = threaded_block(14);
+  ASSERT_GE(b.nodes(), kOmpMinNodes);
+  const int saved = omp_get_max_threads();
+  auto run = [&](int threads, std::vector<double>* F) {
+    omp_set_num_threads(threads);
+    auto sim = simulation(b);
+    std::mt19937_64 rng(8);
+    std::uniform_real_distribution<double> u(-0.02, 0.02);
+    for (std::size_t k = 0; k < 3 * sim->size(); ++k) sim->x()[k] = sim->body().x[k] + u(rng);
+    sim->compute_forces_only();
+    *F = sim->force_density();
+    return sim;
+  };
+  std::vector<double> F1, F2;
+  const auto one = run(1, &F1);
+  const auto two = run(2, &F2);
+  const double U1 = one->thermo().potential, U2 = two->thermo().potential;
+  double fmax = 0, dmax = 0;
+  for (std::size_t k = 0; k < F1.size(); ++k) {
+    fmax = std::max(fmax, std::abs(F1[k]));
+    dmax = std::max(dmax, std::abs(F1[k] - F2[k]));
+  }
+  ASSERT_GT(fmax, 0.0);
+  EXPECT_LT(dmax, 1e-12 * fmax);
+  EXPECT_NEAR(U1, U2, 1e-12 * std::abs(U1));
+  // Gradient on 2 threads, a few coordinates near a face and in the interior.
+  double err = 0;
+  for (std::size_t k : {std::size_t{0}, std::size_t{4}, 3 * two->size() / 2, 3 * two->size() - 1}) {
+    const double x0 = two->x()[k], h = 1e-4;
+    two->x()[k] = x0 + h;
+    const double Up = two->thermo().potential;
+    two->x()[k] = x0 - h;
+    const double Um = two->thermo().potential;
+    two->x()[k] = x0;
+    err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F2[k] * two->body().volume[k / 3]));
+  }
+  omp_set_num_threads(saved);
+  EXPECT_LT(err, 1e-8 * fmax);
 }
