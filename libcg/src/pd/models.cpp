@@ -401,9 +401,7 @@ void LinearTensor::pair_forces(const Bonds& b, const ForceInput& in, const Perio
       double z[3], e[3];
       for (std::size_t k = 0; k < 3; ++k) {
         z[k] = t(k);
-        double dk = in.x[3 * j + k] - in.x[3 * i + k];
-        if (in.per.p[k]) dk -= in.per.len[k] * std::nearbyint((dk - z[k]) / in.per.len[k]);
-        e[k] = dk - z[k];
+        e[k] = in.per.nearest_to(k, in.x[3 * j + k] - in.x[3 * i + k], z[k]) - z[k];
       }
       const double g[3] = {t(3) + t(6) * e[0] + t(9) * e[1] + t(10) * e[2],
                            t(4) + t(9) * e[0] + t(7) * e[1] + t(11) * e[2],

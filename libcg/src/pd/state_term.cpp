@@ -53,9 +53,8 @@ Eigen::Vector3d StateTerm::eta(const Bonds& b, const ForceInput& in, std::size_t
   const auto j = static_cast<std::size_t>(b.partner[q]);
   Eigen::Vector3d e;
   for (std::size_t k = 0; k < 3; ++k) {
-    double d = in.x[3 * j + k] - in.x[3 * i + k];
-    if (in.per.p[k]) d -= in.per.len[k] * std::nearbyint((d - z[static_cast<int>(k)]) / in.per.len[k]);
-    e[static_cast<int>(k)] = d - z[static_cast<int>(k)];
+    const auto c = static_cast<int>(k);
+    e[c] = in.per.nearest_to(k, in.x[3 * j + k] - in.x[3 * i + k], z[c]) - z[c];
   }
   return e;
 }
@@ -89,11 +88,12 @@ void StateTerm::setup(const Bonds& b, const ForceInput& in, const std::int32_t* 
     Eigen::Map<Mat3> minv(&minv_[9 * i]);
     minv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
   }
-  balanced_ = centrosymmetric(b, in);
+  asymmetric_ = asymmetric_nodes(b, in);
+  balanced_ = b.broken_count() == 0 && std::none_of(asymmetric_.begin(), asymmetric_.end(), [](auto f) { return f; });
 }
 
-bool StateTerm::centrosymmetric(const Bonds& b, const ForceInput& in) const {
-  // Per node, the quantized (xi, V_partner) of its bonds, both directions; the family is
+std::vector<std::uint8_t> StateTerm::asymmetric_nodes(const Bonds& b, const ForceInput& in) const {
+  // Per node, the quantized (xi, V_partner) of its intact bonds, both directions; the family is
   // centrosymmetric when the sorted list equals the sorted list of (-xi, V).
   double len = 0, vmax = 0;
   for (std::size_t q = 0; q < b.size(); ++q) len = std::max(len, xi(q).norm());
@@ -106,20 +106,22 @@ bool StateTerm::centrosymmetric(const Bonds& b, const ForceInput& in) const {
   std::vector<std::vector<Key>> fam(in.n);
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
-      if (b.is_broken(q)) return false;
+      if (b.is_broken(q)) continue;
       const auto j = static_cast<std::size_t>(b.partner[q]);
       const Eigen::Vector3d z = xi(q);
       fam[i].push_back(key(z, in.vol[j]));
       fam[j].push_back(key(-z, in.vol[i]));
     }
-  for (auto& f : fam) {
+  std::vector<std::uint8_t> out(in.n, 0);
+  for (std::size_t i = 0; i < in.n; ++i) {
+    std::vector<Key>& f = fam[i];
     std::vector<Key> neg = f;
     for (auto& k : neg) k = {-k[0], -k[1], -k[2], k[3]};
     std::sort(f.begin(), f.end());
     std::sort(neg.begin(), neg.end());
-    if (f != neg) return false;
+    out[i] = f != neg ? 1 : 0;
   }
-  return true;
+  return out;
 }
 
 void StateTerm::gradients(const Bonds& b, const ForceInput& in, double* w) const {
@@ -189,27 +191,16 @@ void StateTerm::pair_forces(const Bonds& b, const ForceInput& in, PairForces& ou
 }
 
 void StateTerm::add_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const {
-  std::vector<double> s(in.n, 0.0), len(in.n, 0.0);
-  std::vector<Eigen::Vector3d> net(in.n, Eigen::Vector3d::Zero());
+  std::vector<double> s(in.n, 0.0);
+  std::vector<std::uint8_t> reach = asymmetric_;
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
       const auto j = static_cast<std::size_t>(b.partner[q]);
       const Eigen::Vector3d z = xi(q);
       s[i] += in.vol[j] * (Eigen::Map<const Mat3>(&minv_[9 * i]) * z).norm();
       s[j] += in.vol[i] * (Eigen::Map<const Mat3>(&minv_[9 * j]) * z).norm();
-      net[i] += in.vol[j] * z;
-      net[j] -= in.vol[i] * z;
-      len[i] += in.vol[j] * z.norm();
-      len[j] += in.vol[i] * z.norm();
-    }
-  std::vector<std::uint8_t> acts(in.n, 0);
-  for (std::size_t i = 0; i < in.n; ++i) acts[i] = net[i].norm() > 1e-9 * len[i] ? 1 : 0;
-  std::vector<std::uint8_t> reach = acts;
-  for (std::size_t i = 0; i < in.n; ++i)
-    for (auto q = static_cast<std::size_t>(b.offsets[i]); q < static_cast<std::size_t>(b.offsets[i + 1]); ++q) {
-      const auto j = static_cast<std::size_t>(b.partner[q]);
-      if (acts[i]) reach[j] = 1;
-      if (acts[j]) reach[i] = 1;
+      if (asymmetric_[i]) reach[j] = 1;
+      if (asymmetric_[j]) reach[i] = 1;
     }
   const double n = N_.norm();
   for (std::size_t i = 0; i < in.n; ++i)

@@ -6,7 +6,8 @@
 //   bond i -> j: g = (Q_i + Q_j) xi_ij per V_i V_j on i (f_i += V_j g, f_j -= V_i g)
 // eta_ij = d - xi_ij with d = y_j - y_i at the periodic image nearest to xi (as the tensor bonds).
 // Two passes over the bonds (G, then forces), serial below kOmpMinNodes, else each pass over
-// per-thread copies of its output summed once. Memory: 9 + 9 doubles per node (M^-1, G then Q),
+// per-thread copies of its output summed once. Memory: 9 + 9 doubles and 1 byte per node (M^-1,
+// G then Q, the family's symmetry),
 // and during a pass 9 doubles per node per thread (the copies).
 // Broken bonds leave G and the forces; M stays that of the reference family.
 #include <Eigen/Dense>
@@ -30,8 +31,8 @@ class StateTerm {
   // Its pair forces for the stress tensor (Model::pair_forces).
   void pair_forces(const Bonds& b, const ForceInput& in, PairForces& out) const;
   // Adds a bound of its stiffness per node, |N| (sum_j V_j |M_i^-1 xi_ij|)^2 (time step), at the
-  // nodes it can act on: those with an unbalanced family (sum_j V_j xi_ij != 0, free surfaces)
-  // and their partners. Elsewhere the term has no stiffness (the header comment). After setup.
+  // nodes it can act on: those whose family is not centrosymmetric (free surfaces, jittered
+  // nodes) and their partners. Elsewhere the term has no stiffness (the header comment). After setup.
   void add_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const;
   bool ready() const { return !minv_.empty(); }
   // True when every node's family is centrosymmetric (each bond xi to a node of volume V has a
@@ -40,7 +41,7 @@ class StateTerm {
   // and force-only passes may skip it; energy passes (energy, virial) evaluate it in full.
   bool balanced() const { return balanced_; }
   void bonds_broke() { balanced_ = false; }
-  std::size_t bytes() const { return (minv_.size() + q_.size()) * sizeof(double); }
+  std::size_t bytes() const { return (minv_.size() + q_.size()) * sizeof(double) + asymmetric_.size(); }
 
  private:
   Eigen::Vector3d xi(std::size_t q) const;
@@ -54,12 +55,13 @@ class StateTerm {
   const std::int32_t* cls_ = nullptr;
   const double* table_ = nullptr;
   std::size_t nc_ = 0;
-  // Whether the node families are centrosymmetric (balanced() above), from the intact bonds.
-  bool centrosymmetric(const Bonds& b, const ForceInput& in) const;
+  // Per node, 1 when its family of intact bonds is not centrosymmetric (balanced() above).
+  std::vector<std::uint8_t> asymmetric_nodes(const Bonds& b, const ForceInput& in) const;
 
   bool balanced_ = false;
-  std::vector<double> minv_;       // 9 per node, row-major
-  mutable std::vector<double> q_;  // 9 per node, scratch of gradients(): G_i, then Q_i
+  std::vector<std::uint8_t> asymmetric_;  // asymmetric_nodes() at setup
+  std::vector<double> minv_;              // 9 per node, row-major
+  mutable std::vector<double> q_;         // 9 per node, scratch of gradients(): G_i, then Q_i
 };
 
 }  // namespace cg::pd

@@ -31,9 +31,8 @@ struct Stencil {
 Eigen::Vector3d current(const ForceInput& in, std::size_t I, const Stencil& st) {
   Eigen::Vector3d d;
   for (std::size_t c = 0; c < 3; ++c) {
-    double dc = in.x[3 * st.node + c] - in.x[3 * I + c];
-    if (in.per.p[c]) dc -= in.per.len[c] * std::nearbyint((dc - st.zeta[static_cast<long>(c)]) / in.per.len[c]);
-    d[static_cast<long>(c)] = dc;
+    d[static_cast<long>(c)] =
+        in.per.nearest_to(c, in.x[3 * st.node + c] - in.x[3 * I + c], st.zeta[static_cast<long>(c)]);
   }
   return d;
 }

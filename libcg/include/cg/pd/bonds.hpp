@@ -91,6 +91,11 @@ struct Periodicity {
     if (p[1]) dy -= len[1] * round_small(dy / len[1]);
     if (p[2]) dz -= len[2] * round_small(dz / len[2]);
   }
+  // Component k of a current bond vector d taken at the periodic image nearest to the bond's
+  // reference vector component ref (any bond length; the image-aware models' form).
+  double nearest_to(std::size_t k, double d, double ref) const {
+    return p[k] ? d - len[k] * std::nearbyint((d - ref) / len[k]) : d;
+  }
 };
 Periodicity periodicity(const Box& box);
 
