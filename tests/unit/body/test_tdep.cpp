@@ -414,14 +414,24 @@ double max_deviation(const Body& b, const dispersion::Curve& md, double* error =
   return worst;
 }
 
-// The cg-md specs of the tdep comparisons (temperature substituted): fcc LJ at density 1.0 and
-// EAM Cu (Cu_u3) at the T = 0 lattice constant, 4x4x4 cells, Langevin, run.forces = true.
-const char* const kLjSpec = R"(units = "lj"
+// The cg-md specs of the tdep tests: fcc LJ at density 1.0 (lj/cut 2.5; Langevin, damping 1,
+// step 0.005, a frame every 20 steps), by default the comparisons' 4x4x4 cells, 2000 + 20000
+// steps, seed 777, run.forces = true; and EAM Cu (Cu_u3) at the T = 0 lattice constant, 4x4x4
+// cells, Langevin, run.forces = true (temperature substituted).
+struct LjRun {
+  double T = 0.1;
+  int cells = 4;
+  long equilibration = 2000, production = 20000, seed = 777;
+  bool forces = true;
+};
+std::string lj_spec(const LjRun& r) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, R"(units = "lj"
 masses = [1.0]
 [lattice]
 style = "fcc"
 density = 1.0
-replicate = [4, 4, 4]
+replicate = [%d, %d, %d]
 [potential]
 style = "lj/cut"
 epsilon = 1.0
@@ -432,12 +442,15 @@ temperature = %#.17g
 ensemble = "langevin"
 damping = 1.0
 timestep = 0.005
-equilibration_steps = 2000
-production_steps = 20000
+equilibration_steps = %ld
+production_steps = %ld
 sample_every = 20
-seed = 777
-forces = true
-)";
+seed = %ld
+forces = %s
+)",
+                r.cells, r.cells, r.cells, r.T, r.equilibration, r.production, r.seed, r.forces ? "true" : "false");
+  return buf;
+}
 const char* const kCuSpec = R"(units = "metal"
 masses = [63.55]
 [lattice]
@@ -463,6 +476,11 @@ std::string spec_at(const char* format, double T) {
   std::snprintf(buf, sizeof buf, format, T);
   return buf;
 }
+// cg-md -c dir/md.toml -o traj (the spec written first).
+cg::testing::RunResult run_md(const cg::testing::TempDir& d, const std::string& spec, const std::string& traj) {
+  d.write("md.toml", spec);
+  return cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+}
 MdSystem copper() {
   MdSystem cu;
   cu.units = "metal";
@@ -485,10 +503,9 @@ struct TdepVsMd {
 // deviation of the body's Bloch frequencies from the MD's fluctuation spectrum (modal).
 TdepVsMd tdep_vs_md(double T) {
   cg::testing::TempDir d;
-  d.write("md.toml", spec_at(kLjSpec, T));
   TdepVsMd out;
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
-  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  auto r = run_md(d, lj_spec({T}), traj);
   EXPECT_EQ(r.status, 0) << r.err;
   r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " --set model=tdep -o " + body);
   EXPECT_EQ(r.status, 0) << r.err;
@@ -575,9 +592,8 @@ WaveModuli md_waves(const MdElastic& m, WaveModuli* err) {
 // (state_term = false: C12 -19 %).
 TEST(body_Tdep, CopperEamAt300KMatchesTheMd) {
   cg::testing::TempDir d;
-  d.write("md.toml", spec_at(kCuSpec, 300));
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
-  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  auto r = run_md(d, spec_at(kCuSpec, 300), traj);
   ASSERT_EQ(r.status, 0) << r.err;
   r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
   ASSERT_EQ(r.status, 0) << r.err;
@@ -783,30 +799,8 @@ TEST(body_Tdep, HarmonicChainIsExactAtEveryTemperature) {
 // 2.510 stays outside lj/cut's 2.5 at these amplitudes, as in the T = 0 body.
 TEST(body_Tdep, ZeroTemperatureLimitOfTheToolsIsTheZeroTemperatureBody) {
   cg::testing::TempDir d;
-  d.write("md.toml", R"(units = "lj"
-masses = [1.0]
-[lattice]
-style = "fcc"
-density = 1.0
-replicate = [4, 4, 4]
-[potential]
-style = "lj/cut"
-epsilon = 1.0
-sigma = 1.0
-cutoff = 2.5
-[run]
-temperature = 1e-14
-ensemble = "langevin"
-damping = 1.0
-timestep = 0.005
-equilibration_steps = 1000
-production_steps = 2000
-sample_every = 20
-seed = 31
-forces = true
-)");
   const std::string traj = (d / "traj.h5").string(), body = (d / "body.h5").string();
-  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " + traj);
+  auto r = run_md(d, lj_spec({1e-14, 4, 1000, 2000, 31, true}), traj);
   ASSERT_EQ(r.status, 0) << r.err;
   r = cg::testing::run(cg::testing::tool("cg-body").string() + " -q " + traj + " -o " + body);
   ASSERT_EQ(r.status, 0) << r.err;
@@ -845,10 +839,10 @@ namespace {
 // `blocks` x `steps` per strain); markdown rows of C11, C12, C44 and the wave moduli A_xyxy,
 // A_xxyy + A_xyyx, times `scale`, and the tdep body's largest dispersion deviation from the
 // star-averaged MD spectrum.
-void table_block(const std::string& name, const char* spec, const MdSystem& sys, double T, int blocks, int steps,
+void table_block(const std::string& name, const std::string& spec, const MdSystem& sys, double T, int blocks, int steps,
                  double scale, bool statistical) {
   cg::testing::TempDir d;
-  d.write("md.toml", spec_at(spec, T));
+  d.write("md.toml", spec);
   const std::string traj = (d / "traj.h5").string(), tdep = (d / "tdep.h5").string(),
                     dens = (d / "density.h5").string(), stat = (d / "stat.h5").string();
   const std::string bin = cg::testing::tool("cg-md").parent_path().string() + "/";
@@ -905,11 +899,11 @@ void table_block(const std::string& name, const char* spec, const MdSystem& sys,
 // the table of docs/benchmarks-body.md, fcc LJ at T* = 0.05, 0.1, 0.2 (MD 20 blocks x 2000
 // steps per strain) and EAM Cu at 150, 300, 600 K (10 blocks x 1000 steps; GPa).
 TEST(body_Tdep, DISABLED_ComparisonTableLj) {
-  for (const double T : {0.05, 0.1, 0.2}) table_block("fcc LJ", kLjSpec, MdSystem{}, T, 20, 2000, 1.0, true);
+  for (const double T : {0.05, 0.1, 0.2}) table_block("fcc LJ", lj_spec({T}), MdSystem{}, T, 20, 2000, 1.0, true);
 }
 TEST(body_Tdep, DISABLED_ComparisonTableCu) {
   for (const double T : {150.0, 300.0, 600.0})
-    table_block("Cu EAM", kCuSpec, copper(), T, 10, 1000, 160.21766208, false);
+    table_block("Cu EAM", spec_at(kCuSpec, T), copper(), T, 10, 1000, 160.21766208, false);
 }
 
 // The trajectory's mean stress, the state term's reference stress for tdep bodies: from LAMMPS'
@@ -921,30 +915,8 @@ TEST(body_Tdep, DISABLED_ComparisonTableCu) {
 // (S ~ +2.6, tension).
 TEST(body_Tdep, TrajectoryStressFromThermoEqualsTheVirial) {
   cg::testing::TempDir d;
-  d.write("md.toml", R"(units = "lj"
-masses = [1.0]
-[lattice]
-style = "fcc"
-density = 1.0
-replicate = [3, 3, 3]
-[potential]
-style = "lj/cut"
-epsilon = 1.0
-sigma = 1.0
-cutoff = 2.5
-[run]
-temperature = 0.1
-ensemble = "langevin"
-damping = 1.0
-timestep = 0.005
-equilibration_steps = 200
-production_steps = 400
-sample_every = 20
-seed = 99
-)");
   const auto traj = d / "traj.h5", bare = d / "bare.h5";
-  auto r = cg::testing::run(cg::testing::tool("cg-md").string() + " -q -c " + (d / "md.toml").string() + " -o " +
-                            traj.string());
+  auto r = run_md(d, lj_spec({0.1, 3, 200, 400, 99, false}), traj.string());
   ASSERT_EQ(r.status, 0) << r.err;
   std::string src;
   const Eigen::Matrix3d thermo = trajectory_stress(traj, 0, nullptr, &src);

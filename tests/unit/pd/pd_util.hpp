@@ -1,7 +1,10 @@
 #pragma once
 // Helpers for the pd tests: programmatic bodies and simulations.
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "cg/pd/simulation.hpp"
 
@@ -43,6 +46,30 @@ inline void set_bonds(Body& b, std::vector<std::int64_t> offsets, std::vector<st
   b.C.assign(9 * nnz, 0.0);
   for (std::size_t k = 0; k < nnz; ++k) b.C[9 * k] = b.C[9 * k + 4] = b.C[9 * k + 8] = 1.0;
   b.family_of_bond.assign(nnz, -1);
+}
+
+// Largest |-(U(x + h e_k) - U(x - h e_k)) / (2h) - F[k]| over the coordinates `coords`, U the
+// engine's potential energy (thermo) and F the node forces (3N, force density x volume) at x.
+inline double gradient_error(Simulation& sim, const std::vector<double>& F, const std::vector<std::size_t>& coords,
+                             double h) {
+  double err = 0;
+  for (const std::size_t k : coords) {
+    const double x0 = sim.x()[k];
+    sim.x()[k] = x0 + h;
+    const double Up = sim.thermo().potential;
+    sim.x()[k] = x0 - h;
+    const double Um = sim.thermo().potential;
+    sim.x()[k] = x0;
+    err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F[k]));
+  }
+  return err;
+}
+
+// Every `stride`-th coordinate of n nodes (0, stride, 2 stride, ... < 3n).
+inline std::vector<std::size_t> every(std::size_t stride, std::size_t n) {
+  std::vector<std::size_t> k;
+  for (std::size_t c = 0; c < 3 * n; c += stride) k.push_back(c);
+  return k;
 }
 
 inline std::unique_ptr<Simulation> simulate(Body b, std::unique_ptr<Model> m, Options o) {

@@ -229,18 +229,7 @@ TEST(pdBodyModels, LinearTensorForcesAreTheGradientOfTheBodysEnergy) {
     ASSERT_GT(fmax, 0.0);
     const double U = sim->thermo().potential, Ud = direct_linear_energy(body, sim->x());
     EXPECT_NEAR(U, Ud, 1e-10 * std::abs(Ud)) << body.kind;
-    const double h = 1e-4;
-    double err = 0;
-    for (std::size_t k = 0; k < 3 * n; k += 7) {
-      const double x0 = sim->x()[k];
-      sim->x()[k] = x0 + h;
-      const double Up = sim->thermo().potential;
-      sim->x()[k] = x0 - h;
-      const double Um = sim->thermo().potential;
-      sim->x()[k] = x0;
-      err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F[k]));
-    }
-    EXPECT_LT(err, 1e-8 * fmax) << body.kind;
+    EXPECT_LT(cg::pd::test::gradient_error(*sim, F, cg::pd::test::every(7, n), 1e-4), 1e-8 * fmax) << body.kind;
     for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] += (k % 3 == 0 ? 0.3 : k % 3 == 1 ? -0.2 : 0.1);
     sim->compute_forces_only();
     double dmax = 0;

@@ -135,18 +135,7 @@ TEST(pdStateTerm, ForcesAreTheGradientOfTheEnergy) {
   const double Us = sim->thermo().potential - bare->thermo().potential;
   const double Ud = direct_state_energy(body, sim->x());
   EXPECT_NEAR(Us, Ud, 1e-10 * std::abs(sim->thermo().potential));
-  const double h = 1e-4;
-  double err = 0;
-  for (std::size_t k = 0; k < 3 * n; k += 5) {
-    const double x0 = sim->x()[k];
-    sim->x()[k] = x0 + h;
-    const double Up = sim->thermo().potential;
-    sim->x()[k] = x0 - h;
-    const double Um = sim->thermo().potential;
-    sim->x()[k] = x0;
-    err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F[k]));
-  }
-  EXPECT_LT(err, 1e-8 * fmax);
+  EXPECT_LT(cg::pd::test::gradient_error(*sim, F, cg::pd::test::every(5, n), 1e-4), 1e-8 * fmax);
   for (std::size_t k = 0; k < 3 * n; ++k) sim->x()[k] += (k % 3 == 0 ? 0.3 : k % 3 == 1 ? -0.2 : 0.1);
   sim->compute_forces_only();
   double dmax = 0;
@@ -292,16 +281,9 @@ TEST(pdStateTerm, ThreadedPassesEqualOneThread) {
   EXPECT_LT(dmax, 1e-12 * fmax);
   EXPECT_NEAR(U1, U2, 1e-12 * std::abs(U1));
   // Gradient on 2 threads, a few coordinates near a face and in the interior.
-  double err = 0;
-  for (std::size_t k : {std::size_t{0}, std::size_t{4}, 3 * two->size() / 2, 3 * two->size() - 1}) {
-    const double x0 = two->x()[k], h = 1e-4;
-    two->x()[k] = x0 + h;
-    const double Up = two->thermo().potential;
-    two->x()[k] = x0 - h;
-    const double Um = two->thermo().potential;
-    two->x()[k] = x0;
-    err = std::max(err, std::abs(-(Up - Um) / (2 * h) - F2[k] * two->body().volume[k / 3]));
-  }
+  std::vector<double> F2v(F2.size());
+  for (std::size_t k = 0; k < F2.size(); ++k) F2v[k] = F2[k] * two->body().volume[k / 3];
+  const double err = cg::pd::test::gradient_error(*two, F2v, {0, 4, 3 * two->size() / 2, 3 * two->size() - 1}, 1e-4);
   omp_set_num_threads(saved);
   EXPECT_LT(err, 1e-8 * fmax);
 }
