@@ -1,5 +1,6 @@
 #include "cg/core/memory.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -12,8 +13,21 @@
 
 namespace cg {
 
+void advise_huge_pages(void* p, std::size_t bytes) {
+#ifdef MADV_HUGEPAGE
+  if (p == nullptr || bytes == 0) return;
+  constexpr std::uintptr_t huge = std::uintptr_t{2} << 20;
+  const auto a = (reinterpret_cast<std::uintptr_t>(p) + huge - 1) & ~(huge - 1);
+  const auto z = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(huge - 1);
+  if (z > a) madvise(reinterpret_cast<void*>(a), z - a, MADV_HUGEPAGE);
+#else
+  (void)p, (void)bytes;
+#endif
+}
+
 void populate(void* p, std::size_t bytes) {
   if (p == nullptr || bytes == 0) return;
+  advise_huge_pages(p, bytes);
   const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
   const auto a = (reinterpret_cast<std::uintptr_t>(p) + page - 1) & ~(page - 1);
   const auto z = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(page - 1);
@@ -36,12 +50,15 @@ void check_fits_in_memory(double bytes, const std::string& where, const std::str
 }
 
 void prefault_heap(std::size_t bytes) {
+  constexpr std::size_t kReserve = std::size_t{30} << 20;  // below the mmap threshold: from the heap
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 64 << 20);
   if (bytes == 0) return;
-  char* p = static_cast<char*>(std::malloc(bytes));
+  const std::size_t reserve = std::max(bytes, kReserve);
+  char* p = static_cast<char*>(std::malloc(reserve));
   if (p == nullptr) return;
-  populate(p, bytes);
+  advise_huge_pages(p, reserve);  // the heap's next 30 MiB fault in 2 MiB pages
+  populate(p, std::min(bytes, reserve));
   std::free(p);  // back to the heap's top, kept (trim threshold): later allocations reuse it
 }
 

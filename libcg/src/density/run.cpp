@@ -1,5 +1,7 @@
 #include "cg/density/run.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,6 +9,7 @@
 #include <future>
 #include <limits>
 #include <memory>
+#include <span>
 #include <sstream>
 
 #include "cg/core/error.hpp"
@@ -303,12 +306,27 @@ void run_frames(DensityRun& r, Output& o, AtomStatistics& stats) {
   std::vector<double> fields;  // reused between frames
   Frame fr;                    // reused: streaming the frames does not allocate
   std::vector<double> x;       // unwrapped positions (owner and rank 0); as stored without statistics
+  // On one rank without per-frame output, frame q + 1 is read on a helper thread while frame q is
+  // stamped: the loop body then makes no HDF5 call, so the library is never entered twice.
+  const bool prefetch = r.size == 1 && !sp.per_frame;
+  Frame ahead;             // the frame being read (declared before `next`, which joins first)
+  std::future<void> next;  // the read of `ahead`
+  auto read_ahead = [&](std::size_t q) {
+    next = std::async(std::launch::async, [&r, &ahead, fi = sp.first + q * sp.stride] { r.rd.frame_into(fi, ahead); });
+  };
   try {
+    if (prefetch && sp.count > 0) read_ahead(0);
     for (std::size_t q = 0; q < sp.count; ++q) {
       const std::size_t fi = sp.first + q * sp.stride;
       const int owner = static_cast<int>(q % static_cast<std::size_t>(r.size));
       if (r.rank == owner || r.rank == 0) {
-        r.rd.frame_into(fi, fr);
+        if (prefetch) {
+          next.get();
+          std::swap(fr, ahead);
+          if (q + 1 < sp.count) read_ahead(q + 1);
+        } else {
+          r.rd.frame_into(fi, fr);
+        }
         if (fr.x.size() != 3 * r.N)
           throw Error(r.input.string() + ": frame " + std::to_string(fi) + " has a different atom count");
         if (sp.per_atom)
@@ -417,14 +435,19 @@ void write_grid(const DensityRun& r, const h5::Group& root, const Box& mean_box)
     gr.set_attr("layout",
                 std::string("fractional cell centres ((i+1/2)/nx, (j+1/2)/ny, (k+1/2)/nz) of the box, i slowest"));
   }
-  std::vector<double> pts(3 * r.P);
-  for (std::size_t p = 0; p < r.P; ++p) {
-    const Eigen::Vector3d xp = S.position(p, mean_box);
+  // Filled on the stamping threads straight into fresh memory (no zero-fill first): for a large
+  // grid the page faults of this buffer are most of the cost.
+  const std::unique_ptr<double[]> pts(new double[3 * r.P]);
+  const auto P = static_cast<std::ptrdiff_t>(r.P);
+#pragma omp parallel for schedule(static) \
+    num_threads(r.sp.threads > 0 ? r.sp.threads : omp_get_max_threads()) if (P > 65536)
+  for (std::ptrdiff_t p = 0; p < P; ++p) {
+    const Eigen::Vector3d xp = S.position(static_cast<std::size_t>(p), mean_box);
     pts[3 * p] = xp[0], pts[3 * p + 1] = xp[1], pts[3 * p + 2] = xp[2];
   }
   std::vector<hsize_t> pd = r.lead;
   pd.push_back(3);
-  gr.write("points", pts, pd, r.u.unit(Dim::length));
+  gr.write("points", std::span<const double>(pts.get(), 3 * r.P), pd, r.u.unit(Dim::length));
 }
 
 // 1D monotone rearrangement per atom along the axis: y = F_p^{-1}(F_P(x)) is the piecewise
@@ -622,7 +645,9 @@ DensitySummary run_density(const fs::path& input, const Config& cfg, const fs::p
 
   InputHashes hashes;
   if (rank == 0) hashes.start(input, sp.reference);
-  rd.set_read_parts(have_v, false);  // positions, images and box only (plus velocities when used)
+  // Positions and box, the velocities when used, the images for the per-atom statistics (the
+  // fields see periodic images either way).
+  rd.set_read_parts(have_v, false, sp.per_atom);
 
   const FieldComputer fc(K, S, sp.stress ? pot.get() : nullptr, u, sp.norm, sp.threads);
   const std::vector<bool> keep = kept_fields(have_v, sp.stress);

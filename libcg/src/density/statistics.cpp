@@ -34,11 +34,16 @@ Eigen::Vector3d centre_of_mass(const std::vector<double>& x, const std::vector<d
 AtomStatistics::AtomStatistics(std::vector<double> mass, std::size_t nframes, int blocks, bool remove_drift)
     : mass_(std::move(mass)), expected_(nframes), blocks_(blocks), drift_(remove_drift) {
   if (blocks_ < 1) throw UsageError("statistics.blocks must be >= 1");
+  block_n_.assign(blocks_, 0);
+}
+
+// The sums are allocated by the first frame: a run without per-atom statistics never touches
+// their (12 + 3 x blocks) x 8 B per atom.
+void AtomStatistics::allocate() {
   const std::size_t N = mass_.size();
   s1_.assign(3 * N, 0.0);
   s2_.assign(9 * N, 0.0);
   block_sum_.assign(blocks_, std::vector<double>(3 * N, 0.0));
-  block_n_.assign(blocks_, 0);
 }
 
 void AtomStatistics::add(const Frame& f) { add(f, unwrapped_positions(f)); }
@@ -46,6 +51,7 @@ void AtomStatistics::add(const Frame& f) { add(f, unwrapped_positions(f)); }
 void AtomStatistics::add(const Frame& f, std::vector<double> unwrapped) {
   const std::size_t N = mass_.size();
   if (f.x.size() != 3 * N || unwrapped.size() != 3 * N) throw Error("statistics: frame atom count does not match");
+  if (n_ == 0) allocate();
   last_ = std::move(unwrapped);
   const Eigen::Vector3d com = centre_of_mass(last_, mass_);
   if (n_ == 0) {
@@ -151,14 +157,16 @@ std::vector<double> AtomStatistics::kde_origin() const {
 }
 
 std::vector<double> AtomStatistics::mean() const {
-  std::vector<double> m(s1_.size());
+  std::vector<double> m(3 * mass_.size(), std::numeric_limits<double>::quiet_NaN());
+  if (n_ == 0) return m;
   for (std::size_t i = 0; i < m.size(); ++i) m[i] = ref_[i] + s1_[i] / static_cast<double>(n_);
   return m;
 }
 
 std::vector<double> AtomStatistics::covariance() const {
   const std::size_t N = mass_.size();
-  std::vector<double> c(9 * N);
+  std::vector<double> c(9 * N, std::numeric_limits<double>::quiet_NaN());
+  if (n_ == 0) return c;
   const double n = static_cast<double>(n_);
   for (std::size_t i = 0; i < N; ++i)
     for (int k = 0; k < 3; ++k)
@@ -168,7 +176,7 @@ std::vector<double> AtomStatistics::covariance() const {
 }
 
 std::vector<double> AtomStatistics::stderr_mean() const {
-  std::vector<double> e(s1_.size(), std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> e(3 * mass_.size(), std::numeric_limits<double>::quiet_NaN());
   int filled = 0;
   for (int b = 0; b < blocks_; ++b) filled += block_n_[b] > 0;
   if (filled < 2) return e;

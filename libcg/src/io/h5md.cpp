@@ -195,7 +195,7 @@ struct H5mdReader::Impl {
   std::size_t n = 0;
   bool lammps = false;
   bool has_v = false, has_f = false, has_img = false, has_thermo = false;
-  bool read_v = true, read_thermo = true;
+  bool read_v = true, read_thermo = true, read_img = true;
   bool fixed_position = false;
   bool edges_matrix = true;
   bool edges_fixed = false;
@@ -389,8 +389,9 @@ const TrajectoryMeta& H5mdReader::meta() const { return impl_->meta; }
 std::size_t H5mdReader::frames() const { return impl_->n; }
 bool H5mdReader::has_velocity() const { return impl_->has_v; }
 bool H5mdReader::has_force() const { return impl_->has_f; }
-void H5mdReader::set_read_parts(bool velocities, bool thermo) {
+void H5mdReader::set_read_parts(bool velocities, bool thermo, bool images) {
   impl_->read_v = velocities;
+  impl_->read_img = images;
   impl_->read_thermo = thermo;
 }
 bool H5mdReader::has_image() const { return impl_->has_img; }
@@ -423,7 +424,7 @@ void H5mdReader::frame_into(std::size_t i, Frame& f) const {
     f.x = P.read<double>("position");
   else
     P.read_rows_into<double>("position/value", i, 1, f.x);
-  if (m.has_img)
+  if (m.has_img && m.read_img)
     P.read_rows_into<std::int32_t>("image/value", i, 1, f.image);
   else
     f.image.clear();
@@ -481,7 +482,8 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
   std::vector<std::int32_t> img;
   P.read_rows_into<double>("position/value", first, count, x);
   if (x.size() != 3 * N * count) bad(P.where("position"), "frames have the wrong atom count");
-  if (m.has_img) P.read_rows_into<std::int32_t>("image/value", first, count, img);
+  const bool img_on = m.has_img && m.read_img;
+  if (img_on) P.read_rows_into<std::int32_t>("image/value", first, count, img);
   if (m.has_v && m.read_v) P.read_rows_into<double>("velocity/value", first, count, v);
   if (m.has_f) P.read_rows_into<double>("force/value", first, count, fo);
   e = m.edges_fixed ? P.read<double>("box/edges") : P.read_rows<double>("box/edges/value", first, count);
@@ -495,7 +497,7 @@ void H5mdReader::frames_into(std::size_t first, std::size_t count, std::vector<F
     f.time = m.times[first + k];
     f.x.assign(x.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
                x.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
-    if (m.has_img)
+    if (img_on)
       f.image.assign(img.begin() + static_cast<std::ptrdiff_t>(3 * N * k),
                      img.begin() + static_cast<std::ptrdiff_t>(3 * N * (k + 1)));
     else

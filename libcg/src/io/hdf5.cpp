@@ -230,14 +230,14 @@ std::vector<std::string> Group::children() const {
 }
 
 template <class T>
-void Group::write(const std::string& name, const std::vector<T>& data, const std::vector<hsize_t>& dims,
+void Group::write(const std::string& name, std::span<const T> data, const std::vector<hsize_t>& dims,
                   const std::string& unit) const {
   if (product(dims) != data.size()) fail(where(name), "internal error: data size does not match shape");
   Id space(dims.empty() ? H5Screate(H5S_SCALAR)
                         : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
   Id dcpl(H5Pcreate(H5P_DATASET_CREATE));
   if (!dims.empty() && product(dims) > 4096) {
-    // Chunk by leading rows, ~1 MiB, and compress lightly: h5py reads it transparently.
+    // Chunk by leading rows, ~1 MiB (no filter: h5py reads it transparently, nothing to decode).
     std::vector<hsize_t> chunk = dims;
     const hsize_t row = product(dims) / dims[0];
     chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], (1u << 17) / std::max<hsize_t>(row, 1)));
@@ -513,14 +513,14 @@ void Appendable<T>::append(const std::vector<T>& frame) {
   append(frame.data());
 }
 
-#define CG_H5_INSTANTIATE(T)                                                                            \
-  template void Group::write<T>(const std::string&, const std::vector<T>&, const std::vector<hsize_t>&, \
-                                const std::string&) const;                                              \
-  template void Group::write_scalar<T>(const std::string&, T, const std::string&) const;                \
-  template std::vector<T> Group::read<T>(const std::string&, std::vector<hsize_t>*) const;              \
-  template T Group::read_scalar<T>(const std::string&) const;                                           \
-  template std::vector<T> Group::read_rows<T>(const std::string&, hsize_t, hsize_t) const;              \
-  template void Group::read_rows_into<T>(const std::string&, hsize_t, hsize_t, std::vector<T>&) const;  \
+#define CG_H5_INSTANTIATE(T)                                                                           \
+  template void Group::write<T>(const std::string&, std::span<const T>, const std::vector<hsize_t>&,   \
+                                const std::string&) const;                                             \
+  template void Group::write_scalar<T>(const std::string&, T, const std::string&) const;               \
+  template std::vector<T> Group::read<T>(const std::string&, std::vector<hsize_t>*) const;             \
+  template T Group::read_scalar<T>(const std::string&) const;                                          \
+  template std::vector<T> Group::read_rows<T>(const std::string&, hsize_t, hsize_t) const;             \
+  template void Group::read_rows_into<T>(const std::string&, hsize_t, hsize_t, std::vector<T>&) const; \
   template class Appendable<T>;
 CG_H5_INSTANTIATE(double)
 CG_H5_INSTANTIATE(float)

@@ -297,6 +297,7 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
     writer->finish(prov);
     writer.reset();
     out->commit();
+    io::seed_sha256(opt.output);  // the stages that read the trajectory hash it with a stat
   });
   return sum;
 }

@@ -1,6 +1,10 @@
 // HDF5 RAII layer, atomic outputs and provenance.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/xattr.h>
+
 #include <fstream>
 
 #include "cg/core/error.hpp"
@@ -107,4 +111,59 @@ TEST(Provenance, RecordsHashesAndRoundTrips) {
   EXPECT_EQ(q.inputs, p.inputs);
   EXPECT_EQ(q.utc_time.size(), 20u);  // 2026-12-13T09:00:00Z
   EXPECT_FALSE(q.version.empty());
+}
+
+namespace {
+
+// The hash-cache attribute as sha256_file stores it, or "" when the file has none.
+std::string hash_attribute(const std::filesystem::path& p) {
+  char buf[256];
+  const ssize_t n = getxattr(p.c_str(), "user.cg.sha256", buf, sizeof buf);
+  return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
+}
+
+// SHA-256 of one million 'a' (FIPS 180-2, appendix B.3): larger than the 1 MiB read buffer.
+constexpr const char* kMillionA = "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0";
+
+}  // namespace
+
+TEST(Provenance, HashCacheFollowsTheFilesSizeAndMtime) {
+  TempDir d;
+  const auto p = d / "in.bin";
+  d.write("in.bin", std::string(1000000, 'a'));
+  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
+  if (hash_attribute(p).empty()) GTEST_SKIP() << "no user extended attributes on this file system";
+  EXPECT_EQ(hash_attribute(p).substr(0, 3), "v1 ");
+  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);  // the cached value
+
+  // A new content of the same size: the mtime moves, the cache misses and the new hash is right.
+  struct stat st {};
+  ASSERT_EQ(stat(p.c_str(), &st), 0);
+  std::string b(1000000, 'a');
+  b[500000] = 'b';
+  d.write("in.bin", b);
+  const timespec later[2] = {st.st_atim, {st.st_mtim.tv_sec + 5, st.st_mtim.tv_nsec}};
+  ASSERT_EQ(utimensat(AT_FDCWD, p.c_str(), later, 0), 0);
+  const std::string hb = cg::io::sha256_file(p);
+  EXPECT_NE(hb, kMillionA);
+  EXPECT_EQ(cg::io::sha256_file(p), hb);
+
+  // The documented bet: the same size with the mtime set back by hand keeps the old entry...
+  d.write("in.bin", std::string(1000000, 'a'));
+  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
+  ASSERT_EQ(stat(p.c_str(), &st), 0);
+  const timespec hashed_at[2] = {st.st_atim, st.st_mtim};
+  d.write("in.bin", b);
+  ASSERT_EQ(utimensat(AT_FDCWD, p.c_str(), hashed_at, 0), 0);
+  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
+  // ...and CG_HASH_CACHE=0 reads the bytes.
+  setenv("CG_HASH_CACHE", "0", 1);
+  EXPECT_EQ(cg::io::sha256_file(p), hb);
+  unsetenv("CG_HASH_CACHE");
+
+  // A forged or damaged attribute is never returned as a hash.
+  const std::string bad = "v1 garbage";
+  ASSERT_EQ(setxattr(p.c_str(), "user.cg.sha256", bad.data(), bad.size(), 0), 0);
+  EXPECT_EQ(cg::io::sha256_file(p), hb);
+  EXPECT_THROW(cg::io::sha256_file(d / "missing.bin"), cg::Error);
 }

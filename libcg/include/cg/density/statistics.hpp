@@ -40,6 +40,7 @@ class AtomStatistics {
   const std::vector<double>& last_positions() const { return last_; }
 
  private:
+  void allocate();
   std::vector<double> mass_;
   std::size_t expected_, n_ = 0;
   int blocks_;

@@ -77,8 +77,9 @@ class H5mdReader {
   // Frames [first, first + count) into out (resized; buffers reused), each dataset read once
   // for the whole range (the per-dataset cost of HDF5 dominates frame by frame for small systems).
   void frames_into(std::size_t first, std::size_t count, std::vector<Frame>& out) const;
-  // Skip datasets a caller does not use in frame(): velocities, thermo observables (default: read).
-  void set_read_parts(bool velocities, bool thermo);
+  // Skip datasets a caller does not use in frame(): velocities, thermo observables, image flags
+  // (default: read; a skipped part comes back empty in the Frame).
+  void set_read_parts(bool velocities, bool thermo, bool images = true);
   bool has_velocity() const;
   bool has_force() const;  // frames then carry Frame::f
   bool has_image() const;

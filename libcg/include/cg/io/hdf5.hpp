@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -83,8 +84,13 @@ class Group {
   std::vector<std::string> children() const;
 
   template <class T>
-  void write(const std::string& name, const std::vector<T>& data, const std::vector<hsize_t>& dims,
+  void write(const std::string& name, std::span<const T> data, const std::vector<hsize_t>& dims,
              const std::string& unit = "") const;
+  template <class T>
+  void write(const std::string& name, const std::vector<T>& data, const std::vector<hsize_t>& dims,
+             const std::string& unit = "") const {
+    write(name, std::span<const T>(data), dims, unit);
+  }
   template <class T>
   void write(const std::string& name, const std::vector<T>& data) const {
     write(name, data, {static_cast<hsize_t>(data.size())});
