@@ -435,6 +435,11 @@ File File::create(const std::filesystem::path& path) {
   // included): groups store links in their object header instead of a symbol-table B-tree and
   // local heap, so creating the ~40 datasets of an H5MD file costs ~20% less.
   H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_LATEST);
+  // close() closes the file for real even while a Group or dataset handle is still alive (the
+  // default "weak" degree defers it to the last handle): an AtomicOutput commits (fsync,
+  // rename) after close(), so the superblock must be final by then. A stale handle then fails
+  // loudly instead of writing into a committed file.
+  H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
   f.id_ = Id(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
   if (!f.id_.valid()) fail(f.path_, "cannot create HDF5 file");
   f.root_ = Group(Id(H5Gopen2(f.id_.get(), "/", H5P_DEFAULT)), f.path_, "/");

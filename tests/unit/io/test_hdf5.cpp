@@ -167,3 +167,16 @@ TEST(Provenance, HashCacheFollowsTheFilesSizeAndMtime) {
   EXPECT_EQ(cg::io::sha256_file(p), hb);
   EXPECT_THROW(cg::io::sha256_file(d / "missing.bin"), cg::Error);
 }
+
+TEST(Hdf5, CloseIsFinalWhileHandlesLive) {
+  // A writer closes, then commits (fsync, rename): the file must be closed at that point even if
+  // a Group handle outlives close(), or HDF5 rewrites the superblock after the commit.
+  TempDir d;
+  auto f = h5::File::create(d / "c.h5");
+  const auto g = f.root().create("params");
+  g.write("v", std::vector<double>{1, 2, 3});
+  f.close();
+  EXPECT_EQ(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_FILE), 0);
+  EXPECT_THROW(g.write("w", std::vector<double>{4}), cg::Error);  // a stale handle fails loudly
+  EXPECT_EQ(h5::File::open_read(d / "c.h5").root().read<double>("params/v"), (std::vector<double>{1, 2, 3}));
+}
