@@ -149,17 +149,27 @@ Box LammpsSession::box() const {
   return b;
 }
 
-std::vector<double> LammpsSession::gather_double(const std::string& name, int count) const {
-  std::vector<double> out(static_cast<std::size_t>(natoms()) * count);
+void LammpsSession::gather_double_into(const std::string& name, int count, std::vector<double>& out) const {
+  out.resize(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;
   api().lammps_gather_atoms(lmp_, n.data(), 1, count, out.data());
+}
+
+void LammpsSession::gather_fix_into(const std::string& name, int count, std::vector<double>& out) const {
+  out.resize(static_cast<std::size_t>(natoms()) * count);
+  std::string n = name;
+  api().lammps_gather(lmp_, n.data(), 1, count, out.data());
+}
+
+std::vector<double> LammpsSession::gather_double(const std::string& name, int count) const {
+  std::vector<double> out;
+  gather_double_into(name, count, out);
   return out;
 }
 
 std::vector<double> LammpsSession::gather_fix(const std::string& name, int count) const {
-  std::vector<double> out(static_cast<std::size_t>(natoms()) * count);
-  std::string n = name;
-  api().lammps_gather(lmp_, n.data(), 1, count, out.data());
+  std::vector<double> out;
+  gather_fix_into(name, count, out);
   return out;
 }
 
@@ -170,16 +180,25 @@ std::vector<int> LammpsSession::gather_int(const std::string& name, int count) c
   return out;
 }
 
-std::vector<std::int32_t> LammpsSession::gather_images() const {
-  const auto packed = gather_int("image", 1);
-  std::vector<std::int32_t> out(3 * packed.size());
+void LammpsSession::gather_images_into(std::vector<std::int32_t>& out) const {
+  // The packed flags go to a buffer the session keeps (reused frame after frame).
+  const auto N = static_cast<std::size_t>(natoms());
+  packed_.resize(N);
+  std::string n = "image";
+  api().lammps_gather_atoms(lmp_, n.data(), 0, 1, packed_.data());
+  out.resize(3 * N);
   int flags[3];
-  for (std::size_t i = 0; i < packed.size(); ++i) {
-    api().lammps_decode_image_flags(packed[i], flags);
+  for (std::size_t i = 0; i < N; ++i) {
+    api().lammps_decode_image_flags(packed_[i], flags);
     out[3 * i] = flags[0];
     out[3 * i + 1] = flags[1];
     out[3 * i + 2] = flags[2];
   }
+}
+
+std::vector<std::int32_t> LammpsSession::gather_images() const {
+  std::vector<std::int32_t> out;
+  gather_images_into(out);
   return out;
 }
 

@@ -1,5 +1,6 @@
 #include "cg/md/run.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -75,6 +76,16 @@ void write_system_data(const MdSpec& s, const fs::path& path) {
       out << id << (bonds ? " 1 1 " : " 1 ") << x << " 0 0\n";
     }
   } else {
+    // Formatted with std::to_chars (the shortest text that reads back to the same double, as
+    // precision 17 does, ~5x faster than the stream for the ~1e5 numbers of a large crystal).
+    std::string text;
+    text.reserve(static_cast<std::size_t>(s.natoms()) * 72);
+    char buf[32];
+    auto put = [&](auto v, char sep) {
+      const auto r = std::to_chars(buf, buf + sizeof buf, v);
+      text.append(buf, r.ptr);
+      text.push_back(sep);
+    };
     for (std::int64_t iz = 0; iz < s.replicate[2]; ++iz)
       for (std::int64_t iy = 0; iy < s.replicate[1]; ++iy)
         for (std::int64_t ix = 0; ix < s.replicate[0]; ++ix)
@@ -82,9 +93,13 @@ void write_system_data(const MdSpec& s, const fs::path& path) {
             const Eigen::Vector3d x =
                 s.a *
                 (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy), static_cast<double>(iz)) + basis[b]);
-            const int type = s.basis_types.empty() ? 1 : s.basis_types[b];
-            out << ++id << " " << type << " " << x[0] << " " << x[1] << " " << x[2] << "\n";
+            put(++id, ' ');
+            put(s.basis_types.empty() ? 1 : s.basis_types[b], ' ');
+            put(x[0], ' ');
+            put(x[1], ' ');
+            put(x[2], '\n');
           }
+    out << text;
   }
   if (bonds) {
     const std::int64_t n = s.replicate[0];
@@ -209,16 +224,15 @@ TrajectoryMeta trajectory_meta(const MdSpec& s, LammpsSession& lmp, std::int64_t
   return meta;
 }
 
-// The current state as a frame (gathered on every rank).
-Frame current_frame(const MdSpec& s, LammpsSession& lmp, double timestep) {
-  Frame f;
+// The current state into `f` (gathered on every rank; f's buffers are reused).
+void current_frame(const MdSpec& s, LammpsSession& lmp, double timestep, Frame& f) {
   f.step = lmp.step();
   f.time = static_cast<double>(f.step) * timestep;
   f.box = lmp.box();
-  f.x = lmp.gather_double("x", 3);
-  f.v = lmp.gather_double("v", 3);
-  if (s.forces) f.f = lmp.gather_fix("f_cg_force", 3);
-  f.image = lmp.gather_images();
+  lmp.gather_double_into("x", 3, f.x);
+  lmp.gather_double_into("v", 3, f.v);
+  if (s.forces) lmp.gather_fix_into("f_cg_force", 3, f.f);
+  lmp.gather_images_into(f.image);
   f.has_thermo = true;
   f.thermo.temperature = lmp.thermo("temp");
   f.thermo.potential_energy = lmp.thermo("pe");
@@ -226,7 +240,6 @@ Frame current_frame(const MdSpec& s, LammpsSession& lmp, double timestep) {
   f.thermo.pressure = lmp.thermo("press");
   const char* comps[6] = {"pxx", "pyy", "pzz", "pxy", "pxz", "pyz"};
   for (int i = 0; i < 6; ++i) f.thermo.pressure_tensor[i] = lmp.thermo(comps[i]);
-  return f;
 }
 
 // The system in LAMMPS: the spec's input file, or the data file cg-md wrote and its commands.
@@ -280,9 +293,10 @@ RunSummary run_md(const MdSpec& s, const RunOptions& opt, io::Provenance prov) {
   });
   double tsum = 0;
   Progress bar("cg-md", static_cast<std::size_t>(s.frames()));
+  Frame f;
   for (std::int64_t k = 0; k < s.frames(); ++k) {
     if (k > 0) lmp.command("run " + std::to_string(s.sample_every) + " pre no post no");
-    const Frame f = current_frame(s, lmp, meta.timestep);
+    current_frame(s, lmp, meta.timestep, f);
     tsum += f.thermo.temperature;
     rank0_do(opt.comm, [&] { writer->append(f); });
     bar.tick();

@@ -40,6 +40,11 @@ class LammpsSession {
   std::vector<double> gather_fix(const std::string& name, int count) const;
   std::vector<int> gather_int(const std::string& name, int count) const;
   std::vector<std::int32_t> gather_images() const;  // 3 per atom
+  // The same into a caller's buffer, resized to N x count (a frame loop reusing its buffers
+  // faults its pages in once, not once per frame).
+  void gather_double_into(const std::string& name, int count, std::vector<double>& out) const;
+  void gather_fix_into(const std::string& name, int count, std::vector<double>& out) const;
+  void gather_images_into(std::vector<std::int32_t>& out) const;
   // Per-type masses (index 1..ntypes), empty when the atom style has per-atom masses.
   std::vector<double> type_masses() const;
   bool has_per_atom_mass() const;
@@ -52,6 +57,7 @@ class LammpsSession {
   void* lmp_ = nullptr;
   std::string log_;
   std::vector<std::string> transcript_;
+  mutable std::vector<int> packed_;  // gather_images_into's packed flags
 };
 
 // The LAMMPS potentials folder ($LAMMPS_POTENTIALS, else the OS package's).
