@@ -406,6 +406,15 @@ namespace {
 // What every atom-stamping strategy of one frame shares: the grid, the box, the kernel's
 // constants and the output (point-major accumulators acc with stride nch, channels 0..nc-1).
 // Set up once per frame; `empty` records an atom whose normalized stamp caught no grid point.
+// Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
+// 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
+int atom_stamp_threads(int threads, const std::array<int, 3>& n, const Eigen::Vector3d& reach, std::size_t atoms) {
+  double box = 1;
+  for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
+  const double work = static_cast<double>(atoms) * box;
+  return std::max(1, std::min({threads, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
+}
+
 struct AtomStampContext {
   AtomStampContext(const Kernel& K, const Sampling& S, Normalization norm, int threads, const FrameInput& in_,
                    const std::vector<double>& epot_, std::vector<double>& acc_, int nch_);
@@ -454,12 +463,7 @@ AtomStampContext::AtomStampContext(const Kernel& K, const Sampling& S, Normaliza
   reach = frac_reach(K, Hi);
   grid_norm = norm == Normalization::grid;
   plane = static_cast<long>(n[1]) * n[2];
-  // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
-  // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
-  double box = 1;
-  for (int k = 0; k < 3; ++k) box *= 2 * reach[k] * n[k] + 1;
-  const double work = static_cast<double>(in.x->size() / 3) * box;
-  T = std::max(1, std::min({threads, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
+  T = atom_stamp_threads(threads, n, reach, in.x->size() / 3);
   const bool full = in.v != nullptr || !epot.empty();
   nc = full ? 12 : 2;
   kt = K.type();
@@ -872,6 +876,11 @@ std::uint64_t stamp_binned(const AtomStampContext& cx, const Psi& psi, const Bin
   return stamps;
 }
 }  // namespace
+
+int FieldComputer::atom_threads(const FrameInput& in) const {
+  if (!sampling_.is_grid()) return threads_;
+  return atom_stamp_threads(threads_, sampling_.shape, frac_reach(kernel_, in.box->h().inverse()), in.x->size() / 3);
+}
 
 void FieldComputer::stamp_atoms_grid(const FrameInput& in, const std::vector<double>& epot, std::vector<double>& acc,
                                      int nch, Counters* c) const {

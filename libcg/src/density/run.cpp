@@ -306,9 +306,14 @@ void run_frames(DensityRun& r, Output& o, AtomStatistics& stats) {
   std::vector<double> fields;  // reused between frames
   Frame fr;                    // reused: streaming the frames does not allocate
   std::vector<double> x;       // unwrapped positions (owner and rank 0); as stored without statistics
-  // On one rank without per-frame output, frame q + 1 is read on a helper thread while frame q is
-  // stamped: the loop body then makes no HDF5 call, so the library is never entered twice.
-  const bool prefetch = r.size == 1 && !sp.per_frame;
+  // When the stamping leaves a thread idle (one rank, no stress, a one-thread stamp such as a
+  // histogram) and there is no per-frame output, frame q + 1 is read on a helper thread while
+  // frame q is stamped: the loop body then makes no HDF5 call, so the library is never entered
+  // twice. (Beside a multi-threaded stamp the reader only takes a core from it: measured 34%
+  // slower for a quartic kernel on 2 cores.)
+  const FrameInput kind{&r.f0.box, &r.f0.x, nullptr, &r.meta.mass, &r.meta.species};
+  const bool prefetch =
+      r.size == 1 && !sp.per_frame && !sp.stress && r.fc.threads() > 1 && r.fc.atom_threads(kind) == 1;
   Frame ahead;             // the frame being read (declared before `next`, which joins first)
   std::future<void> next;  // the read of `ahead`
   auto read_ahead = [&](std::size_t q) {

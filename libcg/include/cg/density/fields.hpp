@@ -89,6 +89,9 @@ class FieldComputer {
   void raw(const FrameInput& in, std::vector<double>& out, Counters* counters = nullptr) const;
   // Channels per point of accumulate() for this kind of input (2, 12 or 18).
   int raw_channels(const FrameInput& in) const;
+  // Threads the atoms' stamping of such a frame uses (1 for a histogram of a small system).
+  int atom_threads(const FrameInput& in) const;
+  int threads() const { return threads_; }
   // acc += this frame's raw accumulators, point-major with raw_channels(in) channels per point
   // (acc is resized and zeroed when its size does not match). Not clearing acc between frames
   // sums the frames (the time average of the linear fields mass and number density).
