@@ -295,6 +295,55 @@ TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
   EXPECT_FALSE(fs::exists(d / "k.h5"));
 }
 
+TEST(density_stage, HistogramReadAheadEqualsOneThreadAndStopsAtABadFrame) {
+  // A one-thread histogram on 2 threads reads frame q + 1 on a helper thread while frame q is
+  // stamped. Its file must equal the 1-thread run's (which reads in line) bit for bit, hold the
+  // total mass (sum of the bins x cell volume), and a bad frame in the middle must still stop the
+  // run with one line naming it and no output.
+  const double a = 1.5874;
+  const auto [x0, b, frames] = noisy_fcc(3, a, 7, 0.2, 21);
+  cg::testing::TempDir d;
+  write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
+  const double hw = 3 * a / 9 / 2;
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw,
+                hw, hw);
+  const std::string opts = std::string(buf) + "--set fields.stress=false --set statistics.per_atom=false ";
+  const auto r2 = cg::testing::run("OMP_NUM_THREADS=2 " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
+                                   (d / "two.h5").string());
+  ASSERT_EQ(r2.status, 0) << r2.err;
+  const auto r1 = cg::testing::run("OMP_NUM_THREADS=1 " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
+                                   (d / "one.h5").string());
+  ASSERT_EQ(r1.status, 0) << r1.err;
+  auto A = h5::File::open_read(d / "two.h5"), B = h5::File::open_read(d / "one.h5");
+  for (const char* name : {"fields/mass_density", "fields/number_density", "grid/points"})
+    EXPECT_EQ(A.root().read<double>(name), B.root().read<double>(name)) << name;
+  double mass = 0;
+  for (double v : A.root().read<double>("fields/mass_density")) mass += v;
+  const double cell = std::pow(3 * a / 9, 3);
+  EXPECT_NEAR(mass * cell, 1.5 * static_cast<double>(x0.size() / 3), 1e-12 * 1.5 * static_cast<double>(x0.size()));
+
+  // Frame 4 of 7 gets a NaN coordinate.
+  {
+    const hid_t f = H5Fopen((d / "t.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t ds = H5Dopen2(f, "particles/all/position/value", H5P_DEFAULT);
+    const hid_t space = H5Dget_space(ds);
+    const hsize_t at[3] = {4, 5, 1}, one[3] = {1, 1, 1};
+    H5Sselect_hyperslab(space, H5S_SELECT_SET, at, nullptr, one, nullptr);
+    const hid_t mem = H5Screate_simple(3, one, nullptr);
+    const double nan = std::nan("");
+    ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, &nan), 0);
+    H5Sclose(mem), H5Sclose(space), H5Dclose(ds), H5Fclose(f);
+  }
+  const auto bad = cg::testing::run("OMP_NUM_THREADS=2 " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
+                                    (d / "bad.h5").string());
+  EXPECT_EQ(bad.status, 1) << bad.err;
+  EXPECT_NE(bad.err.find("frame 4"), std::string::npos) << bad.err;
+  EXPECT_EQ(cg::testing::count_lines(bad.err), 1) << bad.err;
+  EXPECT_FALSE(fs::exists(d / "bad.h5"));
+}
+
 TEST(density_stage, BadInputsFailWithOneLineAndNoOutput) {
   cg::testing::TempDir d;
   Box b;
