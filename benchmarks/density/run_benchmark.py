@@ -9,7 +9,8 @@ Makes a 32000-atom LJ fcc trajectory with cg-md (bench_md.toml: 91 frames), then
     DensityAnalysis (delta = 0.5, numpy histogramdd) on the same trajectory. Both run over 10 and
     over all frames; steady-state s/frame = (time(all) - time(10)) / (frames - 10), so start-up
     (process start, imports, opening the file, output, hashing) cancels. Both whole processes
-    (cg-density: reading, per-atom statistics, stamping, output, SHA-256 of the input;
+    (cg-density: reading, per-atom statistics, stamping, output, the input's SHA-256 -- from the
+    file's hash cache when current, and once more with CG_HASH_CACHE=0, hashed from its bytes;
     MDAnalysis: Universe + DensityAnalysis.run(), reading positions and velocities).
   * smooth kernels: atom-kernel stamps/s over the stamping time (FieldComputer::accumulate:
     binning, kernel evaluation, accumulation), and the Hardy stress' bond-point evaluations/s.
@@ -39,7 +40,7 @@ def load():
 PAT = re.compile(r"(\d+) frames of (\d+) atoms, (\d+) points, ([0-9.e+]+) atom stamps, ([0-9.e+]+) bond-point "
                  r"evaluations in ([0-9.e+-]+) s \(stamping ([0-9.e+-]+) s\)")
 
-def cgd(sets, frames=None):
+def cgd(sets, frames=None, extra_env=None):
     """Best of --repeat: dict with wall, stage, stamping seconds and counters."""
     out = os.path.join(a.work, "density.h5")
     cmd = [os.path.join(bindir, "cg-density"), "-q", traj, "-o", out] + sum([["--set", s] for s in sets], [])
@@ -48,7 +49,7 @@ def cgd(sets, frames=None):
     best = None
     for _ in range(a.repeat):
         t = time.time()
-        r = subprocess.run(cmd, check=True, env=env, capture_output=True, text=True)
+        r = subprocess.run(cmd, check=True, env=dict(env, **(extra_env or {})), capture_output=True, text=True)
         wall = time.time() - t
         m = PAT.search(r.stdout)
         res = dict(wall=wall, frames=int(m[1]), atoms=int(m[2]), points=int(m[3]), stamps=float(m[4]),
@@ -78,6 +79,9 @@ fields_only = hist + ["statistics.per_atom=false"]
 c10 = cgd(fields_only, short)
 call = cgd(fields_only)
 cg_steady = (call["wall"] - c10["wall"]) / (call["frames"] - short)
+# The same with the input's hash computed from its bytes (no cached user.cg.sha256 attribute):
+# what the first run on a file that no cg tool wrote costs.
+cold = cgd(fields_only, extra_env={"CG_HASH_CACHE": "0"})
 s10 = cgd(hist, short)
 sall = cgd(hist)
 st_steady = (sall["wall"] - s10["wall"]) / (sall["frames"] - short)
@@ -109,13 +113,16 @@ print("| histogram (one grid point per atom) | frames | grid points | steady-sta
 print("|---|---|---|---|---|---|---|")
 print(f"| cg-density cell kernel, half widths = spacing/2, {n}^3 grid (mass + number), statistics.per_atom=false | {call['frames']} | {call['points']} | "
       f"{cg_steady:.3g} | {1 / cg_steady:.3g} | {call['wall']:.2f} | {call['load']:.2f} |")
+print(f"| the same, input hashed from its bytes (CG_HASH_CACHE=0) | {cold['frames']} | {cold['points']} | "
+      f"| | {cold['wall']:.2f} | {cold['load']:.2f} |")
 print(f"| the same with the per-atom statistics (default) | {sall['frames']} | {sall['points']} | "
       f"{st_steady:.3g} | {1 / st_steady:.3g} | {sall['wall']:.2f} | {sall['load']:.2f} |")
 print(f"| MDAnalysis {mda.__version__} DensityAnalysis delta=0.5 (number histogram) | {nframes} | {mall['points']} | "
       f"{mda_steady:.3g} | {1 / mda_steady:.3g} | {mall['wall']:.2f} | {mall['load']:.2f} |")
 print(f"\nsteady-state frames/s, cg-density / MDAnalysis: {mda_steady / cg_steady:.1f}x "
       f"({mda_steady / st_steady:.1f}x with the per-atom statistics); "
-      f"process wall time (all frames): {mall['wall'] / call['wall']:.1f}x; "
+      f"process wall time (all frames): {mall['wall'] / call['wall']:.1f}x "
+      f"({mall['wall'] / cold['wall']:.1f}x hashing the input's bytes); "
       f"cg-density stamping time alone {call['stamping'] / call['frames']:.3g} s/frame\n")
 
 # --- smooth kernels -----------------------------------------------------------------------------
