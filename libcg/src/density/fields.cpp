@@ -403,9 +403,6 @@ static inline std::uint64_t add_row(double* o, const double* w, long len, double
 }
 
 namespace {
-// What every atom-stamping strategy of one frame shares: the grid, the box, the kernel's
-// constants and the output (point-major accumulators acc with stride nch, channels 0..nc-1).
-// Set up once per frame; `empty` records an atom whose normalized stamp caught no grid point.
 // Threads only for enough work: ~2e5 lattice points of stamp boxes per thread (a histogram of
 // 32000 atoms runs on one; on a busy machine every parallel region can cost a time slice).
 int atom_stamp_threads(int threads, const std::array<int, 3>& n, const Eigen::Vector3d& reach, std::size_t atoms) {
@@ -415,6 +412,9 @@ int atom_stamp_threads(int threads, const std::array<int, 3>& n, const Eigen::Ve
   return std::max(1, std::min({threads, n[0], static_cast<int>(std::min(work / 2e5, 1e6))}));
 }
 
+// What every atom-stamping strategy of one frame shares: the grid, the box, the kernel's
+// constants and the output (point-major accumulators acc with stride nch, channels 0..nc-1).
+// Set up once per frame; `empty` records an atom whose normalized stamp caught no grid point.
 struct AtomStampContext {
   AtomStampContext(const Kernel& K, const Sampling& S, Normalization norm, int threads, const FrameInput& in_,
                    const std::vector<double>& epot_, std::vector<double>& acc_, int nch_);

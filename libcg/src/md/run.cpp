@@ -43,6 +43,35 @@ std::vector<Eigen::Vector3d> lattice_basis(const std::string& style) {
   return dia;
 }
 
+// The Atoms lines "id type x y z" of a 3D lattice, ids in the fixed order (z, y, x, basis),
+// formatted with std::to_chars: the shortest text that reads back to the same double, as the
+// stream's precision 17 does, ~5x faster for the ~1e5 numbers of a large crystal.
+std::string lattice_atoms_text(const MdSpec& s, const std::vector<Eigen::Vector3d>& basis) {
+  std::string text;
+  text.reserve(static_cast<std::size_t>(s.natoms()) * 72);
+  char buf[32];
+  auto put = [&](auto v, char sep) {
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    text.append(buf, r.ptr);
+    text.push_back(sep);
+  };
+  std::int64_t id = 0;
+  for (std::int64_t iz = 0; iz < s.replicate[2]; ++iz)
+    for (std::int64_t iy = 0; iy < s.replicate[1]; ++iy)
+      for (std::int64_t ix = 0; ix < s.replicate[0]; ++ix)
+        for (std::size_t b = 0; b < basis.size(); ++b) {
+          const Eigen::Vector3d x =
+              s.a *
+              (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy), static_cast<double>(iz)) + basis[b]);
+          put(++id, ' ');
+          put(s.basis_types.empty() ? 1 : s.basis_types[b], ' ');
+          put(x[0], ' ');
+          put(x[1], ' ');
+          put(x[2], '\n');
+        }
+  return text;
+}
+
 void write_system_data(const MdSpec& s, const fs::path& path) {
   // Atoms are numbered here, in a fixed order, so that ids do not depend on the number of
   // MPI ranks (LAMMPS' create_atoms numbers atoms by the rank that owns them).
@@ -76,30 +105,7 @@ void write_system_data(const MdSpec& s, const fs::path& path) {
       out << id << (bonds ? " 1 1 " : " 1 ") << x << " 0 0\n";
     }
   } else {
-    // Formatted with std::to_chars (the shortest text that reads back to the same double, as
-    // precision 17 does, ~5x faster than the stream for the ~1e5 numbers of a large crystal).
-    std::string text;
-    text.reserve(static_cast<std::size_t>(s.natoms()) * 72);
-    char buf[32];
-    auto put = [&](auto v, char sep) {
-      const auto r = std::to_chars(buf, buf + sizeof buf, v);
-      text.append(buf, r.ptr);
-      text.push_back(sep);
-    };
-    for (std::int64_t iz = 0; iz < s.replicate[2]; ++iz)
-      for (std::int64_t iy = 0; iy < s.replicate[1]; ++iy)
-        for (std::int64_t ix = 0; ix < s.replicate[0]; ++ix)
-          for (std::size_t b = 0; b < basis.size(); ++b) {
-            const Eigen::Vector3d x =
-                s.a *
-                (Eigen::Vector3d(static_cast<double>(ix), static_cast<double>(iy), static_cast<double>(iz)) + basis[b]);
-            put(++id, ' ');
-            put(s.basis_types.empty() ? 1 : s.basis_types[b], ' ');
-            put(x[0], ' ');
-            put(x[1], ' ');
-            put(x[2], '\n');
-          }
-    out << text;
+    out << lattice_atoms_text(s, basis);
   }
   if (bonds) {
     const std::int64_t n = s.replicate[0];
