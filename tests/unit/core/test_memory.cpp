@@ -8,8 +8,11 @@
 
 #include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <numeric>
+#include <string>
 #include <vector>
 
 #include "cg/core/memory.hpp"
@@ -104,4 +107,57 @@ TEST(coreMemory, PrefaultHeapLeavesPopulatedMemoryForTheNextAllocations) {
   for (int k = 0; k < 64; ++k) blocks.emplace_back(std::size_t{1} << (10 + k % 12), static_cast<double>(k));
   for (int k = 0; k < 64; ++k)
     for (double x : blocks[static_cast<std::size_t>(k)]) ASSERT_EQ(x, static_cast<double>(k));
+}
+
+namespace {
+
+// The VmFlags line of the /proc/self/smaps entry of the mapping that contains address a.
+std::string vm_flags_at(const void* a) {
+  std::FILE* f = std::fopen("/proc/self/smaps", "r");
+  if (f == nullptr) return {};
+  char line[512];
+  bool inside = false;
+  std::string flags;
+  const auto x = reinterpret_cast<std::uintptr_t>(a);
+  while (std::fgets(line, sizeof line, f)) {
+    unsigned long lo = 0, hi = 0;
+    if (std::sscanf(line, "%lx-%lx ", &lo, &hi) == 2 && std::strchr(line, '-') < std::strchr(line, ' ')) {
+      inside = x >= lo && x < hi;
+    } else if (inside && std::strncmp(line, "VmFlags:", 8) == 0) {
+      flags = line + 8;
+      break;
+    }
+  }
+  std::fclose(f);
+  return flags;
+}
+
+}  // namespace
+
+// advise_huge_pages marks exactly the 2 MiB-aligned interior of its range for transparent huge
+// pages (VmFlags "hg" in /proc/self/smaps), and the memory's contents are unchanged.
+TEST(coreMemory, AdviseHugePagesMarksTheAlignedInteriorOnly) {
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  Mapping m(3 * kHuge / kPage + 1);  // 3 huge pages and one page: at least 2 aligned huge pages inside
+  {
+    const Mapping probe(1);
+    if (madvise(probe.p, kPage, MADV_HUGEPAGE) != 0 && errno == EINVAL) GTEST_SKIP() << "kernel without THP";
+  }
+  std::memset(m.p, 0x5a, 4 * kPage);
+  const auto base = reinterpret_cast<std::uintptr_t>(m.p);
+  const std::uintptr_t a = (base + 100 + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t z = (base + m.bytes) & ~(kHuge - 1);
+  ASSERT_GE(z - a, kHuge);
+  cg::advise_huge_pages(m.p + 100, m.bytes - 100);
+  const auto hg = [](const std::string& f) { return f.find(" hg") != std::string::npos; };
+  EXPECT_TRUE(hg(vm_flags_at(reinterpret_cast<void*>(a)))) << vm_flags_at(reinterpret_cast<void*>(a));
+  EXPECT_TRUE(hg(vm_flags_at(reinterpret_cast<void*>(z - 1))));
+  if (a > base) {
+    EXPECT_FALSE(hg(vm_flags_at(reinterpret_cast<void*>(a - 1)))) << "below the aligned interior";
+  }
+  if (z < base + m.bytes) {
+    EXPECT_FALSE(hg(vm_flags_at(reinterpret_cast<void*>(z)))) << "above the aligned interior";
+  }
+  for (std::size_t i = 0; i < 4 * kPage; ++i) ASSERT_EQ(static_cast<unsigned char>(m.p[i]), 0x5a) << i;
+  cg::advise_huge_pages(nullptr, kHuge);  // no-op
 }
