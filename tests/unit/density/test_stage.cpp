@@ -88,6 +88,17 @@ NoisyCrystal noisy_fcc(int cells, double a, int nframes, double sigma, unsigned 
 }
 
 std::string tool_cmd() { return cg::testing::tool("cg-density").string() + " -q "; }
+
+// The options of the density histogram of a cubic box of edge L on an n^3 grid: a cell kernel
+// whose half widths are half the grid spacing (one grid point per atom), written in full precision.
+std::string histogram_opts(double L, int n) {
+  const double hw = L / n / 2;
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[%d,%d,%d] ", hw,
+                hw, hw, n, n, n);
+  return buf;
+}
 // This process may have initialised MPI itself (embedded LAMMPS in another test); its singleton
 // variables must not leak into mpirun.
 const std::string clean =
@@ -261,12 +272,7 @@ TEST(density_stage, FieldsOnlyWithoutPerAtomStatistics) {
   const auto [x0, b, frames] = noisy_fcc(3, a, 4, 0.3, 9);  // sigma 0.3: atoms cross the box faces (image flags)
   cg::testing::TempDir d;
   write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
-  const double hw = 3 * a / 9 / 2;
-  char buf[200];
-  std::snprintf(buf, sizeof buf,
-                " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw,
-                hw, hw);
-  const std::string opts = std::string(buf) + "--set fields.stress=false ";
+  const std::string opts = histogram_opts(3 * a, 9) + "--set fields.stress=false ";
   const auto r1 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "-o " + (d / "s.h5").string());
   ASSERT_EQ(r1.status, 0) << r1.err;
   const auto r2 = cg::testing::run(tool_cmd() + (d / "t.h5").string() + opts + "--set statistics.per_atom=false -o " +
@@ -304,12 +310,7 @@ TEST(density_stage, HistogramReadAheadEqualsOneThreadAndStopsAtABadFrame) {
   const auto [x0, b, frames] = noisy_fcc(3, a, 7, 0.2, 21);
   cg::testing::TempDir d;
   write_traj(d / "t.h5", make_meta(x0.size() / 3, "lj", "", 1.5), frames);
-  const double hw = 3 * a / 9 / 2;
-  char buf[200];
-  std::snprintf(buf, sizeof buf,
-                " --set kernel.type=cell --set kernel.half_widths=[%.17g,%.17g,%.17g] --set grid.shape=[9,9,9] ", hw,
-                hw, hw);
-  const std::string opts = std::string(buf) + "--set fields.stress=false --set statistics.per_atom=false ";
+  const std::string opts = histogram_opts(3 * a, 9) + "--set fields.stress=false --set statistics.per_atom=false ";
   const auto r2 = cg::testing::run("OMP_NUM_THREADS=2 " + tool_cmd() + (d / "t.h5").string() + opts + "-o " +
                                    (d / "two.h5").string());
   ASSERT_EQ(r2.status, 0) << r2.err;
