@@ -250,6 +250,35 @@ TEST(CgMd, DumpImportEqualsTheDirectRun) {
   }
 }
 
+// On 2 ranks each frame is gathered to rank 0 from the ranks' own atoms (MPI_Gatherv): every
+// frame equals LAMMPS' own dump of the same run, sorted by id, bit for bit.
+TEST(CgMd, TwoRankFramesEqualLammpsOwnDump) {
+  TempDir d;
+  const auto dump = (d / "run.dump").string();
+  std::string spec = kFcc;  // hot enough that atoms cross the box faces within the run
+  spec.replace(spec.find("temperature = 0.05"), 18, "temperature = 1.00");
+  d.write("s.toml", spec + "[lammps]\ncommands = [\"dump d all custom 50 " + dump +
+                        " id type x y z vx vy vz ix iy iz\", \"dump_modify d sort id format float %.17g\"]\n");
+  const auto p = run("mpirun -np 2 --oversubscribe " + cg_md() + " -q -c " + (d / "s.toml").string() + " -o " +
+                     (d / "mpi.h5").string());
+  ASSERT_EQ(p.status, 0) << p.err;
+  const auto r = run(cg_md() + " import " + dump + " --mass 1=1.0 --timestep 0.005 -o " + (d / "dump.h5").string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  cg::io::H5mdReader a(d / "mpi.h5"), b(d / "dump.h5");
+  ASSERT_EQ(a.frames(), b.frames());
+  ASSERT_GT(a.frames(), 2u);
+  std::size_t crossed = 0;  // atoms on the box faces cross them: image flags are exercised too
+  for (std::size_t k = 0; k < a.frames(); ++k) {
+    const auto fa = a.frame(k), fb = b.frame(k);
+    EXPECT_EQ(fa.step, fb.step);
+    EXPECT_EQ(fa.x, fb.x) << "frame " << k;
+    EXPECT_EQ(fa.v, fb.v) << "frame " << k;
+    EXPECT_EQ(fa.image, fb.image) << "frame " << k;
+    for (const auto n : fa.image) crossed += n != 0 ? 1 : 0;
+  }
+  EXPECT_GT(crossed, 0u);
+}
+
 // Each bad input: exit status non-zero, exactly one error line naming the file and the
 // problem, and no output (not even a temporary) left in the folder.
 TEST(CgMd, BadInputsFailCleanly) {

@@ -79,7 +79,7 @@ std::string lammps_potentials_dir() {
   return "/usr/share/lammps/potentials";
 }
 
-LammpsSession::LammpsSession(MPI_Comm comm, const std::string& log_path, bool screen) : log_(log_path) {
+LammpsSession::LammpsSession(MPI_Comm comm, const std::string& log_path, bool screen) : comm_(comm), log_(log_path) {
   std::vector<std::string> args{"cg-md", "-log", log_path, "-nocite"};
   if (!screen) {
     args.push_back("-screen");
@@ -194,6 +194,78 @@ void LammpsSession::gather_images_into(std::vector<std::int32_t>& out) const {
     out[3 * i + 1] = flags[1];
     out[3 * i + 2] = flags[2];
   }
+}
+
+namespace {
+
+constexpr int kStateWidth = 8;  // id, x[3], v[3], packed image flags: doubles (exact: ids < 2^53)
+
+// This rank's atoms as records of kStateWidth doubles.
+void pack_local_state(void* lmp, std::vector<double>& out) {
+  const auto& a = api();
+  const int nlocal = a.lammps_extract_setting(lmp, "nlocal");
+  const bool tag64 = a.lammps_extract_setting(lmp, "tagint") == 8;
+  const auto* id = a.lammps_extract_atom(lmp, "id");
+  const auto* const* x = static_cast<double**>(a.lammps_extract_atom(lmp, "x"));
+  const auto* const* v = static_cast<double**>(a.lammps_extract_atom(lmp, "v"));
+  const auto* img = static_cast<const int*>(a.lammps_extract_atom(lmp, "image"));
+  out.resize(static_cast<std::size_t>(nlocal) * kStateWidth);
+  for (int i = 0; i < nlocal; ++i) {
+    double* r = &out[static_cast<std::size_t>(i) * kStateWidth];
+    r[0] = tag64 ? static_cast<double>(static_cast<const std::int64_t*>(id)[i])
+                 : static_cast<double>(static_cast<const std::int32_t*>(id)[i]);
+    for (int k = 0; k < 3; ++k) r[1 + k] = x[i][k], r[4 + k] = v[i][k];
+    r[7] = static_cast<double>(img[i]);
+  }
+}
+
+}  // namespace
+
+void LammpsSession::gather_state_to_root(std::vector<double>& x, std::vector<double>& v,
+                                         std::vector<std::int32_t>& image) const {
+  // imageint must be an int for lammps_decode_image_flags as declared (LAMMPS_SMALLBIG, the
+  // OS package's build); anything else takes the all-reduce path.
+  if (api().lammps_extract_setting(lmp_, "imageint") != 4) {
+    gather_double_into("x", 3, x);
+    gather_double_into("v", 3, v);
+    gather_images_into(image);
+    return;
+  }
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm_, &rank);
+  MPI_Comm_size(comm_, &size);
+  pack_local_state(lmp_, send_);
+  const int mine = static_cast<int>(send_.size());
+  std::vector<int> counts(rank == 0 ? size : 0), displs(rank == 0 ? size : 0);
+  MPI_Gather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm_);
+  int total = 0;
+  for (int r = 0; r < static_cast<int>(counts.size()); ++r) displs[r] = total, total += counts[r];
+  recv_.resize(static_cast<std::size_t>(total));
+  MPI_Gatherv(send_.data(), mine, MPI_DOUBLE, recv_.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm_);
+  int ok = 1;
+  if (rank == 0) {
+    const auto N = static_cast<std::size_t>(natoms());
+    x.resize(3 * N), v.resize(3 * N), image.resize(3 * N);
+    std::vector<char> seen(N, 0);
+    ok = recv_.size() == N * kStateWidth ? 1 : 0;
+    for (std::size_t q = 0; ok && q < N; ++q) {
+      const double* r = &recv_[q * kStateWidth];
+      const auto id = static_cast<std::int64_t>(r[0]);
+      if (id < 1 || id > static_cast<std::int64_t>(N) || seen[static_cast<std::size_t>(id - 1)]) {
+        ok = 0;
+        break;
+      }
+      const auto j = static_cast<std::size_t>(id - 1);
+      seen[j] = 1;
+      int flags[3];
+      api().lammps_decode_image_flags(static_cast<int>(r[7]), flags);
+      for (int k = 0; k < 3; ++k) x[3 * j + k] = r[1 + k], v[3 * j + k] = r[4 + k], image[3 * j + k] = flags[k];
+    }
+  } else {
+    x.clear(), v.clear(), image.clear();
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, comm_);
+  if (!ok) throw Error("the LAMMPS atom ids are not 1..N (cg-md needs consecutive ids from 1)");
 }
 
 std::vector<std::int32_t> LammpsSession::gather_images() const {

@@ -230,15 +230,14 @@ TrajectoryMeta trajectory_meta(const MdSpec& s, LammpsSession& lmp, std::int64_t
   return meta;
 }
 
-// The current state into `f` (gathered on every rank; f's buffers are reused).
+// The current state into `f`: the per-atom arrays on rank 0 only (the writer's), the step, box
+// and thermo values on every rank; f's buffers are reused from frame to frame.
 void current_frame(const MdSpec& s, LammpsSession& lmp, double timestep, Frame& f) {
   f.step = lmp.step();
   f.time = static_cast<double>(f.step) * timestep;
   f.box = lmp.box();
-  lmp.gather_double_into("x", 3, f.x);
-  lmp.gather_double_into("v", 3, f.v);
+  lmp.gather_state_to_root(f.x, f.v, f.image);
   if (s.forces) lmp.gather_fix_into("f_cg_force", 3, f.f);
-  lmp.gather_images_into(f.image);
   f.has_thermo = true;
   f.thermo.temperature = lmp.thermo("temp");
   f.thermo.potential_energy = lmp.thermo("pe");

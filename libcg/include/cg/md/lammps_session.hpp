@@ -45,6 +45,11 @@ class LammpsSession {
   void gather_double_into(const std::string& name, int count, std::vector<double>& out) const;
   void gather_fix_into(const std::string& name, int count, std::vector<double>& out) const;
   void gather_images_into(std::vector<std::int32_t>& out) const;
+  // Positions, velocities (3 per atom) and image flags (3 per atom) by atom id on rank 0 of the
+  // session's communicator only; the other ranks' vectors are left empty. Each rank sends its
+  // own atoms once (MPI_Gatherv), where lammps_gather_atoms all-reduces a zero-filled N-atom
+  // array into every rank. Collective; ids must be 1..N (an error on every rank otherwise).
+  void gather_state_to_root(std::vector<double>& x, std::vector<double>& v, std::vector<std::int32_t>& image) const;
   // Per-type masses (index 1..ntypes), empty when the atom style has per-atom masses.
   std::vector<double> type_masses() const;
   bool has_per_atom_mass() const;
@@ -55,9 +60,11 @@ class LammpsSession {
 
  private:
   void* lmp_ = nullptr;
+  MPI_Comm comm_;
   std::string log_;
   std::vector<std::string> transcript_;
-  mutable std::vector<int> packed_;  // gather_images_into's packed flags
+  mutable std::vector<int> packed_;          // gather_images_into's packed flags
+  mutable std::vector<double> send_, recv_;  // gather_state_to_root's records (reused)
 };
 
 // The LAMMPS potentials folder ($LAMMPS_POTENTIALS, else the OS package's).
