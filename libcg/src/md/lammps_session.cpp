@@ -6,6 +6,7 @@
 #include <dlfcn.h>
 
 #include <cerrno>  // program_invocation_short_name (glibc)
+#include <climits>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -224,8 +225,9 @@ void pack_local_state(void* lmp, std::vector<double>& out) {
 void LammpsSession::gather_state_to_root(std::vector<double>& x, std::vector<double>& v,
                                          std::vector<std::int32_t>& image) const {
   // imageint must be an int for lammps_decode_image_flags as declared (LAMMPS_SMALLBIG, the
-  // OS package's build); anything else takes the all-reduce path.
-  if (api().lammps_extract_setting(lmp_, "imageint") != 4) {
+  // OS package's build), and MPI counts are ints (up to ~2.7e8 atoms here); anything else takes
+  // the all-reduce path.
+  if (api().lammps_extract_setting(lmp_, "imageint") != 4 || natoms() > INT_MAX / kStateWidth) {
     gather_double_into("x", 3, x);
     gather_double_into("v", 3, v);
     gather_images_into(image);
