@@ -151,7 +151,7 @@ BinnedPoints bin_points(const std::vector<Point>& pts, const BinGrid& g) {
     ++bp.start[pbin[p] + 1];
   }
   for (std::size_t b = 0; b < g.size(); ++b) bp.start[b + 1] += bp.start[b];
-  bp.order.resize(pts.size());
+  bp.order.assign(pts.size(), 0);  // (resize() draws a false -Wnull-dereference from GCC 12 -O2)
   std::vector<std::size_t> fill(bp.start.begin(), bp.start.end() - 1);
   for (std::size_t p = 0; p < pts.size(); ++p) bp.order[fill[pbin[p]]++] = p;
   return bp;
