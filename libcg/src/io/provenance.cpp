@@ -38,6 +38,9 @@ namespace {
 // <hex>", valid while the file's size and modification time are those it was hashed at (git's
 // index makes the same bet). CG_HASH_CACHE=0 turns it off both ways.
 constexpr const char* kHashAttr = "user.cg.sha256";
+// Smaller files hash in a few ms and are never given the attribute (configuration files, the
+// OS package's potential files).
+constexpr off_t kMinCached = off_t{8} << 20;
 
 bool hash_cache_enabled() {
   const char* e = std::getenv("CG_HASH_CACHE");
@@ -105,7 +108,7 @@ std::string sha256_file(const std::filesystem::path& p) {
   if (f.fd < 0) throw Error(p.string() + ": cannot open to hash: " + std::strerror(errno));
   struct stat before {};
   if (::fstat(f.fd, &before) != 0) throw Error(p.string() + ": cannot stat to hash: " + std::strerror(errno));
-  const bool cache = hash_cache_enabled() && S_ISREG(before.st_mode);
+  const bool cache = hash_cache_enabled() && S_ISREG(before.st_mode) && before.st_size >= kMinCached;
   if (cache) {
     auto hit = cached_hash(f.fd, before);
     if (!hit.empty()) return hit;
@@ -123,7 +126,8 @@ std::string sha256_file(const std::filesystem::path& p) {
 
 void seed_sha256(const std::filesystem::path& p) noexcept {
   try {
-    if (hash_cache_enabled()) (void)sha256_file(p);
+    struct stat st {};
+    if (hash_cache_enabled() && ::stat(p.c_str(), &st) == 0 && st.st_size >= kMinCached) (void)sha256_file(p);
   } catch (...) {  // a seed is an optimisation: the reader hashes the file itself
   }
 }

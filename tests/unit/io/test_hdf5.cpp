@@ -122,40 +122,51 @@ std::string hash_attribute(const std::filesystem::path& p) {
   return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
 }
 
-// SHA-256 of one million 'a' (FIPS 180-2, appendix B.3): larger than the 1 MiB read buffer.
+// SHA-256 of one million 'a' (FIPS 180-2, appendix B.3).
 constexpr const char* kMillionA = "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0";
 
 }  // namespace
 
 TEST(Provenance, HashCacheFollowsTheFilesSizeAndMtime) {
   TempDir d;
+  // Below 8 MiB: hashed every time, never marked (FIPS 180-2 B.3, one million 'a').
+  d.write("small.bin", std::string(1000000, 'a'));
+  EXPECT_EQ(cg::io::sha256_file(d / "small.bin"), kMillionA);
+  EXPECT_TRUE(hash_attribute(d / "small.bin").empty());
+
+  // 9 MiB: the reference hashes come from coreutils' sha256sum.
   const auto p = d / "in.bin";
-  d.write("in.bin", std::string(1000000, 'a'));
-  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
-  if (hash_attribute(p).empty()) GTEST_SKIP() << "no user extended attributes on this file system";
+  const std::string A(9u << 20, 'a');
+  std::string B = A;
+  B[5u << 20] = 'b';
+  auto reference = [&] { return cg::testing::run("sha256sum " + p.string()).out.substr(0, 64); };
+  d.write("in.bin", A);
+  const std::string ha = reference();
+  if (setxattr((d / "small.bin").c_str(), "user.cg.probe", "1", 1, 0) != 0)
+    GTEST_SKIP() << "no user extended attributes on this file system";
+  EXPECT_EQ(cg::io::sha256_file(p), ha);
   EXPECT_EQ(hash_attribute(p).substr(0, 3), "v1 ");
-  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);  // the cached value
+  EXPECT_EQ(cg::io::sha256_file(p), ha);  // the cached value
 
   // A new content of the same size: the mtime moves, the cache misses and the new hash is right.
   struct stat st {};
   ASSERT_EQ(stat(p.c_str(), &st), 0);
-  std::string b(1000000, 'a');
-  b[500000] = 'b';
-  d.write("in.bin", b);
+  d.write("in.bin", B);
   const timespec later[2] = {st.st_atim, {st.st_mtim.tv_sec + 5, st.st_mtim.tv_nsec}};
   ASSERT_EQ(utimensat(AT_FDCWD, p.c_str(), later, 0), 0);
-  const std::string hb = cg::io::sha256_file(p);
-  EXPECT_NE(hb, kMillionA);
+  const std::string hb = reference();
+  EXPECT_NE(hb, ha);
+  EXPECT_EQ(cg::io::sha256_file(p), hb);
   EXPECT_EQ(cg::io::sha256_file(p), hb);
 
   // The documented bet: the same size with the mtime set back by hand keeps the old entry...
-  d.write("in.bin", std::string(1000000, 'a'));
-  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
+  d.write("in.bin", A);
+  EXPECT_EQ(cg::io::sha256_file(p), ha);
   ASSERT_EQ(stat(p.c_str(), &st), 0);
   const timespec hashed_at[2] = {st.st_atim, st.st_mtim};
-  d.write("in.bin", b);
+  d.write("in.bin", B);
   ASSERT_EQ(utimensat(AT_FDCWD, p.c_str(), hashed_at, 0), 0);
-  EXPECT_EQ(cg::io::sha256_file(p), kMillionA);
+  EXPECT_EQ(cg::io::sha256_file(p), ha);
   // ...and CG_HASH_CACHE=0 reads the bytes.
   setenv("CG_HASH_CACHE", "0", 1);
   EXPECT_EQ(cg::io::sha256_file(p), hb);

@@ -27,9 +27,9 @@ Provenance make_provenance(const std::string& tool, const std::vector<std::strin
 void write_provenance(const h5::Group& root, const Provenance& p);
 Provenance read_provenance(const h5::Group& root);
 
-// SHA-256 (hex) of a file's content. The result is cached in the file's extended attribute
-// user.cg.sha256 together with the size and modification time (ns) it was computed at, and
-// reused while both are unchanged, so a tool re-reading a file pays a stat, not a pass over its
+// SHA-256 (hex) of a file's content. For files of 8 MiB and more the result is cached in the
+// file's extended attribute user.cg.sha256 together with the size and modification time (ns) it
+// was computed at, and reused while both are unchanged, so a tool re-reading a file pays a stat, not a pass over its
 // bytes; a tool that writes a large output calls this once to seed the cache. A file rewritten
 // to the same size within the file system's timestamp granularity, or whose mtime is set back by
 // hand, keeps a stale entry: CG_HASH_CACHE=0 hashes every time (and writes no attribute).
