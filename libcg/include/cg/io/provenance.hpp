@@ -29,10 +29,10 @@ Provenance read_provenance(const h5::Group& root);
 
 // SHA-256 (hex) of a file's content. For files of 8 MiB and more the result is cached in the
 // file's extended attribute user.cg.sha256 together with the size and modification time (ns) it
-// was computed at, and reused while both are unchanged, so a tool re-reading a file pays a stat, not a pass over its
-// bytes; a tool that writes a large output calls this once to seed the cache. A file rewritten
-// to the same size within the file system's timestamp granularity, or whose mtime is set back by
-// hand, keeps a stale entry: CG_HASH_CACHE=0 hashes every time (and writes no attribute).
+// was computed at, and reused while both are unchanged: a tool re-reading a file pays a stat,
+// not a pass over its bytes. A file rewritten to the same size within the file system's
+// timestamp granularity, or whose mtime is set back by hand, keeps a stale entry;
+// CG_HASH_CACHE=0 hashes every time (and writes no attribute).
 std::string sha256_file(const std::filesystem::path& p);
 // The writer's seed of that cache for an output it just committed (best effort: never throws).
 void seed_sha256(const std::filesystem::path& p) noexcept;
