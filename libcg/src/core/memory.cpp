@@ -58,7 +58,7 @@ void prefault_heap(std::size_t bytes) {
   char* p = static_cast<char*>(std::malloc(reserve));
   if (p == nullptr) return;
   advise_huge_pages(p, reserve);  // the heap's next 30 MiB fault in 2 MiB pages
-  populate(p, std::min(bytes, reserve));
+  populate(p, bytes);
   std::free(p);  // back to the heap's top, kept (trim threshold): later allocations reuse it
 }
 

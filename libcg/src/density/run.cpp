@@ -1,7 +1,5 @@
 #include "cg/density/run.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -247,6 +245,8 @@ struct DensityRun {
   std::vector<double> acc;                    // raw accumulators (the sum of all frames' on the linear path)
   bool linear = false;                        // see run_frames
   double mean_frame() const { return 1.0 / static_cast<double>(sp.count); }
+  // Frame 0 as a velocity-free FieldComputer input: what the stamp's channels and threads follow.
+  FrameInput first_frame_kind() const { return {&f0.box, &f0.x, nullptr, &meta.mass, &meta.species}; }
 };
 
 // Frame q's fields on its owner rank: stamped into r.acc, derived into `fields` (or added
@@ -311,7 +311,7 @@ void run_frames(DensityRun& r, Output& o, AtomStatistics& stats) {
   // frame q is stamped: the loop body then makes no HDF5 call, so the library is never entered
   // twice. (Beside a multi-threaded stamp the reader only takes a core from it: measured 34%
   // slower for a quartic kernel on 2 cores.)
-  const FrameInput kind{&r.f0.box, &r.f0.x, nullptr, &r.meta.mass, &r.meta.species};
+  const FrameInput kind = r.first_frame_kind();
   const bool prefetch =
       r.size == 1 && !sp.per_frame && !sp.stress && r.fc.threads() > 1 && r.fc.atom_threads(kind) == 1;
   Frame ahead;             // the frame being read (declared before `next`, which joins first)
@@ -360,7 +360,7 @@ void run_frames(DensityRun& r, Output& o, AtomStatistics& stats) {
 // The linear path's end: the ranks' accumulators summed (ranks without frames contribute zeros)
 // and derived once on rank 0.
 void reduce_linear(DensityRun& r) {
-  const FrameInput kind{&r.f0.box, &r.f0.x, nullptr, &r.meta.mass, &r.meta.species};
+  const FrameInput kind = r.first_frame_kind();
   const int nch = r.fc.raw_channels(kind);
   r.acc.resize(r.P * static_cast<std::size_t>(nch), 0.0);
   if (r.mpi_on && r.size > 1)
@@ -444,8 +444,7 @@ void write_grid(const DensityRun& r, const h5::Group& root, const Box& mean_box)
   // grid the page faults of this buffer are most of the cost.
   const std::unique_ptr<double[]> pts(new double[3 * r.P]);
   const auto P = static_cast<std::ptrdiff_t>(r.P);
-#pragma omp parallel for schedule(static) \
-    num_threads(r.sp.threads > 0 ? r.sp.threads : omp_get_max_threads()) if (P > 65536)
+#pragma omp parallel for schedule(static) num_threads(r.fc.threads()) if (P > 65536)
   for (std::ptrdiff_t p = 0; p < P; ++p) {
     const Eigen::Vector3d xp = S.position(static_cast<std::size_t>(p), mean_box);
     pts[3 * p] = xp[0], pts[3 * p + 1] = xp[1], pts[3 * p + 2] = xp[2];

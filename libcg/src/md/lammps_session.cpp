@@ -168,12 +168,6 @@ std::vector<double> LammpsSession::gather_double(const std::string& name, int co
   return out;
 }
 
-std::vector<double> LammpsSession::gather_fix(const std::string& name, int count) const {
-  std::vector<double> out;
-  gather_fix_into(name, count, out);
-  return out;
-}
-
 std::vector<int> LammpsSession::gather_int(const std::string& name, int count) const {
   std::vector<int> out(static_cast<std::size_t>(natoms()) * count);
   std::string n = name;
@@ -268,12 +262,6 @@ void LammpsSession::gather_state_to_root(std::vector<double>& x, std::vector<dou
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, comm_);
   if (!ok) throw Error("the LAMMPS atom ids are not 1..N (cg-md needs consecutive ids from 1)");
-}
-
-std::vector<std::int32_t> LammpsSession::gather_images() const {
-  std::vector<std::int32_t> out;
-  gather_images_into(out);
-  return out;
 }
 
 int LammpsSession::ntypes() const { return api().lammps_extract_setting(lmp_, "ntypes"); }

@@ -7,8 +7,7 @@
 // eta_ij = d - xi_ij with d = y_j - y_i at the periodic image nearest to xi (as the tensor bonds).
 // Two passes over the bonds (G, then forces), serial below kOmpMinNodes, else each pass over
 // per-thread copies of its output summed once. Memory: 9 + 9 doubles and 1 byte per node (M^-1,
-// G then Q, the family's symmetry),
-// and during a pass 9 doubles per node per thread (the copies).
+// G then Q, the family's symmetry), and during a pass 9 doubles per node per thread (the copies).
 // Broken bonds leave G and the forces; M stays that of the reference family.
 #include <Eigen/Dense>
 #include <cstdint>

@@ -36,15 +36,13 @@ class LammpsSession {
   Box box() const;
   // Per-atom data gathered on every rank, ordered by atom id (ids must be 1..N).
   std::vector<double> gather_double(const std::string& name, int count) const;
-  // A fix's or compute's per-atom array (e.g. "f_ID"), by atom id (lammps_gather).
-  std::vector<double> gather_fix(const std::string& name, int count) const;
   std::vector<int> gather_int(const std::string& name, int count) const;
-  std::vector<std::int32_t> gather_images() const;  // 3 per atom
   // The same into a caller's buffer, resized to N x count (a frame loop reusing its buffers
   // faults its pages in once, not once per frame).
   void gather_double_into(const std::string& name, int count, std::vector<double>& out) const;
+  // A fix's or compute's per-atom array (e.g. "f_ID"), by atom id (lammps_gather).
   void gather_fix_into(const std::string& name, int count, std::vector<double>& out) const;
-  void gather_images_into(std::vector<std::int32_t>& out) const;
+  void gather_images_into(std::vector<std::int32_t>& out) const;  // 3 per atom
   // Positions, velocities (3 per atom) and image flags (3 per atom) by atom id on rank 0 of the
   // session's communicator only; the other ranks' vectors are left empty. Each rank sends its
   // own atoms once (MPI_Gatherv), where lammps_gather_atoms all-reduces a zero-filled N-atom
