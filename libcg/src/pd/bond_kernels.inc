@@ -349,6 +349,10 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
   out.accel_done = out.accel != nullptr;
 }
 
+#if defined(CG_PD_AVX512_ROWS)
+#include "pmb_row_avx512.inc"
+#endif
+
 // Periodic: the bonds' images when the bonds have them (rows without a shifted bond then run the
 // non-periodic row), else the minimum image per bond.
 template <class F, bool Energy, bool Periodic, bool Uniform>
@@ -359,6 +363,12 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
     row_loop<Energy>(
         [&fn](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
               double* gz, double* sv, double* ev) {
+#if defined(CG_PD_AVX512_ROWS)
+          if constexpr (std::is_same_v<F, PmbBond> && !Energy && P != kRound) {
+            if (P == kShift && a.row_shifted[i] == 0) return pmb_row512<kNone, Uniform>(fn.c, a, i, k0, k1, w, sv);
+            return pmb_row512<P, Uniform>(fn.c, a, i, k0, k1, w, sv);
+          }
+#endif
           if (P == kShift && a.row_shifted[i] == 0) return pair_row<F, Energy, kNone, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
           return pair_row<F, Energy, P, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
         },

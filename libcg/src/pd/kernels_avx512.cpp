@@ -1,6 +1,11 @@
 // The bond loops compiled for AVX-512 (F, DQ, VL; 512-bit vectors) x86-64 (see kernels.hpp).
 #pragma GCC optimize("no-math-errno", "no-trapping-math")
 #pragma GCC target("avx2,fma,avx512f,avx512dq,avx512vl,avx512cd,avx512bw")
+// GCC 12's AVX-512 intrinsics build their "undefined" operand from a self-initialised variable
+// (`__m512d __Y = __Y;`, GCC bug 105593, fixed in GCC 13), which -W(maybe-)uninitialized report
+// at every inlined use of _mm512_unpacklo_pd, _mm512_sqrt_pd, ...: silenced for this file only.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <immintrin.h>
 #include <algorithm>
 #include <cfloat>
@@ -15,7 +20,8 @@
 
 namespace cg::pd::kernels {
 namespace avx512_isa {
-#define CG_PD_VEC256 1  // 256-bit intrinsics in bond_kernels.inc (#pragma GCC target defines no __AVX2__)
+#define CG_PD_VEC256 1       // 256-bit intrinsics in bond_kernels.inc (#pragma GCC target defines no __AVX2__)
+#define CG_PD_AVX512_ROWS 1  // the 512-bit PMB row (pmb_row_avx512.inc)
 // clang ignores #pragma GCC target: it gives the bond loops (every function from here to the
 // pop; the headers above stay untargeted) the same instruction set by attribute.
 #if defined(__clang__)
@@ -26,6 +32,7 @@ namespace avx512_isa {
 #if defined(__clang__)
 #pragma clang attribute pop
 #endif
+#undef CG_PD_AVX512_ROWS
 #undef CG_PD_VEC256
 }  // namespace avx512_isa
 

@@ -1,0 +1,169 @@
+// Included by bond_kernels.inc in the AVX-512 build only (kernels_avx512.cpp defines
+// CG_PD_AVX512_ROWS): the PMB force row (no energy) written with 512-bit intrinsics.
+//
+// The same bond terms as pair_row<PmbBond, false, ...> (the math at the top of bond_kernels.inc
+// and laws/pmb.hpp, element by element the same operations), organised differently:
+//  - every bond is in an 8-lane vector, the row's last partial vector under a lane mask (GCC's
+//    auto-vectorized pair_row runs that remainder through a 256-bit and a scalar loop: on the
+//    ~48-bond rows of the projectile benchmark a fifth of the row time);
+//  - the j-side force and stretch of each 8 bonds are transposed in registers and added into the
+//    thread's window right away (pair_row stores them to scratch and reads them back in (B));
+//  - the failure pass (C) tests a whole vector of stretches against the row's threshold and
+//    visits only the bonds above it.
+// Partners within one row are distinct, so the 8 window updates of a vector never overlap.
+// The i-side sums are added lane-wise and reduced at the end of the row: another summation order
+// than pair_row's (the kernel test compares the instruction sets to 1e-12 relative).
+
+// The positions of the 8 partners j[0..8) as three vectors (x, y, z), from one masked 256-bit
+// load per partner (x[3j], x[3j+1], x[3j+2]; the fourth element is not read) and a transpose.
+__attribute__((always_inline)) inline void gather_xyz8(const double* __restrict x, const std::int32_t* j, __mmask8 m,
+                                                       __m512d& X, __m512d& Y, __m512d& Z) {
+  __m256d p[8];
+  for (int k = 0; k < 8; ++k)
+    p[k] = (m >> k) & 1 ? _mm256_maskz_loadu_pd(0x7, x + 3 * static_cast<std::int64_t>(j[k])) : _mm256_setzero_pd();
+  // a_k = (p_k, p_{k+4}): x_k y_k z_k . x_{k+4} y_{k+4} z_{k+4} .
+  const __m512d a0 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[0]), p[4], 1);
+  const __m512d a1 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[1]), p[5], 1);
+  const __m512d a2 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[2]), p[6], 1);
+  const __m512d a3 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[3]), p[7], 1);
+  // (x0 x1 z0 z1 | x4 x5 z4 z5), (y0 y1 . . | y4 y5 . .), and the same for bonds 2, 3, 6, 7.
+  const __m512d l01 = _mm512_unpacklo_pd(a0, a1), h01 = _mm512_unpackhi_pd(a0, a1);
+  const __m512d l23 = _mm512_unpacklo_pd(a2, a3), h23 = _mm512_unpackhi_pd(a2, a3);
+  // Lane order 0..7 of the bonds: x0 x1 x2 x3 x4 x5 x6 x7 from (x0 x1 . . x4 x5 . .) and (x2 x3 . . x6 x7 . .).
+  const __m512i ix = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), iz = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d xs = _mm512_permutex2var_pd(l01, ix, l23), zs = _mm512_permutex2var_pd(l01, iz, l23);
+  const __m512d ys = _mm512_permutex2var_pd(h01, ix, h23);
+  X = xs;
+  Y = ys;
+  Z = zs;
+}
+
+// Window updates of 8 bonds: F[4 j_k + 0..2] -= (gx, gy, gz)_k, F[4 j_k + 3] = min(., s_k) for the
+// lanes of m (one 32-byte read-modify-write per bond end, as update4).
+__attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const std::int32_t* j, std::size_t lo,
+                                                    __mmask8 m, __m512d gx, __m512d gy, __m512d gz, __m512d s) {
+  // (gx0 gy0 gx2 gy2 | gx4 gy4 gx6 gy6), (gx1 gy1 ...), (gz0 s0 gz2 s2 | ...), (gz1 s1 ...).
+  const __m512d t0 = _mm512_unpacklo_pd(gx, gy), t1 = _mm512_unpackhi_pd(gx, gy);
+  const __m512d t2 = _mm512_unpacklo_pd(gz, s), t3 = _mm512_unpackhi_pd(gz, s);
+  const __m512i lo2 = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), hi2 = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  // b[k] = (bond k | bond k + 4) for k = 0 (t0, t2 low pairs), 2 (high pairs), and 1, 3 from t1, t3.
+  __m512d b[4] = {_mm512_permutex2var_pd(t0, lo2, t2), _mm512_permutex2var_pd(t1, lo2, t3),
+                  _mm512_permutex2var_pd(t0, hi2, t2), _mm512_permutex2var_pd(t1, hi2, t3)};
+  for (int k = 0; k < 8; ++k) {
+    if (((m >> k) & 1) == 0) continue;
+    const __m256d v = k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1);
+    double* p = Fw + 4 * (static_cast<std::size_t>(j[k]) - lo);
+    const __m256d w = _mm256_loadu_pd(p);
+    _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+  }
+}
+
+// Failure bookkeeping (C) of a row from its stretches sv (kInf for broken bonds): a bond breaks
+// when s > min(s0_i, s0_j) of the previous step and neither end is exempt. thr = min(s0_i, min_k
+// s0_k) <= min(s0_i, s0_j), so only the lanes above thr are looked at.
+inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, std::size_t L, const double* sv,
+                            double thr) {
+  std::size_t broken = 0;
+  const std::int32_t* partner = a.partner + k0;
+  double* br = a.r0v + k0;
+  const double s0i = a.s0[i];
+  for (std::size_t q = 0; q < L; q += 8) {
+    const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
+    const __m512d s = _mm512_maskz_load_pd(m, sv + q);
+    auto over = static_cast<unsigned>(_mm512_mask_cmp_pd_mask(m, s, _mm512_set1_pd(thr), _CMP_GT_OQ) &
+                                      _mm512_mask_cmp_pd_mask(m, s, _mm512_set1_pd(kInf), _CMP_LT_OQ));
+    while (over != 0) {
+      const auto k = static_cast<std::size_t>(__builtin_ctz(over));
+      over &= over - 1;
+      const auto j = static_cast<std::size_t>(partner[q + k]);
+      if (sv[q + k] > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) {
+        br[q + k] = -br[q + k];  // intact (> 0) -> broken
+        ++broken;
+      }
+    }
+  }
+  return broken;
+}
+
+// The end of a PMB row: the i-side sums into the window, then (C) and (D) as in row_tail.
+inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0, std::size_t L, const Window& win,
+                               const double* sv, __m512d fx, __m512d fy, __m512d fz, __m512d mn, double thr, bool hits,
+                               bool over) {
+  double* Fi = win.F + 4 * (i - win.lo);
+  Fi[0] += _mm512_reduce_add_pd(fx);
+  Fi[1] += _mm512_reduce_add_pd(fy);
+  Fi[2] += _mm512_reduce_add_pd(fz);
+  Fi[3] = std::min(Fi[3], _mm512_reduce_min_pd(mn));
+  RowSums rs;
+  if (over && a.can_break && a.no_fail[i] == 0) rs.broken = fail_row(a, i, k0, L, sv, thr);
+  if (hits)
+    rs.contacts =
+        contact_bond_row(i, a.partner + k0, a.r0v + k0, L, *a.contact, a.x, a.vol, a.per, win.F, nullptr, win.lo);
+  return rs;
+}
+
+// One row of PMB bonds, no energy (see the top of this file). Periodic is kNone or kShift.
+template <int Periodic, bool Uniform>
+__attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::size_t i, std::int64_t k0,
+                                             std::int64_t k1, const Window& win, double* __restrict sv) {
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  const double* __restrict x = a.x;
+  const std::int32_t* __restrict partner = a.partner + k0;
+  const double* r0v = a.r0v + k0;
+  const __m512d xi = _mm512_set1_pd(x[3 * i]), yi = _mm512_set1_pd(x[3 * i + 1]), zi = _mm512_set1_pd(x[3 * i + 2]);
+  const double vi = a.vol[i];
+  const __m512d vvi = _mm512_set1_pd(vi), cc = _mm512_set1_pd(c), one = _mm512_set1_pd(1.0);
+  const __m512d delta = _mm512_set1_pd(a.delta), half_lc = _mm512_set1_pd(a.half_lc);
+  const __m512d pa = _mm512_set1_pd(a.pa), pb = _mm512_set1_pd(a.pb), near0 = _mm512_set1_pd(kNearZero);
+  const __m512d c09 = _mm512_set1_pd(a.c09), cdmax = _mm512_set1_pd(a.cdmax), inf = _mm512_set1_pd(kInf);
+  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
+  const __m512d vthr = _mm512_set1_pd(thr);
+  __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn = inf;
+  unsigned hits = 0, over = 0;
+  for (std::size_t q = 0; q < L; q += 8) {
+    const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
+    const __m512d r0s = _mm512_maskz_loadu_pd(m, r0v + q);
+    __m512d X, Y, Z;
+    gather_xyz8(x, partner + q, m, X, Y, Z);
+    __m512d dx = _mm512_sub_pd(xi, X), dy = _mm512_sub_pd(yi, Y), dz = _mm512_sub_pd(zi, Z);
+    if constexpr (Periodic == kShift) {
+      // n - 1 per axis from the packed image code (2 bits per axis, 1 = no shift), times L.
+      const __m512i code = _mm512_cvtepu8_epi64(_mm_maskz_loadu_epi8(m, a.image + k0 + q));
+      const __m512i three = _mm512_set1_epi64(3), unit = _mm512_set1_epi64(1);
+      const __m512d nx = _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(code, three), unit));
+      const __m512d ny =
+          _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, 2), three), unit));
+      const __m512d nz =
+          _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, 4), three), unit));
+      dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(a.per.len[0]), nx));
+      dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(a.per.len[1]), ny));
+      dz = _mm512_sub_pd(dz, _mm512_mul_pd(_mm512_set1_pd(a.per.len[2]), nz));
+    }
+    const __m512d r = _mm512_sqrt_pd(_mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx))));
+    const __m512d r0 = _mm512_abs_pd(r0s);
+    __m512d dr = _mm512_sub_pd(r, r0);
+    dr = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(_mm512_abs_pd(dr), near0, _CMP_NLT_UQ), dr);  // |dr| < near0: 0
+    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(r0, delta)), half_lc, _CMP_LE_OQ);
+    const __m512d beta = _mm512_mask_blend_pd(partial, one, _mm512_fmadd_pd(pa, r0, pb));
+    hits |= _mm512_mask_cmp_pd_mask(m, r, _mm512_min_pd(_mm512_mul_pd(c09, r0), cdmax), _CMP_LT_OQ);
+    const __m512d inv = _mm512_div_pd(one, _mm512_mul_pd(r, r0));
+    const __m512d s = _mm512_mul_pd(dr, _mm512_mul_pd(r, inv));
+    const __m512d f = _mm512_mul_pd(_mm512_mul_pd(cc, s), beta);
+    const __mmask8 alive = _mm512_mask_cmp_pd_mask(m, r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
+    const __m512d g = _mm512_maskz_mov_pd(alive, _mm512_sub_pd(_mm512_setzero_pd(), _mm512_mul_pd(r0, inv)));  // -1/r
+    __m512d vj = vvi;
+    if constexpr (!Uniform)
+      vj = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, _mm256_maskz_loadu_epi32(m, partner + q), a.vol, 8);
+    const __m512d fg = _mm512_mul_pd(f, g);
+    const __m512d ti = _mm512_mul_pd(fg, vj), tj = _mm512_mul_pd(fg, vvi);
+    fx = _mm512_mask3_fmadd_pd(dx, ti, fx, m);
+    fy = _mm512_mask3_fmadd_pd(dy, ti, fy, m);
+    fz = _mm512_mask3_fmadd_pd(dz, ti, fz, m);
+    const __m512d sq = _mm512_mask_blend_pd(alive, inf, s);
+    _mm512_store_pd(sv + q, sq);
+    mn = _mm512_mask_min_pd(mn, m, mn, sq);
+    over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, inf, _CMP_LT_OQ);
+    scatter8(win.F, partner + q, win.lo, m, _mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq);
+  }
+  return pmb_row512_tail(a, i, k0, L, win, sv, fx, fy, fz, mn, thr, hits != 0, over != 0);
+}
