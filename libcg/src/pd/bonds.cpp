@@ -14,7 +14,10 @@ namespace cg::pd {
 
 std::size_t Bonds::broken_count() const {
   std::size_t n = 0;
-  for (double r : r0) n += std::signbit(r) ? 1 : 0;
+  const double* r = r0.data();
+  const auto m = static_cast<std::int64_t>(r0.size());
+#pragma omp parallel for schedule(static) reduction(+ : n) if (m >= (std::int64_t{1} << 20))
+  for (std::int64_t k = 0; k < m; ++k) n += std::signbit(r[k]) ? 1 : 0;
   return n;
 }
 
@@ -139,13 +142,13 @@ struct BondSearch {
   // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
   template <class Run>
   void stencil(std::size_t i, Run&& run) const;
-  // Calls body(r2, id, m) for each run of node i's candidates: their squared distances (into the
-  // scratch dd) and node indices, m of them.
+  // Calls body(r2, id, m, s) for each run of node i's candidates: their squared distances (into
+  // the scratch dd) and node indices, m of them, and the run's image shift s (as stencil's).
   template <class F>
   void candidates(std::size_t i, double* dd, F&& body) const {
     stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
       squared_distances_shifted(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, s, rest, dd);
-      body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0);
+      body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0, s);
     });
   }
 
@@ -274,72 +277,119 @@ void count_rows(const BondSearch& bs, Bonds& bo) {
       const auto ii = static_cast<std::int32_t>(i);
       const double d2 = bs.d2;
       std::int64_t c = 0;
-      bs.candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
-        for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
-      });
+      bs.candidates(i, dd.data(),
+                    [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double*) {
+                      for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
+                    });
       bo.offsets[i + 1] = c;
     }
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
 }
 
+// The image code (Bonds::image) of a run of candidates shifted by s = n L (n in {-1, 0, 1} per axis).
+std::int64_t run_code(const double* s) {
+  std::int64_t c = 0;
+  for (int d = 0; d < 3; ++d) c |= static_cast<std::int64_t>((s[d] > 0 ? 2 : s[d] < 0 ? 0 : 1)) << (2 * d);
+  return c;
+}
+
+// Writes row i of the bonds from its hits, keys = partner << 8 | image code of the stencil run
+// that found it, sorted. With `known` (no axis in bs.rest: every candidate's image is its run's)
+// the code is the key's and the bond vector (x_i - x_j) - n L; else the minimum image per bond,
+// from image_code() and Periodicity::apply. The same bits either way: n L is exact, and a bond
+// within the horizon (at most half a box length) has one image, the minimum one.
+// Returns 1 when a bond has no image code (farther than a box length), or'ed with 2 for a zero r0.
+int fill_row(const BondSearch& bs, std::size_t i, const std::int64_t* keys, std::size_t cnt, Bonds& bo, bool images,
+             bool known) {
+  const double* x = bs.b.x.data();
+  const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
+  const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
+  std::uint8_t shifted = 0;
+  int flags = 0;
+  for (std::size_t k = 0; k < cnt; ++k) {
+    const auto j = static_cast<std::size_t>(keys[k] >> 8);
+    double dx = xi - x[3 * j], dy = yi - x[3 * j + 1], dz = zi - x[3 * j + 2];
+    if (images) {
+      const int c = known ? static_cast<int>(keys[k] & 0xff) : image_code(dx, dy, dz, bs.per);
+      flags |= c < 0 ? 1 : 0;
+      bo.image[k0 + k] = static_cast<std::uint8_t>(c < 0 ? kNoShift : c);
+      shifted |= bo.image[k0 + k] != kNoShift ? 1 : 0;
+    }
+    if (known) {
+      const int c = static_cast<int>(keys[k] & 0xff);
+      dx -= bs.per.len[0] * static_cast<double>((c & 3) - 1);
+      dy -= bs.per.len[1] * static_cast<double>(((c >> 2) & 3) - 1);
+      dz -= bs.per.len[2] * static_cast<double>(((c >> 4) & 3) - 1);
+    } else if (bs.per.any) {
+      bs.per.apply(dx, dy, dz);
+    }
+    bo.partner[k0 + k] = static_cast<std::int32_t>(j);
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    bo.r0[k0 + k] = r;
+    flags |= r > 0 ? 0 : 2;
+  }
+  if (images) bo.row_shifted[i] = shifted;
+  return flags;
+}
+
 // Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
 // expression r0^2 <= delta^2), so the result does not depend on the thread count. On periodic
-// bodies also each bond's image code (Bonds::image, set_images' numbers from the same difference
-// of reference positions), so no second pass over the bonds is needed. Returns false when two
-// nodes share a reference position (a zero r0).
+// bodies also each bond's image code (Bonds::image), so no second pass over the bonds is needed.
+// Returns false when two nodes share a reference position (a zero r0).
 bool fill_rows(const BondSearch& bs, Bonds& bo) {
-  const Body& b = bs.b;
-  const std::size_t n = b.nodes();
+  const std::size_t n = bs.b.nodes();
   const bool images = bs.per.any && g_use_images;
+  const bool known = bs.per.any && !bs.rest.any;
   if (images) {
     bo.image.resize(bo.partner.size());
     bo.row_shifted.resize(n);
   }
-  int zero = 0, bad = 0;
-#pragma omp parallel if (n >= kOmpMinNodes) reduction(| : zero, bad)
+  int flags = 0;
+#pragma omp parallel if (n >= kOmpMinNodes) reduction(| : flags)
   {
     std::vector<double> dd(bs.max_cand);
-    std::vector<std::int32_t> row(bs.max_cand);
+    std::vector<std::int64_t> row(bs.max_cand);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       const auto ii = static_cast<std::int32_t>(i);
       const double d2 = bs.d2;
       std::size_t cnt = 0;
-      bs.candidates(i, dd.data(), [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m) {
-        std::int32_t* __restrict out = row.data();
-        for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
-          out[cnt] = id[q];
-          cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
-        }
-      });
+      bs.candidates(
+          i, dd.data(),
+          [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double* s) {
+            std::int64_t* __restrict out = row.data();
+            const std::int64_t code = known ? run_code(s) : kNoShift;
+            for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
+              out[cnt] = static_cast<std::int64_t>(id[q]) << 8 | code;
+              cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
+            }
+          });
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
-      const double xi = b.x[3 * i], yi = b.x[3 * i + 1], zi = b.x[3 * i + 2];
-      const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
-      std::uint8_t shifted = 0;
-      for (std::size_t k = 0; k < cnt; ++k) {
-        const auto j = static_cast<std::size_t>(row[k]);
-        double dx = xi - b.x[3 * j], dy = yi - b.x[3 * j + 1], dz = zi - b.x[3 * j + 2];
-        if (images) {
-          const int c = image_code(dx, dy, dz, bs.per);
-          bad |= c < 0 ? 1 : 0;
-          bo.image[k0 + k] = static_cast<std::uint8_t>(c < 0 ? kNoShift : c);
-          shifted |= bo.image[k0 + k] != kNoShift ? 1 : 0;
-        }
-        if (bs.per.any) bs.per.apply(dx, dy, dz);
-        bo.partner[k0 + k] = row[k];
-        const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-        bo.r0[k0 + k] = r;
-        zero |= r > 0 ? 0 : 1;
-      }
-      if (images) bo.row_shifted[i] = shifted;
+      flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
     }
   }
-  if (bad != 0) {  // some bond has no code: the minimum image per bond (as set_images)
+  if ((flags & 1) != 0) {  // some bond has no code: the minimum image per bond (as set_images)
     bo.image.clear();
     bo.row_shifted.clear();
   }
-  return zero == 0;
+  return (flags & 2) == 0;
+}
+
+// populate() (cg/core/memory.hpp) of [p, p + bytes) on every thread, in pieces of 8 MiB at 2 MiB
+// boundaries: a fresh page costs this VM about as much as zeroing it on the host, and the host
+// does that work for each vCPU separately.
+void populate_parallel(void* p, std::size_t bytes) {
+  constexpr std::uintptr_t huge = std::uintptr_t{2} << 20, piece = std::uintptr_t{8} << 20;
+  const auto a = reinterpret_cast<std::uintptr_t>(p), z = a + bytes;
+  const auto m = static_cast<std::int64_t>(bytes / piece + 1);
+  auto edge = [&](std::int64_t k) {
+    return k == 0 ? a : std::min(z, (a + static_cast<std::uintptr_t>(k) * piece + huge - 1) & ~(huge - 1));
+  };
+  advise_huge_pages(p, bytes);
+#pragma omp parallel for schedule(dynamic) if (m > 1)
+  for (std::int64_t k = 0; k < m; ++k)
+    if (edge(k + 1) > edge(k)) populate(reinterpret_cast<void*>(edge(k)), edge(k + 1) - edge(k));
 }
 
 }  // namespace
@@ -357,8 +407,8 @@ Bonds build_bonds(const Body& b, double delta) {
                        "the " + std::to_string(nb) + " bonds it makes");
   bo.partner.reserve(nb);
   bo.r0.reserve(nb);
-  populate(bo.partner.data(), nb * sizeof(std::int32_t));
-  populate(bo.r0.data(), nb * sizeof(double));
+  populate_parallel(bo.partner.data(), nb * sizeof(std::int32_t));
+  populate_parallel(bo.r0.data(), nb * sizeof(double));
   bo.partner.resize(nb);
   bo.r0.resize(nb);
   if (!fill_rows(bs, bo)) throw Error(b.source + ": two nodes share the same reference position");

@@ -25,8 +25,9 @@ constexpr double kPi = 3.141592653589793;
 constexpr double kNearZero = 2.2204e-16;
 
 // k_i = sum over the bonds of i of c_dir / r0 V_j beta (c_dir(k, d): d = 0 for i->j, 1 for j->i).
-void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta,
-                          const std::function<double(std::size_t, int)>& c, std::vector<double>& k) {
+// C is a callable c(k, d), inlined (a std::function call per bond end was ~2/3 of the cost).
+template <class C>
+void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta, const C& c, std::vector<double>& k) {
   k.assign(in.n, 0.0);
   for (std::size_t i = 0; i < in.n; ++i)
     for (auto q = static_cast<std::size_t>(bonds.offsets[i]); q < static_cast<std::size_t>(bonds.offsets[i + 1]); ++q) {

@@ -19,8 +19,12 @@
 __attribute__((always_inline)) inline void gather_xyz8(const double* __restrict x, const std::int32_t* j, __mmask8 m,
                                                        __m512d& X, __m512d& Y, __m512d& Z) {
   __m256d p[8];
-  for (int k = 0; k < 8; ++k)
-    p[k] = (m >> k) & 1 ? _mm256_maskz_loadu_pd(0x7, x + 3 * static_cast<std::int64_t>(j[k])) : _mm256_setzero_pd();
+  if (m == 0xff) {
+    for (int k = 0; k < 8; ++k) p[k] = _mm256_maskz_loadu_pd(0x7, x + 3 * static_cast<std::int64_t>(j[k]));
+  } else {
+    for (int k = 0; k < 8; ++k)
+      p[k] = (m >> k) & 1 ? _mm256_maskz_loadu_pd(0x7, x + 3 * static_cast<std::int64_t>(j[k])) : _mm256_setzero_pd();
+  }
   // a_k = (p_k, p_{k+4}): x_k y_k z_k . x_{k+4} y_{k+4} z_{k+4} .
   const __m512d a0 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[0]), p[4], 1);
   const __m512d a1 = _mm512_insertf64x4(_mm512_castpd256_pd512(p[1]), p[5], 1);
@@ -155,7 +159,7 @@ __attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::si
     if constexpr (!Uniform)
       vj = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, _mm256_maskz_loadu_epi32(m, partner + q), a.vol, 8);
     const __m512d fg = _mm512_mul_pd(f, g);
-    const __m512d ti = _mm512_mul_pd(fg, vj), tj = _mm512_mul_pd(fg, vvi);
+    const __m512d ti = _mm512_mul_pd(fg, vj), tj = Uniform ? ti : _mm512_mul_pd(fg, vvi);
     fx = _mm512_mask3_fmadd_pd(dx, ti, fx, m);
     fy = _mm512_mask3_fmadd_pd(dy, ti, fy, m);
     fz = _mm512_mask3_fmadd_pd(dz, ti, fz, m);

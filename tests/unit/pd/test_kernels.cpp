@@ -52,7 +52,7 @@ std::unique_ptr<Model> model(const std::string& name, const Body& b) {
   Failure f;
   f.s00 = 0.004;
   f.alpha = 0.25;
-  if (name == "pmb") return make_pmb(1.0, delta, f);
+  if (name == "pmb" || name == "pmb_periodic" || name == "pmb_volumes") return make_pmb(1.0, delta, f);
   if (name == "lps") return make_lps(1.0, 0.6, delta, f);
   if (name == "table") return make_table({{-1.0, 0.0, 0.01, 1.0}}, {{-1.2, 0.0, 0.011, 0.9}}, delta, f);
   if (name == "pmb_bond") return make_pmb_per_bond(delta, f, b);
@@ -68,7 +68,14 @@ struct Result {
 Result evaluate(const std::string& name, const std::string& isa) {
   use_kernel_isa(isa);
   const bool body_bonds = name == "pmb_bond" || name == "linear_tensor";
-  const Body b = body_bonds ? block_with_bonds(3) : block(9, 8, 7, a, 1.0, false, "lj");
+  // pmb_periodic: bonds across the faces (the image-shifted rows); pmb_volumes: node volumes
+  // from 0.5 to 1.5 a^3 (the partner volume gathered per bond).
+  Body b = body_bonds ? block_with_bonds(3) : block(9, 8, 7, a, 1.0, name == "pmb_periodic", "lj");
+  if (name == "pmb_volumes") {
+    std::mt19937_64 vr(5);
+    std::uniform_real_distribution<double> v(0.5, 1.5);
+    for (auto& x : b.volume) x = v(vr) * a * a * a;
+  }
   Options o;
   o.dt = 0.01;
   auto s = simulate(b, model(name, b), o);
@@ -84,6 +91,9 @@ Result evaluate(const std::string& name, const std::string& isa) {
   s->setup();
   s->step();
   r.broken = s->bonds().broken_flags();
+  if (name == "pmb_periodic") {
+    EXPECT_FALSE(s->bonds().image.empty()) << "the image-shifted rows were not used";
+  }
   return r;
 }
 
@@ -95,7 +105,7 @@ Result evaluate(const std::string& name, const std::string& isa) {
 TEST(pdKernels, EveryInstructionSetMatchesGeneric) {
   const auto isas = kernel_isas();
   std::printf("instruction sets: %zu (best %s)\n", isas.size(), isas.back().c_str());
-  for (const std::string name : {"pmb", "lps", "table", "pmb_bond", "linear_tensor"}) {
+  for (const std::string name : {"pmb", "pmb_periodic", "pmb_volumes", "lps", "table", "pmb_bond", "linear_tensor"}) {
     const Result ref = evaluate(name, "generic");
     double fmax = 0;
     for (double f : ref.force) fmax = std::max(fmax, std::abs(f));

@@ -197,3 +197,49 @@ TEST(pdPeriodic, SearchWritesImageCodes) {
   EXPECT_TRUE(none.image.empty());
   EXPECT_TRUE(none.row_shifted.empty());
 }
+
+// The bond search against every pair (O(n^2)) with the minimum image from libm's std::round, on
+// jittered periodic blocks: one large enough that each stencil run's image is known (cells of
+// delta / 2, at least 5 per axis: bonds take their run's image and vector (x_i - x_j) - n L), one
+// whose short z axis the stencil covers whole (the minimum image per candidate). The same
+// bonds, partners ascending, r0 bitwise equal to |x_i - x_j - n L|, and the same image codes.
+TEST(pdPeriodic, SearchEqualsEveryPair) {
+  for (const int nzz : {10, 7}) {
+    Body b = block(12, 11, nzz, a, 1.0, true, "lj");
+    std::mt19937_64 rng(17);
+    std::uniform_real_distribution<double> u(-0.2 * a, 0.2 * a);
+    for (auto& x : b.x) x += u(rng);
+    const Periodicity per = periodicity(b.box);
+    const Bonds bo = build_bonds(b, delta);
+    ASSERT_EQ(bo.image.size(), bo.size()) << nzz;
+    std::size_t k = 0, wrong_r0 = 0, wrong_code = 0, shifted = 0;
+    bool same_pairs = true;
+    for (std::size_t i = 0; i < b.nodes(); ++i)
+      for (std::size_t j = i + 1; j < b.nodes(); ++j) {
+        double d[3];
+        int code = 0;
+        for (std::size_t c = 0; c < 3; ++c) {
+          d[c] = b.x[3 * i + c] - b.x[3 * j + c];
+          const double n = std::round(d[c] / per.len[c]);
+          d[c] -= per.len[c] * n;
+          code |= (static_cast<int>(n) + 1) << (2 * c);
+        }
+        const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if (r2 > delta * delta) continue;
+        if (k >= static_cast<std::size_t>(bo.offsets[i + 1]) || k < static_cast<std::size_t>(bo.offsets[i]) ||
+            bo.partner[k] != static_cast<std::int32_t>(j)) {
+          same_pairs = false;
+          break;
+        }
+        wrong_r0 += bo.r0[k] != std::sqrt(r2);
+        wrong_code += bo.image[k] != code;
+        shifted += code != kNoShift;
+        ++k;
+      }
+    ASSERT_TRUE(same_pairs) << nzz << ": the bonds differ from the pairs within the horizon (at bond " << k << ")";
+    EXPECT_EQ(k, bo.size()) << nzz;
+    EXPECT_EQ(wrong_r0, 0u) << nzz;
+    EXPECT_EQ(wrong_code, 0u) << nzz;
+    EXPECT_GT(shifted, 1000u) << nzz;
+  }
+}
