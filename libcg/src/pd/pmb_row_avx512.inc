@@ -106,43 +106,75 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
   return rs;
 }
 
-// One row of PMB bonds, no energy (see the top of this file). Periodic is kNone or kShift.
+// The j-side terms of 8 bonds for the window (force density per bond end and stretch; kInf for
+// broken bonds and lanes outside the row).
+struct Ends8 {
+  __m512d gx, gy, gz, s;
+  __mmask8 m;
+};
+
+// The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
+// the row's flags are accumulated in the members.
 template <int Periodic, bool Uniform>
-__attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::size_t i, std::int64_t k0,
-                                             std::int64_t k1, const Window& win, double* __restrict sv) {
-  const auto L = static_cast<std::size_t>(k1 - k0);
-  const double* __restrict x = a.x;
-  const std::int32_t* __restrict partner = a.partner + k0;
-  const double* r0v = a.r0v + k0;
-  const __m512d xi = _mm512_set1_pd(x[3 * i]), yi = _mm512_set1_pd(x[3 * i + 1]), zi = _mm512_set1_pd(x[3 * i + 2]);
-  const double vi = a.vol[i];
-  const __m512d vvi = _mm512_set1_pd(vi), cc = _mm512_set1_pd(c), one = _mm512_set1_pd(1.0);
-  const __m512d delta = _mm512_set1_pd(a.delta), half_lc = _mm512_set1_pd(a.half_lc);
-  const __m512d pa = _mm512_set1_pd(a.pa), pb = _mm512_set1_pd(a.pb), near0 = _mm512_set1_pd(kNearZero);
-  const __m512d c09 = _mm512_set1_pd(a.c09), cdmax = _mm512_set1_pd(a.cdmax), inf = _mm512_set1_pd(kInf);
-  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
-  const __m512d vthr = _mm512_set1_pd(thr);
-  __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn = inf;
+struct PmbRow8 {
+  const RowArgs& a;
+  std::int64_t k0;
+  std::size_t L;
+  const std::int32_t* partner;
+  const double* r0v;
+  __m512d xi, yi, zi, vvi, cc, one, delta, half_lc, pa, pb, near0, c09, cdmax, inf, vthr;
+  __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn;
   unsigned hits = 0, over = 0;
-  for (std::size_t q = 0; q < L; q += 8) {
-    const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
-    const __m512d r0s = _mm512_maskz_loadu_pd(m, r0v + q);
+
+  PmbRow8(double c, const RowArgs& args, std::size_t i, std::int64_t first, std::size_t len, double thr)
+      : a(args),
+        k0(first),
+        L(len),
+        partner(args.partner + first),
+        r0v(args.r0v + first),
+        xi(_mm512_set1_pd(args.x[3 * i])),
+        yi(_mm512_set1_pd(args.x[3 * i + 1])),
+        zi(_mm512_set1_pd(args.x[3 * i + 2])),
+        vvi(_mm512_set1_pd(args.vol[i])),
+        cc(_mm512_set1_pd(c)),
+        one(_mm512_set1_pd(1.0)),
+        delta(_mm512_set1_pd(args.delta)),
+        half_lc(_mm512_set1_pd(args.half_lc)),
+        pa(_mm512_set1_pd(args.pa)),
+        pb(_mm512_set1_pd(args.pb)),
+        near0(_mm512_set1_pd(kNearZero)),
+        c09(_mm512_set1_pd(args.c09)),
+        cdmax(_mm512_set1_pd(args.cdmax)),
+        inf(_mm512_set1_pd(kInf)),
+        vthr(_mm512_set1_pd(thr)),
+        mn(inf) {}
+
+  // d = x_i - x_j of bonds q .. q+7 (the bond's image subtracted on periodic rows).
+  __attribute__((always_inline)) void vectors(std::size_t q, __mmask8 m, __m512d& dx, __m512d& dy, __m512d& dz) const {
     __m512d X, Y, Z;
-    gather_xyz8(x, partner + q, m, X, Y, Z);
-    __m512d dx = _mm512_sub_pd(xi, X), dy = _mm512_sub_pd(yi, Y), dz = _mm512_sub_pd(zi, Z);
+    gather_xyz8(a.x, partner + q, m, X, Y, Z);
+    dx = _mm512_sub_pd(xi, X);
+    dy = _mm512_sub_pd(yi, Y);
+    dz = _mm512_sub_pd(zi, Z);
     if constexpr (Periodic == kShift) {
       // n - 1 per axis from the packed image code (2 bits per axis, 1 = no shift), times L.
       const __m512i code = _mm512_cvtepu8_epi64(_mm_maskz_loadu_epi8(m, a.image + k0 + q));
       const __m512i three = _mm512_set1_epi64(3), unit = _mm512_set1_epi64(1);
-      const __m512d nx = _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(code, three), unit));
-      const __m512d ny =
-          _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, 2), three), unit));
-      const __m512d nz =
-          _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, 4), three), unit));
-      dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(a.per.len[0]), nx));
-      dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(a.per.len[1]), ny));
-      dz = _mm512_sub_pd(dz, _mm512_mul_pd(_mm512_set1_pd(a.per.len[2]), nz));
+      auto n = [&](int sh) {
+        return _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, sh), three), unit));
+      };
+      dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(a.per.len[0]), n(0)));
+      dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(a.per.len[1]), n(2)));
+      dz = _mm512_sub_pd(dz, _mm512_mul_pd(_mm512_set1_pd(a.per.len[2]), n(4)));
     }
+  }
+
+  // Bonds q .. q+7 (the lanes of the row in m): i-side sums, flags, stretches into sv.
+  __attribute__((always_inline)) Ends8 bonds(std::size_t q, double* __restrict sv) {
+    const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
+    const __m512d r0s = _mm512_maskz_loadu_pd(m, r0v + q);
+    __m512d dx, dy, dz;
+    vectors(q, m, dx, dy, dz);
     const __m512d r = _mm512_sqrt_pd(_mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx))));
     const __m512d r0 = _mm512_abs_pd(r0s);
     __m512d dr = _mm512_sub_pd(r, r0);
@@ -167,7 +199,25 @@ __attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::si
     _mm512_store_pd(sv + q, sq);
     mn = _mm512_mask_min_pd(mn, m, mn, sq);
     over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, inf, _CMP_LT_OQ);
-    scatter8(win.F, partner + q, win.lo, m, _mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq);
+    return {_mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq, m};
   }
-  return pmb_row512_tail(a, i, k0, L, win, sv, fx, fy, fz, mn, thr, hits != 0, over != 0);
+};
+
+// One row of PMB bonds, no energy (see the top of this file). Periodic is kNone or kShift.
+// Software-pipelined: the bond terms of vector q+1 (their square root and division are long
+// latency) are issued before the window updates of vector q.
+template <int Periodic, bool Uniform>
+__attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::size_t i, std::int64_t k0,
+                                             std::int64_t k1, const Window& win, double* __restrict sv) {
+  const auto L = static_cast<std::size_t>(k1 - k0);
+  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
+  PmbRow8<Periodic, Uniform> row(c, a, i, k0, L, thr);
+  Ends8 cur = row.bonds(0, sv);
+  for (std::size_t q = 0; q < L; q += 8) {
+    Ends8 next{};
+    if (q + 8 < L) next = row.bonds(q + 8, sv);
+    scatter8(win.F, row.partner + q, win.lo, cur.m, cur.gx, cur.gy, cur.gz, cur.s);
+    cur = next;
+  }
+  return pmb_row512_tail(a, i, k0, L, win, sv, row.fx, row.fy, row.fz, row.mn, thr, row.hits != 0, row.over != 0);
 }
