@@ -323,6 +323,11 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
     }
     if (T > 1 && Energy) std::fill(w.E, w.E + (hi - lo), 0.0);
     double* scr = row_scratch(5 * (sc.max_row + 8));  // once per thread (thread_local lookups are calls in PIC code)
+    if constexpr (requires { row.rows(a, lo, mid, off, w, scr); }) {  // a kernel that loops over the rows itself
+      const RowSums r = row.rows(a, lo, mid, off, w, scr);
+      nc += r.contacts;
+      nbroken += r.broken;
+    } else {
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
       const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
@@ -335,6 +340,7 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
       if constexpr (Energy) {
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
+    }
     }
 #pragma omp barrier
     reduce_windows(sc, n, out, fail, Energy, t);
@@ -363,17 +369,19 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
     row_loop<Energy>(
         [&fn](const RowArgs& a, std::size_t i, std::int64_t k0, std::int64_t k1, const Window& w, double* gx, double* gy,
               double* gz, double* sv, double* ev) {
-#if defined(CG_PD_AVX512_ROWS)
-          if constexpr (std::is_same_v<F, PmbBond> && !Energy && P != kRound) {
-            if (P == kShift && a.row_shifted[i] == 0) return pmb_row512<kNone, Uniform>(fn.c, a, i, k0, k1, w, sv);
-            return pmb_row512<P, Uniform>(fn.c, a, i, k0, k1, w, sv);
-          }
-#endif
           if (P == kShift && a.row_shifted[i] == 0) return pair_row<F, Energy, kNone, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
           return pair_row<F, Energy, P, Uniform>(fn, a, i, k0, k1, w, gx, gy, gz, sv, ev);
         },
         delta, fail, bonds, in, out, sc);
   };
+#if defined(CG_PD_AVX512_ROWS)
+  if constexpr (std::is_same_v<F, PmbBond> && !Energy) {
+    if (!Periodic || !bonds.image.empty()) {
+      row_loop<Energy>(PmbRows512<Periodic, Uniform>{fn.c}, delta, fail, bonds, in, out, sc);
+      return;
+    }
+  }
+#endif
   if constexpr (!Periodic) run(std::integral_constant<int, kNone>{});
   else if (!bonds.image.empty()) run(std::integral_constant<int, kShift>{});
   else run(std::integral_constant<int, kRound>{});

@@ -113,21 +113,39 @@ struct Ends8 {
   __mmask8 m;
 };
 
+// The constants of the PMB bond terms as vectors, set once per thread's block of rows.
+struct PmbConst8 {
+  __m512d cc, one, delta, half_lc, pa, pb, near0, c09, cdmax, inf;
+  PmbConst8(double c, const RowArgs& a)
+      : cc(_mm512_set1_pd(c)),
+        one(_mm512_set1_pd(1.0)),
+        delta(_mm512_set1_pd(a.delta)),
+        half_lc(_mm512_set1_pd(a.half_lc)),
+        pa(_mm512_set1_pd(a.pa)),
+        pb(_mm512_set1_pd(a.pb)),
+        near0(_mm512_set1_pd(kNearZero)),
+        c09(_mm512_set1_pd(a.c09)),
+        cdmax(_mm512_set1_pd(a.cdmax)),
+        inf(_mm512_set1_pd(kInf)) {}
+};
+
 // The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
 // the row's flags are accumulated in the members.
 template <int Periodic, bool Uniform>
 struct PmbRow8 {
   const RowArgs& a;
+  const PmbConst8& k;
   std::int64_t k0;
   std::size_t L;
   const std::int32_t* partner;
   const double* r0v;
-  __m512d xi, yi, zi, vvi, cc, one, delta, half_lc, pa, pb, near0, c09, cdmax, inf, vthr;
+  __m512d xi, yi, zi, vvi, vthr;
   __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn;
   unsigned hits = 0, over = 0;
 
-  PmbRow8(double c, const RowArgs& args, std::size_t i, std::int64_t first, std::size_t len, double thr)
+  PmbRow8(const PmbConst8& kc, const RowArgs& args, std::size_t i, std::int64_t first, std::size_t len, double thr)
       : a(args),
+        k(kc),
         k0(first),
         L(len),
         partner(args.partner + first),
@@ -136,18 +154,8 @@ struct PmbRow8 {
         yi(_mm512_set1_pd(args.x[3 * i + 1])),
         zi(_mm512_set1_pd(args.x[3 * i + 2])),
         vvi(_mm512_set1_pd(args.vol[i])),
-        cc(_mm512_set1_pd(c)),
-        one(_mm512_set1_pd(1.0)),
-        delta(_mm512_set1_pd(args.delta)),
-        half_lc(_mm512_set1_pd(args.half_lc)),
-        pa(_mm512_set1_pd(args.pa)),
-        pb(_mm512_set1_pd(args.pb)),
-        near0(_mm512_set1_pd(kNearZero)),
-        c09(_mm512_set1_pd(args.c09)),
-        cdmax(_mm512_set1_pd(args.cdmax)),
-        inf(_mm512_set1_pd(kInf)),
         vthr(_mm512_set1_pd(thr)),
-        mn(inf) {}
+        mn(kc.inf) {}
 
   // d = x_i - x_j of bonds q .. q+7 (the bond's image subtracted on periodic rows).
   __attribute__((always_inline)) void vectors(std::size_t q, __mmask8 m, __m512d& dx, __m512d& dy, __m512d& dz) const {
@@ -178,13 +186,13 @@ struct PmbRow8 {
     const __m512d r = _mm512_sqrt_pd(_mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx))));
     const __m512d r0 = _mm512_abs_pd(r0s);
     __m512d dr = _mm512_sub_pd(r, r0);
-    dr = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(_mm512_abs_pd(dr), near0, _CMP_NLT_UQ), dr);  // |dr| < near0: 0
-    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(r0, delta)), half_lc, _CMP_LE_OQ);
-    const __m512d beta = _mm512_mask_blend_pd(partial, one, _mm512_fmadd_pd(pa, r0, pb));
-    hits |= _mm512_mask_cmp_pd_mask(m, r, _mm512_min_pd(_mm512_mul_pd(c09, r0), cdmax), _CMP_LT_OQ);
-    const __m512d inv = _mm512_div_pd(one, _mm512_mul_pd(r, r0));
+    dr = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(_mm512_abs_pd(dr), k.near0, _CMP_NLT_UQ), dr);  // |dr| < near0: 0
+    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(r0, k.delta)), k.half_lc, _CMP_LE_OQ);
+    const __m512d beta = _mm512_mask_blend_pd(partial, k.one, _mm512_fmadd_pd(k.pa, r0, k.pb));
+    hits |= _mm512_mask_cmp_pd_mask(m, r, _mm512_min_pd(_mm512_mul_pd(k.c09, r0), k.cdmax), _CMP_LT_OQ);
+    const __m512d inv = _mm512_div_pd(k.one, _mm512_mul_pd(r, r0));
     const __m512d s = _mm512_mul_pd(dr, _mm512_mul_pd(r, inv));
-    const __m512d f = _mm512_mul_pd(_mm512_mul_pd(cc, s), beta);
+    const __m512d f = _mm512_mul_pd(_mm512_mul_pd(k.cc, s), beta);
     const __mmask8 alive = _mm512_mask_cmp_pd_mask(m, r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
     const __m512d g = _mm512_maskz_mov_pd(alive, _mm512_sub_pd(_mm512_setzero_pd(), _mm512_mul_pd(r0, inv)));  // -1/r
     __m512d vj = vvi;
@@ -195,10 +203,10 @@ struct PmbRow8 {
     fx = _mm512_mask3_fmadd_pd(dx, ti, fx, m);
     fy = _mm512_mask3_fmadd_pd(dy, ti, fy, m);
     fz = _mm512_mask3_fmadd_pd(dz, ti, fz, m);
-    const __m512d sq = _mm512_mask_blend_pd(alive, inf, s);
+    const __m512d sq = _mm512_mask_blend_pd(alive, k.inf, s);
     _mm512_store_pd(sv + q, sq);
     mn = _mm512_mask_min_pd(mn, m, mn, sq);
-    over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, inf, _CMP_LT_OQ);
+    over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, k.inf, _CMP_LT_OQ);
     return {_mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq, m};
   }
 };
@@ -207,11 +215,12 @@ struct PmbRow8 {
 // Software-pipelined: the bond terms of vector q+1 (their square root and division are long
 // latency) are issued before the window updates of vector q.
 template <int Periodic, bool Uniform>
-__attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::size_t i, std::int64_t k0,
-                                             std::int64_t k1, const Window& win, double* __restrict sv) {
+__attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, const RowArgs& a, std::size_t i,
+                                                         std::int64_t k0, std::int64_t k1, const Window& win,
+                                                         double* __restrict sv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
-  PmbRow8<Periodic, Uniform> row(c, a, i, k0, L, thr);
+  PmbRow8<Periodic, Uniform> row(kc, a, i, k0, L, thr);
   Ends8 cur = row.bonds(0, sv);
   for (std::size_t q = 0; q < L; q += 8) {
     Ends8 next{};
@@ -221,3 +230,31 @@ __attribute__((noinline)) RowSums pmb_row512(double c, const RowArgs& a, std::si
   }
   return pmb_row512_tail(a, i, k0, L, win, sv, row.fx, row.fy, row.fz, row.mn, thr, row.hits != 0, row.over != 0);
 }
+
+// A thread's rows [lo, mid) of PMB bonds (row_loop's block form: the constants set once, no call
+// per row). Periodic: the rows holding a shifted bond subtract the bonds' images.
+template <bool Periodic, bool Uniform>
+__attribute__((noinline)) RowSums pmb_rows512(double c, const RowArgs& a, std::size_t lo, std::size_t mid,
+                                              const std::int64_t* off, const Window& win, double* __restrict sv) {
+  const PmbConst8 kc(c, a);
+  RowSums total;
+  for (std::size_t i = lo; i < mid; ++i) {
+    if (off[i + 1] == off[i]) continue;
+    const RowSums r = Periodic && a.row_shifted[i] != 0
+                          ? pmb_row512<kShift, Uniform>(kc, a, i, off[i], off[i + 1], win, sv)
+                          : pmb_row512<kNone, Uniform>(kc, a, i, off[i], off[i + 1], win, sv);
+    total.contacts += r.contacts;
+    total.broken += r.broken;
+  }
+  return total;
+}
+
+// The block form for row_loop (see its `rows` branch).
+template <bool Periodic, bool Uniform>
+struct PmbRows512 {
+  double c;
+  RowSums rows(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off, const Window& win,
+               double* sv) const {
+    return pmb_rows512<Periodic, Uniform>(c, a, lo, mid, off, win, sv);
+  }
+};
