@@ -327,6 +327,9 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
       const RowSums r = row.rows(a, lo, mid, off, w, scr);
       nc += r.contacts;
       nbroken += r.broken;
+      if constexpr (Energy) {
+        v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
+      }
     } else {
     for (std::size_t i = lo; i < mid; ++i) {
       if (off[i + 1] == off[i]) continue;
@@ -375,9 +378,9 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
         delta, fail, bonds, in, out, sc);
   };
 #if defined(CG_PD_AVX512_ROWS)
-  if constexpr (std::is_same_v<F, PmbBond> && !Energy) {
+  if constexpr (std::is_same_v<F, PmbBond>) {
     if (!Periodic || !bonds.image.empty()) {
-      row_loop<Energy>(PmbRows512<Periodic, Uniform>{fn.c}, delta, fail, bonds, in, out, sc);
+      row_loop<Energy>(PmbRows512<Periodic, Uniform, Energy>{fn.c}, delta, fail, bonds, in, out, sc);
       return;
     }
   }

@@ -53,13 +53,27 @@ __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const
   // b[k] = (bond k | bond k + 4) for k = 0 (t0, t2 low pairs), 2 (high pairs), and 1, 3 from t1, t3.
   __m512d b[4] = {_mm512_permutex2var_pd(t0, lo2, t2), _mm512_permutex2var_pd(t1, lo2, t3),
                   _mm512_permutex2var_pd(t0, hi2, t2), _mm512_permutex2var_pd(t1, hi2, t3)};
-  for (int k = 0; k < 8; ++k) {
-    if (((m >> k) & 1) == 0) continue;
+  auto update = [&](int k) {
     const __m256d v = k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1);
     double* p = Fw + 4 * (static_cast<std::size_t>(j[k]) - lo);
     const __m256d w = _mm256_loadu_pd(p);
     _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+  };
+  if (m == 0xff) {  // a whole vector: no test per lane
+    for (int k = 0; k < 8; ++k) update(k);
+  } else {
+    for (int k = 0; k < 8; ++k)
+      if (((m >> k) & 1) != 0) update(k);
   }
+}
+
+// E[j_k - lo] += e_k for the lanes of m (energy density shares of the j ends).
+__attribute__((always_inline)) inline void scatter_energy8(double* __restrict E, const std::int32_t* j, std::size_t lo,
+                                                           __mmask8 m, __m512d e) {
+  alignas(64) double ev[8];
+  _mm512_store_pd(ev, e);
+  for (int k = 0; k < 8; ++k)
+    if (((m >> k) & 1) != 0) E[static_cast<std::size_t>(j[k]) - lo] += ev[k];
 }
 
 // Failure bookkeeping (C) of a row from its stretches sv (kInf for broken bonds): a bond breaks
@@ -90,19 +104,22 @@ inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, st
 }
 
 // The end of a PMB row: the i-side sums into the window, then (C) and (D) as in row_tail.
+// E: with energies (the i-side energy e into the window's E; contact energies too).
+template <bool E>
 inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0, std::size_t L, const Window& win,
-                               const double* sv, __m512d fx, __m512d fy, __m512d fz, __m512d mn, double thr, bool hits,
-                               bool over) {
+                               const double* sv, __m512d fx, __m512d fy, __m512d fz, __m512d mn, __m512d e, double thr,
+                               bool hits, bool over) {
   double* Fi = win.F + 4 * (i - win.lo);
   Fi[0] += _mm512_reduce_add_pd(fx);
   Fi[1] += _mm512_reduce_add_pd(fy);
   Fi[2] += _mm512_reduce_add_pd(fz);
   Fi[3] = std::min(Fi[3], _mm512_reduce_min_pd(mn));
+  if constexpr (E) win.E[i - win.lo] += _mm512_reduce_add_pd(e);
   RowSums rs;
   if (over && a.can_break && a.no_fail[i] == 0) rs.broken = fail_row(a, i, k0, L, sv, thr);
   if (hits)
-    rs.contacts =
-        contact_bond_row(i, a.partner + k0, a.r0v + k0, L, *a.contact, a.x, a.vol, a.per, win.F, nullptr, win.lo);
+    rs.contacts = contact_bond_row(i, a.partner + k0, a.r0v + k0, L, *a.contact, a.x, a.vol, a.per, win.F,
+                                   E ? win.E : nullptr, win.lo);
   return rs;
 }
 
@@ -111,6 +128,7 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
 struct Ends8 {
   __m512d gx, gy, gz, s;
   __mmask8 m;
+  __m512d e;  // energy density share of the j ends (with energies)
 };
 
 // The constants of the PMB bond terms as vectors, set once per thread's block of rows.
@@ -131,7 +149,7 @@ struct PmbConst8 {
 
 // The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
 // the row's flags are accumulated in the members.
-template <int Periodic, bool Uniform>
+template <int Periodic, bool Uniform, bool Energy>
 struct PmbRow8 {
   const RowArgs& a;
   const PmbConst8& k;
@@ -142,6 +160,9 @@ struct PmbRow8 {
   __m512d xi, yi, zi, vvi, vthr;
   __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn;
   unsigned hits = 0, over = 0;
+  __m512d e = _mm512_setzero_pd();                                                // i-side energy (Energy)
+  __m512d w[6] = {_mm512_setzero_pd(), _mm512_setzero_pd(), _mm512_setzero_pd(),  // virial xx yy zz xy xz yz
+                  _mm512_setzero_pd(), _mm512_setzero_pd(), _mm512_setzero_pd()};
 
   PmbRow8(const PmbConst8& kc, const RowArgs& args, std::size_t i, std::int64_t first, std::size_t len, double thr)
       : a(args),
@@ -207,33 +228,60 @@ struct PmbRow8 {
     _mm512_store_pd(sv + q, sq);
     mn = _mm512_mask_min_pd(mn, m, mn, sq);
     over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, k.inf, _CMP_LT_OQ);
-    return {_mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq, m};
+    Ends8 out{_mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq, m, _mm512_setzero_pd()};
+    if constexpr (Energy) energy(m, alive, s, r0, beta, vj, ti, tj, dx, dy, dz, out);
+    return out;
+  }
+
+  // PMB's micropotential shares (laws/pmb.hpp: 1/2 (1/2 c s^2 r0) beta per end) and the virial
+  // 1/2 (V_i t_i + V_j t_j) d (x) d of the bonds in m (pair_row's energy terms, lane by lane).
+  __attribute__((always_inline)) void energy(__mmask8 m, __mmask8 alive, __m512d s, __m512d r0, __m512d beta,
+                                             __m512d vj, __m512d ti, __m512d tj, __m512d dx, __m512d dy, __m512d dz,
+                                             Ends8& out) {
+    const __m512d half = _mm512_set1_pd(0.5);
+    const __m512d en = _mm512_mul_pd(
+        _mm512_mul_pd(half, _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(half, k.cc), s), s), r0)), beta);
+    e = _mm512_mask_add_pd(e, alive, e, _mm512_mul_pd(en, vj));
+    out.e = _mm512_maskz_mov_pd(alive, _mm512_mul_pd(en, vvi));
+    const __m512d wv = _mm512_mul_pd(half, _mm512_add_pd(_mm512_mul_pd(vvi, ti), _mm512_mul_pd(vj, tj)));
+    const __m512d wx = _mm512_mul_pd(wv, dx), wy = _mm512_mul_pd(wv, dy), wz = _mm512_mul_pd(wv, dz);
+    w[0] = _mm512_mask3_fmadd_pd(wx, dx, w[0], m);
+    w[1] = _mm512_mask3_fmadd_pd(wy, dy, w[1], m);
+    w[2] = _mm512_mask3_fmadd_pd(wz, dz, w[2], m);
+    w[3] = _mm512_mask3_fmadd_pd(wx, dy, w[3], m);
+    w[4] = _mm512_mask3_fmadd_pd(wx, dz, w[4], m);
+    w[5] = _mm512_mask3_fmadd_pd(wy, dz, w[5], m);
   }
 };
 
 // One row of PMB bonds, no energy (see the top of this file). Periodic is kNone or kShift.
 // Software-pipelined: the bond terms of vector q+1 (their square root and division are long
 // latency) are issued before the window updates of vector q.
-template <int Periodic, bool Uniform>
+template <int Periodic, bool Uniform, bool Energy>
 __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, const RowArgs& a, std::size_t i,
                                                          std::int64_t k0, std::int64_t k1, const Window& win,
                                                          double* __restrict sv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
-  PmbRow8<Periodic, Uniform> row(kc, a, i, k0, L, thr);
+  PmbRow8<Periodic, Uniform, Energy> row(kc, a, i, k0, L, thr);
   Ends8 cur = row.bonds(0, sv);
   for (std::size_t q = 0; q < L; q += 8) {
     Ends8 next{};
     if (q + 8 < L) next = row.bonds(q + 8, sv);
     scatter8(win.F, row.partner + q, win.lo, cur.m, cur.gx, cur.gy, cur.gz, cur.s);
+    if constexpr (Energy) scatter_energy8(win.E, row.partner + q, win.lo, cur.m, cur.e);
     cur = next;
   }
-  return pmb_row512_tail(a, i, k0, L, win, sv, row.fx, row.fy, row.fz, row.mn, thr, row.hits != 0, row.over != 0);
+  RowSums rs = pmb_row512_tail<Energy>(a, i, k0, L, win, sv, row.fx, row.fy, row.fz, row.mn, row.e, thr, row.hits != 0,
+                                       row.over != 0);
+  if constexpr (Energy)
+    for (int c = 0; c < 6; ++c) rs.w[c] = _mm512_reduce_add_pd(row.w[c]);
+  return rs;
 }
 
 // A thread's rows [lo, mid) of PMB bonds (row_loop's block form: the constants set once, no call
 // per row). Periodic: the rows holding a shifted bond subtract the bonds' images.
-template <bool Periodic, bool Uniform>
+template <bool Periodic, bool Uniform, bool Energy>
 __attribute__((noinline)) RowSums pmb_rows512(double c, const RowArgs& a, std::size_t lo, std::size_t mid,
                                               const std::int64_t* off, const Window& win, double* __restrict sv) {
   const PmbConst8 kc(c, a);
@@ -241,20 +289,22 @@ __attribute__((noinline)) RowSums pmb_rows512(double c, const RowArgs& a, std::s
   for (std::size_t i = lo; i < mid; ++i) {
     if (off[i + 1] == off[i]) continue;
     const RowSums r = Periodic && a.row_shifted[i] != 0
-                          ? pmb_row512<kShift, Uniform>(kc, a, i, off[i], off[i + 1], win, sv)
-                          : pmb_row512<kNone, Uniform>(kc, a, i, off[i], off[i + 1], win, sv);
+                          ? pmb_row512<kShift, Uniform, Energy>(kc, a, i, off[i], off[i + 1], win, sv)
+                          : pmb_row512<kNone, Uniform, Energy>(kc, a, i, off[i], off[i + 1], win, sv);
     total.contacts += r.contacts;
     total.broken += r.broken;
+    if constexpr (Energy)
+      for (int q = 0; q < 6; ++q) total.w[q] += r.w[q];  // in row order, as row_loop sums per-row results
   }
   return total;
 }
 
 // The block form for row_loop (see its `rows` branch).
-template <bool Periodic, bool Uniform>
+template <bool Periodic, bool Uniform, bool Energy>
 struct PmbRows512 {
   double c;
   RowSums rows(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off, const Window& win,
                double* sv) const {
-    return pmb_rows512<Periodic, Uniform>(c, a, lo, mid, off, win, sv);
+    return pmb_rows512<Periodic, Uniform, Energy>(c, a, lo, mid, off, win, sv);
   }
 };

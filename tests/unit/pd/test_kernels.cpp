@@ -2,6 +2,7 @@
 // libcg/src/pd/bond_kernels.inc) compute the same forces, energies and broken bonds.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <map>
 #include <random>
@@ -62,6 +63,7 @@ std::unique_ptr<Model> model(const std::string& name, const Body& b) {
 struct Result {
   std::vector<double> force, energy_force;
   double energy = 0;
+  std::array<double, 6> stress{};  // the thermo stress: the bonds' virial over the volume
   std::vector<std::uint8_t> broken;
 };
 
@@ -88,6 +90,7 @@ Result evaluate(const std::string& name, const std::string& isa) {
   s->compute_forces_only();
   r.force = s->force_density();
   r.energy = s->thermo().potential;
+  r.stress = s->thermo().stress;
   s->setup();
   s->step();
   r.broken = s->bonds().broken_flags();
@@ -120,6 +123,10 @@ TEST(pdKernels, EveryInstructionSetMatchesGeneric) {
       for (std::size_t k = 0; k < r.force.size(); ++k) err = std::max(err, std::abs(r.force[k] - ref.force[k]));
       EXPECT_LT(err, 1e-12 * fmax) << name << " " << isa;
       EXPECT_NEAR(r.energy, ref.energy, 1e-12 * std::abs(ref.energy)) << name << " " << isa;
+      double smax = 0;
+      for (double x : ref.stress) smax = std::max(smax, std::abs(x));
+      for (std::size_t c = 0; c < 6; ++c)
+        EXPECT_NEAR(r.stress[c], ref.stress[c], 1e-12 * smax) << name << " " << isa << " stress component " << c;
       EXPECT_EQ(r.broken, ref.broken) << name << " " << isa;
     }
   }
