@@ -141,11 +141,11 @@ struct BondSearch {
   // image shift n L of the run (a stencil cell past the box is the far cell's image): its cells
   // are distinct, so no pair twice; along x, cells consecutive in memory form one run.
   template <class Run>
-  void stencil(std::size_t i, Run&& run) const;
+  __attribute__((always_inline)) void stencil(std::size_t i, Run&& run) const;  // inlined into the clones below
   // Calls body(r2, id, m, s) for each run of node i's candidates: their squared distances (into
   // the scratch dd) and node indices, m of them, and the run's image shift s (as stencil's).
   template <class F>
-  void candidates(std::size_t i, double* dd, F&& body) const {
+  __attribute__((always_inline)) void candidates(std::size_t i, double* dd, F&& body) const {
     stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
       squared_distances_shifted(b.x[3 * i], b.x[3 * i + 1], b.x[3 * i + 2], xs.data() + 3 * q0, q1 - q0, s, rest, dd);
       body(static_cast<const double*>(dd), ids.data() + q0, q1 - q0, s);
@@ -228,7 +228,7 @@ void BondSearch::find_minimum_image_axes() {
 }
 
 template <class Run>
-void BondSearch::stencil(std::size_t i, Run&& run) const {
+__attribute__((always_inline)) inline void BondSearch::stencil(std::size_t i, Run&& run) const {
   const auto& head = bins.head;
   long ax, zx, ay, zy, az, zz;
   range(cell_of(i, 0), 0, ax, zx);
@@ -265,26 +265,23 @@ void check_box_fits_horizon(const Body& b, const Periodicity& per, double delta)
                   " is shorter than twice the horizon " + std::to_string(delta));
 }
 
-// Pass 1: bo.offsets from the bonds of each row (partners j > i within the horizon).
-void count_rows(const BondSearch& bs, Bonds& bo) {
-  const std::size_t n = bs.b.nodes();
-  bo.offsets.assign(n + 1, 0);
-#pragma omp parallel if (n >= kOmpMinNodes)
-  {
-    std::vector<double> dd(bs.max_cand);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto ii = static_cast<std::int32_t>(i);
-      const double d2 = bs.d2;
-      std::int64_t c = 0;
-      bs.candidates(i, dd.data(),
-                    [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double*) {
-                      for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
-                    });
-      bo.offsets[i + 1] = c;
-    }
-  }
-  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
+// The per-node work of the two passes, compiled for AVX2 and for the baseline and chosen when
+// the library loads (target_clones, an ifunc): the candidates' distance loops run 4 wide
+// instead of 2. Neither clone has FMA, so both compute the same squared distances bit for bit
+// and the bonds do not depend on the CPU. (Separate functions: OpenMP outlines a parallel region
+// into a function without its enclosing function's target.)
+#define CG_PD_SEARCH_CLONES __attribute__((target_clones("avx2", "default")))
+
+// The bonds of row i (partners j > i within the horizon).
+CG_PD_SEARCH_CLONES std::int64_t row_count(const BondSearch& bs, std::size_t i, double* dd) {
+  const auto ii = static_cast<std::int32_t>(i);
+  const double d2 = bs.d2;
+  std::int64_t c = 0;
+  bs.candidates(i, dd,
+                [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double*) {
+                  for (std::size_t q = 0; q < m; ++q) c += (r2[q] <= d2) & (id[q] > ii);
+                });
+  return c;
 }
 
 // The image code (Bonds::image) of a run of candidates shifted by s = n L (n in {-1, 0, 1} per axis).
@@ -292,6 +289,37 @@ std::int64_t run_code(const double* s) {
   std::int64_t c = 0;
   for (int d = 0; d < 3; ++d) c |= static_cast<std::int64_t>((s[d] > 0 ? 2 : s[d] < 0 ? 0 : 1)) << (2 * d);
   return c;
+}
+
+// Row i's hits as keys partner << 8 | image code of their stencil run (kNoShift unless `known`),
+// in candidate order, into out; returns how many.
+CG_PD_SEARCH_CLONES std::size_t row_hits(const BondSearch& bs, std::size_t i, double* dd, std::int64_t* __restrict out,
+                                         bool known) {
+  const auto ii = static_cast<std::int32_t>(i);
+  const double d2 = bs.d2;
+  std::size_t cnt = 0;
+  bs.candidates(i, dd,
+                [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double* s) {
+                  const std::int64_t code = known ? run_code(s) : kNoShift;
+                  for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
+                    out[cnt] = static_cast<std::int64_t>(id[q]) << 8 | code;
+                    cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
+                  }
+                });
+  return cnt;
+}
+
+// Pass 1: bo.offsets from the bonds of each row.
+void count_rows(const BondSearch& bs, Bonds& bo) {
+  const std::size_t n = bs.b.nodes();
+  bo.offsets.assign(n + 1, 0);
+#pragma omp parallel if (n >= kOmpMinNodes)
+  {
+    std::vector<double> dd(bs.max_cand);
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = row_count(bs, i, dd.data());
+  }
+  for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
 }
 
 // Writes row i of the bonds from its hits, keys = partner << 8 | image code of the stencil run
@@ -352,19 +380,7 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
     std::vector<std::int64_t> row(bs.max_cand);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      const auto ii = static_cast<std::int32_t>(i);
-      const double d2 = bs.d2;
-      std::size_t cnt = 0;
-      bs.candidates(
-          i, dd.data(),
-          [&](const double* __restrict r2, const std::int32_t* __restrict id, std::size_t m, const double* s) {
-            std::int64_t* __restrict out = row.data();
-            const std::int64_t code = known ? run_code(s) : kNoShift;
-            for (std::size_t q = 0; q < m; ++q) {  // write always, advance on a hit
-              out[cnt] = static_cast<std::int64_t>(id[q]) << 8 | code;
-              cnt += static_cast<std::size_t>((r2[q] <= d2) & (id[q] > ii));
-            }
-          });
+      const std::size_t cnt = row_hits(bs, i, dd.data(), row.data(), known);
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
     }
