@@ -4,8 +4,10 @@
 // GCC 12's AVX-512 intrinsics build their "undefined" operand from a self-initialised variable
 // (`__m512d __Y = __Y;`, GCC bug 105593, fixed in GCC 13), which -W(maybe-)uninitialized report
 // at every inlined use of _mm512_unpacklo_pd, _mm512_sqrt_pd, ...: silenced for this file only.
+#if !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
 #include <immintrin.h>
 #include <algorithm>
 #include <cfloat>
