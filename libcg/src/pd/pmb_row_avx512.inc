@@ -1,15 +1,17 @@
 // Included by bond_kernels.inc in the AVX-512 build only (kernels_avx512.cpp defines
-// CG_PD_AVX512_ROWS): the PMB force row (no energy) written with 512-bit intrinsics.
+// CG_PD_AVX512_ROWS): the PMB bond rows (forces, and energies with the virial for thermo rows)
+// written with 512-bit intrinsics.
 //
-// The same bond terms as pair_row<PmbBond, false, ...> (the math at the top of bond_kernels.inc
-// and laws/pmb.hpp, element by element the same operations), organised differently:
+// The same bond terms as pair_row<PmbBond, ...> (the math at the top of bond_kernels.inc and
+// laws/pmb.hpp, element by element the same operations), organised differently:
 //  - every bond is in an 8-lane vector, the row's last partial vector under a lane mask (GCC's
 //    auto-vectorized pair_row runs that remainder through a 256-bit and a scalar loop: on the
 //    ~48-bond rows of the projectile benchmark a fifth of the row time);
 //  - the j-side force and stretch of each 8 bonds are transposed in registers and added into the
 //    thread's window right away (pair_row stores them to scratch and reads them back in (B));
 //  - the failure pass (C) tests a whole vector of stretches against the row's threshold and
-//    visits only the bonds above it.
+//    visits only the bonds above it;
+//  - a thread's rows run in one call (row_loop's block form), the vector constants set once.
 // Partners within one row are distinct, so the 8 window updates of a vector never overlap.
 // The i-side sums are added lane-wise and reduced at the end of the row: another summation order
 // than pair_row's (the kernel test compares the instruction sets to 1e-12 relative).
