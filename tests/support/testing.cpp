@@ -13,12 +13,16 @@
 #include <cstdlib>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 #include <stdexcept>
+
+extern char** environ;
 
 namespace cg::testing {
 
 namespace {
+
 // Open MPI refuses to run as root (CI and these machines are root) without these.
 const bool g_env = [] {
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 0);
@@ -26,6 +30,28 @@ const bool g_env = [] {
   ::setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 0);
   return true;
 }();
+
+// The names of the environment's Open MPI / PMIx variables.
+std::set<std::string> mpi_env_names() {
+  std::set<std::string> names;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string kv(*e);
+    if (kv.rfind("OMPI_", 0) == 0 || kv.rfind("PMIX_", 0) == 0) names.insert(kv.substr(0, kv.find('=')));
+  }
+  return names;
+}
+// Those the test process started with, g_env's included (set before main, so before any MPI_Init).
+const std::set<std::string> g_initial_mpi_env = mpi_env_names();
+
+// "unset NAME; ..." for the Open MPI / PMIx variables added since the start: Open MPI's singleton
+// (MPI_Init in this process, e.g. for an embedded LAMMPS) sets its job's, and a child `mpirun`
+// that inherits them takes itself for a process of that job and fails.
+std::string unset_added_mpi_env() {
+  std::string s;
+  for (const auto& n : mpi_env_names())
+    if (g_initial_mpi_env.count(n) == 0) s += "unset " + n + "; ";
+  return s;
+}
 }  // namespace
 
 TempDir::TempDir() {
@@ -67,7 +93,8 @@ int count_lines(const std::string& s) { return static_cast<int>(std::count(s.beg
 RunResult run(const std::string& command_line) {
   TempDir io;
   const auto out = io / "stdout", err = io / "stderr";
-  const std::string cmd = "(" + command_line + ") >'" + out.string() + "' 2>'" + err.string() + "' </dev/null";
+  const std::string cmd =
+      "(" + unset_added_mpi_env() + command_line + ") >'" + out.string() + "' 2>'" + err.string() + "' </dev/null";
   const int rc = std::system(cmd.c_str());
   RunResult r;
   if (WIFEXITED(rc))

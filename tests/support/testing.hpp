@@ -29,7 +29,8 @@ class TempDir {
 std::filesystem::path bin_dir();     // $CG_BIN_DIR, else the build's bin/
 std::filesystem::path source_dir();  // $CG_SOURCE_DIR, else the source tree
 std::filesystem::path tool(const std::string& name);
-// Runs a shell command line (sh -c), capturing stdout and stderr.
+// Runs a shell command line (sh -c), capturing stdout and stderr, without the Open MPI variables
+// an MPI_Init in the test process added to its environment (a child mpirun would fail on them).
 RunResult run(const std::string& command_line);
 
 // A program run directly (no shell) in `cwd`, with its time and peak memory: killed (SIGKILL,
