@@ -6,6 +6,7 @@
 #include <fstream>
 #include <numeric>
 #include <sstream>
+#include <string_view>
 #include <unordered_set>
 
 #include "cg/core/error.hpp"
@@ -15,6 +16,15 @@
 namespace cg::pd {
 
 namespace {
+
+// s without its comment and surrounding blanks, as a view into s (no copy: one call per line).
+std::string_view trim_comment_view(std::string_view s) {
+  const auto h = s.find('#');
+  if (h != std::string_view::npos) s = s.substr(0, h);
+  const auto a = s.find_first_not_of(" \t\r");
+  if (a == std::string_view::npos) return {};
+  return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
+}
 
 std::string trim_comment(const std::string& s) {
   const auto h = s.find('#');
@@ -30,7 +40,7 @@ std::string trim_comment(const std::string& s) {
 struct Tokens {
   const char* p;
   const char* end;
-  explicit Tokens(const std::string& s) : p(s.data()), end(s.data() + s.size()) {}
+  explicit Tokens(std::string_view s) : p(s.data()), end(s.data() + s.size()) {}
   template <class T>
   bool next(T& v) {
     while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
@@ -52,12 +62,12 @@ class PeriDataParser {
   PeriDataParser(std::string file, Body& b) : file_(std::move(file)), b_(b) {}
   void line(const std::string& raw, long lineno) {
     lineno_ = lineno;
-    const std::string t = trim_comment(raw);
+    const std::string_view t = trim_comment_view(raw);
     if (t.empty()) return;
     if (std::isalpha(static_cast<unsigned char>(t[0])))
-      section_line(raw, t);
+      section_line(raw, std::string(t));
     else if (section_.empty())
-      header_line(t);
+      header_line(std::string(t));
     else if (section_ == "Atoms")
       atom_line(t);
     else if (section_ == "Velocities")
@@ -71,8 +81,8 @@ class PeriDataParser {
   }
   void section_line(const std::string& raw, const std::string& t);
   void header_line(const std::string& t);
-  void atom_line(const std::string& t);
-  void velocity_line(const std::string& t);
+  void atom_line(std::string_view t);
+  void velocity_line(std::string_view t);
 
   std::string file_;
   Body& b_;
@@ -123,22 +133,22 @@ void PeriDataParser::header_line(const std::string& t) {
   }
 }
 
-void PeriDataParser::atom_line(const std::string& t) {
+void PeriDataParser::atom_line(std::string_view t) {
   std::int64_t id = 0;
   int type = 0;
   double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
   Tokens tk(t);
   if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
     fail("expected 'id type volume density x y z' (atom_style peri)");
-  const std::string atom = "atom " + std::to_string(id);
-  if (id < 1) fail(atom + ": ids must be >= 1");
-  if (type < 1) fail(atom + ": type " + std::to_string(type) + " must be >= 1");
+  auto atom = [id] { return "atom " + std::to_string(id); };  // for the messages only
+  if (id < 1) fail(atom() + ": ids must be >= 1");
+  if (type < 1) fail(atom() + ": type " + std::to_string(type) + " must be >= 1");
   if (!(vol > 0) || !std::isfinite(vol))
-    fail(atom + ": volume must be positive and finite (got " + format_value(vol) + ")");
+    fail(atom() + ": volume must be positive and finite (got " + format_value(vol) + ")");
   if (!(rho > 0) || !std::isfinite(rho))
-    fail(atom + ": density must be positive and finite (got " + format_value(rho) + ")");
+    fail(atom() + ": density must be positive and finite (got " + format_value(rho) + ")");
   for (const double c : {x, y, zz})
-    if (!std::isfinite(c)) fail(atom + ": position is not finite (" + format_value(c) + ")");
+    if (!std::isfinite(c)) fail(atom() + ": position is not finite (" + format_value(c) + ")");
   if (static_cast<std::int64_t>(b_.id.size()) >= natoms_ && natoms_ > 0)
     fail("more atoms than the header's " + std::to_string(natoms_));
   b_.id.push_back(id);
@@ -148,7 +158,7 @@ void PeriDataParser::atom_line(const std::string& t) {
   b_.x.insert(b_.x.end(), {x, y, zz});
 }
 
-void PeriDataParser::velocity_line(const std::string& t) {
+void PeriDataParser::velocity_line(std::string_view t) {
   std::int64_t id = 0;
   double vx = 0, vy = 0, vz = 0;
   Tokens tk(t);
@@ -167,6 +177,11 @@ void PeriDataParser::finish() {
   b_.velocity.assign(3 * b_.id.size(), 0.0);
   b_.no_fail.assign(b_.id.size(), 0);
   if (vel_id_.empty()) return;
+  // LAMMPS' write_data lists the velocities in the order of the atoms: then they go straight in.
+  if (vel_id_.size() == b_.id.size() && std::equal(vel_id_.begin(), vel_id_.end(), b_.id.begin())) {
+    b_.velocity = vel_;
+    return;
+  }
   std::vector<std::size_t> order(b_.id.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b_.id[p] < b_.id[q]; });

@@ -295,6 +295,12 @@ TEST(pdInputs, LammpsPeriDataParsing) {
   EXPECT_DOUBLE_EQ(b.x[4], 0.0005);
   EXPECT_DOUBLE_EQ(b.velocity[3], 1.5);
   EXPECT_DOUBLE_EQ(b.velocity[2], 3.0);
+  // Velocities in the atoms' order (as LAMMPS' write_data lists them: read without matching ids).
+  dir.write("ordered.data", head +
+                                "1 1 1.25e-10 2200 0 0 0\n2 1 1.25e-10 2200 0.0005 0.0005 0\n\n"
+                                "Velocities\n\n1 0 0 +3\n2 1.5 -2 0\n");
+  const Body o = read_lammps_peri_data(dir / "ordered.data", "si");
+  EXPECT_EQ(o.velocity, (std::vector<double>{0, 0, 3, 1.5, -2, 0}));
   dir.write("bad.data", head + "1 1 1.25e-10 2200 0 0 0\n2 1 1.25e-10 2200 0.0005 0.0x05 0\n");
   try {
     (void)read_lammps_peri_data(dir / "bad.data", "si");
