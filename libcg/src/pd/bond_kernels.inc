@@ -331,19 +331,19 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
         v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
       }
     } else {
-    for (std::size_t i = lo; i < mid; ++i) {
-      if (off[i + 1] == off[i]) continue;
-      const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
-      double* sc0 = scr;
-      // Scratch arrays of the row 64-byte aligned (their stride rounded up to 8 doubles).
-      const std::size_t L8 = (L + 7) & ~std::size_t{7};
-      const RowSums r = row(a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8, sc0 + 3 * L8, sc0 + 4 * L8);
-      nc += r.contacts;
-      nbroken += r.broken;
-      if constexpr (Energy) {
-        v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
+      for (std::size_t i = lo; i < mid; ++i) {
+        if (off[i + 1] == off[i]) continue;
+        const auto L = static_cast<std::size_t>(off[i + 1] - off[i]);
+        double* sc0 = scr;
+        // Scratch arrays of the row 64-byte aligned (their stride rounded up to 8 doubles).
+        const std::size_t L8 = (L + 7) & ~std::size_t{7};
+        const RowSums r = row(a, i, off[i], off[i + 1], w, sc0, sc0 + L8, sc0 + 2 * L8, sc0 + 3 * L8, sc0 + 4 * L8);
+        nc += r.contacts;
+        nbroken += r.broken;
+        if constexpr (Energy) {
+          v0 += r.w[0]; v1 += r.w[1]; v2 += r.w[2]; v3 += r.w[3]; v4 += r.w[4]; v5 += r.w[5];
+        }
       }
-    }
     }
 #pragma omp barrier
     reduce_windows(sc, n, out, fail, Energy, t);

@@ -35,13 +35,11 @@ __attribute__((always_inline)) inline void gather_xyz8(const double* __restrict 
   // (x0 x1 z0 z1 | x4 x5 z4 z5), (y0 y1 . . | y4 y5 . .), and the same for bonds 2, 3, 6, 7.
   const __m512d l01 = _mm512_unpacklo_pd(a0, a1), h01 = _mm512_unpackhi_pd(a0, a1);
   const __m512d l23 = _mm512_unpacklo_pd(a2, a3), h23 = _mm512_unpackhi_pd(a2, a3);
-  // Lane order 0..7 of the bonds: x0 x1 x2 x3 x4 x5 x6 x7 from (x0 x1 . . x4 x5 . .) and (x2 x3 . . x6 x7 . .).
+  // The bonds in lane order: x0 .. x7 from (x0 x1 . . | x4 x5 . .) and (x2 x3 . . | x6 x7 . .), z and y alike.
   const __m512i ix = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), iz = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  const __m512d xs = _mm512_permutex2var_pd(l01, ix, l23), zs = _mm512_permutex2var_pd(l01, iz, l23);
-  const __m512d ys = _mm512_permutex2var_pd(h01, ix, h23);
-  X = xs;
-  Y = ys;
-  Z = zs;
+  X = _mm512_permutex2var_pd(l01, ix, l23);
+  Y = _mm512_permutex2var_pd(h01, ix, h23);
+  Z = _mm512_permutex2var_pd(l01, iz, l23);
 }
 
 // Window updates of 8 bonds: F[4 j_k + 0..2] -= (gx, gy, gz)_k, F[4 j_k + 3] = min(., s_k) for the
