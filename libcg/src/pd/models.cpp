@@ -25,7 +25,7 @@ constexpr double kPi = 3.141592653589793;
 constexpr double kNearZero = 2.2204e-16;
 
 // k_i = sum over the bonds of i of c_dir / r0 V_j beta (c_dir(k, d): d = 0 for i->j, 1 for j->i).
-// C is a callable c(k, d), inlined (a std::function call per bond end was ~2/3 of the cost).
+// C is a callable c(k, d), inlined (a std::function call per bond end was ~1/4 of the cost, perf).
 template <class C>
 void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta, const C& c, std::vector<double>& k) {
   k.assign(in.n, 0.0);
