@@ -29,10 +29,9 @@ enum Img : int { kNone = 0, kRound = 1, kShift = 2 };
 // d -= n L for the packed image code c (Bonds::image); n L is exact (n in {-1, 0, 1}).
 __attribute__((always_inline)) inline void shift_by_image(std::uint8_t c, const Periodicity& per, double& dx, double& dy,
                                                           double& dz) {
-  const int ci = c;
-  dx -= per.len[0] * static_cast<double>((ci & 3) - 1);
-  dy -= per.len[1] * static_cast<double>(((ci >> 2) & 3) - 1);
-  dz -= per.len[2] * static_cast<double>(((ci >> 4) & 3) - 1);
+  dx -= per.len[0] * static_cast<double>(image_n(c, 0));
+  dy -= per.len[1] * static_cast<double>(image_n(c, 1));
+  dz -= per.len[2] * static_cast<double>(image_n(c, 2));
 }
 
 struct RowArgs {
@@ -74,11 +73,18 @@ struct Window {
   std::size_t lo;
 };
 
+#if defined(CG_PD_VEC256)
+// p[0..2] -= v[0..2], p[3] = min(p[3], v[3]): one 32-byte read-modify-write.
+__attribute__((always_inline)) inline void update4(double* __restrict p, __m256d v) {
+  const __m256d w = _mm256_loadu_pd(p);
+  _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+}
+#endif
+
 // p[0..2] -= (gx, gy, gz), p[3] = min(p[3], s): one 32-byte read-modify-write.
 inline void update4(double* __restrict p, double gx, double gy, double gz, double s) {
 #if defined(CG_PD_VEC256)
-  const __m256d w = _mm256_loadu_pd(p), v = _mm256_set_pd(s, gz, gy, gx);
-  _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+  update4(p, _mm256_set_pd(s, gz, gy, gx));
 #else
   p[0] -= gx; p[1] -= gy; p[2] -= gz;
   p[3] = std::min(p[3], s);
@@ -128,9 +134,7 @@ __attribute__((always_inline)) inline RowSums row_tail(const RowArgs& a, std::si
                             _mm256_permute2f128_pd(t0, t2, 0x31), _mm256_permute2f128_pd(t1, t3, 0x31)};
       for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t jj = static_cast<std::size_t>(partner[q + k]) - lo;
-        double* p = Fw + 4 * jj;
-        const __m256d w = _mm256_loadu_pd(p);
-        _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, b[k]), _mm256_min_pd(b[k], w), 0x8));
+        update4(Fw + 4 * jj, b[k]);
         if constexpr (Energy) win.E[jj] += ev[q + k];
       }
     }

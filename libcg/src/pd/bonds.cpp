@@ -47,13 +47,13 @@ void use_bond_images(bool on) { g_use_images = on; }
 
 int image_code(double dx, double dy, double dz, const Periodicity& per) {
   const double d[3] = {dx, dy, dz};
-  int code = 0;
+  int n[3];
   for (int c = 0; c < 3; ++c) {
     const double m = per.p[c] ? round_small(d[c] / per.len[c]) : 0.0;  // as Periodicity::apply
     if (std::abs(m) > 1.0) return -1;
-    code |= (static_cast<int>(m) + 1) << (2 * c);
+    n[c] = static_cast<int>(m);
   }
-  return code;
+  return image_pack(n[0], n[1], n[2]);
 }
 
 bool set_images(Bonds& bonds, const double* x0, const Periodicity& per) {
@@ -286,9 +286,8 @@ CG_PD_SEARCH_CLONES std::int64_t row_count(const BondSearch& bs, std::size_t i, 
 
 // The image code (Bonds::image) of a run of candidates shifted by s = n L (n in {-1, 0, 1} per axis).
 std::int64_t run_code(const double* s) {
-  std::int64_t c = 0;
-  for (int d = 0; d < 3; ++d) c |= static_cast<std::int64_t>((s[d] > 0 ? 2 : s[d] < 0 ? 0 : 1)) << (2 * d);
-  return c;
+  auto n = [](double v) { return v > 0 ? 1 : v < 0 ? -1 : 0; };
+  return image_pack(n(s[0]), n(s[1]), n(s[2]));
 }
 
 // Row i's hits as keys partner << 8 | image code of their stencil run (kNoShift unless `known`),
@@ -346,9 +345,9 @@ int fill_row(const BondSearch& bs, std::size_t i, const std::int64_t* keys, std:
     }
     if (known) {
       const int c = static_cast<int>(keys[k] & 0xff);
-      dx -= bs.per.len[0] * static_cast<double>((c & 3) - 1);
-      dy -= bs.per.len[1] * static_cast<double>(((c >> 2) & 3) - 1);
-      dz -= bs.per.len[2] * static_cast<double>(((c >> 4) & 3) - 1);
+      dx -= bs.per.len[0] * static_cast<double>(image_n(c, 0));
+      dy -= bs.per.len[1] * static_cast<double>(image_n(c, 1));
+      dz -= bs.per.len[2] * static_cast<double>(image_n(c, 2));
     } else if (bs.per.any) {
       bs.per.apply(dx, dy, dz);
     }

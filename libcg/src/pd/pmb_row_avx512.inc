@@ -43,7 +43,7 @@ __attribute__((always_inline)) inline void gather_xyz8(const double* __restrict 
 }
 
 // Window updates of 8 bonds: F[4 j_k + 0..2] -= (gx, gy, gz)_k, F[4 j_k + 3] = min(., s_k) for the
-// lanes of m (one 32-byte read-modify-write per bond end, as update4).
+// lanes of m (update4: one 32-byte read-modify-write per bond end).
 __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const std::int32_t* j, std::size_t lo,
                                                     __mmask8 m, __m512d gx, __m512d gy, __m512d gz, __m512d s) {
   // (gx0 gy0 gx2 gy2 | gx4 gy4 gx6 gy6), (gx1 gy1 ...), (gz0 s0 gz2 s2 | ...), (gz1 s1 ...).
@@ -54,10 +54,8 @@ __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const
   __m512d b[4] = {_mm512_permutex2var_pd(t0, lo2, t2), _mm512_permutex2var_pd(t1, lo2, t3),
                   _mm512_permutex2var_pd(t0, hi2, t2), _mm512_permutex2var_pd(t1, hi2, t3)};
   auto update = [&](int k) {
-    const __m256d v = k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1);
-    double* p = Fw + 4 * (static_cast<std::size_t>(j[k]) - lo);
-    const __m256d w = _mm256_loadu_pd(p);
-    _mm256_storeu_pd(p, _mm256_blend_pd(_mm256_sub_pd(w, v), _mm256_min_pd(v, w), 0x8));
+    update4(Fw + 4 * (static_cast<std::size_t>(j[k]) - lo),
+            k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1));
   };
   if (m == 0xff) {  // a whole vector: no test per lane
     for (int k = 0; k < 8; ++k) update(k);
@@ -134,6 +132,7 @@ struct Ends8 {
 // The constants of the PMB bond terms as vectors, set once per thread's block of rows.
 struct PmbConst8 {
   __m512d cc, one, delta, half_lc, pa, pb, near0, c09, cdmax, inf;
+  __m512d len[3];  // the periodic box lengths (shifted rows)
   PmbConst8(double c, const RowArgs& a)
       : cc(_mm512_set1_pd(c)),
         one(_mm512_set1_pd(1.0)),
@@ -144,7 +143,8 @@ struct PmbConst8 {
         near0(_mm512_set1_pd(kNearZero)),
         c09(_mm512_set1_pd(a.c09)),
         cdmax(_mm512_set1_pd(a.cdmax)),
-        inf(_mm512_set1_pd(kInf)) {}
+        inf(_mm512_set1_pd(kInf)),
+        len{_mm512_set1_pd(a.per.len[0]), _mm512_set1_pd(a.per.len[1]), _mm512_set1_pd(a.per.len[2])} {}
 };
 
 // The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
@@ -192,9 +192,9 @@ struct PmbRow8 {
       auto n = [&](int sh) {
         return _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, sh), three), unit));
       };
-      dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(a.per.len[0]), n(0)));
-      dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(a.per.len[1]), n(2)));
-      dz = _mm512_sub_pd(dz, _mm512_mul_pd(_mm512_set1_pd(a.per.len[2]), n(4)));
+      dx = _mm512_sub_pd(dx, _mm512_mul_pd(k.len[0], n(0)));
+      dy = _mm512_sub_pd(dy, _mm512_mul_pd(k.len[1], n(2)));
+      dz = _mm512_sub_pd(dz, _mm512_mul_pd(k.len[2], n(4)));
     }
   }
 
@@ -254,7 +254,8 @@ struct PmbRow8 {
   }
 };
 
-// One row of PMB bonds, no energy (see the top of this file). Periodic is kNone or kShift.
+// One row of PMB bonds (see the top of this file); Periodic is kNone or kShift, Energy adds the
+// energies and the virial.
 // Software-pipelined: the bond terms of vector q+1 (their square root and division are long
 // latency) are issued before the window updates of vector q.
 template <int Periodic, bool Uniform, bool Energy>
@@ -279,11 +280,20 @@ __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, co
   return rs;
 }
 
-// A thread's rows [lo, mid) of PMB bonds (row_loop's block form: the constants set once, no call
-// per row). Periodic: the rows holding a shifted bond subtract the bonds' images.
+// row_loop's block form for PMB: rows() runs a thread's rows [lo, mid), the constants set once,
+// no call per row. Periodic: the rows holding a shifted bond subtract the bonds' images.
+// noinline: OpenMP outlines row_loop's parallel region without this file's target flags.
 template <bool Periodic, bool Uniform, bool Energy>
-__attribute__((noinline)) RowSums pmb_rows512(double c, const RowArgs& a, std::size_t lo, std::size_t mid,
-                                              const std::int64_t* off, const Window& win, double* __restrict sv) {
+struct PmbRows512 {
+  double c;
+  __attribute__((noinline)) RowSums rows(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off,
+                                         const Window& win, double* __restrict sv) const;
+};
+
+template <bool Periodic, bool Uniform, bool Energy>
+RowSums PmbRows512<Periodic, Uniform, Energy>::rows(const RowArgs& a, std::size_t lo, std::size_t mid,
+                                                    const std::int64_t* off, const Window& win,
+                                                    double* __restrict sv) const {
   const PmbConst8 kc(c, a);
   RowSums total;
   for (std::size_t i = lo; i < mid; ++i) {
@@ -298,13 +308,3 @@ __attribute__((noinline)) RowSums pmb_rows512(double c, const RowArgs& a, std::s
   }
   return total;
 }
-
-// The block form for row_loop (see its `rows` branch).
-template <bool Periodic, bool Uniform, bool Energy>
-struct PmbRows512 {
-  double c;
-  RowSums rows(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off, const Window& win,
-               double* sv) const {
-    return pmb_rows512<Periodic, Uniform, Energy>(c, a, lo, mid, off, win, sv);
-  }
-};

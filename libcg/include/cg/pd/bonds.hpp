@@ -102,7 +102,11 @@ Periodicity periodicity(const Box& box);
 // The image code of a bond i -> j (Bonds::image) from the reference vector x0_i - x0_j, or -1
 // when an |n| exceeds 1 (positions farther than a box length apart).
 int image_code(double dx, double dy, double dz, const Periodicity& per);
-inline constexpr std::uint8_t kNoShift = 1 | 1 << 2 | 1 << 4;  // n = (0, 0, 0)
+// The packed code of n = (nx, ny, nz), each in {-1, 0, 1} (2 bits per axis, n + 1), and the n of
+// axis d in a code.
+inline constexpr int image_pack(int nx, int ny, int nz) { return (nx + 1) | (ny + 1) << 2 | (nz + 1) << 4; }
+inline constexpr int image_n(int code, int d) { return ((code >> (2 * d)) & 3) - 1; }
+inline constexpr std::uint8_t kNoShift = image_pack(0, 0, 0);
 // Fills bonds.image and bonds.row_shifted from the reference positions x0 (3 per node) on a
 // periodic body; clears them (minimum image per bond) when the body is not periodic or some bond
 // has no code. The shifted form equals the minimum image while every bond's current vector stays
