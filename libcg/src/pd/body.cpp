@@ -18,21 +18,12 @@ namespace cg::pd {
 namespace {
 
 // s without its comment and surrounding blanks, as a view into s (no copy: one call per line).
-std::string_view trim_comment_view(std::string_view s) {
+std::string_view trim_comment(std::string_view s) {
   const auto h = s.find('#');
   if (h != std::string_view::npos) s = s.substr(0, h);
   const auto a = s.find_first_not_of(" \t\r");
   if (a == std::string_view::npos) return {};
   return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
-}
-
-std::string trim_comment(const std::string& s) {
-  const auto h = s.find('#');
-  std::string t = h == std::string::npos ? s : s.substr(0, h);
-  const auto a = t.find_first_not_of(" \t\r");
-  if (a == std::string::npos) return "";
-  const auto z = t.find_last_not_of(" \t\r");
-  return t.substr(a, z - a + 1);
 }
 
 // Whitespace-separated numbers of one line, parsed with std::from_chars (an istringstream per
@@ -62,7 +53,7 @@ class PeriDataParser {
   PeriDataParser(std::string file, Body& b) : file_(std::move(file)), b_(b) {}
   void line(const std::string& raw, long lineno) {
     lineno_ = lineno;
-    const std::string_view t = trim_comment_view(raw);
+    const std::string_view t = trim_comment(raw);
     if (t.empty()) return;
     if (std::isalpha(static_cast<unsigned char>(t[0])))
       section_line(raw, std::string(t));
@@ -99,7 +90,7 @@ void PeriDataParser::section_line(const std::string& raw, const std::string& t) 
     fail("unsupported section '" + section_ + "' (atom_style peri data files have Atoms and Velocities)");
   if (section_ != "Atoms") return;
   const auto h = raw.find('#');
-  if (h != std::string::npos && trim_comment(raw.substr(h + 1) + "").empty()) {
+  if (h != std::string::npos && trim_comment(std::string_view(raw).substr(h + 1)).empty()) {
     std::string style = raw.substr(h + 1);
     style.erase(0, style.find_first_not_of(" \t"));
     style = style.substr(0, style.find_first_of(" \t\r"));
