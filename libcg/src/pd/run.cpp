@@ -606,7 +606,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
   {
     io::H5mdWriter w(out.temp_path(), trajectory_meta(sim, prov, order), trajectory_options(plan));
     const FrameWriter frame{plan, order, w, field_out ? &field_frames : nullptr};
-    if (plan.restart_path.empty()) sim.setup();
+    if (plan.restart_path.empty()) sim.setup(true);  // with the energies of the first thermo row
     const ThermoRow t0 = sim.thermo();
     csv.row(t0);
     frame(t0);

@@ -254,7 +254,7 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
-  virial_valid_ = energy;  // the kernels sum the virial in energy mode only
+  energy_valid_ = energy;  // the kernels sum the virial in energy mode only
   if (allow_break) {
     s0_.swap(s0_new_);
     s0_min_ = out.s0_new_min_done ? out.s0_new_min : *std::min_element(s0_.begin(), s0_.end());
@@ -360,8 +360,8 @@ void Simulation::thermostat() {
   }
 }
 
-void Simulation::setup() {
-  forces(false, true);
+void Simulation::setup(bool energy) {
+  forces(energy, true);
   thermostat();
   setup_done_ = true;
 }
@@ -476,7 +476,7 @@ void Simulation::step_barostat() {
 // W eps'' = d Vol (P - P0) / nktv2p, P from the current velocities and the virial of the last
 // energy-mode force evaluation at the current positions (made here when there is none).
 void Simulation::barostat_kick(double h) {
-  if (!virial_valid_) {
+  if (!energy_valid_) {
     f_save_ = f_;
     a_save_ = a_;
     forces(true, false);
@@ -537,17 +537,19 @@ void Simulation::stretch_box(const std::array<double, 3>& s) {
   }
   for (std::size_t d = 0; d < 3; ++d) box_.len[d] *= s[d];
   contact_stale_ = true;
-  virial_valid_ = false;
+  energy_valid_ = false;
 }
 
 ThermoRow Simulation::thermo() {
-  // Energies need a force evaluation with energy accumulation; keep f, a and the bonds untouched
-  // (buffers kept between calls: no allocation per thermo row).
-  f_save_ = f_;
-  a_save_ = a_;
-  forces(true, false);
-  f_.swap(f_save_);
-  a_.swap(a_save_);
+  if (!energy_valid_) {
+    // Energies need a force evaluation with energy accumulation; keep f, a and the bonds
+    // untouched (buffers kept between calls: no allocation per thermo row).
+    f_save_ = f_;
+    a_save_ = a_;
+    forces(true, false);
+    f_.swap(f_save_);
+    a_.swap(a_save_);
+  }
   ThermoRow t;
   t.step = step_;
   t.time = time();
@@ -688,7 +690,7 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   step_ = step;
   eps_rate_ = eps_rate;
   for (std::size_t d = 0; d < 3; ++d) box_.len[d] = L[d];
-  virial_valid_ = false;
+  energy_valid_ = false;
   setup_done_ = true;
 }
 

@@ -75,6 +75,46 @@ void expect_same_state(const Simulation& a, const Simulation& c) {
 
 }  // namespace
 
+// setup(true) sums the energies in its own force pass and thermo() then uses them: the same
+// energy, virial and stress as thermo()'s own pass after setup(), and none of them stale once a
+// node moves or bonds break (each change is > 1e-3 of the energy, the tolerance the round-off
+// of the kernels' energy variants, ~1e-15 relative, is far below).
+TEST(pdThermo, SetupPassEnergiesAreReusedUntilTheStateChanges) {
+  Options o;
+  o.contact = false;
+  o.dt = 1e-3;
+  auto make = [&] {
+    Body b = lj_block(6, 6, 6);
+    std::mt19937_64 rng(5);
+    for (double& x : b.x) x += std::uniform_real_distribution<double>(-0.02, 0.02)(rng);
+    return simulate(std::move(b), make_pmb(1.0, 1.5, Failure{}), o);
+  };
+  auto a = make(), b = make();
+  a->setup(true);
+  b->setup();
+  auto expect_same = [&](const char* what) {
+    const ThermoRow ta = a->thermo(), tb = b->thermo();
+    EXPECT_NEAR(ta.potential, tb.potential, 1e-12 * std::abs(tb.potential)) << what;
+    for (std::size_t c = 0; c < 6; ++c)
+      EXPECT_NEAR(ta.stress[c], tb.stress[c], 1e-12 * std::abs(tb.stress[0])) << what << ", stress " << c;
+    return tb.potential;
+  };
+  const double u0 = expect_same("after setup");
+  ASSERT_GT(u0, 0.0);
+  a->x()[3 * 40] += 0.05;
+  b->x()[3 * 40] += 0.05;
+  const double u1 = expect_same("after moving a node");
+  EXPECT_GT(std::abs(u1 - u0), 1e-3 * u0);
+  a->setup(true);
+  b->setup();
+  for (std::size_t k = 0; k < 100; ++k) {  // of ~2000
+    a->bonds().set_broken(k);
+    b->bonds().set_broken(k);
+  }
+  const double u2 = expect_same("after breaking a bond");
+  EXPECT_GT(std::abs(u2 - u1), 1e-3 * u1);
+}
+
 // NVE: velocity Verlet is symplectic, so the total energy shows bounded O((omega dt)^2)
 // fluctuations and no drift. Over 1e4 steps at dt = 0.005 of the stable step (fluctuations
 // ~ (omega_max dt)^2/24 ~ 4e-6), the drift (least-squares slope x duration) must be below 1e-6

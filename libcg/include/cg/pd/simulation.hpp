@@ -100,24 +100,37 @@ struct ThermoRow {
 class Simulation {
  public:
   Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bonds bonds = {});
-  // Evaluates forces at the initial state (breaks bonds as LAMMPS' setup does).
-  void setup();
+  // Evaluates forces at the initial state (breaks bonds as LAMMPS' setup does). energy: the
+  // pass also sums the energies and the virial, for a thermo() right after it (LAMMPS' eflag on
+  // the setup of a run). The kernels' energy variants may sum the forces in another order (last
+  // bits): cg-pd always asks for them here, and a step never does, so a trajectory does not
+  // depend on how often thermo rows are written.
+  void setup(bool energy = false);
   void step();
   void run(std::int64_t steps);
-  // Thermo at the current state (recomputes energies; does not change the state).
+  // Thermo at the current state; does not change the state. Its energies, virial and stress are
+  // those of the last force pass when that pass summed them at the current positions and bonds
+  // (setup(true), an NPH step); otherwise one more force pass computes them, without breaking
+  // bonds.
   ThermoRow thermo();
 
   const Body& body() const { return body_; }
   const Bonds& bonds() const { return bonds_; }
-  Bonds& bonds() { return bonds_; }
-  Model& model() { return *model_; }
+  Bonds& bonds() {
+    energy_valid_ = false;  // the caller may break bonds
+    return bonds_;
+  }
+  Model& model() {
+    energy_valid_ = false;  // or change the model
+    return *model_;
+  }
   const Model& model() const { return *model_; }
   const Options& options() const { return opt_; }
   std::size_t size() const { return body_.nodes(); }
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * opt_.dt; }
   std::vector<double>& x() {
-    virial_valid_ = false;  // the caller may move nodes
+    energy_valid_ = false;  // the caller may move nodes
     return x_;
   }
   std::vector<double>& v() { return v_; }
@@ -246,7 +259,10 @@ class Simulation {
   std::array<double, 3> indenter_force_{};  // on the indenter (thermo)
   double virial_[6] = {0, 0, 0, 0, 0, 0};
   double eps_rate_ = 0;        // NPH box strain rate
-  bool virial_valid_ = false;  // virial_ is that of the current positions (an energy-mode force call)
+  // energy_, virial_ and the indenter and wall energies are those of the current positions and
+  // bonds (set by an energy-mode force pass; cleared by a pass without energies and by whatever
+  // moves nodes or changes bonds or the model).
+  bool energy_valid_ = false;
   int dim_ = 3;                // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
