@@ -258,12 +258,12 @@ class Simulation {
   double indenter_energy_ = 0, wall_energy_ = 0;
   std::array<double, 3> indenter_force_{};  // on the indenter (thermo)
   double virial_[6] = {0, 0, 0, 0, 0, 0};
-  double eps_rate_ = 0;        // NPH box strain rate
+  double eps_rate_ = 0;  // NPH box strain rate
   // energy_, virial_ and the indenter and wall energies are those of the current positions and
   // bonds (set by an energy-mode force pass; cleared by a pass without energies and by whatever
   // moves nodes or changes bonds or the model).
   bool energy_valid_ = false;
-  int dim_ = 3;                // the body's dimension: nodes move in their first dim_ coordinates
+  int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
 };
