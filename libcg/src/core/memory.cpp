@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <vector>
 
 #include "cg/core/error.hpp"
 
@@ -49,10 +50,16 @@ void check_fits_in_memory(double bytes, const std::string& where, const std::str
   throw Error(where + ": " + what + b);
 }
 
+namespace {
+bool g_heap_tuned = false;        // prefault_heap() has set the malloc thresholds
+std::size_t g_heap_reserved = 0;  // bytes reserve_heap() has grown the heap by
+}  // namespace
+
 void prefault_heap(std::size_t bytes) {
   constexpr std::size_t kReserve = std::size_t{30} << 20;  // below the mmap threshold: from the heap
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 64 << 20);
+  g_heap_tuned = true;
   if (bytes == 0) return;
   const std::size_t reserve = std::max(bytes, kReserve);
   char* p = static_cast<char*>(std::malloc(reserve));
@@ -60,6 +67,28 @@ void prefault_heap(std::size_t bytes) {
   advise_huge_pages(p, reserve);  // the heap's next 30 MiB fault in 2 MiB pages
   populate(p, bytes);
   std::free(p);  // back to the heap's top, kept (trim threshold): later allocations reuse it
+}
+
+void reserve_heap(std::size_t bytes, void (*fill)(void*, std::size_t)) {
+  constexpr std::size_t kChunk = std::size_t{16} << 20;  // below the mmap threshold: from the heap
+  constexpr std::size_t kMax = std::size_t{1} << 30;     // the trim threshold is an int
+  bytes = std::min(bytes, kMax);
+  if (!g_heap_tuned || bytes <= g_heap_reserved) return;
+  mallopt(M_TRIM_THRESHOLD, static_cast<int>(bytes + (std::size_t{64} << 20)));
+  std::vector<char*> chunks;
+  for (std::size_t got = g_heap_reserved; got < bytes; got += kChunk) {
+    char* p = static_cast<char*>(std::malloc(kChunk));
+    if (p == nullptr) break;
+    chunks.push_back(p);
+  }
+  if (chunks.empty()) return;
+  g_heap_reserved = bytes;
+  // The chunks follow each other at the heap's top (one mapping): advised as one range, so no
+  // 2 MiB page is lost at a chunk boundary.
+  const auto [lo, hi] = std::minmax_element(chunks.begin(), chunks.end());
+  advise_huge_pages(*lo, static_cast<std::size_t>(*hi - *lo) + kChunk);
+  for (char* p : chunks) fill(p, kChunk);
+  for (auto it = chunks.rbegin(); it != chunks.rend(); ++it) std::free(*it);  // back to the top, kept
 }
 
 }  // namespace cg

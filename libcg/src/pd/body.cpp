@@ -12,6 +12,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/units.hpp"
 #include "cg/io/hdf5.hpp"
+#include "memory.hpp"
 
 namespace cg::pd {
 
@@ -71,6 +72,7 @@ class PeriDataParser {
     throw Error(file_ + ":" + std::to_string(lineno_) + ": " + what);
   }
   void section_line(const std::string& raw, const std::string& t);
+  void reserve();
   void header_line(const std::string& t);
   void atom_line(std::string_view t);
   void velocity_line(std::string_view t);
@@ -98,6 +100,22 @@ void PeriDataParser::section_line(const std::string& raw, const std::string& t) 
   }
 }
 
+// The arrays of the header's atom count, and the heap for the run (memory.hpp), at once instead
+// of growing: at most one atom per 14 bytes of the file (its shortest Atoms line), so a wrong
+// count allocates no more than the file could hold.
+void PeriDataParser::reserve() {
+  std::error_code ec;
+  const std::uintmax_t bytes = std::filesystem::file_size(file_, ec);
+  const auto n =
+      static_cast<std::size_t>(std::min<std::uintmax_t>(static_cast<std::uintmax_t>(natoms_), ec ? 0 : bytes / 14));
+  reserve_node_heap(n, NodeHeap::body);
+  b_.id.reserve(n);
+  b_.species.reserve(n);
+  b_.volume.reserve(n);
+  b_.mass.reserve(n);
+  b_.x.reserve(3 * n);
+}
+
 void PeriDataParser::header_line(const std::string& t) {
   std::istringstream ss(t);
   if (t.find("atom types") != std::string::npos) return;
@@ -106,6 +124,7 @@ void PeriDataParser::header_line(const std::string& t) {
     std::string rest;
     if (!tk.next(natoms_) || !(ss >> rest >> rest) || rest != "atoms" || natoms_ <= 0)
       fail("bad atom count (expected 'N atoms' with an integer N >= 1)");
+    reserve();
     return;
   }
   double a = 0, z = 0;

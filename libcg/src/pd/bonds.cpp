@@ -9,6 +9,7 @@
 #include "cell_bins.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/memory.hpp"
+#include "memory.hpp"
 
 namespace cg::pd {
 
@@ -369,6 +370,8 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
   const bool images = bs.per.any && g_use_images;
   const bool known = bs.per.any && !bs.rest.any;
   if (images) {
+    bo.image.reserve(bo.partner.size());
+    populate_parallel(bo.image.data(), bo.partner.size());
     bo.image.resize(bo.partner.size());
     bo.row_shifted.resize(n);
   }
@@ -389,22 +392,6 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
     bo.row_shifted.clear();
   }
   return (flags & 2) == 0;
-}
-
-// populate() (cg/core/memory.hpp) of [p, p + bytes) on every thread, in pieces of 8 MiB at 2 MiB
-// boundaries: a fresh page costs this VM about as much as zeroing it on the host, and the host
-// does that work for each vCPU separately.
-void populate_parallel(void* p, std::size_t bytes) {
-  constexpr std::uintptr_t huge = std::uintptr_t{2} << 20, piece = std::uintptr_t{8} << 20;
-  const auto a = reinterpret_cast<std::uintptr_t>(p), z = a + bytes;
-  const auto m = static_cast<std::int64_t>(bytes / piece + 1);
-  auto edge = [&](std::int64_t k) {
-    return k == 0 ? a : std::min(z, (a + static_cast<std::uintptr_t>(k) * piece + huge - 1) & ~(huge - 1));
-  };
-  advise_huge_pages(p, bytes);
-#pragma omp parallel for schedule(dynamic) if (m > 1)
-  for (std::int64_t k = 0; k < m; ++k)
-    if (edge(k + 1) > edge(k)) populate(reinterpret_cast<void*>(edge(k)), edge(k + 1) - edge(k));
 }
 
 }  // namespace

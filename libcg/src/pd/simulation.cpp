@@ -9,6 +9,7 @@
 #include "cg/core/error.hpp"
 #include "cg/core/progress.hpp"
 #include "cg/io/hdf5.hpp"
+#include "memory.hpp"
 
 namespace cg::pd {
 namespace {
@@ -49,6 +50,7 @@ Simulation::Simulation(Body body, std::unique_ptr<Model> model, Options opt, Bon
   if (opt_.barostat() && !(per_.p[0] && per_.p[1] && per_.p[2]))
     throw UsageError("ensemble '" + opt_.ensemble + "' needs a body periodic in x, y and z");
   if (bonds_.offsets.empty()) init_bonds();  // else: the bonds given
+  reserve_node_heap(body_.nodes(), NodeHeap::engine);
   init_state();
   init_boundaries();
   has_displacement_ = std::find(group_.begin(), group_.end(), std::uint8_t{3}) != group_.end();

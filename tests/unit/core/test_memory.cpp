@@ -161,3 +161,43 @@ TEST(coreMemory, AdviseHugePagesMarksTheAlignedInteriorOnly) {
   for (std::size_t i = 0; i < 4 * kPage; ++i) ASSERT_EQ(static_cast<unsigned char>(m.p[i]), 0x5a) << i;
   cg::advise_huge_pages(nullptr, kHuge);  // no-op
 }
+
+namespace {
+std::size_t g_filled = 0;
+void count_and_populate(void* p, std::size_t bytes) {
+  g_filled += bytes;
+  cg::populate(p, bytes);
+}
+}  // namespace
+
+// reserve_heap(96 MiB) after prefault_heap: fill() maps at least that much, and 60 MiB of
+// allocations below the mmap threshold (twice prefault_heap's own 30 MiB reserve) find their
+// pages mapped before anything writes them; a smaller request later maps nothing more.
+TEST(coreMemory, ReserveHeapLeavesMappedHeapForTheWorkingSet) {
+  if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
+  GTEST_SKIP() << "a sanitizer's allocator replaces malloc (mallopt has no effect)";
+#endif
+  cg::prefault_heap(std::size_t{8} << 20);
+  const std::size_t reserve = std::size_t{96} << 20;
+  cg::reserve_heap(reserve, count_and_populate);
+  EXPECT_GE(g_filled, reserve);
+  std::vector<char*> blocks;
+  std::size_t mapped = 0, pages = 0;
+  const std::size_t bytes = std::size_t{6} << 20;
+  for (int k = 0; k < 10; ++k) {
+    char* p = static_cast<char*>(std::malloc(bytes));
+    ASSERT_NE(p, nullptr);
+    blocks.push_back(p);
+    char* a = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(p) + kPage - 1) & ~(kPage - 1));
+    for (bool x : resident(a, bytes - 2 * kPage)) {
+      mapped += x ? 1 : 0;
+      ++pages;
+    }
+  }
+  EXPECT_EQ(mapped, pages) << mapped << " of " << pages << " pages mapped before the first write";
+  for (char* p : blocks) std::free(p);
+  const std::size_t before = g_filled;
+  cg::reserve_heap(reserve / 2, count_and_populate);
+  EXPECT_EQ(g_filled, before) << "a smaller request than an earlier one maps nothing";
+}
