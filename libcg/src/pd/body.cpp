@@ -92,7 +92,7 @@ void PeriDataParser::section_line(const std::string& raw, const std::string& t) 
     fail("unsupported section '" + section_ + "' (atom_style peri data files have Atoms and Velocities)");
   if (section_ != "Atoms") return;
   const auto h = raw.find('#');
-  if (h != std::string::npos && trim_comment(std::string_view(raw).substr(h + 1)).empty()) {
+  if (h != std::string::npos && !trim_comment(std::string_view(raw).substr(h + 1)).empty()) {  // "Atoms # style"
     std::string style = raw.substr(h + 1);
     style.erase(0, style.find_first_not_of(" \t"));
     style = style.substr(0, style.find_first_of(" \t\r"));

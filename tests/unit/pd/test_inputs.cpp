@@ -311,6 +311,27 @@ TEST(pdInputs, LammpsPeriDataParsing) {
   }
 }
 
+// The Atoms section's style comment (write_data writes "Atoms # peri"): another style is one
+// error naming the file, the line and the style, not 7 columns of another layout read as peri's.
+TEST(pdInputs, LammpsDataOfAnotherAtomStyleIsRejected) {
+  cg::testing::TempDir dir;
+  const std::string head = "title\n\n1 atoms\n1 atom types\n-1 1 xlo xhi\n-1 1 ylo yhi\n-1 1 zlo zhi\n\n";
+  const std::string atom = "\n\n1 1 1.25e-10 2200 0 0 0\n";
+  dir.write("atomic.data", head + "Atoms # atomic" + atom);
+  try {
+    (void)read_lammps_peri_data(dir / "atomic.data", "si");
+    FAIL() << "no error for an atom_style atomic data file";
+  } catch (const cg::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("atomic.data:9: Atoms section is atom_style 'atomic', expected 'peri'"),
+              std::string::npos)
+        << e.what();
+  }
+  for (const char* ok : {"Atoms # peri", "Atoms", "Atoms #peri", "Atoms  # peri  "}) {
+    dir.write("ok.data", head + ok + atom);
+    EXPECT_EQ(read_lammps_peri_data(dir / "ok.data", "si").nodes(), 1u) << ok;
+  }
+}
+
 // Found by fuzz_data: a node 1e94 cells from the others made sort_morton convert an
 // out-of-range double to an integer (undefined behaviour; on x86-64 the far node got the
 // origin's code and sorted first). The cell index saturates at the code's 21 bits per axis: the
