@@ -22,7 +22,11 @@ void populate_parallel(void* p, std::size_t bytes) {
 
 void reserve_node_heap(std::size_t nodes, NodeHeap what) {
   constexpr std::size_t kBody = 128, kEngine = 640;  // bytes per node
-  reserve_heap((what == NodeHeap::body ? kBody : kEngine) * nodes, populate_parallel);
+  // Arrays of 32 MiB and more are mapped by malloc apart from the heap (at ~1M nodes the
+  // per-thread windows, at ~1.4M the coordinate arrays): of a 1M-node block's 640 MB, ~420 MB
+  // are heap; more would only be resident and unused.
+  constexpr std::size_t kCap = std::size_t{384} << 20;
+  reserve_heap(std::min(kCap, (what == NodeHeap::body ? kBody : kEngine) * nodes), populate_parallel);
 }
 
 }  // namespace cg::pd

@@ -15,6 +15,7 @@ void populate_parallel(void* p, std::size_t bytes);
 // per node measured on a 216,000-node periodic block). The engine's share is reserved after the
 // bond search: malloc serves a request from free heap before mapping it, so the bond arrays,
 // reserved earlier, would take it (they are populated where they are allocated, build_bonds).
+// At most 384 MiB: malloc maps arrays of 32 MiB and more apart from the heap.
 enum class NodeHeap { body, engine };
 void reserve_node_heap(std::size_t nodes, NodeHeap what);
 
