@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 #include <vector>
 
 #include "cg/core/error.hpp"
@@ -62,6 +63,7 @@ void prefault_heap(std::size_t bytes) {
   g_heap_tuned = true;
   if (bytes == 0) return;
   const std::size_t reserve = std::max(bytes, kReserve);
+  g_heap_reserved = bytes;  // populated: reserve_heap() maps the heap past this
   char* p = static_cast<char*>(std::malloc(reserve));
   if (p == nullptr) return;
   advise_huge_pages(p, reserve);  // the heap's next 30 MiB fault in 2 MiB pages
@@ -75,20 +77,21 @@ void reserve_heap(std::size_t bytes, void (*fill)(void*, std::size_t)) {
   bytes = std::min(bytes, kMax);
   if (!g_heap_tuned || bytes <= g_heap_reserved) return;
   mallopt(M_TRIM_THRESHOLD, static_cast<int>(bytes + (std::size_t{64} << 20)));
-  std::vector<char*> chunks;
+  std::vector<std::pair<char*, std::size_t>> chunks;
   for (std::size_t got = g_heap_reserved; got < bytes; got += kChunk) {
-    char* p = static_cast<char*>(std::malloc(kChunk));
+    const std::size_t size = std::min(kChunk, bytes - got);
+    char* p = static_cast<char*>(std::malloc(size));
     if (p == nullptr) break;
-    chunks.push_back(p);
+    chunks.emplace_back(p, size);
   }
   if (chunks.empty()) return;
   g_heap_reserved = bytes;
   // The chunks follow each other at the heap's top (one mapping): advised as one range, so no
   // 2 MiB page is lost at a chunk boundary.
   const auto [lo, hi] = std::minmax_element(chunks.begin(), chunks.end());
-  advise_huge_pages(*lo, static_cast<std::size_t>(*hi - *lo) + kChunk);
-  for (char* p : chunks) fill(p, kChunk);
-  for (auto it = chunks.rbegin(); it != chunks.rend(); ++it) std::free(*it);  // back to the top, kept
+  advise_huge_pages(lo->first, static_cast<std::size_t>(hi->first - lo->first) + hi->second);
+  for (const auto& [p, size] : chunks) fill(p, size);
+  for (auto it = chunks.rbegin(); it != chunks.rend(); ++it) std::free(it->first);  // back to the top, kept
 }
 
 }  // namespace cg

@@ -170,9 +170,10 @@ void count_and_populate(void* p, std::size_t bytes) {
 }
 }  // namespace
 
-// reserve_heap(96 MiB) after prefault_heap: fill() maps at least that much, and 60 MiB of
+// reserve_heap(96 MiB) after prefault_heap(8 MiB): fill() maps the other 88 MiB, and 60 MiB of
 // allocations below the mmap threshold (twice prefault_heap's own 30 MiB reserve) find their
-// pages mapped before anything writes them; a smaller request later maps nothing more.
+// pages mapped before anything writes them; a smaller request later maps nothing more, nor
+// does one within what prefault_heap populated.
 TEST(coreMemory, ReserveHeapLeavesMappedHeapForTheWorkingSet) {
   if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE";
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
@@ -180,8 +181,10 @@ TEST(coreMemory, ReserveHeapLeavesMappedHeapForTheWorkingSet) {
 #endif
   cg::prefault_heap(std::size_t{8} << 20);
   const std::size_t reserve = std::size_t{96} << 20;
+  cg::reserve_heap(std::size_t{4} << 20, count_and_populate);
+  EXPECT_EQ(g_filled, 0u) << "prefault_heap populated 8 MiB already";
   cg::reserve_heap(reserve, count_and_populate);
-  EXPECT_GE(g_filled, reserve);
+  EXPECT_EQ(g_filled, reserve - (std::size_t{8} << 20));
   std::vector<char*> blocks;
   std::size_t mapped = 0, pages = 0;
   const std::size_t bytes = std::size_t{6} << 20;
