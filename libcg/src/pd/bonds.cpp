@@ -3,8 +3,24 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 
 #include <Eigen/Dense>
+
+#if defined(__x86_64__)
+// GCC 12's AVX-512 intrinsics build their "undefined" operand from a self-initialised variable
+// (GCC bug 105593, fixed in GCC 13): -W(maybe-)uninitialized would report each inlined use.
+#if !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#endif
+#include <immintrin.h>
+#if !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+#endif
 
 #include "cell_bins.hpp"
 #include "cg/core/error.hpp"
@@ -309,6 +325,88 @@ CG_PD_SEARCH_CLONES std::size_t row_hits(const BondSearch& bs, std::size_t i, do
   return cnt;
 }
 
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define CG_PD_SEARCH_512 1
+// AVX-512 forms of row_count and row_hits for stencils whose candidates' images are all their
+// runs' (no axis in bs.rest): 8 candidates per vector, a run's last ones under a mask, the hits
+// compacted with one compress store, no scratch round trip. The squared distance is the clones'
+// expression, ((x_i - p) - s)^2 summed over x, y, z in that order, with contraction off (no
+// FMA), so the bonds are the same bits as on every other CPU (pdPeriodic.SearchEqualsEveryPair).
+#pragma GCC push_options
+#pragma GCC target("avx512f,avx512dq,avx512vl")
+#pragma GCC optimize("fp-contract=off")
+
+// Visits node i's candidates 8 at a time: body(mask of the hits, their 8 indices, run shift).
+template <class F>
+__attribute__((always_inline)) inline void hits512(const BondSearch& bs, std::size_t i, F&& body) {
+  const double* x = bs.b.x.data();
+  const __m512d xi = _mm512_set1_pd(x[3 * i]), yi = _mm512_set1_pd(x[3 * i + 1]), zi = _mm512_set1_pd(x[3 * i + 2]);
+  const __m512d d2 = _mm512_set1_pd(bs.d2);
+  const __m256i ii = _mm256_set1_epi32(static_cast<std::int32_t>(i));
+  // Positions (x y z) of candidates q .. q+7 in three vectors a | b | c: x at 0, 3, .., 21.
+  const __m512i ix = _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 2, 5), iy = _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 3, 6),
+                iz = _mm512_setr_epi64(2, 5, 8, 11, 14, 1, 4, 7);
+  bs.stencil(i, [&](std::size_t q0, std::size_t q1, const double* s) {
+    const __m512d sx = _mm512_set1_pd(s[0]), sy = _mm512_set1_pd(s[1]), sz = _mm512_set1_pd(s[2]);
+    for (std::size_t q = q0; q < q1; q += 8) {
+      const std::size_t m = std::min<std::size_t>(8, q1 - q);
+      const std::size_t e = 3 * m;  // doubles to read
+      auto mk = [](std::size_t k) { return static_cast<__mmask8>(k >= 8 ? 0xff : (1u << k) - 1); };
+      const double* p = bs.xs.data() + 3 * q;
+      const __m512d a = _mm512_maskz_loadu_pd(mk(e), p);
+      const __m512d b = _mm512_maskz_loadu_pd(mk(e > 8 ? e - 8 : 0), p + 8);
+      const __m512d c = _mm512_maskz_loadu_pd(mk(e > 16 ? e - 16 : 0), p + 16);
+      const __m512d X = _mm512_mask_permutexvar_pd(_mm512_permutex2var_pd(a, ix, b), 0xc0, ix, c);
+      const __m512d Y = _mm512_mask_permutexvar_pd(_mm512_permutex2var_pd(a, iy, b), 0xe0, iy, c);
+      const __m512d Z = _mm512_mask_permutexvar_pd(_mm512_permutex2var_pd(a, iz, b), 0xe0, iz, c);
+      const __m512d dx = _mm512_sub_pd(_mm512_sub_pd(xi, X), sx), dy = _mm512_sub_pd(_mm512_sub_pd(yi, Y), sy),
+                    dz = _mm512_sub_pd(_mm512_sub_pd(zi, Z), sz);
+      const __m512d r2 =
+          _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+      const __mmask8 lanes = mk(m);
+      const __m256i id = _mm256_maskz_loadu_epi32(lanes, bs.ids.data() + q);
+      const __mmask8 hit = _mm512_mask_cmp_pd_mask(lanes, r2, d2, _CMP_LE_OQ) & _mm256_cmpgt_epi32_mask(id, ii);
+      body(hit, id, s);
+    }
+  });
+}
+
+__attribute__((noinline)) std::int64_t row_count512(const BondSearch& bs, std::size_t i) {
+  std::int64_t c = 0;
+  hits512(bs, i, [&](__mmask8 hit, __m256i, const double*) { c += __builtin_popcount(hit); });
+  return c;
+}
+
+// As row_hits: keys partner << 8 | the image code of the run (kNoShift unless `known`).
+__attribute__((noinline)) std::size_t row_hits512(const BondSearch& bs, std::size_t i, std::int64_t* __restrict out,
+                                                  bool known) {
+  std::size_t cnt = 0;
+  hits512(bs, i, [&](__mmask8 hit, __m256i id, const double* s) {
+    const __m512i code = _mm512_set1_epi64(known ? run_code(s) : kNoShift);
+    const __m512i key = _mm512_or_si512(_mm512_slli_epi64(_mm512_cvtepi32_epi64(id), 8), code);
+    _mm512_mask_compressstoreu_epi64(out + cnt, hit, key);
+    cnt += static_cast<std::size_t>(__builtin_popcount(hit));
+  });
+  return cnt;
+}
+
+#pragma GCC pop_options
+
+bool search512(const BondSearch& bs) {
+  static const bool cpu =
+      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+  static const bool off = [] {
+    const char* e = std::getenv("CG_PD_ISA");  // generic | avx2: the clones (tests compare)
+    return e != nullptr && (std::strcmp(e, "generic") == 0 || std::strcmp(e, "avx2") == 0);
+  }();
+  return cpu && !off && !bs.rest.any;
+}
+#else
+bool search512(const BondSearch&) { return false; }
+std::int64_t row_count512(const BondSearch&, std::size_t) { return 0; }
+std::size_t row_hits512(const BondSearch&, std::size_t, std::int64_t*, bool) { return 0; }
+#endif
+
 // Pass 1: bo.offsets from the bonds of each row.
 void count_rows(const BondSearch& bs, Bonds& bo) {
   const std::size_t n = bs.b.nodes();
@@ -316,8 +414,9 @@ void count_rows(const BondSearch& bs, Bonds& bo) {
 #pragma omp parallel if (n >= kOmpMinNodes)
   {
     std::vector<double> dd(bs.max_cand);
+    const bool v512 = search512(bs);
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = row_count(bs, i, dd.data());
+    for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = v512 ? row_count512(bs, i) : row_count(bs, i, dd.data());
   }
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
 }
@@ -380,9 +479,11 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
   {
     std::vector<double> dd(bs.max_cand);
     std::vector<std::int64_t> row(bs.max_cand);
+    const bool v512 = search512(bs);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t cnt = row_hits(bs, i, dd.data(), row.data(), known);
+      const std::size_t cnt =
+          v512 ? row_hits512(bs, i, row.data(), known) : row_hits(bs, i, dd.data(), row.data(), known);
       std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
       flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
     }
