@@ -53,7 +53,7 @@ void check_fits_in_memory(double bytes, const std::string& where, const std::str
 
 namespace {
 bool g_heap_tuned = false;        // prefault_heap() has set the malloc thresholds
-std::size_t g_heap_reserved = 0;  // bytes reserve_heap() has grown the heap by
+std::size_t g_heap_reserved = 0;  // heap bytes mapped by prefault_heap() and reserve_heap()
 }  // namespace
 
 void prefault_heap(std::size_t bytes) {

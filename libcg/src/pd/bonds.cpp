@@ -326,7 +326,6 @@ CG_PD_SEARCH_CLONES std::size_t row_hits(const BondSearch& bs, std::size_t i, do
 }
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define CG_PD_SEARCH_512 1
 // AVX-512 forms of row_count and row_hits for stencils whose candidates' images are all their
 // runs' (no axis in bs.rest): 8 candidates per vector, a run's last ones under a mask, the hits
 // compacted with one compress store, no scratch round trip. The squared distance is the clones'

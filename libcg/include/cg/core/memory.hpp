@@ -25,12 +25,13 @@ void prefault_heap(std::size_t bytes);
 void populate(void* p, std::size_t bytes);
 // madvise(MADV_HUGEPAGE) on the 2 MiB-aligned part of [p, p + bytes). Best effort.
 void advise_huge_pages(void* p, std::size_t bytes);
-// After prefault_heap() (else nothing): grows the main heap marked for transparent huge pages
-// until `bytes` of it have been mapped in all (prefault_heap's populated part counts; at most
-// 1 GiB; a request no larger than what is mapped already does nothing), has fill() map the new part (populate(), or a
-// parallel form of it), and returns it to the heap's top, kept (the trim threshold raised past it): the next `bytes` of
-// allocations below 32 MiB reuse mapped pages instead of faulting one 4 KiB page at a time. For a tool that learns its
-// working set from its input (cg-pd: the node count of its body).
+// After prefault_heap() (else nothing): grows the main heap, marked for transparent huge
+// pages, until `bytes` of it have been mapped in all (prefault_heap's populated part counts; at
+// most 1 GiB; a request no larger than what is mapped already does nothing): fill() maps the new
+// part (populate(), or a parallel form of it), which then returns to the heap's top and is kept
+// (the trim threshold raised past it). The next `bytes` of allocations below 32 MiB reuse mapped
+// pages instead of faulting one 4 KiB page at a time. For a tool that learns its working set
+// from its input (cg-pd: the node count of its body).
 void reserve_heap(std::size_t bytes, void (*fill)(void*, std::size_t) = populate);
 
 // This machine's physical memory [bytes] (sysconf).

@@ -110,8 +110,8 @@ class Simulation {
   void run(std::int64_t steps);
   // Thermo at the current state; does not change the state. Its energies, virial and stress are
   // those of the last force pass when that pass summed them at the current positions and bonds
-  // (setup(true), an NPH step); otherwise one more force pass computes them, without breaking
-  // bonds.
+  // (setup(true), an NPH step: the bonds that pass broke included, as LAMMPS tallies a bond
+  // before its break test); otherwise one more force pass computes them, without breaking bonds.
   ThermoRow thermo();
 
   const Body& body() const { return body_; }
