@@ -459,6 +459,22 @@ int fill_row(const BondSearch& bs, std::size_t i, const std::int64_t* keys, std:
   return flags;
 }
 
+// Sorts a row's keys (distinct) ascending: insertion sort, whose inner loop's exit is the one
+// unpredictable branch per key, for rows of up to a few hundred keys (std::sort mispredicts
+// several times per key on the search's candidate order); std::sort above.
+void sort_row(std::int64_t* k, std::size_t n) {
+  if (n > 256) {
+    std::sort(k, k + n);
+    return;
+  }
+  for (std::size_t a = 1; a < n; ++a) {
+    const std::int64_t v = k[a];
+    std::size_t b = a;
+    for (; b > 0 && k[b - 1] > v; --b) k[b] = k[b - 1];
+    k[b] = v;
+  }
+}
+
 // Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
 // expression r0^2 <= delta^2), so the result does not depend on the thread count. On periodic
 // bodies also each bond's image code (Bonds::image), so no second pass over the bonds is needed.
@@ -483,7 +499,7 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t cnt =
           v512 ? row_hits512(bs, i, row.data(), known) : row_hits(bs, i, dd.data(), row.data(), known);
-      std::sort(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(cnt));
+      sort_row(row.data(), cnt);
       flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
     }
   }
