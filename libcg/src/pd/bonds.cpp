@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 
 #include <Eigen/Dense>
 
@@ -25,6 +23,7 @@
 #include "cell_bins.hpp"
 #include "cg/core/error.hpp"
 #include "cg/core/memory.hpp"
+#include "cg/pd/model.hpp"
 #include "memory.hpp"
 
 namespace cg::pd {
@@ -391,15 +390,9 @@ __attribute__((noinline)) std::size_t row_hits512(const BondSearch& bs, std::siz
 
 #pragma GCC pop_options
 
-bool search512(const BondSearch& bs) {
-  static const bool cpu =
-      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
-  static const bool off = [] {
-    const char* e = std::getenv("CG_PD_ISA");  // generic | avx2: the clones (tests compare)
-    return e != nullptr && (std::strcmp(e, "generic") == 0 || std::strcmp(e, "avx2") == 0);
-  }();
-  return cpu && !off && !bs.rest.any;
-}
+// With the AVX-512 bond kernels (kernel_isa(): the CPU's, CG_PD_ISA or use_kernel_isa), so one
+// choice picks both; generic or avx2 keeps the clones.
+bool search512(const BondSearch& bs) { return !bs.rest.any && kernel_isa() == "avx512"; }
 #else
 bool search512(const BondSearch&) { return false; }
 std::int64_t row_count512(const BondSearch&, std::size_t) { return 0; }
@@ -410,10 +403,10 @@ std::size_t row_hits512(const BondSearch&, std::size_t, std::int64_t*, bool) { r
 void count_rows(const BondSearch& bs, Bonds& bo) {
   const std::size_t n = bs.b.nodes();
   bo.offsets.assign(n + 1, 0);
+  const bool v512 = search512(bs);
 #pragma omp parallel if (n >= kOmpMinNodes)
   {
     std::vector<double> dd(bs.max_cand);
-    const bool v512 = search512(bs);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] = v512 ? row_count512(bs, i) : row_count(bs, i, dd.data());
   }
@@ -484,17 +477,15 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
   const bool images = bs.per.any && g_use_images;
   const bool known = bs.per.any && !bs.rest.any;
   if (images) {
-    bo.image.reserve(bo.partner.size());
-    populate_parallel(bo.image.data(), bo.partner.size());
-    bo.image.resize(bo.partner.size());
+    resize_populated(bo.image, bo.partner.size());
     bo.row_shifted.resize(n);
   }
   int flags = 0;
+  const bool v512 = search512(bs);
 #pragma omp parallel if (n >= kOmpMinNodes) reduction(| : flags)
   {
     std::vector<double> dd(bs.max_cand);
     std::vector<std::int64_t> row(bs.max_cand);
-    const bool v512 = search512(bs);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t cnt =
@@ -523,12 +514,8 @@ Bonds build_bonds(const Body& b, double delta) {
   // 12 bytes stored per bond, and the model's data (up to ~100 bytes for linear_tensor).
   check_fits_in_memory(static_cast<double>(nb) * 112, b.source + ": horizon " + format_value(delta),
                        "the " + std::to_string(nb) + " bonds it makes");
-  bo.partner.reserve(nb);
-  bo.r0.reserve(nb);
-  populate_parallel(bo.partner.data(), nb * sizeof(std::int32_t));
-  populate_parallel(bo.r0.data(), nb * sizeof(double));
-  bo.partner.resize(nb);
-  bo.r0.resize(nb);
+  resize_populated(bo.partner, nb);
+  resize_populated(bo.r0, nb);
   if (!fill_rows(bs, bo)) throw Error(b.source + ": two nodes share the same reference position");
   if (bo.partner.empty())
     throw Error(b.source + ": horizon " + std::to_string(delta) + " is below the node spacing: no bonds");

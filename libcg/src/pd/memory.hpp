@@ -1,6 +1,7 @@
 #pragma once
 // Memory set-up of the PD engine's large arrays (cg/core/memory.hpp for the why).
 #include <cstddef>
+#include <vector>
 
 namespace cg::pd {
 
@@ -8,6 +9,14 @@ namespace cg::pd {
 // at 2 MiB boundaries: a fresh page costs this VM about as much as zeroing it on the host, and
 // the host does that work for each vCPU separately.
 void populate_parallel(void* p, std::size_t bytes);
+// v.resize(n) of an empty vector with its storage populated first (populate_parallel): a large
+// array written once, then, faults no page one by one.
+template <class T>
+void resize_populated(std::vector<T>& v, std::size_t n) {
+  v.reserve(n);
+  populate_parallel(v.data(), n * sizeof(T));
+  v.resize(n);
+}
 
 // Heap for a body of `nodes` nodes, reserved (cg::reserve_heap) and mapped on every thread.
 // NodeHeap::body: the body's arrays as a reader fills them (~100 B per node); NodeHeap::engine:

@@ -478,13 +478,7 @@ void Simulation::step_barostat() {
 // W eps'' = d Vol (P - P0) / nktv2p, P from the current velocities and the virial of the last
 // energy-mode force evaluation at the current positions (made here when there is none).
 void Simulation::barostat_kick(double h) {
-  if (!energy_valid_) {
-    f_save_ = f_;
-    a_save_ = a_;
-    forces(true, false);
-    f_.swap(f_save_);
-    a_.swap(a_save_);
-  }
+  ensure_energies();
   const std::size_t n = body_.nodes();
   double mv2 = 0;
   for (std::size_t i = 0; i < n; ++i)
@@ -542,16 +536,19 @@ void Simulation::stretch_box(const std::array<double, 3>& s) {
   energy_valid_ = false;
 }
 
+void Simulation::ensure_energies() {
+  if (energy_valid_) return;
+  // A force evaluation with energy accumulation that leaves f, a and the bonds as they were
+  // (buffers kept between calls: no allocation per thermo row).
+  f_save_ = f_;
+  a_save_ = a_;
+  forces(true, false);
+  f_.swap(f_save_);
+  a_.swap(a_save_);
+}
+
 ThermoRow Simulation::thermo() {
-  if (!energy_valid_) {
-    // Energies need a force evaluation with energy accumulation; keep f, a and the bonds
-    // untouched (buffers kept between calls: no allocation per thermo row).
-    f_save_ = f_;
-    a_save_ = a_;
-    forces(true, false);
-    f_.swap(f_save_);
-    a_.swap(a_save_);
-  }
+  ensure_energies();
   ThermoRow t;
   t.step = step_;
   t.time = time();

@@ -170,6 +170,9 @@ class Simulation {
   // f = external + contact + bonds, a = f ftm2v / rho, s0 update. external_set: f already
   // holds the external forces (the fused drift loop of step()).
   void forces(bool energy, bool allow_break, bool external_set = false);
+  // energy_, virial_ and the external energies of the current state: unless energy_valid_, one
+  // energy-mode pass without bond breaking that leaves f and a as they were (thermo, NPH).
+  void ensure_energies();
   // f = external force density (indenter, walls, body force) at time t; with energy, also the
   // indenter and wall energies.
   void set_external(bool energy, double t);
