@@ -363,7 +363,12 @@ void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, c
 }
 
 #if defined(CG_PD_AVX512_ROWS)
+// The hand-written rows are summed in the order they are written: no reassociation (the file's
+// -fassociative-math is for the auto-vectorized loops), so reorganising them keeps their bits.
+#pragma GCC push_options
+#pragma GCC optimize("no-associative-math")
 #include "pmb_row_avx512.inc"
+#pragma GCC pop_options
 #endif
 
 // Periodic: the bonds' images when the bonds have them (rows without a shifted bond then run the
