@@ -121,6 +121,13 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
   return rs;
 }
 
+// Stage 1's results for 8 bonds: the bond vectors d, lengths r, signed and plain reference lengths
+// and the partial-volume factors (PmbRow8::lengths).
+struct Pre8 {
+  __m512d dx, dy, dz, r, r0s, r0, beta;
+  __mmask8 m;
+};
+
 // The j-side terms of 8 bonds for the window (force density per bond end and stretch; kInf for
 // broken bonds and lanes outside the row).
 struct Ends8 {
@@ -198,23 +205,32 @@ struct PmbRow8 {
     }
   }
 
-  // Bonds q .. q+7 (the lanes of the row in m): i-side sums, flags, stretches into sv.
-  __attribute__((always_inline)) Ends8 bonds(std::size_t q, double* __restrict sv) {
-    const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
-    const __m512d r0s = _mm512_maskz_loadu_pd(m, r0v + q);
-    __m512d dx, dy, dz;
-    vectors(q, m, dx, dy, dz);
-    const __m512d r = _mm512_sqrt_pd(_mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx))));
-    const __m512d r0 = _mm512_abs_pd(r0s);
+  // The bond terms of bonds q .. q+7 (the lanes of the row in m) in two stages, so that the
+  // square root of one vector and the division of the one before it run side by side.
+  // Stage 1: the bond vectors, lengths (square root), reference lengths and volume factors.
+  __attribute__((always_inline)) Pre8 lengths(std::size_t q) {
+    Pre8 p;
+    p.m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
+    p.r0s = _mm512_maskz_loadu_pd(p.m, r0v + q);
+    vectors(q, p.m, p.dx, p.dy, p.dz);
+    p.r = _mm512_sqrt_pd(_mm512_fmadd_pd(p.dz, p.dz, _mm512_fmadd_pd(p.dy, p.dy, _mm512_mul_pd(p.dx, p.dx))));
+    p.r0 = _mm512_abs_pd(p.r0s);
+    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(p.r0, k.delta)), k.half_lc, _CMP_LE_OQ);
+    p.beta = _mm512_mask_blend_pd(partial, k.one, _mm512_fmadd_pd(k.pa, p.r0, k.pb));
+    return p;
+  }
+
+  // Stage 2: stretches, forces, i-side sums, flags, stretches into sv.
+  __attribute__((always_inline)) Ends8 forces(const Pre8& p, std::size_t q, double* __restrict sv) {
+    const __mmask8 m = p.m;
+    const __m512d r = p.r, r0 = p.r0, dx = p.dx, dy = p.dy, dz = p.dz;
     __m512d dr = _mm512_sub_pd(r, r0);
     dr = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(_mm512_abs_pd(dr), k.near0, _CMP_NLT_UQ), dr);  // |dr| < near0: 0
-    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(r0, k.delta)), k.half_lc, _CMP_LE_OQ);
-    const __m512d beta = _mm512_mask_blend_pd(partial, k.one, _mm512_fmadd_pd(k.pa, r0, k.pb));
     hits |= _mm512_mask_cmp_pd_mask(m, r, _mm512_min_pd(_mm512_mul_pd(k.c09, r0), k.cdmax), _CMP_LT_OQ);
     const __m512d inv = _mm512_div_pd(k.one, _mm512_mul_pd(r, r0));
     const __m512d s = _mm512_mul_pd(dr, _mm512_mul_pd(r, inv));
-    const __m512d f = _mm512_mul_pd(_mm512_mul_pd(k.cc, s), beta);
-    const __mmask8 alive = _mm512_mask_cmp_pd_mask(m, r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
+    const __m512d f = _mm512_mul_pd(_mm512_mul_pd(k.cc, s), p.beta);
+    const __mmask8 alive = _mm512_mask_cmp_pd_mask(m, p.r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
     const __m512d g = _mm512_maskz_mov_pd(alive, _mm512_sub_pd(_mm512_setzero_pd(), _mm512_mul_pd(r0, inv)));  // -1/r
     __m512d vj = vvi;
     if constexpr (!Uniform)
@@ -229,7 +245,7 @@ struct PmbRow8 {
     mn = _mm512_mask_min_pd(mn, m, mn, sq);
     over |= _mm512_mask_cmp_pd_mask(alive, sq, vthr, _CMP_GT_OQ) & _mm512_cmp_pd_mask(sq, k.inf, _CMP_LT_OQ);
     Ends8 out{_mm512_mul_pd(dx, tj), _mm512_mul_pd(dy, tj), _mm512_mul_pd(dz, tj), sq, m, _mm512_setzero_pd()};
-    if constexpr (Energy) energy(m, alive, s, r0, beta, vj, ti, tj, dx, dy, dz, out);
+    if constexpr (Energy) energy(m, alive, s, r0, p.beta, vj, ti, tj, dx, dy, dz, out);
     return out;
   }
 
@@ -256,8 +272,9 @@ struct PmbRow8 {
 
 // One row of PMB bonds (see the top of this file); Periodic is kNone or kShift, Energy adds the
 // energies and the virial.
-// Software-pipelined: the bond terms of vector q+1 (their square root and division are long
-// latency) are issued before the window updates of vector q.
+// Software-pipelined in three stages: the lengths of vector q+2 (square root), the forces of
+// q+1 (division) and the window updates of q are issued together, three independent chains (the
+// schedulers hold too few operations to overlap one vector's whole chain with the next).
 template <int Periodic, bool Uniform, bool Energy>
 __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, const RowArgs& a, std::size_t i,
                                                          std::int64_t k0, std::int64_t k1, const Window& win,
@@ -265,13 +282,20 @@ __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, co
   const auto L = static_cast<std::size_t>(k1 - k0);
   const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
   PmbRow8<Periodic, Uniform, Energy> row(kc, a, i, k0, L, thr);
-  Ends8 cur = row.bonds(0, sv);
+  // Three stages in flight: lengths of vector q+2, forces of q+1, window updates of q.
+  const Pre8 first = row.lengths(0);
+  Pre8 next{};
+  if (8 < L) next = row.lengths(8);
+  Ends8 cur = row.forces(first, 0, sv);
   for (std::size_t q = 0; q < L; q += 8) {
-    Ends8 next{};
-    if (q + 8 < L) next = row.bonds(q + 8, sv);
+    Pre8 after{};
+    if (q + 16 < L) after = row.lengths(q + 16);
+    Ends8 ends{};
+    if (q + 8 < L) ends = row.forces(next, q + 8, sv);
     scatter8(win.F, row.partner + q, win.lo, cur.m, cur.gx, cur.gy, cur.gz, cur.s);
     if constexpr (Energy) scatter_energy8(win.E, row.partner + q, win.lo, cur.m, cur.e);
-    cur = next;
+    cur = ends;
+    next = after;
   }
   RowSums rs = pmb_row512_tail<Energy>(a, i, k0, L, win, sv, row.fx, row.fy, row.fz, row.mn, row.e, thr, row.hits != 0,
                                        row.over != 0);
