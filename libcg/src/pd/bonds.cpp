@@ -388,6 +388,31 @@ __attribute__((noinline)) std::size_t row_hits512(const BondSearch& bs, std::siz
   return cnt;
 }
 
+// Sorts a row's n keys (>= 0, at most kRankSortMax) ascending into out by rank: a key's place is
+// the number of smaller keys, counted 8 keys at a time against each key (n^2 / 8 compares, no
+// branch on the data: the candidates come in stencil order, which the insertion sort pays for in
+// mispredicted branches). False when two keys are equal (a place stays -1): never for a bond row,
+// whose partners are distinct; the caller then sorts by insertion.
+constexpr std::size_t kRankSortMax = 256;
+__attribute__((noinline)) bool sort_row512(const std::int64_t* __restrict k, std::size_t n,
+                                           std::int64_t* __restrict out) {
+  const __m512i one = _mm512_set1_epi64(1);
+  for (std::size_t r = 0; r < n; ++r) out[r] = -1;
+  for (std::size_t a = 0; a < n; a += 8) {
+    const std::size_t m = std::min<std::size_t>(8, n - a);
+    const __m512i key = _mm512_maskz_loadu_epi64(static_cast<__mmask8>((1u << m) - 1), k + a);
+    __m512i rank = _mm512_setzero_si512();
+    for (std::size_t b = 0; b < n; ++b)
+      rank = _mm512_mask_add_epi64(rank, _mm512_cmplt_epi64_mask(_mm512_set1_epi64(k[b]), key), rank, one);
+    alignas(64) std::int64_t rk[8];
+    _mm512_store_si512(rk, rank);
+    for (std::size_t l = 0; l < m; ++l) out[rk[l]] = k[a + l];
+  }
+  for (std::size_t r = 0; r < n; ++r)
+    if (out[r] < 0) return false;
+  return true;
+}
+
 #pragma GCC pop_options
 
 // With the AVX-512 bond kernels (kernel_isa(): the CPU's, CG_PD_ISA or use_kernel_isa), so one
@@ -395,6 +420,8 @@ __attribute__((noinline)) std::size_t row_hits512(const BondSearch& bs, std::siz
 bool search512(const BondSearch& bs) { return !bs.rest.any && kernel_isa() == "avx512"; }
 #else
 bool search512(const BondSearch&) { return false; }
+constexpr std::size_t kRankSortMax = 0;
+bool sort_row512(const std::int64_t*, std::size_t, std::int64_t*) { return false; }
 std::int64_t row_count512(const BondSearch&, std::size_t) { return 0; }
 std::size_t row_hits512(const BondSearch&, std::size_t, std::int64_t*, bool) { return 0; }
 #endif
@@ -485,13 +512,17 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
 #pragma omp parallel if (n >= kOmpMinNodes) reduction(| : flags)
   {
     std::vector<double> dd(bs.max_cand);
-    std::vector<std::int64_t> row(bs.max_cand);
+    std::vector<std::int64_t> row(bs.max_cand), sorted(v512 ? bs.max_cand : 0);
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t cnt =
           v512 ? row_hits512(bs, i, row.data(), known) : row_hits(bs, i, dd.data(), row.data(), known);
-      sort_row(row.data(), cnt);
-      flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
+      if (v512 && cnt <= kRankSortMax && sort_row512(row.data(), cnt, sorted.data())) {
+        flags |= fill_row(bs, i, sorted.data(), cnt, bo, images, known);
+      } else {
+        sort_row(row.data(), cnt);
+        flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
+      }
     }
   }
   if ((flags & 1) != 0) {  // some bond has no code: the minimum image per bond (as set_images)
