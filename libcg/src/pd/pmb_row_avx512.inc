@@ -11,10 +11,12 @@
 //    thread's window right away (pair_row stores them to scratch and reads them back in (B));
 //  - the failure pass (C) tests a whole vector of stretches against the row's threshold and
 //    visits only the bonds above it;
-//  - a thread's rows run in one call (row_loop's block form), the vector constants set once.
+//  - a thread's rows run in one call (row_loop's block form), the vector constants set once;
+//  - a row's vectors are software-pipelined in three stages (pmb_row512).
 // Partners within one row are distinct, so the 8 window updates of a vector never overlap.
 // The i-side sums are added lane-wise and reduced at the end of the row: another summation order
-// than pair_row's (the kernel test compares the instruction sets to 1e-12 relative).
+// than pair_row's (the kernel test compares the instruction sets to 1e-12 relative). This file is
+// compiled without reassociation (bond_kernels.inc), so every sum runs in the order written here.
 
 // The positions of the 8 partners j[0..8) as three vectors (x, y, z), from one masked 256-bit
 // load per partner (x[3j], x[3j+1], x[3j+2]; the fourth element is not read) and a transpose.
