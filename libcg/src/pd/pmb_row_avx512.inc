@@ -143,7 +143,10 @@ struct Ends8 {
 // The constants of the PMB bond terms as vectors, set once per thread's block of rows.
 struct PmbConst8 {
   __m512d cc, one, delta, half_lc, pa, pb, near0, c09, cdmax, inf;
-  __m512d len[3];  // the periodic box lengths (shifted rows)
+  // Per axis, n L for the image codes' 2 bits c (n = c - 1) at table entries c and c + 4 (a
+  // lookup by the code's low 3 bits): L times -1, 0, 1 and 2 (unused), the products the image
+  // codes mean (exact).
+  __m512d shift[3];
   PmbConst8(double c, const RowArgs& a)
       : cc(_mm512_set1_pd(c)),
         one(_mm512_set1_pd(1.0)),
@@ -155,7 +158,11 @@ struct PmbConst8 {
         c09(_mm512_set1_pd(a.c09)),
         cdmax(_mm512_set1_pd(a.cdmax)),
         inf(_mm512_set1_pd(kInf)),
-        len{_mm512_set1_pd(a.per.len[0]), _mm512_set1_pd(a.per.len[1]), _mm512_set1_pd(a.per.len[2])} {}
+        shift{image_shifts(a.per.len[0]), image_shifts(a.per.len[1]), image_shifts(a.per.len[2])} {}
+  static __m512d image_shifts(double L) {
+    const double t[4] = {L * -1.0, L * 0.0, L * 1.0, L * 2.0};
+    return _mm512_setr_pd(t[0], t[1], t[2], t[3], t[0], t[1], t[2], t[3]);
+  }
 };
 
 // The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
@@ -197,15 +204,11 @@ struct PmbRow8 {
     dy = _mm512_sub_pd(yi, Y);
     dz = _mm512_sub_pd(zi, Z);
     if constexpr (Periodic == kShift) {
-      // n - 1 per axis from the packed image code (2 bits per axis, 1 = no shift), times L.
+      // n L per axis from the packed image code (2 bits per axis c, n = c - 1) by table lookup.
       const __m512i code = _mm512_cvtepu8_epi64(_mm_maskz_loadu_epi8(m, a.image + k0 + q));
-      const __m512i three = _mm512_set1_epi64(3), unit = _mm512_set1_epi64(1);
-      auto n = [&](int sh) {
-        return _mm512_cvtepi64_pd(_mm512_sub_epi64(_mm512_and_epi64(_mm512_srli_epi64(code, sh), three), unit));
-      };
-      dx = _mm512_sub_pd(dx, _mm512_mul_pd(k.len[0], n(0)));
-      dy = _mm512_sub_pd(dy, _mm512_mul_pd(k.len[1], n(2)));
-      dz = _mm512_sub_pd(dz, _mm512_mul_pd(k.len[2], n(4)));
+      dx = _mm512_sub_pd(dx, _mm512_permutexvar_pd(code, k.shift[0]));
+      dy = _mm512_sub_pd(dy, _mm512_permutexvar_pd(_mm512_srli_epi64(code, 2), k.shift[1]));
+      dz = _mm512_sub_pd(dz, _mm512_permutexvar_pd(_mm512_srli_epi64(code, 4), k.shift[2]));
     }
   }
 
