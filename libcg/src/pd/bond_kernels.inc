@@ -389,7 +389,11 @@ void pair_loop(const F& fn, double delta, const Failure& fail, Bonds& bonds, con
 #if defined(CG_PD_AVX512_ROWS)
   if constexpr (std::is_same_v<F, PmbBond>) {
     if (!Periodic || !bonds.image.empty()) {
-      row_loop<Energy>(PmbRows512<Periodic, Uniform, Energy>{fn.c}, delta, fail, bonds, in, out, sc);
+      // Energy passes come here as non-uniform (dispatch); uniform volumes skip the volume gather.
+      if (Energy && !Uniform && in.uniform_volume)
+        row_loop<Energy>(PmbRows512<Periodic, true, Energy>{fn.c}, delta, fail, bonds, in, out, sc);
+      else
+        row_loop<Energy>(PmbRows512<Periodic, Uniform, Energy>{fn.c}, delta, fail, bonds, in, out, sc);
       return;
     }
   }
