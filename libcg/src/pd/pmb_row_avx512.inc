@@ -18,6 +18,10 @@
 // than pair_row's (the kernel test compares the instruction sets to 1e-12 relative). This file is
 // compiled without reassociation (bond_kernels.inc), so every sum runs in the order written here.
 
+// std::min(a, b) (b < a ? b : a), defined here: GCC does not inline std::min, compiled with the
+// file's reassociation, into this file's functions compiled without it.
+__attribute__((always_inline)) inline double min_of(double a, double b) { return b < a ? b : a; }
+
 // The positions of the 8 partners j[0..8) as three vectors (x, y, z), from one masked 256-bit
 // load per partner (x[3j], x[3j+1], x[3j+2]; the fourth element is not read) and a transpose.
 __attribute__((always_inline)) inline void gather_xyz8(const double* __restrict x, const std::int32_t* j, __mmask8 m,
@@ -96,7 +100,7 @@ inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, st
       const auto k = static_cast<std::size_t>(__builtin_ctz(over));
       over &= over - 1;
       const auto j = static_cast<std::size_t>(partner[q + k]);
-      if (sv[q + k] > std::min(s0i, a.s0[j]) && a.no_fail[j] == 0) {
+      if (sv[q + k] > min_of(s0i, a.s0[j]) && a.no_fail[j] == 0) {
         br[q + k] = -br[q + k];  // intact (> 0) -> broken
         ++broken;
       }
@@ -115,7 +119,7 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
   Fi[0] += _mm512_reduce_add_pd(fx);
   Fi[1] += _mm512_reduce_add_pd(fy);
   Fi[2] += _mm512_reduce_add_pd(fz);
-  Fi[3] = std::min(Fi[3], _mm512_reduce_min_pd(mn));
+  Fi[3] = min_of(Fi[3], _mm512_reduce_min_pd(mn));
   if constexpr (E) win.E[i - win.lo] += _mm512_reduce_add_pd(e);
   RowSums rs;
   if (over && a.can_break && a.no_fail[i] == 0) rs.broken = fail_row(a, i, k0, L, sv, thr);
@@ -287,7 +291,7 @@ __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, co
                                                          std::int64_t k0, std::int64_t k1, const Window& win,
                                                          double* __restrict sv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
-  const double thr = a.can_break ? std::min(a.s0[i], a.s0_min) : kInf;
+  const double thr = a.can_break ? min_of(a.s0[i], a.s0_min) : kInf;
   PmbRow8<Periodic, Uniform, Energy> row(kc, a, i, k0, L, thr);
   // Three stages in flight: lengths of vector q+2, forces of q+1, window updates of q.
   const Pre8 first = row.lengths(0);
