@@ -59,8 +59,11 @@ __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const
   // b[k] = (bond k | bond k + 4) for k = 0 (t0, t2 low pairs), 2 (high pairs), and 1, 3 from t1, t3.
   __m512d b[4] = {_mm512_permutex2var_pd(t0, lo2, t2), _mm512_permutex2var_pd(t1, lo2, t3),
                   _mm512_permutex2var_pd(t0, hi2, t2), _mm512_permutex2var_pd(t1, hi2, t3)};
+  // The window's address of node 0 (it may lie before the window; only nodes >= lo are reached),
+  // so an entry's address is one shift and one add from its node index.
+  const std::uintptr_t base = reinterpret_cast<std::uintptr_t>(Fw) - 32 * lo;
   auto update = [&](int k) {  // update4 with the minimum merged into the difference under a lane mask
-    double* p = Fw + 4 * (static_cast<std::size_t>(j[k]) - lo);
+    double* p = reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k])));
     const __m256d v = k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1);
     const __m256d w = _mm256_loadu_pd(p);
     _mm256_storeu_pd(p, _mm256_mask_min_pd(_mm256_sub_pd(w, v), 0x8, v, w));
