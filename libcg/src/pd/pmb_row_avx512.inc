@@ -68,8 +68,16 @@ __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const
     const __m256d w = _mm256_loadu_pd(p);
     _mm256_storeu_pd(p, _mm256_mask_min_pd(_mm256_sub_pd(w, v), 0x8, v, w));
   };
-  if (m == 0xff) {  // a whole vector: no test per lane
-    for (int k = 0; k < 8; ++k) update(k);
+  if (m == 0xff) {  // a whole vector: the bond ends k and k + 4 in one 512-bit update, no test per lane
+    for (int k = 0; k < 4; ++k) {
+      double* p = reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k])));
+      double* q =
+          reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k + 4])));
+      const __m512d w = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p)), _mm256_loadu_pd(q), 1);
+      const __m512d r = _mm512_mask_min_pd(_mm512_sub_pd(w, b[k]), 0x88, b[k], w);
+      _mm256_storeu_pd(p, _mm512_castpd512_pd256(r));
+      _mm256_storeu_pd(q, _mm512_extractf64x4_pd(r, 1));
+    }
   } else {
     for (int k = 0; k < 8; ++k)
       if (((m >> k) & 1) != 0) update(k);
