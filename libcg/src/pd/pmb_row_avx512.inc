@@ -49,7 +49,8 @@ __attribute__((always_inline)) inline void gather_xyz8(const double* __restrict 
 }
 
 // Window updates of 8 bonds: F[4 j_k + 0..2] -= (gx, gy, gz)_k, F[4 j_k + 3] = min(., s_k) for the
-// lanes of m (update4: one 32-byte read-modify-write per bond end).
+// lanes of m (update4's operations: a 32-byte read-modify-write per bond end; a whole vector's
+// in pairs of bond ends k, k + 4, one 512-bit subtraction and masked minimum per pair).
 __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const std::int32_t* j, std::size_t lo,
                                                     __mmask8 m, __m512d gx, __m512d gy, __m512d gz, __m512d s) {
   // (gx0 gy0 gx2 gy2 | gx4 gy4 gx6 gy6), (gx1 gy1 ...), (gz0 s0 gz2 s2 | ...), (gz1 s1 ...).
@@ -62,17 +63,18 @@ __attribute__((always_inline)) inline void scatter8(double* __restrict Fw, const
   // The window's address of node 0 (it may lie before the window; only nodes >= lo are reached),
   // so an entry's address is one shift and one add from its node index.
   const std::uintptr_t base = reinterpret_cast<std::uintptr_t>(Fw) - 32 * lo;
+  auto entry = [&](int k) {
+    return reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k])));
+  };
   auto update = [&](int k) {  // update4 with the minimum merged into the difference under a lane mask
-    double* p = reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k])));
+    double* p = entry(k);
     const __m256d v = k < 4 ? _mm512_castpd512_pd256(b[k]) : _mm512_extractf64x4_pd(b[k - 4], 1);
     const __m256d w = _mm256_loadu_pd(p);
     _mm256_storeu_pd(p, _mm256_mask_min_pd(_mm256_sub_pd(w, v), 0x8, v, w));
   };
   if (m == 0xff) {  // a whole vector: the bond ends k and k + 4 in one 512-bit update, no test per lane
     for (int k = 0; k < 4; ++k) {
-      double* p = reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k])));
-      double* q =
-          reinterpret_cast<double*>(base + 32 * static_cast<std::uintptr_t>(static_cast<std::uint32_t>(j[k + 4])));
+      double *p = entry(k), *q = entry(k + 4);
       const __m512d w = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p)), _mm256_loadu_pd(q), 1);
       const __m512d r = _mm512_mask_min_pd(_mm512_sub_pd(w, b[k]), 0x88, b[k], w);
       _mm256_storeu_pd(p, _mm512_castpd512_pd256(r));
