@@ -13,6 +13,7 @@
 #include <cstring>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cg/core/memory.hpp"
@@ -46,6 +47,26 @@ bool kernel_populates() {
 #else
   return false;
 #endif
+}
+
+// Why the heap tests cannot run here, or null: they need populate() to work and glibc's malloc
+// (a sanitizer's allocator replaces it, and mallopt has no effect on that one).
+const char* heap_untestable() {
+  if (!kernel_populates()) return "kernel without MADV_POPULATE_WRITE";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
+  return "a sanitizer's allocator replaces malloc (mallopt has no effect)";
+#else
+  return nullptr;
+#endif
+}
+
+// Resident pages of the whole pages inside a malloc'ed block [p, p + bytes): (mapped, all).
+std::pair<std::size_t, std::size_t> resident_inside(const char* p, std::size_t bytes) {
+  const char* a = reinterpret_cast<const char*>((reinterpret_cast<std::uintptr_t>(p) + kPage - 1) & ~(kPage - 1));
+  const auto r = resident(a, bytes - 2 * kPage);
+  std::size_t mapped = 0;
+  for (bool x : r) mapped += x ? 1 : 0;
+  return {mapped, r.size()};
 }
 
 struct Mapping {
@@ -88,19 +109,13 @@ TEST(coreMemory, PopulateKeepsContentsAndFreshPagesReadZero) {
 // mmap threshold of 32 MiB; malloc's default of 128 KiB would mmap it fresh, unmapped) and its
 // pages are already mapped before anything writes them.
 TEST(coreMemory, PrefaultHeapLeavesPopulatedMemoryForTheNextAllocations) {
-  if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE";
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
-  GTEST_SKIP() << "a sanitizer's allocator replaces malloc (mallopt has no effect)";
-#endif
+  if (const char* why = heap_untestable()) GTEST_SKIP() << why;
   cg::prefault_heap(std::size_t{8} << 20);
   const std::size_t bytes = std::size_t{4} << 20;
   char* p = static_cast<char*>(std::malloc(bytes));
   ASSERT_NE(p, nullptr);
-  char* a = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(p) + kPage - 1) & ~(kPage - 1));
-  const auto r = resident(a, bytes - 2 * kPage);
-  std::size_t mapped = 0;
-  for (bool x : r) mapped += x ? 1 : 0;
-  EXPECT_EQ(mapped, r.size()) << mapped << " of " << r.size() << " pages mapped before the first write";
+  const auto [mapped, pages] = resident_inside(p, bytes);
+  EXPECT_EQ(mapped, pages) << mapped << " of " << pages << " pages mapped before the first write";
   std::free(p);
   // And the heap stays usable.
   std::vector<std::vector<double>> blocks;
@@ -175,10 +190,7 @@ void count_and_populate(void* p, std::size_t bytes) {
 // pages mapped before anything writes them; a smaller request later maps nothing more, nor
 // does one within what prefault_heap populated.
 TEST(coreMemory, ReserveHeapLeavesMappedHeapForTheWorkingSet) {
-  if (!kernel_populates()) GTEST_SKIP() << "kernel without MADV_POPULATE_WRITE";
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || CG_CLANG_SANITIZER
-  GTEST_SKIP() << "a sanitizer's allocator replaces malloc (mallopt has no effect)";
-#endif
+  if (const char* why = heap_untestable()) GTEST_SKIP() << why;
   cg::prefault_heap(std::size_t{8} << 20);
   const std::size_t reserve = std::size_t{96} << 20;
   cg::reserve_heap(std::size_t{4} << 20, count_and_populate);
@@ -192,11 +204,9 @@ TEST(coreMemory, ReserveHeapLeavesMappedHeapForTheWorkingSet) {
     char* p = static_cast<char*>(std::malloc(bytes));
     ASSERT_NE(p, nullptr);
     blocks.push_back(p);
-    char* a = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(p) + kPage - 1) & ~(kPage - 1));
-    for (bool x : resident(a, bytes - 2 * kPage)) {
-      mapped += x ? 1 : 0;
-      ++pages;
-    }
+    const auto [m, all] = resident_inside(p, bytes);
+    mapped += m;
+    pages += all;
   }
   EXPECT_EQ(mapped, pages) << mapped << " of " << pages << " pages mapped before the first write";
   for (char* p : blocks) std::free(p);
