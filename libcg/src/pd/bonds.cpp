@@ -495,6 +495,14 @@ void sort_row(std::int64_t* k, std::size_t n) {
   }
 }
 
+// A row's keys sorted ascending: by rank into `sorted` with the AVX-512 search, else (and for
+// equal keys) in place by sort_row. Returns where they are.
+const std::int64_t* sort_keys(std::int64_t* row, std::size_t cnt, std::int64_t* sorted, bool v512) {
+  if (v512 && cnt <= kRankSortMax && sort_row512(row, cnt, sorted)) return sorted;
+  sort_row(row, cnt);
+  return row;
+}
+
 // Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
 // expression r0^2 <= delta^2), so the result does not depend on the thread count. On periodic
 // bodies also each bond's image code (Bonds::image), so no second pass over the bonds is needed.
@@ -517,12 +525,7 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t cnt =
           v512 ? row_hits512(bs, i, row.data(), known) : row_hits(bs, i, dd.data(), row.data(), known);
-      if (v512 && cnt <= kRankSortMax && sort_row512(row.data(), cnt, sorted.data())) {
-        flags |= fill_row(bs, i, sorted.data(), cnt, bo, images, known);
-      } else {
-        sort_row(row.data(), cnt);
-        flags |= fill_row(bs, i, row.data(), cnt, bo, images, known);
-      }
+      flags |= fill_row(bs, i, sort_keys(row.data(), cnt, sorted.data(), v512), cnt, bo, images, known);
     }
   }
   if ((flags & 1) != 0) {  // some bond has no code: the minimum image per bond (as set_images)
