@@ -37,9 +37,19 @@ struct Scratch {
   // per row (call, set-up, reductions) and the bonds of the scalar remainder (L mod 8 on
   // AVX-512) at about twice a vector bond. Fitted to per-row cycle counts of the projectile
   // benchmark (83 + 7.3 L + 15.5 (L mod 8) cycles); splitting by bond count alone left the rows
-  // of the short-row end of the space-filling curve 8% slower. A function of the bonds only, so
-  // the split (and the bits of the result) depends on the thread count alone.
-  static std::int64_t row_cost(std::int64_t L) { return L == 0 ? 0 : 10 * (11 + L + 2 * (L % 8)); }
+  // of the short-row end of the space-filling curve 8% slower. A row with periodic partners
+  // (Bonds::row_shifted) costs 0.7 of a bond more per bond: its wrap-around partners' positions
+  // and window entries are a box away, out of the caches, and such rows gather at the low end of
+  // the curve (a bond is stored by its lower node), so without the term the first thread of the
+  // periodic 60^3 block spent 10% longer in its rows than the second (measured per thread; 7 is
+  // the balance point of that block and of a 100 x 100 x 60 one). A function of the bonds only,
+  // so the split (and the bits of the result) depends on the thread count alone.
+  static std::int64_t row_cost(std::int64_t L, bool shifted) {
+    return L == 0 ? 0 : 10 * (11 + L + 2 * (L % 8)) + (shifted ? 7 * L : 0);
+  }
+  static std::int64_t row_cost(const Bonds& b, std::size_t i) {
+    return row_cost(b.offsets[i + 1] - b.offsets[i], !b.row_shifted.empty() && b.row_shifted[i] != 0);
+  }
   // (Re)plans the row split for T threads when the bonds or the thread count changed.
   void plan(const Bonds& b, std::size_t nodes, int T) {
     if (threads == T && n == nodes && nb == b.size() && lo.size() == static_cast<std::size_t>(T) + 1) return;
@@ -53,13 +63,13 @@ struct Scratch {
     hi.assign(static_cast<std::size_t>(T), 0);
     lo[0] = 0;
     std::int64_t total = 0;
-    for (std::size_t i = 0; i < nodes; ++i) total += row_cost(b.offsets[i + 1] - b.offsets[i]);
+    for (std::size_t i = 0; i < nodes; ++i) total += row_cost(b, i);
     std::size_t row = 0;
     std::int64_t done = 0;
     for (int t = 1; t < T; ++t) {
       const std::int64_t target = total * t / T;
       while (row < nodes && done < target) {
-        done += row_cost(b.offsets[row + 1] - b.offsets[row]);
+        done += row_cost(b, row);
         ++row;
       }
       lo[static_cast<std::size_t>(t)] = row;
