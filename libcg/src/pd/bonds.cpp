@@ -712,11 +712,13 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
   return cut;
 }
 
-std::vector<double> damage(const Bonds& bonds, const Body& b) {
+std::vector<double> damage(const Bonds& bonds, const Body& b) { return damage(bonds, b, bonds.broken_count()); }
+
+std::vector<double> damage(const Bonds& bonds, const Body& b, std::size_t broken) {
   const std::size_t n = b.nodes();
   // No broken bond: alive and all are the same sums in the same order, so every damage is
   // exactly 0 (one read of r0 instead of the gathers and scatters below).
-  if (bonds.broken_count() == 0) return std::vector<double>(n, 0.0);
+  if (broken == 0) return std::vector<double>(n, 0.0);
   std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
   // Branch-free (the broken flags are unpredictable in a fracture zone); the sums of node i's
   // own row in registers, the partners' in the arrays, in the same order as before.

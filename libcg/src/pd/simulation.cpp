@@ -253,6 +253,7 @@ void Simulation::forces(bool energy, bool allow_break, bool external_set) {
   out.accel = a_.data();
   out.accel_scale = accel_scale_.data();
   in.allow_break = allow_break;
+  if (allow_break) broken_known_ = kUnknown;
   model_->compute(bonds_, in, out);
   contact_pairs_ += out.contacts;
   for (int c = 0; c < 6; ++c) virial_[c] = out.virial[c];
@@ -588,13 +589,18 @@ ThermoRow Simulation::thermo() {
   t.pressure = -tr / dim_;
   if (opt_.barostat())
     t.barostat_energy = 0.5 * opt_.piston_mass * eps_rate_ * eps_rate_ + opt_.pressure * vol / u_->nktv2p;
-  t.broken_bonds = bonds_.broken_count();
+  t.broken_bonds = broken_bonds();
   t.group_force.assign(bc_nodes_.size(), {0, 0, 0});
   for (std::size_t q = 0; q < bc_nodes_.size(); ++q)
     for (const std::uint32_t i : bc_nodes_[q])
       for (std::size_t d = 0; d < 3; ++d) t.group_force[q][d] += f_[3 * i + d] * body_.volume[i];
   for (double d : damage()) t.damage_sum += d;
   return t;
+}
+
+std::size_t Simulation::broken_bonds() const {
+  if (broken_known_ == kUnknown) broken_known_ = bonds_.broken_count();
+  return broken_known_;
 }
 
 std::size_t Simulation::node_bytes() const {
@@ -686,6 +692,7 @@ void Simulation::read_checkpoint(const std::filesystem::path& path) {
   s0_ = std::move(s0);
   s0_min_ = *std::min_element(s0_.begin(), s0_.end());
   bonds_.set_broken_flags(br);
+  broken_known_ = kUnknown;
   step_ = step;
   eps_rate_ = eps_rate;
   for (std::size_t d = 0; d < 3; ++d) box_.len[d] = L[d];

@@ -136,5 +136,7 @@ std::size_t precrack(Bonds& bonds, const Body& b, const double p0[3], const doub
 
 // Damage per node (LAMMPS compute damage/atom): 1 - sum_unbroken V_j / sum_all V_j.
 std::vector<double> damage(const Bonds& bonds, const Body& b);
+// The same, given bonds.broken_count().
+std::vector<double> damage(const Bonds& bonds, const Body& b, std::size_t broken);
 
 }  // namespace cg::pd

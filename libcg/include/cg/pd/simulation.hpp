@@ -118,6 +118,7 @@ class Simulation {
   const Bonds& bonds() const { return bonds_; }
   Bonds& bonds() {
     energy_valid_ = false;  // the caller may break bonds
+    broken_known_ = kUnknown;
     return bonds_;
   }
   Model& model() {
@@ -140,7 +141,10 @@ class Simulation {
   const std::vector<double>& acceleration() const { return a_; }
   const Box& box() const { return box_; }
   const UnitSystem& units() const { return *u_; }
-  std::vector<double> damage() const { return pd::damage(bonds_, body_); }
+  std::vector<double> damage() const { return pd::damage(bonds_, body_, broken_bonds()); }
+  // Broken bonds (each pair once), counted once per state: a thermo row and a frame of the same
+  // step share one pass over the bonds (it reads all of r0: 105 MB on the periodic 60^3 block).
+  std::size_t broken_bonds() const;
   double stable_dt() const;
   // The model's bond forces at the current positions as pairwise forces (cg/pd/stress.hpp).
   PairForces pair_forces() const;
@@ -266,6 +270,8 @@ class Simulation {
   // bonds (set by an energy-mode force pass; cleared by a pass without energies and by whatever
   // moves nodes or changes bonds or the model).
   bool energy_valid_ = false;
+  static constexpr std::size_t kUnknown = ~std::size_t{0};
+  mutable std::size_t broken_known_ = kUnknown;  // broken_bonds() of the current bonds, or kUnknown
   int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
