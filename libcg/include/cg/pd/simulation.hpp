@@ -272,7 +272,7 @@ class Simulation {
   bool energy_valid_ = false;
   static constexpr std::size_t kUnknown = ~std::size_t{0};
   mutable std::size_t broken_known_ = kUnknown;  // broken_bonds() of the current bonds, or kUnknown
-  int dim_ = 3;  // the body's dimension: nodes move in their first dim_ coordinates
+  int dim_ = 3;                                  // the body's dimension: nodes move in their first dim_ coordinates
   bool setup_done_ = false;
   bool uniform_volume_ = false;
 };
