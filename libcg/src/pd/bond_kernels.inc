@@ -38,7 +38,11 @@ struct RowArgs {
   const double* x;
   const double* vol;
   const std::int32_t* partner;
-  double* r0v;  // sign bit = broken
+  double* r0v;  // sign bit = broken (null with coded lengths)
+  // Coded lengths (Bonds::code, lengths), for the rows that take them; else null.
+  std::uint8_t* code;
+  const double* lengths;
+  std::size_t nlengths;
   const std::uint8_t* no_fail;
   const double* s0;
   double s0_min;
@@ -54,9 +58,15 @@ struct RowArgs {
   const ContactParams* contact;
 };
 
-inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail) {
+// takes_codes: the rows read coded lengths as they are; else coded bonds are decoded first
+// (Bonds::decode_lengths, once: they keep r0 from then on).
+inline RowArgs row_args(Bonds& bonds, const ForceInput& in, double delta, const Failure& fail, bool takes_codes) {
+  if (!takes_codes) bonds.decode_lengths();
+  const bool coded = bonds.coded();
   const peri::PartialVolumeCoefficients pv = peri::partial_volume_coefficients(delta, in.half_lc);
-  RowArgs a{in.x, in.vol, bonds.partner.data(), bonds.r0.data(), in.no_fail, in.s0, in.s0_min,
+  RowArgs a{in.x, in.vol, bonds.partner.data(), coded ? nullptr : bonds.r0.data(),
+            coded ? bonds.code.data() : nullptr, coded ? bonds.lengths.data() : nullptr, bonds.lengths.size(),
+            in.no_fail, in.s0, in.s0_min,
             std::isfinite(fail.s00) && in.allow_break, delta, in.half_lc, pv.pa, pv.pb,
             in.per, bonds.image.empty() ? nullptr : bonds.image.data(),
             bonds.row_shifted.empty() ? nullptr : bonds.row_shifted.data(), peri::kContactFraction * (1.0 + 1e-9),
@@ -308,7 +318,7 @@ inline void reduce_windows(Scratch& sc, std::size_t n, const ForceOutput& out, c
 template <bool Energy, class Row>
 void row_loop(const Row& row, double delta, const Failure& fail, Bonds& bonds, const ForceInput& in, ForceOutput& out,
               Scratch& sc) {
-  const RowArgs a = row_args(bonds, in, delta, fail);
+  const RowArgs a = row_args(bonds, in, delta, fail, requires { Row::kTakesCodes; });
   const std::int64_t* off = bonds.offsets.data();
   const std::size_t n = in.n;
   const int T = threads_for(n);
@@ -554,7 +564,7 @@ __attribute__((noinline)) void lps_theta_row(const RowArgs& a, std::size_t i, st
 
 template <bool Energy, bool Periodic, bool Inverse>
 void lps_loop(const LpsData& Ld, double delta, const Failure& fail, Bonds& b, const ForceInput& in, ForceOutput& out, Scratch& sc) {
-  const RowArgs a = row_args(b, in, delta, fail);
+  const RowArgs a = row_args(b, in, delta, fail, false);
   const std::int64_t* off = b.offsets.data();
   const std::size_t n = in.n;
   const int T = threads_for(n);

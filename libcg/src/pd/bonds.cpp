@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
+#include <cstring>
+
+#include <omp.h>
 
 #include <Eigen/Dense>
 
@@ -30,29 +34,55 @@ namespace cg::pd {
 
 std::size_t Bonds::broken_count() const {
   std::size_t n = 0;
+  const auto m = static_cast<std::int64_t>(size());
+  if (coded()) {
+    const std::uint8_t* c = code.data();
+#pragma omp parallel for schedule(static) reduction(+ : n) if (m >= (std::int64_t{1} << 20))
+    for (std::int64_t k = 0; k < m; ++k) n += c[k] >> 7;
+    return n;
+  }
   const double* r = r0.data();
-  const auto m = static_cast<std::int64_t>(r0.size());
 #pragma omp parallel for schedule(static) reduction(+ : n) if (m >= (std::int64_t{1} << 20))
   for (std::int64_t k = 0; k < m; ++k) n += std::signbit(r[k]) ? 1 : 0;
   return n;
 }
 
 std::vector<std::uint8_t> Bonds::broken_flags() const {
-  std::vector<std::uint8_t> f(r0.size());
-  for (std::size_t k = 0; k < r0.size(); ++k) f[k] = std::signbit(r0[k]) ? 1 : 0;
+  std::vector<std::uint8_t> f(size());
+  for (std::size_t k = 0; k < size(); ++k) f[k] = is_broken(k) ? 1 : 0;
   return f;
 }
 
 void Bonds::set_broken_flags(const std::vector<std::uint8_t>& flags) {
-  if (flags.size() != r0.size())
-    throw Error("broken flags: " + std::to_string(flags.size()) + " values for " + std::to_string(r0.size()) +
-                " bonds");
-  for (std::size_t k = 0; k < r0.size(); ++k) r0[k] = flags[k] ? -std::fabs(r0[k]) : std::fabs(r0[k]);
+  if (flags.size() != size())
+    throw Error("broken flags: " + std::to_string(flags.size()) + " values for " + std::to_string(size()) + " bonds");
+  for (std::size_t k = 0; k < size(); ++k) {
+    if (coded())
+      code[k] = static_cast<std::uint8_t>((code[k] & (kBrokenCode - 1)) | (flags[k] ? kBrokenCode : 0));
+    else
+      r0[k] = flags[k] ? -std::fabs(r0[k]) : std::fabs(r0[k]);
+  }
+}
+
+void Bonds::decode_lengths() {
+  if (!coded()) return;
+  std::vector<double> r;
+  resize_populated(r, size());  // mapped in parallel, written once below
+  const auto m = static_cast<std::int64_t>(size());
+#pragma omp parallel for schedule(static) if (m >= (std::int64_t{1} << 20))
+  for (std::int64_t k = 0; k < m; ++k) {
+    const double len = lengths[code[static_cast<std::size_t>(k)] & (kBrokenCode - 1)];
+    r[static_cast<std::size_t>(k)] = (code[static_cast<std::size_t>(k)] & kBrokenCode) != 0 ? -len : len;
+  }
+  r0 = std::move(r);
+  code = {};
+  lengths = {};
 }
 
 std::size_t Bonds::bytes() const {
   return offsets.size() * sizeof(std::int64_t) + partner.size() * sizeof(std::int32_t) + r0.size() * sizeof(double) +
-         origin.size() * sizeof(std::int64_t) + image.size() + row_shifted.size();
+         code.size() + lengths.size() * sizeof(double) + origin.size() * sizeof(std::int64_t) + image.size() +
+         row_shifted.size();
 }
 
 namespace {
@@ -440,14 +470,45 @@ void count_rows(const BondSearch& bs, Bonds& bo) {
   for (std::size_t i = 0; i < n; ++i) bo.offsets[i + 1] += bo.offsets[i];
 }
 
+// A thread's codes of the reference lengths it has met (Bonds::code): a bond's code is the index
+// of its exact length (bit pattern) among them, found in a 32-slot hash table (half full at
+// most: ~1 probe; a compare per table entry cost the fill pass 40%); `full` once a length finds
+// no free code. A zero length (an error the caller reports) gets code 0.
+struct LengthCodes {
+  static constexpr std::size_t kSlots = 2 * Bonds::kMaxLengths;
+  std::uint64_t key[kSlots] = {};  // a length's bits; 0: free (no length is +0 here)
+  std::uint8_t val[kSlots] = {};
+  double len[Bonds::kMaxLengths] = {};
+  std::size_t n = 0;
+  bool full = false;
+  std::uint8_t code_of(double r) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &r, sizeof bits);
+    if (bits == 0) return 0;
+    for (std::size_t h = (bits * 0x9E3779B97F4A7C15ull) >> 59;; h = (h + 1) % kSlots) {  // 5 bits: 32 slots
+      if (key[h] == bits) return val[h];
+      if (key[h] != 0) continue;
+      if (n == Bonds::kMaxLengths) {
+        full = true;
+        return 0;
+      }
+      key[h] = bits;
+      val[h] = static_cast<std::uint8_t>(n);
+      len[n] = r;
+      return static_cast<std::uint8_t>(n++);
+    }
+  }
+};
+
 // Writes row i of the bonds from its hits, keys = partner << 8 | image code of the stencil run
 // that found it, sorted. With `known` (no axis in bs.rest: every candidate's image is its run's)
 // the code is the key's and the bond vector (x_i - x_j) - n L; else the minimum image per bond,
 // from image_code() and Periodicity::apply. The same bits either way: n L is exact, and a bond
 // within the horizon (at most half a box length) has one image, the minimum one.
+// The lengths go to bo.code through `codes` when it is given, else to bo.r0.
 // Returns 1 when a bond has no image code (farther than a box length), or'ed with 2 for a zero r0.
 int fill_row(const BondSearch& bs, std::size_t i, const std::int64_t* keys, std::size_t cnt, Bonds& bo, bool images,
-             bool known) {
+             bool known, LengthCodes* codes) {
   const double* x = bs.b.x.data();
   const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2];
   const auto k0 = static_cast<std::size_t>(bo.offsets[i]);
@@ -472,7 +533,10 @@ int fill_row(const BondSearch& bs, std::size_t i, const std::int64_t* keys, std:
     }
     bo.partner[k0 + k] = static_cast<std::int32_t>(j);
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    bo.r0[k0 + k] = r;
+    if (codes != nullptr)
+      bo.code[k0 + k] = codes->code_of(r);
+    else
+      bo.r0[k0 + k] = r;
     flags |= r > 0 ? 0 : 2;
   }
   if (images) bo.row_shifted[i] = shifted;
@@ -503,11 +567,41 @@ const std::int64_t* sort_keys(std::int64_t* row, std::size_t cnt, std::int64_t* 
   return row;
 }
 
+// The codes of chunk t's rows [row[t], row[t + 1]) re-indexed from its table to the union of all
+// chunks' tables (ascending), which becomes bo.lengths; false when the union has more than
+// kMaxLengths lengths or a table overflowed.
+bool merge_length_codes(const std::vector<LengthCodes>& tables, const std::vector<std::size_t>& row, Bonds& bo) {
+  std::vector<double> all;
+  for (const auto& t : tables) {
+    if (t.full) return false;
+    all.insert(all.end(), t.len, t.len + t.n);
+  }
+  std::sort(all.begin(), all.end());
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  if (all.size() > Bonds::kMaxLengths) return false;
+  const auto T = static_cast<std::int64_t>(tables.size());
+#pragma omp parallel for schedule(static) if (T > 1)
+  for (std::int64_t t = 0; t < T; ++t) {
+    const LengthCodes& lc = tables[static_cast<std::size_t>(t)];
+    std::uint8_t to[Bonds::kMaxLengths] = {};
+    for (std::size_t k = 0; k < lc.n; ++k)
+      to[k] = static_cast<std::uint8_t>(std::lower_bound(all.begin(), all.end(), lc.len[k]) - all.begin());
+    const auto a = static_cast<std::size_t>(bo.offsets[row[static_cast<std::size_t>(t)]]);
+    const auto z = static_cast<std::size_t>(bo.offsets[row[static_cast<std::size_t>(t) + 1]]);
+    for (std::size_t k = a; k < z; ++k) bo.code[k] = to[bo.code[k]];
+  }
+  bo.lengths = std::move(all);
+  return true;
+}
+
 // Pass 2: each row written in place (partners ascending, r0 in partner order by the tested
 // expression r0^2 <= delta^2), so the result does not depend on the thread count. On periodic
 // bodies also each bond's image code (Bonds::image), so no second pass over the bonds is needed.
-// Returns false when two nodes share a reference position (a zero r0).
-bool fill_rows(const BondSearch& bs, Bonds& bo) {
+// With `coded`, the lengths go to bo.code (one chunk of rows per thread, each coding its rows
+// with its own table, then the codes are merged); returns 4 when they do not fit (more than
+// kMaxLengths lengths: the threads stop at once), else 0, or'ed with 1 when a bond has no image
+// code and 2 for a zero r0.
+int fill_rows(const BondSearch& bs, Bonds& bo, bool coded) {
   const std::size_t n = bs.b.nodes();
   const bool images = bs.per.any && g_use_images;
   const bool known = bs.per.any && !bs.rest.any;
@@ -517,22 +611,33 @@ bool fill_rows(const BondSearch& bs, Bonds& bo) {
   }
   int flags = 0;
   const bool v512 = search512(bs);
-#pragma omp parallel if (n >= kOmpMinNodes) reduction(| : flags)
+  const auto T = static_cast<std::size_t>(n >= kOmpMinNodes ? omp_get_max_threads() : 1);
+  std::vector<LengthCodes> tables(coded ? T : 0);
+  std::vector<std::size_t> row(T + 1);
+  for (std::size_t t = 0; t <= T; ++t) row[t] = n * t / T;
+  std::atomic<bool> overflow{false};
+#pragma omp parallel num_threads(static_cast <int>(T)) if (T > 1) reduction(| : flags)
   {
     std::vector<double> dd(bs.max_cand);
-    std::vector<std::int64_t> row(bs.max_cand), sorted(v512 ? bs.max_cand : 0);
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t cnt =
-          v512 ? row_hits512(bs, i, row.data(), known) : row_hits(bs, i, dd.data(), row.data(), known);
-      flags |= fill_row(bs, i, sort_keys(row.data(), cnt, sorted.data(), v512), cnt, bo, images, known);
+    std::vector<std::int64_t> keys(bs.max_cand), sorted(v512 ? bs.max_cand : 0);
+#pragma omp for schedule(static, 1)
+    for (std::size_t t = 0; t < T; ++t) {
+      LengthCodes* codes = coded ? &tables[t] : nullptr;
+      for (std::size_t i = row[t]; i < row[t + 1]; ++i) {
+        const std::size_t cnt =
+            v512 ? row_hits512(bs, i, keys.data(), known) : row_hits(bs, i, dd.data(), keys.data(), known);
+        flags |= fill_row(bs, i, sort_keys(keys.data(), cnt, sorted.data(), v512), cnt, bo, images, known, codes);
+        if (codes != nullptr && codes->full) overflow.store(true, std::memory_order_relaxed);
+        if (coded && overflow.load(std::memory_order_relaxed)) break;
+      }
     }
   }
+  if (coded && (overflow.load() || !merge_length_codes(tables, row, bo))) return 4;
   if ((flags & 1) != 0) {  // some bond has no code: the minimum image per bond (as set_images)
     bo.image.clear();
     bo.row_shifted.clear();
   }
-  return (flags & 2) == 0;
+  return flags;
 }
 
 }  // namespace
@@ -545,12 +650,20 @@ Bonds build_bonds(const Body& b, double delta) {
   Bonds bo;
   count_rows(bs, bo);
   const auto nb = static_cast<std::size_t>(bo.offsets[b.nodes()]);
-  // 12 bytes stored per bond, and the model's data (up to ~100 bytes for linear_tensor).
+  // Up to 12 bytes stored per bond, and the model's data (up to ~100 bytes for linear_tensor).
   check_fits_in_memory(static_cast<double>(nb) * 112, b.source + ": horizon " + format_value(delta),
                        "the " + std::to_string(nb) + " bonds it makes");
   resize_populated(bo.partner, nb);
-  resize_populated(bo.r0, nb);
-  if (!fill_rows(bs, bo)) throw Error(b.source + ": two nodes share the same reference position");
+  // Lattice bodies: coded lengths (1 B per bond); other bodies overflow the codes within their
+  // first rows, and the rows are written again with r0 (8 B per bond).
+  resize_populated(bo.code, nb);
+  int flags = fill_rows(bs, bo, true);
+  if ((flags & 4) != 0) {
+    bo.code = {};
+    resize_populated(bo.r0, nb);
+    flags = fill_rows(bs, bo, false);
+  }
+  if ((flags & 2) != 0) throw Error(b.source + ": two nodes share the same reference position");
   if (bo.partner.empty())
     throw Error(b.source + ": horizon " + std::to_string(delta) + " is below the node spacing: no bonds");
   return bo;
@@ -727,7 +840,7 @@ std::vector<double> damage(const Bonds& bonds, const Body& b, std::size_t broken
     const double vi = b.volume[i];
     for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
       const auto j = static_cast<std::size_t>(bonds.partner[k]);
-      const double keep = std::signbit(bonds.r0[k]) ? 0.0 : 1.0;
+      const double keep = bonds.is_broken(k) ? 0.0 : 1.0;
       ai += b.volume[j];
       all[j] += vi;
       li += keep * b.volume[j];

@@ -12,7 +12,9 @@
 //  - the failure pass (C) tests a whole vector of stretches against the row's threshold and
 //    visits only the bonds above it;
 //  - a thread's rows run in one call (row_loop's block form), the vector constants set once;
-//  - a row's vectors are software-pipelined in three stages (pmb_row512).
+//  - a row's vectors are software-pipelined in three stages (pmb_row512);
+//  - coded lengths (Bonds::code, at most 16 distinct) are looked up in registers, with the
+//    partial-volume factor of each length (computed once by the same vector operations).
 // Partners within one row are distinct, so the 8 window updates of a vector never overlap.
 // The i-side sums are added lane-wise and reduced at the end of the row: another summation order
 // than pair_row's (the kernel test compares the instruction sets to 1e-12 relative). This file is
@@ -102,7 +104,6 @@ inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, st
                             double thr) {
   std::size_t broken = 0;
   const std::int32_t* partner = a.partner + k0;
-  double* br = a.r0v + k0;
   const double s0i = a.s0[i];
   for (std::size_t q = 0; q < L; q += 8) {
     const __mmask8 m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
@@ -114,7 +115,11 @@ inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, st
       over &= over - 1;
       const auto j = static_cast<std::size_t>(partner[q + k]);
       if (sv[q + k] > min_of(s0i, a.s0[j]) && a.no_fail[j] == 0) {
-        br[q + k] = -br[q + k];  // intact (> 0) -> broken
+        const auto b = static_cast<std::size_t>(k0) + q + k;
+        if (a.code != nullptr)
+          a.code[b] |= Bonds::kBrokenCode;
+        else
+          a.r0v[b] = -a.r0v[b];  // intact (> 0) -> broken
         ++broken;
       }
     }
@@ -126,7 +131,7 @@ inline std::size_t fail_row(const RowArgs& a, std::size_t i, std::int64_t k0, st
 // E: with energies (the i-side energy e into the window's E; contact energies too).
 template <bool E>
 inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0, std::size_t L, const Window& win,
-                               const double* sv, __m512d fx, __m512d fy, __m512d fz, __m512d mn, __m512d e, double thr,
+                               double* sv, __m512d fx, __m512d fy, __m512d fz, __m512d mn, __m512d e, double thr,
                                bool hits, bool over) {
   double* Fi = win.F + 4 * (i - win.lo);
   Fi[0] += _mm512_reduce_add_pd(fx);
@@ -136,17 +141,27 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
   if constexpr (E) win.E[i - win.lo] += _mm512_reduce_add_pd(e);
   RowSums rs;
   if (over && a.can_break && a.no_fail[i] == 0) rs.broken = fail_row(a, i, k0, L, sv, thr);
-  if (hits)
-    rs.contacts = contact_bond_row(i, a.partner + k0, a.r0v + k0, L, *a.contact, a.x, a.vol, a.per, win.F,
-                                   E ? win.E : nullptr, win.lo);
+  if (hits) {
+    const double* r0v = a.r0v != nullptr ? a.r0v + k0 : sv + ((L + 7) & ~std::size_t{7});
+    if (a.code != nullptr) {  // the row's signed lengths, past its stretches in the row scratch
+      double* r = sv + ((L + 7) & ~std::size_t{7});
+      for (std::size_t q = 0; q < L; ++q) {
+        const std::uint8_t c = a.code[static_cast<std::size_t>(k0) + q];
+        r[q] = (c & Bonds::kBrokenCode) != 0 ? -a.lengths[c & 0x7f] : a.lengths[c];
+      }
+    }
+    rs.contacts =
+        contact_bond_row(i, a.partner + k0, r0v, L, *a.contact, a.x, a.vol, a.per, win.F, E ? win.E : nullptr, win.lo);
+  }
   return rs;
 }
 
-// Stage 1's results for 8 bonds: the bond vectors d, lengths r, signed and plain reference lengths
-// and the partial-volume factors (PmbRow8::lengths).
+// Stage 1's results for 8 bonds: the bond vectors d, lengths r, reference lengths, the
+// partial-volume factors, and the lanes of the row (m) and of its intact bonds (alive)
+// (PmbRow8::lengths).
 struct Pre8 {
-  __m512d dx, dy, dz, r, r0s, r0, beta;
-  __mmask8 m;
+  __m512d dx, dy, dz, r, r0, beta;
+  __mmask8 m, alive;
 };
 
 // The j-side terms of 8 bonds for the window (force density per bond end and stretch; kInf for
@@ -164,6 +179,8 @@ struct PmbConst8 {
   // lookup by the code's low 3 bits): L times -1, 0, 1 and 2 (unused), the products the image
   // codes mean (exact).
   __m512d shift[3];
+  // Coded lengths: the lengths and their partial-volume factors, entries 0-7 and 8-15.
+  __m512d len[2], beta[2];
   PmbConst8(double c, const RowArgs& a)
       : cc(_mm512_set1_pd(c)),
         one(_mm512_set1_pd(1.0)),
@@ -175,7 +192,20 @@ struct PmbConst8 {
         c09(_mm512_set1_pd(a.c09)),
         cdmax(_mm512_set1_pd(a.cdmax)),
         inf(_mm512_set1_pd(kInf)),
-        shift{image_shifts(a.per.len[0]), image_shifts(a.per.len[1]), image_shifts(a.per.len[2])} {}
+        shift{image_shifts(a.per.len[0]), image_shifts(a.per.len[1]), image_shifts(a.per.len[2])} {
+    if (a.code == nullptr) return;
+    double t[16] = {};
+    for (std::size_t q = 0; q < 16; ++q) t[q] = a.lengths[q < a.nlengths ? q : 0];  // spare entries: never indexed
+    for (int h = 0; h < 2; ++h) {
+      len[h] = _mm512_loadu_pd(t + 8 * h);
+      beta[h] = partial_volume(len[h]);
+    }
+  }
+  // The partial-volume factor of reference lengths r0 (LAMMPS'; the formula of bonds.hpp).
+  __m512d partial_volume(__m512d r0) const {
+    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(r0, delta)), half_lc, _CMP_LE_OQ);
+    return _mm512_mask_blend_pd(partial, one, _mm512_fmadd_pd(pa, r0, pb));
+  }
   static __m512d image_shifts(double L) {
     const double t[4] = {L * -1.0, L * 0.0, L * 1.0, L * 2.0};
     return _mm512_setr_pd(t[0], t[1], t[2], t[3], t[0], t[1], t[2], t[3]);
@@ -183,15 +213,16 @@ struct PmbConst8 {
 };
 
 // The bond terms of one row, 8 bonds at a time (see the top of this file); the i-side sums and
-// the row's flags are accumulated in the members.
-template <int Periodic, bool Uniform, bool Energy>
+// the row's flags are accumulated in the members. Coded: the lengths are Bonds::code's.
+template <int Periodic, bool Uniform, bool Energy, bool Coded>
 struct PmbRow8 {
   const RowArgs& a;
   const PmbConst8& k;
   std::int64_t k0;
   std::size_t L;
   const std::int32_t* partner;
-  const double* r0v;
+  const double* r0v;         // or null with codes:
+  const std::uint8_t* code;  // coded lengths (Bonds::code)
   __m512d xi, yi, zi, vvi, vthr;
   __m512d fx = _mm512_setzero_pd(), fy = _mm512_setzero_pd(), fz = _mm512_setzero_pd(), mn;
   unsigned hits = 0, over = 0;
@@ -205,7 +236,8 @@ struct PmbRow8 {
         k0(first),
         L(len),
         partner(args.partner + first),
-        r0v(args.r0v + first),
+        r0v(args.r0v != nullptr ? args.r0v + first : nullptr),
+        code(args.code != nullptr ? args.code + first : nullptr),
         xi(_mm512_set1_pd(args.x[3 * i])),
         yi(_mm512_set1_pd(args.x[3 * i + 1])),
         zi(_mm512_set1_pd(args.x[3 * i + 2])),
@@ -235,12 +267,19 @@ struct PmbRow8 {
   __attribute__((always_inline)) Pre8 lengths(std::size_t q) {
     Pre8 p;
     p.m = static_cast<__mmask8>(L - q >= 8 ? 0xff : (1u << (L - q)) - 1);
-    p.r0s = _mm512_maskz_loadu_pd(p.m, r0v + q);
+    if constexpr (Coded) {  // low 4 bits: the length's entry; bit 7: broken
+      const __m512i c = _mm512_cvtepu8_epi64(_mm_maskz_loadu_epi8(p.m, code + q));
+      p.r0 = _mm512_permutex2var_pd(k.len[0], c, k.len[1]);
+      p.beta = _mm512_permutex2var_pd(k.beta[0], c, k.beta[1]);
+      p.alive = _mm512_mask_testn_epi64_mask(p.m, c, _mm512_set1_epi64(Bonds::kBrokenCode));
+    } else {
+      const __m512d r0s = _mm512_maskz_loadu_pd(p.m, r0v + q);
+      p.r0 = _mm512_abs_pd(r0s);
+      p.beta = k.partial_volume(p.r0);
+      p.alive = _mm512_mask_cmp_pd_mask(p.m, r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
+    }
     vectors(q, p.m, p.dx, p.dy, p.dz);
     p.r = _mm512_sqrt_pd(_mm512_fmadd_pd(p.dz, p.dz, _mm512_fmadd_pd(p.dy, p.dy, _mm512_mul_pd(p.dx, p.dx))));
-    p.r0 = _mm512_abs_pd(p.r0s);
-    const __mmask8 partial = _mm512_cmp_pd_mask(_mm512_abs_pd(_mm512_sub_pd(p.r0, k.delta)), k.half_lc, _CMP_LE_OQ);
-    p.beta = _mm512_mask_blend_pd(partial, k.one, _mm512_fmadd_pd(k.pa, p.r0, k.pb));
     return p;
   }
 
@@ -254,7 +293,7 @@ struct PmbRow8 {
     const __m512d inv = _mm512_div_pd(k.one, _mm512_mul_pd(r, r0));
     const __m512d s = _mm512_mul_pd(dr, _mm512_mul_pd(r, inv));
     const __m512d f = _mm512_mul_pd(_mm512_mul_pd(k.cc, s), p.beta);
-    const __mmask8 alive = _mm512_mask_cmp_pd_mask(m, p.r0s, _mm512_setzero_pd(), _CMP_GT_OQ);
+    const __mmask8 alive = p.alive;
     const __m512d g = _mm512_maskz_mov_pd(alive, _mm512_sub_pd(_mm512_setzero_pd(), _mm512_mul_pd(r0, inv)));  // -1/r
     __m512d vj = vvi;
     if constexpr (!Uniform)
@@ -299,13 +338,13 @@ struct PmbRow8 {
 // Software-pipelined in three stages: the lengths of vector q+2 (square root), the forces of
 // q+1 (division) and the window updates of q are issued together, three independent chains (the
 // schedulers hold too few operations to overlap one vector's whole chain with the next).
-template <int Periodic, bool Uniform, bool Energy>
+template <int Periodic, bool Uniform, bool Energy, bool Coded>
 __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, const RowArgs& a, std::size_t i,
                                                          std::int64_t k0, std::int64_t k1, const Window& win,
                                                          double* __restrict sv) {
   const auto L = static_cast<std::size_t>(k1 - k0);
   const double thr = a.can_break ? min_of(a.s0[i], a.s0_min) : kInf;
-  PmbRow8<Periodic, Uniform, Energy> row(kc, a, i, k0, L, thr);
+  PmbRow8<Periodic, Uniform, Energy, Coded> row(kc, a, i, k0, L, thr);
   // Three stages in flight: lengths of vector q+2, forces of q+1, window updates of q.
   const Pre8 first = row.lengths(0);
   Pre8 next{};
@@ -329,11 +368,16 @@ __attribute__((always_inline)) inline RowSums pmb_row512(const PmbConst8& kc, co
 }
 
 // row_loop's block form for PMB: rows() runs a thread's rows [lo, mid), the constants set once,
-// no call per row. Periodic: the rows holding a shifted bond subtract the bonds' images.
+// no call per row. Periodic: the rows holding a shifted bond subtract the bonds' images. It takes
+// coded lengths as they are (kTakesCodes).
 // noinline: OpenMP outlines row_loop's parallel region without this file's target flags.
 template <bool Periodic, bool Uniform, bool Energy>
 struct PmbRows512 {
+  static constexpr bool kTakesCodes = true;
   double c;
+  template <bool Coded>
+  RowSums rows_of(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off, const Window& win,
+                  double* __restrict sv) const;
   __attribute__((noinline)) RowSums rows(const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off,
                                          const Window& win, double* __restrict sv) const;
 };
@@ -342,13 +386,21 @@ template <bool Periodic, bool Uniform, bool Energy>
 RowSums PmbRows512<Periodic, Uniform, Energy>::rows(const RowArgs& a, std::size_t lo, std::size_t mid,
                                                     const std::int64_t* off, const Window& win,
                                                     double* __restrict sv) const {
+  return a.code != nullptr ? rows_of<true>(a, lo, mid, off, win, sv) : rows_of<false>(a, lo, mid, off, win, sv);
+}
+
+template <bool Periodic, bool Uniform, bool Energy>
+template <bool Coded>
+__attribute__((always_inline)) inline RowSums PmbRows512<Periodic, Uniform, Energy>::rows_of(
+    const RowArgs& a, std::size_t lo, std::size_t mid, const std::int64_t* off, const Window& win,
+    double* __restrict sv) const {
   const PmbConst8 kc(c, a);
   RowSums total;
   for (std::size_t i = lo; i < mid; ++i) {
     if (off[i + 1] == off[i]) continue;
     const RowSums r = Periodic && a.row_shifted[i] != 0
-                          ? pmb_row512<kShift, Uniform, Energy>(kc, a, i, off[i], off[i + 1], win, sv)
-                          : pmb_row512<kNone, Uniform, Energy>(kc, a, i, off[i], off[i + 1], win, sv);
+                          ? pmb_row512<kShift, Uniform, Energy, Coded>(kc, a, i, off[i], off[i + 1], win, sv)
+                          : pmb_row512<kNone, Uniform, Energy, Coded>(kc, a, i, off[i], off[i + 1], win, sv);
     total.contacts += r.contacts;
     total.broken += r.broken;
     if constexpr (Energy)

@@ -255,7 +255,7 @@ TEST(pdDispersion, StandingWaveFrequency) {
           const auto j = static_cast<std::size_t>(b.partner[q]);
           double dx = x0[3 * j] - x0[3 * i];
           dx -= nx * std::round(dx / nx);
-          const double r0 = b.r0[q];
+          const double r0 = b.length(q);
           w2 += (1.0 / r0) * 1.0 * partial_volume_scale(r0, 1.5, 0.5) * (dx / r0) * (dx / r0) * (1 - std::cos(k * dx));
         }
       }

@@ -313,7 +313,7 @@ TEST(pdStorage, BondsStoredOnceEqualBruteForce) {
       for (std::size_t q = 0; q < want.size(); ++q) {
         const auto e = static_cast<std::size_t>(d.offsets[i]) + q;
         EXPECT_EQ(d.partner[e], want[q].first);
-        EXPECT_EQ(bo.r0[static_cast<std::size_t>(d.bond[e])], want[q].second);
+        EXPECT_EQ(bo.length(static_cast<std::size_t>(d.bond[e])), want[q].second);
       }
     }
     EXPECT_EQ(bo.directed(), brute);
@@ -358,6 +358,72 @@ TEST(pdStorage, BodyBondsToStoredOnce) {
   std::size_t self = 0;
   EXPECT_EQ(bonds_from_body(b, &self).size(), 0u);
   EXPECT_EQ(self, 2u);
+}
+
+// A lattice with integer coordinates has 8 distinct bond lengths at horizon 3.0001 (sqrt(n),
+// n = 1 .. 9 but 7), so its bonds are coded (1 byte per bond): every length is the exact brute-force
+// |x_j - x_i|, and the broken flags live in the codes (set, counted, written, read, kept by
+// decoding). A perturbed block has a length per bond: stored as r0, and the same bonds otherwise.
+// The block has more than kOmpMinNodes nodes: its rows are coded in one chunk per thread.
+TEST(pdStorage, LatticeLengthsCodedOthersStored) {
+  Body b = block(14, 13, 12, 1.0, rho, false);
+  sort_morton(b);
+  Bonds bo = build_bonds(b, 3.0001);
+  ASSERT_TRUE(bo.coded());
+  EXPECT_TRUE(bo.r0.empty());
+  ASSERT_EQ(bo.code.size(), bo.size());
+  const std::vector<double> want = {
+      1, std::sqrt(2.0), std::sqrt(3.0), 2, std::sqrt(5.0), std::sqrt(6.0), std::sqrt(8.0), 3};
+  EXPECT_EQ(bo.lengths, want);
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < b.nodes(); ++i)
+    for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bo.partner[k]);
+      const double dx = b.x[3 * j] - b.x[3 * i], dy = b.x[3 * j + 1] - b.x[3 * i + 1],
+                   dz = b.x[3 * j + 2] - b.x[3 * i + 2];
+      ASSERT_EQ(bo.length(k), std::sqrt(dx * dx + dy * dy + dz * dz)) << "bond " << k;
+      ++checked;
+    }
+  EXPECT_EQ(checked, bo.size());
+  // Broken flags in the codes.
+  EXPECT_EQ(bo.broken_count(), 0u);
+  const std::size_t k1 = 5, k2 = bo.size() - 1;
+  const double len1 = bo.length(k1);
+  bo.set_broken(k1);
+  bo.set_broken(k2);
+  EXPECT_TRUE(bo.is_broken(k1));
+  EXPECT_FALSE(bo.is_broken(k1 + 1));
+  EXPECT_EQ(bo.length(k1), len1);
+  EXPECT_EQ(bo.broken_count(), 2u);
+  std::vector<std::uint8_t> flags = bo.broken_flags();
+  EXPECT_EQ(flags[k1] + flags[k2], 2);
+  flags[k2] = 0;
+  flags[0] = 1;
+  bo.set_broken_flags(flags);
+  EXPECT_TRUE(bo.is_broken(0) && bo.is_broken(k1) && !bo.is_broken(k2));
+  EXPECT_EQ(bo.broken_count(), 2u);
+  // Decoding keeps every length and flag, as r0.
+  const Bonds coded = bo;
+  bo.decode_lengths();
+  EXPECT_FALSE(bo.coded());
+  ASSERT_EQ(bo.r0.size(), bo.size());
+  for (std::size_t k = 0; k < bo.size(); ++k) {
+    ASSERT_EQ(bo.length(k), coded.length(k));
+    ASSERT_EQ(bo.is_broken(k), coded.is_broken(k));
+  }
+  EXPECT_EQ(bo.broken_count(), 2u);
+  EXPECT_LT(coded.bytes(), bo.bytes() - 6 * bo.size());  // 7 bytes less per bond
+  // A perturbed block: r0.
+  Body p = block(9, 8, 7, 1.0, rho, false);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.01, 0.01);
+  for (auto& x : p.x) x += u(rng);
+  sort_morton(p);
+  const Bonds bp = build_bonds(p, 3.0001);
+  EXPECT_FALSE(bp.coded());
+  EXPECT_TRUE(bp.code.empty());
+  ASSERT_EQ(bp.r0.size(), bp.size());
+  for (std::size_t k = 0; k < bp.size(); ++k) ASSERT_GT(bp.r0[k], 0.0);
 }
 
 // Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a

@@ -67,7 +67,9 @@ struct Result {
   std::vector<std::uint8_t> broken;
 };
 
-Result evaluate(const std::string& name, const std::string& isa) {
+// decoded: the bonds' lengths as r0 from the start (a lattice's bonds are built coded,
+// Bonds::code), so the kernels that take codes run their r0 form.
+Result evaluate(const std::string& name, const std::string& isa, bool decoded = false) {
   use_kernel_isa(isa);
   const bool body_bonds = name == "pmb_bond" || name == "linear_tensor";
   // pmb_periodic: bonds across the faces (the image-shifted rows); pmb_volumes: node volumes
@@ -80,7 +82,16 @@ Result evaluate(const std::string& name, const std::string& isa) {
   }
   Options o;
   o.dt = 0.01;
-  auto s = simulate(b, model(name, b), o);
+  std::unique_ptr<Simulation> s;
+  if (decoded) {
+    cg::pd::sort_morton(b);
+    Bonds bo = b.has_bonds() ? bonds_from_body(b) : build_bonds(b, delta);
+    bo.decode_lengths();
+    auto m = model(name, b);
+    s = std::make_unique<Simulation>(std::move(b), std::move(m), o, std::move(bo));
+  } else {
+    s = simulate(b, model(name, b), o);
+  }
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-0.01 * a, 0.01 * a);
   for (std::size_t i = 0; i < s->size(); ++i)
@@ -131,4 +142,26 @@ TEST(pdKernels, EveryInstructionSetMatchesGeneric) {
     }
   }
   use_kernel_isa(isas.back());
+}
+
+// The lattice blocks' bonds are coded (at most 16 distinct lengths: 1 byte per bond), and the
+// rows that read the codes (the AVX-512 PMB rows) give bitwise the forces, energy, stress and
+// broken bonds they give from the same lengths stored as r0 (the codes' lengths are the exact
+// doubles, their partial-volume factors the same vector operations).
+TEST(pdKernels, CodedLengthsGiveTheBitsOfStoredLengths) {
+  for (const std::string name : {"pmb", "pmb_periodic", "pmb_volumes"}) {
+    Body b = block(9, 8, 7, a, 1.0, name == "pmb_periodic", "lj");
+    const Bonds bo = build_bonds(b, delta);
+    ASSERT_TRUE(bo.coded()) << name;
+    EXPECT_EQ(bo.r0.size(), 0u);
+    EXPECT_EQ(bo.lengths.size(), 8u) << name << ": sqrt(n), n = 1 .. 9 but 7";
+    for (const auto& isa : kernel_isas()) {
+      const Result coded = evaluate(name, isa), plain = evaluate(name, isa, true);
+      EXPECT_EQ(coded.force, plain.force) << name << " " << isa;
+      EXPECT_EQ(coded.energy, plain.energy) << name << " " << isa;
+      EXPECT_EQ(coded.stress, plain.stress) << name << " " << isa;
+      EXPECT_EQ(coded.broken, plain.broken) << name << " " << isa;
+    }
+  }
+  use_kernel_isa(kernel_isas().back());
 }

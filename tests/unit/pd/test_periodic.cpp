@@ -231,7 +231,7 @@ TEST(pdPeriodic, SearchEqualsEveryPair) {
           same_pairs = false;
           break;
         }
-        wrong_r0 += bo.r0[k] != std::sqrt(r2);
+        wrong_r0 += bo.length(k) != std::sqrt(r2);
         wrong_code += bo.image[k] != code;
         shifted += code != kNoShift;
         ++k;

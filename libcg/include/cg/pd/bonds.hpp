@@ -8,11 +8,13 @@
 // per bond.
 // Memory: per bond partner j (int32, 4 B) + r0 = |xi| (double, 8 B, length; its sign bit is the
 // broken flag, so the vectorized loops read no byte array) = 12 B per bond = 6 B per directed bond
-// (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. Models add their own per-bond data
-// (Model::bytes()). Bonds taken from a body.h5 keep, until the model's setup, the two body
-// entries each stored bond came from (`origin`, 16 B per bond). The bond loops add a window of
-// 32 B per node per thread (force and stretch minimum of the nodes the thread's rows reach,
-// kernels.hpp), 8 B more with energies.
+// (LAMMPS' i->j and j->i), plus 8 B per node of row offsets. Lattice bodies (build_bonds: at most
+// kMaxLengths distinct |xi|) store a 1-byte code per bond instead of r0 (Bonds::code): 5 B per
+// bond, as long as the model's bond loop reads codes (PMB on AVX-512; the others decode them).
+// Models add their own per-bond data (Model::bytes()). Bonds taken from a body.h5 keep, until the
+// model's setup, the two body entries each stored bond came from (`origin`, 16 B per bond). The
+// bond loops add a window of 32 B per node per thread (force and stretch minimum of the nodes the
+// thread's rows reach, kernels.hpp), 8 B more with energies.
 // Partial volume (LAMMPS): V_j is scaled by beta(r0) = 1 for r0 < delta - lc/2 and falls
 // linearly to 1/2 at r0 = delta: beta = 1 - (r0 - delta + lc/2)/lc for |r0 - delta| <= lc/2.
 #include <cmath>
@@ -37,7 +39,15 @@ inline constexpr std::size_t kOmpMinNodes = 2048;
 struct Bonds {
   std::vector<std::int64_t> offsets;  // N+1: bonds of node i (partners j > i) are offsets[i] .. offsets[i+1]-1
   std::vector<std::int32_t> partner;  // nb, j > i, ascending within a row (repeated for a pair with several bonds)
-  std::vector<double> r0;             // nb: +|xi| (length) for an intact bond, -|xi| for a broken one
+  std::vector<double> r0;             // nb: +|xi| (length) for an intact bond, -|xi| for a broken one; or empty:
+  // Coded lengths (build_bonds on a body with at most kMaxLengths distinct bond lengths, as on a
+  // lattice): r0 is empty, lengths holds the distinct |xi| ascending and code[k] the index of bond
+  // k's |xi| in it, | kBrokenCode once broken. 1 B per bond instead of 8; the exact same lengths.
+  // The bond loops that take no codes call decode_lengths() first (r0 from the codes).
+  static constexpr std::size_t kMaxLengths = 16;
+  static constexpr std::uint8_t kBrokenCode = 0x80;
+  std::vector<std::uint8_t> code;  // nb, or empty (r0 holds the lengths)
+  std::vector<double> lengths;     // at most kMaxLengths, ascending; empty with r0
   // Bonds from a body (bonds_from_body): [2b] = the body's bond entry i -> j of stored bond b,
   // [2b+1] = its entry j -> i (indices into Body::partner, zeta, f0, C; -1: the body has no such
   // entry). Empty otherwise.
@@ -50,11 +60,20 @@ struct Bonds {
   // non-periodic loop). 1 B per bond + 1 B per node. Empty: the minimum image per bond.
   std::vector<std::uint8_t> image, row_shifted;
   std::size_t nodes() const { return offsets.empty() ? 0 : offsets.size() - 1; }
-  std::size_t size() const { return partner.size(); }              // bonds (each pair once)
-  std::size_t directed() const { return 2 * partner.size(); }      // LAMMPS' count (i->j and j->i)
-  double length(std::size_t k) const { return std::fabs(r0[k]); }  // |xi| (length)
-  bool is_broken(std::size_t k) const { return std::signbit(r0[k]); }
-  void set_broken(std::size_t k) { r0[k] = -std::fabs(r0[k]); }
+  std::size_t size() const { return partner.size(); }          // bonds (each pair once)
+  std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
+  bool coded() const { return !lengths.empty(); }
+  double length(std::size_t k) const {  // |xi| (length)
+    return coded() ? lengths[code[k] & (kBrokenCode - 1)] : std::fabs(r0[k]);
+  }
+  bool is_broken(std::size_t k) const { return coded() ? (code[k] & kBrokenCode) != 0 : std::signbit(r0[k]); }
+  void set_broken(std::size_t k) {
+    if (coded())
+      code[k] |= kBrokenCode;
+    else
+      r0[k] = -std::fabs(r0[k]);
+  }
+  void decode_lengths();  // coded: r0 from the codes (the same values and broken flags), codes dropped
   std::vector<std::uint8_t> broken_flags() const;                 // nb, 1 = broken
   void set_broken_flags(const std::vector<std::uint8_t>& flags);  // nb values (throws cg::Error otherwise)
   std::size_t broken_count() const;                               // broken bonds (each pair once)
