@@ -29,6 +29,7 @@
 #include "cg/core/memory.hpp"
 #include "cg/pd/model.hpp"
 #include "memory.hpp"
+#include "node_sums.hpp"
 
 namespace cg::pd {
 
@@ -833,23 +834,25 @@ std::vector<double> damage(const Bonds& bonds, const Body& b, std::size_t broken
   // exactly 0 (one read of r0 instead of the gathers and scatters below).
   if (broken == 0) return std::vector<double>(n, 0.0);
   std::vector<double> all(n, 0.0), alive(n, 0.0), d(n, 0.0);
-  // Branch-free (the broken flags are unpredictable in a fracture zone); the sums of node i's
-  // own row in registers, the partners' in the arrays, in the same order as before.
-  for (std::size_t i = 0; i < n; ++i) {
-    double ai = all[i], li = alive[i];
-    const double vi = b.volume[i];
-    for (auto k = static_cast<std::size_t>(bonds.offsets[i]); k < static_cast<std::size_t>(bonds.offsets[i + 1]); ++k) {
-      const auto j = static_cast<std::size_t>(bonds.partner[k]);
-      const double keep = bonds.is_broken(k) ? 0.0 : 1.0;
-      ai += b.volume[j];
-      all[j] += vi;
-      li += keep * b.volume[j];
-      alive[j] += keep * vi;
+  // In the serial loop's order, in parallel (node_sums.hpp); branch-free (the broken flags are
+  // unpredictable in a fracture zone).
+  for_node_sums(bonds, [&](std::size_t i, std::size_t j, std::size_t k, bool own_i, bool own_j) {
+    const double keep = bonds.is_broken(k) ? 0.0 : 1.0;
+    if (own_i) {
+      all[i] += b.volume[j];
+      alive[i] += keep * b.volume[j];
     }
-    all[i] = ai;
-    alive[i] = li;
+    if (own_j) {
+      all[j] += b.volume[i];
+      alive[j] += keep * b.volume[i];
+    }
+  });
+  const auto m = static_cast<std::int64_t>(n);
+#pragma omp parallel for schedule(static) if (n >= kOmpMinNodes)
+  for (std::int64_t q = 0; q < m; ++q) {
+    const auto i = static_cast<std::size_t>(q);
+    d[i] = all[i] != 0.0 ? 1.0 - alive[i] / all[i] : 0.0;
   }
-  for (std::size_t i = 0; i < n; ++i) d[i] = all[i] != 0.0 ? 1.0 - alive[i] / all[i] : 0.0;
   return d;
 }
 

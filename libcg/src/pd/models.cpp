@@ -16,6 +16,7 @@
 #include "cg/core/error.hpp"
 #include "cg/pd/model.hpp"
 #include "kernels.hpp"
+#include "node_sums.hpp"
 #include "state_term.hpp"
 
 namespace cg::pd {
@@ -26,17 +27,17 @@ constexpr double kNearZero = 2.2204e-16;
 
 // k_i = sum over the bonds of i of c_dir / r0 V_j beta (c_dir(k, d): d = 0 for i->j, 1 for j->i).
 // C is a callable c(k, d), inlined (a std::function call per bond end was ~1/4 of the cost, perf).
+// In parallel with the serial loop's bits (node_sums.hpp): the default time step does not depend
+// on the thread count.
 template <class C>
 void stiffness_bond_based(const Bonds& bonds, const ForceInput& in, double delta, const C& c, std::vector<double>& k) {
   k.assign(in.n, 0.0);
-  for (std::size_t i = 0; i < in.n; ++i)
-    for (auto q = static_cast<std::size_t>(bonds.offsets[i]); q < static_cast<std::size_t>(bonds.offsets[i + 1]); ++q) {
-      const auto j = static_cast<std::size_t>(bonds.partner[q]);
-      const double r0 = bonds.length(q);
-      const double beta = partial_volume_scale(r0, delta, in.half_lc);
-      k[i] += c(q, 0) / r0 * in.vol[j] * beta;
-      k[j] += c(q, 1) / r0 * in.vol[i] * beta;
-    }
+  for_node_sums(bonds, [&](std::size_t i, std::size_t j, std::size_t q, bool own_i, bool own_j) {
+    const double r0 = bonds.length(q);
+    const double beta = partial_volume_scale(r0, delta, in.half_lc);
+    if (own_i) k[i] += c(q, 0) / r0 * in.vol[j] * beta;
+    if (own_j) k[j] += c(q, 1) / r0 * in.vol[i] * beta;
+  });
 }
 
 // Pairwise forces of a central bond law (what pair_row of bond_kernels.inc evaluates, serially):

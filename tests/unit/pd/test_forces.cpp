@@ -426,6 +426,49 @@ TEST(pdStorage, LatticeLengthsCodedOthersStored) {
   for (std::size_t k = 0; k < bp.size(); ++k) ASSERT_GT(bp.r0[k], 0.0);
 }
 
+// Per-node sums over the bonds (damage, the node stiffness of the stable time step) are summed in
+// parallel in the serial loop's order (libcg/src/pd/node_sums.hpp): on 1, 2 and 3 threads bitwise
+// equal to the serial loop written out here, on a periodic block (bonds across the faces reach
+// the first thread's nodes from the last rows' far partners) larger than kOmpMinNodes with a
+// seventh of its bonds broken.
+TEST(pdStorage, NodeSumsAreTheSerialSumsOnEveryThreadCount) {
+  Body b = block(14, 13, 12, a, rho, true);
+  sort_morton(b);
+  Bonds bo = build_bonds(b, delta);
+  ASSERT_GE(b.nodes(), kOmpMinNodes);
+  for (std::size_t k = 0; k < bo.size(); k += 7) bo.set_broken(k);
+  const std::size_t n = b.nodes();
+  std::vector<double> all(n, 0.0), alive(n, 0.0), stiff(n, 0.0);
+  const double half_lc = 0.5 * a;
+  for (std::size_t i = 0; i < n; ++i)
+    for (auto k = static_cast<std::size_t>(bo.offsets[i]); k < static_cast<std::size_t>(bo.offsets[i + 1]); ++k) {
+      const auto j = static_cast<std::size_t>(bo.partner[k]);
+      const double keep = bo.is_broken(k) ? 0.0 : 1.0;
+      all[i] += b.volume[j];
+      all[j] += b.volume[i];
+      alive[i] += keep * b.volume[j];
+      alive[j] += keep * b.volume[i];
+      const double r0 = bo.length(k), beta = partial_volume_scale(r0, delta, half_lc);
+      stiff[i] += cPMB / r0 * b.volume[j] * beta;
+      stiff[j] += cPMB / r0 * b.volume[i] * beta;
+    }
+  std::vector<double> want(n);
+  for (std::size_t i = 0; i < n; ++i) want[i] = 1.0 - alive[i] / all[i];
+  const auto model = make_pmb(cPMB, delta, Failure{});
+  ForceInput in;
+  in.n = n;
+  in.vol = b.volume.data();
+  in.half_lc = half_lc;
+  for (int T : {1, 2, 3}) {
+    omp_set_num_threads(T);
+    EXPECT_EQ(damage(bo, b), want) << T << " threads";
+    std::vector<double> k;
+    model->node_stiffness(bo, in, k);
+    EXPECT_EQ(k, stiff) << T << " threads";
+  }
+  omp_set_num_threads(2);
+}
+
 // Forces with the bonds stored once and the thread windows of kernels.hpp: bitwise the same on a
 // repeat with the same thread count; equal across 1, 2 and 3 threads to 1e-12 of the largest
 // force (same terms, different summation order: round-off only); the same bonds break in a step.
