@@ -35,7 +35,7 @@ void for_node_sums(const Bonds& b, Visit&& visit) {
     lo.push_back(std::max(lo.back(), static_cast<std::size_t>(std::lower_bound(off, off + n, target) - off)));
   }
   lo.push_back(n);
-#pragma omp parallel for num_threads(static_cast<int>(T)) schedule(static, 1) if (T > 1)
+#pragma omp parallel for num_threads(static_cast <int>(T)) schedule(static, 1) if (T > 1)
   for (std::size_t t = 0; t < T; ++t) {
     const std::size_t a = lo[t], z = lo[t + 1];
     if (a == z) continue;

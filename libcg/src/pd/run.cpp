@@ -386,7 +386,23 @@ namespace {
 
 // Output order: ascending node id.
 std::vector<std::size_t> output_order(const Body& b) {
-  std::vector<std::size_t> order(b.nodes());
+  const std::size_t n = b.nodes();
+  std::vector<std::size_t> order(n);
+  // N consecutive ids, each once (LAMMPS' 1 .. N, the usual case): each node's place is its id.
+  if (n > 0) {
+    const auto [lo, hi] = std::minmax_element(b.id.begin(), b.id.end());
+    if (static_cast<std::uint64_t>(*hi - *lo) == n - 1) {
+      std::vector<std::uint8_t> seen(n, 0);
+      bool once = true;
+      for (std::size_t p = 0; p < n && once; ++p) {
+        const auto k = static_cast<std::size_t>(b.id[p] - *lo);
+        once = seen[k] == 0;
+        seen[k] = 1;
+        order[k] = p;
+      }
+      if (once) return order;
+    }
+  }
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
   return order;

@@ -3,6 +3,7 @@
 // `mpirun -np 2 lmp`, compared with cg-pd's own run.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -74,6 +75,37 @@ TEST(pdTool, RunsAndWritesH5md) {
   EXPECT_NE(header.find(",grip_fx,grip_fy,grip_fz"), std::string::npos) << header;
   EXPECT_TRUE(std::filesystem::exists(dir / "ck.h5"));
   EXPECT_TRUE(h.root().exists("particles/all/damage/value"));
+}
+
+// The trajectory lists the nodes by ascending id whatever the ids: consecutive (placed by id) or
+// with gaps and out of order in the file (sorted), each with its own position.
+TEST(pdTool, TrajectoryInIdOrder) {
+  for (const bool gaps : {false, true}) {
+    t::TempDir dir;
+    std::string d = kData;
+    if (gaps) {  // ids 40, 7, 300, 12 for the file's nodes 1-4
+      d.replace(d.find("1 1 1e-3 2 0.1 0.1 0.1"), 1, "40");
+      d.replace(d.find("2 1 1e-3 2 0.2"), 1, "7");
+      d.replace(d.find("3 1 1e-3 2 0.1 0.2"), 1, "300");
+      d.replace(d.find("4 1 1e-3 2 0.1 0.1 0.2"), 1, "12");
+    }
+    dir.write("body.data", d);
+    dir.write("run.toml", config("body.data", 0.15));
+    const auto r = t::run("cd '" + dir.path().string() + "' && " + cgpd() + " -q -c run.toml -o pd.h5");
+    ASSERT_EQ(r.status, 0) << r.err;
+    cg::io::H5mdReader h(dir / "pd.h5");
+    const std::vector<std::int64_t> want =
+        gaps ? std::vector<std::int64_t>{7, 12, 40, 300} : std::vector<std::int64_t>{1, 2, 3, 4};
+    ASSERT_EQ(h.meta().id, want);
+    // file nodes 2, 4, 1, 3 (gaps) or 1-4: their x0 at frame 0
+    const std::vector<std::array<double, 3>> x0 = {{0.1, 0.1, 0.1}, {0.2, 0.1, 0.1}, {0.1, 0.2, 0.1}, {0.1, 0.1, 0.2}};
+    const std::vector<std::size_t> file =
+        gaps ? std::vector<std::size_t>{1, 3, 0, 2} : std::vector<std::size_t>{0, 1, 2, 3};
+    const cg::Frame f0 = h.frame(0);
+    for (std::size_t k = 0; k < 4; ++k)
+      for (std::size_t c = 0; c < 3; ++c)
+        EXPECT_EQ(f0.x[3 * k + c], x0[file[k]][c]) << "node " << k << " gaps " << gaps;
+  }
 }
 
 TEST(pdTool, MissingVolumeColumn) {
