@@ -565,17 +565,15 @@ class Lps final : public Model {
     return LammpsPeri{"peri/lps", {K_, G_, delta_, fail_.s00, fail_.alpha}};
   }
   void setup(const Bonds& b, const ForceInput& in, const Body&) override { weighted_volumes(b, in); }
-  void weighted_volumes(const Bonds& b, const ForceInput& in) {
+  void weighted_volumes(const Bonds& b, const ForceInput& in) {  // in parallel with the serial bits
     m_.assign(in.n, 0.0);
     theta_.assign(in.n, 0.0);
-    for (std::size_t i = 0; i < in.n; ++i)
-      for (auto k = static_cast<std::size_t>(b.offsets[i]); k < static_cast<std::size_t>(b.offsets[i + 1]); ++k) {
-        const auto j = static_cast<std::size_t>(b.partner[k]);
-        const double r0 = b.length(k);
-        const double w = influence(r0) * (r0 * r0) * partial_volume_scale(r0, delta_, in.half_lc);
-        m_[i] += w * in.vol[j];
-        m_[j] += w * in.vol[i];
-      }
+    for_node_sums(b, [&](std::size_t i, std::size_t j, std::size_t k, bool own_i, bool own_j) {
+      const double r0 = b.length(k);
+      const double w = influence(r0) * (r0 * r0) * partial_volume_scale(r0, delta_, in.half_lc);
+      if (own_i) m_[i] += w * in.vol[j];
+      if (own_j) m_[j] += w * in.vol[i];
+    });
   }
   void node_stiffness(const Bonds& b, const ForceInput& in, std::vector<double>& k) const override {
     // Equivalent bond stiffness of LPS: C ~ (18 K_eff / (pi delta^4)) / |xi| with K_eff = K + 4G/3.
