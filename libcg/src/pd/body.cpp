@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <string_view>
@@ -13,6 +14,11 @@
 #include "cg/core/units.hpp"
 #include "cg/io/hdf5.hpp"
 #include "memory.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace cg::pd {
 
@@ -49,45 +55,121 @@ namespace {
 
 // A LAMMPS data file of atom_style peri, line by line: the header (atom count, box bounds), then
 // the Atoms (id type volume density x y z), Velocities (id vx vy vz) and Masses sections.
+// A file's bytes: mapped read-only (the page cache's pages, no copy), or read whole where a file
+// cannot be mapped (an empty file, a pipe).
+class FileText {
+ public:
+  explicit FileText(const std::filesystem::path& path);
+  ~FileText();
+  FileText(const FileText&) = delete;
+  FileText& operator=(const FileText&) = delete;
+  std::string_view text() const { return map_ != nullptr ? std::string_view(map_, size_) : std::string_view(copy_); }
+
+ private:
+  const char* map_ = nullptr;
+  std::size_t size_ = 0;
+  std::string copy_;
+};
+
+FileText::FileText(const std::filesystem::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(path.string() + ": cannot open the LAMMPS data file");
+  struct stat st {};
+  if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    void* p = ::mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    if (p != MAP_FAILED) {
+      map_ = static_cast<const char*>(p);
+      size_ = static_cast<std::size_t>(st.st_size);
+      ::madvise(p, size_, MADV_SEQUENTIAL);
+    }
+  }
+  ::close(fd);
+  if (map_ != nullptr) return;
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (!in && !in.eof()) throw Error(path.string() + ": cannot read the LAMMPS data file");
+  copy_ = std::move(ss).str();
+}
+
+FileText::~FileText() {
+  if (map_ != nullptr) ::munmap(const_cast<char*>(map_), size_);
+}
+
 class PeriDataParser {
  public:
   PeriDataParser(std::string file, Body& b) : file_(std::move(file)), b_(b) {}
-  void line(const std::string& raw, long lineno) {
-    lineno_ = lineno;
-    const std::string_view t = trim_comment(raw);
-    if (t.empty()) return;
-    if (std::isalpha(static_cast<unsigned char>(t[0])))
-      section_line(raw, std::string(t));
-    else if (section_.empty())
-      header_line(std::string(t));
-    else if (section_ == "Atoms")
-      atom_line(t);
-    else if (section_ == "Velocities")
-      velocity_line(t);
-  }
+  // The header and section lines in order; the Atoms and Velocities lines are gathered in
+  // blocks of consecutive lines and parsed afterwards in parallel, each into its own place
+  // (parse_data). The first bad line of the file is the one reported, as a line-by-line reading
+  // would report it.
+  void parse(std::string_view text);
   void finish();
 
  private:
+  // Lines [begin, end) of the text holding `count` data lines of one section, the first at
+  // `lineno` and the section's index `first`.
+  struct Block {
+    std::size_t begin = 0, end = 0;
+    long lineno = 0;
+    std::size_t first = 0, count = 0;
+    int section = 0;  // which section (section_count_) the lines are in
+  };
+  static constexpr std::size_t kBlockLines = 8192;
   [[noreturn]] void fail(const std::string& what) const {
     throw Error(file_ + ":" + std::to_string(lineno_) + ": " + what);
+  }
+  void line(std::string_view raw, std::size_t at, long lineno) {
+    lineno_ = lineno;
+    if (!section_.empty()) {  // a section's lines: told apart by their first non-blank character
+      std::size_t p = 0;
+      while (p < raw.size() && (raw[p] == ' ' || raw[p] == '\t' || raw[p] == '\r')) ++p;
+      if (p == raw.size() || raw[p] == '#') return;  // blank or comment
+      if (!std::isalpha(static_cast<unsigned char>(raw[p]))) {
+        if (in_atoms_) add(atom_blocks_, atoms_, at, at + raw.size(), lineno);
+        if (in_vels_) add(vel_blocks_, vels_, at, at + raw.size(), lineno);
+        return;
+      }
+    }
+    const std::string_view t = trim_comment(raw);
+    if (t.empty()) return;
+    if (std::isalpha(static_cast<unsigned char>(t[0])))
+      section_line(std::string(raw), std::string(t));
+    else
+      header_line(std::string(t));
+  }
+  void add(std::vector<Block>& blocks, std::size_t& total, std::size_t begin, std::size_t end, long lineno) {
+    if (blocks.empty() || blocks.back().count == kBlockLines || blocks.back().section != section_count_)
+      blocks.push_back({begin, end, lineno, total, 0, section_count_});
+    blocks.back().end = end;
+    ++blocks.back().count;
+    ++total;
   }
   void section_line(const std::string& raw, const std::string& t);
   void reserve();
   void header_line(const std::string& t);
-  void atom_line(std::string_view t);
-  void velocity_line(std::string_view t);
+  void parse_data(std::string_view text);
+  std::string atom_line(std::string_view t, std::size_t k);      // the error, or empty
+  std::string velocity_line(std::string_view t, std::size_t k);  // the error, or empty
 
   std::string file_;
   Body& b_;
   long lineno_ = 1;
   std::int64_t natoms_ = -1;
   std::string section_;
-  std::vector<double> vel_;  // matched to the atoms by id in finish()
+  bool in_atoms_ = false, in_vels_ = false;  // section_ is Atoms, Velocities
+  int section_count_ = 0;
+  std::vector<Block> atom_blocks_, vel_blocks_;
+  std::size_t atoms_ = 0, vels_ = 0;  // data lines seen
+  std::vector<double> vel_;           // matched to the atoms by id in finish()
   std::vector<std::int64_t> vel_id_;
 };
 
 void PeriDataParser::section_line(const std::string& raw, const std::string& t) {
+  ++section_count_;
   section_ = t.substr(0, t.find_first_of(" \t"));
+  in_atoms_ = section_ == "Atoms";
+  in_vels_ = section_ == "Velocities";
   if (section_ != "Atoms" && section_ != "Velocities" && section_ != "Masses")
     fail("unsupported section '" + section_ + "' (atom_style peri data files have Atoms and Velocities)");
   if (section_ != "Atoms") return;
@@ -143,40 +225,112 @@ void PeriDataParser::header_line(const std::string& t) {
   }
 }
 
-void PeriDataParser::atom_line(std::string_view t) {
+// Atom k of the Atoms section from its line: the error, or empty.
+std::string PeriDataParser::atom_line(std::string_view t, std::size_t k) {
   std::int64_t id = 0;
   int type = 0;
   double vol = 0, rho = 0, x = 0, y = 0, zz = 0;
   Tokens tk(t);
   if (!(tk.next(id) && tk.next(type) && tk.next(vol) && tk.next(rho) && tk.next(x) && tk.next(y) && tk.next(zz)))
-    fail("expected 'id type volume density x y z' (atom_style peri)");
+    return "expected 'id type volume density x y z' (atom_style peri)";
   auto atom = [id] { return "atom " + std::to_string(id); };  // for the messages only
-  if (id < 1) fail(atom() + ": ids must be >= 1");
-  if (type < 1) fail(atom() + ": type " + std::to_string(type) + " must be >= 1");
+  if (id < 1) return atom() + ": ids must be >= 1";
+  if (type < 1) return atom() + ": type " + std::to_string(type) + " must be >= 1";
   if (!(vol > 0) || !std::isfinite(vol))
-    fail(atom() + ": volume must be positive and finite (got " + format_value(vol) + ")");
+    return atom() + ": volume must be positive and finite (got " + format_value(vol) + ")";
   if (!(rho > 0) || !std::isfinite(rho))
-    fail(atom() + ": density must be positive and finite (got " + format_value(rho) + ")");
+    return atom() + ": density must be positive and finite (got " + format_value(rho) + ")";
   for (const double c : {x, y, zz})
-    if (!std::isfinite(c)) fail(atom() + ": position is not finite (" + format_value(c) + ")");
-  if (static_cast<std::int64_t>(b_.id.size()) >= natoms_ && natoms_ > 0)
-    fail("more atoms than the header's " + std::to_string(natoms_));
-  b_.id.push_back(id);
-  b_.species.push_back(type);
-  b_.volume.push_back(vol);
-  b_.mass.push_back(rho * vol);
-  b_.x.insert(b_.x.end(), {x, y, zz});
+    if (!std::isfinite(c)) return atom() + ": position is not finite (" + format_value(c) + ")";
+  b_.id[k] = id;
+  b_.species[k] = type;
+  b_.volume[k] = vol;
+  b_.mass[k] = rho * vol;
+  b_.x[3 * k] = x;
+  b_.x[3 * k + 1] = y;
+  b_.x[3 * k + 2] = zz;
+  return {};
 }
 
-void PeriDataParser::velocity_line(std::string_view t) {
+// Velocity k of the Velocities section from its line: the error, or empty.
+std::string PeriDataParser::velocity_line(std::string_view t, std::size_t k) {
   std::int64_t id = 0;
   double vx = 0, vy = 0, vz = 0;
   Tokens tk(t);
-  if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) fail("expected 'id vx vy vz'");
+  if (!(tk.next(id) && tk.next(vx) && tk.next(vy) && tk.next(vz))) return "expected 'id vx vy vz'";
   for (const double c : {vx, vy, vz})
-    if (!std::isfinite(c)) fail("atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")");
-  vel_id_.push_back(id);
-  vel_.insert(vel_.end(), {vx, vy, vz});
+    if (!std::isfinite(c)) return "atom " + std::to_string(id) + ": velocity is not finite (" + format_value(c) + ")";
+  vel_id_[k] = id;
+  vel_[3 * k] = vx;
+  vel_[3 * k + 1] = vy;
+  vel_[3 * k + 2] = vz;
+  return {};
+}
+
+// The gathered blocks in parallel, each line into its place. Atoms past the header's count are an
+// error at the first of them (after that line's own error): only one past it is parsed. Throws
+// the error of the first bad line in the file.
+void PeriDataParser::parse_data(std::string_view text) {
+  const std::size_t keep = natoms_ > 0 ? std::min(atoms_, static_cast<std::size_t>(natoms_)) : atoms_;
+  const std::size_t parsed = std::min(atoms_, keep + 1);
+  b_.id.resize(parsed);
+  b_.species.resize(parsed);
+  b_.volume.resize(parsed);
+  b_.mass.resize(parsed);
+  b_.x.resize(3 * parsed);
+  vel_id_.resize(vels_);
+  vel_.resize(3 * vels_);
+  constexpr long kNone = std::numeric_limits<long>::max();
+  const std::size_t na = atom_blocks_.size(), nb = na + vel_blocks_.size();
+  std::vector<long> bad(nb, kNone);  // per block: its first bad line
+  std::vector<std::string> what(nb);
+  long excess = kNone;  // the line of atom `keep` when there are more atoms than the header's
+#pragma omp parallel for schedule(dynamic) if (atoms_ + vels_ >= 2 * kBlockLines)
+  for (std::size_t q = 0; q < nb; ++q) {
+    const bool atoms = q < na;
+    const Block& bl = atoms ? atom_blocks_[q] : vel_blocks_[q - na];
+    std::size_t k = bl.first;
+    long ln = bl.lineno;
+    for (std::size_t a = bl.begin; a < bl.end; ++ln) {
+      const std::size_t e = std::min(text.find('\n', a), bl.end);
+      const std::string_view t = trim_comment(text.substr(a, e - a));
+      a = e + 1;
+      if (t.empty()) continue;
+      if (atoms && k >= parsed) break;
+      std::string err = atoms ? atom_line(t, k) : velocity_line(t, k);
+      if (!err.empty()) {
+        bad[q] = ln;
+        what[q] = std::move(err);
+        break;
+      }
+      if (atoms && k == keep) excess = ln;  // one block holds atom `keep`
+      ++k;
+    }
+  }
+  const auto first = static_cast<std::size_t>(std::min_element(bad.begin(), bad.end()) - bad.begin());
+  if (first < nb && bad[first] < excess) {
+    lineno_ = bad[first];
+    fail(what[first]);
+  }
+  if (excess != kNone) {
+    lineno_ = excess;
+    fail("more atoms than the header's " + std::to_string(natoms_));
+  }
+}
+
+void PeriDataParser::parse(std::string_view text) {
+  long lineno = 0;
+  try {
+    for (std::size_t a = 0; a < text.size();) {
+      const std::size_t e = std::min(text.find('\n', a), text.size());
+      if (++lineno > 1) line(text.substr(a, e - a), a, lineno);  // line 1: the title
+      a = e + 1;
+    }
+  } catch (const Error&) {
+    parse_data(text);  // an earlier data line's error comes first
+    throw;
+  }
+  parse_data(text);
 }
 
 void PeriDataParser::finish() {
@@ -207,18 +361,14 @@ void PeriDataParser::finish() {
 }  // namespace
 
 Body read_lammps_peri_data(const std::filesystem::path& path, const std::string& unit_style) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string() + ": cannot open the LAMMPS data file");
+  const FileText file(path);
   Body b;
   b.units = unit_style;
   b.source = "lammps-data:" + path.string();
   b.kind = "lammps_peri";
   b.box.periodic = {false, false, false};
   PeriDataParser parser(path.string(), b);
-  std::string line;
-  long lineno = 1;
-  std::getline(in, line);  // title line
-  while (std::getline(in, line)) parser.line(line, ++lineno);
+  parser.parse(file.text());
   parser.finish();
   return b;
 }

@@ -311,6 +311,73 @@ TEST(pdInputs, LammpsPeriDataParsing) {
   }
 }
 
+// A data file of 40,000 atoms and their velocities, large enough that its lines are parsed in
+// parallel blocks: read whole it gives every atom its own line's values; with errors, the one
+// reported is that of the first bad line in the file, as a line-by-line reading reports it,
+// whichever block it is in: a bad atom line before a bad velocity line and the reverse, two bad
+// atom lines far apart, and atoms past the header's count (an error at the first of them, after
+// an earlier line's own error).
+TEST(pdInputs, LargeLammpsDataReportsTheFirstBadLine) {
+  constexpr int n = 40000;
+  const int first_atom_line = 11;  // the title is line 1, the header and "Atoms # peri" lines 2-10
+  auto file = [&](int natoms_header, int atoms, const std::map<int, std::string>& bad) {
+    std::ostringstream s;
+    s << "title\n\n"
+      << natoms_header << " atoms\n1 atom types\n0 100 xlo xhi\n0 100 ylo yhi\n0 100 zlo zhi\n\n"
+      << "Atoms # peri\n\n";
+    int line = first_atom_line - 1;
+    auto put = [&](const std::string& text) {
+      ++line;
+      const auto it = bad.find(line);
+      s << (it != bad.end() ? it->second : text) << '\n';
+    };
+    for (int k = 1; k <= atoms; ++k)
+      put(std::to_string(k) + " 1 1e-3 2 " + std::to_string(k % 97) + " " + std::to_string(k % 89) + " 0.5");
+    s << "\nVelocities\n\n";
+    line += 3;
+    for (int k = 1; k <= atoms; ++k) put(std::to_string(k) + " 0.25 -1 " + std::to_string(k));
+    return s.str();
+  };
+  cg::testing::TempDir dir;
+  dir.write("ok.data", file(n, n, {}));
+  const Body b = read_lammps_peri_data(dir / "ok.data", "si");
+  ASSERT_EQ(b.nodes(), static_cast<std::size_t>(n));
+  for (std::size_t k = 0; k < b.nodes(); ++k) {
+    const auto id = static_cast<int>(b.id[k]);
+    ASSERT_EQ(id, static_cast<int>(k) + 1);
+    ASSERT_EQ(b.x[3 * k], id % 97);
+    ASSERT_EQ(b.x[3 * k + 1], id % 89);
+    ASSERT_EQ(b.velocity[3 * k + 2], id);
+  }
+  const int vel0 = first_atom_line + n + 3;  // the first Velocities line
+  auto error_of = [&](int natoms_header, int atoms, const std::map<int, std::string>& bad) {
+    dir.write("bad.data", file(natoms_header, atoms, bad));
+    try {
+      (void)read_lammps_peri_data(dir / "bad.data", "si");
+    } catch (const cg::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string atom_err = ": expected 'id type volume density x y z'", vel_err = ": expected 'id vx vy vz'";
+  const std::string x = "7 1 1e-3 2 0.5 0.5 0.x5", v = "7 0.25 -1 0.x5";  // a malformed number each
+  std::string e = error_of(n, n, {{30000, x}, {vel0 + 5, v}});
+  EXPECT_NE(e.find("bad.data:30000" + atom_err), std::string::npos) << e;
+  e = error_of(n, n, {{vel0 + 5, v}, {vel0 + 39000, v}});
+  EXPECT_NE(e.find("bad.data:" + std::to_string(vel0 + 5) + vel_err), std::string::npos) << e;
+  e = error_of(n, n, {{39000, x}, {20, x}});
+  EXPECT_NE(e.find("bad.data:20" + atom_err), std::string::npos) << e;
+  const std::string past = error_of(n - 2, n, {});
+  EXPECT_NE(past.find("bad.data:" + std::to_string(first_atom_line + n - 2) + ": more atoms than the header's " +
+                      std::to_string(n - 2)),
+            std::string::npos)
+      << past;
+  e = error_of(n - 2, n, {{first_atom_line + n - 2, x}});
+  EXPECT_NE(e.find("bad.data:" + std::to_string(first_atom_line + n - 2) + atom_err), std::string::npos) << e;
+  e = error_of(n - 2, n, {{100, x}});
+  EXPECT_NE(e.find("bad.data:100" + atom_err), std::string::npos) << e;
+}
+
 // The Atoms section's style comment (write_data writes "Atoms # peri"): another style is one
 // error naming the file, the line and the style, not 7 columns of another layout read as peri's.
 TEST(pdInputs, LammpsDataOfAnotherAtomStyleIsRejected) {
