@@ -53,8 +53,6 @@ struct Tokens {
 
 namespace {
 
-// A LAMMPS data file of atom_style peri, line by line: the header (atom count, box bounds), then
-// the Atoms (id type volume density x y z), Velocities (id vx vy vz) and Masses sections.
 // A file's bytes: mapped read-only (the page cache's pages, no copy), or read whole where a file
 // cannot be mapped (an empty file, a pipe).
 class FileText {
@@ -96,6 +94,8 @@ FileText::~FileText() {
   if (map_ != nullptr) ::munmap(const_cast<char*>(map_), size_);
 }
 
+// A LAMMPS data file of atom_style peri: the header (atom count, box bounds), then
+// the Atoms (id type volume density x y z), Velocities (id vx vy vz) and Masses sections.
 class PeriDataParser {
  public:
   PeriDataParser(std::string file, Body& b) : file_(std::move(file)), b_(b) {}
