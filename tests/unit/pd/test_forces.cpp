@@ -363,7 +363,7 @@ TEST(pdStorage, BodyBondsToStoredOnce) {
 // A lattice with integer coordinates has 8 distinct bond lengths at horizon 3.0001 (sqrt(n),
 // n = 1 .. 9 but 7), so its bonds are coded (1 byte per bond): every length is the exact brute-force
 // |x_j - x_i|, and the broken flags live in the codes (set, counted, written, read, kept by
-// decoding). A perturbed block has a length per bond: stored as r0, and the same bonds otherwise.
+// decoding). A perturbed block has a length per bond: it keeps r0.
 // The block has more than kOmpMinNodes nodes: its rows are coded in one chunk per thread.
 TEST(pdStorage, LatticeLengthsCodedOthersStored) {
   Body b = block(14, 13, 12, 1.0, rho, false);
