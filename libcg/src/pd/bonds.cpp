@@ -71,10 +71,8 @@ void Bonds::decode_lengths() {
   resize_populated(r, size());  // mapped in parallel, written once below
   const auto m = static_cast<std::int64_t>(size());
 #pragma omp parallel for schedule(static) if (m >= (std::int64_t{1} << 20))
-  for (std::int64_t k = 0; k < m; ++k) {
-    const double len = lengths[code[static_cast<std::size_t>(k)] & (kBrokenCode - 1)];
-    r[static_cast<std::size_t>(k)] = (code[static_cast<std::size_t>(k)] & kBrokenCode) != 0 ? -len : len;
-  }
+  for (std::int64_t k = 0; k < m; ++k)
+    r[static_cast<std::size_t>(k)] = signed_length(code[static_cast<std::size_t>(k)], lengths.data());
   r0 = std::move(r);
   code = {};
   lengths = {};

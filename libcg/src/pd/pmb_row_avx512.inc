@@ -145,10 +145,8 @@ inline RowSums pmb_row512_tail(const RowArgs& a, std::size_t i, std::int64_t k0,
     const double* r0v = a.r0v != nullptr ? a.r0v + k0 : sv + ((L + 7) & ~std::size_t{7});
     if (a.code != nullptr) {  // the row's signed lengths, past its stretches in the row scratch
       double* r = sv + ((L + 7) & ~std::size_t{7});
-      for (std::size_t q = 0; q < L; ++q) {
-        const std::uint8_t c = a.code[static_cast<std::size_t>(k0) + q];
-        r[q] = (c & Bonds::kBrokenCode) != 0 ? -a.lengths[c & 0x7f] : a.lengths[c];
-      }
+      for (std::size_t q = 0; q < L; ++q)
+        r[q] = Bonds::signed_length(a.code[static_cast<std::size_t>(k0) + q], a.lengths);
     }
     rs.contacts =
         contact_bond_row(i, a.partner + k0, r0v, L, *a.contact, a.x, a.vol, a.per, win.F, E ? win.E : nullptr, win.lo);

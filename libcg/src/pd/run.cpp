@@ -645,9 +645,7 @@ void execute(RunPlan& plan, const std::filesystem::path& trajectory, io::Provena
 void write_lammps_data(const Simulation& sim, const std::filesystem::path& path) {
   const Body& b = sim.body();
   const std::size_t n = b.nodes();
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](auto p, auto q) { return b.id[p] < b.id[q]; });
+  const std::vector<std::size_t> order = output_order(b);
   std::ofstream o(path);
   if (!o) throw Error(path.string() + ": cannot write");
   int ntypes = 1;

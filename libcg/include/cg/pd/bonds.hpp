@@ -63,6 +63,11 @@ struct Bonds {
   std::size_t size() const { return partner.size(); }          // bonds (each pair once)
   std::size_t directed() const { return 2 * partner.size(); }  // LAMMPS' count (i->j and j->i)
   bool coded() const { return !lengths.empty(); }
+  // The r0 a code stands for: +|xi| intact, -|xi| broken (what decode_lengths writes).
+  static double signed_length(std::uint8_t c, const double* lengths) {
+    const double len = lengths[c & (kBrokenCode - 1)];
+    return (c & kBrokenCode) != 0 ? -len : len;
+  }
   double length(std::size_t k) const {  // |xi| (length)
     return coded() ? lengths[code[k] & (kBrokenCode - 1)] : std::fabs(r0[k]);
   }
